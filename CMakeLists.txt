@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.20)
+project(mealassist VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(MEALASSIST_BUILD_TESTS "Build the unit and integration tests" ON)
+option(MEALASSIST_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(MEALASSIST_WERROR "Treat warnings as errors" OFF)
+option(MEALASSIST_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Warnings for our own targets only (third-party headers come in as SYSTEM).
+add_library(mealassist_warnings INTERFACE)
+target_compile_options(mealassist_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion $<$<BOOL:${MEALASSIST_WERROR}>:-Werror>)
+if(MEALASSIST_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d objdetect)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Where the project finds system data at run time (compiled in as defaults, overridable by flags).
+set(MEALASSIST_HAAR_CASCADE "/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml")
+set(MEALASSIST_DLIB_SHAPE_MODEL "/usr/share/dlib/shape_predictor_68_face_landmarks.dat")
+set(MEALASSIST_OPENCV_SAMPLES "/usr/share/doc/opencv-doc/examples/data")
+# ../shared/data beside the project root (absent on some machines: tests then skip).
+get_filename_component(MEALASSIST_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+# Helper: add_mealassist_library(NAME name SOURCES ... DEPS ...) -> target mealassist_<name>,
+# alias mealassist::<name>, public headers under include/.
+function(add_mealassist_library)
+  cmake_parse_arguments(A "" "NAME" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(mealassist_${A_NAME} STATIC ${A_SOURCES})
+  add_library(mealassist::${A_NAME} ALIAS mealassist_${A_NAME})
+  target_include_directories(mealassist_${A_NAME} PUBLIC ${CMAKE_SOURCE_DIR}/include
+                                                 PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(mealassist_${A_NAME} PUBLIC ${A_DEPS} PRIVATE mealassist_warnings ${A_PRIVATE_DEPS})
+endfunction()
+
+# Core (pure: values in, values out; no files, devices, clocks or threads).
+add_subdirectory(src/common)
+add_subdirectory(src/vision)
+add_subdirectory(src/stereo)
+add_subdirectory(src/arm)
+# Edges (files, devices, serial, peers, evaluation).
+add_subdirectory(src/io)
+add_subdirectory(src/servo)
+add_subdirectory(src/peers)
+add_subdirectory(src/eval)
+# The command.
+add_subdirectory(apps/mealassist)
+
+if(MEALASSIST_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MEALASSIST_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,18 @@
+// The mealassist subcommands. Each takes the arguments after its name and returns the exit
+// code: 0 success, 1 a failure the user should look at (message on stderr), 2 bad usage.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace mealassist::app {
+
+using Argv = std::vector<std::string>;
+
+int cmd_detect(const Argv& args);     // cmd_detect.cpp    (vision)
+int cmd_evaluate(const Argv& args);   // cmd_evaluate.cpp  (eval)
+int cmd_calibrate(const Argv& args);  // cmd_calibrate.cpp (stereo)
+int cmd_measure(const Argv& args);    // cmd_measure.cpp   (stereo)
+int cmd_servo(const Argv& args);      // cmd_servo.cpp     (servo)
+
+}  // namespace mealassist::app

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# README command 2: install what is missing, build (warnings as errors), run the whole test suite.
+# With SANITIZE=1 it also builds and runs the suite under ASan/UBSan in build-asan/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+BUILD_DIR=build scripts/build.sh -DMEALASSIST_WERROR=ON
+(cd build && ctest --output-on-failure -j "$(nproc)")
+if [ "${SANITIZE:-0}" = "1" ]; then
+  BUILD_DIR=build-asan BUILD_TYPE=RelWithDebInfo scripts/build.sh -DMEALASSIST_WERROR=ON -DMEALASSIST_SANITIZE=ON
+  (cd build-asan && ctest --output-on-failure -j "$(nproc)")
+fi

@@ -1,0 +1,1 @@
+add_mealassist_library(NAME arm SOURCES placeholder.cpp)

@@ -1,0 +1,1 @@
+add_mealassist_library(NAME common SOURCES args.cpp)

@@ -1,0 +1,1 @@
+add_mealassist_library(NAME eval SOURCES placeholder.cpp)

@@ -1,0 +1,1 @@
+add_mealassist_library(NAME servo SOURCES placeholder.cpp)

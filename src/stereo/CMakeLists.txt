@@ -1,0 +1,1 @@
+add_mealassist_library(NAME stereo SOURCES placeholder.cpp)

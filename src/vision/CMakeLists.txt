@@ -1,0 +1,1 @@
+add_mealassist_library(NAME vision SOURCES placeholder.cpp)

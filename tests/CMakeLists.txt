@@ -1,0 +1,24 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# add_mealassist_test(NAME name SOURCES ... LIBS ...): one GoogleTest executable, tests found by CTest.
+function(add_mealassist_test)
+  cmake_parse_arguments(A "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${A_NAME} ${A_SOURCES})
+  target_link_libraries(${A_NAME} PRIVATE ${A_LIBS} GTest::gtest GTest::gmock GTest::gtest_main mealassist_warnings)
+  target_include_directories(${A_NAME} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/src)
+  target_compile_definitions(${A_NAME} PRIVATE
+    MEALASSIST_SHARED_DATA="${MEALASSIST_SHARED_DATA}"
+    MEALASSIST_OPENCV_SAMPLES="${MEALASSIST_OPENCV_SAMPLES}"
+    MEALASSIST_HAAR_CASCADE="${MEALASSIST_HAAR_CASCADE}"
+    MEALASSIST_DLIB_SHAPE_MODEL="${MEALASSIST_DLIB_SHAPE_MODEL}"
+    MEALASSIST_BINARY="$<TARGET_FILE:mealassist>")
+  add_dependencies(${A_NAME} mealassist)
+  gtest_discover_tests(${A_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+foreach(dir common vision stereo arm io servo eval integration)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
