@@ -12,7 +12,9 @@
 
 namespace mealassist::peers {
 
-/// OpenCV Haar cascade, run as detectMultiScale(scale 1.1, 3 neighbours, min 60x60).
+/// OpenCV Haar cascade, run as detectMultiScale(scale 1.1, 3 neighbours, min 60x60) on the
+/// grayscale image. OpenCV runs it on its own thread pool: call cv::setNumThreads(1) first for
+/// single-threaded figures (the benchmarks and `mealassist evaluate` do). Not thread-safe.
 class HaarFaceDetector {
  public:
   /// Throws mealassist::IoError naming the file when the cascade cannot be loaded.
@@ -34,7 +36,8 @@ struct DlibFace {
   std::array<cv::Point2f, 68> landmarks;
 };
 
-/// dlib frontal face detector (HOG, no upsampling) + shape_predictor_68_face_landmarks.
+/// dlib frontal face detector (HOG, no upsampling: faces below ~80x80 px are missed) +
+/// shape_predictor_68_face_landmarks. Single-threaded. Not thread-safe (reuses buffers).
 class DlibFaceLandmarker {
  public:
   /// Throws mealassist::IoError naming the file when the shape model cannot be loaded.
