@@ -1,0 +1,221 @@
+// The thesis's face / nostril / mouth detector (SPEC section 4, thesis chapter 3), pure and
+// allocation-free per frame once warm.
+//
+//   mealassist::vision::Detector det(mealassist::vision::DetectorConfig::defaults());
+//   const auto& r = det.detect(view);          // view: RgbView over the camera frame
+//   if (r.reason == Reason::ok) use(r.mouth_centre);   // mouth found and open
+//
+// Every threshold lives in DetectorConfig. Lengths and areas marked "@640" are given for a
+// 640-pixel-wide image and scale with the image width: lengths by s = width / 640, areas by
+// s * s. The mosaic block is round(block_px_at_640 * s) pixels (16 at 640), at least 4.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string_view>
+
+#include "mealassist/vision/geometry.hpp"
+#include "mealassist/vision/image_view.hpp"
+
+namespace mealassist::vision {
+
+/// The thesis's skin-colour rule (3.8): a pixel is skin when ALL hold (strict inequalities):
+/// R < r_max, G < g_max, B < b_max, R - G > rg_min, R - rb_factor * B > 0, G - B > gb_min,
+/// r_lo < R/(R+G+B) < r_hi, g_lo < G/(R+G+B) < g_hi, b_lo < B/(R+G+B) < b_hi.
+/// The chromaticity and rb_factor thresholds are applied exactly at 1/10000 resolution.
+struct SkinRule {
+  int r_max = 160;
+  int g_max = 120;
+  int b_max = 90;
+  int rg_min = 0;
+  double rb_factor = 1.5;
+  int gb_min = 0;
+  double r_lo = 0.38, r_hi = 0.60;
+  double g_lo = 0.27, g_hi = 0.49;
+  double b_lo = 0.02, b_hi = 0.30;
+};
+
+/// Every threshold of the detector. Use a preset: thesis() or defaults().
+struct DetectorConfig {
+  // -- colour normalisation (not in the thesis) --
+  /// Before the skin rule, scale the channels so the frame's grey-world mean hits
+  /// normalise_target (0 = off). Off in the thesis preset.
+  bool normalise_exposure = false;
+  double normalise_target = 110.0;
+
+  // -- face (3.8 - 3.10, Fig. 3.14) --
+  SkinRule skin;
+  int block_px_at_640 = 16;      ///< mosaic block side @640 (thesis: 16 -> 40 x 30 blocks)
+  int smooth_min_count = 1;      ///< keep a block when its 3x3 skin count g' >= this (3.10)
+  int min_face_blocks = 4;       ///< largest component smaller than this -> no_face (not in thesis)
+  double face_aspect_w = 3.0;    ///< face rectangle width : height = 3 : 4, k = sqrt(S / 12)
+  double face_aspect_h = 4.0;
+  int min_face_skin_px_at_640 = 400;  ///< second pass: fewer skin pixels -> no_face (not in thesis)
+
+  // -- row profile (3.11, 3.12) --
+  /// w'[y] averages w over rows y-n .. y+n with n = max(1, round(face height * this)).
+  /// The thesis's "n = 80: the face divided into 80 rows" is read as n = height / 80.
+  double profile_half_window_frac = 1.0 / 80.0;
+
+  // -- nostrils (3.1, 3.6.1, 3.6.2, 3.15) --
+  /// R < t is dark; t = nostril_dark_ratio * (median R of the skin pixels of the face),
+  /// clamped to [nostril_t_min, nostril_t_max]. (The thesis does not give t.)
+  double nostril_dark_ratio = 0.55;
+  int nostril_t_min = 10;
+  int nostril_t_max = 140;
+  int nostril_area_min_at_640 = 10;   ///< px, inclusive (thesis: about 10 .. 200)
+  int nostril_area_max_at_640 = 200;
+  double nostril_aspect_min = 1.0 / 3.0;  ///< exclusive, AR = (xR - xL) / (yB - yT) (3.7)
+  double nostril_aspect_max = 3.0;
+  bool nostril_drop_border = true;        ///< drop components touching the face rectangle
+  double pair_area_ratio_min = 1.0 / 3.0; ///< exclusive, S1 / S2
+  double pair_area_ratio_max = 3.0;
+  double pair_slope_max = 0.5;            ///< |dy/dx| < this (3.13)
+  double pair_distance_max_at_640 = 50.0; ///< centroid distance d < this, px (3.14)
+  double pair_slope_weight = 10.0;        ///< e = (weight * |slope| + d) (1 - w'[ym]) (1 - w'[yn])
+
+  // -- mouth (3.16 - 3.22) --
+  double mouth_w_over_h_nose = 2.01;      ///< W / h_nose (3.20)
+  double mouth_h_under_over_h_nose = 1.35;///< h_under / h_nose (3.20)
+  /// h_nose (eyes to nostrils) estimated as this * final face height when the eyes are not used
+  /// or not found (not in the thesis; 0.25 fits the synthetic face and average anthropometry).
+  double h_nose_over_face_height = 0.25;
+  bool eye_search = false;                ///< look for dark eye blobs above the nostrils
+  double mouth_alpha_px_at_640 = 5.0;     ///< search starts alpha below the nostril centre
+  double mouth_beta_px_at_640 = 5.0;      ///< and is beta narrower at each side (3.22)
+  double mouth_dark_ratio = 0.55;         ///< mouth pixels: R < mouth_dark_ratio * skin median R
+  /// Open when mouth area / (final face width * height) exceeds this (not in the thesis).
+  double mouth_open_area_frac = 0.006;
+
+  // -- head drop (3.9, Fig. 3.32 d) --
+  /// Head down when the nostril centre lies lower than this fraction of the final face height
+  /// (measured from its top), or when the eyes are found closer than head_down_h_nose_frac *
+  /// face height above the nostrils. (The thesis gives no numbers.)
+  double head_down_nostril_y_frac = 0.78;
+  double head_down_h_nose_frac = 0.12;
+
+  /// The thesis's numbers exactly (16 px blocks, g' >= 1, area 10..200, |slope| < 0.5, d < 50,
+  /// W/h_nose 2.01, h_under/h_nose 1.35, alpha = beta = 5), our choices where it gives none.
+  static DetectorConfig thesis();
+  /// The recommended preset; each difference from thesis() is commented in detector.cpp and
+  /// listed in the README.
+  static DetectorConfig defaults();
+  /// "thesis" or "default"; throws mealassist::ConfigError naming the preset otherwise.
+  static DetectorConfig preset(std::string_view name);
+  /// Throws mealassist::ConfigError naming the first field out of range.
+  void validate() const;
+};
+
+/// Why a frame has no (open) mouth; `ok` means an open mouth was found.
+enum class Reason : std::uint8_t {
+  ok,               ///< face, nostrils and an open mouth found
+  no_skin,          ///< no mosaic block passes the skin rule
+  no_face,          ///< skin, but no component / second pass large enough for a face
+  no_nostril_pair,  ///< face found, no candidate pair passes the pair filters
+  mouth_closed,     ///< face and nostrils found, mouth closed (or no dark mouth component)
+  head_down,        ///< head hangs down: the mouth is not reported (choking risk)
+  bad_input,        ///< null / empty view, bad stride, or smaller than 3 x 3 mosaic blocks
+};
+/// "ok", "no_skin", "no_face", "no_nostril_pair", "mouth_closed", "head_down", "bad_input".
+std::string_view to_string(Reason r) noexcept;
+
+/// One dark connected component kept as a nostril candidate (after the border, area and
+/// aspect filters), in image pixels.
+struct NostrilCandidate {
+  PointF centroid;
+  RectI box;
+  int area_px = 0;
+  double aspect = 0.0;  ///< (xR - xL) / (yB - yT), 3.7 (with +1 on both sides: whole pixels)
+};
+
+inline constexpr int kMaxNostrilCandidates = 64;
+
+/// Everything the detector found in one frame; fields past the failing step keep their
+/// zero values (found flags false). Image pixels, image frame.
+struct DetectionResult {
+  Reason reason = Reason::bad_input;
+
+  // mosaic
+  int block_px = 0;          ///< block side used for this image size
+  int grid_cols = 0;         ///< blocks across (40 at 640 x 480)
+  int grid_rows = 0;
+  int skin_blocks = 0;       ///< blocks passing the skin rule before smoothing
+  int face_blocks = 0;       ///< blocks of the largest smoothed component
+
+  // face
+  bool face_found = false;
+  RectI coarse_face;         ///< 3k x 4k rectangle from the mosaic component (thesis's red frame)
+  PointF coarse_centroid;
+  RectI face;                ///< final rectangle from the per-pixel second pass (white frame)
+  PointF face_centroid;
+  int face_skin_px = 0;      ///< skin pixels of the second pass (inside coarse_face)
+  int skin_median_r = 0;     ///< median R of those skin pixels
+
+  // nostrils
+  int dark_threshold = 0;    ///< t of R < t (3.1)
+  std::array<NostrilCandidate, kMaxNostrilCandidates> candidates{};
+  int candidate_count = 0;   ///< valid entries of candidates
+  int candidates_dropped = 0;///< candidates beyond the capacity (ignored)
+  bool nostrils_found = false;
+  int pair_first = -1;       ///< index in candidates of the image-left nostril
+  int pair_second = -1;      ///< index of the image-right nostril
+  double pair_score = 0.0;   ///< e of (3.15), lower is better
+  double pair_slope = 0.0;   ///< dy / dx
+  double pair_distance_px = 0.0;
+  PointF nostril_left;       ///< image-left nostril centroid (the person's right)
+  PointF nostril_right;
+  PointF nostril_centre;     ///< midpoint: the thesis's measurement point
+
+  // eyes (only with eye_search)
+  bool eyes_found = false;
+  PointF eye_left, eye_right;
+  double h_nose_px = 0.0;    ///< eyes-to-nostrils distance used for the mouth rectangle
+  bool h_nose_from_eyes = false;
+
+  // mouth
+  bool mouth_searched = false;
+  RotatedRectF mouth_search; ///< C1 C2 C4 C3 of (3.22), turned with the nostril axis
+  bool mouth_found = false;  ///< a dark component exists in the search rectangle
+  RectI mouth_box;           ///< its bounding box (image pixels)
+  PointF mouth_centre;       ///< its centroid
+  int mouth_area_px = 0;
+  double mouth_area_norm = 0.0;  ///< mouth_area_px / face.area()
+  bool mouth_open = false;
+  bool head_down = false;
+};
+
+/// The detector: owns its scratch buffers, so detect() allocates nothing once it has seen a
+/// frame of the current size (or after reserve()). Not thread-safe; one per camera.
+class Detector {
+ public:
+  /// Validates the config (throws mealassist::ConfigError).
+  explicit Detector(const DetectorConfig& config = DetectorConfig::defaults());
+  ~Detector();
+  Detector(Detector&&) noexcept;
+  Detector& operator=(Detector&&) noexcept;
+  Detector(const Detector&) = delete;
+  Detector& operator=(const Detector&) = delete;
+
+  /// Factory spelling of the constructor.
+  static std::unique_ptr<Detector> create(const DetectorConfig& config);
+
+  /// Detects in one frame; the reference stays valid until the next call.
+  const DetectionResult& detect(const RgbView& image);
+  /// Same, writing into a caller-owned result.
+  void detect(const RgbView& image, DetectionResult& out);
+
+  /// Sizes the scratch buffers for frames up to width x height (optional).
+  void reserve(int width, int height);
+
+  const DetectorConfig& config() const noexcept;
+  /// The smoothed row profile w' of the last frame, one value per row of result.face.
+  std::span<const float> row_profile() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mealassist::vision
