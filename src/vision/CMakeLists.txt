@@ -1,1 +1,2 @@
-add_mealassist_library(NAME vision SOURCES placeholder.cpp)
+# The thesis's face / nostril / mouth detector (pure: no OpenCV, no I/O).
+add_mealassist_library(NAME vision SOURCES config.cpp detector.cpp steps.cpp DEPS mealassist::common)

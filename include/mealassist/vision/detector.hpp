@@ -67,6 +67,9 @@ struct DetectorConfig {
   int nostril_t_max = 140;
   int nostril_area_min_at_640 = 10;   ///< px, inclusive (thesis: about 10 .. 200)
   int nostril_area_max_at_640 = 200;
+  /// Upper area limit also allowed up to this fraction of the final face rectangle's area, so
+  /// a face closer than the thesis's 300 mm keeps its nostrils (0 = off, the thesis).
+  double nostril_area_max_face_frac = 0.0;
   double nostril_aspect_min = 1.0 / 3.0;  ///< exclusive, AR = (xR - xL) / (yB - yT) (3.7)
   double nostril_aspect_max = 3.0;
   bool nostril_drop_border = true;        ///< drop components touching the face rectangle
@@ -74,6 +77,8 @@ struct DetectorConfig {
   double pair_area_ratio_max = 3.0;
   double pair_slope_max = 0.5;            ///< |dy/dx| < this (3.13)
   double pair_distance_max_at_640 = 50.0; ///< centroid distance d < this, px (3.14)
+  /// d may also reach this fraction of the final face width (0 = off, the thesis).
+  double pair_distance_max_face_frac = 0.0;
   double pair_slope_weight = 10.0;        ///< e = (weight * |slope| + d) (1 - w'[ym]) (1 - w'[yn])
 
   // -- mouth (3.16 - 3.22) --
@@ -87,7 +92,7 @@ struct DetectorConfig {
   double mouth_beta_px_at_640 = 5.0;      ///< and is beta narrower at each side (3.22)
   double mouth_dark_ratio = 0.55;         ///< mouth pixels: R < mouth_dark_ratio * skin median R
   /// Open when mouth area / (final face width * height) exceeds this (not in the thesis).
-  double mouth_open_area_frac = 0.006;
+  double mouth_open_area_frac = 0.008;
 
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height

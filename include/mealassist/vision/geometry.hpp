@@ -1,6 +1,6 @@
 // Small plain geometry types of the vision module. All in pixels, image frame: x to the right,
-// y down, origin at the top-left pixel's top-left corner; pixel (x, y) has its centre at
-// (x + 0.5, y + 0.5) for continuous quantities such as centroids.
+// y down; pixel (x, y) has its centre at (x, y), as in OpenCV (a centroid is the mean of the
+// pixel indices).
 #pragma once
 
 namespace mealassist::vision {

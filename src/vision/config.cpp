@@ -1,0 +1,125 @@
+// DetectorConfig presets and validation, Reason names.
+#include <cmath>
+#include <string>
+#include <tuple>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/vision/detector.hpp"
+
+namespace mealassist::vision {
+
+DetectorConfig DetectorConfig::thesis() {
+  // The member initialisers ARE the thesis's numbers (3.8 - 3.22); where the thesis gives no
+  // number (dark threshold t, profile window, h_nose estimate, open-area threshold, head drop),
+  // they are our documented choices.
+  return DetectorConfig{};
+}
+
+DetectorConfig DetectorConfig::defaults() {
+  DetectorConfig c = thesis();
+  // 1. |slope| < 0.7 instead of 0.5: 0.5 is only 26.6 deg of head roll, so a face tilted
+  //    30 deg (SPEC's test case, and a person resting the head on a shoulder) loses its
+  //    nostril pair. tan(35 deg) = 0.7. The score (3.15) still prefers level pairs.
+  c.pair_slope_max = 0.7;
+  // 2. Nostril area up to 0.8 % of the face rectangle and pair distance up to 35 % of the
+  //    face width (besides the thesis's fixed 200 px / 50 px @640): the fixed limits hold for
+  //    300 .. 1000 mm only; a face filling half the frame (250 mm) has 220 px nostrils.
+  c.nostril_area_max_face_frac = 0.008;
+  c.pair_distance_max_face_frac = 0.35;
+  return c;
+}
+
+DetectorConfig DetectorConfig::preset(std::string_view name) {
+  if (name == "thesis") return thesis();
+  if (name == "default" || name == "defaults") return defaults();
+  throw ConfigError("unknown detector preset '" + std::string(name) +
+                    "' (expected 'thesis' or 'default')");
+}
+
+namespace {
+void need(bool ok, const char* field, const std::string& why) {
+  if (!ok) throw ConfigError(std::string("detector config: ") + field + " " + why);
+}
+bool finite_pos(double v) { return std::isfinite(v) && v > 0.0; }
+}  // namespace
+
+void DetectorConfig::validate() const {
+  const SkinRule& s = skin;
+  need(s.r_max > 0 && s.r_max <= 256, "skin.r_max", "must be in 1..256");
+  need(s.g_max > 0 && s.g_max <= 256, "skin.g_max", "must be in 1..256");
+  need(s.b_max > 0 && s.b_max <= 256, "skin.b_max", "must be in 1..256");
+  need(std::abs(s.rg_min) < 256 && std::abs(s.gb_min) < 256, "skin.rg_min/gb_min",
+       "must be in -255..255");
+  need(std::isfinite(s.rb_factor) && s.rb_factor >= 0.0 && s.rb_factor < 100.0, "skin.rb_factor",
+       "must be in [0, 100)");
+  for (auto [lo, hi, name] : {std::tuple{s.r_lo, s.r_hi, "skin.r_lo/r_hi"},
+                              std::tuple{s.g_lo, s.g_hi, "skin.g_lo/g_hi"},
+                              std::tuple{s.b_lo, s.b_hi, "skin.b_lo/b_hi"}})
+    need(std::isfinite(lo) && std::isfinite(hi) && lo >= 0.0 && hi <= 1.0 && lo < hi, name,
+         "must satisfy 0 <= lo < hi <= 1");
+  need(!normalise_exposure || (finite_pos(normalise_target) && normalise_target < 255.0),
+       "normalise_target", "must be in (0, 255)");
+  need(block_px_at_640 >= 4 && block_px_at_640 <= 128, "block_px_at_640", "must be in 4..128");
+  need(smooth_min_count >= 1 && smooth_min_count <= 9, "smooth_min_count", "must be in 1..9");
+  need(min_face_blocks >= 1, "min_face_blocks", "must be >= 1");
+  need(finite_pos(face_aspect_w) && finite_pos(face_aspect_h), "face_aspect_w/h",
+       "must be positive");
+  need(min_face_skin_px_at_640 >= 1, "min_face_skin_px_at_640", "must be >= 1");
+  need(std::isfinite(profile_half_window_frac) && profile_half_window_frac >= 0.0 &&
+           profile_half_window_frac < 1.0,
+       "profile_half_window_frac", "must be in [0, 1)");
+  need(finite_pos(nostril_dark_ratio) && nostril_dark_ratio <= 2.0, "nostril_dark_ratio",
+       "must be in (0, 2]");
+  need(nostril_t_min >= 0 && nostril_t_min <= nostril_t_max && nostril_t_max <= 256,
+       "nostril_t_min/max", "must satisfy 0 <= min <= max <= 256");
+  need(nostril_area_min_at_640 >= 1 && nostril_area_min_at_640 <= nostril_area_max_at_640,
+       "nostril_area_min/max_at_640", "must satisfy 1 <= min <= max");
+  need(finite_pos(nostril_aspect_min) && nostril_aspect_min < nostril_aspect_max &&
+           std::isfinite(nostril_aspect_max),
+       "nostril_aspect_min/max", "must satisfy 0 < min < max");
+  need(finite_pos(pair_area_ratio_min) && pair_area_ratio_min < pair_area_ratio_max &&
+           std::isfinite(pair_area_ratio_max),
+       "pair_area_ratio_min/max", "must satisfy 0 < min < max");
+  need(std::isfinite(nostril_area_max_face_frac) && nostril_area_max_face_frac >= 0.0 &&
+           nostril_area_max_face_frac < 1.0,
+       "nostril_area_max_face_frac", "must be in [0, 1)");
+  need(std::isfinite(pair_distance_max_face_frac) && pair_distance_max_face_frac >= 0.0 &&
+           pair_distance_max_face_frac <= 2.0,
+       "pair_distance_max_face_frac", "must be in [0, 2]");
+  need(finite_pos(pair_slope_max), "pair_slope_max", "must be positive");
+  need(finite_pos(pair_distance_max_at_640), "pair_distance_max_at_640", "must be positive");
+  need(std::isfinite(pair_slope_weight) && pair_slope_weight >= 0.0, "pair_slope_weight",
+       "must be >= 0");
+  need(finite_pos(mouth_w_over_h_nose), "mouth_w_over_h_nose", "must be positive");
+  need(finite_pos(mouth_h_under_over_h_nose), "mouth_h_under_over_h_nose", "must be positive");
+  need(finite_pos(h_nose_over_face_height) && h_nose_over_face_height <= 1.0,
+       "h_nose_over_face_height", "must be in (0, 1]");
+  need(std::isfinite(mouth_alpha_px_at_640) && mouth_alpha_px_at_640 >= 0.0,
+       "mouth_alpha_px_at_640", "must be >= 0");
+  need(std::isfinite(mouth_beta_px_at_640) && mouth_beta_px_at_640 >= 0.0,
+       "mouth_beta_px_at_640", "must be >= 0");
+  need(finite_pos(mouth_dark_ratio) && mouth_dark_ratio <= 2.0, "mouth_dark_ratio",
+       "must be in (0, 2]");
+  need(std::isfinite(mouth_open_area_frac) && mouth_open_area_frac >= 0.0 &&
+           mouth_open_area_frac < 1.0,
+       "mouth_open_area_frac", "must be in [0, 1)");
+  need(std::isfinite(head_down_nostril_y_frac) && head_down_nostril_y_frac > 0.0,
+       "head_down_nostril_y_frac", "must be positive");
+  need(std::isfinite(head_down_h_nose_frac) && head_down_h_nose_frac >= 0.0,
+       "head_down_h_nose_frac", "must be >= 0");
+}
+
+std::string_view to_string(Reason r) noexcept {
+  switch (r) {
+    case Reason::ok: return "ok";
+    case Reason::no_skin: return "no_skin";
+    case Reason::no_face: return "no_face";
+    case Reason::no_nostril_pair: return "no_nostril_pair";
+    case Reason::mouth_closed: return "mouth_closed";
+    case Reason::head_down: return "head_down";
+    case Reason::bad_input: return "bad_input";
+  }
+  return "unknown";
+}
+
+}  // namespace mealassist::vision

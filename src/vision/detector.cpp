@@ -1,0 +1,237 @@
+// The detection pipeline of SPEC section 4 (thesis chapter 3), step by step.
+#include "mealassist/vision/detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "vision/steps.hpp"
+
+namespace mealassist::vision {
+
+using namespace detail;
+
+namespace {
+template <typename T>
+void grow(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+}
+}  // namespace
+
+struct Detector::Impl {
+  DetectorConfig cfg;
+  CompiledSkin skin;
+  DetectionResult result;
+  GainLut gain_lut{};
+  // scratch (grows only)
+  std::vector<std::uint8_t> grid_skin, grid_smooth;
+  std::vector<std::int32_t> grid_labels, grid_stack;
+  std::vector<std::uint8_t> skin_mask, dark, mouth_mask;
+  std::vector<float> profile_raw, profile;
+  std::size_t profile_len = 0;
+  RunLabeler nostril_labeler, mouth_labeler;
+
+  explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {}
+
+  void reserve(int w, int h) {
+    const int b = block_size_for(w, cfg.block_px_at_640);
+    const std::size_t cells = static_cast<std::size_t>(w / b + 1) * (h / b + 1);
+    grow(grid_skin, cells);
+    grow(grid_smooth, cells);
+    grow(grid_labels, cells);
+    grow(grid_stack, cells);
+    const std::size_t pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    grow(skin_mask, pixels);
+    grow(dark, pixels);
+    const int m = std::max(w, h);
+    grow(mouth_mask, static_cast<std::size_t>(m) * m);
+    grow(profile_raw, static_cast<std::size_t>(h));
+    grow(profile, static_cast<std::size_t>(h));
+    nostril_labeler.reserve(w, h);
+    mouth_labeler.reserve(m, m);
+  }
+
+  void run(const RgbView& img, DetectionResult& r);
+};
+
+void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
+  r = DetectionResult{};
+  profile_len = 0;
+  r.reason = Reason::bad_input;
+  if (!img.valid()) return;
+  const DetectorConfig& c = cfg;
+  const double s = img.width / 640.0;  // scale of every "@640" length
+  const int B = block_size_for(img.width, c.block_px_at_640);
+  r.block_px = B;
+  r.grid_cols = img.width / B;
+  r.grid_rows = img.height / B;
+  if (r.grid_cols < 3 || r.grid_rows < 3) return;
+  reserve(img.width, img.height);  // no-op once warm for this size
+
+  const GainLut* lut = nullptr;
+  if (c.normalise_exposure) {
+    exposure_lut(img, B, c.normalise_target, gain_lut);
+    if (!gain_lut.identity) lut = &gain_lut;
+  }
+
+  // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
+  const int cols = r.grid_cols, rows = r.grid_rows;
+  r.skin_blocks = mosaic_skin(img, skin, B, cols, rows, grid_skin, lut);
+  if (r.skin_blocks == 0) {
+    r.reason = Reason::no_skin;
+    return;
+  }
+  smooth3x3(grid_skin, cols, rows, c.smooth_min_count, grid_smooth);
+  const Blob comp = largest_component(grid_smooth, cols, rows, grid_labels, grid_stack);
+  r.face_blocks = comp.area;
+  r.reason = Reason::no_face;
+  if (comp.area < c.min_face_blocks) return;
+
+  // Step 4: 4:3 rectangle from the component (block centres), then the per-pixel second pass.
+  // Block (bx, by) covers pixels bx*B .. bx*B + B-1: its centre is bx*B + (B-1)/2.
+  r.coarse_centroid = {comp.sum_x / comp.area * B + (B - 1) / 2.0,
+                       comp.sum_y / comp.area * B + (B - 1) / 2.0};
+  r.coarse_face = face_rectangle(r.coarse_centroid.x, r.coarse_centroid.y,
+                                 static_cast<double>(comp.area) * B * B, c.face_aspect_w,
+                                 c.face_aspect_h, img.width, img.height);
+  if (r.coarse_face.empty()) return;
+  const Blob sp = skin_pass(img, skin, r.coarse_face, skin_mask, lut);
+  r.face_skin_px = sp.area;
+  const double min_skin = std::max(1.0, c.min_face_skin_px_at_640 * s * s);
+  if (sp.area < min_skin) return;
+  r.face_centroid = {sp.sum_x / sp.area, sp.sum_y / sp.area};
+  r.face = face_rectangle(r.face_centroid.x, r.face_centroid.y, sp.area, c.face_aspect_w,
+                          c.face_aspect_h, img.width, img.height);
+  if (r.face.width < 3 || r.face.height < 3) return;
+  r.face_found = true;
+  const int step = std::max(1, static_cast<int>(std::lround(4 * s)));
+  r.skin_median_r = skin_median_r(img, r.coarse_face, skin_mask, step, lut);
+
+  // Step 5: row profile over the final face rectangle.
+  const int n = std::max(
+      1, static_cast<int>(std::lround(c.profile_half_window_frac * r.face.height)));
+  detail::row_profile(img, skin, r.face, r.coarse_face, skin_mask, n, profile_raw, profile, lut);
+  profile_len = static_cast<std::size_t>(r.face.height);
+
+  // Step 6: nostrils: dark mask, labelling, filters, pair score.
+  r.reason = Reason::no_nostril_pair;
+  r.dark_threshold = std::clamp(
+      static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)), c.nostril_t_min,
+      c.nostril_t_max);
+  dark_mask(img, r.face, r.dark_threshold, dark, lut);
+  nostril_labeler.label(dark, r.face.width, r.face.height);
+  const double s2 = s * s;
+  const int amin = std::max(1, static_cast<int>(std::lround(c.nostril_area_min_at_640 * s2)));
+  const double face_area = static_cast<double>(r.face.area());
+  const int amax = std::max(
+      amin, static_cast<int>(std::lround(std::max(c.nostril_area_max_at_640 * s2,
+                                                  c.nostril_area_max_face_frac * face_area))));
+  const double dmax =
+      std::max(c.pair_distance_max_at_640 * s, c.pair_distance_max_face_frac * r.face.width);
+  r.candidate_count = filter_nostril_candidates(
+      nostril_labeler.blobs(), r.face, c.nostril_drop_border, amin, amax, c.nostril_aspect_min,
+      c.nostril_aspect_max, r.candidates, &r.candidates_dropped);
+  PairChoice pc;
+  const std::span<const NostrilCandidate> cands(r.candidates.data(),
+                                                static_cast<std::size_t>(r.candidate_count));
+  if (!choose_nostril_pair(cands, std::span<const float>(profile.data(), profile_len), r.face,
+                           c.pair_area_ratio_min, c.pair_area_ratio_max, c.pair_slope_max,
+                           dmax, c.pair_slope_weight, pc))
+    return;
+  r.nostrils_found = true;
+  r.pair_first = pc.first;
+  r.pair_second = pc.second;
+  r.pair_score = pc.score;
+  r.pair_slope = pc.slope;
+  r.pair_distance_px = pc.distance;
+  r.nostril_left = r.candidates[static_cast<std::size_t>(pc.first)].centroid;
+  r.nostril_right = r.candidates[static_cast<std::size_t>(pc.second)].centroid;
+  r.nostril_centre = {(r.nostril_left.x + r.nostril_right.x) / 2.0,
+                      (r.nostril_left.y + r.nostril_right.y) / 2.0};
+
+  // Step 9 (checked before the mouth: a hanging head reports no mouth at all).
+  r.h_nose_px = c.h_nose_over_face_height * r.face.height;
+  const double ny_frac = (r.nostril_centre.y - r.face.y) / r.face.height;
+  if (ny_frac > c.head_down_nostril_y_frac) {
+    r.head_down = true;
+    r.reason = Reason::head_down;
+    return;
+  }
+
+  // Step 7: mouth search rectangle on the perpendicular bisector, largest dark component.
+  r.mouth_searched = true;
+  r.mouth_search =
+      mouth_search_rect(r.nostril_left, r.nostril_right, r.h_nose_px, c.mouth_w_over_h_nose,
+                        c.mouth_h_under_over_h_nose, c.mouth_alpha_px_at_640 * s,
+                        c.mouth_beta_px_at_640 * s);
+  const int mcap = std::max(img.width, img.height);
+  const int mcols = std::clamp(static_cast<int>(std::lround(r.mouth_search.width_px)), 0, mcap);
+  const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);
+  r.reason = Reason::mouth_closed;
+  if (mcols < 1 || mrows < 1) return;
+  const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
+                            c.nostril_t_min, c.nostril_t_max);
+  sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask, lut);
+  mouth_labeler.label(mouth_mask, mcols, mrows);
+  const Blob* best = nullptr;
+  for (const Blob& b : mouth_labeler.blobs())
+    if (!best || b.area > best->area) best = &b;
+  if (!best) return;
+  r.mouth_found = true;
+  r.mouth_area_px = best->area;
+  r.mouth_centre = rotated_to_image(r.mouth_search, mcols, mrows, best->sum_x / best->area + 0.5,
+                                    best->sum_y / best->area + 0.5);
+  {
+    // Axis-aligned image box of the component's (rotated) box.
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    const double us[2] = {static_cast<double>(best->x0), best->x1 + 1.0};
+    const double vs[2] = {static_cast<double>(best->y0), best->y1 + 1.0};
+    for (double u : us)
+      for (double v : vs) {
+        const PointF p = rotated_to_image(r.mouth_search, mcols, mrows, u, v);
+        x0 = std::min(x0, p.x);
+        y0 = std::min(y0, p.y);
+        x1 = std::max(x1, p.x);
+        y1 = std::max(y1, p.y);
+      }
+    const int ix0 = static_cast<int>(std::floor(x0)), iy0 = static_cast<int>(std::floor(y0));
+    r.mouth_box = {ix0, iy0, static_cast<int>(std::ceil(x1)) - ix0,
+                   static_cast<int>(std::ceil(y1)) - iy0};
+  }
+  r.mouth_area_norm = static_cast<double>(r.mouth_area_px) / r.face.area();
+
+  // Step 8: open when the normalised area exceeds the threshold.
+  r.mouth_open = r.mouth_area_norm > c.mouth_open_area_frac;
+  r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
+}
+
+Detector::Detector(const DetectorConfig& config) {
+  config.validate();
+  impl_ = std::make_unique<Impl>(config);
+}
+Detector::~Detector() = default;
+Detector::Detector(Detector&&) noexcept = default;
+Detector& Detector::operator=(Detector&&) noexcept = default;
+
+std::unique_ptr<Detector> Detector::create(const DetectorConfig& config) {
+  return std::make_unique<Detector>(config);
+}
+
+const DetectionResult& Detector::detect(const RgbView& image) {
+  impl_->run(image, impl_->result);
+  return impl_->result;
+}
+
+void Detector::detect(const RgbView& image, DetectionResult& out) { impl_->run(image, out); }
+
+void Detector::reserve(int width, int height) {
+  if (width > 0 && height > 0) impl_->reserve(width, height);
+}
+
+const DetectorConfig& Detector::config() const noexcept { return impl_->cfg; }
+
+std::span<const float> Detector::row_profile() const noexcept {
+  return {impl_->profile.data(), impl_->profile_len};
+}
+
+}  // namespace mealassist::vision

@@ -1,0 +1,474 @@
+#include "vision/steps.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mealassist::vision::detail {
+
+namespace {
+int to_1e4(double v) { return static_cast<int>(std::lround(v * 10000.0)); }
+
+inline const std::uint8_t* px(const RgbView& img, int x, int y) noexcept {
+  return img.row(y) + 3 * static_cast<std::size_t>(x);
+}
+}  // namespace
+
+CompiledSkin::CompiledSkin(const SkinRule& s)
+    : r_max(s.r_max),
+      g_max(s.g_max),
+      b_max(s.b_max),
+      rg_min(s.rg_min),
+      gb_min(s.gb_min),
+      rb_1e4(to_1e4(s.rb_factor)),
+      r_lo(to_1e4(s.r_lo)),
+      r_hi(to_1e4(s.r_hi)),
+      g_lo(to_1e4(s.g_lo)),
+      g_hi(to_1e4(s.g_hi)),
+      b_lo(to_1e4(s.b_lo)),
+      b_hi(to_1e4(s.b_hi)) {}
+
+int block_size_for(int width, int block_px_at_640) noexcept {
+  const long b = std::lround(static_cast<double>(block_px_at_640) * width / 640.0);
+  return static_cast<int>(std::max(4L, b));
+}
+
+void exposure_lut(const RgbView& img, int block_px, double target, GainLut& lut) noexcept {
+  // Mean brightness from the mosaic's own sample points (cheap, same points as step 2).
+  const int cols = img.width / block_px, rows = img.height / block_px;
+  long sum = 0, n = 0;
+  for (int by = 0; by < rows; ++by)
+    for (int bx = 0; bx < cols; ++bx) {
+      const BlockSums s = block_sums(img, bx, by, block_px);
+      sum += s.r + s.g + s.b;
+      n += 48;
+    }
+  const double mean = n > 0 ? static_cast<double>(sum) / static_cast<double>(n) : 0.0;
+  double gain = mean > 1.0 ? target / mean : 1.0;
+  gain = std::clamp(gain, 0.25, 4.0);
+  lut.identity = std::abs(gain - 1.0) < 1e-3;
+  for (int v = 0; v < 256; ++v)
+    lut.v[v] = static_cast<std::uint8_t>(std::min(255L, std::lround(v * gain)));
+}
+
+BlockSums block_sums(const RgbView& img, int bx, int by, int block_px,
+                     const GainLut* lut) noexcept {
+  const Channels c = channels_of(img.order);
+  BlockSums s;
+  const int step = block_px / 4;
+  for (int j = 0; j < 4; ++j) {
+    const int y = by * block_px + j * step;
+    for (int i = 0; i < 4; ++i) {
+      const std::uint8_t* p = px(img, bx * block_px + i * step, y);
+      if (lut) {
+        s.r += lut->v[p[c.r]];
+        s.g += lut->v[p[c.g]];
+        s.b += lut->v[p[c.b]];
+      } else {
+        s.r += p[c.r];
+        s.g += p[c.g];
+        s.b += p[c.b];
+      }
+    }
+  }
+  return s;
+}
+
+int mosaic_skin(const RgbView& img, const CompiledSkin& skin, int block_px, int cols, int rows,
+                std::span<std::uint8_t> out, const GainLut* lut) noexcept {
+  int count = 0;
+  for (int by = 0; by < rows; ++by)
+    for (int bx = 0; bx < cols; ++bx) {
+      const BlockSums s = block_sums(img, bx, by, block_px, lut);
+      const bool k = skin.test_sum(s.r, s.g, s.b, 16);
+      out[static_cast<std::size_t>(by * cols + bx)] = k ? 1 : 0;
+      count += k ? 1 : 0;
+    }
+  return count;
+}
+
+void smooth3x3(std::span<const std::uint8_t> g, int cols, int rows, int min_count,
+               std::span<std::uint8_t> out) noexcept {
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) {
+      int sum = 0;
+      for (int yy = std::max(0, y - 1); yy <= std::min(rows - 1, y + 1); ++yy)
+        for (int xx = std::max(0, x - 1); xx <= std::min(cols - 1, x + 1); ++xx)
+          sum += g[static_cast<std::size_t>(yy * cols + xx)];
+      out[static_cast<std::size_t>(y * cols + x)] = sum >= min_count ? 1 : 0;
+    }
+}
+
+Blob largest_component(std::span<const std::uint8_t> mask, int cols, int rows,
+                       std::span<std::int32_t> labels, std::span<std::int32_t> stack) noexcept {
+  const int n = cols * rows;
+  std::fill(labels.begin(), labels.begin() + n, 0);
+  Blob best;
+  int next = 0;
+  for (int start = 0; start < n; ++start) {
+    if (!mask[static_cast<std::size_t>(start)] || labels[static_cast<std::size_t>(start)]) continue;
+    ++next;
+    Blob b;
+    b.x0 = cols;
+    b.y0 = rows;
+    int top = 0;
+    stack[0] = start;
+    labels[static_cast<std::size_t>(start)] = next;
+    ++top;
+    while (top > 0) {
+      const int i = stack[static_cast<std::size_t>(--top)];
+      const int x = i % cols, y = i / cols;
+      ++b.area;
+      b.sum_x += x;
+      b.sum_y += y;
+      b.x0 = std::min(b.x0, x);
+      b.x1 = std::max(b.x1, x);
+      b.y0 = std::min(b.y0, y);
+      b.y1 = std::max(b.y1, y);
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0 || yy >= rows) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx;
+          if (xx < 0 || xx >= cols) continue;
+          const int j = yy * cols + xx;
+          if (mask[static_cast<std::size_t>(j)] && !labels[static_cast<std::size_t>(j)]) {
+            labels[static_cast<std::size_t>(j)] = next;
+            stack[static_cast<std::size_t>(top++)] = j;
+          }
+        }
+      }
+    }
+    b.touches_border = b.x0 == 0 || b.y0 == 0 || b.x1 == cols - 1 || b.y1 == rows - 1;
+    if (b.area > best.area) best = b;
+  }
+  return best;
+}
+
+RectI face_rectangle(double cx, double cy, double area_px, double aw, double ah, int img_w,
+                     int img_h) noexcept {
+  if (!(area_px > 0.0)) return {};
+  const double k = std::sqrt(area_px / (aw * ah));
+  const double w = aw * k, h = ah * k;
+  int x0 = static_cast<int>(std::lround(cx - w / 2.0));
+  int y0 = static_cast<int>(std::lround(cy - h / 2.0));
+  int x1 = static_cast<int>(std::lround(cx + w / 2.0));  // exclusive
+  int y1 = static_cast<int>(std::lround(cy + h / 2.0));
+  x0 = std::clamp(x0, 0, img_w);
+  x1 = std::clamp(x1, 0, img_w);
+  y0 = std::clamp(y0, 0, img_h);
+  y1 = std::clamp(y1, 0, img_h);
+  if (x1 <= x0 || y1 <= y0) return {};
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+namespace {
+template <int RI, int GI, int BI>
+void skin_row(const std::uint8_t* p, int w, const CompiledSkin& skin, std::uint8_t* m) noexcept {
+  for (int x = 0; x < w; ++x) {
+    const int r = p[3 * x + RI], g = p[3 * x + GI], b = p[3 * x + BI];
+    m[x] = static_cast<std::uint8_t>(skin.test_sum(r, g, b, 1));
+  }
+}
+void skin_row_lut(const std::uint8_t* p, int w, Channels c, const CompiledSkin& skin,
+                  const GainLut& lut, std::uint8_t* m) noexcept {
+  for (int x = 0; x < w; ++x) {
+    const int r = lut.v[p[3 * x + c.r]], g = lut.v[p[3 * x + c.g]], b = lut.v[p[3 * x + c.b]];
+    m[x] = static_cast<std::uint8_t>(skin.test_sum(r, g, b, 1));
+  }
+}
+void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& skin,
+                  const GainLut* lut, std::uint8_t* m) noexcept {
+  const std::uint8_t* p = px(img, x0, y);
+  if (lut && !lut->identity)
+    skin_row_lut(p, w, channels_of(img.order), skin, *lut, m);
+  else if (img.order == ChannelOrder::bgr)
+    skin_row<2, 1, 0>(p, w, skin, m);
+  else
+    skin_row<0, 1, 2>(p, w, skin, m);
+}
+}  // namespace
+
+Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
+               std::span<std::uint8_t> mask, const GainLut* lut) noexcept {
+  Blob b;
+  b.x0 = rect.x + rect.width;
+  b.y0 = rect.y + rect.height;
+  for (int y = 0; y < rect.height; ++y) {
+    std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
+    skin_row_any(img, rect.x, rect.y + y, rect.width, skin, lut, m);
+    int cnt = 0;
+    long sx = 0;
+    for (int x = 0; x < rect.width; ++x) {
+      cnt += m[x];
+      sx += m[x] * x;
+    }
+    if (cnt) {
+      b.area += cnt;
+      b.sum_x += static_cast<double>(sx) + static_cast<double>(cnt) * rect.x;
+      b.sum_y += static_cast<double>(cnt) * (rect.y + y);
+      b.y0 = std::min(b.y0, rect.y + y);
+      b.y1 = std::max(b.y1, rect.y + y);
+    }
+  }
+  return b;
+}
+
+int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask, int step,
+                  const GainLut* lut) noexcept {
+  int hist[256] = {};
+  int n = 0;
+  const int ri = channels_of(img.order).r;
+  for (int y = 0; y < rect.height; y += step) {
+    const std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
+    const std::uint8_t* p = px(img, rect.x, rect.y + y);
+    for (int x = 0; x < rect.width; x += step)
+      if (m[x]) {
+        const int r = lut ? lut->v[p[3 * x + ri]] : p[3 * x + ri];
+        ++hist[r];
+        ++n;
+      }
+  }
+  if (n == 0) return 0;
+  int acc = 0;
+  for (int v = 0; v < 256; ++v) {
+    acc += hist[v];
+    if (2 * acc >= n) return v;
+  }
+  return 255;
+}
+
+void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI mask_rect,
+                 std::span<const std::uint8_t> mask, int n, std::span<float> raw,
+                 std::span<float> out, const GainLut* lut) noexcept {
+  if (face.empty()) return;
+  const Channels c = channels_of(img.order);
+  const bool use_lut = lut && !lut->identity;
+  auto test_px = [&](int x, int y) {
+    const std::uint8_t* p = px(img, x, y);
+    if (use_lut) return skin.test(lut->v[p[c.r]], lut->v[p[c.g]], lut->v[p[c.b]]);
+    return skin.test(p[c.r], p[c.g], p[c.b]);
+  };
+  const float inv_w = 1.0f / static_cast<float>(face.width);
+  for (int yy = 0; yy < face.height; ++yy) {
+    const int y = face.y + yy;
+    int cnt = 0;
+    const bool row_in = y >= mask_rect.y && y < mask_rect.y + mask_rect.height;
+    const int in0 = row_in ? std::max(face.x, mask_rect.x) : face.x + face.width;
+    const int in1 = row_in ? std::min(face.x + face.width, mask_rect.x + mask_rect.width) : in0;
+    for (int x = face.x; x < std::min(in0, face.x + face.width); ++x) cnt += test_px(x, y);
+    if (in1 > in0) {
+      const std::uint8_t* m = mask.data() + static_cast<std::size_t>(y - mask_rect.y) * mask_rect.width;
+      for (int x = in0; x < in1; ++x) cnt += m[x - mask_rect.x];
+    }
+    for (int x = std::max(in1, face.x); x < face.x + face.width; ++x) cnt += test_px(x, y);
+    raw[static_cast<std::size_t>(yy)] = static_cast<float>(cnt) * inv_w;
+  }
+  // Running mean over y-n .. y+n (rows that exist).
+  double acc = 0.0;
+  const int h = face.height;
+  for (int yy = 0; yy < std::min(n, h); ++yy) acc += raw[static_cast<std::size_t>(yy)];
+  for (int yy = 0; yy < h; ++yy) {
+    if (yy + n < h) acc += raw[static_cast<std::size_t>(yy + n)];
+    if (yy - n - 1 >= 0) acc -= raw[static_cast<std::size_t>(yy - n - 1)];
+    const int lo = std::max(0, yy - n), hi = std::min(h - 1, yy + n);
+    out[static_cast<std::size_t>(yy)] = static_cast<float>(acc / (hi - lo + 1));
+  }
+}
+
+void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask,
+               const GainLut* lut) noexcept {
+  const int ri = channels_of(img.order).r;
+  const bool use_lut = lut && !lut->identity;
+  for (int y = 0; y < rect.height; ++y) {
+    const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
+    std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
+    if (use_lut)
+      for (int x = 0; x < rect.width; ++x) m[x] = lut->v[p[3 * x]] < t ? 1 : 0;
+    else
+      for (int x = 0; x < rect.width; ++x) m[x] = p[3 * x] < t ? 1 : 0;
+  }
+}
+
+void RunLabeler::reserve(int w, int h) {
+  const std::size_t runs = static_cast<std::size_t>((w + 1) / 2) * static_cast<std::size_t>(h) + 1;
+  if (runs_.capacity() < runs) runs_.reserve(runs);
+  if (root_to_blob_.capacity() < runs) root_to_blob_.reserve(runs);
+  if (blobs_.capacity() < runs) blobs_.reserve(runs);
+}
+
+int RunLabeler::find(int i) noexcept {
+  while (runs_[static_cast<std::size_t>(i)].parent != i) {
+    auto& r = runs_[static_cast<std::size_t>(i)];
+    r.parent = runs_[static_cast<std::size_t>(r.parent)].parent;  // path halving
+    i = r.parent;
+  }
+  return i;
+}
+
+void RunLabeler::label(std::span<const std::uint8_t> mask, int w, int h) {
+  reserve(w, h);
+  runs_.clear();
+  int prev_begin = 0, prev_end = 0;  // runs of the previous row: [prev_begin, prev_end)
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * w;
+    const int row_begin = static_cast<int>(runs_.size());
+    int x = 0;
+    int p = prev_begin;
+    while (x < w) {
+      while (x < w && !m[x]) ++x;
+      if (x >= w) break;
+      const int x0 = x;
+      while (x < w && m[x]) ++x;
+      const int x1 = x - 1;
+      const int id = static_cast<int>(runs_.size());
+      runs_.push_back({y, x0, x1, id});
+      // 8-connected: previous-row runs overlapping [x0 - 1, x1 + 1].
+      while (p < prev_end && runs_[static_cast<std::size_t>(p)].x1 < x0 - 1) ++p;
+      for (int q = p; q < prev_end && runs_[static_cast<std::size_t>(q)].x0 <= x1 + 1; ++q) {
+        const int a = find(id), b = find(q);
+        if (a != b) runs_[static_cast<std::size_t>(std::max(a, b))].parent = std::min(a, b);
+      }
+    }
+    prev_begin = row_begin;
+    prev_end = static_cast<int>(runs_.size());
+  }
+  const std::size_t nr = runs_.size();
+  root_to_blob_.resize(nr);
+  blob_count_ = 0;
+  blobs_.resize(std::max(blobs_.size(), nr));
+  for (std::size_t i = 0; i < nr; ++i) {
+    const int root = find(static_cast<int>(i));
+    const Run& r = runs_[i];
+    int bi;
+    if (static_cast<std::size_t>(root) == i) {
+      bi = static_cast<int>(blob_count_++);
+      root_to_blob_[i] = bi;
+      Blob& nb = blobs_[static_cast<std::size_t>(bi)];
+      nb = Blob{};
+      nb.x0 = r.x0;
+      nb.y0 = r.y;
+      nb.x1 = r.x1;
+      nb.y1 = r.y;
+    } else {
+      bi = root_to_blob_[static_cast<std::size_t>(root)];  // root < i: already assigned
+    }
+    Blob& b = blobs_[static_cast<std::size_t>(bi)];
+    const int len = r.x1 - r.x0 + 1;
+    b.area += len;
+    b.sum_x += 0.5 * len * (r.x0 + r.x1);
+    b.sum_y += static_cast<double>(len) * r.y;
+    b.x0 = std::min(b.x0, r.x0);
+    b.x1 = std::max(b.x1, r.x1);
+    b.y0 = std::min(b.y0, r.y);
+    b.y1 = std::max(b.y1, r.y);
+    if (r.x0 == 0 || r.x1 == w - 1 || r.y == 0 || r.y == h - 1) b.touches_border = true;
+  }
+}
+
+int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop_border,
+                              int area_min, int area_max, double ar_min, double ar_max,
+                              std::span<NostrilCandidate> out, int* dropped) noexcept {
+  int n = 0;
+  int over = 0;
+  for (const Blob& b : blobs) {
+    if (drop_border && b.touches_border) continue;
+    if (b.area < area_min || b.area > area_max) continue;
+    const double ar = static_cast<double>(b.x1 - b.x0 + 1) / static_cast<double>(b.y1 - b.y0 + 1);
+    if (!(ar > ar_min && ar < ar_max)) continue;
+    if (n >= static_cast<int>(out.size())) {
+      ++over;
+      continue;
+    }
+    NostrilCandidate& c = out[static_cast<std::size_t>(n++)];
+    c.area_px = b.area;
+    c.aspect = ar;
+    c.centroid = {rect.x + b.sum_x / b.area, rect.y + b.sum_y / b.area};
+    c.box = {rect.x + b.x0, rect.y + b.y0, b.x1 - b.x0 + 1, b.y1 - b.y0 + 1};
+  }
+  if (dropped) *dropped = over;
+  return n;
+}
+
+bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
+                         RectI face, double area_ratio_min, double area_ratio_max,
+                         double slope_max, double distance_max, double slope_weight,
+                         PairChoice& out) noexcept {
+  auto w_at = [&](double y) -> double {
+    if (profile.empty()) return 0.0;
+    const long row = std::lround(y) - face.y;
+    const long i = std::clamp(row, 0L, static_cast<long>(profile.size()) - 1);
+    return profile[static_cast<std::size_t>(i)];
+  };
+  bool found = false;
+  const int n = static_cast<int>(cands.size());
+  for (int m = 0; m < n; ++m)
+    for (int k = m + 1; k < n; ++k) {
+      const NostrilCandidate& a = cands[static_cast<std::size_t>(m)];
+      const NostrilCandidate& b = cands[static_cast<std::size_t>(k)];
+      const double ratio = static_cast<double>(a.area_px) / b.area_px;
+      if (!(ratio > area_ratio_min && ratio < area_ratio_max)) continue;
+      const double dx = b.centroid.x - a.centroid.x, dy = b.centroid.y - a.centroid.y;
+      if (dx == 0.0) continue;  // vertical pair: slope infinite
+      const double slope = dy / dx;
+      if (!(std::abs(slope) < slope_max)) continue;
+      const double d = std::hypot(dx, dy);
+      if (!(d < distance_max)) continue;
+      const double e = (slope_weight * std::abs(slope) + d) * (1.0 - w_at(a.centroid.y)) *
+                       (1.0 - w_at(b.centroid.y));
+      if (!found || e < out.score) {
+        found = true;
+        const bool a_left = a.centroid.x < b.centroid.x;
+        out.first = a_left ? m : k;
+        out.second = a_left ? k : m;
+        out.score = e;
+        out.slope = slope;
+        out.distance = d;
+      }
+    }
+  return found;
+}
+
+RotatedRectF mouth_search_rect(PointF left, PointF right, double h_nose, double w_ratio,
+                               double h_under_ratio, double alpha, double beta) noexcept {
+  const PointF c{(left.x + right.x) / 2.0, (left.y + right.y) / 2.0};
+  const double ang = std::atan2(right.y - left.y, right.x - left.x);
+  const double W = w_ratio * h_nose, h_under = h_under_ratio * h_nose;
+  const double width = std::max(0.0, W - 2.0 * beta);
+  const double height = std::max(0.0, h_under - alpha);
+  const double mid_v = (alpha + h_under) / 2.0;
+  // Downward perpendicular of the axis (cos, sin) is (-sin, cos).
+  const double nx = -std::sin(ang), ny = std::cos(ang);
+  return RotatedRectF{{c.x + nx * mid_v, c.y + ny * mid_v}, width, height, ang};
+}
+
+PointF rotated_to_image(const RotatedRectF& r, int cols, int rows, double u, double v) noexcept {
+  const double ca = std::cos(r.angle_rad), sa = std::sin(r.angle_rad);
+  const double lu = u - cols / 2.0, lv = v - rows / 2.0;
+  return {r.centre.x + lu * ca - lv * sa, r.centre.y + lu * sa + lv * ca};
+}
+
+void sample_dark_rotated(const RgbView& img, const RotatedRectF& r, int t, int cols, int rows,
+                         std::span<std::uint8_t> mask, const GainLut* lut) noexcept {
+  const double ca = std::cos(r.angle_rad), sa = std::sin(r.angle_rad);
+  const int ri = channels_of(img.order).r;
+  const bool use_lut = lut && !lut->identity;
+  // Image position of sample (u, v) centre: centre + (u + .5 - cols/2) * a + (v + .5 - rows/2) * n
+  for (int v = 0; v < rows; ++v) {
+    const double lv = v + 0.5 - rows / 2.0;
+    const double bx = r.centre.x - lv * sa, by = r.centre.y + lv * ca;
+    std::uint8_t* m = mask.data() + static_cast<std::size_t>(v) * cols;
+    for (int u = 0; u < cols; ++u) {
+      const double lu = u + 0.5 - cols / 2.0;
+      const int x = static_cast<int>(std::lround(bx + lu * ca));  // nearest pixel centre
+      const int y = static_cast<int>(std::lround(by + lu * sa));
+      std::uint8_t d = 0;
+      if (x >= 0 && y >= 0 && x < img.width && y < img.height) {
+        const int val = px(img, x, y)[ri];
+        d = (use_lut ? lut->v[val] : val) < t ? 1 : 0;
+      }
+      m[u] = d;
+    }
+  }
+}
+
+}  // namespace mealassist::vision::detail
