@@ -1,0 +1,242 @@
+#include <algorithm>
+#include <stdexcept>
+
+#include "bus_common.hpp"
+#include "mealassist/servo/ics.hpp"
+#include "mealassist/servo/servo_bus.hpp"
+
+namespace mealassist::servo {
+namespace {
+constexpr std::chrono::microseconds kIdCommandTimeout{600000};  // ID replies take ~500 ms
+}
+
+IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config)), port_(port) {
+  config_.protocol = Protocol::kIcs;
+}
+
+BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
+                           std::size_t reply_len,
+                           const std::function<Decoded<int>(const Bytes&)>& decode) {
+  const std::string who = "ICS servo " + detail::ids_text(targets) + " on " + port_.name();
+  const auto timeout = (op == BusOp::kReadId || op == BusOp::kWriteId)
+                           ? std::max(config_.reply_timeout, kIdCommandTimeout)
+                           : config_.reply_timeout;
+  BusResult result;
+  std::string why;
+  for (int attempt = 1; attempt <= config_.retries + 1; ++attempt) {
+    port_.flush_input();
+    port_.write(tx);
+    const auto start = std::chrono::steady_clock::now();
+    Bytes rx = port_.read(tx.size() + reply_len, timeout);
+    // Stale bytes (a late reply to an earlier attempt) may precede the echo: resynchronise
+    // on the echo, then read what is still missing.
+    if (rx.size() >= tx.size() && !std::equal(tx.begin(), tx.end(), rx.begin())) {
+      auto it = std::search(rx.begin(), rx.end(), tx.begin(), tx.end());
+      if (it != rx.end()) {
+        const auto skip = static_cast<std::size_t>(it - rx.begin());
+        const auto left = timeout - std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::steady_clock::now() - start);
+        Bytes more = port_.read(skip, std::max(left, std::chrono::microseconds(1)));
+        rx.insert(rx.end(), more.begin(), more.end());
+        rx.erase(rx.begin(), rx.begin() + static_cast<std::ptrdiff_t>(skip));
+      }
+    }
+    Fault fault = Fault::kNone;
+    std::optional<int> value;
+    if (rx.empty()) {
+      fault = Fault::kTimeout;
+      why = "no echo and no reply: is the USB-ICS adapter connected, powered and in ICS mode?";
+    } else if (rx.size() < tx.size()) {
+      fault = std::equal(rx.begin(), rx.end(), tx.begin()) ? Fault::kShortReply : Fault::kEchoMismatch;
+      why = "only " + std::to_string(rx.size()) + " of the " + std::to_string(tx.size()) +
+            " echo bytes came back [" + to_hex(rx) + "]";
+    } else if (!std::equal(tx.begin(), tx.end(), rx.begin())) {
+      fault = Fault::kEchoMismatch;
+      why = "the adapter echoed [" + to_hex(Bytes(rx.begin(), rx.begin() + static_cast<std::ptrdiff_t>(tx.size()))) +
+            "] for [" + to_hex(tx) + "] (line noise or another device on the bus)";
+    } else if (rx.size() == tx.size()) {
+      fault = Fault::kTimeout;
+      why = "the servo did not answer (echo only) within " +
+            std::to_string(timeout.count() / 1000) + " ms: wrong ID, baud rate, or no power?";
+    } else if (rx.size() < tx.size() + reply_len) {
+      fault = Fault::kShortReply;
+      why = "reply cut short after " + std::to_string(rx.size() - tx.size()) + " of " +
+            std::to_string(reply_len) + " bytes [" + to_hex(rx) + "]";
+    } else {
+      auto d = decode(Bytes(rx.begin() + static_cast<std::ptrdiff_t>(tx.size()), rx.end()));
+      fault = d.fault;
+      why = d.detail;
+      value = d.value;
+    }
+    result.attempts = attempt;
+    result.attempt_faults.push_back(fault);
+    if (logger_) {
+      CommandRecord rec;
+      rec.time = std::chrono::steady_clock::now();
+      rec.port = port_.name();
+      rec.protocol = Protocol::kIcs;
+      rec.op = op;
+      rec.targets = targets;
+      rec.attempt = attempt;
+      rec.tx = tx;
+      rec.rx = rx;
+      rec.fault = fault;
+      rec.detail = why;
+      logger_(rec);
+    }
+    if (fault == Fault::kNone) {
+      result.fault = Fault::kNone;
+      result.position_counts = value;
+      return result;
+    }
+    result.fault = fault;
+  }
+  result.detail = who + ": " + std::string(to_string(result.fault)) + " after " +
+                  std::to_string(result.attempts) + " attempt(s): " + why;
+  return result;
+}
+
+BusResult IcsBus::ping(int id) {
+  if (id < 0 || id > ics::kMaxId)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kPing, {{id, 0}},
+                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
+  auto r = transact(BusOp::kPing, {{id, 0}}, ics::encode_read(id, ics::Sub::kStretch), 3,
+                    [id](const Bytes& b) { return ics::decode_read_reply(b, id, ics::Sub::kStretch); });
+  r.position_counts.reset();  // the value was the stretch, not a position
+  return r;
+}
+
+BusResult IcsBus::move(int id, int counts) {
+  std::string why;
+  if (Fault f = check_target(config_, id, counts, &why); f != Fault::kNone)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kMove, {{id, counts}}, f, why);
+  last_command_[id] = counts;
+  const int baud = config_.baud;
+  return transact(BusOp::kMove, {{id, counts}}, ics::encode_position(id, counts), 3,
+                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); });
+}
+
+std::vector<BusResult> IcsBus::move_many(std::span<const ServoTarget> targets) {
+  std::vector<BusResult> out;
+  for (const auto& t : targets) {
+    std::string why;
+    if (Fault f = check_target(config_, t.id, t.counts, &why); f != Fault::kNone) {
+      // Refuse the whole set: a partial pose is not a safe pose.
+      for (const auto& u : targets)
+        out.push_back(detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kMove, {u}, f,
+                                     why + " (whole move refused)"));
+      return out;
+    }
+  }
+  for (const auto& t : targets) out.push_back(move(t.id, t.counts));
+  return out;
+}
+
+BusResult IcsBus::free(int id) {
+  if (id < 0 || id > ics::kMaxId)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kFree, {{id, 0}},
+                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
+  last_command_[id] = ics::kFreeCounts;
+  const int baud = config_.baud;
+  return transact(BusOp::kFree, {{id, 0}}, ics::encode_free(id), 3,
+                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); });
+}
+
+BusResult IcsBus::read_position(int id) {
+  if (id < 0 || id > ics::kMaxId)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}},
+                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
+  const int baud = config_.baud;
+  if (auto it = last_command_.find(id); it != last_command_.end()) {
+    // Re-sending the last command changes nothing and its reply is the current position.
+    const Bytes tx = it->second == ics::kFreeCounts ? ics::encode_free(id) : ics::encode_position(id, it->second);
+    return transact(BusOp::kRead, {{id, it->second}}, tx, 3,
+                    [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); });
+  }
+  auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kPosition), 4,
+                    [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); });
+  if (r.fault == Fault::kTimeout) {
+    r.fault = Fault::kUnsupported;
+    r.attempt_faults.back() = Fault::kUnsupported;
+    r.detail += ". An ICS 3.5 servo has no position read (A0|id 05 is ICS 3.6): it reports its position"
+                " only in reply to a position or free command (use `free` or `move` first)";
+  }
+  return r;
+}
+
+BusResult IcsBus::hold(int id) {
+  auto r = read_position(id);
+  if (!r.ok()) return r;
+  const int at = *r.position_counts;
+  std::string why;
+  if (Fault f = check_target(config_, id, at, &why); f != Fault::kNone)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kHold, {{id, at}}, f,
+                          "cannot hold servo " + std::to_string(id) + " where it is: " + why);
+  auto h = move(id, at);
+  h.attempts += r.attempts;
+  h.attempt_faults.insert(h.attempt_faults.begin(), r.attempt_faults.begin(), r.attempt_faults.end());
+  return h;
+}
+
+BusResult IcsBus::set_speed(int id, int speed) {
+  if (id < 0 || id > ics::kMaxId || speed < 1 || speed > 127)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kSetSpeed, {{id, speed}},
+                          Fault::kInvalidArgument,
+                          "ICS speed " + std::to_string(speed) + " for servo " + std::to_string(id) +
+                              ": speed must be 1..127 and the ID 0..31");
+  auto r = transact(BusOp::kSetSpeed, {{id, speed}}, ics::encode_write(id, ics::Sub::kSpeed, speed), 3,
+                    [id, speed](const Bytes& b) { return ics::decode_write_reply(b, id, ics::Sub::kSpeed, speed); });
+  r.position_counts.reset();
+  return r;
+}
+
+BusResult IcsBus::read_id() {
+  auto r = transact(BusOp::kReadId, {}, ics::encode_read_id(), 1, ics::decode_id_reply);
+  if (r.ok()) r.detail = "ID " + std::to_string(*r.position_counts);
+  return r;
+}
+
+BusResult IcsBus::write_id(int new_id) {
+  if (new_id < 0 || new_id > ics::kMaxId)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kWriteId, {{new_id, 0}},
+                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(new_id) + " is outside 0..31");
+  return transact(BusOp::kWriteId, {{new_id, 0}}, ics::encode_write_id(new_id), 1,
+                  [new_id](const Bytes& b) {
+                    auto d = ics::decode_id_reply(b);
+                    if (d.ok() && *d.value != new_id)
+                      return Decoded<int>::bad(Fault::kWrongId, "servo confirmed ID " + std::to_string(*d.value) +
+                                                                    ", expected " + std::to_string(new_id));
+                    return d;
+                  });
+}
+
+std::vector<Bytes> IcsBus::plan(BusOp op, std::span<const ServoTarget> targets) const {
+  std::vector<Bytes> frames;
+  for (const auto& t : targets) {
+    if (t.id < 0 || t.id > ics::kMaxId)
+      throw std::invalid_argument("ICS servo ID " + std::to_string(t.id) + " is outside 0..31");
+    switch (op) {
+      case BusOp::kMove: {
+        std::string why;
+        if (check_target(config_, t.id, t.counts, &why) != Fault::kNone) throw std::invalid_argument(why);
+        frames.push_back(ics::encode_position(t.id, t.counts));
+        break;
+      }
+      case BusOp::kFree: frames.push_back(ics::encode_free(t.id)); break;
+      case BusOp::kPing: frames.push_back(ics::encode_read(t.id, ics::Sub::kStretch)); break;
+      case BusOp::kRead:
+      case BusOp::kHold: {  // hold: the read comes first; what follows depends on the reply
+        auto it = last_command_.find(t.id);
+        if (it == last_command_.end()) frames.push_back(ics::encode_read(t.id, ics::Sub::kPosition));
+        else frames.push_back(it->second ? ics::encode_position(t.id, it->second) : ics::encode_free(t.id));
+        break;
+      }
+      case BusOp::kSetSpeed: frames.push_back(ics::encode_write(t.id, ics::Sub::kSpeed, t.counts)); break;
+      case BusOp::kReadId: frames.push_back(ics::encode_read_id()); break;
+      case BusOp::kWriteId: frames.push_back(ics::encode_write_id(t.id)); break;
+    }
+  }
+  return frames;
+}
+
+}  // namespace mealassist::servo

@@ -1,0 +1,78 @@
+#include "mealassist/servo/servo_bus.hpp"
+
+#include <algorithm>
+#include <set>
+#include <stdexcept>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/servo/ics.hpp"
+
+namespace mealassist::servo {
+
+std::string_view to_string(BusOp op) {
+  switch (op) {
+    case BusOp::kPing: return "ping";
+    case BusOp::kMove: return "move";
+    case BusOp::kFree: return "free";
+    case BusOp::kHold: return "hold";
+    case BusOp::kRead: return "read";
+    case BusOp::kSetSpeed: return "set-speed";
+    case BusOp::kReadId: return "read-id";
+    case BusOp::kWriteId: return "write-id";
+  }
+  return "?";
+}
+
+void BusConfig::validate() const {
+  if (!ics::is_supported_baud(baud))
+    throw ConfigError("servo baud rate " + std::to_string(baud) +
+                      " is not one of 115200, 625000, 1250000");
+  if (safe.min_counts < ics::kMinCounts || safe.max_counts > ics::kMaxCounts ||
+      safe.min_counts >= safe.max_counts)
+    throw ConfigError("servo safe range " + std::to_string(safe.min_counts) + ".." +
+                      std::to_string(safe.max_counts) + " must be an interval inside 3500..11500");
+  if (reply_timeout.count() <= 0 || reply_timeout > std::chrono::seconds(10))
+    throw ConfigError("servo reply timeout must be between 0 and 10 s");
+  if (retries < 0 || retries > 10) throw ConfigError("servo retries must be 0..10");
+  if (rcb4_sio != 1 && rcb4_sio != 2) throw ConfigError("RCB-4 SIO line must be 1 or 2");
+  if (rcb4_speed_frames < 1 || rcb4_speed_frames > 255)
+    throw ConfigError("RCB-4 speed must be 1..255 frames");
+  const int max_id = protocol == Protocol::kIcs ? ics::kMaxId : 17;
+  std::set<int> seen;
+  for (int id : ids) {
+    if (id < 0 || id > max_id)
+      throw ConfigError("servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(max_id) +
+                        " for " + std::string(to_string(protocol)));
+    if (!seen.insert(id).second) throw ConfigError("servo ID " + std::to_string(id) + " listed twice");
+  }
+}
+
+ServoBus::ServoBus(BusConfig config) : config_(std::move(config)) { config_.validate(); }
+
+Fault check_target(const BusConfig& config, int id, int counts, std::string* why) {
+  const int max_id = config.protocol == Protocol::kIcs ? ics::kMaxId : 17;
+  if (id < 0 || id > max_id) {
+    if (why) *why = "servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(max_id);
+    return Fault::kInvalidArgument;
+  }
+  if (!config.safe.contains(counts)) {
+    if (why)
+      *why = "target " + std::to_string(counts) + " counts for servo " + std::to_string(id) +
+             " is outside the safe range " + std::to_string(config.safe.min_counts) + ".." +
+             std::to_string(config.safe.max_counts) + "; refused, nothing sent";
+    return Fault::kOutOfSafeRange;
+  }
+  return Fault::kNone;
+}
+
+std::unique_ptr<ServoBus> make_bus(SerialPort& port, const BusConfig& config) {
+  if (config.protocol == Protocol::kIcs) return std::make_unique<IcsBus>(port, config);
+  return std::make_unique<Rcb4Bus>(port, config);
+}
+
+const BusResult& require(const BusResult& result) {
+  if (!result.ok()) throw DeviceError(result.detail);
+  return result;
+}
+
+}  // namespace mealassist::servo
