@@ -1,1 +1,4 @@
-add_mealassist_library(NAME arm SOURCES placeholder.cpp)
+# Arm kinematics and motion: pure library (no I/O). See docs/arm.md.
+add_mealassist_library(NAME arm
+  SOURCES frames.cpp kinematics.cpp servo_map.cpp arm.cpp trajectory.cpp
+  DEPS mealassist::common)

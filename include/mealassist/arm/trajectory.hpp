@@ -1,0 +1,97 @@
+// Smooth joint-space motion (SPEC 5 "Motion"): minimum-jerk profiles within per-joint speed and
+// acceleration limits, sampled at a fixed command rate. Pure: time is a parameter, sample(t)
+// is a function of t alone.
+//
+// Minimum-jerk: q(t) = q0 + (q1 - q0) s(tau), s = 10 tau^3 - 15 tau^4 + 6 tau^5, tau = t / T.
+// Peak |dq/dt| = 1.875 |dq| / T and peak |d2q/dt2| = (10 / sqrt 3) |dq| / T^2, so
+//   T = max(min_duration_s, 1.875 |dq| / v_max, sqrt(5.7735 |dq| / a_max)) over the joints,
+// rounded up to a whole number of command periods (so the last sample is exactly the goal).
+// Velocity and acceleration are zero at both ends. Each joint moves monotonically from its
+// start to its goal, so when both ends pass Arm::check every sample does too.
+#pragma once
+
+#include <array>
+
+#include "mealassist/arm/arm.hpp"
+
+namespace mealassist::arm {
+
+/// KRS-6003HV no-load speed: 0.22 s per 60 deg = 4.76 rad/s (at its rated supply).
+inline constexpr double kKrsNoLoadSpeedRadS = (kPi / 3.0) / 0.22;
+/// Default derating of that speed: 50 % (spoon and links as load, supply sag, the servo's own
+/// position loop lagging a streamed setpoint, and a spoon moving near a face).
+inline constexpr double kDefaultSpeedDerating = 0.5;
+/// Default acceleration limit, rad/s^2: the derated top speed in 0.2 s (the datasheet gives
+/// no acceleration figure; this is our assumption).
+inline constexpr double kDefaultMaxAccelRadS2 = kKrsNoLoadSpeedRadS * kDefaultSpeedDerating / 0.2;
+
+/// Per-joint limits and timing of a move.
+struct MotionLimits {
+  std::array<double, kJointCount> max_velocity_rad_s{
+      kKrsNoLoadSpeedRadS * kDefaultSpeedDerating, kKrsNoLoadSpeedRadS * kDefaultSpeedDerating,
+      kKrsNoLoadSpeedRadS * kDefaultSpeedDerating};  // 2.38 rad/s = 136 deg/s
+  std::array<double, kJointCount> max_acceleration_rad_s2{
+      kDefaultMaxAccelRadS2, kDefaultMaxAccelRadS2, kDefaultMaxAccelRadS2};  // 11.9 rad/s^2
+  double min_duration_s = 0.8;  // the thesis's reach time; longer when the limits need it
+  double rate_hz = 50.0;        // servo command rate
+};
+
+/// Throws mealassist::ConfigError when a limit is not positive and finite, min_duration_s is
+/// negative or not finite, or rate_hz is outside (0, 1000].
+void validate(const MotionLimits& limits);
+
+/// One command tick: where the joints are at t, how fast, and the counts to send.
+struct TrajectorySample {
+  double t_s = 0.0;
+  JointAngles angles;
+  std::array<double, kJointCount> velocity_rad_s{};
+  std::array<double, kJointCount> acceleration_rad_s2{};
+  ServoCounts counts;
+};
+
+/// A planned minimum-jerk move between two checked poses. Default-constructed: empty
+/// (duration 0, sample_count 0). Cheap to copy.
+class JointTrajectory {
+ public:
+  JointTrajectory() = default;
+
+  double duration_s() const { return duration_s_; }
+  double rate_hz() const { return rate_hz_; }
+  /// Ticks including both ends: t = k / rate_hz for k = 0 .. sample_count() - 1.
+  int sample_count() const { return valid_ ? ticks_ + 1 : 0; }
+  const JointAngles& start() const { return start_; }
+  const JointAngles& goal() const { return goal_; }
+
+  /// The state at time t (s since the start); t <= 0 gives the start, t >= duration the goal,
+  /// both exactly. NaN is treated as 0.
+  TrajectorySample sample(double t_s) const;
+  /// The k-th command tick (k clamped to 0 .. sample_count() - 1).
+  TrajectorySample sample_at(int k) const;
+
+ private:
+  friend struct JointTrajectoryBuilder;
+  bool valid_ = false;
+  JointAngles start_;
+  JointAngles goal_;
+  double duration_s_ = 0.0;
+  double rate_hz_ = 50.0;
+  int ticks_ = 0;
+  std::array<ServoJointMap, kJointCount> servos_{};
+};
+
+/// Result of planning: reason none means trajectory is ready to stream.
+/// When refused, joint names the offending joint and at_goal says which end failed.
+struct JointPlan {
+  Refusal reason = Refusal::none;
+  int joint = 0;
+  bool at_goal = false;
+  JointTrajectory trajectory;
+  bool ok() const { return reason == Refusal::none; }
+};
+
+/// Plan a minimum-jerk move from start to goal. Both ends are checked with arm.check first
+/// (finite, joint limits, safe counts). Throws ConfigError when validate(limits) does.
+JointPlan plan_joint_move(const Arm& arm, const JointAngles& start, const JointAngles& goal,
+                          const MotionLimits& limits = MotionLimits{});
+
+}  // namespace mealassist::arm
