@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -74,13 +75,10 @@ TEST(JointTrajectory, LongMoveStretchesToTheTightestLimit) {
 // Seeded random start/goal pairs, checked tick by tick and between ticks: limits never exceeded
 // (analytically and by finite differences), exact ends, zero velocity and acceleration at the
 // ends, every sample inside the joint limits and the safe counts, counts never overshoot.
-TEST(JointTrajectory, RandomMovesNeverExceedALimit) {
+void check_random_moves(const MotionLimits& m, std::uint64_t seed) {
   const Arm arm;
-  std::mt19937_64 rng(424242);
+  std::mt19937_64 rng(seed);
   const std::vector<JointAngles> poses = random_poses(arm, rng, 401);
-  MotionLimits m;
-  m.max_velocity_rad_s = {2.38, 1.5, 3.0};  // different per joint, to catch index mix-ups
-  m.max_acceleration_rad_s2 = {11.9, 6.0, 20.0};
   const double tol = 1e-9;
   for (std::size_t n = 0; n + 1 < poses.size(); ++n) {
     const JointAngles& a = poses[n];
@@ -88,7 +86,7 @@ TEST(JointTrajectory, RandomMovesNeverExceedALimit) {
     const JointPlan plan = plan_joint_move(arm, a, b, m);
     ASSERT_TRUE(plan.ok()) << n;
     const JointTrajectory& tr = plan.trajectory;
-    ASSERT_GE(tr.duration_s(), 0.8);
+    ASSERT_GE(tr.duration_s(), m.min_duration_s);
     const int count = tr.sample_count();
     ASSERT_EQ(count, static_cast<int>(std::lround(tr.duration_s() * 50.0)) + 1);
     const TrajectorySample first = tr.sample_at(0);
@@ -142,6 +140,38 @@ TEST(JointTrajectory, RandomMovesNeverExceedALimit) {
       }
     }
   }
+}
+
+TEST(JointTrajectory, RandomMovesNeverExceedASpeedLimit) {
+  MotionLimits m;
+  m.max_velocity_rad_s = {2.38, 1.5, 3.0};  // different per joint, to catch index mix-ups
+  m.max_acceleration_rad_s2 = {11.9, 6.0, 20.0};
+  check_random_moves(m, 424242);
+}
+
+TEST(JointTrajectory, RandomMovesNeverExceedAnAccelerationLimit) {
+  MotionLimits m;  // low accelerations and no minimum duration: acceleration is what binds
+  m.min_duration_s = 0.0;
+  m.max_velocity_rad_s = {6.0, 5.0, 8.0};
+  m.max_acceleration_rad_s2 = {2.0, 1.0, 4.0};
+  check_random_moves(m, 777);
+}
+
+TEST(JointTrajectory, AccelerationBoundIsTight) {
+  const Arm arm;
+  MotionLimits m;
+  m.min_duration_s = 0.0;
+  m.max_acceleration_rad_s2 = {1.0, 1.0, 1.0};
+  const JointPlan plan =
+      plan_joint_move(arm, JointAngles{{1.0, 0.2, 0.0}}, JointAngles{{1.0, 1.2, 0.0}}, m);
+  ASSERT_TRUE(plan.ok());
+  double peak = 0.0;
+  for (int k = 0; k <= 4000; ++k) {
+    const double t = plan.trajectory.duration_s() * k / 4000.0;
+    peak = std::max(peak, std::fabs(plan.trajectory.sample(t).acceleration_rad_s2[1]));
+  }
+  EXPECT_GT(peak, 0.97);
+  EXPECT_LE(peak, 1.0);
 }
 
 TEST(JointTrajectory, SampleIsAPureFunctionOfTimeAndClampsOutsideTheMove) {
