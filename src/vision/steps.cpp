@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace mealassist::vision::detail {
 
@@ -88,14 +89,37 @@ int mosaic_skin(const RgbView& img, const CompiledSkin& skin, int block_px, int 
 
 void smooth3x3(std::span<const std::uint8_t> g, int cols, int rows, int min_count,
                std::span<std::uint8_t> out) noexcept {
-  for (int y = 0; y < rows; ++y)
-    for (int x = 0; x < cols; ++x) {
-      int sum = 0;
-      for (int yy = std::max(0, y - 1); yy <= std::min(rows - 1, y + 1); ++yy)
-        for (int xx = std::max(0, x - 1); xx <= std::min(cols - 1, x + 1); ++xx)
-          sum += g[static_cast<std::size_t>(yy * cols + xx)];
-      out[static_cast<std::size_t>(y * cols + x)] = sum >= min_count ? 1 : 0;
-    }
+  // Separable 3x3 box sum: horizontal sums of three rows, added vertically. Rows of up to
+  // 1024 blocks (a 40960-px-wide image at 16 px) use the stack; wider grids fall back.
+  constexpr int kMaxCols = 1024;
+  if (cols > kMaxCols) {
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < cols; ++x) {
+        int sum = 0;
+        for (int yy = std::max(0, y - 1); yy <= std::min(rows - 1, y + 1); ++yy)
+          for (int xx = std::max(0, x - 1); xx <= std::min(cols - 1, x + 1); ++xx)
+            sum += g[static_cast<std::size_t>(yy * cols + xx)];
+        out[static_cast<std::size_t>(y * cols + x)] = sum >= min_count ? 1 : 0;
+      }
+    return;
+  }
+  std::uint8_t h[3][kMaxCols];
+  auto hsum = [&](int y, std::uint8_t* dst) {
+    const std::uint8_t* r = g.data() + static_cast<std::size_t>(y) * cols;
+    for (int x = 0; x < cols; ++x)
+      dst[x] = static_cast<std::uint8_t>(r[x] + (x > 0 ? r[x - 1] : 0) +
+                                         (x + 1 < cols ? r[x + 1] : 0));
+  };
+  std::uint8_t zero[kMaxCols] = {};
+  for (int y = 0; y < rows; ++y) {
+    if (y == 0) hsum(0, h[0]);
+    if (y + 1 < rows) hsum(y + 1, h[(y + 1) % 3]);
+    const std::uint8_t* up = y > 0 ? h[(y + 2) % 3] : zero;
+    const std::uint8_t* mid = h[y % 3];
+    const std::uint8_t* dn = y + 1 < rows ? h[(y + 1) % 3] : zero;
+    std::uint8_t* o = out.data() + static_cast<std::size_t>(y) * cols;
+    for (int x = 0; x < cols; ++x) o[x] = up[x] + mid[x] + dn[x] >= min_count ? 1 : 0;
+  }
 }
 
 Blob largest_component(std::span<const std::uint8_t> mask, int cols, int rows,
@@ -162,29 +186,90 @@ RectI face_rectangle(double cx, double cy, double area_px, double aw, double ah,
 }
 
 namespace {
+
+// Hot row kernels. Each is compiled twice, for the baseline ISA and for AVX2 (picked at run
+// time on x86-64), from the same source: the compiler vectorises them; results are identical.
+#if defined(__x86_64__) && defined(__GNUC__)
+#define MEALASSIST_HAVE_AVX2_PATH 1
+#define MA_AVX2 __attribute__((target("avx2")))
+bool cpu_has_avx2() noexcept {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#else
+#define MEALASSIST_HAVE_AVX2_PATH 0
+#endif
+
+// Skin rule on one row; writes the mask, returns the count and sum of x of skin pixels.
 template <int RI, int GI, int BI>
-void skin_row(const std::uint8_t* p, int w, const CompiledSkin& skin, std::uint8_t* m) noexcept {
+[[gnu::always_inline]] inline void skin_row_body(const std::uint8_t* p, int w,
+                                                 const CompiledSkin& skin, std::uint8_t* m,
+                                                 int& cnt, long& sx) noexcept {
+  int c = 0;
+  long x_sum = 0;
   for (int x = 0; x < w; ++x) {
     const int r = p[3 * x + RI], g = p[3 * x + GI], b = p[3 * x + BI];
-    m[x] = static_cast<std::uint8_t>(skin.test_sum(r, g, b, 1));
+    const int k = skin.test_sum(r, g, b, 1);
+    m[x] = static_cast<std::uint8_t>(k);
+    c += k;
+    x_sum += k * x;
   }
+  cnt = c;
+  sx = x_sum;
 }
+[[gnu::always_inline]] inline void dark_row_body(const std::uint8_t* p, int w, int t,
+                                                 std::uint8_t* m) noexcept {
+  for (int x = 0; x < w; ++x) m[x] = p[3 * x] < t ? 1 : 0;
+}
+
+void skin_row_bgr(const std::uint8_t* p, int w, const CompiledSkin& s, std::uint8_t* m, int& c,
+                  long& sx) noexcept {
+  skin_row_body<2, 1, 0>(p, w, s, m, c, sx);
+}
+void skin_row_rgb(const std::uint8_t* p, int w, const CompiledSkin& s, std::uint8_t* m, int& c,
+                  long& sx) noexcept {
+  skin_row_body<0, 1, 2>(p, w, s, m, c, sx);
+}
+void dark_row(const std::uint8_t* p, int w, int t, std::uint8_t* m) noexcept {
+  dark_row_body(p, w, t, m);
+}
+#if MEALASSIST_HAVE_AVX2_PATH
+MA_AVX2 void skin_row_bgr_avx2(const std::uint8_t* p, int w, const CompiledSkin& s,
+                               std::uint8_t* m, int& c, long& sx) noexcept {
+  skin_row_body<2, 1, 0>(p, w, s, m, c, sx);
+}
+MA_AVX2 void skin_row_rgb_avx2(const std::uint8_t* p, int w, const CompiledSkin& s,
+                               std::uint8_t* m, int& c, long& sx) noexcept {
+  skin_row_body<0, 1, 2>(p, w, s, m, c, sx);
+}
+MA_AVX2 void dark_row_avx2(const std::uint8_t* p, int w, int t, std::uint8_t* m) noexcept {
+  dark_row_body(p, w, t, m);
+}
+#endif
+
 void skin_row_lut(const std::uint8_t* p, int w, Channels c, const CompiledSkin& skin,
-                  const GainLut& lut, std::uint8_t* m) noexcept {
+                  const GainLut& lut, std::uint8_t* m, int& cnt, long& sx) noexcept {
+  cnt = 0;
+  sx = 0;
   for (int x = 0; x < w; ++x) {
     const int r = lut.v[p[3 * x + c.r]], g = lut.v[p[3 * x + c.g]], b = lut.v[p[3 * x + c.b]];
-    m[x] = static_cast<std::uint8_t>(skin.test_sum(r, g, b, 1));
+    const int k = skin.test_sum(r, g, b, 1);
+    m[x] = static_cast<std::uint8_t>(k);
+    cnt += k;
+    sx += k * x;
   }
 }
+
 void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& skin,
-                  const GainLut* lut, std::uint8_t* m) noexcept {
+                  const GainLut* lut, std::uint8_t* m, int& cnt, long& sx) noexcept {
   const std::uint8_t* p = px(img, x0, y);
-  if (lut && !lut->identity)
-    skin_row_lut(p, w, channels_of(img.order), skin, *lut, m);
-  else if (img.order == ChannelOrder::bgr)
-    skin_row<2, 1, 0>(p, w, skin, m);
-  else
-    skin_row<0, 1, 2>(p, w, skin, m);
+  if (lut && !lut->identity) return skin_row_lut(p, w, channels_of(img.order), skin, *lut, m, cnt, sx);
+  const bool bgr = img.order == ChannelOrder::bgr;
+#if MEALASSIST_HAVE_AVX2_PATH
+  if (cpu_has_avx2())
+    return bgr ? skin_row_bgr_avx2(p, w, skin, m, cnt, sx) : skin_row_rgb_avx2(p, w, skin, m, cnt, sx);
+#endif
+  return bgr ? skin_row_bgr(p, w, skin, m, cnt, sx) : skin_row_rgb(p, w, skin, m, cnt, sx);
 }
 }  // namespace
 
@@ -195,13 +280,9 @@ Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
   b.y0 = rect.y + rect.height;
   for (int y = 0; y < rect.height; ++y) {
     std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
-    skin_row_any(img, rect.x, rect.y + y, rect.width, skin, lut, m);
     int cnt = 0;
     long sx = 0;
-    for (int x = 0; x < rect.width; ++x) {
-      cnt += m[x];
-      sx += m[x] * x;
-    }
+    skin_row_any(img, rect.x, rect.y + y, rect.width, skin, lut, m, cnt, sx);
     if (cnt) {
       b.area += cnt;
       b.sum_x += static_cast<double>(sx) + static_cast<double>(cnt) * rect.x;
@@ -279,13 +360,23 @@ void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> ma
                const GainLut* lut) noexcept {
   const int ri = channels_of(img.order).r;
   const bool use_lut = lut && !lut->identity;
+#if MEALASSIST_HAVE_AVX2_PATH
+  const bool avx2 = cpu_has_avx2();
+#endif
   for (int y = 0; y < rect.height; ++y) {
     const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
     std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
-    if (use_lut)
+    if (use_lut) {
       for (int x = 0; x < rect.width; ++x) m[x] = lut->v[p[3 * x]] < t ? 1 : 0;
-    else
-      for (int x = 0; x < rect.width; ++x) m[x] = p[3 * x] < t ? 1 : 0;
+      continue;
+    }
+#if MEALASSIST_HAVE_AVX2_PATH
+    if (avx2) {
+      dark_row_avx2(p, rect.width, t, m);
+      continue;
+    }
+#endif
+    dark_row(p, rect.width, t, m);
   }
 }
 
@@ -315,6 +406,13 @@ void RunLabeler::label(std::span<const std::uint8_t> mask, int w, int h) {
     int x = 0;
     int p = prev_begin;
     while (x < w) {
+      // Skip background 8 bytes at a time (dark pixels are sparse).
+      while (x + 8 <= w) {
+        std::uint64_t word;
+        std::memcpy(&word, m + x, 8);
+        if (word) break;
+        x += 8;
+      }
       while (x < w && !m[x]) ++x;
       if (x >= w) break;
       const int x0 = x;
@@ -452,18 +550,20 @@ void sample_dark_rotated(const RgbView& img, const RotatedRectF& r, int t, int c
   const double ca = std::cos(r.angle_rad), sa = std::sin(r.angle_rad);
   const int ri = channels_of(img.order).r;
   const bool use_lut = lut && !lut->identity;
-  // Image position of sample (u, v) centre: centre + (u + .5 - cols/2) * a + (v + .5 - rows/2) * n
+  // Sample (u, v) sits at centre + (u + .5 - cols/2) * (ca, sa) + (v + .5 - rows/2) * (-sa, ca);
+  // walk each row in 16.16 fixed point and take the nearest pixel.
+  constexpr double kOne = 65536.0;
+  const long du = std::lround(ca * kOne), dv = std::lround(sa * kOne);
   for (int v = 0; v < rows; ++v) {
-    const double lv = v + 0.5 - rows / 2.0;
-    const double bx = r.centre.x - lv * sa, by = r.centre.y + lv * ca;
+    const double lv = v + 0.5 - rows / 2.0, lu0 = 0.5 - cols / 2.0;
+    const double x0 = r.centre.x - lv * sa + lu0 * ca, y0 = r.centre.y + lv * ca + lu0 * sa;
+    long fx = std::lround((x0 + 0.5) * kOne), fy = std::lround((y0 + 0.5) * kOne);
     std::uint8_t* m = mask.data() + static_cast<std::size_t>(v) * cols;
-    for (int u = 0; u < cols; ++u) {
-      const double lu = u + 0.5 - cols / 2.0;
-      const int x = static_cast<int>(std::lround(bx + lu * ca));  // nearest pixel centre
-      const int y = static_cast<int>(std::lround(by + lu * sa));
+    for (int u = 0; u < cols; ++u, fx += du, fy += dv) {
+      const long x = fx >> 16, y = fy >> 16;  // floor(pos + 0.5): nearest pixel
       std::uint8_t d = 0;
-      if (x >= 0 && y >= 0 && x < img.width && y < img.height) {
-        const int val = px(img, x, y)[ri];
+      if (fx >= 0 && fy >= 0 && x < img.width && y < img.height) {
+        const int val = px(img, static_cast<int>(x), static_cast<int>(y))[ri];
         d = (use_lut ? lut->v[val] : val) < t ? 1 : 0;
       }
       m[u] = d;
