@@ -1,0 +1,3 @@
+add_mealassist_test(NAME servo_tests
+  SOURCES ics_protocol_test.cpp rcb4_protocol_test.cpp
+  LIBS mealassist::servo)
