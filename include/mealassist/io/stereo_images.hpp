@@ -1,0 +1,46 @@
+// Stereo image pairs on disk: glob expansion, pairing, chessboard detection with sub-pixel
+// refinement (cv::findChessboardCorners + cv::cornerSubPix).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mealassist/stereo/calibration.hpp"
+
+namespace mealassist::io {
+
+/// Expands a shell glob (the program does it, so quoted patterns work); sorted. Throws
+/// IoError naming the pattern when nothing matches. A plain existing path matches itself.
+std::vector<std::string> expand_glob(const std::string& pattern);
+
+/// Left and right image paths paired by sorted order. Throws IoError when the counts differ.
+struct StereoImagePairs {
+  std::vector<std::string> left;
+  std::vector<std::string> right;
+};
+StereoImagePairs pair_images(const std::string& left_glob, const std::string& right_glob);
+
+/// Chessboard corners in one image. found is false when the board was not found.
+struct BoardDetection {
+  bool found = false;
+  int width_px = 0, height_px = 0;
+  std::vector<stereo::PixelPoint> corners;
+};
+
+/// Reads the image (IoError naming it when unreadable) and looks for a cols x rows board.
+BoardDetection detect_chessboard(const std::string& path, int cols, int rows);
+
+/// Boards detected in every pair. Pairs where a board is missing in either image are
+/// skipped and named in `skipped` ("left01.jpg + right01.jpg: no board in the right image").
+/// Every image must have the size of the first one, else IoError naming the file.
+struct DetectedPairs {
+  stereo::ChessboardObservations observations;
+  std::vector<std::string> used;     ///< "left.jpg + right.jpg" of each used pair
+  std::vector<std::string> skipped;  ///< reason per skipped pair
+};
+DetectedPairs detect_pairs(const StereoImagePairs& pairs, int cols, int rows, double square_mm);
+
+/// Parses "9x6" (inner corners per row x per column). Throws UsageError otherwise.
+void parse_board(const std::string& text, int& cols, int& rows);
+
+}  // namespace mealassist::io

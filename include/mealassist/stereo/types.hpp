@@ -1,0 +1,64 @@
+// Plain value types of the stereo module: pixels, 3D points in the rig frame, and the
+// per-measurement result with its status.
+//
+// THE RIG FRAME (every 3D point of mealassist::stereo is in it, in millimetres):
+//   origin  midway between the two cameras' optical centres;
+//   +X      along the baseline, from the right camera toward the left camera
+//           ("left"/"right" as seen from behind the cameras, looking where they look);
+//   +Y      up (perpendicular to X, the mean "up" of the two cameras);
+//   +Z      forward, the viewing direction (toward the person);  X x Y = Z (right-handed).
+// The right camera sits at X = -L/2 (the thesis's camera 1), the left one at X = +L/2
+// (camera 2). In this frame the thesis's equations 2.1-2.7 hold as written (SPEC section 3).
+#pragma once
+
+namespace mealassist::stereo {
+
+/// A pixel position, OpenCV convention: (0, 0) is the centre of the top-left pixel,
+/// x to the right, y down.
+struct PixelPoint {
+  double x_px = 0.0;
+  double y_px = 0.0;
+};
+
+/// A 3D point in the rig frame (see above), millimetres.
+struct Point3Mm {
+  double x_mm = 0.0;
+  double y_mm = 0.0;
+  double z_mm = 0.0;
+};
+
+/// Why a triangulation did or did not give a point.
+enum class TriangulationStatus {
+  kOk,                    ///< point_rig_mm is finite and in front of both cameras
+  kInvalidInput,          ///< a pixel coordinate is NaN or infinite
+  kOutsideImage,          ///< a pixel lies outside the image (or the lens model cannot invert it)
+  kNonPositiveDisparity,  ///< the two rays are parallel or meet behind the cameras
+  kBehindCamera,          ///< a ray points backwards, or the point lies behind a camera
+};
+
+const char* to_string(TriangulationStatus status);
+
+/// One triangulated point. When status != kOk, point_rig_mm is (0, 0, 0) and the residuals
+/// are 0: never infinite or NaN.
+struct StereoMeasurement {
+  TriangulationStatus status = TriangulationStatus::kInvalidInput;
+  Point3Mm point_rig_mm;
+  /// Largest distance between an observed pixel and the point reprojected into that image.
+  double reprojection_px = 0.0;
+  /// Distance of the right ray from the epipolar plane of the left ray, in pixels of the
+  /// right camera (about the vertical mismatch of a rectified pair). A wrong left-right
+  /// match shows up here: reject matches above a few pixels.
+  double epipolar_px = 0.0;
+
+  bool ok() const { return status == TriangulationStatus::kOk; }
+};
+
+/// Where a 3D point appears in both images. visible is false when the point is behind
+/// either camera (the pixels are then meaningless); pixels may lie outside the image.
+struct StereoProjection {
+  bool visible = false;
+  PixelPoint left;
+  PixelPoint right;
+};
+
+}  // namespace mealassist::stereo

@@ -1,0 +1,182 @@
+#include "mealassist/io/calib_file.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include <opencv2/core.hpp>
+
+#include "mealassist/common/error.hpp"
+
+namespace mealassist::io {
+
+using stereo::AngleCameraParams;
+using stereo::CameraIntrinsics;
+using stereo::StereoCalibration;
+
+namespace {
+
+cv::Mat k_matrix(const CameraIntrinsics& c) {
+  return (cv::Mat_<double>(3, 3) << c.fx_px, 0, c.cx_px, 0, c.fy_px, c.cy_px, 0, 0, 1);
+}
+cv::Mat d_matrix(const CameraIntrinsics& c) {
+  const auto& d = c.distortion;
+  return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
+}
+
+void write_angle_camera(cv::FileStorage& fs, const std::string& name, const AngleCameraParams& p) {
+  fs << name << "{";
+  fs << "alpha_deg" << p.alpha_deg << "beta_deg" << p.beta_deg << "theta0_deg" << p.theta0_deg
+     << "phi0_deg" << p.phi0_deg << "roll_deg" << p.roll_deg << "centre_x_px" << p.centre_x_px
+     << "centre_y_px" << p.centre_y_px;
+  fs << "}";
+}
+
+class Reader {
+ public:
+  explicit Reader(std::string path) : path_(std::move(path)) {}
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw ConfigError("calibration file '" + path_ + "': field '" + field + "' " + what);
+  }
+  double num(const cv::FileNode& parent, const std::string& key, const std::string& field) const {
+    const cv::FileNode n = parent[key];
+    if (n.empty() || n.isNone()) fail(field, "is missing");
+    if (!n.isReal() && !n.isInt()) fail(field, "is not a number");
+    const double v = static_cast<double>(n);
+    if (!std::isfinite(v)) fail(field, "is not finite");
+    return v;
+  }
+  cv::Mat mat(const cv::FileNode& root, const std::string& key, int rows, int cols) const {
+    const cv::FileNode n = root[key];
+    if (n.empty() || n.isNone()) fail(key, "is missing");
+    cv::Mat m;
+    try {
+      n >> m;
+    } catch (const cv::Exception&) {
+      fail(key, "is not an OpenCV matrix");
+    }
+    if (m.empty() || m.total() != static_cast<size_t>(rows * cols) || m.channels() != 1)
+      fail(key, "must be a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix");
+    m.convertTo(m, CV_64F);
+    m = m.reshape(1, rows);
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < cols; ++j)
+        if (!std::isfinite(m.at<double>(i, j))) fail(key, "holds a non-finite value");
+    return m;
+  }
+  void positive(double v, const std::string& field) const {
+    if (!(v > 0)) fail(field, "must be positive");
+  }
+
+ private:
+  std::string path_;
+};
+
+CameraIntrinsics read_camera(const Reader& r, const cv::FileNode& root, const std::string& side,
+                             int w, int h) {
+  const cv::Mat k = r.mat(root, "K_" + side, 3, 3);
+  const cv::Mat d = r.mat(root, "D_" + side, 1, 5);
+  CameraIntrinsics c;
+  c.width_px = w;
+  c.height_px = h;
+  c.fx_px = k.at<double>(0, 0);
+  c.fy_px = k.at<double>(1, 1);
+  c.cx_px = k.at<double>(0, 2);
+  c.cy_px = k.at<double>(1, 2);
+  r.positive(c.fx_px, "K_" + side + " (fx)");
+  r.positive(c.fy_px, "K_" + side + " (fy)");
+  if (c.cx_px < 0 || c.cx_px > w || c.cy_px < 0 || c.cy_px > h)
+    r.fail("K_" + side, "has a principal point outside the image");
+  c.distortion = {d.at<double>(0, 0), d.at<double>(0, 1), d.at<double>(0, 2), d.at<double>(0, 3),
+                  d.at<double>(0, 4)};
+  return c;
+}
+
+AngleCameraParams read_angle_camera(const Reader& r, const cv::FileNode& am, const std::string& name) {
+  const cv::FileNode n = am[name];
+  const std::string f = "angle_model." + name;
+  if (n.empty() || !n.isMap()) r.fail(f, "is missing");
+  AngleCameraParams p;
+  p.alpha_deg = r.num(n, "alpha_deg", f + ".alpha_deg");
+  p.beta_deg = r.num(n, "beta_deg", f + ".beta_deg");
+  p.theta0_deg = r.num(n, "theta0_deg", f + ".theta0_deg");
+  p.phi0_deg = r.num(n, "phi0_deg", f + ".phi0_deg");
+  p.roll_deg = r.num(n, "roll_deg", f + ".roll_deg");
+  p.centre_x_px = r.num(n, "centre_x_px", f + ".centre_x_px");
+  p.centre_y_px = r.num(n, "centre_y_px", f + ".centre_y_px");
+  if (!(p.alpha_deg > 0 && p.alpha_deg < 180)) r.fail(f + ".alpha_deg", "must lie in (0, 180)");
+  if (!(p.beta_deg > 0 && p.beta_deg < 180)) r.fail(f + ".beta_deg", "must lie in (0, 180)");
+  return p;
+}
+
+}  // namespace
+
+void write_calibration(const std::string& path, const StereoCalibration& c) {
+  cv::FileStorage fs;
+  try {
+    fs.open(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception&) {
+  }
+  if (!fs.isOpened()) throw IoError("cannot write calibration file '" + path + "'");
+  fs.writeComment("mealassist stereo calibration. Left camera frame: x right, y down, z forward (mm);\n"
+                  "p_right = R * p_left + T. Rig frame: origin midway between the cameras, X toward\n"
+                  "the left camera, Y up, Z forward. angle_model: camera1 = right (X = -L/2),\n"
+                  "camera2 = left (X = +L/2), fitted from K, D, R, T (see README, section stereo).");
+  fs << "image_width" << c.left.width_px << "image_height" << c.left.height_px;
+  fs << "K_left" << k_matrix(c.left) << "D_left" << d_matrix(c.left);
+  fs << "K_right" << k_matrix(c.right) << "D_right" << d_matrix(c.right);
+  fs << "R" << cv::Mat(3, 3, CV_64F, const_cast<double*>(c.R.data()));
+  fs << "T" << cv::Mat(3, 1, CV_64F, const_cast<double*>(c.T_mm.data()));
+  fs << "rms_reprojection_px" << c.rms_reprojection_px << "rms_epipolar_px" << c.rms_epipolar_px
+     << "pairs_used" << c.pairs_used;
+  fs << "angle_model" << "{";
+  fs << "L_mm" << c.angle.baseline_mm;
+  write_angle_camera(fs, "camera1_right", c.angle.camera1);
+  write_angle_camera(fs, "camera2_left", c.angle.camera2);
+  fs << "}";
+  fs.release();
+}
+
+StereoCalibration read_calibration(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw ConfigError("calibration file '" + path + "' does not exist or is not a file");
+  cv::FileStorage fs;
+  try {
+    fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_AUTO);
+  } catch (const cv::Exception& e) {
+    throw ConfigError("calibration file '" + path + "' is not valid YAML: " + e.msg);
+  }
+  if (!fs.isOpened()) throw ConfigError("calibration file '" + path + "' cannot be opened");
+  const Reader r(path);
+  const cv::FileNode root = fs.root();
+  if (!root.isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
+  const double w = r.num(root, "image_width", "image_width");
+  const double h = r.num(root, "image_height", "image_height");
+  if (!(w >= 1 && w <= 100000 && w == std::floor(w))) r.fail("image_width", "must be a whole positive number");
+  if (!(h >= 1 && h <= 100000 && h == std::floor(h))) r.fail("image_height", "must be a whole positive number");
+  StereoCalibration c;
+  c.left = read_camera(r, root, "left", static_cast<int>(w), static_cast<int>(h));
+  c.right = read_camera(r, root, "right", static_cast<int>(w), static_cast<int>(h));
+  const cv::Mat R = r.mat(root, "R", 3, 3);
+  const cv::Mat T = r.mat(root, "T", 3, 1);
+  const cv::Mat should_be_identity = R * R.t();
+  if (cv::norm(should_be_identity - cv::Mat::eye(3, 3, CV_64F)) > 1e-6 || cv::determinant(R) < 0)
+    r.fail("R", "is not a rotation matrix");
+  for (int i = 0; i < 9; ++i) c.R[static_cast<size_t>(i)] = R.at<double>(i / 3, i % 3);
+  for (int i = 0; i < 3; ++i) c.T_mm[static_cast<size_t>(i)] = T.at<double>(i, 0);
+  if (!(cv::norm(T) > 1e-6)) r.fail("T", "is zero (the cameras would coincide)");
+  c.rms_reprojection_px = r.num(root, "rms_reprojection_px", "rms_reprojection_px");
+  c.rms_epipolar_px = r.num(root, "rms_epipolar_px", "rms_epipolar_px");
+  c.pairs_used = static_cast<int>(r.num(root, "pairs_used", "pairs_used"));
+  const cv::FileNode am = root["angle_model"];
+  if (am.empty() || !am.isMap()) r.fail("angle_model", "is missing");
+  c.angle.baseline_mm = r.num(am, "L_mm", "angle_model.L_mm");
+  r.positive(c.angle.baseline_mm, "angle_model.L_mm");
+  c.angle.width_px = c.left.width_px;
+  c.angle.height_px = c.left.height_px;
+  c.angle.camera1 = read_angle_camera(r, am, "camera1_right");
+  c.angle.camera2 = read_angle_camera(r, am, "camera2_left");
+  return c;
+}
+
+}  // namespace mealassist::io
