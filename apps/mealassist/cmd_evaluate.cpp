@@ -1,12 +1,164 @@
+// mealassist evaluate: the detector (both presets) and the peers (OpenCV Haar, dlib HOG + 68
+// points) on labelled real faces, cropped like webcam frames; writes a Markdown + HTML report.
+#include <filesystem>
 #include <iostream>
+#include <sstream>
+
+#include <opencv2/core.hpp>
 
 #include "commands.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/eval/evaluate.hpp"
+#include "mealassist/eval/progress.hpp"
+#include "mealassist/eval/report.hpp"
+
+namespace fs = std::filesystem;
 
 namespace mealassist::app {
 
-int cmd_evaluate(const Argv&) {
-  std::cerr << "mealassist evaluate: not built yet\n";
-  return 1;
+namespace {
+
+const char* kHelp =
+    "usage: mealassist evaluate --dataset DIR [--dataset DIR ...] [options]\n"
+    "\n"
+    "Runs mealassist's detector and the peers on every annotated face of each folder, each face\n"
+    "cropped into a 4:3 window and scaled to 640x480, and writes a report (Markdown + HTML).\n"
+    "Formats found by themselves: 300-W .pts (with or without header), dlib imglab XML boxes, the\n"
+    "mouth-open CSV. A folder holding only annotated subfolders (like ../shared/data) is split.\n"
+    "\n"
+    "options:\n"
+    "  --dataset DIR        a dataset folder (repeatable)\n"
+    "  --preset P           thesis | default | both (default: both)\n"
+    "  --report DIR         report folder (default: out/evaluate)\n"
+    "  --window-scale S     window width / face width (default: 3.0)\n"
+    "  --pad MODE           replicate | black: fill where the window leaves the photo (default: replicate)\n"
+    "  --limit N            at most N faces per folder, spread evenly (default: all)\n"
+    "  --face-free PATH     a face-free photo or folder of them (repeatable; default: the documented\n"
+    "                       OpenCV sample photos in " MEALASSIST_OPENCV_SAMPLES ")\n"
+    "  --no-face-free       skip the false-face test\n"
+    "  --no-peers           only mealassist's detector\n"
+    "  --haar FILE          Haar cascade (default: " MEALASSIST_HAAR_CASCADE ")\n"
+    "  --dlib-model FILE    dlib 68-point model (default: " MEALASSIST_DLIB_SHAPE_MODEL ")\n"
+    "  --gallery N          worst cases drawn per folder and preset (default: 8)\n"
+    "\n"
+    "Runs single-threaded (cv::setNumThreads(1)) so times compare like for like.\n";
+
+std::vector<fs::path> face_free_paths(const Args& a) {
+  std::vector<fs::path> out;
+  if (a.has("no-face-free")) return out;
+  const auto given = a.get_all("face-free");
+  if (given.empty()) {
+    for (const auto& n : eval::default_face_free_names()) out.push_back(fs::path(MEALASSIST_OPENCV_SAMPLES) / n);
+    return out;
+  }
+  for (const auto& g : given) {
+    std::error_code ec;
+    if (fs::is_directory(g, ec)) {
+      std::vector<fs::path> files;
+      for (const auto& e : fs::directory_iterator(g, ec))
+        if (e.is_regular_file(ec)) files.push_back(e.path());
+      std::sort(files.begin(), files.end());
+      out.insert(out.end(), files.begin(), files.end());
+    } else {
+      out.emplace_back(g);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int cmd_evaluate(const Argv& argv) {
+  const Args a(argv,
+               {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar", "dlib-model",
+                "gallery"},
+               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}});
+  if (a.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'");
+  const auto datasets = a.get_all("dataset");
+  if (datasets.empty()) throw UsageError("--dataset DIR is required");
+
+  eval::EvalOptions opt;
+  opt.crop.window_scale = a.get_double("window-scale", 3.0);
+  if (!(opt.crop.window_scale >= 1.0 && opt.crop.window_scale <= 20.0))
+    throw UsageError("--window-scale must be within 1 .. 20, got " + a.get_or("window-scale", ""));
+  const std::string pad = a.get_or("pad", "replicate");
+  if (pad != "replicate" && pad != "black") throw UsageError("--pad must be replicate or black, got '" + pad + "'");
+  opt.crop.pad_black = pad == "black";
+  opt.limit = a.get_int("limit", 0);
+  if (opt.limit < 0) throw UsageError("--limit must be >= 0");
+  const int gallery = a.get_int("gallery", 8);
+  if (gallery < 0 || gallery > 100) throw UsageError("--gallery must be within 0 .. 100");
+  const std::string preset = a.get_or("preset", "both");
+  std::vector<std::string> presets;
+  if (preset == "both")
+    presets = {"thesis", "default"};
+  else if (preset == "thesis" || preset == "default")
+    presets = {preset};
+  else
+    throw UsageError("--preset must be thesis, default or both, got '" + preset + "'");
+  opt.face_free = face_free_paths(a);
+
+  std::vector<fs::path> dirs;
+  for (const auto& d : datasets) {
+    std::error_code ec;
+    if (!fs::is_directory(d, ec)) throw IoError("dataset '" + d + "' is not a readable folder");
+    dirs.emplace_back(d);
+  }
+
+  cv::setNumThreads(1);
+  std::vector<std::unique_ptr<eval::Method>> methods;
+  std::vector<bool> is_vision;
+  for (const auto& p : presets) {
+    methods.push_back(eval::make_vision_method(p));
+    is_vision.push_back(true);
+  }
+  if (!a.has("no-peers")) {
+    methods.push_back(eval::make_haar_method(a.get_or("haar", MEALASSIST_HAAR_CASCADE)));
+    methods.push_back(eval::make_dlib_method(a.get_or("dlib-model", MEALASSIST_DLIB_SHAPE_MODEL)));
+    is_vision.push_back(false);
+    is_vision.push_back(false);
+  }
+
+  const fs::path report_dir = a.get_or("report", "out/evaluate");
+  eval::ProgressBar bar(std::cerr, eval::stderr_is_tty());
+  const eval::EvalRun run = eval::run_evaluation(
+      dirs, opt, methods, is_vision, [&](const std::string& s, int done, int total) { bar.update(s, done, total); });
+  bar.finish();
+
+  for (const auto& f : run.folders) {
+    for (const auto& s : f.dataset.skipped)
+      std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": " << s.reason << "\n";
+    for (const auto& s : f.unreadable)
+      std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": " << s.reason << "\n";
+    if (f.dataset.faces.empty())
+      std::cerr << "mealassist evaluate: no annotated faces in " << f.dataset.root.string() << "\n";
+  }
+  for (const auto& s : run.face_free_problems)
+    std::cerr << "mealassist evaluate: face-free photo " << s.file << ": " << s.reason << "\n";
+
+  eval::ReportOptions ro;
+  ro.dir = report_dir;
+  ro.gallery_per_method = gallery;
+  std::ostringstream cmd;
+  cmd << "mealassist evaluate";
+  for (const auto& x : argv) cmd << ' ' << x;
+  ro.command = cmd.str();
+  eval::write_report(run, ro);
+
+  std::cout << eval::summary_text(run);
+  std::cout << "report: " << (report_dir / "report.md").string() << " and report.html (" << run.seconds << " s)\n";
+  int evaluated = 0;
+  for (const auto& f : run.folders) evaluated += static_cast<int>(f.faces.size());
+  if (evaluated == 0) {
+    std::cerr << "mealassist evaluate: no face could be evaluated\n";
+    return 1;
+  }
+  return 0;
 }
 
 }  // namespace mealassist::app

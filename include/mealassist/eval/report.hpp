@@ -1,0 +1,72 @@
+// The evaluation report: Markdown + HTML tables per dataset folder (every method side by
+// side), cumulative error curves (PNG, drawn with OpenCV), a gallery of the worst failures of
+// mealassist's detector drawn with the ground truth and the detections, one CSV per folder
+// with every face's result, and the issue's targets checked.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "mealassist/eval/evaluate.hpp"
+
+namespace mealassist::eval {
+
+/// Aggregate of one method over a set of faces.
+struct MethodSummary {
+  int faces = 0;
+  int found = 0;
+  int with_points = 0;            ///< faces with 68-point truth (errors measurable)
+  std::vector<double> nostril;    ///< errors / IOD of faces where the method gave nostrils
+  std::vector<double> mouth;      ///< errors / IOD of faces where it gave a mouth centre
+  Confusion open;                 ///< every face with an open/closed truth (no face = closed)
+  Confusion open_when_found;      ///< the same, only faces the method found
+  std::vector<double> time_ms;
+  std::map<std::string, int> reasons;
+
+  double found_rate() const;
+  double nostril_within(double t) const;  ///< share of with_points faces with error <= t
+  double mouth_within(double t) const;
+};
+MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t method);
+
+/// Faces reported on the face-free views, per method.
+struct FaceFreeSummary {
+  int views = 0;
+  int views_with_face = 0;
+  int images = 0;
+  int images_with_face = 0;
+  std::vector<std::string> images_hit;  ///< names of photos with a false face in some view
+  std::vector<double> time_ms;
+};
+FaceFreeSummary summarise_face_free(const EvalRun& run, size_t method);
+
+/// One target of issue 3 for one preset on one folder.
+struct TargetCheck {
+  std::string target;  ///< e.g. "face found >= 95 %"
+  std::string folder;
+  double value = 0.0;  ///< measured (share 0..1, or ms)
+  double goal = 0.0;
+  bool higher_is_better = true;
+  bool met = false;
+  std::string note;
+};
+/// Checks the issue's targets for `method` on the folders named like afw_300w and the
+/// mouth-open set (each apart), the face-free views, and the speed budget `budget_ms`.
+std::vector<TargetCheck> check_targets(const EvalRun& run, size_t method, double budget_ms = 33.0);
+
+struct ReportOptions {
+  std::filesystem::path dir;       ///< created when missing
+  int gallery_per_method = 8;      ///< worst faces drawn per folder and vision preset
+  std::string command;             ///< the command line, quoted in the report
+};
+
+/// Writes report.md, report.html, plots/*.png, gallery/*.jpg, faces_<folder>.csv into
+/// options.dir. Throws mealassist::IoError naming the file that cannot be written.
+void write_report(const EvalRun& run, const ReportOptions& options);
+
+/// A short plain-text summary for the terminal (one line per folder and method).
+std::string summary_text(const EvalRun& run);
+
+}  // namespace mealassist::eval

@@ -1,0 +1,716 @@
+#include "mealassist/eval/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "mealassist/common/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mealassist::eval {
+
+// ---------------------------------------------------------------- summaries
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kNostrilTarget = 0.10, kMouthTarget = 0.15;
+}  // namespace
+
+double MethodSummary::found_rate() const { return faces ? static_cast<double>(found) / faces : kNaN; }
+double MethodSummary::nostril_within(double t) const { return fraction_within(nostril, with_points, t); }
+double MethodSummary::mouth_within(double t) const { return fraction_within(mouth, with_points, t); }
+
+MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
+  MethodSummary s;
+  for (const FaceRecord* f : faces) {
+    if (m >= f->scores.size()) continue;
+    const Score& sc = f->scores[m];
+    ++s.faces;
+    if (sc.found) ++s.found;
+    if (f->truth.points) {
+      ++s.with_points;
+      if (sc.nostril_err_iod) s.nostril.push_back(*sc.nostril_err_iod);
+      if (sc.mouth_err_iod) s.mouth.push_back(*sc.mouth_err_iod);
+    }
+    if (f->truth.open && sc.open_pred) {
+      s.open.add(*sc.open_pred, *f->truth.open);
+      if (sc.found) s.open_when_found.add(*sc.open_pred, *f->truth.open);
+    }
+    s.time_ms.push_back(f->outputs[m].time_ms);
+    ++s.reasons[f->outputs[m].reason];
+  }
+  return s;
+}
+
+FaceFreeSummary summarise_face_free(const EvalRun& run, size_t m) {
+  FaceFreeSummary s;
+  std::set<std::string> images, hit;
+  for (const auto& r : run.face_free) {
+    if (m >= r.faces.size()) continue;
+    ++s.views;
+    images.insert(r.image);
+    if (r.faces[m] > 0) {
+      ++s.views_with_face;
+      hit.insert(r.image);
+    }
+    s.time_ms.push_back(r.time_ms[m]);
+  }
+  s.images = static_cast<int>(images.size());
+  s.images_with_face = static_cast<int>(hit.size());
+  s.images_hit.assign(hit.begin(), hit.end());
+  return s;
+}
+
+namespace {
+
+std::vector<const FaceRecord*> all_faces(const FolderRun& f) {
+  std::vector<const FaceRecord*> v;
+  for (const auto& r : f.faces) v.push_back(&r);
+  return v;
+}
+
+bool is_afw(const std::string& n) { return n.find("afw") != std::string::npos; }
+bool is_mouth_set(const std::string& n) { return n.find("mouth_open") != std::string::npos; }
+
+std::string pct(double v) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f %%", v * 100.0);
+  return b;
+}
+std::string num(double v, int prec = 3) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+std::string frac(int a, int b) { return std::to_string(a) + "/" + std::to_string(b); }
+
+}  // namespace
+
+std::vector<TargetCheck> check_targets(const EvalRun& run, size_t m, double budget_ms) {
+  std::vector<TargetCheck> out;
+  const auto add = [&](std::string target, std::string folder, double value, double goal, bool higher,
+                       std::string note) {
+    TargetCheck t{std::move(target), std::move(folder), value, goal, higher, false, std::move(note)};
+    t.met = std::isfinite(value) && (higher ? value >= goal : value <= goal);
+    out.push_back(std::move(t));
+  };
+  for (const auto& f : run.folders) {
+    if (!is_afw(f.dataset.name) && !is_mouth_set(f.dataset.name)) continue;
+    const MethodSummary s = summarise(all_faces(f), m);
+    if (s.faces == 0) continue;
+    const std::string ref = is_mouth_set(f.dataset.name) ? "truth = dlib's points (machine, not human)" : "";
+    add("face found >= 95 %", f.dataset.name, s.found_rate(), 0.95, true, frac(s.found, s.faces));
+    if (run.methods[m].has_nostrils && s.with_points > 0) {
+      add("nostril midpoint <= 0.10 IOD on >= 90 %", f.dataset.name, s.nostril_within(kNostrilTarget), 0.90, true,
+          ref);
+      add("mouth centre <= 0.15 IOD on >= 90 %", f.dataset.name, s.mouth_within(kMouthTarget), 0.90, true, ref);
+    }
+    if (run.methods[m].has_open && s.open.total() > 0)
+      add("open/closed accuracy >= 90 %", f.dataset.name, s.open.accuracy(), 0.90, true,
+          is_mouth_set(f.dataset.name) ? "human labels" : "truth = 300-W inner-lip gap > 0.15");
+    if (is_afw(f.dataset.name))
+      add("median time per 640x480 frame <= " + num(budget_ms, 0) + " ms", f.dataset.name,
+          quantile(s.time_ms, 0.5), budget_ms, false, "p95 " + num(quantile(s.time_ms, 0.95), 1) + " ms");
+  }
+  const FaceFreeSummary ff = summarise_face_free(run, m);
+  if (ff.views > 0)
+    add("false faces <= 5 % of face-free images", "face-free views",
+        static_cast<double>(ff.views_with_face) / ff.views, 0.05, false,
+        frac(ff.views_with_face, ff.views) + " views, " + frac(ff.images_with_face, ff.images) + " photos");
+  return out;
+}
+
+// ---------------------------------------------------------------- document model
+namespace {
+
+struct Table {
+  std::vector<std::string> head;
+  std::vector<std::vector<std::string>> rows;
+};
+struct Block {
+  enum Kind { heading, para, table, images, code } kind;
+  int level = 2;
+  std::string text;
+  Table tab;
+  std::vector<std::pair<std::string, std::string>> imgs;  // path, caption
+};
+
+class Doc {
+ public:
+  void h(int level, std::string t) { blocks_.push_back({Block::heading, level, std::move(t), {}, {}}); }
+  void p(std::string t) { blocks_.push_back({Block::para, 0, std::move(t), {}, {}}); }
+  void code(std::string t) { blocks_.push_back({Block::code, 0, std::move(t), {}, {}}); }
+  void table(Table t) { blocks_.push_back({Block::table, 0, {}, std::move(t), {}}); }
+  void images(std::vector<std::pair<std::string, std::string>> v) {
+    blocks_.push_back({Block::images, 0, {}, {}, std::move(v)});
+  }
+
+  std::string markdown() const {
+    std::ostringstream o;
+    for (const auto& b : blocks_) {
+      switch (b.kind) {
+        case Block::heading: o << std::string(static_cast<size_t>(b.level), '#') << ' ' << b.text << "\n\n"; break;
+        case Block::para: o << b.text << "\n\n"; break;
+        case Block::code: o << "```\n" << b.text << "\n```\n\n"; break;
+        case Block::table: {
+          o << '|';
+          for (const auto& c : b.tab.head) o << ' ' << c << " |";
+          o << "\n|";
+          for (size_t i = 0; i < b.tab.head.size(); ++i) o << (i == 0 ? "---|" : "---:|");
+          o << '\n';
+          for (const auto& r : b.tab.rows) {
+            o << '|';
+            for (const auto& c : r) o << ' ' << c << " |";
+            o << '\n';
+          }
+          o << '\n';
+          break;
+        }
+        case Block::images:
+          for (const auto& [path, cap] : b.imgs) o << "![" << cap << "](" << path << ")\n";
+          o << '\n';
+          break;
+      }
+    }
+    return o.str();
+  }
+
+  std::string html(const std::string& title) const {
+    std::ostringstream o;
+    o << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" << esc(title)
+      << "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
+         "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+         "text-align:right}td:first-child,th:first-child{text-align:left}th{background:#eee}"
+         ".g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;width:320px}.g img{width:320px}"
+         "figcaption{font-size:80%}pre{background:#f4f4f4;padding:8px;overflow-x:auto}</style></head><body>\n";
+    for (const auto& b : blocks_) {
+      switch (b.kind) {
+        case Block::heading: o << "<h" << b.level << ">" << esc(b.text) << "</h" << b.level << ">\n"; break;
+        case Block::para: o << "<p>" << inline_md(b.text) << "</p>\n"; break;
+        case Block::code: o << "<pre>" << esc(b.text) << "</pre>\n"; break;
+        case Block::table: {
+          o << "<table><tr>";
+          for (const auto& c : b.tab.head) o << "<th>" << inline_md(c) << "</th>";
+          o << "</tr>\n";
+          for (const auto& r : b.tab.rows) {
+            o << "<tr>";
+            for (const auto& c : r) o << "<td>" << inline_md(c) << "</td>";
+            o << "</tr>\n";
+          }
+          o << "</table>\n";
+          break;
+        }
+        case Block::images:
+          o << "<div class=\"g\">";
+          for (const auto& [path, cap] : b.imgs)
+            o << "<figure><a href=\"" << esc(path) << "\"><img src=\"" << esc(path) << "\" alt=\"" << esc(cap)
+              << "\"></a><figcaption>" << esc(cap) << "</figcaption></figure>";
+          o << "</div>\n";
+          break;
+      }
+    }
+    o << "</body></html>\n";
+    return o.str();
+  }
+
+ private:
+  static std::string esc(const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      switch (c) {
+        case '<': o += "&lt;"; break;
+        case '>': o += "&gt;"; break;
+        case '&': o += "&amp;"; break;
+        case '"': o += "&quot;"; break;
+        default: o += c;
+      }
+    }
+    return o;
+  }
+  // `code` and **bold** only.
+  static std::string inline_md(const std::string& s) {
+    std::string e = esc(s), o;
+    bool code = false, bold = false;
+    for (size_t i = 0; i < e.size(); ++i) {
+      if (e[i] == '`') {
+        o += code ? "</code>" : "<code>";
+        code = !code;
+      } else if (!code && e[i] == '*' && i + 1 < e.size() && e[i + 1] == '*') {
+        o += bold ? "</b>" : "<b>";
+        bold = !bold;
+        ++i;
+      } else {
+        o += e[i];
+      }
+    }
+    if (code) o += "</code>";
+    if (bold) o += "</b>";
+    return o;
+  }
+  std::vector<Block> blocks_;
+};
+
+void write_file(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  if (!out) throw IoError("cannot write '" + p.string() + "'");
+  out << text;
+  if (!out) throw IoError("cannot write '" + p.string() + "'");
+}
+
+void write_image(const fs::path& p, const cv::Mat& img) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(p.string(), img, {cv::IMWRITE_JPEG_QUALITY, 85});
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok) throw IoError("cannot write '" + p.string() + "'");
+}
+
+std::string safe(std::string s) {
+  for (auto& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
+  return s;
+}
+
+const cv::Scalar kColours[] = {{40, 40, 220}, {0, 150, 0}, {200, 120, 0}, {160, 0, 160}, {0, 160, 200}, {90, 90, 90}};
+
+// Cumulative error curve: share of faces (with truth points) whose error <= x, x in 0..0.5 IOD.
+cv::Mat ced_plot(const std::string& title, const std::vector<std::pair<std::string, MethodSummary>>& series,
+                 bool nostril, double target) {
+  const int W = 720, H = 450, L = 60, R = 180, T = 40, B = 50;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double xmax = 0.5;
+  const auto px = [&](double x) { return L + static_cast<int>(std::lround(x / xmax * (W - L - R))); };
+  const auto py = [&](double y) { return H - B - static_cast<int>(std::lround(y * (H - T - B))); };
+  for (int i = 0; i <= 10; ++i) {
+    const double y = i / 10.0, x = xmax * i / 10.0;
+    cv::line(img, {L, py(y)}, {W - R, py(y)}, cv::Scalar(225, 225, 225));
+    cv::line(img, {px(x), T}, {px(x), H - B}, cv::Scalar(225, 225, 225));
+    cv::putText(img, num(y, 1), {L - 34, py(y) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
+    cv::putText(img, num(x, 2), {px(x) - 14, H - B + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
+  }
+  cv::rectangle(img, {L, T}, {W - R, H - B}, cv::Scalar(0, 0, 0));
+  cv::line(img, {px(target), T}, {px(target), H - B}, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::line(img, {L, py(0.9)}, {W - R, py(0.9)}, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, title, {L, T - 14}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, std::string(nostril ? "nostril midpoint" : "mouth centre") + " error / inter-ocular distance",
+              {L + 80, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  int k = 0;
+  for (const auto& [name, s] : series) {
+    const auto& errs = nostril ? s.nostril : s.mouth;
+    if (s.with_points == 0) continue;
+    const cv::Scalar c = kColours[k % 6];
+    std::vector<cv::Point> poly;
+    for (int i = 0; i <= 200; ++i) {
+      const double x = xmax * i / 200.0;
+      poly.emplace_back(px(x), py(fraction_within(errs, s.with_points, x)));
+    }
+    cv::polylines(img, poly, false, c, 2, cv::LINE_AA);
+    cv::line(img, {W - R + 12, T + 14 + 20 * k}, {W - R + 36, T + 14 + 20 * k}, c, 2, cv::LINE_AA);
+    cv::putText(img, name, {W - R + 42, T + 18 + 20 * k}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+    ++k;
+  }
+  return img;
+}
+
+void cross(cv::Mat& img, cv::Point2f p, const cv::Scalar& c, int r = 6) {
+  cv::line(img, p + cv::Point2f(-float(r), 0), p + cv::Point2f(float(r), 0), c, 2, cv::LINE_AA);
+  cv::line(img, p + cv::Point2f(0, -float(r)), p + cv::Point2f(0, float(r)), c, 2, cv::LINE_AA);
+}
+
+cv::Mat draw_case(const cv::Mat& crop, const FaceRecord& f, size_t m, const std::string& method) {
+  cv::Mat img = crop.clone();
+  const cv::Scalar green(0, 200, 0), red(0, 0, 255), orange(0, 140, 255);
+  cv::rectangle(img, f.truth.face_box, green, 1, cv::LINE_AA);
+  if (f.truth.points) {
+    cv::circle(img, f.truth.points->nostril_left, 3, green, -1, cv::LINE_AA);
+    cv::circle(img, f.truth.points->nostril_right, 3, green, -1, cv::LINE_AA);
+    cross(img, f.truth.points->nostril_mid, green);
+    cross(img, f.truth.points->mouth_centre, green, 9);
+  }
+  const MethodOutput& o = f.outputs[m];
+  if (o.face) cv::rectangle(img, *o.face, red, 2, cv::LINE_AA);
+  if (o.mouth_search) {
+    cv::Point2f c[4];
+    o.mouth_search->points(c);
+    for (int i = 0; i < 4; ++i) cv::line(img, c[i], c[(i + 1) % 4], orange, 1, cv::LINE_AA);
+  }
+  if (o.nostril_left) cv::circle(img, *o.nostril_left, 4, red, 2, cv::LINE_AA);
+  if (o.nostril_right) cv::circle(img, *o.nostril_right, 4, red, 2, cv::LINE_AA);
+  if (o.mouth) cross(img, *o.mouth, red, 9);
+  cv::Mat out(img.rows + 44, img.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  img.copyTo(out(cv::Rect(0, 0, img.cols, img.rows)));
+  const Score& s = f.scores[m];
+  std::string l1 = method + ": " + o.reason + (s.found ? "" : " (face not matched)");
+  std::string l2 = "nostril " + (s.nostril_err_iod ? num(*s.nostril_err_iod, 2) : std::string("-")) + " IOD, mouth " +
+                   (s.mouth_err_iod ? num(*s.mouth_err_iod, 2) : std::string("-")) + " IOD";
+  if (f.truth.open) l2 += std::string(", truth ") + (*f.truth.open ? "open" : "closed");
+  if (s.open_pred) l2 += std::string(", said ") + (*s.open_pred ? "open" : "closed");
+  cv::putText(out, f.id + "  " + l1, {6, img.rows + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  cv::putText(out, l2, {6, img.rows + 38}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return out;
+}
+
+double badness(const FaceRecord& f, size_t m) {
+  const Score& s = f.scores[m];
+  double b = s.found ? 0.0 : 10.0;
+  if (f.truth.points) b += s.nostril_err_iod ? std::min(*s.nostril_err_iod, 5.0) : 5.0;
+  if (f.truth.open && s.open_pred && *s.open_pred != *f.truth.open) b += 1.0;
+  return b;
+}
+
+// Where a wrong nostril midpoint landed, by the nearest 68-point feature.
+std::string nostril_miss_place(const FaceRecord& f, cv::Point2f p) {
+  const Landmarks68& l = *f.landmarks;
+  cv::Point2f eyes(0, 0), brows(0, 0);
+  for (int i = 36; i <= 47; ++i) eyes += l[i] * (1.0f / 12);
+  for (int i = 17; i <= 26; ++i) brows += l[i] * (1.0f / 10);
+  const cv::Rect2f& box = f.truth.face_box;
+  if (!box.contains(p)) return "outside the face";
+  const std::pair<const char*, cv::Point2f> places[] = {{"nostrils (> 0.10 IOD off)", f.truth.points->nostril_mid},
+                                                        {"eyes", eyes},
+                                                        {"brows", brows},
+                                                        {"nose bridge", l[28]},
+                                                        {"mouth", f.truth.points->mouth_centre},
+                                                        {"chin", l[8]}};
+  std::string best;
+  double bd = 1e18;
+  for (const auto& [name, q] : places) {
+    const double d = cv::norm(p - q);
+    if (d < bd) {
+      bd = d;
+      best = name;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- the report
+void write_report(const EvalRun& run, const ReportOptions& opt) {
+  std::error_code ec;
+  fs::create_directories(opt.dir / "plots", ec);
+  fs::create_directories(opt.dir / "gallery", ec);
+  if (!fs::is_directory(opt.dir / "gallery")) throw IoError("cannot create the report folder '" + opt.dir.string() + "'");
+
+  Doc d;
+  d.h(1, "mealassist evaluate: face, nostrils, mouth on real faces");
+  if (!opt.command.empty()) d.code(opt.command);
+  {
+    std::string methods;
+    for (const auto& m : run.methods) methods += (methods.empty() ? "`" : ", `") + m.name + "`";
+    d.p("Methods, all on the same 640x480 crops: " + methods +
+        ". Crops: a 4:3 window around each annotated face, face width 1/" + num(run.options.crop.window_scale, 1) +
+        " of it, scaled to 640x480 (" + (run.options.crop.pad_black ? "black" : "border-replicate") +
+        " padding where the window leaves the photo). Method and definitions: docs/evaluation.md. Run time " +
+        num(run.seconds, 0) + " s.");
+  }
+
+  // Targets.
+  for (size_t m = 0; m < run.methods.size(); ++m) {
+    if (!run.methods[m].is_vision) continue;
+    const auto checks = check_targets(run, m);
+    if (checks.empty()) continue;
+    d.h(2, "Targets (issue 3), preset `" + run.methods[m].name + "`");
+    Table t{{"target", "folder", "measured", "met", "note"}, {}};
+    for (const auto& c : checks) {
+      const bool ms = c.target.find("ms") != std::string::npos;
+      t.rows.push_back({c.target, c.folder, ms ? num(c.value, 1) + " ms" : pct(c.value), c.met ? "**yes**" : "no",
+                        c.note});
+    }
+    d.table(t);
+  }
+
+  // Overview of the folders.
+  d.h(2, "Data");
+  {
+    Table t{{"folder", "formats", "faces annotated", "taken", "evaluated", "grayscale (photos / faces) left out",
+             "unreadable images", "skipped files", "unannotated images", "landmarks"},
+            {}};
+    for (const auto& f : run.folders) {
+      std::string formats;
+      for (const auto& x : f.dataset.formats) formats += (formats.empty() ? "" : ", ") + x;
+      std::string src = "none (boxes only)";
+      if (!f.dataset.faces.empty() && f.dataset.faces.front().landmark_source == LandmarkSource::human)
+        src = "human (300-W)";
+      else if (!f.dataset.faces.empty() && f.dataset.faces.front().landmark_source == LandmarkSource::machine)
+        src = "dlib output (reference only)";
+      t.rows.push_back({f.dataset.name, formats.empty() ? "-" : formats, std::to_string(f.dataset.faces.size()),
+                        std::to_string(f.considered), std::to_string(f.faces.size()),
+                        std::to_string(f.grayscale_images) + " / " + std::to_string(f.grayscale_faces),
+                        std::to_string(f.unreadable.size()), std::to_string(f.dataset.skipped.size()),
+                        std::to_string(f.dataset.unannotated_images), src});
+    }
+    d.table(t);
+    std::string skipped;
+    for (const auto& f : run.folders) {
+      int k = 0;
+      for (const auto& s : f.dataset.skipped) {
+        if (k++ == 25) {
+          skipped += "- " + f.dataset.name + ": ... " + std::to_string(f.dataset.skipped.size() - 25) + " more\n";
+          break;
+        }
+        skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
+      }
+      for (const auto& s : f.unreadable) skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
+    }
+    if (!skipped.empty()) {
+      d.p("Files reported and skipped:");
+      d.code(skipped);
+    }
+  }
+
+  // Per folder.
+  for (const auto& f : run.folders) {
+    if (f.faces.empty()) continue;
+    const auto faces = all_faces(f);
+    d.h(2, "Folder `" + f.dataset.name + "` (" + std::to_string(f.faces.size()) + " faces, " + num(f.seconds, 0) +
+               " s)");
+    const bool machine = f.faces.front().landmark_source == LandmarkSource::machine;
+    if (machine)
+      d.p("Landmark errors here are measured against dlib's own 68 points shipped with the data (machine output, "
+          "not human ground truth): they show agreement with dlib, and the dlib-hog68 row is not a fair score. "
+          "Open/closed truth is the human label.");
+    std::vector<std::pair<std::string, MethodSummary>> sums;
+    for (size_t m = 0; m < run.methods.size(); ++m) sums.emplace_back(run.methods[m].name, summarise(faces, m));
+
+    Table t{{"method", "face found", "nostril <= 0.10 IOD", "nostril median err", "mouth <= 0.15 IOD",
+             "mouth median err", "open acc", "open precision", "open recall", "open acc (face found)", "ms median",
+             "ms p95"},
+            {}};
+    for (size_t m = 0; m < sums.size(); ++m) {
+      const auto& [name, s] = sums[m];
+      const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
+      const bool op = run.methods[m].has_open && s.open.total() > 0;
+      t.rows.push_back({"`" + name + "`", pct(s.found_rate()) + " (" + frac(s.found, s.faces) + ")",
+                        pts ? pct(s.nostril_within(kNostrilTarget)) : "-", pts ? num(quantile(s.nostril, 0.5)) : "-",
+                        pts ? pct(s.mouth_within(kMouthTarget)) : "-", pts ? num(quantile(s.mouth, 0.5)) : "-",
+                        op ? pct(s.open.accuracy()) : "-", op ? pct(s.open.precision()) : "-",
+                        op ? pct(s.open.recall()) : "-", op ? pct(s.open_when_found.accuracy()) : "-",
+                        num(quantile(s.time_ms, 0.5), 1), num(quantile(s.time_ms, 0.95), 1)});
+    }
+    d.table(t);
+    d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every point "
+        "metric). Median errors are over the faces where the method gave that point. Open/closed: no face or no "
+        "open mouth found = \"closed\" (the spoon stays).");
+
+    // Conditions.
+    std::map<std::string, std::vector<const FaceRecord*>> by_cond;
+    for (const auto* r : faces)
+      for (const auto& c : r->conditions) by_cond[c].push_back(r);
+    if (!by_cond.empty()) {
+      Table c{{"condition", "faces"}, {}};
+      for (const auto& m : run.methods) c.head.push_back("`" + m.name + "` found / nos / mouth / open");
+      for (const auto& [cond, list] : by_cond) {
+        std::vector<std::string> row{cond, std::to_string(list.size())};
+        for (size_t m = 0; m < run.methods.size(); ++m) {
+          const MethodSummary s = summarise(list, m);
+          const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
+          const bool op = run.methods[m].has_open && s.open.total() > 0;
+          const auto p0 = [](double v) { return std::isfinite(v) ? std::to_string(static_cast<int>(std::lround(v * 100))) : std::string("-"); };
+          row.push_back(p0(s.found_rate()) + " / " + (pts ? p0(s.nostril_within(kNostrilTarget)) : "-") + " / " +
+                        (pts ? p0(s.mouth_within(kMouthTarget)) : "-") + " / " + (op ? p0(s.open.accuracy()) : "-"));
+        }
+        c.rows.push_back(row);
+      }
+      d.h(3, "By condition (percent: face found / nostril <= 0.10 IOD / mouth <= 0.15 IOD / open-closed accuracy)");
+      d.table(c);
+      d.p("Pose from the truth landmarks: yaw index = nose tip on the eye line (0 frontal, +-1 over an eye "
+          "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = median red of the "
+          "face's middle (the thesis's skin rule needs R < 160). See docs/evaluation.md.");
+    }
+
+    // Why mealassist's detector failed.
+    std::vector<size_t> vis;
+    for (size_t m = 0; m < run.methods.size(); ++m)
+      if (run.methods[m].is_vision) vis.push_back(m);
+    if (!vis.empty()) {
+      std::set<std::string> reasons;
+      for (size_t m : vis)
+        for (const auto& [r, n] : sums[m].second.reasons) reasons.insert(r);
+      Table rt{{"detector outcome"}, {}};
+      for (size_t m : vis) rt.head.push_back("`" + run.methods[m].name + "`");
+      for (const auto& r : reasons) {
+        std::vector<std::string> row{"reason `" + r + "`"};
+        for (size_t m : vis) {
+          const auto it = sums[m].second.reasons.find(r);
+          row.push_back(std::to_string(it == sums[m].second.reasons.end() ? 0 : it->second));
+        }
+        rt.rows.push_back(row);
+      }
+      std::vector<std::string> off{"face reported but off the annotated face"};
+      for (size_t m : vis) {
+        int n = 0;
+        for (const auto* r : faces) n += r->outputs[m].face && !r->scores[m].found;
+        off.push_back(std::to_string(n));
+      }
+      rt.rows.push_back(off);
+      // Where wrong nostril pairs land.
+      std::map<std::string, std::map<size_t, int>> miss;
+      for (size_t m : vis)
+        for (const auto* r : faces) {
+          const auto& o = r->outputs[m];
+          if (!r->landmarks || !o.nostril_mid || !r->scores[m].nostril_err_iod) continue;
+          if (*r->scores[m].nostril_err_iod <= kNostrilTarget) continue;
+          ++miss["wrong nostril pair, nearest feature: " + nostril_miss_place(*r, *o.nostril_mid)][m];
+        }
+      for (const auto& [what, per] : miss) {
+        std::vector<std::string> row{what};
+        for (size_t m : vis) row.push_back(std::to_string(per.count(m) ? per.at(m) : 0));
+        rt.rows.push_back(row);
+      }
+      d.h(3, "Where mealassist's detector stops (faces)");
+      d.table(rt);
+    }
+
+    // Plots.
+    bool any_points = false;
+    for (size_t m = 0; m < sums.size(); ++m) any_points |= run.methods[m].has_nostrils && sums[m].second.with_points > 0;
+    if (any_points) {
+      std::vector<std::pair<std::string, MethodSummary>> pts;
+      for (size_t m = 0; m < sums.size(); ++m)
+        if (run.methods[m].has_nostrils) pts.push_back(sums[m]);
+      const std::string base = safe(f.dataset.name);
+      const std::string pn = "plots/" + base + "_nostril_ced.png", pm = "plots/" + base + "_mouth_ced.png";
+      const cv::Mat a = ced_plot(f.dataset.name + ": nostril midpoint", pts, true, kNostrilTarget);
+      const cv::Mat b = ced_plot(f.dataset.name + ": mouth centre", pts, false, kMouthTarget);
+      if (!cv::imwrite((opt.dir / pn).string(), a)) throw IoError("cannot write '" + (opt.dir / pn).string() + "'");
+      if (!cv::imwrite((opt.dir / pm).string(), b)) throw IoError("cannot write '" + (opt.dir / pm).string() + "'");
+      d.h(3, "Error distribution (share of faces with error <= x; misses never reach the curve)");
+      d.images({{pn, "nostril midpoint, cumulative"}, {pm, "mouth centre, cumulative"}});
+    }
+
+    // Gallery of the worst cases of each vision preset.
+    for (size_t m : vis) {
+      std::vector<const FaceRecord*> order = faces;
+      std::stable_sort(order.begin(), order.end(),
+                       [&](const FaceRecord* x, const FaceRecord* y) { return badness(*x, m) > badness(*y, m); });
+      std::vector<std::pair<std::string, std::string>> imgs;
+      fs::path last;
+      cv::Mat photo;
+      for (int k = 0; k < opt.gallery_per_method && k < static_cast<int>(order.size()); ++k) {
+        const FaceRecord& r = *order[static_cast<size_t>(k)];
+        if (badness(r, m) <= 0.0) break;
+        if (r.image != last) {
+          photo = cv::imread(r.image.string(), cv::IMREAD_COLOR);
+          last = r.image;
+        }
+        if (photo.empty()) continue;
+        const cv::Mat crop = render_crop(photo, r.crop, run.options.crop);
+        const std::string name = "gallery/" + safe(f.dataset.name) + "_" + safe(run.methods[m].name) + "_" +
+                                 std::to_string(k + 1) + ".jpg";
+        write_image(opt.dir / name, draw_case(crop, r, m, run.methods[m].name));
+        imgs.emplace_back(name, r.id + ": " + r.outputs[m].reason);
+      }
+      if (!imgs.empty()) {
+        d.h(3, "Worst cases of `" + run.methods[m].name + "` (green: truth box, nostrils, mouth centre; red: "
+                   "detected face, nostrils, mouth; orange: mouth search rectangle)");
+        d.images(imgs);
+      }
+    }
+
+    // Per-face CSV.
+    std::ostringstream csv;
+    csv << "id,image,conditions";
+    for (const auto& m : run.methods)
+      csv << ',' << m.name << "_found," << m.name << "_nostril_iod," << m.name << "_mouth_iod," << m.name << "_open,"
+          << m.name << "_reason," << m.name << "_ms";
+    csv << ",truth_open\n";
+    for (const auto* r : faces) {
+      std::string conds;
+      for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;
+      csv << '"' << r->id << "\",\"" << fs::relative(r->image, f.dataset.root).generic_string() << "\",\"" << conds
+          << '"';
+      for (size_t m = 0; m < run.methods.size(); ++m) {
+        const Score& s = r->scores[m];
+        csv << ',' << (s.found ? 1 : 0) << ',' << (s.nostril_err_iod ? num(*s.nostril_err_iod, 4) : "") << ','
+            << (s.mouth_err_iod ? num(*s.mouth_err_iod, 4) : "") << ','
+            << (s.open_pred ? (*s.open_pred ? "1" : "0") : "") << ',' << r->outputs[m].reason << ','
+            << num(r->outputs[m].time_ms, 2);
+      }
+      csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << '\n';
+    }
+    const std::string csv_name = "faces_" + safe(f.dataset.name) + ".csv";
+    write_file(opt.dir / csv_name, csv.str());
+    d.p("Every face's result: `" + csv_name + "`.");
+  }
+
+  // Face-free.
+  if (!run.face_free.empty() || !run.face_free_problems.empty()) {
+    d.h(2, "False faces on face-free photos");
+    std::set<std::string> names;
+    for (const auto& r : run.face_free) names.insert(r.image);
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    d.p("Photos (OpenCV samples, no human face, checked by eye): " + list +
+        ". Each gives 5 views at 640x480: the whole photo (largest centred 4:3 window) and its four 4:3 quarters.");
+    Table t{{"method", "views with a face", "photos with a face", "ms median", "photos hit"}, {}};
+    for (size_t m = 0; m < run.methods.size(); ++m) {
+      const FaceFreeSummary s = summarise_face_free(run, m);
+      std::string hit;
+      for (const auto& n : s.images_hit) hit += (hit.empty() ? "" : ", ") + n;
+      t.rows.push_back({"`" + run.methods[m].name + "`",
+                        pct(s.views ? static_cast<double>(s.views_with_face) / s.views : kNaN) + " (" +
+                            frac(s.views_with_face, s.views) + ")",
+                        frac(s.images_with_face, s.images), num(quantile(s.time_ms, 0.5), 1), hit.empty() ? "-" : hit});
+    }
+    d.table(t);
+    if (!run.face_free_problems.empty()) {
+      std::string p;
+      for (const auto& s : run.face_free_problems) p += "- " + s.file + ": " + s.reason + "\n";
+      d.code(p);
+    }
+  }
+
+  write_file(opt.dir / "report.md", d.markdown());
+  write_file(opt.dir / "report.html", d.html("mealassist evaluate"));
+}
+
+std::string summary_text(const EvalRun& run) {
+  std::ostringstream o;
+  for (const auto& f : run.folders) {
+    if (f.faces.empty()) {
+      o << f.dataset.name << ": no evaluated faces (" << f.dataset.skipped.size() << " files skipped, "
+        << f.grayscale_faces << " grayscale faces)\n";
+      continue;
+    }
+    o << f.dataset.name << " (" << f.faces.size() << " faces):\n";
+    const auto faces = all_faces(f);
+    for (size_t m = 0; m < run.methods.size(); ++m) {
+      const MethodSummary s = summarise(faces, m);
+      char line[320];
+      std::snprintf(line, sizeof line, "  %-12s found %6s  nostril<=.10 %6s  mouth<=.15 %6s  open acc %6s  %6s ms\n",
+                    run.methods[m].name.c_str(), pct(s.found_rate()).c_str(),
+                    run.methods[m].has_nostrils && s.with_points ? pct(s.nostril_within(kNostrilTarget)).c_str() : "-",
+                    run.methods[m].has_nostrils && s.with_points ? pct(s.mouth_within(kMouthTarget)).c_str() : "-",
+                    run.methods[m].has_open && s.open.total() ? pct(s.open.accuracy()).c_str() : "-",
+                    num(quantile(s.time_ms, 0.5), 1).c_str());
+      o << line;
+    }
+  }
+  if (!run.face_free.empty()) {
+    o << "face-free views:\n";
+    for (size_t m = 0; m < run.methods.size(); ++m) {
+      const FaceFreeSummary s = summarise_face_free(run, m);
+      o << "  " << run.methods[m].name << ": " << s.views_with_face << "/" << s.views << " views, "
+        << s.images_with_face << "/" << s.images << " photos with a false face\n";
+    }
+  }
+  return o.str();
+}
+
+}  // namespace mealassist::eval
