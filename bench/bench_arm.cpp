@@ -67,6 +67,20 @@ void BM_TrajectorySample(benchmark::State& state) {
 }
 BENCHMARK(BM_TrajectorySample);
 
+// One tick of the straight approach into the mouth (IK + checks + Jacobian rates every sample).
+void BM_LineTrajectorySample(benchmark::State& state) {
+  const ma::Arm arm;
+  const ma::LinePlan plan = ma::plan_line_move(arm, {-5.0, 170.0}, {-5.0, 200.0});
+  const double T = plan.trajectory.duration_s();
+  std::vector<double> times(kTargets);
+  for (std::size_t k = 0; k < kTargets; ++k) times[k] = T * static_cast<double>(k) / kTargets;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(plan.trajectory.sample(times[i++ & (kTargets - 1)]));
+  }
+}
+BENCHMARK(BM_LineTrajectorySample);
+
 void BM_PlanJointMove(benchmark::State& state) {
   const ma::Arm arm;
   const ma::JointAngles start = arm.power_on_pose();

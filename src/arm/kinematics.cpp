@@ -14,6 +14,7 @@ const char* to_string(Refusal r) {
     case Refusal::too_near: return "too_near";
     case Refusal::joint_limit: return "joint_limit";
     case Refusal::outside_safe_counts: return "outside_safe_counts";
+    case Refusal::singular: return "singular";
   }
   return "unknown";
 }

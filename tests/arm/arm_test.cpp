@@ -70,7 +70,7 @@ TEST(CameraToArm, RejectsMirrorsSkewAndNan) {
 
 TEST(Arm, MouthInFrontOfTheArmGivesSafeCountsAndTheRightTip) {
   const Arm arm;
-  // Mouth 550 mm from the cameras, 8 mm right of centre, 3 mm below the plane.
+  // Mouth 550 mm from the cameras, 8 mm toward the left camera, 3 mm above the plane.
   const JointTarget t = arm.solve(CameraPointMm{8.0, 3.0, 550.0});
   ASSERT_TRUE(t.ok()) << to_string(t.reason);
   EXPECT_DOUBLE_EQ(t.out_of_plane_mm, 3.0);

@@ -169,6 +169,7 @@ TEST(Refusal, EveryReasonHasAStableName) {
   EXPECT_STREQ(to_string(Refusal::too_near), "too_near");
   EXPECT_STREQ(to_string(Refusal::joint_limit), "joint_limit");
   EXPECT_STREQ(to_string(Refusal::outside_safe_counts), "outside_safe_counts");
+  EXPECT_STREQ(to_string(Refusal::singular), "singular");
 }
 
 }  // namespace

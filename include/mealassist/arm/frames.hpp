@@ -1,14 +1,17 @@
 // Frames of the arm module and the camera-to-arm transform (thesis 4.1, SPEC 5).
 //
-// Camera frame (mm): origin midway between the two cameras; X to the right as seen from the
-// cameras, Y down, Z forward from the cameras toward the person (right-handed). If the stereo
-// module documents another convention, only CameraToArm's rotation changes: it is config.
+// Camera frame (mm) = the stereo module's rig frame (include/mealassist/stereo/types.hpp):
+// origin midway between the two cameras; +X along the baseline from the right camera toward
+// the left one (i.e. to the LEFT as seen from behind the cameras), +Y up, +Z forward toward
+// the person; right-handed. If the rig frame changes, only CameraToArm changes: it is config.
 //
 // Arm frame (mm): origin at joint 1 (the base servo axis); x and y span the arm's plane (thesis
 // Fig. 4.5: y along the straight power-on pose, toward the person); z = x cross y, out of the
 // plane. The thesis (4.1) mounts the arm so that its plane is the cameras' X-Z plane:
-//   x = -X,  y = Z - 350,  z = Y   (z = Y makes the frame right-handed; it is the height
-// offset of the target from the arm's plane, positive downward with the default camera frame).
+//   x = -X,  y = Z - 350,  z = Y
+// so, seen from behind the cameras: x to the right, y toward the person, z up (right-handed;
+// z is the height of the target off the arm's plane). The same rotation would also be right
+// for a camera frame with X to the right and Y down (then z points down).
 // The planar arm can only reach z = 0; z is reported so callers can refuse targets out of the
 // plane (and a future 4th axis can consume it). See docs/arm.md.
 #pragma once

@@ -51,6 +51,7 @@ enum class Refusal : std::uint8_t {
   too_near,             // wrist closer than |l1 - l2| to the base
   joint_limit,          // a joint angle outside its configured limits (see .joint)
   outside_safe_counts,  // a servo count outside the configured safe range (see .joint)
+  singular,             // a straight-line path through a stretched / folded pose (theta2 ~ 0, pi)
 };
 
 /// Stable lower-case name of a refusal ("out_of_plane", ...), for logs and the CLI.

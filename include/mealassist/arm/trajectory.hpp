@@ -41,7 +41,10 @@ struct MotionLimits {
 void validate(const MotionLimits& limits);
 
 /// One command tick: where the joints are at t, how fast, and the counts to send.
+/// reason is none except for a LineTrajectory sample whose IK failed (never seen after a
+/// successful plan; then hold the previous command).
 struct TrajectorySample {
+  Refusal reason = Refusal::none;
   double t_s = 0.0;
   JointAngles angles;
   std::array<double, kJointCount> velocity_rad_s{};
@@ -93,5 +96,54 @@ struct JointPlan {
 /// (finite, joint limits, safe counts). Throws ConfigError when validate(limits) does.
 JointPlan plan_joint_move(const Arm& arm, const JointAngles& start, const JointAngles& goal,
                           const MotionLimits& limits = MotionLimits{});
+
+/// A straight-line move of the spoon tip in the arm's plane, spoon kept parallel to +y (e.g.
+/// the last few cm into the mouth along +y). The tip follows p(s) = (1 - s) from + s to with
+/// the same minimum-jerk s(tau); joint angles come from IK at every sample; joint velocities
+/// and accelerations from the Jacobian. Default-constructed: empty.
+class LineTrajectory {
+ public:
+  LineTrajectory() = default;
+
+  double duration_s() const { return duration_s_; }
+  double rate_hz() const { return rate_hz_; }
+  int sample_count() const { return valid_ ? ticks_ + 1 : 0; }
+  const PlanarPointMm& start_tip() const { return from_; }
+  const PlanarPointMm& goal_tip() const { return to_; }
+  /// Tip position at time t (clamped to the move, NaN -> 0).
+  PlanarPointMm tip_at(double t_s) const;
+
+  TrajectorySample sample(double t_s) const;
+  TrajectorySample sample_at(int k) const;
+
+ private:
+  friend struct LineTrajectoryBuilder;
+  bool valid_ = false;
+  Arm arm_;
+  PlanarPointMm from_;
+  PlanarPointMm to_;
+  double duration_s_ = 0.0;
+  double rate_hz_ = 50.0;
+  int ticks_ = 0;
+};
+
+/// Result of planning a line: when refused, joint names the offending joint (if any) and
+/// at_fraction says where along the line (0 = from, 1 = to) the first bad point lies.
+struct LinePlan {
+  Refusal reason = Refusal::none;
+  int joint = 0;
+  double at_fraction = 0.0;
+  LineTrajectory trajectory;
+  bool ok() const { return reason == Refusal::none; }
+};
+
+/// Plan a straight tip move. Every point of the line at check_step_mm spacing (and every
+/// command tick) is solved with arm.solve_planar and must pass; the line must keep
+/// |sin theta2| >= 1e-3 (else singular). The duration is the smallest whole number of ticks,
+/// at least min_duration_s, for which bounds on the joint speeds and accelerations (from the
+/// Jacobian along the line, with a 5 % margin) stay within the limits.
+/// Throws ConfigError when validate(limits) does or check_step_mm is not in (0, 10].
+LinePlan plan_line_move(const Arm& arm, const PlanarPointMm& from, const PlanarPointMm& to,
+                        const MotionLimits& limits = MotionLimits{}, double check_step_mm = 0.25);
 
 }  // namespace mealassist::arm
