@@ -1,12 +1,277 @@
+// mealassist detect: the thesis's face / nostril / mouth detector on image files or on the
+// built-in synthetic face; annotated images and one JSON record per image.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/image_file.hpp"
+#include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/detector.hpp"
 
 namespace mealassist::app {
 
-int cmd_detect(const Argv&) {
-  std::cerr << "mealassist detect: not built yet\n";
-  return 1;
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using vision::DetectionResult;
+
+constexpr const char* kUsage =
+    "usage: mealassist detect IMAGE... [--out DIR] [--json] [--preset thesis|default]\n"
+    "       mealassist detect --sample [--mouth-open X] [--out DIR] [--json] [--preset P]\n"
+    "\n"
+    "Finds the face, the nostrils and the mouth (thesis chapter 3) in each colour image, and\n"
+    "writes DIR/<name>_detect.png (annotated) and DIR/<name>.json. --sample renders the\n"
+    "built-in synthetic face (mouth opening X in 0..1, default 1) instead of reading files.\n"
+    "  --out DIR      output folder, created if needed (default out/detect)\n"
+    "  --json         print one JSON record per image on stdout instead of a short line\n"
+    "  --preset P     thesis (the thesis's numbers) or default (recommended; see README)\n"
+    "Exit code 0 when every image was read, 1 when one could not be read (the others are\n"
+    "still processed), 2 for bad usage.\n";
+
+json point(const vision::PointF& p) { return json::array({p.x, p.y}); }
+json rect(const vision::RectI& r) {
+  return json{{"x", r.x}, {"y", r.y}, {"width", r.width}, {"height", r.height}};
+}
+
+json to_json(const DetectionResult& r) {
+  json j;
+  j["reason"] = std::string(vision::to_string(r.reason));
+  j["mosaic"] = {{"block_px", r.block_px},
+                 {"cols", r.grid_cols},
+                 {"rows", r.grid_rows},
+                 {"skin_blocks", r.skin_blocks},
+                 {"face_blocks", r.face_blocks}};
+  json face{{"found", r.face_found}};
+  if (r.face_found) {
+    face["coarse"] = rect(r.coarse_face);
+    face["coarse_centroid"] = point(r.coarse_centroid);
+    face["final"] = rect(r.face);
+    face["centroid"] = point(r.face_centroid);
+    face["skin_px"] = r.face_skin_px;
+    face["skin_median_r"] = r.skin_median_r;
+  }
+  j["face"] = face;
+  json nos{{"found", r.nostrils_found}, {"dark_threshold", r.dark_threshold}};
+  json cands = json::array();
+  for (int i = 0; i < r.candidate_count; ++i) {
+    const auto& c = r.candidates[static_cast<std::size_t>(i)];
+    cands.push_back({{"centroid", point(c.centroid)},
+                     {"box", rect(c.box)},
+                     {"area_px", c.area_px},
+                     {"aspect", c.aspect}});
+  }
+  nos["candidates"] = cands;
+  nos["candidates_dropped"] = r.candidates_dropped;
+  if (r.nostrils_found) {
+    nos["pair"] = json::array({r.pair_first, r.pair_second});
+    nos["left"] = point(r.nostril_left);
+    nos["right"] = point(r.nostril_right);
+    nos["centre"] = point(r.nostril_centre);
+    nos["score"] = r.pair_score;
+    nos["slope"] = r.pair_slope;
+    nos["distance_px"] = r.pair_distance_px;
+  }
+  j["nostrils"] = nos;
+  json mouth{{"searched", r.mouth_searched}, {"found", r.mouth_found}, {"open", r.mouth_open}};
+  if (r.mouth_searched) {
+    mouth["search"] = {{"centre", point(r.mouth_search.centre)},
+                       {"width_px", r.mouth_search.width_px},
+                       {"height_px", r.mouth_search.height_px},
+                       {"angle_deg", r.mouth_search.angle_rad * 180.0 / M_PI}};
+    mouth["h_nose_px"] = r.h_nose_px;
+  }
+  if (r.mouth_found) {
+    mouth["box"] = rect(r.mouth_box);
+    mouth["centre"] = point(r.mouth_centre);
+    mouth["area_px"] = r.mouth_area_px;
+    mouth["area_norm"] = r.mouth_area_norm;
+  }
+  j["mouth"] = mouth;
+  j["head_down"] = r.head_down;
+  return j;
+}
+
+cv::Point pt(const vision::PointF& p) {
+  return {static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))};
+}
+cv::Rect cvrect(const vision::RectI& r) { return {r.x, r.y, r.width, r.height}; }
+
+/// Draws the result as in the thesis's figures: coarse face rectangle red, final white,
+/// nostril candidates yellow, chosen pair green, mouth search rectangle cyan, mouth box
+/// green when open and orange when closed, and the state in the corner.
+cv::Mat annotate(const cv::Mat& bgr, const DetectionResult& r) {
+  cv::Mat out = bgr.clone();
+  const double s = std::max(1.0, bgr.cols / 640.0);
+  const int th = std::max(1, static_cast<int>(std::lround(s)));
+  if (r.face_found) {
+    cv::rectangle(out, cvrect(r.coarse_face), {0, 0, 255}, th);
+    cv::rectangle(out, cvrect(r.face), {255, 255, 255}, th);
+  }
+  for (int i = 0; i < r.candidate_count; ++i)
+    cv::circle(out, pt(r.candidates[static_cast<std::size_t>(i)].centroid),
+               static_cast<int>(std::lround(3 * s)), {0, 255, 255}, th);
+  if (r.nostrils_found) {
+    cv::line(out, pt(r.nostril_left), pt(r.nostril_right), {0, 255, 0}, th);
+    for (const auto& p : {r.nostril_left, r.nostril_right})
+      cv::circle(out, pt(p), static_cast<int>(std::lround(2 * s)), {0, 255, 0}, cv::FILLED);
+  }
+  if (r.mouth_searched) {
+    const cv::RotatedRect rr(cv::Point2f(static_cast<float>(r.mouth_search.centre.x),
+                                         static_cast<float>(r.mouth_search.centre.y)),
+                             cv::Size2f(static_cast<float>(r.mouth_search.width_px),
+                                        static_cast<float>(r.mouth_search.height_px)),
+                             static_cast<float>(r.mouth_search.angle_rad * 180.0 / M_PI));
+    cv::Point2f c[4];
+    rr.points(c);
+    for (int i = 0; i < 4; ++i) cv::line(out, c[i], c[(i + 1) % 4], {255, 255, 0}, th);
+  }
+  if (r.mouth_found) {
+    const cv::Scalar col = r.mouth_open ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 140, 255);
+    cv::rectangle(out, cvrect(r.mouth_box), col, th);
+    cv::drawMarker(out, pt(r.mouth_centre), col, cv::MARKER_CROSS,
+                   static_cast<int>(std::lround(8 * s)), th);
+  }
+  std::string label = r.reason == vision::Reason::ok ? "OPEN"
+                      : r.reason == vision::Reason::mouth_closed
+                          ? "CLOSED"
+                          : std::string(vision::to_string(r.reason));
+  const double fs = 0.8 * s;
+  cv::putText(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)},
+              cv::FONT_HERSHEY_SIMPLEX, fs, {0, 0, 0}, th + 2, cv::LINE_AA);
+  cv::putText(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)},
+              cv::FONT_HERSHEY_SIMPLEX, fs,
+              r.reason == vision::Reason::ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 200, 255),
+              th, cv::LINE_AA);
+  return out;
+}
+
+std::string human_line(const std::string& name, const DetectionResult& r) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(1) << name << ": " << vision::to_string(r.reason);
+  if (r.face_found)
+    os << "  face " << r.face.x << "," << r.face.y << " " << r.face.width << "x" << r.face.height;
+  if (r.nostrils_found)
+    os << "  nostrils (" << r.nostril_left.x << "," << r.nostril_left.y << ") ("
+       << r.nostril_right.x << "," << r.nostril_right.y << ")";
+  if (r.mouth_found)
+    os << "  mouth " << (r.mouth_open ? "OPEN" : "CLOSED") << " (" << r.mouth_centre.x << ","
+       << r.mouth_centre.y << ") area " << std::setprecision(4) << r.mouth_area_norm;
+  return os.str();
+}
+
+std::string unique_stem(const std::string& path, std::set<std::string>& used) {
+  std::string stem = fs::path(path).stem().string();
+  if (stem.empty()) stem = "image";
+  std::string s = stem;
+  for (int i = 2; used.count(s); ++i) s = stem + "_" + std::to_string(i);
+  used.insert(s);
+  return s;
+}
+
+}  // namespace
+
+int cmd_detect(const Argv& argv) {
+  const Args args(argv, {"out", "preset", "mouth-open"}, {"json", "sample", "help"}, {{"-o", "out"}});
+  if (args.has("help")) {
+    std::cout << kUsage;
+    return 0;
+  }
+  const bool sample = args.has("sample");
+  if (!sample && args.positional().empty())
+    throw UsageError("give at least one IMAGE, or --sample");
+  if (sample && !args.positional().empty())
+    throw UsageError("--sample renders its own image: give no IMAGE with it");
+  const std::string preset_name = args.get_or("preset", "default");
+  vision::DetectorConfig config;
+  try {
+    config = vision::DetectorConfig::preset(preset_name);
+  } catch (const ConfigError& e) {
+    throw UsageError(std::string("--preset: ") + e.what());
+  }
+  const double mouth_open = args.get_double("mouth-open", 1.0);
+  if (!(mouth_open >= 0.0 && mouth_open <= 1.0))
+    throw UsageError("--mouth-open must be in 0..1");
+  const bool as_json = args.has("json");
+  const fs::path out_dir = args.get_or("out", "out/detect");
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir))
+    throw IoError("cannot create output folder '" + out_dir.string() + "'" +
+                  (ec ? ": " + ec.message() : std::string()));
+
+  vision::Detector detector(config);
+  std::set<std::string> used;
+  int failures = 0;
+
+  auto process = [&](const std::string& name, const cv::Mat& bgr, const json& extra) {
+    const DetectionResult& r = detector.detect(io::view_of(bgr));
+    json rec{{"file", name}, {"width", bgr.cols}, {"height", bgr.rows}, {"preset", preset_name}};
+    rec.update(to_json(r));
+    rec.update(extra);
+    const std::string stem = unique_stem(name, used);
+    const fs::path img_path = out_dir / (stem + "_detect.png");
+    const fs::path json_path = out_dir / (stem + ".json");
+    rec["annotated"] = img_path.string();
+    bool ok = false;
+    try {
+      ok = cv::imwrite(img_path.string(), annotate(bgr, r));
+    } catch (const cv::Exception&) {
+      ok = false;
+    }
+    if (!ok) throw IoError("cannot write '" + img_path.string() + "'");
+    std::ofstream jf(json_path);
+    jf << rec.dump(2) << "\n";
+    if (!jf) throw IoError("cannot write '" + json_path.string() + "'");
+    if (as_json)
+      std::cout << rec.dump() << "\n";
+    else
+      std::cout << human_line(name, r) << "\n";
+  };
+
+  if (sample) {
+    io::SyntheticFaceParams p;
+    p.mouth_open = mouth_open;
+    const io::SyntheticFace face = io::render_synthetic_face(p);
+    const auto& t = face.truth;
+    json truth{{"truth",
+                {{"nostril_left", {t.nostril_left.x, t.nostril_left.y}},
+                 {"nostril_right", {t.nostril_right.x, t.nostril_right.y}},
+                 {"mouth_centre", {t.mouth_centre.x, t.mouth_centre.y}},
+                 {"mouth_open", t.mouth_open},
+                 {"face_box",
+                  {{"x", t.face_box.x}, {"y", t.face_box.y}, {"width", t.face_box.width},
+                   {"height", t.face_box.height}}}}}};
+    cv::imwrite((out_dir / "sample.png").string(), face.bgr);
+    process("sample.png", face.bgr, truth);
+  }
+  for (const std::string& path : args.positional()) {
+    cv::Mat bgr;
+    try {
+      bgr = io::load_color_image(path);
+    } catch (const IoError& e) {
+      ++failures;
+      std::cerr << "mealassist detect: " << e.what() << "\n";
+      if (as_json) std::cout << json{{"file", path}, {"error", e.what()}}.dump() << "\n";
+      continue;
+    }
+    process(path, bgr, json::object());
+  }
+  std::cout.flush();
+  return failures ? 1 : 0;
 }
 
 }  // namespace mealassist::app
