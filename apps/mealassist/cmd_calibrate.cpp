@@ -1,12 +1,81 @@
+// mealassist calibrate: stereo chessboard calibration -> one YAML with the pinhole model and
+// the fitted angle model.
+#include <cstdio>
 #include <iostream>
 
 #include "commands.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/calib_file.hpp"
+#include "mealassist/io/stereo_images.hpp"
+#include "mealassist/stereo/calibration.hpp"
 
 namespace mealassist::app {
 
-int cmd_calibrate(const Argv&) {
-  std::cerr << "mealassist calibrate: not built yet\n";
-  return 1;
+namespace {
+
+constexpr int kMinPairs = 5;
+
+const char* kHelp =
+    "usage: mealassist calibrate --left GLOB --right GLOB [--board 9x6] [--square 25] -o calib.yaml\n"
+    "\n"
+    "Stereo calibration from chessboard image pairs (OpenCV stereoCalibrate).\n"
+    "  --left GLOB     left-camera images, e.g. 'DIR/left*.jpg' (quote it; the program expands it)\n"
+    "  --right GLOB    right-camera images; paired with the left ones by sorted order\n"
+    "  --board CxR     inner corners per row x per column (default 9x6)\n"
+    "  --square MM     side of one square in mm (default 25)\n"
+    "  -o, --out FILE  calibration YAML to write (required)\n"
+    "Pairs whose board is not found in both images are named and skipped; at least 5 pairs\n"
+    "must remain. Prints the RMS reprojection and epipolar errors and the fitted angle model.\n";
+
+}  // namespace
+
+int cmd_calibrate(const Argv& argv) {
+  const Args args(argv, {"left", "right", "board", "square", "out"}, {"help"}, {{"-o", "--out"}, {"-h", "--help"}});
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  const auto left = args.get("left"), right = args.get("right"), out = args.get("out");
+  if (!left || !right) throw UsageError("--left and --right are required");
+  if (!out) throw UsageError("-o FILE (the calibration to write) is required");
+  int cols = 0, rows = 0;
+  io::parse_board(args.get_or("board", "9x6"), cols, rows);
+  const double square = args.get_double("square", 25.0);
+  if (!(square > 0)) throw UsageError("--square must be positive, got " + *args.get("square"));
+
+  const io::StereoImagePairs pairs = io::pair_images(*left, *right);
+  std::cout << "found " << pairs.left.size() << " image pairs; looking for " << cols << "x" << rows
+            << " boards\n";
+  const io::DetectedPairs det = io::detect_pairs(pairs, cols, rows, square);
+  for (const auto& s : det.skipped) std::cout << "  skipped " << s << "\n";
+  std::cout << "  " << det.used.size() << " pairs with the board in both images\n";
+  if (static_cast<int>(det.used.size()) < kMinPairs)
+    throw Error("only " + std::to_string(det.used.size()) + " of " + std::to_string(pairs.left.size()) +
+                " pairs show the board in both images; calibration needs at least " +
+                std::to_string(kMinPairs));
+
+  const stereo::StereoCalibration calib = stereo::calibrate_stereo(det.observations, kMinPairs);
+  io::write_calibration(*out, calib);
+  const auto& a = calib.angle;
+  std::printf("calibrated on %d pairs (%dx%d images)\n", calib.pairs_used, calib.left.width_px,
+              calib.left.height_px);
+  std::printf("  RMS reprojection error: %.3f px\n  RMS epipolar error:     %.3f px\n",
+              calib.rms_reprojection_px, calib.rms_epipolar_px);
+  std::printf("  left : fx %.2f fy %.2f cx %.2f cy %.2f  k1 %.4f k2 %.4f\n", calib.left.fx_px,
+              calib.left.fy_px, calib.left.cx_px, calib.left.cy_px, calib.left.distortion.k1,
+              calib.left.distortion.k2);
+  std::printf("  right: fx %.2f fy %.2f cx %.2f cy %.2f  k1 %.4f k2 %.4f\n", calib.right.fx_px,
+              calib.right.fy_px, calib.right.cx_px, calib.right.cy_px, calib.right.distortion.k1,
+              calib.right.distortion.k2);
+  std::printf("  angle model: L %.2f mm\n", a.baseline_mm);
+  for (const auto* c : {&a.camera1, &a.camera2})
+    std::printf("    camera %d (%s): alpha %.3f beta %.3f theta0 %.3f phi0 %.3f roll %.3f deg\n",
+                c == &a.camera1 ? 1 : 2, c == &a.camera1 ? "right" : "left", c->alpha_deg,
+                c->beta_deg, c->theta0_deg, c->phi0_deg, c->roll_deg);
+  std::cout << "wrote " << *out << "\n";
+  return 0;
 }
 
 }  // namespace mealassist::app

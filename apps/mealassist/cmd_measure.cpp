@@ -1,12 +1,162 @@
+// mealassist measure: the thesis's 3D accuracy experiment on a simulated camera pair
+// (`grid`), or the triangulated chessboard spacing on real pairs (`pairs`).
+#include <cstdio>
 #include <iostream>
+#include <memory>
+#include <vector>
 
 #include "commands.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/calib_file.hpp"
+#include "mealassist/io/stereo_images.hpp"
+#include "mealassist/io/stereo_plots.hpp"
+#include "mealassist/stereo/experiment.hpp"
 
 namespace mealassist::app {
 
-int cmd_measure(const Argv&) {
-  std::cerr << "mealassist measure: not built yet\n";
-  return 1;
+namespace {
+
+using namespace mealassist::stereo;
+
+const char* kHelp =
+    "usage: mealassist measure grid [--calib calib.yaml] [--model angle|pinhole|both] [--out DIR]\n"
+    "                               [--noise PX] [--frames N] [--no-quantize] [--seed N]\n"
+    "       mealassist measure pairs --calib calib.yaml --left GLOB --right GLOB\n"
+    "                               [--board 9x6] [--square 25] [--model angle|pinhole|both]\n"
+    "\n"
+    "grid: the thesis's experiment (2.4): a 4 x 7 grid at 40 mm on a wall at Z = 400..800 mm,\n"
+    "  seen by a simulated camera pair (default: the thesis hardware; --calib: that rig) with\n"
+    "  --noise px Gaussian noise per frame (default 0.25), pixel quantisation, and --frames\n"
+    "  frames averaged per point (default 16). The pair is first calibrated from simulated\n"
+    "  chessboard views (0.1 px corners); the models come from that calibration. Prints per Z\n"
+    "  the mean and worst |error| in X, Y, Z (mm and % of Z) per model, including the\n"
+    "  uncorrected thesis model (linear 2.1/2.2, no distortion correction); writes plots and a\n"
+    "  CSV to --out (default out/measure).\n"
+    "pairs: triangulates every chessboard corner of real pairs and compares the spacing of\n"
+    "  adjacent corners with --square, per pair and in total.\n";
+
+std::vector<ModelKind> kinds(const std::string& model, bool with_baseline) {
+  std::vector<ModelKind> k;
+  if (model == "pinhole" || model == "both") k.push_back(ModelKind::kPinhole);
+  if (model == "angle" || model == "both") k.push_back(ModelKind::kAngle);
+  if (k.empty()) throw UsageError("--model must be angle, pinhole or both, got '" + model + "'");
+  if (with_baseline) k.push_back(ModelKind::kAngleThesis);
+  return k;
+}
+
+void print_table(const std::string& name, const std::vector<GridDistanceResult>& rows) {
+  std::printf("\nmodel %s  (|error| mean / worst, mm, and %% of Z)\n", name.c_str());
+  std::printf("  Z[mm]  points   X mean  X worst        Y mean  Y worst        Z mean  Z worst\n");
+  for (const auto& r : rows) {
+    auto pc = [&](double v) { return v / r.z_mm * 100.0; };
+    std::printf("  %5.0f  %2d/%2d   %5.2f   %5.2f (%.2f%%)   %5.2f   %5.2f (%.2f%%)   %5.2f   %5.2f (%.2f%%)\n",
+                r.z_mm, r.points_measured, r.points_total, r.x.mean_mm, r.x.worst_mm, pc(r.x.worst_mm),
+                r.y.mean_mm, r.y.worst_mm, pc(r.y.worst_mm), r.z.mean_mm, r.z.worst_mm,
+                pc(r.z.worst_mm));
+  }
+  double worst = 0;
+  for (const auto& r : rows) worst = std::max(worst, r.worst_percent_of_z());
+  std::printf("  worst |error| of any axis: %.3f %% of Z\n", worst);
+}
+
+int measure_grid(const Args& args) {
+  const std::string model = args.get_or("model", "both");
+  const auto ks = kinds(model, true);
+  StereoCalibration truth = thesis_hardware();
+  if (auto c = args.get("calib")) truth = io::read_calibration(*c);
+  GridExperimentConfig grid;
+  grid.detection.noise_px = args.get_double("noise", 0.25);
+  grid.detection.frames = args.get_int("frames", 16);
+  grid.detection.quantize = !args.has("no-quantize");
+  if (!(grid.detection.noise_px >= 0)) throw UsageError("--noise must be >= 0");
+  if (grid.detection.frames < 1 || grid.detection.frames > 10000) throw UsageError("--frames must be 1..10000");
+  const int seed = args.get_int("seed", 1);
+  grid.seed = static_cast<std::uint64_t>(seed) * 2 + 1;
+  SimulatedCalibrationConfig sim;
+  sim.seed = static_cast<std::uint64_t>(seed) * 2;
+  const ChessboardObservations views = simulate_chessboard_views(truth, sim);
+  const StereoCalibration calib = calibrate_stereo(views, 5);
+  std::printf("simulated rig: %s; L %.2f mm, %dx%d\n",
+              args.get("calib") ? args.get("calib")->c_str() : "the thesis hardware", truth.angle.baseline_mm,
+              truth.left.width_px, truth.left.height_px);
+  std::printf("simulated calibration: %d chessboard views, RMS reprojection %.3f px, epipolar %.3f px\n",
+              calib.pairs_used, calib.rms_reprojection_px, calib.rms_epipolar_px);
+  std::printf("grid: %dx%d at %.0f mm; noise %.2f px per frame, %s, %d frames averaged, seed %d\n",
+              grid.rows, grid.cols, grid.spacing_mm, grid.detection.noise_px,
+              grid.detection.quantize ? "quantised to whole pixels" : "not quantised", grid.detection.frames, seed);
+  const auto obs = simulate_grid(truth, grid);
+  std::vector<io::ModelGridResults> results;
+  for (ModelKind k : ks) {
+    const auto m = make_model(k, calib);
+    results.emplace_back(m->name(), evaluate_grid(*m, obs));
+    print_table(m->name() + (k == ModelKind::kAngleThesis ? " (thesis baseline)" : " (calibrated)"),
+                results.back().second);
+  }
+  const std::string out = args.get_or("out", "out/measure");
+  std::cout << "\n";
+  for (const auto& f : io::write_grid_plots(out, results)) std::cout << "wrote " << f << "\n";
+  return 0;
+}
+
+void print_spacing(const std::string& label, const SpacingStats& s) {
+  std::printf("  %-32s %3d spacings  mean %.3f mm  mean|err| %.3f  RMS %.3f  worst %.3f mm  epi %.2f px%s\n",
+              label.c_str(), s.spacings, s.mean_mm, s.mean_abs_error_mm, s.rms_error_mm,
+              s.worst_error_mm, s.mean_epipolar_px,
+              s.corners_failed ? ("  (" + std::to_string(s.corners_failed) + " corners failed)").c_str() : "");
+}
+
+int measure_pairs(const Args& args) {
+  const auto calib_path = args.get("calib");
+  const auto left = args.get("left"), right = args.get("right");
+  if (!calib_path) throw UsageError("measure pairs needs --calib FILE");
+  if (!left || !right) throw UsageError("measure pairs needs --left and --right");
+  int cols = 0, rows = 0;
+  io::parse_board(args.get_or("board", "9x6"), cols, rows);
+  const double square = args.get_double("square", 25.0);
+  if (!(square > 0)) throw UsageError("--square must be positive");
+  const auto ks = kinds(args.get_or("model", "both"), false);
+  const StereoCalibration calib = io::read_calibration(*calib_path);
+  const io::StereoImagePairs pairs = io::pair_images(*left, *right);
+  const io::DetectedPairs det = io::detect_pairs(pairs, cols, rows, square);
+  if (det.observations.width_px != calib.left.width_px || det.observations.height_px != calib.left.height_px)
+    throw IoError("the images are " + std::to_string(det.observations.width_px) + "x" +
+                  std::to_string(det.observations.height_px) + " but '" + *calib_path + "' was made for " +
+                  std::to_string(calib.left.width_px) + "x" + std::to_string(calib.left.height_px));
+  for (const auto& s : det.skipped) std::cout << "skipped " << s << "\n";
+  if (det.used.empty()) throw Error("no pair shows the board in both images");
+  for (ModelKind k : ks) {
+    const auto m = make_model(k, calib);
+    std::printf("\nmodel %s: spacing of adjacent corners vs %.3f mm squares\n", m->name().c_str(), square);
+    SpacingAccumulator total;
+    for (size_t i = 0; i < det.used.size(); ++i) {
+      SpacingAccumulator one;
+      one.add_board(*m, det.observations.left[i], det.observations.right[i], cols, rows, square);
+      total.add_board(*m, det.observations.left[i], det.observations.right[i], cols, rows, square);
+      print_spacing(det.used[i], one.stats());
+    }
+    const SpacingStats t = total.stats();
+    print_spacing("TOTAL", t);
+    std::printf("  |mean spacing - square| = %.3f mm\n", std::abs(t.mean_mm - square));
+  }
+  return 0;
+}
+
+}  // namespace
+
+int cmd_measure(const Argv& argv) {
+  const Args args(argv,
+                  {"calib", "model", "out", "noise", "frames", "seed", "left", "right", "board", "square"},
+                  {"help", "no-quantize"}, {{"-h", "--help"}, {"-o", "--out"}});
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (args.positional().size() != 1) throw UsageError("measure needs exactly one of: grid, pairs");
+  const std::string what = args.positional()[0];
+  if (what == "grid") return measure_grid(args);
+  if (what == "pairs") return measure_pairs(args);
+  throw UsageError("unknown measurement '" + what + "' (grid or pairs)");
 }
 
 }  // namespace mealassist::app
