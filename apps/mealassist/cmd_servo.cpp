@@ -1,12 +1,268 @@
+// mealassist servo: talk to the KONDO servos (ICS 3.5 through a USB-ICS adapter, or the
+// RCB-4HV board) or to the simulated board, through the real driver.
+#include <chrono>
 #include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <thread>
 
 #include "commands.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/servo/ics.hpp"
+#include "mealassist/servo/servo_bus.hpp"
+#include "mealassist/servo/sim_board.hpp"
 
 namespace mealassist::app {
+namespace {
 
-int cmd_servo(const Argv&) {
-  std::cerr << "mealassist servo: not built yet\n";
-  return 1;
+using namespace mealassist::servo;
+
+const char* kHelp = R"(usage: mealassist servo --port DEV|sim --protocol ics|rcb4 [options] ACTION
+
+actions:
+  ping               is each servo (ICS) / the board and each servo slot (RCB-4) answering?
+  move --pos COUNT   command the servos to COUNT (must lie in the safe range)
+  home               command the servos to 7500 (the power-on pose)
+  free               torque off (ICS reports the position)
+  hold               hold where they are now
+  read               current position in counts
+
+options:
+  --port DEV|sim     serial device (e.g. /dev/ttyUSB0, /dev/kondo-ics) or `sim`: a simulated board
+                     on a pseudo-terminal, driven through the real driver
+  --protocol P       ics (servos on a USB-ICS adapter, default) or rcb4 (RCB-4HV board)
+  --baud N           115200 (default), 625000 or 1250000
+  --id N             one servo; --ids 1,2,3 several (default 1,2,3: shoulder, elbow, wrist)
+  --safe-min N       lowest count ever sent (default 3500); --safe-max N highest (default 11500)
+  --timeout-ms N     reply timeout per attempt (default 100); --retries N extra attempts (default 2)
+  --speed N          servo speed parameter 1..127 before a move (written to the servo's EEPROM)
+  --sio 1|2          RCB-4: servos on SIO1-4 (default) or SIO5-8; --frames N RCB-4 move frames (default 2)
+  --wait             after move/home, poll the position until it arrives (up to 3 s)
+  --dry-run          print the frames that would be sent, in hex, one per line; open no port
+  --verbose          log every frame sent and received on stderr
+  --sim-fault K[@ID] with --port sim: inject silence|checksum|garbage|late|dead (dead needs @ID)
+
+exit: 0 ok, 1 a servo or port failed (message on stderr), 2 bad usage.
+)";
+
+int parse_count(const std::string& flag, const std::string& text) {
+  std::size_t used = 0;
+  int v = 0;
+  try {
+    v = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty())
+    throw UsageError("option " + flag + " needs a whole number, got '" + text + "'");
+  return v;
+}
+
+std::vector<int> parse_ids(const std::string& text) {
+  std::vector<int> ids;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) ids.push_back(parse_count("--ids", item));
+  if (ids.empty()) throw UsageError("option --ids needs a list like 1,2,3");
+  return ids;
+}
+
+/// A port for --dry-run: never opened, fails loudly if anything tries to use it.
+struct NoPort final : SerialPort {
+  std::string n = "(dry run)";
+  void write(const Bytes&) override { throw DeviceError("dry run: no port is open"); }
+  Bytes read(std::size_t, std::chrono::microseconds) override { throw DeviceError("dry run: no port is open"); }
+  void flush_input() override {}
+  const std::string& name() const override { return n; }
+};
+
+}  // namespace
+
+int cmd_servo(const Argv& argv) {
+  Args args(argv,
+            {"port", "protocol", "baud", "id", "ids", "pos", "timeout-ms", "retries", "safe-min", "safe-max",
+             "speed", "sio", "frames", "sim-fault"},
+            {"dry-run", "verbose", "wait", "help"}, {{"-h", "--help"}});
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (args.positional().size() != 1)
+    throw UsageError("give exactly one action: ping, move, home, free, hold or read");
+  const std::string action = args.positional()[0];
+  BusOp op;
+  if (action == "ping") op = BusOp::kPing;
+  else if (action == "move" || action == "home") op = BusOp::kMove;
+  else if (action == "free") op = BusOp::kFree;
+  else if (action == "hold") op = BusOp::kHold;
+  else if (action == "read") op = BusOp::kRead;
+  else throw UsageError("unknown action '" + action + "' (ping, move, home, free, hold, read)");
+
+  BusConfig cfg;
+  const auto protocol = parse_protocol(args.get_or("protocol", "ics"));
+  if (!protocol) throw UsageError("--protocol must be ics or rcb4, got '" + args.get_or("protocol", "") + "'");
+  cfg.protocol = *protocol;
+  cfg.baud = args.get_int("baud", 115200);
+  if (!ics::is_supported_baud(cfg.baud))
+    throw UsageError("--baud must be 115200, 625000 or 1250000, got " + std::to_string(cfg.baud));
+  if (args.get("id") && args.get("ids")) throw UsageError("give --id or --ids, not both");
+  if (auto id = args.get("id")) cfg.ids = {parse_count("--id", *id)};
+  if (auto ids = args.get("ids")) cfg.ids = parse_ids(*ids);
+  cfg.safe.min_counts = args.get_int("safe-min", cfg.safe.min_counts);
+  cfg.safe.max_counts = args.get_int("safe-max", cfg.safe.max_counts);
+  const int timeout_ms = args.get_int("timeout-ms", 100);
+  if (timeout_ms < 1 || timeout_ms > 10000) throw UsageError("--timeout-ms must be 1..10000");
+  cfg.reply_timeout = std::chrono::milliseconds(timeout_ms);
+  cfg.retries = args.get_int("retries", cfg.retries);
+  cfg.rcb4_sio = args.get_int("sio", cfg.rcb4_sio);
+  cfg.rcb4_speed_frames = args.get_int("frames", cfg.rcb4_speed_frames);
+  try {
+    cfg.validate();
+  } catch (const ConfigError& e) {
+    throw UsageError(e.what());
+  }
+  const int speed_value = args.get_int("speed", 0);
+  if (args.get("speed") && (speed_value < 1 || speed_value > 127)) throw UsageError("--speed must be 1..127");
+  const bool set_speed = args.get("speed").has_value();
+
+  int target = 0;
+  if (action == "move") {
+    if (!args.get("pos")) throw UsageError("move needs --pos COUNT");
+    target = parse_count("--pos", *args.get("pos"));
+  } else if (args.get("pos")) {
+    throw UsageError("--pos only goes with move");
+  } else if (action == "home") {
+    target = kHomeCounts;
+  }
+  std::vector<ServoTarget> targets;
+  for (int id : cfg.ids) targets.push_back({id, target});
+  // Refuse an unsafe target before any port is opened or any simulator started.
+  if (op == BusOp::kMove)
+    for (const auto& t : targets) {
+      std::string why;
+      if (check_target(cfg, t.id, t.counts, &why) != Fault::kNone) {
+        std::cerr << "mealassist servo: " << why << "\n";
+        return 1;
+      }
+    }
+
+  const std::string port_name = args.get_or("port", "");
+  if (args.has("dry-run")) {
+    NoPort none;
+    auto bus = make_bus(none, cfg);
+    if (set_speed)
+      for (const auto& t : targets) {
+        const ServoTarget s{t.id, speed_value};
+        for (const Bytes& f : bus->plan(BusOp::kSetSpeed, std::span(&s, 1))) std::cout << to_hex(f) << "\n";
+      }
+    for (const Bytes& f : bus->plan(op, targets)) std::cout << to_hex(f) << "\n";
+    if (op == BusOp::kHold)
+      std::cerr << "(dry run: hold then sends the position the servo reports; it cannot be known here)\n";
+    return 0;
+  }
+  if (port_name.empty()) throw UsageError("give --port DEV (e.g. /dev/ttyUSB0) or --port sim");
+  if (args.get("sim-fault") && port_name != "sim") throw UsageError("--sim-fault only goes with --port sim");
+
+  std::unique_ptr<SimBoard> sim;
+  std::string device = port_name;
+  if (port_name == "sim") {
+    SimConfig sc;
+    sc.protocol = cfg.protocol;
+    sc.baud = cfg.baud;
+    sc.ids = cfg.ids;
+    sc.rcb4_sio = cfg.rcb4_sio;
+    sim = std::make_unique<SimBoard>(sc);
+    device = sim->port_path();
+    if (auto f = args.get("sim-fault")) {
+      const auto at = f->find('@');
+      const auto kind = parse_sim_fault(f->substr(0, at));
+      if (!kind || *kind == SimFaultKind::kNone)
+        throw UsageError("--sim-fault must be silence, checksum, garbage, late or dead@ID, got '" + *f + "'");
+      SimFault fault{*kind};
+      if (at != std::string::npos) fault.servo_id = parse_count("--sim-fault", f->substr(at + 1));
+      if (*kind == SimFaultKind::kDeadServo && fault.servo_id < 0)
+        throw UsageError("--sim-fault dead needs the servo, e.g. dead@2");
+      sim->inject(fault);
+    }
+    std::cerr << "simulated " << (cfg.protocol == Protocol::kIcs ? "ICS servos" : "RCB-4 board") << " on "
+              << device << "\n";
+  }
+  TermiosSerialPort port(device, cfg.baud);
+  auto bus = make_bus(port, cfg);
+  if (args.has("verbose")) bus->set_logger([](const CommandRecord& r) { std::cerr << describe(r) << "\n"; });
+
+  int failures = 0;
+  std::string last_error;
+  auto report = [&](int id, const BusResult& r, const std::string& what) {
+    if (!r.ok()) {
+      ++failures;
+      if (r.detail != last_error) std::cerr << "mealassist servo: " << r.detail << "\n";  // once per packet
+      last_error = r.detail;
+      return;
+    }
+    std::cout << "servo " << id << ": " << what;
+    if (r.position_counts) std::cout << (op == BusOp::kMove ? " (was at " : " (at ") << *r.position_counts << " counts)";
+    std::cout << "\n";
+  };
+
+  if (set_speed)
+    for (int id : cfg.ids) {
+      auto r = bus->set_speed(id, speed_value);
+      if (!r.ok()) report(id, r, "");
+    }
+  if (failures) return 1;
+  switch (op) {
+    case BusOp::kPing:
+      for (int id : cfg.ids) report(id, bus->ping(id), "answers");
+      break;
+    case BusOp::kMove: {
+      auto results = bus->move_many(targets);
+      for (std::size_t i = 0; i < results.size(); ++i)
+        report(targets[i].id, results[i], "moving to " + std::to_string(targets[i].counts) + " counts");
+      break;
+    }
+    case BusOp::kFree:
+      for (int id : cfg.ids) report(id, bus->free(id), "free");
+      break;
+    case BusOp::kHold:
+      for (int id : cfg.ids) report(id, bus->hold(id), "holding");
+      break;
+    case BusOp::kRead:
+      for (int id : cfg.ids) {
+        auto r = bus->read_position(id);
+        if (r.ok()) std::cout << "servo " << id << ": " << *r.position_counts << " counts\n";
+        else report(id, r, "");
+      }
+      break;
+    default: break;
+  }
+  if (!failures && op == BusOp::kMove && args.has("wait")) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const auto& t : targets) {
+      std::optional<int> at;
+      while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
+        auto r = bus->read_position(t.id);
+        if (!r.ok()) {
+          report(t.id, r, "");
+          break;
+        }
+        at = r.position_counts;
+        if (std::abs(*at - t.counts) <= 10) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (at && std::abs(*at - t.counts) <= 10) {
+        std::cout << "servo " << t.id << ": at " << *at << " counts after " << static_cast<int>(s * 1000) << " ms\n";
+      } else if (at) {
+        ++failures;
+        std::cerr << "mealassist servo: servo " << t.id << " on " << device << " is at " << *at
+                  << " counts, not " << t.counts << ", after 3 s\n";
+      }
+    }
+  }
+  return failures ? 1 : 0;
 }
 
 }  // namespace mealassist::app

@@ -10,7 +10,10 @@ namespace mealassist::servo::detail {
 
 inline std::string ids_text(const std::vector<ServoTarget>& targets) {
   std::string s;
-  for (const auto& t : targets) s += (s.empty() ? "" : ",") + std::to_string(t.id);
+  for (const auto& t : targets) {
+    if (!s.empty()) s += ',';
+    s += std::to_string(t.id);
+  }
   return s;
 }
 

@@ -83,6 +83,13 @@ BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const By
       return result;
     }
   }
+  if (result.fault == Fault::kNak && !targets.empty())
+  {
+    why += " (is servo ";
+    why += detail::ids_text(targets);
+    why += config_.rcb4_sio == 1 ? " connected to SIO1-4" : " connected to SIO5-8";
+    why += " and powered?)";
+  }
   result.detail = who + ": " + std::string(to_string(result.fault)) + " after " +
                   std::to_string(result.attempts) + " attempt(s): " + why;
   return result;
@@ -115,8 +122,10 @@ BusResult Rcb4Bus::move(int id, int counts) {
   if (Fault f = check_target(config_, id, counts, &why); f != Fault::kNone)
     return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kMove, {{id, counts}}, f, why);
   const Bytes tx = rcb4::encode_single_servo(ics_no(id), config_.rcb4_speed_frames, counts);
-  return transact(BusOp::kMove, {{id, counts}}, tx,
-                  [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); });
+  auto r = transact(BusOp::kMove, {{id, counts}}, tx,
+                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); });
+  r.position_counts.reset();  // an ACK carries no position
+  return r;
 }
 
 std::vector<BusResult> Rcb4Bus::move_many(std::span<const ServoTarget> targets) {

@@ -23,6 +23,30 @@ std::string_view to_string(BusOp op) {
   return "?";
 }
 
+std::string describe(const CommandRecord& r) {
+  std::string s = std::string(to_string(r.protocol)) + " " + r.port + " " + std::string(to_string(r.op));
+  for (std::size_t i = 0; i < r.targets.size(); ++i) {
+    s += i ? "," : " ";
+    s += std::to_string(r.targets[i].id);
+    if (r.op == BusOp::kMove || r.op == BusOp::kSetSpeed) {
+      s += '=';
+      s += std::to_string(r.targets[i].counts);
+    }
+  }
+  if (r.attempt == 0) return s + " refused: " + r.detail;
+  // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on long operator+ chains.
+  s += " #";
+  s += std::to_string(r.attempt);
+  s += " tx [";
+  s += to_hex(r.tx);
+  s += "] rx [";
+  s += to_hex(r.rx);
+  s += "] ";
+  s += to_string(r.fault);
+  if (r.fault != Fault::kNone && !r.detail.empty()) s += ": " + r.detail;
+  return s;
+}
+
 void BusConfig::validate() const {
   if (!ics::is_supported_baud(baud))
     throw ConfigError("servo baud rate " + std::to_string(baud) +

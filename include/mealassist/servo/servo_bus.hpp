@@ -80,6 +80,8 @@ struct CommandRecord {
   std::string detail;
 };
 using CommandLogger = std::function<void(const CommandRecord&)>;
+/// One line for a log: "ics /dev/pts/3 move 1=9000 #1 tx [81 46 28] rx [...] ok".
+std::string describe(const CommandRecord& record);
 
 /// The servo bus the controller drives. IDs are servo IDs (0..31 ICS, 0..17 on an RCB-4 SIO
 /// line). Not thread-safe: one caller at a time.
