@@ -1,3 +1,3 @@
 add_mealassist_test(NAME servo_tests
-  SOURCES ics_protocol_test.cpp rcb4_protocol_test.cpp sim_device_test.cpp bus_sim_test.cpp
+  SOURCES ics_protocol_test.cpp rcb4_protocol_test.cpp sim_device_test.cpp bus_sim_test.cpp cli_servo_test.cpp
   LIBS mealassist::servo)

@@ -1,0 +1,157 @@
+// `mealassist servo` end to end: --dry-run bytes, --port sim through the real driver, faults
+// and a missing port give a clear message and a non-zero exit.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace {
+
+struct Run {
+  int code;
+  std::string out;  // stdout
+  std::string all;  // stdout + stderr
+};
+
+Run run(const std::string& args) {
+  auto capture = [](const std::string& cmd, int* code) {
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf{};
+    while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+    const int status = pclose(p);
+    *code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return out;
+  };
+  const std::string base = std::string(MEALASSIST_BINARY) + " servo " + args;
+  Run r{};
+  int code2 = 0;
+  r.out = capture(base + " 2>/dev/null", &r.code);
+  r.all = capture(base + " 2>&1", &code2);
+  EXPECT_EQ(r.code, code2) << args;
+  return r;
+}
+
+bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+TEST(ServoCli, DryRunPrintsTheIcsFramesOnePerLine) {
+  auto r = run("--protocol ics --dry-run move --pos 7500");
+  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.out, "81 3A 4C\n82 3A 4C\n83 3A 4C\n");
+  EXPECT_EQ(run("--dry-run --id 5 move --pos 3500").out, "85 1B 2C\n");
+  EXPECT_EQ(run("--dry-run --id 5 move --pos 11500").out, "85 59 6C\n");
+  EXPECT_EQ(run("--dry-run --id 3 free").out, "83 00 00\n");
+  EXPECT_EQ(run("--dry-run --id 1 ping").out, "A1 01\n");
+  EXPECT_EQ(run("--dry-run --id 1 read").out, "A1 05\n");
+  EXPECT_EQ(run("--dry-run --id 10 --speed 100 move --pos 7500").out, "CA 02 64\n8A 3A 4C\n");
+}
+
+TEST(ServoCli, DryRunPrintsTheRcb4Packets) {
+  // Servos 1,2,3 on SIO1-4 are icsNo 2,4,6; home is one 0x10 packet, default 2 frames.
+  EXPECT_EQ(run("--protocol rcb4 --dry-run home").out, "0F 10 54 00 00 00 00 02 4C 1D 4C 1D 4C 1D B0\n");
+  // ID 0 on SIO1-4, 30 frames: KONDO.md R8.
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 --frames 30 move --pos 7500").out, "07 0F 00 1E 4C 1D 9D\n");
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 free").out, "07 0F 00 01 00 80 97\n");  // R10
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 read").out, "0A 00 20 00 00 00 94 00 02 C0\n");  // R19
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 16 read").out, "0A 00 20 00 00 00 14 03 02 43\n");  // R20
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 ping").out, "04 FE 06 08\n0A 00 20 00 00 00 94 00 02 C0\n");
+}
+
+TEST(ServoCli, DryRunOpensNoPortEvenAMissingOne) {
+  auto r = run("--port /dev/ttyUSB-mealassist-missing --dry-run --id 1 move --pos 7500");
+  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.out, "81 3A 4C\n");
+}
+
+TEST(ServoCli, UnsafeTargetIsRefusedBeforeAnythingIsOpenedOrSent) {
+  for (const char* args : {"--dry-run move --pos 12000", "--dry-run move --pos 3499",
+                           "--port /dev/ttyUSB-mealassist-missing move --pos 2000",
+                           "--dry-run --safe-min 6000 move --pos 5999", "--port sim move --pos 0"}) {
+    auto r = run(args);
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;  // no frame printed
+    EXPECT_TRUE(has(r.all, "outside the safe range")) << args << ": " << r.all;
+    EXPECT_FALSE(has(r.all, "simulated")) << args;  // refused before the simulator started
+  }
+}
+
+TEST(ServoCli, MissingPortIsAClearMessageAndExitOne) {
+  auto r = run("--port /dev/ttyUSB-mealassist-missing --protocol ics ping");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_TRUE(has(r.all, "/dev/ttyUSB-mealassist-missing")) << r.all;
+  EXPECT_TRUE(has(r.all, "does not exist")) << r.all;
+  auto t = run("--port /dev/null ping");
+  EXPECT_EQ(t.code, 1);
+  EXPECT_TRUE(has(t.all, "not a tty")) << t.all;
+}
+
+TEST(ServoCli, SimPortPingsMovesAndReadsThroughTheRealDriver) {
+  for (const char* protocol : {"ics", "rcb4"}) {
+    auto p = run(std::string("--port sim --protocol ") + protocol + " ping");
+    EXPECT_EQ(p.code, 0) << p.all;
+    EXPECT_TRUE(has(p.out, "servo 1: answers")) << p.out;
+    EXPECT_TRUE(has(p.out, "servo 3: answers")) << p.out;
+    EXPECT_TRUE(has(p.all, "/dev/pts/")) << p.all;
+    auto m = run(std::string("--port sim --protocol ") + protocol + " --id 2 move --pos 9000 --wait");
+    EXPECT_EQ(m.code, 0) << m.all;
+    EXPECT_TRUE(has(m.out, "servo 2: moving to 9000 counts")) << m.out;
+    EXPECT_TRUE(has(m.out, "servo 2: at 9000 counts after")) << m.out;
+    auto rd = run(std::string("--port sim --protocol ") + protocol + " read");
+    EXPECT_EQ(rd.code, 0) << rd.all;
+    EXPECT_TRUE(has(rd.out, "servo 1: 7500 counts")) << rd.out;
+  }
+}
+
+TEST(ServoCli, VerboseLogsEveryFrameWithItsReply) {
+  auto r = run("--port sim --protocol ics --id 1 --verbose move --pos 7500");
+  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_TRUE(has(r.all, "move 1=7500 #1 tx [81 3A 4C] rx [81 3A 4C 01 3A 4C] ok")) << r.all;
+}
+
+TEST(ServoCli, NoReplyIsAClearMessageAndExitOne) {
+  auto r = run("--port sim --protocol ics --sim-fault silence --timeout-ms 20 --retries 1 --id 1 ping");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_TRUE(has(r.all, "no reply")) << r.all;
+  EXPECT_TRUE(has(r.all, "2 attempt")) << r.all;
+  auto b = run("--port sim --protocol rcb4 --sim-fault silence --timeout-ms 20 --id 1 read");
+  EXPECT_EQ(b.code, 1);
+  EXPECT_TRUE(has(b.all, "did not answer")) << b.all;
+  auto d = run("--port sim --protocol rcb4 --sim-fault dead@2 --timeout-ms 20 --ids 1,2 read");
+  EXPECT_EQ(d.code, 1);
+  EXPECT_TRUE(has(d.out, "servo 1: 7500 counts")) << d.out;
+  EXPECT_TRUE(has(d.all, "NAK")) << d.all;
+}
+
+TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
+  struct Case {
+    const char* args;
+    const char* says;
+  } cases[] = {
+      {"--port sim move", "move needs --pos"},
+      {"--port sim", "exactly one action"},
+      {"--port sim dance", "unknown action"},
+      {"--port sim --protocol can ping", "--protocol must be ics or rcb4"},
+      {"--port sim --baud 9600 ping", "--baud must be"},
+      {"--port sim --id 40 ping", "outside 0..31"},
+      {"--port sim --protocol rcb4 --id 18 ping", "outside 0..17"},
+      {"--port sim --sim-fault gremlins ping", "--sim-fault must be"},
+      {"--port sim --sim-fault dead ping", "dead@2"},
+      {"--port /dev/ttyUSB0 --sim-fault silence ping", "only goes with --port sim"},
+      {"ping", "--port"},
+      {"--port sim read --pos 8000", "--pos only goes with move"},
+      {"--port sim --safe-min 3000 ping", "inside 3500..11500"},
+  };
+  for (const auto& c : cases) {
+    auto r = run(c.args);
+    EXPECT_EQ(r.code, 2) << c.args << ": " << r.all;
+    EXPECT_TRUE(has(r.all, c.says)) << c.args << ": " << r.all;
+  }
+  auto h = run("--help");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_TRUE(has(h.out, "--dry-run"));
+}
+
+}  // namespace
