@@ -28,6 +28,8 @@ actions:
   free               torque off (ICS reports the position)
   hold               hold where they are now
   read               current position in counts
+  id                 ICS only: read the ID of the ONE servo on the bus
+  set-id --to N      ICS only: give the ONE servo on the bus the ID N (0..31)
 
 options:
   --port DEV|sim     serial device (e.g. /dev/ttyUSB0, /dev/kondo-ics) or `sim`: a simulated board
@@ -83,7 +85,7 @@ struct NoPort final : SerialPort {
 int cmd_servo(const Argv& argv) {
   Args args(argv,
             {"port", "protocol", "baud", "id", "ids", "pos", "timeout-ms", "retries", "safe-min", "safe-max",
-             "speed", "sio", "frames", "sim-fault"},
+             "speed", "sio", "frames", "sim-fault", "to"},
             {"dry-run", "verbose", "wait", "help"}, {{"-h", "--help"}});
   if (args.has("help")) {
     std::cout << kHelp;
@@ -98,7 +100,9 @@ int cmd_servo(const Argv& argv) {
   else if (action == "free") op = BusOp::kFree;
   else if (action == "hold") op = BusOp::kHold;
   else if (action == "read") op = BusOp::kRead;
-  else throw UsageError("unknown action '" + action + "' (ping, move, home, free, hold, read)");
+  else if (action == "id") op = BusOp::kReadId;
+  else if (action == "set-id") op = BusOp::kWriteId;
+  else throw UsageError("unknown action '" + action + "' (ping, move, home, free, hold, read, id, set-id)");
 
   BusConfig cfg;
   const auto protocol = parse_protocol(args.get_or("protocol", "ics"));
@@ -138,6 +142,21 @@ int cmd_servo(const Argv& argv) {
   }
   std::vector<ServoTarget> targets;
   for (int id : cfg.ids) targets.push_back({id, target});
+  if (op == BusOp::kReadId || op == BusOp::kWriteId) {
+    if (cfg.protocol != Protocol::kIcs) throw UsageError(action + " is an ICS command (--protocol ics)");
+    if (args.get("id") || args.get("ids")) throw UsageError(action + " talks to the only servo on the bus: no --id");
+    if (op == BusOp::kWriteId) {
+      if (!args.get("to")) throw UsageError("set-id needs --to N");
+      const int to = parse_count("--to", *args.get("to"));
+      if (to < 0 || to > ics::kMaxId) throw UsageError("--to must be 0..31");
+      targets = {{to, 0}};
+      cfg.ids = {to};
+    } else {
+      targets = {{0, 0}};
+    }
+  } else if (args.get("to")) {
+    throw UsageError("--to only goes with set-id");
+  }
   // Refuse an unsafe target before any port is opened or any simulator started.
   if (op == BusOp::kMove)
     for (const auto& t : targets) {
@@ -172,6 +191,7 @@ int cmd_servo(const Argv& argv) {
     sc.protocol = cfg.protocol;
     sc.baud = cfg.baud;
     sc.ids = cfg.ids;
+    if (op == BusOp::kReadId || op == BusOp::kWriteId) sc.ids = {0};  // one factory-fresh servo
     sc.rcb4_sio = cfg.rcb4_sio;
     sim = std::make_unique<SimBoard>(sc);
     device = sim->port_path();
@@ -236,6 +256,14 @@ int cmd_servo(const Argv& argv) {
         else report(id, r, "");
       }
       break;
+    case BusOp::kReadId:
+    case BusOp::kWriteId: {
+      auto& ics_bus = dynamic_cast<IcsBus&>(*bus);
+      auto r = op == BusOp::kReadId ? ics_bus.read_id() : ics_bus.write_id(targets[0].id);
+      if (r.ok()) std::cout << "servo ID " << *r.position_counts << (op == BusOp::kWriteId ? " set\n" : "\n");
+      else report(0, r, "");
+      break;
+    }
     default: break;
   }
   if (!failures && op == BusOp::kMove && args.has("wait")) {

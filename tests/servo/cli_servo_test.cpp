@@ -125,6 +125,21 @@ TEST(ServoCli, NoReplyIsAClearMessageAndExitOne) {
   EXPECT_TRUE(has(d.all, "NAK")) << d.all;
 }
 
+TEST(ServoCli, IdCommandsMatchManualExamples4And5AndWorkOnASingleSimServo) {
+  EXPECT_EQ(run("--dry-run id").out, "FF 00 00 00\n");
+  EXPECT_EQ(run("--dry-run set-id --to 20").out, "F4 01 01 01\n");
+  auto r = run("--port sim id");
+  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.out, "servo ID 0\n");
+  auto w = run("--port sim set-id --to 2");
+  EXPECT_EQ(w.code, 0) << w.all;
+  EXPECT_EQ(w.out, "servo ID 2 set\n");
+  EXPECT_EQ(run("--protocol rcb4 --port sim id").code, 2);
+  EXPECT_EQ(run("--port sim --id 1 id").code, 2);
+  EXPECT_EQ(run("--port sim set-id").code, 2);
+  EXPECT_EQ(run("--port sim set-id --to 32").code, 2);
+}
+
 TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
   struct Case {
     const char* args;
