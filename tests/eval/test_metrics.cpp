@@ -1,0 +1,162 @@
+// Metrics and the 68-point derivations on hand-made cases.
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "mealassist/eval/landmarks.hpp"
+#include "mealassist/eval/metrics.hpp"
+#include "mealassist/eval/progress.hpp"
+#include "mealassist/eval/report.hpp"
+
+using namespace mealassist::eval;
+
+namespace {
+
+// A frontal hand-made face: eye corners 36 (100,100) and 45 (200,100) -> IOD 100; points
+// 31..35 at y 160, x 130..170; mouth 48 (120,200) .. 54 (180,200); inner lips apart by `gap`.
+Landmarks68 face(float gap = 0.f, float nose_dx = 0.f) {
+  Landmarks68 p;
+  for (auto& q : p) q = cv::Point2f(150, 150);
+  p[36] = {100, 100};
+  p[45] = {200, 100};
+  p[30] = {150 + nose_dx, 145};
+  for (int i = 31; i <= 35; ++i) p[i] = {130.f + 10.f * static_cast<float>(i - 31), 160};
+  for (int i = 48; i <= 59; ++i) p[i] = {150, 200};
+  p[48] = {120, 200};
+  p[54] = {180, 200};
+  for (int i = 60; i <= 64; ++i) p[i] = {150, 200 - gap / 2};
+  for (int i = 65; i <= 67; ++i) p[i] = {150, 200 + gap / 2};
+  p[61] = {140, 200 - gap / 2};
+  p[67] = {140, 200 + gap / 2};
+  p[63] = {160, 200 - gap / 2};
+  p[65] = {160, 200 + gap / 2};
+  return p;
+}
+
+}  // namespace
+
+TEST(DerivePoints, NostrilsMouthAndIodFromThe68Points) {
+  const FacePoints f = derive_points(face());
+  EXPECT_FLOAT_EQ(f.nostril_left.x, 135);   // mean of 130, 140
+  EXPECT_FLOAT_EQ(f.nostril_right.x, 165);  // mean of 160, 170
+  EXPECT_FLOAT_EQ(f.nostril_mid.x, 150);
+  EXPECT_FLOAT_EQ(f.nostril_mid.y, 160);
+  EXPECT_DOUBLE_EQ(f.iod_px, 100);
+  EXPECT_NEAR(f.mouth_centre.y, 200, 1e-4);
+  EXPECT_NEAR(f.mouth_open_ratio, 0.0, 1e-9);
+}
+
+TEST(DerivePoints, OpenRatioIsTheInnerLipGapOverMouthWidth) {
+  EXPECT_NEAR(derive_points(face(12.f)).mouth_open_ratio, 12.0 / 60.0, 1e-6);
+  EXPECT_GT(derive_points(face(12.f)).mouth_open_ratio, kMouthOpenRatio);
+  EXPECT_LT(derive_points(face(6.f)).mouth_open_ratio, kMouthOpenRatio);
+}
+
+TEST(HeadPose, YawFollowsTheNoseAlongTheEyeLineAndBinsName) {
+  EXPECT_NEAR(head_pose(face()).yaw_index, 0.0, 1e-9);
+  EXPECT_NEAR(head_pose(face(0, 25)).yaw_index, 0.5, 1e-6);   // nose a quarter IOD to the right
+  EXPECT_NEAR(head_pose(face(0, -50)).yaw_index, -1.0, 1e-6);  // over the left eye corner
+  EXPECT_EQ(yaw_bin(0.1), "yaw frontal");
+  EXPECT_EQ(yaw_bin(-0.3), "yaw turned");
+  EXPECT_EQ(yaw_bin(0.7), "yaw strong");
+  // Eye midpoint (150,100) -> mouth centre (150,200): nose at y 145 -> 0.45.
+  EXPECT_NEAR(head_pose(face()).pitch_index, 0.45, 1e-3);
+  EXPECT_EQ(pitch_bin(0.45), "pitch level");
+  EXPECT_NEAR(head_pose(face()).roll_deg, 0.0, 1e-9);
+  EXPECT_EQ(roll_bin(-30), "roll strong");
+}
+
+TEST(FaceMatches, NeedsTheCentreOnTheFaceAndAPlausibleSize) {
+  const cv::Rect2f truth(100, 100, 100, 120);
+  EXPECT_TRUE(face_matches(cv::Rect2f(90, 80, 120, 150), truth));
+  EXPECT_FALSE(face_matches(cv::Rect2f(300, 100, 100, 120), truth));  // elsewhere
+  EXPECT_FALSE(face_matches(cv::Rect2f(140, 150, 20, 20), truth));    // too small
+  EXPECT_FALSE(face_matches(cv::Rect2f(0, 0, 300, 340), truth));      // far too big
+}
+
+TEST(Score, NormalisesErrorsByTheInterOcularDistance) {
+  GroundTruth t;
+  t.face_box = cv::Rect2f(100, 90, 100, 130);
+  t.points = derive_points(face());
+  t.open = true;
+  MethodOutput o;
+  o.face = cv::Rect2f(100, 90, 100, 130);
+  o.nostril_mid = cv::Point2f(153, 164);  // 5 px off
+  o.mouth = cv::Point2f(150, 212);        // 12 px off
+  o.open = true;
+  const Score s = score(o, t, true);
+  EXPECT_TRUE(s.found);
+  EXPECT_NEAR(*s.nostril_err_iod, 0.05, 1e-6);
+  EXPECT_NEAR(*s.mouth_err_iod, 0.12, 1e-6);
+  EXPECT_TRUE(*s.open_pred);
+  // No face, no points: nothing measured, "closed" answered.
+  const Score none = score(MethodOutput{}, t, true);
+  EXPECT_FALSE(none.found);
+  EXPECT_FALSE(none.nostril_err_iod.has_value());
+  EXPECT_FALSE(*none.open_pred);
+  EXPECT_FALSE(score(MethodOutput{}, t, false).open_pred.has_value());
+}
+
+TEST(Confusion, AccuracyPrecisionRecallOnAHandCountedCase) {
+  Confusion c;
+  // 3 open said open, 1 closed said open, 4 closed said closed, 2 open said closed.
+  for (int i = 0; i < 3; ++i) c.add(true, true);
+  c.add(true, false);
+  for (int i = 0; i < 4; ++i) c.add(false, false);
+  for (int i = 0; i < 2; ++i) c.add(false, true);
+  EXPECT_EQ(c.total(), 10);
+  EXPECT_DOUBLE_EQ(c.accuracy(), 0.7);
+  EXPECT_DOUBLE_EQ(c.precision(), 0.75);
+  EXPECT_DOUBLE_EQ(c.recall(), 0.6);
+  EXPECT_TRUE(std::isnan(Confusion{}.accuracy()));
+}
+
+TEST(FractionWithin, CountsMissingErrorsAsFailures) {
+  EXPECT_DOUBLE_EQ(fraction_within({0.05, 0.10, 0.2}, 4, 0.10), 0.5);
+  EXPECT_TRUE(std::isnan(fraction_within({}, 0, 0.1)));
+  EXPECT_DOUBLE_EQ(quantile({3, 1, 2}, 0.5), 2);
+  EXPECT_DOUBLE_EQ(quantile({1, 2}, 0.25), 1.25);
+}
+
+TEST(Summarise, AggregatesFacesOfOneMethod) {
+  FaceRecord a, b;
+  for (FaceRecord* r : {&a, &b}) {
+    r->truth.points = derive_points(face());
+    r->truth.open = r == &a;
+    r->outputs.resize(1);
+  }
+  a.scores = {Score{true, 0.05, 0.2, true}};
+  b.scores = {Score{false, std::nullopt, std::nullopt, false}};
+  a.outputs[0].time_ms = 2;
+  b.outputs[0].time_ms = 4;
+  b.outputs[0].reason = "no_face";
+  const MethodSummary s = summarise({&a, &b}, 0);
+  EXPECT_EQ(s.faces, 2);
+  EXPECT_DOUBLE_EQ(s.found_rate(), 0.5);
+  EXPECT_DOUBLE_EQ(s.nostril_within(0.10), 0.5);
+  EXPECT_DOUBLE_EQ(s.mouth_within(0.15), 0.0);
+  EXPECT_DOUBLE_EQ(s.open.accuracy(), 1.0);
+  EXPECT_EQ(s.reasons.at("no_face"), 1);
+  EXPECT_DOUBLE_EQ(quantile(s.time_ms, 0.5), 3);
+}
+
+TEST(ProgressBar, DrawsABarOnTtyAndPlainLinesOtherwise) {
+  EXPECT_EQ(ProgressBar::render("afw", 5, 10, 2.0, 10), "afw [#####.....] 5/10  50% 2s eta 2s");
+  std::ostringstream plain;
+  ProgressBar p(plain, false, 3600.0);
+  for (int i = 0; i <= 50; ++i) p.update("x", i, 50);
+  p.finish();
+  // One line at the start and one at the end: nothing in between within the period.
+  const std::string text = plain.str();
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
+  EXPECT_EQ(text.find('\r'), std::string::npos);
+  std::ostringstream tty;
+  ProgressBar t(tty, true);
+  t.update("x", 0, 2);
+  t.update("x", 2, 2);
+  t.finish();
+  EXPECT_NE(tty.str().find('\r'), std::string::npos);
+  EXPECT_NE(tty.str().find("2/2 100%"), std::string::npos);
+}
