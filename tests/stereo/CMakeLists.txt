@@ -1,0 +1,8 @@
+# Stereo module: pure maths (models, calibration fit, simulation), the calibration file and
+# image-pair edge code, the real OpenCV sample pairs, and the calibrate / measure CLI.
+add_mealassist_test(NAME stereo_tests
+  SOURCES model_test.cpp calibration_test.cpp experiment_test.cpp
+  LIBS mealassist::stereo)
+add_mealassist_test(NAME stereo_io_tests
+  SOURCES calib_file_test.cpp real_pairs_test.cpp cli_test.cpp
+  LIBS mealassist::stereo mealassist::io ${OpenCV_LIBS})

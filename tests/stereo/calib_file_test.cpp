@@ -1,0 +1,111 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/calib_file.hpp"
+#include "temp_dir.hpp"
+#include "test_rigs.hpp"
+
+namespace mealassist::io {
+namespace {
+
+using stereo::StereoCalibration;
+
+std::string slurp(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+void dump(const std::string& p, const std::string& text) { std::ofstream(p) << text; }
+
+std::string config_error(const std::string& path) {
+  try {
+    read_calibration(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(no ConfigError)";
+}
+
+TEST(CalibrationFile, WriteThenReadGivesTheSameCalibration) {
+  stereo::testing::TempDir dir;
+  StereoCalibration c = stereo::testing::tilted_rig();
+  c.rms_reprojection_px = 0.4321;
+  c.rms_epipolar_px = 0.1234;
+  c.pairs_used = 13;
+  write_calibration(dir.file("c.yaml"), c);
+  const StereoCalibration r = read_calibration(dir.file("c.yaml"));
+  EXPECT_EQ(r.left.width_px, 640);
+  EXPECT_EQ(r.right.height_px, 480);
+  EXPECT_DOUBLE_EQ(r.left.fx_px, c.left.fx_px);
+  EXPECT_DOUBLE_EQ(r.right.cy_px, c.right.cy_px);
+  EXPECT_DOUBLE_EQ(r.left.distortion.k3, c.left.distortion.k3);
+  EXPECT_DOUBLE_EQ(r.right.distortion.p2, c.right.distortion.p2);
+  for (size_t i = 0; i < 9; ++i) EXPECT_DOUBLE_EQ(r.R[i], c.R[i]);
+  for (size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(r.T_mm[i], c.T_mm[i]);
+  EXPECT_DOUBLE_EQ(r.rms_reprojection_px, 0.4321);
+  EXPECT_DOUBLE_EQ(r.rms_epipolar_px, 0.1234);
+  EXPECT_EQ(r.pairs_used, 13);
+  EXPECT_DOUBLE_EQ(r.angle.baseline_mm, c.angle.baseline_mm);
+  EXPECT_DOUBLE_EQ(r.angle.camera1.roll_deg, c.angle.camera1.roll_deg);
+  EXPECT_DOUBLE_EQ(r.angle.camera2.theta0_deg, c.angle.camera2.theta0_deg);
+  EXPECT_DOUBLE_EQ(r.angle.camera2.centre_y_px, c.angle.camera2.centre_y_px);
+  EXPECT_NE(slurp(dir.file("c.yaml")).find("K_left: !!opencv-matrix"), std::string::npos);
+}
+
+TEST(CalibrationFile, MissingFileIsAConfigErrorNamingIt) {
+  const std::string msg = config_error("/nonexistent/calib.yaml");
+  EXPECT_NE(msg.find("/nonexistent/calib.yaml"), std::string::npos) << msg;
+}
+
+TEST(CalibrationFile, CorruptYamlIsAConfigErrorNamingTheFile) {
+  stereo::testing::TempDir dir;
+  dump(dir.file("bad.yaml"), "%YAML:1.0\n---\nK_left: [1, 2\n  : : {\n");
+  const std::string msg = config_error(dir.file("bad.yaml"));
+  EXPECT_NE(msg.find("bad.yaml"), std::string::npos) << msg;
+  dump(dir.file("text.yaml"), "this is not a calibration\n");
+  EXPECT_NE(config_error(dir.file("text.yaml")).find("text.yaml"), std::string::npos);
+}
+
+TEST(CalibrationFile, MissingOrImpossibleFieldsAreNamed) {
+  stereo::testing::TempDir dir;
+  write_calibration(dir.file("c.yaml"), stereo::testing::tilted_rig());
+  const std::string good = slurp(dir.file("c.yaml"));
+  struct Case {
+    std::string from, to, field;
+  };
+  const Case cases[] = {
+      {"K_left:", "K_leftx:", "'K_left'"},
+      {"image_width: 640", "image_width: -3", "'image_width'"},
+      {"pairs_used:", "pairs_usedx:", "'pairs_used'"},
+      {"L_mm:", "Lx_mm:", "'angle_model.L_mm'"},
+      {"roll_deg:", "rollx_deg:", "'angle_model.camera1_right.roll_deg'"},
+  };
+  for (const auto& c : cases) {
+    std::string text = good;
+    const auto at = text.find(c.from);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    text.replace(at, c.from.size(), c.to);
+    dump(dir.file("m.yaml"), text);
+    const std::string msg = config_error(dir.file("m.yaml"));
+    EXPECT_NE(msg.find(c.field), std::string::npos) << "expected " << c.field << " in: " << msg;
+    EXPECT_NE(msg.find("m.yaml"), std::string::npos) << msg;
+  }
+  // R that is not a rotation (scaled by 2).
+  StereoCalibration c = stereo::testing::tilted_rig();
+  for (auto& v : c.R) v *= 2;
+  write_calibration(dir.file("r.yaml"), c);
+  EXPECT_NE(config_error(dir.file("r.yaml")).find("'R'"), std::string::npos);
+  // Negative focal length.
+  c = stereo::testing::tilted_rig();
+  c.left.fx_px = -500;
+  write_calibration(dir.file("f.yaml"), c);
+  EXPECT_NE(config_error(dir.file("f.yaml")).find("K_left (fx)"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mealassist::io
