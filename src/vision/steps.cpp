@@ -34,19 +34,24 @@ int block_size_for(int width, int block_px_at_640) noexcept {
 }
 
 void exposure_lut(const RgbView& img, int block_px, double target, GainLut& lut) noexcept {
-  // Mean brightness from the mosaic's own sample points (cheap, same points as step 2).
-  const int cols = img.width / block_px, rows = img.height / block_px;
-  long sum = 0, n = 0;
-  for (int by = 0; by < rows; ++by)
-    for (int bx = 0; bx < cols; ++bx) {
-      const BlockSums s = block_sums(img, bx, by, block_px);
-      sum += s.r + s.g + s.b;
-      n += 48;
-    }
-  const double mean = n > 0 ? static_cast<double>(sum) / static_cast<double>(n) : 0.0;
-  double gain = mean > 1.0 ? target / mean : 1.0;
-  gain = std::clamp(gain, 0.25, 4.0);
-  lut.identity = std::abs(gain - 1.0) < 1e-3;
+  // 95th percentile of R over the mosaic's own sample points (the same points as step 2).
+  const int cols = img.width / block_px, rows = img.height / block_px, step = block_px / 4;
+  const int ri = channels_of(img.order).r;
+  int hist[256] = {};
+  int n = 0;
+  for (int y = 0; y < rows * block_px; y += step) {
+    const std::uint8_t* p = img.row(y) + ri;
+    for (int x = 0; x < cols * block_px; x += step, ++n) ++hist[p[3 * x]];
+  }
+  int p95 = 0;
+  for (int acc = 0; p95 < 255; ++p95) {
+    acc += hist[p95];
+    if (acc * 20 >= n * 19) break;
+  }
+  // Only ever darkens: the skin rule's ratios and differences do not change with a uniform
+  // gain, its upper limits (R < 160 ...) do.
+  const double gain = p95 > target ? target / p95 : 1.0;
+  lut.identity = gain == 1.0;
   for (int v = 0; v < 256; ++v)
     lut.v[v] = static_cast<std::uint8_t>(std::min(255L, std::lround(v * gain)));
 }

@@ -50,8 +50,8 @@ struct GainLut {
   std::uint8_t v[256];
   bool identity = true;
 };
-/// Gain so that the mean of the mosaic sample points' (R+G+B)/3 becomes target (>= 1 only
-/// when the frame is dark, <= 1 when bright).
+/// Gain <= 1 so that the 95th percentile of R over the mosaic sample points is at most target
+/// (identity when it already is).
 void exposure_lut(const RgbView& img, int block_px, double target, GainLut& lut) noexcept;
 
 /// Mean colour of a block's 16 representative points (3.9), as channel sums over 16 samples.

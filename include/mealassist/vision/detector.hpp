@@ -40,10 +40,12 @@ struct SkinRule {
 /// Every threshold of the detector. Use a preset: thesis() or defaults().
 struct DetectorConfig {
   // -- colour normalisation (not in the thesis) --
-  /// Before the skin rule, scale the channels so the frame's grey-world mean hits
-  /// normalise_target (0 = off). Off in the thesis preset.
+  /// Before every colour test, darken the frame by one uniform gain so that the 95th
+  /// percentile of R over the mosaic sample points is at most normalise_target (it never
+  /// brightens: the rule's ratios and differences are gain-invariant, only its upper limits
+  /// R < 160, G < 120, B < 90 are not). Off in the thesis preset.
   bool normalise_exposure = false;
-  double normalise_target = 110.0;
+  double normalise_target = 150.0;
 
   // -- face (3.8 - 3.10, Fig. 3.14) --
   SkinRule skin;
