@@ -15,6 +15,7 @@ const char* to_string(Refusal r) {
     case Refusal::joint_limit: return "joint_limit";
     case Refusal::outside_safe_counts: return "outside_safe_counts";
     case Refusal::singular: return "singular";
+    case Refusal::state_over_limit: return "state_over_limit";
   }
   return "unknown";
 }

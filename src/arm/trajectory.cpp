@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "mealassist/common/error.hpp"
 
@@ -69,6 +70,99 @@ PlanarPointMm lerp(const PlanarPointMm& a, const PlanarPointMm& b, double s) {
   return {(1.0 - s) * a.x_mm + s * b.x_mm, (1.0 - s) * a.y_mm + s * b.y_mm};
 }
 
+// ---- quintics in normalised time: q(tau) = sum c[k] tau^k, tau in [0, 1] ----
+using Quintic = std::array<double, 6>;
+
+double q_at(const Quintic& c, double x) {
+  return c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * (c[4] + x * c[5]))));
+}
+double d1_at(const Quintic& c, double x) {
+  return c[1] + x * (2 * c[2] + x * (3 * c[3] + x * (4 * c[4] + x * 5 * c[5])));
+}
+double d2_at(const Quintic& c, double x) {
+  return 2 * c[2] + x * (6 * c[3] + x * (12 * c[4] + x * 20 * c[5]));
+}
+
+// From (q0, v0, a0) at t = 0 to (q1, 0, 0) at t = T.
+Quintic quintic_to_rest(double q0, double v0, double a0, double q1, double T) {
+  const double h = q1 - q0, v = v0 * T, a = a0 * T * T;
+  return {q0, v, 0.5 * a, 10 * h - 6 * v - 1.5 * a, -15 * h + 8 * v + 1.5 * a,
+          6 * h - 3 * v - 0.5 * a};
+}
+
+// Sorted breakpoints {0, roots of f in (0, 1), 1} of a function f that is monotonic between
+// consecutive entries of `mono` (sorted, starting with 0 and ending with 1).
+template <typename F>
+std::vector<double> roots_between(const std::vector<double>& mono, F f) {
+  std::vector<double> out{0.0};
+  for (std::size_t i = 0; i + 1 < mono.size(); ++i) {
+    double lo = mono[i], hi = mono[i + 1];
+    double flo = f(lo), fhi = f(hi);
+    if (flo == 0.0 && lo > 0.0) out.push_back(lo);
+    if (!((flo < 0.0 && fhi > 0.0) || (flo > 0.0 && fhi < 0.0))) continue;
+    for (int it = 0; it < 80 && hi - lo > 1e-16; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      const double fm = f(mid);
+      if ((fm < 0.0) == (flo < 0.0)) {
+        lo = mid;
+        flo = fm;
+      } else {
+        hi = mid;
+      }
+    }
+    out.push_back(0.5 * (lo + hi));
+  }
+  out.push_back(1.0);
+  return out;
+}
+
+// Exact extremes of a quintic on [0, 1]: max |q'|, max |q''| and the range of q.
+struct QuinticBounds {
+  double max_d1 = 0.0;
+  double max_d2 = 0.0;
+  double min_q = 0.0;
+  double max_q = 0.0;
+};
+QuinticBounds bounds_of(const Quintic& c) {
+  // q''' = 6 c3 + 24 c4 x + 60 c5 x^2: its roots split [0, 1] where q'' is monotonic.
+  std::vector<double> b1{0.0};
+  {
+    const double A = 60 * c[5], B = 24 * c[4], C = 6 * c[3];
+    std::vector<double> r;
+    if (A != 0.0) {
+      const double disc = B * B - 4 * A * C;
+      if (disc >= 0.0) {
+        const double sq = std::sqrt(disc);
+        const double qq = -0.5 * (B + (B >= 0 ? sq : -sq));  // stable quadratic roots
+        if (qq != 0.0) r.push_back(C / qq);
+        r.push_back(qq / A);
+      }
+    } else if (B != 0.0) {
+      r.push_back(-C / B);
+    }
+    std::sort(r.begin(), r.end());
+    for (double x : r) {
+      if (x > 0.0 && x < 1.0) b1.push_back(x);
+    }
+    b1.push_back(1.0);
+  }
+  QuinticBounds out;
+  for (double x : b1) out.max_d2 = std::max(out.max_d2, std::fabs(d2_at(c, x)));
+  const std::vector<double> b2 = roots_between(b1, [&c](double x) { return d2_at(c, x); });
+  for (double x : b2) out.max_d1 = std::max(out.max_d1, std::fabs(d1_at(c, x)));
+  const std::vector<double> b3 = roots_between(b2, [&c](double x) { return d1_at(c, x); });
+  out.min_q = out.max_q = c[0];
+  for (double x : b3) {
+    const double q = q_at(c, x);
+    out.min_q = std::min(out.min_q, q);
+    out.max_q = std::max(out.max_q, q);
+  }
+  return out;
+}
+
+constexpr double kRateTolerance = 1e-9;  // relative slack on velocity / acceleration limits
+constexpr double kMaxReplanSeconds = 60.0;
+
 constexpr double kMinSinTheta2 = 1e-3;
 constexpr double kLineMargin = 1.05;
 }  // namespace
@@ -100,6 +194,20 @@ struct JointTrajectoryBuilder {
     t.rate_hz_ = rate_hz;
     t.ticks_ = ticks;
     t.servos_ = servos;
+    return t;
+  }
+  static JointTrajectory make_quintic(const JointState& start, const JointAngles& goal,
+                                      double duration_s, double rate_hz, int ticks,
+                                      const std::array<ServoJointMap, kJointCount>& servos) {
+    JointTrajectory t = make(start.angles, goal, duration_s, rate_hz, ticks, servos);
+    t.from_rest_ = false;
+    t.start_velocity_ = start.velocity_rad_s;
+    t.start_acceleration_ = start.acceleration_rad_s2;
+    for (int i = 0; i < kJointCount; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      t.coeff_[j] = quintic_to_rest(start.angles[i], start.velocity_rad_s[j],
+                                    start.acceleration_rad_s2[j], goal[i], duration_s);
+    }
     return t;
   }
 };
@@ -160,6 +268,94 @@ JointPlan plan_joint_move(const Arm& arm, const JointAngles& start, const JointA
   return plan;
 }
 
+JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAngles& goal,
+                          const MotionLimits& limits) {
+  validate(limits);
+  bool at_rest = true;
+  for (std::size_t j = 0; j < kJointCount; ++j) {
+    at_rest = at_rest && start.velocity_rad_s[j] == 0.0 && start.acceleration_rad_s2[j] == 0.0;
+  }
+  if (at_rest) return plan_joint_move(arm, start.angles, goal, limits);
+  JointPlan plan;
+  const JointTarget a = arm.check(start.angles);
+  if (!a.ok()) {
+    plan.reason = a.reason;
+    plan.joint = a.joint;
+    return plan;
+  }
+  for (int i = 0; i < kJointCount; ++i) {
+    const auto j = static_cast<std::size_t>(i);
+    const double v = start.velocity_rad_s[j], acc = start.acceleration_rad_s2[j];
+    if (!std::isfinite(v) || !std::isfinite(acc)) {
+      plan.reason = Refusal::non_finite;
+      plan.joint = i + 1;
+      return plan;
+    }
+    if (std::fabs(v) > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
+        std::fabs(acc) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
+      plan.reason = Refusal::state_over_limit;
+      plan.joint = i + 1;
+      return plan;
+    }
+  }
+  const JointTarget b = arm.check(goal);
+  if (!b.ok()) {
+    plan.reason = b.reason;
+    plan.joint = b.joint;
+    plan.at_goal = true;
+    return plan;
+  }
+  const ArmConfig& cfg = arm.config();
+  const int first = std::max(1, static_cast<int>(std::ceil(limits.min_duration_s * limits.rate_hz - 1e-9)));
+  const int last = std::max(first, static_cast<int>(std::ceil(kMaxReplanSeconds * limits.rate_hz)));
+  Refusal blocked = Refusal::joint_limit;
+  int blocked_joint = 0;
+  bool blocked_seen = false;
+  for (int n = first; n <= last; ++n) {
+    const double T = static_cast<double>(n) / limits.rate_hz;
+    bool ok = true;
+    for (int i = 0; i < kJointCount && ok; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      const QuinticBounds qb = bounds_of(quintic_to_rest(
+          start.angles[i], start.velocity_rad_s[j], start.acceleration_rad_s2[j], goal[i], T));
+      if (qb.max_d1 / T > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
+          qb.max_d2 / (T * T) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
+        ok = false;
+        break;
+      }
+      // The whole swept range, overshoot included, must be inside the limits and the counts
+      // (counts are monotonic in the angle, so the two extremes decide).
+      Refusal r = Refusal::none;
+      if (qb.min_q < cfg.joint_limits[j].min_rad || qb.max_q > cfg.joint_limits[j].max_rad) {
+        r = Refusal::joint_limit;
+      } else {
+        const int c1 = counts_rounded(cfg.servos[j], qb.min_q);
+        const int c2 = counts_rounded(cfg.servos[j], qb.max_q);
+        if (std::min(c1, c2) < cfg.safe_counts.min_counts ||
+            std::max(c1, c2) > cfg.safe_counts.max_counts) {
+          r = Refusal::outside_safe_counts;
+        }
+      }
+      if (r != Refusal::none) {
+        if (!blocked_seen) {
+          blocked = r;
+          blocked_joint = i + 1;
+          blocked_seen = true;
+        }
+        ok = false;
+      }
+    }
+    if (ok) {
+      plan.trajectory = JointTrajectoryBuilder::make_quintic(start, goal, T, limits.rate_hz, n,
+                                                             cfg.servos);
+      return plan;
+    }
+  }
+  plan.reason = blocked;
+  plan.joint = blocked_joint;
+  return plan;
+}
+
 TrajectorySample JointTrajectory::sample(double t_s) const {
   TrajectorySample out;
   if (!valid_) return out;
@@ -167,6 +363,18 @@ TrajectorySample JointTrajectory::sample(double t_s) const {
   out.t_s = t;
   if (t <= 0.0 || t >= duration_s_) {
     out.angles = (t <= 0.0) ? start_ : goal_;
+    if (t <= 0.0 && !from_rest_) {
+      out.velocity_rad_s = start_velocity_;
+      out.acceleration_rad_s2 = start_acceleration_;
+    }
+  } else if (!from_rest_) {
+    const double tau = t / duration_s_;
+    for (int i = 0; i < kJointCount; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      out.angles[i] = q_at(coeff_[j], tau);
+      out.velocity_rad_s[j] = d1_at(coeff_[j], tau) / duration_s_;
+      out.acceleration_rad_s2[j] = d2_at(coeff_[j], tau) / (duration_s_ * duration_s_);
+    }
   } else {
     const auto [s, ds, dds] = min_jerk(t, duration_s_);
     for (int i = 0; i < kJointCount; ++i) {

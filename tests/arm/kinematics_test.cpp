@@ -170,6 +170,7 @@ TEST(Refusal, EveryReasonHasAStableName) {
   EXPECT_STREQ(to_string(Refusal::joint_limit), "joint_limit");
   EXPECT_STREQ(to_string(Refusal::outside_safe_counts), "outside_safe_counts");
   EXPECT_STREQ(to_string(Refusal::singular), "singular");
+  EXPECT_STREQ(to_string(Refusal::state_over_limit), "state_over_limit");
 }
 
 }  // namespace

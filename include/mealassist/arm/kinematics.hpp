@@ -52,6 +52,7 @@ enum class Refusal : std::uint8_t {
   joint_limit,          // a joint angle outside its configured limits (see .joint)
   outside_safe_counts,  // a servo count outside the configured safe range (see .joint)
   singular,             // a straight-line path through a stretched / folded pose (theta2 ~ 0, pi)
+  state_over_limit,     // a move's start velocity / acceleration is beyond the motion limits
 };
 
 /// Stable lower-case name of a refusal ("out_of_plane", ...), for logs and the CLI.

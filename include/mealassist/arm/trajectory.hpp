@@ -52,6 +52,14 @@ struct TrajectorySample {
   ServoCounts counts;
 };
 
+/// A joint state: angles, velocities, accelerations (e.g. the current sample of a move that
+/// is being replaced because the mouth moved or the controller retracts).
+struct JointState {
+  JointAngles angles;
+  std::array<double, kJointCount> velocity_rad_s{};
+  std::array<double, kJointCount> acceleration_rad_s2{};
+};
+
 /// A planned minimum-jerk move between two checked poses. Default-constructed: empty
 /// (duration 0, sample_count 0). Cheap to copy.
 class JointTrajectory {
@@ -74,6 +82,10 @@ class JointTrajectory {
  private:
   friend struct JointTrajectoryBuilder;
   bool valid_ = false;
+  bool from_rest_ = true;  // else: quintic coefficients in normalised time tau = t / T
+  std::array<std::array<double, 6>, kJointCount> coeff_{};
+  std::array<double, kJointCount> start_velocity_{};
+  std::array<double, kJointCount> start_acceleration_{};
   JointAngles start_;
   JointAngles goal_;
   double duration_s_ = 0.0;
@@ -95,6 +107,20 @@ struct JointPlan {
 /// Plan a minimum-jerk move from start to goal. Both ends are checked with arm.check first
 /// (finite, joint limits, safe counts). Throws ConfigError when validate(limits) does.
 JointPlan plan_joint_move(const Arm& arm, const JointAngles& start, const JointAngles& goal,
+                          const MotionLimits& limits = MotionLimits{});
+
+/// Plan a move from a moving state to rest at goal (replanning mid-move without a jump in
+/// velocity or acceleration). Each joint follows the quintic with the start's angle, velocity
+/// and acceleration and the goal's angle with zero velocity and acceleration; the duration is
+/// the shortest whole number of ticks, at least min_duration_s, for which every joint's peak
+/// velocity and acceleration over the whole move (found exactly from the polynomial's
+/// critical points, not by sampling) are within the limits AND its whole swept range
+/// (overshoot included) lies inside the joint limits and the safe counts. From rest this is
+/// exactly the rest-to-rest plan above. Refusals: the start or goal fails arm.check; the
+/// start's velocity / acceleration is over the limits (state_over_limit, with joint); no
+/// duration up to 60 s keeps a joint inside its limits (joint_limit / outside_safe_counts:
+/// e.g. it cannot stop before a limit it is moving toward).
+JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAngles& goal,
                           const MotionLimits& limits = MotionLimits{});
 
 /// A straight-line move of the spoon tip in the arm's plane, spoon kept parallel to +y (e.g.
