@@ -93,6 +93,20 @@ void BM_PlanJointMove(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanJointMove);
 
+// Replanning mid-move toward a new goal (exact peak search over the tick grid).
+void BM_ReplanFromMovingState(benchmark::State& state) {
+  const ma::Arm arm;
+  const ma::JointPlan first =
+      ma::plan_joint_move(arm, arm.power_on_pose(), arm.solve_planar({-10.0, 195.0}).angles);
+  const ma::TrajectorySample now = first.trajectory.sample(0.31);
+  const ma::JointState from{now.angles, now.velocity_rad_s, now.acceleration_rad_s2};
+  const ma::JointAngles goal = arm.solve_planar({25.0, 185.0}).angles;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(ma::plan_joint_move(arm, from, goal));
+  }
+}
+BENCHMARK(BM_ReplanFromMovingState);
+
 }  // namespace
 
 BENCHMARK_MAIN();
