@@ -34,7 +34,8 @@ const char* kHelp =
     "  uncorrected thesis model (linear 2.1/2.2, no distortion correction); writes plots and a\n"
     "  CSV to --out (default out/measure).\n"
     "pairs: triangulates every chessboard corner of real pairs and compares the spacing of\n"
-    "  adjacent corners with --square, per pair and in total.\n";
+    "  adjacent corners with --square, per pair and in total (the uncorrected thesis model is\n"
+    "  shown last, for comparison).\n";
 
 std::vector<ModelKind> kinds(const std::string& model, bool with_baseline) {
   std::vector<ModelKind> k;
@@ -115,7 +116,7 @@ int measure_pairs(const Args& args) {
   io::parse_board(args.get_or("board", "9x6"), cols, rows);
   const double square = args.get_double("square", 25.0);
   if (!(square > 0)) throw UsageError("--square must be positive");
-  const auto ks = kinds(args.get_or("model", "both"), false);
+  const auto ks = kinds(args.get_or("model", "both"), true);
   const StereoCalibration calib = io::read_calibration(*calib_path);
   const io::StereoImagePairs pairs = io::pair_images(*left, *right);
   const io::DetectedPairs det = io::detect_pairs(pairs, cols, rows, square);
