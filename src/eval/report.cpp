@@ -358,6 +358,8 @@ cv::Mat draw_case(const cv::Mat& crop, const FaceRecord& f, size_t m, const std:
                    (s.mouth_err_iod ? num(*s.mouth_err_iod, 2) : std::string("-")) + " IOD";
   if (f.truth.open) l2 += std::string(", truth ") + (*f.truth.open ? "open" : "closed");
   if (s.open_pred) l2 += std::string(", said ") + (*s.open_pred ? "open" : "closed");
+  l2 += ", face R " + num(f.face_red_median, 0) + ", skin R " + std::to_string(o.skin_median_r) + ", t " +
+        std::to_string(o.dark_threshold) + ", " + std::to_string(o.nostril_candidates) + " cand.";
   cv::putText(out, f.id + "  " + l1, {6, img.rows + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
               cv::LINE_AA);
   cv::putText(out, l2, {6, img.rows + 38}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
@@ -628,8 +630,10 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     csv << "id,image,conditions";
     for (const auto& m : run.methods)
       csv << ',' << m.name << "_found," << m.name << "_nostril_iod," << m.name << "_mouth_iod," << m.name << "_open,"
-          << m.name << "_reason," << m.name << "_ms";
-    csv << ",truth_open\n";
+          << m.name << "_reason," << m.name << "_ms" << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name +
+                                                          "_dark_threshold," + m.name + "_skin_median_r"
+                                                    : std::string());
+    csv << ",truth_open,face_red_median,iod_px,yaw_index,pitch_index,roll_deg\n";
     for (const auto* r : faces) {
       std::string conds;
       for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;
@@ -641,8 +645,16 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
             << (s.mouth_err_iod ? num(*s.mouth_err_iod, 4) : "") << ','
             << (s.open_pred ? (*s.open_pred ? "1" : "0") : "") << ',' << r->outputs[m].reason << ','
             << num(r->outputs[m].time_ms, 2);
+        if (run.methods[m].is_vision)
+          csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold << ','
+              << r->outputs[m].skin_median_r;
       }
-      csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << '\n';
+      csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ',' << num(r->face_red_median, 0) << ','
+          << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','
+          << (r->pose ? num(r->pose->yaw_index, 3) + "," + num(r->pose->pitch_index, 3) + "," +
+                            num(r->pose->roll_deg, 1)
+                      : std::string(",,"))
+          << '\n';
     }
     const std::string csv_name = "faces_" + safe(f.dataset.name) + ".csv";
     write_file(opt.dir / csv_name, csv.str());
