@@ -61,8 +61,9 @@ int cmd_calibrate(const Argv& argv) {
   const auto& a = calib.angle;
   std::printf("calibrated on %d pairs (%dx%d images)\n", calib.pairs_used, calib.left.width_px,
               calib.left.height_px);
-  std::printf("  RMS reprojection error: %.3f px\n  RMS epipolar error:     %.3f px\n",
-              calib.rms_reprojection_px, calib.rms_epipolar_px);
+  std::printf("  RMS reprojection error: %.3f px\n  RMS epipolar error:     %.3f px\n"
+              "  epipolar error as OpenCV's stereo_calib sample reports it (left + right): %.3f px\n",
+              calib.rms_reprojection_px, calib.rms_epipolar_px, calib.opencv_sample_epipolar_px);
   std::printf("  left : fx %.2f fy %.2f cx %.2f cy %.2f  k1 %.4f k2 %.4f\n", calib.left.fx_px,
               calib.left.fy_px, calib.left.cx_px, calib.left.cy_px, calib.left.distortion.k1,
               calib.left.distortion.k2);

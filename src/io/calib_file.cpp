@@ -127,7 +127,7 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
   fs << "R" << cv::Mat(3, 3, CV_64F, const_cast<double*>(c.R.data()));
   fs << "T" << cv::Mat(3, 1, CV_64F, const_cast<double*>(c.T_mm.data()));
   fs << "rms_reprojection_px" << c.rms_reprojection_px << "rms_epipolar_px" << c.rms_epipolar_px
-     << "pairs_used" << c.pairs_used;
+     << "opencv_sample_epipolar_px" << c.opencv_sample_epipolar_px << "pairs_used" << c.pairs_used;
   fs << "angle_model" << "{";
   fs << "L_mm" << c.angle.baseline_mm;
   write_angle_camera(fs, "camera1_right", c.angle.camera1);
@@ -167,6 +167,8 @@ StereoCalibration read_calibration(const std::string& path) {
   if (!(cv::norm(T) > 1e-6)) r.fail("T", "is zero (the cameras would coincide)");
   c.rms_reprojection_px = r.num(root, "rms_reprojection_px", "rms_reprojection_px");
   c.rms_epipolar_px = r.num(root, "rms_epipolar_px", "rms_epipolar_px");
+  if (!root["opencv_sample_epipolar_px"].empty())  // optional (informational)
+    c.opencv_sample_epipolar_px = r.num(root, "opencv_sample_epipolar_px", "opencv_sample_epipolar_px");
   c.pairs_used = static_cast<int>(r.num(root, "pairs_used", "pairs_used"));
   const cv::FileNode am = root["angle_model"];
   if (am.empty() || !am.isMap()) r.fail("angle_model", "is missing");

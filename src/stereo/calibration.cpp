@@ -212,6 +212,24 @@ StereoCalibration calibrate_stereo(const ChessboardObservations& obs, int min_pa
       ++n;
     }
   out.rms_epipolar_px = n ? std::sqrt(sum / n) : 0.0;
+  // The figure OpenCV's samples/cpp/stereo_calib.cpp prints ("average epipolar err"): per
+  // corner, the distances of both undistorted points from the other's epipolar line, summed.
+  double sum_cv = 0;
+  size_t n_cv = 0;
+  for (size_t i = 0; i < img_l.size(); ++i) {
+    std::vector<cv::Point2f> ul, ur;
+    std::vector<cv::Vec3f> lines_l, lines_r;
+    cv::undistortPoints(img_l[i], ul, k1, d1, cv::noArray(), k1);
+    cv::undistortPoints(img_r[i], ur, k2, d2, cv::noArray(), k2);
+    cv::computeCorrespondEpilines(ul, 1, F, lines_l);  // lines in the right image
+    cv::computeCorrespondEpilines(ur, 2, F, lines_r);  // lines in the left image
+    for (size_t k = 0; k < ul.size(); ++k) {
+      sum_cv += std::abs(ul[k].x * lines_r[k][0] + ul[k].y * lines_r[k][1] + lines_r[k][2]) +
+                std::abs(ur[k].x * lines_l[k][0] + ur[k].y * lines_l[k][1] + lines_l[k][2]);
+      ++n_cv;
+    }
+  }
+  out.opencv_sample_epipolar_px = n_cv ? sum_cv / static_cast<double>(n_cv) : 0.0;
   return out;
 }
 

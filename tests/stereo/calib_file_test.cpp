@@ -36,6 +36,7 @@ TEST(CalibrationFile, WriteThenReadGivesTheSameCalibration) {
   StereoCalibration c = stereo::testing::tilted_rig();
   c.rms_reprojection_px = 0.4321;
   c.rms_epipolar_px = 0.1234;
+  c.opencv_sample_epipolar_px = 0.2468;
   c.pairs_used = 13;
   write_calibration(dir.file("c.yaml"), c);
   const StereoCalibration r = read_calibration(dir.file("c.yaml"));
@@ -49,6 +50,7 @@ TEST(CalibrationFile, WriteThenReadGivesTheSameCalibration) {
   for (size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(r.T_mm[i], c.T_mm[i]);
   EXPECT_DOUBLE_EQ(r.rms_reprojection_px, 0.4321);
   EXPECT_DOUBLE_EQ(r.rms_epipolar_px, 0.1234);
+  EXPECT_DOUBLE_EQ(r.opencv_sample_epipolar_px, 0.2468);
   EXPECT_EQ(r.pairs_used, 13);
   EXPECT_DOUBLE_EQ(r.angle.baseline_mm, c.angle.baseline_mm);
   EXPECT_DOUBLE_EQ(r.angle.camera1.roll_deg, c.angle.camera1.roll_deg);

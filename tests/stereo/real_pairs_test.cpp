@@ -51,8 +51,10 @@ std::unique_ptr<StereoCalibration> RealPairs::calib_;
 TEST_F(RealPairs, CalibrationUsesAllPairsAndMatchesOpenCvSampleRms) {
   EXPECT_EQ(pairs_->used.size(), 13u);
   EXPECT_TRUE(pairs_->skipped.empty());
-  // OpenCV's samples/cpp/stereo_calib.cpp reports about 0.45 px on these pairs.
+  // OpenCV's samples/cpp/stereo_calib.cpp (-w=9 -h=6 -s=25) reports on these pairs:
+  // "RMS error=0.634183", "average epipolar err = 0.445411" (OpenCV 4.6, measured here).
   EXPECT_LE(calib_->rms_reprojection_px, 0.45);
+  EXPECT_LE(calib_->opencv_sample_epipolar_px, 0.445);
   EXPECT_LT(calib_->rms_epipolar_px, 0.4);
   EXPECT_NEAR(calib_->angle.baseline_mm, 83.4, 1.5);  // ~0.084 m per the data's notes
 }

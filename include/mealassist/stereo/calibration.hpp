@@ -42,7 +42,10 @@ struct StereoCalibration {
   std::array<double, 3> T_mm{0, 0, 0};                 ///< translation, left -> right, mm
   AngleModelParams angle;          ///< fitted by fit_angle_model()
   double rms_reprojection_px = 0;  ///< from the calibration (0 when not calibrated)
-  double rms_epipolar_px = 0;      ///< from the calibration (0 when not calibrated)
+  double rms_epipolar_px = 0;      ///< RMS distance of the right ray from the left ray's epipolar plane (px)
+  /// OpenCV's stereo_calib sample's "average epipolar err": mean over corners of the left
+  /// plus the right point-to-epipolar-line distance (undistorted px). 0 when not calibrated.
+  double opencv_sample_epipolar_px = 0;
   int pairs_used = 0;              ///< image pairs the calibration used
 };
 
