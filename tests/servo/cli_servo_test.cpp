@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 namespace {
@@ -13,25 +15,29 @@ namespace {
 struct Run {
   int code;
   std::string out;  // stdout
-  std::string all;  // stdout + stderr
+  std::string all;  // stdout, then stderr
 };
 
 Run run(const std::string& args) {
-  auto capture = [](const std::string& cmd, int* code) {
-    FILE* p = popen(cmd.c_str(), "r");
-    std::string out;
-    std::array<char, 4096> buf{};
-    while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-    const int status = pclose(p);
-    *code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return out;
-  };
-  const std::string base = std::string(MEALASSIST_BINARY) + " servo " + args;
+  // One process per call (the binary links OpenCV and dlib, so starting it is not free):
+  // stdout through the pipe, stderr into a temporary file.
+  char err_path[] = "/tmp/mealassist-servo-cli-XXXXXX";
+  const int fd = mkstemp(err_path);
+  if (fd >= 0) close(fd);
+  const std::string cmd = std::string(MEALASSIST_BINARY) + " servo " + args + " 2>" + err_path;
   Run r{};
-  int code2 = 0;
-  r.out = capture(base + " 2>/dev/null", &r.code);
-  r.all = capture(base + " 2>&1", &code2);
-  EXPECT_EQ(r.code, code2) << args;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (size_t n = fread(buf.data(), 1, buf.size(), p)) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::string err;
+  if (FILE* e = fopen(err_path, "r")) {
+    while (size_t n = fread(buf.data(), 1, buf.size(), e)) err.append(buf.data(), n);
+    fclose(e);
+  }
+  unlink(err_path);
+  r.all = r.out + err;
   return r;
 }
 
