@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/vision/detector.hpp"
 
 namespace fs = std::filesystem;
 
@@ -70,6 +71,42 @@ double median_red(const cv::Mat& bgr, const cv::Rect2f& box) {
     if (acc > half) return v;
   }
   return 255.0;
+}
+
+// The thesis's skin rule (SPEC 4.1) on one pixel, from the vision module's SkinRule numbers
+// (in double arithmetic; the detector's integer form agrees to 1/10000).
+bool thesis_skin(const cv::Vec3b& p, const vision::SkinRule& k) {
+  const int B = p[0], G = p[1], R = p[2], S = R + G + B;
+  if (S == 0) return false;
+  const double r = double(R) / S, g = double(G) / S, b = double(B) / S;
+  return R < k.r_max && G < k.g_max && B < k.b_max && R - G > k.rg_min && R - k.rb_factor * B > 0 &&
+         G - B > k.gb_min && r > k.r_lo && r < k.r_hi && g > k.g_lo && g < k.g_hi && b > k.b_lo && b < k.b_hi;
+}
+
+double skin_share(const cv::Mat& bgr, const cv::Rect2f& box) {
+  static const vision::SkinRule kRule = vision::DetectorConfig::thesis().skin;
+  const cv::Rect r = cv::Rect(box) & cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if (r.area() == 0) return 0.0;
+  int n = 0;
+  for (int y = r.y; y < r.br().y; ++y) {
+    const auto* row = bgr.ptr<cv::Vec3b>(y);
+    for (int x = r.x; x < r.br().x; ++x) n += thesis_skin(row[x], kRule);
+  }
+  return static_cast<double>(n) / r.area();
+}
+
+int nostril_darkness(const cv::Mat& bgr, const FacePoints& f) {
+  const int rad = std::max(2, static_cast<int>(std::lround(0.04 * f.iod_px)));
+  int worst = 0;
+  for (const cv::Point2f q : {f.nostril_left, f.nostril_right}) {
+    int m = 255;
+    const int cx = static_cast<int>(std::lround(q.x)), cy = static_cast<int>(std::lround(q.y));
+    for (int y = std::max(0, cy - rad); y <= std::min(bgr.rows - 1, cy + rad); ++y)
+      for (int x = std::max(0, cx - rad); x <= std::min(bgr.cols - 1, cx + rad); ++x)
+        m = std::min<int>(m, bgr.at<cv::Vec3b>(y, x)[2]);
+    worst = std::max(worst, m);
+  }
+  return worst;
 }
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
@@ -179,6 +216,8 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
         rec.pose = head_pose(lm);
       }
       rec.face_red_median = median_red(crop, rec.truth.face_box);
+      rec.thesis_skin_share = skin_share(crop, rec.truth.face_box);
+      if (rec.truth.points) rec.nostril_min_red = nostril_darkness(crop, *rec.truth.points);
       if (rec.truth.open) rec.conditions.push_back(*rec.truth.open ? "mouth open" : "mouth closed");
       if (rec.pose) {
         rec.conditions.emplace_back(yaw_bin(rec.pose->yaw_index));
@@ -186,6 +225,7 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
         rec.conditions.emplace_back(roll_bin(rec.pose->roll_deg));
       }
       rec.conditions.push_back(light_bin(rec.face_red_median));
+      rec.conditions.emplace_back(rec.thesis_skin_share < 0.2 ? "thesis skin < 20 % of face" : "thesis skin >= 20 % of face");
       if (!rec.subset.empty()) rec.conditions.push_back("subset " + rec.subset);
       if (rec.crop.outside_frac > 0.05) rec.conditions.emplace_back("padded > 5%");
       const cv::Point2f target(rec.truth.face_box.x + rec.truth.face_box.width / 2,

@@ -358,7 +358,7 @@ cv::Mat draw_case(const cv::Mat& crop, const FaceRecord& f, size_t m, const std:
                    (s.mouth_err_iod ? num(*s.mouth_err_iod, 2) : std::string("-")) + " IOD";
   if (f.truth.open) l2 += std::string(", truth ") + (*f.truth.open ? "open" : "closed");
   if (s.open_pred) l2 += std::string(", said ") + (*s.open_pred ? "open" : "closed");
-  l2 += ", face R " + num(f.face_red_median, 0) + ", skin R " + std::to_string(o.skin_median_r) + ", t " +
+ l2 += ", face R " + num(f.face_red_median, 0) + ", skin " + num(f.thesis_skin_share * 100, 0) + "%, skin R " + std::to_string(o.skin_median_r) + ", t " +
         std::to_string(o.dark_threshold) + ", " + std::to_string(o.nostril_candidates) + " cand.";
   cv::putText(out, f.id + "  " + l1, {6, img.rows + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
               cv::LINE_AA);
@@ -575,8 +575,27 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
         for (size_t m : vis) row.push_back(std::to_string(per.count(m) ? per.at(m) : 0));
         rt.rows.push_back(row);
       }
+      // Were the true nostrils dark enough for the detector's own threshold t?
+      std::vector<std::string> dark{"true nostrils both darker than the detector's t (faces where t was set)"};
+      for (size_t m : vis) {
+        int n = 0, k = 0;
+        for (const auto* r : faces) {
+          if (r->nostril_min_red < 0 || r->outputs[m].dark_threshold <= 0) continue;
+          ++n;
+          k += r->nostril_min_red < r->outputs[m].dark_threshold;
+        }
+        dark.push_back(frac(k, n));
+      }
+      rt.rows.push_back(dark);
       d.h(3, "Where mealassist's detector stops (faces)");
       d.table(rt);
+      std::vector<double> shares;
+      for (const auto* r : faces) shares.push_back(r->thesis_skin_share);
+      const auto low = std::count_if(shares.begin(), shares.end(), [](double v) { return v < 0.2; });
+      d.p("Skin: the thesis's skin rule accepts a median " + pct(quantile(shares, 0.5)) +
+          " of the pixels of the true face box (landmark bounding box); " + frac(static_cast<int>(low), static_cast<int>(shares.size())) +
+          " faces have less than 20 %. Nostril darkness: for each true nostril the darkest R within 0.04 IOD, the "
+          "brighter of the two, compared with the t (R < t is dark) the detector chose on that face.");
     }
 
     // Plots.
@@ -633,7 +652,7 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
           << m.name << "_reason," << m.name << "_ms" << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name +
                                                           "_dark_threshold," + m.name + "_skin_median_r"
                                                     : std::string());
-    csv << ",truth_open,face_red_median,iod_px,yaw_index,pitch_index,roll_deg\n";
+    csv << ",truth_open,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_index,pitch_index,roll_deg\n";
     for (const auto* r : faces) {
       std::string conds;
       for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;
@@ -650,6 +669,8 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
               << r->outputs[m].skin_median_r;
       }
       csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ',' << num(r->face_red_median, 0) << ','
+          << num(r->thesis_skin_share, 3) << ',' << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "")
+          << ','
           << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','
           << (r->pose ? num(r->pose->yaw_index, 3) + "," + num(r->pose->pitch_index, 3) + "," +
                             num(r->pose->roll_deg, 1)

@@ -34,6 +34,10 @@ struct FaceRecord {
   bool open_from_label = false;
   std::optional<HeadPose> pose;
   double face_red_median = 0.0;            ///< median R (0..255) in the middle of the truth box
+  double thesis_skin_share = 0.0;          ///< share of truth-box pixels passing the thesis skin rule
+  /// Darkness of the true nostrils: for each nostril the minimum R within max(2, 0.04 IOD) px
+  /// of its truth point; the larger (brighter) of the two. -1 without truth points.
+  int nostril_min_red = -1;
   std::vector<std::string> conditions;     ///< "mouth open", "yaw frontal", "light bright", ...
   std::vector<MethodOutput> outputs;       ///< one per method, in EvalRun::methods order
   std::vector<Score> scores;
