@@ -25,6 +25,7 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
   std::string why;
   for (int attempt = 1; attempt <= config_.retries + 1; ++attempt) {
     port_.flush_input();
+    const auto sent_at = std::chrono::steady_clock::now();
     port_.write(tx);
     const auto start = std::chrono::steady_clock::now();
     Bytes rx = port_.read(tx.size() + reply_len, timeout);
@@ -82,6 +83,7 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
       rec.rx = rx;
       rec.fault = fault;
       rec.detail = why;
+      rec.round_trip = std::chrono::duration_cast<std::chrono::microseconds>(rec.time - sent_at);
       logger_(rec);
     }
     if (fault == Fault::kNone) {

@@ -33,6 +33,7 @@ BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const By
   std::string why;
   for (int attempt = 1; attempt <= config_.retries + 1; ++attempt) {
     port_.flush_input();
+    const auto sent_at = std::chrono::steady_clock::now();
     port_.write(tx);
     const auto deadline = clock::now() + config_.reply_timeout;
     Bytes rx = port_.read(1, config_.reply_timeout);
@@ -75,6 +76,7 @@ BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const By
       rec.rx = rx;
       rec.fault = fault;
       rec.detail = why;
+      rec.round_trip = std::chrono::duration_cast<std::chrono::microseconds>(rec.time - sent_at);
       logger_(rec);
     }
     result.fault = fault;

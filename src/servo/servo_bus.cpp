@@ -1,6 +1,7 @@
 #include "mealassist/servo/servo_bus.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <set>
 #include <stdexcept>
 
@@ -43,6 +44,9 @@ std::string describe(const CommandRecord& r) {
   s += to_hex(r.rx);
   s += "] ";
   s += to_string(r.fault);
+  char rt[32];
+  std::snprintf(rt, sizeof rt, " in %.2f ms", static_cast<double>(r.round_trip.count()) / 1000.0);
+  s += rt;
   if (r.fault != Fault::kNone && !r.detail.empty()) s += ": " + r.detail;
   return s;
 }

@@ -114,7 +114,7 @@ TEST(ServoCli, SimPortPingsMovesAndReadsThroughTheRealDriver) {
 TEST(ServoCli, VerboseLogsEveryFrameWithItsReply) {
   auto r = run("--port sim --protocol ics --id 1 --verbose move --pos 7500");
   EXPECT_EQ(r.code, 0) << r.all;
-  EXPECT_TRUE(has(r.all, "move 1=7500 #1 tx [81 3A 4C] rx [81 3A 4C 01 3A 4C] ok")) << r.all;
+  EXPECT_TRUE(has(r.all, "move 1=7500 #1 tx [81 3A 4C] rx [81 3A 4C 01 3A 4C] ok in ")) << r.all;
 }
 
 TEST(ServoCli, NoReplyIsAClearMessageAndExitOne) {

@@ -78,6 +78,7 @@ struct CommandRecord {
   Bytes rx;                          ///< everything that came back (ICS: echo + reply)
   Fault fault = Fault::kNone;
   std::string detail;
+  std::chrono::microseconds round_trip{0};  ///< from write() to the end of the reply (or timeout)
 };
 using CommandLogger = std::function<void(const CommandRecord&)>;
 /// One line for a log: "ics /dev/pts/3 move 1=9000 #1 tx [81 46 28] rx [...] ok".
