@@ -53,7 +53,7 @@ struct JointTarget {
   Refusal reason = Refusal::none;
   int joint = 0;
   JointAngles angles;  // the IK solution (also set for joint_limit / outside_safe_counts)
-  ServoCounts counts;  // only meaningful when ok()
+  ServoCounts counts;  // set only when ok(); otherwise all 0 (never send: 0 = free in ICS)
   double out_of_plane_mm = 0.0;  // z of the target in the arm frame (camera / 3D targets)
   bool ok() const { return reason == Refusal::none; }
 };
