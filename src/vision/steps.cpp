@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numeric>
 
 namespace mealassist::vision::detail {
 
@@ -26,7 +27,27 @@ CompiledSkin::CompiledSkin(const SkinRule& s)
       g_lo(to_1e4(s.g_lo)),
       g_hi(to_1e4(s.g_hi)),
       b_lo(to_1e4(s.b_lo)),
-      b_hi(to_1e4(s.b_hi)) {}
+      b_hi(to_1e4(s.b_hi)) {
+  auto frac = [](int v1e4) {
+    const int g = std::gcd(v1e4, 10000);
+    return Frac{v1e4 / g, 10000 / g};
+  };
+  rb = frac(rb_1e4);
+  rlo = frac(r_lo);
+  rhi = frac(r_hi);
+  glo = frac(g_lo);
+  ghi = frac(g_hi);
+  blo = frac(b_lo);
+  bhi = frac(b_hi);
+  // den * channel (<= 255) and num * (R+G+B) (<= 765) must stay below 65536; rb: both sides
+  // multiply one channel.
+  bool ok = rb.num * 255 < 65536 && rb.den * 255 < 65536;
+  for (const Frac& f : {rlo, rhi, glo, ghi, blo, bhi})
+    ok = ok && f.den * 255 < 65536 && f.num * 765 < 65536;
+  ok = ok && r_max <= 256 && g_max <= 256 && b_max <= 256 && r_max >= 0 && g_max >= 0 &&
+       b_max >= 0 && rg_min > -256 && rg_min < 256 && gb_min > -256 && gb_min < 256;
+  fits16 = ok;
+}
 
 int block_size_for(int width, int block_px_at_640) noexcept {
   const long b = std::lround(static_cast<double>(block_px_at_640) * width / 640.0);
@@ -196,6 +217,7 @@ namespace {
 // time on x86-64), from the same source: the compiler vectorises them; results are identical.
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MEALASSIST_HAVE_AVX2_PATH 1
+#include <immintrin.h>
 #define MA_AVX2 __attribute__((target("avx2")))
 bool cpu_has_avx2() noexcept {
   static const bool has = __builtin_cpu_supports("avx2");
@@ -239,6 +261,95 @@ void dark_row(const std::uint8_t* p, int w, int t, std::uint8_t* m) noexcept {
   dark_row_body(p, w, t, m);
 }
 #if MEALASSIST_HAVE_AVX2_PATH
+// Hand-written AVX2 kernel for rules that fit 16 bits (the thesis's does): 16 pixels per step,
+// deinterleaved with pshufb, every condition as a saturating difference that is > 0 when it
+// holds, all combined with min (> 0 only when every condition holds). Exact: the same
+// integer inequalities as CompiledSkin::test.
+struct Shuffles {
+  alignas(16) std::int8_t m[3][3][16];  // [channel][chunk][output byte]
+};
+constexpr Shuffles make_shuffles() {
+  Shuffles s{};
+  for (int ch = 0; ch < 3; ++ch)
+    for (int chunk = 0; chunk < 3; ++chunk)
+      for (int j = 0; j < 16; ++j) {
+        const int byte = 3 * j + ch;
+        s.m[ch][chunk][j] = static_cast<std::int8_t>(byte / 16 == chunk ? byte % 16 : -128);
+      }
+  return s;
+}
+constexpr Shuffles kShuffles = make_shuffles();
+
+MA_AVX2 inline __m256i deint_avx2(const __m128i* sh, int ch, __m128i c0, __m128i c1,
+                                  __m128i c2) noexcept {
+  const __m128i a = _mm_shuffle_epi8(c0, _mm_load_si128(sh + ch * 3 + 0));
+  const __m128i b = _mm_shuffle_epi8(c1, _mm_load_si128(sh + ch * 3 + 1));
+  const __m128i c = _mm_shuffle_epi8(c2, _mm_load_si128(sh + ch * 3 + 2));
+  return _mm256_cvtepu8_epi16(_mm_or_si128(_mm_or_si128(a, b), c));
+}
+MA_AVX2 inline __m256i k16(int v) noexcept { return _mm256_set1_epi16(static_cast<short>(v)); }
+
+MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s, int ri,
+                             int bi, std::uint8_t* m, int& cnt, long& sx) noexcept {
+  const __m128i* sh = reinterpret_cast<const __m128i*>(kShuffles.m);
+  const __m256i rmax = k16(s.r_max), gmax = k16(s.g_max), bmax = k16(s.b_max);
+  const __m256i K = k16(256), rgk = k16(256 + s.rg_min), gbk = k16(256 + s.gb_min);
+  const __m256i rbn = k16(s.rb.num), rbd = k16(s.rb.den);
+  const __m256i rlon = k16(s.rlo.num), rlod = k16(s.rlo.den), rhin = k16(s.rhi.num),
+                rhid = k16(s.rhi.den);
+  const __m256i glon = k16(s.glo.num), glod = k16(s.glo.den), ghin = k16(s.ghi.num),
+                ghid = k16(s.ghi.den);
+  const __m256i blon = k16(s.blo.num), blod = k16(s.blo.den), bhin = k16(s.bhi.num),
+                bhid = k16(s.bhi.den);
+  const __m256i zero = _mm256_setzero_si256(), one = k16(1);
+  const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  __m256i acc_x = zero, acc_n = zero;
+  int x = 0;
+  for (; x + 16 <= w; x += 16) {
+    const __m128i c0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 3 * x));
+    const __m128i c1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 3 * x + 16));
+    const __m128i c2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 3 * x + 32));
+    const __m256i r = deint_avx2(sh, ri, c0, c1, c2), g = deint_avx2(sh, 1, c0, c1, c2),
+                  b = deint_avx2(sh, bi, c0, c1, c2);
+    const __m256i sum = _mm256_add_epi16(_mm256_add_epi16(r, g), b);
+    __m256i v = _mm256_subs_epu16(rmax, r);
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(gmax, g));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(bmax, b));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_add_epi16(r, K), _mm256_add_epi16(g, rgk)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_add_epi16(g, K), _mm256_add_epi16(b, gbk)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(r, rbd), _mm256_mullo_epi16(b, rbn)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(r, rlod), _mm256_mullo_epi16(sum, rlon)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, rhin), _mm256_mullo_epi16(r, rhid)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(g, glod), _mm256_mullo_epi16(sum, glon)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, ghin), _mm256_mullo_epi16(g, ghid)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(b, blod), _mm256_mullo_epi16(sum, blon)));
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, bhin), _mm256_mullo_epi16(b, bhid)));
+    const __m256i k = _mm256_andnot_si256(_mm256_cmpeq_epi16(v, zero), one);  // 1 = skin
+    const __m128i bytes =
+        _mm_packus_epi16(_mm256_castsi256_si128(k), _mm256_extracti128_si256(k, 1));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(m + x), bytes);
+    acc_n = _mm256_add_epi16(acc_n, k);
+    acc_x = _mm256_add_epi32(
+        acc_x, _mm256_madd_epi16(k, _mm256_add_epi16(lane, k16(x))));
+  }
+  alignas(32) std::int32_t xs[8];
+  alignas(32) std::uint16_t ns[16];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(xs), acc_x);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(ns), acc_n);
+  long total_x = 0;
+  int total_n = 0;
+  for (int i = 0; i < 8; ++i) total_x += xs[i];
+  for (int i = 0; i < 16; ++i) total_n += ns[i];
+  for (; x < w; ++x) {
+    const int k = s.test(p[3 * x + ri], p[3 * x + 1], p[3 * x + bi]);
+    m[x] = static_cast<std::uint8_t>(k);
+    total_n += k;
+    total_x += k * x;
+  }
+  cnt = total_n;
+  sx = total_x;
+}
+
 MA_AVX2 void skin_row_bgr_avx2(const std::uint8_t* p, int w, const CompiledSkin& s,
                                std::uint8_t* m, int& c, long& sx) noexcept {
   skin_row_body<2, 1, 0>(p, w, s, m, c, sx);
@@ -271,6 +382,8 @@ void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& 
   if (lut && !lut->identity) return skin_row_lut(p, w, channels_of(img.order), skin, *lut, m, cnt, sx);
   const bool bgr = img.order == ChannelOrder::bgr;
 #if MEALASSIST_HAVE_AVX2_PATH
+  if (cpu_has_avx2() && skin.fits16 && w <= 30000)
+    return skin_row16_avx2(p, w, skin, bgr ? 2 : 0, bgr ? 0 : 2, m, cnt, sx);
   if (cpu_has_avx2())
     return bgr ? skin_row_bgr_avx2(p, w, skin, m, cnt, sx) : skin_row_rgb_avx2(p, w, skin, m, cnt, sx);
 #endif

@@ -19,6 +19,14 @@ struct CompiledSkin {
   int rb_1e4 = 0;                         // rb_factor * 10000
   int r_lo = 0, r_hi = 0, g_lo = 0, g_hi = 0, b_lo = 0, b_hi = 0;  // fractions * 10000
 
+  /// The same rule as reduced fractions for a 16-bit SIMD kernel: every product stays below
+  /// 65536 (fits16 false when a threshold's fraction is too fine; the 32-bit path is used).
+  struct Frac {
+    int num = 0, den = 1;
+  };
+  bool fits16 = false;
+  Frac rb, rlo, rhi, glo, ghi, blo, bhi;
+
   explicit CompiledSkin(const SkinRule& rule);
   CompiledSkin() = default;
 

@@ -216,6 +216,49 @@ TEST(SkinPass, RgbAndBgrViewsOfTheSameColoursAgree) {
   EXPECT_EQ(m1, m2);
 }
 
+TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
+  // The thesis rule (16-bit SIMD kernel where the CPU has it), a rule with a threshold too fine
+  // for 16 bits (32-bit kernel), and both channel orders; odd widths exercise the scalar tail.
+  SkinRule fine = DetectorConfig::thesis().skin;
+  fine.r_lo = 0.3801;
+  fine.rb_factor = 1.4999;
+  for (const SkinRule& rule : {DetectorConfig::thesis().skin, fine}) {
+    const CompiledSkin skin(rule);
+    std::mt19937 rng(5);
+    for (int trial = 0; trial < 6; ++trial) {
+      const int w = 17 + trial * 23, h = 9 + trial;
+      cv::Mat img(h, w, CV_8UC3);
+      cv::randu(img, cv::Scalar(0, 0, 0), cv::Scalar(256, 256, 256));
+      // Half the rows near skin colours so both answers occur often.
+      cv::Mat lower = img(cv::Rect(0, 0, w, h / 2));
+      cv::randu(lower, cv::Scalar(30, 60, 90), cv::Scalar(110, 130, 170));
+      for (ChannelOrder order : {ChannelOrder::bgr, ChannelOrder::rgb}) {
+        RgbView v = view(img);
+        v.order = order;
+        std::vector<std::uint8_t> mask(static_cast<std::size_t>(w * h));
+        const Blob b = skin_pass(v, skin, RectI{0, 0, w, h}, mask);
+        const Channels c = channels_of(order);
+        int n = 0;
+        double sx = 0;
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) {
+            const std::uint8_t* p = img.ptr<std::uint8_t>(y) + 3 * x;
+            const bool k = skin.test(p[c.r], p[c.g], p[c.b]);
+            ASSERT_EQ(mask[static_cast<std::size_t>(y * w + x)], k ? 1 : 0)
+                << "x " << x << " y " << y << " fits16 " << skin.fits16;
+            n += k;
+            sx += k ? x : 0;
+          }
+        EXPECT_EQ(b.area, n);
+        EXPECT_DOUBLE_EQ(b.sum_x, sx);
+        EXPECT_GT(n, 0);
+      }
+    }
+  }
+  EXPECT_TRUE(CompiledSkin(DetectorConfig::thesis().skin).fits16);
+  EXPECT_FALSE(CompiledSkin(fine).fits16);
+}
+
 TEST(SkinMedian, IsTheMedianRedOfTheSkinPixels) {
   cv::Mat img = solid(40, 40, 70, 90, 120);
   img(cv::Rect(0, 0, 40, 20)).setTo(cv::Scalar(70, 100, 150));  // R 150
