@@ -29,6 +29,12 @@ const char* to_string(ModelKind k) {
   return "unknown";
 }
 
+std::optional<ModelKind> model_kind_from_string(std::string_view name) {
+  for (ModelKind k : {ModelKind::kPinhole, ModelKind::kAngle, ModelKind::kAngleThesis})
+    if (name == to_string(k)) return k;
+  return std::nullopt;
+}
+
 namespace {
 
 constexpr double kMaxRangeMm = 1e7;  // beyond 10 km the disparity is numerically zero

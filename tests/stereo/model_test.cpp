@@ -259,6 +259,15 @@ TEST(StereoResiduals, AVerticalMismatchShowsAsEpipolarError) {
   }
 }
 
+TEST(ModelKinds, NamesRoundTripAndUnknownNamesAreRejected) {
+  for (ModelKind k : {ModelKind::kPinhole, ModelKind::kAngle, ModelKind::kAngleThesis}) {
+    EXPECT_EQ(model_kind_from_string(to_string(k)), k);
+    EXPECT_EQ(make_model(k, thesis_hardware())->name(), to_string(k));
+  }
+  EXPECT_FALSE(model_kind_from_string("fisheye").has_value());
+  EXPECT_FALSE(model_kind_from_string("").has_value());
+}
+
 TEST(LensModel, UndistortInvertsDistortOverTheImage) {
   const StereoCalibration rig = testing::tilted_rig();
   for (const CameraIntrinsics* c : {&rig.left, &rig.right})

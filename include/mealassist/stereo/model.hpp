@@ -3,7 +3,9 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "mealassist/stereo/calibration.hpp"
 #include "mealassist/stereo/types.hpp"
@@ -89,6 +91,8 @@ enum class ModelKind {
 };
 
 const char* to_string(ModelKind kind);
+/// "pinhole", "angle" or "angle-uncorrected" (the names to_string gives); nullopt otherwise.
+std::optional<ModelKind> model_kind_from_string(std::string_view name);
 std::unique_ptr<StereoModel> make_model(ModelKind kind, const StereoCalibration& calib);
 
 }  // namespace mealassist::stereo
