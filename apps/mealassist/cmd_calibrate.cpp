@@ -1,6 +1,7 @@
 // mealassist calibrate: stereo chessboard calibration -> one YAML with the pinhole model and
 // the fitted angle model.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "commands.hpp"
@@ -45,6 +46,13 @@ int cmd_calibrate(const Argv& argv) {
   const double square = args.get_double("square", 25.0);
   if (!(square > 0)) throw UsageError("--square must be positive, got " + *args.get("square"));
 
+  {  // fail before the slow part when the output cannot be written
+    std::error_code ec;
+    const auto parent = std::filesystem::path(*out).parent_path();
+    if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
+      throw IoError("cannot write calibration file '" + *out + "': directory '" + parent.string() +
+                    "' does not exist");
+  }
   const io::StereoImagePairs pairs = io::pair_images(*left, *right);
   std::cout << "found " << pairs.left.size() << " image pairs; looking for " << cols << "x" << rows
             << " boards\n";

@@ -47,14 +47,17 @@ std::vector<ModelKind> kinds(const std::string& model, bool with_baseline) {
 }
 
 void print_table(const std::string& name, const std::vector<GridDistanceResult>& rows) {
-  std::printf("\nmodel %s  (|error| mean / worst, mm, and %% of Z)\n", name.c_str());
-  std::printf("  Z[mm]  points   X mean  X worst        Y mean  Y worst        Z mean  Z worst\n");
+  std::printf("\nmodel %s: |error| mean and worst per axis, mm (%% of Z)\n", name.c_str());
+  std::printf("  Z[mm] points |  X mean          X worst        |  Y mean          Y worst        |"
+              "  Z mean          Z worst\n");
   for (const auto& r : rows) {
-    auto pc = [&](double v) { return v / r.z_mm * 100.0; };
-    std::printf("  %5.0f  %2d/%2d   %5.2f   %5.2f (%.2f%%)   %5.2f   %5.2f (%.2f%%)   %5.2f   %5.2f (%.2f%%)\n",
-                r.z_mm, r.points_measured, r.points_total, r.x.mean_mm, r.x.worst_mm, pc(r.x.worst_mm),
-                r.y.mean_mm, r.y.worst_mm, pc(r.y.worst_mm), r.z.mean_mm, r.z.worst_mm,
-                pc(r.z.worst_mm));
+    auto cell = [&](double v) { std::printf(" %6.2f (%.2f%%)", v, v / r.z_mm * 100.0); };
+    std::printf("  %5.0f  %2d/%2d |", r.z_mm, r.points_measured, r.points_total);
+    for (const AxisError* e : {&r.x, &r.y, &r.z}) {
+      cell(e->mean_mm);
+      cell(e->worst_mm);
+      std::printf(e == &r.z ? "\n" : " |");
+    }
   }
   double worst = 0;
   for (const auto& r : rows) worst = std::max(worst, r.worst_percent_of_z());

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include <opencv2/core.hpp>
 
@@ -111,6 +112,15 @@ AngleCameraParams read_angle_camera(const Reader& r, const cv::FileNode& am, con
 }  // namespace
 
 void write_calibration(const std::string& path, const StereoCalibration& c) {
+  {
+    std::error_code ec;
+    const auto parent = std::filesystem::path(path).parent_path();
+    if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
+      throw IoError("cannot write calibration file '" + path + "': directory '" + parent.string() +
+                    "' does not exist");
+    std::ofstream probe(path, std::ios::app);  // fails on permissions without OpenCV's log noise
+    if (!probe) throw IoError("cannot write calibration file '" + path + "'");
+  }
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);

@@ -46,6 +46,15 @@ TEST(CalibrateCli, MissingOptionsAreUsageErrors) {
   EXPECT_EQ(run("calibrate --help").code, 0);
 }
 
+TEST(CalibrateCli, UnwritableOutputIsNamedBeforeCalibrating) {
+  TempDir tmp;
+  const CliRun r = run("calibrate --left '" + tmp.file("l*.png") + "' --right '" + tmp.file("r*.png") +
+                       "' -o " + tmp.file("no/such/dir/c.yaml"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_TRUE(has(r, "no/such/dir")) << r.out;
+  EXPECT_FALSE(has(r, "l*.png")) << "checked the images first: " << r.out;
+}
+
 TEST(CalibrateCli, MissingFilesAndUnequalCountsAreNamed) {
   TempDir tmp;
   CliRun r = run("calibrate --left '" + tmp.file("left*.jpg") + "' --right '" + tmp.file("right*.jpg") +

@@ -45,9 +45,11 @@ struct StereoMeasurement {
   Point3Mm point_rig_mm;
   /// Largest distance between an observed pixel and the point reprojected into that image.
   double reprojection_px = 0.0;
-  /// Distance of the right ray from the epipolar plane of the left ray, in pixels of the
-  /// right camera (about the vertical mismatch of a rectified pair). A wrong left-right
-  /// match shows up here: reject matches above a few pixels.
+  /// Angle of one camera's ray off the epipolar plane of the other's (the plane through the
+  /// baseline and that ray), in pixels of the first camera (pinhole: the right ray against
+  /// the left ray's plane; angle model: the left ray against camera 1's, the right one's):
+  /// about the vertical mismatch of a rectified pair. A wrong left-right match shows up
+  /// here: reject matches above a few pixels.
   double epipolar_px = 0.0;
 
   bool ok() const { return status == TriangulationStatus::kOk; }
