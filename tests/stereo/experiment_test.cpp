@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "mealassist/stereo/experiment.hpp"
 
@@ -39,14 +40,40 @@ StereoCalibration* GridExperiment::truth_ = nullptr;
 StereoCalibration* GridExperiment::calib_ = nullptr;
 std::vector<GridObservations>* GridExperiment::obs_ = nullptr;
 
-TEST_F(GridExperiment, CalibratedModelsStayWithinPointThreePercentOfZ) {
-  for (ModelKind k : {ModelKind::kPinhole, ModelKind::kAngle}) {
-    const auto m = make_model(k, *calib_);
-    const auto rows = evaluate_grid(*m, *obs_);
-    ASSERT_EQ(rows.size(), 5u);
-    for (const auto& r : rows) EXPECT_EQ(r.points_measured, static_cast<int>(r.points.size()));
-    EXPECT_LE(worst_percent(rows), 0.3) << m->name();
+TEST(GridExperimentSeeds, CalibratedModelsStayWithinPointThreePercentOfZForEverySeed) {
+  // `mealassist measure grid --seed N` for N = 1..4: a fresh simulated calibration and fresh
+  // detection noise each time.
+  const StereoCalibration truth = thesis_hardware();
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    SimulatedCalibrationConfig sim;
+    sim.seed = 2 * seed;
+    const StereoCalibration calib = calibrate_stereo(simulate_chessboard_views(truth, sim));
+    GridExperimentConfig grid;
+    grid.seed = 2 * seed + 1;
+    const auto obs = simulate_grid(truth, grid);
+    for (ModelKind k : {ModelKind::kPinhole, ModelKind::kAngle}) {
+      const auto m = make_model(k, calib);
+      const auto rows = evaluate_grid(*m, obs);
+      ASSERT_EQ(rows.size(), 5u);
+      for (const auto& r : rows) EXPECT_EQ(r.points_measured, static_cast<int>(r.points.size()));
+      EXPECT_LE(worst_percent(rows), 0.3) << m->name() << ", seed " << seed;
+    }
   }
+}
+
+TEST(GridExperimentSeeds, SingleQuantisedFramesAreLimitedByDisparityNotByTheModel) {
+  // One whole-pixel detection per point: about +-1 px of disparity at ~190 px (Z = 800 mm),
+  // so ~0.5 % of Z for any model; the pinhole and angle models stay within 0.01 % of each other.
+  const StereoCalibration truth = thesis_hardware();
+  const StereoCalibration calib = calibrate_stereo(simulate_chessboard_views(truth, {}));
+  GridExperimentConfig grid;
+  grid.detection.frames = 1;
+  const auto obs = simulate_grid(truth, grid);
+  const double pin = worst_percent(evaluate_grid(*make_model(ModelKind::kPinhole, calib), obs));
+  const double ang = worst_percent(evaluate_grid(*make_model(ModelKind::kAngle, calib), obs));
+  EXPECT_GT(pin, 0.3);
+  EXPECT_LT(pin, 1.0);
+  EXPECT_NEAR(pin, ang, 0.01);
 }
 
 TEST_F(GridExperiment, UncorrectedThesisModelIsFarWorse) {
