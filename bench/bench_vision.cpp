@@ -1,7 +1,7 @@
 // Speed of the thesis's detector, step by step and whole, on 640 x 480 frames (drawn faces,
 // plus a few real AFW faces cropped webcam-like when ../shared/data exists), against OpenCV's
 // Haar cascade and dlib's HOG detector + 68-point shape predictor on the same frames, one
-// thread. After the runs it prints a summary with the ratios.
+// thread. After the runs it prints a summary with the ratios (of CPU time per frame).
 //
 //   build/mealassist_bench_vision --benchmark_min_time=0.05
 #include <benchmark/benchmark.h>
@@ -280,12 +280,15 @@ void register_all() {
 /// Console output as usual, and every run's real time per iteration kept for the summary.
 class Recorder : public benchmark::ConsoleReporter {
  public:
-  std::map<std::string, double> ms;  // name -> real ms per iteration
+  std::map<std::string, double> ms;       // name -> CPU ms per iteration (this thread's core time)
+  std::map<std::string, double> real_ms;  // name -> wall-clock ms per iteration
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs)
-      if (!r.error_occurred && r.run_type == Run::RT_Iteration)
-        ms[r.benchmark_name()] =
-            r.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(r.time_unit) * 1e3;
+      if (!r.error_occurred && r.run_type == Run::RT_Iteration) {
+        const double to_ms = 1e3 / benchmark::GetTimeUnitMultiplier(r.time_unit);
+        ms[r.benchmark_name()] = r.GetAdjustedCPUTime() * to_ms;
+        real_ms[r.benchmark_name()] = r.GetAdjustedRealTime() * to_ms;
+      }
     ConsoleReporter::ReportRuns(runs);
   }
 };
@@ -311,10 +314,17 @@ int main(int argc, char** argv) {
   Recorder rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
 
-  std::printf("\nSummary (mean real time per 640x480 frame over %zu frames", frames().size());
+  std::printf("\nSummary (mean CPU time per 640x480 frame over %zu frames", frames().size());
   int nreal = 0;
   for (const auto& f : frames()) nreal += f.name.rfind("afw_", 0) == 0;
-  std::printf(", %d of them real AFW crops; one thread):\n", nreal);
+  std::printf(", %d of them real AFW crops; one thread; CPU time, not wall\n"
+              "clock, because other jobs share the cores: wall / CPU here = %.2f):\n",
+              nreal, [&] {
+                int k = 0;
+                const double c = mean_of(rec.ms, "detect/", &k);
+                const double w = mean_of(rec.real_ms, "detect/", &k);
+                return c > 0 ? w / c : 0.0;
+              }());
   int n = 0;
   const double thesis = mean_of(rec.ms, "detect/thesis/", &n);
   const double def = mean_of(rec.ms, "detect/default/", &n);

@@ -1,6 +1,7 @@
 #include "vision/steps.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <numeric>
@@ -219,10 +220,19 @@ namespace {
 #define MEALASSIST_HAVE_AVX2_PATH 1
 #include <immintrin.h>
 #define MA_AVX2 __attribute__((target("avx2")))
-bool cpu_has_avx2() noexcept {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
+// 0 portable, 1 AVX2, 2 AVX-512BW: what the CPU has, capped by limit_simd().
+int simd_cap() noexcept {
+  static const int cap = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512bw") ? 2 : __builtin_cpu_supports("avx2") ? 1 : 0;
+  }();
+  return cap;
 }
+std::atomic<int> g_simd_limit{2};
+int simd_level() noexcept {
+  return std::min(simd_cap(), g_simd_limit.load(std::memory_order_relaxed));
+}
+bool cpu_has_avx2() noexcept { return simd_level() >= 1; }
 #else
 #define MEALASSIST_HAVE_AVX2_PATH 0
 #endif
@@ -350,6 +360,82 @@ MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s
   sx = total_x;
 }
 
+// The same kernel 32 pixels wide for AVX-512BW CPUs. (GCC 12's own AVX-512 headers trip its
+// uninitialized-value warnings through _mm256_undefined_si256(); silence them here only.)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#define MA_AVX512 __attribute__((target("avx512f,avx512bw")))
+MA_AVX512 inline __m512i k16x32(int v) noexcept {
+  return _mm512_set1_epi16(static_cast<short>(v));
+}
+MA_AVX512 inline __m512i deint_avx512(const __m128i* sh, int ch, const std::uint8_t* p) noexcept {
+  const __m128i* s0 = sh + ch * 3;
+  const __m128i lo = _mm_or_si128(
+      _mm_or_si128(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), _mm_load_si128(s0)),
+                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16)), _mm_load_si128(s0 + 1))),
+      _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32)), _mm_load_si128(s0 + 2)));
+  const __m128i hi = _mm_or_si128(
+      _mm_or_si128(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 48)), _mm_load_si128(s0)),
+                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 64)), _mm_load_si128(s0 + 1))),
+      _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 80)), _mm_load_si128(s0 + 2)));
+  return _mm512_cvtepu8_epi16(_mm256_inserti128_si256(_mm256_castsi128_si256(lo), hi, 1));
+}
+
+MA_AVX512 void skin_row16_avx512(const std::uint8_t* p, int w, const CompiledSkin& s, int ri,
+                                 int bi, std::uint8_t* m, int& cnt, long& sx) noexcept {
+  const __m128i* sh = reinterpret_cast<const __m128i*>(kShuffles.m);
+  const __m512i rmax = k16x32(s.r_max), gmax = k16x32(s.g_max), bmax = k16x32(s.b_max);
+  const __m512i K = k16x32(256), rgk = k16x32(256 + s.rg_min), gbk = k16x32(256 + s.gb_min);
+  const __m512i rbn = k16x32(s.rb.num), rbd = k16x32(s.rb.den);
+  const __m512i rlon = k16x32(s.rlo.num), rlod = k16x32(s.rlo.den), rhin = k16x32(s.rhi.num),
+                rhid = k16x32(s.rhi.den);
+  const __m512i glon = k16x32(s.glo.num), glod = k16x32(s.glo.den), ghin = k16x32(s.ghi.num),
+                ghid = k16x32(s.ghi.den);
+  const __m512i blon = k16x32(s.blo.num), blod = k16x32(s.blo.den), bhin = k16x32(s.bhi.num),
+                bhid = k16x32(s.bhi.den);
+  const __m512i one = k16x32(1);
+  alignas(64) std::int16_t lanes[32];
+  for (int i = 0; i < 32; ++i) lanes[i] = static_cast<std::int16_t>(i);
+  const __m512i lane = _mm512_load_si512(lanes);
+  __m512i acc_x = _mm512_setzero_si512();
+  long total_n = 0;
+  int x = 0;
+  for (; x + 32 <= w; x += 32) {
+    const std::uint8_t* q = p + 3 * x;
+    const __m512i r = deint_avx512(sh, ri, q), g = deint_avx512(sh, 1, q),
+                  b = deint_avx512(sh, bi, q);
+    const __m512i sum = _mm512_add_epi16(_mm512_add_epi16(r, g), b);
+    __m512i v = _mm512_subs_epu16(rmax, r);
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(gmax, g));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(bmax, b));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_add_epi16(r, K), _mm512_add_epi16(g, rgk)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_add_epi16(g, K), _mm512_add_epi16(b, gbk)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(r, rbd), _mm512_mullo_epi16(b, rbn)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(r, rlod), _mm512_mullo_epi16(sum, rlon)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, rhin), _mm512_mullo_epi16(r, rhid)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(g, glod), _mm512_mullo_epi16(sum, glon)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, ghin), _mm512_mullo_epi16(g, ghid)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(b, blod), _mm512_mullo_epi16(sum, blon)));
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, bhin), _mm512_mullo_epi16(b, bhid)));
+    const __mmask32 skin = _mm512_test_epi16_mask(v, v);
+    const __m512i k = _mm512_maskz_mov_epi16(skin, one);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(m + x), _mm512_cvtepi16_epi8(k));
+    total_n += __builtin_popcount(skin);
+    acc_x = _mm512_add_epi32(acc_x, _mm512_madd_epi16(k, _mm512_add_epi16(lane, k16x32(x))));
+  }
+  long total_x = _mm512_reduce_add_epi32(acc_x);
+  for (; x < w; ++x) {
+    const int k = s.test(p[3 * x + ri], p[3 * x + 1], p[3 * x + bi]);
+    m[x] = static_cast<std::uint8_t>(k);
+    total_n += k;
+    total_x += k * x;
+  }
+  cnt = static_cast<int>(total_n);
+  sx = total_x;
+}
+#pragma GCC diagnostic pop
+
 MA_AVX2 void skin_row_bgr_avx2(const std::uint8_t* p, int w, const CompiledSkin& s,
                                std::uint8_t* m, int& c, long& sx) noexcept {
   skin_row_body<2, 1, 0>(p, w, s, m, c, sx);
@@ -382,6 +468,8 @@ void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& 
   if (lut && !lut->identity) return skin_row_lut(p, w, channels_of(img.order), skin, *lut, m, cnt, sx);
   const bool bgr = img.order == ChannelOrder::bgr;
 #if MEALASSIST_HAVE_AVX2_PATH
+  if (simd_level() >= 2 && skin.fits16 && w <= 30000)
+    return skin_row16_avx512(p, w, skin, bgr ? 2 : 0, bgr ? 0 : 2, m, cnt, sx);
   if (cpu_has_avx2() && skin.fits16 && w <= 30000)
     return skin_row16_avx2(p, w, skin, bgr ? 2 : 0, bgr ? 0 : 2, m, cnt, sx);
   if (cpu_has_avx2())
@@ -390,6 +478,16 @@ void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& 
   return bgr ? skin_row_bgr(p, w, skin, m, cnt, sx) : skin_row_rgb(p, w, skin, m, cnt, sx);
 }
 }  // namespace
+
+int limit_simd(int level) noexcept {
+#if MEALASSIST_HAVE_AVX2_PATH
+  g_simd_limit.store(std::clamp(level, 0, 2), std::memory_order_relaxed);
+  return simd_level();
+#else
+  (void)level;
+  return 0;
+#endif
+}
 
 Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
                std::span<std::uint8_t> mask, const GainLut* lut) noexcept {

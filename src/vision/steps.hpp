@@ -97,6 +97,11 @@ Blob largest_component(std::span<const std::uint8_t> mask, int cols, int rows,
 RectI face_rectangle(double cx, double cy, double area_px, double aw, double ah, int img_w,
                      int img_h) noexcept;
 
+/// Caps the SIMD kernels used (0 = portable C++, 1 = AVX2, 2 = AVX-512BW; the CPU's own
+/// limit still applies); returns the level now in use. For tests and benchmarks only: not
+/// thread-safe. Every level gives bit-identical results.
+int limit_simd(int level) noexcept;
+
 /// Step 4b: second pass: skin rule on every pixel of rect; writes mask (rect.width per row,
 /// row-major, 1 = skin) and returns count and moments (image pixel indices).
 Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,

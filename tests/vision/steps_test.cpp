@@ -217,8 +217,9 @@ TEST(SkinPass, RgbAndBgrViewsOfTheSameColoursAgree) {
 }
 
 TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
-  // The thesis rule (16-bit SIMD kernel where the CPU has it), a rule with a threshold too fine
-  // for 16 bits (32-bit kernel), and both channel orders; odd widths exercise the scalar tail.
+  // Every SIMD level the CPU has (portable, AVX2, AVX-512BW), the thesis rule (16-bit kernels)
+  // and a rule with a threshold too fine for 16 bits (32-bit kernel), both channel orders;
+  // odd widths exercise the scalar tails.
   SkinRule fine = DetectorConfig::thesis().skin;
   fine.r_lo = 0.3801;
   fine.rb_factor = 1.4999;
@@ -232,7 +233,10 @@ TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
       // Half the rows near skin colours so both answers occur often.
       cv::Mat lower = img(cv::Rect(0, 0, w, h / 2));
       cv::randu(lower, cv::Scalar(30, 60, 90), cv::Scalar(110, 130, 170));
+      for (int level = 2; level >= 0; --level)
       for (ChannelOrder order : {ChannelOrder::bgr, ChannelOrder::rgb}) {
+        const int used = limit_simd(level);
+        EXPECT_LE(used, level);
         RgbView v = view(img);
         v.order = order;
         std::vector<std::uint8_t> mask(static_cast<std::size_t>(w * h));
@@ -253,6 +257,7 @@ TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
         EXPECT_DOUBLE_EQ(b.sum_x, sx);
         EXPECT_GT(n, 0);
       }
+      limit_simd(2);
     }
   }
   EXPECT_TRUE(CompiledSkin(DetectorConfig::thesis().skin).fits16);
