@@ -41,7 +41,7 @@ options:
   --timeout-ms N     reply timeout per attempt (default 100); --retries N extra attempts (default 2)
   --speed N          servo speed parameter 1..127 before a move (written to the servo's EEPROM)
   --sio 1|2          RCB-4: servos on SIO1-4 (default) or SIO5-8; --frames N RCB-4 move frames (default 2)
-  --wait             after move/home, poll the position until it arrives (up to 3 s)
+  --wait             after move/home, poll the position until it is within 10 counts (up to 3 s)
   --dry-run          print the frames that would be sent, in hex, one per line; open no port
   --verbose          log every frame sent and received on stderr
   --sim-fault K[@ID] with --port sim: inject silence|checksum|garbage|late|dead (dead needs @ID)
