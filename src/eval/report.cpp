@@ -195,7 +195,7 @@ class Doc {
          "figcaption{font-size:80%}pre{background:#f4f4f4;padding:8px;overflow-x:auto}</style></head><body>\n";
     for (const auto& b : blocks_) {
       switch (b.kind) {
-        case Block::heading: o << "<h" << b.level << ">" << esc(b.text) << "</h" << b.level << ">\n"; break;
+        case Block::heading: o << "<h" << b.level << ">" << inline_md(b.text) << "</h" << b.level << ">\n"; break;
         case Block::para: o << "<p>" << inline_md(b.text) << "</p>\n"; break;
         case Block::code: o << "<pre>" << esc(b.text) << "</pre>\n"; break;
         case Block::table: {
