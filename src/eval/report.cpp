@@ -350,19 +350,23 @@ cv::Mat draw_case(const cv::Mat& crop, const FaceRecord& f, size_t m, const std:
   if (o.nostril_left) cv::circle(img, *o.nostril_left, 4, red, 2, cv::LINE_AA);
   if (o.nostril_right) cv::circle(img, *o.nostril_right, 4, red, 2, cv::LINE_AA);
   if (o.mouth) cross(img, *o.mouth, red, 9);
-  cv::Mat out(img.rows + 44, img.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat out(img.rows + 62, img.cols, CV_8UC3, cv::Scalar(255, 255, 255));
   img.copyTo(out(cv::Rect(0, 0, img.cols, img.rows)));
   const Score& s = f.scores[m];
-  std::string l1 = method + ": " + o.reason + (s.found ? "" : " (face not matched)");
+  const std::string l1 = f.id + "  " + method + ": " + o.reason + (s.found ? "" : " (face not matched)");
   std::string l2 = "nostril " + (s.nostril_err_iod ? num(*s.nostril_err_iod, 2) : std::string("-")) + " IOD, mouth " +
                    (s.mouth_err_iod ? num(*s.mouth_err_iod, 2) : std::string("-")) + " IOD";
   if (f.truth.open) l2 += std::string(", truth ") + (*f.truth.open ? "open" : "closed");
   if (s.open_pred) l2 += std::string(", said ") + (*s.open_pred ? "open" : "closed");
- l2 += ", face R " + num(f.face_red_median, 0) + ", skin " + num(f.thesis_skin_share * 100, 0) + "%, skin R " + std::to_string(o.skin_median_r) + ", t " +
-        std::to_string(o.dark_threshold) + ", " + std::to_string(o.nostril_candidates) + " cand.";
-  cv::putText(out, f.id + "  " + l1, {6, img.rows + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
-              cv::LINE_AA);
-  cv::putText(out, l2, {6, img.rows + 38}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  const std::string l3 = "face R " + num(f.face_red_median, 0) + ", thesis skin " +
+                         num(f.thesis_skin_share * 100, 0) + "% of face, skin median R " +
+                         std::to_string(o.skin_median_r) + ", t " + std::to_string(o.dark_threshold) + ", " +
+                         std::to_string(o.nostril_candidates) + " nostril candidates";
+  int y = img.rows + 17;
+  for (const auto& l : {l1, l2, l3}) {
+    cv::putText(out, l, {6, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    y += 19;
+  }
   return out;
 }
 
