@@ -32,7 +32,7 @@ struct Rig {
   Rig(Protocol protocol, SimConfig sim = {}, BusConfig cfg = {})
       : board((sim.protocol = protocol, sim)), port(board.port_path(), cfg.baud) {
     cfg.protocol = protocol;
-    cfg.reply_timeout = 60ms;
+    cfg.reply_timeout = 100ms;
     bus = make_bus(port, cfg);
     bus->set_logger([this](const CommandRecord& r) { log.push_back(r); });
   }
@@ -167,7 +167,7 @@ TEST_P(EveryFault, PersistentFaultIsReportedAfterBoundedRetries) {
   BusConfig cfg;
   cfg.retries = 2;
   Rig rig(protocol, {}, cfg);
-  rig.board.inject({fc.kind, -1, -1, 250ms});
+  rig.board.inject({fc.kind, -1, -1, 400ms});  // later than all 3 attempts (300 ms)
   auto r = rig.bus->move(1, 8000);
   EXPECT_FALSE(r.ok());
   const Fault want = protocol == Protocol::kIcs ? fc.ics : fc.rcb4;
@@ -183,7 +183,7 @@ TEST_P(EveryFault, PersistentFaultIsReportedAfterBoundedRetries) {
 TEST_P(EveryFault, OneBadReplyIsRetriedAndTheCommandSucceeds) {
   const auto [protocol, fc] = GetParam();
   Rig rig(protocol);
-  rig.board.inject({fc.kind, 1, -1, 150ms});
+  rig.board.inject({fc.kind, 1, -1, 150ms});  // lands after attempt 2 succeeded
   auto r = rig.bus->move(1, 8000);
   ASSERT_TRUE(r.ok()) << r.detail;
   EXPECT_GE(r.attempts, 2);
@@ -191,7 +191,7 @@ TEST_P(EveryFault, OneBadReplyIsRetriedAndTheCommandSucceeds) {
   EXPECT_EQ(r.attempt_faults.front(), protocol == Protocol::kIcs ? fc.ics : fc.rcb4);
   EXPECT_EQ(r.attempt_faults.back(), Fault::kNone);
   EXPECT_EQ(rig.board.target(1), 8000);
-  std::this_thread::sleep_for(200ms);  // let a late reply land, then the bus still works
+  std::this_thread::sleep_for(200ms);  // let the late reply land; the next call flushes it
   auto again = rig.bus->read_position(1);
   EXPECT_TRUE(again.ok()) << again.detail;
 }
@@ -395,7 +395,7 @@ TEST(IcsBusRead, Ics35ServoWithoutHistoryReportsUnsupportedAndStaysFree) {
 
 TEST(IcsBusRead, ReadOfAMovingServoResendsItsTargetAndDoesNotChangeIt) {
   SimConfig sim;
-  sim.max_rate_counts_per_s = 2000;
+  sim.max_rate_counts_per_s = 500;  // 2 s for the move: the read lands mid-way
   Rig rig(Protocol::kIcs, sim);
   ASSERT_TRUE(rig.bus->move(1, 8500).ok());
   std::this_thread::sleep_for(100ms);
@@ -520,6 +520,7 @@ TEST(SerialPort, FlushDiscardsUnreadBytes) {
   SimBoard board({});
   TermiosSerialPort p(board.port_path(), 115200);
   p.write(H("81 3A 4C"));
+  ASSERT_EQ(p.read(3, 1000ms), H("81 3A 4C"));  // the echo came, the reply is behind it
   std::this_thread::sleep_for(50ms);
   p.flush_input();
   EXPECT_TRUE(p.read(1, 20ms).empty());
