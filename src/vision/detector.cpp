@@ -52,7 +52,72 @@ struct Detector::Impl {
   }
 
   void run(const RgbView& img, DetectionResult& r);
+  void search_eyes(const RgbView& img, DetectionResult& r, const GainLut* lut);
 };
+
+// Eyes (optional, not in the thesis's text): two dark blobs (pupil / iris) in a band above
+// the nostrils, turned with the nostril axis, one each side of the perpendicular bisector,
+// level and symmetric. The band spans 0.3 .. 1.6 estimated h_nose above the nostril centre and
+// +-1.2 h_nose across. Found eyes give h_nose = the distance from the eye midpoint to the
+// nostril centre along the bisector, kept only within 0.3 .. 1.8 of the estimate.
+void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r, const GainLut* lut) {
+  const double h = r.h_nose_px;
+  const double ang = std::atan2(r.nostril_right.y - r.nostril_left.y,
+                                r.nostril_right.x - r.nostril_left.x);
+  const double nx = -std::sin(ang), ny = std::cos(ang);  // downward perpendicular
+  const double mid_v = -(0.3 + 1.6) / 2.0 * h;
+  const RotatedRectF band{{r.nostril_centre.x + nx * mid_v, r.nostril_centre.y + ny * mid_v},
+                          2.4 * h, 1.3 * h, ang};
+  const int mcap = std::max(img.width, img.height);
+  const int cols = std::clamp(static_cast<int>(std::lround(band.width_px)), 0, mcap);
+  const int rows = std::clamp(static_cast<int>(std::lround(band.height_px)), 0, mcap);
+  if (cols < 3 || rows < 3) return;
+  sample_dark_rotated(img, band, r.dark_threshold, cols, rows, mouth_mask, lut);
+  mouth_labeler.label(mouth_mask, cols, rows);
+  const double face_area = static_cast<double>(r.face.area());
+  const double amin = std::max(4.0, 0.0003 * face_area), amax = 0.012 * face_area;
+  const auto blobs = mouth_labeler.blobs();
+  double best = 1e300;
+  int bl = -1, br = -1;
+  for (std::size_t i = 0; i < blobs.size(); ++i) {
+    const Blob& a = blobs[i];
+    if (a.touches_border || a.area < amin || a.area > amax) continue;
+    const double ar_a = static_cast<double>(a.x1 - a.x0 + 1) / (a.y1 - a.y0 + 1);
+    if (!(ar_a > 1.0 / 3.0 && ar_a < 3.0)) continue;
+    const double ua = a.sum_x / a.area + 0.5 - cols / 2.0, va = a.sum_y / a.area;
+    if (ua >= 0) continue;  // a: the image-left eye
+    for (std::size_t j = 0; j < blobs.size(); ++j) {
+      const Blob& b = blobs[j];
+      if (b.touches_border || b.area < amin || b.area > amax) continue;
+      const double ar_b = static_cast<double>(b.x1 - b.x0 + 1) / (b.y1 - b.y0 + 1);
+      if (!(ar_b > 1.0 / 3.0 && ar_b < 3.0)) continue;
+      const double ub = b.sum_x / b.area + 0.5 - cols / 2.0, vb = b.sum_y / b.area;
+      if (ub <= 0) continue;
+      const double level = std::abs(va - vb), sym = std::abs(ua + ub);
+      const double ratio = static_cast<double>(a.area) / b.area;
+      if (level > 0.3 * h || sym > 0.4 * h || ratio < 1.0 / 3.0 || ratio > 3.0) continue;
+      const double score = level + sym;
+      if (score < best) {
+        best = score;
+        bl = static_cast<int>(i);
+        br = static_cast<int>(j);
+      }
+    }
+  }
+  if (bl < 0) return;
+  const Blob& a = blobs[static_cast<std::size_t>(bl)];
+  const Blob& b = blobs[static_cast<std::size_t>(br)];
+  const PointF el = rotated_to_image(band, cols, rows, a.sum_x / a.area + 0.5, a.sum_y / a.area + 0.5);
+  const PointF er = rotated_to_image(band, cols, rows, b.sum_x / b.area + 0.5, b.sum_y / b.area + 0.5);
+  const double h_eyes = (r.nostril_centre.x - (el.x + er.x) / 2.0) * nx +
+                        (r.nostril_centre.y - (el.y + er.y) / 2.0) * ny;
+  if (!(h_eyes > 0.3 * h && h_eyes < 1.8 * h)) return;
+  r.eyes_found = true;
+  r.eye_left = el;
+  r.eye_right = er;
+  r.h_nose_px = h_eyes;
+  r.h_nose_from_eyes = true;
+}
 
 void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r = DetectionResult{};
@@ -149,10 +214,14 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.nostril_centre = {(r.nostril_left.x + r.nostril_right.x) / 2.0,
                       (r.nostril_left.y + r.nostril_right.y) / 2.0};
 
-  // Step 9 (checked before the mouth: a hanging head reports no mouth at all).
+  // h_nose: from the eyes when asked for and found, else estimated from the face height.
   r.h_nose_px = c.h_nose_over_face_height * r.face.height;
+  if (c.eye_search) search_eyes(img, r, lut);
+
+  // Step 9 (checked before the mouth: a hanging head reports no mouth at all).
   const double ny_frac = (r.nostril_centre.y - r.face.y) / r.face.height;
-  if (ny_frac > c.head_down_nostril_y_frac) {
+  if (ny_frac > c.head_down_nostril_y_frac ||
+      (r.eyes_found && r.h_nose_px < c.head_down_h_nose_frac * r.face.height)) {
     r.head_down = true;
     r.reason = Reason::head_down;
     return;

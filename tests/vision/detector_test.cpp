@@ -167,6 +167,47 @@ TEST(Detector, HeadDownReportsNoMouth) {
   }
 }
 
+// ---- eyes (optional) -------------------------------------------------------------------------
+
+TEST(Detector, EyeSearchFindsThePupilsAndMeasuresHNose) {
+  DetectorConfig c = DetectorConfig::defaults();
+  c.eye_search = true;
+  for (double tilt : {-30.0, 0.0, 20.0}) {
+    const auto f = face(1.0, tilt);
+    const DetectionResult r = run(f.bgr, c);
+    ASSERT_EQ(r.reason, Reason::ok) << tilt;
+    ASSERT_TRUE(r.eyes_found) << tilt;
+    EXPECT_TRUE(r.h_nose_from_eyes);
+    EXPECT_LT(dist(r.eye_left, f.truth.eye_left), 1.5) << tilt;
+    EXPECT_LT(dist(r.eye_right, f.truth.eye_right), 1.5) << tilt;
+    const double truth_h = std::hypot(
+        f.truth.nostril_centre.x - (f.truth.eye_left.x + f.truth.eye_right.x) / 2,
+        f.truth.nostril_centre.y - (f.truth.eye_left.y + f.truth.eye_right.y) / 2);
+    EXPECT_NEAR(r.h_nose_px, truth_h, 1.5) << tilt;
+    EXPECT_LT(dist(r.mouth_centre, f.truth.mouth_centre), 2.0) << tilt;
+  }
+  // Without eyes drawn the estimate from the face height is used.
+  io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  p.draw_eyes = false;
+  const DetectionResult r = run(io::render_synthetic_face(p).bgr, c);
+  EXPECT_EQ(r.reason, Reason::ok);
+  EXPECT_FALSE(r.eyes_found);
+  EXPECT_FALSE(r.h_nose_from_eyes);
+  EXPECT_DOUBLE_EQ(r.h_nose_px, c.h_nose_over_face_height * r.face.height);
+}
+
+TEST(Detector, EyeSearchKeepsTheHeadDownRefusal) {
+  DetectorConfig c = DetectorConfig::defaults();
+  c.eye_search = true;
+  io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  p.pitch_deg = 30.0;
+  const DetectionResult r = run(io::render_synthetic_face(p).bgr, c);
+  EXPECT_EQ(r.reason, Reason::head_down);
+  EXPECT_FALSE(r.mouth_found);
+}
+
 // ---- scale -----------------------------------------------------------------------------------
 
 TEST(Detector, ScalingTheImageMovesTheDetectionsWithIt) {

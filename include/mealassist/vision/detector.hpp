@@ -89,7 +89,9 @@ struct DetectorConfig {
   /// h_nose (eyes to nostrils) estimated as this * final face height when the eyes are not used
   /// or not found (not in the thesis; 0.25 fits the synthetic face and average anthropometry).
   double h_nose_over_face_height = 0.25;
-  bool eye_search = false;                ///< look for dark eye blobs above the nostrils
+  /// Look for two dark eye blobs in a band above the nostrils and measure h_nose from them
+  /// (falls back to the estimate when not found). Off in both presets (no measured gain yet).
+  bool eye_search = false;
   double mouth_alpha_px_at_640 = 5.0;     ///< search starts alpha below the nostril centre
   double mouth_beta_px_at_640 = 5.0;      ///< and is beta narrower at each side (3.22)
   double mouth_dark_ratio = 0.55;         ///< mouth pixels: R < mouth_dark_ratio * skin median R
