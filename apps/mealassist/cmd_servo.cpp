@@ -260,7 +260,7 @@ int cmd_servo(const Argv& argv) {
     case BusOp::kWriteId: {
       auto& ics_bus = dynamic_cast<IcsBus&>(*bus);
       auto r = op == BusOp::kReadId ? ics_bus.read_id() : ics_bus.write_id(targets[0].id);
-      if (r.ok()) std::cout << "servo ID " << *r.position_counts << (op == BusOp::kWriteId ? " set\n" : "\n");
+      if (r.ok()) std::cout << "servo ID " << *r.value << (op == BusOp::kWriteId ? " set\n" : "\n");
       else report(0, r, "");
       break;
     }

@@ -16,7 +16,7 @@ IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config))
 
 BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
                            std::size_t reply_len,
-                           const std::function<Decoded<int>(const Bytes&)>& decode) {
+                           const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries) {
   const std::string who = "ICS servo " + detail::ids_text(targets) + " on " + port_.name();
   const auto timeout = (op == BusOp::kReadId || op == BusOp::kWriteId)
                            ? std::max(config_.reply_timeout, kIdCommandTimeout)
@@ -88,7 +88,8 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
     }
     if (fault == Fault::kNone) {
       result.fault = Fault::kNone;
-      result.position_counts = value;
+      if (carries == Carries::kPosition) result.position_counts = value;
+      if (carries == Carries::kValue) result.value = value;
       return result;
     }
     result.fault = fault;
@@ -103,8 +104,8 @@ BusResult IcsBus::ping(int id) {
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kPing, {{id, 0}},
                           Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
   auto r = transact(BusOp::kPing, {{id, 0}}, ics::encode_read(id, ics::Sub::kStretch), 3,
-                    [id](const Bytes& b) { return ics::decode_read_reply(b, id, ics::Sub::kStretch); });
-  r.position_counts.reset();  // the value was the stretch, not a position
+                    [id](const Bytes& b) { return ics::decode_read_reply(b, id, ics::Sub::kStretch); },
+                    Carries::kValue);
   return r;
 }
 
@@ -115,7 +116,8 @@ BusResult IcsBus::move(int id, int counts) {
   last_command_[id] = counts;
   const int baud = config_.baud;
   return transact(BusOp::kMove, {{id, counts}}, ics::encode_position(id, counts), 3,
-                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); });
+                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+                  Carries::kPosition);
 }
 
 std::vector<BusResult> IcsBus::move_many(std::span<const ServoTarget> targets) {
@@ -141,7 +143,8 @@ BusResult IcsBus::free(int id) {
   last_command_[id] = ics::kFreeCounts;
   const int baud = config_.baud;
   return transact(BusOp::kFree, {{id, 0}}, ics::encode_free(id), 3,
-                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); });
+                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+                  Carries::kPosition);
 }
 
 BusResult IcsBus::read_position(int id) {
@@ -153,10 +156,12 @@ BusResult IcsBus::read_position(int id) {
     // Re-sending the last command changes nothing and its reply is the current position.
     const Bytes tx = it->second == ics::kFreeCounts ? ics::encode_free(id) : ics::encode_position(id, it->second);
     return transact(BusOp::kRead, {{id, it->second}}, tx, 3,
-                    [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); });
+                    [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+                  Carries::kPosition);
   }
   auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kPosition), 4,
-                    [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); });
+                    [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); },
+                    Carries::kPosition);
   if (r.fault == Fault::kTimeout) {
     r.fault = Fault::kUnsupported;
     r.attempt_faults.back() = Fault::kUnsupported;
@@ -187,15 +192,13 @@ BusResult IcsBus::set_speed(int id, int speed) {
                           "ICS speed " + std::to_string(speed) + " for servo " + std::to_string(id) +
                               ": speed must be 1..127 and the ID 0..31");
   auto r = transact(BusOp::kSetSpeed, {{id, speed}}, ics::encode_write(id, ics::Sub::kSpeed, speed), 3,
-                    [id, speed](const Bytes& b) { return ics::decode_write_reply(b, id, ics::Sub::kSpeed, speed); });
-  r.position_counts.reset();
+                    [id, speed](const Bytes& b) { return ics::decode_write_reply(b, id, ics::Sub::kSpeed, speed); },
+                    Carries::kValue);
   return r;
 }
 
 BusResult IcsBus::read_id() {
-  auto r = transact(BusOp::kReadId, {}, ics::encode_read_id(), 1, ics::decode_id_reply);
-  if (r.ok()) r.detail = "ID " + std::to_string(*r.position_counts);
-  return r;
+  return transact(BusOp::kReadId, {}, ics::encode_read_id(), 1, ics::decode_id_reply, Carries::kValue);
 }
 
 BusResult IcsBus::write_id(int new_id) {
@@ -209,7 +212,36 @@ BusResult IcsBus::write_id(int new_id) {
                       return Decoded<int>::bad(Fault::kWrongId, "servo confirmed ID " + std::to_string(*d.value) +
                                                                     ", expected " + std::to_string(new_id));
                     return d;
-                  });
+                  },
+                  Carries::kValue);
+}
+
+BusResult IcsBus::read_parameter(int id, std::uint8_t sub) {
+  if (id < 0 || id > ics::kMaxId || sub < 1 || sub > 4)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kInvalidArgument,
+                          "ICS parameter read: the ID must be 0..31 and the sub-command 1..4 "
+                          "(stretch, speed, current, temperature)");
+  const auto s = static_cast<ics::Sub>(sub);
+  return transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, s), 3,
+                  [id, s](const Bytes& b) { return ics::decode_read_reply(b, id, s); }, Carries::kValue);
+}
+
+Decoded<std::array<std::uint8_t, 64>> IcsBus::read_eeprom(int id) {
+  using D = Decoded<std::array<std::uint8_t, 64>>;
+  if (id < 0 || id > ics::kMaxId) return D::bad(Fault::kInvalidArgument, "ICS servo ID must be 0..31");
+  std::array<std::uint8_t, 64> image{};
+  auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kEeprom), 66,
+                    [id, &image](const Bytes& b) {
+                      auto d = ics::decode_eeprom_reply(b, id);
+                      if (!d.ok()) return Decoded<int>::bad(d.fault, d.detail);
+                      auto parsed = ics::parse_eeprom(*d.value);
+                      if (!parsed.ok()) return Decoded<int>::bad(parsed.fault, parsed.detail);
+                      image = *d.value;
+                      return Decoded<int>::good(0);
+                    },
+                    Carries::kNothing);
+  if (!r.ok()) return D::bad(r.fault, r.detail);
+  return D::good(image);
 }
 
 std::vector<Bytes> IcsBus::plan(BusOp op, std::span<const ServoTarget> targets) const {

@@ -25,7 +25,7 @@ Rcb4Bus::Rcb4Bus(SerialPort& port, BusConfig config) : ServoBus(std::move(config
 int Rcb4Bus::ics_no(int id) const { return rcb4::ics_number(id, config_.rcb4_sio); }
 
 BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
-                            const std::function<Decoded<int>(const Bytes&)>& decode) {
+                            const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries) {
   using clock = std::chrono::steady_clock;
   const std::string who = "RCB-4 on " + port_.name() +
                           (targets.empty() ? std::string() : " (servo " + detail::ids_text(targets) + ")");
@@ -81,7 +81,8 @@ BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const By
     }
     result.fault = fault;
     if (fault == Fault::kNone) {
-      result.position_counts = value;
+      if (carries == Carries::kPosition) result.position_counts = value;
+      if (carries == Carries::kValue) result.value = value;
       return result;
     }
   }
@@ -102,7 +103,7 @@ BusResult Rcb4Bus::read_position(int id) {
     return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kRead, {{id, 0}},
                           Fault::kInvalidArgument, "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
   const Bytes tx = rcb4::encode_read_ram(rcb4::servo_ram_address(ics_no(id), rcb4::kOffsetCurrentPos), 2);
-  return transact(BusOp::kRead, {{id, 0}}, tx, rcb4::decode_position_reply);
+  return transact(BusOp::kRead, {{id, 0}}, tx, rcb4::decode_position_reply, Carries::kPosition);
 }
 
 BusResult Rcb4Bus::ping(int id) {
@@ -110,8 +111,7 @@ BusResult Rcb4Bus::ping(int id) {
     return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kPing, {{id, 0}},
                           Fault::kInvalidArgument, "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
   auto a = transact(BusOp::kPing, {}, rcb4::encode_ack_check(),
-                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kAckCheck); });
-  a.position_counts.reset();
+                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kAckCheck); }, Carries::kNothing);
   if (!a.ok()) return a;
   auto r = read_position(id);
   r.attempts += a.attempts;
@@ -125,8 +125,7 @@ BusResult Rcb4Bus::move(int id, int counts) {
     return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kMove, {{id, counts}}, f, why);
   const Bytes tx = rcb4::encode_single_servo(ics_no(id), config_.rcb4_speed_frames, counts);
   auto r = transact(BusOp::kMove, {{id, counts}}, tx,
-                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); });
-  r.position_counts.reset();  // an ACK carries no position
+                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); }, Carries::kNothing);
   return r;
 }
 
@@ -159,8 +158,7 @@ std::vector<BusResult> Rcb4Bus::move_many(std::span<const ServoTarget> targets) 
   }
   if (all.size() == 1) return {move(all[0].id, all[0].counts)};
   const Bytes tx = rcb4::encode_multi_servo(values, config_.rcb4_speed_frames);
-  auto r = transact(BusOp::kMove, all, tx, [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kMultiServo); });
-  r.position_counts.reset();
+  auto r = transact(BusOp::kMove, all, tx, [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kMultiServo); }, Carries::kNothing);
   return std::vector<BusResult>(all.size(), r);
 }
 
@@ -169,8 +167,7 @@ BusResult Rcb4Bus::free(int id) {
     return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kFree, {{id, 0}},
                           Fault::kInvalidArgument, "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
   auto r = transact(BusOp::kFree, {{id, 0}}, rcb4::encode_single_servo(ics_no(id), 1, rcb4::kFreeValue),
-                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); });
-  r.position_counts.reset();
+                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); }, Carries::kNothing);
   return r;
 }
 
@@ -186,7 +183,7 @@ BusResult Rcb4Bus::hold(int id) {
     return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kHold, {{id, *at.position_counts}}, f,
                           "cannot hold servo " + std::to_string(id) + " where it is: " + why);
   auto r = transact(BusOp::kHold, {{id, 0}}, rcb4::encode_single_servo(ics_no(id), 1, rcb4::kHoldValue),
-                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); });
+                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); }, Carries::kNothing);
   r.position_counts = at.position_counts;
   r.attempts += at.attempts;
   r.attempt_faults.insert(r.attempt_faults.begin(), at.attempt_faults.begin(), at.attempt_faults.end());
@@ -200,8 +197,7 @@ BusResult Rcb4Bus::set_speed(int id, int speed) {
                           "RCB-4 speed " + std::to_string(speed) + " for servo " + std::to_string(id) +
                               ": speed must be 1..127 and the ID 0..17");
   auto r = transact(BusOp::kSetSpeed, {{id, speed}}, rcb4::encode_servo_param(2, {{ics_no(id), speed, 0}}),
-                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kServoParam); });
-  r.position_counts.reset();
+                    [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kServoParam); }, Carries::kNothing);
   return r;
 }
 
@@ -212,7 +208,7 @@ Decoded<std::string> Rcb4Bus::version() {
     if (!d.ok()) return Decoded<int>::bad(d.fault, d.detail);
     text = *d.value;
     return Decoded<int>::good(0);
-  });
+  }, Carries::kNothing);
   if (!r.ok()) return Decoded<std::string>::bad(r.fault, r.detail);
   return Decoded<std::string>::good(text);
 }

@@ -416,10 +416,33 @@ TEST(IcsBusId, ReadsAndWritesTheIdOfASingleServo) {
   auto& bus = dynamic_cast<IcsBus&>(*rig.bus);
   auto id = bus.read_id();
   ASSERT_TRUE(id.ok()) << id.detail;
-  EXPECT_EQ(id.position_counts, 0);
+  EXPECT_EQ(id.value, 0);
+  EXPECT_FALSE(id.position_counts.has_value());
   ASSERT_TRUE(bus.write_id(2).ok());
-  EXPECT_EQ(bus.read_id().position_counts, 2);
+  EXPECT_EQ(bus.read_id().value, 2);
   EXPECT_TRUE(bus.move(2, 7500).ok());
+}
+
+TEST(IcsBusParameters, ReadsStretchTemperatureAndTheEepromImage) {
+  Rig rig(Protocol::kIcs);
+  auto& bus = dynamic_cast<IcsBus&>(*rig.bus);
+  auto ping = bus.ping(1);
+  ASSERT_TRUE(ping.ok()) << ping.detail;
+  EXPECT_EQ(ping.value, 30);  // stretch, as in the manual's example
+  EXPECT_FALSE(ping.position_counts.has_value());
+  auto t = bus.read_parameter(1, static_cast<std::uint8_t>(ics::Sub::kTemperature));
+  ASSERT_TRUE(t.ok()) << t.detail;
+  EXPECT_TRUE(t.value.has_value());
+  ASSERT_TRUE(bus.set_speed(1, 90).ok());
+  EXPECT_EQ(bus.read_parameter(1, static_cast<std::uint8_t>(ics::Sub::kSpeed)).value, 90);
+  EXPECT_EQ(bus.read_parameter(1, 5).fault, Fault::kInvalidArgument);
+  auto e = bus.read_eeprom(2);
+  ASSERT_TRUE(e.ok()) << e.detail;
+  auto parsed = ics::parse_eeprom(*e.value);
+  ASSERT_TRUE(parsed.ok());
+  EXPECT_EQ(parsed.value->id, 2);
+  EXPECT_EQ(parsed.value->min_pulse_counts, 3500);
+  EXPECT_EQ(rig.log.back().rx.size(), 68u);  // 2 echo + 66 reply
 }
 
 TEST(Rcb4BusVersion, ReadsTheBoardsVersionString) {

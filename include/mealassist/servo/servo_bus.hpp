@@ -6,7 +6,9 @@
 // out; a value outside it is refused (Fault::kOutOfSafeRange), never clamped.
 #pragma once
 
+#include <array>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -51,6 +53,7 @@ struct [[nodiscard]] BusResult {
   int attempts = 0;                    ///< frames sent (0 when refused before sending)
   std::vector<Fault> attempt_faults;   ///< one per attempt; the last one is the outcome
   std::optional<int> position_counts;  ///< the servo's reported current position, if any
+  std::optional<int> value;            ///< another value the reply carried (ICS ping: stretch; ID; parameter)
   std::string detail;                  ///< a sentence naming the servo and port when not ok
   bool ok() const { return fault == Fault::kNone; }
 };
@@ -138,15 +141,21 @@ class IcsBus final : public ServoBus {
   BusResult read_position(int id) override;
   BusResult set_speed(int id, int speed) override;
   std::vector<Bytes> plan(BusOp op, std::span<const ServoTarget> targets) const override;
-  /// ID command: only one servo may be on the bus.
+  /// ID command: only one servo may be on the bus. The ID comes back in `value`.
   BusResult read_id();
   BusResult write_id(int new_id);
+  /// Reads stretch, speed, current (0..63 one way, 64..127 the other, 0.1 A per count) or
+  /// temperature (smaller = hotter) into `value`. (kPosition: use read_position.)
+  BusResult read_parameter(int id, std::uint8_t sub);
+  /// The servo's 64-byte EEPROM image, parsed; a bad reply or image gives the fault.
+  Decoded<std::array<std::uint8_t, 64>> read_eeprom(int id);
 
  private:
-  /// Sends tx, reads echo + reply_len bytes, verifies with `decode`, retries; returns the
-  /// reply (echo removed) in `reply` when ok.
+  enum class Carries : std::uint8_t { kNothing, kPosition, kValue };
+  /// Sends tx, reads echo + reply_len bytes, verifies the echo and decodes the reply with
+  /// `decode`, retrying up to config.retries times.
   BusResult transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx, std::size_t reply_len,
-                     const std::function<Decoded<int>(const Bytes&)>& decode);
+                     const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries);
   SerialPort& port_;
   std::map<int, int> last_command_;  ///< id -> last position value sent (0 = free)
 };
@@ -169,8 +178,9 @@ class Rcb4Bus final : public ServoBus {
   Decoded<std::string> version();
 
  private:
+  enum class Carries : std::uint8_t { kNothing, kPosition, kValue };
   BusResult transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
-                     const std::function<Decoded<int>(const Bytes&)>& decode);
+                     const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries);
   int ics_no(int id) const;
   SerialPort& port_;
 };
