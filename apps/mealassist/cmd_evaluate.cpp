@@ -1,6 +1,7 @@
 // mealassist evaluate: the detector (both presets) and the peers (OpenCV Haar, dlib HOG + 68
 // points) on labelled real faces, cropped like webcam frames; writes a Markdown + HTML report.
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 
@@ -124,7 +125,16 @@ int cmd_evaluate(const Argv& argv) {
     is_vision.push_back(false);
   }
 
+  // Check the report folder before the long run.
   const fs::path report_dir = a.get_or("report", "out/evaluate");
+  {
+    std::error_code ec;
+    fs::create_directories(report_dir, ec);
+    const fs::path probe = report_dir / ".mealassist_write_test";
+    std::ofstream(probe) << "x";
+    if (!fs::exists(probe, ec)) throw IoError("cannot write the report folder '" + report_dir.string() + "'");
+    fs::remove(probe, ec);
+  }
   eval::ProgressBar bar(std::cerr, eval::stderr_is_tty());
   const eval::EvalRun run = eval::run_evaluation(
       dirs, opt, methods, is_vision, [&](const std::string& s, int done, int total) { bar.update(s, done, total); });

@@ -54,6 +54,12 @@ TEST(EvaluateCli, AMissingFolderExitsOneNamingIt) {
   EXPECT_NE(r.out.find("/nonexistent/faces"), std::string::npos) << r.out;
 }
 
+TEST(EvaluateCli, AnUnwritableReportFolderFailsBeforeTheRun) {
+  const Result r = run("--dataset /tmp --report /proc/mealassist_no_such_dir --no-face-free");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("cannot write the report folder '/proc/mealassist_no_such_dir'"), std::string::npos) << r.out;
+}
+
 TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   const fs::path lfpw = fs::path(MEALASSIST_SHARED_DATA) / "lfpw_300w_sample_superviseddescent";
   if (!fs::exists(lfpw)) GTEST_SKIP() << "shared data absent: " << lfpw;
