@@ -157,6 +157,14 @@ void BM_Step4_SkinPass(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(skin_pass(f.view, f.skin, f.r.coarse_face, f.mask));
   st.counters["pixels"] = f.r.coarse_face.area();
 }
+void BM_Step4_SkinPassAtSimdLevel(benchmark::State& st) {
+  // The same second pass with the kernels capped: 0 portable C++, 1 AVX2, 2 AVX-512BW.
+  auto& f = fx();
+  const int used = limit_simd(static_cast<int>(st.range(0)));
+  for (auto _ : st) benchmark::DoNotOptimize(skin_pass(f.view, f.skin, f.r.coarse_face, f.mask));
+  limit_simd(2);
+  st.SetLabel("level " + std::to_string(used));
+}
 void BM_Step5_SkinMedianAndRowProfile(benchmark::State& st) {
   auto& f = fx();
   const int n = std::max(1, static_cast<int>(std::lround(f.r.face.height / 80.0)));
@@ -222,6 +230,8 @@ void register_all() {
   benchmark::RegisterBenchmark("step2_smooth3x3", BM_Step2_Smooth3x3);
   benchmark::RegisterBenchmark("step3_largest_component", BM_Step3_LargestComponent);
   benchmark::RegisterBenchmark("step4_skin_pass", BM_Step4_SkinPass);
+  benchmark::RegisterBenchmark("step4_skin_pass_simd", BM_Step4_SkinPassAtSimdLevel)
+      ->DenseRange(0, 2);
   benchmark::RegisterBenchmark("step5_median_row_profile", BM_Step5_SkinMedianAndRowProfile);
   benchmark::RegisterBenchmark("step6a_dark_mask", BM_Step6a_DarkMask);
   benchmark::RegisterBenchmark("step6b_label_nostril_region", BM_Step6b_LabelNostrilRegion);
