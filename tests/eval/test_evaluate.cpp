@@ -1,0 +1,127 @@
+// The evaluation run on hand-made folders with a scripted method: grayscale photos counted and
+// left out, undecodable images reported, collections split, the crop handed to the method,
+// and the targets checked from the scores.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "mealassist/eval/evaluate.hpp"
+#include "mealassist/eval/report.hpp"
+
+namespace fs = std::filesystem;
+using namespace mealassist::eval;
+
+namespace {
+
+// Reports a face box at a fixed place and remembers the frame sizes it saw.
+class ScriptedMethod final : public Method {
+ public:
+  explicit ScriptedMethod(std::optional<cv::Rect2f> face) : face_(face) {}
+  std::string name() const override { return "scripted"; }
+  bool has_nostrils() const override { return true; }
+  bool has_open() const override { return true; }
+  MethodOutput run(const cv::Mat& bgr, cv::Point2f) override {
+    sizes.push_back(bgr.size());
+    MethodOutput o;
+    if (face_) {
+      o.face = *face_;
+      o.faces.push_back(*face_);
+    }
+    o.open = false;
+    return o;
+  }
+  std::vector<cv::Size> sizes;
+
+ private:
+  std::optional<cv::Rect2f> face_;
+};
+
+std::string pts_square(float x0, float y0, float size) {
+  // 68 points spread over a square face box (only the box and IOD matter here).
+  std::ostringstream s;
+  for (int i = 0; i < 68; ++i)
+    s << (x0 + 1 + size * static_cast<float>(i % 9) / 8.f) << ' ' << (y0 + 1 + size * static_cast<float>(i / 9) / 7.f)
+      << '\n';
+  return s.str();
+}
+
+struct Folder {
+  fs::path root;
+  explicit Folder(const std::string& name) {
+    root = fs::temp_directory_path() / ("mealassist_evalrun_" + name);
+    fs::remove_all(root);
+    fs::create_directories(root);
+  }
+  ~Folder() { fs::remove_all(root); }
+  void face(const std::string& stem, const cv::Mat& img) const {
+    ASSERT_TRUE(cv::imwrite((root / (stem + ".png")).string(), img));
+    std::ofstream(root / (stem + ".pts")) << pts_square(100, 80, 120);
+  }
+};
+
+cv::Mat colour() { return cv::Mat(400, 400, CV_8UC3, cv::Scalar(70, 110, 170)); }
+
+}  // namespace
+
+TEST(RunEvaluation, CountsGrayscalePhotosAndReportsUndecodableOnes) {
+  Folder f("gray");
+  f.face("a", colour());
+  f.face("b", cv::Mat(400, 400, CV_8UC1, cv::Scalar(128)));
+  f.face("c", colour());
+  std::ofstream(f.root / "c.png") << "not a png";  // broken image, valid pts
+  std::vector<std::unique_ptr<Method>> methods;
+  methods.push_back(std::make_unique<ScriptedMethod>(std::nullopt));
+  auto* m = static_cast<ScriptedMethod*>(methods[0].get());
+  const EvalRun run = run_evaluation({f.root}, EvalOptions{}, methods, {true}, nullptr);
+  ASSERT_EQ(run.folders.size(), 1u);
+  const FolderRun& fr = run.folders[0];
+  EXPECT_EQ(fr.considered, 3);
+  EXPECT_EQ(fr.faces.size(), 1u);
+  EXPECT_EQ(fr.grayscale_faces, 1);
+  EXPECT_EQ(fr.grayscale_images, 1);
+  ASSERT_EQ(fr.unreadable.size(), 1u);
+  EXPECT_EQ(fr.unreadable[0].file, "c.png");
+  ASSERT_EQ(m->sizes.size(), 1u);
+  EXPECT_EQ(m->sizes[0], cv::Size(640, 480));
+  // The truth box, moved into the crop, is a third of its width.
+  EXPECT_NEAR(fr.faces[0].truth.face_box.width / 640.0, 1.0 / 3.0, 0.02);
+}
+
+TEST(RunEvaluation, SplitsACollectionIntoItsAnnotatedFolders) {
+  Folder top("collection");
+  for (const char* sub : {"one", "two"}) {
+    fs::create_directories(top.root / sub);
+    ASSERT_TRUE(cv::imwrite((top.root / sub / "a.png").string(), colour()));
+    std::ofstream(top.root / sub / "a.pts") << pts_square(100, 80, 120);
+  }
+  const auto dirs = expand_dataset_dirs({top.root});
+  ASSERT_EQ(dirs.size(), 2u);
+  EXPECT_EQ(dirs[0].filename(), "one");
+  EXPECT_EQ(expand_dataset_dirs({top.root / "one"}).size(), 1u);
+}
+
+TEST(CheckTargets, MetOnlyWhenTheMeasuredShareReachesTheGoal) {
+  Folder f("afw_300w");
+  for (const char* stem : {"f0", "f1", "f2", "f3"}) f.face(stem, colour());
+  // Scores set by hand after the run: every face found, one nostril error of 0.05 IOD.
+  std::vector<std::unique_ptr<Method>> methods;
+  methods.push_back(std::make_unique<ScriptedMethod>(std::nullopt));
+  EvalRun run = run_evaluation({f.root}, EvalOptions{}, methods, {true}, nullptr);
+  ASSERT_EQ(run.folders[0].faces.size(), 4u);
+  for (auto& r : run.folders[0].faces) r.scores[0].found = true;
+  run.folders[0].faces[0].scores[0].nostril_err_iod = 0.05;
+  const auto checks = check_targets(run, 0);
+  std::map<std::string, bool> met;
+  std::map<std::string, double> value;
+  for (const auto& c : checks) {
+    met[c.target] = c.met;
+    value[c.target] = c.value;
+  }
+  EXPECT_TRUE(met.at("face found >= 95 %"));
+  EXPECT_DOUBLE_EQ(value.at("nostril midpoint <= 0.10 IOD on >= 90 %"), 0.25);
+  EXPECT_FALSE(met.at("nostril midpoint <= 0.10 IOD on >= 90 %"));
+  EXPECT_EQ(checks.front().folder, "mealassist_evalrun_afw_300w");
+}
