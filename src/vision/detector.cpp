@@ -22,7 +22,7 @@ struct Detector::Impl {
   DetectorConfig cfg;
   CompiledSkin skin;
   DetectionResult result;
-  GainLut gain_lut{};
+  CompiledSkin frame_skin;  // the rule for this frame (scaled by the exposure gain)
   // scratch (grows only)
   std::vector<std::uint8_t> grid_skin, grid_smooth;
   std::vector<std::int32_t> grid_labels, grid_stack;
@@ -52,7 +52,7 @@ struct Detector::Impl {
   }
 
   void run(const RgbView& img, DetectionResult& r);
-  void search_eyes(const RgbView& img, DetectionResult& r, const GainLut* lut);
+  void search_eyes(const RgbView& img, DetectionResult& r);
 };
 
 // Eyes (optional, not in the thesis's text): two dark blobs (pupil / iris) in a band above
@@ -60,7 +60,7 @@ struct Detector::Impl {
 // level and symmetric. The band spans 0.3 .. 1.6 estimated h_nose above the nostril centre and
 // +-1.2 h_nose across. Found eyes give h_nose = the distance from the eye midpoint to the
 // nostril centre along the bisector, kept only within 0.3 .. 1.8 of the estimate.
-void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r, const GainLut* lut) {
+void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
   const double h = r.h_nose_px;
   const double ang = std::atan2(r.nostril_right.y - r.nostril_left.y,
                                 r.nostril_right.x - r.nostril_left.x);
@@ -72,7 +72,7 @@ void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r, const G
   const int cols = std::clamp(static_cast<int>(std::lround(band.width_px)), 0, mcap);
   const int rows = std::clamp(static_cast<int>(std::lround(band.height_px)), 0, mcap);
   if (cols < 3 || rows < 3) return;
-  sample_dark_rotated(img, band, r.dark_threshold, cols, rows, mouth_mask, lut);
+  sample_dark_rotated(img, band, r.dark_threshold, cols, rows, mouth_mask);
   mouth_labeler.label(mouth_mask, cols, rows);
   const double face_area = static_cast<double>(r.face.area());
   const double amin = std::max(4.0, 0.0003 * face_area), amax = 0.012 * face_area;
@@ -133,15 +133,15 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   if (r.grid_cols < 3 || r.grid_rows < 3) return;
   reserve(img.width, img.height);  // no-op once warm for this size
 
-  const GainLut* lut = nullptr;
-  if (c.normalise_exposure) {
-    exposure_lut(img, B, c.normalise_target, gain_lut);
-    if (!gain_lut.identity) lut = &gain_lut;
-  }
+  // Exposure normalisation darkens the frame by one gain; applied to the rule's limits
+  // instead of the pixels (the same answer, and the SIMD kernels stay in use).
+  frame_skin = c.normalise_exposure
+                   ? skin.scaled_for_gain(exposure_gain(img, B, c.normalise_target))
+                   : skin;
 
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
   const int cols = r.grid_cols, rows = r.grid_rows;
-  r.skin_blocks = mosaic_skin(img, skin, B, cols, rows, grid_skin, lut);
+  r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
     return;
@@ -160,7 +160,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
                                  static_cast<double>(comp.area) * B * B, c.face_aspect_w,
                                  c.face_aspect_h, img.width, img.height);
   if (r.coarse_face.empty()) return;
-  const Blob sp = skin_pass(img, skin, r.coarse_face, skin_mask, lut);
+  const Blob sp = skin_pass(img, frame_skin, r.coarse_face, skin_mask);
   r.face_skin_px = sp.area;
   const double min_skin = std::max(1.0, c.min_face_skin_px_at_640 * s * s);
   if (sp.area < min_skin) return;
@@ -170,12 +170,12 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   if (r.face.width < 3 || r.face.height < 3) return;
   r.face_found = true;
   const int step = std::max(1, static_cast<int>(std::lround(4 * s)));
-  r.skin_median_r = skin_median_r(img, r.coarse_face, skin_mask, step, lut);
+  r.skin_median_r = skin_median_r(img, r.coarse_face, skin_mask, step);
 
   // Step 5: row profile over the final face rectangle.
   const int n = std::max(
       1, static_cast<int>(std::lround(c.profile_half_window_frac * r.face.height)));
-  detail::row_profile(img, skin, r.face, r.coarse_face, skin_mask, n, profile_raw, profile, lut);
+  detail::row_profile(img, frame_skin, r.face, r.coarse_face, skin_mask, n, profile_raw, profile);
   profile_len = static_cast<std::size_t>(r.face.height);
 
   // Step 6: nostrils: dark mask, labelling, filters, pair score.
@@ -183,7 +183,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.dark_threshold = std::clamp(
       static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)), c.nostril_t_min,
       c.nostril_t_max);
-  dark_mask(img, r.face, r.dark_threshold, dark, lut);
+  dark_mask(img, r.face, r.dark_threshold, dark);
   nostril_labeler.label(dark, r.face.width, r.face.height);
   const double s2 = s * s;
   const int amin = std::max(1, static_cast<int>(std::lround(c.nostril_area_min_at_640 * s2)));
@@ -216,7 +216,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
 
   // h_nose: from the eyes when asked for and found, else estimated from the face height.
   r.h_nose_px = c.h_nose_over_face_height * r.face.height;
-  if (c.eye_search) search_eyes(img, r, lut);
+  if (c.eye_search) search_eyes(img, r);
 
   // Step 9 (checked before the mouth: a hanging head reports no mouth at all).
   const double ny_frac = (r.nostril_centre.y - r.face.y) / r.face.height;
@@ -240,7 +240,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   if (mcols < 1 || mrows < 1) return;
   const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
                             c.nostril_t_min, c.nostril_t_max);
-  sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask, lut);
+  sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask);
   mouth_labeler.label(mouth_mask, mcols, mrows);
   const Blob* best = nullptr;
   for (const Blob& b : mouth_labeler.blobs())

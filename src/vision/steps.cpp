@@ -55,7 +55,7 @@ int block_size_for(int width, int block_px_at_640) noexcept {
   return static_cast<int>(std::max(4L, b));
 }
 
-void exposure_lut(const RgbView& img, int block_px, double target, GainLut& lut) noexcept {
+double exposure_gain(const RgbView& img, int block_px, double target) noexcept {
   // 95th percentile of R over the mosaic's own sample points (the same points as step 2).
   const int cols = img.width / block_px, rows = img.height / block_px, step = block_px / 4;
   const int ri = channels_of(img.order).r;
@@ -70,16 +70,25 @@ void exposure_lut(const RgbView& img, int block_px, double target, GainLut& lut)
     acc += hist[p95];
     if (acc * 20 >= n * 19) break;
   }
-  // Only ever darkens: the skin rule's ratios and differences do not change with a uniform
-  // gain, its upper limits (R < 160 ...) do.
-  const double gain = p95 > target ? target / p95 : 1.0;
-  lut.identity = gain == 1.0;
-  for (int v = 0; v < 256; ++v)
-    lut.v[v] = static_cast<std::uint8_t>(std::min(255L, std::lround(v * gain)));
+  return p95 > target ? target / p95 : 1.0;
 }
 
-BlockSums block_sums(const RgbView& img, int bx, int by, int block_px,
-                     const GainLut* lut) noexcept {
+CompiledSkin CompiledSkin::scaled_for_gain(double gain) const noexcept {
+  CompiledSkin c = *this;
+  if (!(gain > 0.0) || gain >= 1.0) return c;
+  auto up = [gain](int limit) {
+    return static_cast<int>(std::min(256.0, std::ceil(limit / gain - 1e-9)));
+  };
+  auto margin = [gain](int m) { return static_cast<int>(std::floor(m / gain + 1e-9)); };
+  c.r_max = up(r_max);
+  c.g_max = up(g_max);
+  c.b_max = up(b_max);
+  c.rg_min = std::clamp(margin(rg_min), -255, 255);
+  c.gb_min = std::clamp(margin(gb_min), -255, 255);
+  return c;
+}
+
+BlockSums block_sums(const RgbView& img, int bx, int by, int block_px) noexcept {
   const Channels c = channels_of(img.order);
   BlockSums s;
   const int step = block_px / 4;
@@ -87,26 +96,20 @@ BlockSums block_sums(const RgbView& img, int bx, int by, int block_px,
     const int y = by * block_px + j * step;
     for (int i = 0; i < 4; ++i) {
       const std::uint8_t* p = px(img, bx * block_px + i * step, y);
-      if (lut) {
-        s.r += lut->v[p[c.r]];
-        s.g += lut->v[p[c.g]];
-        s.b += lut->v[p[c.b]];
-      } else {
-        s.r += p[c.r];
-        s.g += p[c.g];
-        s.b += p[c.b];
-      }
+      s.r += p[c.r];
+      s.g += p[c.g];
+      s.b += p[c.b];
     }
   }
   return s;
 }
 
 int mosaic_skin(const RgbView& img, const CompiledSkin& skin, int block_px, int cols, int rows,
-                std::span<std::uint8_t> out, const GainLut* lut) noexcept {
+                std::span<std::uint8_t> out) noexcept {
   int count = 0;
   for (int by = 0; by < rows; ++by)
     for (int bx = 0; bx < cols; ++bx) {
-      const BlockSums s = block_sums(img, bx, by, block_px, lut);
+      const BlockSums s = block_sums(img, bx, by, block_px);
       const bool k = skin.test_sum(s.r, s.g, s.b, 16);
       out[static_cast<std::size_t>(by * cols + bx)] = k ? 1 : 0;
       count += k ? 1 : 0;
@@ -449,23 +452,9 @@ MA_AVX2 void dark_row_avx2(const std::uint8_t* p, int w, int t, std::uint8_t* m)
 }
 #endif
 
-void skin_row_lut(const std::uint8_t* p, int w, Channels c, const CompiledSkin& skin,
-                  const GainLut& lut, std::uint8_t* m, int& cnt, long& sx) noexcept {
-  cnt = 0;
-  sx = 0;
-  for (int x = 0; x < w; ++x) {
-    const int r = lut.v[p[3 * x + c.r]], g = lut.v[p[3 * x + c.g]], b = lut.v[p[3 * x + c.b]];
-    const int k = skin.test_sum(r, g, b, 1);
-    m[x] = static_cast<std::uint8_t>(k);
-    cnt += k;
-    sx += k * x;
-  }
-}
-
 void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& skin,
-                  const GainLut* lut, std::uint8_t* m, int& cnt, long& sx) noexcept {
+                  std::uint8_t* m, int& cnt, long& sx) noexcept {
   const std::uint8_t* p = px(img, x0, y);
-  if (lut && !lut->identity) return skin_row_lut(p, w, channels_of(img.order), skin, *lut, m, cnt, sx);
   const bool bgr = img.order == ChannelOrder::bgr;
 #if MEALASSIST_HAVE_AVX2_PATH
   if (simd_level() >= 2 && skin.fits16 && w <= 30000)
@@ -490,7 +479,7 @@ int limit_simd(int level) noexcept {
 }
 
 Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
-               std::span<std::uint8_t> mask, const GainLut* lut) noexcept {
+               std::span<std::uint8_t> mask) noexcept {
   Blob b;
   b.x0 = rect.x + rect.width;
   b.y0 = rect.y + rect.height;
@@ -498,7 +487,7 @@ Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
     std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
     int cnt = 0;
     long sx = 0;
-    skin_row_any(img, rect.x, rect.y + y, rect.width, skin, lut, m, cnt, sx);
+    skin_row_any(img, rect.x, rect.y + y, rect.width, skin, m, cnt, sx);
     if (cnt) {
       b.area += cnt;
       b.sum_x += static_cast<double>(sx) + static_cast<double>(cnt) * rect.x;
@@ -510,8 +499,8 @@ Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
   return b;
 }
 
-int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask, int step,
-                  const GainLut* lut) noexcept {
+int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask,
+                  int step) noexcept {
   int hist[256] = {};
   int n = 0;
   const int ri = channels_of(img.order).r;
@@ -520,8 +509,7 @@ int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> 
     const std::uint8_t* p = px(img, rect.x, rect.y + y);
     for (int x = 0; x < rect.width; x += step)
       if (m[x]) {
-        const int r = lut ? lut->v[p[3 * x + ri]] : p[3 * x + ri];
-        ++hist[r];
+        ++hist[p[3 * x + ri]];
         ++n;
       }
   }
@@ -536,13 +524,11 @@ int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> 
 
 void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI mask_rect,
                  std::span<const std::uint8_t> mask, int n, std::span<float> raw,
-                 std::span<float> out, const GainLut* lut) noexcept {
+                 std::span<float> out) noexcept {
   if (face.empty()) return;
   const Channels c = channels_of(img.order);
-  const bool use_lut = lut && !lut->identity;
   auto test_px = [&](int x, int y) {
     const std::uint8_t* p = px(img, x, y);
-    if (use_lut) return skin.test(lut->v[p[c.r]], lut->v[p[c.g]], lut->v[p[c.b]]);
     return skin.test(p[c.r], p[c.g], p[c.b]);
   };
   const float inv_w = 1.0f / static_cast<float>(face.width);
@@ -572,20 +558,14 @@ void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI
   }
 }
 
-void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask,
-               const GainLut* lut) noexcept {
+void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask) noexcept {
   const int ri = channels_of(img.order).r;
-  const bool use_lut = lut && !lut->identity;
 #if MEALASSIST_HAVE_AVX2_PATH
   const bool avx2 = cpu_has_avx2();
 #endif
   for (int y = 0; y < rect.height; ++y) {
     const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
     std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * rect.width;
-    if (use_lut) {
-      for (int x = 0; x < rect.width; ++x) m[x] = lut->v[p[3 * x]] < t ? 1 : 0;
-      continue;
-    }
 #if MEALASSIST_HAVE_AVX2_PATH
     if (avx2) {
       dark_row_avx2(p, rect.width, t, m);
@@ -762,10 +742,9 @@ PointF rotated_to_image(const RotatedRectF& r, int cols, int rows, double u, dou
 }
 
 void sample_dark_rotated(const RgbView& img, const RotatedRectF& r, int t, int cols, int rows,
-                         std::span<std::uint8_t> mask, const GainLut* lut) noexcept {
+                         std::span<std::uint8_t> mask) noexcept {
   const double ca = std::cos(r.angle_rad), sa = std::sin(r.angle_rad);
   const int ri = channels_of(img.order).r;
-  const bool use_lut = lut && !lut->identity;
   // Sample (u, v) sits at centre + (u + .5 - cols/2) * (ca, sa) + (v + .5 - rows/2) * (-sa, ca);
   // walk each row in 16.16 fixed point and take the nearest pixel.
   constexpr double kOne = 65536.0;
@@ -780,7 +759,7 @@ void sample_dark_rotated(const RgbView& img, const RotatedRectF& r, int t, int c
       std::uint8_t d = 0;
       if (fx >= 0 && fy >= 0 && x < img.width && y < img.height) {
         const int val = px(img, static_cast<int>(x), static_cast<int>(y))[ri];
-        d = (use_lut ? lut->v[val] : val) < t ? 1 : 0;
+        d = val < t ? 1 : 0;
       }
       m[u] = d;
     }

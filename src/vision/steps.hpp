@@ -39,6 +39,11 @@ struct CompiledSkin {
            (g4 > g_lo * s) & (g4 < g_hi * s) & (b4 > b_lo * s) & (b4 < b_hi * s);
   }
   bool test(int r, int g, int b) const noexcept { return test_sum(r, g, b, 1); }
+
+  /// The rule applied to the image darkened by gain (0 < gain <= 1), without touching a
+  /// pixel: the ratios and R/G/B orderings do not change with a uniform gain, the upper limits
+  /// become ceil(limit / gain) (capped at 256) and the difference margins floor(margin / gain).
+  CompiledSkin scaled_for_gain(double gain) const noexcept;
 };
 
 /// Channel byte offsets of a view's pixel order.
@@ -52,27 +57,20 @@ inline Channels channels_of(ChannelOrder o) noexcept {
 /// Block side for an image `width` pixels wide: round(block_px_at_640 * width / 640), >= 4.
 int block_size_for(int width, int block_px_at_640) noexcept;
 
-/// A per-frame uniform exposure gain as a lookup table (value -> min(255, round(value * gain))).
-/// identity when gain == 1.
-struct GainLut {
-  std::uint8_t v[256];
-  bool identity = true;
-};
-/// Gain <= 1 so that the 95th percentile of R over the mosaic sample points is at most target
-/// (identity when it already is).
-void exposure_lut(const RgbView& img, int block_px, double target, GainLut& lut) noexcept;
+/// Exposure normalisation: the gain <= 1 that brings the 95th percentile of R over the mosaic
+/// sample points down to target (1 when it is already there).
+double exposure_gain(const RgbView& img, int block_px, double target) noexcept;
 
 /// Mean colour of a block's 16 representative points (3.9), as channel sums over 16 samples.
 struct BlockSums {
   int r = 0, g = 0, b = 0;
 };
-BlockSums block_sums(const RgbView& img, int bx, int by, int block_px,
-                     const GainLut* lut = nullptr) noexcept;
+BlockSums block_sums(const RgbView& img, int bx, int by, int block_px) noexcept;
 
 /// Step 2-3a: mosaic + skin rule: out[by * cols + bx] = 1 when the block mean is skin.
 /// Returns the number of skin blocks. out.size() >= cols * rows.
 int mosaic_skin(const RgbView& img, const CompiledSkin& skin, int block_px, int cols, int rows,
-                std::span<std::uint8_t> out, const GainLut* lut = nullptr) noexcept;
+                std::span<std::uint8_t> out) noexcept;
 
 /// Step 3b (3.10): out = (3x3 sum of g) >= min_count (outside the grid counts as 0).
 void smooth3x3(std::span<const std::uint8_t> g, int cols, int rows, int min_count,
@@ -105,22 +103,20 @@ int limit_simd(int level) noexcept;
 /// Step 4b: second pass: skin rule on every pixel of rect; writes mask (rect.width per row,
 /// row-major, 1 = skin) and returns count and moments (image pixel indices).
 Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
-               std::span<std::uint8_t> mask, const GainLut* lut = nullptr) noexcept;
+               std::span<std::uint8_t> mask) noexcept;
 
 /// Median R of the skin pixels of the mask, sampled every `step` pixels in x and y.
-int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask, int step,
-                  const GainLut* lut = nullptr) noexcept;
+int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask, int step) noexcept;
 
 /// Step 5 (3.11, 3.12): w[y] = skin pixels of row y of `face` / face.width, then
 /// w'[y] = mean of w over rows y-n .. y+n that exist. Pixels inside `mask_rect` are read from
 /// its mask, others are tested. raw.size(), out.size() >= face.height.
 void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI mask_rect,
                  std::span<const std::uint8_t> mask, int n, std::span<float> raw,
-                 std::span<float> out, const GainLut* lut = nullptr) noexcept;
+                 std::span<float> out) noexcept;
 
 /// Step 6a (3.1): mask = R < t over rect (rect.width per row).
-void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask,
-               const GainLut* lut = nullptr) noexcept;
+void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask) noexcept;
 
 /// Run-based 8-connected labelling of a binary mask (hand-written: only small regions are
 /// labelled). Scratch grows on first use only; label() allocates nothing once warm.
@@ -170,7 +166,7 @@ RotatedRectF mouth_search_rect(PointF left, PointF right, double h_nose, double 
 /// Step 7b: samples the rotated rectangle on a unit grid (nearest pixel) into mask
 /// (cols x rows, 1 = R < t; outside the image = 0). cols/rows = rounded side lengths.
 void sample_dark_rotated(const RgbView& img, const RotatedRectF& r, int t, int cols, int rows,
-                         std::span<std::uint8_t> mask, const GainLut* lut = nullptr) noexcept;
+                         std::span<std::uint8_t> mask) noexcept;
 
 /// Maps a point of the rotated rectangle's sample grid to image pixels: the sample of column
 /// u, row v has its centre at (u + 0.5, v + 0.5) in grid units.

@@ -77,6 +77,28 @@ TEST(SkinRule, MatchesTheRuleWrittenInFloatingPointOnRandomColours) {
   }
 }
 
+TEST(SkinRule, GainScaledRuleEqualsTheRuleOnTheDarkenedPixels) {
+  std::mt19937 rng(13);
+  std::uniform_int_distribution<int> d(0, 255);
+  std::uniform_real_distribution<double> gd(0.3, 1.0);
+  for (int i = 0; i < 20000; ++i) {
+    const double gain = gd(rng);
+    const CompiledSkin scaled = kThesisSkin.scaled_for_gain(gain);
+    const int R = d(rng), G = d(rng), B = d(rng);
+    // The rule on (R, G, B) * gain in real numbers: limits on the darkened values, ratios and
+    // differences unchanged in sign.
+    const bool limits = R * gain < 160 && G * gain < 120 && B * gain < 90;
+    SkinRule no_limits = DetectorConfig::thesis().skin;
+    no_limits.r_max = no_limits.g_max = no_limits.b_max = 256;
+    const bool want = limits && CompiledSkin(no_limits).test(R, G, B);
+    ASSERT_EQ(scaled.test(R, G, B), want) << R << " " << G << " " << B << " gain " << gain;
+  }
+  EXPECT_EQ(kThesisSkin.scaled_for_gain(1.0).r_max, 160);
+  EXPECT_EQ(kThesisSkin.scaled_for_gain(0.5).r_max, 256);  // 320 capped: every byte passes
+  EXPECT_EQ(kThesisSkin.scaled_for_gain(0.8).r_max, 200);
+  EXPECT_TRUE(kThesisSkin.scaled_for_gain(0.8).fits16);
+}
+
 // ---- mosaic (3.9) --------------------------------------------------------------------------
 
 TEST(Mosaic, BlockSideScalesWithImageWidth) {
