@@ -13,12 +13,11 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <string>
-#include <vector>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
 
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
@@ -150,7 +149,8 @@ void BM_Step2_Smooth3x3(benchmark::State& st) {
 }
 void BM_Step3_LargestComponent(benchmark::State& st) {
   auto& f = fx();
-  for (auto _ : st) benchmark::DoNotOptimize(largest_component(f.smooth, 40, 30, f.labels, f.stack));
+  for (auto _ : st)
+    benchmark::DoNotOptimize(largest_component(f.smooth, 40, 30, f.labels, f.stack));
 }
 void BM_Step4_SkinPass(benchmark::State& st) {
   auto& f = fx();
@@ -220,7 +220,8 @@ void BM_OpenCV_ConnectedComponents_FullFrame(benchmark::State& st) {
   cv::extractChannel(frames()[0].bgr, r, 2);
   cv::threshold(r, bin, 83, 1, cv::THRESH_BINARY_INV);
   for (auto _ : st)
-    benchmark::DoNotOptimize(cv::connectedComponentsWithStats(bin, labels, stats, cents, 8, CV_32S));
+    benchmark::DoNotOptimize(
+        cv::connectedComponentsWithStats(bin, labels, stats, cents, 8, CV_32S));
 }
 
 // ---- whole detections and peers, per frame ------------------------------------------------
@@ -244,15 +245,14 @@ void register_all() {
   for (const Frame& fr : frames()) {
     const cv::Mat* img = &fr.bgr;
     for (const char* preset : {"thesis", "default"}) {
-      benchmark::RegisterBenchmark(
-          ("detect/" + std::string(preset) + "/" + fr.name).c_str(),
-          [img, preset](benchmark::State& st) {
-            Detector d(DetectorConfig::preset(preset));
-            const RgbView v = io::view_of(*img);
-            d.detect(v);
-            for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
-            st.SetLabel(std::string(to_string(d.detect(v).reason)));
-          })
+      benchmark::RegisterBenchmark(("detect/" + std::string(preset) + "/" + fr.name).c_str(),
+                                   [img, preset](benchmark::State& st) {
+                                     Detector d(DetectorConfig::preset(preset));
+                                     const RgbView v = io::view_of(*img);
+                                     d.detect(v);
+                                     for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
+                                     st.SetLabel(std::string(to_string(d.detect(v).reason)));
+                                   })
           ->Unit(benchmark::kMicrosecond);
     }
   }
@@ -274,14 +274,14 @@ void register_all() {
         for (auto _ : st) n = dlib.detect_boxes(*img).size();
         st.SetLabel(std::to_string(n) + " faces");
       })->Unit(benchmark::kMillisecond);
-      benchmark::RegisterBenchmark(("dlib_hog_landmarks/" + fr.name).c_str(),
-                                   [img](benchmark::State& st) {
-                                     static peers::DlibFaceLandmarker dlib(
-                                         MEALASSIST_DLIB_SHAPE_MODEL);
-                                     std::size_t n = 0;
-                                     for (auto _ : st) n = dlib.detect(*img).size();
-                                     st.SetLabel(std::to_string(n) + " faces");
-                                   })
+      benchmark::RegisterBenchmark(
+          ("dlib_hog_landmarks/" + fr.name).c_str(),
+          [img](benchmark::State& st) {
+            static peers::DlibFaceLandmarker dlib(MEALASSIST_DLIB_SHAPE_MODEL);
+            std::size_t n = 0;
+            for (auto _ : st) n = dlib.detect(*img).size();
+            st.SetLabel(std::to_string(n) + " faces");
+          })
           ->Unit(benchmark::kMillisecond);
     }
   }
@@ -327,14 +327,15 @@ int main(int argc, char** argv) {
   std::printf("\nSummary (mean CPU time per 640x480 frame over %zu frames", frames().size());
   int nreal = 0;
   for (const auto& f : frames()) nreal += f.name.rfind("afw_", 0) == 0;
-  std::printf(", %d of them real AFW crops; one thread; CPU time, not wall\n"
-              "clock, because other jobs share the cores: wall / CPU here = %.2f):\n",
-              nreal, [&] {
-                int k = 0;
-                const double c = mean_of(rec.ms, "detect/", &k);
-                const double w = mean_of(rec.real_ms, "detect/", &k);
-                return c > 0 ? w / c : 0.0;
-              }());
+  std::printf(
+      ", %d of them real AFW crops; one thread; CPU time, not wall\n"
+      "clock, because other jobs share the cores: wall / CPU here = %.2f):\n",
+      nreal, [&] {
+        int k = 0;
+        const double c = mean_of(rec.ms, "detect/", &k);
+        const double w = mean_of(rec.real_ms, "detect/", &k);
+        return c > 0 ? w / c : 0.0;
+      }());
   int n = 0;
   const double thesis = mean_of(rec.ms, "detect/thesis/", &n);
   const double def = mean_of(rec.ms, "detect/default/", &n);
@@ -353,7 +354,9 @@ int main(int argc, char** argv) {
     std::printf("  target: whole detection <= 0.25 ms: %s\n",
                 std::max(thesis, def) <= 0.25 ? "met" : "NOT met");
   }
-  if (nh) std::printf("  OpenCV Haar (1.1, 3, 60x60)      : %9.3f ms  = %6.0fx the default preset\n", haar, haar / def);
+  if (nh)
+    std::printf("  OpenCV Haar (1.1, 3, 60x60)      : %9.3f ms  = %6.0fx the default preset\n",
+                haar, haar / def);
   if (nd) std::printf("  dlib HOG boxes                   : %9.3f ms  = %6.0fx\n", hog, hog / def);
   if (nl) {
     std::printf("  dlib HOG + 68 landmarks          : %9.3f ms  = %6.0fx  (target >= 100x: %s)\n",

@@ -5,14 +5,13 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
 #include "mealassist/common/args.hpp"
@@ -154,8 +153,8 @@ cv::Mat annotate(const cv::Mat& bgr, const DetectionResult& r) {
               cv::FONT_HERSHEY_SIMPLEX, fs, {0, 0, 0}, th + 2, cv::LINE_AA);
   cv::putText(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)},
               cv::FONT_HERSHEY_SIMPLEX, fs,
-              r.reason == vision::Reason::ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 200, 255),
-              th, cv::LINE_AA);
+              r.reason == vision::Reason::ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 200, 255), th,
+              cv::LINE_AA);
   return out;
 }
 
@@ -185,7 +184,8 @@ std::string unique_stem(const std::string& path, std::set<std::string>& used) {
 }  // namespace
 
 int cmd_detect(const Argv& argv) {
-  const Args args(argv, {"out", "preset", "mouth-open"}, {"json", "sample", "help"}, {{"-o", "out"}});
+  const Args args(argv, {"out", "preset", "mouth-open"}, {"json", "sample", "help"},
+                  {{"-o", "out"}});
   if (args.has("help")) {
     std::cout << kUsage;
     return 0;
@@ -203,8 +203,7 @@ int cmd_detect(const Argv& argv) {
     throw UsageError(std::string("--preset: ") + e.what());
   }
   const double mouth_open = args.get_double("mouth-open", 1.0);
-  if (!(mouth_open >= 0.0 && mouth_open <= 1.0))
-    throw UsageError("--mouth-open must be in 0..1");
+  if (!(mouth_open >= 0.0 && mouth_open <= 1.0)) throw UsageError("--mouth-open must be in 0..1");
   const bool as_json = args.has("json");
   const fs::path out_dir = args.get_or("out", "out/detect");
   std::error_code ec;
@@ -253,7 +252,9 @@ int cmd_detect(const Argv& argv) {
                  {"mouth_centre", {t.mouth_centre.x, t.mouth_centre.y}},
                  {"mouth_open", t.mouth_open},
                  {"face_box",
-                  {{"x", t.face_box.x}, {"y", t.face_box.y}, {"width", t.face_box.width},
+                  {{"x", t.face_box.x},
+                   {"y", t.face_box.y},
+                   {"width", t.face_box.width},
                    {"height", t.face_box.height}}}}}};
     cv::imwrite((out_dir / "sample.png").string(), face.bgr);
     process("sample.png", face.bgr, truth);

@@ -2,10 +2,9 @@
 #include "mealassist/io/image_file.hpp"
 
 #include <filesystem>
-#include <system_error>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <system_error>
 
 #include "mealassist/common/error.hpp"
 
@@ -26,9 +25,9 @@ cv::Mat load_color_image(const std::string& path) {
     throw IoError("cannot read image '" + path + "': " + e.what());
   }
   if (raw.empty())
-    throw IoError("cannot read image '" + path + "': unreadable or not an image format OpenCV decodes");
-  if (raw.depth() != CV_8U)
-    throw IoError("image '" + path + "' is not 8 bits per channel");
+    throw IoError("cannot read image '" + path +
+                  "': unreadable or not an image format OpenCV decodes");
+  if (raw.depth() != CV_8U) throw IoError("image '" + path + "' is not 8 bits per channel");
   if (raw.channels() == 1 || raw.channels() == 2)
     throw IoError("image '" + path + "' is grayscale: the detector needs a colour image");
   cv::Mat bgr;
@@ -47,7 +46,8 @@ cv::Mat load_color_image(const std::string& path) {
       }
   }
   if (grey)
-    throw IoError("image '" + path + "' is grayscale (its three channels are identical): "
+    throw IoError("image '" + path +
+                  "' is grayscale (its three channels are identical): "
                   "the detector needs a colour image");
   return bgr;
 }

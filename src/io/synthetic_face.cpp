@@ -4,9 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <string>
-
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "mealassist/common/error.hpp"
 
@@ -24,8 +23,8 @@ cv::Scalar lit(Rgb8 c, double k) {
 }
 
 struct Frame {
-  double cx, cy, ca, sa;   // centre, cos / sin of tilt
-  double W, H;             // face ellipse full width / height
+  double cx, cy, ca, sa;          // centre, cos / sin of tilt
+  double W, H;                    // face ellipse full width / height
   double pitch_cos, pitch_shift;  // v' = v * pitch_cos + pitch_shift (in H units)
   cv::Point2d to_image(double u_w, double v_h) const {  // u in W units, v in H units
     const double u = u_w * W, v = (v_h * pitch_cos + pitch_shift) * H;
@@ -40,11 +39,12 @@ void ellipse(cv::Mat& img, const Frame& f, double u_w, double v_h, double au_w, 
   const double au = std::max(0.5, au_w * f.W), av = std::max(0.0, av_h * f.H * f.pitch_cos);
   if (av < 0.25) return;
   const double angle = std::atan2(f.sa, f.ca) * 180.0 / kPi + extra_angle_deg;
-  cv::ellipse(img, cv::Point(static_cast<int>(std::lround(c.x * kOne)),
-                             static_cast<int>(std::lround(c.y * kOne))),
-              cv::Size(static_cast<int>(std::lround(au * kOne)),
-                       static_cast<int>(std::lround(av * kOne))),
-              angle, start, end, colour, cv::FILLED, cv::LINE_AA, kShift);
+  cv::ellipse(
+      img,
+      cv::Point(static_cast<int>(std::lround(c.x * kOne)),
+                static_cast<int>(std::lround(c.y * kOne))),
+      cv::Size(static_cast<int>(std::lround(au * kOne)), static_cast<int>(std::lround(av * kOne))),
+      angle, start, end, colour, cv::FILLED, cv::LINE_AA, kShift);
 }
 
 void check(bool ok, const char* what) {
@@ -57,28 +57,29 @@ SyntheticFaceTruth draw_synthetic_face(cv::Mat& canvas, const SyntheticFaceParam
   if (canvas.empty() || canvas.type() != CV_8UC3)
     throw IoError("synthetic face: the canvas must be a non-empty 8-bit 3-channel image");
   check(std::isfinite(p.centre_x_px) && std::isfinite(p.centre_y_px), "centre must be finite");
-  check(std::isfinite(p.face_width_px) && p.face_width_px > 0.0,
-        "face_width_px must be positive");
-  check(std::isfinite(p.tilt_deg) && std::abs(p.tilt_deg) <= 180.0, "tilt_deg must be in -180..180");
-  check(std::isfinite(p.pitch_deg) && std::abs(p.pitch_deg) < 80.0, "pitch_deg must be in (-80, 80)");
+  check(std::isfinite(p.face_width_px) && p.face_width_px > 0.0, "face_width_px must be positive");
+  check(std::isfinite(p.tilt_deg) && std::abs(p.tilt_deg) <= 180.0,
+        "tilt_deg must be in -180..180");
+  check(std::isfinite(p.pitch_deg) && std::abs(p.pitch_deg) < 80.0,
+        "pitch_deg must be in (-80, 80)");
   check(std::isfinite(p.mouth_open) && p.mouth_open >= 0.0 && p.mouth_open <= 1.0,
         "mouth_open must be in 0..1");
   check(std::isfinite(p.brightness) && p.brightness > 0.0, "brightness must be positive");
 
   const double tilt = p.tilt_deg * kPi / 180.0, pitch = p.pitch_deg * kPi / 180.0;
-  const Frame f{p.centre_x_px, p.centre_y_px, std::cos(tilt), std::sin(tilt),
-                p.face_width_px, 1.3 * p.face_width_px, std::cos(pitch),
-                0.35 * std::sin(pitch)};
+  const Frame f{p.centre_x_px,   p.centre_y_px,         std::cos(tilt),  std::sin(tilt),
+                p.face_width_px, 1.3 * p.face_width_px, std::cos(pitch), 0.35 * std::sin(pitch)};
   const double k = p.brightness;
 
   // Face ellipse (not foreshortened: the head's outline barely changes with pitch).
   {
     const double a = f.W / 2.0, b = f.H / 2.0;
-    cv::ellipse(canvas, cv::Point(static_cast<int>(std::lround(f.cx * kOne)),
-                                  static_cast<int>(std::lround(f.cy * kOne))),
-                cv::Size(static_cast<int>(std::lround(a * kOne)),
-                         static_cast<int>(std::lround(b * kOne))),
-                p.tilt_deg, 0, 360, lit(p.skin, k), cv::FILLED, cv::LINE_AA, kShift);
+    cv::ellipse(
+        canvas,
+        cv::Point(static_cast<int>(std::lround(f.cx * kOne)),
+                  static_cast<int>(std::lround(f.cy * kOne))),
+        cv::Size(static_cast<int>(std::lround(a * kOne)), static_cast<int>(std::lround(b * kOne))),
+        p.tilt_deg, 0, 360, lit(p.skin, k), cv::FILLED, cv::LINE_AA, kShift);
   }
   if (p.draw_hair) {
     const Frame top{f.cx, f.cy, f.ca, f.sa, f.W, f.H, 1.0, 0.0};
@@ -87,7 +88,7 @@ SyntheticFaceTruth draw_synthetic_face(cv::Mat& canvas, const SyntheticFaceParam
   SyntheticFaceTruth t;
   if (p.draw_eyes) {
     for (double side : {-1.0, 1.0}) {
-      ellipse(canvas, f, side * 0.2, -0.17, 0.10, 0.018, lit({60, 40, 30}, k));   // brow
+      ellipse(canvas, f, side * 0.2, -0.17, 0.10, 0.018, lit({60, 40, 30}, k));      // brow
       ellipse(canvas, f, side * 0.2, -0.09, 0.085, 0.035, lit({220, 220, 215}, k));  // sclera
       ellipse(canvas, f, side * 0.2, -0.09, 0.03, 0.03 * f.W / f.H, lit({50, 35, 30}, k));  // iris
     }
@@ -111,8 +112,7 @@ SyntheticFaceTruth draw_synthetic_face(cv::Mat& canvas, const SyntheticFaceParam
     t.mouth_inside_area_px = kPi * iu * f.W * iv * f.H * f.pitch_cos;
   } else {
     // Closed: a thin dark line between the lips.
-    ellipse(canvas, f, 0.0, 0.27, 0.16, std::max(0.6, 0.005 * f.W) / f.H,
-            lit({70, 30, 30}, k));
+    ellipse(canvas, f, 0.0, 0.27, 0.16, std::max(0.6, 0.005 * f.W) / f.H, lit({70, 30, 30}, k));
   }
   t.mouth_centre = f.to_image(0.0, 0.27);
   t.mouth_open = open >= kSyntheticMouthOpenFrom;
@@ -129,10 +129,10 @@ SyntheticFace render_synthetic_face(const SyntheticFaceParams& params, cv::Size 
   if (size.width <= 0 || size.height <= 0)
     throw ConfigError("synthetic face: image size must be positive");
   SyntheticFace out;
-  out.bgr = cv::Mat(size, CV_8UC3, lit(background, std::isfinite(params.brightness) &&
-                                                           params.brightness > 0
-                                                       ? params.brightness
-                                                       : 1.0));
+  out.bgr = cv::Mat(
+      size, CV_8UC3,
+      lit(background,
+          std::isfinite(params.brightness) && params.brightness > 0 ? params.brightness : 1.0));
   out.truth = draw_synthetic_face(out.bgr, params);
   return out;
 }

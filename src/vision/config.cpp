@@ -52,9 +52,9 @@ void DetectorConfig::validate() const {
        "must be in -255..255");
   need(std::isfinite(s.rb_factor) && s.rb_factor >= 0.0 && s.rb_factor < 100.0, "skin.rb_factor",
        "must be in [0, 100)");
-  for (auto [lo, hi, name] : {std::tuple{s.r_lo, s.r_hi, "skin.r_lo/r_hi"},
-                              std::tuple{s.g_lo, s.g_hi, "skin.g_lo/g_hi"},
-                              std::tuple{s.b_lo, s.b_hi, "skin.b_lo/b_hi"}})
+  for (auto [lo, hi, name] :
+       {std::tuple{s.r_lo, s.r_hi, "skin.r_lo/r_hi"}, std::tuple{s.g_lo, s.g_hi, "skin.g_lo/g_hi"},
+        std::tuple{s.b_lo, s.b_hi, "skin.b_lo/b_hi"}})
     need(std::isfinite(lo) && std::isfinite(hi) && lo >= 0.0 && hi <= 1.0 && lo < hi, name,
          "must satisfy 0 <= lo < hi <= 1");
   need(!normalise_exposure || (finite_pos(normalise_target) && normalise_target < 255.0),
@@ -96,8 +96,8 @@ void DetectorConfig::validate() const {
        "h_nose_over_face_height", "must be in (0, 1]");
   need(std::isfinite(mouth_alpha_px_at_640) && mouth_alpha_px_at_640 >= 0.0,
        "mouth_alpha_px_at_640", "must be >= 0");
-  need(std::isfinite(mouth_beta_px_at_640) && mouth_beta_px_at_640 >= 0.0,
-       "mouth_beta_px_at_640", "must be >= 0");
+  need(std::isfinite(mouth_beta_px_at_640) && mouth_beta_px_at_640 >= 0.0, "mouth_beta_px_at_640",
+       "must be >= 0");
   need(finite_pos(mouth_dark_ratio) && mouth_dark_ratio <= 2.0, "mouth_dark_ratio",
        "must be in (0, 2]");
   need(std::isfinite(mouth_open_area_frac) && mouth_open_area_frac >= 0.0 &&
@@ -111,13 +111,20 @@ void DetectorConfig::validate() const {
 
 std::string_view to_string(Reason r) noexcept {
   switch (r) {
-    case Reason::ok: return "ok";
-    case Reason::no_skin: return "no_skin";
-    case Reason::no_face: return "no_face";
-    case Reason::no_nostril_pair: return "no_nostril_pair";
-    case Reason::mouth_closed: return "mouth_closed";
-    case Reason::head_down: return "head_down";
-    case Reason::bad_input: return "bad_input";
+    case Reason::ok:
+      return "ok";
+    case Reason::no_skin:
+      return "no_skin";
+    case Reason::no_face:
+      return "no_face";
+    case Reason::no_nostril_pair:
+      return "no_nostril_pair";
+    case Reason::mouth_closed:
+      return "mouth_closed";
+    case Reason::head_down:
+      return "head_down";
+    case Reason::bad_input:
+      return "bad_input";
   }
   return "unknown";
 }

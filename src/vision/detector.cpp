@@ -62,12 +62,12 @@ struct Detector::Impl {
 // nostril centre along the bisector, kept only within 0.3 .. 1.8 of the estimate.
 void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
   const double h = r.h_nose_px;
-  const double ang = std::atan2(r.nostril_right.y - r.nostril_left.y,
-                                r.nostril_right.x - r.nostril_left.x);
+  const double ang =
+      std::atan2(r.nostril_right.y - r.nostril_left.y, r.nostril_right.x - r.nostril_left.x);
   const double nx = -std::sin(ang), ny = std::cos(ang);  // downward perpendicular
   const double mid_v = -(0.3 + 1.6) / 2.0 * h;
-  const RotatedRectF band{{r.nostril_centre.x + nx * mid_v, r.nostril_centre.y + ny * mid_v},
-                          2.4 * h, 1.3 * h, ang};
+  const RotatedRectF band{
+      {r.nostril_centre.x + nx * mid_v, r.nostril_centre.y + ny * mid_v}, 2.4 * h, 1.3 * h, ang};
   const int mcap = std::max(img.width, img.height);
   const int cols = std::clamp(static_cast<int>(std::lround(band.width_px)), 0, mcap);
   const int rows = std::clamp(static_cast<int>(std::lround(band.height_px)), 0, mcap);
@@ -107,8 +107,10 @@ void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
   if (bl < 0) return;
   const Blob& a = blobs[static_cast<std::size_t>(bl)];
   const Blob& b = blobs[static_cast<std::size_t>(br)];
-  const PointF el = rotated_to_image(band, cols, rows, a.sum_x / a.area + 0.5, a.sum_y / a.area + 0.5);
-  const PointF er = rotated_to_image(band, cols, rows, b.sum_x / b.area + 0.5, b.sum_y / b.area + 0.5);
+  const PointF el =
+      rotated_to_image(band, cols, rows, a.sum_x / a.area + 0.5, a.sum_y / a.area + 0.5);
+  const PointF er =
+      rotated_to_image(band, cols, rows, b.sum_x / b.area + 0.5, b.sum_y / b.area + 0.5);
   const double h_eyes = (r.nostril_centre.x - (el.x + er.x) / 2.0) * nx +
                         (r.nostril_centre.y - (el.y + er.y) / 2.0) * ny;
   if (!(h_eyes > 0.3 * h && h_eyes < 1.8 * h)) return;
@@ -135,9 +137,8 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
 
   // Exposure normalisation darkens the frame by one gain; applied to the rule's limits
   // instead of the pixels (the same answer, and the SIMD kernels stay in use).
-  frame_skin = c.normalise_exposure
-                   ? skin.scaled_for_gain(exposure_gain(img, B, c.normalise_target))
-                   : skin;
+  frame_skin =
+      c.normalise_exposure ? skin.scaled_for_gain(exposure_gain(img, B, c.normalise_target)) : skin;
 
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
   const int cols = r.grid_cols, rows = r.grid_rows;
@@ -173,16 +174,16 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.skin_median_r = skin_median_r(img, r.coarse_face, skin_mask, step);
 
   // Step 5: row profile over the final face rectangle.
-  const int n = std::max(
-      1, static_cast<int>(std::lround(c.profile_half_window_frac * r.face.height)));
+  const int n =
+      std::max(1, static_cast<int>(std::lround(c.profile_half_window_frac * r.face.height)));
   detail::row_profile(img, frame_skin, r.face, r.coarse_face, skin_mask, n, profile_raw, profile);
   profile_len = static_cast<std::size_t>(r.face.height);
 
   // Step 6: nostrils: dark mask, labelling, filters, pair score.
   r.reason = Reason::no_nostril_pair;
-  r.dark_threshold = std::clamp(
-      static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)), c.nostril_t_min,
-      c.nostril_t_max);
+  r.dark_threshold =
+      std::clamp(static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)),
+                 c.nostril_t_min, c.nostril_t_max);
   dark_mask(img, r.face, r.dark_threshold, dark);
   nostril_labeler.label(dark, r.face.width, r.face.height);
   const double s2 = s * s;
@@ -200,8 +201,8 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   const std::span<const NostrilCandidate> cands(r.candidates.data(),
                                                 static_cast<std::size_t>(r.candidate_count));
   if (!choose_nostril_pair(cands, std::span<const float>(profile.data(), profile_len), r.face,
-                           c.pair_area_ratio_min, c.pair_area_ratio_max, c.pair_slope_max,
-                           dmax, c.pair_slope_weight, pc))
+                           c.pair_area_ratio_min, c.pair_area_ratio_max, c.pair_slope_max, dmax,
+                           c.pair_slope_weight, pc))
     return;
   r.nostrils_found = true;
   r.pair_first = pc.first;
@@ -229,10 +230,9 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
 
   // Step 7: mouth search rectangle on the perpendicular bisector, largest dark component.
   r.mouth_searched = true;
-  r.mouth_search =
-      mouth_search_rect(r.nostril_left, r.nostril_right, r.h_nose_px, c.mouth_w_over_h_nose,
-                        c.mouth_h_under_over_h_nose, c.mouth_alpha_px_at_640 * s,
-                        c.mouth_beta_px_at_640 * s);
+  r.mouth_search = mouth_search_rect(r.nostril_left, r.nostril_right, r.h_nose_px,
+                                     c.mouth_w_over_h_nose, c.mouth_h_under_over_h_nose,
+                                     c.mouth_alpha_px_at_640 * s, c.mouth_beta_px_at_640 * s);
   const int mcap = std::max(img.width, img.height);
   const int mcols = std::clamp(static_cast<int>(std::lround(r.mouth_search.width_px)), 0, mcap);
   const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);

@@ -137,8 +137,8 @@ void smooth3x3(std::span<const std::uint8_t> g, int cols, int rows, int min_coun
   auto hsum = [&](int y, std::uint8_t* dst) {
     const std::uint8_t* r = g.data() + static_cast<std::size_t>(y) * cols;
     for (int x = 0; x < cols; ++x)
-      dst[x] = static_cast<std::uint8_t>(r[x] + (x > 0 ? r[x - 1] : 0) +
-                                         (x + 1 < cols ? r[x + 1] : 0));
+      dst[x] =
+          static_cast<std::uint8_t>(r[x] + (x > 0 ? r[x - 1] : 0) + (x + 1 < cols ? r[x + 1] : 0));
   };
   std::uint8_t zero[kMaxCols] = {};
   for (int y = 0; y < rows; ++y) {
@@ -302,8 +302,8 @@ MA_AVX2 inline __m256i deint_avx2(const __m128i* sh, int ch, __m128i c0, __m128i
 }
 MA_AVX2 inline __m256i k16(int v) noexcept { return _mm256_set1_epi16(static_cast<short>(v)); }
 
-MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s, int ri,
-                             int bi, std::uint8_t* m, int& cnt, long& sx) noexcept {
+MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s, int ri, int bi,
+                             std::uint8_t* m, int& cnt, long& sx) noexcept {
   const __m128i* sh = reinterpret_cast<const __m128i*>(kShuffles.m);
   const __m256i rmax = k16(s.r_max), gmax = k16(s.g_max), bmax = k16(s.b_max);
   const __m256i K = k16(256), rgk = k16(256 + s.rg_min), gbk = k16(256 + s.gb_min);
@@ -330,20 +330,26 @@ MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s
     v = _mm256_min_epu16(v, _mm256_subs_epu16(bmax, b));
     v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_add_epi16(r, K), _mm256_add_epi16(g, rgk)));
     v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_add_epi16(g, K), _mm256_add_epi16(b, gbk)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(r, rbd), _mm256_mullo_epi16(b, rbn)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(r, rlod), _mm256_mullo_epi16(sum, rlon)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, rhin), _mm256_mullo_epi16(r, rhid)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(g, glod), _mm256_mullo_epi16(sum, glon)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, ghin), _mm256_mullo_epi16(g, ghid)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(b, blod), _mm256_mullo_epi16(sum, blon)));
-    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, bhin), _mm256_mullo_epi16(b, bhid)));
+    v = _mm256_min_epu16(v,
+                         _mm256_subs_epu16(_mm256_mullo_epi16(r, rbd), _mm256_mullo_epi16(b, rbn)));
+    v = _mm256_min_epu16(
+        v, _mm256_subs_epu16(_mm256_mullo_epi16(r, rlod), _mm256_mullo_epi16(sum, rlon)));
+    v = _mm256_min_epu16(
+        v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, rhin), _mm256_mullo_epi16(r, rhid)));
+    v = _mm256_min_epu16(
+        v, _mm256_subs_epu16(_mm256_mullo_epi16(g, glod), _mm256_mullo_epi16(sum, glon)));
+    v = _mm256_min_epu16(
+        v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, ghin), _mm256_mullo_epi16(g, ghid)));
+    v = _mm256_min_epu16(
+        v, _mm256_subs_epu16(_mm256_mullo_epi16(b, blod), _mm256_mullo_epi16(sum, blon)));
+    v = _mm256_min_epu16(
+        v, _mm256_subs_epu16(_mm256_mullo_epi16(sum, bhin), _mm256_mullo_epi16(b, bhid)));
     const __m256i k = _mm256_andnot_si256(_mm256_cmpeq_epi16(v, zero), one);  // 1 = skin
     const __m128i bytes =
         _mm_packus_epi16(_mm256_castsi256_si128(k), _mm256_extracti128_si256(k, 1));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(m + x), bytes);
     acc_n = _mm256_add_epi16(acc_n, k);
-    acc_x = _mm256_add_epi32(
-        acc_x, _mm256_madd_epi16(k, _mm256_add_epi16(lane, k16(x))));
+    acc_x = _mm256_add_epi32(acc_x, _mm256_madd_epi16(k, _mm256_add_epi16(lane, k16(x))));
   }
   alignas(32) std::int32_t xs[8];
   alignas(32) std::uint16_t ns[16];
@@ -369,19 +375,23 @@ MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #define MA_AVX512 __attribute__((target("avx512f,avx512bw")))
-MA_AVX512 inline __m512i k16x32(int v) noexcept {
-  return _mm512_set1_epi16(static_cast<short>(v));
-}
+MA_AVX512 inline __m512i k16x32(int v) noexcept { return _mm512_set1_epi16(static_cast<short>(v)); }
 MA_AVX512 inline __m512i deint_avx512(const __m128i* sh, int ch, const std::uint8_t* p) noexcept {
   const __m128i* s0 = sh + ch * 3;
   const __m128i lo = _mm_or_si128(
-      _mm_or_si128(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), _mm_load_si128(s0)),
-                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16)), _mm_load_si128(s0 + 1))),
-      _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32)), _mm_load_si128(s0 + 2)));
+      _mm_or_si128(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)),
+                                    _mm_load_si128(s0)),
+                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16)),
+                                    _mm_load_si128(s0 + 1))),
+      _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32)),
+                       _mm_load_si128(s0 + 2)));
   const __m128i hi = _mm_or_si128(
-      _mm_or_si128(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 48)), _mm_load_si128(s0)),
-                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 64)), _mm_load_si128(s0 + 1))),
-      _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 80)), _mm_load_si128(s0 + 2)));
+      _mm_or_si128(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 48)),
+                                    _mm_load_si128(s0)),
+                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 64)),
+                                    _mm_load_si128(s0 + 1))),
+      _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 80)),
+                       _mm_load_si128(s0 + 2)));
   return _mm512_cvtepu8_epi16(_mm256_inserti128_si256(_mm256_castsi128_si256(lo), hi, 1));
 }
 
@@ -414,13 +424,20 @@ MA_AVX512 void skin_row16_avx512(const std::uint8_t* p, int w, const CompiledSki
     v = _mm512_min_epu16(v, _mm512_subs_epu16(bmax, b));
     v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_add_epi16(r, K), _mm512_add_epi16(g, rgk)));
     v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_add_epi16(g, K), _mm512_add_epi16(b, gbk)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(r, rbd), _mm512_mullo_epi16(b, rbn)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(r, rlod), _mm512_mullo_epi16(sum, rlon)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, rhin), _mm512_mullo_epi16(r, rhid)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(g, glod), _mm512_mullo_epi16(sum, glon)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, ghin), _mm512_mullo_epi16(g, ghid)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(b, blod), _mm512_mullo_epi16(sum, blon)));
-    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, bhin), _mm512_mullo_epi16(b, bhid)));
+    v = _mm512_min_epu16(v,
+                         _mm512_subs_epu16(_mm512_mullo_epi16(r, rbd), _mm512_mullo_epi16(b, rbn)));
+    v = _mm512_min_epu16(
+        v, _mm512_subs_epu16(_mm512_mullo_epi16(r, rlod), _mm512_mullo_epi16(sum, rlon)));
+    v = _mm512_min_epu16(
+        v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, rhin), _mm512_mullo_epi16(r, rhid)));
+    v = _mm512_min_epu16(
+        v, _mm512_subs_epu16(_mm512_mullo_epi16(g, glod), _mm512_mullo_epi16(sum, glon)));
+    v = _mm512_min_epu16(
+        v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, ghin), _mm512_mullo_epi16(g, ghid)));
+    v = _mm512_min_epu16(
+        v, _mm512_subs_epu16(_mm512_mullo_epi16(b, blod), _mm512_mullo_epi16(sum, blon)));
+    v = _mm512_min_epu16(
+        v, _mm512_subs_epu16(_mm512_mullo_epi16(sum, bhin), _mm512_mullo_epi16(b, bhid)));
     const __mmask32 skin = _mm512_test_epi16_mask(v, v);
     const __m512i k = _mm512_maskz_mov_epi16(skin, one);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(m + x), _mm512_cvtepi16_epi8(k));
@@ -439,12 +456,12 @@ MA_AVX512 void skin_row16_avx512(const std::uint8_t* p, int w, const CompiledSki
 }
 #pragma GCC diagnostic pop
 
-MA_AVX2 void skin_row_bgr_avx2(const std::uint8_t* p, int w, const CompiledSkin& s,
-                               std::uint8_t* m, int& c, long& sx) noexcept {
+MA_AVX2 void skin_row_bgr_avx2(const std::uint8_t* p, int w, const CompiledSkin& s, std::uint8_t* m,
+                               int& c, long& sx) noexcept {
   skin_row_body<2, 1, 0>(p, w, s, m, c, sx);
 }
-MA_AVX2 void skin_row_rgb_avx2(const std::uint8_t* p, int w, const CompiledSkin& s,
-                               std::uint8_t* m, int& c, long& sx) noexcept {
+MA_AVX2 void skin_row_rgb_avx2(const std::uint8_t* p, int w, const CompiledSkin& s, std::uint8_t* m,
+                               int& c, long& sx) noexcept {
   skin_row_body<0, 1, 2>(p, w, s, m, c, sx);
 }
 MA_AVX2 void dark_row_avx2(const std::uint8_t* p, int w, int t, std::uint8_t* m) noexcept {
@@ -462,7 +479,8 @@ void skin_row_any(const RgbView& img, int x0, int y, int w, const CompiledSkin& 
   if (cpu_has_avx2() && skin.fits16 && w <= 30000)
     return skin_row16_avx2(p, w, skin, bgr ? 2 : 0, bgr ? 0 : 2, m, cnt, sx);
   if (cpu_has_avx2())
-    return bgr ? skin_row_bgr_avx2(p, w, skin, m, cnt, sx) : skin_row_rgb_avx2(p, w, skin, m, cnt, sx);
+    return bgr ? skin_row_bgr_avx2(p, w, skin, m, cnt, sx)
+               : skin_row_rgb_avx2(p, w, skin, m, cnt, sx);
 #endif
   return bgr ? skin_row_bgr(p, w, skin, m, cnt, sx) : skin_row_rgb(p, w, skin, m, cnt, sx);
 }
@@ -540,7 +558,8 @@ void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI
     const int in1 = row_in ? std::min(face.x + face.width, mask_rect.x + mask_rect.width) : in0;
     for (int x = face.x; x < std::min(in0, face.x + face.width); ++x) cnt += test_px(x, y);
     if (in1 > in0) {
-      const std::uint8_t* m = mask.data() + static_cast<std::size_t>(y - mask_rect.y) * mask_rect.width;
+      const std::uint8_t* m =
+          mask.data() + static_cast<std::size_t>(y - mask_rect.y) * mask_rect.width;
       for (int x = in0; x < in1; ++x) cnt += m[x - mask_rect.x];
     }
     for (int x = std::max(in1, face.x); x < face.x + face.width; ++x) cnt += test_px(x, y);
@@ -684,9 +703,8 @@ int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop
 }
 
 bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
-                         RectI face, double area_ratio_min, double area_ratio_max,
-                         double slope_max, double distance_max, double slope_weight,
-                         PairChoice& out) noexcept {
+                         RectI face, double area_ratio_min, double area_ratio_max, double slope_max,
+                         double distance_max, double slope_weight, PairChoice& out) noexcept {
   auto w_at = [&](double y) -> double {
     if (profile.empty()) return 0.0;
     const long row = std::lround(y) - face.y;

@@ -16,7 +16,7 @@ namespace mealassist::vision::detail {
 /// on channel sums of n pixels, equivalent to the rule on their mean (R/n, G/n, B/n).
 struct CompiledSkin {
   int r_max = 0, g_max = 0, b_max = 0, rg_min = 0, gb_min = 0;
-  int rb_1e4 = 0;                         // rb_factor * 10000
+  int rb_1e4 = 0;                                                  // rb_factor * 10000
   int r_lo = 0, r_hi = 0, g_lo = 0, g_hi = 0, b_lo = 0, b_hi = 0;  // fractions * 10000
 
   /// The same rule as reduced fractions for a 16-bit SIMD kernel: every product stays below
@@ -106,7 +106,8 @@ Blob skin_pass(const RgbView& img, const CompiledSkin& skin, RectI rect,
                std::span<std::uint8_t> mask) noexcept;
 
 /// Median R of the skin pixels of the mask, sampled every `step` pixels in x and y.
-int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask, int step) noexcept;
+int skin_median_r(const RgbView& img, RectI rect, std::span<const std::uint8_t> mask,
+                  int step) noexcept;
 
 /// Step 5 (3.11, 3.12): w[y] = skin pixels of row y of `face` / face.width, then
 /// w'[y] = mean of w over rows y-n .. y+n that exist. Pixels inside `mask_rect` are read from
@@ -153,9 +154,8 @@ struct PairChoice {
   double score = 0.0, slope = 0.0, distance = 0.0;
 };
 bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
-                         RectI face, double area_ratio_min, double area_ratio_max,
-                         double slope_max, double distance_max, double slope_weight,
-                         PairChoice& out) noexcept;
+                         RectI face, double area_ratio_min, double area_ratio_max, double slope_max,
+                         double distance_max, double slope_weight, PairChoice& out) noexcept;
 
 /// Step 7a (3.16 - 3.22): the mouth search rectangle below the nostril centre, turned with
 /// the nostril axis: along the axis from -(W/2 - beta) to +(W/2 - beta), along the downward

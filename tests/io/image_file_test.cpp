@@ -1,16 +1,16 @@
 // Loading images: colour files load as BGR; unreadable, empty and grayscale files are named.
+#include "mealassist/io/image_file.hpp"
+
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-#include <string>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <unistd.h>
+#include <string>
 
 #include "mealassist/common/error.hpp"
-#include "mealassist/io/image_file.hpp"
 
 namespace {
 

@@ -1,12 +1,12 @@
 // The synthetic face renderer: its drawing agrees with its ground truth.
+#include "mealassist/io/synthetic_face.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
-
 #include <opencv2/core.hpp>
 
 #include "mealassist/common/error.hpp"
-#include "mealassist/io/synthetic_face.hpp"
 
 namespace {
 

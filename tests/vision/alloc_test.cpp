@@ -55,8 +55,8 @@ std::vector<cv::Mat> frames() {
     }
   io::SyntheticFaceParams p;
   p.pitch_deg = 30;
-  out.push_back(io::render_synthetic_face(p).bgr);  // head down
-  out.emplace_back(480, 640, CV_8UC3, cv::Scalar(0, 0, 0));      // no skin
+  out.push_back(io::render_synthetic_face(p).bgr);                // head down
+  out.emplace_back(480, 640, CV_8UC3, cv::Scalar(0, 0, 0));       // no skin
   out.emplace_back(480, 640, CV_8UC3, cv::Scalar(70, 100, 150));  // all skin
   return out;
 }

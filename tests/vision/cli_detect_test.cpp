@@ -1,17 +1,16 @@
 // `mealassist detect` end to end: the built binary on the sample, on files, on bad files.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <unistd.h>
+#include <sstream>
+#include <string>
 
 #include "mealassist/io/synthetic_face.hpp"
 
@@ -83,7 +82,8 @@ TEST_F(DetectCli, SampleWritesAnnotatedImageAndJsonAndFindsTheOpenMouth) {
 }
 
 TEST_F(DetectCli, ClosedSampleSaysClosedInTheHumanLine) {
-  const CliRun r = run("detect --sample --mouth-open 0 --preset thesis --out " + (dir_ / "o").string(), dir_);
+  const CliRun r =
+      run("detect --sample --mouth-open 0 --preset thesis --out " + (dir_ / "o").string(), dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("mouth_closed"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("CLOSED"), std::string::npos) << r.out;
@@ -102,10 +102,10 @@ TEST_F(DetectCli, BadFilesAreNamedTheOthersStillProcessedAndExitIsOne) {
   std::ofstream(empty.string()).close();
   std::ofstream(junk.string()) << "this is not a png";
   const fs::path out = dir_ / "out";
-  const CliRun r = run("detect " + missing.string() + " " + grey.string() + " " + good.string() +
-                        " " + empty.string() + " " + junk.string() + " --json --out " +
-                        out.string(),
-                    dir_);
+  const CliRun r =
+      run("detect " + missing.string() + " " + grey.string() + " " + good.string() + " " +
+              empty.string() + " " + junk.string() + " --json --out " + out.string(),
+          dir_);
   EXPECT_EQ(r.code, 1);
   for (const auto& f : {missing, grey, empty, junk})
     EXPECT_NE(r.err.find(f.string()), std::string::npos) << f << "\n" << r.err;

@@ -1,15 +1,15 @@
 // The whole detector on drawn faces with exact ground truth, edge cases and presets.
+#include "mealassist/vision/detector.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <string>
-
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
-#include "mealassist/vision/detector.hpp"
 
 namespace {
 
@@ -18,7 +18,9 @@ using vision::DetectionResult;
 using vision::DetectorConfig;
 using vision::Reason;
 
-double dist(const vision::PointF& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+double dist(const vision::PointF& a, const cv::Point2d& b) {
+  return std::hypot(a.x - b.x, a.y - b.y);
+}
 
 io::SyntheticFace face(double open = 1.0, double tilt = 0.0, double width = 200.0,
                        cv::Size size = {640, 480}) {
@@ -36,15 +38,15 @@ DetectionResult run(const cv::Mat& bgr, const DetectorConfig& c = DetectorConfig
   return d.detect(io::view_of(bgr));
 }
 
-void expect_matches_truth(const DetectionResult& r, const io::SyntheticFaceTruth& t,
-                          double tol_px, const std::string& what) {
+void expect_matches_truth(const DetectionResult& r, const io::SyntheticFaceTruth& t, double tol_px,
+                          const std::string& what) {
   ASSERT_TRUE(r.nostrils_found) << what << ": " << vision::to_string(r.reason);
   EXPECT_LT(dist(r.nostril_left, t.nostril_left), tol_px) << what;
   EXPECT_LT(dist(r.nostril_right, t.nostril_right), tol_px) << what;
   EXPECT_LT(dist(r.nostril_centre, t.nostril_centre), tol_px) << what;
   // The final face rectangle holds the nostrils and lies inside the drawn face's box.
-  EXPECT_TRUE(r.face.contains(static_cast<int>(t.nostril_centre.x),
-                              static_cast<int>(t.nostril_centre.y)))
+  EXPECT_TRUE(
+      r.face.contains(static_cast<int>(t.nostril_centre.x), static_cast<int>(t.nostril_centre.y)))
       << what;
 }
 
@@ -180,9 +182,9 @@ TEST(Detector, EyeSearchFindsThePupilsAndMeasuresHNose) {
     EXPECT_TRUE(r.h_nose_from_eyes);
     EXPECT_LT(dist(r.eye_left, f.truth.eye_left), 1.5) << tilt;
     EXPECT_LT(dist(r.eye_right, f.truth.eye_right), 1.5) << tilt;
-    const double truth_h = std::hypot(
-        f.truth.nostril_centre.x - (f.truth.eye_left.x + f.truth.eye_right.x) / 2,
-        f.truth.nostril_centre.y - (f.truth.eye_left.y + f.truth.eye_right.y) / 2);
+    const double truth_h =
+        std::hypot(f.truth.nostril_centre.x - (f.truth.eye_left.x + f.truth.eye_right.x) / 2,
+                   f.truth.nostril_centre.y - (f.truth.eye_left.y + f.truth.eye_right.y) / 2);
     EXPECT_NEAR(r.h_nose_px, truth_h, 1.5) << tilt;
     EXPECT_LT(dist(r.mouth_centre, f.truth.mouth_centre), 2.0) << tilt;
   }
@@ -352,7 +354,8 @@ TEST(Detector, TwoFacesPicksTheLargerOne) {
 TEST(Detector, ManyDarkSpotsOverflowTheCandidateArraySafely) {
   auto f = face(1.0);
   for (int y = 150; y < 240; y += 9)
-    for (int x = 250; x < 400; x += 9) cv::circle(f.bgr, {x, y}, 2, cv::Scalar(10, 10, 30), cv::FILLED);
+    for (int x = 250; x < 400; x += 9)
+      cv::circle(f.bgr, {x, y}, 2, cv::Scalar(10, 10, 30), cv::FILLED);
   const DetectionResult r = run(f.bgr);
   EXPECT_EQ(r.candidate_count, vision::kMaxNostrilCandidates);
   EXPECT_GT(r.candidates_dropped, 0);
@@ -409,7 +412,8 @@ TEST(Detector, DimLightStillWorksAndBrightLightBreaksTheThesisRule) {
   EXPECT_EQ(run(io::render_synthetic_face(p).bgr).reason, Reason::ok);
   p.brightness = 1.3;  // skin R = 195: above the thesis's R < 160
   const DetectionResult r = run(io::render_synthetic_face(p).bgr, DetectorConfig::thesis());
-  EXPECT_TRUE(r.reason == Reason::no_skin || r.reason == Reason::no_face) << vision::to_string(r.reason);
+  EXPECT_TRUE(r.reason == Reason::no_skin || r.reason == Reason::no_face)
+      << vision::to_string(r.reason);
   EXPECT_FALSE(r.nostrils_found);
 }
 

@@ -1,15 +1,15 @@
 // Each step of the detector on small images built in the test, with known answers.
+#include "vision/steps.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
 
-#include <opencv2/imgproc.hpp>
-
 #include "mealassist/io/image_file.hpp"
-#include "vision/steps.hpp"
 
 namespace {
 
@@ -34,17 +34,28 @@ struct SkinCase {
 TEST(SkinRule, ThesisBoundariesAreStrictInequalities) {
   // Each pair: the first colour passes, the second fails exactly one condition at its limit.
   const SkinCase cases[] = {
-      {159, 100, 70, true, "R just below 160"},   {160, 100, 70, false, "R = 160"},
-      {155, 119, 80, true, "G just below 120"},   {155, 120, 80, false, "G = 120"},
-      {159, 110, 89, true, "B just below 90"},    {159, 110, 90, false, "B = 90"},
-      {101, 100, 50, true, "R - G = 1"},          {100, 100, 50, false, "R - G = 0"},
-      {121, 90, 80, true, "R - 1.5B = 1"},        {120, 90, 80, false, "R - 1.5B = 0"},
-      {96, 61, 60, true, "G - B = 1"},            {96, 60, 60, false, "G - B = 0"},
-      {119, 60, 20, true, "r = 0.598"},           {120, 60, 20, false, "r = 0.6"},
-      {77, 74, 50, true, "r = 0.383"},            {76, 74, 50, false, "r = 0.38"},
-      {50, 28, 23, true, "g = 0.277"},            {50, 27, 23, false, "g = 0.27"},
-      {55, 43, 3, true, "b = 0.0297"},            {55, 43, 2, false, "b = 0.02"},
-      {0, 0, 0, false, "black"},                  {255, 255, 255, false, "white"},
+      {159, 100, 70, true, "R just below 160"},
+      {160, 100, 70, false, "R = 160"},
+      {155, 119, 80, true, "G just below 120"},
+      {155, 120, 80, false, "G = 120"},
+      {159, 110, 89, true, "B just below 90"},
+      {159, 110, 90, false, "B = 90"},
+      {101, 100, 50, true, "R - G = 1"},
+      {100, 100, 50, false, "R - G = 0"},
+      {121, 90, 80, true, "R - 1.5B = 1"},
+      {120, 90, 80, false, "R - 1.5B = 0"},
+      {96, 61, 60, true, "G - B = 1"},
+      {96, 60, 60, false, "G - B = 0"},
+      {119, 60, 20, true, "r = 0.598"},
+      {120, 60, 20, false, "r = 0.6"},
+      {77, 74, 50, true, "r = 0.383"},
+      {76, 74, 50, false, "r = 0.38"},
+      {50, 28, 23, true, "g = 0.277"},
+      {50, 27, 23, false, "g = 0.27"},
+      {55, 43, 3, true, "b = 0.0297"},
+      {55, 43, 2, false, "b = 0.02"},
+      {0, 0, 0, false, "black"},
+      {255, 255, 255, false, "white"},
   };
   for (const auto& c : cases) EXPECT_EQ(kThesisSkin.test(c.r, c.g, c.b), c.skin) << c.why;
 }
@@ -129,7 +140,7 @@ TEST(Mosaic, BlockColourIsTheMeanOfTheSixteenRepresentativePointsOnly) {
 }
 
 TEST(Mosaic, MarksExactlyTheSkinBlocks) {
-  cv::Mat img = solid(64, 48, 70, 90, 120);  // blue-grey wall: not skin
+  cv::Mat img = solid(64, 48, 70, 90, 120);                       // blue-grey wall: not skin
   img(cv::Rect(16, 16, 16, 16)).setTo(cv::Scalar(70, 100, 150));  // skin block (1, 1)
   img(cv::Rect(48, 32, 16, 16)).setTo(cv::Scalar(70, 100, 150));  // skin block (3, 2)
   std::vector<std::uint8_t> g(12);
@@ -146,7 +157,8 @@ TEST(Smoothing, ThresholdOneGrowsABlockIntoItsThreeByThreeNeighbourhood) {
   smooth3x3(g, 5, 5, 1, out);
   for (int y = 0; y < 5; ++y)
     for (int x = 0; x < 5; ++x)
-      EXPECT_EQ(out[static_cast<std::size_t>(y * 5 + x)], (std::abs(x - 2) <= 1 && std::abs(y - 2) <= 1) ? 1 : 0);
+      EXPECT_EQ(out[static_cast<std::size_t>(y * 5 + x)],
+                (std::abs(x - 2) <= 1 && std::abs(y - 2) <= 1) ? 1 : 0);
 }
 
 TEST(Smoothing, HigherThresholdRemovesIsolatedBlocksAndKeepsDenseOnes) {
@@ -256,29 +268,29 @@ TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
       cv::Mat lower = img(cv::Rect(0, 0, w, h / 2));
       cv::randu(lower, cv::Scalar(30, 60, 90), cv::Scalar(110, 130, 170));
       for (int level = 2; level >= 0; --level)
-      for (ChannelOrder order : {ChannelOrder::bgr, ChannelOrder::rgb}) {
-        const int used = limit_simd(level);
-        EXPECT_LE(used, level);
-        RgbView v = view(img);
-        v.order = order;
-        std::vector<std::uint8_t> mask(static_cast<std::size_t>(w * h));
-        const Blob b = skin_pass(v, skin, RectI{0, 0, w, h}, mask);
-        const Channels c = channels_of(order);
-        int n = 0;
-        double sx = 0;
-        for (int y = 0; y < h; ++y)
-          for (int x = 0; x < w; ++x) {
-            const std::uint8_t* p = img.ptr<std::uint8_t>(y) + 3 * x;
-            const bool k = skin.test(p[c.r], p[c.g], p[c.b]);
-            ASSERT_EQ(mask[static_cast<std::size_t>(y * w + x)], k ? 1 : 0)
-                << "x " << x << " y " << y << " fits16 " << skin.fits16;
-            n += k;
-            sx += k ? x : 0;
-          }
-        EXPECT_EQ(b.area, n);
-        EXPECT_DOUBLE_EQ(b.sum_x, sx);
-        EXPECT_GT(n, 0);
-      }
+        for (ChannelOrder order : {ChannelOrder::bgr, ChannelOrder::rgb}) {
+          const int used = limit_simd(level);
+          EXPECT_LE(used, level);
+          RgbView v = view(img);
+          v.order = order;
+          std::vector<std::uint8_t> mask(static_cast<std::size_t>(w * h));
+          const Blob b = skin_pass(v, skin, RectI{0, 0, w, h}, mask);
+          const Channels c = channels_of(order);
+          int n = 0;
+          double sx = 0;
+          for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+              const std::uint8_t* p = img.ptr<std::uint8_t>(y) + 3 * x;
+              const bool k = skin.test(p[c.r], p[c.g], p[c.b]);
+              ASSERT_EQ(mask[static_cast<std::size_t>(y * w + x)], k ? 1 : 0)
+                  << "x " << x << " y " << y << " fits16 " << skin.fits16;
+              n += k;
+              sx += k ? x : 0;
+            }
+          EXPECT_EQ(b.area, n);
+          EXPECT_DOUBLE_EQ(b.sum_x, sx);
+          EXPECT_GT(n, 0);
+        }
       limit_simd(2);
     }
   }
@@ -306,7 +318,8 @@ TEST(RowProfile, IsTheSkinFractionPerRowAveragedOverTwoNPlusOneRows) {
   skin_pass(view(img), kThesisSkin, face, mask);
   std::vector<float> raw(6), w(6);
   row_profile(view(img), kThesisSkin, face, face, mask, 1, raw, w);
-  for (int y = 0; y < 6; ++y) EXPECT_FLOAT_EQ(raw[static_cast<std::size_t>(y)], static_cast<float>(y + 1) / 10.0f);
+  for (int y = 0; y < 6; ++y)
+    EXPECT_FLOAT_EQ(raw[static_cast<std::size_t>(y)], static_cast<float>(y + 1) / 10.0f);
   EXPECT_FLOAT_EQ(w[0], (0.1f + 0.2f) / 2);  // rows 0, 1 exist
   EXPECT_FLOAT_EQ(w[2], (0.2f + 0.3f + 0.4f) / 3);
   EXPECT_FLOAT_EQ(w[5], (0.5f + 0.6f) / 2);
@@ -388,18 +401,18 @@ Blob blob_at(int x0, int y0, int w, int h, bool border = false) {
 
 TEST(NostrilFilter, DropsBorderTooSmallTooLargeAndElongatedComponents) {
   const std::vector<Blob> blobs{
-      blob_at(10, 10, 5, 5),         // keep: 25 px, AR 1
-      blob_at(0, 10, 5, 5, true),    // touches the face rectangle
-      blob_at(30, 10, 3, 3),         // 9 px < 10
-      blob_at(40, 10, 15, 15),       // 225 px > 200
-      blob_at(60, 10, 12, 4),        // AR 3: not < 3
-      blob_at(80, 10, 11, 4),        // AR 2.75: keep
-      blob_at(90, 10, 2, 6),         // AR 1/3: not > 1/3
+      blob_at(10, 10, 5, 5),       // keep: 25 px, AR 1
+      blob_at(0, 10, 5, 5, true),  // touches the face rectangle
+      blob_at(30, 10, 3, 3),       // 9 px < 10
+      blob_at(40, 10, 15, 15),     // 225 px > 200
+      blob_at(60, 10, 12, 4),      // AR 3: not < 3
+      blob_at(80, 10, 11, 4),      // AR 2.75: keep
+      blob_at(90, 10, 2, 6),       // AR 1/3: not > 1/3
   };
   std::array<NostrilCandidate, 8> out{};
   int dropped = -1;
-  const int n = filter_nostril_candidates(blobs, RectI{100, 200, 300, 300}, true, 10, 200,
-                                          1.0 / 3, 3.0, out, &dropped);
+  const int n = filter_nostril_candidates(blobs, RectI{100, 200, 300, 300}, true, 10, 200, 1.0 / 3,
+                                          3.0, out, &dropped);
   ASSERT_EQ(n, 2);
   EXPECT_EQ(dropped, 0);
   EXPECT_DOUBLE_EQ(out[0].centroid.x, 112.0);  // image coordinates
@@ -416,8 +429,8 @@ TEST(NostrilFilter, CountsCandidatesBeyondTheCapacity) {
   for (int i = 0; i < 10; ++i) blobs.push_back(blob_at(10 * i, 5, 4, 4));
   std::array<NostrilCandidate, 4> out{};
   int dropped = 0;
-  EXPECT_EQ(filter_nostril_candidates(blobs, RectI{0, 0, 200, 50}, true, 10, 200, 1.0 / 3, 3.0,
-                                      out, &dropped),
+  EXPECT_EQ(filter_nostril_candidates(blobs, RectI{0, 0, 200, 50}, true, 10, 200, 1.0 / 3, 3.0, out,
+                                      &dropped),
             4);
   EXPECT_EQ(dropped, 6);
 }
@@ -486,8 +499,8 @@ TEST(NostrilPair, ScoreFollowsEquationThreeFifteen) {
 TEST(MouthRect, LevelNostrilsGiveTheThesisRectangle) {
   // h_nose = 50: W = 100.5, h_under = 67.5; alpha = beta = 5.
   const RotatedRectF r = mouth_search_rect({90, 100}, {110, 100}, 50, 2.01, 1.35, 5, 5);
-  EXPECT_NEAR(r.width_px, 100.5 - 10, 1e-9);   // C1..C2: W - 2 beta
-  EXPECT_NEAR(r.height_px, 67.5 - 5, 1e-9);    // C1..C3: h_under - alpha
+  EXPECT_NEAR(r.width_px, 100.5 - 10, 1e-9);  // C1..C2: W - 2 beta
+  EXPECT_NEAR(r.height_px, 67.5 - 5, 1e-9);   // C1..C3: h_under - alpha
   EXPECT_NEAR(r.centre.x, 100, 1e-9);
   EXPECT_NEAR(r.centre.y, 100 + (5 + 67.5) / 2, 1e-9);
   EXPECT_NEAR(r.angle_rad, 0, 1e-12);

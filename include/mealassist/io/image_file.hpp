@@ -1,9 +1,8 @@
 // Loading images for the detector (OpenCV imgcodecs), and views of cv::Mat for the pure core.
 #pragma once
 
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "mealassist/vision/image_view.hpp"
 

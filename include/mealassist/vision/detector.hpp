@@ -49,10 +49,10 @@ struct DetectorConfig {
 
   // -- face (3.8 - 3.10, Fig. 3.14) --
   SkinRule skin;
-  int block_px_at_640 = 16;      ///< mosaic block side @640 (thesis: 16 -> 40 x 30 blocks)
-  int smooth_min_count = 1;      ///< keep a block when its 3x3 skin count g' >= this (3.10)
-  int min_face_blocks = 4;       ///< largest component smaller than this -> no_face (not in thesis)
-  double face_aspect_w = 3.0;    ///< face rectangle width : height = 3 : 4, k = sqrt(S / 12)
+  int block_px_at_640 = 16;    ///< mosaic block side @640 (thesis: 16 -> 40 x 30 blocks)
+  int smooth_min_count = 1;    ///< keep a block when its 3x3 skin count g' >= this (3.10)
+  int min_face_blocks = 4;     ///< largest component smaller than this -> no_face (not in thesis)
+  double face_aspect_w = 3.0;  ///< face rectangle width : height = 3 : 4, k = sqrt(S / 12)
   double face_aspect_h = 4.0;
   int min_face_skin_px_at_640 = 400;  ///< second pass: fewer skin pixels -> no_face (not in thesis)
 
@@ -67,34 +67,34 @@ struct DetectorConfig {
   double nostril_dark_ratio = 0.55;
   int nostril_t_min = 10;
   int nostril_t_max = 140;
-  int nostril_area_min_at_640 = 10;   ///< px, inclusive (thesis: about 10 .. 200)
+  int nostril_area_min_at_640 = 10;  ///< px, inclusive (thesis: about 10 .. 200)
   int nostril_area_max_at_640 = 200;
   /// Upper area limit also allowed up to this fraction of the final face rectangle's area, so
   /// a face closer than the thesis's 300 mm keeps its nostrils (0 = off, the thesis).
   double nostril_area_max_face_frac = 0.0;
   double nostril_aspect_min = 1.0 / 3.0;  ///< exclusive, AR = (xR - xL) / (yB - yT) (3.7)
   double nostril_aspect_max = 3.0;
-  bool nostril_drop_border = true;        ///< drop components touching the face rectangle
-  double pair_area_ratio_min = 1.0 / 3.0; ///< exclusive, S1 / S2
+  bool nostril_drop_border = true;         ///< drop components touching the face rectangle
+  double pair_area_ratio_min = 1.0 / 3.0;  ///< exclusive, S1 / S2
   double pair_area_ratio_max = 3.0;
-  double pair_slope_max = 0.5;            ///< |dy/dx| < this (3.13)
-  double pair_distance_max_at_640 = 50.0; ///< centroid distance d < this, px (3.14)
+  double pair_slope_max = 0.5;             ///< |dy/dx| < this (3.13)
+  double pair_distance_max_at_640 = 50.0;  ///< centroid distance d < this, px (3.14)
   /// d may also reach this fraction of the final face width (0 = off, the thesis).
   double pair_distance_max_face_frac = 0.0;
-  double pair_slope_weight = 10.0;        ///< e = (weight * |slope| + d) (1 - w'[ym]) (1 - w'[yn])
+  double pair_slope_weight = 10.0;  ///< e = (weight * |slope| + d) (1 - w'[ym]) (1 - w'[yn])
 
   // -- mouth (3.16 - 3.22) --
-  double mouth_w_over_h_nose = 2.01;      ///< W / h_nose (3.20)
-  double mouth_h_under_over_h_nose = 1.35;///< h_under / h_nose (3.20)
+  double mouth_w_over_h_nose = 2.01;        ///< W / h_nose (3.20)
+  double mouth_h_under_over_h_nose = 1.35;  ///< h_under / h_nose (3.20)
   /// h_nose (eyes to nostrils) estimated as this * final face height when the eyes are not used
   /// or not found (not in the thesis; 0.25 fits the synthetic face and average anthropometry).
   double h_nose_over_face_height = 0.25;
   /// Look for two dark eye blobs in a band above the nostrils and measure h_nose from them
   /// (falls back to the estimate when not found). Off in both presets (no measured gain yet).
   bool eye_search = false;
-  double mouth_alpha_px_at_640 = 5.0;     ///< search starts alpha below the nostril centre
-  double mouth_beta_px_at_640 = 5.0;      ///< and is beta narrower at each side (3.22)
-  double mouth_dark_ratio = 0.55;         ///< mouth pixels: R < mouth_dark_ratio * skin median R
+  double mouth_alpha_px_at_640 = 5.0;  ///< search starts alpha below the nostril centre
+  double mouth_beta_px_at_640 = 5.0;   ///< and is beta narrower at each side (3.22)
+  double mouth_dark_ratio = 0.55;      ///< mouth pixels: R < mouth_dark_ratio * skin median R
   /// Open when mouth area / (final face width * height) exceeds this (not in the thesis).
   double mouth_open_area_frac = 0.008;
 
@@ -147,48 +147,48 @@ struct DetectionResult {
   Reason reason = Reason::bad_input;
 
   // mosaic
-  int block_px = 0;          ///< block side used for this image size
-  int grid_cols = 0;         ///< blocks across (40 at 640 x 480)
+  int block_px = 0;   ///< block side used for this image size
+  int grid_cols = 0;  ///< blocks across (40 at 640 x 480)
   int grid_rows = 0;
-  int skin_blocks = 0;       ///< blocks passing the skin rule before smoothing
-  int face_blocks = 0;       ///< blocks of the largest smoothed component
+  int skin_blocks = 0;  ///< blocks passing the skin rule before smoothing
+  int face_blocks = 0;  ///< blocks of the largest smoothed component
 
   // face
   bool face_found = false;
-  RectI coarse_face;         ///< 3k x 4k rectangle from the mosaic component (thesis's red frame)
+  RectI coarse_face;  ///< 3k x 4k rectangle from the mosaic component (thesis's red frame)
   PointF coarse_centroid;
-  RectI face;                ///< final rectangle from the per-pixel second pass (white frame)
+  RectI face;  ///< final rectangle from the per-pixel second pass (white frame)
   PointF face_centroid;
-  int face_skin_px = 0;      ///< skin pixels of the second pass (inside coarse_face)
-  int skin_median_r = 0;     ///< median R of those skin pixels
+  int face_skin_px = 0;   ///< skin pixels of the second pass (inside coarse_face)
+  int skin_median_r = 0;  ///< median R of those skin pixels
 
   // nostrils
-  int dark_threshold = 0;    ///< t of R < t (3.1)
+  int dark_threshold = 0;  ///< t of R < t (3.1)
   std::array<NostrilCandidate, kMaxNostrilCandidates> candidates{};
-  int candidate_count = 0;   ///< valid entries of candidates
-  int candidates_dropped = 0;///< candidates beyond the capacity (ignored)
+  int candidate_count = 0;     ///< valid entries of candidates
+  int candidates_dropped = 0;  ///< candidates beyond the capacity (ignored)
   bool nostrils_found = false;
-  int pair_first = -1;       ///< index in candidates of the image-left nostril
-  int pair_second = -1;      ///< index of the image-right nostril
-  double pair_score = 0.0;   ///< e of (3.15), lower is better
-  double pair_slope = 0.0;   ///< dy / dx
+  int pair_first = -1;      ///< index in candidates of the image-left nostril
+  int pair_second = -1;     ///< index of the image-right nostril
+  double pair_score = 0.0;  ///< e of (3.15), lower is better
+  double pair_slope = 0.0;  ///< dy / dx
   double pair_distance_px = 0.0;
-  PointF nostril_left;       ///< image-left nostril centroid (the person's right)
+  PointF nostril_left;  ///< image-left nostril centroid (the person's right)
   PointF nostril_right;
-  PointF nostril_centre;     ///< midpoint: the thesis's measurement point
+  PointF nostril_centre;  ///< midpoint: the thesis's measurement point
 
   // eyes (only with eye_search)
   bool eyes_found = false;
   PointF eye_left, eye_right;
-  double h_nose_px = 0.0;    ///< eyes-to-nostrils distance used for the mouth rectangle
+  double h_nose_px = 0.0;  ///< eyes-to-nostrils distance used for the mouth rectangle
   bool h_nose_from_eyes = false;
 
   // mouth
   bool mouth_searched = false;
-  RotatedRectF mouth_search; ///< C1 C2 C4 C3 of (3.22), turned with the nostril axis
-  bool mouth_found = false;  ///< a dark component exists in the search rectangle
-  RectI mouth_box;           ///< its bounding box (image pixels)
-  PointF mouth_centre;       ///< its centroid
+  RotatedRectF mouth_search;  ///< C1 C2 C4 C3 of (3.22), turned with the nostril axis
+  bool mouth_found = false;   ///< a dark component exists in the search rectangle
+  RectI mouth_box;            ///< its bounding box (image pixels)
+  PointF mouth_centre;        ///< its centroid
   int mouth_area_px = 0;
   double mouth_area_norm = 0.0;  ///< mouth_area_px / face.area()
   bool mouth_open = false;

@@ -16,9 +16,9 @@ enum class ChannelOrder : std::uint8_t {
 /// Interleaved 8-bit 3-channel pixels; pixel (x, y) starts at data + y * stride + 3 * x.
 struct RgbView {
   const std::uint8_t* data = nullptr;
-  int width = 0;            ///< pixels
-  int height = 0;           ///< pixels
-  std::size_t stride = 0;   ///< bytes from one row to the next (>= 3 * width)
+  int width = 0;           ///< pixels
+  int height = 0;          ///< pixels
+  std::size_t stride = 0;  ///< bytes from one row to the next (>= 3 * width)
   ChannelOrder order = ChannelOrder::bgr;
 
   /// True when the view can be read: non-null, positive size, stride >= 3 * width.
@@ -26,7 +26,9 @@ struct RgbView {
     return data != nullptr && width > 0 && height > 0 &&
            stride >= static_cast<std::size_t>(width) * 3;
   }
-  const std::uint8_t* row(int y) const noexcept { return data + static_cast<std::size_t>(y) * stride; }
+  const std::uint8_t* row(int y) const noexcept {
+    return data + static_cast<std::size_t>(y) * stride;
+  }
 };
 
 }  // namespace mealassist::vision
