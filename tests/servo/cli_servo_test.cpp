@@ -104,7 +104,11 @@ TEST(ServoCli, SimPortPingsMovesAndReadsThroughTheRealDriver) {
     auto m = run(std::string("--port sim --protocol ") + protocol + " --id 2 move --pos 9000 --wait");
     EXPECT_EQ(m.code, 0) << m.all;
     EXPECT_TRUE(has(m.out, "servo 2: moving to 9000 counts")) << m.out;
-    EXPECT_TRUE(has(m.out, "servo 2: at 9")) << m.out;  // within the 10-count arrival tolerance
+    // Arrived within the 10-count arrival tolerance (8990..9010: "at 8995" is as good as "at 9003").
+    const auto at = m.out.find("servo 2: at ");
+    ASSERT_NE(at, std::string::npos) << m.out;
+    const int arrived = std::stoi(m.out.substr(at + 12));
+    EXPECT_LE(std::abs(arrived - 9000), 10) << m.out;
     EXPECT_TRUE(has(m.out, "counts after")) << m.out;
     auto rd = run(std::string("--port sim --protocol ") + protocol + " read");
     EXPECT_EQ(rd.code, 0) << rd.all;
