@@ -1,9 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# add_mealassist_test(NAME name SOURCES ... LIBS ...): one GoogleTest executable, tests found by CTest.
+# add_mealassist_test(NAME name SOURCES ... LIBS ... [PROPERTIES key value ...]): one GoogleTest
+# executable, its tests found by CTest; PROPERTIES are extra CTest properties for each test
+# (e.g. RESOURCE_LOCK serial_timing for tests that measure time against the other tests' load).
 function(add_mealassist_test)
-  cmake_parse_arguments(A "" "NAME" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(A "" "NAME" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${A_NAME} ${A_SOURCES})
   target_link_libraries(${A_NAME} PRIVATE ${A_LIBS} GTest::gtest GTest::gmock GTest::gtest_main mealassist_warnings)
   target_include_directories(${A_NAME} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/src)
@@ -14,7 +16,7 @@ function(add_mealassist_test)
     MEALASSIST_DLIB_SHAPE_MODEL="${MEALASSIST_DLIB_SHAPE_MODEL}"
     MEALASSIST_BINARY="$<TARGET_FILE:mealassist>")
   add_dependencies(${A_NAME} mealassist)
-  gtest_discover_tests(${A_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${A_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${A_PROPERTIES})
 endfunction()
 
 foreach(dir common vision stereo arm io servo eval integration)
