@@ -74,7 +74,7 @@ int cmd_evaluate(const Argv& argv) {
   const Args a(argv,
                {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar", "dlib-model",
                 "gallery"},
-               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}});
+               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}}, {"dataset", "face-free"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;

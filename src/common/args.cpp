@@ -9,7 +9,8 @@
 namespace mealassist {
 
 Args::Args(const std::vector<std::string>& argv, std::set<std::string> value_flags,
-           std::set<std::string> bool_flags, std::map<std::string, std::string> aliases) {
+           std::set<std::string> bool_flags, std::map<std::string, std::string> aliases,
+           std::set<std::string> repeatable) {
   for (size_t i = 0; i < argv.size(); ++i) {
     std::string a = argv[i];
     if (auto it = aliases.find(a); it != aliases.end()) a = it->second;
@@ -21,6 +22,8 @@ Args::Args(const std::vector<std::string>& argv, std::set<std::string> value_fla
         name = name.substr(0, eq);
       }
       if (value_flags.count(name)) {
+        if (values_.count(name) && !repeatable.count(name))
+          throw UsageError("option --" + name + " given more than once");
         if (inline_value) {
           values_.emplace(name, *inline_value);
         } else if (i + 1 < argv.size()) {
@@ -45,7 +48,7 @@ bool Args::has(const std::string& flag) const { return bools_.count(flag) || val
 std::optional<std::string> Args::get(const std::string& flag) const {
   auto range = values_.equal_range(flag);
   if (range.first == range.second) return std::nullopt;
-  return std::prev(range.second)->second;  // the last one given wins
+  return std::prev(range.second)->second;  // only a repeatable flag has more than one
 }
 
 std::string Args::get_or(const std::string& flag, const std::string& fallback) const {

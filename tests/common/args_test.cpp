@@ -41,3 +41,14 @@ TEST(Args, ShortAliasesMapToLongFlags) {
   Args a({"-o", "calib.yaml"}, {"output"}, {}, {{"-o", "--output"}});
   EXPECT_EQ(a.get_or("output", ""), "calib.yaml");
 }
+
+TEST(Args, AValueFlagGivenTwiceIsAUsageErrorUnlessRepeatable) {
+  try {
+    Args({"--pos", "12000", "--pos", "7500"}, {"pos"}, {});
+    FAIL() << "expected UsageError";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("--pos given more than once"), std::string::npos);
+  }
+  Args a({"--dataset", "a", "--dataset=b"}, {"dataset"}, {}, {}, {"dataset"});
+  EXPECT_EQ(a.get_all("dataset"), (std::vector<std::string>{"a", "b"}));
+}

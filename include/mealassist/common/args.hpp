@@ -14,8 +14,11 @@ class Args {
  public:
   /// value_flags: flags that take a value; bool_flags: flags that take none. Anything else
   /// starting with "--" is a UsageError naming it. "-o" style short aliases map via `aliases`.
+  /// A value flag given twice is a UsageError (no silent "last one wins") unless it is listed
+  /// in `repeatable` (read those with get_all).
   Args(const std::vector<std::string>& argv, std::set<std::string> value_flags,
-       std::set<std::string> bool_flags, std::map<std::string, std::string> aliases = {});
+       std::set<std::string> bool_flags, std::map<std::string, std::string> aliases = {},
+       std::set<std::string> repeatable = {});
 
   bool has(const std::string& flag) const;
   std::optional<std::string> get(const std::string& flag) const;
