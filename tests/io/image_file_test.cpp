@@ -1,14 +1,17 @@
-// Loading images: colour files load as BGR; unreadable, empty and grayscale files are named.
+// Loading images: colour files load as BGR; unreadable, empty, truncated, corrupt and grayscale
+// files are named.
 #include "mealassist/io/image_file.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 #include "mealassist/common/error.hpp"
 
@@ -80,6 +83,104 @@ TEST_F(ImageFile, SixteenBitImagesAreRefused) {
   cv::Mat img(10, 10, CV_16UC3, cv::Scalar(1000, 2000, 3000));
   ASSERT_TRUE(cv::imwrite(path("d.png"), img));
   expect_io_error(path("d.png"), "8 bits");
+}
+
+std::vector<std::uint8_t> encode(const char* ext, const cv::Mat& img,
+                                 const std::vector<int>& params = {}) {
+  std::vector<std::uint8_t> buf;
+  EXPECT_TRUE(cv::imencode(ext, img, buf, params));
+  return buf;
+}
+
+void write(const std::string& path, const std::vector<std::uint8_t>& bytes, std::size_t n) {
+  std::ofstream f(path, std::ios::binary);
+  f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(n));
+}
+
+cv::Mat colour_noise(int w, int h) {
+  cv::Mat img(h, w, CV_8UC3);
+  cv::randu(img, 0, 255);
+  cv::GaussianBlur(img, img, {5, 5}, 0);  // compressible, like a photo
+  return img;
+}
+
+TEST_F(ImageFile, TruncatedJpegIsRefusedAsTruncatedAtEveryCutPoint) {
+  const auto jpg = encode(".jpg", colour_noise(160, 120));
+  write(path("whole.jpg"), jpg, jpg.size());
+  EXPECT_EQ(io::load_color_image(path("whole.jpg")).cols, 160);
+  // Just the EOI marker missing, half the scan, only the headers, and seeded random cuts.
+  std::vector<std::size_t> cuts = {jpg.size() - 2, jpg.size() - 1, jpg.size() / 2, 200, 4};
+  cv::RNG rng(20261213);
+  for (int i = 0; i < 40; ++i)
+    cuts.push_back(static_cast<std::size_t>(rng.uniform(3, static_cast<int>(jpg.size()) - 1)));
+  for (std::size_t cut : cuts) {
+    SCOPED_TRACE("cut at " + std::to_string(cut) + " of " + std::to_string(jpg.size()));
+    write(path("cut.jpg"), jpg, cut);
+    expect_io_error(path("cut.jpg"), "truncated JPEG");
+  }
+}
+
+TEST_F(ImageFile, TruncatedPngIsRefusedAsTruncatedAtEveryCutPoint) {
+  const auto png = encode(".png", colour_noise(160, 120));
+  std::vector<std::size_t> cuts = {png.size() - 1, png.size() - 12, png.size() / 2, 20, 9};
+  cv::RNG rng(7);
+  for (int i = 0; i < 40; ++i)
+    cuts.push_back(static_cast<std::size_t>(rng.uniform(8, static_cast<int>(png.size()) - 1)));
+  for (std::size_t cut : cuts) {
+    SCOPED_TRACE("cut at " + std::to_string(cut) + " of " + std::to_string(png.size()));
+    write(path("cut.png"), png, cut);
+    expect_io_error(path("cut.png"), "truncated PNG");
+  }
+}
+
+TEST_F(ImageFile, ProgressiveJpegAndBytesAfterTheEndMarkerStillLoad) {
+  const cv::Mat img = colour_noise(64, 48);
+  auto prog = encode(".jpg", img, {cv::IMWRITE_JPEG_PROGRESSIVE, 1});  // several scans
+  write(path("prog.jpg"), prog, prog.size());
+  EXPECT_EQ(io::load_color_image(path("prog.jpg")).rows, 48);
+  auto jpg = encode(".jpg", img, {cv::IMWRITE_JPEG_RST_INTERVAL, 2});  // RST markers
+  write(path("rst.jpg"), jpg, jpg.size());
+  EXPECT_EQ(io::load_color_image(path("rst.jpg")).rows, 48);
+  for (int b : {0x00, 0xFF, 0xD9, 0x42}) jpg.push_back(static_cast<std::uint8_t>(b));  // camera trailer
+  write(path("trailer.jpg"), jpg, jpg.size());
+  EXPECT_EQ(io::load_color_image(path("trailer.jpg")).rows, 48);
+}
+
+TEST_F(ImageFile, RealSampleJpegsPassTheStructureCheck) {
+  const fs::path dir = MEALASSIST_OPENCV_SAMPLES;
+  if (!fs::is_directory(dir)) GTEST_SKIP() << "no OpenCV samples at " << dir;
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string ext = e.path().extension().string();
+    if (ext != ".jpg" && ext != ".png") continue;
+    std::ifstream f(e.path(), std::ios::binary);
+    const std::vector<std::uint8_t> b((std::istreambuf_iterator<char>(f)),
+                                      std::istreambuf_iterator<char>());
+    const std::string problem = ext == ".jpg" ? io::jpeg_structure_problem(b.data(), b.size())
+                                              : io::png_structure_problem(b.data(), b.size());
+    EXPECT_EQ(problem, "") << e.path();
+    ++n;
+  }
+  EXPECT_GT(n, 10);
+}
+
+TEST_F(ImageFile, CorruptJpegAndPngHeadersAreNamedCorrupt) {
+  auto jpg = encode(".jpg", colour_noise(32, 32));
+  ASSERT_EQ(jpg[2], 0xFF);  // the first segment (APP0)
+  jpg[4] = 0x00;
+  jpg[5] = 0x01;  // its length: 1 < 2, impossible
+  write(path("bad.jpg"), jpg, jpg.size());
+  expect_io_error(path("bad.jpg"), "corrupt JPEG");
+  auto png = encode(".png", colour_noise(32, 32));
+  png[12] = '1';  // IHDR -> 1HDR
+  write(path("bad.png"), png, png.size());
+  expect_io_error(path("bad.png"), "corrupt PNG");
+}
+
+TEST_F(ImageFile, TextFileNamedPngAndASpecialFileAreNamedErrors) {
+  std::ofstream(path("notes.png")) << "shopping list: rice, miso\n";
+  expect_io_error(path("notes.png"), "not an image format");
+  expect_io_error("/dev/null", "not a regular file");
 }
 
 TEST(ViewOf, PointsAtTheMatWithItsStrideAndBgrOrder) {
