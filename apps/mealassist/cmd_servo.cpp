@@ -4,11 +4,11 @@
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <thread>
 
 #include "commands.hpp"
 #include "mealassist/common/args.hpp"
+#include "mealassist/arm/arm.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/servo/ics.hpp"
 #include "mealassist/servo/servo_bus.hpp"
@@ -19,29 +19,39 @@ namespace {
 
 using namespace mealassist::servo;
 
+// One safe count range: the servo link's default is the arm's (the arm library owns it).
+static_assert(SafeRange{}.min_counts == arm::CountRange{}.min_counts &&
+                  SafeRange{}.max_counts == arm::CountRange{}.max_counts,
+              "servo::SafeRange default must equal arm::CountRange default");
+
 const char* kHelp = R"(usage: mealassist servo --port DEV|sim --protocol ics|rcb4 [options] ACTION
 
 actions:
   ping               is each servo (ICS) / the board and each servo slot (RCB-4) answering?
-  move --pos COUNT   command the servos to COUNT (must lie in the safe range)
+  move --id N --pos COUNT
+                     command ONE servo to COUNT (must lie in the safe range); one count is
+                     never sent to several joints
   home               command the servos to 7500 (the power-on pose)
   free               torque off (ICS reports the position)
-  hold               hold where they are now
-  read               current position in counts
+  hold               hold where they are now (ICS 3.5: free, then hold at the reported position)
+  read               current position in counts; never moves a servo (ICS: the ICS 3.6 read
+                     A0|id 05; an ICS 3.5 servo is read only after `free`, else exit 1)
   id                 ICS only: read the ID of the ONE servo on the bus
   set-id --to N      ICS only: give the ONE servo on the bus the ID N (0..31)
 
 options:
-  --port DEV|sim     serial device (e.g. /dev/ttyUSB0, /dev/kondo-ics) or `sim`: a simulated board
+  --port DEV|sim     serial device (e.g. /dev/ttyUSB0, /dev/kondo) or `sim`: a simulated board
                      on a pseudo-terminal, driven through the real driver
   --protocol P       ics (servos on a USB-ICS adapter, default) or rcb4 (RCB-4HV board)
   --baud N           115200 (default), 625000 or 1250000
   --id N             one servo; --ids 1,2,3 several (default 1,2,3: shoulder, elbow, wrist)
-  --safe-min N       lowest count ever sent (default 3500); --safe-max N highest (default 11500)
+  --safe-min N       lowest count ever sent (default 4000, the arm's); --safe-max N highest (default
+                     11000); both must lie inside the ICS travel 3500..11500
   --timeout-ms N     reply timeout per attempt (default 100); --retries N extra attempts (default 2)
   --speed N          servo speed parameter 1..127 before a move (written to the servo's EEPROM)
   --sio 1|2          RCB-4: servos on SIO1-4 (default) or SIO5-8; --frames N RCB-4 move frames (default 2)
-  --wait             after move/home, poll the position until it is within 10 counts (up to 3 s)
+  --wait             after move/home, poll the position until it is within 10 counts (up to 3 s);
+                     an ICS 3.5 servo is polled by re-sending the target it was just sent
   --dry-run          print the frames that would be sent, in hex, one per line; open no port
   --verbose          log every frame sent and received on stderr
   --sim-fault K[@ID] with --port sim: inject silence|checksum|garbage|late|dead (dead needs @ID)
@@ -63,11 +73,21 @@ int parse_count(const std::string& flag, const std::string& text) {
 }
 
 std::vector<int> parse_ids(const std::string& text) {
+  // Every comma separates two whole numbers: no empty item, no leading/trailing comma.
   std::vector<int> ids;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) ids.push_back(parse_count("--ids", item));
-  if (ids.empty()) throw UsageError("option --ids needs a list like 1,2,3");
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (item.empty())
+      throw UsageError("option --ids needs a list like 1,2,3 (no empty item), got '" + text + "'");
+    const int id = parse_count("--ids", item);
+    for (int seen : ids)
+      if (seen == id) throw UsageError("option --ids names servo " + item + " twice, got '" + text + "'");
+    ids.push_back(id);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
   return ids;
 }
 
@@ -133,6 +153,9 @@ int cmd_servo(const Argv& argv) {
 
   int target = 0;
   if (action == "move") {
+    // One count is one servo's position: the joints' counts differ, so never broadcast it.
+    if (!args.get("id"))
+      throw UsageError("move drives one servo: give --id N (not --ids); use `home` for all joints");
     if (!args.get("pos")) throw UsageError("move needs --pos COUNT");
     target = parse_count("--pos", *args.get("pos"));
   } else if (args.get("pos")) {
@@ -249,7 +272,7 @@ int cmd_servo(const Argv& argv) {
     case BusOp::kHold:
       for (int id : cfg.ids) report(id, bus->hold(id), "holding");
       break;
-    case BusOp::kRead:
+    case BusOp::kRead:  // read-only: never re-sends a move (see IcsBus::read_position)
       for (int id : cfg.ids) {
         auto r = bus->read_position(id);
         if (r.ok()) std::cout << "servo " << id << ": " << *r.position_counts << " counts\n";
@@ -271,7 +294,10 @@ int cmd_servo(const Argv& argv) {
     for (const auto& t : targets) {
       std::optional<int> at;
       while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
-        auto r = bus->read_position(t.id);
+        // ICS 3.5 servos report the position only in reply to a command: re-send the target
+        // this process has just sent (documented in the help under --wait).
+        auto* ics_bus = dynamic_cast<IcsBus*>(bus.get());
+        auto r = ics_bus ? ics_bus->read_position_resending_move(t.id) : bus->read_position(t.id);
         if (!r.ok()) {
           report(t.id, r, "");
           break;

@@ -8,6 +8,10 @@
 namespace mealassist::servo {
 namespace {
 constexpr std::chrono::microseconds kIdCommandTimeout{600000};  // ID replies take ~500 ms
+constexpr const char* kNoReadOnlyRead =
+    "an ICS 3.5 servo has no read-only position read (A0|id 05 is ICS 3.6): it reports its position only in "
+    "reply to a position or free command. Nothing was sent that could move it; use `free` (torque off) "
+    "or `hold` (free, then hold there) to learn where it is";
 }
 
 IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config)), port_(port) {
@@ -69,30 +73,13 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
       why = d.detail;
       value = d.value;
     }
-    result.attempts = attempt;
-    result.attempt_faults.push_back(fault);
-    if (logger_) {
-      CommandRecord rec;
-      rec.time = std::chrono::steady_clock::now();
-      rec.port = port_.name();
-      rec.protocol = Protocol::kIcs;
-      rec.op = op;
-      rec.targets = targets;
-      rec.attempt = attempt;
-      rec.tx = tx;
-      rec.rx = rx;
-      rec.fault = fault;
-      rec.detail = why;
-      rec.round_trip = std::chrono::duration_cast<std::chrono::microseconds>(rec.time - sent_at);
-      logger_(rec);
-    }
+    detail::record_attempt(result, logger_, port_.name(), Protocol::kIcs, op, targets, attempt, tx, rx, fault, why,
+                           sent_at);
     if (fault == Fault::kNone) {
-      result.fault = Fault::kNone;
       if (carries == Carries::kPosition) result.position_counts = value;
       if (carries == Carries::kValue) result.value = value;
       return result;
     }
-    result.fault = fault;
   }
   result.detail = who + ": " + std::string(to_string(result.fault)) + " after " +
                   std::to_string(result.attempts) + " attempt(s): " + why;
@@ -151,28 +138,62 @@ BusResult IcsBus::read_position(int id) {
   if (id < 0 || id > ics::kMaxId)
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}},
                           Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
-  const int baud = config_.baud;
-  if (auto it = last_command_.find(id); it != last_command_.end()) {
-    // Re-sending the last command changes nothing and its reply is the current position.
-    const Bytes tx = it->second == ics::kFreeCounts ? ics::encode_free(id) : ics::encode_position(id, it->second);
-    return transact(BusOp::kRead, {{id, it->second}}, tx, 3,
+  const auto last = last_command_.find(id);
+  const bool last_was_free = last != last_command_.end() && last->second == ics::kFreeCounts;
+  if (!no_position_read_.contains(id)) {
+    // Read-only ICS 3.6 position read: changes nothing on the servo.
+    auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kPosition), 4,
+                      [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); },
+                      Carries::kPosition);
+    if (r.fault != Fault::kTimeout) return r;
+    // Echo only, every attempt: an ICS 3.5 servo (or a silent one). Not probed again.
+    no_position_read_.insert(id);
+    if (!last_was_free) {
+      r.fault = Fault::kUnsupported;
+      r.attempt_faults.back() = Fault::kUnsupported;
+      r.detail += ". " + std::string(kNoReadOnlyRead);
+      return r;
+    }
+  }
+  if (last_was_free) {
+    // Re-sending free changes nothing on a free servo (and only ever takes torque off).
+    const int baud = config_.baud;
+    return transact(BusOp::kRead, {{id, ics::kFreeCounts}}, ics::encode_free(id), 3,
                     [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
-                  Carries::kPosition);
-  }
-  auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kPosition), 4,
-                    [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); },
                     Carries::kPosition);
-  if (r.fault == Fault::kTimeout) {
-    r.fault = Fault::kUnsupported;
-    r.attempt_faults.back() = Fault::kUnsupported;
-    r.detail += ". An ICS 3.5 servo has no position read (A0|id 05 is ICS 3.6): it reports its position"
-                " only in reply to a position or free command (use `free` or `move` first)";
   }
-  return r;
+  return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kUnsupported,
+                        "ICS servo " + std::to_string(id) + " on " + port_.name() + ": " + kNoReadOnlyRead);
+}
+
+BusResult IcsBus::read_position_resending_move(int id) {
+  auto r = read_position(id);
+  if (r.fault != Fault::kUnsupported) return r;
+  const auto last = last_command_.find(id);
+  if (last == last_command_.end())
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kUnsupported,
+                          "ICS servo " + std::to_string(id) + " on " + port_.name() +
+                              ": no read-only position read and no move sent yet to re-send");
+  const int counts = last->second;
+  std::string why;
+  if (Fault f = check_target(config_, id, counts, &why); f != Fault::kNone)
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, counts}}, f, why);
+  const int baud = config_.baud;
+  return transact(BusOp::kRead, {{id, counts}}, ics::encode_position(id, counts), 3,
+                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+                  Carries::kPosition);
 }
 
 BusResult IcsBus::hold(int id) {
   auto r = read_position(id);
+  if (r.fault == Fault::kUnsupported) {
+    // ICS 3.5 servo under torque: capture with free, then command the captured position
+    // (ICS35-SW p.13, KondoIcs PseudoCaptureAndHold). Never re-sends an old target.
+    auto f = free(id);
+    f.attempts += r.attempts;
+    f.attempt_faults.insert(f.attempt_faults.begin(), r.attempt_faults.begin(), r.attempt_faults.end());
+    r = std::move(f);
+  }
   if (!r.ok()) return r;
   const int at = *r.position_counts;
   std::string why;
@@ -261,8 +282,9 @@ std::vector<Bytes> IcsBus::plan(BusOp op, std::span<const ServoTarget> targets) 
       case BusOp::kRead:
       case BusOp::kHold: {  // hold: the read comes first; what follows depends on the reply
         auto it = last_command_.find(t.id);
-        if (it == last_command_.end()) frames.push_back(ics::encode_read(t.id, ics::Sub::kPosition));
-        else frames.push_back(it->second ? ics::encode_position(t.id, it->second) : ics::encode_free(t.id));
+        const bool free_known = it != last_command_.end() && it->second == ics::kFreeCounts;
+        if (no_position_read_.contains(t.id) && free_known) frames.push_back(ics::encode_free(t.id));
+        else frames.push_back(ics::encode_read(t.id, ics::Sub::kPosition));
         break;
       }
       case BusOp::kSetSpeed: frames.push_back(ics::encode_write(t.id, ics::Sub::kSpeed, t.counts)); break;

@@ -62,24 +62,8 @@ BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const By
         value = d.value;
       }
     }
-    result.attempts = attempt;
-    result.attempt_faults.push_back(fault);
-    if (logger_) {
-      CommandRecord rec;
-      rec.time = clock::now();
-      rec.port = port_.name();
-      rec.protocol = Protocol::kRcb4;
-      rec.op = op;
-      rec.targets = targets;
-      rec.attempt = attempt;
-      rec.tx = tx;
-      rec.rx = rx;
-      rec.fault = fault;
-      rec.detail = why;
-      rec.round_trip = std::chrono::duration_cast<std::chrono::microseconds>(rec.time - sent_at);
-      logger_(rec);
-    }
-    result.fault = fault;
+    detail::record_attempt(result, logger_, port_.name(), Protocol::kRcb4, op, targets, attempt, tx, rx, fault,
+                           why, sent_at);
     if (fault == Fault::kNone) {
       if (carries == Carries::kPosition) result.position_counts = value;
       if (carries == Carries::kValue) result.value = value;

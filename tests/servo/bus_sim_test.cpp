@@ -22,6 +22,18 @@ namespace {
 using namespace std::chrono_literals;
 using test::H;
 
+/// A reply timeout far above the sim's ~1 ms answer, for tests that do not measure timeouts:
+/// a loaded CI machine stalling a thread for a few hundred ms cannot change their outcome.
+BusConfig roomy(BusConfig c = {}) {
+  c.reply_timeout = 1000ms;
+  return c;
+}
+/// A short timeout for tests that wait for one on purpose (silence, dead servo, absent ID).
+BusConfig brief(BusConfig c = {}) {
+  c.reply_timeout = 100ms;
+  return c;
+}
+
 /// A simulated board, a real port on its pty, and a bus over it.
 struct Rig {
   SimBoard board;
@@ -29,16 +41,16 @@ struct Rig {
   std::unique_ptr<ServoBus> bus;
   std::vector<CommandRecord> log;
 
-  Rig(Protocol protocol, SimConfig sim = {}, BusConfig cfg = {})
+  Rig(Protocol protocol, SimConfig sim = {}, BusConfig cfg = roomy())
       : board((sim.protocol = protocol, sim)), port(board.port_path(), cfg.baud) {
     cfg.protocol = protocol;
-    cfg.reply_timeout = 100ms;
     bus = make_bus(port, cfg);
     bus->set_logger([this](const CommandRecord& r) { log.push_back(r); });
   }
   /// Waits (bounded) until the simulated servo has reached `counts`.
   bool settles_at(int id, int counts) {
-    for (int i = 0; i < 300; ++i) {
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (std::chrono::steady_clock::now() < deadline) {
       if (board.position(id) == counts) return true;
       std::this_thread::sleep_for(5ms);
     }
@@ -103,7 +115,9 @@ TEST_P(BothProtocols, FreeThenHoldKeepsTheServoWhereItIs) {
 }
 
 TEST_P(BothProtocols, PingFindsPresentServosAndNotAbsentOnes) {
-  Rig rig(GetParam());
+  BusConfig cfg;
+  cfg.reply_timeout = 300ms;  // the absent servo waits it out 3 times
+  Rig rig(GetParam(), {}, cfg);
   auto ok = rig.bus->ping(1);
   EXPECT_TRUE(ok.ok()) << ok.detail;
   auto missing = rig.bus->ping(9);
@@ -164,10 +178,12 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST_P(EveryFault, PersistentFaultIsReportedAfterBoundedRetries) {
   const auto [protocol, fc] = GetParam();
-  BusConfig cfg;
+  BusConfig cfg = brief();
   cfg.retries = 2;
   Rig rig(protocol, {}, cfg);
-  rig.board.inject({fc.kind, -1, -1, 400ms});  // later than all 3 attempts (300 ms)
+  // A late reply lands 1.5 s after its frame, far past the whole 3 x 100 ms retry budget: only
+  // a stall of over 1.2 s could let attempt 3 read attempt 1's reply.
+  rig.board.inject({fc.kind, -1, -1, 1500ms});
   auto r = rig.bus->move(1, 8000);
   EXPECT_FALSE(r.ok());
   const Fault want = protocol == Protocol::kIcs ? fc.ics : fc.rcb4;
@@ -182,8 +198,11 @@ TEST_P(EveryFault, PersistentFaultIsReportedAfterBoundedRetries) {
 
 TEST_P(EveryFault, OneBadReplyIsRetriedAndTheCommandSucceeds) {
   const auto [protocol, fc] = GetParam();
-  Rig rig(protocol);
-  rig.board.inject({fc.kind, 1, -1, 150ms});  // lands after attempt 2 succeeded
+  Rig rig(protocol, {}, brief());
+  // Late = 1 s after its frame, 10x the 100 ms timeout: attempt 1 sees it only after a 900 ms
+  // stall; it lands long after attempt 2 succeeded.
+  const auto injected = std::chrono::steady_clock::now();
+  rig.board.inject({fc.kind, 1, -1, 1000ms});
   auto r = rig.bus->move(1, 8000);
   ASSERT_TRUE(r.ok()) << r.detail;
   EXPECT_GE(r.attempts, 2);
@@ -191,13 +210,14 @@ TEST_P(EveryFault, OneBadReplyIsRetriedAndTheCommandSucceeds) {
   EXPECT_EQ(r.attempt_faults.front(), protocol == Protocol::kIcs ? fc.ics : fc.rcb4);
   EXPECT_EQ(r.attempt_faults.back(), Fault::kNone);
   EXPECT_EQ(rig.board.target(1), 8000);
-  std::this_thread::sleep_for(200ms);  // let the late reply land; the next call flushes it
+  if (fc.kind == SimFaultKind::kLate)  // let the late reply land; the next call flushes it
+    std::this_thread::sleep_until(injected + 1300ms);
   auto again = rig.bus->read_position(1);
   EXPECT_TRUE(again.ok()) << again.detail;
 }
 
 TEST(BusFaults, ZeroRetriesMeansExactlyOneAttempt) {
-  BusConfig cfg;
+  BusConfig cfg = brief();
   cfg.retries = 0;
   Rig rig(Protocol::kIcs, {}, cfg);
   rig.board.inject({SimFaultKind::kSilence});
@@ -208,7 +228,9 @@ TEST(BusFaults, ZeroRetriesMeansExactlyOneAttempt) {
 }
 
 TEST(BusFaults, IcsDeadServoTimesOutWhileTheOthersStillAnswer) {
-  Rig rig(Protocol::kIcs);
+  BusConfig cfg;
+  cfg.reply_timeout = 300ms;  // waited out 3 times for the dead servo
+  Rig rig(Protocol::kIcs, {}, cfg);
   rig.board.inject({SimFaultKind::kDeadServo, -1, 2});
   auto dead = rig.bus->move(2, 8000);
   EXPECT_EQ(dead.fault, Fault::kTimeout);
@@ -266,7 +288,7 @@ TEST(BusFaults, IcsStaleBytesBeforeTheEchoAreSkipped) {
 // ---- the safe range ----
 
 TEST_P(BothProtocols, OutOfRangeTargetIsRefusedBeforeAnyByteIsSent) {
-  BusConfig cfg;
+  BusConfig cfg = roomy();
   cfg.safe = {5000, 10000};
   Rig rig(GetParam(), {}, cfg);
   for (int bad : {4999, 10001, 3500, 11500, 0, -1, 16383, 32767}) {
@@ -323,7 +345,7 @@ TEST_P(BothProtocols, RandomTargetsNeverPutAnUnsafeValueOnTheLine) {
 TEST_P(BothProtocols, HoldIsRefusedWhenTheServoRestsOutsideTheSafeRange) {
   SimConfig sim;
   sim.start_counts = 4000;  // free, resting below the safe range
-  BusConfig cfg;
+  BusConfig cfg = roomy();
   cfg.safe = {5000, 10000};
   Rig rig(GetParam(), sim, cfg);
   if (GetParam() == Protocol::kIcs) {
@@ -341,7 +363,7 @@ TEST(IcsBusQuirk, Id0At115200WithMsbSetIsAcceptedEndToEnd) {
     SimConfig sim;
     sim.ids = {0};
     sim.baud = baud;
-    BusConfig cfg;
+    BusConfig cfg = roomy();
     cfg.baud = baud;
     cfg.ids = {0};
     Rig rig(Protocol::kIcs, sim, cfg);
@@ -356,7 +378,7 @@ TEST(IcsBusQuirk, ASimAtTheWrongRateForTheQuirkIsCaught) {
   SimConfig sim;
   sim.ids = {0};
   sim.baud = 115200;  // answers 80
-  BusConfig cfg;
+  BusConfig cfg = roomy();
   cfg.baud = 625000;  // expects 00
   cfg.ids = {0};
   cfg.retries = 0;
@@ -375,7 +397,7 @@ TEST(IcsBusEcho, LogShowsEchoThenReplyAndTheResultHoldsOnlyTheReply) {
 TEST(IcsBusRead, Ics35ServoWithoutHistoryReportsUnsupportedAndStaysFree) {
   SimConfig sim;
   sim.ics36_position_read = false;
-  BusConfig cfg;
+  BusConfig cfg = brief();  // the ICS 3.6 probe is waited out once
   cfg.retries = 0;
   Rig rig(Protocol::kIcs, sim, cfg);
   auto r = rig.bus->read_position(1);
@@ -393,24 +415,98 @@ TEST(IcsBusRead, Ics35ServoWithoutHistoryReportsUnsupportedAndStaysFree) {
   EXPECT_EQ(rig.log.back().tx, H("81 00 00"));
 }
 
-TEST(IcsBusRead, ReadOfAMovingServoResendsItsTargetAndDoesNotChangeIt) {
+/// Reads servo `id` until it reports a position strictly between `from` and `to` (mid-way),
+/// or `limit` passes; the last result is returned.
+BusResult read_until_midway(ServoBus& bus, int id, int from, int to, std::chrono::milliseconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  BusResult r;
+  do {
+    r = bus.read_position(id);
+    if (!r.ok() || (*r.position_counts > from && *r.position_counts < to)) return r;
+    std::this_thread::sleep_for(5ms);
+  } while (std::chrono::steady_clock::now() < deadline);
+  return r;
+}
+
+TEST(IcsBusRead, ReadOfAMovingServoIsReadOnlyAndLeavesItsTarget) {
   SimConfig sim;
-  sim.max_rate_counts_per_s = 500;  // 2 s for the move: the read lands mid-way
+  sim.max_rate_counts_per_s = 200;  // 5 s for the move: polling finds it mid-way, even under load
   Rig rig(Protocol::kIcs, sim);
   ASSERT_TRUE(rig.bus->move(1, 8500).ok());
-  std::this_thread::sleep_for(100ms);
-  auto r = rig.bus->read_position(1);
-  ASSERT_TRUE(r.ok());
+  auto r = read_until_midway(*rig.bus, 1, 7500, 8500, 4000ms);
+  ASSERT_TRUE(r.ok()) << r.detail;
   EXPECT_GT(*r.position_counts, 7500);
   EXPECT_LT(*r.position_counts, 8500);
   EXPECT_EQ(rig.board.target(1), 8500);
-  EXPECT_EQ(rig.log.back().tx, ics::encode_position(1, 8500));
+  const auto frames = rig.board.frames();
+  ASSERT_GE(frames.size(), 2u);
+  for (std::size_t i = 1; i < frames.size(); ++i)  // every read is the ICS 3.6 read, never a move
+    EXPECT_EQ(frames[i], ics::encode_read(1, ics::Sub::kPosition)) << to_hex(frames[i]);
+}
+
+TEST(IcsBusRead, ReadAfterAnotherClientFreedTheServoDoesNotReEnergiseIt) {
+  // Another process (modelled by a second bus on the same line) frees the servo this bus moved.
+  for (bool ics36 : {true, false}) {
+    SimConfig sim = fast_servos();
+    sim.ics36_position_read = ics36;
+    BusConfig cfg = roomy();
+    if (!ics36) cfg.reply_timeout = 100ms;  // the ICS 3.6 probe is waited out
+    Rig rig(Protocol::kIcs, sim, cfg);
+    ASSERT_TRUE(rig.bus->move(1, 8500).ok());
+    ASSERT_TRUE(rig.settles_at(1, 8500));
+    IcsBus other(rig.port, roomy());
+    ASSERT_TRUE(other.free(1).ok());
+    ASSERT_TRUE(rig.board.is_free(1));
+    const std::size_t before = rig.board.frames().size();
+    auto r = rig.bus->read_position(1);
+    EXPECT_TRUE(rig.board.is_free(1)) << "ics36=" << ics36;
+    for (std::size_t i = before; i < rig.board.frames().size(); ++i)
+      EXPECT_EQ(rig.board.frames()[i], ics::encode_read(1, ics::Sub::kPosition)) << to_hex(rig.board.frames()[i]);
+    if (ics36) {
+      ASSERT_TRUE(r.ok()) << r.detail;
+      EXPECT_EQ(r.position_counts, 8500);
+    } else {
+      EXPECT_EQ(r.fault, Fault::kUnsupported);
+      EXPECT_NE(r.detail.find("Nothing was sent that could move it"), std::string::npos) << r.detail;
+      // Known ICS 3.5 now: the next read sends nothing at all.
+      const std::size_t n = rig.board.frames().size();
+      EXPECT_EQ(rig.bus->read_position(1).fault, Fault::kUnsupported);
+      EXPECT_EQ(rig.board.frames().size(), n);
+      // Only the explicitly named call re-sends the move, and it does re-energise the servo.
+      auto& ics_bus = dynamic_cast<IcsBus&>(*rig.bus);
+      auto m = ics_bus.read_position_resending_move(1);
+      ASSERT_TRUE(m.ok()) << m.detail;
+      EXPECT_EQ(rig.log.back().tx, ics::encode_position(1, 8500));
+      EXPECT_FALSE(rig.board.is_free(1));
+    }
+  }
+}
+
+TEST(IcsBusRead, HoldOfAnIcs35ServoCapturesWithFreeAndNeverResendsTheOldTarget) {
+  SimConfig sim;
+  sim.ics36_position_read = false;
+  sim.max_rate_counts_per_s = 200;  // still moving when hold comes
+  BusConfig cfg = brief();
+  Rig rig(Protocol::kIcs, sim, cfg);
+  ASSERT_TRUE(rig.bus->move(1, 8500).ok());
+  std::this_thread::sleep_for(20ms);  // any time before the 5 s move ends
+  auto h = rig.bus->hold(1);
+  ASSERT_TRUE(h.ok()) << h.detail;
+  ASSERT_TRUE(h.position_counts.has_value());
+  EXPECT_LT(*h.position_counts, 8500);
+  EXPECT_EQ(rig.board.target(1), *h.position_counts);
+  EXPECT_FALSE(rig.board.is_free(1));
+  const auto frames = rig.board.frames();
+  ASSERT_GE(frames.size(), 3u);
+  EXPECT_EQ(frames[frames.size() - 2], ics::encode_free(1));
+  EXPECT_EQ(frames.back(), ics::encode_position(1, *h.position_counts));
+  for (std::size_t i = 1; i < frames.size(); ++i) EXPECT_NE(frames[i], ics::encode_position(1, 8500));
 }
 
 TEST(IcsBusId, ReadsAndWritesTheIdOfASingleServo) {
   SimConfig sim;
   sim.ids = {0};
-  BusConfig cfg;
+  BusConfig cfg = roomy();
   cfg.ids = {0};
   Rig rig(Protocol::kIcs, sim, cfg);
   auto& bus = dynamic_cast<IcsBus&>(*rig.bus);
@@ -455,7 +551,7 @@ TEST(Rcb4BusVersion, ReadsTheBoardsVersionString) {
 TEST(Rcb4BusSio, ServosOnSio5To8UseOddIcsNumbers) {
   SimConfig sim;
   sim.rcb4_sio = 2;
-  BusConfig cfg;
+  BusConfig cfg = roomy();
   cfg.rcb4_sio = 2;
   Rig rig(Protocol::kRcb4, sim, cfg);
   ASSERT_TRUE(rig.bus->move(1, 7600).ok());

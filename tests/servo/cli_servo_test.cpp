@@ -23,10 +23,19 @@ Run run(const std::string& args) {
   // stdout through the pipe, stderr into a temporary file.
   char err_path[] = "/tmp/mealassist-servo-cli-XXXXXX";
   const int fd = mkstemp(err_path);
-  if (fd >= 0) close(fd);
+  if (fd < 0) {
+    ADD_FAILURE() << "mkstemp(" << err_path << ") failed: cannot capture stderr of `servo " << args << "`";
+    return Run{-1, "", ""};
+  }
+  close(fd);
   const std::string cmd = std::string(MEALASSIST_BINARY) + " servo " + args + " 2>" + err_path;
   Run r{};
   FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) {
+    ADD_FAILURE() << "popen failed for: " << cmd;
+    unlink(err_path);
+    return Run{-1, "", ""};
+  }
   std::array<char, 4096> buf{};
   while (size_t n = fread(buf.data(), 1, buf.size(), p)) r.out.append(buf.data(), n);
   const int status = pclose(p);
@@ -44,11 +53,12 @@ Run run(const std::string& args) {
 bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 TEST(ServoCli, DryRunPrintsTheIcsFramesOnePerLine) {
-  auto r = run("--protocol ics --dry-run move --pos 7500");
+  auto r = run("--protocol ics --dry-run home");
   EXPECT_EQ(r.code, 0) << r.all;
   EXPECT_EQ(r.out, "81 3A 4C\n82 3A 4C\n83 3A 4C\n");
-  EXPECT_EQ(run("--dry-run --id 5 move --pos 3500").out, "85 1B 2C\n");
-  EXPECT_EQ(run("--dry-run --id 5 move --pos 11500").out, "85 59 6C\n");
+  // The ends of the ICS travel (KONDO.md examples 7, 8) need the safe range widened explicitly.
+  EXPECT_EQ(run("--dry-run --safe-min 3500 --id 5 move --pos 3500").out, "85 1B 2C\n");
+  EXPECT_EQ(run("--dry-run --safe-max 11500 --id 5 move --pos 11500").out, "85 59 6C\n");
   EXPECT_EQ(run("--dry-run --id 3 free").out, "83 00 00\n");
   EXPECT_EQ(run("--dry-run --id 1 ping").out, "A1 01\n");
   EXPECT_EQ(run("--dry-run --id 1 read").out, "A1 05\n");
@@ -73,15 +83,32 @@ TEST(ServoCli, DryRunOpensNoPortEvenAMissingOne) {
 }
 
 TEST(ServoCli, UnsafeTargetIsRefusedBeforeAnythingIsOpenedOrSent) {
-  for (const char* args : {"--dry-run move --pos 12000", "--dry-run move --pos 3499",
-                           "--port /dev/ttyUSB-mealassist-missing move --pos 2000",
-                           "--dry-run --safe-min 6000 move --pos 5999", "--port sim move --pos 0"}) {
+  // Default safe range = the arm's, 4000..11000: 3600 and 11400 lie inside the ICS travel
+  // (3500..11500) but outside what the arm allows.
+  for (const char* args : {"--dry-run --id 1 move --pos 12000", "--dry-run --id 1 move --pos 3499",
+                           "--dry-run --id 1 move --pos 3600", "--dry-run --id 3 move --pos 11400",
+                           "--port /dev/ttyUSB-mealassist-missing --id 1 move --pos 2000",
+                           "--dry-run --safe-min 6000 --id 1 move --pos 5999", "--port sim --id 2 move --pos 0",
+                           "--port sim --id 2 move --pos 3999"}) {
     auto r = run(args);
     EXPECT_EQ(r.code, 1) << args;
     EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;  // no frame printed
     EXPECT_TRUE(has(r.all, "outside the safe range")) << args << ": " << r.all;
     EXPECT_FALSE(has(r.all, "simulated")) << args;  // refused before the simulator started
   }
+}
+
+TEST(ServoCli, MoveSendsOneCountToOneExplicitServoOnly) {
+  // One count is one joint's position: never broadcast to shoulder, elbow and wrist.
+  for (const char* args : {"--dry-run move --pos 7500", "--dry-run --ids 1,2,3 move --pos 7500",
+                           "--port sim move --pos 3600", "--port sim --ids 2 move --pos 8000"}) {
+    auto r = run(args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.all;
+    EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;
+    EXPECT_TRUE(has(r.all, "give --id N")) << args << ": " << r.all;
+    EXPECT_FALSE(has(r.all, "simulated")) << args;
+  }
+  EXPECT_EQ(run("--dry-run --id 2 move --pos 8000").out, "82 3E 40\n");
 }
 
 TEST(ServoCli, MissingPortIsAClearMessageAndExitOne) {
@@ -156,7 +183,12 @@ TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
     const char* args;
     const char* says;
   } cases[] = {
-      {"--port sim move", "move needs --pos"},
+      {"--port sim --id 1 move", "move needs --pos"},
+      {"--dry-run --ids 1,2, ping", "no empty item"},
+      {"--dry-run --ids ,1 ping", "no empty item"},
+      {"--dry-run --ids 1,,2 ping", "no empty item"},
+      {"--dry-run --ids 1,x ping", "needs a whole number"},
+      {"--dry-run --ids 2,2 ping", "twice"},
       {"--port sim", "exactly one action"},
       {"--port sim dance", "unknown action"},
       {"--port sim --protocol can ping", "--protocol must be ics or rcb4"},

@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <span>
 #include <string>
 #include <vector>
@@ -22,10 +23,12 @@
 
 namespace mealassist::servo {
 
-/// Positions (servo counts) a servo may be sent. Must lie inside 3500..11500.
+/// Positions (servo counts) a servo may be sent. Must lie inside the ICS travel 3500..11500.
+/// The default is the arm's safe range (arm::CountRange's default, 4000..11000: ~17 deg clear of
+/// each end of the travel); the `mealassist servo` CLI static_asserts that the two agree.
 struct SafeRange {
-  int min_counts = 3500;
-  int max_counts = 11500;
+  int min_counts = 4000;
+  int max_counts = 11000;
   bool contains(int counts) const { return counts >= min_counts && counts <= max_counts; }
 };
 
@@ -134,11 +137,21 @@ class IcsBus final : public ServoBus {
   BusResult move(int id, int counts) override;
   std::vector<BusResult> move_many(std::span<const ServoTarget> targets) override;
   BusResult free(int id) override;
+  /// Hold where it is: the position from read_position(), then a move there. An ICS 3.5 servo
+  /// that cannot be read without a command is captured with `free` first (torque is off for the
+  /// one frame in between), so an old target is never re-sent.
   BusResult hold(int id) override;
-  /// Re-sends the last command this bus gave the servo (position or free), whose reply is the
-  /// current position; for a servo not commanded yet, the ICS 3.6 read `A0|id 05` (an ICS 3.5
-  /// servo stays silent: kUnsupported, and nothing was changed).
+  /// Read-only: the ICS 3.6 read `A0|id 05`. An ICS 3.5 servo stays silent (remembered per ID,
+  /// not probed again); then, if this bus last sent it `free`, free is re-sent (its reply is the
+  /// position and it changes nothing on a free servo); else kUnsupported and nothing that could
+  /// move the servo was sent. Never re-sends a move: after a power cycle or another process's
+  /// `free`, that would re-energise the servo and drive it to an old target.
   BusResult read_position(int id) override;
+  /// read_position(), and where that is kUnsupported (ICS 3.5 servo, last command a move),
+  /// RE-SENDS THE LAST MOVE this bus gave the servo and returns the position in its reply.
+  /// That re-energises the servo and drives it to that target if it was freed or power-cycled
+  /// meanwhile: only for polling a move this process has just sent (the CLI's `move --wait`).
+  BusResult read_position_resending_move(int id);
   BusResult set_speed(int id, int speed) override;
   std::vector<Bytes> plan(BusOp op, std::span<const ServoTarget> targets) const override;
   /// ID command: only one servo may be on the bus. The ID comes back in `value`.
@@ -158,6 +171,7 @@ class IcsBus final : public ServoBus {
                      const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries);
   SerialPort& port_;
   std::map<int, int> last_command_;  ///< id -> last position value sent (0 = free)
+  std::set<int> no_position_read_;   ///< ids that did not answer the ICS 3.6 position read
 };
 
 /// The RCB-4HV board's COM port. Moves use 0x0F (one servo) or 0x10 (several, one packet),
