@@ -27,7 +27,10 @@ const char* kHelp =
     "  --square MM     side of one square in mm (default 25)\n"
     "  -o, --out FILE  calibration YAML to write (required)\n"
     "Pairs whose board is not found in both images are named and skipped; at least 5 pairs\n"
-    "must remain. Prints the RMS reprojection and epipolar errors and the fitted angle model.\n";
+    "must remain. Prints the RMS reprojection and epipolar errors and the fitted angle model.\n"
+    "The result is refused (exit 1, nothing written) when the baseline is under 10 mm (the same\n"
+    "images on both sides?), a camera's axis is more than 45 deg from straight ahead (left and\n"
+    "right swapped?), or a distortion coefficient is out of bounds.\n";
 
 }  // namespace
 
@@ -65,7 +68,6 @@ int cmd_calibrate(const Argv& argv) {
                 std::to_string(kMinPairs));
 
   const stereo::StereoCalibration calib = stereo::calibrate_stereo(det.observations, kMinPairs);
-  io::write_calibration(*out, calib);
   const auto& a = calib.angle;
   std::printf("calibrated on %d pairs (%dx%d images)\n", calib.pairs_used, calib.left.width_px,
               calib.left.height_px);
@@ -83,6 +85,11 @@ int cmd_calibrate(const Argv& argv) {
     std::printf("    camera %d (%s): alpha %.3f beta %.3f theta0 %.3f phi0 %.3f roll %.3f deg\n",
                 c == &a.camera1 ? 1 : 2, c == &a.camera1 ? "right" : "left", c->alpha_deg,
                 c->beta_deg, c->theta0_deg, c->phi0_deg, c->roll_deg);
+  // An impossible rig (same images both sides, left and right swapped, a runaway lens fit)
+  // is refused here, after the numbers are shown, and nothing is written.
+  if (const auto problem = stereo::check_calibration(calib); !problem.ok())
+    throw Error("calibration refused, '" + *out + "' not written: " + problem.field + " " + problem.what);
+  io::write_calibration(*out, calib);
   std::cout << "wrote " << *out << "\n";
   return 0;
 }

@@ -19,6 +19,8 @@ namespace {
 
 using namespace mealassist::stereo;
 
+constexpr double kMaxNoisePx = 10.0;  // --noise range: 0..10 px per frame
+
 const char* kHelp =
     "usage: mealassist measure grid [--calib calib.yaml] [--model angle|pinhole|both] [--out DIR]\n"
     "                               [--noise PX] [--frames N] [--no-quantize] [--seed N]\n"
@@ -27,12 +29,13 @@ const char* kHelp =
     "\n"
     "grid: the thesis's experiment (2.4): a 4 x 7 grid at 40 mm on a wall at Z = 400..800 mm,\n"
     "  seen by a simulated camera pair (default: the thesis hardware; --calib: that rig) with\n"
-    "  --noise px Gaussian noise per frame (default 0.25), pixel quantisation, and --frames\n"
+    "  --noise px Gaussian noise per frame (0..10, default 0.25), pixel quantisation, and --frames\n"
     "  frames averaged per point (default 16). The pair is first calibrated from simulated\n"
     "  chessboard views (0.1 px corners); the models come from that calibration. Prints per Z\n"
     "  the mean and worst |error| in X, Y, Z (mm and % of Z) per model, including the\n"
     "  uncorrected thesis model (linear 2.1/2.2, no distortion correction); writes plots and a\n"
-    "  CSV to --out (default out/measure).\n"
+    "  CSV to --out (default out/measure). A distance where a model measured no point shows\n"
+    "  \"-\"; the command then exits 1 after printing the table (the experiment is incomplete).\n"
     "pairs: triangulates every chessboard corner of real pairs and compares the spacing of\n"
     "  adjacent corners with --square, per pair and in total (the uncorrected thesis model is\n"
     "  shown last, for comparison).\n";
@@ -46,12 +49,17 @@ std::vector<ModelKind> kinds(const std::string& model, bool with_baseline) {
   return k;
 }
 
-void print_table(const std::string& name, const std::vector<GridDistanceResult>& rows) {
+// Prints the thesis's table; a distance where no point was measured shows "-" (never a
+// made-up 0.00). Returns the worst |error| in % of Z over the measured rows.
+double print_table(const std::string& name, const std::vector<GridDistanceResult>& rows) {
   std::printf("\nmodel %s: |error| mean and worst per axis, mm (%% of Z)\n", name.c_str());
   std::printf("  Z[mm] points |  X mean          X worst        |  Y mean          Y worst        |"
               "  Z mean          Z worst\n");
   for (const auto& r : rows) {
-    auto cell = [&](double v) { std::printf(" %6.2f (%.2f%%)", v, v / r.z_mm * 100.0); };
+    auto cell = [&](double v) {
+      if (r.points_measured > 0) std::printf(" %6.2f (%.2f%%)", v, v / r.z_mm * 100.0);
+      else std::printf(" %15s", "-");
+    };
     std::printf("  %5.0f  %2d/%2d |", r.z_mm, r.points_measured, r.points_total);
     for (const AxisError* e : {&r.x, &r.y, &r.z}) {
       cell(e->mean_mm);
@@ -60,8 +68,10 @@ void print_table(const std::string& name, const std::vector<GridDistanceResult>&
     }
   }
   double worst = 0;
-  for (const auto& r : rows) worst = std::max(worst, r.worst_percent_of_z());
+  for (const auto& r : rows)
+    if (r.points_measured > 0) worst = std::max(worst, r.worst_percent_of_z());
   std::printf("  worst |error| of any axis: %.3f %% of Z\n", worst);
+  return worst;
 }
 
 int measure_grid(const Args& args) {
@@ -73,13 +83,19 @@ int measure_grid(const Args& args) {
   grid.detection.noise_px = args.get_double("noise", 0.25);
   grid.detection.frames = args.get_int("frames", 16);
   grid.detection.quantize = !args.has("no-quantize");
-  if (!(grid.detection.noise_px >= 0)) throw UsageError("--noise must be >= 0");
+  if (!(grid.detection.noise_px >= 0 && grid.detection.noise_px <= kMaxNoisePx))
+    throw UsageError("--noise must be 0.." + std::to_string(static_cast<int>(kMaxNoisePx)) + " px, got " +
+                     *args.get("noise"));
   if (grid.detection.frames < 1 || grid.detection.frames > 10000) throw UsageError("--frames must be 1..10000");
   const int seed = args.get_int("seed", 1);
   grid.seed = static_cast<std::uint64_t>(seed) * 2 + 1;
   SimulatedCalibrationConfig sim;
   sim.seed = static_cast<std::uint64_t>(seed) * 2;
   const ChessboardObservations views = simulate_chessboard_views(truth, sim);
+  if (views.left.size() < 5)
+    throw Error("the simulated rig (" + std::string(args.get("calib") ? "'" + *args.get("calib") + "'" : "thesis hardware") +
+                ") sees the whole simulated chessboard in both cameras in only " + std::to_string(views.left.size()) +
+                " of " + std::to_string(sim.views) + " poses at Z = 350..900 mm; it cannot be calibrated");
   const StereoCalibration calib = calibrate_stereo(views, 5);
   std::printf("simulated rig: %s; L %.2f mm, %dx%d\n",
               args.get("calib") ? args.get("calib")->c_str() : "the thesis hardware", truth.angle.baseline_mm,
@@ -91,15 +107,24 @@ int measure_grid(const Args& args) {
               grid.detection.quantize ? "quantised to whole pixels" : "not quantised", grid.detection.frames, seed);
   const auto obs = simulate_grid(truth, grid);
   std::vector<io::ModelGridResults> results;
+  std::string unmeasured;  // "model at Z = ..." for every distance where nothing was measured
   for (ModelKind k : ks) {
     const auto m = make_model(k, calib);
     results.emplace_back(m->name(), evaluate_grid(*m, obs));
     print_table(m->name() + (k == ModelKind::kAngleThesis ? " (thesis baseline)" : " (calibrated)"),
                 results.back().second);
+    for (const auto& r : results.back().second)
+      if (r.points_measured == 0)
+        unmeasured += (unmeasured.empty() ? "" : ", ") + m->name() + " at Z = " +
+                      std::to_string(static_cast<int>(r.z_mm)) + " mm";
   }
   const std::string out = args.get_or("out", "out/measure");
   std::cout << "\n";
   for (const auto& f : io::write_grid_plots(out, results)) std::cout << "wrote " << f << "\n";
+  if (!unmeasured.empty())
+    throw Error("the experiment measured no grid point for " + unmeasured +
+                " (the grid is outside a camera's view, or every triangulation failed); the table is "
+                "incomplete");
   return 0;
 }
 

@@ -112,6 +112,9 @@ AngleCameraParams read_angle_camera(const Reader& r, const cv::FileNode& am, con
 }  // namespace
 
 void write_calibration(const std::string& path, const StereoCalibration& c) {
+  if (const auto problem = stereo::check_calibration(c); !problem.ok())
+    throw ConfigError("refusing to write calibration file '" + path + "': field '" + problem.field + "' " +
+                      problem.what);
   {
     std::error_code ec;
     const auto parent = std::filesystem::path(path).parent_path();
@@ -188,6 +191,7 @@ StereoCalibration read_calibration(const std::string& path) {
   c.angle.height_px = c.left.height_px;
   c.angle.camera1 = read_angle_camera(r, am, "camera1_right");
   c.angle.camera2 = read_angle_camera(r, am, "camera2_left");
+  if (const auto problem = stereo::check_calibration(c); !problem.ok()) r.fail(problem.field, problem.what);
   return c;
 }
 

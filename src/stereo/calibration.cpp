@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -231,6 +234,74 @@ StereoCalibration calibrate_stereo(const ChessboardObservations& obs, int min_pa
   }
   out.opencv_sample_epipolar_px = n_cv ? sum_cv / static_cast<double>(n_cv) : 0.0;
   return out;
+}
+
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+CalibrationProblem check_lens(const CameraIntrinsics& cam, const std::string& side) {
+  const std::string field = "D_" + side;
+  const LensDistortion& d = cam.distortion;
+  const double radial[] = {d.k1, d.k2, d.k3};
+  const char* radial_name[] = {"k1", "k2", "k3"};
+  for (int i = 0; i < 3; ++i)
+    if (!(std::abs(radial[i]) <= kMaxRadialCoeff))
+      return {field, std::string("has ") + radial_name[i] + " = " + fmt("%g", radial[i]) +
+                         ", outside -" + fmt("%g", kMaxRadialCoeff) + ".." + fmt("%g", kMaxRadialCoeff) +
+                         " (not a real lens)"};
+  if (!(std::abs(d.p1) <= kMaxTangentialCoeff) || !(std::abs(d.p2) <= kMaxTangentialCoeff))
+    return {field, "has p1 = " + fmt("%g", d.p1) + ", p2 = " + fmt("%g", d.p2) + ", outside -" +
+                       fmt("%g", kMaxTangentialCoeff) + ".." + fmt("%g", kMaxTangentialCoeff) +
+                       " (not a real lens)"};
+  if (!(cam.fx_px > 0) || !(cam.fy_px > 0) || cam.width_px < 1 || cam.height_px < 1) return {};
+  const double w = cam.width_px - 1.0, h = cam.height_px - 1.0;
+  for (const PixelPoint p : {PixelPoint{0, 0}, PixelPoint{w, 0}, PixelPoint{0, h}, PixelPoint{w, h},
+                             PixelPoint{w / 2, 0}, PixelPoint{w / 2, h}, PixelPoint{0, h / 2},
+                             PixelPoint{w, h / 2}}) {
+    NormalizedPoint ideal;
+    if (!pixel_to_normalized(cam, p, ideal))
+      return {field, "cannot be inverted at pixel (" + fmt("%.0f", p.x_px) + ", " + fmt("%.0f", p.y_px) +
+                         "): the lens model breaks down inside the image"};
+  }
+  return {};
+}
+
+CalibrationProblem check_axis(const AngleCameraParams& p, const std::string& name, const char* side) {
+  const std::string f = "angle_model." + name;
+  const double yaw_off = std::remainder(p.theta0_deg - 90.0, 360.0);
+  const double pitch_off = std::remainder(p.phi0_deg - 90.0, 360.0);
+  const std::string hint = std::string(": the ") + side +
+                           " camera faces away from the rig's forward direction (more than " +
+                           fmt("%.0f", kMaxAxisOffForwardDeg) +
+                           " deg from 90); left and right swapped?";
+  if (!std::isfinite(yaw_off) || std::abs(yaw_off) > kMaxAxisOffForwardDeg)
+    return {f + ".theta0_deg", "is " + fmt("%.2f", p.theta0_deg) + " deg" + hint};
+  if (!std::isfinite(pitch_off) || std::abs(pitch_off) > kMaxAxisOffForwardDeg)
+    return {f + ".phi0_deg", "is " + fmt("%.2f", p.phi0_deg) + " deg" + hint};
+  return {};
+}
+
+}  // namespace
+
+CalibrationProblem check_calibration(const StereoCalibration& calib) {
+  for (const auto& [cam, side] : {std::pair{&calib.left, "left"}, std::pair{&calib.right, "right"}})
+    if (auto p = check_lens(*cam, side); !p.ok()) return p;
+  const double t = norm(V3{calib.T_mm[0], calib.T_mm[1], calib.T_mm[2]});
+  if (!(t >= kMinBaselineMm))
+    return {"T", "gives a baseline of " + fmt("%.2f", t) + " mm, under " + fmt("%.0f", kMinBaselineMm) +
+                     " mm: the cameras (nearly) coincide (the same images given for left and right?)"};
+  if (!(calib.angle.baseline_mm >= kMinBaselineMm))
+    return {"angle_model.L_mm", "is " + fmt("%.2f", calib.angle.baseline_mm) + " mm, under " +
+                                    fmt("%.0f", kMinBaselineMm) +
+                                    " mm (the same images given for left and right?)"};
+  if (auto p = check_axis(calib.angle.camera1, "camera1_right", "right"); !p.ok()) return p;
+  if (auto p = check_axis(calib.angle.camera2, "camera2_left", "left"); !p.ok()) return p;
+  return {};
 }
 
 }  // namespace mealassist::stereo

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -107,6 +109,111 @@ TEST(CalibrationFile, MissingOrImpossibleFieldsAreNamed) {
   c.left.fx_px = -500;
   write_calibration(dir.file("f.yaml"), c);
   EXPECT_NE(config_error(dir.file("f.yaml")).find("K_left (fx)"), std::string::npos);
+}
+
+
+std::string write_error(const StereoCalibration& c, const std::string& path) {
+  try {
+    write_calibration(path, c);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(no ConfigError)";
+}
+
+// The calibration of the same rig seen with left and right exchanged.
+StereoCalibration swapped(const StereoCalibration& c) {
+  StereoCalibration s = c;
+  s.left = c.right;
+  s.right = c.left;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) s.R[static_cast<size_t>(i * 3 + j)] = c.R[static_cast<size_t>(j * 3 + i)];
+  for (int i = 0; i < 3; ++i) {
+    s.T_mm[static_cast<size_t>(i)] = 0;
+    for (int j = 0; j < 3; ++j)
+      s.T_mm[static_cast<size_t>(i)] -= s.R[static_cast<size_t>(i * 3 + j)] * c.T_mm[static_cast<size_t>(j)];
+  }
+  s.angle = stereo::fit_angle_model(s);
+  return s;
+}
+
+TEST(CalibrationFile, WriterRefusesABaselineUnder10mmAndWritesNothing) {
+  stereo::testing::TempDir dir;
+  StereoCalibration c = stereo::testing::tilted_rig();
+  for (auto& t : c.T_mm) t *= 0.05;  // 6 mm: what the same images on both sides give (about 0)
+  c.angle = stereo::fit_angle_model(c);
+  const std::string msg = write_error(c, dir.file("c.yaml"));
+  EXPECT_NE(msg.find("'T'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("6.00 mm"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("same images"), std::string::npos) << msg;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("c.yaml")));
+}
+
+TEST(CalibrationFile, WriterRefusesSwappedCamerasWithAHint) {
+  stereo::testing::TempDir dir;
+  const StereoCalibration s = swapped(stereo::testing::tilted_rig());
+  EXPECT_GT(std::abs(std::remainder(s.angle.camera1.theta0_deg - 90.0, 360.0)), 135.0);  // faces -Z
+  const std::string msg = write_error(s, dir.file("c.yaml"));
+  EXPECT_NE(msg.find("theta0_deg"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("left and right swapped?"), std::string::npos) << msg;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("c.yaml")));
+  // The rig itself, and a camera turned 40 deg, are accepted.
+  StereoCalibration ok = stereo::testing::tilted_rig();
+  ok.angle.camera2.theta0_deg = 130.0;
+  EXPECT_TRUE(stereo::check_calibration(ok).ok()) << stereo::check_calibration(ok).what;
+}
+
+TEST(CalibrationFile, WriterRefusesADistortionOutOfBounds) {
+  stereo::testing::TempDir dir;
+  StereoCalibration c = stereo::testing::tilted_rig();
+  c.right.distortion.k1 = 1e30;
+  std::string msg = write_error(c, dir.file("c.yaml"));
+  EXPECT_NE(msg.find("'D_right'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("k1 = 1e+30"), std::string::npos) << msg;
+  c = stereo::testing::tilted_rig();
+  c.left.distortion.k1 = -50.0;  // inside the bounds but the lens folds back inside the image
+  msg = write_error(c, dir.file("c.yaml"));
+  EXPECT_NE(msg.find("'D_left'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("cannot be inverted"), std::string::npos) << msg;
+}
+
+// Replaces the first number after `key` and then `after` in the file's text.
+void replace_value(std::string& text, const std::string& key, const std::string& after, const std::string& v) {
+  const auto k = text.find(key);
+  ASSERT_NE(k, std::string::npos) << key;
+  const auto a = text.find(after, k);
+  ASSERT_NE(a, std::string::npos) << after;
+  const auto start = text.find_first_of("-0123456789", a + after.size());
+  const auto end = text.find_first_of(",\n ]", start);
+  text.replace(start, end - start, v);
+}
+
+TEST(CalibrationFile, ReaderRefusesImpossibleRigsNamingFileAndField) {
+  stereo::testing::TempDir dir;
+  write_calibration(dir.file("c.yaml"), stereo::testing::tilted_rig());
+  const std::string good = slurp(dir.file("c.yaml"));
+  struct Case {
+    std::string key, after, value, expect;
+  };
+  const Case cases[] = {
+      {"D_left", "data:", "1e30", "field 'D_left' has k1 = 1e+30"},
+      {"D_right", "data:", "-2e3", "field 'D_right' has k1 = -2000"},
+      {"T:", "data:", "0.5", "'T'"},  // T = (0.5, ~0, ~0) mm
+      {"camera1_right", "theta0_deg:", "270.0", "'angle_model.camera1_right.theta0_deg' is 270.00 deg"},
+      {"camera2_left", "phi0_deg:", "20", "'angle_model.camera2_left.phi0_deg'"},
+  };
+  for (const auto& c : cases) {
+    std::string text = good;
+    replace_value(text, c.key, c.after, c.value);
+    if (c.key == "T:") {  // the other two components too
+      replace_value(text, "T:", "data: [ 0.5,", "0");
+      replace_value(text, "T:", "data: [ 0.5, 0,", "0");
+    }
+    dump(dir.file("m.yaml"), text);
+    const std::string msg = config_error(dir.file("m.yaml"));
+    EXPECT_NE(msg.find(c.expect), std::string::npos) << "expected " << c.expect << " in: " << msg;
+    EXPECT_NE(msg.find("m.yaml"), std::string::npos) << msg;
+  }
 }
 
 }  // namespace

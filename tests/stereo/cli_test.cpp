@@ -10,6 +10,8 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
+#include "mealassist/io/calib_file.hpp"
+#include "mealassist/stereo/calibration.hpp"
 #include "temp_dir.hpp"
 
 namespace {
@@ -139,6 +141,46 @@ TEST(MeasureCli, GridPrintsTheThesisTableAndWritesPlots) {
     EXPECT_GT(std::filesystem::file_size(p), 100u) << p;
   }
   EXPECT_FALSE(cv::imread(tmp.file("out/grid_error_vs_z.png")).empty());
+}
+
+
+TEST(CalibrateCli, SameImagesOrSwappedSidesAreRefusedAndNothingIsWritten) {
+  const std::string dir = opencv_pairs_dir();
+  if (dir.empty()) GTEST_SKIP() << "OpenCV sample stereo pairs not found";
+  TempDir tmp;
+  CliRun r = run("calibrate --left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/left[0-9]*.jpg' -o " +
+                 tmp.file("same.yaml"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "calibration refused")) << r.out;
+  EXPECT_TRUE(has(r, "same images")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp.file("same.yaml")));
+  r = run("calibrate --left '" + dir + "/right[0-9]*.jpg' --right '" + dir + "/left[0-9]*.jpg' -o " +
+          tmp.file("swapped.yaml"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "left and right swapped?")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp.file("swapped.yaml")));
+}
+
+TEST(MeasureCli, NoiseOutside0To10PxIsAUsageError) {
+  for (const char* n : {"1e308", "10.5", "-0.1", "nan"}) {
+    const CliRun r = run(std::string("measure grid --noise ") + n);
+    EXPECT_EQ(r.code, 2) << n << ": " << r.out;
+    EXPECT_TRUE(has(r, "--noise")) << r.out;
+  }
+}
+
+TEST(MeasureCli, ARigThatCannotSeeTheGridFailsInsteadOfReportingZeroError) {
+  TempDir tmp;
+  // Both cameras turned 40 deg outward: no common field of view in front of the rig.
+  mealassist::stereo::AngleModelParams p = mealassist::stereo::thesis_hardware().angle;
+  p.camera1.theta0_deg = 50.0;
+  p.camera2.theta0_deg = 130.0;
+  const auto rig = mealassist::stereo::calibration_from_angle_model(p, {}, {});
+  mealassist::io::write_calibration(tmp.file("out.yaml"), rig);
+  const CliRun r = run("measure grid --calib " + tmp.file("out.yaml") + " --out " + tmp.file("o"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "out.yaml")) << r.out;
+  EXPECT_FALSE(has(r, "0.000 % of Z")) << r.out;
 }
 
 }  // namespace

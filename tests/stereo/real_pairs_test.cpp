@@ -53,7 +53,7 @@ TEST_F(RealPairs, CalibrationUsesAllPairsAndMatchesOpenCvSampleRms) {
   EXPECT_TRUE(pairs_->skipped.empty());
   // OpenCV's samples/cpp/stereo_calib.cpp (-w=9 -h=6 -s=25) reports on these pairs:
   // "RMS error=0.634183", "average epipolar err = 0.445411" (OpenCV 4.6, measured here).
-  EXPECT_LE(calib_->rms_reprojection_px, 0.45);
+  EXPECT_LE(calib_->rms_reprojection_px, 0.25);  // measured 0.201 px (15x15 sub-pixel window)
   EXPECT_LE(calib_->opencv_sample_epipolar_px, 0.445);
   EXPECT_LT(calib_->rms_epipolar_px, 0.4);
   EXPECT_NEAR(calib_->angle.baseline_mm, 83.4, 1.5);  // ~0.084 m per the data's notes
@@ -64,9 +64,13 @@ TEST_F(RealPairs, TriangulatedCornerSpacingIsTheSquareSize) {
     const SpacingStats s = spacing(k);
     EXPECT_EQ(s.spacings, 13 * 93) << to_string(k);
     EXPECT_EQ(s.corners_failed, 0) << to_string(k);
-    EXPECT_LE(std::abs(s.mean_mm - 25.0), 0.1) << to_string(k);
-    EXPECT_LT(s.mean_abs_error_mm, 0.25) << to_string(k);
-    EXPECT_LT(s.rms_error_mm, 0.6) << to_string(k);
+    // Measured: |mean - 25| 0.006 mm, mean |spacing - 25| 0.117 (pinhole) / 0.122 (angle) mm,
+    // RMS 0.164 / 0.170, worst 1.05 / 1.08 mm. The bounds leave ~25 % headroom; the issue's
+    // "mean |spacing - 25 mm| <= 0.1 mm" read as the mean of |error| is NOT met (README).
+    EXPECT_LE(std::abs(s.mean_mm - 25.0), 0.03) << to_string(k);
+    EXPECT_LE(s.mean_abs_error_mm, 0.15) << to_string(k);
+    EXPECT_LE(s.rms_error_mm, 0.22) << to_string(k);
+    EXPECT_LE(s.worst_error_mm, 1.5) << to_string(k);
   }
   // The uncorrected thesis model, on the same corners, is visibly worse.
   EXPECT_GT(spacing(ModelKind::kAngleThesis).rms_error_mm, 2 * spacing(ModelKind::kPinhole).rms_error_mm);

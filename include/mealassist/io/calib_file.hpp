@@ -8,12 +8,16 @@
 
 namespace mealassist::io {
 
-/// Writes the calibration. Throws IoError naming the file when it cannot be written.
+/// Writes the calibration. Throws ConfigError naming the file and the field when
+/// stereo::check_calibration refuses it (nothing is written then), IoError naming the file
+/// when it cannot be written.
 void write_calibration(const std::string& path, const stereo::StereoCalibration& calib);
 
 /// Reads and validates a calibration. Throws ConfigError naming the file and the field when
 /// the file is missing, not YAML, lacks a field, or holds an impossible value (non-positive
-/// focal length, non-rotation R, zero baseline, ...).
+/// focal length, non-rotation R, zero baseline, ...), including everything
+/// stereo::check_calibration refuses (baseline under 10 mm, a camera facing away, distortion
+/// coefficients out of bounds or not invertible over the image).
 stereo::StereoCalibration read_calibration(const std::string& path);
 
 }  // namespace mealassist::io

@@ -87,6 +87,28 @@ StereoCalibration thesis_hardware();
 /// angle between the rays through the left and right, top and bottom image edges).
 AngleModelParams thesis_linear_params(const StereoCalibration& calib);
 
+/// Why a calibration cannot describe a working rig. field is empty when it can; otherwise
+/// it names the calibration-file field at fault (e.g. "T", "D_left",
+/// "angle_model.camera1_right.theta0_deg") and what says what is wrong, with a hint.
+struct CalibrationProblem {
+  std::string field;
+  std::string what;
+  bool ok() const { return field.empty(); }
+};
+
+/// Limits of check_calibration (documented in the README, section stereo).
+inline constexpr double kMinBaselineMm = 10.0;        ///< shorter: the same images on both sides?
+inline constexpr double kMaxAxisOffForwardDeg = 45.0; ///< |theta0 - 90|, |phi0 - 90| at most
+inline constexpr double kMaxRadialCoeff = 1000.0;     ///< |k1|, |k2|, |k3| at most
+inline constexpr double kMaxTangentialCoeff = 1.0;    ///< |p1|, |p2| at most
+
+/// Checks a calibration before it is written or used: finite, bounded distortion
+/// coefficients whose lens model inverts at the image's corners and edge midpoints; a
+/// baseline of at least kMinBaselineMm; both cameras' optical axes (theta0, phi0 of
+/// calib.angle) within kMaxAxisOffForwardDeg of straight ahead (90 deg). The first problem
+/// found is returned.
+CalibrationProblem check_calibration(const StereoCalibration& calib);
+
 /// Chessboard corners seen by both cameras, one entry per image pair. Corners are in
 /// OpenCV's order (row by row, board_cols per row); the board lies in its own z = 0 plane.
 struct ChessboardObservations {
