@@ -52,32 +52,30 @@ void BM_SolveCameraTargetToCounts(benchmark::State& state) {
 }
 BENCHMARK(BM_SolveCameraTargetToCounts);
 
-// One command tick: angles, velocities, accelerations and servo counts at time t.
-void BM_TrajectorySample(benchmark::State& state) {
-  const ma::Arm arm;
-  const ma::JointAngles goal = arm.solve(ma::CameraPointMm{10.0, 0.0, 540.0}).angles;
-  const ma::JointPlan plan = ma::plan_joint_move(arm, arm.power_on_pose(), goal);
-  const double T = plan.trajectory.duration_s();
+// One command tick of a planned trajectory at kTargets times spread over its duration.
+template <class Trajectory>
+void sample_over_duration(benchmark::State& state, const Trajectory& trajectory) {
+  const double T = trajectory.duration_s();
   std::vector<double> times(kTargets);
   for (std::size_t k = 0; k < kTargets; ++k) times[k] = T * static_cast<double>(k) / kTargets;
   std::size_t i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(plan.trajectory.sample(times[i++ & (kTargets - 1)]));
+    benchmark::DoNotOptimize(trajectory.sample(times[i++ & (kTargets - 1)]));
   }
+}
+
+// One command tick: angles, velocities, accelerations and servo counts at time t.
+void BM_TrajectorySample(benchmark::State& state) {
+  const ma::Arm arm;
+  const ma::JointAngles goal = arm.solve(ma::CameraPointMm{10.0, 0.0, 540.0}).angles;
+  sample_over_duration(state, ma::plan_joint_move(arm, arm.power_on_pose(), goal).trajectory);
 }
 BENCHMARK(BM_TrajectorySample);
 
 // One tick of the straight approach into the mouth (IK + checks + Jacobian rates every sample).
 void BM_LineTrajectorySample(benchmark::State& state) {
   const ma::Arm arm;
-  const ma::LinePlan plan = ma::plan_line_move(arm, {-5.0, 170.0}, {-5.0, 200.0});
-  const double T = plan.trajectory.duration_s();
-  std::vector<double> times(kTargets);
-  for (std::size_t k = 0; k < kTargets; ++k) times[k] = T * static_cast<double>(k) / kTargets;
-  std::size_t i = 0;
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(plan.trajectory.sample(times[i++ & (kTargets - 1)]));
-  }
+  sample_over_duration(state, ma::plan_line_move(arm, {-5.0, 170.0}, {-5.0, 200.0}).trajectory);
 }
 BENCHMARK(BM_LineTrajectorySample);
 

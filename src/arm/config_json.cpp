@@ -73,6 +73,19 @@ const json* array_of_objects(const json& j, const char* key, const std::string& 
   return &v;
 }
 
+// Reads the optional nested object j[key]: it must be an object holding only `keys`; then
+// read(object, path) reads its fields.
+template <class Read>
+void read_object(const json& j, const char* key, const std::string& where,
+                 std::initializer_list<std::string_view> keys, Read&& read) {
+  if (!j.contains(key)) return;
+  const json& o = j.at(key);
+  const std::string p = where + "." + key;
+  require_object(o, p);
+  only_keys(o, p, keys);
+  read(o, p);
+}
+
 }  // namespace
 
 ArmConfig arm_config_from_json(const json& j, const ArmConfig& base, const std::string& where) {
@@ -80,23 +93,15 @@ ArmConfig arm_config_from_json(const json& j, const ArmConfig& base, const std::
   only_keys(j, where, {"links", "camera_to_arm", "plane_tolerance_mm", "elbow", "joint_limits",
                        "servos", "safe_counts"});
   ArmConfig c = base;
-  if (j.contains("links")) {
-    const json& l = j.at("links");
-    const std::string p = where + ".links";
-    require_object(l, p);
-    only_keys(l, p, {"l1_mm", "l2_mm", "l3_mm"});
+  read_object(j, "links", where, {"l1_mm", "l2_mm", "l3_mm"}, [&](const json& l, const std::string& p) {
     read_number(l, "l1_mm", p, c.links.l1_mm);
     read_number(l, "l2_mm", p, c.links.l2_mm);
     read_number(l, "l3_mm", p, c.links.l3_mm);
-  }
-  if (j.contains("camera_to_arm")) {
-    const json& t = j.at("camera_to_arm");
-    const std::string p = where + ".camera_to_arm";
-    require_object(t, p);
-    only_keys(t, p, {"rotation", "translation_mm"});
+  });
+  read_object(j, "camera_to_arm", where, {"rotation", "translation_mm"}, [&](const json& t, const std::string& p) {
     read_numbers(t, "rotation", p, c.camera_to_arm.rotation);
     read_numbers(t, "translation_mm", p, c.camera_to_arm.translation_mm);
-  }
+  });
   read_number(j, "plane_tolerance_mm", where, c.plane_tolerance_mm);
   if (j.contains("elbow")) {
     const json& e = j.at("elbow");
@@ -130,14 +135,10 @@ ArmConfig arm_config_from_json(const json& j, const ArmConfig& base, const std::
       read_number(s, "counts_per_rad", p, c.servos[i].counts_per_rad);
     }
   }
-  if (j.contains("safe_counts")) {
-    const json& s = j.at("safe_counts");
-    const std::string p = where + ".safe_counts";
-    require_object(s, p);
-    only_keys(s, p, {"min_counts", "max_counts"});
+  read_object(j, "safe_counts", where, {"min_counts", "max_counts"}, [&](const json& s, const std::string& p) {
     read_int(s, "min_counts", p, c.safe_counts.min_counts);
     read_int(s, "max_counts", p, c.safe_counts.max_counts);
-  }
+  });
   try {
     validate(c);
   } catch (const ConfigError& e) {

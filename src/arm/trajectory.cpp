@@ -165,6 +165,18 @@ constexpr double kMaxReplanSeconds = 60.0;
 
 constexpr double kMinSinTheta2 = 1e-3;
 constexpr double kLineMargin = 1.05;
+// The k-th command tick of a trajectory (Joint- or LineTrajectory): k clamped to
+// 0 .. sample_count() - 1, t = k / rate_hz, the last tick exactly at the duration; an empty
+// sample when the trajectory is empty.
+template <class Trajectory>
+TrajectorySample sample_tick(const Trajectory& trajectory, int k) {
+  const int last = trajectory.sample_count() - 1;
+  if (last < 0) return TrajectorySample{};
+  k = std::clamp(k, 0, last);
+  if (k == last) return trajectory.sample(trajectory.duration_s());
+  return trajectory.sample(static_cast<double>(k) / trajectory.rate_hz());
+}
+
 }  // namespace
 
 struct LineTrajectoryBuilder {
@@ -395,12 +407,7 @@ TrajectorySample JointTrajectory::sample(double t_s) const {
   return out;
 }
 
-TrajectorySample JointTrajectory::sample_at(int k) const {
-  if (!valid_) return TrajectorySample{};
-  k = std::clamp(k, 0, ticks_);
-  if (k == ticks_) return sample(duration_s_);
-  return sample(static_cast<double>(k) / rate_hz_);
-}
+TrajectorySample JointTrajectory::sample_at(int k) const { return sample_tick(*this, k); }
 
 }  // namespace mealassist::arm
 
@@ -514,11 +521,6 @@ TrajectorySample LineTrajectory::sample(double t_s) const {
   return out;
 }
 
-TrajectorySample LineTrajectory::sample_at(int k) const {
-  if (!valid_) return TrajectorySample{};
-  k = std::clamp(k, 0, ticks_);
-  if (k == ticks_) return sample(duration_s_);
-  return sample(static_cast<double>(k) / rate_hz_);
-}
+TrajectorySample LineTrajectory::sample_at(int k) const { return sample_tick(*this, k); }
 
 }  // namespace mealassist::arm
