@@ -38,8 +38,8 @@ constexpr const char* kUsage =
     "  --out DIR      output folder, created if needed (default out/detect)\n"
     "  --json         print one JSON record per image on stdout instead of a short line\n"
     "  --preset P     thesis (the thesis's numbers) or default (recommended; see README)\n"
-    "Exit code 0 when every image was read, 1 when one could not be read (the others are\n"
-    "still processed), 2 for bad usage.\n";
+    "Exit code 0 when every image was read and processed, 1 when one could not be read or\n"
+    "is too small for the detector (the others are still processed), 2 for bad usage.\n";
 
 json point(const vision::PointF& p) { return json::array({p.x, p.y}); }
 json rect(const vision::RectI& r) {
@@ -172,6 +172,28 @@ std::string human_line(const std::string& name, const DetectionResult& r) {
   return os.str();
 }
 
+/// The detector needs at least this many mosaic blocks across and down (detector.hpp,
+/// Reason::bad_input); block side from the result (it depends on the width and the preset).
+constexpr int kMinMosaicBlocks = 3;
+
+/// Why the detector refused a loaded image (Reason::bad_input), in words naming the file
+/// and the minimum size; empty when it did not refuse it.
+std::string refusal(const std::string& name, const cv::Mat& bgr, const DetectionResult& r) {
+  if (r.reason != vision::Reason::bad_input) return {};
+  std::ostringstream os;
+  os << "image '" << name << "' (" << bgr.cols << " x " << bgr.rows << " px) ";
+  if (r.block_px > 0 && (r.grid_cols < kMinMosaicBlocks || r.grid_rows < kMinMosaicBlocks)) {
+    const int min_px = kMinMosaicBlocks * r.block_px;
+    os << "is too small for the detector: at this width the mosaic block is " << r.block_px
+       << " px, giving " << r.grid_cols << " x " << r.grid_rows << " blocks; it needs at least "
+       << kMinMosaicBlocks << " x " << kMinMosaicBlocks << " blocks, i.e. at least " << min_px
+       << " x " << min_px << " px at this width";
+  } else {
+    os << "was refused by the detector (bad_input)";
+  }
+  return os.str();
+}
+
 std::string unique_stem(const std::string& path, std::set<std::string>& used) {
   std::string stem = fs::path(path).stem().string();
   if (stem.empty()) stem = "image";
@@ -216,8 +238,26 @@ int cmd_detect(const Argv& argv) {
   std::set<std::string> used;
   int failures = 0;
 
+  auto fail = [&](const std::string& name, const std::string& why, json rec) {
+    ++failures;
+    std::cerr << "mealassist detect: " << why << "\n";
+    rec["file"] = name;
+    rec["error"] = why;
+    if (as_json) std::cout << rec.dump() << "\n";
+  };
+
   auto process = [&](const std::string& name, const cv::Mat& bgr, const json& extra) {
     const DetectionResult& r = detector.detect(io::view_of(bgr));
+    if (const std::string why = refusal(name, bgr, r); !why.empty()) {
+      fail(name, why,
+           json{{"width", bgr.cols},
+                {"height", bgr.rows},
+                {"preset", preset_name},
+                {"reason", std::string(vision::to_string(r.reason))},
+                {"block_px", r.block_px},
+                {"min_px", kMinMosaicBlocks * r.block_px}});
+      return;
+    }
     json rec{{"file", name}, {"width", bgr.cols}, {"height", bgr.rows}, {"preset", preset_name}};
     rec.update(to_json(r));
     rec.update(extra);
@@ -256,7 +296,9 @@ int cmd_detect(const Argv& argv) {
                    {"y", t.face_box.y},
                    {"width", t.face_box.width},
                    {"height", t.face_box.height}}}}}};
-    cv::imwrite((out_dir / "sample.png").string(), face.bgr);
+    const fs::path sample_path = out_dir / "sample.png";
+    if (!cv::imwrite(sample_path.string(), face.bgr))
+      throw IoError("cannot write '" + sample_path.string() + "'");
     process("sample.png", face.bgr, truth);
   }
   for (const std::string& path : args.positional()) {
@@ -264,9 +306,7 @@ int cmd_detect(const Argv& argv) {
     try {
       bgr = io::load_color_image(path);
     } catch (const IoError& e) {
-      ++failures;
-      std::cerr << "mealassist detect: " << e.what() << "\n";
-      if (as_json) std::cout << json{{"file", path}, {"error", e.what()}}.dump() << "\n";
+      fail(path, e.what(), json::object());
       continue;
     }
     process(path, bgr, json::object());

@@ -37,8 +37,8 @@ std::string jpeg_structure_problem(const std::uint8_t* b, std::size_t n) {
     while (i < n && b[i] == 0xFF) ++i;  // fill bytes
     if (i >= n) return truncated();
     const std::uint8_t m = b[i++];
-    if (m == 0xD9) return {};                  // end of image: complete (trailing data ignored)
-    if (m == 0x01 || is_rst(m)) continue;      // stand-alone markers
+    if (m == 0xD9) return {};              // end of image: complete (trailing data ignored)
+    if (m == 0x01 || is_rst(m)) continue;  // stand-alone markers
     if (m == 0xD8 || m == 0x00)
       return "corrupt JPEG: unexpected marker at byte " + std::to_string(i - 1);
     if (i + 2 > n) return truncated();
@@ -72,8 +72,7 @@ std::string png_structure_problem(const std::uint8_t* b, std::size_t n) {
   static constexpr std::uint8_t kSig[8] = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
   if (n < 8 || std::memcmp(b, kSig, 8) != 0) return "not a PNG (no PNG signature)";
   const auto truncated = [n] {
-    return "truncated PNG: the file ends (" + std::to_string(n) +
-           " bytes) before the IEND chunk";
+    return "truncated PNG: the file ends (" + std::to_string(n) + " bytes) before the IEND chunk";
   };
   std::size_t i = 8;
   bool first = true;
@@ -91,8 +90,7 @@ std::string png_structure_problem(const std::uint8_t* b, std::size_t n) {
       return "corrupt PNG: the first chunk is not IHDR";
     first = false;
     if (len > 0x7FFFFFFFu)
-      return "corrupt PNG: chunk length " + std::to_string(len) + " at byte " +
-             std::to_string(i);
+      return "corrupt PNG: chunk length " + std::to_string(len) + " at byte " + std::to_string(i);
     if (len > n - i - 12) return truncated();
     if (std::memcmp(type, "IEND", 4) == 0) return {};
     i += 12 + std::size_t{len};
@@ -123,9 +121,9 @@ cv::Mat load_color_image(const std::string& path) {
   if (!problem.empty()) throw IoError(where + problem);
   cv::Mat raw;
   try {
-    raw = cv::imdecode(cv::Mat(1, static_cast<int>(std::min<std::size_t>(n, 0x7FFFFFFF)),
-                               CV_8UC1, bytes.data()),
-                       cv::IMREAD_UNCHANGED);
+    raw = cv::imdecode(
+        cv::Mat(1, static_cast<int>(std::min<std::size_t>(n, 0x7FFFFFFF)), CV_8UC1, bytes.data()),
+        cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw IoError(where + e.what());
   }

@@ -141,7 +141,8 @@ TEST_F(ImageFile, ProgressiveJpegAndBytesAfterTheEndMarkerStillLoad) {
   auto jpg = encode(".jpg", img, {cv::IMWRITE_JPEG_RST_INTERVAL, 2});  // RST markers
   write(path("rst.jpg"), jpg, jpg.size());
   EXPECT_EQ(io::load_color_image(path("rst.jpg")).rows, 48);
-  for (int b : {0x00, 0xFF, 0xD9, 0x42}) jpg.push_back(static_cast<std::uint8_t>(b));  // camera trailer
+  for (int b : {0x00, 0xFF, 0xD9, 0x42})
+    jpg.push_back(static_cast<std::uint8_t>(b));  // camera trailer
   write(path("trailer.jpg"), jpg, jpg.size());
   EXPECT_EQ(io::load_color_image(path("trailer.jpg")).rows, 48);
 }

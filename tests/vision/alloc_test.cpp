@@ -3,7 +3,9 @@
 // hook touches no other test).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 #include <vector>
@@ -16,28 +18,57 @@ namespace {
 std::atomic<long> g_allocs{0};
 }  // namespace
 
-void* operator new(std::size_t n) {
+// Every replaceable allocation function (plain, array, nothrow, aligned, aligned nothrow)
+// counts; every deallocation function (plain, sized, nothrow, aligned, sized aligned) frees.
+namespace {
+void* counted_malloc(std::size_t n) {
   g_allocs.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
+  return std::malloc(n ? n : 1);
+}
+void* counted_aligned(std::size_t n, std::align_val_t a) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  const std::size_t align = std::max(static_cast<std::size_t>(a), sizeof(void*));
+  void* p = nullptr;
+  return ::posix_memalign(&p, align, n ? n : 1) == 0 ? p : nullptr;
+}
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (void* p = counted_malloc(n)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
+  if (void* p = counted_malloc(n)) return p;
   throw std::bad_alloc();
 }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(n ? n : 1);
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return counted_malloc(n); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return counted_malloc(n); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  if (void* p = counted_aligned(n, a)) return p;
+  throw std::bad_alloc();
 }
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(n ? n : 1);
+void* operator new[](std::size_t n, std::align_val_t a) {
+  if (void* p = counted_aligned(n, a)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return counted_aligned(n, a);
+}
+void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return counted_aligned(n, a);
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
 
 namespace {
 
@@ -61,30 +92,65 @@ std::vector<cv::Mat> frames() {
   return out;
 }
 
-TEST(Allocation, HookCountsAllocations) {
+struct alignas(64) Overaligned {
+  char bytes[64];
+};
+
+/// Hides a pointer from the optimiser, so that new / delete pairs are not elided.
+template <class T>
+T* keep(T* p) {
+  asm volatile("" : : "g"(p) : "memory");
+  return p;
+}
+
+TEST(Allocation, HookCountsEveryFormOfNew) {
   const long before = g_allocs.load();
-  auto* v = new std::vector<int>(100);
+  auto* v = keep(new std::vector<int>(100));  // new (object) + allocator new (buffer)
   delete v;
-  EXPECT_GE(g_allocs.load() - before, 2);
+  EXPECT_EQ(g_allocs.load() - before, 2);
+  const long b2 = g_allocs.load();
+  delete keep(new int(1));
+  delete[] keep(new int[4]);
+  delete keep(new (std::nothrow) int(2));
+  delete[] keep(new (std::nothrow) int[3]);
+  EXPECT_EQ(g_allocs.load() - b2, 4);
+  const long b3 = g_allocs.load();
+  auto* o = keep(new Overaligned);  // operator new(size_t, align_val_t)
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(o) % 64, 0u);
+  delete o;
+  auto* oa = keep(new Overaligned[3]);  // operator new[](size_t, align_val_t)
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(oa) % 64, 0u);
+  delete[] oa;
+  delete keep(new (std::nothrow) Overaligned);
+  delete[] keep(new (std::nothrow) Overaligned[2]);
+  EXPECT_EQ(g_allocs.load() - b3, 4);
 }
 
 TEST(Allocation, DetectAllocatesNothingPerFrameOnceWarm) {
   const auto imgs = frames();
-  for (const char* preset : {"thesis", "default"}) {
-    vision::Detector det(vision::DetectorConfig::preset(preset));
-    det.detect(io::view_of(imgs[0]));  // warm-up: scratch buffers sized for 640 x 480
-    vision::DetectionResult out;
-    int ok = 0;
-    const long before = g_allocs.load();
-    for (int round = 0; round < 5; ++round)
-      for (const cv::Mat& m : imgs) {
-        const vision::DetectionResult& r = det.detect(io::view_of(m));
-        ok += r.reason == vision::Reason::ok;
-        det.detect(io::view_of(m), out);
-      }
-    EXPECT_EQ(g_allocs.load() - before, 0) << preset;
-    EXPECT_GT(ok, 0) << preset;  // the frames really went through the whole pipeline
-  }
+  for (const char* preset : {"thesis", "default"})
+    for (const bool eye_search : {false, true}) {
+      vision::DetectorConfig cfg = vision::DetectorConfig::preset(preset);
+      cfg.eye_search = eye_search;
+      vision::Detector det(cfg);
+      det.detect(io::view_of(imgs[0]));  // warm-up: scratch buffers sized for 640 x 480
+      vision::DetectionResult out;
+      int ok = 0, eyes = 0;
+      const long before = g_allocs.load();
+      for (int round = 0; round < 5; ++round)
+        for (const cv::Mat& m : imgs) {
+          const vision::DetectionResult& r = det.detect(io::view_of(m));
+          ok += r.reason == vision::Reason::ok;
+          eyes += r.eyes_found;
+          det.detect(io::view_of(m), out);
+        }
+      EXPECT_EQ(g_allocs.load() - before, 0) << preset << " eye_search " << eye_search;
+      EXPECT_GT(ok, 0) << preset;  // the frames really went through the whole pipeline
+      if (eye_search)
+        EXPECT_GT(eyes, 0) << preset;  // ... and through the eye search
+      else
+        EXPECT_EQ(eyes, 0) << preset;
+    }
 }
 
 TEST(Allocation, ReserveMakesEvenTheFirstFrameAllocationFree) {

@@ -2,8 +2,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <array>
-#include <cstdio>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -11,32 +10,18 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
+#include "common/run_cli.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int code;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
+using mealassist::test::CliResult;
 
-CliRun run(const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = std::string(MEALASSIST_BINARY) + " " + args + " 2>" + err.string();
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  std::ifstream ef(err);
-  std::stringstream es;
-  es << ef.rdbuf();
-  return {WEXITSTATUS(status), out, es.str()};
-}
+CliResult run(const std::string& args) { return mealassist::test::run_cli(args); }
 
 class DetectCli : public ::testing::Test {
  protected:
@@ -61,8 +46,8 @@ std::vector<nlohmann::json> json_lines(const std::string& out) {
 
 TEST_F(DetectCli, SampleWritesAnnotatedImageAndJsonAndFindsTheOpenMouth) {
   const fs::path out = dir_ / "demo";
-  const CliRun r = run("detect --sample --json --out " + out.string(), dir_);
-  ASSERT_EQ(r.code, 0) << r.err;
+  const CliResult r = run("detect --sample --json --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto recs = json_lines(r.out);
   ASSERT_EQ(recs.size(), 1u);
   const auto& j = recs[0];
@@ -82,9 +67,9 @@ TEST_F(DetectCli, SampleWritesAnnotatedImageAndJsonAndFindsTheOpenMouth) {
 }
 
 TEST_F(DetectCli, ClosedSampleSaysClosedInTheHumanLine) {
-  const CliRun r =
-      run("detect --sample --mouth-open 0 --preset thesis --out " + (dir_ / "o").string(), dir_);
-  ASSERT_EQ(r.code, 0) << r.err;
+  const CliResult r =
+      run("detect --sample --mouth-open 0 --preset thesis --out " + (dir_ / "o").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("mouth_closed"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("CLOSED"), std::string::npos) << r.out;
 }
@@ -102,11 +87,10 @@ TEST_F(DetectCli, BadFilesAreNamedTheOthersStillProcessedAndExitIsOne) {
   std::ofstream(empty.string()).close();
   std::ofstream(junk.string()) << "this is not a png";
   const fs::path out = dir_ / "out";
-  const CliRun r =
+  const CliResult r =
       run("detect " + missing.string() + " " + grey.string() + " " + good.string() + " " +
-              empty.string() + " " + junk.string() + " --json --out " + out.string(),
-          dir_);
-  EXPECT_EQ(r.code, 1);
+          empty.string() + " " + junk.string() + " --json --out " + out.string());
+  EXPECT_EQ(r.exit_code, 1);
   for (const auto& f : {missing, grey, empty, junk})
     EXPECT_NE(r.err.find(f.string()), std::string::npos) << f << "\n" << r.err;
   EXPECT_NE(r.err.find("grayscale"), std::string::npos) << r.err;
@@ -126,15 +110,149 @@ TEST_F(DetectCli, BadFilesAreNamedTheOthersStillProcessedAndExitIsOne) {
 }
 
 TEST_F(DetectCli, UsageErrorsExitTwo) {
-  EXPECT_EQ(run("detect", dir_).code, 2);
-  const CliRun bad_preset = run("detect --sample --preset fancy --out " + dir_.string(), dir_);
-  EXPECT_EQ(bad_preset.code, 2);
+  EXPECT_EQ(run("detect").exit_code, 2);
+  const CliResult bad_preset = run("detect --sample --preset fancy --out " + dir_.string());
+  EXPECT_EQ(bad_preset.exit_code, 2);
   EXPECT_NE(bad_preset.err.find("fancy"), std::string::npos) << bad_preset.err;
-  EXPECT_EQ(run("detect --sample --mouth-open 3 --out " + dir_.string(), dir_).code, 2);
-  EXPECT_EQ(run("detect --sample --bogus", dir_).code, 2);
-  const CliRun help = run("detect --help", dir_);
-  EXPECT_EQ(help.code, 0);
+  EXPECT_EQ(run("detect --sample --mouth-open 3 --out " + dir_.string()).exit_code, 2);
+  EXPECT_EQ(run("detect --sample --bogus").exit_code, 2);
+  const CliResult help = run("detect --help");
+  EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("--preset"), std::string::npos);
+}
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void write_bytes(const fs::path& p, const std::string& bytes) {
+  std::ofstream(p, std::ios::binary) << bytes;
+}
+
+cv::Mat face_image() {
+  mealassist::io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  return mealassist::io::render_synthetic_face(p).bgr;
+}
+
+int count_errors(const std::vector<nlohmann::json>& recs) {
+  int n = 0;
+  for (const auto& j : recs) n += j.contains("error");
+  return n;
+}
+
+TEST_F(DetectCli, TruncatedJpegAndPngAreRefusedByNameAndTheGoodFileIsStillDetected) {
+  const cv::Mat face = face_image();
+  const fs::path good = dir_ / "good.jpg", cut_jpg = dir_ / "cut.jpg", cut_png = dir_ / "cut.png";
+  ASSERT_TRUE(cv::imwrite(good.string(), face));
+  const std::string jpg = read_bytes(good);
+  write_bytes(cut_jpg, jpg.substr(0, jpg.size() / 2));
+  std::vector<std::uint8_t> png;
+  ASSERT_TRUE(cv::imencode(".png", face, png));
+  write_bytes(cut_png, std::string(png.begin(), png.begin() + static_cast<long>(png.size() / 2)));
+  const fs::path out = dir_ / "out";
+  const CliResult r = run("detect " + cut_jpg.string() + " " + good.string() + " " +
+                          cut_png.string() + " --json --out " + out.string());
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("'" + cut_jpg.string() + "': truncated JPEG"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'" + cut_png.string() + "': truncated PNG"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("Premature end"), std::string::npos) << r.err;  // never decoded
+  EXPECT_EQ(r.err.find(good.string()), std::string::npos) << r.err;
+  const auto recs = json_lines(r.out);
+  ASSERT_EQ(recs.size(), 3u) << r.out;
+  EXPECT_TRUE(recs[0].contains("error"));
+  EXPECT_EQ(recs[1].value("reason", ""), "ok") << recs[1];
+  EXPECT_TRUE(recs[2].contains("error"));
+  EXPECT_FALSE(fs::exists(out / "cut_detect.png"));
+  EXPECT_TRUE(fs::exists(out / "good_detect.png"));
+}
+
+TEST_F(DetectCli, TooSmallImagesNameTheFileAndTheMinimumSizeAndExitOne) {
+  // Block side max(4, round(16 * width / 640)) px for both presets; 3 x 3 blocks needed.
+  struct Case {
+    const char* name;
+    int w, h;
+    const char* minimum;
+  };
+  const Case cases[] = {{"one.png", 1, 1, "at least 12 x 12 px"},
+                        {"two.png", 2, 2, "at least 12 x 12 px"},
+                        {"eleven.png", 11, 11, "at least 12 x 12 px"},
+                        {"strip.png", 5000, 10, "at least 375 x 375 px"}};
+  std::string files;
+  for (const Case& c : cases) {
+    cv::Mat m(c.h, c.w, CV_8UC3, cv::Scalar(40, 80, 160));
+    ASSERT_TRUE(cv::imwrite((dir_ / c.name).string(), m));
+    files += (dir_ / c.name).string() + " ";
+  }
+  ASSERT_TRUE(cv::imwrite((dir_ / "good.png").string(), face_image()));
+  const fs::path out = dir_ / "out";
+  for (const char* preset : {"default", "thesis"}) {
+    const CliResult r = run("detect " + files + (dir_ / "good.png").string() + " --json --preset " +
+                            preset + " --out " + out.string());
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.describe();
+    for (const Case& c : cases) {
+      const std::string line_start = "image '" + (dir_ / c.name).string() + "' (" +
+                                     std::to_string(c.w) + " x " + std::to_string(c.h) + " px)";
+      const auto at = r.err.find(line_start);
+      ASSERT_NE(at, std::string::npos) << r.err;
+      const std::string line = r.err.substr(at, r.err.find('\n', at) - at);
+      EXPECT_NE(line.find("too small"), std::string::npos) << line;
+      EXPECT_NE(line.find(c.minimum), std::string::npos) << line;
+      EXPECT_FALSE(fs::exists(out / (fs::path(c.name).stem().string() + "_detect.png")));
+    }
+    const auto recs = json_lines(r.out);
+    ASSERT_EQ(recs.size(), 5u) << r.out;
+    EXPECT_EQ(count_errors(recs), 4) << r.out;
+    EXPECT_EQ(recs[0]["reason"], "bad_input");
+    EXPECT_EQ(recs[0]["min_px"], 12);
+    EXPECT_EQ(recs[3]["min_px"], 375);
+    EXPECT_NE(recs[3]["error"].get<std::string>().find("strip.png"), std::string::npos);
+    EXPECT_EQ(recs[4].value("reason", ""), "ok") << recs[4];
+  }
+}
+
+TEST_F(DetectCli, TheSmallestAcceptedImageIsTwelveByTwelve) {
+  const fs::path f = dir_ / "twelve.png";
+  ASSERT_TRUE(cv::imwrite(f.string(), cv::Mat(12, 12, CV_8UC3, cv::Scalar(40, 80, 160))));
+  const CliResult r = run("detect " + f.string() + " --json --out " + (dir_ / "o").string());
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 0) << r.describe();
+  const auto recs = json_lines(r.out);
+  ASSERT_EQ(recs.size(), 1u) << r.out;
+  EXPECT_FALSE(recs[0].contains("error")) << recs[0];
+  EXPECT_NE(recs[0]["reason"], "bad_input") << recs[0];
+}
+
+TEST_F(DetectCli, NonImagesAreNamedWithTheReasonAndExitOne) {
+  const fs::path empty = dir_ / "empty.jpg", text = dir_ / "notes.png", folder = dir_ / "folder";
+  std::ofstream(empty).close();
+  write_bytes(text, "shopping list: rice, miso, tofu\n");
+  fs::create_directories(folder);
+  struct Case {
+    std::string path, fragment;
+  };
+  const Case cases[] = {{"/etc/passwd", "not an image format"},
+                        {folder.string(), "is a directory"},
+                        {empty.string(), "the file is empty"},
+                        {text.string(), "not an image format"}};
+  for (const Case& c : cases) {
+    const CliResult r = run("detect " + c.path + " --out " + (dir_ / "o").string());
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.describe();
+    EXPECT_NE(r.err.find("'" + c.path + "'"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.fragment), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+  const CliResult bogus =
+      run("detect " + text.string() + " --preset bogus --out " + (dir_ / "o").string());
+  ASSERT_TRUE(bogus.exited()) << bogus.describe();
+  EXPECT_EQ(bogus.exit_code, 2) << bogus.describe();
+  EXPECT_NE(bogus.err.find("'bogus'"), std::string::npos) << bogus.err;
 }
 
 }  // namespace
