@@ -106,9 +106,15 @@ cv::Mat load_color_image(const std::string& path) {
   if (!std::filesystem::is_regular_file(st)) throw IoError(where + "not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(where + std::strerror(errno));
-  Bytes bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw IoError(where + "read error");
-  if (bytes.empty()) throw IoError(where + "the file is empty");
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  in.seekg(0, std::ios::beg);
+  if (size < 0 || !in) throw IoError(where + "cannot determine its size");
+  if (size == 0) throw IoError(where + "the file is empty");
+  if (size > std::streamoff{0x7FFFFFFF}) throw IoError(where + "larger than 2 GiB");
+  Bytes bytes(static_cast<std::size_t>(size));
+  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size));
+  if (in.gcount() != size) throw IoError(where + "read error (the file changed while reading?)");
   // A cut-off file decodes "successfully" in libjpeg (grey lower half, a warning on stderr),
   // so the two formats a camera writes are walked segment by segment / chunk by chunk first.
   const std::uint8_t* b = bytes.data();
@@ -122,7 +128,7 @@ cv::Mat load_color_image(const std::string& path) {
   cv::Mat raw;
   try {
     raw = cv::imdecode(
-        cv::Mat(1, static_cast<int>(std::min<std::size_t>(n, 0x7FFFFFFF)), CV_8UC1, bytes.data()),
+        cv::Mat(1, static_cast<int>(n), CV_8UC1, bytes.data()),  // n <= 2 GiB - 1, checked above
         cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw IoError(where + e.what());
