@@ -18,10 +18,12 @@ namespace {
 constexpr int kMinPairs = 5;
 
 const char* kHelp =
-    "usage: mealassist calibrate --left GLOB --right GLOB [--board 9x6] [--square 25] -o calib.yaml\n"
+    "usage: mealassist calibrate --left GLOB --right GLOB [--board 9x6] [--square 25] -o "
+    "calib.yaml\n"
     "\n"
     "Stereo calibration from chessboard image pairs (OpenCV stereoCalibrate).\n"
-    "  --left GLOB     left-camera images, e.g. 'DIR/left*.jpg' (quote it; the program expands it)\n"
+    "  --left GLOB     left-camera images, e.g. 'DIR/left*.jpg' (quote it; the program expands "
+    "it)\n"
     "  --right GLOB    right-camera images; paired with the left ones by sorted order\n"
     "  --board CxR     inner corners per row x per column (default 9x6)\n"
     "  --square MM     side of one square in mm (default 25)\n"
@@ -35,12 +37,14 @@ const char* kHelp =
 }  // namespace
 
 int cmd_calibrate(const Argv& argv) {
-  const Args args(argv, {"left", "right", "board", "square", "out"}, {"help"}, {{"-o", "--out"}, {"-h", "--help"}});
+  const Args args(argv, {"left", "right", "board", "square", "out"}, {"help"},
+                  {{"-o", "--out"}, {"-h", "--help"}});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const auto left = args.get("left"), right = args.get("right"), out = args.get("out");
   if (!left || !right) throw UsageError("--left and --right are required");
   if (!out) throw UsageError("-o FILE (the calibration to write) is required");
@@ -63,7 +67,8 @@ int cmd_calibrate(const Argv& argv) {
   for (const auto& s : det.skipped) std::cout << "  skipped " << s << "\n";
   std::cout << "  " << det.used.size() << " pairs with the board in both images\n";
   if (static_cast<int>(det.used.size()) < kMinPairs)
-    throw Error("only " + std::to_string(det.used.size()) + " of " + std::to_string(pairs.left.size()) +
+    throw Error("only " + std::to_string(det.used.size()) + " of " +
+                std::to_string(pairs.left.size()) +
                 " pairs show the board in both images; calibration needs at least " +
                 std::to_string(kMinPairs));
 
@@ -71,9 +76,10 @@ int cmd_calibrate(const Argv& argv) {
   const auto& a = calib.angle;
   std::printf("calibrated on %d pairs (%dx%d images)\n", calib.pairs_used, calib.left.width_px,
               calib.left.height_px);
-  std::printf("  RMS reprojection error: %.3f px\n  RMS epipolar error:     %.3f px\n"
-              "  epipolar error as OpenCV's stereo_calib sample reports it (left + right): %.3f px\n",
-              calib.rms_reprojection_px, calib.rms_epipolar_px, calib.opencv_sample_epipolar_px);
+  std::printf(
+      "  RMS reprojection error: %.3f px\n  RMS epipolar error:     %.3f px\n"
+      "  epipolar error as OpenCV's stereo_calib sample reports it (left + right): %.3f px\n",
+      calib.rms_reprojection_px, calib.rms_epipolar_px, calib.opencv_sample_epipolar_px);
   std::printf("  left : fx %.2f fy %.2f cx %.2f cy %.2f  k1 %.4f k2 %.4f\n", calib.left.fx_px,
               calib.left.fy_px, calib.left.cx_px, calib.left.cy_px, calib.left.distortion.k1,
               calib.left.distortion.k2);
@@ -88,7 +94,8 @@ int cmd_calibrate(const Argv& argv) {
   // An impossible rig (same images both sides, left and right swapped, a runaway lens fit)
   // is refused here, after the numbers are shown, and nothing is written.
   if (const auto problem = stereo::check_calibration(calib); !problem.ok())
-    throw Error("calibration refused, '" + *out + "' not written: " + problem.field + " " + problem.what);
+    throw Error("calibration refused, '" + *out + "' not written: " + problem.field + " " +
+                problem.what);
   io::write_calibration(*out, calib);
   std::cout << "wrote " << *out << "\n";
   return 0;

@@ -2,9 +2,8 @@
 
 #include <array>
 #include <initializer_list>
-#include <string_view>
-
 #include <nlohmann/json.hpp>
+#include <string_view>
 
 #include "mealassist/common/error.hpp"
 
@@ -27,7 +26,8 @@ void require_object(const json& j, const std::string& path) {
   if (!j.is_object()) bad(path, "must be a JSON object");
 }
 
-void only_keys(const json& j, const std::string& path, std::initializer_list<std::string_view> keys) {
+void only_keys(const json& j, const std::string& path,
+               std::initializer_list<std::string_view> keys) {
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (std::string_view k : keys) known = known || it.key() == k;
@@ -57,7 +57,8 @@ void read_numbers(const json& j, const char* key, const std::string& path,
   if (!j.contains(key)) return;
   const json& v = j.at(key);
   const std::string p = path + "." + key;
-  if (!v.is_array() || v.size() != N) bad(p, "must be an array of " + std::to_string(N) + " numbers");
+  if (!v.is_array() || v.size() != N)
+    bad(p, "must be an array of " + std::to_string(N) + " numbers");
   for (std::size_t i = 0; i < N; ++i) {
     if (!v[i].is_number()) bad(p + "[" + std::to_string(i) + "]", "must be a number");
     out[i] = v[i].get<double>();
@@ -90,18 +91,21 @@ void read_object(const json& j, const char* key, const std::string& where,
 
 ArmConfig arm_config_from_json(const json& j, const ArmConfig& base, const std::string& where) {
   require_object(j, where);
-  only_keys(j, where, {"links", "camera_to_arm", "plane_tolerance_mm", "elbow", "joint_limits",
-                       "servos", "safe_counts"});
+  only_keys(j, where,
+            {"links", "camera_to_arm", "plane_tolerance_mm", "elbow", "joint_limits", "servos",
+             "safe_counts"});
   ArmConfig c = base;
-  read_object(j, "links", where, {"l1_mm", "l2_mm", "l3_mm"}, [&](const json& l, const std::string& p) {
-    read_number(l, "l1_mm", p, c.links.l1_mm);
-    read_number(l, "l2_mm", p, c.links.l2_mm);
-    read_number(l, "l3_mm", p, c.links.l3_mm);
-  });
-  read_object(j, "camera_to_arm", where, {"rotation", "translation_mm"}, [&](const json& t, const std::string& p) {
-    read_numbers(t, "rotation", p, c.camera_to_arm.rotation);
-    read_numbers(t, "translation_mm", p, c.camera_to_arm.translation_mm);
-  });
+  read_object(j, "links", where, {"l1_mm", "l2_mm", "l3_mm"},
+              [&](const json& l, const std::string& p) {
+                read_number(l, "l1_mm", p, c.links.l1_mm);
+                read_number(l, "l2_mm", p, c.links.l2_mm);
+                read_number(l, "l3_mm", p, c.links.l3_mm);
+              });
+  read_object(j, "camera_to_arm", where, {"rotation", "translation_mm"},
+              [&](const json& t, const std::string& p) {
+                read_numbers(t, "rotation", p, c.camera_to_arm.rotation);
+                read_numbers(t, "translation_mm", p, c.camera_to_arm.translation_mm);
+              });
   read_number(j, "plane_tolerance_mm", where, c.plane_tolerance_mm);
   if (j.contains("elbow")) {
     const json& e = j.at("elbow");
@@ -135,10 +139,11 @@ ArmConfig arm_config_from_json(const json& j, const ArmConfig& base, const std::
       read_number(s, "counts_per_rad", p, c.servos[i].counts_per_rad);
     }
   }
-  read_object(j, "safe_counts", where, {"min_counts", "max_counts"}, [&](const json& s, const std::string& p) {
-    read_int(s, "min_counts", p, c.safe_counts.min_counts);
-    read_int(s, "max_counts", p, c.safe_counts.max_counts);
-  });
+  read_object(j, "safe_counts", where, {"min_counts", "max_counts"},
+              [&](const json& s, const std::string& p) {
+                read_int(s, "min_counts", p, c.safe_counts.min_counts);
+                read_int(s, "max_counts", p, c.safe_counts.max_counts);
+              });
   try {
     validate(c);
   } catch (const ConfigError& e) {
@@ -150,7 +155,8 @@ ArmConfig arm_config_from_json(const json& j, const ArmConfig& base, const std::
 MotionLimits motion_limits_from_json(const json& j, const MotionLimits& base,
                                      const std::string& where) {
   require_object(j, where);
-  only_keys(j, where, {"max_velocity_rad_s", "max_acceleration_rad_s2", "min_duration_s", "rate_hz"});
+  only_keys(j, where,
+            {"max_velocity_rad_s", "max_acceleration_rad_s2", "min_duration_s", "rate_hz"});
   MotionLimits m = base;
   read_numbers(j, "max_velocity_rad_s", where, m.max_velocity_rad_s);
   read_numbers(j, "max_acceleration_rad_s2", where, m.max_acceleration_rad_s2);

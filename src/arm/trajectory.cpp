@@ -10,8 +10,8 @@
 namespace mealassist::arm {
 
 namespace {
-constexpr double kPeakVelocityFactor = 1.875;                 // max s'(tau)
-const double kPeakAccelFactor = 10.0 / std::sqrt(3.0);        // max |s''(tau)|
+constexpr double kPeakVelocityFactor = 1.875;           // max s'(tau)
+const double kPeakAccelFactor = 10.0 / std::sqrt(3.0);  // max |s''(tau)|
 
 // Minimum-jerk time scaling at t in (0, T): s, ds/dt, d2s/dt2.
 struct Scaling {
@@ -86,8 +86,8 @@ double d2_at(const Quintic& c, double x) {
 // From (q0, v0, a0) at t = 0 to (q1, 0, 0) at t = T.
 Quintic quintic_to_rest(double q0, double v0, double a0, double q1, double T) {
   const double h = q1 - q0, v = v0 * T, a = a0 * T * T;
-  return {q0, v, 0.5 * a, 10 * h - 6 * v - 1.5 * a, -15 * h + 8 * v + 1.5 * a,
-          6 * h - 3 * v - 0.5 * a};
+  return {
+      q0, v, 0.5 * a, 10 * h - 6 * v - 1.5 * a, -15 * h + 8 * v + 1.5 * a, 6 * h - 3 * v - 0.5 * a};
 }
 
 // Sorted breakpoints {0, roots of f in (0, 1), 1} of a function f that is monotonic between
@@ -229,12 +229,12 @@ void validate(const MotionLimits& limits) {
     const double v = limits.max_velocity_rad_s[static_cast<std::size_t>(i)];
     const double a = limits.max_acceleration_rad_s2[static_cast<std::size_t>(i)];
     if (!std::isfinite(v) || v <= 0.0) {
-      throw ConfigError("arm: joint " + std::to_string(i + 1) + " max_velocity_rad_s = " +
-                        std::to_string(v) + " must be positive");
+      throw ConfigError("arm: joint " + std::to_string(i + 1) +
+                        " max_velocity_rad_s = " + std::to_string(v) + " must be positive");
     }
     if (!std::isfinite(a) || a <= 0.0) {
-      throw ConfigError("arm: joint " + std::to_string(i + 1) + " max_acceleration_rad_s2 = " +
-                        std::to_string(a) + " must be positive");
+      throw ConfigError("arm: joint " + std::to_string(i + 1) +
+                        " max_acceleration_rad_s2 = " + std::to_string(a) + " must be positive");
     }
   }
   if (!std::isfinite(limits.min_duration_s) || limits.min_duration_s < 0.0) {
@@ -318,7 +318,8 @@ JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAn
     return plan;
   }
   const ArmConfig& cfg = arm.config();
-  const int first = std::max(1, static_cast<int>(std::ceil(limits.min_duration_s * limits.rate_hz - 1e-9)));
+  const int first =
+      std::max(1, static_cast<int>(std::ceil(limits.min_duration_s * limits.rate_hz - 1e-9)));
   const int last = std::max(first, static_cast<int>(std::ceil(kMaxReplanSeconds * limits.rate_hz)));
   Refusal blocked = Refusal::joint_limit;
   int blocked_joint = 0;
@@ -328,8 +329,8 @@ JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAn
     bool ok = true;
     for (int i = 0; i < kJointCount && ok; ++i) {
       const auto j = static_cast<std::size_t>(i);
-      const QuinticBounds qb = bounds_of(quintic_to_rest(
-          start.angles[i], start.velocity_rad_s[j], start.acceleration_rad_s2[j], goal[i], T));
+      const QuinticBounds qb = bounds_of(quintic_to_rest(start.angles[i], start.velocity_rad_s[j],
+                                                         start.acceleration_rad_s2[j], goal[i], T));
       if (qb.max_d1 / T > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
           qb.max_d2 / (T * T) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
         ok = false;
@@ -358,8 +359,8 @@ JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAn
       }
     }
     if (ok) {
-      plan.trajectory = JointTrajectoryBuilder::make_quintic(start, goal, T, limits.rate_hz, n,
-                                                             cfg.servos);
+      plan.trajectory =
+          JointTrajectoryBuilder::make_quintic(start, goal, T, limits.rate_hz, n, cfg.servos);
       return plan;
     }
   }
@@ -467,7 +468,8 @@ LinePlan plan_line_move(const Arm& arm, const PlanarPointMm& from, const PlanarP
     duration = std::max(duration, kLineMargin * kPeakVelocityFactor * max_d[i] / v);
     duration = std::max(duration, std::sqrt(kLineMargin *
                                             (max_dd[i] * kPeakVelocityFactor * kPeakVelocityFactor +
-                                             max_d[i] * kPeakAccelFactor) / acc));
+                                             max_d[i] * kPeakAccelFactor) /
+                                            acc));
   }
   const int ticks = ticks_for(duration, limits.rate_hz);
   const double rounded = static_cast<double>(ticks) / limits.rate_hz;
@@ -504,8 +506,10 @@ TrajectorySample LineTrajectory::sample(double t_s) const {
   const double t = clamp_time(t_s, duration_s_);
   out.t_s = t;
   Scaling sc;
-  if (t >= duration_s_) sc.s = 1.0;
-  else if (t > 0.0) sc = min_jerk(t, duration_s_);
+  if (t >= duration_s_)
+    sc.s = 1.0;
+  else if (t > 0.0)
+    sc = min_jerk(t, duration_s_);
   const JointTarget jt = arm_.solve_planar(lerp(from_, to_, sc.s));
   out.angles = jt.angles;
   if (!jt.ok()) {

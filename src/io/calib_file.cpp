@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
 #include <opencv2/core.hpp>
 
 #include "mealassist/common/error.hpp"
@@ -92,7 +91,8 @@ CameraIntrinsics read_camera(const Reader& r, const cv::FileNode& root, const st
   return c;
 }
 
-AngleCameraParams read_angle_camera(const Reader& r, const cv::FileNode& am, const std::string& name) {
+AngleCameraParams read_angle_camera(const Reader& r, const cv::FileNode& am,
+                                    const std::string& name) {
   const cv::FileNode n = am[name];
   const std::string f = "angle_model." + name;
   if (n.empty() || !n.isMap()) r.fail(f, "is missing");
@@ -113,8 +113,8 @@ AngleCameraParams read_angle_camera(const Reader& r, const cv::FileNode& am, con
 
 void write_calibration(const std::string& path, const StereoCalibration& c) {
   if (const auto problem = stereo::check_calibration(c); !problem.ok())
-    throw ConfigError("refusing to write calibration file '" + path + "': field '" + problem.field + "' " +
-                      problem.what);
+    throw ConfigError("refusing to write calibration file '" + path + "': field '" + problem.field +
+                      "' " + problem.what);
   {
     std::error_code ec;
     const auto parent = std::filesystem::path(path).parent_path();
@@ -130,10 +130,11 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
   } catch (const cv::Exception&) {
   }
   if (!fs.isOpened()) throw IoError("cannot write calibration file '" + path + "'");
-  fs.writeComment("mealassist stereo calibration. Left camera frame: x right, y down, z forward (mm);\n"
-                  "p_right = R * p_left + T. Rig frame: origin midway between the cameras, X toward\n"
-                  "the left camera, Y up, Z forward. angle_model: camera1 = right (X = -L/2),\n"
-                  "camera2 = left (X = +L/2), fitted from K, D, R, T (see README, section stereo).");
+  fs.writeComment(
+      "mealassist stereo calibration. Left camera frame: x right, y down, z forward (mm);\n"
+      "p_right = R * p_left + T. Rig frame: origin midway between the cameras, X toward\n"
+      "the left camera, Y up, Z forward. angle_model: camera1 = right (X = -L/2),\n"
+      "camera2 = left (X = +L/2), fitted from K, D, R, T (see README, section stereo).");
   fs << "image_width" << c.left.width_px << "image_height" << c.left.height_px;
   fs << "K_left" << k_matrix(c.left) << "D_left" << d_matrix(c.left);
   fs << "K_right" << k_matrix(c.right) << "D_right" << d_matrix(c.right);
@@ -141,7 +142,8 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
   fs << "T" << cv::Mat(3, 1, CV_64F, const_cast<double*>(c.T_mm.data()));
   fs << "rms_reprojection_px" << c.rms_reprojection_px << "rms_epipolar_px" << c.rms_epipolar_px
      << "opencv_sample_epipolar_px" << c.opencv_sample_epipolar_px << "pairs_used" << c.pairs_used;
-  fs << "angle_model" << "{";
+  fs << "angle_model"
+     << "{";
   fs << "L_mm" << c.angle.baseline_mm;
   write_angle_camera(fs, "camera1_right", c.angle.camera1);
   write_angle_camera(fs, "camera2_left", c.angle.camera2);
@@ -165,8 +167,10 @@ StereoCalibration read_calibration(const std::string& path) {
   if (!root.isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
   const double w = r.num(root, "image_width", "image_width");
   const double h = r.num(root, "image_height", "image_height");
-  if (!(w >= 1 && w <= 100000 && w == std::floor(w))) r.fail("image_width", "must be a whole positive number");
-  if (!(h >= 1 && h <= 100000 && h == std::floor(h))) r.fail("image_height", "must be a whole positive number");
+  if (!(w >= 1 && w <= 100000 && w == std::floor(w)))
+    r.fail("image_width", "must be a whole positive number");
+  if (!(h >= 1 && h <= 100000 && h == std::floor(h)))
+    r.fail("image_height", "must be a whole positive number");
   StereoCalibration c;
   c.left = read_camera(r, root, "left", static_cast<int>(w), static_cast<int>(h));
   c.right = read_camera(r, root, "right", static_cast<int>(w), static_cast<int>(h));
@@ -181,7 +185,8 @@ StereoCalibration read_calibration(const std::string& path) {
   c.rms_reprojection_px = r.num(root, "rms_reprojection_px", "rms_reprojection_px");
   c.rms_epipolar_px = r.num(root, "rms_epipolar_px", "rms_epipolar_px");
   if (!root["opencv_sample_epipolar_px"].empty())  // optional (informational)
-    c.opencv_sample_epipolar_px = r.num(root, "opencv_sample_epipolar_px", "opencv_sample_epipolar_px");
+    c.opencv_sample_epipolar_px =
+        r.num(root, "opencv_sample_epipolar_px", "opencv_sample_epipolar_px");
   c.pairs_used = static_cast<int>(r.num(root, "pairs_used", "pairs_used"));
   const cv::FileNode am = root["angle_model"];
   if (am.empty() || !am.isMap()) r.fail("angle_model", "is missing");
@@ -191,7 +196,8 @@ StereoCalibration read_calibration(const std::string& path) {
   c.angle.height_px = c.left.height_px;
   c.angle.camera1 = read_angle_camera(r, am, "camera1_right");
   c.angle.camera2 = read_angle_camera(r, am, "camera2_left");
-  if (const auto problem = stereo::check_calibration(c); !problem.ok()) r.fail(problem.field, problem.what);
+  if (const auto problem = stereo::check_calibration(c); !problem.ok())
+    r.fail(problem.field, problem.what);
   return c;
 }
 

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <filesystem>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -80,9 +79,10 @@ DetectedPairs detect_pairs(const StereoImagePairs& pairs, int cols, int rows, do
     const std::string name = base(pairs.left[i]) + " + " + base(pairs.right[i]);
     if (!l.found || !r.found) {
       out.skipped.push_back(name + ": no " + std::to_string(cols) + "x" + std::to_string(rows) +
-                            " board in the " + (!l.found && !r.found ? "left and right images"
-                                                : !l.found           ? "left image"
-                                                                     : "right image"));
+                            " board in the " +
+                            (!l.found && !r.found ? "left and right images"
+                             : !l.found           ? "left image"
+                                                  : "right image"));
       continue;
     }
     obs.left.push_back(l.corners);
@@ -95,12 +95,14 @@ DetectedPairs detect_pairs(const StereoImagePairs& pairs, int cols, int rows, do
 void parse_board(const std::string& text, int& cols, int& rows) {
   const auto x = text.find_first_of("xX");
   auto whole = [&](const std::string& s, int& v) {
-    if (s.empty() || s.size() > 4 || s.find_first_not_of("0123456789") != std::string::npos) return false;
+    if (s.empty() || s.size() > 4 || s.find_first_not_of("0123456789") != std::string::npos)
+      return false;
     v = std::stoi(s);
     return v >= 2;
   };
   if (x == std::string::npos || !whole(text.substr(0, x), cols) || !whole(text.substr(x + 1), rows))
-    throw UsageError("--board needs inner corners as COLSxROWS (e.g. 9x6, each >= 2), got '" + text + "'");
+    throw UsageError("--board needs inner corners as COLSxROWS (e.g. 9x6, each >= 2), got '" +
+                     text + "'");
 }
 
 }  // namespace mealassist::io

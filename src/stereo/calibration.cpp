@@ -3,15 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core.hpp>
-
-#include "mealassist/stereo/model.hpp"
 #include "mat3.hpp"
+#include "mealassist/stereo/model.hpp"
 
 namespace mealassist::stereo {
 
@@ -125,9 +124,10 @@ AngleModelParams thesis_linear_params(const StereoCalibration& calib) {
   AngleModelParams a = calib.angle;
   auto view = [](const CameraIntrinsics& cam, AngleCameraParams& p) {
     NormalizedPoint l, r, t, b;
-    const bool ok =
-        pixel_to_normalized(cam, {-0.5, cam.cy_px}, l) && pixel_to_normalized(cam, {cam.width_px - 0.5, cam.cy_px}, r) &&
-        pixel_to_normalized(cam, {cam.cx_px, -0.5}, t) && pixel_to_normalized(cam, {cam.cx_px, cam.height_px - 0.5}, b);
+    const bool ok = pixel_to_normalized(cam, {-0.5, cam.cy_px}, l) &&
+                    pixel_to_normalized(cam, {cam.width_px - 0.5, cam.cy_px}, r) &&
+                    pixel_to_normalized(cam, {cam.cx_px, -0.5}, t) &&
+                    pixel_to_normalized(cam, {cam.cx_px, cam.height_px - 0.5}, b);
     if (!ok) return;  // keep the pinhole view angles
     p.alpha_deg = (std::atan(r.x) - std::atan(l.x)) / kDeg;
     p.beta_deg = (std::atan(b.y) - std::atan(t.y)) / kDeg;
@@ -148,7 +148,8 @@ std::vector<std::array<double, 3>> board_points(int cols, int rows, double squar
 StereoCalibration calibrate_stereo(const ChessboardObservations& obs, int min_pairs) {
   const size_t n_corners = static_cast<size_t>(obs.board_cols * obs.board_rows);
   if (obs.board_cols < 2 || obs.board_rows < 2 || !(obs.square_mm > 0))
-    throw std::invalid_argument("chessboard needs at least 2x2 inner corners and a positive square size");
+    throw std::invalid_argument(
+        "chessboard needs at least 2x2 inner corners and a positive square size");
   if (obs.width_px <= 0 || obs.height_px <= 0) throw std::invalid_argument("image size not set");
   if (obs.left.size() != obs.right.size())
     throw std::invalid_argument("left and right observation counts differ");
@@ -158,7 +159,8 @@ StereoCalibration calibrate_stereo(const ChessboardObservations& obs, int min_pa
                                 std::to_string(min_pairs));
   std::vector<cv::Point3f> board;
   for (const auto& p : board_points(obs.board_cols, obs.board_rows, obs.square_mm))
-    board.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+    board.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]),
+                       static_cast<float>(p[2]));
   std::vector<std::vector<cv::Point3f>> object;
   std::vector<std::vector<cv::Point2f>> img_l, img_r;
   for (size_t i = 0; i < obs.left.size(); ++i) {
@@ -168,8 +170,10 @@ StereoCalibration calibrate_stereo(const ChessboardObservations& obs, int min_pa
     object.push_back(board);
     std::vector<cv::Point2f> l, r;
     for (size_t k = 0; k < n_corners; ++k) {
-      l.emplace_back(static_cast<float>(obs.left[i][k].x_px), static_cast<float>(obs.left[i][k].y_px));
-      r.emplace_back(static_cast<float>(obs.right[i][k].x_px), static_cast<float>(obs.right[i][k].y_px));
+      l.emplace_back(static_cast<float>(obs.left[i][k].x_px),
+                     static_cast<float>(obs.left[i][k].y_px));
+      r.emplace_back(static_cast<float>(obs.right[i][k].x_px),
+                     static_cast<float>(obs.right[i][k].y_px));
     }
     img_l.push_back(std::move(l));
     img_r.push_back(std::move(r));
@@ -252,26 +256,27 @@ CalibrationProblem check_lens(const CameraIntrinsics& cam, const std::string& si
   for (int i = 0; i < 3; ++i)
     if (!(std::abs(radial[i]) <= kMaxRadialCoeff))
       return {field, std::string("has ") + radial_name[i] + " = " + fmt("%g", radial[i]) +
-                         ", outside -" + fmt("%g", kMaxRadialCoeff) + ".." + fmt("%g", kMaxRadialCoeff) +
-                         " (not a real lens)"};
+                         ", outside -" + fmt("%g", kMaxRadialCoeff) + ".." +
+                         fmt("%g", kMaxRadialCoeff) + " (not a real lens)"};
   if (!(std::abs(d.p1) <= kMaxTangentialCoeff) || !(std::abs(d.p2) <= kMaxTangentialCoeff))
     return {field, "has p1 = " + fmt("%g", d.p1) + ", p2 = " + fmt("%g", d.p2) + ", outside -" +
                        fmt("%g", kMaxTangentialCoeff) + ".." + fmt("%g", kMaxTangentialCoeff) +
                        " (not a real lens)"};
   if (!(cam.fx_px > 0) || !(cam.fy_px > 0) || cam.width_px < 1 || cam.height_px < 1) return {};
   const double w = cam.width_px - 1.0, h = cam.height_px - 1.0;
-  for (const PixelPoint p : {PixelPoint{0, 0}, PixelPoint{w, 0}, PixelPoint{0, h}, PixelPoint{w, h},
-                             PixelPoint{w / 2, 0}, PixelPoint{w / 2, h}, PixelPoint{0, h / 2},
-                             PixelPoint{w, h / 2}}) {
+  for (const PixelPoint p :
+       {PixelPoint{0, 0}, PixelPoint{w, 0}, PixelPoint{0, h}, PixelPoint{w, h},
+        PixelPoint{w / 2, 0}, PixelPoint{w / 2, h}, PixelPoint{0, h / 2}, PixelPoint{w, h / 2}}) {
     NormalizedPoint ideal;
     if (!pixel_to_normalized(cam, p, ideal))
-      return {field, "cannot be inverted at pixel (" + fmt("%.0f", p.x_px) + ", " + fmt("%.0f", p.y_px) +
-                         "): the lens model breaks down inside the image"};
+      return {field, "cannot be inverted at pixel (" + fmt("%.0f", p.x_px) + ", " +
+                         fmt("%.0f", p.y_px) + "): the lens model breaks down inside the image"};
   }
   return {};
 }
 
-CalibrationProblem check_axis(const AngleCameraParams& p, const std::string& name, const char* side) {
+CalibrationProblem check_axis(const AngleCameraParams& p, const std::string& name,
+                              const char* side) {
   const std::string f = "angle_model." + name;
   const double yaw_off = std::remainder(p.theta0_deg - 90.0, 360.0);
   const double pitch_off = std::remainder(p.phi0_deg - 90.0, 360.0);
@@ -293,8 +298,9 @@ CalibrationProblem check_calibration(const StereoCalibration& calib) {
     if (auto p = check_lens(*cam, side); !p.ok()) return p;
   const double t = norm(V3{calib.T_mm[0], calib.T_mm[1], calib.T_mm[2]});
   if (!(t >= kMinBaselineMm))
-    return {"T", "gives a baseline of " + fmt("%.2f", t) + " mm, under " + fmt("%.0f", kMinBaselineMm) +
-                     " mm: the cameras (nearly) coincide (the same images given for left and right?)"};
+    return {"T",
+            "gives a baseline of " + fmt("%.2f", t) + " mm, under " + fmt("%.0f", kMinBaselineMm) +
+                " mm: the cameras (nearly) coincide (the same images given for left and right?)"};
   if (!(calib.angle.baseline_mm >= kMinBaselineMm))
     return {"angle_model.L_mm", "is " + fmt("%.2f", calib.angle.baseline_mm) + " mm, under " +
                                     fmt("%.0f", kMinBaselineMm) +

@@ -1,3 +1,5 @@
+#include "mealassist/io/calib_file.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include <sstream>
 
 #include "mealassist/common/error.hpp"
-#include "mealassist/io/calib_file.hpp"
 #include "temp_dir.hpp"
 #include "test_rigs.hpp"
 
@@ -111,7 +112,6 @@ TEST(CalibrationFile, MissingOrImpossibleFieldsAreNamed) {
   EXPECT_NE(config_error(dir.file("f.yaml")).find("K_left (fx)"), std::string::npos);
 }
 
-
 std::string write_error(const StereoCalibration& c, const std::string& path) {
   try {
     write_calibration(path, c);
@@ -127,11 +127,13 @@ StereoCalibration swapped(const StereoCalibration& c) {
   s.left = c.right;
   s.right = c.left;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) s.R[static_cast<size_t>(i * 3 + j)] = c.R[static_cast<size_t>(j * 3 + i)];
+    for (int j = 0; j < 3; ++j)
+      s.R[static_cast<size_t>(i * 3 + j)] = c.R[static_cast<size_t>(j * 3 + i)];
   for (int i = 0; i < 3; ++i) {
     s.T_mm[static_cast<size_t>(i)] = 0;
     for (int j = 0; j < 3; ++j)
-      s.T_mm[static_cast<size_t>(i)] -= s.R[static_cast<size_t>(i * 3 + j)] * c.T_mm[static_cast<size_t>(j)];
+      s.T_mm[static_cast<size_t>(i)] -=
+          s.R[static_cast<size_t>(i * 3 + j)] * c.T_mm[static_cast<size_t>(j)];
   }
   s.angle = stereo::fit_angle_model(s);
   return s;
@@ -178,7 +180,8 @@ TEST(CalibrationFile, WriterRefusesADistortionOutOfBounds) {
 }
 
 // Replaces the first number after `key` and then `after` in the file's text.
-void replace_value(std::string& text, const std::string& key, const std::string& after, const std::string& v) {
+void replace_value(std::string& text, const std::string& key, const std::string& after,
+                   const std::string& v) {
   const auto k = text.find(key);
   ASSERT_NE(k, std::string::npos) << key;
   const auto a = text.find(after, k);
@@ -199,7 +202,8 @@ TEST(CalibrationFile, ReaderRefusesImpossibleRigsNamingFileAndField) {
       {"D_left", "data:", "1e30", "field 'D_left' has k1 = 1e+30"},
       {"D_right", "data:", "-2e3", "field 'D_right' has k1 = -2000"},
       {"T:", "data:", "0.5", "'T'"},  // T = (0.5, ~0, ~0) mm
-      {"camera1_right", "theta0_deg:", "270.0", "'angle_model.camera1_right.theta0_deg' is 270.00 deg"},
+      {"camera1_right", "theta0_deg:", "270.0",
+       "'angle_model.camera1_right.theta0_deg' is 270.00 deg"},
       {"camera2_left", "phi0_deg:", "20", "'angle_model.camera2_left.phi0_deg'"},
   };
   for (const auto& c : cases) {

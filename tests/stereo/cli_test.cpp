@@ -50,8 +50,8 @@ TEST(CalibrateCli, MissingOptionsAreUsageErrors) {
 
 TEST(CalibrateCli, UnwritableOutputIsNamedBeforeCalibrating) {
   TempDir tmp;
-  const CliRun r = run("calibrate --left '" + tmp.file("l*.png") + "' --right '" + tmp.file("r*.png") +
-                       "' -o " + tmp.file("no/such/dir/c.yaml"));
+  const CliRun r = run("calibrate --left '" + tmp.file("l*.png") + "' --right '" +
+                       tmp.file("r*.png") + "' -o " + tmp.file("no/such/dir/c.yaml"));
   EXPECT_EQ(r.code, 1);
   EXPECT_TRUE(has(r, "no/such/dir")) << r.out;
   EXPECT_FALSE(has(r, "l*.png")) << "checked the images first: " << r.out;
@@ -59,8 +59,8 @@ TEST(CalibrateCli, UnwritableOutputIsNamedBeforeCalibrating) {
 
 TEST(CalibrateCli, MissingFilesAndUnequalCountsAreNamed) {
   TempDir tmp;
-  CliRun r = run("calibrate --left '" + tmp.file("left*.jpg") + "' --right '" + tmp.file("right*.jpg") +
-              "' -o " + tmp.file("c.yaml"));
+  CliRun r = run("calibrate --left '" + tmp.file("left*.jpg") + "' --right '" +
+                 tmp.file("right*.jpg") + "' -o " + tmp.file("c.yaml"));
   EXPECT_EQ(r.code, 1);
   EXPECT_TRUE(has(r, "left*.jpg")) << r.out;
   const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(90));
@@ -79,8 +79,8 @@ TEST(CalibrateCli, PairsWithoutBoardAreSkippedThenTooFewIsAnError) {
     cv::imwrite(tmp.file("left" + std::to_string(i) + ".png"), grey);
     cv::imwrite(tmp.file("right" + std::to_string(i) + ".png"), grey);
   }
-  const CliRun r = run("calibrate --left '" + tmp.file("left*.png") + "' --right '" + tmp.file("right*.png") +
-                    "' -o " + tmp.file("c.yaml"));
+  const CliRun r = run("calibrate --left '" + tmp.file("left*.png") + "' --right '" +
+                       tmp.file("right*.png") + "' -o " + tmp.file("c.yaml"));
   EXPECT_EQ(r.code, 1);
   EXPECT_TRUE(has(r, "skipped left0.png + right0.png: no 9x6 board")) << r.out;
   EXPECT_TRUE(has(r, "at least 5")) << r.out;
@@ -91,13 +91,15 @@ TEST(StereoCli, CalibrateThenMeasurePairsOnRealImages) {
   const std::string dir = opencv_pairs_dir();
   if (dir.empty()) GTEST_SKIP() << "OpenCV sample stereo pairs not found";
   TempDir tmp;
-  const std::string globs = "--left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/right[0-9]*.jpg'";
+  const std::string globs =
+      "--left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/right[0-9]*.jpg'";
   CliRun r = run("calibrate " + globs + " --board 9x6 --square 25 -o " + tmp.file("calib.yaml"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(has(r, "calibrated on 13 pairs")) << r.out;
   EXPECT_TRUE(has(r, "RMS reprojection error")) << r.out;
   EXPECT_TRUE(has(r, "RMS epipolar error")) << r.out;
-  r = run("measure pairs --calib " + tmp.file("calib.yaml") + " " + globs + " --board 9x6 --square 25");
+  r = run("measure pairs --calib " + tmp.file("calib.yaml") + " " + globs +
+          " --board 9x6 --square 25");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(has(r, "model pinhole")) << r.out;
   EXPECT_TRUE(has(r, "model angle")) << r.out;
@@ -135,7 +137,8 @@ TEST(MeasureCli, GridPrintsTheThesisTableAndWritesPlots) {
   EXPECT_TRUE(has(r, "model angle (calibrated)")) << r.out;
   EXPECT_TRUE(has(r, "model angle-uncorrected (thesis baseline)")) << r.out;
   EXPECT_TRUE(has(r, "    800  28/28")) << r.out;
-  for (const char* f : {"grid_xy_pinhole.png", "grid_xy_angle.png", "grid_error_vs_z.png", "grid_points.csv"}) {
+  for (const char* f :
+       {"grid_xy_pinhole.png", "grid_xy_angle.png", "grid_error_vs_z.png", "grid_points.csv"}) {
     const std::string p = tmp.file("out/") + f;
     ASSERT_TRUE(std::filesystem::exists(p)) << p;
     EXPECT_GT(std::filesystem::file_size(p), 100u) << p;
@@ -143,19 +146,18 @@ TEST(MeasureCli, GridPrintsTheThesisTableAndWritesPlots) {
   EXPECT_FALSE(cv::imread(tmp.file("out/grid_error_vs_z.png")).empty());
 }
 
-
 TEST(CalibrateCli, SameImagesOrSwappedSidesAreRefusedAndNothingIsWritten) {
   const std::string dir = opencv_pairs_dir();
   if (dir.empty()) GTEST_SKIP() << "OpenCV sample stereo pairs not found";
   TempDir tmp;
-  CliRun r = run("calibrate --left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/left[0-9]*.jpg' -o " +
-                 tmp.file("same.yaml"));
+  CliRun r = run("calibrate --left '" + dir + "/left[0-9]*.jpg' --right '" + dir +
+                 "/left[0-9]*.jpg' -o " + tmp.file("same.yaml"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(has(r, "calibration refused")) << r.out;
   EXPECT_TRUE(has(r, "same images")) << r.out;
   EXPECT_FALSE(std::filesystem::exists(tmp.file("same.yaml")));
-  r = run("calibrate --left '" + dir + "/right[0-9]*.jpg' --right '" + dir + "/left[0-9]*.jpg' -o " +
-          tmp.file("swapped.yaml"));
+  r = run("calibrate --left '" + dir + "/right[0-9]*.jpg' --right '" + dir +
+          "/left[0-9]*.jpg' -o " + tmp.file("swapped.yaml"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(has(r, "left and right swapped?")) << r.out;
   EXPECT_FALSE(std::filesystem::exists(tmp.file("swapped.yaml")));

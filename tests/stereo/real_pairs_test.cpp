@@ -32,8 +32,9 @@ class RealPairs : public ::testing::Test {
     calib_.reset();
   }
   void SetUp() override {
-    if (!calib_) GTEST_SKIP() << "OpenCV sample stereo pairs not found in " << MEALASSIST_OPENCV_SAMPLES
-                              << " or " << MEALASSIST_SHARED_DATA << "/opencv_stereo_chessboard";
+    if (!calib_)
+      GTEST_SKIP() << "OpenCV sample stereo pairs not found in " << MEALASSIST_OPENCV_SAMPLES
+                   << " or " << MEALASSIST_SHARED_DATA << "/opencv_stereo_chessboard";
   }
   static SpacingStats spacing(ModelKind k) {
     const auto m = make_model(k, *calib_);
@@ -73,7 +74,8 @@ TEST_F(RealPairs, TriangulatedCornerSpacingIsTheSquareSize) {
     EXPECT_LE(s.worst_error_mm, 1.5) << to_string(k);
   }
   // The uncorrected thesis model, on the same corners, is visibly worse.
-  EXPECT_GT(spacing(ModelKind::kAngleThesis).rms_error_mm, 2 * spacing(ModelKind::kPinhole).rms_error_mm);
+  EXPECT_GT(spacing(ModelKind::kAngleThesis).rms_error_mm,
+            2 * spacing(ModelKind::kPinhole).rms_error_mm);
 }
 
 TEST_F(RealPairs, WrongSizeImageIsNamed) {
@@ -103,7 +105,8 @@ TEST(StereoImages, GlobWithoutMatchesAndUnequalCountsAreNamed) {
     EXPECT_NE(std::string(e.what()).find("nothing*.png"), std::string::npos);
   }
   const cv::Mat grey(48, 64, CV_8UC1, cv::Scalar(128));
-  for (const char* n : {"l1.png", "l2.png", "l3.png", "r1.png", "r2.png"}) cv::imwrite(tmp.file(n), grey);
+  for (const char* n : {"l1.png", "l2.png", "l3.png", "r1.png", "r2.png"})
+    cv::imwrite(tmp.file(n), grey);
   try {
     pair_images(tmp.file("l*.png"), tmp.file("r*.png"));
     FAIL();
@@ -121,7 +124,8 @@ TEST(StereoImages, PairsWithoutABoardAreSkippedAndNamed) {
   const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(128));
   cv::imwrite(tmp.file("left1.png"), grey);
   cv::imwrite(tmp.file("right1.png"), grey);
-  const DetectedPairs d = detect_pairs(pair_images(tmp.file("left*.png"), tmp.file("right*.png")), 9, 6, 25);
+  const DetectedPairs d =
+      detect_pairs(pair_images(tmp.file("left*.png"), tmp.file("right*.png")), 9, 6, 25);
   EXPECT_TRUE(d.used.empty());
   ASSERT_EQ(d.skipped.size(), 1u);
   EXPECT_NE(d.skipped[0].find("left1.png + right1.png"), std::string::npos) << d.skipped[0];

@@ -14,23 +14,24 @@ namespace mealassist::stereo {
 /// One camera of the angle model (thesis 2.1, 2.2), degrees. Beyond the thesis: the centre
 /// (the pixel on the optical axis; the thesis assumes the image centre) and the roll.
 struct AngleCameraParams {
-  double alpha_deg = 0.0;   ///< horizontal view angle over the full image width
-  double beta_deg = 0.0;    ///< vertical view angle over the full image height
-  double theta0_deg = 90.0; ///< optical axis angle in the X-Z plane, measured from -X (90 = straight ahead, >90 turned toward +X)
-  double phi0_deg = 90.0;   ///< optical axis angle from +Y (90 = level, <90 looks up)
-  double roll_deg = 0.0;    ///< rotation about the optical axis (from rig X toward Y); thesis: 0
-  double centre_x_px = 0.0; ///< thesis: xmax / 2
-  double centre_y_px = 0.0; ///< thesis: ymax / 2
+  double alpha_deg = 0.0;    ///< horizontal view angle over the full image width
+  double beta_deg = 0.0;     ///< vertical view angle over the full image height
+  double theta0_deg = 90.0;  ///< optical axis angle in the X-Z plane, measured from -X (90 =
+                             ///< straight ahead, >90 turned toward +X)
+  double phi0_deg = 90.0;    ///< optical axis angle from +Y (90 = level, <90 looks up)
+  double roll_deg = 0.0;     ///< rotation about the optical axis (from rig X toward Y); thesis: 0
+  double centre_x_px = 0.0;  ///< thesis: xmax / 2
+  double centre_y_px = 0.0;  ///< thesis: ymax / 2
 };
 
 /// The angle model's parameters: camera 1 is the RIGHT camera at X = -L/2, camera 2 the
 /// LEFT camera at X = +L/2 (rig frame, see types.hpp).
 struct AngleModelParams {
-  double baseline_mm = 0.0;  ///< L
-  int width_px = 0;          ///< xmax
-  int height_px = 0;         ///< ymax
-  AngleCameraParams camera1; ///< right camera
-  AngleCameraParams camera2; ///< left camera
+  double baseline_mm = 0.0;   ///< L
+  int width_px = 0;           ///< xmax
+  int height_px = 0;          ///< ymax
+  AngleCameraParams camera1;  ///< right camera
+  AngleCameraParams camera2;  ///< left camera
 };
 
 /// A full stereo calibration, OpenCV convention: a point p_left in the left camera's frame
@@ -40,13 +41,14 @@ struct StereoCalibration {
   CameraIntrinsics right;
   std::array<double, 9> R{1, 0, 0, 0, 1, 0, 0, 0, 1};  ///< row-major rotation, left -> right
   std::array<double, 3> T_mm{0, 0, 0};                 ///< translation, left -> right, mm
-  AngleModelParams angle;          ///< fitted by fit_angle_model()
+  AngleModelParams angle;                              ///< fitted by fit_angle_model()
   double rms_reprojection_px = 0;  ///< from the calibration (0 when not calibrated)
-  double rms_epipolar_px = 0;      ///< RMS distance of the right ray from the left ray's epipolar plane (px)
+  double rms_epipolar_px =
+      0;  ///< RMS distance of the right ray from the left ray's epipolar plane (px)
   /// OpenCV's stereo_calib sample's "average epipolar err": mean over corners of the left
   /// plus the right point-to-epipolar-line distance (undistorted px). 0 when not calibrated.
   double opencv_sample_epipolar_px = 0;
-  int pairs_used = 0;              ///< image pairs the calibration used
+  int pairs_used = 0;  ///< image pairs the calibration used
 };
 
 /// The rig frame (types.hpp) expressed in the left camera's frame: p_rig = R * (p_left - origin).
@@ -97,10 +99,10 @@ struct CalibrationProblem {
 };
 
 /// Limits of check_calibration (documented in the README, section stereo).
-inline constexpr double kMinBaselineMm = 10.0;        ///< shorter: the same images on both sides?
-inline constexpr double kMaxAxisOffForwardDeg = 45.0; ///< |theta0 - 90|, |phi0 - 90| at most
-inline constexpr double kMaxRadialCoeff = 1000.0;     ///< |k1|, |k2|, |k3| at most
-inline constexpr double kMaxTangentialCoeff = 1.0;    ///< |p1|, |p2| at most
+inline constexpr double kMinBaselineMm = 10.0;         ///< shorter: the same images on both sides?
+inline constexpr double kMaxAxisOffForwardDeg = 45.0;  ///< |theta0 - 90|, |phi0 - 90| at most
+inline constexpr double kMaxRadialCoeff = 1000.0;      ///< |k1|, |k2|, |k3| at most
+inline constexpr double kMaxTangentialCoeff = 1.0;     ///< |p1|, |p2| at most
 
 /// Checks a calibration before it is written or used: finite, bounded distortion
 /// coefficients whose lens model inverts at the image's corners and edge midpoints; a
