@@ -184,6 +184,35 @@ TEST_F(ImageFile, TextFileNamedPngAndASpecialFileAreNamedErrors) {
   expect_io_error("/dev/null", "not a regular file");
 }
 
+TEST_F(ImageFile, RandomlyDamagedFilesEitherLoadOrThrowIoErrorNeverCrash) {
+  // Seeded byte flips (libjpeg may print "Corrupt JPEG data" warnings for some of them: damaged
+  // entropy-coded data is beyond the structure check).
+  cv::RNG rng(42);
+  for (const char* ext : {".jpg", ".png"}) {
+    const auto good = encode(ext, colour_noise(48, 40));
+    int loaded = 0, refused = 0;
+    for (int trial = 0; trial < 150; ++trial) {
+      auto bytes = good;
+      const int flips = rng.uniform(1, 9);
+      for (int k = 0; k < flips; ++k)
+        bytes[static_cast<std::size_t>(rng.uniform(2, static_cast<int>(bytes.size())))] =
+            static_cast<std::uint8_t>(rng.uniform(0, 256));
+      const std::string f = path(ext[1] == 'j' ? "d.jpg" : "d.png");
+      write(f, bytes, bytes.size());
+      try {
+        const cv::Mat m = io::load_color_image(f);
+        EXPECT_EQ(m.type(), CV_8UC3);
+        ++loaded;
+      } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
+        ++refused;
+      }
+    }
+    EXPECT_EQ(loaded + refused, 150) << ext;
+    EXPECT_GT(refused, 0) << ext;  // the checks do fire on damaged files
+  }
+}
+
 TEST(ViewOf, PointsAtTheMatWithItsStrideAndBgrOrder) {
   cv::Mat big(50, 60, CV_8UC3, cv::Scalar(1, 2, 3));
   const cv::Mat roi = big(cv::Rect(5, 6, 20, 10));
