@@ -35,7 +35,8 @@ actions:
   free               torque off (ICS reports the position)
   hold               hold where they are now (ICS 3.5: free, then hold at the reported position)
   read               current position in counts; never moves a servo (ICS: the ICS 3.6 read
-                     A0|id 05; an ICS 3.5 servo is read only after `free`, else exit 1)
+                     A0|id 05; an ICS 3.5 servo does not answer it: exit 1, use `free`, which
+                     reports the position)
   id                 ICS only: read the ID of the ONE servo on the bus
   set-id --to N      ICS only: give the ONE servo on the bus the ID N (0..31)
 
