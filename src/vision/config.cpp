@@ -26,6 +26,21 @@ DetectorConfig DetectorConfig::defaults() {
   //    300 .. 1000 mm only; a face filling half the frame (250 mm) has 220 px nostrils.
   c.nostril_area_max_face_frac = 0.008;
   c.pair_distance_max_face_frac = 0.35;
+  // 3. No absolute colour caps (R < 160, G < 120, B < 90 -> 256): only the rule's ratios and
+  //    differences remain, which a uniform exposure change does not move. Tuned on 300 faces
+  //    of helen_mouth_open_fantopop (`mealassist evaluate --limit 300`, spread evenly): found
+  //    50.5 -> 73.0 %; measured on every folder in the README (evaluate section).
+  c.skin.r_max = 256;
+  c.skin.g_max = 256;
+  c.skin.b_max = 256;
+  // 4. Nostrils are pixels darker than 0.7 x the mean red of the square around them (half side
+  //    4 % of the face width), searched in the band 20 .. 95 % of the face height, middle 80 %
+  //    of its width, instead of R < 0.55 x the skin median over the whole face rectangle. On
+  //    these photos the true nostrils are often only 10 % darker than the face (README,
+  //    "Why it fails"): a contrast against their surroundings finds more of them. Same tuning
+  //    set: nostril midpoint <= 0.10 IOD 10.7 -> 15.7 % (with 3.).
+  c.nostril_local_ratio = 0.7;
+  c.nostril_local_radius_face_frac = 0.04;
   return c;
 }
 
@@ -57,6 +72,9 @@ void DetectorConfig::validate() const {
         std::tuple{s.b_lo, s.b_hi, "skin.b_lo/b_hi"}})
     need(std::isfinite(lo) && std::isfinite(hi) && lo >= 0.0 && hi <= 1.0 && lo < hi, name,
          "must satisfy 0 <= lo < hi <= 1");
+  need(s.sum_min >= 0 && s.sum_min <= 765, "skin.sum_min", "must be in 0..765");
+  need(std::isfinite(skin_sum_min_frac) && skin_sum_min_frac >= 0.0 && skin_sum_min_frac < 1.0,
+       "skin_sum_min_frac", "must be in [0, 1)");
   need(!normalise_exposure || (finite_pos(normalise_target) && normalise_target < 255.0),
        "normalise_target", "must be in (0, 255)");
   need(block_px_at_640 >= 4 && block_px_at_640 <= 128, "block_px_at_640", "must be in 4..128");
@@ -103,6 +121,27 @@ void DetectorConfig::validate() const {
   need(std::isfinite(mouth_open_area_frac) && mouth_open_area_frac >= 0.0 &&
            mouth_open_area_frac < 1.0,
        "mouth_open_area_frac", "must be in [0, 1)");
+  need(face_candidates >= 1 && face_candidates <= kMaxFaceCandidates, "face_candidates",
+       "must be in 1..8");
+  need(std::isfinite(face_centre_weight) && face_centre_weight >= 0.0, "face_centre_weight",
+       "must be >= 0");
+  need(std::isfinite(nostril_t_quantile) && nostril_t_quantile >= 0.0 && nostril_t_quantile < 1.0,
+       "nostril_t_quantile", "must be in [0, 1)");
+  need(std::isfinite(nostril_band_top) && std::isfinite(nostril_band_bottom) &&
+           nostril_band_top >= 0.0 && nostril_band_top < nostril_band_bottom &&
+           nostril_band_bottom <= 1.0,
+       "nostril_band_top/bottom", "must satisfy 0 <= top < bottom <= 1");
+  need(std::isfinite(nostril_band_width) && nostril_band_width > 0.0 && nostril_band_width <= 1.0,
+       "nostril_band_width", "must be in (0, 1]");
+  need(std::isfinite(nostril_local_ratio) && nostril_local_ratio >= 0.0 &&
+           nostril_local_ratio < 1.0,
+       "nostril_local_ratio", "must be in [0, 1)");
+  need(finite_pos(nostril_local_radius_face_frac) && nostril_local_radius_face_frac < 0.5,
+       "nostril_local_radius_face_frac", "must be in (0, 0.5)");
+  need(std::isfinite(mouth_t_quantile) && mouth_t_quantile >= 0.0 && mouth_t_quantile < 1.0,
+       "mouth_t_quantile", "must be in [0, 1)");
+  need(std::isfinite(mouth_open_aspect) && mouth_open_aspect >= 0.0, "mouth_open_aspect",
+       "must be >= 0");
   need(std::isfinite(head_down_nostril_y_frac) && head_down_nostril_y_frac > 0.0,
        "head_down_nostril_y_frac", "must be positive");
   need(std::isfinite(head_down_h_nose_frac) && head_down_h_nose_frac >= 0.0,

@@ -2,6 +2,7 @@
 #include "mealassist/vision/detector.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -28,6 +29,7 @@ struct Detector::Impl {
   std::vector<std::int32_t> grid_labels, grid_stack;
   std::vector<std::uint8_t> skin_mask, dark, mouth_mask;
   std::vector<float> profile_raw, profile;
+  std::vector<std::uint32_t> integral;
   std::size_t profile_len = 0;
   RunLabeler nostril_labeler, mouth_labeler;
 
@@ -43,6 +45,7 @@ struct Detector::Impl {
     const std::size_t pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
     grow(skin_mask, pixels);
     grow(dark, pixels);
+    grow(integral, static_cast<std::size_t>(w + 1) * static_cast<std::size_t>(h + 1));
     const int m = std::max(w, h);
     grow(mouth_mask, static_cast<std::size_t>(m) * m);
     grow(profile_raw, static_cast<std::size_t>(h));
@@ -52,6 +55,8 @@ struct Detector::Impl {
   }
 
   void run(const RgbView& img, DetectionResult& r);
+  // Steps 4 - 9 on one mosaic component (r holds the mosaic results).
+  void from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
   void search_eyes(const RgbView& img, DetectionResult& r);
 };
 
@@ -127,7 +132,6 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.reason = Reason::bad_input;
   if (!img.valid()) return;
   const DetectorConfig& c = cfg;
-  const double s = img.width / 640.0;  // scale of every "@640" length
   const int B = block_size_for(img.width, c.block_px_at_640);
   r.block_px = B;
   r.grid_cols = img.width / B;
@@ -142,16 +146,64 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
 
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
   const int cols = r.grid_cols, rows = r.grid_rows;
+  if (c.skin_sum_min_frac > 0.0)  // brightness floor relative to this frame's exposure
+    frame_skin.sum_min = static_cast<int>(
+        std::lround(c.skin_sum_min_frac * mosaic_sum_quantile(img, B, 0.95)));
   r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
     return;
   }
   smooth3x3(grid_skin, cols, rows, c.smooth_min_count, grid_smooth);
-  const Blob comp = largest_component(grid_smooth, cols, rows, grid_labels, grid_stack);
-  r.face_blocks = comp.area;
+  std::array<Blob, kMaxFaceCandidates> comps{};
+  const int ncomp = largest_components(
+      grid_smooth, cols, rows, grid_labels, grid_stack,
+      std::span<Blob>(comps.data(), static_cast<std::size_t>(c.face_candidates)));
+  if (c.face_centre_weight > 0.0 && ncomp > 1) {
+    // Rank by area / (1 + weight * (distance of the centroid from the frame centre / half the
+    // frame width)^2); stable: equal scores keep the size order.
+    auto score = [&](const Blob& b) {
+      if (b.area < c.min_face_blocks) return -1.0;
+      const double dx = (b.sum_x / b.area + 0.5) / cols - 0.5;
+      const double dy = ((b.sum_y / b.area + 0.5) / rows - 0.5) * rows / cols;
+      return b.area / (1.0 + c.face_centre_weight * 4.0 * (dx * dx + dy * dy));
+    };
+    std::stable_sort(comps.begin(), comps.begin() + ncomp,
+                     [&](const Blob& a, const Blob& b) { return score(a) > score(b); });
+  }
+  r.face_blocks = comps[0].area;
   r.reason = Reason::no_face;
-  if (comp.area < c.min_face_blocks) return;
+  if (comps[0].area < c.min_face_blocks) return;
+  if (ncomp == 1 && !c.face_requires_nostrils) {
+    from_component(img, comps[0], r);  // the thesis: the largest component only
+    return;
+  }
+  // Try the components largest first; the first with a nostril pair is the face.
+  const DetectionResult base = r;
+  for (int k = 0; k < ncomp; ++k) {
+    if (comps[static_cast<std::size_t>(k)].area < c.min_face_blocks) continue;
+    if (k > 0) r = base;
+    from_component(img, comps[static_cast<std::size_t>(k)], r);
+    r.face_blocks = comps[static_cast<std::size_t>(k)].area;
+    if (r.nostrils_found) return;
+  }
+  // None: report the largest component's attempt (diagnostics), without a face when a face
+  // needs nostrils.
+  if (ncomp > 1) {
+    r = base;
+    from_component(img, comps[0], r);
+  }
+  if (c.face_requires_nostrils && !r.nostrils_found && r.face_found) {
+    r.face_found = false;
+    r.reason = Reason::no_face;
+  }
+}
+
+void Detector::Impl::from_component(const RgbView& img, const Blob& comp, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const double s = img.width / 640.0;
+  const int B = r.block_px;
+  r.reason = Reason::no_face;
 
   // Step 4: 4:3 rectangle from the component (block centres), then the per-pixel second pass.
   // Block (bx, by) covers pixels bx*B .. bx*B + B-1: its centre is bx*B + (B-1)/2.
@@ -181,11 +233,32 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
 
   // Step 6: nostrils: dark mask, labelling, filters, pair score.
   r.reason = Reason::no_nostril_pair;
-  r.dark_threshold =
-      std::clamp(static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)),
-                 c.nostril_t_min, c.nostril_t_max);
-  dark_mask(img, r.face, r.dark_threshold, dark);
-  nostril_labeler.label(dark, r.face.width, r.face.height);
+  RectI nrect = r.face;  // where dark components are searched
+  if (c.nostril_t_quantile > 0.0 || c.nostril_local_ratio > 0.0) {
+    const int bw = std::max(3, static_cast<int>(std::lround(c.nostril_band_width * r.face.width)));
+    const int y0 = static_cast<int>(std::lround(c.nostril_band_top * r.face.height));
+    const int y1 = static_cast<int>(std::lround(c.nostril_band_bottom * r.face.height));
+    nrect = {r.face.x + (r.face.width - bw) / 2, r.face.y + y0, bw, std::max(3, y1 - y0)};
+    nrect.width = std::min(nrect.width, r.face.x + r.face.width - nrect.x);
+    nrect.height = std::min(nrect.height, r.face.y + r.face.height - nrect.y);
+    const int qstep = std::max(1, static_cast<int>(std::lround(2 * s)));
+    // (with the local rule alone, t is only a diagnostic: the band's median R)
+    const double q = c.nostril_t_quantile > 0.0 ? c.nostril_t_quantile : 0.5;
+    r.dark_threshold =
+        std::clamp(1 + quantile_r(img, nrect, q, qstep), c.nostril_t_min, c.nostril_t_max);
+  } else {
+    r.dark_threshold = std::clamp(
+        static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)), c.nostril_t_min,
+        c.nostril_t_max);
+  }
+  if (c.nostril_local_ratio > 0.0) {
+    const int rad = std::max(
+        1, static_cast<int>(std::lround(c.nostril_local_radius_face_frac * r.face.width)));
+    local_dark_mask(img, nrect, rad, c.nostril_local_ratio, integral, dark);
+  } else {
+    dark_mask(img, nrect, r.dark_threshold, dark);
+  }
+  nostril_labeler.label(dark, nrect.width, nrect.height);
   const double s2 = s * s;
   const int amin = std::max(1, static_cast<int>(std::lround(c.nostril_area_min_at_640 * s2)));
   const double face_area = static_cast<double>(r.face.area());
@@ -195,7 +268,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   const double dmax =
       std::max(c.pair_distance_max_at_640 * s, c.pair_distance_max_face_frac * r.face.width);
   r.candidate_count = filter_nostril_candidates(
-      nostril_labeler.blobs(), r.face, c.nostril_drop_border, amin, amax, c.nostril_aspect_min,
+      nostril_labeler.blobs(), nrect, c.nostril_drop_border, amin, amax, c.nostril_aspect_min,
       c.nostril_aspect_max, r.candidates, &r.candidates_dropped);
   PairChoice pc;
   const std::span<const NostrilCandidate> cands(r.candidates.data(),
@@ -238,8 +311,11 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);
   r.reason = Reason::mouth_closed;
   if (mcols < 1 || mrows < 1) return;
-  const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
-                            c.nostril_t_min, c.nostril_t_max);
+  const int tm = std::clamp(
+      c.mouth_t_quantile > 0.0
+          ? 1 + quantile_r_rotated(img, r.mouth_search, mcols, mrows, c.mouth_t_quantile)
+          : static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
+      c.nostril_t_min, c.nostril_t_max);
   sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask);
   mouth_labeler.label(mouth_mask, mcols, mrows);
   const Blob* best = nullptr;
@@ -270,7 +346,12 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.mouth_area_norm = static_cast<double>(r.mouth_area_px) / r.face.area();
 
   // Step 8: open when the normalised area exceeds the threshold.
-  r.mouth_open = r.mouth_area_norm > c.mouth_open_area_frac;
+  if (c.mouth_open_aspect > 0.0) {
+    const double mh = best->y1 - best->y0 + 1.0, mw = best->x1 - best->x0 + 1.0;
+    r.mouth_open = mh / mw > c.mouth_open_aspect;
+  } else {
+    r.mouth_open = r.mouth_area_norm > c.mouth_open_area_frac;
+  }
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
 }
 

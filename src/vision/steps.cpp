@@ -22,6 +22,7 @@ CompiledSkin::CompiledSkin(const SkinRule& s)
       b_max(s.b_max),
       rg_min(s.rg_min),
       gb_min(s.gb_min),
+      sum_min(s.sum_min),
       rb_1e4(to_1e4(s.rb_factor)),
       r_lo(to_1e4(s.r_lo)),
       r_hi(to_1e4(s.r_hi)),
@@ -45,7 +46,7 @@ CompiledSkin::CompiledSkin(const SkinRule& s)
   bool ok = rb.num * 255 < 65536 && rb.den * 255 < 65536;
   for (const Frac& f : {rlo, rhi, glo, ghi, blo, bhi})
     ok = ok && f.den * 255 < 65536 && f.num * 765 < 65536;
-  ok = ok && r_max <= 256 && g_max <= 256 && b_max <= 256 && r_max >= 0 && g_max >= 0 &&
+  ok = ok && sum_min >= 0 && sum_min <= 766 && r_max <= 256 && g_max <= 256 && b_max <= 256 && r_max >= 0 && g_max >= 0 &&
        b_max >= 0 && rg_min > -256 && rg_min < 256 && gb_min > -256 && gb_min < 256;
   fits16 = ok;
 }
@@ -86,6 +87,25 @@ CompiledSkin CompiledSkin::scaled_for_gain(double gain) const noexcept {
   c.rg_min = std::clamp(margin(rg_min), -255, 255);
   c.gb_min = std::clamp(margin(gb_min), -255, 255);
   return c;
+}
+
+int mosaic_sum_quantile(const RgbView& img, int block_px, double q) noexcept {
+  const int cols = img.width / block_px, rows = img.height / block_px, step = block_px / 4;
+  int hist[766] = {};
+  int n = 0;
+  for (int y = 0; y < rows * block_px; y += step) {
+    const std::uint8_t* p = img.row(y);
+    for (int x = 0; x < cols * block_px; x += step, ++n)
+      ++hist[p[3 * x] + p[3 * x + 1] + p[3 * x + 2]];
+  }
+  if (n == 0) return 0;
+  const double need = q * n;
+  int acc = 0;
+  for (int v = 0; v < 766; ++v) {
+    acc += hist[v];
+    if (acc >= need && acc > 0) return v;
+  }
+  return 765;
 }
 
 BlockSums block_sums(const RgbView& img, int bx, int by, int block_px) noexcept {
@@ -154,9 +174,22 @@ void smooth3x3(std::span<const std::uint8_t> g, int cols, int rows, int min_coun
 
 Blob largest_component(std::span<const std::uint8_t> mask, int cols, int rows,
                        std::span<std::int32_t> labels, std::span<std::int32_t> stack) noexcept {
+  Blob best;
+  largest_components(mask, cols, rows, labels, stack, std::span<Blob>(&best, 1));
+  return best;
+}
+
+// Not inlined into largest_component: GCC 12 then misreads the one-slot insertion as out of
+// bounds (-Warray-bounds).
+[[gnu::noinline]] int largest_components(std::span<const std::uint8_t> mask, int cols, int rows,
+                                         std::span<std::int32_t> labels,
+                                         std::span<std::int32_t> stack,
+                                         std::span<Blob> out) noexcept {
   const int n = cols * rows;
   std::fill(labels.begin(), labels.begin() + n, 0);
-  Blob best;
+  const int cap = static_cast<int>(out.size());
+  int kept = 0;
+  for (int i = 0; i < cap; ++i) out[static_cast<std::size_t>(i)] = Blob{};
   int next = 0;
   for (int start = 0; start < n; ++start) {
     if (!mask[static_cast<std::size_t>(start)] || labels[static_cast<std::size_t>(start)]) continue;
@@ -193,9 +226,60 @@ Blob largest_component(std::span<const std::uint8_t> mask, int cols, int rows,
       }
     }
     b.touches_border = b.x0 == 0 || b.y0 == 0 || b.x1 == cols - 1 || b.y1 == rows - 1;
-    if (b.area > best.area) best = b;
+    // Insert into the sorted top list (strictly larger moves ahead: ties keep scan order).
+    int pos = kept;
+    while (pos > 0 && b.area > out[static_cast<std::size_t>(pos - 1)].area) --pos;
+    if (pos >= cap) continue;
+    for (int j = std::min(kept, cap - 1); j > pos; --j)
+      out[static_cast<std::size_t>(j)] = out[static_cast<std::size_t>(j - 1)];
+    out[static_cast<std::size_t>(pos)] = b;
+    kept = std::min(kept + 1, cap);
   }
-  return best;
+  return kept;
+}
+
+namespace {
+int quantile_of(const int* hist, int n, double q) noexcept {
+  if (n == 0) return 0;
+  const double need = q * n;
+  int acc = 0;
+  for (int v = 0; v < 256; ++v) {
+    acc += hist[v];
+    if (acc >= need && acc > 0) return v;
+  }
+  return 255;
+}
+}  // namespace
+
+int quantile_r(const RgbView& img, RectI rect, double q, int step) noexcept {
+  int hist[256] = {};
+  int n = 0;
+  const int ri = channels_of(img.order).r;
+  for (int y = 0; y < rect.height; y += step) {
+    const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
+    for (int x = 0; x < rect.width; x += step, ++n) ++hist[p[3 * x]];
+  }
+  return quantile_of(hist, n, q);
+}
+
+int quantile_r_rotated(const RgbView& img, const RotatedRectF& r, int cols, int rows, double q) noexcept {
+  int hist[256] = {};
+  int n = 0;
+  const int ri = channels_of(img.order).r;
+  const double ca = std::cos(r.angle_rad), sa = std::sin(r.angle_rad);
+  for (int v = 0; v < rows; ++v) {
+    const double lv = v + 0.5 - rows / 2.0;
+    for (int u = 0; u < cols; ++u) {
+      const double lu = u + 0.5 - cols / 2.0;
+      const long x = static_cast<long>(std::floor(r.centre.x + lu * ca - lv * sa + 0.5));
+      const long y = static_cast<long>(std::floor(r.centre.y + lu * sa + lv * ca + 0.5));
+      if (x < 0 || y < 0 || x >= img.width || y >= img.height) continue;
+      const int val = px(img, static_cast<int>(x), static_cast<int>(y))[ri];
+      ++hist[val];
+      ++n;
+    }
+  }
+  return quantile_of(hist, n, q);
 }
 
 RectI face_rectangle(double cx, double cy, double area_px, double aw, double ah, int img_w,
@@ -306,6 +390,7 @@ MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s
                              std::uint8_t* m, int& cnt, long& sx) noexcept {
   const __m128i* sh = reinterpret_cast<const __m128i*>(kShuffles.m);
   const __m256i rmax = k16(s.r_max), gmax = k16(s.g_max), bmax = k16(s.b_max);
+  const __m256i smin = k16(s.sum_min), one_s = k16(1);
   const __m256i K = k16(256), rgk = k16(256 + s.rg_min), gbk = k16(256 + s.gb_min);
   const __m256i rbn = k16(s.rb.num), rbd = k16(s.rb.den);
   const __m256i rlon = k16(s.rlo.num), rlod = k16(s.rlo.den), rhin = k16(s.rhi.num),
@@ -326,6 +411,7 @@ MA_AVX2 void skin_row16_avx2(const std::uint8_t* p, int w, const CompiledSkin& s
                   b = deint_avx2(sh, bi, c0, c1, c2);
     const __m256i sum = _mm256_add_epi16(_mm256_add_epi16(r, g), b);
     __m256i v = _mm256_subs_epu16(rmax, r);
+    v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_add_epi16(sum, one_s), smin));  // sum >= min
     v = _mm256_min_epu16(v, _mm256_subs_epu16(gmax, g));
     v = _mm256_min_epu16(v, _mm256_subs_epu16(bmax, b));
     v = _mm256_min_epu16(v, _mm256_subs_epu16(_mm256_add_epi16(r, K), _mm256_add_epi16(g, rgk)));
@@ -399,6 +485,7 @@ MA_AVX512 void skin_row16_avx512(const std::uint8_t* p, int w, const CompiledSki
                                  int bi, std::uint8_t* m, int& cnt, long& sx) noexcept {
   const __m128i* sh = reinterpret_cast<const __m128i*>(kShuffles.m);
   const __m512i rmax = k16x32(s.r_max), gmax = k16x32(s.g_max), bmax = k16x32(s.b_max);
+  const __m512i smin = k16x32(s.sum_min), one_s = k16x32(1);
   const __m512i K = k16x32(256), rgk = k16x32(256 + s.rg_min), gbk = k16x32(256 + s.gb_min);
   const __m512i rbn = k16x32(s.rb.num), rbd = k16x32(s.rb.den);
   const __m512i rlon = k16x32(s.rlo.num), rlod = k16x32(s.rlo.den), rhin = k16x32(s.rhi.num),
@@ -420,6 +507,7 @@ MA_AVX512 void skin_row16_avx512(const std::uint8_t* p, int w, const CompiledSki
                   b = deint_avx512(sh, bi, q);
     const __m512i sum = _mm512_add_epi16(_mm512_add_epi16(r, g), b);
     __m512i v = _mm512_subs_epu16(rmax, r);
+    v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_add_epi16(sum, one_s), smin));  // sum >= min
     v = _mm512_min_epu16(v, _mm512_subs_epu16(gmax, g));
     v = _mm512_min_epu16(v, _mm512_subs_epu16(bmax, b));
     v = _mm512_min_epu16(v, _mm512_subs_epu16(_mm512_add_epi16(r, K), _mm512_add_epi16(g, rgk)));
@@ -592,6 +680,39 @@ void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> ma
     }
 #endif
     dark_row(p, rect.width, t, m);
+  }
+}
+
+void local_dark_mask(const RgbView& img, RectI rect, int radius, double ratio,
+                     std::span<std::uint32_t> integral, std::span<std::uint8_t> mask) noexcept {
+  const int w = rect.width, h = rect.height, ri = channels_of(img.order).r;
+  const std::size_t W = static_cast<std::size_t>(w) + 1;
+  for (std::size_t x = 0; x < W; ++x) integral[x] = 0;
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
+    std::uint32_t row = 0;
+    std::uint32_t* cur = integral.data() + (static_cast<std::size_t>(y) + 1) * W;
+    const std::uint32_t* up = cur - W;
+    cur[0] = 0;
+    for (int x = 0; x < w; ++x) {
+      row += p[3 * x];
+      cur[x + 1] = up[x + 1] + row;
+    }
+  }
+  const long k = std::lround(ratio * 1024.0);
+  for (int y = 0; y < h; ++y) {
+    const int y0 = std::max(0, y - radius), y1 = std::min(h, y + radius + 1);
+    const std::uint32_t* top = integral.data() + static_cast<std::size_t>(y0) * W;
+    const std::uint32_t* bot = integral.data() + static_cast<std::size_t>(y1) * W;
+    const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
+    std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      const int x0 = std::max(0, x - radius), x1 = std::min(w, x + radius + 1);
+      const long sum = static_cast<long>(bot[x1]) - bot[x0] - top[x1] + top[x0];
+      const long n = static_cast<long>(x1 - x0) * (y1 - y0);
+      const long v = p[3 * x];
+      m[x] = v * n * 1024 < k * sum ? 1 : 0;
+    }
   }
 }
 

@@ -16,7 +16,8 @@ namespace mealassist::vision::detail {
 /// on channel sums of n pixels, equivalent to the rule on their mean (R/n, G/n, B/n).
 struct CompiledSkin {
   int r_max = 0, g_max = 0, b_max = 0, rg_min = 0, gb_min = 0;
-  int rb_1e4 = 0;                                                  // rb_factor * 10000
+  int sum_min = 0;                        // R + G + B >= sum_min (0: always)
+  int rb_1e4 = 0;                         // rb_factor * 10000
   int r_lo = 0, r_hi = 0, g_lo = 0, g_hi = 0, b_lo = 0, b_hi = 0;  // fractions * 10000
 
   /// The same rule as reduced fractions for a 16-bit SIMD kernel: every product stays below
@@ -34,7 +35,7 @@ struct CompiledSkin {
   bool test_sum(int r, int g, int b, int n) const noexcept {
     const int s = r + g + b;
     const int r4 = r * 10000, g4 = g * 10000, b4 = b * 10000;
-    return (r < r_max * n) & (g < g_max * n) & (b < b_max * n) & (r - g > rg_min * n) &
+    return (s >= sum_min * n) & (r < r_max * n) & (g < g_max * n) & (b < b_max * n) & (r - g > rg_min * n) &
            (r4 > rb_1e4 * b) & (g - b > gb_min * n) & (r4 > r_lo * s) & (r4 < r_hi * s) &
            (g4 > g_lo * s) & (g4 < g_hi * s) & (b4 > b_lo * s) & (b4 < b_hi * s);
   }
@@ -60,6 +61,9 @@ int block_size_for(int width, int block_px_at_640) noexcept;
 /// Exposure normalisation: the gain <= 1 that brings the 95th percentile of R over the mosaic
 /// sample points down to target (1 when it is already there).
 double exposure_gain(const RgbView& img, int block_px, double target) noexcept;
+
+/// The q-quantile of R + G + B over the mosaic's sample points (the points of step 2).
+int mosaic_sum_quantile(const RgbView& img, int block_px, double q) noexcept;
 
 /// Mean colour of a block's 16 representative points (3.9), as channel sums over 16 samples.
 struct BlockSums {
@@ -90,6 +94,21 @@ struct Blob {
 Blob largest_component(std::span<const std::uint8_t> mask, int cols, int rows,
                        std::span<std::int32_t> labels, std::span<std::int32_t> stack) noexcept;
 
+/// The out.size() largest 8-connected components, largest first (equal areas: the one met
+/// first in row-major order first). Returns how many were written. largest_component is
+/// largest_components with one slot.
+int largest_components(std::span<const std::uint8_t> mask, int cols, int rows,
+                       std::span<std::int32_t> labels, std::span<std::int32_t> stack,
+                       std::span<Blob> out) noexcept;
+
+/// The q-quantile (0..1) of R over rect, sampled every `step` pixels in x and y: the smallest
+/// value v with at least q of the samples <= v (0 for an empty rect).
+int quantile_r(const RgbView& img, RectI rect, double q, int step) noexcept;
+
+/// The same over the samples of a rotated rectangle's unit grid (as sample_dark_rotated reads
+/// them; samples outside the image are skipped).
+int quantile_r_rotated(const RgbView& img, const RotatedRectF& r, int cols, int rows, double q) noexcept;
+
 /// Step 4a: the 3k x 4k face rectangle (aspect w:h) centred on (cx, cy) for area S (px),
 /// k = sqrt(S / (aw * ah)), clipped to the image.
 RectI face_rectangle(double cx, double cy, double area_px, double aw, double ah, int img_w,
@@ -118,6 +137,11 @@ void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI
 
 /// Step 6a (3.1): mask = R < t over rect (rect.width per row).
 void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask) noexcept;
+
+/// Step 6a, relative variant: mask = R < ratio x (mean R over the (2 radius + 1)^2 square
+/// around the pixel, clipped to rect), over rect. integral.size() >= (w + 1) * (h + 1).
+void local_dark_mask(const RgbView& img, RectI rect, int radius, double ratio,
+                     std::span<std::uint32_t> integral, std::span<std::uint8_t> mask) noexcept;
 
 /// Run-based 8-connected labelling of a binary mask (hand-written: only small regions are
 /// labelled). Scratch grows on first use only; label() allocates nothing once warm.

@@ -1,5 +1,6 @@
 add_mealassist_test(NAME vision_tests
   SOURCES steps_test.cpp detector_test.cpp cli_detect_test.cpp real_data_test.cpp
+    robust_test.cpp
   LIBS mealassist::vision mealassist::io ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
 # Its own executable: it replaces the global operator new / delete.
 add_mealassist_test(NAME vision_alloc_tests SOURCES alloc_test.cpp

@@ -164,4 +164,30 @@ TEST(Allocation, ReserveMakesEvenTheFirstFrameAllocationFree) {
   EXPECT_EQ(g_allocs.load() - before, 0);
 }
 
+TEST(Allocation, EveryOptionalRobustnessStepAllocatesNothingOnceWarm) {
+  const auto imgs = frames();
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.face_candidates = vision::kMaxFaceCandidates;
+  c.face_requires_nostrils = true;
+  c.face_centre_weight = 2.0;
+  c.skin_sum_min_frac = 0.2;
+  c.mouth_t_quantile = 0.1;
+  c.mouth_open_aspect = 0.3;
+  vision::Detector det(c);
+  det.detect(io::view_of(imgs[0]));
+  const long before = g_allocs.load();
+  int faces = 0;
+  for (int round = 0; round < 3; ++round)
+    for (const cv::Mat& m : imgs) faces += det.detect(io::view_of(m)).face_found;
+  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_GT(faces, 0);
+  c.nostril_local_ratio = 0.0;
+  c.nostril_t_quantile = 0.05;  // the quantile threshold path
+  vision::Detector q(c);
+  q.detect(io::view_of(imgs[0]));
+  const long before_q = g_allocs.load();
+  for (const cv::Mat& m : imgs) q.detect(io::view_of(m));
+  EXPECT_EQ(g_allocs.load() - before_q, 0);
+}
+
 }  // namespace

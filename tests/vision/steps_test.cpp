@@ -257,7 +257,11 @@ TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
   SkinRule fine = DetectorConfig::thesis().skin;
   fine.r_lo = 0.3801;
   fine.rb_factor = 1.4999;
-  for (const SkinRule& rule : {DetectorConfig::thesis().skin, fine}) {
+  // The default rule (no absolute caps) and one with a brightness floor take the same paths.
+  SkinRule floor = DetectorConfig::defaults().skin;
+  floor.sum_min = 200;
+  for (const SkinRule& rule : {DetectorConfig::thesis().skin, fine,
+                               DetectorConfig::defaults().skin, floor}) {
     const CompiledSkin skin(rule);
     std::mt19937 rng(5);
     for (int trial = 0; trial < 6; ++trial) {
@@ -296,6 +300,7 @@ TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
   }
   EXPECT_TRUE(CompiledSkin(DetectorConfig::thesis().skin).fits16);
   EXPECT_FALSE(CompiledSkin(fine).fits16);
+  EXPECT_TRUE(CompiledSkin(floor).fits16);
 }
 
 TEST(SkinMedian, IsTheMedianRedOfTheSkinPixels) {

@@ -23,7 +23,8 @@ namespace mealassist::vision {
 
 /// The thesis's skin-colour rule (3.8): a pixel is skin when ALL hold (strict inequalities):
 /// R < r_max, G < g_max, B < b_max, R - G > rg_min, R - rb_factor * B > 0, G - B > gb_min,
-/// r_lo < R/(R+G+B) < r_hi, g_lo < G/(R+G+B) < g_hi, b_lo < B/(R+G+B) < b_hi.
+/// r_lo < R/(R+G+B) < r_hi, g_lo < G/(R+G+B) < g_hi, b_lo < B/(R+G+B) < b_hi, and (not in
+/// the thesis, off by default) R + G + B >= sum_min.
 /// The chromaticity and rb_factor thresholds are applied exactly at 1/10000 resolution.
 struct SkinRule {
   int r_max = 160;
@@ -35,6 +36,9 @@ struct SkinRule {
   double r_lo = 0.38, r_hi = 0.60;
   double g_lo = 0.27, g_hi = 0.49;
   double b_lo = 0.02, b_hi = 0.30;
+  /// R + G + B >= sum_min (not in the thesis; 0 = no condition). Set per frame from
+  /// DetectorConfig::skin_sum_min_frac when that is > 0.
+  int sum_min = 0;
 };
 
 /// Every threshold of the detector. Use a preset: thesis() or defaults().
@@ -46,6 +50,11 @@ struct DetectorConfig {
   /// R < 160, G < 120, B < 90 are not). Off in the thesis preset.
   bool normalise_exposure = false;
   double normalise_target = 150.0;
+
+  /// When > 0, skin also needs R + G + B >= this x the 95th percentile of R + G + B over the
+  /// mosaic sample points of the frame: a brightness floor relative to the frame's exposure
+  /// (rejects dark brown wood, hair and shadows whose chromaticity passes the rule).
+  double skin_sum_min_frac = 0.0;
 
   // -- face (3.8 - 3.10, Fig. 3.14) --
   SkinRule skin;
@@ -98,6 +107,40 @@ struct DetectorConfig {
   /// Open when mouth area / (final face width * height) exceeds this (not in the thesis).
   double mouth_open_area_frac = 0.008;
 
+  // -- robustness extensions (not in the thesis; all off in thesis()) --
+  /// Up to this many mosaic components, largest first, are tried as the face; the first in
+  /// which a nostril pair is found wins (1 = the thesis: the largest component only).
+  int face_candidates = 1;
+  /// When > 0 (and face_candidates > 1), the candidates are ranked by area / (1 + this x
+  /// (distance of their centroid from the frame centre / half the frame width)^2) instead of
+  /// area alone: the person sits in front of the camera (0 = off, the thesis).
+  double face_centre_weight = 0.0;
+  /// Report a face only when a nostril pair is found in it: skin-coloured regions without one
+  /// (wood, fruit, walls) end in no_face (false = the thesis: any large skin region is a face).
+  bool face_requires_nostrils = false;
+  /// When > 0, the nostril threshold t is 1 + this quantile (0..1) of R over the nostril band
+  /// (below), clamped to [nostril_t_min, nostril_t_max], and dark components are searched in
+  /// the band only (instead of nostril_dark_ratio x skin median over the whole face rectangle).
+  double nostril_t_quantile = 0.0;
+  /// The nostril band as fractions of the final face rectangle: rows top .. bottom of its
+  /// height, the middle `width` of its width (used when nostril_t_quantile or
+  /// nostril_local_ratio is > 0).
+  double nostril_band_top = 0.2;
+  double nostril_band_bottom = 0.95;
+  double nostril_band_width = 0.8;
+  /// When > 0, a band pixel is dark when R < this x the mean R of the square around it
+  /// (half side nostril_local_radius_face_frac x face width): darkness relative to the
+  /// surrounding skin, insensitive to exposure and shading (takes precedence over the quantile).
+  double nostril_local_ratio = 0.0;
+  double nostril_local_radius_face_frac = 0.06;
+  /// When > 0, the mouth threshold is 1 + this quantile of R over the mouth search rectangle's
+  /// samples (instead of mouth_dark_ratio x skin median), clamped like t.
+  double mouth_t_quantile = 0.0;
+  /// When > 0, the mouth is open when its dark component's height / width (in the rotated
+  /// search grid) exceeds this, instead of the normalised-area rule (the ground truth's
+  /// definition: inner-lip gap / mouth width).
+  double mouth_open_aspect = 0.0;
+
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height
   /// (measured from its top), or when the eyes are found closer than head_down_h_nose_frac *
@@ -140,6 +183,8 @@ struct NostrilCandidate {
 };
 
 inline constexpr int kMaxNostrilCandidates = 64;
+/// Most mosaic components DetectorConfig::face_candidates may ask for.
+inline constexpr int kMaxFaceCandidates = 8;
 
 /// Everything the detector found in one frame; fields past the failing step keep their
 /// zero values (found flags false). Image pixels, image frame.
