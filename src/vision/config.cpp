@@ -133,9 +133,9 @@ void DetectorConfig::validate() const {
        "nostril_band_top/bottom", "must satisfy 0 <= top < bottom <= 1");
   need(std::isfinite(nostril_band_width) && nostril_band_width > 0.0 && nostril_band_width <= 1.0,
        "nostril_band_width", "must be in (0, 1]");
-  need(std::isfinite(nostril_local_ratio) && nostril_local_ratio >= 0.0 &&
-           nostril_local_ratio < 1.0,
-       "nostril_local_ratio", "must be in [0, 1)");
+  need(
+      std::isfinite(nostril_local_ratio) && nostril_local_ratio >= 0.0 && nostril_local_ratio < 1.0,
+      "nostril_local_ratio", "must be in [0, 1)");
   need(finite_pos(nostril_local_radius_face_frac) && nostril_local_radius_face_frac < 0.5,
        "nostril_local_radius_face_frac", "must be in (0, 0.5)");
   need(std::isfinite(mouth_t_quantile) && mouth_t_quantile >= 0.0 && mouth_t_quantile < 1.0,

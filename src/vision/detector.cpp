@@ -147,8 +147,8 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
   const int cols = r.grid_cols, rows = r.grid_rows;
   if (c.skin_sum_min_frac > 0.0)  // brightness floor relative to this frame's exposure
-    frame_skin.sum_min = static_cast<int>(
-        std::lround(c.skin_sum_min_frac * mosaic_sum_quantile(img, B, 0.95)));
+    frame_skin.sum_min =
+        static_cast<int>(std::lround(c.skin_sum_min_frac * mosaic_sum_quantile(img, B, 0.95)));
   r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
@@ -247,13 +247,13 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
     r.dark_threshold =
         std::clamp(1 + quantile_r(img, nrect, q, qstep), c.nostril_t_min, c.nostril_t_max);
   } else {
-    r.dark_threshold = std::clamp(
-        static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)), c.nostril_t_min,
-        c.nostril_t_max);
+    r.dark_threshold =
+        std::clamp(static_cast<int>(std::lround(c.nostril_dark_ratio * r.skin_median_r)),
+                   c.nostril_t_min, c.nostril_t_max);
   }
   if (c.nostril_local_ratio > 0.0) {
-    const int rad = std::max(
-        1, static_cast<int>(std::lround(c.nostril_local_radius_face_frac * r.face.width)));
+    const int rad =
+        std::max(1, static_cast<int>(std::lround(c.nostril_local_radius_face_frac * r.face.width)));
     local_dark_mask(img, nrect, rad, c.nostril_local_ratio, integral, dark);
   } else {
     dark_mask(img, nrect, r.dark_threshold, dark);
@@ -311,11 +311,11 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);
   r.reason = Reason::mouth_closed;
   if (mcols < 1 || mrows < 1) return;
-  const int tm = std::clamp(
-      c.mouth_t_quantile > 0.0
-          ? 1 + quantile_r_rotated(img, r.mouth_search, mcols, mrows, c.mouth_t_quantile)
-          : static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
-      c.nostril_t_min, c.nostril_t_max);
+  const int tm =
+      std::clamp(c.mouth_t_quantile > 0.0
+                     ? 1 + quantile_r_rotated(img, r.mouth_search, mcols, mrows, c.mouth_t_quantile)
+                     : static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
+                 c.nostril_t_min, c.nostril_t_max);
   sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask);
   mouth_labeler.label(mouth_mask, mcols, mrows);
   const Blob* best = nullptr;

@@ -46,8 +46,9 @@ CompiledSkin::CompiledSkin(const SkinRule& s)
   bool ok = rb.num * 255 < 65536 && rb.den * 255 < 65536;
   for (const Frac& f : {rlo, rhi, glo, ghi, blo, bhi})
     ok = ok && f.den * 255 < 65536 && f.num * 765 < 65536;
-  ok = ok && sum_min >= 0 && sum_min <= 766 && r_max <= 256 && g_max <= 256 && b_max <= 256 && r_max >= 0 && g_max >= 0 &&
-       b_max >= 0 && rg_min > -256 && rg_min < 256 && gb_min > -256 && gb_min < 256;
+  ok = ok && sum_min >= 0 && sum_min <= 766 && r_max <= 256 && g_max <= 256 && b_max <= 256 &&
+       r_max >= 0 && g_max >= 0 && b_max >= 0 && rg_min > -256 && rg_min < 256 && gb_min > -256 &&
+       gb_min < 256;
   fits16 = ok;
 }
 
@@ -262,7 +263,8 @@ int quantile_r(const RgbView& img, RectI rect, double q, int step) noexcept {
   return quantile_of(hist, n, q);
 }
 
-int quantile_r_rotated(const RgbView& img, const RotatedRectF& r, int cols, int rows, double q) noexcept {
+int quantile_r_rotated(const RgbView& img, const RotatedRectF& r, int cols, int rows,
+                       double q) noexcept {
   int hist[256] = {};
   int n = 0;
   const int ri = channels_of(img.order).r;

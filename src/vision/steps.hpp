@@ -16,8 +16,8 @@ namespace mealassist::vision::detail {
 /// on channel sums of n pixels, equivalent to the rule on their mean (R/n, G/n, B/n).
 struct CompiledSkin {
   int r_max = 0, g_max = 0, b_max = 0, rg_min = 0, gb_min = 0;
-  int sum_min = 0;                        // R + G + B >= sum_min (0: always)
-  int rb_1e4 = 0;                         // rb_factor * 10000
+  int sum_min = 0;  // R + G + B >= sum_min (0: always)
+  int rb_1e4 = 0;   // rb_factor * 10000
   int r_lo = 0, r_hi = 0, g_lo = 0, g_hi = 0, b_lo = 0, b_hi = 0;  // fractions * 10000
 
   /// The same rule as reduced fractions for a 16-bit SIMD kernel: every product stays below
@@ -35,9 +35,9 @@ struct CompiledSkin {
   bool test_sum(int r, int g, int b, int n) const noexcept {
     const int s = r + g + b;
     const int r4 = r * 10000, g4 = g * 10000, b4 = b * 10000;
-    return (s >= sum_min * n) & (r < r_max * n) & (g < g_max * n) & (b < b_max * n) & (r - g > rg_min * n) &
-           (r4 > rb_1e4 * b) & (g - b > gb_min * n) & (r4 > r_lo * s) & (r4 < r_hi * s) &
-           (g4 > g_lo * s) & (g4 < g_hi * s) & (b4 > b_lo * s) & (b4 < b_hi * s);
+    return (s >= sum_min * n) & (r < r_max * n) & (g < g_max * n) & (b < b_max * n) &
+           (r - g > rg_min * n) & (r4 > rb_1e4 * b) & (g - b > gb_min * n) & (r4 > r_lo * s) &
+           (r4 < r_hi * s) & (g4 > g_lo * s) & (g4 < g_hi * s) & (b4 > b_lo * s) & (b4 < b_hi * s);
   }
   bool test(int r, int g, int b) const noexcept { return test_sum(r, g, b, 1); }
 
@@ -107,7 +107,8 @@ int quantile_r(const RgbView& img, RectI rect, double q, int step) noexcept;
 
 /// The same over the samples of a rotated rectangle's unit grid (as sample_dark_rotated reads
 /// them; samples outside the image are skipped).
-int quantile_r_rotated(const RgbView& img, const RotatedRectF& r, int cols, int rows, double q) noexcept;
+int quantile_r_rotated(const RgbView& img, const RotatedRectF& r, int cols, int rows,
+                       double q) noexcept;
 
 /// Step 4a: the 3k x 4k face rectangle (aspect w:h) centred on (cx, cy) for area S (px),
 /// k = sqrt(S / (aw * ah)), clipped to the image.

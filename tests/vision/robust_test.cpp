@@ -4,9 +4,8 @@
 
 #include <array>
 #include <cmath>
-#include <vector>
-
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
@@ -249,7 +248,7 @@ TEST(RobustSteps, LocalDarkMaskMarksASpotDarkerThanItsSurroundingsAtAnyExposure)
 }
 
 TEST(RobustSteps, MosaicSumQuantileReadsTheSamplePoints) {
-  cv::Mat img(64, 64, CV_8UC3, cv::Scalar(10, 20, 30));  // R + G + B = 60
+  cv::Mat img(64, 64, CV_8UC3, cv::Scalar(10, 20, 30));          // R + G + B = 60
   img(cv::Rect(0, 0, 64, 16)).setTo(cv::Scalar(100, 100, 100));  // top quarter: 300
   const RgbView v = io::view_of(img);
   EXPECT_EQ(mosaic_sum_quantile(v, 16, 0.5), 60);

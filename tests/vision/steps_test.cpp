@@ -260,8 +260,8 @@ TEST(SkinPass, MaskEqualsThePixelRuleOnRandomImagesForEveryKernel) {
   // The default rule (no absolute caps) and one with a brightness floor take the same paths.
   SkinRule floor = DetectorConfig::defaults().skin;
   floor.sum_min = 200;
-  for (const SkinRule& rule : {DetectorConfig::thesis().skin, fine,
-                               DetectorConfig::defaults().skin, floor}) {
+  for (const SkinRule& rule :
+       {DetectorConfig::thesis().skin, fine, DetectorConfig::defaults().skin, floor}) {
     const CompiledSkin skin(rule);
     std::mt19937 rng(5);
     for (int trial = 0; trial < 6; ++trial) {
