@@ -41,6 +41,12 @@ DetectorConfig DetectorConfig::defaults() {
   //    set: nostril midpoint <= 0.10 IOD 10.7 -> 15.7 % (with 3.).
   c.nostril_local_ratio = 0.7;
   c.nostril_local_radius_face_frac = 0.04;
+  // 5. The pair score (3.15) also grows with the distance of the pair's midpoint from where
+  //    nostrils sit (the face rectangle's centre column, 55 % of its height): e x (1 + 20 x
+  //    (distance / face width)^2). Without it the wide band's closest dark pair wins (eyes,
+  //    brows, mouth corners). Same tuning set: nostrils <= 0.10 IOD 17.1 -> 20.3 %.
+  c.pair_position_weight = 20.0;
+  c.pair_expected_y_frac = 0.55;
   return c;
 }
 
@@ -125,6 +131,11 @@ void DetectorConfig::validate() const {
        "must be in 1..8");
   need(std::isfinite(face_centre_weight) && face_centre_weight >= 0.0, "face_centre_weight",
        "must be >= 0");
+  need(std::isfinite(pair_position_weight) && pair_position_weight >= 0.0, "pair_position_weight",
+       "must be >= 0");
+  need(std::isfinite(pair_expected_y_frac) && pair_expected_y_frac >= 0.0 &&
+           pair_expected_y_frac <= 1.0,
+       "pair_expected_y_frac", "must be in [0, 1]");
   need(std::isfinite(nostril_t_quantile) && nostril_t_quantile >= 0.0 && nostril_t_quantile < 1.0,
        "nostril_t_quantile", "must be in [0, 1)");
   need(std::isfinite(nostril_band_top) && std::isfinite(nostril_band_bottom) &&

@@ -273,9 +273,11 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   PairChoice pc;
   const std::span<const NostrilCandidate> cands(r.candidates.data(),
                                                 static_cast<std::size_t>(r.candidate_count));
-  if (!choose_nostril_pair(cands, std::span<const float>(profile.data(), profile_len), r.face,
-                           c.pair_area_ratio_min, c.pair_area_ratio_max, c.pair_slope_max, dmax,
-                           c.pair_slope_weight, pc))
+  if (!choose_nostril_pair(
+          cands, std::span<const float>(profile.data(), profile_len), r.face, c.pair_area_ratio_min,
+          c.pair_area_ratio_max, c.pair_slope_max, dmax, c.pair_slope_weight, pc,
+          c.pair_position_weight,
+          PointF{r.face.x + r.face.width / 2.0, r.face.y + c.pair_expected_y_frac * r.face.height}))
     return;
   r.nostrils_found = true;
   r.pair_first = pc.first;

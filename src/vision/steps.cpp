@@ -827,7 +827,8 @@ int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop
 
 bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
                          RectI face, double area_ratio_min, double area_ratio_max, double slope_max,
-                         double distance_max, double slope_weight, PairChoice& out) noexcept {
+                         double distance_max, double slope_weight, PairChoice& out,
+                         double position_weight, PointF expected) noexcept {
   auto w_at = [&](double y) -> double {
     if (profile.empty()) return 0.0;
     const long row = std::lround(y) - face.y;
@@ -848,8 +849,14 @@ bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<cons
       if (!(std::abs(slope) < slope_max)) continue;
       const double d = std::hypot(dx, dy);
       if (!(d < distance_max)) continue;
-      const double e = (slope_weight * std::abs(slope) + d) * (1.0 - w_at(a.centroid.y)) *
-                       (1.0 - w_at(b.centroid.y));
+      double e = (slope_weight * std::abs(slope) + d) * (1.0 - w_at(a.centroid.y)) *
+                 (1.0 - w_at(b.centroid.y));
+      if (position_weight > 0.0) {
+        const double mx = (a.centroid.x + b.centroid.x) / 2.0 - expected.x;
+        const double my = (a.centroid.y + b.centroid.y) / 2.0 - expected.y;
+        e *= 1.0 +
+             position_weight * (mx * mx + my * my) / (static_cast<double>(face.width) * face.width);
+      }
       if (!found || e < out.score) {
         found = true;
         const bool a_left = a.centroid.x < b.centroid.x;

@@ -173,14 +173,17 @@ int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop
                               std::span<NostrilCandidate> out, int* dropped) noexcept;
 
 /// Step 6c: pair filters and score (3.13 - 3.15) over all pairs; profile is w' over the rows
-/// of `face`. Returns false when no pair passes. first is the image-left one.
+/// of `face`. Returns false when no pair passes. first is the image-left one. position_weight
+/// > 0 (not in the thesis) multiplies e by 1 + weight * (distance of the pair's midpoint from
+/// `expected` / face width)^2.
 struct PairChoice {
   int first = -1, second = -1;
   double score = 0.0, slope = 0.0, distance = 0.0;
 };
 bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
                          RectI face, double area_ratio_min, double area_ratio_max, double slope_max,
-                         double distance_max, double slope_weight, PairChoice& out) noexcept;
+                         double distance_max, double slope_weight, PairChoice& out,
+                         double position_weight = 0.0, PointF expected = {}) noexcept;
 
 /// Step 7a (3.16 - 3.22): the mouth search rectangle below the nostril centre, turned with
 /// the nostril axis: along the axis from -(W/2 - beta) to +(W/2 - beta), along the downward

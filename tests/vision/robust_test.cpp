@@ -159,6 +159,7 @@ TEST(Robust, ThesisPresetHasEveryRobustnessStepOff) {
   EXPECT_EQ(t.nostril_local_ratio, 0.0);
   EXPECT_EQ(t.mouth_t_quantile, 0.0);
   EXPECT_EQ(t.mouth_open_aspect, 0.0);
+  EXPECT_EQ(t.pair_position_weight, 0.0);
   EXPECT_EQ(t.skin_sum_min_frac, 0.0);
   EXPECT_EQ(t.skin.sum_min, 0);
   EXPECT_EQ(t.skin.r_max, 160);
@@ -183,6 +184,8 @@ TEST(Robust, NewFieldsOutOfRangeAreRejectedByName) {
   bad([](DetectorConfig& c) { c.skin.sum_min = 800; }, "skin.sum_min");
   bad([](DetectorConfig& c) { c.skin_sum_min_frac = std::nan(""); }, "skin_sum_min_frac");
   bad([](DetectorConfig& c) { c.face_centre_weight = -1.0; }, "face_centre_weight");
+  bad([](DetectorConfig& c) { c.pair_position_weight = -1.0; }, "pair_position_weight");
+  bad([](DetectorConfig& c) { c.pair_expected_y_frac = 1.5; }, "pair_expected_y_frac");
 }
 
 // ---- building blocks ------------------------------------------------------------------------
@@ -208,6 +211,27 @@ TEST(RobustSteps, LargestComponentsAreSortedBySizeWithTiesInScanOrder) {
   std::array<Blob, 8> many{};
   EXPECT_EQ(largest_components(g, 5, 4, labels, stack, many), 4);
   EXPECT_EQ(many[3].area, 1);
+}
+
+TEST(RobustSteps, PositionWeightPrefersThePairNearTheExpectedNostrils) {
+  // A decoy pair closer together (d = 12) than the true nostrils (d = 20), far from the
+  // expected point: the thesis's score takes the decoy, the weighted score the nostrils.
+  std::array<NostrilCandidate, 4> c{};
+  const PointF at[4] = {{320, 300}, {340, 300}, {250, 200}, {262, 200}};
+  for (int i = 0; i < 4; ++i) {
+    c[static_cast<std::size_t>(i)].centroid = at[i];
+    c[static_cast<std::size_t>(i)].area_px = 30;
+  }
+  const RectI face{230, 130, 200, 267};
+  PairChoice plain, weighted;
+  ASSERT_TRUE(choose_nostril_pair(c, {}, face, 1.0 / 3, 3.0, 0.5, 50.0, 10.0, plain));
+  EXPECT_EQ(plain.first, 2);
+  EXPECT_DOUBLE_EQ(plain.score, 12.0);
+  ASSERT_TRUE(
+      choose_nostril_pair(c, {}, face, 1.0 / 3, 3.0, 0.5, 50.0, 10.0, weighted, 20.0, {330, 300}));
+  EXPECT_EQ(weighted.first, 0);
+  EXPECT_EQ(weighted.second, 1);
+  EXPECT_DOUBLE_EQ(weighted.score, 20.0);  // at the expected point: factor 1
 }
 
 TEST(RobustSteps, QuantileOfRedCountsSamples) {

@@ -133,6 +133,11 @@ struct DetectorConfig {
   /// surrounding skin, insensitive to exposure and shading (takes precedence over the quantile).
   double nostril_local_ratio = 0.0;
   double nostril_local_radius_face_frac = 0.06;
+  /// When > 0, the pair score e (3.15) is multiplied by 1 + this x (distance of the pair's
+  /// midpoint from the expected nostril point / face width)^2; the expected point is the face
+  /// rectangle's centre column at pair_expected_y_frac of its height (0 = off, the thesis).
+  double pair_position_weight = 0.0;
+  double pair_expected_y_frac = 0.6;
   /// When > 0, the mouth threshold is 1 + this quantile of R over the mouth search rectangle's
   /// samples (instead of mouth_dark_ratio x skin median), clamped like t.
   double mouth_t_quantile = 0.0;
