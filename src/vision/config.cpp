@@ -44,7 +44,7 @@ DetectorConfig DetectorConfig::defaults() {
   // 5. The pair score (3.15) also grows with the distance of the pair's midpoint from where
   //    nostrils sit (the face rectangle's centre column, 55 % of its height): e x (1 + 20 x
   //    (distance / face width)^2). Without it the wide band's closest dark pair wins (eyes,
-  //    brows, mouth corners). Same tuning set: nostrils <= 0.10 IOD 17.1 -> 20.3 %.
+  //    brows, mouth corners). Same tuning set: nostrils <= 0.10 IOD 17.1 -> 19.6 %.
   c.pair_position_weight = 20.0;
   c.pair_expected_y_frac = 0.55;
   return c;

@@ -45,7 +45,7 @@ struct Detector::Impl {
     const std::size_t pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
     grow(skin_mask, pixels);
     grow(dark, pixels);
-    grow(integral, static_cast<std::size_t>(w + 1) * static_cast<std::size_t>(h + 1));
+    grow(integral, static_cast<std::size_t>(w + 1) * static_cast<std::size_t>(h + 2));
     const int m = std::max(w, h);
     grow(mouth_mask, static_cast<std::size_t>(m) * m);
     grow(profile_raw, static_cast<std::size_t>(h));

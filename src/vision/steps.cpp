@@ -701,20 +701,38 @@ void local_dark_mask(const RgbView& img, RectI rect, int radius, double ratio,
       cur[x + 1] = up[x + 1] + row;
     }
   }
-  const long k = std::lround(ratio * 1024.0);
+  // R < ratio * sum / n  <=>  R * n * 256 < k * sum, k = round(ratio * 256).
+  const long k = std::lround(ratio * 256.0);
+  std::uint32_t* cs = integral.data() + (static_cast<std::size_t>(h) + 1) * W;  // spare row
+  const int side = 2 * radius + 1;
   for (int y = 0; y < h; ++y) {
     const int y0 = std::max(0, y - radius), y1 = std::min(h, y + radius + 1);
     const std::uint32_t* top = integral.data() + static_cast<std::size_t>(y0) * W;
     const std::uint32_t* bot = integral.data() + static_cast<std::size_t>(y1) * W;
     const std::uint8_t* p = px(img, rect.x, rect.y + y) + ri;
     std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
+    auto general = [&](int x) {
       const int x0 = std::max(0, x - radius), x1 = std::min(w, x + radius + 1);
       const long sum = static_cast<long>(bot[x1]) - bot[x0] - top[x1] + top[x0];
       const long n = static_cast<long>(x1 - x0) * (y1 - y0);
-      const long v = p[3 * x];
-      m[x] = v * n * 1024 < k * sum ? 1 : 0;
+      m[x] = static_cast<long>(p[3 * x]) * n * 256 < k * sum ? 1 : 0;
+    };
+    const long n_in = static_cast<long>(side) * (y1 - y0);
+    if (w <= 2 * radius || n_in > 32768) {
+      for (int x = 0; x < w; ++x) general(x);
+      continue;
     }
+    // Interior columns: the whole square is inside; 32-bit arithmetic (n <= 32768 keeps every
+    // product below 2^31), a loop the compiler vectorises.
+    for (std::size_t x = 0; x < W; ++x) cs[x] = bot[x] - top[x];
+    for (int x = 0; x < radius; ++x) general(x);
+    const std::int32_t n256 = static_cast<std::int32_t>(n_in * 256);
+    const std::int32_t k32 = static_cast<std::int32_t>(k);
+    for (int x = radius; x < w - radius; ++x) {
+      const std::int32_t sum = static_cast<std::int32_t>(cs[x + radius + 1] - cs[x - radius]);
+      m[x] = static_cast<std::int32_t>(p[3 * x]) * n256 < k32 * sum ? 1 : 0;
+    }
+    for (int x = std::max(radius, w - radius); x < w; ++x) general(x);
   }
 }
 

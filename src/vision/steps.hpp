@@ -140,7 +140,8 @@ void row_profile(const RgbView& img, const CompiledSkin& skin, RectI face, RectI
 void dark_mask(const RgbView& img, RectI rect, int t, std::span<std::uint8_t> mask) noexcept;
 
 /// Step 6a, relative variant: mask = R < ratio x (mean R over the (2 radius + 1)^2 square
-/// around the pixel, clipped to rect), over rect. integral.size() >= (w + 1) * (h + 1).
+/// around the pixel, clipped to rect), over rect; ratio applied at 1/256 resolution.
+/// integral.size() >= (w + 1) * (h + 2) (an integral image and one spare row).
 void local_dark_mask(const RgbView& img, RectI rect, int radius, double ratio,
                      std::span<std::uint32_t> integral, std::span<std::uint8_t> mask) noexcept;
 

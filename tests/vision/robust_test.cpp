@@ -2,9 +2,11 @@
 // under exposure / colour changes, on skin-coloured non-faces, and on the new building blocks.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <vector>
 
 #include "mealassist/io/image_file.hpp"
@@ -256,7 +258,7 @@ TEST(RobustSteps, LocalDarkMaskMarksASpotDarkerThanItsSurroundingsAtAnyExposure)
     }
     const double spot = std::min(255.0, (80.0 + 2.0 * 30) * gain) * 0.6;
     img(cv::Rect(29, 19, 3, 3)).setTo(cv::Scalar(spot * 0.5, spot * 0.7, spot));
-    std::vector<std::uint32_t> integral(61 * 41);
+    std::vector<std::uint32_t> integral(61 * 42);
     std::vector<std::uint8_t> mask(60 * 40);
     local_dark_mask(io::view_of(img), {0, 0, 60, 40}, 4, 0.8, integral, mask);
     int n = 0;
@@ -268,6 +270,31 @@ TEST(RobustSteps, LocalDarkMaskMarksASpotDarkerThanItsSurroundingsAtAnyExposure)
         n += mask[static_cast<std::size_t>(y * 60 + x)];
       }
     EXPECT_EQ(n, 9);
+  }
+}
+
+TEST(RobustSteps, LocalDarkMaskEqualsTheDefinitionOnRandomImages) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 6; ++trial) {
+    const int w = 5 + 13 * trial, h = 4 + 7 * trial, radius = 1 + trial;
+    cv::Mat img(h + 4, w + 6, CV_8UC3);
+    cv::randu(img, cv::Scalar(0, 0, 0), cv::Scalar(256, 256, 256));
+    const RectI rect{3, 2, w, h};
+    std::vector<std::uint32_t> integral(static_cast<std::size_t>((w + 1) * (h + 2)));
+    std::vector<std::uint8_t> mask(static_cast<std::size_t>(w * h));
+    const double ratio = 0.7;
+    local_dark_mask(io::view_of(img), rect, radius, ratio, integral, mask);
+    const long k = std::lround(ratio * 256.0);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        long sum = 0, n = 0;
+        for (int yy = std::max(0, y - radius); yy <= std::min(h - 1, y + radius); ++yy)
+          for (int xx = std::max(0, x - radius); xx <= std::min(w - 1, x + radius); ++xx, ++n)
+            sum += img.at<cv::Vec3b>(rect.y + yy, rect.x + xx)[2];
+        const long v = img.at<cv::Vec3b>(rect.y + y, rect.x + x)[2];
+        ASSERT_EQ(mask[static_cast<std::size_t>(y * w + x)], v * n * 256 < k * sum ? 1 : 0)
+            << "trial " << trial << " x " << x << " y " << y;
+      }
   }
 }
 
