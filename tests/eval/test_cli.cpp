@@ -1,7 +1,5 @@
 // mealassist evaluate end to end: usage errors, a missing folder, and a small real run whose
 // report holds the tables. The real run skips when ../shared/data is absent.
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -9,27 +7,16 @@
 
 #include <gtest/gtest.h>
 
+#include "common/run_cli.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out;
-};
+using Result = mealassist::test::CliResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = std::string(MEALASSIST_BINARY) + " evaluate " + args + " 2>&1";
-  Result r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+// Fields used: exit_code, all (stdout and stderr).
+Result run(const std::string& args) { return mealassist::test::run_cli("evaluate " + args); }
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p);
@@ -41,23 +28,23 @@ std::string slurp(const fs::path& p) {
 }  // namespace
 
 TEST(EvaluateCli, UsageErrorsExitTwo) {
-  EXPECT_EQ(run("").code, 2);
-  EXPECT_EQ(run("--dataset /tmp --preset fancy").code, 2);
-  EXPECT_EQ(run("--dataset /tmp --window-scale -1").code, 2);
-  EXPECT_EQ(run("--bogus").code, 2);
-  EXPECT_EQ(run("--help").code, 0);
+  EXPECT_EQ(run("").exit_code, 2);
+  EXPECT_EQ(run("--dataset /tmp --preset fancy").exit_code, 2);
+  EXPECT_EQ(run("--dataset /tmp --window-scale -1").exit_code, 2);
+  EXPECT_EQ(run("--bogus").exit_code, 2);
+  EXPECT_EQ(run("--help").exit_code, 0);
 }
 
 TEST(EvaluateCli, AMissingFolderExitsOneNamingIt) {
   const Result r = run("--dataset /nonexistent/faces");
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("/nonexistent/faces"), std::string::npos) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.all.find("/nonexistent/faces"), std::string::npos) << r.all;
 }
 
 TEST(EvaluateCli, AnUnwritableReportFolderFailsBeforeTheRun) {
   const Result r = run("--dataset /tmp --report /proc/mealassist_no_such_dir --no-face-free");
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("cannot write the report folder '/proc/mealassist_no_such_dir'"), std::string::npos) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.all.find("cannot write the report folder '/proc/mealassist_no_such_dir'"), std::string::npos) << r.all;
 }
 
 TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
@@ -66,7 +53,7 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   const fs::path out = fs::temp_directory_path() / "mealassist_eval_cli_report";
   fs::remove_all(out);
   const Result r = run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --gallery 1 --report " + out.string());
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.exit_code, 0) << r.all;
   const std::string md = slurp(out / "report.md");
   EXPECT_NE(md.find("Folder `lfpw_300w_sample_superviseddescent` (2 faces"), std::string::npos) << md;
   for (const char* m : {"`thesis`", "`default`", "`opencv-haar`", "`dlib-hog68`"})

@@ -2,59 +2,24 @@
 // and a missing port give a clear message and a non-zero exit.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <array>
-#include <cstdio>
 #include <cstdlib>
 #include <string>
 
+#include "common/run_cli.hpp"
+
 namespace {
 
-struct Run {
-  int code;
-  std::string out;  // stdout
-  std::string all;  // stdout, then stderr
-};
+using mealassist::test::CliResult;
 
-Run run(const std::string& args) {
-  // One process per call (the binary links OpenCV and dlib, so starting it is not free):
-  // stdout through the pipe, stderr into a temporary file.
-  char err_path[] = "/tmp/mealassist-servo-cli-XXXXXX";
-  const int fd = mkstemp(err_path);
-  if (fd < 0) {
-    ADD_FAILURE() << "mkstemp(" << err_path << ") failed: cannot capture stderr of `servo " << args << "`";
-    return Run{-1, "", ""};
-  }
-  close(fd);
-  const std::string cmd = std::string(MEALASSIST_BINARY) + " servo " + args + " 2>" + err_path;
-  Run r{};
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) {
-    ADD_FAILURE() << "popen failed for: " << cmd;
-    unlink(err_path);
-    return Run{-1, "", ""};
-  }
-  std::array<char, 4096> buf{};
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::string err;
-  if (FILE* e = fopen(err_path, "r")) {
-    while (size_t n = fread(buf.data(), 1, buf.size(), e)) err.append(buf.data(), n);
-    fclose(e);
-  }
-  unlink(err_path);
-  r.all = r.out + err;
-  return r;
-}
+// One process per call (the binary links OpenCV and dlib, so starting it is not free).
+// Fields used: exit_code, out (stdout), all (stdout and stderr).
+CliResult run(const std::string& args) { return mealassist::test::run_cli("servo " + args); }
 
 bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 TEST(ServoCli, DryRunPrintsTheIcsFramesOnePerLine) {
   auto r = run("--protocol ics --dry-run home");
-  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.exit_code, 0) << r.all;
   EXPECT_EQ(r.out, "81 3A 4C\n82 3A 4C\n83 3A 4C\n");
   // The ends of the ICS travel (KONDO.md examples 7, 8) need the safe range widened explicitly.
   EXPECT_EQ(run("--dry-run --safe-min 3500 --id 5 move --pos 3500").out, "85 1B 2C\n");
@@ -78,7 +43,7 @@ TEST(ServoCli, DryRunPrintsTheRcb4Packets) {
 
 TEST(ServoCli, DryRunOpensNoPortEvenAMissingOne) {
   auto r = run("--port /dev/ttyUSB-mealassist-missing --dry-run --id 1 move --pos 7500");
-  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.exit_code, 0) << r.all;
   EXPECT_EQ(r.out, "81 3A 4C\n");
 }
 
@@ -91,7 +56,7 @@ TEST(ServoCli, UnsafeTargetIsRefusedBeforeAnythingIsOpenedOrSent) {
                            "--dry-run --safe-min 6000 --id 1 move --pos 5999", "--port sim --id 2 move --pos 0",
                            "--port sim --id 2 move --pos 3999"}) {
     auto r = run(args);
-    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(r.exit_code, 1) << args;
     EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;  // no frame printed
     EXPECT_TRUE(has(r.all, "outside the safe range")) << args << ": " << r.all;
     EXPECT_FALSE(has(r.all, "simulated")) << args;  // refused before the simulator started
@@ -103,7 +68,7 @@ TEST(ServoCli, MoveSendsOneCountToOneExplicitServoOnly) {
   for (const char* args : {"--dry-run move --pos 7500", "--dry-run --ids 1,2,3 move --pos 7500",
                            "--port sim move --pos 3600", "--port sim --ids 2 move --pos 8000"}) {
     auto r = run(args);
-    EXPECT_EQ(r.code, 2) << args << ": " << r.all;
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.all;
     EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;
     EXPECT_TRUE(has(r.all, "give --id N")) << args << ": " << r.all;
     EXPECT_FALSE(has(r.all, "simulated")) << args;
@@ -113,23 +78,23 @@ TEST(ServoCli, MoveSendsOneCountToOneExplicitServoOnly) {
 
 TEST(ServoCli, MissingPortIsAClearMessageAndExitOne) {
   auto r = run("--port /dev/ttyUSB-mealassist-missing --protocol ics ping");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.exit_code, 1);
   EXPECT_TRUE(has(r.all, "/dev/ttyUSB-mealassist-missing")) << r.all;
   EXPECT_TRUE(has(r.all, "does not exist")) << r.all;
   auto t = run("--port /dev/null ping");
-  EXPECT_EQ(t.code, 1);
+  EXPECT_EQ(t.exit_code, 1);
   EXPECT_TRUE(has(t.all, "not a tty")) << t.all;
 }
 
 TEST(ServoCli, SimPortPingsMovesAndReadsThroughTheRealDriver) {
   for (const char* protocol : {"ics", "rcb4"}) {
     auto p = run(std::string("--port sim --protocol ") + protocol + " ping");
-    EXPECT_EQ(p.code, 0) << p.all;
+    EXPECT_EQ(p.exit_code, 0) << p.all;
     EXPECT_TRUE(has(p.out, "servo 1: answers")) << p.out;
     EXPECT_TRUE(has(p.out, "servo 3: answers")) << p.out;
     EXPECT_TRUE(has(p.all, "/dev/pts/")) << p.all;
     auto m = run(std::string("--port sim --protocol ") + protocol + " --id 2 move --pos 9000 --wait");
-    EXPECT_EQ(m.code, 0) << m.all;
+    EXPECT_EQ(m.exit_code, 0) << m.all;
     EXPECT_TRUE(has(m.out, "servo 2: moving to 9000 counts")) << m.out;
     // Arrived within the 10-count arrival tolerance (8990..9010: "at 8995" is as good as "at 9003").
     const auto at = m.out.find("servo 2: at ");
@@ -138,27 +103,27 @@ TEST(ServoCli, SimPortPingsMovesAndReadsThroughTheRealDriver) {
     EXPECT_LE(std::abs(arrived - 9000), 10) << m.out;
     EXPECT_TRUE(has(m.out, "counts after")) << m.out;
     auto rd = run(std::string("--port sim --protocol ") + protocol + " read");
-    EXPECT_EQ(rd.code, 0) << rd.all;
+    EXPECT_EQ(rd.exit_code, 0) << rd.all;
     EXPECT_TRUE(has(rd.out, "servo 1: 7500 counts")) << rd.out;
   }
 }
 
 TEST(ServoCli, VerboseLogsEveryFrameWithItsReply) {
   auto r = run("--port sim --protocol ics --id 1 --verbose move --pos 7500");
-  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.exit_code, 0) << r.all;
   EXPECT_TRUE(has(r.all, "move 1=7500 #1 tx [81 3A 4C] rx [81 3A 4C 01 3A 4C] ok in ")) << r.all;
 }
 
 TEST(ServoCli, NoReplyIsAClearMessageAndExitOne) {
   auto r = run("--port sim --protocol ics --sim-fault silence --timeout-ms 20 --retries 1 --id 1 ping");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.exit_code, 1);
   EXPECT_TRUE(has(r.all, "no reply")) << r.all;
   EXPECT_TRUE(has(r.all, "2 attempt")) << r.all;
   auto b = run("--port sim --protocol rcb4 --sim-fault silence --timeout-ms 20 --id 1 read");
-  EXPECT_EQ(b.code, 1);
+  EXPECT_EQ(b.exit_code, 1);
   EXPECT_TRUE(has(b.all, "did not answer")) << b.all;
   auto d = run("--port sim --protocol rcb4 --sim-fault dead@2 --timeout-ms 20 --ids 1,2 read");
-  EXPECT_EQ(d.code, 1);
+  EXPECT_EQ(d.exit_code, 1);
   EXPECT_TRUE(has(d.out, "servo 1: 7500 counts")) << d.out;
   EXPECT_TRUE(has(d.all, "NAK")) << d.all;
 }
@@ -167,15 +132,15 @@ TEST(ServoCli, IdCommandsMatchManualExamples4And5AndWorkOnASingleSimServo) {
   EXPECT_EQ(run("--dry-run id").out, "FF 00 00 00\n");
   EXPECT_EQ(run("--dry-run set-id --to 20").out, "F4 01 01 01\n");
   auto r = run("--port sim id");
-  EXPECT_EQ(r.code, 0) << r.all;
+  EXPECT_EQ(r.exit_code, 0) << r.all;
   EXPECT_EQ(r.out, "servo ID 0\n");
   auto w = run("--port sim set-id --to 2");
-  EXPECT_EQ(w.code, 0) << w.all;
+  EXPECT_EQ(w.exit_code, 0) << w.all;
   EXPECT_EQ(w.out, "servo ID 2 set\n");
-  EXPECT_EQ(run("--protocol rcb4 --port sim id").code, 2);
-  EXPECT_EQ(run("--port sim --id 1 id").code, 2);
-  EXPECT_EQ(run("--port sim set-id").code, 2);
-  EXPECT_EQ(run("--port sim set-id --to 32").code, 2);
+  EXPECT_EQ(run("--protocol rcb4 --port sim id").exit_code, 2);
+  EXPECT_EQ(run("--port sim --id 1 id").exit_code, 2);
+  EXPECT_EQ(run("--port sim set-id").exit_code, 2);
+  EXPECT_EQ(run("--port sim set-id --to 32").exit_code, 2);
 }
 
 TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
@@ -204,11 +169,11 @@ TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
   };
   for (const auto& c : cases) {
     auto r = run(c.args);
-    EXPECT_EQ(r.code, 2) << c.args << ": " << r.all;
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.all;
     EXPECT_TRUE(has(r.all, c.says)) << c.args << ": " << r.all;
   }
   auto h = run("--help");
-  EXPECT_EQ(h.code, 0);
+  EXPECT_EQ(h.exit_code, 0);
   EXPECT_TRUE(has(h.out, "--dry-run"));
 }
 

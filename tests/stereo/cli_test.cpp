@@ -1,15 +1,13 @@
 // End-to-end tests of `mealassist calibrate` and `mealassist measure` (MEALASSIST_BINARY).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
+#include "common/run_cli.hpp"
 #include "mealassist/io/calib_file.hpp"
 #include "mealassist/stereo/calibration.hpp"
 #include "temp_dir.hpp"
@@ -19,57 +17,44 @@ namespace {
 using mealassist::stereo::testing::opencv_pairs_dir;
 using mealassist::stereo::testing::TempDir;
 
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr
-};
+using CliRun = mealassist::test::CliResult;
 
-CliRun run(const std::string& args) {
-  CliRun r;
-  const std::string cmd = std::string(MEALASSIST_BINARY) + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+// Fields used: exit_code, all (stdout and stderr).
+CliRun run(const std::string& args) { return mealassist::test::run_cli(args); }
 
-bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
+bool has(const CliRun& r, const std::string& s) { return r.all.find(s) != std::string::npos; }
 
 TEST(CalibrateCli, MissingOptionsAreUsageErrors) {
-  EXPECT_EQ(run("calibrate --left 'a*.jpg' --right 'b*.jpg'").code, 2);
-  EXPECT_EQ(run("calibrate -o x.yaml").code, 2);
+  EXPECT_EQ(run("calibrate --left 'a*.jpg' --right 'b*.jpg'").exit_code, 2);
+  EXPECT_EQ(run("calibrate -o x.yaml").exit_code, 2);
   const CliRun r = run("calibrate --left a --right b -o x.yaml --board nine");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_TRUE(has(r, "--board")) << r.out;
-  EXPECT_EQ(run("calibrate --help").code, 0);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(has(r, "--board")) << r.all;
+  EXPECT_EQ(run("calibrate --help").exit_code, 0);
 }
 
 TEST(CalibrateCli, UnwritableOutputIsNamedBeforeCalibrating) {
   TempDir tmp;
   const CliRun r = run("calibrate --left '" + tmp.file("l*.png") + "' --right '" +
                        tmp.file("r*.png") + "' -o " + tmp.file("no/such/dir/c.yaml"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "no/such/dir")) << r.out;
-  EXPECT_FALSE(has(r, "l*.png")) << "checked the images first: " << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "no/such/dir")) << r.all;
+  EXPECT_FALSE(has(r, "l*.png")) << "checked the images first: " << r.all;
 }
 
 TEST(CalibrateCli, MissingFilesAndUnequalCountsAreNamed) {
   TempDir tmp;
   CliRun r = run("calibrate --left '" + tmp.file("left*.jpg") + "' --right '" +
                  tmp.file("right*.jpg") + "' -o " + tmp.file("c.yaml"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "left*.jpg")) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "left*.jpg")) << r.all;
   const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(90));
   for (int i = 0; i < 3; ++i) cv::imwrite(tmp.file("left" + std::to_string(i) + ".png"), grey);
   for (int i = 0; i < 2; ++i) cv::imwrite(tmp.file("right" + std::to_string(i) + ".png"), grey);
   r = run("calibrate --left '" + tmp.file("left*.png") + "' --right '" + tmp.file("right*.png") +
           "' -o " + tmp.file("c.yaml"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "matches 3 files")) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "matches 3 files")) << r.all;
 }
 
 TEST(CalibrateCli, PairsWithoutBoardAreSkippedThenTooFewIsAnError) {
@@ -81,9 +66,9 @@ TEST(CalibrateCli, PairsWithoutBoardAreSkippedThenTooFewIsAnError) {
   }
   const CliRun r = run("calibrate --left '" + tmp.file("left*.png") + "' --right '" +
                        tmp.file("right*.png") + "' -o " + tmp.file("c.yaml"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "skipped left0.png + right0.png: no 9x6 board")) << r.out;
-  EXPECT_TRUE(has(r, "at least 5")) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "skipped left0.png + right0.png: no 9x6 board")) << r.all;
+  EXPECT_TRUE(has(r, "at least 5")) << r.all;
   EXPECT_FALSE(std::filesystem::exists(tmp.file("c.yaml")));
 }
 
@@ -94,16 +79,16 @@ TEST(StereoCli, CalibrateThenMeasurePairsOnRealImages) {
   const std::string globs =
       "--left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/right[0-9]*.jpg'";
   CliRun r = run("calibrate " + globs + " --board 9x6 --square 25 -o " + tmp.file("calib.yaml"));
-  ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_TRUE(has(r, "calibrated on 13 pairs")) << r.out;
-  EXPECT_TRUE(has(r, "RMS reprojection error")) << r.out;
-  EXPECT_TRUE(has(r, "RMS epipolar error")) << r.out;
+  ASSERT_EQ(r.exit_code, 0) << r.all;
+  EXPECT_TRUE(has(r, "calibrated on 13 pairs")) << r.all;
+  EXPECT_TRUE(has(r, "RMS reprojection error")) << r.all;
+  EXPECT_TRUE(has(r, "RMS epipolar error")) << r.all;
   r = run("measure pairs --calib " + tmp.file("calib.yaml") + " " + globs +
           " --board 9x6 --square 25");
-  ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_TRUE(has(r, "model pinhole")) << r.out;
-  EXPECT_TRUE(has(r, "model angle")) << r.out;
-  EXPECT_TRUE(has(r, "TOTAL")) << r.out;
+  ASSERT_EQ(r.exit_code, 0) << r.all;
+  EXPECT_TRUE(has(r, "model pinhole")) << r.all;
+  EXPECT_TRUE(has(r, "model angle")) << r.all;
+  EXPECT_TRUE(has(r, "TOTAL")) << r.all;
   // The calibration was made for 640x480: a wrong-size image set is refused by name.
   cv::Mat small = cv::imread(dir + "/left01.jpg");
   cv::Mat half;
@@ -112,31 +97,31 @@ TEST(StereoCli, CalibrateThenMeasurePairsOnRealImages) {
   cv::imwrite(tmp.file("r1.jpg"), half);
   r = run("measure pairs --calib " + tmp.file("calib.yaml") + " --left '" + tmp.file("l*.jpg") +
           "' --right '" + tmp.file("r*.jpg") + "'");
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "320x240")) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "320x240")) << r.all;
 }
 
 TEST(MeasureCli, CorruptOrMissingCalibrationIsNamed) {
   TempDir tmp;
   std::ofstream(tmp.file("bad.yaml")) << "%YAML:1.0\n---\nK_left: [1, 2\n : : {\n";
   CliRun r = run("measure grid --calib " + tmp.file("bad.yaml") + " --out " + tmp.file("o"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "bad.yaml")) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "bad.yaml")) << r.all;
   r = run("measure pairs --calib " + tmp.file("none.yaml") + " --left a --right b");
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r, "none.yaml")) << r.out;
-  EXPECT_EQ(run("measure").code, 2);
-  EXPECT_EQ(run("measure grid --model fisheye").code, 2);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(has(r, "none.yaml")) << r.all;
+  EXPECT_EQ(run("measure").exit_code, 2);
+  EXPECT_EQ(run("measure grid --model fisheye").exit_code, 2);
 }
 
 TEST(MeasureCli, GridPrintsTheThesisTableAndWritesPlots) {
   TempDir tmp;
   const CliRun r = run("measure grid --out " + tmp.file("out"));
-  ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_TRUE(has(r, "model pinhole (calibrated)")) << r.out;
-  EXPECT_TRUE(has(r, "model angle (calibrated)")) << r.out;
-  EXPECT_TRUE(has(r, "model angle-uncorrected (thesis baseline)")) << r.out;
-  EXPECT_TRUE(has(r, "    800  28/28")) << r.out;
+  ASSERT_EQ(r.exit_code, 0) << r.all;
+  EXPECT_TRUE(has(r, "model pinhole (calibrated)")) << r.all;
+  EXPECT_TRUE(has(r, "model angle (calibrated)")) << r.all;
+  EXPECT_TRUE(has(r, "model angle-uncorrected (thesis baseline)")) << r.all;
+  EXPECT_TRUE(has(r, "    800  28/28")) << r.all;
   for (const char* f :
        {"grid_xy_pinhole.png", "grid_xy_angle.png", "grid_error_vs_z.png", "grid_points.csv"}) {
     const std::string p = tmp.file("out/") + f;
@@ -152,22 +137,22 @@ TEST(CalibrateCli, SameImagesOrSwappedSidesAreRefusedAndNothingIsWritten) {
   TempDir tmp;
   CliRun r = run("calibrate --left '" + dir + "/left[0-9]*.jpg' --right '" + dir +
                  "/left[0-9]*.jpg' -o " + tmp.file("same.yaml"));
-  EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_TRUE(has(r, "calibration refused")) << r.out;
-  EXPECT_TRUE(has(r, "same images")) << r.out;
+  EXPECT_EQ(r.exit_code, 1) << r.all;
+  EXPECT_TRUE(has(r, "calibration refused")) << r.all;
+  EXPECT_TRUE(has(r, "same images")) << r.all;
   EXPECT_FALSE(std::filesystem::exists(tmp.file("same.yaml")));
   r = run("calibrate --left '" + dir + "/right[0-9]*.jpg' --right '" + dir +
           "/left[0-9]*.jpg' -o " + tmp.file("swapped.yaml"));
-  EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_TRUE(has(r, "left and right swapped?")) << r.out;
+  EXPECT_EQ(r.exit_code, 1) << r.all;
+  EXPECT_TRUE(has(r, "left and right swapped?")) << r.all;
   EXPECT_FALSE(std::filesystem::exists(tmp.file("swapped.yaml")));
 }
 
 TEST(MeasureCli, NoiseOutside0To10PxIsAUsageError) {
   for (const char* n : {"1e308", "10.5", "-0.1", "nan"}) {
     const CliRun r = run(std::string("measure grid --noise ") + n);
-    EXPECT_EQ(r.code, 2) << n << ": " << r.out;
-    EXPECT_TRUE(has(r, "--noise")) << r.out;
+    EXPECT_EQ(r.exit_code, 2) << n << ": " << r.all;
+    EXPECT_TRUE(has(r, "--noise")) << r.all;
   }
 }
 
@@ -180,9 +165,9 @@ TEST(MeasureCli, ARigThatCannotSeeTheGridFailsInsteadOfReportingZeroError) {
   const auto rig = mealassist::stereo::calibration_from_angle_model(p, {}, {});
   mealassist::io::write_calibration(tmp.file("out.yaml"), rig);
   const CliRun r = run("measure grid --calib " + tmp.file("out.yaml") + " --out " + tmp.file("o"));
-  EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_TRUE(has(r, "out.yaml")) << r.out;
-  EXPECT_FALSE(has(r, "0.000 % of Z")) << r.out;
+  EXPECT_EQ(r.exit_code, 1) << r.all;
+  EXPECT_TRUE(has(r, "out.yaml")) << r.all;
+  EXPECT_FALSE(has(r, "0.000 % of Z")) << r.all;
 }
 
 }  // namespace
