@@ -14,6 +14,13 @@
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
 
+// The replacement operators below pair malloc/posix_memalign with free by design; GCC 12's
+// -Wmismatched-new-delete, once they are inlined (RelWithDebInfo + sanitizers), sees
+// "operator new ... free" and warns. The pairing is correct, so that one warning is off here.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 namespace {
 std::atomic<long> g_allocs{0};
 }  // namespace
