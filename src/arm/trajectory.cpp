@@ -440,20 +440,27 @@ LinePlan plan_line_move(const Arm& arm, const PlanarPointMm& from, const PlanarP
   const double dx = to.x_mm - from.x_mm, dy = to.y_mm - from.y_mm;
   const double length = std::hypot(dx, dy);
   const int n = std::max(1, static_cast<int>(std::ceil(length / check_step_mm)));
-  std::array<double, kJointCount> max_d{}, max_dd{};  // max |dq/ds|, |d2q/ds2| along the line
-  for (int k = 0; k <= n; ++k) {
-    const double s = static_cast<double>(k) / n;
-    const JointTarget t = arm.solve_planar(lerp(from, to, s));
+  // Solves the point at fraction s of the line into t; false (plan holds the refusal: IK or a
+  // limit, or too near the elbow singularity) when it is refused.
+  const auto solve_on_line = [&](double s, JointTarget& t) {
+    t = arm.solve_planar(lerp(from, to, s));
     if (!t.ok()) {
       refuse(t, s);
-      return plan;
+      return false;
     }
     if (std::fabs(std::sin(t.angles[1])) < kMinSinTheta2) {
       plan.reason = Refusal::singular;
       plan.joint = 2;
       plan.at_fraction = s;
-      return plan;
+      return false;
     }
+    return true;
+  };
+  std::array<double, kJointCount> max_d{}, max_dd{};  // max |dq/ds|, |d2q/ds2| along the line
+  for (int k = 0; k <= n; ++k) {
+    const double s = static_cast<double>(k) / n;
+    JointTarget t;
+    if (!solve_on_line(s, t)) return plan;
     std::array<double, kJointCount> d{}, dd{};
     joint_rates(arm.config().links, t.angles, dx, dy, 0.0, 0.0, d, dd);
     for (std::size_t i = 0; i < kJointCount; ++i) {
@@ -477,17 +484,8 @@ LinePlan plan_line_move(const Arm& arm, const PlanarPointMm& from, const PlanarP
   // Every command tick is also solved and checked (they are what the servos will get).
   for (int k = 1; k < ticks; ++k) {
     const double s = min_jerk(static_cast<double>(k) / limits.rate_hz, rounded).s;
-    const JointTarget t = arm.solve_planar(lerp(from, to, s));
-    if (!t.ok()) {
-      refuse(t, s);
-      return plan;
-    }
-    if (std::fabs(std::sin(t.angles[1])) < kMinSinTheta2) {
-      plan.reason = Refusal::singular;
-      plan.joint = 2;
-      plan.at_fraction = s;
-      return plan;
-    }
+    JointTarget t;
+    if (!solve_on_line(s, t)) return plan;
   }
   plan.trajectory = tr;
   return plan;
