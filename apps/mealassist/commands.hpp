@@ -14,5 +14,6 @@ int cmd_evaluate(const Argv& args);   // cmd_evaluate.cpp  (eval)
 int cmd_calibrate(const Argv& args);  // cmd_calibrate.cpp (stereo)
 int cmd_measure(const Argv& args);    // cmd_measure.cpp   (stereo)
 int cmd_servo(const Argv& args);      // cmd_servo.cpp     (servo)
+int cmd_train(const Argv& args);      // cmd_train.cpp     (eval: the default preset's alignment)
 
 }  // namespace mealassist::app

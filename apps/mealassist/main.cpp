@@ -21,6 +21,8 @@ const Command kCommands[] = {
      "detect IMAGE...|--sample [--out DIR] [--json] [--preset thesis|default]: face, nostrils, mouth"},
     {"evaluate", mealassist::app::cmd_evaluate,
      "evaluate --dataset DIR [--preset thesis|default] [--report DIR]: accuracy on labelled faces"},
+    {"train", mealassist::app::cmd_train,
+     "train --dataset DIR --negatives PATH --out FILE: the default preset's face alignment model"},
     {"calibrate", mealassist::app::cmd_calibrate,
      "calibrate --left GLOB --right GLOB --board 9x6 --square 25 -o calib.yaml: stereo calibration"},
     {"measure", mealassist::app::cmd_measure,

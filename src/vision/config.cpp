@@ -1,4 +1,5 @@
 // DetectorConfig presets and validation, Reason names.
+#include <cstdlib>
 #include <cmath>
 #include <string>
 #include <tuple>
@@ -47,6 +48,13 @@ DetectorConfig DetectorConfig::defaults() {
   //    brows, mouth corners). Same tuning set: nostrils <= 0.10 IOD 17.1 -> 19.6 %.
   c.pair_position_weight = 20.0;
   c.pair_expected_y_frac = 0.55;
+  // 6. Learned alignment (align.hpp) instead of the dark-blob steps 5-8, over the three
+  //    largest skin components.
+  c.learned_alignment = true;
+  c.face_candidates = 3;
+  if (const char* e = std::getenv("MA_FACE_MARGIN")) c.align_face_margin = std::atof(e);  // TEMP
+  if (const char* e = std::getenv("MA_OPEN_MARGIN")) c.align_open_margin = std::atof(e);  // TEMP
+  if (const char* e = std::getenv("MA_CANDS")) c.face_candidates = std::atoi(e);  // TEMP
   return c;
 }
 

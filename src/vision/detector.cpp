@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "mealassist/vision/align.hpp"
 #include "vision/steps.hpp"
 
 namespace mealassist::vision {
@@ -32,8 +33,15 @@ struct Detector::Impl {
   std::vector<std::uint32_t> integral;
   std::size_t profile_len = 0;
   RunLabeler nostril_labeler, mouth_labeler;
+  const AlignModel* model = nullptr;  // learned alignment (the built-in model)
+  AlignScratch align_scratch;
 
-  explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {}
+  explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {
+    if (c.learned_alignment) {
+      model = &AlignModel::builtin();
+      align_scratch.reserve(*model);
+    }
+  }
 
   void reserve(int w, int h) {
     const int b = block_size_for(w, cfg.block_px_at_640);
@@ -58,7 +66,107 @@ struct Detector::Impl {
   // Steps 4 - 9 on one mosaic component (r holds the mosaic results).
   void from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
   void search_eyes(const RgbView& img, DetectionResult& r);
+  // Steps 4-9 with the learned alignment, over the mosaic candidates.
+  void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
 };
+
+void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps,
+                                 DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const AlignModel& m = *model;
+  const int B = r.block_px;
+  double best = -1e300;
+  Shape68 shape{};
+  bool scored = false;
+  for (const Blob& comp : comps) {
+    if (comp.area < c.min_face_blocks) continue;
+    const PointF centroid{comp.sum_x / comp.area * B + (B - 1) / 2.0,
+                          comp.sum_y / comp.area * B + (B - 1) / 2.0};
+    const RectI coarse =
+        face_rectangle(centroid.x, centroid.y, static_cast<double>(comp.area) * B * B,
+                       c.face_aspect_w, c.face_aspect_h, img.width, img.height);
+    if (coarse.empty()) continue;
+    Shape68 sh;
+    if (!align(img, m, m.initial_window(coarse), align_scratch, sh)) continue;
+    const double score = face_score(img, m, sh, align_scratch);
+    if (!std::isfinite(score)) continue;
+    if (!scored || score > best) {
+      scored = true;
+      best = score;
+      shape = sh;
+      r.coarse_face = coarse;
+      r.coarse_centroid = centroid;
+      r.face_blocks = comp.area;
+    }
+  }
+  r.reason = Reason::no_face;
+  r.face_score = scored ? best : std::nan("");
+  if (!scored || !(best > m.face_threshold + c.align_face_margin)) return;
+
+  // The face: the points' bounding box, inside the image.
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const PointF& p : shape) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  const int ix0 = std::clamp(static_cast<int>(std::floor(x0)), 0, img.width - 1);
+  const int iy0 = std::clamp(static_cast<int>(std::floor(y0)), 0, img.height - 1);
+  const int ix1 = std::clamp(static_cast<int>(std::ceil(x1)), ix0 + 1, img.width);
+  const int iy1 = std::clamp(static_cast<int>(std::ceil(y1)), iy0 + 1, img.height);
+  r.face = {ix0, iy0, ix1 - ix0, iy1 - iy0};
+  r.face_centroid = {(x0 + x1) / 2.0, (y0 + y1) / 2.0};
+  r.face_found = true;
+  r.shape_found = true;
+  std::copy(shape.begin(), shape.end(), r.shape.begin());
+
+  const ShapePoints d = derive(shape);
+  r.nostrils_found = true;
+  r.nostril_left = d.nostril_left;
+  r.nostril_right = d.nostril_right;
+  r.nostril_centre = d.nostril_mid;
+  r.pair_distance_px = std::hypot(d.nostril_right.x - d.nostril_left.x,
+                                  d.nostril_right.y - d.nostril_left.y);
+  r.pair_slope = d.nostril_right.x != d.nostril_left.x
+                     ? (d.nostril_right.y - d.nostril_left.y) / (d.nostril_right.x - d.nostril_left.x)
+                     : 0.0;
+  r.eyes_found = true;
+  r.eye_left = d.eye_left;
+  r.eye_right = d.eye_right;
+  // h_nose: eye midpoint to nostril midpoint, along the face's downward axis (perpendicular
+  // to the eye line).
+  const double ex = d.eye_right.x - d.eye_left.x, ey = d.eye_right.y - d.eye_left.y;
+  const double el = std::max(1e-9, std::hypot(ex, ey));
+  const double nx = -ey / el, ny = ex / el;  // image down for a level face
+  r.h_nose_px = (d.nostril_mid.x - (d.eye_left.x + d.eye_right.x) / 2.0) * nx +
+                (d.nostril_mid.y - (d.eye_left.y + d.eye_right.y) / 2.0) * ny;
+  r.h_nose_from_eyes = true;
+  if (r.h_nose_px < c.head_down_h_nose_frac * r.face.height) {
+    r.head_down = true;
+    r.reason = Reason::head_down;
+    return;
+  }
+
+  r.mouth_found = true;
+  r.mouth_centre = d.mouth;
+  {
+    double mx0 = 1e300, my0 = 1e300, mx1 = -1e300, my1 = -1e300;
+    for (std::size_t k = 48; k < 60; ++k) {
+      mx0 = std::min(mx0, shape[k].x);
+      my0 = std::min(my0, shape[k].y);
+      mx1 = std::max(mx1, shape[k].x);
+      my1 = std::max(my1, shape[k].y);
+    }
+    const int a = static_cast<int>(std::floor(mx0)), b = static_cast<int>(std::floor(my0));
+    r.mouth_box = {a, b, static_cast<int>(std::ceil(mx1)) - a, static_cast<int>(std::ceil(my1)) - b};
+    r.mouth_area_px = r.mouth_box.area();
+    r.mouth_area_norm = static_cast<double>(r.mouth_area_px) / std::max(1, r.face.area());
+  }
+  r.open_score = open_score(img, m, shape, align_scratch);
+  r.mouth_open = std::isfinite(r.open_score) && r.open_score > m.open_threshold + c.align_open_margin;
+  r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
+}
 
 // Eyes (optional, not in the thesis's text): two dark blobs (pupil / iris) in a band above
 // the nostrils, turned with the nostril axis, one each side of the perpendicular bisector,
@@ -174,6 +282,10 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.face_blocks = comps[0].area;
   r.reason = Reason::no_face;
   if (comps[0].area < c.min_face_blocks) return;
+  if (model) {
+    run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r);
+    return;
+  }
   if (ncomp == 1 && !c.face_requires_nostrils) {
     from_component(img, comps[0], r);  // the thesis: the largest component only
     return;

@@ -1,0 +1,97 @@
+// mealassist train: trains the default preset's face alignment (vision/align.hpp) on labelled
+// faces and face-free photos; writes the model file that the build links in
+// (src/vision/models/face_align.bin).
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <opencv2/core.hpp>
+
+#include "commands.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/eval/train.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mealassist::app {
+
+namespace {
+const char* kHelp =
+    "usage: mealassist train --dataset DIR [--dataset DIR ...] --negatives PATH [...] --out FILE\n"
+    "\n"
+    "Trains the face alignment of the default detector preset: every face with 68 points (300-W\n"
+    ".pts or the mouth-open CSV) cropped like `mealassist evaluate` does, mirrored too; a cascade\n"
+    "of ridge regressions from the thesis's skin rectangle to the 68 points; a face score against\n"
+    "face-free photos; an open/closed score from the folders' open labels. Rebuild after writing\n"
+    "src/vision/models/face_align.bin to use it.\n"
+    "\n"
+    "options:\n"
+    "  --dataset DIR        a folder of labelled faces (repeatable)\n"
+    "  --negatives PATH     a face-free photo or folder of them (repeatable, at least one)\n"
+    "  --out FILE           the model file to write\n"
+    "  --limit N            at most N faces per folder (default: all)\n"
+    "  --stages N           regression stages (default: 3)\n"
+    "  --starts N           starting windows per crop (default: 6)\n"
+    "  --ridge R            ridge weight, relative (default: 0.02)\n"
+    "  --keep-faces F       share of aligned training faces above the face threshold (default: 0.97)\n"
+    "  --window-scale S     crop window width / face width (default: 3.0, as evaluate)\n"
+    "  --align-window S     alignment window side / RMS spread of the points (default: 2.5)\n"
+    "  --no-mirror          do not add mirrored crops\n"
+    "  --seed N             random seed (default: 7)\n";
+}  // namespace
+
+int cmd_train(const Argv& argv) {
+  const Args a(argv,
+               {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
+                "window-scale", "seed", "align-window"},
+               {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
+  if (a.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (!a.positional().empty()) throw UsageError("train: unexpected argument '" + a.positional()[0] + "'");
+  eval::TrainOptions o;
+  for (const auto& d : a.get_all("dataset")) o.datasets.emplace_back(d);
+  for (const auto& d : a.get_all("negatives")) o.negatives.emplace_back(d);
+  if (o.datasets.empty()) throw UsageError("train: give at least one --dataset DIR");
+  if (o.negatives.empty()) throw UsageError("train: give at least one --negatives PATH");
+  const auto out = a.get("out");
+  if (!out) throw UsageError("train: give --out FILE");
+  o.limit = a.get_int("limit", 0);
+  o.stages = a.get_int("stages", o.stages);
+  o.starts = a.get_int("starts", o.starts);
+  o.ridge = a.get_double("ridge", o.ridge);
+  o.keep_faces = a.get_double("keep-faces", o.keep_faces);
+  o.crop.window_scale = a.get_double("window-scale", o.crop.window_scale);
+  o.seed = static_cast<unsigned>(a.get_int("seed", static_cast<int>(o.seed)));
+  o.mirror = !a.has("no-mirror");
+  o.align_window = a.get_double("align-window", o.align_window);
+  if (o.limit < 0) throw UsageError("train: --limit must be >= 0");
+  cv::setNumThreads(1);
+  eval::TrainSummary sum;
+  const vision::AlignModel m =
+      eval::train_alignment(o, sum, [](const std::string& line) { std::cerr << line << "\n"; });
+  // Round trip: what is written must read back.
+  const auto bytes = m.serialize();
+  (void)vision::AlignModel::parse(bytes);
+  const fs::path tmp = fs::path(*out).string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw IoError("train: cannot write " + tmp.string());
+    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!f) throw IoError("train: writing " + tmp.string() + " failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, *out, ec);
+  if (ec) throw IoError("train: cannot move " + tmp.string() + " to " + *out + ": " + ec.message());
+  std::cout << "wrote " << *out << " (" << bytes.size() << " bytes): " << sum.faces << " faces, "
+            << sum.samples << " crops, " << m.stages.size() << " stages, median error after the last "
+            << (sum.stage_error.empty() ? 0.0 : sum.stage_error.back()) << " IOD (training), face score "
+            << sum.face_pos << " / " << sum.face_neg << " windows, open score " << sum.open_samples
+            << " mouths (training accuracy " << sum.open_train_accuracy << ")\n";
+  for (const auto& s : sum.skipped) std::cerr << "skipped: " << s << "\n";
+  return 0;
+}
+
+}  // namespace mealassist::app

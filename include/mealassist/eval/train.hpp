@@ -1,0 +1,53 @@
+// Training the default preset's face alignment (vision/align.hpp) from labelled faces: the
+// same webcam-like crops as the evaluation, mirrored too; starting windows drawn from where
+// the thesis's skin rectangle really lands on those crops; a cascade of ridge regressions;
+// a face / not-face score against face-free photos and misplaced windows; an open / closed
+// score on the mouth. An edge: reads files (OpenCV), returns the model.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "mealassist/eval/crop.hpp"
+#include "mealassist/vision/align.hpp"
+
+namespace mealassist::eval {
+
+struct TrainOptions {
+  std::vector<std::filesystem::path> datasets;   ///< folders with 68-point faces
+  std::vector<std::filesystem::path> negatives;  ///< face-free photos or folders of them
+  CropConfig crop;
+  int limit = 0;           ///< at most this many faces per folder (0 = all), spread evenly
+  bool mirror = true;      ///< also train on every crop mirrored
+  int starts = 6;          ///< starting windows per crop
+  int stages = 3;          ///< regression stages
+  double ridge = 0.02;     ///< ridge weight, relative to the mean diagonal of X^T X
+  double keep_faces = 0.97;  ///< face threshold: this share of well-aligned training faces pass
+  unsigned seed = 7;
+  double align_window = 2.5;  ///< AlignModel::window_scale
+};
+
+struct TrainSummary {
+  int faces = 0;             ///< labelled colour faces used
+  int samples = 0;           ///< crops (with mirrors)
+  int starts = 0;            ///< regression samples (crops x starts)
+  std::vector<double> stage_error;  ///< after each stage: median nostril+mouth error / IOD
+  int face_pos = 0, face_neg = 0;   ///< face-score training windows
+  double face_pos_pass = 0.0, face_neg_pass = 0.0;  ///< shares above the threshold (training)
+  int open_samples = 0;
+  double open_train_accuracy = 0.0;
+  std::vector<std::string> skipped;  ///< files left out, with why
+};
+
+/// Trains a model; `log` gets progress lines. Throws mealassist::IoError / ConfigError when a
+/// folder cannot be read or there are too few faces (< 20) or no face-free photo.
+vision::AlignModel train_alignment(const TrainOptions& opt, TrainSummary& summary,
+                                   const std::function<void(const std::string&)>& log);
+
+/// The 68-point mirror map of the iBUG markup (point k of a mirrored face is point
+/// kMirror68[k] of the original).
+extern const std::array<int, 68> kMirror68;
+
+}  // namespace mealassist::eval

@@ -1,0 +1,128 @@
+// Learned face alignment (not in the thesis; the default preset's face, nostril and mouth
+// stage): a cascade of linear regressions from a small gradient-histogram descriptor of a
+// square window to the 68 face points (the iBUG 300-W markup), started from the thesis's skin
+// rectangle, then a linear face / not-face score and a linear open / closed score on the
+// mouth. Pure and allocation-free per frame; the numbers come from `mealassist train`.
+//
+//   AlignModel m = AlignModel::parse(bytes);          // validated
+//   AlignScratch s; s.reserve(m);
+//   Shape68 pts; align(view, m, m.initial_window(rect), s, pts);
+//   double face = face_score(view, m, pts, s);       // > m.face_threshold: a face
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "mealassist/vision/geometry.hpp"
+#include "mealassist/vision/image_view.hpp"
+
+namespace mealassist::vision {
+
+inline constexpr int kShapePoints = 68;
+using Shape68 = std::array<PointF, kShapePoints>;
+
+/// A square window in image pixels.
+struct Window {
+  double cx = 0.0, cy = 0.0;  ///< centre
+  double side = 0.0;          ///< side length
+};
+
+/// Descriptor layout: an n x n grey sample grid over the window, cells of `cell` x `cell`
+/// samples, `bins` unsigned gradient-orientation bins per cell (normalised by the energy of the
+/// 3 x 3 neighbouring cells, clipped at 0.3) plus each cell's mean grey as a z-score over the
+/// window. Length (n / cell)^2 * (bins + 1).
+struct HogSpec {
+  int patch = 32;
+  int cell = 4;
+  int bins = 9;
+  int cells() const noexcept { return patch / cell; }
+  int length() const noexcept { return cells() * cells() * (bins + 1); }
+};
+
+/// A linear map y = W^T [x; 1]: `rows` = input length + 1 (last row = bias), `cols` outputs,
+/// row-major.
+struct LinearMap {
+  int rows = 0, cols = 0;
+  std::vector<float> w;
+  /// y (size cols) from x (size rows - 1).
+  void apply(std::span<const float> x, std::span<float> y) const noexcept;
+  /// A single output (cols == 1).
+  double apply1(std::span<const float> x) const noexcept;
+};
+
+struct AlignModel {
+  HogSpec face_spec;
+  /// The window of a shape: centred on the mean of its points, side = window_scale x the RMS
+  /// distance of the points from that mean.
+  double window_scale = 2.5;
+  /// The first window from the thesis's coarse skin rectangle (x, y, w, h):
+  /// centre (x + w (0.5 + init_dx), y + h (0.5 + init_dy)), side init_side x w.
+  double init_dx = 0.0, init_dy = 0.0, init_side = 1.0;
+  /// Mean shape in window units: point = centre + mean_shape * side.
+  std::array<PointF, kShapePoints> mean_shape{};
+  /// One regression per stage: descriptor -> point offsets (x0, y0, x1, ...) / side.
+  std::vector<LinearMap> stages;
+  /// Face score on the final shape's window: > face_threshold is a face.
+  LinearMap face;
+  double face_threshold = 0.0;
+  /// Open score on the mouth window (centre = mean of points 48..67, side = mouth_scale x
+  /// the corner distance |p48 - p54|): > open_threshold is open.
+  HogSpec mouth_spec{16, 4, 9};
+  double mouth_scale = 1.6;
+  LinearMap open;
+  double open_threshold = 0.0;
+
+  Window initial_window(const RectI& coarse) const noexcept;
+  Window window_of(const Shape68& s) const noexcept;
+
+  /// Reads the binary format written by serialize(); throws mealassist::ConfigError naming
+  /// what is wrong (bad magic, version, sizes, non-finite numbers, truncation).
+  static AlignModel parse(std::span<const std::byte> bytes);
+  std::vector<std::byte> serialize() const;
+  /// The model built into the program (src/vision/models/face_align.bin); throws
+  /// ConfigError when it does not parse.
+  static const AlignModel& builtin();
+};
+
+/// Per-call buffers (grow only).
+struct AlignScratch {
+  std::vector<float> grey, gx, gy, hist, desc, delta;
+  void reserve(const AlignModel& m);
+};
+
+/// The descriptor of `w` (out.size() >= spec.length()). Pixels outside the image repeat the
+/// border. Returns false when the window is degenerate (side < 4 px, not finite).
+bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
+                       AlignScratch& s, std::span<float> out) noexcept;
+
+/// Runs the cascade from `start`; out = the 68 points in image pixels. False on a degenerate
+/// window at any stage (then out is unspecified).
+bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
+           Shape68& out) noexcept;
+/// Runs `stages` stages from `shape` (training uses it stage by stage).
+bool align_from(const RgbView& img, const AlignModel& m, std::size_t first_stage,
+                std::size_t stage_count, AlignScratch& s, Shape68& shape) noexcept;
+/// Mean shape placed in a window.
+Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept;
+
+/// Face score of the window of `shape` (NaN on a degenerate window).
+double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                  AlignScratch& s) noexcept;
+/// The mouth window of a shape.
+Window mouth_window(const AlignModel& m, const Shape68& shape) noexcept;
+/// Open score of the mouth window (NaN on a degenerate window).
+double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                  AlignScratch& s) noexcept;
+
+/// Points derived from the 68 (data README): nostrils mean(31,32) and mean(34,35), nostril
+/// midpoint mean(31..35), mouth centre mean(48..67), inner-lip gap / mouth width.
+struct ShapePoints {
+  PointF nostril_left, nostril_right, nostril_mid, mouth, eye_left, eye_right;
+  double gap_ratio = 0.0;
+};
+ShapePoints derive(const Shape68& s) noexcept;
+
+}  // namespace mealassist::vision

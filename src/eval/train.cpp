@@ -1,0 +1,400 @@
+#include "mealassist/eval/train.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/eval/dataset.hpp"
+#include "mealassist/eval/landmarks.hpp"
+#include "mealassist/vision/detector.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mealassist::eval {
+
+const std::array<int, 68> kMirror68 = {
+    16, 15, 14, 13, 12, 11, 10, 9,  8,  7,  6,  5,  4,  3,  2,  1,  0,   // jaw
+    26, 25, 24, 23, 22, 21, 20, 19, 18, 17,                              // brows
+    27, 28, 29, 30,                                                      // nose bridge
+    35, 34, 33, 32, 31,                                                  // nose base
+    45, 44, 43, 42, 47, 46, 39, 38, 37, 36, 41, 40,                      // eyes
+    54, 53, 52, 51, 50, 49, 48, 59, 58, 57, 56, 55,                      // outer lips
+    64, 63, 62, 61, 60, 67, 66, 65};                                     // inner lips
+
+namespace {
+
+using vision::AlignModel;
+using vision::PointF;
+using vision::Shape68;
+using vision::Window;
+
+struct Sample {
+  cv::Mat bgr;  // 640 x 480 crop
+  Shape68 truth{};  // vision pixels (centres at +0.5)
+  int open = -1;    // 1 open, 0 closed, -1 unknown
+  double iod = 1.0;
+  Window truth_window;
+};
+
+vision::RgbView view_of(const cv::Mat& m) {
+  return {m.data, m.cols, m.rows, m.step[0], vision::ChannelOrder::bgr};
+}
+
+// Nostril-midpoint and mouth-centre error of a shape, the larger, over the IOD.
+double key_error(const Shape68& s, const Sample& t) {
+  const auto a = vision::derive(s), b = vision::derive(t.truth);
+  const double en = std::hypot(a.nostril_mid.x - b.nostril_mid.x, a.nostril_mid.y - b.nostril_mid.y);
+  const double em = std::hypot(a.mouth.x - b.mouth.x, a.mouth.y - b.mouth.y);
+  return std::max(en, em) / t.iod;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Ridge regression: W = (X^T X + lambda I')^-1 X^T Y, I' without the bias row (last column of X).
+cv::Mat ridge(const cv::Mat& X, const cv::Mat& Y, double rel) {
+  cv::Mat XtX, XtY;
+  cv::mulTransposed(X, XtX, true);
+  XtY = X.t() * Y;
+  const int d = X.cols;
+  double tr = 0;
+  for (int i = 0; i + 1 < d; ++i) tr += XtX.at<double>(i, i);
+  const double lambda = rel * tr / std::max(1, d - 1);
+  for (int i = 0; i + 1 < d; ++i) XtX.at<double>(i, i) += lambda;
+  cv::Mat W;
+  if (!cv::solve(XtX, XtY, W, cv::DECOMP_CHOLESKY)) cv::solve(XtX, XtY, W, cv::DECOMP_SVD);
+  return W;
+}
+
+vision::LinearMap to_map(const cv::Mat& W) {
+  vision::LinearMap m;
+  m.rows = W.rows;
+  m.cols = W.cols;
+  m.w.resize(static_cast<std::size_t>(W.rows) * static_cast<std::size_t>(W.cols));
+  for (int r = 0; r < W.rows; ++r)
+    for (int c = 0; c < W.cols; ++c)
+      m.w[static_cast<std::size_t>(r) * static_cast<std::size_t>(W.cols) + static_cast<std::size_t>(c)] =
+          static_cast<float>(W.at<double>(r, c));
+  return m;
+}
+
+// Appends the descriptor of w as a row of X (with a trailing 1). False on a degenerate window.
+bool add_row(const cv::Mat& img, const Window& w, const vision::HogSpec& spec,
+             vision::AlignScratch& s, std::vector<float>& buf, cv::Mat& X) {
+  buf.resize(static_cast<std::size_t>(spec.length()));
+  if (!vision::window_descriptor(view_of(img), w, spec, s, buf)) return false;
+  cv::Mat row(1, spec.length() + 1, CV_64F);
+  for (int i = 0; i < spec.length(); ++i) row.at<double>(0, i) = buf[static_cast<std::size_t>(i)];
+  row.at<double>(0, spec.length()) = 1.0;
+  X.push_back(row);
+  return true;
+}
+
+std::vector<fs::path> list_images(const std::vector<fs::path>& paths) {
+  std::vector<fs::path> out;
+  auto is_img = [](const fs::path& p) {
+    auto e = p.extension().string();
+    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+    return e == ".jpg" || e == ".jpeg" || e == ".png" || e == ".webp";
+  };
+  for (const auto& p : paths) {
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) {
+      std::vector<fs::path> v;
+      for (const auto& e : fs::directory_iterator(p, ec))
+        if (e.is_regular_file(ec) && is_img(e.path())) v.push_back(e.path());
+      std::sort(v.begin(), v.end());
+      out.insert(out.end(), v.begin(), v.end());
+    } else if (fs::is_regular_file(p, ec)) {
+      out.push_back(p);
+    } else {
+      throw IoError("face-free photo " + p.string() + ": not a readable file or folder");
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
+                           const std::function<void(const std::string&)>& log) {
+  if (opt.stages < 1 || opt.stages > 16) throw ConfigError("train: --stages must be 1..16");
+  if (opt.starts < 1 || opt.starts > 64) throw ConfigError("train: --starts must be 1..64");
+  if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
+    throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
+  std::mt19937 rng(opt.seed);
+  AlignModel m;
+  m.face_spec = {32, 4, 9};
+  m.mouth_spec = {16, 4, 9};
+  m.window_scale = opt.align_window;
+  m.mouth_scale = 1.6;
+
+  // 1. Crops (and mirrors) of every face with 68 points and colour.
+  std::vector<Sample> samples;
+  for (const auto& dir : opt.datasets) {
+    const Dataset ds = load_dataset(dir);
+    int taken = 0;
+    const std::size_t n = ds.faces.size();
+    const std::size_t want = opt.limit > 0 ? std::min<std::size_t>(n, static_cast<std::size_t>(opt.limit)) : n;
+    for (std::size_t i = 0; i < want; ++i) {
+      const FaceSample& f = ds.faces[want == n ? i : i * n / want];
+      if (!f.landmarks) continue;
+      cv::Mat img = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+      if (img.empty()) {
+        sum.skipped.push_back(f.image.string() + ": unreadable");
+        continue;
+      }
+      if (is_grayscale(img)) {
+        sum.skipped.push_back(f.image.string() + ": grayscale");
+        continue;
+      }
+      const CropTransform t = crop_window(f.face_box, img.size(), opt.crop);
+      Sample s;
+      s.bgr = render_crop(img, t, opt.crop);
+      for (std::size_t k = 0; k < 68; ++k) {
+        const cv::Point2f q = t.apply((*f.landmarks)[k]);
+        s.truth[k] = {q.x + 0.5, q.y + 0.5};
+      }
+      if (f.mouth_open) s.open = *f.mouth_open ? 1 : 0;
+      samples.push_back(std::move(s));
+      ++taken;
+      if (opt.mirror) {
+        Sample r;
+        cv::flip(samples.back().bgr, r.bgr, 1);
+        for (std::size_t k = 0; k < 68; ++k) {
+          const PointF p = samples.back().truth[static_cast<std::size_t>(kMirror68[k])];
+          r.truth[k] = {r.bgr.cols - p.x, p.y};
+        }
+        r.open = samples.back().open;
+        samples.push_back(std::move(r));
+      }
+    }
+    sum.faces += taken;
+    log(ds.name + ": " + std::to_string(taken) + " faces");
+  }
+  if (sum.faces < 20)
+    throw ConfigError("train: only " + std::to_string(sum.faces) +
+                      " colour faces with 68 points in the given folders (need >= 20)");
+  sum.samples = static_cast<int>(samples.size());
+  for (Sample& s : samples) {
+    s.iod = std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
+    s.truth_window = m.window_of(s.truth);
+  }
+
+  // 2. Mean shape in window units.
+  for (const Sample& s : samples)
+    for (std::size_t k = 0; k < 68; ++k) {
+      m.mean_shape[k].x += (s.truth[k].x - s.truth_window.cx) / s.truth_window.side;
+      m.mean_shape[k].y += (s.truth[k].y - s.truth_window.cy) / s.truth_window.side;
+    }
+  for (PointF& p : m.mean_shape) p.x /= static_cast<double>(samples.size()), p.y /= static_cast<double>(samples.size());
+
+  // 3. Where the skin rectangle lands: the robust skin pipeline, alignment off.
+  vision::DetectorConfig dc = vision::DetectorConfig::defaults();
+  dc.learned_alignment = false;
+  dc.face_candidates = 1;
+  vision::Detector det(dc);
+  struct Off {
+    double ox, oy, sr;
+  };
+  std::vector<double> dxs, dys, lss;
+  std::vector<std::array<double, 5>> raw;  // dx, dy, ls, h/w
+  for (const Sample& s : samples) {
+    const auto& r = det.detect(view_of(s.bgr));
+    if (r.coarse_face.empty()) continue;
+    const auto& c = r.coarse_face;
+    const double dx = (s.truth_window.cx - (c.x + c.width / 2.0)) / c.width;
+    const double dy = (s.truth_window.cy - (c.y + c.height / 2.0)) / c.height;
+    const double ls = std::log(s.truth_window.side / c.width);
+    if (std::abs(dx) > 0.6 || std::abs(dy) > 0.6 || std::abs(ls) > 1.2) continue;  // off the face
+    dxs.push_back(dx);
+    dys.push_back(dy);
+    lss.push_back(ls);
+    raw.push_back({dx, dy, ls, static_cast<double>(c.height) / c.width, 0});
+  }
+  if (raw.size() < 10) throw ConfigError("train: the skin rectangle lands on too few faces");
+  m.init_dx = median(dxs);
+  m.init_dy = median(dys);
+  m.init_side = std::exp(median(lss));
+  std::vector<Off> offs;
+  for (const auto& q : raw)
+    offs.push_back({(q[0] - m.init_dx) * std::exp(-q[2]), q[3] * (q[1] - m.init_dy) * std::exp(-q[2]),
+                    std::exp(std::log(m.init_side) - q[2])});
+  log("skin rectangle on " + std::to_string(raw.size()) + "/" + std::to_string(samples.size()) +
+      " crops: init dx " + std::to_string(m.init_dx) + " dy " + std::to_string(m.init_dy) +
+      " side " + std::to_string(m.init_side));
+
+  // 4. Starting shapes: observed skin-rectangle offsets (jittered) and a share of wider ones.
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::uniform_int_distribution<std::size_t> pick(0, offs.size() - 1);
+  struct Start {
+    std::size_t sample;
+    Shape68 shape;
+  };
+  std::vector<Start> starts;
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    for (int k = 0; k < opt.starts; ++k) {
+      const Window& t = samples[i].truth_window;
+      Off o = offs[pick(rng)];
+      if (k % 3 == 2) o = {0.25 * U(rng), 0.25 * U(rng), std::exp(0.35 * U(rng))};
+      o.ox += 0.03 * U(rng);
+      o.oy += 0.03 * U(rng);
+      const Window w{t.cx - o.ox * t.side, t.cy - o.oy * t.side, t.side * o.sr};
+      starts.push_back({i, vision::place_mean_shape(m, w)});
+    }
+  sum.starts = static_cast<int>(starts.size());
+
+  // 5. The cascade.
+  vision::AlignScratch scratch;
+  scratch.reserve(m);
+  std::vector<float> buf;
+  for (int st = 0; st < opt.stages; ++st) {
+    cv::Mat X, Y;
+    std::vector<std::size_t> used;
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      const Start& s = starts[j];
+      const Window w = m.window_of(s.shape);
+      if (!add_row(samples[s.sample].bgr, w, m.face_spec, scratch, buf, X)) continue;
+      cv::Mat y(1, 136, CV_64F);
+      for (std::size_t k = 0; k < 68; ++k) {
+        y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
+        y.at<double>(0, static_cast<int>(2 * k + 1)) = (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
+      }
+      Y.push_back(y);
+      used.push_back(j);
+    }
+    m.stages.push_back(to_map(ridge(X, Y, opt.ridge)));
+    std::vector<double> errs;
+    for (Start& s : starts) {
+      vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
+      errs.push_back(key_error(s.shape, samples[s.sample]));
+    }
+    sum.stage_error.push_back(median(errs));
+    log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
+        std::to_string(sum.stage_error.back()) + " IOD");
+  }
+
+  // 6. Face score: aligned training faces against face-free photos and misplaced starts.
+  cv::Mat FX, FY;
+  std::vector<double> pos_scores;
+  auto add_face_row = [&](const cv::Mat& img, const Shape68& shape, double label) {
+    if (!add_row(img, m.window_of(shape), m.face_spec, scratch, buf, FX)) return;
+    FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
+    (label > 0 ? sum.face_pos : sum.face_neg)++;
+  };
+  for (const Start& s : starts) {
+    const double e = key_error(s.shape, samples[s.sample]);
+    if (e < 0.15) add_face_row(samples[s.sample].bgr, s.shape, 1.0);
+    else if (e > 0.4) add_face_row(samples[s.sample].bgr, s.shape, -1.0);
+  }
+  // Starts far from the face in the training crops.
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Window& t = samples[i].truth_window;
+    for (int k = 0; k < 2; ++k) {
+      const double side = t.side * std::exp(0.6 * U(rng));
+      const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
+      Shape68 sh = vision::place_mean_shape(m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side});
+      if (!vision::align_from(view_of(samples[i].bgr), m, 0, m.stages.size(), scratch, sh)) continue;
+      if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
+    }
+  }
+  // Face-free photos: each view, the skin rectangle's start and random starts.
+  const auto neg_files = list_images(opt.negatives);
+  int neg_photos = 0;
+  for (const auto& p : neg_files) {
+    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+    if (img.empty()) {
+      sum.skipped.push_back(p.string() + ": unreadable");
+      continue;
+    }
+    ++neg_photos;
+    for (const CropTransform& t : face_free_views(img.size(), opt.crop)) {
+      const cv::Mat v = render_crop(img, t, opt.crop);
+      std::vector<Window> ws;
+      const auto& r = det.detect(view_of(v));
+      if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
+      for (int k = 0; k < 12; ++k) {
+        const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
+        ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
+      }
+      for (const Window& w : ws) {
+        Shape68 sh;
+        if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
+      }
+    }
+  }
+  if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
+  log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
+      " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
+  {
+    // Balance the classes by weighting rows.
+    const double wp = 0.5 / std::max(1, sum.face_pos), wn = 0.5 / std::max(1, sum.face_neg);
+    cv::Mat Xw = FX.clone(), Yw = FY.clone();
+    for (int r = 0; r < Xw.rows; ++r) {
+      const double w = std::sqrt(FY.at<double>(r, 0) > 0 ? wp : wn);
+      Xw.row(r) *= w;
+      Yw.row(r) *= w;
+    }
+    m.face = to_map(ridge(Xw, Yw, opt.ridge));
+  }
+  std::vector<double> neg_scores;
+  for (int r = 0; r < FX.rows; ++r) {
+    double v = 0;
+    for (int c = 0; c < FX.cols; ++c) v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
+    (FY.at<double>(r, 0) > 0 ? pos_scores : neg_scores).push_back(v);
+  }
+  std::sort(pos_scores.begin(), pos_scores.end());
+  m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) * static_cast<double>(pos_scores.size()))];
+  sum.face_pos_pass = static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(), m.face_threshold)) / static_cast<double>(pos_scores.size());
+  sum.face_neg_pass = static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(), [&](double v) { return v > m.face_threshold; })) / std::max<double>(1, static_cast<double>(neg_scores.size()));
+  log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
+      std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
+
+  // 7. Open score on the aligned mouths of crops with an open / closed label.
+  cv::Mat OX, OY;
+  for (const Start& s : starts) {
+    const Sample& smp = samples[s.sample];
+    if (smp.open < 0 || key_error(s.shape, smp) > 0.3) continue;
+    if (!add_row(smp.bgr, vision::mouth_window(m, s.shape), m.mouth_spec, scratch, buf, OX)) continue;
+    OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
+  }
+  sum.open_samples = OX.rows;
+  if (OX.rows < 20) throw ConfigError("train: fewer than 20 labelled open/closed mouths");
+  m.open = to_map(ridge(OX, OY, opt.ridge));
+  {
+    // Threshold: the best training accuracy.
+    std::vector<std::pair<double, int>> sc;
+    for (int r = 0; r < OX.rows; ++r) {
+      double v = 0;
+      for (int c = 0; c < OX.cols; ++c) v += OX.at<double>(r, c) * m.open.w[static_cast<std::size_t>(c)];
+      sc.push_back({v, OY.at<double>(r, 0) > 0 ? 1 : 0});
+    }
+    std::sort(sc.begin(), sc.end());
+    int open_total = 0;
+    for (auto& p : sc) open_total += p.second;
+    int best = -1, closed_below = 0, open_below = 0;
+    double thr = 0;
+    for (std::size_t i = 0; i <= sc.size(); ++i) {
+      const int correct = closed_below + (open_total - open_below);
+      if (correct > best) {
+        best = correct;
+        thr = i == 0 ? sc[0].first - 1e-6 : sc[i - 1].first;
+      }
+      if (i < sc.size()) (sc[i].second ? open_below : closed_below)++;
+    }
+    m.open_threshold = thr;
+    sum.open_train_accuracy = static_cast<double>(best) / static_cast<double>(sc.size());
+  }
+  log("open score: " + std::to_string(sum.open_samples) + " mouths, training accuracy " +
+      std::to_string(sum.open_train_accuracy));
+  return m;
+}
+
+}  // namespace mealassist::eval

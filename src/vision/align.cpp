@@ -1,0 +1,396 @@
+// Learned face alignment: descriptor, cascade, scores, model format (see align.hpp).
+#include "mealassist/vision/align.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "mealassist/common/error.hpp"
+#include "vision/steps.hpp"
+
+namespace mealassist::vision {
+
+static_assert(std::endian::native == std::endian::little, "the model format is little-endian");
+
+namespace {
+
+constexpr int kMaxPatch = 64;
+constexpr float kPi = 3.14159265358979f;
+
+// atan2 in [-pi, pi], max error about 1e-4 rad (a minimax polynomial for atan on [0, 1]).
+inline float fast_atan2(float y, float x) noexcept {
+  const float ax = std::fabs(x), ay = std::fabs(y);
+  const float mx = std::max(ax, ay), mn = std::min(ax, ay);
+  if (mx == 0.0f) return 0.0f;
+  const float a = mn / mx, s = a * a;
+  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  if (ay > ax) r = kPi / 2 - r;
+  if (x < 0) r = kPi - r;
+  return y < 0 ? -r : r;
+}
+
+inline int clampi(long v, int hi) noexcept {
+  return static_cast<int>(std::clamp<long>(v, 0, hi));
+}
+
+}  // namespace
+
+void LinearMap::apply(std::span<const float> x, std::span<float> y) const noexcept {
+  const std::size_t c = static_cast<std::size_t>(cols);
+  const float* bias = w.data() + static_cast<std::size_t>(rows - 1) * c;
+  std::copy(bias, bias + c, y.begin());
+  float* yp = y.data();
+  for (std::size_t r = 0; r + 1 < static_cast<std::size_t>(rows); ++r) {
+    const float xr = x[r];
+    if (xr == 0.0f) continue;
+    const float* wr = w.data() + r * c;
+    for (std::size_t k = 0; k < c; ++k) yp[k] += xr * wr[k];
+  }
+}
+
+double LinearMap::apply1(std::span<const float> x) const noexcept {
+  double acc = w[static_cast<std::size_t>(rows - 1)];
+  for (std::size_t r = 0; r + 1 < static_cast<std::size_t>(rows); ++r)
+    acc += static_cast<double>(x[r]) * w[r];
+  return acc;
+}
+
+Window AlignModel::initial_window(const RectI& c) const noexcept {
+  return {c.x + c.width * (0.5 + init_dx), c.y + c.height * (0.5 + init_dy), init_side * c.width};
+}
+
+Window AlignModel::window_of(const Shape68& s) const noexcept {
+  double mx = 0, my = 0;
+  for (const PointF& p : s) mx += p.x, my += p.y;
+  mx /= kShapePoints;
+  my /= kShapePoints;
+  double ss = 0;
+  for (const PointF& p : s) ss += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
+  return {mx, my, window_scale * std::sqrt(ss / kShapePoints)};
+}
+
+void AlignScratch::reserve(const AlignModel& m) {
+  const int n = std::max(m.face_spec.patch, m.mouth_spec.patch);
+  const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+  if (grey.size() < nn) grey.resize(nn);
+  const std::size_t h = static_cast<std::size_t>(
+      std::max(m.face_spec.cells() * m.face_spec.cells() * (m.face_spec.bins + 1),
+               m.mouth_spec.cells() * m.mouth_spec.cells() * (m.mouth_spec.bins + 1)));
+  if (hist.size() < 2 * h) hist.resize(2 * h);
+  if (desc.size() < h) desc.resize(h);
+  if (delta.size() < 2 * kShapePoints) delta.resize(2 * kShapePoints);
+}
+
+bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec, AlignScratch& s,
+                       std::span<float> out) noexcept {
+  const int n = spec.patch, C = spec.cells(), nb = spec.bins;
+  if (!img.valid() || !std::isfinite(w.cx) || !std::isfinite(w.cy) || !std::isfinite(w.side) ||
+      w.side < 4.0 || w.side > 1e6 || n > kMaxPatch || n < 4 ||
+      s.grey.size() < static_cast<std::size_t>(n * n) ||
+      out.size() < static_cast<std::size_t>(spec.length()))
+    return false;
+  const detail::Channels ch = detail::channels_of(img.order);
+  const double step = w.side / n;
+  const double off = step >= 2.0 ? step / 4.0 : 0.0;
+  std::array<int, kMaxPatch> xa{}, xb{}, ya{}, yb{};
+  for (int j = 0; j < n; ++j) {
+    const double x = w.cx + (j + 0.5 - n / 2.0) * step - 0.5;
+    xa[static_cast<std::size_t>(j)] = clampi(std::lround(x - off), img.width - 1);
+    xb[static_cast<std::size_t>(j)] = clampi(std::lround(x + off), img.width - 1);
+    const double y = w.cy + (j + 0.5 - n / 2.0) * step - 0.5;
+    ya[static_cast<std::size_t>(j)] = clampi(std::lround(y - off), img.height - 1);
+    yb[static_cast<std::size_t>(j)] = clampi(std::lround(y + off), img.height - 1);
+  }
+  float* g = s.grey.data();
+  for (int i = 0; i < n; ++i) {
+    const std::uint8_t* r0 = img.row(ya[static_cast<std::size_t>(i)]);
+    const std::uint8_t* r1 = img.row(yb[static_cast<std::size_t>(i)]);
+    for (int j = 0; j < n; ++j) {
+      const std::size_t a = static_cast<std::size_t>(xa[static_cast<std::size_t>(j)]) * 3;
+      const std::size_t b = static_cast<std::size_t>(xb[static_cast<std::size_t>(j)]) * 3;
+      auto grey = [&](const std::uint8_t* p) {
+        return p[ch.r] + 2 * p[ch.g] + p[ch.b];
+      };
+      g[i * n + j] = static_cast<float>(grey(r0 + a) + grey(r0 + b) + grey(r1 + a) + grey(r1 + b)) /
+                     16.0f;
+    }
+  }
+  const std::size_t cells = static_cast<std::size_t>(C) * static_cast<std::size_t>(C);
+  float* hist = s.hist.data();
+  float* cmean = hist + cells * static_cast<std::size_t>(nb);
+  std::fill(hist, hist + cells * static_cast<std::size_t>(nb + 1), 0.0f);
+  const float bin_scale = static_cast<float>(nb) / kPi;
+  for (int i = 0; i < n; ++i) {
+    const int iu = std::max(i - 1, 0), id = std::min(i + 1, n - 1);
+    const int ci = std::min(i / spec.cell, C - 1);
+    for (int j = 0; j < n; ++j) {
+      const int jl = std::max(j - 1, 0), jr = std::min(j + 1, n - 1);
+      const float gx = g[i * n + jr] - g[i * n + jl];
+      const float gy = g[id * n + j] - g[iu * n + j];
+      const float mag = std::sqrt(gx * gx + gy * gy);
+      const std::size_t c = static_cast<std::size_t>(ci * C + std::min(j / spec.cell, C - 1));
+      cmean[c] += g[i * n + j];
+      if (mag == 0.0f) continue;
+      float ang = fast_atan2(gy, gx);
+      if (ang < 0) ang += kPi;
+      float b = ang * bin_scale - 0.5f;
+      int b0 = static_cast<int>(std::floor(b));
+      const float f = b - static_cast<float>(b0);
+      if (b0 < 0) b0 += nb;
+      if (b0 >= nb) b0 -= nb;
+      const int b1 = b0 + 1 == nb ? 0 : b0 + 1;
+      float* h = hist + c * static_cast<std::size_t>(nb);
+      h[b0] += mag * (1.0f - f);
+      h[b1] += mag * f;
+    }
+  }
+  // Energy of each cell, then normalise by the 3 x 3 neighbourhood.
+  std::array<float, (kMaxPatch / 2) * (kMaxPatch / 2)> energy{};
+  for (std::size_t c = 0; c < cells; ++c) {
+    float e = 0;
+    for (int k = 0; k < nb; ++k) e += hist[c * static_cast<std::size_t>(nb) + static_cast<std::size_t>(k)] *
+                                      hist[c * static_cast<std::size_t>(nb) + static_cast<std::size_t>(k)];
+    energy[c] = e;
+  }
+  float* o = out.data();
+  const float eps = 100.0f * static_cast<float>(spec.cell * spec.cell);
+  for (int ci = 0; ci < C; ++ci)
+    for (int cj = 0; cj < C; ++cj) {
+      float e = eps;
+      for (int di = -1; di <= 1; ++di)
+        for (int dj = -1; dj <= 1; ++dj) {
+          const int a = std::clamp(ci + di, 0, C - 1), b = std::clamp(cj + dj, 0, C - 1);
+          e += energy[static_cast<std::size_t>(a * C + b)];
+        }
+      const float inv = 1.0f / std::sqrt(e);
+      const float* h = hist + static_cast<std::size_t>(ci * C + cj) * static_cast<std::size_t>(nb);
+      for (int k = 0; k < nb; ++k) *o++ = std::min(h[k] * inv, 0.3f);
+    }
+  // Cell mean grey as a z-score over the window (x 0.1: the histograms' scale).
+  double m = 0, m2 = 0;
+  for (std::size_t c = 0; c < cells; ++c) m += cmean[c];
+  m /= static_cast<double>(cells);
+  for (std::size_t c = 0; c < cells; ++c) m2 += (cmean[c] - m) * (cmean[c] - m);
+  const double per = static_cast<double>(spec.cell * spec.cell);
+  const double sd = std::sqrt(m2 / static_cast<double>(cells)) / per;
+  for (std::size_t c = 0; c < cells; ++c) {
+    const double z = (cmean[c] - m) / per / (sd + 2.0);
+    *o++ = static_cast<float>(0.1 * std::clamp(z, -3.0, 3.0));
+  }
+  return true;
+}
+
+Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept {
+  Shape68 s{};
+  for (std::size_t k = 0; k < s.size(); ++k)
+    s[k] = {w.cx + m.mean_shape[k].x * w.side, w.cy + m.mean_shape[k].y * w.side};
+  return s;
+}
+
+bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
+                AlignScratch& s, Shape68& shape) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
+  for (std::size_t st = first; st < first + count && st < m.stages.size(); ++st) {
+    const Window w = m.window_of(shape);
+    if (!window_descriptor(img, w, m.face_spec, s, std::span<float>(s.desc.data(), len)))
+      return false;
+    m.stages[st].apply(std::span<const float>(s.desc.data(), len),
+                       std::span<float>(s.delta.data(), 2 * kShapePoints));
+    for (std::size_t k = 0; k < shape.size(); ++k) {
+      shape[k].x += s.delta[2 * k] * w.side;
+      shape[k].y += s.delta[2 * k + 1] * w.side;
+    }
+  }
+  return true;
+}
+
+bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
+           Shape68& out) noexcept {
+  if (!std::isfinite(start.side) || start.side < 4.0) return false;
+  out = place_mean_shape(m, start);
+  return align_from(img, m, 0, m.stages.size(), s, out);
+}
+
+double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                  AlignScratch& s) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
+  if (!window_descriptor(img, m.window_of(shape), m.face_spec, s,
+                         std::span<float>(s.desc.data(), len)))
+    return std::nan("");
+  return m.face.apply1(std::span<const float>(s.desc.data(), len));
+}
+
+Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
+  const ShapePoints d = derive(p);
+  const double w = std::hypot(p[54].x - p[48].x, p[54].y - p[48].y);
+  return {d.mouth.x, d.mouth.y, m.mouth_scale * w};
+}
+
+double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                  AlignScratch& s) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
+  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s,
+                         std::span<float>(s.desc.data(), len)))
+    return std::nan("");
+  return m.open.apply1(std::span<const float>(s.desc.data(), len));
+}
+
+ShapePoints derive(const Shape68& s) noexcept {
+  auto mean = [&](int a, int b) {
+    PointF m{};
+    for (int k = a; k <= b; ++k) m.x += s[static_cast<std::size_t>(k)].x, m.y += s[static_cast<std::size_t>(k)].y;
+    return PointF{m.x / (b - a + 1), m.y / (b - a + 1)};
+  };
+  ShapePoints d;
+  d.nostril_left = mean(31, 32);
+  d.nostril_right = mean(34, 35);
+  d.nostril_mid = mean(31, 35);
+  d.mouth = mean(48, 67);
+  d.eye_left = s[36];
+  d.eye_right = s[45];
+  auto dist = [&](int a, int b) {
+    return std::hypot(s[static_cast<std::size_t>(a)].x - s[static_cast<std::size_t>(b)].x,
+                      s[static_cast<std::size_t>(a)].y - s[static_cast<std::size_t>(b)].y);
+  };
+  const double wdt = dist(48, 54);
+  d.gap_ratio = wdt > 0 ? (dist(61, 67) + dist(62, 66) + dist(63, 65)) / 3.0 / wdt : 0.0;
+  return d;
+}
+
+// ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
+namespace {
+constexpr std::uint32_t kVersion = 1;
+
+class Writer {
+ public:
+  void i32(std::int32_t v) { put(&v, 4); }
+  void f32(double v) {
+    const float f = static_cast<float>(v);
+    put(&f, 4);
+  }
+  void spec(const HogSpec& h) {
+    i32(h.patch);
+    i32(h.cell);
+    i32(h.bins);
+  }
+  void map(const LinearMap& m) {
+    i32(m.rows);
+    i32(m.cols);
+    put(m.w.data(), m.w.size() * 4);
+  }
+  std::vector<std::byte> bytes;
+
+ private:
+  void put(const void* p, std::size_t n) {
+    const auto* b = static_cast<const std::byte*>(p);
+    bytes.insert(bytes.end(), b, b + n);
+  }
+};
+
+class Reader {
+ public:
+  explicit Reader(std::span<const std::byte> b) : b_(b) {}
+  std::int32_t i32(const char* what) {
+    std::int32_t v;
+    get(&v, 4, what);
+    return v;
+  }
+  double f32(const char* what) {
+    float f;
+    get(&f, 4, what);
+    if (!std::isfinite(f)) fail(std::string(what) + " is not a finite number");
+    return f;
+  }
+  HogSpec spec(const char* what) {
+    HogSpec h;
+    h.patch = i32(what);
+    h.cell = i32(what);
+    h.bins = i32(what);
+    if (h.patch < 4 || h.patch > kMaxPatch || h.cell < 1 || h.patch % h.cell != 0 ||
+        h.patch / h.cell > kMaxPatch / 2 || h.bins < 2 || h.bins > 36)
+      fail(std::string(what) + " has an impossible descriptor layout");
+    return h;
+  }
+  LinearMap map(const char* what, int rows, int cols) {
+    LinearMap m;
+    m.rows = i32(what);
+    m.cols = i32(what);
+    if (m.rows != rows || m.cols != cols)
+      fail(std::string(what) + " is " + std::to_string(m.rows) + " x " + std::to_string(m.cols) +
+           ", expected " + std::to_string(rows) + " x " + std::to_string(cols));
+    m.w.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
+    get(m.w.data(), m.w.size() * 4, what);
+    for (float v : m.w)
+      if (!std::isfinite(v)) fail(std::string(what) + " holds a non-finite weight");
+    return m;
+  }
+  bool done() const { return pos_ == b_.size(); }
+  [[noreturn]] static void fail(const std::string& why) {
+    throw ConfigError("face alignment model: " + why);
+  }
+
+ private:
+  void get(void* p, std::size_t n, const char* what) {
+    if (b_.size() - pos_ < n) fail(std::string("truncated at ") + what);
+    std::memcpy(p, b_.data() + pos_, n);
+    pos_ += n;
+  }
+  std::span<const std::byte> b_;
+  std::size_t pos_ = 0;
+};
+}  // namespace
+
+std::vector<std::byte> AlignModel::serialize() const {
+  Writer w;
+  w.i32(0x4C41414D);  // "MAAL"
+  w.i32(static_cast<std::int32_t>(kVersion));
+  w.spec(face_spec);
+  w.f32(window_scale);
+  w.f32(init_dx);
+  w.f32(init_dy);
+  w.f32(init_side);
+  for (const PointF& p : mean_shape) w.f32(p.x), w.f32(p.y);
+  w.i32(static_cast<std::int32_t>(stages.size()));
+  for (const LinearMap& m : stages) w.map(m);
+  w.map(face);
+  w.f32(face_threshold);
+  w.spec(mouth_spec);
+  w.f32(mouth_scale);
+  w.map(open);
+  w.f32(open_threshold);
+  return std::move(w.bytes);
+}
+
+AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
+  Reader r(bytes);
+  if (r.i32("magic") != 0x4C41414D) Reader::fail("not a mealassist model (bad magic)");
+  const auto version = r.i32("version");
+  if (version != static_cast<std::int32_t>(kVersion))
+    Reader::fail("version " + std::to_string(version) + ", this program reads version " +
+                 std::to_string(kVersion));
+  AlignModel m;
+  m.face_spec = r.spec("face descriptor");
+  m.window_scale = r.f32("window_scale");
+  m.init_dx = r.f32("init_dx");
+  m.init_dy = r.f32("init_dy");
+  m.init_side = r.f32("init_side");
+  if (!(m.window_scale > 0 && m.init_side > 0)) Reader::fail("window scales must be positive");
+  for (PointF& p : m.mean_shape) p.x = r.f32("mean shape"), p.y = r.f32("mean shape");
+  const auto n = r.i32("stage count");
+  if (n < 0 || n > 16) Reader::fail("stage count " + std::to_string(n) + " is not 0..16");
+  const int len = m.face_spec.length();
+  for (int k = 0; k < n; ++k) m.stages.push_back(r.map("stage", len + 1, 2 * kShapePoints));
+  m.face = r.map("face score", len + 1, 1);
+  m.face_threshold = r.f32("face threshold");
+  m.mouth_spec = r.spec("mouth descriptor");
+  m.mouth_scale = r.f32("mouth_scale");
+  if (!(m.mouth_scale > 0)) Reader::fail("mouth_scale must be positive");
+  m.open = r.map("open score", m.mouth_spec.length() + 1, 1);
+  m.open_threshold = r.f32("open threshold");
+  if (!r.done()) Reader::fail("trailing bytes after the open threshold");
+  return m;
+}
+
+}  // namespace mealassist::vision

@@ -1,0 +1,50 @@
+// The face alignment model built into the program: models/face_align.bin (written by
+// `mealassist train`), linked in as read-only bytes with the assembler's .incbin.
+#include <cstddef>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <vector>
+#include <span>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/vision/align.hpp"
+
+#ifdef MEALASSIST_ALIGN_MODEL
+__asm__(
+    ".section .rodata\n"
+    ".balign 16\n"
+    ".global mealassist_align_model_begin\n"
+    "mealassist_align_model_begin:\n"
+    ".incbin \"" MEALASSIST_ALIGN_MODEL "\"\n"
+    ".global mealassist_align_model_end\n"
+    "mealassist_align_model_end:\n"
+    ".previous\n");
+extern "C" const std::byte mealassist_align_model_begin[];
+extern "C" const std::byte mealassist_align_model_end[];
+#endif
+
+namespace mealassist::vision {
+
+const AlignModel& AlignModel::builtin() {
+  if (const char* f = std::getenv("MA_MODEL")) {  // TEMP experiment hook
+    static const AlignModel tmp = [&] {
+      std::ifstream in(f, std::ios::binary);
+      std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      return parse(std::as_bytes(std::span<const char>(b.data(), b.size())));
+    }();
+    return tmp;
+  }
+#ifdef MEALASSIST_ALIGN_MODEL
+  static const AlignModel model = parse(std::span<const std::byte>(
+      mealassist_align_model_begin,
+      static_cast<std::size_t>(mealassist_align_model_end - mealassist_align_model_begin)));
+  return model;
+#else
+  throw ConfigError(
+      "face alignment model: this build has none (src/vision/models/face_align.bin was missing "
+      "at configure time; run `mealassist train` and rebuild)");
+#endif
+}
+
+}  // namespace mealassist::vision
