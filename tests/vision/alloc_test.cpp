@@ -13,6 +13,7 @@
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
+#include "vision/presets.hpp"
 
 // The replacement operators below pair malloc/posix_memalign with free by design; GCC 12's
 // -Wmismatched-new-delete, once they are inlined (RelWithDebInfo + sanitizers), sees
@@ -135,9 +136,17 @@ TEST(Allocation, HookCountsEveryFormOfNew) {
 
 TEST(Allocation, DetectAllocatesNothingPerFrameOnceWarm) {
   const auto imgs = frames();
-  for (const char* preset : {"thesis", "default"})
+  // The blob pipeline (thesis, and the default preset with learned_alignment off) with and
+  // without the eye search; the default preset (learned alignment) is the next test.
+  struct Named {
+    const char* name;
+    vision::DetectorConfig cfg;
+  };
+  const Named configs[] = {{"thesis", vision::DetectorConfig::thesis()},
+                           {"default blob pipeline", test::blob_defaults()}};
+  for (const Named& n : configs)
     for (const bool eye_search : {false, true}) {
-      vision::DetectorConfig cfg = vision::DetectorConfig::preset(preset);
+      vision::DetectorConfig cfg = n.cfg;
       cfg.eye_search = eye_search;
       vision::Detector det(cfg);
       det.detect(io::view_of(imgs[0]));  // warm-up: scratch buffers sized for 640 x 480
@@ -151,29 +160,59 @@ TEST(Allocation, DetectAllocatesNothingPerFrameOnceWarm) {
           eyes += r.eyes_found;
           det.detect(io::view_of(m), out);
         }
-      EXPECT_EQ(g_allocs.load() - before, 0) << preset << " eye_search " << eye_search;
-      EXPECT_GT(ok, 0) << preset;  // the frames really went through the whole pipeline
+      EXPECT_EQ(g_allocs.load() - before, 0) << n.name << " eye_search " << eye_search;
+      EXPECT_GT(ok, 0) << n.name;  // the frames really went through the whole pipeline
       if (eye_search)
-        EXPECT_GT(eyes, 0) << preset;  // ... and through the eye search
+        EXPECT_GT(eyes, 0) << n.name;  // ... and through the eye search
       else
-        EXPECT_EQ(eyes, 0) << preset;
+        EXPECT_EQ(eyes, 0) << n.name;
     }
+}
+
+TEST(Allocation, DefaultPresetWithLearnedAlignmentAllocatesNothingPerFrameOnceWarm) {
+  const auto imgs = frames();
+  for (const int candidates : {vision::DetectorConfig::defaults().face_candidates,
+                               vision::kMaxFaceCandidates}) {
+    vision::DetectorConfig cfg = vision::DetectorConfig::defaults();
+    ASSERT_TRUE(cfg.learned_alignment);
+    cfg.face_candidates = candidates;
+    vision::Detector det(cfg);
+    det.detect(io::view_of(imgs[0]));  // warm-up
+    vision::DetectionResult out;
+    int ok = 0, shapes = 0, scored = 0;
+    const long before = g_allocs.load();
+    for (int round = 0; round < 5; ++round)
+      for (const cv::Mat& m : imgs) {
+        const vision::DetectionResult& r = det.detect(io::view_of(m));
+        ok += r.reason == vision::Reason::ok;
+        shapes += r.shape_found;
+        scored += r.reason != vision::Reason::no_skin && r.reason != vision::Reason::bad_input;
+        det.detect(io::view_of(m), out);
+      }
+    EXPECT_EQ(g_allocs.load() - before, 0) << "face_candidates " << candidates;
+    // The frames went through the cascade, the face score and the open score.
+    EXPECT_GT(shapes, 0) << candidates;
+    EXPECT_GT(ok, 0) << candidates;
+    EXPECT_GT(scored, shapes) << candidates;  // the all-skin frame is scored and refused
+  }
 }
 
 TEST(Allocation, ReserveMakesEvenTheFirstFrameAllocationFree) {
   const auto imgs = frames();
-  vision::DetectorConfig c = vision::DetectorConfig::defaults();
-  c.normalise_exposure = true;
-  vision::Detector det(c);
-  det.reserve(640, 480);
-  const long before = g_allocs.load();
-  for (const cv::Mat& m : imgs) det.detect(io::view_of(m));
-  EXPECT_EQ(g_allocs.load() - before, 0);
+  for (vision::DetectorConfig c : {vision::DetectorConfig::defaults(), test::blob_defaults()}) {
+    c.normalise_exposure = true;
+    vision::Detector det(c);
+    det.reserve(640, 480);
+    const long before = g_allocs.load();
+    for (const cv::Mat& m : imgs) det.detect(io::view_of(m));
+    EXPECT_EQ(g_allocs.load() - before, 0) << "learned_alignment " << c.learned_alignment;
+  }
 }
 
 TEST(Allocation, EveryOptionalRobustnessStepAllocatesNothingOnceWarm) {
   const auto imgs = frames();
-  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  // The blob pipeline's optional steps (they do nothing under the learned alignment).
+  vision::DetectorConfig c = test::blob_defaults();
   c.face_candidates = vision::kMaxFaceCandidates;
   c.face_requires_nostrils = true;
   c.face_centre_weight = 2.0;

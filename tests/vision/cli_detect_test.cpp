@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -54,9 +55,22 @@ TEST_F(DetectCli, SampleWritesAnnotatedImageAndJsonAndFindsTheOpenMouth) {
   EXPECT_EQ(j["reason"], "ok");
   EXPECT_EQ(j["mouth"]["open"], true);
   EXPECT_EQ(j["width"], 640);
-  const double nx = j["nostrils"]["centre"][0];
-  const double tx = j["truth"]["nostril_left"][0];
-  EXPECT_NEAR(nx, tx + 15.0, 1.5);  // the left nostril is 15 px left of the centre
+  EXPECT_EQ(j["preset"], "default");
+  // The default preset's nostril and mouth points come from the learned alignment (300-W
+  // markup: nose base points 31..35, mean of the lip points), not from the drawn dark blobs:
+  // each must lie nearer its drawn feature than the other (within half the drawn
+  // nostril-to-mouth distance, 39 px here). The blob pipeline's sub-pixel centroids are
+  // checked through the CLI with --preset thesis below.
+  const double tcx = (j["truth"]["nostril_left"][0].get<double>() +
+                      j["truth"]["nostril_right"][0].get<double>()) / 2.0;
+  const double tcy = j["truth"]["nostril_left"][1];
+  const double tmx = j["truth"]["mouth_centre"][0], tmy = j["truth"]["mouth_centre"][1];
+  const double half_gap = 0.5 * std::hypot(tmx - tcx, tmy - tcy);
+  const double nx = j["nostrils"]["centre"][0], ny = j["nostrils"]["centre"][1];
+  EXPECT_LT(std::hypot(nx - tcx, ny - tcy), half_gap) << j["nostrils"].dump();
+  const double mx = j["mouth"]["centre"][0], my = j["mouth"]["centre"][1];
+  EXPECT_LT(std::hypot(mx - tmx, my - tmy), half_gap) << j["mouth"].dump();
+  EXPECT_LT(j["nostrils"]["left"][0].get<double>(), j["nostrils"]["right"][0].get<double>());
   EXPECT_TRUE(fs::exists(out / "sample_detect.png"));
   EXPECT_TRUE(fs::exists(out / "sample.json"));
   const cv::Mat annotated = cv::imread((out / "sample_detect.png").string());
@@ -64,6 +78,19 @@ TEST_F(DetectCli, SampleWritesAnnotatedImageAndJsonAndFindsTheOpenMouth) {
   std::ifstream jf(out / "sample.json");
   const auto file_rec = nlohmann::json::parse(jf);
   EXPECT_EQ(file_rec["reason"], "ok");
+}
+
+TEST_F(DetectCli, ThesisPresetSampleFindsTheDrawnNostrilsToAPixel) {
+  const CliResult r = run("detect --sample --json --preset thesis --out " + (dir_ / "t").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto recs = json_lines(r.out);
+  ASSERT_EQ(recs.size(), 1u);
+  const auto& j = recs[0];
+  EXPECT_EQ(j["reason"], "ok");
+  EXPECT_EQ(j["preset"], "thesis");
+  const double nx = j["nostrils"]["centre"][0];
+  const double tx = j["truth"]["nostril_left"][0];
+  EXPECT_NEAR(nx, tx + 15.0, 1.5);  // the left nostril is 15 px left of the centre
 }
 
 TEST_F(DetectCli, ClosedSampleSaysClosedInTheHumanLine) {

@@ -1,4 +1,9 @@
 // The whole detector on drawn faces with exact ground truth, edge cases and presets.
+// The skin / dark-blob pipeline (thesis steps 1-9) is tested here on blob_defaults() (the
+// default preset's numbers with learned_alignment off, vision/presets.hpp) and thesis(): its
+// row profile, dark-blob nostril candidates, mouth search rectangle and mouth area are no
+// longer what DetectorConfig::defaults() runs. The default preset (learned alignment) on the
+// same drawn faces: vision/align_tests.cpp.
 #include "mealassist/vision/detector.hpp"
 
 #include <gtest/gtest.h>
@@ -10,6 +15,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
+#include "vision/presets.hpp"
 
 namespace {
 
@@ -17,6 +23,7 @@ using namespace mealassist;
 using vision::DetectionResult;
 using vision::DetectorConfig;
 using vision::Reason;
+using test::blob_defaults;
 
 double dist(const vision::PointF& a, const cv::Point2d& b) {
   return std::hypot(a.x - b.x, a.y - b.y);
@@ -33,7 +40,7 @@ io::SyntheticFace face(double open = 1.0, double tilt = 0.0, double width = 200.
   return io::render_synthetic_face(p, size);
 }
 
-DetectionResult run(const cv::Mat& bgr, const DetectorConfig& c = DetectorConfig::defaults()) {
+DetectionResult run(const cv::Mat& bgr, const DetectorConfig& c = blob_defaults()) {
   vision::Detector d(c);
   return d.detect(io::view_of(bgr));
 }
@@ -83,7 +90,7 @@ TEST(Detector, FindsFaceNostrilsAndOpenMouthOnTheDrawnFace) {
 
 TEST(Detector, RowProfileIsHighAtTheNostrilsAndLowAtTheEyes) {
   const auto f = face(1.0);
-  vision::Detector d;
+  vision::Detector d(blob_defaults());
   const DetectionResult& r = d.detect(io::view_of(f.bgr));
   ASSERT_TRUE(r.face_found);
   const auto w = d.row_profile();
@@ -172,7 +179,7 @@ TEST(Detector, HeadDownReportsNoMouth) {
 // ---- eyes (optional) -------------------------------------------------------------------------
 
 TEST(Detector, EyeSearchFindsThePupilsAndMeasuresHNose) {
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
   c.eye_search = true;
   for (double tilt : {-30.0, 0.0, 20.0}) {
     const auto f = face(1.0, tilt);
@@ -200,7 +207,7 @@ TEST(Detector, EyeSearchFindsThePupilsAndMeasuresHNose) {
 }
 
 TEST(Detector, EyeSearchKeepsTheHeadDownRefusal) {
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
   c.eye_search = true;
   io::SyntheticFaceParams p;
   p.mouth_open = 1.0;
@@ -291,7 +298,7 @@ TEST(Detector, NoFaceWhenTheOnlySkinIsASmallPatch) {
 }
 
 TEST(Detector, BadInputIsReportedNotCrashedOn) {
-  vision::Detector d;
+  vision::Detector d(blob_defaults());
   EXPECT_EQ(d.detect(vision::RgbView{}).reason, Reason::bad_input);
   const cv::Mat one(1, 1, CV_8UC3, cv::Scalar(70, 100, 150));
   EXPECT_EQ(d.detect(io::view_of(one)).reason, Reason::bad_input);
@@ -367,7 +374,7 @@ TEST(Detector, ChannelOrderIsHonoured) {
   cv::cvtColor(f.bgr, rgb, cv::COLOR_BGR2RGB);
   vision::RgbView v = io::view_of(rgb);
   v.order = vision::ChannelOrder::rgb;
-  vision::Detector d;
+  vision::Detector d(blob_defaults());
   const DetectionResult a = run(f.bgr);
   const DetectionResult b = d.detect(v);
   EXPECT_EQ(a.reason, b.reason);
@@ -383,7 +390,7 @@ TEST(Detector, ChannelOrderIsHonoured) {
 TEST(Detector, RepeatedFramesGiveIdenticalResultsAndBothCallFormsAgree) {
   const auto f1 = face(1.0, 10.0);
   const auto f2 = face(0.0, -10.0);
-  vision::Detector d;
+  vision::Detector d(blob_defaults());
   const DetectionResult a = d.detect(io::view_of(f1.bgr));
   d.detect(io::view_of(f2.bgr));
   DetectionResult b;

@@ -1,5 +1,6 @@
 // The detector on real photos (../shared/data, skipped when absent): whatever it finds, the
-// result is self-consistent. Accuracy on real data is measured by `mealassist evaluate`.
+// result is self-consistent, for the thesis preset, the default preset's blob pipeline and the
+// default preset (learned alignment). Accuracy on real data is measured by `mealassist evaluate`.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,7 +13,9 @@
 #include <vector>
 
 #include "mealassist/io/image_file.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
+#include "vision/presets.hpp"
 
 namespace {
 
@@ -66,6 +69,86 @@ bool inside(const vision::RectI& in, const vision::RectI& outer) {
          in.y + in.height <= outer.y + outer.height;
 }
 
+// The blob-pipeline invariants (candidates, pair indices, the mouth search rectangle): the
+// thesis preset and the default preset's blob pipeline (learned_alignment off).
+void expect_blob_result_consistent(const vision::DetectionResult& r,
+                                   const vision::DetectorConfig& cfg) {
+  const vision::RectI frame{0, 0, 640, 480};
+  EXPECT_TRUE(inside(r.coarse_face, frame));
+  EXPECT_GE(r.candidate_count, 0);
+  EXPECT_LE(r.candidate_count, vision::kMaxNostrilCandidates);
+  for (int k = 0; k < r.candidate_count; ++k)
+    EXPECT_TRUE(inside(r.candidates[static_cast<std::size_t>(k)].box, r.face));
+  if (!r.nostrils_found) {
+    EXPECT_EQ(r.reason, vision::Reason::no_nostril_pair);
+    return;
+  }
+  ASSERT_GE(r.pair_first, 0);
+  ASSERT_LT(r.pair_second, r.candidate_count);
+  EXPECT_LT(r.nostril_left.x, r.nostril_right.x);
+  EXPECT_LT(std::abs(r.pair_slope), cfg.pair_slope_max);
+  if (r.head_down) {
+    EXPECT_EQ(r.reason, vision::Reason::head_down);
+    EXPECT_FALSE(r.mouth_found);
+    return;
+  }
+  ASSERT_TRUE(r.mouth_searched);
+  // The mouth rectangle lies below the nostril line, on its perpendicular bisector.
+  const double ca = std::cos(r.mouth_search.angle_rad), sa = std::sin(r.mouth_search.angle_rad);
+  const double du = r.mouth_search.centre.x - r.nostril_centre.x,
+               dv = r.mouth_search.centre.y - r.nostril_centre.y;
+  EXPECT_NEAR(du * ca + dv * sa, 0.0, 1e-6);
+  EXPECT_GT(-du * sa + dv * ca, 0.0);
+  EXPECT_EQ(r.reason, r.mouth_open ? vision::Reason::ok : vision::Reason::mouth_closed);
+  if (r.mouth_found) {
+    EXPECT_NEAR(r.mouth_area_norm, static_cast<double>(r.mouth_area_px) / r.face.area(), 1e-12);
+  }
+}
+
+// The learned alignment's invariants (the default preset): a face is the 68 points' bounding
+// box with a face score above the model's threshold, nostrils / mouth / eyes are the points'
+// derivations, open is the open score above its threshold.
+void expect_aligned_result_consistent(const vision::DetectionResult& r,
+                                      const vision::DetectorConfig& cfg) {
+  const vision::AlignModel& m = vision::AlignModel::builtin();
+  EXPECT_EQ(r.candidate_count, 0);  // no dark blobs are searched
+  EXPECT_EQ(r.shape_found, r.face_found);
+  ASSERT_TRUE(r.shape_found);
+  EXPECT_GT(r.face_score, m.face_threshold + cfg.align_face_margin);
+  vision::Shape68 s;
+  std::copy(r.shape.begin(), r.shape.end(), s.begin());
+  const vision::ShapePoints d = vision::derive(s);
+  EXPECT_DOUBLE_EQ(r.nostril_centre.x, d.nostril_mid.x);
+  EXPECT_DOUBLE_EQ(r.nostril_centre.y, d.nostril_mid.y);
+  EXPECT_DOUBLE_EQ(r.nostril_left.x, d.nostril_left.x);
+  EXPECT_DOUBLE_EQ(r.nostril_right.y, d.nostril_right.y);
+  EXPECT_TRUE(r.nostrils_found);
+  EXPECT_TRUE(r.eyes_found);
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const vision::PointF& p : s) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  // The face rectangle is the points' bounding box (whole pixels), clipped to the frame.
+  EXPECT_LE(r.face.x, std::max(0.0, x0) + 1.0);
+  EXPECT_LE(r.face.y, std::max(0.0, y0) + 1.0);
+  EXPECT_GE(r.face.x + r.face.width, std::min(640.0, x1) - 1.0);
+  EXPECT_GE(r.face.y + r.face.height, std::min(480.0, y1) - 1.0);
+  if (r.head_down) {
+    EXPECT_EQ(r.reason, vision::Reason::head_down);
+    EXPECT_FALSE(r.mouth_found);
+    EXPECT_FALSE(r.mouth_open);
+    return;
+  }
+  ASSERT_TRUE(r.mouth_found);
+  EXPECT_DOUBLE_EQ(r.mouth_centre.x, d.mouth.x);
+  EXPECT_DOUBLE_EQ(r.mouth_centre.y, d.mouth.y);
+  EXPECT_EQ(r.mouth_open, std::isfinite(r.open_score) && r.open_score > m.open_threshold + cfg.align_open_margin);
+  EXPECT_EQ(r.reason, r.mouth_open ? vision::Reason::ok : vision::Reason::mouth_closed);
+}
+
 TEST(RealData, ResultsAreSelfConsistentOnRealFaces) {
   const fs::path root(MEALASSIST_SHARED_DATA);
   std::vector<cv::Mat> crops;
@@ -73,52 +156,35 @@ TEST(RealData, ResultsAreSelfConsistentOnRealFaces) {
     for (auto& c : real_crops(root / sub, 20)) crops.push_back(c);
   if (crops.empty()) GTEST_SKIP() << "no real data in " << root << " (see SPEC section 9)";
   const vision::RectI frame{0, 0, 640, 480};
-  int faces = 0;
-  for (const char* preset : {"thesis", "default"}) {
-    vision::Detector det(vision::DetectorConfig::preset(preset));
+  struct Named {
+    const char* name;
+    vision::DetectorConfig cfg;
+  };
+  const Named configs[] = {{"thesis", vision::DetectorConfig::thesis()},
+                           {"default blob pipeline", test::blob_defaults()},
+                           {"default", vision::DetectorConfig::defaults()}};
+  for (const Named& n : configs) {
+    int faces = 0;
+    vision::Detector det(n.cfg);
     for (std::size_t i = 0; i < crops.size(); ++i) {
       const auto& r = det.detect(io::view_of(crops[i]));
-      SCOPED_TRACE(std::string(preset) + " crop " + std::to_string(i) + " " +
+      SCOPED_TRACE(std::string(n.name) + " crop " + std::to_string(i) + " " +
                    std::string(vision::to_string(r.reason)));
       EXPECT_NE(r.reason, vision::Reason::bad_input);
       if (!r.face_found) {
         EXPECT_TRUE(r.reason == vision::Reason::no_skin || r.reason == vision::Reason::no_face);
+        EXPECT_FALSE(r.mouth_open);
         continue;
       }
       ++faces;
       EXPECT_TRUE(inside(r.face, frame));
-      EXPECT_TRUE(inside(r.coarse_face, frame));
-      EXPECT_GE(r.candidate_count, 0);
-      EXPECT_LE(r.candidate_count, vision::kMaxNostrilCandidates);
-      for (int k = 0; k < r.candidate_count; ++k)
-        EXPECT_TRUE(inside(r.candidates[static_cast<std::size_t>(k)].box, r.face));
-      if (!r.nostrils_found) {
-        EXPECT_EQ(r.reason, vision::Reason::no_nostril_pair);
-        continue;
-      }
-      ASSERT_GE(r.pair_first, 0);
-      ASSERT_LT(r.pair_second, r.candidate_count);
-      EXPECT_LT(r.nostril_left.x, r.nostril_right.x);
-      EXPECT_LT(std::abs(r.pair_slope), det.config().pair_slope_max);
-      if (r.head_down) {
-        EXPECT_EQ(r.reason, vision::Reason::head_down);
-        EXPECT_FALSE(r.mouth_found);
-        continue;
-      }
-      ASSERT_TRUE(r.mouth_searched);
-      // The mouth rectangle lies below the nostril line, on its perpendicular bisector.
-      const double ca = std::cos(r.mouth_search.angle_rad), sa = std::sin(r.mouth_search.angle_rad);
-      const double du = r.mouth_search.centre.x - r.nostril_centre.x,
-                   dv = r.mouth_search.centre.y - r.nostril_centre.y;
-      EXPECT_NEAR(du * ca + dv * sa, 0.0, 1e-6);
-      EXPECT_GT(-du * sa + dv * ca, 0.0);
-      EXPECT_EQ(r.reason, r.mouth_open ? vision::Reason::ok : vision::Reason::mouth_closed);
-      if (r.mouth_found) {
-        EXPECT_NEAR(r.mouth_area_norm, static_cast<double>(r.mouth_area_px) / r.face.area(), 1e-12);
-      }
+      if (n.cfg.learned_alignment)
+        expect_aligned_result_consistent(r, n.cfg);
+      else
+        expect_blob_result_consistent(r, n.cfg);
     }
+    EXPECT_GT(faces, 0) << n.name;
   }
-  EXPECT_GT(faces, 0);
 }
 
 }  // namespace

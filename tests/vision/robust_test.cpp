@@ -1,5 +1,8 @@
 // The default preset's robustness steps (not in the thesis): known answers on drawn faces
 // under exposure / colour changes, on skin-coloured non-faces, and on the new building blocks.
+// These steps belong to the skin / dark-blob pipeline: the whole-detector tests run
+// blob_defaults() (the default preset with learned_alignment off, vision/presets.hpp), since
+// blob_defaults() now finds nostrils and mouth by the learned alignment instead.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,6 +15,7 @@
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
+#include "vision/presets.hpp"
 #include "vision/steps.hpp"
 
 namespace {
@@ -19,6 +23,7 @@ namespace {
 namespace io = mealassist::io;
 using namespace mealassist::vision;
 using namespace mealassist::vision::detail;
+using mealassist::test::blob_defaults;
 
 double dist(const PointF& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
@@ -41,7 +46,7 @@ TEST(Robust, DefaultFindsABrightFaceWhoseRedTheThesisCapRejects) {
   const auto f = drawn(1.5);
   const DetectionResult th = run(f.bgr, DetectorConfig::thesis());
   EXPECT_FALSE(th.nostrils_found);
-  const DetectionResult d = run(f.bgr, DetectorConfig::defaults());
+  const DetectionResult d = run(f.bgr, blob_defaults());
   ASSERT_TRUE(d.face_found) << to_string(d.reason);
   ASSERT_TRUE(d.nostrils_found) << to_string(d.reason);
   EXPECT_LT(dist(d.nostril_centre, f.truth.nostril_centre), 2.0);
@@ -57,7 +62,7 @@ TEST(Robust, DefaultFindsTheNostrilsUnderAWarmColourCast) {
   cv::merge(ch, f.bgr);
   const DetectionResult th = run(f.bgr, DetectorConfig::thesis());
   EXPECT_FALSE(th.nostrils_found);
-  const DetectionResult d = run(f.bgr, DetectorConfig::defaults());
+  const DetectionResult d = run(f.bgr, blob_defaults());
   ASSERT_TRUE(d.nostrils_found) << to_string(d.reason);
   EXPECT_LT(dist(d.nostril_centre, f.truth.nostril_centre), 2.0);
 }
@@ -82,7 +87,7 @@ TEST(Robust, FaceThatNeedsNostrilsRefusesAFeaturelessSkinBlob) {
   cv::ellipse(img, {320, 240}, {100, 130}, 0, 0, 360, cv::Scalar(70, 100, 150), cv::FILLED);
   const DetectionResult th = run(img, DetectorConfig::thesis());
   EXPECT_TRUE(th.face_found);  // the thesis: any large skin region is a face
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
   c.face_requires_nostrils = true;
   const DetectionResult d = run(img, c);
   EXPECT_FALSE(d.face_found);
@@ -102,7 +107,8 @@ TEST(Robust, FaceCandidatesSkipALargerSkinRegionWithoutNostrils) {
   p.centre_x_px = 150.0;
   auto f = io::render_synthetic_face(p, {640, 480});
   cv::rectangle(f.bgr, cv::Rect(330, 40, 290, 400), cv::Scalar(70, 100, 150), cv::FILLED);
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
+  c.face_candidates = 1;  // the largest component only (defaults() tries 3)
   const DetectionResult largest = run(f.bgr, c);
   EXPECT_GT(largest.face.x, 300);  // the board
   EXPECT_FALSE(largest.nostrils_found);
@@ -118,7 +124,7 @@ TEST(Robust, CentreWeightRanksACentredComponentFirst) {
   cv::Mat img(480, 640, CV_8UC3, cv::Scalar(180, 170, 160));
   cv::rectangle(img, cv::Rect(0, 0, 200, 260), cv::Scalar(70, 100, 150), cv::FILLED);
   cv::rectangle(img, cv::Rect(270, 170, 120, 160), cv::Scalar(70, 100, 150), cv::FILLED);
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
   c.face_candidates = 2;
   EXPECT_LT(run(img, c).face.x, 100);  // size alone: the corner
   c.face_centre_weight = 4.0;
@@ -133,7 +139,7 @@ TEST(Robust, BrightnessFloorRelativeToTheFrameDropsDarkBrownBlocks) {
   cv::Mat img(480, 640, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::rectangle(img, cv::Rect(0, 0, 320, 480), cv::Scalar(28, 40, 60), cv::FILLED);
   cv::rectangle(img, cv::Rect(400, 100, 160, 200), cv::Scalar(70, 100, 150), cv::FILLED);
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
   EXPECT_LT(run(img, c).face.x, 100);
   c.skin_sum_min_frac = 0.3;
   const DetectionResult d = run(img, c);
@@ -141,7 +147,7 @@ TEST(Robust, BrightnessFloorRelativeToTheFrameDropsDarkBrownBlocks) {
 }
 
 TEST(Robust, OpenByAspectFollowsTheMouthGap) {
-  DetectorConfig c = DetectorConfig::defaults();
+  DetectorConfig c = blob_defaults();
   c.mouth_open_aspect = 0.3;
   const DetectionResult open = run(drawn(1.0, 1.0).bgr, c);
   EXPECT_EQ(open.reason, Reason::ok);
@@ -169,7 +175,7 @@ TEST(Robust, ThesisPresetHasEveryRobustnessStepOff) {
 
 TEST(Robust, NewFieldsOutOfRangeAreRejectedByName) {
   auto bad = [](auto edit, const char* name) {
-    DetectorConfig c = DetectorConfig::defaults();
+    DetectorConfig c = blob_defaults();
     edit(c);
     try {
       c.validate();
