@@ -5,3 +5,6 @@ add_mealassist_test(NAME vision_tests
 # Its own executable: it replaces the global operator new / delete.
 add_mealassist_test(NAME vision_alloc_tests SOURCES alloc_test.cpp
   LIBS mealassist::vision mealassist::io ${OpenCV_LIBS})
+# The learned face alignment (model format, descriptor) and the default preset that runs it.
+add_mealassist_test(NAME vision_align_tests SOURCES align_tests.cpp
+  LIBS mealassist::vision mealassist::io ${OpenCV_LIBS})

@@ -1,0 +1,728 @@
+// The learned face alignment (vision/align.hpp): the model format and its validation, the
+// window descriptor, the linear maps, the derived points, and the default detector preset
+// (which runs it) on drawn faces and on frames without a face.
+#include "mealassist/vision/align.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/image_file.hpp"
+#include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/detector.hpp"
+
+namespace {
+
+using namespace mealassist;
+using vision::AlignModel;
+using vision::AlignScratch;
+using vision::HogSpec;
+using vision::LinearMap;
+using vision::PointF;
+using vision::Shape68;
+using vision::Window;
+
+// ---- model format ------------------------------------------------------------------------
+
+/// The message of the ConfigError that parse() throws on `bytes` ("" when it parses).
+std::string parse_error(const std::vector<std::byte>& bytes) {
+  try {
+    (void)AlignModel::parse(bytes);
+  } catch (const ConfigError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("wrong exception type: ") + e.what();
+  }
+  return "";
+}
+
+std::int32_t read_i32(const std::vector<std::byte>& b, std::size_t at) {
+  std::int32_t v;
+  std::memcpy(&v, b.data() + at, 4);
+  return v;
+}
+
+void write_i32(std::vector<std::byte>& b, std::size_t at, std::int32_t v) {
+  std::memcpy(b.data() + at, &v, 4);
+}
+
+bool contains(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
+
+/// Bit-for-bit the same 68 points.
+bool same_shape(const Shape68& a, const Shape68& b) {
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (a[k].x != b[k].x || a[k].y != b[k].y) return false;
+  return true;
+}
+
+TEST(AlignModel, BuiltinModelParsesAndHasStagesAndScores) {
+  const AlignModel& m = AlignModel::builtin();
+  EXPECT_GE(m.stages.size(), 1u);
+  EXPECT_EQ(m.face.cols, 1);
+  EXPECT_EQ(m.open.cols, 1);
+  EXPECT_EQ(m.face.rows, m.face_spec.length() + 1);
+  EXPECT_EQ(m.open.rows, m.mouth_spec.length() + 1);
+  for (const LinearMap& s : m.stages) {
+    EXPECT_EQ(s.cols, 2 * vision::kShapePoints);
+    EXPECT_EQ(s.w.size(), static_cast<std::size_t>(s.rows) * static_cast<std::size_t>(s.cols));
+  }
+  EXPECT_TRUE(std::isfinite(m.face_threshold));
+  EXPECT_TRUE(std::isfinite(m.open_threshold));
+  EXPECT_GT(m.window_scale, 0.0);
+  EXPECT_GT(m.init_side, 0.0);
+  // Its mean shape is a face: eyes above nostrils above the mouth, left of right.
+  const vision::ShapePoints d = vision::derive(m.mean_shape);
+  EXPECT_LT(d.eye_left.x, d.eye_right.x);
+  EXPECT_LT(d.nostril_left.x, d.nostril_right.x);
+  EXPECT_LT(d.eye_left.y, d.nostril_mid.y);
+  EXPECT_LT(d.nostril_mid.y, d.mouth.y);
+}
+
+TEST(AlignModel, SerializeParseRoundTripIsBitIdentical) {
+  const std::vector<std::byte> bytes = AlignModel::builtin().serialize();
+  const AlignModel again = AlignModel::parse(bytes);
+  EXPECT_EQ(again.serialize(), bytes);
+  EXPECT_EQ(again.stages.size(), AlignModel::builtin().stages.size());
+  EXPECT_EQ(again.face_threshold, AlignModel::builtin().face_threshold);
+  // An edited model keeps its edits through the round trip.
+  AlignModel edited = again;
+  edited.face_threshold = 0.125;
+  edited.stages[0].w[3] = 1.5f;
+  const AlignModel back = AlignModel::parse(edited.serialize());
+  EXPECT_EQ(back.face_threshold, 0.125);
+  EXPECT_EQ(back.stages[0].w[3], 1.5f);
+  EXPECT_EQ(back.serialize(), edited.serialize());
+}
+
+TEST(AlignModel, ParseRejectsABadMagicByName) {
+  auto b = AlignModel::builtin().serialize();
+  b[0] = std::byte{'X'};
+  EXPECT_TRUE(contains(parse_error(b), "bad magic")) << parse_error(b);
+  EXPECT_TRUE(contains(parse_error({}), "truncated")) << parse_error({});
+}
+
+TEST(AlignModel, ParseRejectsAnotherVersionNamingIt) {
+  auto b = AlignModel::builtin().serialize();
+  const std::int32_t v = read_i32(b, 4);
+  for (std::int32_t other : {v + 1, v - 1, -7}) {
+    write_i32(b, 4, other);
+    const std::string e = parse_error(b);
+    EXPECT_TRUE(contains(e, "version " + std::to_string(other))) << e;
+  }
+}
+
+TEST(AlignModel, ParseRejectsTruncationAnywhere) {
+  const auto full = AlignModel::builtin().serialize();
+  for (std::size_t keep : {std::size_t{0}, std::size_t{3}, std::size_t{4}, std::size_t{8},
+                           std::size_t{30}, full.size() / 3, full.size() / 2, full.size() - 5,
+                           full.size() - 1}) {
+    const std::vector<std::byte> cut(full.begin(), full.begin() + static_cast<long>(keep));
+    const std::string e = parse_error(cut);
+    EXPECT_TRUE(contains(e, "truncated")) << keep << " of " << full.size() << ": " << e;
+    EXPECT_TRUE(contains(e, "face alignment model")) << e;
+  }
+}
+
+TEST(AlignModel, ParseRejectsTrailingBytes) {
+  auto b = AlignModel::builtin().serialize();
+  b.push_back(std::byte{0});
+  EXPECT_TRUE(contains(parse_error(b), "trailing")) << parse_error(b);
+}
+
+TEST(AlignModel, ParseRejectsANonFiniteWeightOrNumber) {
+  const float bad[] = {std::numeric_limits<float>::quiet_NaN(),
+                       std::numeric_limits<float>::infinity(),
+                       -std::numeric_limits<float>::infinity()};
+  for (float v : bad) {
+    AlignModel m = AlignModel::builtin();
+    m.stages.back().w[m.stages.back().w.size() / 2] = v;
+    std::string e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "non-finite")) << e;
+    EXPECT_TRUE(contains(e, "stage")) << e;
+    m = AlignModel::builtin();
+    m.face.w[0] = v;
+    e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "face score") && contains(e, "non-finite")) << e;
+    m = AlignModel::builtin();
+    m.open.w.back() = v;
+    e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "open score") && contains(e, "non-finite")) << e;
+    m = AlignModel::builtin();
+    m.face_threshold = static_cast<double>(v);
+    e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "face threshold") && contains(e, "not a finite")) << e;
+    m = AlignModel::builtin();
+    m.mean_shape[40].y = static_cast<double>(v);
+    e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "mean shape") && contains(e, "not a finite")) << e;
+  }
+}
+
+TEST(AlignModel, ParseRejectsWrongMatrixSizesNamingTheExpectedOnes) {
+  {
+    AlignModel m = AlignModel::builtin();
+    LinearMap& s = m.stages[0];
+    const int rows = s.rows;
+    s.rows -= 1;
+    s.w.resize(static_cast<std::size_t>(s.rows) * static_cast<std::size_t>(s.cols));
+    const std::string e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "stage is " + std::to_string(rows - 1) + " x 136")) << e;
+    EXPECT_TRUE(contains(e, "expected " + std::to_string(rows) + " x 136")) << e;
+  }
+  {
+    AlignModel m = AlignModel::builtin();
+    m.stages[0].cols = 2;  // 2 outputs instead of 136 point offsets
+    m.stages[0].w.resize(static_cast<std::size_t>(m.stages[0].rows) * 2);
+    const std::string e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "x 2, expected")) << e;
+  }
+  {
+    AlignModel m = AlignModel::builtin();
+    m.face.cols = 2;
+    m.face.w.resize(m.face.w.size() * 2);
+    const std::string e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "face score is")) << e;
+    EXPECT_TRUE(contains(e, "expected " + std::to_string(m.face.rows) + " x 1")) << e;
+  }
+  {
+    AlignModel m = AlignModel::builtin();
+    m.open.rows += 10;
+    m.open.w.resize(static_cast<std::size_t>(m.open.rows));
+    const std::string e = parse_error(m.serialize());
+    EXPECT_TRUE(contains(e, "open score is")) << e;
+  }
+}
+
+TEST(AlignModel, ParseRejectsImpossibleLayoutsAndScales) {
+  AlignModel m = AlignModel::builtin();
+  m.face_spec.cell = 5;  // 32 is not a multiple of 5
+  std::string e = parse_error(m.serialize());
+  EXPECT_TRUE(contains(e, "face descriptor") && contains(e, "layout")) << e;
+  m = AlignModel::builtin();
+  m.window_scale = -1.0;
+  e = parse_error(m.serialize());
+  EXPECT_TRUE(contains(e, "positive")) << e;
+  m = AlignModel::builtin();
+  m.mouth_scale = 0.0;
+  e = parse_error(m.serialize());
+  EXPECT_TRUE(contains(e, "mouth_scale")) << e;
+}
+
+// ---- descriptor ----------------------------------------------------------------------------
+
+/// A textured colour picture: many flat, sharp-edged discs (values 20..200, so a gain up to
+/// 1.25 does not saturate) on a flat background, so that every gradient is an edge.
+cv::Mat texture(unsigned seed = 3) {
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(90, 110, 130));
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> px(0, 319), py(0, 239), rad(4, 25), col(20, 200);
+  for (int k = 0; k < 120; ++k)
+    cv::circle(img, {px(rng), py(rng)}, rad(rng), cv::Scalar(col(rng), col(rng), col(rng)),
+               cv::FILLED);
+  return img;
+}
+
+std::vector<float> descriptor(const cv::Mat& bgr, const Window& w, const HogSpec& spec,
+                              vision::ChannelOrder order = vision::ChannelOrder::bgr) {
+  AlignModel m;
+  m.face_spec = spec;
+  AlignScratch s;
+  s.reserve(m);
+  std::vector<float> out(static_cast<std::size_t>(spec.length()), -99.0f);
+  vision::RgbView v = io::view_of(bgr);
+  v.order = order;
+  EXPECT_TRUE(vision::window_descriptor(v, w, spec, s, out));
+  return out;
+}
+
+TEST(WindowDescriptor, HasTheLayoutsLengthAndWritesNothingBeyond) {
+  const HogSpec spec{32, 4, 9};
+  EXPECT_EQ(spec.cells(), 8);
+  EXPECT_EQ(spec.length(), 8 * 8 * 10);
+  EXPECT_EQ((HogSpec{16, 4, 9}.length()), 4 * 4 * 10);
+  const cv::Mat img = texture();
+  AlignModel m;
+  AlignScratch s;
+  s.reserve(m);
+  std::vector<float> out(static_cast<std::size_t>(spec.length()) + 16, -99.0f);
+  ASSERT_TRUE(vision::window_descriptor(io::view_of(img), {160, 120, 100}, spec, s, out));
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (i < static_cast<std::size_t>(spec.length())) {
+      EXPECT_TRUE(std::isfinite(out[i])) << i;
+      EXPECT_NE(out[i], -99.0f) << i;
+    } else {
+      EXPECT_EQ(out[i], -99.0f) << "wrote past the descriptor at " << i;
+    }
+  }
+  // Histogram entries are clipped to [0, 0.3]; the cell means are z-scores x 0.1 in [-0.3, 0.3].
+  for (int i = 0; i < spec.length(); ++i) {
+    EXPECT_GE(out[static_cast<std::size_t>(i)], i < 64 * 9 ? 0.0f : -0.3f) << i;
+    EXPECT_LE(out[static_cast<std::size_t>(i)], 0.3f) << i;
+  }
+  // A buffer shorter than the descriptor is refused.
+  std::vector<float> short_out(static_cast<std::size_t>(spec.length()) - 1);
+  EXPECT_FALSE(vision::window_descriptor(io::view_of(img), {160, 120, 100}, spec, s, short_out));
+}
+
+TEST(WindowDescriptor, IsDeterministicAndDependsOnTheWindow) {
+  const cv::Mat img = texture();
+  const HogSpec spec{32, 4, 9};
+  const auto a = descriptor(img, {150, 110, 90}, spec);
+  const auto b = descriptor(img, {150, 110, 90}, spec);
+  EXPECT_EQ(a, b);
+  // The same scratch reused after another window gives the same numbers again.
+  AlignModel m;
+  AlignScratch s;
+  s.reserve(m);
+  std::vector<float> c(a.size()), d(a.size());
+  ASSERT_TRUE(vision::window_descriptor(io::view_of(img), {150, 110, 90}, spec, s, c));
+  ASSERT_TRUE(vision::window_descriptor(io::view_of(img), {60, 60, 40}, spec, s, d));
+  ASSERT_TRUE(vision::window_descriptor(io::view_of(img), {150, 110, 90}, spec, s, d));
+  EXPECT_EQ(c, d);
+  EXPECT_EQ(a, c);
+  EXPECT_NE(a, descriptor(img, {170, 110, 90}, spec));
+  EXPECT_NE(a, descriptor(img, {150, 110, 120}, spec));
+}
+
+TEST(WindowDescriptor, DegenerateWindowsAndInputsReturnFalse) {
+  const cv::Mat img = texture();
+  const HogSpec spec{32, 4, 9};
+  AlignModel m;
+  AlignScratch s;
+  s.reserve(m);
+  std::vector<float> out(static_cast<std::size_t>(spec.length()));
+  const auto v = io::view_of(img);
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  for (const Window& w : {Window{160, 120, 3.9}, Window{160, 120, 0}, Window{160, 120, -50},
+                          Window{nan, 120, 50}, Window{160, nan, 50}, Window{160, 120, nan},
+                          Window{inf, 120, 50}, Window{160, 120, inf}})
+    EXPECT_FALSE(vision::window_descriptor(v, w, spec, s, out))
+        << w.cx << " " << w.cy << " " << w.side;
+  EXPECT_TRUE(vision::window_descriptor(v, {160, 120, 4.0}, spec, s, out));  // the limit
+  EXPECT_FALSE(vision::window_descriptor(vision::RgbView{}, {160, 120, 50}, spec, s, out));
+  AlignScratch empty;  // not reserved
+  EXPECT_FALSE(vision::window_descriptor(v, {160, 120, 50}, spec, empty, out));
+}
+
+TEST(WindowDescriptor, WindowsPartlyOutsideTheImageRepeatTheBorder) {
+  const cv::Mat img = texture();
+  const HogSpec spec{32, 4, 9};
+  // Centred on a corner, half outside: a valid, finite descriptor.
+  for (const auto& v : descriptor(img, {0, 0, 80}, spec)) EXPECT_TRUE(std::isfinite(v));
+  // Entirely outside the frame: every sample repeats the same corner pixel, no gradient.
+  const auto far = descriptor(img, {-500, -500, 40}, spec);
+  for (int i = 0; i < 64 * 9; ++i) EXPECT_EQ(far[static_cast<std::size_t>(i)], 0.0f) << i;
+}
+
+TEST(WindowDescriptor, HistogramsHardlyMoveUnderAUniformBrightnessGain) {
+  const cv::Mat img = texture();
+  const HogSpec spec{32, 4, 9};
+  const std::size_t hist = 64 * 9;  // cells x bins; the cell means follow
+  for (double gain : {0.75, 1.25}) {
+    cv::Mat scaled;
+    img.convertTo(scaled, -1, gain);
+    for (const Window& w : {Window{160, 120, 120}, Window{100, 80, 60}}) {
+      const auto a = descriptor(img, w, spec), b = descriptor(scaled, w, spec);
+      double worst = 0.0, mean_abs = 0.0, energy = 0.0;
+      for (std::size_t i = 0; i < hist; ++i) {
+        worst = std::max(worst, static_cast<double>(std::fabs(a[i] - b[i])));
+        mean_abs += std::fabs(a[i] - b[i]);
+        energy += std::fabs(a[i]);
+      }
+      // The histograms are normalised by their neighbourhood's gradient energy (plus a small
+      // constant): a gain moves them by rounding to 8 bits and that constant only. Against
+      // the descriptor's own scale (entries up to 0.3): under 0.03 anywhere, 2 % on average.
+      EXPECT_LT(worst, 0.03) << gain;
+      EXPECT_LT(mean_abs, 0.02 * energy) << gain;
+      // ... while a different window's histograms differ by far more (the check can fail).
+      const auto other = descriptor(img, {w.cx + w.side / 3, w.cy, w.side}, spec);
+      double moved = 0.0;
+      for (std::size_t i = 0; i < hist; ++i) moved += std::fabs(a[i] - other[i]);
+      EXPECT_GT(moved, 10.0 * mean_abs) << gain;
+    }
+  }
+}
+
+TEST(WindowDescriptor, ChannelOrderOfTheViewDoesNotChangeIt) {
+  const cv::Mat bgr = texture(11);
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  for (const HogSpec spec : {HogSpec{32, 4, 9}, HogSpec{16, 4, 9}})
+    for (const Window& w : {Window{160, 120, 100}, Window{40, 200, 33}})
+      EXPECT_EQ(descriptor(bgr, w, spec, vision::ChannelOrder::bgr),
+                descriptor(rgb, w, spec, vision::ChannelOrder::rgb))
+          << w.cx << " " << spec.patch;
+}
+
+// ---- linear maps, windows, derived points --------------------------------------------------
+
+TEST(LinearMap, ApplyIsWTransposedTimesXWithABiasRow) {
+  // 3 inputs + bias, 2 outputs, row-major.
+  LinearMap m;
+  m.rows = 4;
+  m.cols = 2;
+  m.w = {1, 2,     // x0
+         -1, 0.5,  // x1
+         3, -2,    // x2
+         10, 20};  // bias
+  const std::vector<float> x = {2, 0, -1};  // a zero input too
+  std::vector<float> y(2, -1.0f);
+  m.apply(x, y);
+  EXPECT_FLOAT_EQ(y[0], 10 + 2 * 1 + 0 * -1 + -1 * 3);  // 9
+  EXPECT_FLOAT_EQ(y[1], 20 + 2 * 2 + 0 * 0.5f + -1 * -2);  // 26
+  const std::vector<float> x2 = {0.5f, 4, 2};
+  m.apply(x2, y);
+  EXPECT_FLOAT_EQ(y[0], 10 + 0.5f - 4 + 6);
+  EXPECT_FLOAT_EQ(y[1], 20 + 1 + 2 - 4);
+  LinearMap one;
+  one.rows = 3;
+  one.cols = 1;
+  one.w = {0.25f, -2, 7};
+  const std::vector<float> x3 = {4, 1.5f};
+  EXPECT_DOUBLE_EQ(one.apply1(x3), 7 + 1 - 3);
+}
+
+TEST(LinearMap, ApplyAgreesWithADirectSumOnRandomMaps) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    LinearMap m;
+    m.rows = 1 + trial * 7;
+    m.cols = 1 + trial % 5;
+    m.w.resize(static_cast<std::size_t>(m.rows * m.cols));
+    for (float& v : m.w) v = u(rng);
+    std::vector<float> x(static_cast<std::size_t>(m.rows - 1)), y(static_cast<std::size_t>(m.cols));
+    for (float& v : x) v = trial % 3 == 0 ? 0.0f : u(rng);
+    m.apply(x, y);
+    for (int c = 0; c < m.cols; ++c) {
+      double want = m.w[static_cast<std::size_t>((m.rows - 1) * m.cols + c)];
+      for (int r = 0; r + 1 < m.rows; ++r)
+        want += static_cast<double>(x[static_cast<std::size_t>(r)]) *
+                m.w[static_cast<std::size_t>(r * m.cols + c)];
+      EXPECT_NEAR(y[static_cast<std::size_t>(c)], want, 1e-4) << trial << " " << c;
+      if (m.cols == 1) {
+        EXPECT_NEAR(m.apply1(x), want, 1e-9) << trial;
+      }
+    }
+  }
+}
+
+TEST(AlignWindows, InitialWindowAndWindowOfAShapeFollowTheirDefinitions) {
+  AlignModel m;
+  m.init_dx = 0.1;
+  m.init_dy = -0.2;
+  m.init_side = 1.5;
+  const Window w = m.initial_window({100, 50, 80, 120});
+  EXPECT_DOUBLE_EQ(w.cx, 100 + 80 * 0.6);
+  EXPECT_DOUBLE_EQ(w.cy, 50 + 120 * 0.3);
+  EXPECT_DOUBLE_EQ(w.side, 120.0);
+  // 68 points on a circle of radius 20 around (200, 100): RMS distance 20.
+  Shape68 s;
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    const double a = 2 * M_PI * static_cast<double>(k) / 68.0;
+    s[k] = {200 + 20 * std::cos(a), 100 + 20 * std::sin(a)};
+  }
+  m.window_scale = 2.5;
+  const Window ws = m.window_of(s);
+  EXPECT_NEAR(ws.cx, 200, 1e-9);
+  EXPECT_NEAR(ws.cy, 100, 1e-9);
+  EXPECT_NEAR(ws.side, 50, 1e-9);
+  // The mean shape placed in a window: centre + mean_shape x side.
+  const Shape68 placed = vision::place_mean_shape(AlignModel::builtin(), {300, 200, 150});
+  EXPECT_DOUBLE_EQ(placed[30].x, 300 + AlignModel::builtin().mean_shape[30].x * 150);
+  EXPECT_DOUBLE_EQ(placed[8].y, 200 + AlignModel::builtin().mean_shape[8].y * 150);
+}
+
+TEST(DeriveShapePoints, NostrilsMouthEyesAndGapRatioFromTheMarkup) {
+  Shape68 s;
+  for (auto& p : s) p = {0, 0};
+  // Nose base 31..35.
+  s[31] = {10, 50};
+  s[32] = {14, 52};
+  s[33] = {20, 54};
+  s[34] = {26, 52};
+  s[35] = {30, 50};
+  s[36] = {0, 20};   // left eye outer corner
+  s[45] = {40, 22};  // right eye outer corner
+  // Mouth: corners 48 and 54, 40 px apart; every other lip point at (20, 80) except the
+  // inner lips 61..67, which open a gap of 4, 8 and 6 px.
+  for (std::size_t k = 48; k < 68; ++k) s[k] = {20, 80};
+  s[48] = {0, 80};
+  s[54] = {40, 80};
+  s[61] = {15, 78};
+  s[67] = {15, 82};
+  s[62] = {20, 76};
+  s[66] = {20, 84};
+  s[63] = {25, 77};
+  s[65] = {25, 83};
+  const vision::ShapePoints d = vision::derive(s);
+  EXPECT_DOUBLE_EQ(d.nostril_left.x, 12);
+  EXPECT_DOUBLE_EQ(d.nostril_left.y, 51);
+  EXPECT_DOUBLE_EQ(d.nostril_right.x, 28);
+  EXPECT_DOUBLE_EQ(d.nostril_right.y, 51);
+  EXPECT_DOUBLE_EQ(d.nostril_mid.x, 20);
+  EXPECT_DOUBLE_EQ(d.nostril_mid.y, (50 + 52 + 54 + 52 + 50) / 5.0);
+  EXPECT_DOUBLE_EQ(d.eye_left.x, 0);
+  EXPECT_DOUBLE_EQ(d.eye_right.y, 22);
+  double mx = 0, my = 0;
+  for (std::size_t k = 48; k < 68; ++k) mx += s[k].x, my += s[k].y;
+  EXPECT_DOUBLE_EQ(d.mouth.x, mx / 20);
+  EXPECT_DOUBLE_EQ(d.mouth.y, my / 20);
+  EXPECT_DOUBLE_EQ(d.gap_ratio, (4.0 + 8.0 + 6.0) / 3.0 / 40.0);
+  // A mouth of zero width: gap ratio 0, not a division by zero.
+  s[54] = s[48];
+  EXPECT_EQ(vision::derive(s).gap_ratio, 0.0);
+}
+
+TEST(Align, DegenerateStartsReturnFalse) {
+  const AlignModel& m = AlignModel::builtin();
+  AlignScratch s;
+  s.reserve(m);
+  const cv::Mat img = texture();
+  Shape68 out;
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  for (const Window& w : {Window{160, 120, 2.0}, Window{160, 120, 0.0}, Window{160, 120, nan},
+                          Window{nan, 120, 80}, Window{160, 120, inf}})
+    EXPECT_FALSE(vision::align(io::view_of(img), m, w, s, out)) << w.cx << " " << w.side;
+  EXPECT_FALSE(vision::align(vision::RgbView{}, m, {160, 120, 80}, s, out));
+  EXPECT_TRUE(vision::align(io::view_of(img), m, {160, 120, 80}, s, out));
+  for (const PointF& p : out) EXPECT_TRUE(std::isfinite(p.x) && std::isfinite(p.y));
+  EXPECT_TRUE(std::isnan(vision::face_score(vision::RgbView{}, m, out, s)));
+  EXPECT_TRUE(std::isnan(vision::open_score(vision::RgbView{}, m, out, s)));
+}
+
+TEST(Align, RepeatedCallsGiveIdenticalShapesAndScores) {
+  const AlignModel& m = AlignModel::builtin();
+  AlignScratch s;
+  s.reserve(m);
+  io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  const auto f = io::render_synthetic_face(p);
+  const auto v = io::view_of(f.bgr);
+  Shape68 a, b;
+  ASSERT_TRUE(vision::align(v, m, {320, 250, 200}, s, a));
+  const double fa = vision::face_score(v, m, a, s), oa = vision::open_score(v, m, a, s);
+  ASSERT_TRUE(vision::align(v, m, {100, 100, 60}, s, b));  // something else in between
+  ASSERT_TRUE(vision::align(v, m, {320, 250, 200}, s, b));
+  EXPECT_TRUE(same_shape(a, b));
+  EXPECT_EQ(fa, vision::face_score(v, m, b, s));
+  EXPECT_EQ(oa, vision::open_score(v, m, b, s));
+}
+
+// ---- the default preset on drawn faces -----------------------------------------------------
+
+double dist(const PointF& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+io::SyntheticFace drawn(double open = 1.0, double tilt = 0.0, double width = 200.0) {
+  io::SyntheticFaceParams p;
+  p.mouth_open = open;
+  p.tilt_deg = tilt;
+  p.face_width_px = width;
+  return io::render_synthetic_face(p);
+}
+
+vision::DetectionResult run_default(const cv::Mat& bgr) {
+  vision::Detector d(vision::DetectorConfig::defaults());
+  return d.detect(io::view_of(bgr));
+}
+
+/// Tolerance for the learned points on a drawn face: half the drawn nostril-to-mouth
+/// distance (39 px on the 200 px face, so 19.5 px = 0.24 IOD). The learned points follow the
+/// 300-W markup of real faces (nostrils = the nose base points 31..35, mouth = the mean of
+/// the 20 lip points), not the renderer's dark-blob centres, so sub-pixel agreement is not
+/// expected (measured at commit 28cb612: nostril midpoint 13.5 px, mouth 13.6 px off on the
+/// open 200 px face, mostly downwards); within half that distance a point is unambiguously
+/// at its own feature, not the neighbouring one.
+double half_nostril_mouth(const io::SyntheticFaceTruth& t) {
+  return 0.5 * std::hypot(t.mouth_centre.x - t.nostril_centre.x,
+                          t.mouth_centre.y - t.nostril_centre.y);
+}
+
+void expect_near_truth(const vision::DetectionResult& r, const io::SyntheticFaceTruth& t,
+                       const std::string& what) {
+  ASSERT_TRUE(r.face_found) << what << ": " << vision::to_string(r.reason);
+  ASSERT_TRUE(r.shape_found) << what;
+  ASSERT_TRUE(r.nostrils_found) << what;
+  const double tol = half_nostril_mouth(t);
+  EXPECT_LT(dist(r.nostril_centre, t.nostril_centre), tol) << what;
+  EXPECT_LT(dist(r.nostril_left, t.nostril_left), tol) << what;
+  EXPECT_LT(dist(r.nostril_right, t.nostril_right), tol) << what;
+  EXPECT_LT(r.nostril_left.x, r.nostril_right.x) << what;  // not swapped
+  if (r.mouth_found) {
+    EXPECT_LT(dist(r.mouth_centre, t.mouth_centre), tol) << what;
+  }
+  EXPECT_TRUE(r.face.contains(static_cast<int>(t.nostril_centre.x),
+                              static_cast<int>(t.nostril_centre.y)))
+      << what;
+}
+
+TEST(DefaultDetector, PresetsSayWhetherTheLearnedAlignmentRuns) {
+  EXPECT_TRUE(vision::DetectorConfig::defaults().learned_alignment);
+  EXPECT_FALSE(vision::DetectorConfig::thesis().learned_alignment);
+  EXPECT_GE(vision::DetectorConfig::defaults().face_candidates, 1);
+}
+
+TEST(DefaultDetector, FindsTheFaceNostrilsAndOpenMouthOfTheDrawnFace) {
+  const auto f = drawn(1.0);
+  const vision::DetectionResult r = run_default(f.bgr);
+  EXPECT_EQ(r.reason, vision::Reason::ok) << vision::to_string(r.reason);
+  expect_near_truth(r, f.truth, "open, upright");
+  ASSERT_TRUE(r.mouth_found);
+  EXPECT_TRUE(r.mouth_open);
+  EXPECT_GT(r.open_score, AlignModel::builtin().open_threshold);
+  EXPECT_GT(r.face_score, AlignModel::builtin().face_threshold);
+  EXPECT_FALSE(r.head_down);
+  // The derived points are ordered like a face: eyes above nostrils above the mouth.
+  EXPECT_LT(r.eye_left.y, r.nostril_centre.y);
+  EXPECT_LT(r.eye_right.y, r.nostril_centre.y);
+  EXPECT_LT(r.nostril_centre.y, r.mouth_centre.y);
+  EXPECT_LT(r.eye_left.x, r.eye_right.x);
+  // The face rectangle is the points' bounding box: inside the drawn face's box (+ a margin
+  // of a tenth of its width for the jaw points).
+  const double margin = 0.1 * f.truth.face_box.width;
+  EXPECT_GE(r.face.x, f.truth.face_box.x - margin);
+  EXPECT_LE(r.face.x + r.face.width, f.truth.face_box.x + f.truth.face_box.width + margin);
+  EXPECT_GE(r.face.y, f.truth.face_box.y - margin);
+  EXPECT_LE(r.face.y + r.face.height, f.truth.face_box.y + f.truth.face_box.height + margin);
+}
+
+TEST(DefaultDetector, AClosedDrawnMouthIsToldClosed) {
+  const auto f = drawn(0.0);
+  const vision::DetectionResult r = run_default(f.bgr);
+  EXPECT_EQ(r.reason, vision::Reason::mouth_closed) << vision::to_string(r.reason);
+  expect_near_truth(r, f.truth, "closed");
+  EXPECT_FALSE(r.mouth_open);
+  EXPECT_LT(r.open_score, AlignModel::builtin().open_threshold);
+}
+
+TEST(DefaultDetector, FramesWithoutAFaceHaveNoFace) {
+  std::vector<cv::Mat> frames;
+  frames.emplace_back(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));  // flat grey
+  frames.emplace_back(480, 640, CV_8UC3, cv::Scalar(70, 100, 150));   // flat skin colour
+  for (unsigned seed : {1u, 2u, 3u}) {
+    cv::Mat noise(480, 640, CV_8UC3);
+    cv::RNG rng(seed);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);  // random noise
+    frames.push_back(noise);
+    cv::Mat skin_noise(480, 640, CV_8UC3);  // skin-coloured noise: the mosaic finds skin
+    rng.fill(skin_noise, cv::RNG::NORMAL, cv::Scalar(70, 100, 150), cv::Scalar(20, 20, 20));
+    frames.push_back(skin_noise);
+  }
+  vision::Detector det(vision::DetectorConfig::defaults());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const vision::DetectionResult& r = det.detect(io::view_of(frames[i]));
+    EXPECT_FALSE(r.face_found) << i << ": " << vision::to_string(r.reason);
+    EXPECT_FALSE(r.shape_found) << i;
+    EXPECT_FALSE(r.mouth_open) << i;
+    EXPECT_TRUE(r.reason == vision::Reason::no_skin || r.reason == vision::Reason::no_face)
+        << i << ": " << vision::to_string(r.reason);
+  }
+}
+
+TEST(DefaultDetector, ChannelOrderIsHonoured) {
+  const auto f = drawn(1.0, 5.0);
+  cv::Mat rgb;
+  cv::cvtColor(f.bgr, rgb, cv::COLOR_BGR2RGB);
+  vision::RgbView v = io::view_of(rgb);
+  v.order = vision::ChannelOrder::rgb;
+  vision::Detector d(vision::DetectorConfig::defaults());
+  const vision::DetectionResult a = run_default(f.bgr);
+  const vision::DetectionResult b = d.detect(v);
+  ASSERT_TRUE(a.shape_found);
+  EXPECT_EQ(a.reason, b.reason);
+  EXPECT_TRUE(same_shape(a.shape, b.shape));
+  EXPECT_EQ(a.face_score, b.face_score);
+  EXPECT_EQ(a.open_score, b.open_score);
+}
+
+TEST(DefaultDetector, ManyCandidatesAndOneCandidateAgreeOnASingleFace) {
+  const auto f = drawn(1.0);
+  vision::DetectorConfig one = vision::DetectorConfig::defaults();
+  one.face_candidates = 1;
+  vision::DetectorConfig many = vision::DetectorConfig::defaults();
+  many.face_candidates = vision::kMaxFaceCandidates;
+  vision::Detector d1(one), d2(many);
+  const vision::DetectionResult a = d1.detect(io::view_of(f.bgr));
+  const vision::DetectionResult b = d2.detect(io::view_of(f.bgr));
+  ASSERT_TRUE(a.shape_found);
+  EXPECT_TRUE(same_shape(a.shape, b.shape));  // the drawn face is the only skin component
+  EXPECT_EQ(a.reason, b.reason);
+}
+
+// The next tests state user-visible behaviour that the blob pipeline of the previous default
+// preset had on these drawn faces (Detector.* tests in detector_test.cpp, now pinned to
+// blob_defaults()); they hold the default preset (learned alignment) to it, with the
+// learned points' tolerance above.
+
+TEST(DefaultDetector, MouthOpenAndClosedAreTold) {
+  for (double open : {0.0, 0.1}) {
+    const vision::DetectionResult r = run_default(drawn(open).bgr);
+    EXPECT_EQ(r.reason, vision::Reason::mouth_closed) << open;
+    EXPECT_FALSE(r.mouth_open) << open;
+  }
+  for (double open : {0.3, 0.5, 0.75, 1.0}) {  // open from kSyntheticMouthOpenFrom = 0.25
+    const vision::DetectionResult r = run_default(drawn(open).bgr);
+    EXPECT_EQ(r.reason, vision::Reason::ok) << open << ": " << vision::to_string(r.reason)
+                                            << ", open score " << r.open_score;
+    EXPECT_TRUE(r.mouth_open) << open;
+  }
+}
+
+TEST(DefaultDetector, OpenStateDoesNotDependOnDistance) {
+  for (double w : {100.0, 200.0, 300.0}) {
+    const auto f = drawn(0.6, 0.0, w);
+    const vision::DetectionResult r = run_default(f.bgr);
+    EXPECT_EQ(r.reason, vision::Reason::ok) << w << " px: " << vision::to_string(r.reason)
+                                            << ", open score " << r.open_score;
+  }
+}
+
+TEST(DefaultDetector, TiltedFacesUpToThirtyDegreesAreFound) {
+  for (double tilt : {-30.0, -15.0, 15.0, 30.0}) {
+    const auto f = drawn(1.0, tilt);
+    const vision::DetectionResult r = run_default(f.bgr);
+    EXPECT_EQ(r.reason, vision::Reason::ok)
+        << tilt << ": " << vision::to_string(r.reason) << ", face score " << r.face_score;
+    expect_near_truth(r, f.truth, "tilt " + std::to_string(tilt));
+  }
+}
+
+TEST(DefaultDetector, HeadDownIsToldAndReportsNoMouth) {
+  io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  p.pitch_deg = 30.0;
+  const vision::DetectionResult r = run_default(io::render_synthetic_face(p).bgr);
+  EXPECT_FALSE(r.mouth_found);  // the safety part: no mouth to feed
+  EXPECT_FALSE(r.mouth_open);
+  EXPECT_NE(r.reason, vision::Reason::ok);
+  EXPECT_EQ(r.reason, vision::Reason::head_down)
+      << vision::to_string(r.reason) << ", face score " << r.face_score;
+  EXPECT_TRUE(r.head_down);
+}
+
+TEST(DefaultDetector, TwoFacesPicksTheLargerOne) {
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(120, 90, 70));
+  io::SyntheticFaceParams big, small;
+  big.centre_x_px = 420;
+  big.face_width_px = 200;
+  big.mouth_open = 1.0;
+  small.centre_x_px = 120;
+  small.face_width_px = 120;
+  const auto tb = io::draw_synthetic_face(img, big);
+  io::draw_synthetic_face(img, small);
+  const vision::DetectionResult r = run_default(img);
+  EXPECT_EQ(r.reason, vision::Reason::ok) << vision::to_string(r.reason);
+  expect_near_truth(r, tb, "two faces");
+}
+
+}  // namespace
