@@ -1,0 +1,73 @@
+// `mealassist train` end to end: help, usage errors, a missing folder. (The training itself is
+// tested in train_tests.cpp, without the CLI.)
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+#include "common/run_cli.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using mealassist::test::CliResult;
+
+CliResult train(const std::string& args) { return mealassist::test::run_cli("train " + args); }
+
+bool contains(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
+
+const std::string kOut = (fs::temp_directory_path() /
+                          ("mealassist_train_cli_" + std::to_string(::getpid()) + ".bin"))
+                             .string();
+
+TEST(TrainCli, HelpExitsZeroAndListsTheOptions) {
+  for (const char* h : {"--help", "-h"}) {
+    const CliResult r = train(h);
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 0) << r.describe();
+    for (const char* opt : {"--dataset", "--negatives", "--out", "--limit", "--stages"})
+      EXPECT_TRUE(contains(r.out, opt)) << opt << "\n" << r.out;
+  }
+}
+
+TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
+  struct Case {
+    std::string args, message;
+  };
+  const Case cases[] = {
+      {"--negatives /tmp --out " + kOut, "--dataset"},             // no --dataset
+      {"--dataset /tmp --negatives /tmp", "--out"},                // no --out
+      {"--dataset /tmp --out " + kOut, "--negatives"},             // no --negatives
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --bogus", "bogus"},  // unknown flag
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --limit -3", "--limit"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " extra", "extra"},
+  };
+  for (const Case& c : cases) {
+    const CliResult r = train(c.args);
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 2) << r.describe();
+    EXPECT_TRUE(contains(r.err, c.message)) << c.message << "\n" << r.describe();
+  }
+  EXPECT_FALSE(fs::exists(kOut));
+}
+
+TEST(TrainCli, AMissingDatasetFolderExitsOneNamingIt) {
+  const CliResult r = train("--dataset /nonexistent/mealassist_faces --negatives /tmp --out " + kOut);
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_TRUE(contains(r.err, "/nonexistent/mealassist_faces")) << r.describe();
+  EXPECT_FALSE(fs::exists(kOut));  // nothing written
+}
+
+TEST(TrainCli, AnOutOfRangeValueFailsNamingTheOption) {
+  const CliResult r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --stages 0");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_NE(r.exit_code, 0) << r.describe();
+  EXPECT_TRUE(contains(r.err, "--stages")) << r.describe();
+  EXPECT_FALSE(fs::exists(kOut));
+}
+
+}  // namespace

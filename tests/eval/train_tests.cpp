@@ -1,0 +1,219 @@
+// Training the default preset's face alignment (eval/train.hpp): the mirror map, option and
+// input checks, and a small real training run (skipped when ../shared/data is absent).
+#include "mealassist/eval/train.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/align.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace mealassist;
+using eval::kMirror68;
+using eval::TrainOptions;
+using eval::TrainSummary;
+
+void quiet(const std::string&) {}
+
+/// The ConfigError message of training with `o` ("" when it does not throw one).
+std::string config_error(const TrainOptions& o) {
+  TrainSummary s;
+  try {
+    (void)eval::train_alignment(o, s, quiet);
+  } catch (const ConfigError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("other exception: ") + e.what();
+  }
+  return "";
+}
+
+bool contains(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
+
+TEST(Mirror68, IsAnInvolutionOfAllSixtyEightPoints) {
+  std::array<int, 68> seen{};
+  for (int k = 0; k < 68; ++k) {
+    const int m = kMirror68[static_cast<std::size_t>(k)];
+    ASSERT_GE(m, 0);
+    ASSERT_LT(m, 68);
+    EXPECT_EQ(kMirror68[static_cast<std::size_t>(m)], k) << k;
+    ++seen[static_cast<std::size_t>(m)];
+  }
+  for (int k = 0; k < 68; ++k) EXPECT_EQ(seen[static_cast<std::size_t>(k)], 1) << k;
+}
+
+TEST(Mirror68, SwapsLeftAndRightAndKeepsTheMidline) {
+  const auto pair = [](int a, int b) {
+    EXPECT_EQ(kMirror68[static_cast<std::size_t>(a)], b) << a;
+    EXPECT_EQ(kMirror68[static_cast<std::size_t>(b)], a) << b;
+  };
+  pair(36, 45);  // outer eye corners
+  pair(39, 42);  // inner eye corners
+  pair(48, 54);  // mouth corners
+  pair(31, 35);  // nose base
+  pair(0, 16);   // jaw ends
+  pair(17, 26);  // brow ends
+  pair(60, 64);  // inner mouth corners
+  for (int k : {8, 27, 28, 29, 30, 33, 51, 57, 62, 66})
+    EXPECT_EQ(kMirror68[static_cast<std::size_t>(k)], k) << k;  // chin, nose, lip midline
+}
+
+TEST(Mirror68, MirroringAShapeKeepsItsDerivedPointsOnTheirSides) {
+  // A face-like shape, mirrored (x -> W - x, points renumbered): its nostrils, eyes and mouth
+  // land where the mirror puts them, left still left of right.
+  const vision::AlignModel& m = vision::AlignModel::builtin();
+  const vision::Shape68 s = vision::place_mean_shape(m, {300, 200, 180});
+  vision::Shape68 r;
+  for (std::size_t k = 0; k < 68; ++k) {
+    const vision::PointF p = s[static_cast<std::size_t>(kMirror68[k])];
+    r[k] = {640 - p.x, p.y};
+  }
+  const auto a = vision::derive(s), b = vision::derive(r);
+  EXPECT_NEAR(b.nostril_left.x, 640 - a.nostril_right.x, 1e-9);
+  EXPECT_NEAR(b.nostril_right.x, 640 - a.nostril_left.x, 1e-9);
+  EXPECT_NEAR(b.eye_left.x, 640 - a.eye_right.x, 1e-9);
+  EXPECT_NEAR(b.mouth.x, 640 - a.mouth.x, 1e-9);
+  EXPECT_NEAR(b.mouth.y, a.mouth.y, 1e-9);
+  EXPECT_NEAR(b.gap_ratio, a.gap_ratio, 1e-12);
+  EXPECT_LT(b.nostril_left.x, b.nostril_right.x);
+  EXPECT_LT(b.eye_left.x, b.eye_right.x);
+}
+
+TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
+  const auto bad = [](auto edit, const char* name) {
+    TrainOptions o;
+    edit(o);
+    const std::string e = config_error(o);
+    EXPECT_TRUE(contains(e, name)) << name << ": '" << e << "'";
+  };
+  bad([](TrainOptions& o) { o.stages = 0; }, "--stages");
+  bad([](TrainOptions& o) { o.stages = -1; }, "--stages");
+  bad([](TrainOptions& o) { o.stages = 17; }, "--stages");
+  bad([](TrainOptions& o) { o.starts = 0; }, "--starts");
+  bad([](TrainOptions& o) { o.ridge = 0.0; }, "--ridge");
+  bad([](TrainOptions& o) { o.ridge = -0.5; }, "--ridge");
+  bad([](TrainOptions& o) { o.ridge = std::nan(""); }, "--ridge");
+  bad([](TrainOptions& o) { o.keep_faces = 0.0; }, "--keep-faces");
+  bad([](TrainOptions& o) { o.keep_faces = 1.0; }, "--keep-faces");
+  bad([](TrainOptions& o) { o.keep_faces = 1.5; }, "--keep-faces");
+  bad([](TrainOptions& o) { o.keep_faces = -0.1; }, "--keep-faces");
+  bad([](TrainOptions& o) { o.keep_faces = std::nan(""); }, "--keep-faces");
+}
+
+class TrainFolder : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("mealassist_train_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  /// n drawn faces with 68 points (300-W .pts, 1-based) placed by the built-in mean shape.
+  void write_faces(int n) {
+    for (int i = 0; i < n; ++i) {
+      io::SyntheticFaceParams p;
+      p.centre_x_px = 300 + 10 * i;
+      p.mouth_open = i % 2 ? 1.0 : 0.0;
+      const auto f = io::render_synthetic_face(p);
+      const std::string stem = (dir_ / ("face" + std::to_string(i))).string();
+      ASSERT_TRUE(cv::imwrite(stem + ".png", f.bgr));
+      const vision::Shape68 s =
+          vision::place_mean_shape(vision::AlignModel::builtin(), {p.centre_x_px, 250, 200});
+      std::ofstream pts(stem + ".pts");
+      pts << "version: 1\nn_points: 68\n{\n";
+      for (const auto& q : s) pts << q.x + 1 << " " << q.y + 1 << "\n";
+      pts << "}\n";
+    }
+  }
+  fs::path dir_;
+};
+
+TEST_F(TrainFolder, TooFewFacesThrowAConfigErrorCountingThem) {
+  write_faces(5);
+  TrainOptions o;
+  o.datasets = {dir_};
+  o.negatives = {dir_ / "face0.png"};
+  const std::string e = config_error(o);
+  EXPECT_TRUE(contains(e, "only 5 colour faces")) << e;
+  EXPECT_TRUE(contains(e, ">= 20")) << e;
+  // --limit takes fewer still.
+  o.limit = 2;
+  EXPECT_TRUE(contains(config_error(o), "only 2 colour faces")) << config_error(o);
+}
+
+TEST_F(TrainFolder, AMissingDatasetFolderThrowsAnIoErrorNamingIt) {
+  TrainOptions o;
+  o.datasets = {dir_ / "no_such_folder"};
+  TrainSummary s;
+  try {
+    (void)eval::train_alignment(o, s, quiet);
+    FAIL() << "no throw";
+  } catch (const IoError& e) {
+    EXPECT_TRUE(contains(e.what(), (dir_ / "no_such_folder").string())) << e.what();
+  }
+}
+
+// A small real run: 40 faces of the mouth-open set (mirrored), three OpenCV sample photos as
+// face-free images. Checks what training promises, not how good the model is.
+TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingModel) {
+  const fs::path helen = fs::path(MEALASSIST_SHARED_DATA) / "helen_mouth_open_fantopop";
+  if (!fs::exists(helen)) GTEST_SKIP() << "shared data absent: " << helen;
+  const fs::path samples(MEALASSIST_OPENCV_SAMPLES);
+  TrainOptions o;
+  o.datasets = {helen};
+  for (const char* f : {"aloeL.jpg", "box_in_scene.png", "cards.png"}) {
+    if (!fs::exists(samples / f)) GTEST_SKIP() << "OpenCV sample photo absent: " << samples / f;
+    o.negatives.push_back(samples / f);
+  }
+  o.limit = 40;
+  o.stages = 3;
+  TrainSummary sum;
+  std::vector<std::string> log;
+  const vision::AlignModel m =
+      eval::train_alignment(o, sum, [&](const std::string& line) { log.push_back(line); });
+  EXPECT_FALSE(log.empty());
+  EXPECT_GE(sum.faces, 20);
+  EXPECT_LE(sum.faces, 40);
+  EXPECT_GE(sum.samples, 2 * sum.faces);  // mirrored (plus any augmented copies)
+  EXPECT_GT(sum.starts, sum.samples);
+  ASSERT_EQ(m.stages.size(), 3u);
+  ASSERT_EQ(sum.stage_error.size(), 3u);
+  for (std::size_t k = 0; k < sum.stage_error.size(); ++k) {
+    EXPECT_TRUE(std::isfinite(sum.stage_error[k])) << k;
+    if (k > 0) {
+      EXPECT_LT(sum.stage_error[k], sum.stage_error[k - 1]) << "stage " << k + 1;
+    }
+  }
+  EXPECT_GT(sum.face_pos, 0);
+  EXPECT_GT(sum.face_neg, 0);
+  // The threshold lets about keep_faces of the aligned training faces through, and fewer of
+  // the non-faces.
+  EXPECT_NEAR(sum.face_pos_pass, o.keep_faces, 0.02);
+  EXPECT_LT(sum.face_neg_pass, sum.face_pos_pass);
+  EXPECT_GE(sum.open_samples, 20);
+  EXPECT_GT(sum.open_train_accuracy, 0.5);
+  // What is written reads back, bit for bit.
+  const auto bytes = m.serialize();
+  const vision::AlignModel back = vision::AlignModel::parse(bytes);
+  EXPECT_EQ(back.serialize(), bytes);
+  EXPECT_EQ(back.stages.size(), m.stages.size());
+  EXPECT_EQ(back.face_threshold, static_cast<double>(static_cast<float>(m.face_threshold)));
+}
+
+}  // namespace
