@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
@@ -71,25 +72,36 @@ TEST(Mirror68, SwapsLeftAndRightAndKeepsTheMidline) {
     EXPECT_EQ(kMirror68[static_cast<std::size_t>(k)], k) << k;  // chin, nose, lip midline
 }
 
-TEST(Mirror68, MirroringAShapeKeepsItsDerivedPointsOnTheirSides) {
-  // A face-like shape, mirrored (x -> W - x, points renumbered): its nostrils, eyes and mouth
-  // land where the mirror puts them, left still left of right.
-  const vision::AlignModel& m = vision::AlignModel::builtin();
-  const vision::Shape68 s = vision::place_mean_shape(m, {300, 200, 180});
-  vision::Shape68 r;
+TEST(Mirror68, MirroringAShapeMirrorsItsDerivedPoints) {
+  // Any shape, mirrored (x -> W - x, points renumbered): its nostrils, eyes and mouth land
+  // where the mirror puts them; mirrored twice it is the shape again.
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0, 600);
+  vision::Shape68 s;
+  for (auto& p : s) p = {u(rng), u(rng)};
+  const auto mirror = [](const vision::Shape68& in) {
+    vision::Shape68 out;
+    for (std::size_t k = 0; k < 68; ++k) {
+      const vision::PointF p = in[static_cast<std::size_t>(kMirror68[k])];
+      out[k] = {640 - p.x, p.y};
+    }
+    return out;
+  };
+  const vision::Shape68 r = mirror(s), rr = mirror(r);
   for (std::size_t k = 0; k < 68; ++k) {
-    const vision::PointF p = s[static_cast<std::size_t>(kMirror68[k])];
-    r[k] = {640 - p.x, p.y};
+    EXPECT_NEAR(rr[k].x, s[k].x, 1e-9) << k;  // 640 - (640 - x) rounds
+    EXPECT_DOUBLE_EQ(rr[k].y, s[k].y) << k;
   }
   const auto a = vision::derive(s), b = vision::derive(r);
   EXPECT_NEAR(b.nostril_left.x, 640 - a.nostril_right.x, 1e-9);
+  EXPECT_NEAR(b.nostril_left.y, a.nostril_right.y, 1e-9);
   EXPECT_NEAR(b.nostril_right.x, 640 - a.nostril_left.x, 1e-9);
+  EXPECT_NEAR(b.nostril_mid.x, 640 - a.nostril_mid.x, 1e-9);
   EXPECT_NEAR(b.eye_left.x, 640 - a.eye_right.x, 1e-9);
+  EXPECT_NEAR(b.eye_right.y, a.eye_left.y, 1e-9);
   EXPECT_NEAR(b.mouth.x, 640 - a.mouth.x, 1e-9);
   EXPECT_NEAR(b.mouth.y, a.mouth.y, 1e-9);
   EXPECT_NEAR(b.gap_ratio, a.gap_ratio, 1e-12);
-  EXPECT_LT(b.nostril_left.x, b.nostril_right.x);
-  EXPECT_LT(b.eye_left.x, b.eye_right.x);
 }
 
 TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
@@ -124,7 +136,7 @@ class TrainFolder : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  /// n drawn faces with 68 points (300-W .pts, 1-based) placed by the built-in mean shape.
+  /// n drawn faces with 68 points each (300-W .pts, 1-based).
   void write_faces(int n) {
     for (int i = 0; i < n; ++i) {
       io::SyntheticFaceParams p;
@@ -133,11 +145,13 @@ class TrainFolder : public ::testing::Test {
       const auto f = io::render_synthetic_face(p);
       const std::string stem = (dir_ / ("face" + std::to_string(i))).string();
       ASSERT_TRUE(cv::imwrite(stem + ".png", f.bgr));
-      const vision::Shape68 s =
-          vision::place_mean_shape(vision::AlignModel::builtin(), {p.centre_x_px, 250, 200});
+      // 68 points on an ellipse inside the face (only their box matters here).
       std::ofstream pts(stem + ".pts");
       pts << "version: 1\nn_points: 68\n{\n";
-      for (const auto& q : s) pts << q.x + 1 << " " << q.y + 1 << "\n";
+      for (int k = 0; k < 68; ++k) {
+        const double a = 2 * M_PI * k / 68.0;
+        pts << p.centre_x_px + 80 * std::cos(a) + 1 << " " << 240 + 100 * std::sin(a) + 1 << "\n";
+      }
       pts << "}\n";
     }
   }
