@@ -13,6 +13,9 @@
 #include "mealassist/eval/evaluate.hpp"
 #include "mealassist/eval/progress.hpp"
 #include "mealassist/eval/report.hpp"
+#include "mealassist/eval/train.hpp"
+#include <memory>
+#include <tuple>
 
 namespace fs = std::filesystem;
 
@@ -35,6 +38,8 @@ const char* kHelp =
     "  --window-scale S     window width / face width (default: 3.0)\n"
     "  --pad MODE           replicate | black: fill where the window leaves the photo (default: replicate)\n"
     "  --limit N            at most N faces per folder, spread evenly (default: all)\n"
+    "  --fold K/N           only the faces of fold K of N (see `mealassist train --skip-fold`)\n"
+    "  --model FILE         the default preset's alignment model (default: the built-in one)\n"
     "  --face-free PATH     a face-free photo or folder of them (repeatable; default: the documented\n"
     "                       OpenCV sample photos in " MEALASSIST_OPENCV_SAMPLES ")\n"
     "  --no-face-free       skip the false-face test\n"
@@ -73,7 +78,7 @@ std::vector<fs::path> face_free_paths(const Args& a) {
 int cmd_evaluate(const Argv& argv) {
   const Args a(argv,
                {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar", "dlib-model",
-                "gallery"},
+                "gallery", "model", "fold"},
                {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}}, {"dataset", "face-free"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -91,6 +96,10 @@ int cmd_evaluate(const Argv& argv) {
   if (pad != "replicate" && pad != "black") throw UsageError("--pad must be replicate or black, got '" + pad + "'");
   opt.crop.pad_black = pad == "black";
   opt.limit = a.get_int("limit", 0);
+  if (const auto f = a.get("fold")) std::tie(opt.fold, opt.folds) = eval::parse_fold(*f, "--fold");
+  std::shared_ptr<const vision::AlignModel> model;
+  if (const auto mf = a.get("model"))
+    model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
   if (opt.limit < 0) throw UsageError("--limit must be >= 0");
   const int gallery = a.get_int("gallery", 8);
   if (gallery < 0 || gallery > 100) throw UsageError("--gallery must be within 0 .. 100");
@@ -115,7 +124,7 @@ int cmd_evaluate(const Argv& argv) {
   std::vector<std::unique_ptr<eval::Method>> methods;
   std::vector<bool> is_vision;
   for (const auto& p : presets) {
-    methods.push_back(eval::make_vision_method(p));
+    methods.push_back(eval::make_vision_method(p, model));
     is_vision.push_back(true);
   }
   if (!a.has("no-peers")) {

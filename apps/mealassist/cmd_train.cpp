@@ -10,7 +10,9 @@
 #include "commands.hpp"
 #include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
+#include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/train.hpp"
+#include <tuple>
 
 namespace fs = std::filesystem;
 
@@ -31,20 +33,25 @@ const char* kHelp =
     "  --negatives PATH     a face-free photo or folder of them (repeatable, at least one)\n"
     "  --out FILE           the model file to write\n"
     "  --limit N            at most N faces per folder (default: all)\n"
-    "  --stages N           regression stages (default: 3)\n"
+    "  --stages N           global regression stages (default: 3)\n"
+    "  --local-stages N     local stages after them (default: 0)\n"
+    "  --patch N, --cell N  face descriptor: N x N grey samples, cells of N x N (default: 32, 4)\n"
     "  --starts N           starting windows per crop (default: 6)\n"
     "  --ridge R            ridge weight, relative (default: 0.02)\n"
     "  --keep-faces F       share of aligned training faces above the face threshold (default: 0.97)\n"
     "  --window-scale S     crop window width / face width (default: 3.0, as evaluate)\n"
     "  --align-window S     alignment window side / RMS spread of the points (default: 2.5)\n"
+    "  --augment N          turned / blurred / re-exposed copies per crop (default: 2)\n"
     "  --no-mirror          do not add mirrored crops\n"
+    "  --skip-fold K/N      leave out fold K of N of every folder (faces of one photo share a fold;\n"
+    "                       evaluate the model on them with `evaluate --model FILE --fold K/N`)\n"
     "  --seed N             random seed (default: 7)\n";
 }  // namespace
 
 int cmd_train(const Argv& argv) {
   const Args a(argv,
                {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
-                "window-scale", "seed", "align-window"},
+                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -67,24 +74,19 @@ int cmd_train(const Argv& argv) {
   o.seed = static_cast<unsigned>(a.get_int("seed", static_cast<int>(o.seed)));
   o.mirror = !a.has("no-mirror");
   o.align_window = a.get_double("align-window", o.align_window);
+  o.augment = a.get_int("augment", o.augment);
+  o.local_stages = a.get_int("local-stages", o.local_stages);
+  o.patch = a.get_int("patch", o.patch);
+  o.cell = a.get_int("cell", o.cell);
+  if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
+  if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");
   if (o.limit < 0) throw UsageError("train: --limit must be >= 0");
   cv::setNumThreads(1);
   eval::TrainSummary sum;
   const vision::AlignModel m =
       eval::train_alignment(o, sum, [](const std::string& line) { std::cerr << line << "\n"; });
-  // Round trip: what is written must read back.
+  eval::write_align_model(m, *out);
   const auto bytes = m.serialize();
-  (void)vision::AlignModel::parse(bytes);
-  const fs::path tmp = fs::path(*out).string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw IoError("train: cannot write " + tmp.string());
-    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    if (!f) throw IoError("train: writing " + tmp.string() + " failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, *out, ec);
-  if (ec) throw IoError("train: cannot move " + tmp.string() + " to " + *out + ": " + ec.message());
   std::cout << "wrote " << *out << " (" << bytes.size() << " bytes): " << sum.faces << " faces, "
             << sum.samples << " crops, " << m.stages.size() << " stages, median error after the last "
             << (sum.stage_error.empty() ? 0.0 : sum.stage_error.back()) << " IOD (training), face score "

@@ -1,6 +1,7 @@
 #include "mealassist/eval/dataset.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -475,6 +476,38 @@ Dataset load_dataset(const fs::path& dir) {
   }
   ds.formats.assign(formats.begin(), formats.end());
   return ds;
+}
+
+std::string photo_key(const FaceSample& f) {
+  // The file name part of the id (ids may carry folders: "images_and_pts/134212_1").
+  const auto slash = f.id.find_last_of('/');
+  const std::string name = slash == std::string::npos ? f.id : f.id.substr(slash + 1);
+  const auto cut = name.find('_');
+  return cut == std::string::npos ? name : name.substr(0, cut);
+}
+
+int fold_of(const FaceSample& f, int n) {
+  std::uint32_t h = 2166136261u;
+  for (unsigned char c : photo_key(f)) h = (h ^ c) * 16777619u;
+  return n > 0 ? static_cast<int>(h % static_cast<std::uint32_t>(n)) : 0;
+}
+
+std::pair<int, int> parse_fold(const std::string& text, const std::string& flag) {
+  const auto slash = text.find('/');
+  int k = -1, n = -1;
+  try {
+    if (slash != std::string::npos) {
+      std::size_t a = 0, b = 0;
+      k = std::stoi(text.substr(0, slash), &a);
+      n = std::stoi(text.substr(slash + 1), &b);
+      if (a != slash || b != text.size() - slash - 1) k = -1;
+    }
+  } catch (const std::exception&) {
+    k = -1;
+  }
+  if (k < 0 || n < 2 || n > 100 || k >= n)
+    throw UsageError(flag + " '" + text + "': expected K/N with 0 <= K < N, 2 <= N <= 100");
+  return {k, n};
 }
 
 }  // namespace mealassist::eval

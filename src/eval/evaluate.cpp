@@ -178,6 +178,9 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
     const auto t_folder = std::chrono::steady_clock::now();
     FolderRun fr;
     fr.dataset = load_dataset(dir);
+    if (opt.folds >= 2)
+      std::erase_if(fr.dataset.faces,
+                    [&](const FaceSample& f) { return fold_of(f, opt.folds) != opt.fold; });
     const auto faces = take_evenly(fr.dataset.faces, opt.limit);
     fr.considered = static_cast<int>(faces.size());
     ImageCache cache;

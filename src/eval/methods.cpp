@@ -41,8 +41,14 @@ cv::Rect2f from_vision(const vision::RectI& r) {
 
 class VisionMethod final : public Method {
  public:
-  explicit VisionMethod(const std::string& preset)
-      : preset_(preset), detector_(vision::DetectorConfig::preset(preset)) {}
+  VisionMethod(const std::string& preset, std::shared_ptr<const vision::AlignModel> model)
+      : preset_(preset), detector_(config(preset, std::move(model))) {}
+  static vision::DetectorConfig config(const std::string& preset,
+                                       std::shared_ptr<const vision::AlignModel> model) {
+    vision::DetectorConfig c = vision::DetectorConfig::preset(preset);
+    if (model) c.align_model = std::move(model);
+    return c;
+  }
   std::string name() const override { return preset_; }
   bool has_nostrils() const override { return true; }
   bool has_open() const override { return true; }
@@ -138,8 +144,9 @@ class DlibMethod final : public Method {
 
 }  // namespace
 
-std::unique_ptr<Method> make_vision_method(const std::string& preset) {
-  return std::make_unique<VisionMethod>(preset);
+std::unique_ptr<Method> make_vision_method(const std::string& preset,
+                                           std::shared_ptr<const vision::AlignModel> model) {
+  return std::make_unique<VisionMethod>(preset, std::move(model));
 }
 std::unique_ptr<Method> make_haar_method(const std::string& path) { return std::make_unique<HaarMethod>(path); }
 std::unique_ptr<Method> make_dlib_method(const std::string& path) { return std::make_unique<DlibMethod>(path); }

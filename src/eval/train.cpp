@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <random>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
@@ -123,18 +126,52 @@ std::vector<fs::path> list_images(const std::vector<fs::path>& paths) {
 
 }  // namespace
 
+AlignModel read_align_model(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw IoError("model " + file.string() + ": cannot open");
+  std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw IoError("model " + file.string() + ": read error");
+  try {
+    return AlignModel::parse(std::as_bytes(std::span<const char>(b.data(), b.size())));
+  } catch (const ConfigError& e) {
+    throw ConfigError("model " + file.string() + ": " + e.what());
+  }
+}
+
+void write_align_model(const AlignModel& m, const fs::path& file) {
+  const auto bytes = m.serialize();
+  (void)AlignModel::parse(bytes);  // what is written must read back
+  const fs::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw IoError("model " + tmp.string() + ": cannot write");
+    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!f) throw IoError("model " + tmp.string() + ": write failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) throw IoError("model: cannot move " + tmp.string() + " to " + file.string() + ": " + ec.message());
+}
+
 AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
                            const std::function<void(const std::string&)>& log) {
-  if (opt.stages < 1 || opt.stages > 16) throw ConfigError("train: --stages must be 1..16");
+  if (opt.stages < 1 || opt.local_stages < 0 || opt.stages + opt.local_stages > 16)
+    throw ConfigError("train: --stages must be >= 1, --local-stages >= 0, together at most 16");
   if (opt.starts < 1 || opt.starts > 64) throw ConfigError("train: --starts must be 1..64");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   std::mt19937 rng(opt.seed);
   AlignModel m;
-  m.face_spec = {32, 4, 9};
+  if (opt.patch < 8 || opt.patch > 64 || opt.cell < 2 || opt.patch % opt.cell != 0)
+    throw ConfigError("train: --patch must be 8..64 and a multiple of --cell (>= 2)");
+  m.face_spec = {opt.patch, opt.cell, 9};
   m.mouth_spec = {16, 4, 9};
   m.window_scale = opt.align_window;
   m.mouth_scale = 1.6;
+  m.local_spec = {16, 4, 9};
+  m.local_scale = 0.22;
+  // Eye corners, brows, nose, mouth corners and lips, chin and jaw sides.
+  m.local_points = {0, 8, 16, 19, 24, 36, 39, 42, 45, 30, 31, 33, 35, 48, 51, 54, 57, 62, 66};
 
   // 1. Crops (and mirrors) of every face with 68 points and colour.
   std::vector<Sample> samples;
@@ -146,6 +183,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     for (std::size_t i = 0; i < want; ++i) {
       const FaceSample& f = ds.faces[want == n ? i : i * n / want];
       if (!f.landmarks) continue;
+      if (opt.folds >= 2 && fold_of(f, opt.folds) == opt.skip_fold) continue;
       cv::Mat img = cv::imread(f.image.string(), cv::IMREAD_COLOR);
       if (img.empty()) {
         sum.skipped.push_back(f.image.string() + ": unreadable");
@@ -174,6 +212,38 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
         }
         r.open = samples.back().open;
         samples.push_back(std::move(r));
+      }
+      const std::size_t originals = opt.mirror ? 2 : 1;
+      const std::size_t first = samples.size() - originals, last = samples.size();
+      for (std::size_t base = first; base < last; ++base) {
+        for (int k = 0; k < opt.augment; ++k) {
+          const Sample& src = samples[base];
+          std::uniform_real_distribution<double> U1(-1.0, 1.0);
+          double cx = 0, cy = 0;
+          for (const PointF& p : src.truth) cx += p.x, cy += p.y;
+          cx /= 68;
+          cy /= 68;
+          const double ang = opt.max_roll_deg * U1(rng);
+          const cv::Mat R = cv::getRotationMatrix2D(cv::Point2f(static_cast<float>(cx - 0.5), static_cast<float>(cy - 0.5)), ang, 1.0);
+          Sample a;
+          cv::warpAffine(src.bgr, a.bgr, R, src.bgr.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+          for (std::size_t q = 0; q < 68; ++q) {
+            const double x = src.truth[q].x - 0.5, y = src.truth[q].y - 0.5;
+            a.truth[q] = {R.at<double>(0, 0) * x + R.at<double>(0, 1) * y + R.at<double>(0, 2) + 0.5,
+                          R.at<double>(1, 0) * x + R.at<double>(1, 1) * y + R.at<double>(1, 2) + 0.5};
+          }
+          if (U1(rng) > 0) {
+            const double sigma = 1.0 + (U1(rng) + 1.0) / 2.0;
+            cv::GaussianBlur(a.bgr, a.bgr, cv::Size(0, 0), sigma);
+          }
+          const double gain = 1.0 + 0.4 * U1(rng);
+          std::vector<cv::Mat> ch;
+          cv::split(a.bgr, ch);
+          for (auto& c : ch) c.convertTo(c, -1, gain * (1.0 + 0.1 * U1(rng)), 0.0);
+          cv::merge(ch, a.bgr);
+          a.open = src.open;
+          samples.push_back(std::move(a));
+        }
       }
     }
     sum.faces += taken;
@@ -250,18 +320,31 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       starts.push_back({i, vision::place_mean_shape(m, w)});
     }
   sum.starts = static_cast<int>(starts.size());
+  std::vector<Shape68> global_shapes(starts.size());  // after the global stages: face score
 
   // 5. The cascade.
   vision::AlignScratch scratch;
   scratch.reserve(m);
   std::vector<float> buf;
-  for (int st = 0; st < opt.stages; ++st) {
+  for (int st = 0; st < opt.stages + opt.local_stages; ++st) {
+    m.stage_local.push_back(st >= opt.stages ? 1 : 0);
+    m.stages.push_back({});
+    m.stages.back().rows = vision::stage_input_length(m, static_cast<std::size_t>(st)) + 1;
+    scratch.reserve(m);
     cv::Mat X, Y;
     std::vector<std::size_t> used;
+    const int len = vision::stage_input_length(m, static_cast<std::size_t>(st));
+    X.reserve(starts.size());
     for (std::size_t j = 0; j < starts.size(); ++j) {
       const Start& s = starts[j];
       const Window w = m.window_of(s.shape);
-      if (!add_row(samples[s.sample].bgr, w, m.face_spec, scratch, buf, X)) continue;
+      buf.resize(static_cast<std::size_t>(len));
+      if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
+        continue;
+      cv::Mat row(1, len + 1, CV_64F);
+      for (int i = 0; i < len; ++i) row.at<double>(0, i) = buf[static_cast<std::size_t>(i)];
+      row.at<double>(0, len) = 1.0;
+      X.push_back(row);
       cv::Mat y(1, 136, CV_64F);
       for (std::size_t k = 0; k < 68; ++k) {
         y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
@@ -270,13 +353,15 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       Y.push_back(y);
       used.push_back(j);
     }
-    m.stages.push_back(to_map(ridge(X, Y, opt.ridge)));
+    m.stages.back() = to_map(ridge(X, Y, opt.ridge));
     std::vector<double> errs;
     for (Start& s : starts) {
       vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
       errs.push_back(key_error(s.shape, samples[s.sample]));
     }
     sum.stage_error.push_back(median(errs));
+    if (st + 1 == opt.stages)
+      for (std::size_t j = 0; j < starts.size(); ++j) global_shapes[j] = starts[j].shape;
     log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
         std::to_string(sum.stage_error.back()) + " IOD");
   }
@@ -289,10 +374,11 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
     (label > 0 ? sum.face_pos : sum.face_neg)++;
   };
-  for (const Start& s : starts) {
-    const double e = key_error(s.shape, samples[s.sample]);
-    if (e < 0.15) add_face_row(samples[s.sample].bgr, s.shape, 1.0);
-    else if (e > 0.4) add_face_row(samples[s.sample].bgr, s.shape, -1.0);
+  for (std::size_t j = 0; j < starts.size(); ++j) {
+    const Start& s = starts[j];
+    const double e = key_error(global_shapes[j], samples[s.sample]);
+    if (e < 0.15) add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
+    else if (e > 0.4) add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
   }
   // Starts far from the face in the training crops.
   for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -301,7 +387,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       const double side = t.side * std::exp(0.6 * U(rng));
       const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
       Shape68 sh = vision::place_mean_shape(m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side});
-      if (!vision::align_from(view_of(samples[i].bgr), m, 0, m.stages.size(), scratch, sh)) continue;
+      if (!vision::align_from(view_of(samples[i].bgr), m, 0, m.global_stages(), scratch, sh)) continue;
       if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
     }
   }

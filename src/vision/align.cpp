@@ -19,17 +19,13 @@ namespace {
 constexpr int kMaxPatch = 64;
 constexpr float kPi = 3.14159265358979f;
 
-// atan2 in [-pi, pi], max error about 1e-4 rad (a minimax polynomial for atan on [0, 1]).
-inline float fast_atan2(float y, float x) noexcept {
-  const float ax = std::fabs(x), ay = std::fabs(y);
-  const float mx = std::max(ax, ay), mn = std::min(ax, ay);
-  if (mx == 0.0f) return 0.0f;
-  const float a = mn / mx, s = a * a;
-  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
-  if (ay > ax) r = kPi / 2 - r;
-  if (x < 0) r = kPi - r;
-  return y < 0 ? -r : r;
-}
+// The hot loops get an AVX2+FMA clone picked at load time (x86-64 with GCC; elsewhere the
+// plain code).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define MA_CLONES __attribute__((target_clones("arch=haswell", "default")))
+#else
+#define MA_CLONES
+#endif
 
 inline int clampi(long v, int hi) noexcept {
   return static_cast<int>(std::clamp<long>(v, 0, hi));
@@ -37,7 +33,7 @@ inline int clampi(long v, int hi) noexcept {
 
 }  // namespace
 
-void LinearMap::apply(std::span<const float> x, std::span<float> y) const noexcept {
+MA_CLONES void LinearMap::apply(std::span<const float> x, std::span<float> y) const noexcept {
   const std::size_t c = static_cast<std::size_t>(cols);
   const float* bias = w.data() + static_cast<std::size_t>(rows - 1) * c;
   std::copy(bias, bias + c, y.begin());
@@ -57,6 +53,12 @@ double LinearMap::apply1(std::span<const float> x) const noexcept {
   return acc;
 }
 
+std::size_t AlignModel::global_stages() const noexcept {
+  std::size_t n = 0;
+  while (n < stages.size() && !(n < stage_local.size() && stage_local[n])) ++n;
+  return n;
+}
+
 Window AlignModel::initial_window(const RectI& c) const noexcept {
   return {c.x + c.width * (0.5 + init_dx), c.y + c.height * (0.5 + init_dy), init_side * c.width};
 }
@@ -71,24 +73,38 @@ Window AlignModel::window_of(const Shape68& s) const noexcept {
   return {mx, my, window_scale * std::sqrt(ss / kShapePoints)};
 }
 
+int stage_input_length(const AlignModel& m, std::size_t stage) noexcept {
+  if (stage < m.stage_local.size() && m.stage_local[stage])
+    return m.local_spec.length() * static_cast<int>(m.local_points.size());
+  return m.face_spec.length();
+}
+
 void AlignScratch::reserve(const AlignModel& m) {
-  const int n = std::max(m.face_spec.patch, m.mouth_spec.patch);
+  const int n = std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch});
   const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
   if (grey.size() < nn) grey.resize(nn);
+  if (work.size() < 4 * nn) work.resize(4 * nn);
   const std::size_t h = static_cast<std::size_t>(
       std::max(m.face_spec.cells() * m.face_spec.cells() * (m.face_spec.bins + 1),
                m.mouth_spec.cells() * m.mouth_spec.cells() * (m.mouth_spec.bins + 1)));
   if (hist.size() < 2 * h) hist.resize(2 * h);
-  if (desc.size() < h) desc.resize(h);
+  std::size_t d = h;
+  for (std::size_t k = 0; k < m.stages.size(); ++k)
+    d = std::max(d, static_cast<std::size_t>(stage_input_length(m, k)));
+  const std::size_t hl = static_cast<std::size_t>(m.local_spec.cells() * m.local_spec.cells() *
+                                                  (m.local_spec.bins + 1));
+  if (hist.size() < 2 * hl) hist.resize(2 * hl);
+  if (desc.size() < d) desc.resize(d);
   if (delta.size() < 2 * kShapePoints) delta.resize(2 * kShapePoints);
 }
 
-bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec, AlignScratch& s,
-                       std::span<float> out) noexcept {
+MA_CLONES bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
+                                 AlignScratch& s, std::span<float> out) noexcept {
   const int n = spec.patch, C = spec.cells(), nb = spec.bins;
   if (!img.valid() || !std::isfinite(w.cx) || !std::isfinite(w.cy) || !std::isfinite(w.side) ||
       w.side < 4.0 || w.side > 1e6 || n > kMaxPatch || n < 4 ||
       s.grey.size() < static_cast<std::size_t>(n * n) ||
+      s.work.size() < 4 * static_cast<std::size_t>(n * n) ||
       out.size() < static_cast<std::size_t>(spec.length()))
     return false;
   const detail::Channels ch = detail::channels_of(img.order);
@@ -122,20 +138,46 @@ bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
   float* cmean = hist + cells * static_cast<std::size_t>(nb);
   std::fill(hist, hist + cells * static_cast<std::size_t>(nb + 1), 0.0f);
   const float bin_scale = static_cast<float>(nb) / kPi;
+  // Pass 1: central differences (one-sided at the patch border).
+  const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+  float* gxa = s.work.data();
+  float* gya = gxa + nn;
+  float* mga = gya + nn;
+  float* bna = mga + nn;
   for (int i = 0; i < n; ++i) {
-    const int iu = std::max(i - 1, 0), id = std::min(i + 1, n - 1);
+    const float* row = g + i * n;
+    const float* up = g + std::max(i - 1, 0) * n;
+    const float* dn = g + std::min(i + 1, n - 1) * n;
+    float* gxr = gxa + i * n;
+    float* gyr = gya + i * n;
+    gxr[0] = row[1] - row[0];
+    for (int j = 1; j + 1 < n; ++j) gxr[j] = row[j + 1] - row[j - 1];
+    gxr[n - 1] = row[n - 1] - row[n - 2];
+    for (int j = 0; j < n; ++j) gyr[j] = dn[j] - up[j];
+  }
+  // Pass 2 (vectorised): magnitude and fractional orientation bin (unsigned, 0 .. pi).
+  for (std::size_t k = 0; k < nn; ++k) {
+    const float x = gxa[k], y = gya[k];
+    const float ax = std::fabs(x), ay = std::fabs(y);
+    const float mx = std::max(ax, ay), mn = std::min(ax, ay);
+    const float a = mn / std::max(mx, 1e-30f), q = a * a;
+    float r = ((-0.0464964749f * q + 0.15931422f) * q - 0.327622764f) * q * a + a;
+    r = ay > ax ? kPi / 2 - r : r;
+    r = x < 0 ? kPi - r : r;
+    r = y < 0 ? kPi - r : r;  // -r + pi: unsigned orientation
+    mga[k] = std::sqrt(x * x + y * y);
+    bna[k] = r * bin_scale - 0.5f;
+  }
+  // Pass 3: scatter into the cells' histograms (linear between the two nearest bins).
+  for (int i = 0; i < n; ++i) {
     const int ci = std::min(i / spec.cell, C - 1);
     for (int j = 0; j < n; ++j) {
-      const int jl = std::max(j - 1, 0), jr = std::min(j + 1, n - 1);
-      const float gx = g[i * n + jr] - g[i * n + jl];
-      const float gy = g[id * n + j] - g[iu * n + j];
-      const float mag = std::sqrt(gx * gx + gy * gy);
+      const std::size_t k = static_cast<std::size_t>(i * n + j);
       const std::size_t c = static_cast<std::size_t>(ci * C + std::min(j / spec.cell, C - 1));
-      cmean[c] += g[i * n + j];
+      cmean[c] += g[k];
+      const float mag = mga[k];
       if (mag == 0.0f) continue;
-      float ang = fast_atan2(gy, gx);
-      if (ang < 0) ang += kPi;
-      float b = ang * bin_scale - 0.5f;
+      const float b = bna[k];
       int b0 = static_cast<int>(std::floor(b));
       const float f = b - static_cast<float>(b0);
       if (b0 < 0) b0 += nb;
@@ -189,12 +231,29 @@ Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept {
   return s;
 }
 
+bool stage_descriptor(const RgbView& img, const AlignModel& m, std::size_t stage,
+                      const Shape68& shape, AlignScratch& s, std::span<float> out) noexcept {
+  const Window w = m.window_of(shape);
+  if (!(stage < m.stage_local.size() && m.stage_local[stage]))
+    return window_descriptor(img, w, m.face_spec, s, out);
+  const std::size_t len = static_cast<std::size_t>(m.local_spec.length());
+  if (out.size() < len * m.local_points.size()) return false;
+  for (std::size_t i = 0; i < m.local_points.size(); ++i) {
+    const PointF& p = shape[static_cast<std::size_t>(m.local_points[i])];
+    if (!window_descriptor(img, {p.x, p.y, m.local_scale * w.side}, m.local_spec, s,
+                           out.subspan(i * len, len)))
+      return false;
+  }
+  return true;
+}
+
 bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
                 AlignScratch& s, Shape68& shape) noexcept {
-  const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
   for (std::size_t st = first; st < first + count && st < m.stages.size(); ++st) {
     const Window w = m.window_of(shape);
-    if (!window_descriptor(img, w, m.face_spec, s, std::span<float>(s.desc.data(), len)))
+    const std::size_t len = static_cast<std::size_t>(stage_input_length(m, st));
+    if (s.desc.size() < len ||
+        !stage_descriptor(img, m, st, shape, s, std::span<float>(s.desc.data(), len)))
       return false;
     m.stages[st].apply(std::span<const float>(s.desc.data(), len),
                        std::span<float>(s.delta.data(), 2 * kShapePoints));
@@ -207,10 +266,10 @@ bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std:
 }
 
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
-           Shape68& out) noexcept {
+           Shape68& out, bool all) noexcept {
   if (!std::isfinite(start.side) || start.side < 4.0) return false;
   out = place_mean_shape(m, start);
-  return align_from(img, m, 0, m.stages.size(), s, out);
+  return align_from(img, m, 0, all ? m.stages.size() : m.global_stages(), s, out);
 }
 
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
@@ -261,7 +320,7 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 
 class Writer {
  public:
@@ -352,8 +411,15 @@ std::vector<std::byte> AlignModel::serialize() const {
   w.f32(init_dy);
   w.f32(init_side);
   for (const PointF& p : mean_shape) w.f32(p.x), w.f32(p.y);
+  w.spec(local_spec);
+  w.f32(local_scale);
+  w.i32(static_cast<std::int32_t>(local_points.size()));
+  for (int k : local_points) w.i32(k);
   w.i32(static_cast<std::int32_t>(stages.size()));
-  for (const LinearMap& m : stages) w.map(m);
+  for (std::size_t k = 0; k < stages.size(); ++k) {
+    w.i32(k < stage_local.size() ? stage_local[k] : 0);
+    w.map(stages[k]);
+  }
   w.map(face);
   w.f32(face_threshold);
   w.spec(mouth_spec);
@@ -378,10 +444,27 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   m.init_side = r.f32("init_side");
   if (!(m.window_scale > 0 && m.init_side > 0)) Reader::fail("window scales must be positive");
   for (PointF& p : m.mean_shape) p.x = r.f32("mean shape"), p.y = r.f32("mean shape");
+  m.local_spec = r.spec("local descriptor");
+  m.local_scale = r.f32("local_scale");
+  if (!(m.local_scale > 0)) Reader::fail("local_scale must be positive");
+  const auto np = r.i32("local point count");
+  if (np < 0 || np > kShapePoints) Reader::fail("local point count is not 0..68");
+  for (int k = 0; k < np; ++k) {
+    const auto idx = r.i32("local point");
+    if (idx < 0 || idx >= kShapePoints) Reader::fail("local point index " + std::to_string(idx) + " is not 0..67");
+    m.local_points.push_back(idx);
+  }
   const auto n = r.i32("stage count");
   if (n < 0 || n > 16) Reader::fail("stage count " + std::to_string(n) + " is not 0..16");
   const int len = m.face_spec.length();
-  for (int k = 0; k < n; ++k) m.stages.push_back(r.map("stage", len + 1, 2 * kShapePoints));
+  for (int k = 0; k < n; ++k) {
+    const auto kind = r.i32("stage kind");
+    if (kind != 0 && kind != 1) Reader::fail("stage kind " + std::to_string(kind) + " is not 0 or 1");
+    if (kind == 1 && np == 0) Reader::fail("a local stage without local points");
+    m.stage_local.push_back(static_cast<std::uint8_t>(kind));
+    const int in = kind ? m.local_spec.length() * np : len;
+    m.stages.push_back(r.map("stage", in + 1, 2 * kShapePoints));
+  }
   m.face = r.map("face score", len + 1, 1);
   m.face_threshold = r.f32("face threshold");
   m.mouth_spec = r.spec("mouth descriptor");

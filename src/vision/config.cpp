@@ -51,10 +51,11 @@ DetectorConfig DetectorConfig::defaults() {
   // 6. Learned alignment (align.hpp) instead of the dark-blob steps 5-8, over the three
   //    largest skin components.
   c.learned_alignment = true;
-  c.face_candidates = 3;
+  c.face_candidates = 1;
   if (const char* e = std::getenv("MA_FACE_MARGIN")) c.align_face_margin = std::atof(e);  // TEMP
   if (const char* e = std::getenv("MA_OPEN_MARGIN")) c.align_open_margin = std::atof(e);  // TEMP
-  if (const char* e = std::getenv("MA_CANDS")) c.face_candidates = std::atoi(e);  // TEMP
+  if (const char* e = std::getenv("MA_GAP")) c.align_open_gap = std::atof(e);  // TEMP
+  if (const char* e = std::getenv("MA_CANDS_UNUSED")) c.face_candidates = std::atoi(e);  // TEMP
   return c;
 }
 

@@ -38,7 +38,7 @@ struct Detector::Impl {
 
   explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {
     if (c.learned_alignment) {
-      model = &AlignModel::builtin();
+      model = c.align_model ? c.align_model.get() : &AlignModel::builtin();
       align_scratch.reserve(*model);
     }
   }
@@ -102,6 +102,9 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   r.reason = Reason::no_face;
   r.face_score = scored ? best : std::nan("");
   if (!scored || !(best > m.face_threshold + c.align_face_margin)) return;
+  // The local stages refine the chosen candidate only.
+  const std::size_t g = m.global_stages();
+  if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
 
   // The face: the points' bounding box, inside the image.
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
@@ -164,7 +167,10 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     r.mouth_area_norm = static_cast<double>(r.mouth_area_px) / std::max(1, r.face.area());
   }
   r.open_score = open_score(img, m, shape, align_scratch);
-  r.mouth_open = std::isfinite(r.open_score) && r.open_score > m.open_threshold + c.align_open_margin;
+  r.mouth_open = c.align_open_gap > 0.0
+                     ? d.gap_ratio > c.align_open_gap
+                     : std::isfinite(r.open_score) &&
+                           r.open_score > m.open_threshold + c.align_open_margin;
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
 }
 

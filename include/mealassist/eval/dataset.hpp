@@ -83,6 +83,15 @@ struct Dataset {
   int other_files = 0;                ///< files that are neither images nor annotations
 };
 
+/// The photo a face comes from, for splitting: the file-name part of its id up to the first
+/// '_' ("images_and_pts/134212_2" -> "134212", "1079156334_1_0.jpg" -> "1079156334"), so the
+/// faces of one photo share a fold.
+std::string photo_key(const FaceSample& f);
+/// Fold 0 .. n-1 of a face: FNV-1a hash of photo_key modulo n (stable across runs and builds).
+int fold_of(const FaceSample& f, int n);
+/// Parses "K/N" (0 <= K < N <= 100); throws mealassist::UsageError naming `flag` otherwise.
+std::pair<int, int> parse_fold(const std::string& text, const std::string& flag);
+
 /// Reads every annotation under `dir` (recursively). Throws mealassist::IoError when `dir` is
 /// not a readable folder; a folder without any known annotation gives an empty `faces`.
 Dataset load_dataset(const std::filesystem::path& dir);

@@ -19,6 +19,7 @@ namespace mealassist::eval {
 struct EvalOptions {
   CropConfig crop;
   int limit = 0;  ///< at most this many faces per folder (0 = all), taken evenly across the folder
+  int fold = -1, folds = 0;  ///< with folds >= 2: only the faces of fold `fold` (fold_of)
   std::vector<std::filesystem::path> face_free;  ///< photos with no human face
 };
 

@@ -13,6 +13,10 @@
 
 #include "mealassist/eval/landmarks.hpp"
 
+namespace mealassist::vision {
+struct AlignModel;
+}
+
 namespace mealassist::eval {
 
 /// What one method reported on one frame.
@@ -42,8 +46,10 @@ class Method {
   virtual MethodOutput run(const cv::Mat& bgr, cv::Point2f target) = 0;
 };
 
-/// mealassist::vision::Detector with DetectorConfig::preset(preset) ("thesis" / "default").
-std::unique_ptr<Method> make_vision_method(const std::string& preset);
+/// mealassist::vision::Detector with DetectorConfig::preset(preset) ("thesis" / "default"),
+/// with `align_model` as its alignment model when given (else the built-in one).
+std::unique_ptr<Method> make_vision_method(
+    const std::string& preset, std::shared_ptr<const vision::AlignModel> align_model = nullptr);
 /// OpenCV Haar cascade (faces only). Throws mealassist::IoError naming a missing file.
 std::unique_ptr<Method> make_haar_method(const std::string& cascade_path);
 /// dlib HOG + 68 points; nostrils, mouth and open state by derive_points() (the ground

@@ -22,11 +22,20 @@ struct TrainOptions {
   int limit = 0;           ///< at most this many faces per folder (0 = all), spread evenly
   bool mirror = true;      ///< also train on every crop mirrored
   int starts = 6;          ///< starting windows per crop
-  int stages = 3;          ///< regression stages
+  int stages = 3;          ///< global regression stages
+  int local_stages = 0;    ///< local stages after them (descriptors around key points)
   double ridge = 0.02;     ///< ridge weight, relative to the mean diagonal of X^T X
   double keep_faces = 0.97;  ///< face threshold: this share of well-aligned training faces pass
   unsigned seed = 7;
   double align_window = 2.5;  ///< AlignModel::window_scale
+  int patch = 32, cell = 4;   ///< the face descriptor's sample grid and cell (HogSpec)
+  /// Extra copies of every crop, each turned (up to +-max_roll_deg about the face centre),
+  /// blurred (sigma up to 2 px, on half of them) and with its exposure and colour balance
+  /// changed (gain 0.6 .. 1.4, per-channel 0.9 .. 1.1): AFW-like conditions the training
+  /// folders lack.
+  int augment = 2;
+  double max_roll_deg = 30.0;
+  int skip_fold = -1, folds = 0;  ///< with folds >= 2: leave out the faces of fold skip_fold
 };
 
 struct TrainSummary {
@@ -45,6 +54,11 @@ struct TrainSummary {
 /// folder cannot be read or there are too few faces (< 20) or no face-free photo.
 vision::AlignModel train_alignment(const TrainOptions& opt, TrainSummary& summary,
                                    const std::function<void(const std::string&)>& log);
+
+/// Reads / writes a model file (AlignModel's binary format). Throws mealassist::IoError naming
+/// the file when it cannot be read or written, ConfigError when its content is bad.
+vision::AlignModel read_align_model(const std::filesystem::path& file);
+void write_align_model(const vision::AlignModel& m, const std::filesystem::path& file);
 
 /// The 68-point mirror map of the iBUG markup (point k of a mirrored face is point
 /// kMirror68[k] of the original).

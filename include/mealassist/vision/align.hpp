@@ -63,8 +63,15 @@ struct AlignModel {
   double init_dx = 0.0, init_dy = 0.0, init_side = 1.0;
   /// Mean shape in window units: point = centre + mean_shape * side.
   std::array<PointF, kShapePoints> mean_shape{};
-  /// One regression per stage: descriptor -> point offsets (x0, y0, x1, ...) / side.
+  /// One regression per stage: descriptor -> point offsets (x0, y0, x1, ...) / side of the
+  /// shape's window. A global stage reads the window's descriptor; a local stage reads one
+  /// local_spec descriptor per local point, on a square of side local_scale x the window's
+  /// side centred on the point, concatenated.
   std::vector<LinearMap> stages;
+  std::vector<std::uint8_t> stage_local;  ///< per stage: 0 global, 1 local
+  HogSpec local_spec{16, 4, 9};
+  double local_scale = 0.25;
+  std::vector<int> local_points;  ///< indices 0..67
   /// Face score on the final shape's window: > face_threshold is a face.
   LinearMap face;
   double face_threshold = 0.0;
@@ -75,6 +82,9 @@ struct AlignModel {
   LinearMap open;
   double open_threshold = 0.0;
 
+  /// The leading global stages (the face score is taken after them, on every candidate; the
+  /// local stages then refine the chosen one).
+  std::size_t global_stages() const noexcept;
   Window initial_window(const RectI& coarse) const noexcept;
   Window window_of(const Shape68& s) const noexcept;
 
@@ -88,8 +98,16 @@ struct AlignModel {
 };
 
 /// Per-call buffers (grow only).
+/// Descriptor length a stage reads.
+int stage_input_length(const AlignModel& m, std::size_t stage) noexcept;
+/// Fills out (size >= stage_input_length) with what stage `stage` reads for `shape`; false
+/// on a degenerate window.
+struct AlignScratch;
+bool stage_descriptor(const RgbView& img, const AlignModel& m, std::size_t stage,
+                      const Shape68& shape, AlignScratch& s, std::span<float> out) noexcept;
+
 struct AlignScratch {
-  std::vector<float> grey, gx, gy, hist, desc, delta;
+  std::vector<float> grey, work, hist, desc, delta;
   void reserve(const AlignModel& m);
 };
 
@@ -98,10 +116,10 @@ struct AlignScratch {
 bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
                        AlignScratch& s, std::span<float> out) noexcept;
 
-/// Runs the cascade from `start`; out = the 68 points in image pixels. False on a degenerate
-/// window at any stage (then out is unspecified).
+/// Runs the global stages of the cascade from `start` (all stages with `all`); out = the 68
+/// points in image pixels. False on a degenerate window at any stage (then out is unspecified).
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
-           Shape68& out) noexcept;
+           Shape68& out, bool all = false) noexcept;
 /// Runs `stages` stages from `shape` (training uses it stage by stage).
 bool align_from(const RgbView& img, const AlignModel& m, std::size_t first_stage,
                 std::size_t stage_count, AlignScratch& s, Shape68& shape) noexcept;

@@ -21,6 +21,8 @@
 
 namespace mealassist::vision {
 
+struct AlignModel;
+
 /// The thesis's skin-colour rule (3.8): a pixel is skin when ALL hold (strict inequalities):
 /// R < r_max, G < g_max, B < b_max, R - G > rg_min, R - rb_factor * B > 0, G - B > gb_min,
 /// r_lo < R/(R+G+B) < r_hi, g_lo < G/(R+G+B) < g_hi, b_lo < B/(R+G+B) < b_hi, and (not in
@@ -146,6 +148,22 @@ struct DetectorConfig {
   /// definition: inner-lip gap / mouth width).
   double mouth_open_aspect = 0.0;
 
+  // -- learned alignment (not in the thesis; on in defaults()) --
+  /// Steps 5-8 by the learned alignment of align.hpp instead of dark blobs: every mosaic
+  /// candidate's coarse rectangle (step 4) starts the regression cascade to the 68 face points;
+  /// the candidate with the best face score wins when that score exceeds the model's threshold
+  /// + align_face_margin (else no_face); nostrils, mouth and eyes are the points' derivations
+  /// (data README), open when the mouth score exceeds the model's open threshold +
+  /// align_open_margin. Head down (step 9) from the eyes-to-nostrils distance.
+  bool learned_alignment = false;
+  /// The alignment model; null = the one built into the program (AlignModel::builtin()).
+  std::shared_ptr<const AlignModel> align_model;
+  double align_face_margin = 0.0;
+  double align_open_margin = 0.0;
+  /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
+  /// (the ground truth's own rule) instead of the mouth score.
+  double align_open_gap = 0.0;
+
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height
   /// (measured from its top), or when the eyes are found closer than head_down_h_nose_frac *
@@ -243,6 +261,12 @@ struct DetectionResult {
   double mouth_area_norm = 0.0;  ///< mouth_area_px / face.area()
   bool mouth_open = false;
   bool head_down = false;
+
+  // learned alignment (only with DetectorConfig::learned_alignment)
+  bool shape_found = false;  ///< the 68 points below are the face's
+  std::array<PointF, 68> shape{};
+  double face_score = 0.0;   ///< best candidate's face score (NaN: no candidate could be scored)
+  double open_score = 0.0;   ///< its mouth's open score
 };
 
 /// The detector: owns its scratch buffers, so detect() allocates nothing once it has seen a
