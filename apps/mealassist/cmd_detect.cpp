@@ -14,6 +14,8 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "mealassist/eval/train.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/io/image_file.hpp"
@@ -38,6 +40,8 @@ constexpr const char* kUsage =
     "  --out DIR      output folder, created if needed (default out/detect)\n"
     "  --json         print one JSON record per image on stdout instead of a short line\n"
     "  --preset P     thesis (the thesis's numbers) or default (recommended; see README)\n"
+    "  --model FILE   the default preset's alignment model (from `mealassist train`; default:\n"
+    "                 the one built in)\n"
     "Exit code 0 when every image was read and processed, 1 when one could not be read or\n"
     "is too small for the detector (the others are still processed), 2 for bad usage.\n";
 
@@ -206,7 +210,7 @@ std::string unique_stem(const std::string& path, std::set<std::string>& used) {
 }  // namespace
 
 int cmd_detect(const Argv& argv) {
-  const Args args(argv, {"out", "preset", "mouth-open"}, {"json", "sample", "help"},
+  const Args args(argv, {"out", "preset", "mouth-open", "model"}, {"json", "sample", "help"},
                   {{"-o", "out"}});
   if (args.has("help")) {
     std::cout << kUsage;
@@ -224,6 +228,9 @@ int cmd_detect(const Argv& argv) {
   } catch (const ConfigError& e) {
     throw UsageError(std::string("--preset: ") + e.what());
   }
+  if (const auto mf = args.get("model"))
+    config.align_model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
+
   const double mouth_open = args.get_double("mouth-open", 1.0);
   if (!(mouth_open >= 0.0 && mouth_open <= 1.0)) throw UsageError("--mouth-open must be in 0..1");
   const bool as_json = args.has("json");

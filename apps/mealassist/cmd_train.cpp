@@ -36,6 +36,7 @@ const char* kHelp =
     "  --stages N           global regression stages (default: 3)\n"
     "  --local-stages N     local stages after them (default: 0)\n"
     "  --patch N, --cell N  face descriptor: N x N grey samples, cells of N x N (default: 32, 4)\n"
+    "  --synthetic N        drawn faces added to the training crops (default: 300)\n"
     "  --starts N           starting windows per crop (default: 6)\n"
     "  --ridge R            ridge weight, relative (default: 0.02)\n"
     "  --keep-faces F       share of aligned training faces above the face threshold (default: 0.97)\n"
@@ -51,7 +52,7 @@ const char* kHelp =
 int cmd_train(const Argv& argv) {
   const Args a(argv,
                {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
-                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell"},
+                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -77,6 +78,8 @@ int cmd_train(const Argv& argv) {
   o.augment = a.get_int("augment", o.augment);
   o.local_stages = a.get_int("local-stages", o.local_stages);
   o.patch = a.get_int("patch", o.patch);
+  o.synthetic = a.get_int("synthetic", o.synthetic);
+  if (o.synthetic < 0 || o.synthetic > 100000) throw UsageError("train: --synthetic must be 0..100000");
   o.cell = a.get_int("cell", o.cell);
   if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");

@@ -13,6 +13,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/landmarks.hpp"
+#include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
 
 namespace fs = std::filesystem;
@@ -265,6 +266,59 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       m.mean_shape[k].y += (s.truth[k].y - s.truth_window.cy) / s.truth_window.side;
     }
   for (PointF& p : m.mean_shape) p.x /= static_cast<double>(samples.size()), p.y /= static_cast<double>(samples.size());
+
+  // 2b. Drawn faces, labelled by the mean shape fitted to their drawn features.
+  {
+    std::uniform_real_distribution<double> U0(0.0, 1.0);
+    auto mean_of = [&](int a, int b) {
+      PointF q{};
+      for (int k = a; k <= b; ++k) q.x += m.mean_shape[static_cast<std::size_t>(k)].x, q.y += m.mean_shape[static_cast<std::size_t>(k)].y;
+      return PointF{q.x / (b - a + 1), q.y / (b - a + 1)};
+    };
+    // Mean-shape counterparts of the drawn pupils, nostrils and mouth centre.
+    const std::array<PointF, 5> src = {mean_of(36, 41), mean_of(42, 47), mean_of(31, 32), mean_of(34, 35), mean_of(48, 67)};
+    for (int k = 0; k < opt.synthetic; ++k) {
+      io::SyntheticFaceParams p;
+      p.face_width_px = 110 + 250 * U0(rng);
+      p.centre_x_px = 320 + (U0(rng) - 0.5) * 200;
+      p.centre_y_px = 240 + (U0(rng) - 0.5) * 120;
+      p.tilt_deg = (U0(rng) - 0.5) * 70;
+      p.pitch_deg = -20 + 55 * U0(rng);
+      p.mouth_open = U0(rng) < 0.5 ? 0.0 : U0(rng);
+      p.brightness = 0.55 + 0.8 * U0(rng);
+      p.skin = {static_cast<std::uint8_t>(120 + 80 * U0(rng)), static_cast<std::uint8_t>(75 + 50 * U0(rng)), static_cast<std::uint8_t>(50 + 40 * U0(rng))};
+      p.draw_hair = U0(rng) < 0.5;
+      p.draw_eyes = U0(rng) < 0.9;
+      const io::Rgb8 bg{static_cast<std::uint8_t>(255 * U0(rng)), static_cast<std::uint8_t>(255 * U0(rng)), static_cast<std::uint8_t>(255 * U0(rng))};
+      io::SyntheticFace f = io::render_synthetic_face(p, cv::Size(opt.crop.out_width, opt.crop.out_height), bg);
+      const auto& t = f.truth;
+      const std::array<PointF, 5> dst = {PointF{t.eye_left.x, t.eye_left.y}, PointF{t.eye_right.x, t.eye_right.y},
+                                         PointF{t.nostril_left.x, t.nostril_left.y}, PointF{t.nostril_right.x, t.nostril_right.y},
+                                         PointF{t.mouth_centre.x, t.mouth_centre.y}};
+      // Least-squares similarity src -> dst (complex-number form: z' = a z + b).
+      PointF ms{}, md{};
+      for (std::size_t q = 0; q < 5; ++q) ms.x += src[q].x / 5, ms.y += src[q].y / 5, md.x += dst[q].x / 5, md.y += dst[q].y / 5;
+      double num_re = 0, num_im = 0, den = 0;
+      for (std::size_t q = 0; q < 5; ++q) {
+        const double sx = src[q].x - ms.x, sy = src[q].y - ms.y, dx = dst[q].x - md.x, dy = dst[q].y - md.y;
+        num_re += sx * dx + sy * dy;
+        num_im += sx * dy - sy * dx;
+        den += sx * sx + sy * sy;
+      }
+      const double are = num_re / den, aim = num_im / den;
+      Sample s;
+      s.bgr = std::move(f.bgr);
+      for (std::size_t q = 0; q < 68; ++q) {
+        const double sx = m.mean_shape[q].x - ms.x, sy = m.mean_shape[q].y - ms.y;
+        s.truth[q] = {md.x + are * sx - aim * sy, md.y + aim * sx + are * sy};
+      }
+      s.open = t.mouth_open ? 1 : 0;
+      s.iod = std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
+      s.truth_window = m.window_of(s.truth);
+      samples.push_back(std::move(s));
+    }
+    if (opt.synthetic > 0) log("drawn faces: " + std::to_string(opt.synthetic));
+  }
 
   // 3. Where the skin rectangle lands: the robust skin pipeline, alignment off.
   vision::DetectorConfig dc = vision::DetectorConfig::defaults();

@@ -1,10 +1,6 @@
 // The face alignment model built into the program: models/face_align.bin (written by
 // `mealassist train`), linked in as read-only bytes with the assembler's .incbin.
 #include <cstddef>
-#include <cstdlib>
-#include <fstream>
-#include <iterator>
-#include <vector>
 #include <span>
 
 #include "mealassist/common/error.hpp"
@@ -27,14 +23,6 @@ extern "C" const std::byte mealassist_align_model_end[];
 namespace mealassist::vision {
 
 const AlignModel& AlignModel::builtin() {
-  if (const char* f = std::getenv("MA_MODEL")) {  // TEMP experiment hook
-    static const AlignModel tmp = [&] {
-      std::ifstream in(f, std::ios::binary);
-      std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      return parse(std::as_bytes(std::span<const char>(b.data(), b.size())));
-    }();
-    return tmp;
-  }
 #ifdef MEALASSIST_ALIGN_MODEL
   static const AlignModel model = parse(std::span<const std::byte>(
       mealassist_align_model_begin,

@@ -1,5 +1,4 @@
 // DetectorConfig presets and validation, Reason names.
-#include <cstdlib>
 #include <cmath>
 #include <string>
 #include <tuple>
@@ -48,14 +47,18 @@ DetectorConfig DetectorConfig::defaults() {
   //    brows, mouth corners). Same tuning set: nostrils <= 0.10 IOD 17.1 -> 19.6 %.
   c.pair_position_weight = 20.0;
   c.pair_expected_y_frac = 0.55;
-  // 6. Learned alignment (align.hpp) instead of the dark-blob steps 5-8, over the three
-  //    largest skin components.
+  // 6. Learned alignment (align.hpp, trained by scripts/train.sh) instead of the dark-blob
+  //    steps 5-8: the skin rectangle of step 4 starts a 5-stage regression to the 68 face
+  //    points; a face score rejects skin-coloured non-faces; the open state is a mouth score.
+  //    Held-out folds (scripts/evaluate_folds.sh, README evaluate section): afw face found
+  //    79.5 -> 63 %, nostrils <= 0.10 IOD 4.8 -> 40 %, mouth <= 0.15 IOD 0.9 -> 54 %,
+  //    false-face views 74 -> 2 %. Items 1-5 still shape the skin stage and the blob pipeline
+  //    (learned_alignment = false).
   c.learned_alignment = true;
+  // 7. One skin component: more candidates (each aligned and scored, the best face score
+  //    wins) found 0.7 points more faces on afw fold 0/2 at 2-3 x the time and more false
+  //    faces (3 -> 5 views of 100).
   c.face_candidates = 1;
-  if (const char* e = std::getenv("MA_FACE_MARGIN")) c.align_face_margin = std::atof(e);  // TEMP
-  if (const char* e = std::getenv("MA_OPEN_MARGIN")) c.align_open_margin = std::atof(e);  // TEMP
-  if (const char* e = std::getenv("MA_GAP")) c.align_open_gap = std::atof(e);  // TEMP
-  if (const char* e = std::getenv("MA_CANDS_UNUSED")) c.face_candidates = std::atoi(e);  // TEMP
   return c;
 }
 
@@ -164,6 +167,11 @@ void DetectorConfig::validate() const {
        "must be >= 0");
   need(std::isfinite(head_down_nostril_y_frac) && head_down_nostril_y_frac > 0.0,
        "head_down_nostril_y_frac", "must be positive");
+  need(std::isfinite(align_face_margin) && std::isfinite(align_open_margin), "align_face/open_margin",
+       "must be finite");
+  need(std::isfinite(align_open_gap) && align_open_gap >= 0.0 && align_open_gap < 1.0, "align_open_gap",
+       "must be in [0, 1)");
+  need(align_open_rule >= 0 && align_open_rule <= 3, "align_open_rule", "must be 0, 1, 2 or 3");
   need(std::isfinite(head_down_h_nose_frac) && head_down_h_nose_frac >= 0.0,
        "head_down_h_nose_frac", "must be >= 0");
 }

@@ -145,6 +145,9 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   r.h_nose_px = (d.nostril_mid.x - (d.eye_left.x + d.eye_right.x) / 2.0) * nx +
                 (d.nostril_mid.y - (d.eye_left.y + d.eye_right.y) / 2.0) * ny;
   r.h_nose_from_eyes = true;
+  // Step 9: the eyes come close to the nostrils (the face turned down). (The thesis's other
+  // cue, nostrils low in the skin rectangle, said "head down" on 8 % of upright real faces
+  // with these points: measured with `evaluate --fold 0/2`, not used.)
   if (r.h_nose_px < c.head_down_h_nose_frac * r.face.height) {
     r.head_down = true;
     r.reason = Reason::head_down;
@@ -163,14 +166,52 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     }
     const int a = static_cast<int>(std::floor(mx0)), b = static_cast<int>(std::floor(my0));
     r.mouth_box = {a, b, static_cast<int>(std::ceil(mx1)) - a, static_cast<int>(std::ceil(my1)) - b};
-    r.mouth_area_px = r.mouth_box.area();
-    r.mouth_area_norm = static_cast<double>(r.mouth_area_px) / std::max(1, r.face.area());
   }
   r.open_score = open_score(img, m, shape, align_scratch);
-  r.mouth_open = c.align_open_gap > 0.0
-                     ? d.gap_ratio > c.align_open_gap
-                     : std::isfinite(r.open_score) &&
-                           r.open_score > m.open_threshold + c.align_open_margin;
+  const bool score_open =
+      std::isfinite(r.open_score) && r.open_score > m.open_threshold + c.align_open_margin;
+  bool dark_open = false;
+  RectI skin_face;
+  if (c.align_open_rule != 0) {
+    const Blob sp = skin_pass(img, frame_skin, r.coarse_face, skin_mask);
+    const double s = img.width / 640.0;
+    r.face_skin_px = sp.area;
+    if (sp.area >= std::max(1.0, c.min_face_skin_px_at_640 * s * s)) {
+      skin_face = face_rectangle(sp.sum_x / sp.area, sp.sum_y / sp.area, sp.area, c.face_aspect_w,
+                                 c.face_aspect_h, img.width, img.height);
+      r.skin_median_r = skin_median_r(img, r.coarse_face, skin_mask,
+                                      std::max(1, static_cast<int>(std::lround(4 * s))));
+    }
+  }
+  if (c.align_open_rule != 0 && !skin_face.empty() && r.skin_median_r > 0) {
+    // The thesis's step 7-8 inside the mouth the points give: a rectangle along the mouth
+    // corners, 1.2 x their distance wide and 0.8 x high, the largest dark component.
+    const double mw = std::hypot(shape[54].x - shape[48].x, shape[54].y - shape[48].y);
+    r.mouth_searched = true;
+    r.mouth_search = {d.mouth, 1.2 * mw, 0.8 * mw,
+                      std::atan2(shape[54].y - shape[48].y, shape[54].x - shape[48].x)};
+    const int mcap = std::max(img.width, img.height);
+    const int mcols = std::clamp(static_cast<int>(std::lround(r.mouth_search.width_px)), 0, mcap);
+    const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);
+    if (mcols >= 1 && mrows >= 1) {
+      const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
+                                c.nostril_t_min, c.nostril_t_max);
+      sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask);
+      mouth_labeler.label(mouth_mask, mcols, mrows);
+      int best_area = 0;
+      for (const Blob& b : mouth_labeler.blobs()) best_area = std::max(best_area, b.area);
+      r.mouth_area_px = best_area;
+      r.mouth_area_norm = static_cast<double>(best_area) / skin_face.area();
+      dark_open = r.mouth_area_norm > c.mouth_open_area_frac;
+    }
+  }
+  switch (c.align_open_rule) {
+    case 1: r.mouth_open = dark_open; break;
+    case 2: r.mouth_open = dark_open && score_open; break;
+    case 3: r.mouth_open = dark_open || score_open; break;
+    default: r.mouth_open = score_open;
+  }
+  if (c.align_open_gap > 0.0) r.mouth_open = d.gap_ratio > c.align_open_gap;
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
 }
 

@@ -35,6 +35,11 @@ struct TrainOptions {
   /// folders lack.
   int augment = 2;
   double max_roll_deg = 30.0;
+  /// Drawn faces (io/synthetic_face.hpp) added to the training crops, with random size, roll,
+  /// pitch, opening, lighting, skin colour, hair and background; their 68 points are the
+  /// mean shape fitted (similarity) to the drawn eyes, nostrils and mouth, their open label
+  /// exact. So the demo's and the synthetic scene's drawn faces are in the model's range.
+  int synthetic = 300;
   int skip_fold = -1, folds = 0;  ///< with folds >= 2: leave out the faces of fold skip_fold
 };
 

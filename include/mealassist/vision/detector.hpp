@@ -163,6 +163,11 @@ struct DetectorConfig {
   /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
   /// (the ground truth's own rule) instead of the mouth score.
   double align_open_gap = 0.0;
+  /// How the open state is decided with the learned alignment: 0 the mouth score; 1 the
+  /// thesis's rule (step 8: the largest dark component inside the points' mouth, R <
+  /// mouth_dark_ratio x skin median, area / skin face rectangle > mouth_open_area_frac);
+  /// 2 both must say open; 3 either.
+  int align_open_rule = 0;
 
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Re-trains the default preset's face alignment model exactly as shipped
+# (src/vision/models/face_align.bin), then rebuilds so the program links it in.
+#   scripts/train.sh                     # all labelled folders -> the shipped model
+#   OUT=/tmp/m.bin scripts/train.sh --skip-fold 0/2   # a held-out-fold model (see evaluate_folds.sh)
+# Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
+# gnome-backgrounds (installed here when missing and run as root).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DATA=${DATA:-../shared/data}
+OUT=${OUT:-src/vision/models/face_align.bin}
+for d in afw_300w helen_mouth_open_fantopop lfpw_300w_sample_superviseddescent dlib_examples_faces; do
+  [ -d "$DATA/$d" ] || { echo "train.sh: $DATA/$d not found (set DATA=... to the labelled data)" >&2; exit 1; }
+done
+if [ ! -d /usr/share/backgrounds/gnome ]; then
+  if [ "$(id -u)" = 0 ]; then
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q gnome-backgrounds >/dev/null
+  else
+    echo "train.sh: /usr/share/backgrounds/gnome missing: apt-get install gnome-backgrounds (as root)" >&2
+    exit 1
+  fi
+fi
+scripts/build.sh >/dev/null
+# Face-free photos for the face score: OpenCV samples NOT in evaluate's face-free list (those
+# stay unseen for the false-face test), GNOME's backgrounds, dlib's dog photo.
+S=/usr/share/doc/opencv-doc/examples/data
+NEG=()
+for f in aloeL.jpg aloeR.jpg box_in_scene.png cards.png LinuxLogo.jpg WindowsLogo.jpg ellipses.jpg \
+         notes.png pic1.png pic2.png pic3.png pic4.png pic5.png pic6.png sudoku.png templ.png \
+         opencv-logo.png left.jpg right.jpg; do
+  NEG+=(--negatives "$S/$f")
+done
+NEG+=(--negatives /usr/share/backgrounds/gnome --negatives "$DATA/dlib_examples_faces/dogs.jpg")
+build/mealassist train --dataset "$DATA/helen_mouth_open_fantopop" \
+  --dataset "$DATA/lfpw_300w_sample_superviseddescent" --dataset "$DATA/afw_300w" \
+  "${NEG[@]}" --stages 5 --out "$OUT" "$@"
+if [ "$OUT" = src/vision/models/face_align.bin ]; then
+  cmake -S . -B build >/dev/null   # picks the model up if it was missing at configure time
+  scripts/build.sh >/dev/null
+fi
