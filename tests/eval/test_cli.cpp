@@ -35,6 +35,20 @@ TEST(EvaluateCli, UsageErrorsExitTwo) {
   EXPECT_EQ(run("--help").exit_code, 0);
 }
 
+TEST(EvaluateCli, ABadFoldExitsTwoNamingTheFlag) {
+  for (const char* fold : {"3/2", "2/2", "x/2", "1/1", "0/2x"}) {
+    const Result r = run(std::string("--dataset /tmp --no-face-free --no-peers --fold ") + fold);
+    EXPECT_EQ(r.exit_code, 2) << fold << ": " << r.all;
+    EXPECT_NE(r.all.find("--fold"), std::string::npos) << fold << ": " << r.all;
+  }
+}
+
+TEST(EvaluateCli, AMissingModelFileExitsOneNamingIt) {
+  const Result r = run("--dataset /tmp --no-face-free --no-peers --model /nonexistent/mealassist_model.bin");
+  EXPECT_EQ(r.exit_code, 1) << r.all;
+  EXPECT_NE(r.all.find("/nonexistent/mealassist_model.bin"), std::string::npos) << r.all;
+}
+
 TEST(EvaluateCli, AMissingFolderExitsOneNamingIt) {
   const Result r = run("--dataset /nonexistent/faces");
   EXPECT_EQ(r.exit_code, 1);

@@ -28,7 +28,8 @@ TEST(TrainCli, HelpExitsZeroAndListsTheOptions) {
     const CliResult r = train(h);
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 0) << r.describe();
-    for (const char* opt : {"--dataset", "--negatives", "--out", "--limit", "--stages"})
+    for (const char* opt : {"--dataset", "--negatives", "--out", "--limit", "--stages", "--skip-fold",
+                            "--synthetic", "--augment", "--local-stages"})
       EXPECT_TRUE(contains(r.out, opt)) << opt << "\n" << r.out;
   }
 }
@@ -44,6 +45,10 @@ TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --bogus", "bogus"},  // unknown flag
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --limit -3", "--limit"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " extra", "extra"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --skip-fold x", "--skip-fold"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --skip-fold 2/2", "--skip-fold"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --augment 17", "--augment"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --synthetic -1", "--synthetic"},
   };
   for (const Case& c : cases) {
     const CliResult r = train(c.args);

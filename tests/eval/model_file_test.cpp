@@ -1,0 +1,102 @@
+// Model files (eval/train.hpp): read_align_model / write_align_model, the files that
+// `mealassist train --out` writes and `detect / evaluate --model` read.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/eval/train.hpp"
+#include "mealassist/vision/align.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using mealassist::ConfigError;
+using mealassist::IoError;
+using mealassist::vision::AlignModel;
+
+class ModelFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("mealassist_model_file_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(ModelFile, AMissingFileThrowsAnIoErrorNamingIt) {
+  const fs::path missing = dir_ / "no_such_model.bin";
+  try {
+    (void)mealassist::eval::read_align_model(missing);
+    FAIL() << "read a missing file";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing.string()), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(ModelFile, AGarbageFileThrowsAConfigErrorNamingIt) {
+  const fs::path junk = dir_ / "junk.bin";
+  {
+    std::ofstream f(junk, std::ios::binary);
+    f << "this is not a face alignment model, just some text\n";
+  }
+  try {
+    (void)mealassist::eval::read_align_model(junk);
+    FAIL() << "parsed garbage";
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(junk.string()), std::string::npos) << m;
+    EXPECT_NE(m.find("bad magic"), std::string::npos) << m;  // and says what is wrong
+  }
+  // An empty file and a truncated real model are refused the same way.
+  const fs::path empty = dir_ / "empty.bin";
+  { std::ofstream f(empty, std::ios::binary); }
+  EXPECT_THROW((void)mealassist::eval::read_align_model(empty), ConfigError);
+  const auto bytes = AlignModel::builtin().serialize();
+  const fs::path cut = dir_ / "cut.bin";
+  {
+    std::ofstream f(cut, std::ios::binary);
+    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size() / 2));
+  }
+  EXPECT_THROW((void)mealassist::eval::read_align_model(cut), ConfigError);
+}
+
+TEST_F(ModelFile, WriteThenReadGivesTheSameModel) {
+  AlignModel m = AlignModel::builtin();
+  m.face_threshold = 0.375;  // an edit, so the file is not just the built-in one
+  m.stages[0].w[7] = -2.5f;
+  const fs::path file = dir_ / "model.bin";
+  mealassist::eval::write_align_model(m, file);
+  ASSERT_TRUE(fs::exists(file));
+  EXPECT_FALSE(fs::exists(file.string() + ".tmp"));  // the temporary file was moved
+  EXPECT_EQ(fs::file_size(file), m.serialize().size());
+  const AlignModel back = mealassist::eval::read_align_model(file);
+  EXPECT_EQ(back.serialize(), m.serialize());
+  EXPECT_EQ(back.face_threshold, 0.375);
+  EXPECT_EQ(back.stages[0].w[7], -2.5f);
+  // Writing again over the file replaces it.
+  m.face_threshold = -1.0;
+  mealassist::eval::write_align_model(m, file);
+  EXPECT_EQ(mealassist::eval::read_align_model(file).face_threshold, -1.0);
+}
+
+TEST_F(ModelFile, WritingIntoAMissingFolderThrowsAnIoErrorNamingIt) {
+  const fs::path file = dir_ / "no_such_folder" / "model.bin";
+  try {
+    mealassist::eval::write_align_model(AlignModel::builtin(), file);
+    FAIL() << "wrote into a missing folder";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find((dir_ / "no_such_folder").string()), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(file));
+}
+
+}  // namespace
