@@ -15,6 +15,7 @@
 
 #include "common/run_cli.hpp"
 #include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/align.hpp"
 
 namespace {
 
@@ -280,6 +281,45 @@ TEST_F(DetectCli, NonImagesAreNamedWithTheReasonAndExitOne) {
   ASSERT_TRUE(bogus.exited()) << bogus.describe();
   EXPECT_EQ(bogus.exit_code, 2) << bogus.describe();
   EXPECT_NE(bogus.err.find("'bogus'"), std::string::npos) << bogus.err;
+}
+
+TEST_F(DetectCli, AMissingOrBrokenModelFileExitsOneNamingIt) {
+  const fs::path missing = dir_ / "no_such_model.bin", junk = dir_ / "junk_model.bin";
+  write_bytes(junk, "not a face alignment model\n");
+  for (const fs::path& m : {missing, junk}) {
+    const CliResult r =
+        run("detect --sample --model " + m.string() + " --out " + (dir_ / "o").string());
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.describe();
+    EXPECT_NE(r.err.find(m.string()), std::string::npos) << r.describe();
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+}
+
+TEST_F(DetectCli, TheModelFileGivenIsTheOneUsed) {
+  // The built-in model written to a file gives the built-in result; the same model with a
+  // face threshold no window can pass finds no face: the file, not the built-in model, ran.
+  mealassist::vision::AlignModel m = mealassist::vision::AlignModel::builtin();
+  const auto same = m.serialize();
+  m.face_threshold = 1e9;
+  const auto strict = m.serialize();
+  const fs::path same_file = dir_ / "same.bin", strict_file = dir_ / "strict.bin";
+  std::ofstream(same_file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(same.data()), static_cast<std::streamsize>(same.size()));
+  std::ofstream(strict_file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(strict.data()), static_cast<std::streamsize>(strict.size()));
+  const CliResult a = run("detect --sample --json --model " + same_file.string() + " --out " +
+                          (dir_ / "a").string());
+  ASSERT_EQ(a.exit_code, 0) << a.describe();
+  const auto ja = json_lines(a.out);
+  ASSERT_EQ(ja.size(), 1u);
+  EXPECT_EQ(ja[0]["reason"], "ok") << ja[0].dump();
+  const CliResult b = run("detect --sample --json --model " + strict_file.string() + " --out " +
+                          (dir_ / "b").string());
+  ASSERT_TRUE(b.exited()) << b.describe();
+  const auto jb = json_lines(b.out);
+  ASSERT_EQ(jb.size(), 1u) << b.describe();
+  EXPECT_EQ(jb[0]["reason"], "no_face") << jb[0].dump();
 }
 
 }  // namespace
