@@ -51,14 +51,18 @@ DetectorConfig DetectorConfig::defaults() {
   //    steps 5-8: the skin rectangle of step 4 starts a 5-stage regression to the 68 face
   //    points; a face score rejects skin-coloured non-faces; the open state is a mouth score.
   //    Held-out folds (scripts/evaluate_folds.sh, README evaluate section): afw face found
-  //    79.5 -> 63 %, nostrils <= 0.10 IOD 4.8 -> 40 %, mouth <= 0.15 IOD 0.9 -> 54 %,
-  //    false-face views 74 -> 2 %. Items 1-5 still shape the skin stage and the blob pipeline
-  //    (learned_alignment = false).
+  //    79.5 -> 63.7 %, nostrils <= 0.10 IOD 4.8 -> 37.8 %, mouth <= 0.15 IOD 0.9 -> 51.8 %,
+  //    false-face views 74 -> 1 / 4 (fold models). Items 1-5 still shape the skin stage and
+  //    the blob pipeline (learned_alignment = false).
   c.learned_alignment = true;
   // 7. One skin component: more candidates (each aligned and scored, the best face score
   //    wins) found 0.7 points more faces on afw fold 0/2 at 2-3 x the time and more false
   //    faces (3 -> 5 views of 100).
   c.face_candidates = 1;
+  // 8. One more start (the rectangle x 0.75) when the first does not pass the face score:
+  //    afw found 66.2 / 55.3 -> 69.1 / 59.9 % (folds 0 / 1), false-face views 1 / 1 -> 1 / 4;
+  //    two more starts: 71.9 / 67.5 % found but 7 / 5 false-face views (over the 5 % target).
+  c.align_retry_starts = 1;
   return c;
 }
 
@@ -171,6 +175,7 @@ void DetectorConfig::validate() const {
        "must be finite");
   need(std::isfinite(align_open_gap) && align_open_gap >= 0.0 && align_open_gap < 1.0, "align_open_gap",
        "must be in [0, 1)");
+  need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
   need(align_open_rule >= 0 && align_open_rule <= 3, "align_open_rule", "must be 0, 1, 2 or 3");
   need(std::isfinite(head_down_h_nose_frac) && head_down_h_nose_frac >= 0.0,
        "head_down_h_nose_frac", "must be >= 0");

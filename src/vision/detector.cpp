@@ -99,9 +99,30 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
       r.face_blocks = comp.area;
     }
   }
+  // No candidate passed: more starts around the best one's rectangle (smaller / larger /
+  // higher / lower), while any are left and none passes.
+  const double pass = m.face_threshold + c.align_face_margin;
+  if (scored && !(best > pass) && c.align_retry_starts > 0) {
+    static constexpr std::array<std::array<double, 3>, 6> kStarts = {{
+        {0.0, 0.0, 0.75}, {0.0, 0.0, 1.33}, {0.0, -0.15, 1.0},
+        {0.0, 0.15, 1.0}, {-0.15, 0.0, 1.0}, {0.15, 0.0, 1.0}}};
+    const Window w0 = m.initial_window(r.coarse_face);
+    const int n = std::min(c.align_retry_starts, static_cast<int>(kStarts.size()));
+    for (int k = 0; k < n && !(best > pass); ++k) {
+      const auto& q = kStarts[static_cast<std::size_t>(k)];
+      const Window w{w0.cx + q[0] * w0.side, w0.cy + q[1] * w0.side, w0.side * q[2]};
+      Shape68 sh;
+      if (!align(img, m, w, align_scratch, sh)) continue;
+      const double score = face_score(img, m, sh, align_scratch);
+      if (std::isfinite(score) && score > best) {
+        best = score;
+        shape = sh;
+      }
+    }
+  }
   r.reason = Reason::no_face;
   r.face_score = scored ? best : std::nan("");
-  if (!scored || !(best > m.face_threshold + c.align_face_margin)) return;
+  if (!scored || !(best > pass)) return;
   // The local stages refine the chosen candidate only.
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
