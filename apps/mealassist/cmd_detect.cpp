@@ -105,6 +105,11 @@ json to_json(const DetectionResult& r) {
   }
   j["mouth"] = mouth;
   j["head_down"] = r.head_down;
+  if (r.shape_found) {  // the default preset's learned alignment
+    json pts = json::array();
+    for (const auto& p : r.shape) pts.push_back(point(p));
+    j["alignment"] = {{"points68", pts}, {"face_score", r.face_score}, {"open_score", r.open_score}};
+  }
   return j;
 }
 
@@ -170,9 +175,15 @@ std::string human_line(const std::string& name, const DetectionResult& r) {
   if (r.nostrils_found)
     os << "  nostrils (" << r.nostril_left.x << "," << r.nostril_left.y << ") ("
        << r.nostril_right.x << "," << r.nostril_right.y << ")";
-  if (r.mouth_found)
+  if (r.mouth_found) {
     os << "  mouth " << (r.mouth_open ? "OPEN" : "CLOSED") << " (" << r.mouth_centre.x << ","
-       << r.mouth_centre.y << ") area " << std::setprecision(4) << r.mouth_area_norm;
+       << r.mouth_centre.y << ")";
+    if (r.shape_found)  // learned alignment: the scores, not a dark area
+      os << " face score " << std::setprecision(3) << r.face_score << " open score "
+         << r.open_score;
+    else
+      os << " area " << std::setprecision(4) << r.mouth_area_norm;
+  }
   return os.str();
 }
 
