@@ -12,14 +12,17 @@ OUT=${OUT:-src/vision/models/face_align.bin}
 for d in afw_300w helen_mouth_open_fantopop lfpw_300w_sample_superviseddescent dlib_examples_faces; do
   [ -d "$DATA/$d" ] || { echo "train.sh: $DATA/$d not found (set DATA=... to the labelled data)" >&2; exit 1; }
 done
+scripts/setup.sh   # the build's packages, opencv-doc (face-free sample photos) among them
 if [ ! -d /usr/share/backgrounds/gnome ]; then
   if [ "$(id -u)" = 0 ]; then
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q gnome-backgrounds >/dev/null
+    apt-get update -q || true
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q gnome-backgrounds
   else
     echo "train.sh: /usr/share/backgrounds/gnome missing: apt-get install gnome-backgrounds (as root)" >&2
     exit 1
   fi
 fi
+BIN=${BUILD_DIR:-build}/mealassist
 scripts/build.sh >/dev/null
 # Face-free photos for the face score: OpenCV samples NOT in evaluate's face-free list (those
 # stay unseen for the false-face test), GNOME's backgrounds, dlib's dog photo.
@@ -31,10 +34,10 @@ for f in aloeL.jpg aloeR.jpg box_in_scene.png cards.png LinuxLogo.jpg WindowsLog
   NEG+=(--negatives "$S/$f")
 done
 NEG+=(--negatives /usr/share/backgrounds/gnome --negatives "$DATA/dlib_examples_faces/dogs.jpg")
-build/mealassist train --dataset "$DATA/helen_mouth_open_fantopop" \
+"$BIN" train --dataset "$DATA/helen_mouth_open_fantopop" \
   --dataset "$DATA/lfpw_300w_sample_superviseddescent" --dataset "$DATA/afw_300w" \
   "${NEG[@]}" --stages 5 --out "$OUT" "$@"
-if [ "$OUT" = src/vision/models/face_align.bin ]; then
-  cmake -S . -B build >/dev/null   # picks the model up if it was missing at configure time
+if [ "$(realpath -m "$OUT")" = "$(realpath -m src/vision/models/face_align.bin)" ]; then
+  cmake -S . -B "${BUILD_DIR:-build}" >/dev/null   # picks the model up if it was missing at configure time
   scripts/build.sh >/dev/null
 fi

@@ -239,6 +239,9 @@ int cmd_detect(const Argv& argv) {
   } catch (const ConfigError& e) {
     throw UsageError(std::string("--preset: ") + e.what());
   }
+  if (args.has("model") && !config.learned_alignment)
+    throw UsageError("--model is the default preset's alignment model; preset '" + preset_name +
+                     "' does not use it");
   if (const auto mf = args.get("model"))
     config.align_model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
 

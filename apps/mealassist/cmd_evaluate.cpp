@@ -111,6 +111,8 @@ int cmd_evaluate(const Argv& argv) {
     presets = {preset};
   else
     throw UsageError("--preset must be thesis, default or both, got '" + preset + "'");
+  if (model && preset == "thesis")
+    throw UsageError("--model is the default preset's alignment model; --preset thesis does not use it");
   opt.face_free = face_free_paths(a);
 
   std::vector<fs::path> dirs;

@@ -37,6 +37,8 @@ const char* kHelp =
     "  --local-stages N     local stages after them (default: 0)\n"
     "  --patch N, --cell N  face descriptor: N x N grey samples, cells of N x N (default: 32, 4)\n"
     "  --synthetic N        drawn faces added to the training crops (default: 300)\n"
+    "  --mouth-patch N      mouth descriptor grid, cells of 4 (default: 16)\n"
+    "  --mouth-scale S      mouth window side / mouth-corner distance (default: 1.6)\n"
     "  --starts N           starting windows per crop (default: 6)\n"
     "  --ridge R            ridge weight, relative (default: 0.02)\n"
     "  --keep-faces F       share of aligned training faces above the face threshold (default: 0.97)\n"
@@ -52,7 +54,7 @@ const char* kHelp =
 int cmd_train(const Argv& argv) {
   const Args a(argv,
                {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
-                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic"},
+                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic", "mouth-patch", "mouth-scale"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -81,9 +83,17 @@ int cmd_train(const Argv& argv) {
   o.synthetic = a.get_int("synthetic", o.synthetic);
   if (o.synthetic < 0 || o.synthetic > 100000) throw UsageError("train: --synthetic must be 0..100000");
   o.cell = a.get_int("cell", o.cell);
+  o.mouth_patch = a.get_int("mouth-patch", o.mouth_patch);
+  o.mouth_scale = a.get_double("mouth-scale", o.mouth_scale);
   if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");
   if (o.limit < 0) throw UsageError("train: --limit must be >= 0");
+  {
+    // Fail now, not after the training, when the model cannot be written there.
+    const fs::path dir = fs::path(*out).parent_path().empty() ? fs::path(".") : fs::path(*out).parent_path();
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) throw IoError("train: --out folder " + dir.string() + " does not exist");
+  }
   cv::setNumThreads(1);
   eval::TrainSummary sum;
   const vision::AlignModel m =

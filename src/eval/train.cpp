@@ -161,14 +161,18 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   if (opt.starts < 1 || opt.starts > 64) throw ConfigError("train: --starts must be 1..64");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
+  if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
+    throw ConfigError("train: --align-window must be in (0.5, 10)");
   std::mt19937 rng(opt.seed);
   AlignModel m;
   if (opt.patch < 8 || opt.patch > 64 || opt.cell < 2 || opt.patch % opt.cell != 0)
     throw ConfigError("train: --patch must be 8..64 and a multiple of --cell (>= 2)");
   m.face_spec = {opt.patch, opt.cell, 9};
-  m.mouth_spec = {16, 4, 9};
+  if (opt.mouth_patch < 8 || opt.mouth_patch > 64 || opt.mouth_patch % 4 != 0 || !(opt.mouth_scale > 0.2 && opt.mouth_scale < 5))
+    throw ConfigError("train: --mouth-patch must be 8..64, a multiple of 4; --mouth-scale in (0.2, 5)");
+  m.mouth_spec = {opt.mouth_patch, 4, 9};
   m.window_scale = opt.align_window;
-  m.mouth_scale = 1.6;
+  m.mouth_scale = opt.mouth_scale;
   m.local_spec = {16, 4, 9};
   m.local_scale = 0.22;
   // Eye corners, brows, nose, mouth corners and lips, chin and jaw sides.
@@ -407,6 +411,9 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       Y.push_back(y);
       used.push_back(j);
     }
+    if (X.rows < 20)
+      throw ConfigError("train: stage " + std::to_string(st + 1) + " has only " +
+                        std::to_string(X.rows) + " usable windows (need >= 20)");
     m.stages.back() = to_map(ridge(X, Y, opt.ridge));
     std::vector<double> errs;
     for (Start& s : starts) {
@@ -473,6 +480,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
   log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
       " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
+  if (sum.face_pos < 20 || sum.face_neg < 20)
+    throw ConfigError("train: the face score needs >= 20 aligned faces and >= 20 non-faces (got " +
+                      std::to_string(sum.face_pos) + " and " + std::to_string(sum.face_neg) +
+                      "): more faces, more stages or a smaller --ridge");
   {
     // Balance the classes by weighting rows.
     const double wp = 0.5 / std::max(1, sum.face_pos), wn = 0.5 / std::max(1, sum.face_neg);

@@ -105,6 +105,7 @@ MA_CLONES bool window_descriptor(const RgbView& img, const Window& w, const HogS
       w.side < 4.0 || w.side > 1e6 || n > kMaxPatch || n < 4 ||
       s.grey.size() < static_cast<std::size_t>(n * n) ||
       s.work.size() < 4 * static_cast<std::size_t>(n * n) ||
+      s.hist.size() < static_cast<std::size_t>(C * C * (nb + 1)) ||
       out.size() < static_cast<std::size_t>(spec.length()))
     return false;
   const detail::Channels ch = detail::channels_of(img.order);
@@ -275,7 +276,8 @@ bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignSc
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
   const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
-  if (!window_descriptor(img, m.window_of(shape), m.face_spec, s,
+  if (s.desc.size() < len ||
+      !window_descriptor(img, m.window_of(shape), m.face_spec, s,
                          std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.face.apply1(std::span<const float>(s.desc.data(), len));
@@ -290,7 +292,8 @@ Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
   const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
-  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s,
+  if (s.desc.size() < len ||
+      !window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s,
                          std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.open.apply1(std::span<const float>(s.desc.data(), len));
@@ -379,7 +382,9 @@ class Reader {
     if (m.rows != rows || m.cols != cols)
       fail(std::string(what) + " is " + std::to_string(m.rows) + " x " + std::to_string(m.cols) +
            ", expected " + std::to_string(rows) + " x " + std::to_string(cols));
-    m.w.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
+    const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+    if ((b_.size() - pos_) / 4 < n) fail(std::string("truncated at ") + what);  // before allocating
+    m.w.resize(n);
     get(m.w.data(), m.w.size() * 4, what);
     for (float v : m.w)
       if (!std::isfinite(v)) fail(std::string(what) + " holds a non-finite weight");
@@ -473,7 +478,39 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   m.open = r.map("open score", m.mouth_spec.length() + 1, 1);
   m.open_threshold = r.f32("open threshold");
   if (!r.done()) Reader::fail("trailing bytes after the open threshold");
+  m.check();
   return m;
+}
+
+void AlignModel::check() const {
+  auto bad = [](const std::string& why) { throw ConfigError("face alignment model: " + why); };
+  auto spec_ok = [](const HogSpec& h) {
+    return h.patch >= 4 && h.patch <= kMaxPatch && h.cell >= 1 && h.patch % h.cell == 0 &&
+           h.patch / h.cell <= kMaxPatch / 2 && h.bins >= 2 && h.bins <= 36;
+  };
+  if (!spec_ok(face_spec) || !spec_ok(mouth_spec) || !spec_ok(local_spec))
+    bad("impossible descriptor layout");
+  if (!(std::isfinite(window_scale) && window_scale > 0 && std::isfinite(init_side) &&
+        init_side > 0 && std::isfinite(init_dx) && std::isfinite(init_dy) &&
+        std::isfinite(mouth_scale) && mouth_scale > 0 && std::isfinite(local_scale) &&
+        local_scale > 0 && std::isfinite(face_threshold) && std::isfinite(open_threshold)))
+    bad("non-finite or non-positive scale / threshold");
+  for (const PointF& p : mean_shape)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) bad("non-finite mean shape");
+  for (int k : local_points)
+    if (k < 0 || k >= kShapePoints) bad("local point index out of 0..67");
+  if (stage_local.size() != stages.size()) bad("stage kinds and stages differ in number");
+  auto map_ok = [](const LinearMap& m, int rows, int cols) {
+    return m.rows == rows && m.cols == cols &&
+           m.w.size() == static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  };
+  for (std::size_t k = 0; k < stages.size(); ++k) {
+    if (stage_local[k] && local_points.empty()) bad("a local stage without local points");
+    if (!map_ok(stages[k], stage_input_length(*this, k) + 1, 2 * kShapePoints))
+      bad("stage " + std::to_string(k + 1) + " has the wrong size for its descriptor");
+  }
+  if (!map_ok(face, face_spec.length() + 1, 1)) bad("face score has the wrong size");
+  if (!map_ok(open, mouth_spec.length() + 1, 1)) bad("open score has the wrong size");
 }
 
 }  // namespace mealassist::vision

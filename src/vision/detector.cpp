@@ -39,6 +39,7 @@ struct Detector::Impl {
   explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {
     if (c.learned_alignment) {
       model = c.align_model ? c.align_model.get() : &AlignModel::builtin();
+      model->check();  // a hand-built or edited model must fit its descriptors
       align_scratch.reserve(*model);
     }
   }
@@ -126,6 +127,11 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   // The local stages refine the chosen candidate only.
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
+  // Every point finite and within a frame of the image (else no face: a model gone wrong).
+  const double lim = 2.0 * std::max(img.width, img.height);
+  for (const PointF& p : shape)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || std::abs(p.x) > lim || std::abs(p.y) > lim)
+      return;
 
   // The face: the points' bounding box, inside the image.
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
@@ -146,6 +152,14 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   std::copy(shape.begin(), shape.end(), r.shape.begin());
 
   const ShapePoints d = derive(shape);
+  auto inside = [&](const PointF& p) {
+    return p.x >= 0.0 && p.y >= 0.0 && p.x < img.width && p.y < img.height;
+  };
+  // Nostrils out of the frame: no nostrils (and so no mouth to feed).
+  if (!inside(d.nostril_left) || !inside(d.nostril_right)) {
+    r.reason = Reason::no_nostril_pair;
+    return;
+  }
   r.nostrils_found = true;
   r.nostril_left = d.nostril_left;
   r.nostril_right = d.nostril_right;
@@ -175,6 +189,11 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     return;
   }
 
+  // The mouth out of the frame: not reported (reason mouth_closed: no usable mouth).
+  if (!inside(d.mouth)) {
+    r.reason = Reason::mouth_closed;
+    return;
+  }
   r.mouth_found = true;
   r.mouth_centre = d.mouth;
   {

@@ -921,4 +921,52 @@ TEST(DefaultDetector, TheConfiguredAlignModelIsTheOneUsed) {
   EXPECT_EQ(r2.reason, vision::Reason::mouth_closed) << vision::to_string(r2.reason);
 }
 
+
+// Safety: points the model puts outside the frame are never reported as a mouth to feed.
+TEST(DefaultDetector, PointsOutsideTheFrameAreNotReportedAsAMouth) {
+  const auto f = drawn(1.0);
+  // The built-in model with its last stage's bias moving every point down by 2 window sides
+  // (about 400 px on the 200 px face): nostrils and mouth land below the 480-row frame.
+  auto shifted = std::make_shared<AlignModel>(AlignModel::builtin());
+  LinearMap& last = shifted->stages.back();
+  for (int k = 0; k < 68; ++k)
+    last.w[static_cast<std::size_t>(last.rows - 1) * 136 + static_cast<std::size_t>(2 * k + 1)] += 2.0f;
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_model = shifted;
+  c.align_face_margin = -1e6;  // let the face score pass: the check under test comes after it
+  vision::Detector d(c);
+  const vision::DetectionResult r = d.detect(io::view_of(f.bgr));
+  EXPECT_FALSE(r.mouth_found);
+  EXPECT_FALSE(r.mouth_open);
+  EXPECT_NE(r.reason, vision::Reason::ok) << vision::to_string(r.reason);
+  EXPECT_FALSE(r.nostrils_found);
+  // Moved by 100 window sides (beyond twice the frame): not even a face.
+  auto far = std::make_shared<AlignModel>(AlignModel::builtin());
+  LinearMap& lf = far->stages.back();
+  for (int k = 0; k < 68; ++k)
+    lf.w[static_cast<std::size_t>(lf.rows - 1) * 136 + static_cast<std::size_t>(2 * k)] += 100.0f;
+  c.align_model = far;
+  vision::Detector d2(c);
+  const vision::DetectionResult r2 = d2.detect(io::view_of(f.bgr));
+  EXPECT_FALSE(r2.face_found);
+  EXPECT_EQ(r2.reason, vision::Reason::no_face) << vision::to_string(r2.reason);
+}
+
+TEST(DefaultDetector, AnInconsistentModelIsRefusedWhenTheDetectorIsBuilt) {
+  auto broken = std::make_shared<AlignModel>(AlignModel::builtin());
+  broken->stages[0].rows = 5;  // no longer the descriptor length + 1
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_model = broken;
+  try {
+    vision::Detector d(c);
+    FAIL() << "an inconsistent model was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("stage 1"), std::string::npos) << e.what();
+  }
+  auto open_bad = std::make_shared<AlignModel>(AlignModel::builtin());
+  open_bad->open.w.pop_back();
+  c.align_model = open_bad;
+  EXPECT_THROW(vision::Detector d(c), ConfigError);
+}
+
 }  // namespace

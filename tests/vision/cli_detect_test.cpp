@@ -322,4 +322,10 @@ TEST_F(DetectCli, TheModelFileGivenIsTheOneUsed) {
   EXPECT_EQ(jb[0]["reason"], "no_face") << jb[0].dump();
 }
 
+
+TEST_F(DetectCli, AModelWithTheThesisPresetIsAUsageError) {
+  const auto r = run("detect --sample --preset thesis --model whatever.bin --out " + (dir_ / "o").string());
+  EXPECT_EQ(r.exit_code, 2) << r.all;
+  EXPECT_NE(r.err.find("--model"), std::string::npos) << r.err;
+}
 }  // namespace

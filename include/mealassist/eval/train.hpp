@@ -29,6 +29,8 @@ struct TrainOptions {
   unsigned seed = 7;
   double align_window = 2.5;  ///< AlignModel::window_scale
   int patch = 32, cell = 4;   ///< the face descriptor's sample grid and cell (HogSpec)
+  int mouth_patch = 16;       ///< the mouth descriptor's grid (cells of 4)
+  double mouth_scale = 1.6;   ///< mouth window side / mouth-corner distance
   /// Extra copies of every crop, each turned (up to +-max_roll_deg about the face centre),
   /// blurred (sigma up to 2 px, on half of them) and with its exposure and colour balance
   /// changed (gain 0.6 .. 1.4, per-channel 0.9 .. 1.1): AFW-like conditions the training

@@ -92,6 +92,9 @@ struct AlignModel {
   /// what is wrong (bad magic, version, sizes, non-finite numbers, truncation).
   static AlignModel parse(std::span<const std::byte> bytes);
   std::vector<std::byte> serialize() const;
+  /// Throws ConfigError when the model is inconsistent (matrix sizes against the descriptor
+  /// layouts, indices, non-finite scales); parse() and the Detector call it.
+  void check() const;
   /// The model built into the program (src/vision/models/face_align.bin); throws
   /// ConfigError when it does not parse.
   static const AlignModel& builtin();
