@@ -89,15 +89,21 @@ vision::LinearMap to_map(const cv::Mat& W) {
   return m;
 }
 
-// Appends the descriptor of w as a row of X (with a trailing 1). False on a degenerate window.
+// Appends a descriptor as a row of X, with a trailing 1 (the bias input).
+void push_row(const std::vector<float>& desc, cv::Mat& X) {
+  const int len = static_cast<int>(desc.size());
+  cv::Mat row(1, len + 1, CV_64F);
+  for (int i = 0; i < len; ++i) row.at<double>(0, i) = desc[static_cast<std::size_t>(i)];
+  row.at<double>(0, len) = 1.0;
+  X.push_back(row);
+}
+
+// Appends the descriptor of w as a row of X. False on a degenerate window.
 bool add_row(const cv::Mat& img, const Window& w, const vision::HogSpec& spec,
              vision::AlignScratch& s, std::vector<float>& buf, cv::Mat& X) {
   buf.resize(static_cast<std::size_t>(spec.length()));
   if (!vision::window_descriptor(view_of(img), w, spec, s, buf)) return false;
-  cv::Mat row(1, spec.length() + 1, CV_64F);
-  for (int i = 0; i < spec.length(); ++i) row.at<double>(0, i) = buf[static_cast<std::size_t>(i)];
-  row.at<double>(0, spec.length()) = 1.0;
-  X.push_back(row);
+  push_row(buf, X);
   return true;
 }
 
@@ -399,10 +405,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       buf.resize(static_cast<std::size_t>(len));
       if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
         continue;
-      cv::Mat row(1, len + 1, CV_64F);
-      for (int i = 0; i < len; ++i) row.at<double>(0, i) = buf[static_cast<std::size_t>(i)];
-      row.at<double>(0, len) = 1.0;
-      X.push_back(row);
+      push_row(buf, X);
       cv::Mat y(1, 136, CV_64F);
       for (std::size_t k = 0; k < 68; ++k) {
         y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;

@@ -18,6 +18,33 @@ template <typename T>
 void grow(std::vector<T>& v, std::size_t n) {
   if (v.size() < n) v.resize(n);
 }
+
+// The sample grid of a rotated rectangle: one sample per pixel of its sides, at most the
+// image's larger side each way.
+struct Grid {
+  int cols = 0, rows = 0;
+};
+Grid grid_of(const RotatedRectF& r, const RgbView& img) {
+  const int cap = std::max(img.width, img.height);
+  return {std::clamp(static_cast<int>(std::lround(r.width_px)), 0, cap),
+          std::clamp(static_cast<int>(std::lround(r.height_px)), 0, cap)};
+}
+
+// The axis-aligned extent of some points.
+struct Bounds {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  void add(const PointF& p) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  /// The whole pixels it touches (floor / ceil), unclamped.
+  RectI pixels() const {
+    const int a = static_cast<int>(std::floor(x0)), b = static_cast<int>(std::floor(y0));
+    return {a, b, static_cast<int>(std::ceil(x1)) - a, static_cast<int>(std::ceil(y1)) - b};
+  }
+};
 }  // namespace
 
 struct Detector::Impl {
@@ -67,6 +94,16 @@ struct Detector::Impl {
   // Steps 4 - 9 on one mosaic component (r holds the mosaic results).
   void from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
   void search_eyes(const RgbView& img, DetectionResult& r);
+  // Samples R < t over the rectangle's grid (mouth_mask), labels it (mouth_labeler) and
+  // returns the largest component, or null when there is none.
+  const Blob* largest_dark(const RgbView& img, const RotatedRectF& rect, int t, Grid g) {
+    sample_dark_rotated(img, rect, t, g.cols, g.rows, mouth_mask);
+    mouth_labeler.label(mouth_mask, g.cols, g.rows);
+    const Blob* best = nullptr;
+    for (const Blob& b : mouth_labeler.blobs())
+      if (!best || b.area > best->area) best = &b;
+    return best;
+  }
   // Steps 4-9 with the learned alignment, over the mosaic candidates.
   void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
 };
@@ -134,19 +171,15 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
       return;
 
   // The face: the points' bounding box, inside the image.
-  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (const PointF& p : shape) {
-    x0 = std::min(x0, p.x);
-    y0 = std::min(y0, p.y);
-    x1 = std::max(x1, p.x);
-    y1 = std::max(y1, p.y);
-  }
-  const int ix0 = std::clamp(static_cast<int>(std::floor(x0)), 0, img.width - 1);
-  const int iy0 = std::clamp(static_cast<int>(std::floor(y0)), 0, img.height - 1);
-  const int ix1 = std::clamp(static_cast<int>(std::ceil(x1)), ix0 + 1, img.width);
-  const int iy1 = std::clamp(static_cast<int>(std::ceil(y1)), iy0 + 1, img.height);
+  Bounds fb;
+  for (const PointF& p : shape) fb.add(p);
+  const RectI px = fb.pixels();
+  const int ix0 = std::clamp(px.x, 0, img.width - 1);
+  const int iy0 = std::clamp(px.y, 0, img.height - 1);
+  const int ix1 = std::clamp(px.x + px.width, ix0 + 1, img.width);
+  const int iy1 = std::clamp(px.y + px.height, iy0 + 1, img.height);
   r.face = {ix0, iy0, ix1 - ix0, iy1 - iy0};
-  r.face_centroid = {(x0 + x1) / 2.0, (y0 + y1) / 2.0};
+  r.face_centroid = {(fb.x0 + fb.x1) / 2.0, (fb.y0 + fb.y1) / 2.0};
   r.face_found = true;
   r.shape_found = true;
   std::copy(shape.begin(), shape.end(), r.shape.begin());
@@ -197,15 +230,9 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   r.mouth_found = true;
   r.mouth_centre = d.mouth;
   {
-    double mx0 = 1e300, my0 = 1e300, mx1 = -1e300, my1 = -1e300;
-    for (std::size_t k = 48; k < 60; ++k) {
-      mx0 = std::min(mx0, shape[k].x);
-      my0 = std::min(my0, shape[k].y);
-      mx1 = std::max(mx1, shape[k].x);
-      my1 = std::max(my1, shape[k].y);
-    }
-    const int a = static_cast<int>(std::floor(mx0)), b = static_cast<int>(std::floor(my0));
-    r.mouth_box = {a, b, static_cast<int>(std::ceil(mx1)) - a, static_cast<int>(std::ceil(my1)) - b};
+    Bounds mb;  // the outer lips, points 48 .. 59
+    for (std::size_t k = 48; k < 60; ++k) mb.add(shape[k]);
+    r.mouth_box = mb.pixels();
   }
   r.open_score = open_score(img, m, shape, align_scratch);
   const bool score_open =
@@ -230,16 +257,12 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     r.mouth_searched = true;
     r.mouth_search = {d.mouth, 1.2 * mw, 0.8 * mw,
                       std::atan2(shape[54].y - shape[48].y, shape[54].x - shape[48].x)};
-    const int mcap = std::max(img.width, img.height);
-    const int mcols = std::clamp(static_cast<int>(std::lround(r.mouth_search.width_px)), 0, mcap);
-    const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);
-    if (mcols >= 1 && mrows >= 1) {
+    const Grid mg = grid_of(r.mouth_search, img);
+    if (mg.cols >= 1 && mg.rows >= 1) {
       const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
                                 c.nostril_t_min, c.nostril_t_max);
-      sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask);
-      mouth_labeler.label(mouth_mask, mcols, mrows);
-      int best_area = 0;
-      for (const Blob& b : mouth_labeler.blobs()) best_area = std::max(best_area, b.area);
+      const Blob* blob = largest_dark(img, r.mouth_search, tm, mg);
+      const int best_area = blob ? blob->area : 0;
       r.mouth_area_px = best_area;
       r.mouth_area_norm = static_cast<double>(best_area) / skin_face.area();
       dark_open = r.mouth_area_norm > c.mouth_open_area_frac;
@@ -268,9 +291,7 @@ void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
   const double mid_v = -(0.3 + 1.6) / 2.0 * h;
   const RotatedRectF band{
       {r.nostril_centre.x + nx * mid_v, r.nostril_centre.y + ny * mid_v}, 2.4 * h, 1.3 * h, ang};
-  const int mcap = std::max(img.width, img.height);
-  const int cols = std::clamp(static_cast<int>(std::lround(band.width_px)), 0, mcap);
-  const int rows = std::clamp(static_cast<int>(std::lround(band.height_px)), 0, mcap);
+  const auto [cols, rows] = grid_of(band, img);
   if (cols < 3 || rows < 3) return;
   sample_dark_rotated(img, band, r.dark_threshold, cols, rows, mouth_mask);
   mouth_labeler.label(mouth_mask, cols, rows);
@@ -507,9 +528,8 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   r.mouth_search = mouth_search_rect(r.nostril_left, r.nostril_right, r.h_nose_px,
                                      c.mouth_w_over_h_nose, c.mouth_h_under_over_h_nose,
                                      c.mouth_alpha_px_at_640 * s, c.mouth_beta_px_at_640 * s);
-  const int mcap = std::max(img.width, img.height);
-  const int mcols = std::clamp(static_cast<int>(std::lround(r.mouth_search.width_px)), 0, mcap);
-  const int mrows = std::clamp(static_cast<int>(std::lround(r.mouth_search.height_px)), 0, mcap);
+  const Grid g = grid_of(r.mouth_search, img);
+  const int mcols = g.cols, mrows = g.rows;
   r.reason = Reason::mouth_closed;
   if (mcols < 1 || mrows < 1) return;
   const int tm =
@@ -517,11 +537,7 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
                      ? 1 + quantile_r_rotated(img, r.mouth_search, mcols, mrows, c.mouth_t_quantile)
                      : static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
                  c.nostril_t_min, c.nostril_t_max);
-  sample_dark_rotated(img, r.mouth_search, tm, mcols, mrows, mouth_mask);
-  mouth_labeler.label(mouth_mask, mcols, mrows);
-  const Blob* best = nullptr;
-  for (const Blob& b : mouth_labeler.blobs())
-    if (!best || b.area > best->area) best = &b;
+  const Blob* best = largest_dark(img, r.mouth_search, tm, g);
   if (!best) return;
   r.mouth_found = true;
   r.mouth_area_px = best->area;
@@ -529,20 +545,12 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
                                     best->sum_y / best->area + 0.5);
   {
     // Axis-aligned image box of the component's (rotated) box.
-    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    Bounds mb;
     const double us[2] = {static_cast<double>(best->x0), best->x1 + 1.0};
     const double vs[2] = {static_cast<double>(best->y0), best->y1 + 1.0};
     for (double u : us)
-      for (double v : vs) {
-        const PointF p = rotated_to_image(r.mouth_search, mcols, mrows, u, v);
-        x0 = std::min(x0, p.x);
-        y0 = std::min(y0, p.y);
-        x1 = std::max(x1, p.x);
-        y1 = std::max(y1, p.y);
-      }
-    const int ix0 = static_cast<int>(std::floor(x0)), iy0 = static_cast<int>(std::floor(y0));
-    r.mouth_box = {ix0, iy0, static_cast<int>(std::ceil(x1)) - ix0,
-                   static_cast<int>(std::ceil(y1)) - iy0};
+      for (double v : vs) mb.add(rotated_to_image(r.mouth_search, mcols, mrows, u, v));
+    r.mouth_box = mb.pixels();
   }
   r.mouth_area_norm = static_cast<double>(r.mouth_area_px) / r.face.area();
 
