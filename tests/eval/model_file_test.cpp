@@ -7,6 +7,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/train.hpp"
 #include "mealassist/vision/align.hpp"
@@ -18,17 +19,9 @@ using mealassist::ConfigError;
 using mealassist::IoError;
 using mealassist::vision::AlignModel;
 
-class ModelFile : public ::testing::Test {
+class ModelFile : public mealassist::test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("mealassist_model_file_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  ModelFile() : TempDirTest("model_file") {}
 };
 
 TEST_F(ModelFile, AMissingFileThrowsAnIoErrorNamingIt) {

@@ -1,5 +1,6 @@
 // Training the default preset's face alignment (eval/train.hpp): the mirror map, option and
 // input checks, and a small real training run (skipped when ../shared/data is absent).
+#include "common/temp_dir.hpp"
 #include "mealassist/eval/train.hpp"
 
 #include <gtest/gtest.h>
@@ -125,16 +126,9 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.keep_faces = std::nan(""); }, "--keep-faces");
 }
 
-class TrainFolder : public ::testing::Test {
+class TrainFolder : public mealassist::test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("mealassist_train_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  TrainFolder() : TempDirTest("train") {}
 
   /// n drawn faces with 68 points each (300-W .pts, 1-based).
   void write_faces(int n) {
@@ -155,7 +149,6 @@ class TrainFolder : public ::testing::Test {
       pts << "}\n";
     }
   }
-  fs::path dir_;
 };
 
 TEST_F(TrainFolder, TooFewFacesThrowAConfigErrorCountingThem) {

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "common/temp_dir.hpp"
 #include "common/run_cli.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
@@ -25,17 +26,9 @@ using mealassist::test::CliResult;
 
 CliResult run(const std::string& args) { return mealassist::test::run_cli(args); }
 
-class DetectCli : public ::testing::Test {
+class DetectCli : public mealassist::test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("mealassist_detect_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  DetectCli() : TempDirTest("detect") {}
 };
 
 std::vector<nlohmann::json> json_lines(const std::string& out) {
