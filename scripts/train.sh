@@ -36,7 +36,7 @@ done
 NEG+=(--negatives /usr/share/backgrounds/gnome --negatives "$DATA/dlib_examples_faces/dogs.jpg")
 "$BIN" train --dataset "$DATA/helen_mouth_open_fantopop" \
   --dataset "$DATA/lfpw_300w_sample_superviseddescent" --dataset "$DATA/afw_300w" \
-  "${NEG[@]}" --stages 5 --out "$OUT" "$@"
+  "${NEG[@]}" --out "$OUT" "$@"
 if [ "$(realpath -m "$OUT")" = "$(realpath -m src/vision/models/face_align.bin)" ]; then
   cmake -S . -B "${BUILD_DIR:-build}" >/dev/null   # picks the model up if it was missing at configure time
   scripts/build.sh >/dev/null

@@ -24,9 +24,10 @@ const char* kHelp =
     "\n"
     "Trains the face alignment of the default detector preset: every face with 68 points (300-W\n"
     ".pts or the mouth-open CSV) cropped like `mealassist evaluate` does, mirrored too; a cascade\n"
-    "of ridge regressions from the thesis's skin rectangle to the 68 points; a face score against\n"
-    "face-free photos; an open/closed score from the folders' open labels. Rebuild after writing\n"
-    "src/vision/models/face_align.bin to use it.\n"
+    "of ridge regressions from the thesis's skin rectangle to the 68 points, then (with\n"
+    "--tree-levels) an ensemble of regression trees on pixel differences (dlib's trainer); a face\n"
+    "score against face-free photos; an open/closed score from the folders' open labels. Rebuild\n"
+    "after writing src/vision/models/face_align.bin to use it.\n"
     "\n"
     "options:\n"
     "  --dataset DIR        a folder of labelled faces (repeatable)\n"
@@ -48,13 +49,22 @@ const char* kHelp =
     "  --no-mirror          do not add mirrored crops\n"
     "  --skip-fold K/N      leave out fold K of N of every folder (faces of one photo share a fold;\n"
     "                       evaluate the model on them with `evaluate --model FILE --fold K/N`)\n"
+    "  --tree-levels N      levels of regression trees after the stages (default: 12; 0 = none)\n"
+    "  --trees N            trees per level (default: 150)\n"
+    "  --tree-depth N       tree depth (default: 4)\n"
+    "  --tree-pool N        feature pixels per level (default: 400)\n"
+    "  --tree-starts N      starting windows per crop given to the tree trainer (default: 3)\n"
+    "  --tree-oversampling N  dlib's extra starting shapes per window (default: 10)\n"
+    "  --tree-nu X, --tree-splits N  shrinkage (default: 0.1), split tests per node (default: 20)\n"
+    "  --threads N          tree-training threads (default: 2)\n"
+    "  --face-parts 0|1     the face score also reads the eyes, nose and mouth (default: 1)\n"
     "  --seed N             random seed (default: 7)\n";
 }  // namespace
 
 int cmd_train(const Argv& argv) {
   const Args a(argv,
                {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
-                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic", "mouth-patch", "mouth-scale"},
+                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic", "mouth-patch", "mouth-scale", "tree-levels", "trees", "tree-depth", "tree-pool", "tree-starts", "tree-oversampling", "tree-nu", "tree-splits", "threads", "face-parts"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -85,6 +95,16 @@ int cmd_train(const Argv& argv) {
   o.cell = a.get_int("cell", o.cell);
   o.mouth_patch = a.get_int("mouth-patch", o.mouth_patch);
   o.mouth_scale = a.get_double("mouth-scale", o.mouth_scale);
+  o.tree_levels = a.get_int("tree-levels", o.tree_levels);
+  o.trees = a.get_int("trees", o.trees);
+  o.tree_depth = a.get_int("tree-depth", o.tree_depth);
+  o.tree_pool = a.get_int("tree-pool", o.tree_pool);
+  o.tree_starts = a.get_int("tree-starts", o.tree_starts);
+  o.tree_oversampling = a.get_int("tree-oversampling", o.tree_oversampling);
+  o.tree_nu = a.get_double("tree-nu", o.tree_nu);
+  o.tree_splits = a.get_int("tree-splits", o.tree_splits);
+  o.threads = a.get_int("threads", o.threads);
+  o.face_parts = a.get_int("face-parts", o.face_parts ? 1 : 0) != 0;
   if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");
   if (o.limit < 0) throw UsageError("train: --limit must be >= 0");

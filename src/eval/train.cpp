@@ -6,6 +6,9 @@
 #include <iterator>
 #include <random>
 
+#include <sstream>
+
+#include <dlib/image_processing.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -131,7 +134,101 @@ std::vector<fs::path> list_images(const std::vector<fs::path>& paths) {
   return out;
 }
 
+// dlib's shape_predictor_trainer on the crops' grey images (the trees' own grey), one object
+// per starting window: its square as the rectangle, the true points rounded to pixel indices
+// (dlib's convention: a pixel's centre at its integer index, ours at +0.5).
+template <class Start>
+void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
+                 const std::vector<Start>& starts, AlignModel& m,
+                 const std::function<void(const std::string&)>& log) {
+  dlib::array<dlib::array2d<unsigned char>> images;
+  std::vector<std::vector<dlib::full_object_detection>> objects;
+  images.resize(samples.size());
+  objects.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const cv::Mat& b = samples[i].bgr;
+    images[i].set_size(b.rows, b.cols);
+    for (int y = 0; y < b.rows; ++y) {
+      const std::uint8_t* p = b.ptr<std::uint8_t>(y);
+      for (int x = 0; x < b.cols; ++x)
+        images[i][y][x] = vision::ert_grey(p[3 * x + 2], p[3 * x + 1], p[3 * x]);
+    }
+  }
+  std::vector<int> taken(samples.size(), 0);
+  for (const Start& s : starts) {
+    if (taken[s.sample] >= opt.tree_starts) continue;
+    ++taken[s.sample];
+    const Window& w = s.window;
+    const long l = std::lround(w.cx - 0.5 - w.side / 2), t = std::lround(w.cy - 0.5 - w.side / 2);
+    const long side = std::max(4L, std::lround(w.side));
+    std::vector<dlib::point> parts;
+    for (const PointF& p : samples[s.sample].truth)
+      parts.emplace_back(std::lround(p.x - 0.5), std::lround(p.y - 0.5));
+    objects[s.sample].emplace_back(dlib::rectangle(l, t, l + side, t + side), parts);
+  }
+  dlib::shape_predictor_trainer tr;
+  tr.set_cascade_depth(static_cast<unsigned long>(opt.tree_levels));
+  tr.set_num_trees_per_cascade_level(static_cast<unsigned long>(opt.trees));
+  tr.set_tree_depth(static_cast<unsigned long>(opt.tree_depth));
+  tr.set_feature_pool_size(static_cast<unsigned long>(opt.tree_pool));
+  tr.set_oversampling_amount(static_cast<unsigned long>(opt.tree_oversampling));
+  tr.set_nu(opt.tree_nu);
+  tr.set_num_test_splits(static_cast<unsigned long>(opt.tree_splits));
+  tr.set_num_threads(static_cast<unsigned long>(std::max(1, opt.threads)));
+  tr.set_random_seed(std::to_string(opt.seed));
+  log("trees: " + std::to_string(opt.tree_levels) + " levels x " + std::to_string(opt.trees) +
+      " trees of depth " + std::to_string(opt.tree_depth) + " on " + std::to_string(samples.size()) + " crops");
+  const dlib::shape_predictor sp = tr.train(images, objects);
+  ert_from_dlib(sp, m);
+}
+
 }  // namespace
+
+void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
+  // dlib keeps the parts private; its serialised form is: version, initial shape, forests,
+  // anchor indices, deltas.
+  std::stringstream ss;
+  dlib::serialize(sp, ss);
+  int version = 0;
+  dlib::matrix<float, 0, 1> initial;
+  std::vector<std::vector<dlib::impl::regression_tree>> forests;
+  std::vector<std::vector<unsigned long>> anchors;
+  std::vector<std::vector<dlib::vector<float, 2>>> deltas;
+  dlib::deserialize(version, ss);
+  dlib::deserialize(initial, ss);
+  dlib::deserialize(forests, ss);
+  dlib::deserialize(anchors, ss);
+  dlib::deserialize(deltas, ss);
+  if (version != 1 || initial.size() != 2 * vision::kShapePoints || forests.empty() ||
+      anchors.size() != forests.size() || deltas.size() != forests.size())
+    throw ConfigError("dlib shape predictor: not a 68-point model this program can convert");
+  for (std::size_t k = 0; k < 68; ++k)
+    m.ert_mean[k] = {initial(static_cast<long>(2 * k)), initial(static_cast<long>(2 * k + 1))};
+  m.ert.clear();
+  for (std::size_t l = 0; l < forests.size(); ++l) {
+    vision::ErtLevel lv;
+    for (std::size_t i = 0; i < anchors[l].size(); ++i) {
+      lv.anchor.push_back(static_cast<std::uint8_t>(anchors[l][i]));
+      lv.delta.push_back({deltas[l][i].x(), deltas[l][i].y()});
+    }
+    if (forests[l].empty()) throw ConfigError("dlib shape predictor: an empty cascade level");
+    const std::size_t leaves = forests[l][0].leaf_values.size();
+    int depth = 0;
+    while ((std::size_t{1} << depth) < leaves) ++depth;
+    lv.depth = depth;
+    std::vector<float> values;
+    for (const auto& tree : forests[l]) {
+      if (tree.leaf_values.size() != leaves || tree.splits.size() + 1 != leaves)
+        throw ConfigError("dlib shape predictor: trees of different depths in one level");
+      for (const auto& split : tree.splits)
+        lv.splits.push_back({static_cast<std::uint16_t>(split.idx1), static_cast<std::uint16_t>(split.idx2), split.thresh});
+      for (const auto& leaf : tree.leaf_values)
+        for (long k = 0; k < leaf.size(); ++k) values.push_back(leaf(k));
+    }
+    lv.set_leaves(values);
+    m.ert.push_back(std::move(lv));
+  }
+}
 
 AlignModel read_align_model(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -165,6 +262,15 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   if (opt.stages < 1 || opt.local_stages < 0 || opt.stages + opt.local_stages > 16)
     throw ConfigError("train: --stages must be >= 1, --local-stages >= 0, together at most 16");
   if (opt.starts < 1 || opt.starts > 64) throw ConfigError("train: --starts must be 1..64");
+  if (opt.tree_levels < 0 || opt.tree_levels > 32 || opt.trees < 1 || opt.trees > 10000 ||
+      opt.tree_depth < 1 || opt.tree_depth > 8 || opt.tree_pool < 2 || opt.tree_pool > 4096 ||
+      opt.tree_starts < 1 || opt.tree_starts > opt.starts || opt.tree_oversampling < 1 ||
+      opt.tree_oversampling > 100 || !(opt.tree_nu > 0 && opt.tree_nu <= 1) ||
+      opt.tree_splits < 1 || opt.tree_splits > 1000 || opt.threads < 1 || opt.threads > 64)
+    throw ConfigError("train: tree options out of range (--tree-levels 0..32, --trees 1..10000, "
+                      "--tree-depth 1..8, --tree-pool 2..4096, --tree-starts 1..--starts, "
+                      "--tree-oversampling 1..100, --tree-nu (0, 1], --tree-splits 1..1000, "
+                      "--threads 1..64)");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
@@ -371,6 +477,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   struct Start {
     std::size_t sample;
     Shape68 shape;
+    Window window;
   };
   std::vector<Start> starts;
   for (std::size_t i = 0; i < samples.size(); ++i)
@@ -381,12 +488,12 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       o.ox += 0.03 * U(rng);
       o.oy += 0.03 * U(rng);
       const Window w{t.cx - o.ox * t.side, t.cy - o.oy * t.side, t.side * o.sr};
-      starts.push_back({i, vision::place_mean_shape(m, w)});
+      starts.push_back({i, vision::place_mean_shape(m, w), w});
     }
   sum.starts = static_cast<int>(starts.size());
   std::vector<Shape68> global_shapes(starts.size());  // after the global stages: face score
 
-  // 5. The cascade.
+  // 5. The cascade: trees (dlib's trainer) or ridge regressions.
   vision::AlignScratch scratch;
   scratch.reserve(m);
   std::vector<float> buf;
@@ -430,11 +537,33 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
         std::to_string(sum.stage_error.back()) + " IOD");
   }
 
+  // 5b. The trees, from the windows of the global stages' shapes.
+  if (opt.tree_levels > 0) {
+    std::vector<Start> tree_starts = starts;
+    for (std::size_t j = 0; j < starts.size(); ++j) tree_starts[j].window = m.window_of(global_shapes[j]);
+    train_trees(opt, samples, tree_starts, m, log);
+    scratch.reserve(m);
+    std::vector<double> errs;
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      Start& s = starts[j];
+      if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape))
+        s.shape = global_shapes[j];
+      global_shapes[j] = s.shape;
+      errs.push_back(key_error(s.shape, samples[s.sample]));
+    }
+    sum.stage_error.push_back(median(errs));
+    log("trees: median error " + std::to_string(sum.stage_error.back()) + " IOD (training)");
+  }
+
   // 6. Face score: aligned training faces against face-free photos and misplaced starts.
   cv::Mat FX, FY;
   std::vector<double> pos_scores;
+  m.face_parts = opt.face_parts ? 1 : 0;
+  scratch.reserve(m);
   auto add_face_row = [&](const cv::Mat& img, const Shape68& shape, double label) {
-    if (!add_row(img, m.window_of(shape), m.face_spec, scratch, buf, FX)) return;
+    buf.resize(static_cast<std::size_t>(vision::face_input_length(m)));
+    if (!vision::face_descriptor(view_of(img), m, shape, scratch, buf)) return;
+    push_row(buf, FX);
     FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
     (label > 0 ? sum.face_pos : sum.face_neg)++;
   };

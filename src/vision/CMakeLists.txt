@@ -1,7 +1,7 @@
 # The thesis's face / nostril / mouth detector and the learned alignment of the default preset
 # (pure: no OpenCV, no I/O; the alignment model is linked in as bytes).
 add_mealassist_library(NAME vision SOURCES config.cpp detector.cpp steps.cpp align.cpp
-                       align_builtin.cpp DEPS mealassist::common)
+                       align_builtin.cpp ert.cpp DEPS mealassist::common)
 set(MEALASSIST_ALIGN_MODEL_FILE ${CMAKE_CURRENT_SOURCE_DIR}/models/face_align.bin)
 if(EXISTS ${MEALASSIST_ALIGN_MODEL_FILE})
   target_compile_definitions(mealassist_vision PRIVATE

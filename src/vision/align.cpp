@@ -80,7 +80,7 @@ int stage_input_length(const AlignModel& m, std::size_t stage) noexcept {
 }
 
 void AlignScratch::reserve(const AlignModel& m) {
-  const int n = std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch});
+  const int n = std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch, m.part_spec.patch});
   const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
   if (grey.size() < nn) grey.resize(nn);
   if (work.size() < 4 * nn) work.resize(4 * nn);
@@ -88,7 +88,10 @@ void AlignScratch::reserve(const AlignModel& m) {
       std::max(m.face_spec.cells() * m.face_spec.cells() * (m.face_spec.bins + 1),
                m.mouth_spec.cells() * m.mouth_spec.cells() * (m.mouth_spec.bins + 1)));
   if (hist.size() < 2 * h) hist.resize(2 * h);
-  std::size_t d = h;
+  std::size_t d = std::max(h, static_cast<std::size_t>(face_input_length(m)));
+  const std::size_t hp = static_cast<std::size_t>(m.part_spec.cells() * m.part_spec.cells() *
+                                                  (m.part_spec.bins + 1));
+  if (hist.size() < 2 * hp) hist.resize(2 * hp);
   for (std::size_t k = 0; k < m.stages.size(); ++k)
     d = std::max(d, static_cast<std::size_t>(stage_input_length(m, k)));
   const std::size_t hl = static_cast<std::size_t>(m.local_spec.cells() * m.local_spec.cells() *
@@ -96,6 +99,9 @@ void AlignScratch::reserve(const AlignModel& m) {
   if (hist.size() < 2 * hl) hist.resize(2 * hl);
   if (desc.size() < d) desc.resize(d);
   if (delta.size() < 2 * kShapePoints) delta.resize(2 * kShapePoints);
+  std::size_t pool = 0;
+  for (const ErtLevel& lv : m.ert) pool = std::max(pool, lv.pool());
+  if (feat.size() < pool) feat.resize(pool);
 }
 
 MA_CLONES bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
@@ -270,15 +276,47 @@ bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignSc
            Shape68& out, bool all) noexcept {
   if (!std::isfinite(start.side) || start.side < 4.0) return false;
   out = place_mean_shape(m, start);
-  return align_from(img, m, 0, all ? m.stages.size() : m.global_stages(), s, out);
+  const std::size_t g = m.global_stages();
+  if (!align_from(img, m, 0, g, s, out)) return false;
+  if (!m.ert.empty()) {
+    // The trees from the window of the global stages' shape (its square in pixel-index
+    // coordinates: centres at integers).
+    const Window w = m.window_of(out);
+    const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
+    if (!ert_fit(img, m, x0, y0, x0 + w.side, y0 + w.side, s, out)) return false;
+  }
+  return !all || align_from(img, m, g, m.stages.size() - g, s, out);
+}
+
+int face_input_length(const AlignModel& m) noexcept {
+  return m.face_spec.length() + (m.face_parts ? 4 * m.part_spec.length() : 0);
+}
+
+bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                     AlignScratch& s, std::span<float> out) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
+  if (out.size() < static_cast<std::size_t>(face_input_length(m))) return false;
+  const Window w = m.window_of(shape);
+  if (!window_descriptor(img, w, m.face_spec, s, out.first(len))) return false;
+  if (!m.face_parts) return true;
+  auto mean = [&](std::size_t a, std::size_t b) {
+    PointF q{};
+    for (std::size_t k = a; k <= b; ++k) q.x += shape[k].x, q.y += shape[k].y;
+    return PointF{q.x / static_cast<double>(b - a + 1), q.y / static_cast<double>(b - a + 1)};
+  };
+  const std::array<PointF, 4> at = {mean(36, 41), mean(42, 47), mean(27, 35), mean(48, 67)};
+  const std::size_t pl = static_cast<std::size_t>(m.part_spec.length());
+  for (std::size_t i = 0; i < at.size(); ++i)
+    if (!window_descriptor(img, {at[i].x, at[i].y, m.part_scale * w.side}, m.part_spec, s,
+                           out.subspan(len + i * pl, pl)))
+      return false;
+  return true;
 }
 
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
-  const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
-  if (s.desc.size() < len ||
-      !window_descriptor(img, m.window_of(shape), m.face_spec, s,
-                         std::span<float>(s.desc.data(), len)))
+  const std::size_t len = static_cast<std::size_t>(face_input_length(m));
+  if (s.desc.size() < len || !face_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.face.apply1(std::span<const float>(s.desc.data(), len));
 }
@@ -323,11 +361,12 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;
 
 class Writer {
  public:
   void i32(std::int32_t v) { put(&v, 4); }
+  void i16(std::int16_t v) { put(&v, 2); }
   void f32(double v) {
     const float f = static_cast<float>(v);
     put(&f, 4);
@@ -359,6 +398,12 @@ class Reader {
     get(&v, 4, what);
     return v;
   }
+  std::int16_t i16(const char* what) {
+    std::int16_t v;
+    get(&v, 2, what);
+    return v;
+  }
+  std::size_t left() const { return b_.size() - pos_; }
   double f32(const char* what) {
     float f;
     get(&f, 4, what);
@@ -425,12 +470,36 @@ std::vector<std::byte> AlignModel::serialize() const {
     w.i32(k < stage_local.size() ? stage_local[k] : 0);
     w.map(stages[k]);
   }
+  w.i32(face_parts);
+  w.spec(part_spec);
+  w.f32(part_scale);
   w.map(face);
   w.f32(face_threshold);
   w.spec(mouth_spec);
   w.f32(mouth_scale);
   w.map(open);
   w.f32(open_threshold);
+  // Version 3: the tree cascade (leaves as int16 with one scale per level).
+  w.i32(static_cast<std::int32_t>(ert.size()));
+  if (!ert.empty())
+    for (const PointF& p : ert_mean) w.f32(p.x), w.f32(p.y);
+  for (const ErtLevel& lv : ert) {
+    w.i32(static_cast<std::int32_t>(lv.pool()));
+    for (std::size_t i = 0; i < lv.pool(); ++i) {
+      w.i32(lv.anchor[i]);
+      w.f32(lv.delta[i].x);
+      w.f32(lv.delta[i].y);
+    }
+    w.i32(static_cast<std::int32_t>(lv.trees()));
+    w.i32(lv.depth);
+    for (const ErtSplit& sp : lv.splits) {
+      w.i32(sp.a);
+      w.i32(sp.b);
+      w.f32(sp.thresh);
+    }
+    w.f32(lv.leaf_scale);
+    for (std::int16_t q : lv.leaves) w.i16(q);
+  }
   return std::move(w.bytes);
 }
 
@@ -470,14 +539,61 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
     const int in = kind ? m.local_spec.length() * np : len;
     m.stages.push_back(r.map("stage", in + 1, 2 * kShapePoints));
   }
-  m.face = r.map("face score", len + 1, 1);
+  m.face_parts = r.i32("face parts");
+  if (m.face_parts != 0 && m.face_parts != 1) Reader::fail("face parts " + std::to_string(m.face_parts) + " is not 0 or 1");
+  m.part_spec = r.spec("part descriptor");
+  m.part_scale = r.f32("part_scale");
+  if (!(m.part_scale > 0 && m.part_scale < 10)) Reader::fail("part_scale must be in (0, 10)");
+  m.face = r.map("face score", face_input_length(m) + 1, 1);
   m.face_threshold = r.f32("face threshold");
   m.mouth_spec = r.spec("mouth descriptor");
   m.mouth_scale = r.f32("mouth_scale");
   if (!(m.mouth_scale > 0)) Reader::fail("mouth_scale must be positive");
   m.open = r.map("open score", m.mouth_spec.length() + 1, 1);
   m.open_threshold = r.f32("open threshold");
-  if (!r.done()) Reader::fail("trailing bytes after the open threshold");
+  {
+    const auto levels = r.i32("tree level count");
+    if (levels < 0 || levels > 32) Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
+    if (levels > 0)
+      for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
+    for (int l = 0; l < levels; ++l) {
+      ErtLevel lv;
+      const auto pool = r.i32("feature pixel count");
+      if (pool < 2 || pool > 4096) Reader::fail("feature pixel count " + std::to_string(pool) + " is not 2..4096");
+      if (r.left() / 12 < static_cast<std::size_t>(pool)) Reader::fail("truncated at the feature pixels");
+      for (int i = 0; i < pool; ++i) {
+        const auto a = r.i32("feature anchor");
+        if (a < 0 || a >= kShapePoints) Reader::fail("feature anchor " + std::to_string(a) + " is not 0..67");
+        lv.anchor.push_back(static_cast<std::uint8_t>(a));
+        const double dx = r.f32("feature offset"), dy = r.f32("feature offset");
+        lv.delta.push_back({dx, dy});
+      }
+      const auto trees = r.i32("tree count");
+      lv.depth = r.i32("tree depth");
+      if (trees < 1 || trees > 10000 || lv.depth < 1 || lv.depth > 8)
+        Reader::fail("tree count " + std::to_string(trees) + " / depth " + std::to_string(lv.depth) +
+                     " is not 1..10000 / 1..8");
+      const std::size_t per = (std::size_t{1} << lv.depth) - 1;
+      const std::size_t leaf_len = (per + 1) * 2 * kShapePoints;
+      const std::size_t nt = static_cast<std::size_t>(trees);
+      if (r.left() / 12 / per < nt) Reader::fail("truncated at the tree splits");  // before allocating
+      lv.splits.resize(nt * per);
+      for (ErtSplit& sp : lv.splits) {
+        const auto a = r.i32("split pixel"), b = r.i32("split pixel");
+        if (a < 0 || b < 0 || a >= pool || b >= pool) Reader::fail("split pixel index out of the feature pixels");
+        sp.a = static_cast<std::uint16_t>(a);
+        sp.b = static_cast<std::uint16_t>(b);
+        sp.thresh = static_cast<float>(r.f32("split threshold"));
+      }
+      lv.leaf_scale = static_cast<float>(r.f32("leaf scale"));
+      if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
+      if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
+      lv.leaves.resize(nt * leaf_len);
+      for (std::int16_t& q : lv.leaves) q = r.i16("leaf");
+      m.ert.push_back(std::move(lv));
+    }
+  }
+  if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
   return m;
 }
@@ -509,7 +625,28 @@ void AlignModel::check() const {
     if (!map_ok(stages[k], stage_input_length(*this, k) + 1, 2 * kShapePoints))
       bad("stage " + std::to_string(k + 1) + " has the wrong size for its descriptor");
   }
-  if (!map_ok(face, face_spec.length() + 1, 1)) bad("face score has the wrong size");
+  if (face_parts != 0 && face_parts != 1) bad("face_parts is not 0 or 1");
+  if (!spec_ok(part_spec) || !(std::isfinite(part_scale) && part_scale > 0 && part_scale < 10))
+    bad("impossible part descriptor");
+  if (!map_ok(face, face_input_length(*this) + 1, 1)) bad("face score has the wrong size");
+  for (const PointF& p : ert_mean)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) bad("non-finite tree mean shape");
+  for (std::size_t l = 0; l < ert.size(); ++l) {
+    const ErtLevel& lv = ert[l];
+    const std::string at = "tree level " + std::to_string(l + 1) + ": ";
+    if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
+    const std::size_t per = (std::size_t{1} << lv.depth) - 1;
+    if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool()) bad(at + "feature pixels");
+    if (lv.splits.empty() || lv.splits.size() % per != 0 ||
+        lv.leaves.size() != lv.trees() * (per + 1) * 2 * kShapePoints)
+      bad(at + "splits and leaves differ in number");
+    for (std::size_t i = 0; i < lv.pool(); ++i)
+      if (lv.anchor[i] >= kShapePoints || !std::isfinite(lv.delta[i].x) || !std::isfinite(lv.delta[i].y))
+        bad(at + "bad feature pixel");
+    for (const ErtSplit& sp : lv.splits)
+      if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh)) bad(at + "bad split");
+    if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
+  }
   if (!map_ok(open, mouth_spec.length() + 1, 1)) bad("open score has the wrong size");
 }
 

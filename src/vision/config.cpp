@@ -59,10 +59,11 @@ DetectorConfig DetectorConfig::defaults() {
   //    wins) found 0.7 points more faces on afw fold 0/2 at 2-3 x the time and more false
   //    faces (3 -> 5 views of 100).
   c.face_candidates = 1;
-  // 8. One more start (the rectangle x 0.75) when the first does not pass the face score:
-  //    afw found 66.2 / 55.3 -> 69.1 / 59.9 % (folds 0 / 1), false-face views 1 / 1 -> 1 / 4;
-  //    two more starts: 71.9 / 67.5 % found but 7 / 5 false-face views (over the 5 % target).
-  c.align_retry_starts = 1;
+  // 8. Up to six more starts (the rectangle x 0.75, x 1.33, higher, lower, left, right) while
+  //    none passes the face score: with the tree model, afw fold 0/2 found 71.2 -> 78.4 %,
+  //    mouth-open set 72.9 -> 80.5 %, false-face views 0 -> 1 of 100; a frame without a face
+  //    then costs up to 7 alignments (README: measured times).
+  c.align_retry_starts = 6;
   return c;
 }
 

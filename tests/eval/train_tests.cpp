@@ -124,6 +124,13 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.keep_faces = 1.5; }, "--keep-faces");
   bad([](TrainOptions& o) { o.keep_faces = -0.1; }, "--keep-faces");
   bad([](TrainOptions& o) { o.keep_faces = std::nan(""); }, "--keep-faces");
+  bad([](TrainOptions& o) { o.tree_levels = 33; }, "--tree-levels");
+  bad([](TrainOptions& o) { o.tree_levels = 2; o.trees = 0; }, "--trees");
+  bad([](TrainOptions& o) { o.tree_depth = 9; }, "--tree-depth");
+  bad([](TrainOptions& o) { o.tree_pool = 1; }, "--tree-pool");
+  bad([](TrainOptions& o) { o.tree_starts = 7; }, "--tree-starts");  // more than --starts (6)
+  bad([](TrainOptions& o) { o.tree_nu = 0.0; }, "--tree-nu");
+  bad([](TrainOptions& o) { o.threads = 0; }, "--threads");
 }
 
 class TrainFolder : public mealassist::test::TempDirTest {
@@ -190,6 +197,8 @@ TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingMod
   }
   o.limit = 40;
   o.stages = 3;
+  o.tree_levels = 0;  // the linear stages alone (the trees: the next test)
+  o.face_parts = false;
   TrainSummary sum;
   std::vector<std::string> log;
   const vision::AlignModel m =
@@ -221,6 +230,57 @@ TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingMod
   EXPECT_EQ(back.serialize(), bytes);
   EXPECT_EQ(back.stages.size(), m.stages.size());
   EXPECT_EQ(back.face_threshold, static_cast<double>(static_cast<float>(m.face_threshold)));
+}
+
+// The same with regression trees after two stages and the face score's parts.
+TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
+  const fs::path helen = fs::path(MEALASSIST_SHARED_DATA) / "helen_mouth_open_fantopop";
+  if (!fs::exists(helen)) GTEST_SKIP() << "shared data absent: " << helen;
+  const fs::path samples(MEALASSIST_OPENCV_SAMPLES);
+  TrainOptions o;
+  o.datasets = {helen};
+  for (const char* f : {"aloeL.jpg", "box_in_scene.png", "cards.png"}) {
+    if (!fs::exists(samples / f)) GTEST_SKIP() << "OpenCV sample photo absent: " << samples / f;
+    o.negatives.push_back(samples / f);
+  }
+  o.limit = 40;
+  o.synthetic = 20;
+  o.stages = 2;
+  o.tree_levels = 4;
+  o.trees = 25;
+  o.tree_depth = 3;
+  o.tree_nu = 0.3;
+  o.tree_oversampling = 4;
+  o.face_parts = true;
+  TrainSummary sum;
+  const vision::AlignModel m = eval::train_alignment(o, sum, [](const std::string&) {});
+  ASSERT_EQ(m.stages.size(), 2u);
+  ASSERT_EQ(m.ert.size(), 4u);
+  for (const vision::ErtLevel& lv : m.ert) {
+    EXPECT_EQ(lv.trees(), 25u);
+    EXPECT_EQ(lv.depth, 3);
+    EXPECT_EQ(lv.pool(), 400u);
+  }
+  EXPECT_EQ(m.face_parts, 1);
+  EXPECT_EQ(m.face.rows, vision::face_input_length(m) + 1);
+  ASSERT_EQ(sum.stage_error.size(), 3u);  // two stages, then the trees
+  EXPECT_LT(sum.stage_error[2], sum.stage_error[1]);
+  EXPECT_NO_THROW(m.check());
+  const auto bytes = m.serialize();
+  const vision::AlignModel back = vision::AlignModel::parse(bytes);
+  EXPECT_EQ(back.serialize(), bytes);
+  // The model aligns alike after the round trip (its mean shapes are stored as float32).
+  const auto f = io::render_synthetic_face(io::SyntheticFaceParams{});
+  const vision::RgbView v{f.bgr.data, f.bgr.cols, f.bgr.rows, f.bgr.step[0], vision::ChannelOrder::bgr};
+  vision::AlignScratch s1, s2;
+  s1.reserve(m);
+  s2.reserve(back);
+  vision::Shape68 a, b;
+  ASSERT_TRUE(vision::align(v, m, {320, 240, 300}, s1, a));
+  ASSERT_TRUE(vision::align(v, back, {320, 240, 300}, s2, b));
+  double d = 0;
+  for (std::size_t k = 0; k < 68; ++k) d += std::hypot(a[k].x - b[k].x, a[k].y - b[k].y) / 68;
+  EXPECT_LT(d, 0.5);
 }
 
 }  // namespace

@@ -13,6 +13,10 @@
 #include "mealassist/eval/crop.hpp"
 #include "mealassist/vision/align.hpp"
 
+namespace dlib {
+class shape_predictor;
+}
+
 namespace mealassist::eval {
 
 struct TrainOptions {
@@ -43,6 +47,19 @@ struct TrainOptions {
   /// exact. So the demo's and the synthetic scene's drawn faces are in the model's range.
   int synthetic = 300;
   int skip_fold = -1, folds = 0;  ///< with folds >= 2: leave out the faces of fold skip_fold
+  /// The tree cascade (align.hpp ErtLevel) after the stages, trained with dlib's
+  /// shape_predictor_trainer from the windows the stages end in; 0 levels = no trees.
+  int tree_levels = 12;
+  int trees = 150;          ///< trees per level
+  int tree_depth = 4;
+  int tree_pool = 400;      ///< feature pixels per level
+  int tree_starts = 3;      ///< starting windows per crop given to the tree trainer
+  int tree_oversampling = 10;  ///< dlib's extra starting shapes per window
+  double tree_nu = 0.1;     ///< shrinkage
+  int tree_splits = 20;     ///< random split tests per node
+  int threads = 2;
+  /// The face score also reads the eyes, the nose and the mouth (AlignModel::face_parts).
+  bool face_parts = true;
 };
 
 struct TrainSummary {
@@ -66,6 +83,11 @@ vision::AlignModel train_alignment(const TrainOptions& opt, TrainSummary& summar
 /// the file when it cannot be read or written, ConfigError when its content is bad.
 vision::AlignModel read_align_model(const std::filesystem::path& file);
 void write_align_model(const vision::AlignModel& m, const std::filesystem::path& file);
+
+/// Replaces m's tree cascade with a dlib 68-point shape predictor's (same inference: dlib's
+/// predictions from a rectangle equal vision::ert_fit's from that rectangle). Throws
+/// ConfigError when it is not a 68-point model.
+void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 
 /// The 68-point mirror map of the iBUG markup (point k of a mirrored face is point
 /// kMirror68[k] of the original).

@@ -53,6 +53,31 @@ struct LinearMap {
   double apply1(std::span<const float> x) const noexcept;
 };
 
+/// One level of an ensemble of regression trees (Kazemi & Sullivan 2014, the form dlib's
+/// shape_predictor uses): `pool` feature pixels, each a landmark (anchor) plus an offset in
+/// the mean shape's normalised units, turned and scaled with the current shape; `trees` full
+/// binary trees of `depth` levels whose splits compare two pixels' grey difference with a
+/// threshold and whose leaves add 136 offsets (x0, y0, x1, ...) to the normalised shape.
+struct ErtSplit {
+  std::uint16_t a = 0, b = 0;  ///< feature pixel indices (< pool)
+  float thresh = 0.0f;         ///< go left when grey(a) - grey(b) > thresh
+};
+struct ErtLevel {
+  std::vector<std::uint8_t> anchor;  ///< per feature pixel: landmark 0..67
+  std::vector<PointF> delta;         ///< per feature pixel: offset from the anchor
+  int depth = 0;                     ///< splits per tree 2^depth - 1, leaves 2^depth
+  std::vector<ErtSplit> splits;      ///< trees x (2^depth - 1), breadth-first
+  /// trees x 2^depth x 136 offsets, each leaf_scale x an int16 (half the memory the trees
+  /// read per frame).
+  std::vector<std::int16_t> leaves;
+  float leaf_scale = 1.0f;
+  std::size_t pool() const noexcept { return anchor.size(); }
+  std::size_t trees() const noexcept;
+  /// Sets leaves / leaf_scale from float offsets (scale = the largest |value| / 32767).
+  void set_leaves(std::span<const float> values);
+  float leaf(std::size_t i) const noexcept { return leaf_scale * static_cast<float>(leaves[i]); }
+};
+
 struct AlignModel {
   HogSpec face_spec;
   /// The window of a shape: centred on the mean of its points, side = window_scale x the RMS
@@ -72,7 +97,12 @@ struct AlignModel {
   HogSpec local_spec{16, 4, 9};
   double local_scale = 0.25;
   std::vector<int> local_points;  ///< indices 0..67
-  /// Face score on the final shape's window: > face_threshold is a face.
+  /// Face score on the final shape's window (and, with face_parts, on four squares of side
+  /// part_scale x the window's side at the two eyes, the nose and the mouth, each a
+  /// part_spec descriptor, concatenated after it): > face_threshold is a face.
+  int face_parts = 0;
+  HogSpec part_spec{16, 4, 9};
+  double part_scale = 0.3;
   LinearMap face;
   double face_threshold = 0.0;
   /// Open score on the mouth window (centre = mean of points 48..67, side = mouth_scale x
@@ -81,6 +111,11 @@ struct AlignModel {
   double mouth_scale = 1.6;
   LinearMap open;
   double open_threshold = 0.0;
+  /// The tree cascade (when not empty it replaces the global linear stages): the start
+  /// window's square (corner (cx - side / 2, cy - side / 2), size side) is the unit square of
+  /// the normalised shape; `ert_mean` is the first shape in those units.
+  std::array<PointF, kShapePoints> ert_mean{};
+  std::vector<ErtLevel> ert;
 
   /// The leading global stages (the face score is taken after them, on every candidate; the
   /// local stages then refine the chosen one).
@@ -110,7 +145,7 @@ bool stage_descriptor(const RgbView& img, const AlignModel& m, std::size_t stage
                       const Shape68& shape, AlignScratch& s, std::span<float> out) noexcept;
 
 struct AlignScratch {
-  std::vector<float> grey, work, hist, desc, delta;
+  std::vector<float> grey, work, hist, desc, delta, feat;
   void reserve(const AlignModel& m);
 };
 
@@ -123,12 +158,27 @@ bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
 /// points in image pixels. False on a degenerate window at any stage (then out is unspecified).
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
            Shape68& out, bool all = false) noexcept;
+/// The tree cascade from a start rectangle given in pixel-index coordinates (a pixel's centre
+/// at its integer index, the convention of dlib's shape_predictor: x0, y0 its top-left, x1, y1
+/// its bottom-right corner); out in this module's coordinates (centres at +0.5). False when
+/// the model has no trees or the rectangle is degenerate.
+bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
+             AlignScratch& s, Shape68& out) noexcept;
+/// The grey value the trees read: (R + 2 G + B) / 4, truncated.
+inline std::uint8_t ert_grey(std::uint8_t r, std::uint8_t g, std::uint8_t b) noexcept {
+  return static_cast<std::uint8_t>((r + 2 * g + b) >> 2);
+}
 /// Runs `stages` stages from `shape` (training uses it stage by stage).
 bool align_from(const RgbView& img, const AlignModel& m, std::size_t first_stage,
                 std::size_t stage_count, AlignScratch& s, Shape68& shape) noexcept;
 /// Mean shape placed in a window.
 Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept;
 
+/// Length of the face score's input, and the input itself for `shape` (false on a degenerate
+/// window).
+int face_input_length(const AlignModel& m) noexcept;
+bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                     AlignScratch& s, std::span<float> out) noexcept;
 /// Face score of the window of `shape` (NaN on a degenerate window).
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;

@@ -1,0 +1,113 @@
+// The tree cascade of the learned alignment (see align.hpp): the inference of an ensemble of
+// regression trees on pixel differences (Kazemi & Sullivan, "One millisecond face alignment
+// with an ensemble of regression trees", CVPR 2014), in the form dlib's shape_predictor uses,
+// so that a model trained with dlib's trainer gives the same points here. Allocation-free.
+#include <algorithm>
+#include <cmath>
+
+#include "mealassist/vision/align.hpp"
+#include "vision/steps.hpp"
+
+namespace mealassist::vision {
+
+std::size_t ErtLevel::trees() const noexcept {
+  const std::size_t per = (std::size_t{1} << depth) - 1;
+  return per ? splits.size() / per : 0;
+}
+
+void ErtLevel::set_leaves(std::span<const float> values) {
+  float mx = 0.0f;
+  for (float v : values) mx = std::max(mx, std::fabs(v));
+  leaf_scale = mx > 0.0f ? mx / 32767.0f : 1.0f;
+  leaves.resize(values.size());
+  for (std::size_t k = 0; k < values.size(); ++k)
+    leaves[k] = static_cast<std::int16_t>(std::clamp(std::lround(values[k] / leaf_scale), -32767L, 32767L));
+}
+
+namespace {
+
+// Adds the int16 leaves to int32 sums (vectorised; the sums cannot overflow: <= 10000 trees).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=haswell", "default")))
+#endif
+void add_leaf(const std::int16_t* leaf, std::int32_t* acc) noexcept {
+  for (std::size_t k = 0; k < 2 * kShapePoints; ++k) acc[k] += leaf[k];
+}
+
+}  // namespace
+
+bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
+             AlignScratch& s, Shape68& out) noexcept {
+  if (m.ert.empty() || !img.valid() || !std::isfinite(x0) || !std::isfinite(y0) ||
+      !std::isfinite(x1) || !std::isfinite(y1) || !(x1 - x0 >= 4.0) || !(y1 - y0 >= 4.0) ||
+      x1 - x0 > 1e6 || y1 - y0 > 1e6)
+    return false;
+  constexpr std::size_t N = kShapePoints;
+  std::array<float, 2 * N> cur;
+  for (std::size_t k = 0; k < N; ++k) {
+    cur[2 * k] = static_cast<float>(m.ert_mean[k].x);
+    cur[2 * k + 1] = static_cast<float>(m.ert_mean[k].y);
+  }
+  // The mean shape's centre and spread (for the similarity transform to the current shape).
+  double mx = 0, my = 0;
+  for (const PointF& p : m.ert_mean) mx += p.x, my += p.y;
+  mx /= N;
+  my /= N;
+  double sf = 0;
+  for (const PointF& p : m.ert_mean) sf += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
+  if (!(sf > 0)) return false;
+  const double sx = x1 - x0, sy = y1 - y0;
+  const detail::Channels ch = detail::channels_of(img.order);
+  const long W = img.width, H = img.height;
+  for (const ErtLevel& lv : m.ert) {
+    if (s.feat.size() < lv.pool()) return false;
+    // Least-squares similarity mean -> current: [a -b; b a].
+    double cx = 0, cy = 0;
+    for (std::size_t k = 0; k < N; ++k) cx += cur[2 * k], cy += cur[2 * k + 1];
+    cx /= N;
+    cy /= N;
+    double num_a = 0, num_b = 0;
+    for (std::size_t k = 0; k < N; ++k) {
+      const double fx = m.ert_mean[k].x - mx, fy = m.ert_mean[k].y - my;
+      const double tx = cur[2 * k] - cx, ty = cur[2 * k + 1] - cy;
+      num_a += fx * tx + fy * ty;
+      num_b += fx * ty - fy * tx;
+    }
+    const float a = static_cast<float>(num_a / sf), b = static_cast<float>(num_b / sf);
+    for (std::size_t i = 0; i < lv.pool(); ++i) {
+      const PointF& d = lv.delta[i];
+      const std::size_t k = lv.anchor[i];
+      const float dx = static_cast<float>(d.x), dy = static_cast<float>(d.y);
+      const float u = a * dx - b * dy + cur[2 * k], v = b * dx + a * dy + cur[2 * k + 1];
+      const double px = x0 + u * sx, py = y0 + v * sy;
+      float val = 0.0f;
+      if (px > -1.0 && py > -1.0 && px < static_cast<double>(W) && py < static_cast<double>(H)) {
+        const long ix = static_cast<long>(std::floor(px + 0.5)), iy = static_cast<long>(std::floor(py + 0.5));
+        if (ix >= 0 && iy >= 0 && ix < W && iy < H) {
+          const std::uint8_t* q = img.row(static_cast<int>(iy)) + 3 * ix;
+          val = ert_grey(q[ch.r], q[ch.g], q[ch.b]);
+        }
+      }
+      s.feat[i] = val;
+    }
+    const std::size_t per = (std::size_t{1} << lv.depth) - 1;
+    const std::size_t leaves = per + 1;
+    const std::size_t trees = lv.trees();
+    const float* f = s.feat.data();
+    std::array<std::int32_t, 2 * N> acc{};
+    for (std::size_t t = 0; t < trees; ++t) {
+      const ErtSplit* sp = lv.splits.data() + t * per;
+      std::size_t i = 0;
+      while (i < per) i = f[sp[i].a] - f[sp[i].b] > sp[i].thresh ? 2 * i + 1 : 2 * i + 2;
+      add_leaf(lv.leaves.data() + (t * leaves + (i - per)) * 2 * N, acc.data());
+    }
+    for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
+  }
+  for (std::size_t k = 0; k < N; ++k) {
+    out[k] = {x0 + cur[2 * k] * sx + 0.5, y0 + cur[2 * k + 1] * sy + 0.5};
+    if (!std::isfinite(out[k].x) || !std::isfinite(out[k].y)) return false;
+  }
+  return true;
+}
+
+}  // namespace mealassist::vision

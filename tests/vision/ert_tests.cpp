@@ -1,0 +1,180 @@
+// The tree cascade of the learned alignment (vision::ert_fit, the ErtLevel part of the model
+// format): hand-made trees whose answer is known, pixels outside the image, the format's
+// round trip and its refusals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/vision/align.hpp"
+
+namespace {
+
+using namespace mealassist;
+using vision::AlignModel;
+using vision::ErtLevel;
+using vision::PointF;
+using vision::Shape68;
+
+// A 100 x 100 grey image (value 50) with one bright pixel at (60, 40).
+struct Img {
+  std::vector<std::uint8_t> px = std::vector<std::uint8_t>(100 * 100 * 3, 50);
+  Img() { set(60, 40, 200); }
+  void set(int x, int y, std::uint8_t v) {
+    for (int c = 0; c < 3; ++c) px[static_cast<std::size_t>((y * 100 + x) * 3 + c)] = v;
+  }
+  vision::RgbView view() const { return {px.data(), 100, 100, 300, vision::ChannelOrder::rgb}; }
+};
+
+// One level, one tree of depth 1: feature 0 at unit point (u0, v0) (anchor 0), feature 1 at
+// (0.2, 0.2); the left leaf (grey(0) - grey(1) > thresh) moves every point +0.05 in x, the
+// right leaf -0.05 in y.
+AlignModel one_split(double u0, double v0, float thresh) {
+  AlignModel m = AlignModel::builtin();  // the linear parts do not matter to ert_fit
+  for (std::size_t k = 0; k < 68; ++k)
+    m.ert_mean[k] = {0.3 + 0.4 * static_cast<double>(k % 8) / 7.0, 0.3 + 0.4 * static_cast<double>(k / 8) / 8.0};
+  ErtLevel lv;
+  lv.depth = 1;
+  lv.anchor = {0, 0};
+  lv.delta = {{u0 - m.ert_mean[0].x, v0 - m.ert_mean[0].y}, {0.2 - m.ert_mean[0].x, 0.2 - m.ert_mean[0].y}};
+  lv.splits = {{0, 1, thresh}};
+  std::vector<float> leaves(2 * 136, 0.0f);
+  for (std::size_t k = 0; k < 68; ++k) {
+    leaves[2 * k] = 0.05f;              // left leaf: x
+    leaves[136 + 2 * k + 1] = -0.05f;   // right leaf: y
+  }
+  lv.set_leaves(leaves);
+  m.ert = {lv};
+  m.check();
+  return m;
+}
+
+TEST(ErtFit, AHandMadeSplitGoesLeftOnABrightPixelAndRightWithoutIt) {
+  Img img;
+  const AlignModel m = one_split(0.6, 0.4, 100.0f);
+  vision::AlignScratch s;
+  s.reserve(m);
+  Shape68 out;
+  // Rectangle (0, 0) - (100, 100): unit point (0.6, 0.4) is pixel (60, 40), grey 200 - 50 > 100.
+  ASSERT_TRUE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, s, out));
+  for (std::size_t k = 0; k < 68; ++k) {
+    EXPECT_NEAR(out[k].x, (m.ert_mean[k].x + 0.05) * 100 + 0.5, 1e-3) << k;
+    EXPECT_NEAR(out[k].y, m.ert_mean[k].y * 100 + 0.5, 1e-3) << k;
+  }
+  img.set(60, 40, 50);
+  ASSERT_TRUE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, s, out));
+  EXPECT_NEAR(out[5].x, m.ert_mean[5].x * 100 + 0.5, 1e-3);
+  EXPECT_NEAR(out[5].y, (m.ert_mean[5].y - 0.05) * 100 + 0.5, 1e-3);
+  // The same rectangle moved by (7, -3) moves the answer with it (the pixel moves too).
+  Img moved;
+  moved.set(60, 40, 50);
+  moved.set(67, 37, 200);
+  ASSERT_TRUE(vision::ert_fit(moved.view(), m, 7, -3, 107, 97, s, out));
+  EXPECT_NEAR(out[5].x, (m.ert_mean[5].x + 0.05) * 100 + 7.5, 1e-3);
+}
+
+TEST(ErtFit, PixelsOutsideTheImageReadZeroNotTheBorder) {
+  Img img;
+  // Feature 0 at unit (-0.3, 0.5): outside. 0 - 50 = -50 is not > -25 (right leaf); a
+  // repeated border (50 - 50 = 0) would go left.
+  const AlignModel m = one_split(-0.3, 0.5, -25.0f);
+  vision::AlignScratch s;
+  s.reserve(m);
+  Shape68 out;
+  ASSERT_TRUE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, s, out));
+  EXPECT_NEAR(out[9].x, m.ert_mean[9].x * 100 + 0.5, 1e-3);
+  EXPECT_NEAR(out[9].y, (m.ert_mean[9].y - 0.05) * 100 + 0.5, 1e-3);
+}
+
+TEST(ErtFit, DegenerateRectanglesAndAModelWithoutTreesReturnFalse) {
+  Img img;
+  const AlignModel m = one_split(0.6, 0.4, 100.0f);
+  vision::AlignScratch s;
+  s.reserve(m);
+  Shape68 out;
+  const double nan = std::nan("");
+  EXPECT_FALSE(vision::ert_fit(img.view(), m, 0, 0, 2, 2, s, out));
+  EXPECT_FALSE(vision::ert_fit(img.view(), m, 10, 10, 5, 50, s, out));
+  EXPECT_FALSE(vision::ert_fit(img.view(), m, nan, 0, 100, 100, s, out));
+  EXPECT_FALSE(vision::ert_fit(img.view(), m, 0, 0, 1e9, 1e9, s, out));
+  AlignModel none = m;
+  none.ert.clear();
+  EXPECT_FALSE(vision::ert_fit(img.view(), none, 0, 0, 100, 100, s, out));
+  vision::AlignScratch small;  // not reserved for this model: refused, not overrun
+  EXPECT_FALSE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, small, out));
+}
+
+TEST(ErtFormat, RoundTripKeepsSplitsAndLeavesExactly) {
+  AlignModel m = one_split(0.6, 0.4, 100.0f);
+  {
+    std::vector<float> v(m.ert[0].leaves.size());
+    for (std::size_t k = 0; k < v.size(); ++k) v[k] = m.ert[0].leaf(k);
+    v[17] = 0.0123f;
+    m.ert[0].set_leaves(v);
+    EXPECT_NEAR(m.ert[0].leaf(17), 0.0123f, 0.05 / 32767.0);  // int16 steps of the largest / 32767
+  }
+  const AlignModel back = AlignModel::parse(m.serialize());
+  ASSERT_EQ(back.ert.size(), 1u);
+  const ErtLevel& a = m.ert[0];
+  const ErtLevel& b = back.ert[0];
+  EXPECT_EQ(b.depth, 1);
+  EXPECT_EQ(b.trees(), 1u);
+  EXPECT_EQ(b.anchor, a.anchor);
+  EXPECT_EQ(b.splits[0].a, 0);
+  EXPECT_EQ(b.splits[0].b, 1);
+  EXPECT_EQ(b.splits[0].thresh, 100.0f);
+  ASSERT_EQ(b.leaves.size(), a.leaves.size());
+  EXPECT_EQ(b.leaves, a.leaves);
+  EXPECT_EQ(b.leaf_scale, a.leaf_scale);
+  for (std::size_t k = 0; k < 68; ++k) EXPECT_NEAR(back.ert_mean[k].x, m.ert_mean[k].x, 1e-7);
+  EXPECT_EQ(AlignModel::parse(back.serialize()).serialize(), back.serialize());
+}
+
+std::string parse_error(const AlignModel& m) {
+  try {
+    (void)AlignModel::parse(m.serialize());
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
+  const AlignModel good = one_split(0.6, 0.4, 100.0f);
+  AlignModel m = good;
+  m.ert[0].splits[0].b = 2;  // only 2 feature pixels
+  EXPECT_NE(parse_error(m).find("split pixel index"), std::string::npos) << parse_error(m);
+  m = good;
+  m.ert[0].anchor[1] = 68;
+  EXPECT_NE(parse_error(m).find("feature anchor 68"), std::string::npos) << parse_error(m);
+  m = good;
+  m.ert[0].depth = 9;  // serialised as a depth the reader refuses
+  EXPECT_NE(parse_error(m).find("depth"), std::string::npos) << parse_error(m);
+  m = good;
+  m.ert[0].delta[0].x = std::nan("");
+  EXPECT_NE(parse_error(m).find("finite"), std::string::npos) << parse_error(m);
+  // Cut inside the trees.
+  auto bytes = good.serialize();
+  bytes.resize(bytes.size() - 100);
+  try {
+    (void)AlignModel::parse(bytes);
+    FAIL() << "parsed a truncated tree level";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+  // check() refuses what a program could build wrong.
+  m = good;
+  m.ert[0].leaves.pop_back();
+  EXPECT_THROW(m.check(), ConfigError);
+  m = good;
+  m.ert[0].leaf_scale = 0.0f;
+  EXPECT_THROW(m.check(), ConfigError);
+  EXPECT_NE(parse_error(m).find("leaf scale"), std::string::npos) << parse_error(m);
+  m = good;
+  m.ert[0].splits[0].a = 5;
+  EXPECT_THROW(m.check(), ConfigError);
+}
+
+}  // namespace
