@@ -104,7 +104,11 @@ int cmd_train(const Argv& argv) {
   o.tree_nu = a.get_double("tree-nu", o.tree_nu);
   o.tree_splits = a.get_int("tree-splits", o.tree_splits);
   o.threads = a.get_int("threads", o.threads);
-  o.face_parts = a.get_int("face-parts", o.face_parts ? 1 : 0) != 0;
+  {
+    const int parts = a.get_int("face-parts", o.face_parts ? 1 : 0);
+    if (parts != 0 && parts != 1) throw UsageError("--face-parts must be 0 or 1");
+    o.face_parts = parts == 1;
+  }
   if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");
   if (o.limit < 0) throw UsageError("train: --limit must be >= 0");

@@ -200,30 +200,42 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
   dlib::deserialize(anchors, ss);
   dlib::deserialize(deltas, ss);
   if (version != 1 || initial.size() != 2 * vision::kShapePoints || forests.empty() ||
-      anchors.size() != forests.size() || deltas.size() != forests.size())
+      forests.size() > 32 || anchors.size() != forests.size() || deltas.size() != forests.size())
     throw ConfigError("dlib shape predictor: not a 68-point model this program can convert");
   for (std::size_t k = 0; k < 68; ++k)
     m.ert_mean[k] = {initial(static_cast<long>(2 * k)), initial(static_cast<long>(2 * k + 1))};
   m.ert.clear();
   for (std::size_t l = 0; l < forests.size(); ++l) {
     vision::ErtLevel lv;
+    if (deltas[l].size() != anchors[l].size() || anchors[l].size() < 2 || anchors[l].size() > 4096)
+      throw ConfigError("dlib shape predictor: level " + std::to_string(l + 1) + " has a bad feature pixel list");
     for (std::size_t i = 0; i < anchors[l].size(); ++i) {
+      if (anchors[l][i] >= vision::kShapePoints)
+        throw ConfigError("dlib shape predictor: a feature anchor beyond 68 points");
       lv.anchor.push_back(static_cast<std::uint8_t>(anchors[l][i]));
       lv.delta.push_back({deltas[l][i].x(), deltas[l][i].y()});
     }
     if (forests[l].empty()) throw ConfigError("dlib shape predictor: an empty cascade level");
     const std::size_t leaves = forests[l][0].leaf_values.size();
     int depth = 0;
-    while ((std::size_t{1} << depth) < leaves) ++depth;
+    while (depth < 9 && (std::size_t{1} << depth) < leaves) ++depth;
+    if (depth < 1 || depth > 8 || (std::size_t{1} << depth) != leaves)
+      throw ConfigError("dlib shape predictor: trees of depth other than 1..8");
     lv.depth = depth;
     std::vector<float> values;
     for (const auto& tree : forests[l]) {
       if (tree.leaf_values.size() != leaves || tree.splits.size() + 1 != leaves)
         throw ConfigError("dlib shape predictor: trees of different depths in one level");
-      for (const auto& split : tree.splits)
+      for (const auto& split : tree.splits) {
+        if (split.idx1 >= anchors[l].size() || split.idx2 >= anchors[l].size())
+          throw ConfigError("dlib shape predictor: a split reads a pixel beyond its level's list");
         lv.splits.push_back({static_cast<std::uint16_t>(split.idx1), static_cast<std::uint16_t>(split.idx2), split.thresh});
-      for (const auto& leaf : tree.leaf_values)
+      }
+      for (const auto& leaf : tree.leaf_values) {
+        if (leaf.size() != 2 * vision::kShapePoints)
+          throw ConfigError("dlib shape predictor: a leaf is not 68 points");
         for (long k = 0; k < leaf.size(); ++k) values.push_back(leaf(k));
+      }
     }
     lv.set_leaves(values);
     m.ert.push_back(std::move(lv));
@@ -579,8 +591,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     for (int k = 0; k < 2; ++k) {
       const double side = t.side * std::exp(0.6 * U(rng));
       const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
-      Shape68 sh = vision::place_mean_shape(m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side});
-      if (!vision::align_from(view_of(samples[i].bgr), m, 0, m.global_stages(), scratch, sh)) continue;
+      Shape68 sh;  // the run-time path: the global stages, then the trees
+      if (!vision::align(view_of(samples[i].bgr), m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side},
+                         scratch, sh))
+        continue;
       if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
     }
   }

@@ -629,8 +629,15 @@ void AlignModel::check() const {
   if (!spec_ok(part_spec) || !(std::isfinite(part_scale) && part_scale > 0 && part_scale < 10))
     bad("impossible part descriptor");
   if (!map_ok(face, face_input_length(*this) + 1, 1)) bad("face score has the wrong size");
-  for (const PointF& p : ert_mean)
-    if (!std::isfinite(p.x) || !std::isfinite(p.y)) bad("non-finite tree mean shape");
+  {
+    double mx = 0, my = 0, spread = 0;
+    for (const PointF& p : ert_mean) {
+      if (!std::isfinite(p.x) || !std::isfinite(p.y)) bad("non-finite tree mean shape");
+      mx += p.x / kShapePoints, my += p.y / kShapePoints;
+    }
+    for (const PointF& p : ert_mean) spread += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
+    if (!ert.empty() && !(spread > 1e-12 && spread < 1e6)) bad("degenerate tree mean shape");
+  }
   for (std::size_t l = 0; l < ert.size(); ++l) {
     const ErtLevel& lv = ert[l];
     const std::string at = "tree level " + std::to_string(l + 1) + ": ";

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "mealassist/common/error.hpp"
 #include "mealassist/eval/train.hpp"
 #include "mealassist/vision/align.hpp"
 
@@ -77,4 +78,27 @@ TEST(ErtFromDlib, SameInferenceAsDlibOnARealFace) {
     EXPECT_LT(sum / 68, 0.6) << "rectangle " << r << " (face " << r.width() << " px)";
     EXPECT_LT(worst, 1.5) << "rectangle " << r;
   }
+}
+
+TEST(ErtFromDlib, ModelsThatAreNotSixtyEightPointsAreRefused) {
+  // A 5-point predictor (dlib's other landmark model shape) with one tree of one split.
+  dlib::matrix<float, 0, 1> init(10);
+  init = 0.5f;
+  for (long k = 0; k < 10; k += 2) init(k) = 0.1f * static_cast<float>(k);
+  dlib::impl::regression_tree tree;
+  tree.splits = {dlib::impl::split_feature{0, 1, 0.0f}};
+  dlib::matrix<float, 0, 1> leaf(10);
+  leaf = 0.0f;
+  tree.leaf_values = {leaf, leaf};
+  const std::vector<std::vector<dlib::impl::regression_tree>> forests = {{tree}};
+  const std::vector<std::vector<dlib::vector<float, 2>>> pixels = {{{0.2f, 0.2f}, {0.6f, 0.6f}}};
+  const dlib::shape_predictor five(init, forests, pixels);
+  vision::AlignModel m;
+  try {
+    eval::ert_from_dlib(five, m);
+    FAIL() << "converted a 5-point model";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("68-point"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(m.ert.empty());
 }

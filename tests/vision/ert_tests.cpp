@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <tuple>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -88,6 +91,57 @@ TEST(ErtFit, PixelsOutsideTheImageReadZeroNotTheBorder) {
   EXPECT_NEAR(out[9].y, (m.ert_mean[9].y - 0.05) * 100 + 0.5, 1e-3);
 }
 
+TEST(ErtFit, FeaturePixelsRoundToTheNearestPixelIndex) {
+  Img img;  // bright pixel index (60, 40): its centre is at 60, 40 in the trees' coordinates
+  vision::AlignScratch s;
+  Shape68 out;
+  for (const auto& [u, left] : {std::pair{0.596, true}, std::pair{0.604, true}, std::pair{0.594, false},
+                                std::pair{0.606, false}}) {
+    const AlignModel m = one_split(u, 0.4, 100.0f);
+    s.reserve(m);
+    ASSERT_TRUE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, s, out));
+    const double moved_x = out[3].x - (m.ert_mean[3].x * 100 + 0.5);
+    EXPECT_NEAR(moved_x, left ? 5.0 : 0.0, 1e-3) << "u " << u;
+  }
+}
+
+// Level 1 turns the shape by +90 deg (image axes, y down) about its centre; level 2's
+// feature offset (0.1, 0) must turn with it to (0, 0.1): the similarity transform goes from
+// the mean shape to the current one.
+TEST(ErtFit, FeatureOffsetsTurnAndScaleWithTheCurrentShape) {
+  AlignModel m = one_split(0.6, 0.4, 100.0f);
+  double mx = 0, my = 0;
+  for (const PointF& p : m.ert_mean) mx += p.x / 68, my += p.y / 68;
+  ErtLevel turn;
+  turn.depth = 1;
+  turn.anchor = {0, 1};
+  turn.delta = {{0, 0}, {0, 0}};
+  turn.splits = {{0, 1, -1000.0f}};  // always left
+  std::vector<float> leaves(2 * 136, 0.0f);
+  for (std::size_t k = 0; k < 68; ++k) {
+    const double x = m.ert_mean[k].x - mx, y = m.ert_mean[k].y - my;
+    leaves[2 * k] = static_cast<float>(-y - x);  // (x, y) -> (-y, x)
+    leaves[2 * k + 1] = static_cast<float>(x - y);
+  }
+  turn.set_leaves(leaves);
+  ErtLevel probe = m.ert[0];
+  probe.anchor = {0, 0};
+  probe.delta = {{0.1, 0.0}, {0.0, -0.25}};
+  m.ert = {turn, probe};
+  m.check();
+  // Where point 0 lands after the turn, and the probe 0.1 below it (in image pixels).
+  const double x0 = mx - (m.ert_mean[0].y - my), y0 = my + (m.ert_mean[0].x - mx);
+  Img img;
+  img.set(60, 40, 50);
+  img.set(static_cast<int>(std::lround(x0 * 100)), static_cast<int>(std::lround((y0 + 0.1) * 100)), 200);
+  vision::AlignScratch s;
+  s.reserve(m);
+  Shape68 out;
+  ASSERT_TRUE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, s, out));
+  EXPECT_NEAR(out[0].x, (x0 + 0.05) * 100 + 0.5, 0.01);  // left leaf of level 2
+  EXPECT_NEAR(out[0].y, y0 * 100 + 0.5, 0.01);
+}
+
 TEST(ErtFit, DegenerateRectanglesAndAModelWithoutTreesReturnFalse) {
   Img img;
   const AlignModel m = one_split(0.6, 0.4, 100.0f);
@@ -149,9 +203,43 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   m = good;
   m.ert[0].anchor[1] = 68;
   EXPECT_NE(parse_error(m).find("feature anchor 68"), std::string::npos) << parse_error(m);
-  m = good;
-  m.ert[0].depth = 9;  // serialised as a depth the reader refuses
-  EXPECT_NE(parse_error(m).find("depth"), std::string::npos) << parse_error(m);
+  // The tree count and depth fields, written by hand (one tree of depth 1: 12 bytes of split,
+  // a 4-byte scale and 2 x 136 int16 leaves follow them).
+  {
+    const auto ok = good.serialize();
+    const std::size_t depth_at = ok.size() - 2 * 136 * 2 - 4 - 12 - 4;
+    std::int32_t v;
+    std::memcpy(&v, ok.data() + depth_at, 4);
+    ASSERT_EQ(v, 1);
+    std::memcpy(&v, ok.data() + depth_at - 4, 4);
+    ASSERT_EQ(v, 1);
+    for (const auto& [at, value, what] : {std::tuple{depth_at, 9, "depth 9"}, std::tuple{depth_at, 0, "depth 0"},
+                                          std::tuple{depth_at - 4, 0, "tree count 0"},
+                                          std::tuple{depth_at - 4, 10001, "tree count 10001"}}) {
+      auto b = ok;
+      const std::int32_t w = value;
+      std::memcpy(b.data() + at, &w, 4);
+      std::string e;
+      try {
+        (void)AlignModel::parse(b);
+      } catch (const ConfigError& x) {
+        e = x.what();
+      }
+      EXPECT_NE(e.find(what), std::string::npos) << what << ": " << e;
+    }
+    // A header asking for 10000 trees of depth 8 in a short file: refused before allocating.
+    auto b = ok;
+    const std::int32_t trees = 10000, depth = 8;
+    std::memcpy(b.data() + depth_at - 4, &trees, 4);
+    std::memcpy(b.data() + depth_at, &depth, 4);
+    std::string e;
+    try {
+      (void)AlignModel::parse(b);
+    } catch (const ConfigError& x) {
+      e = x.what();
+    }
+    EXPECT_NE(e.find("truncated at the tree splits"), std::string::npos) << e;
+  }
   m = good;
   m.ert[0].delta[0].x = std::nan("");
   EXPECT_NE(parse_error(m).find("finite"), std::string::npos) << parse_error(m);
@@ -172,6 +260,10 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   m.ert[0].leaf_scale = 0.0f;
   EXPECT_THROW(m.check(), ConfigError);
   EXPECT_NE(parse_error(m).find("leaf scale"), std::string::npos) << parse_error(m);
+  m = good;
+  for (PointF& p : m.ert_mean) p = {0.5, 0.5};  // no spread: no similarity transform
+  EXPECT_THROW(m.check(), ConfigError);
+  EXPECT_NE(parse_error(m).find("degenerate tree mean shape"), std::string::npos) << parse_error(m);
   m = good;
   m.ert[0].splits[0].a = 5;
   EXPECT_THROW(m.check(), ConfigError);

@@ -111,9 +111,10 @@ struct AlignModel {
   double mouth_scale = 1.6;
   LinearMap open;
   double open_threshold = 0.0;
-  /// The tree cascade (when not empty it replaces the global linear stages): the start
-  /// window's square (corner (cx - side / 2, cy - side / 2), size side) is the unit square of
-  /// the normalised shape; `ert_mean` is the first shape in those units.
+  /// The tree cascade (when not empty it runs after the global linear stages, from the window
+  /// of their shape): that window's square (corner (cx - side / 2, cy - side / 2), size side)
+  /// is the unit square of the normalised shape; `ert_mean` is the trees' first shape in those
+  /// units (the linear stages' shape gives only the window).
   std::array<PointF, kShapePoints> ert_mean{};
   std::vector<ErtLevel> ert;
 
@@ -154,8 +155,9 @@ struct AlignScratch {
 bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
                        AlignScratch& s, std::span<float> out) noexcept;
 
-/// Runs the global stages of the cascade from `start` (all stages with `all`); out = the 68
-/// points in image pixels. False on a degenerate window at any stage (then out is unspecified).
+/// Runs the global stages of the cascade from `start`, then the trees (if any) from the window
+/// of their shape, then (with `all`) the local stages; out = the 68 points in image pixels.
+/// False on a degenerate window at any stage (then out is unspecified).
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
            Shape68& out, bool all = false) noexcept;
 /// The tree cascade from a start rectangle given in pixel-index coordinates (a pixel's centre
