@@ -256,6 +256,26 @@ void register_all() {
           ->Unit(benchmark::kMicrosecond);
     }
   }
+  // Frames without a face (the default preset then tries every retry start on the skin
+  // component): three OpenCV sample photos scaled to 640 x 480. Not in the 6-frame mean.
+  for (const char* name : {"fruits.jpg", "building.jpg", "baboon.jpg"}) {
+    const fs::path p = fs::path(MEALASSIST_OPENCV_SAMPLES) / name;
+    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+    if (img.empty()) continue;
+    static std::vector<cv::Mat> keep(8);
+    static std::size_t used = 0;
+    cv::resize(img, keep[used], cv::Size(640, 480), 0, 0, cv::INTER_AREA);
+    const cv::Mat* m = &keep[used++];
+    benchmark::RegisterBenchmark(("face_free/default/" + fs::path(name).stem().string()).c_str(),
+                                 [m](benchmark::State& st) {
+                                   Detector d(DetectorConfig::defaults());
+                                   const RgbView v = io::view_of(*m);
+                                   d.detect(v);
+                                   for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
+                                   st.SetLabel(std::string(to_string(d.detect(v).reason)));
+                                 })
+        ->Unit(benchmark::kMicrosecond);
+  }
   const bool have_haar = fs::exists(MEALASSIST_HAAR_CASCADE);
   const bool have_dlib = fs::exists(MEALASSIST_DLIB_SHAPE_MODEL);
   for (const Frame& fr : frames()) {
@@ -353,6 +373,12 @@ int main(int argc, char** argv) {
                 def, def_syn);
     std::printf("  target: whole detection <= 0.25 ms: %s\n",
                 std::max(thesis, def) <= 0.25 ? "met" : "NOT met");
+    double worst_free = 0;
+    for (const auto& [name, t] : rec.ms)
+      if (name.rfind("face_free/", 0) == 0) worst_free = std::max(worst_free, t);
+    if (worst_free > 0)
+      std::printf("  default preset on face-free photos: up to %.4f ms (%s 0.25 ms)\n", worst_free,
+                  worst_free <= 0.25 ? "within" : "over");
   }
   if (nh)
     std::printf("  OpenCV Haar (1.1, 3, 60x60)      : %9.3f ms  = %6.0fx the default preset\n",

@@ -72,7 +72,9 @@ TEST(AlignModel, BuiltinModelParsesAndHasStagesAndScores) {
   EXPECT_GE(m.stages.size(), 1u);
   EXPECT_EQ(m.face.cols, 1);
   EXPECT_EQ(m.open.cols, 1);
-  EXPECT_EQ(m.face.rows, m.face_spec.length() + 1);
+  EXPECT_EQ(m.face.rows, vision::face_input_length(m) + 1);
+  EXPECT_EQ(m.face_parts, 1);  // the shipped model: window + eyes, nose, mouth
+  EXPECT_GE(m.ert.size(), 1u);  // and regression trees after the linear stages
   EXPECT_EQ(m.open.rows, m.mouth_spec.length() + 1);
   for (const LinearMap& s : m.stages) {
     EXPECT_EQ(s.cols, 2 * vision::kShapePoints);
@@ -721,12 +723,9 @@ TEST(DefaultDetector, ClosedDrawnMouthsAreToldClosedFrom150To300Px) {
     }
 }
 
-// DISABLED: fails with the shipped model (271dd3d) and is reported to the lead as a defect,
-// not a documented limitation. A closed drawn mouth on a 100 px face (a person about twice as
-// far as the 200 px face) is told OPEN: openings 0, 0.05, 0.1, 0.15 score 0.41, 0.85, 0.64,
-// 0.27 > the open threshold 0.034, reason ok, so the arm would be told to feed a closed mouth.
-// The blob pipeline (blob_defaults()) tells all four closed. Re-enable when it holds.
-TEST(DefaultDetector, DISABLED_ClosedDrawnMouthOfASmallFaceIsToldClosed) {
+// A closed drawn mouth on a 100 px face (a person about twice as far as the 200 px face) is
+// told closed (the linear-only model told it OPEN: safety; it holds since the tree model).
+TEST(DefaultDetector, ClosedDrawnMouthOfASmallFaceIsToldClosed) {
   for (double open : {0.0, 0.05, 0.1, 0.15}) {
     const vision::DetectionResult r = run_default(drawn(open, 0.0, 100.0).bgr);
     EXPECT_EQ(r.reason, vision::Reason::mouth_closed)
@@ -909,7 +908,8 @@ TEST(DefaultDetector, TheConfiguredAlignModelIsTheOneUsed) {
   EXPECT_FALSE(r.mouth_found);
   EXPECT_EQ(r.reason, vision::Reason::no_face) << vision::to_string(r.reason);
   EXPECT_TRUE(std::isfinite(r.face_score));  // it was scored, and refused
-  EXPECT_EQ(r.face_score, b.face_score);
+  // (after every retry start: the best of them scores no lower than the first start did)
+  EXPECT_GE(r.face_score, b.face_score);
   // An open threshold no mouth reaches: found, but closed.
   auto shut = std::make_shared<AlignModel>(AlignModel::builtin());
   shut->open_threshold = 1e9;
