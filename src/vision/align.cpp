@@ -27,6 +27,14 @@ constexpr float kPi = 3.14159265358979f;
 #define MA_CLONES
 #endif
 
+// The mean of points a..b (inclusive) of a shape.
+PointF mean_of(const Shape68& s, std::size_t a, std::size_t b) noexcept {
+  PointF m{};
+  for (std::size_t k = a; k <= b; ++k) m.x += s[k].x, m.y += s[k].y;
+  const double n = static_cast<double>(b - a + 1);
+  return PointF{m.x / n, m.y / n};
+}
+
 inline int clampi(long v, int hi) noexcept {
   return static_cast<int>(std::clamp<long>(v, 0, hi));
 }
@@ -299,12 +307,8 @@ bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
   const Window w = m.window_of(shape);
   if (!window_descriptor(img, w, m.face_spec, s, out.first(len))) return false;
   if (!m.face_parts) return true;
-  auto mean = [&](std::size_t a, std::size_t b) {
-    PointF q{};
-    for (std::size_t k = a; k <= b; ++k) q.x += shape[k].x, q.y += shape[k].y;
-    return PointF{q.x / static_cast<double>(b - a + 1), q.y / static_cast<double>(b - a + 1)};
-  };
-  const std::array<PointF, 4> at = {mean(36, 41), mean(42, 47), mean(27, 35), mean(48, 67)};
+  const std::array<PointF, 4> at = {mean_of(shape, 36, 41), mean_of(shape, 42, 47),
+                                     mean_of(shape, 27, 35), mean_of(shape, 48, 67)};
   const std::size_t pl = static_cast<std::size_t>(m.part_spec.length());
   for (std::size_t i = 0; i < at.size(); ++i)
     if (!window_descriptor(img, {at[i].x, at[i].y, m.part_scale * w.side}, m.part_spec, s,
@@ -338,11 +342,7 @@ double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
 }
 
 ShapePoints derive(const Shape68& s) noexcept {
-  auto mean = [&](int a, int b) {
-    PointF m{};
-    for (int k = a; k <= b; ++k) m.x += s[static_cast<std::size_t>(k)].x, m.y += s[static_cast<std::size_t>(k)].y;
-    return PointF{m.x / (b - a + 1), m.y / (b - a + 1)};
-  };
+  auto mean = [&](std::size_t a, std::size_t b) { return mean_of(s, a, b); };
   ShapePoints d;
   d.nostril_left = mean(31, 32);
   d.nostril_right = mean(34, 35);
