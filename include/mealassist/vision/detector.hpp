@@ -161,7 +161,8 @@ struct DetectorConfig {
   double align_face_margin = 0.0;
   /// When no candidate passes the face score, up to this many more starts around the best
   /// one's rectangle (x 0.75, x 1.33, 0.15 side up / down / left / right), stopping at the
-  /// first that passes (0 = none; costs time only on frames that would have no face).
+  /// first that passes (0 = none; costs time only on frames whose first start fails: up to
+  /// 7 alignments on a frame without a face).
   int align_retry_starts = 0;
   double align_open_margin = 0.0;
   /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
