@@ -183,19 +183,26 @@ TEST_F(TrainFolder, AMissingDatasetFolderThrowsAnIoErrorNamingIt) {
   }
 }
 
-// A small real run: 40 faces of the mouth-open set (mirrored), three OpenCV sample photos as
-// face-free images. Checks what training promises, not how good the model is.
-TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingModel) {
+/// Options for a small real run: 40 faces of the mouth-open set, three OpenCV sample photos as
+/// face-free images. Returns what is missing ("" when all is there).
+std::string small_real_run(TrainOptions& o) {
   const fs::path helen = fs::path(MEALASSIST_SHARED_DATA) / "helen_mouth_open_fantopop";
-  if (!fs::exists(helen)) GTEST_SKIP() << "shared data absent: " << helen;
+  if (!fs::exists(helen)) return "shared data absent: " + helen.string();
   const fs::path samples(MEALASSIST_OPENCV_SAMPLES);
-  TrainOptions o;
   o.datasets = {helen};
   for (const char* f : {"aloeL.jpg", "box_in_scene.png", "cards.png"}) {
-    if (!fs::exists(samples / f)) GTEST_SKIP() << "OpenCV sample photo absent: " << samples / f;
+    if (!fs::exists(samples / f)) return "OpenCV sample photo absent: " + (samples / f).string();
     o.negatives.push_back(samples / f);
   }
   o.limit = 40;
+  return "";
+}
+
+// A small real run: 40 faces of the mouth-open set (mirrored), three OpenCV sample photos as
+// face-free images. Checks what training promises, not how good the model is.
+TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingModel) {
+  TrainOptions o;
+  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
   o.stages = 3;
   o.tree_levels = 0;  // the linear stages alone (the trees: the next test)
   o.face_parts = false;
@@ -234,16 +241,8 @@ TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingMod
 
 // The same with regression trees after two stages and the face score's parts.
 TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
-  const fs::path helen = fs::path(MEALASSIST_SHARED_DATA) / "helen_mouth_open_fantopop";
-  if (!fs::exists(helen)) GTEST_SKIP() << "shared data absent: " << helen;
-  const fs::path samples(MEALASSIST_OPENCV_SAMPLES);
   TrainOptions o;
-  o.datasets = {helen};
-  for (const char* f : {"aloeL.jpg", "box_in_scene.png", "cards.png"}) {
-    if (!fs::exists(samples / f)) GTEST_SKIP() << "OpenCV sample photo absent: " << samples / f;
-    o.negatives.push_back(samples / f);
-  }
-  o.limit = 40;
+  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
   o.synthetic = 20;
   o.stages = 2;
   o.tree_levels = 4;

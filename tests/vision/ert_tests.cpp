@@ -186,14 +186,16 @@ TEST(ErtFormat, RoundTripKeepsSplitsAndLeavesExactly) {
   EXPECT_EQ(AlignModel::parse(back.serialize()).serialize(), back.serialize());
 }
 
-std::string parse_error(const AlignModel& m) {
+/// The message of the ConfigError parse() throws on `bytes` ("" when it parses).
+std::string parse_error(const std::vector<std::byte>& bytes) {
   try {
-    (void)AlignModel::parse(m.serialize());
+    (void)AlignModel::parse(bytes);
   } catch (const ConfigError& e) {
     return e.what();
   }
   return "";
 }
+std::string parse_error(const AlignModel& m) { return parse_error(m.serialize()); }
 
 TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   const AlignModel good = one_split(0.6, 0.4, 100.0f);
@@ -219,12 +221,7 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
       auto b = ok;
       const std::int32_t w = value;
       std::memcpy(b.data() + at, &w, 4);
-      std::string e;
-      try {
-        (void)AlignModel::parse(b);
-      } catch (const ConfigError& x) {
-        e = x.what();
-      }
+      const std::string e = parse_error(b);
       EXPECT_NE(e.find(what), std::string::npos) << what << ": " << e;
     }
     // A header asking for 10000 trees of depth 8 in a short file: refused before allocating.
@@ -232,13 +229,7 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
     const std::int32_t trees = 10000, depth = 8;
     std::memcpy(b.data() + depth_at - 4, &trees, 4);
     std::memcpy(b.data() + depth_at, &depth, 4);
-    std::string e;
-    try {
-      (void)AlignModel::parse(b);
-    } catch (const ConfigError& x) {
-      e = x.what();
-    }
-    EXPECT_NE(e.find("truncated at the tree splits"), std::string::npos) << e;
+    EXPECT_NE(parse_error(b).find("truncated at the tree splits"), std::string::npos) << parse_error(b);
   }
   m = good;
   m.ert[0].delta[0].x = std::nan("");
