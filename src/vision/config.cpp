@@ -65,6 +65,13 @@ DetectorConfig DetectorConfig::defaults() {
   //    mouth-open set 72.9 -> 80.5 %, false-face views 0 -> 1 of 100; a frame without a face
   //    then costs up to 7 alignments (README: measured times).
   c.align_retry_starts = 6;
+  // 9. Still none: a scan of the whole frame (2 window sizes, a quarter and a third of the
+  //    frame width, centres 0.4 side apart: 72 windows at 640 x 480), each through the linear
+  //    stages and face-scored, the 4 best on through the trees. With the fold models
+  //    (evaluate --fold K/2, held out): afw found 78.4 -> 92.1 % (fold 0) and 69.5 -> 90.9 %
+  //    (fold 1), mouth-open set 80.8 -> 99.8 and 82.9 -> 98.9 %; false-face views 1 -> 4 and
+  //    0 -> 0 of 100; a frame without a face then costs about 14 ms (README: measured).
+  c.align_search_scales = 2;
   return c;
 }
 
@@ -178,6 +185,14 @@ void DetectorConfig::validate() const {
   need(std::isfinite(align_open_gap) && align_open_gap >= 0.0 && align_open_gap < 1.0, "align_open_gap",
        "must be in [0, 1)");
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
+  need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales", "must be in 0..6");
+  need(std::isfinite(align_search_min_side) && align_search_min_side >= 0.05 &&
+           align_search_min_side <= 1.0,
+       "align_search_min_side", "must be in [0.05, 1]");
+  need(std::isfinite(align_search_step) && align_search_step >= 0.1 && align_search_step <= 1.0,
+       "align_search_step", "must be in [0.1, 1]");
+  need(align_search_keep >= 1 && align_search_keep <= kMaxSearchKeep, "align_search_keep",
+       "must be in 1.." + std::to_string(kMaxSearchKeep));
   need(align_open_rule >= 0 && align_open_rule <= 3, "align_open_rule", "must be 0, 1, 2 or 3");
   need(std::isfinite(head_down_h_nose_frac) && head_down_h_nose_frac >= 0.0,
        "head_down_h_nose_frac", "must be >= 0");

@@ -54,6 +54,13 @@ struct Detector::Impl {
   CompiledSkin frame_skin;  // the rule for this frame (scaled by the exposure gain)
   // scratch (grows only)
   std::vector<std::uint8_t> grid_skin, grid_smooth;
+  std::array<Window, kMaxSearchWindows> search_windows{};  // the scan (align_search_*)
+  struct SearchPick {
+    double score;  // face score after the linear stages
+    Shape68 shape;
+    int window;
+  };
+  std::array<SearchPick, kMaxSearchKeep> search_picks{};
   std::vector<std::int32_t> grid_labels, grid_stack;
   std::vector<std::uint8_t> skin_mask, dark, mouth_mask;
   std::vector<float> profile_raw, profile;
@@ -106,7 +113,52 @@ struct Detector::Impl {
   }
   // Steps 4-9 with the learned alignment, over the mosaic candidates.
   void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
+  // The scan's windows (align_search_*) in search_windows, smallest size first, row by row;
+  // returns how many.
+  int search_grid(const RgbView& img);
+  // The scan: the align_search_keep windows with the best face score after the linear stages,
+  // in search_picks, best first (the earlier window on a tie); returns how many.
+  int search_picks_of(const RgbView& img);
 };
+
+int Detector::Impl::search_grid(const RgbView& img) {
+  const DetectorConfig& c = cfg;
+  int n = 0;
+  double side = c.align_search_min_side * img.width;
+  for (int k = 0; k < c.align_search_scales; ++k, side *= 4.0 / 3.0) {
+    const double step = c.align_search_step * side;
+    const int nx = img.width > side ? 1 + static_cast<int>((img.width - side) / step) : 1;
+    const int ny = img.height > side ? 1 + static_cast<int>((img.height - side) / step) : 1;
+    const double x0 = (img.width - (nx - 1) * step) / 2.0, y0 = (img.height - (ny - 1) * step) / 2.0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx && n < kMaxSearchWindows; ++i)
+        search_windows[static_cast<std::size_t>(n++)] = {x0 + i * step, y0 + j * step, side};
+  }
+  return n;
+}
+
+int Detector::Impl::search_picks_of(const RgbView& img) {
+  const AlignModel& m = *model;
+  const int n = search_grid(img);
+  const int keep = cfg.align_search_keep;
+  int kept = 0;
+  for (int k = 0; k < n; ++k) {
+    SearchPick p{0.0, place_mean_shape(m, search_windows[static_cast<std::size_t>(k)]), k};
+    if (!align_from(img, m, 0, m.global_stages(), align_scratch, p.shape)) continue;
+    p.score = face_score(img, m, p.shape, align_scratch);
+    if (!std::isfinite(p.score)) continue;
+    if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score)) continue;
+    // Insert in descending order (the last one drops out when all are kept).
+    int at = std::min(kept, keep - 1);
+    while (at > 0 && search_picks[static_cast<std::size_t>(at - 1)].score < p.score) {
+      search_picks[static_cast<std::size_t>(at)] = search_picks[static_cast<std::size_t>(at - 1)];
+      --at;
+    }
+    search_picks[static_cast<std::size_t>(at)] = p;
+    kept = std::min(kept + 1, keep);
+  }
+  return kept;
+}
 
 void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps,
                                  DetectionResult& r) {
@@ -155,6 +207,29 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
       if (std::isfinite(score) && score > best) {
         best = score;
         shape = sh;
+      }
+    }
+  }
+  // Still none: the scan of the whole frame; the kept windows on through the trees.
+  if (!(best > pass) && c.align_search_scales > 0) {
+    const int kept = search_picks_of(img);
+    for (int k = 0; k < kept && !(best > pass); ++k) {
+      const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
+      Shape68 sh = p.shape;
+      if (!m.ert.empty()) {
+        const Window tw = m.window_of(sh);
+        const double x0 = tw.cx - 0.5 - tw.side / 2, y0 = tw.cy - 0.5 - tw.side / 2;
+        if (!ert_fit(img, m, x0, y0, x0 + tw.side, y0 + tw.side, align_scratch, sh)) continue;
+      }
+      const double score = face_score(img, m, sh, align_scratch);
+      if (std::isfinite(score) && (!scored || score > best)) {
+        scored = true;
+        best = score;
+        shape = sh;
+        const Window& w = search_windows[static_cast<std::size_t>(p.window)];
+        const int side = static_cast<int>(std::lround(w.side));
+        r.coarse_face = {static_cast<int>(std::lround(w.cx - w.side / 2)),
+                         static_cast<int>(std::lround(w.cy - w.side / 2)), side, side};
       }
     }
   }
@@ -368,6 +443,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
+    if (model && c.align_search_scales > 0) run_aligned(img, {}, r);  // the scan needs no skin
     return;
   }
   smooth3x3(grid_skin, cols, rows, c.smooth_min_count, grid_smooth);
@@ -389,11 +465,11 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   }
   r.face_blocks = comps[0].area;
   r.reason = Reason::no_face;
-  if (comps[0].area < c.min_face_blocks) return;
-  if (model) {
+  if (model && (comps[0].area >= c.min_face_blocks || c.align_search_scales > 0)) {
     run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r);
     return;
   }
+  if (comps[0].area < c.min_face_blocks) return;
   if (ncomp == 1 && !c.face_requires_nostrils) {
     from_component(img, comps[0], r);  // the thesis: the largest component only
     return;

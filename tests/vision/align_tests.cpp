@@ -840,6 +840,104 @@ std::string validate_error(const vision::DetectorConfig& c) {
   return "";
 }
 
+// ---- the scan of the whole frame (align_search_*) -------------------------------------------
+
+/// The frame with red and blue swapped: the alignment reads grey (R + 2 G + B) / 4, the same
+/// image, but the skin rule (R > G > B) no longer sees skin where the face is.
+cv::Mat red_blue_swapped(const cv::Mat& bgr) {
+  cv::Mat out;
+  cv::cvtColor(bgr, out, cv::COLOR_BGR2RGB);
+  return out;
+}
+
+vision::DetectorConfig without_scan() {
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_search_scales = 0;
+  return c;
+}
+
+TEST(DefaultDetectorScan, FindsADrawnFaceInAFrameWithoutSkin) {
+  io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));  // grey: not skin
+  const auto t = io::draw_synthetic_face(img, p);
+  img = red_blue_swapped(img);
+  vision::Detector off(without_scan());
+  const vision::DetectionResult& r0 = off.detect(io::view_of(img));
+  EXPECT_EQ(r0.skin_blocks, 0);
+  ASSERT_FALSE(r0.face_found) << "the skin start should miss this face: " << vision::to_string(r0.reason);
+  const vision::DetectionResult r = run_default(img);
+  EXPECT_EQ(r.reason, vision::Reason::ok) << vision::to_string(r.reason);
+  expect_near_truth(r, t, "no skin, scan");
+  EXPECT_TRUE(r.mouth_open);
+  EXPECT_GT(r.face_score, AlignModel::builtin().face_threshold);
+}
+
+TEST(DefaultDetectorScan, FindsTheFaceWhenTheSkinStartLandsOnSomethingElse) {
+  // A skin-coloured panel larger than the face on the left; the face (red / blue swapped, so
+  // not skin to the rule) on the right: the skin start and its retries land on the panel.
+  io::SyntheticFaceParams p;
+  p.centre_x_px = 450;
+  p.face_width_px = 180;
+  p.mouth_open = 0.0;
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(150, 120, 100));
+  const auto t = io::draw_synthetic_face(img, p);
+  img = red_blue_swapped(img);
+  cv::rectangle(img, cv::Rect(20, 60, 260, 360), cv::Scalar(70, 100, 150), cv::FILLED);
+  vision::Detector off(without_scan());
+  const vision::DetectionResult& r0 = off.detect(io::view_of(img));
+  ASSERT_GT(r0.skin_blocks, 0);
+  ASSERT_FALSE(r0.face_found) << vision::to_string(r0.reason);
+  const vision::DetectionResult r = run_default(img);
+  EXPECT_EQ(r.reason, vision::Reason::mouth_closed) << vision::to_string(r.reason);
+  expect_near_truth(r, t, "panel + face, scan");
+  EXPECT_FALSE(r.mouth_open);
+}
+
+TEST(DefaultDetectorScan, FaceFreeFramesStayFaceFreeAtEveryScanSetting) {
+  cv::Mat noise(480, 640, CV_8UC3);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat grey(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  for (int scales : {1, 2, 6})
+    for (int keep : {1, 4, vision::kMaxSearchKeep}) {
+      vision::DetectorConfig c = vision::DetectorConfig::defaults();
+      c.align_search_scales = scales;
+      c.align_search_keep = keep;
+      c.align_search_step = 0.1;  // many windows: more than kMaxSearchWindows with 6 sizes
+      vision::Detector d(c);
+      for (const cv::Mat* m : {&noise, &grey}) {
+        const vision::DetectionResult& r = d.detect(io::view_of(*m));
+        EXPECT_FALSE(r.face_found) << scales << " " << keep << ": " << vision::to_string(r.reason);
+        EXPECT_FALSE(r.mouth_open);
+      }
+    }
+}
+
+TEST(DefaultDetectorScan, ValidateRejectsBadScanFieldsByName) {
+  using vision::DetectorConfig;
+  auto with = [](auto set) {
+    DetectorConfig c = DetectorConfig::defaults();
+    set(c);
+    return validate_error(c);
+  };
+  for (int v : {-1, 7})
+    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_scales = v; }), "align_search_scales")) << v;
+  for (double v : {0.0, 0.04, 1.01, std::nan("")})
+    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_min_side = v; }), "align_search_min_side")) << v;
+  for (double v : {0.0, 0.09, 1.5, std::nan("")})
+    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_step = v; }), "align_search_step")) << v;
+  for (int v : {0, -1, vision::kMaxSearchKeep + 1})
+    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_keep = v; }), "align_search_keep")) << v;
+  EXPECT_EQ(with([](DetectorConfig& c) {
+              c.align_search_scales = 0;  // off
+              c.align_search_min_side = 1.0;
+              c.align_search_step = 0.1;
+              c.align_search_keep = vision::kMaxSearchKeep;
+            }),
+            "");
+}
+
 TEST(DefaultDetectorConfig, ValidateRejectsBadLearnedAlignmentFieldsByName) {
   using vision::DetectorConfig;
   EXPECT_EQ(validate_error(DetectorConfig::defaults()), "");

@@ -164,6 +164,16 @@ struct DetectorConfig {
   /// first that passes (0 = none; costs time only on frames whose first start fails: up to
   /// 7 alignments on a frame without a face).
   int align_retry_starts = 0;
+  /// When still none passes (or the frame has no skin at all): a scan of square windows over
+  /// the whole frame at this many sizes (0 = off): the smallest align_search_min_side x the
+  /// frame width, each next 4/3 larger, centres align_search_step x the side apart (at most
+  /// kMaxSearchWindows). Every window goes through the linear stages and is face-scored; the
+  /// align_search_keep best then get the trees and are scored again, best first, until one
+  /// passes. Costs time only on frames the starts above missed (README: measured).
+  int align_search_scales = 0;
+  double align_search_min_side = 0.25;
+  double align_search_step = 0.4;
+  int align_search_keep = 4;
   double align_open_margin = 0.0;
   /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
   /// (the ground truth's own rule) instead of the mouth score.
@@ -218,6 +228,10 @@ struct NostrilCandidate {
 inline constexpr int kMaxNostrilCandidates = 64;
 /// Most mosaic components DetectorConfig::face_candidates may ask for.
 inline constexpr int kMaxFaceCandidates = 8;
+/// At most this many windows in one frame's scan (align_search_scales); more are not tried.
+inline constexpr int kMaxSearchWindows = 256;
+/// Upper bound of align_search_keep.
+inline constexpr int kMaxSearchKeep = 16;
 
 /// Everything the detector found in one frame; fields past the failing step keep their
 /// zero values (found flags false). Image pixels, image frame.
