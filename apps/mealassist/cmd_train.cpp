@@ -58,13 +58,16 @@ const char* kHelp =
     "  --tree-nu X, --tree-splits N  shrinkage (default: 0.1), split tests per node (default: 20)\n"
     "  --threads N          tree-training threads (default: 2)\n"
     "  --face-parts 0|1     the face score also reads the eyes, nose and mouth (default: 1)\n"
+    "  --open-shape 0|1     the open score also reads the lip points' shape (default: 1)\n"
+    "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its open score\n"
+    "                       again on these folders (the stage / tree / face options are unused)\n"
     "  --seed N             random seed (default: 7)\n";
 }  // namespace
 
 int cmd_train(const Argv& argv) {
   const Args a(argv,
                {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
-                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic", "mouth-patch", "mouth-scale", "tree-levels", "trees", "tree-depth", "tree-pool", "tree-starts", "tree-oversampling", "tree-nu", "tree-splits", "threads", "face-parts"},
+                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic", "mouth-patch", "mouth-scale", "tree-levels", "trees", "tree-depth", "tree-pool", "tree-starts", "tree-oversampling", "tree-nu", "tree-splits", "threads", "face-parts", "open-shape", "refit-open"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -108,6 +111,16 @@ int cmd_train(const Argv& argv) {
     const int parts = a.get_int("face-parts", o.face_parts ? 1 : 0);
     if (parts != 0 && parts != 1) throw UsageError("--face-parts must be 0 or 1");
     o.face_parts = parts == 1;
+  }
+  {
+    const int shape = a.get_int("open-shape", o.open_shape ? 1 : 0);
+    if (shape != 0 && shape != 1) throw UsageError("--open-shape must be 0 or 1");
+    o.open_shape = shape == 1;
+  }
+  if (const auto f = a.get("refit-open")) {
+    o.refit_open = *f;
+    std::error_code ec;
+    if (!fs::is_regular_file(o.refit_open, ec)) throw IoError("train: --refit-open " + *f + ": no such model file");
   }
   if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <random>
 
 #include <sstream>
@@ -99,15 +100,6 @@ void push_row(const std::vector<float>& desc, cv::Mat& X) {
   for (int i = 0; i < len; ++i) row.at<double>(0, i) = desc[static_cast<std::size_t>(i)];
   row.at<double>(0, len) = 1.0;
   X.push_back(row);
-}
-
-// Appends the descriptor of w as a row of X. False on a degenerate window.
-bool add_row(const cv::Mat& img, const Window& w, const vision::HogSpec& spec,
-             vision::AlignScratch& s, std::vector<float>& buf, cv::Mat& X) {
-  buf.resize(static_cast<std::size_t>(spec.length()));
-  if (!vision::window_descriptor(view_of(img), w, spec, s, buf)) return false;
-  push_row(buf, X);
-  return true;
 }
 
 std::vector<fs::path> list_images(const std::vector<fs::path>& paths) {
@@ -287,6 +279,9 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
     throw ConfigError("train: --align-window must be in (0.5, 10)");
+  // The model whose open score is refitted: read first, so a bad file fails before any work.
+  std::optional<AlignModel> refit;
+  if (!opt.refit_open.empty()) refit = read_align_model(opt.refit_open);
   std::mt19937 rng(opt.seed);
   AlignModel m;
   if (opt.patch < 8 || opt.patch > 64 || opt.cell < 2 || opt.patch % opt.cell != 0)
@@ -505,161 +500,180 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   sum.starts = static_cast<int>(starts.size());
   std::vector<Shape68> global_shapes(starts.size());  // after the global stages: face score
 
-  // 5. The cascade: trees (dlib's trainer) or ridge regressions.
   vision::AlignScratch scratch;
-  scratch.reserve(m);
   std::vector<float> buf;
-  for (int st = 0; st < opt.stages + opt.local_stages; ++st) {
-    m.stage_local.push_back(st >= opt.stages ? 1 : 0);
-    m.stages.push_back({});
-    m.stages.back().rows = vision::stage_input_length(m, static_cast<std::size_t>(st)) + 1;
+  if (refit) {
+    // 5-6 replaced: the given model as it is, each start aligned the way the detector does it.
+    m = std::move(*refit);
     scratch.reserve(m);
-    cv::Mat X, Y;
-    std::vector<std::size_t> used;
-    const int len = vision::stage_input_length(m, static_cast<std::size_t>(st));
-    X.reserve(starts.size());
-    for (std::size_t j = 0; j < starts.size(); ++j) {
-      const Start& s = starts[j];
-      const Window w = m.window_of(s.shape);
-      buf.resize(static_cast<std::size_t>(len));
-      if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
-        continue;
-      push_row(buf, X);
-      cv::Mat y(1, 136, CV_64F);
-      for (std::size_t k = 0; k < 68; ++k) {
-        y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
-        y.at<double>(0, static_cast<int>(2 * k + 1)) = (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
-      }
-      Y.push_back(y);
-      used.push_back(j);
-    }
-    if (X.rows < 20)
-      throw ConfigError("train: stage " + std::to_string(st + 1) + " has only " +
-                        std::to_string(X.rows) + " usable windows (need >= 20)");
-    m.stages.back() = to_map(ridge(X, Y, opt.ridge));
     std::vector<double> errs;
     for (Start& s : starts) {
-      vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
+      if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape, true))
+        s.shape = vision::place_mean_shape(m, s.window);
       errs.push_back(key_error(s.shape, samples[s.sample]));
     }
     sum.stage_error.push_back(median(errs));
-    if (st + 1 == opt.stages)
-      for (std::size_t j = 0; j < starts.size(); ++j) global_shapes[j] = starts[j].shape;
-    log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
-        std::to_string(sum.stage_error.back()) + " IOD");
-  }
-
-  // 5b. The trees, from the windows of the global stages' shapes.
-  if (opt.tree_levels > 0) {
-    std::vector<Start> tree_starts = starts;
-    for (std::size_t j = 0; j < starts.size(); ++j) tree_starts[j].window = m.window_of(global_shapes[j]);
-    train_trees(opt, samples, tree_starts, m, log);
+    log("refit: " + opt.refit_open.string() + " aligns the starts, median error " +
+        std::to_string(sum.stage_error.back()) + " IOD (training)");
+  } else {
+    // 5. The cascade: trees (dlib's trainer) or ridge regressions.
     scratch.reserve(m);
-    std::vector<double> errs;
-    for (std::size_t j = 0; j < starts.size(); ++j) {
-      Start& s = starts[j];
-      if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape))
-        s.shape = global_shapes[j];
-      global_shapes[j] = s.shape;
-      errs.push_back(key_error(s.shape, samples[s.sample]));
+    for (int st = 0; st < opt.stages + opt.local_stages; ++st) {
+      m.stage_local.push_back(st >= opt.stages ? 1 : 0);
+      m.stages.push_back({});
+      m.stages.back().rows = vision::stage_input_length(m, static_cast<std::size_t>(st)) + 1;
+      scratch.reserve(m);
+      cv::Mat X, Y;
+      std::vector<std::size_t> used;
+      const int len = vision::stage_input_length(m, static_cast<std::size_t>(st));
+      X.reserve(starts.size());
+      for (std::size_t j = 0; j < starts.size(); ++j) {
+        const Start& s = starts[j];
+        const Window w = m.window_of(s.shape);
+        buf.resize(static_cast<std::size_t>(len));
+        if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
+          continue;
+        push_row(buf, X);
+        cv::Mat y(1, 136, CV_64F);
+        for (std::size_t k = 0; k < 68; ++k) {
+          y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
+          y.at<double>(0, static_cast<int>(2 * k + 1)) = (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
+        }
+        Y.push_back(y);
+        used.push_back(j);
+      }
+      if (X.rows < 20)
+        throw ConfigError("train: stage " + std::to_string(st + 1) + " has only " +
+                          std::to_string(X.rows) + " usable windows (need >= 20)");
+      m.stages.back() = to_map(ridge(X, Y, opt.ridge));
+      std::vector<double> errs;
+      for (Start& s : starts) {
+        vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
+        errs.push_back(key_error(s.shape, samples[s.sample]));
+      }
+      sum.stage_error.push_back(median(errs));
+      if (st + 1 == opt.stages)
+        for (std::size_t j = 0; j < starts.size(); ++j) global_shapes[j] = starts[j].shape;
+      log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
+          std::to_string(sum.stage_error.back()) + " IOD");
     }
-    sum.stage_error.push_back(median(errs));
-    log("trees: median error " + std::to_string(sum.stage_error.back()) + " IOD (training)");
-  }
 
-  // 6. Face score: aligned training faces against face-free photos and misplaced starts.
-  cv::Mat FX, FY;
-  std::vector<double> pos_scores;
-  m.face_parts = opt.face_parts ? 1 : 0;
-  scratch.reserve(m);
-  auto add_face_row = [&](const cv::Mat& img, const Shape68& shape, double label) {
-    buf.resize(static_cast<std::size_t>(vision::face_input_length(m)));
-    if (!vision::face_descriptor(view_of(img), m, shape, scratch, buf)) return;
-    push_row(buf, FX);
-    FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
-    (label > 0 ? sum.face_pos : sum.face_neg)++;
-  };
-  for (std::size_t j = 0; j < starts.size(); ++j) {
-    const Start& s = starts[j];
-    const double e = key_error(global_shapes[j], samples[s.sample]);
-    if (e < 0.15) add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
-    else if (e > 0.4) add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
-  }
-  // Starts far from the face in the training crops.
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const Window& t = samples[i].truth_window;
-    for (int k = 0; k < 2; ++k) {
-      const double side = t.side * std::exp(0.6 * U(rng));
-      const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
-      Shape68 sh;  // the run-time path: the global stages, then the trees
-      if (!vision::align(view_of(samples[i].bgr), m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side},
-                         scratch, sh))
+    // 5b. The trees, from the windows of the global stages' shapes.
+    if (opt.tree_levels > 0) {
+      std::vector<Start> tree_starts = starts;
+      for (std::size_t j = 0; j < starts.size(); ++j) tree_starts[j].window = m.window_of(global_shapes[j]);
+      train_trees(opt, samples, tree_starts, m, log);
+      scratch.reserve(m);
+      std::vector<double> errs;
+      for (std::size_t j = 0; j < starts.size(); ++j) {
+        Start& s = starts[j];
+        if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape))
+          s.shape = global_shapes[j];
+        global_shapes[j] = s.shape;
+        errs.push_back(key_error(s.shape, samples[s.sample]));
+      }
+      sum.stage_error.push_back(median(errs));
+      log("trees: median error " + std::to_string(sum.stage_error.back()) + " IOD (training)");
+    }
+
+    // 6. Face score: aligned training faces against face-free photos and misplaced starts.
+    cv::Mat FX, FY;
+    std::vector<double> pos_scores;
+    m.face_parts = opt.face_parts ? 1 : 0;
+    scratch.reserve(m);
+    auto add_face_row = [&](const cv::Mat& img, const Shape68& shape, double label) {
+      buf.resize(static_cast<std::size_t>(vision::face_input_length(m)));
+      if (!vision::face_descriptor(view_of(img), m, shape, scratch, buf)) return;
+      push_row(buf, FX);
+      FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
+      (label > 0 ? sum.face_pos : sum.face_neg)++;
+    };
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      const Start& s = starts[j];
+      const double e = key_error(global_shapes[j], samples[s.sample]);
+      if (e < 0.15) add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
+      else if (e > 0.4) add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
+    }
+    // Starts far from the face in the training crops.
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      const Window& t = samples[i].truth_window;
+      for (int k = 0; k < 2; ++k) {
+        const double side = t.side * std::exp(0.6 * U(rng));
+        const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
+        Shape68 sh;  // the run-time path: the global stages, then the trees
+        if (!vision::align(view_of(samples[i].bgr), m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side},
+                           scratch, sh))
+          continue;
+        if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
+      }
+    }
+    // Face-free photos: each view, the skin rectangle's start and random starts.
+    const auto neg_files = list_images(opt.negatives);
+    int neg_photos = 0;
+    for (const auto& p : neg_files) {
+      cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+      if (img.empty()) {
+        sum.skipped.push_back(p.string() + ": unreadable");
         continue;
-      if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
-    }
-  }
-  // Face-free photos: each view, the skin rectangle's start and random starts.
-  const auto neg_files = list_images(opt.negatives);
-  int neg_photos = 0;
-  for (const auto& p : neg_files) {
-    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
-    if (img.empty()) {
-      sum.skipped.push_back(p.string() + ": unreadable");
-      continue;
-    }
-    ++neg_photos;
-    for (const CropTransform& t : face_free_views(img.size(), opt.crop)) {
-      const cv::Mat v = render_crop(img, t, opt.crop);
-      std::vector<Window> ws;
-      const auto& r = det.detect(view_of(v));
-      if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
-      for (int k = 0; k < 12; ++k) {
-        const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
-        ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
       }
-      for (const Window& w : ws) {
-        Shape68 sh;
-        if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
+      ++neg_photos;
+      for (const CropTransform& t : face_free_views(img.size(), opt.crop)) {
+        const cv::Mat v = render_crop(img, t, opt.crop);
+        std::vector<Window> ws;
+        const auto& r = det.detect(view_of(v));
+        if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
+        for (int k = 0; k < 12; ++k) {
+          const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
+          ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
+        }
+        for (const Window& w : ws) {
+          Shape68 sh;
+          if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
+        }
       }
     }
-  }
-  if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
-  log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
-      " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
-  if (sum.face_pos < 20 || sum.face_neg < 20)
-    throw ConfigError("train: the face score needs >= 20 aligned faces and >= 20 non-faces (got " +
-                      std::to_string(sum.face_pos) + " and " + std::to_string(sum.face_neg) +
-                      "): more faces, more stages or a smaller --ridge");
-  {
-    // Balance the classes by weighting rows.
-    const double wp = 0.5 / std::max(1, sum.face_pos), wn = 0.5 / std::max(1, sum.face_neg);
-    cv::Mat Xw = FX.clone(), Yw = FY.clone();
-    for (int r = 0; r < Xw.rows; ++r) {
-      const double w = std::sqrt(FY.at<double>(r, 0) > 0 ? wp : wn);
-      Xw.row(r) *= w;
-      Yw.row(r) *= w;
+    if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
+    log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
+        " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
+    if (sum.face_pos < 20 || sum.face_neg < 20)
+      throw ConfigError("train: the face score needs >= 20 aligned faces and >= 20 non-faces (got " +
+                        std::to_string(sum.face_pos) + " and " + std::to_string(sum.face_neg) +
+                        "): more faces, more stages or a smaller --ridge");
+    {
+      // Balance the classes by weighting rows.
+      const double wp = 0.5 / std::max(1, sum.face_pos), wn = 0.5 / std::max(1, sum.face_neg);
+      cv::Mat Xw = FX.clone(), Yw = FY.clone();
+      for (int r = 0; r < Xw.rows; ++r) {
+        const double w = std::sqrt(FY.at<double>(r, 0) > 0 ? wp : wn);
+        Xw.row(r) *= w;
+        Yw.row(r) *= w;
+      }
+      m.face = to_map(ridge(Xw, Yw, opt.ridge));
     }
-    m.face = to_map(ridge(Xw, Yw, opt.ridge));
+    std::vector<double> neg_scores;
+    for (int r = 0; r < FX.rows; ++r) {
+      double v = 0;
+      for (int c = 0; c < FX.cols; ++c) v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
+      (FY.at<double>(r, 0) > 0 ? pos_scores : neg_scores).push_back(v);
+    }
+    std::sort(pos_scores.begin(), pos_scores.end());
+    m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) * static_cast<double>(pos_scores.size()))];
+    sum.face_pos_pass = static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(), m.face_threshold)) / static_cast<double>(pos_scores.size());
+    sum.face_neg_pass = static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(), [&](double v) { return v > m.face_threshold; })) / std::max<double>(1, static_cast<double>(neg_scores.size()));
+    log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
+        std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
   }
-  std::vector<double> neg_scores;
-  for (int r = 0; r < FX.rows; ++r) {
-    double v = 0;
-    for (int c = 0; c < FX.cols; ++c) v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
-    (FY.at<double>(r, 0) > 0 ? pos_scores : neg_scores).push_back(v);
-  }
-  std::sort(pos_scores.begin(), pos_scores.end());
-  m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) * static_cast<double>(pos_scores.size()))];
-  sum.face_pos_pass = static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(), m.face_threshold)) / static_cast<double>(pos_scores.size());
-  sum.face_neg_pass = static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(), [&](double v) { return v > m.face_threshold; })) / std::max<double>(1, static_cast<double>(neg_scores.size()));
-  log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
-      std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
 
   // 7. Open score on the aligned mouths of crops with an open / closed label.
+  m.open_shape = opt.open_shape ? 1 : 0;
+  scratch.reserve(m);
   cv::Mat OX, OY;
   for (const Start& s : starts) {
     const Sample& smp = samples[s.sample];
     if (smp.open < 0 || key_error(s.shape, smp) > 0.3) continue;
-    if (!add_row(smp.bgr, vision::mouth_window(m, s.shape), m.mouth_spec, scratch, buf, OX)) continue;
+    buf.resize(static_cast<std::size_t>(vision::open_input_length(m)));
+    if (!vision::open_descriptor(view_of(smp.bgr), m, s.shape, scratch, buf)) continue;
+    push_row(buf, OX);
     OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
   }
   sum.open_samples = OX.rows;

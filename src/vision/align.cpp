@@ -96,7 +96,8 @@ void AlignScratch::reserve(const AlignModel& m) {
       std::max(m.face_spec.cells() * m.face_spec.cells() * (m.face_spec.bins + 1),
                m.mouth_spec.cells() * m.mouth_spec.cells() * (m.mouth_spec.bins + 1)));
   if (hist.size() < 2 * h) hist.resize(2 * h);
-  std::size_t d = std::max(h, static_cast<std::size_t>(face_input_length(m)));
+  std::size_t d = std::max({h, static_cast<std::size_t>(face_input_length(m)),
+                            static_cast<std::size_t>(open_input_length(m))});
   const std::size_t hp = static_cast<std::size_t>(m.part_spec.cells() * m.part_spec.cells() *
                                                   (m.part_spec.bins + 1));
   if (hist.size() < 2 * hp) hist.resize(2 * hp);
@@ -331,12 +332,33 @@ Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
   return {d.mouth.x, d.mouth.y, m.mouth_scale * w};
 }
 
+int open_input_length(const AlignModel& m) noexcept {
+  return m.mouth_spec.length() + (m.open_shape ? kOpenShapeFeatures : 0);
+}
+
+bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                     AlignScratch& s, std::span<float> out) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
+  if (out.size() < static_cast<std::size_t>(open_input_length(m))) return false;
+  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s, out.first(len))) return false;
+  if (!m.open_shape) return true;
+  const PointF c = mean_of(shape, 48, 67);
+  const double ex = shape[54].x - shape[48].x, ey = shape[54].y - shape[48].y;
+  const double w2 = ex * ex + ey * ey;
+  if (!(w2 > 1e-6) || !std::isfinite(w2)) return false;
+  for (std::size_t k = 48; k < 68; ++k) {
+    const double dx = shape[k].x - c.x, dy = shape[k].y - c.y;
+    out[len + 2 * (k - 48)] = static_cast<float>((dx * ex + dy * ey) / w2);
+    out[len + 2 * (k - 48) + 1] = static_cast<float>((-dx * ey + dy * ex) / w2);
+  }
+  out[len + 40] = static_cast<float>(derive(shape).gap_ratio);
+  return true;
+}
+
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
-  const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
-  if (s.desc.size() < len ||
-      !window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s,
-                         std::span<float>(s.desc.data(), len)))
+  const std::size_t len = static_cast<std::size_t>(open_input_length(m));
+  if (s.desc.size() < len || !open_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.open.apply1(std::span<const float>(s.desc.data(), len));
 }
@@ -361,7 +383,7 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-constexpr std::uint32_t kVersion = 3;
+constexpr std::uint32_t kVersion = 4;  // 3 is read too (then open_shape = 0)
 
 class Writer {
  public:
@@ -477,6 +499,7 @@ std::vector<std::byte> AlignModel::serialize() const {
   w.f32(face_threshold);
   w.spec(mouth_spec);
   w.f32(mouth_scale);
+  w.i32(open_shape);  // version 4
   w.map(open);
   w.f32(open_threshold);
   // Version 3: the tree cascade (leaves as int16 with one scale per level).
@@ -507,8 +530,8 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   Reader r(bytes);
   if (r.i32("magic") != 0x4C41414D) Reader::fail("not a mealassist model (bad magic)");
   const auto version = r.i32("version");
-  if (version != static_cast<std::int32_t>(kVersion))
-    Reader::fail("version " + std::to_string(version) + ", this program reads version " +
+  if (version != static_cast<std::int32_t>(kVersion) && version != 3)
+    Reader::fail("version " + std::to_string(version) + ", this program reads versions 3 and " +
                  std::to_string(kVersion));
   AlignModel m;
   m.face_spec = r.spec("face descriptor");
@@ -549,7 +572,11 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   m.mouth_spec = r.spec("mouth descriptor");
   m.mouth_scale = r.f32("mouth_scale");
   if (!(m.mouth_scale > 0)) Reader::fail("mouth_scale must be positive");
-  m.open = r.map("open score", m.mouth_spec.length() + 1, 1);
+  if (version >= 4) {
+    m.open_shape = r.i32("open shape");
+    if (m.open_shape != 0 && m.open_shape != 1) Reader::fail("open shape " + std::to_string(m.open_shape) + " is not 0 or 1");
+  }
+  m.open = r.map("open score", open_input_length(m) + 1, 1);
   m.open_threshold = r.f32("open threshold");
   {
     const auto levels = r.i32("tree level count");
@@ -654,7 +681,8 @@ void AlignModel::check() const {
       if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh)) bad(at + "bad split");
     if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
   }
-  if (!map_ok(open, mouth_spec.length() + 1, 1)) bad("open score has the wrong size");
+  if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");
+  if (!map_ok(open, open_input_length(*this) + 1, 1)) bad("open score has the wrong size");
 }
 
 }  // namespace mealassist::vision

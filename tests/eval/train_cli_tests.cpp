@@ -75,4 +75,16 @@ TEST(TrainCli, AnOutOfRangeValueFailsNamingTheOption) {
   EXPECT_FALSE(fs::exists(kOut));
 }
 
+TEST(TrainCli, BadOpenScoreOptionsFailNamingThem) {
+  CliResult r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --open-shape 2");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_NE(r.exit_code, 0) << r.describe();
+  EXPECT_TRUE(contains(r.err, "--open-shape")) << r.describe();
+  r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --refit-open /nonexistent/model.bin");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_NE(r.exit_code, 0) << r.describe();
+  EXPECT_TRUE(contains(r.err, "/nonexistent/model.bin")) << r.describe();
+  EXPECT_FALSE(fs::exists(kOut));
+}
+
 }  // namespace

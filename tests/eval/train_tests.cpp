@@ -282,4 +282,50 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
   EXPECT_LT(d, 0.5);
 }
 
+// Refitting the open score: the model's stages, trees and face score stay as they were; the
+// open score is trained again, here with the lip points' shape added.
+TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
+  TrainOptions o;
+  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.stages = 2;
+  o.tree_levels = 0;
+  o.face_parts = false;
+  o.open_shape = false;
+  TrainSummary sum;
+  const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
+  ASSERT_EQ(base.open_shape, 0);
+  const fs::path file = fs::temp_directory_path() /
+                        ("mealassist_refit_" + std::to_string(::getpid()) + ".bin");
+  eval::write_align_model(base, file);
+  const vision::AlignModel stored = eval::read_align_model(file);
+  TrainOptions r = o;
+  r.refit_open = file;
+  r.open_shape = true;
+  r.stages = 5;  // unused when refitting
+  TrainSummary rs;
+  const vision::AlignModel m = eval::train_alignment(r, rs, quiet);
+  fs::remove(file);
+  EXPECT_EQ(m.open_shape, 1);
+  EXPECT_EQ(m.open.rows, m.mouth_spec.length() + vision::kOpenShapeFeatures + 1);
+  ASSERT_EQ(m.stages.size(), stored.stages.size());
+  for (std::size_t k = 0; k < m.stages.size(); ++k) EXPECT_EQ(m.stages[k].w, stored.stages[k].w) << k;
+  EXPECT_EQ(m.face.w, stored.face.w);
+  EXPECT_EQ(m.face_threshold, stored.face_threshold);
+  EXPECT_EQ(m.init_side, stored.init_side);
+  EXPECT_EQ(rs.face_pos, 0);  // the face score was not trained again
+  EXPECT_GE(rs.open_samples, 20);
+  EXPECT_GT(rs.open_train_accuracy, 0.5);
+  EXPECT_NO_THROW(m.check());
+  EXPECT_EQ(vision::AlignModel::parse(m.serialize()).serialize(), m.serialize());
+  // A missing model is an error naming it, before any work.
+  r.refit_open = "/nonexistent/model.bin";
+  TrainSummary none;
+  try {
+    (void)eval::train_alignment(r, none, quiet);
+    ADD_FAILURE() << "no error for a missing model";
+  } catch (const std::exception& e) {
+    EXPECT_TRUE(contains(e.what(), "/nonexistent/model.bin")) << e.what();
+  }
+}
+
 }  // namespace

@@ -75,7 +75,7 @@ TEST(AlignModel, BuiltinModelParsesAndHasStagesAndScores) {
   EXPECT_EQ(m.face.rows, vision::face_input_length(m) + 1);
   EXPECT_EQ(m.face_parts, 1);  // the shipped model: window + eyes, nose, mouth
   EXPECT_GE(m.ert.size(), 1u);  // and regression trees after the linear stages
-  EXPECT_EQ(m.open.rows, m.mouth_spec.length() + 1);
+  EXPECT_EQ(m.open.rows, vision::open_input_length(m) + 1);
   for (const LinearMap& s : m.stages) {
     EXPECT_EQ(s.cols, 2 * vision::kShapePoints);
     EXPECT_EQ(s.w.size(), static_cast<std::size_t>(s.rows) * static_cast<std::size_t>(s.cols));
@@ -118,11 +118,61 @@ TEST(AlignModel, ParseRejectsABadMagicByName) {
 TEST(AlignModel, ParseRejectsAnotherVersionNamingIt) {
   auto b = AlignModel::builtin().serialize();
   const std::int32_t v = read_i32(b, 4);
-  for (std::int32_t other : {v + 1, v - 1, -7}) {
+  for (std::int32_t other : {v + 1, 2, -7}) {  // 3 (v - 1) is read too: next test
     write_i32(b, 4, other);
     const std::string e = parse_error(b);
     EXPECT_TRUE(contains(e, "version " + std::to_string(other))) << e;
   }
+}
+
+/// Where `m`'s open_shape field sits in its version-4 bytes: after mouth_scale, before the
+/// open score's rows and columns.
+std::size_t open_shape_offset(const AlignModel& m, const std::vector<std::byte>& b) {
+  const float ms = static_cast<float>(m.mouth_scale);
+  for (std::size_t p = 8; p + 12 <= b.size(); p += 4) {
+    float f;
+    std::memcpy(&f, b.data() + p - 4, 4);
+    if (f == ms && read_i32(b, p) == m.open_shape && read_i32(b, p + 4) == m.open.rows &&
+        read_i32(b, p + 8) == m.open.cols)
+      return p;
+  }
+  return 0;
+}
+
+TEST(AlignModel, Version3FilesAreReadWithoutTheOpenShape) {
+  // A version-3 file: the built-in model with a mouth-descriptor-only open score, written as
+  // version 4 and then with the version field set to 3 and the open_shape field taken out.
+  AlignModel m = AlignModel::builtin();
+  m.open_shape = 0;
+  m.open.rows = m.mouth_spec.length() + 1;
+  m.open.w.assign(static_cast<std::size_t>(m.open.rows), 0.25f);
+  std::vector<std::byte> b = m.serialize();
+  const std::size_t at = open_shape_offset(m, b);
+  ASSERT_GT(at, 0u);
+  b.erase(b.begin() + static_cast<long>(at), b.begin() + static_cast<long>(at) + 4);
+  write_i32(b, 4, 3);
+  const AlignModel v3 = AlignModel::parse(b);
+  EXPECT_EQ(v3.open_shape, 0);
+  EXPECT_EQ(v3.open.rows, m.mouth_spec.length() + 1);
+  EXPECT_EQ(v3.open.w, m.open.w);
+  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 4
+  EXPECT_NO_THROW(v3.check());
+}
+
+TEST(AlignModel, ParseRejectsABadOpenShapeAndAMismatchedOpenScore) {
+  const AlignModel& m = AlignModel::builtin();
+  ASSERT_EQ(m.open_shape, 1);  // the shipped model reads the lip points
+  EXPECT_EQ(m.open.rows, m.mouth_spec.length() + vision::kOpenShapeFeatures + 1);
+  std::vector<std::byte> b = m.serialize();
+  const std::size_t at = open_shape_offset(m, b);
+  ASSERT_GT(at, 0u);
+  write_i32(b, at, 2);
+  EXPECT_TRUE(contains(parse_error(b), "open shape 2")) << parse_error(b);
+  write_i32(b, at, 0);  // no shape features, but an open score sized for them
+  EXPECT_TRUE(contains(parse_error(b), "open score")) << parse_error(b);
+  AlignModel edited = m;
+  edited.open_shape = 0;
+  EXPECT_THROW(edited.check(), ConfigError);
 }
 
 TEST(AlignModel, ParseRejectsTruncationAnywhere) {
@@ -445,6 +495,53 @@ TEST(AlignWindows, InitialWindowAndWindowOfAShapeFollowTheirDefinitions) {
   const Shape68 placed = vision::place_mean_shape(AlignModel::builtin(), {300, 200, 150});
   EXPECT_DOUBLE_EQ(placed[30].x, 300 + AlignModel::builtin().mean_shape[30].x * 150);
   EXPECT_DOUBLE_EQ(placed[8].y, 200 + AlignModel::builtin().mean_shape[8].y * 150);
+}
+
+TEST(OpenDescriptor, ShapePartIsTheLipsInTheMouthFrameAndIgnoresPoseAndSize) {
+  const AlignModel& m = AlignModel::builtin();
+  ASSERT_EQ(m.open_shape, 1);
+  const auto f = io::render_synthetic_face(io::SyntheticFaceParams{});
+  const vision::RgbView v = io::view_of(f.bgr);
+  vision::AlignScratch s;
+  s.reserve(m);
+  // A hand-made shape: the mean shape in a window, lips set by hand.
+  vision::Shape68 a = vision::place_mean_shape(m, {320, 240, 300});
+  for (std::size_t k = 48; k < 68; ++k) {
+    const double i = static_cast<double>(k - 48);
+    a[k] = {300.0 + 2.0 * i, 300.0 + (static_cast<double>(k % 3) - 1.0) * 4.0};
+  }
+  a[48] = {290, 300};
+  a[54] = {330, 300};  // mouth width 40, along +x
+  const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
+  std::vector<float> out(static_cast<std::size_t>(vision::open_input_length(m)), -99.0f);
+  ASSERT_EQ(out.size(), len + vision::kOpenShapeFeatures);
+  ASSERT_TRUE(vision::open_descriptor(v, m, a, s, out));
+  PointF c{0, 0};
+  for (std::size_t k = 48; k < 68; ++k) c.x += a[k].x / 20, c.y += a[k].y / 20;
+  for (std::size_t k = 48; k < 68; ++k) {
+    EXPECT_NEAR(out[len + 2 * (k - 48)], (a[k].x - c.x) / 40.0, 1e-5) << k;
+    EXPECT_NEAR(out[len + 2 * (k - 48) + 1], (a[k].y - c.y) / 40.0, 1e-5) << k;
+  }
+  EXPECT_NEAR(out[len + 40], vision::derive(a).gap_ratio, 1e-6);
+  // Turned by 30 degrees, scaled by 1.7 and moved: the same shape features.
+  const double t = 30.0 * 3.14159265358979 / 180.0, k17 = 1.7;
+  vision::Shape68 b;
+  for (std::size_t k = 0; k < 68; ++k)
+    b[k] = {100 + k17 * (std::cos(t) * a[k].x - std::sin(t) * a[k].y),
+            -50 + k17 * (std::sin(t) * a[k].x + std::cos(t) * a[k].y)};
+  std::vector<float> out2(out.size());
+  ASSERT_TRUE(vision::open_descriptor(v, m, b, s, out2));
+  for (std::size_t k = len; k < out.size(); ++k) EXPECT_NEAR(out2[k], out[k], 1e-4) << k;
+  // Degenerate mouths (corners on one point, non-finite) and a short output: false.
+  vision::Shape68 d = a;
+  d[54] = d[48];
+  EXPECT_FALSE(vision::open_descriptor(v, m, d, s, out));
+  d = a;
+  d[54].x = std::nan("");
+  EXPECT_FALSE(vision::open_descriptor(v, m, d, s, out));
+  std::vector<float> shortv(out.size() - 1);
+  EXPECT_FALSE(vision::open_descriptor(v, m, a, s, shortv));
+  EXPECT_TRUE(std::isnan(vision::open_score(v, m, d, s)));
 }
 
 TEST(DeriveShapePoints, NostrilsMouthEyesAndGapRatioFromTheMarkup) {

@@ -60,6 +60,12 @@ struct TrainOptions {
   int threads = 2;
   /// The face score also reads the eyes, the nose and the mouth (AlignModel::face_parts).
   bool face_parts = true;
+  /// The open score also reads the lip points' shape (AlignModel::open_shape).
+  bool open_shape = true;
+  /// When set: this model's stages, trees and face score are kept as they are, and only its
+  /// open score is trained again (on the same crops and starts as a full training, aligned by
+  /// the model at run time); the stage, tree and face-score options are then not used.
+  std::filesystem::path refit_open;
 };
 
 struct TrainSummary {

@@ -106,9 +106,12 @@ struct AlignModel {
   LinearMap face;
   double face_threshold = 0.0;
   /// Open score on the mouth window (centre = mean of points 48..67, side = mouth_scale x
-  /// the corner distance |p48 - p54|): > open_threshold is open.
+  /// the corner distance |p48 - p54|): > open_threshold is open. With open_shape (format
+  /// version 4) its input also has the kOpenShapeFeatures of open_descriptor() after the
+  /// window's descriptor.
   HogSpec mouth_spec{16, 4, 9};
   double mouth_scale = 1.6;
+  int open_shape = 0;
   LinearMap open;
   double open_threshold = 0.0;
   /// The tree cascade (when not empty it runs after the global linear stages, from the window
@@ -186,6 +189,15 @@ double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;
 /// The mouth window of a shape.
 Window mouth_window(const AlignModel& m, const Shape68& shape) noexcept;
+/// The shape part of the open score's input: the 20 lip points 48..67 in the mouth's own frame
+/// (origin the mean of the 20, x along p48 -> p54, unit the corner distance), x then y per
+/// point, then the inner-lip gap ratio of derive().
+inline constexpr int kOpenShapeFeatures = 41;
+/// Length of the open score's input, and the input itself (false on a degenerate window or
+/// mouth).
+int open_input_length(const AlignModel& m) noexcept;
+bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                     AlignScratch& s, std::span<float> out) noexcept;
 /// Open score of the mouth window (NaN on a degenerate window).
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;
