@@ -505,6 +505,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   if (refit) {
     // 5-6 replaced: the given model as it is, each start aligned the way the detector does it.
     m = std::move(*refit);
+    m.mouth_spec = {opt.mouth_patch, 4, 9};  // the open score's own window: these options apply
+    m.mouth_scale = opt.mouth_scale;
     scratch.reserve(m);
     std::vector<double> errs;
     for (Start& s : starts) {
