@@ -26,13 +26,18 @@ void ErtLevel::set_leaves(std::span<const float> values) {
 
 namespace {
 
-// Adds the int16 leaves to int32 sums (vectorised; the sums cannot overflow: <= 10000 trees).
+// Adds n int16 leaves to int32 sums (vectorised; the sums cannot overflow: <= 10000 trees).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("arch=haswell", "default")))
 #endif
-void add_leaf(const std::int16_t* leaf, std::int32_t* acc) noexcept {
-  for (std::size_t k = 0; k < 2 * kShapePoints; ++k) acc[k] += leaf[k];
+void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::int32_t* acc) noexcept {
+  for (std::size_t t = 0; t < n; ++t)
+    for (std::size_t k = 0; k < 2 * kShapePoints; ++k) acc[k] += leaf[t][k];
 }
+
+// Trees are walked in chunks: first every leaf of the chunk is found and its 272 bytes are
+// asked for (the leaves, 9 MB in all, are not in the cache), then they are added.
+constexpr std::size_t kLeafChunk = 32;
 
 }  // namespace
 
@@ -95,11 +100,20 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
     const std::size_t trees = lv.trees();
     const float* f = s.feat.data();
     std::array<std::int32_t, 2 * N> acc{};
-    for (std::size_t t = 0; t < trees; ++t) {
-      const ErtSplit* sp = lv.splits.data() + t * per;
-      std::size_t i = 0;
-      while (i < per) i = f[sp[i].a] - f[sp[i].b] > sp[i].thresh ? 2 * i + 1 : 2 * i + 2;
-      add_leaf(lv.leaves.data() + (t * leaves + (i - per)) * 2 * N, acc.data());
+    std::array<const std::int16_t*, kLeafChunk> chunk;
+    for (std::size_t t0 = 0; t0 < trees; t0 += kLeafChunk) {
+      const std::size_t n = std::min(kLeafChunk, trees - t0);
+      for (std::size_t j = 0; j < n; ++j) {
+        const std::size_t t = t0 + j;
+        const ErtSplit* sp = lv.splits.data() + t * per;
+        std::size_t i = 0;
+        while (i < per) i = f[sp[i].a] - f[sp[i].b] > sp[i].thresh ? 2 * i + 1 : 2 * i + 2;
+        const std::int16_t* leaf = lv.leaves.data() + (t * leaves + (i - per)) * 2 * N;
+        for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64)
+          __builtin_prefetch(reinterpret_cast<const char*>(leaf) + off);
+        chunk[j] = leaf;
+      }
+      add_leaves(chunk.data(), n, acc.data());
     }
     for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
   }
