@@ -60,7 +60,9 @@ const char* kHelp =
     "  --face-parts 0|1     the face score also reads the eyes, nose and mouth (default: 1)\n"
     "  --open-shape 0|1     the open score also reads the lip points' shape (default: 1)\n"
     "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its open score\n"
-    "                       again on these folders (the stage / tree / face options are unused)\n"
+    "                       again on these folders (crop, start and seed options apply as in\n"
+    "                       training, the window geometry is MODEL's; stage / tree / face options\n"
+    "                       and --negatives are not used)\n"
     "  --seed N             random seed (default: 7)\n";
 }  // namespace
 
@@ -78,7 +80,8 @@ int cmd_train(const Argv& argv) {
   for (const auto& d : a.get_all("dataset")) o.datasets.emplace_back(d);
   for (const auto& d : a.get_all("negatives")) o.negatives.emplace_back(d);
   if (o.datasets.empty()) throw UsageError("train: give at least one --dataset DIR");
-  if (o.negatives.empty()) throw UsageError("train: give at least one --negatives PATH");
+  if (o.negatives.empty() && !a.get("refit-open"))
+    throw UsageError("train: give at least one --negatives PATH (not needed with --refit-open)");
   const auto out = a.get("out");
   if (!out) throw UsageError("train: give --out FILE");
   o.limit = a.get_int("limit", 0);

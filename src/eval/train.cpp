@@ -291,6 +291,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     throw ConfigError("train: --mouth-patch must be 8..64, a multiple of 4; --mouth-scale in (0.2, 5)");
   m.mouth_spec = {opt.mouth_patch, 4, 9};
   m.window_scale = opt.align_window;
+  if (refit) m.window_scale = refit->window_scale;  // the starts in the refitted model's geometry
   m.mouth_scale = opt.mouth_scale;
   m.local_spec = {16, 4, 9};
   m.local_scale = 0.22;

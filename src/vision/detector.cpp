@@ -123,15 +123,27 @@ struct Detector::Impl {
 
 int Detector::Impl::search_grid(const RgbView& img) {
   const DetectorConfig& c = cfg;
+  // Each size gets an equal share of kMaxSearchWindows; a grid that would not fit in it is
+  // spread wider (its step grows), so the whole frame is still covered.
+  const int budget = kMaxSearchWindows / std::max(1, c.align_search_scales);
+  auto count = [](double length, double side, double step) {
+    if (!(length > side)) return 1;
+    const double q = std::floor((length - side) / step + 1e-9);  // 1e-9: an exact fit counts
+    return 1 + static_cast<int>(std::min(q, 4096.0));
+  };
   int n = 0;
   double side = c.align_search_min_side * img.width;
   for (int k = 0; k < c.align_search_scales; ++k, side *= 4.0 / 3.0) {
-    const double step = c.align_search_step * side;
-    const int nx = img.width > side ? 1 + static_cast<int>((img.width - side) / step) : 1;
-    const int ny = img.height > side ? 1 + static_cast<int>((img.height - side) / step) : 1;
+    double step = c.align_search_step * side;
+    int nx = count(img.width, side, step), ny = count(img.height, side, step);
+    while (nx * ny > budget) {
+      step *= std::sqrt(static_cast<double>(nx * ny) / budget) * 1.01;
+      nx = count(img.width, side, step);
+      ny = count(img.height, side, step);
+    }
     const double x0 = (img.width - (nx - 1) * step) / 2.0, y0 = (img.height - (ny - 1) * step) / 2.0;
     for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx && n < kMaxSearchWindows; ++i)
+      for (int i = 0; i < nx; ++i)
         search_windows[static_cast<std::size_t>(n++)] = {x0 + i * step, y0 + j * step, side};
   }
   return n;
@@ -226,14 +238,19 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
         scored = true;
         best = score;
         shape = sh;
+        // The window, inside the image, as the coarse rectangle (later steps read its pixels).
         const Window& w = search_windows[static_cast<std::size_t>(p.window)];
-        const int side = static_cast<int>(std::lround(w.side));
-        r.coarse_face = {static_cast<int>(std::lround(w.cx - w.side / 2)),
-                         static_cast<int>(std::lround(w.cy - w.side / 2)), side, side};
+        const int x0 = std::clamp(static_cast<int>(std::lround(w.cx - w.side / 2)), 0, img.width - 1);
+        const int y0 = std::clamp(static_cast<int>(std::lround(w.cy - w.side / 2)), 0, img.height - 1);
+        const int x1 = std::clamp(static_cast<int>(std::lround(w.cx + w.side / 2)), x0 + 1, img.width);
+        const int y1 = std::clamp(static_cast<int>(std::lround(w.cy + w.side / 2)), y0 + 1, img.height);
+        r.coarse_face = {x0, y0, x1 - x0, y1 - y0};
+        r.coarse_centroid = {w.cx, w.cy};
       }
     }
   }
-  r.reason = Reason::no_face;
+  // A frame without any skin that the scan did not save stays no_skin.
+  r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
   r.face_score = scored ? best : std::nan("");
   if (!scored || !(best > pass)) return;
   // The local stages refine the chosen candidate only.

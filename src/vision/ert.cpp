@@ -109,8 +109,9 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
         std::size_t i = 0;
         while (i < per) i = f[sp[i].a] - f[sp[i].b] > sp[i].thresh ? 2 * i + 1 : 2 * i + 2;
         const std::int16_t* leaf = lv.leaves.data() + (t * leaves + (i - per)) * 2 * N;
-        for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64)
-          __builtin_prefetch(reinterpret_cast<const char*>(leaf) + off);
+        const char* bytes = reinterpret_cast<const char*>(leaf);
+        for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64) __builtin_prefetch(bytes + off);
+        __builtin_prefetch(bytes + 2 * N * sizeof(std::int16_t) - 1);  // the last line, when it starts one
         chunk[j] = leaf;
       }
       add_leaves(chunk.data(), n, acc.data());

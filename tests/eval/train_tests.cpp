@@ -287,8 +287,12 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
 TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   TrainOptions o;
   if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.synthetic = 20;
   o.stages = 2;
-  o.tree_levels = 0;
+  o.tree_levels = 2;  // small trees: that they are kept is checked too
+  o.trees = 10;
+  o.tree_depth = 2;
+  o.tree_oversampling = 2;
   o.face_parts = false;
   o.open_shape = false;
   TrainSummary sum;
@@ -301,7 +305,10 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   TrainOptions r = o;
   r.refit_open = file;
   r.open_shape = true;
-  r.stages = 5;  // unused when refitting
+  r.stages = 5;         // unused when refitting
+  r.tree_levels = 0;    // unused
+  r.align_window = 3.5;  // unused: the starts are in the model's geometry
+  r.negatives.clear();  // not needed
   TrainSummary rs;
   const vision::AlignModel m = eval::train_alignment(r, rs, quiet);
   fs::remove(file);
@@ -312,6 +319,22 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   EXPECT_EQ(m.face.w, stored.face.w);
   EXPECT_EQ(m.face_threshold, stored.face_threshold);
   EXPECT_EQ(m.init_side, stored.init_side);
+  EXPECT_EQ(m.window_scale, stored.window_scale);
+  for (std::size_t k = 0; k < 68; ++k) {
+    EXPECT_EQ(m.mean_shape[k].x, stored.mean_shape[k].x) << k;
+    EXPECT_EQ(m.mean_shape[k].y, stored.mean_shape[k].y) << k;
+  }
+  ASSERT_EQ(m.ert.size(), 2u);
+  for (std::size_t l = 0; l < m.ert.size(); ++l) {
+    EXPECT_EQ(m.ert[l].leaves, stored.ert[l].leaves) << l;
+    EXPECT_EQ(m.ert[l].anchor, stored.ert[l].anchor) << l;
+    ASSERT_EQ(m.ert[l].splits.size(), stored.ert[l].splits.size()) << l;
+    for (std::size_t k = 0; k < m.ert[l].splits.size(); ++k)
+      EXPECT_EQ(m.ert[l].splits[k].thresh, stored.ert[l].splits[k].thresh) << l << " " << k;
+  }
+  // The open score was trained on well aligned starts (the model's window geometry): about
+  // as many as when the model was trained.
+  EXPECT_GT(rs.open_samples, sum.open_samples * 9 / 10);
   EXPECT_EQ(rs.face_pos, 0);  // the face score was not trained again
   EXPECT_GE(rs.open_samples, 20);
   EXPECT_GT(rs.open_train_accuracy, 0.5);

@@ -992,23 +992,67 @@ TEST(DefaultDetectorScan, FindsTheFaceWhenTheSkinStartLandsOnSomethingElse) {
 }
 
 TEST(DefaultDetectorScan, FaceFreeFramesStayFaceFreeAtEveryScanSetting) {
-  cv::Mat noise(480, 640, CV_8UC3);
+  // Landscape, portrait and tiny frames; windows from a quarter of the width to larger than
+  // the frame; grids far too fine for kMaxSearchWindows; the thesis's dark-area open rule,
+  // which reads the pixels of the coarse rectangle (a window partly outside the frame must
+  // not take it outside). Run under ASan by SANITIZE=1 scripts/test.sh.
   cv::RNG rng(7);
-  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
-  cv::Mat grey(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  std::vector<cv::Mat> frames;
+  for (const cv::Size size : {cv::Size(640, 480), cv::Size(480, 640), cv::Size(16, 16)}) {
+    cv::Mat noise(size, CV_8UC3);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+    frames.push_back(noise);
+  }
+  frames.emplace_back(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
   for (int scales : {1, 2, 6})
-    for (int keep : {1, 4, vision::kMaxSearchKeep}) {
-      vision::DetectorConfig c = vision::DetectorConfig::defaults();
-      c.align_search_scales = scales;
-      c.align_search_keep = keep;
-      c.align_search_step = 0.1;  // many windows: more than kMaxSearchWindows with 6 sizes
-      vision::Detector d(c);
-      for (const cv::Mat* m : {&noise, &grey}) {
-        const vision::DetectionResult& r = d.detect(io::view_of(*m));
-        EXPECT_FALSE(r.face_found) << scales << " " << keep << ": " << vision::to_string(r.reason);
-        EXPECT_FALSE(r.mouth_open);
-      }
-    }
+    for (double min_side : {0.25, 1.0})
+      for (double step : {0.4, 0.1})
+        for (int rule : {0, 1}) {
+          vision::DetectorConfig c = vision::DetectorConfig::defaults();
+          c.align_search_scales = scales;
+          c.align_search_min_side = min_side;
+          c.align_search_step = step;
+          c.align_search_keep = scales == 6 ? vision::kMaxSearchKeep : 1;
+          c.align_open_rule = rule;
+          vision::Detector d(c);
+          for (std::size_t i = 0; i < frames.size(); ++i) {
+            const vision::DetectionResult& r = d.detect(io::view_of(frames[i]));
+            const std::string what = std::to_string(scales) + " sizes from " + std::to_string(min_side) +
+                                     ", step " + std::to_string(step) + ", rule " + std::to_string(rule) +
+                                     ", frame " + std::to_string(i) + ": " + std::string(vision::to_string(r.reason));
+            EXPECT_FALSE(r.face_found) << what;
+            EXPECT_FALSE(r.mouth_open) << what;
+          }
+        }
+  // A frame without skin that the scan finds nothing in still says no_skin.
+  vision::Detector d(vision::DetectorConfig::defaults());
+  EXPECT_EQ(d.detect(io::view_of(frames[3])).reason, vision::Reason::no_skin);
+}
+
+TEST(DefaultDetectorScan, AFineGridStillCoversTheWholeFrame) {
+  // A face low in a frame without skin; a step of 0.1 would make 651 windows of the first size
+  // alone: the grid is spread wider to fit its share of kMaxSearchWindows, not cut off at the
+  // top rows.
+  io::SyntheticFaceParams p;
+  p.centre_x_px = 470;
+  p.centre_y_px = 330;
+  p.face_width_px = 170;
+  p.mouth_open = 1.0;
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  const auto t = io::draw_synthetic_face(img, p);
+  img = red_blue_swapped(img);
+  for (int rule : {0, 1}) {
+    vision::DetectorConfig c = vision::DetectorConfig::defaults();
+    c.align_search_step = 0.1;
+    c.align_open_rule = rule;
+    vision::Detector d(c);
+    const vision::DetectionResult& r = d.detect(io::view_of(img));
+    expect_near_truth(r, t, "fine grid, rule " + std::to_string(rule));
+    EXPECT_GE(r.coarse_face.x, 0);
+    EXPECT_GE(r.coarse_face.y, 0);
+    EXPECT_LE(r.coarse_face.x + r.coarse_face.width, img.cols);
+    EXPECT_LE(r.coarse_face.y + r.coarse_face.height, img.rows);
+  }
 }
 
 TEST(DefaultDetectorScan, ValidateRejectsBadScanFieldsByName) {

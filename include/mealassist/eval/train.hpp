@@ -63,8 +63,9 @@ struct TrainOptions {
   /// The open score also reads the lip points' shape (AlignModel::open_shape).
   bool open_shape = true;
   /// When set: this model's stages, trees and face score are kept as they are, and only its
-  /// open score is trained again (on the same crops and starts as a full training, aligned by
-  /// the model at run time); the stage, tree and face-score options are then not used.
+  /// open score is trained again (on the same crops and starts as a full training, in the
+  /// model's window geometry, aligned by the model as at run time); the stage, tree and
+  /// face-score options and the negatives are then not used.
   std::filesystem::path refit_open;
 };
 

@@ -166,8 +166,9 @@ struct DetectorConfig {
   int align_retry_starts = 0;
   /// When still none passes (or the frame has no skin at all): a scan of square windows over
   /// the whole frame at this many sizes (0 = off): the smallest align_search_min_side x the
-  /// frame width, each next 4/3 larger, centres align_search_step x the side apart (at most
-  /// kMaxSearchWindows). Every window goes through the linear stages and is face-scored; the
+  /// frame width, each next 4/3 larger, centres align_search_step x the side apart (each size
+  /// gets an equal share of kMaxSearchWindows; a grid too fine for it is spread wider, so the
+  /// whole frame is still covered). Every window goes through the linear stages and is face-scored; the
   /// align_search_keep best then get the trees and are scored again, best first, until one
   /// passes. Costs time only on frames the starts above missed (README: measured).
   int align_search_scales = 0;
