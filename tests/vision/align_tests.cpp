@@ -947,6 +947,17 @@ cv::Mat red_blue_swapped(const cv::Mat& bgr) {
   return out;
 }
 
+/// A drawn face (params p) on `background`, then red and blue swapped: no skin on the face.
+struct SkinlessFace {
+  cv::Mat img;
+  io::SyntheticFaceTruth truth;
+};
+SkinlessFace skinless_face(const io::SyntheticFaceParams& p, cv::Scalar background) {
+  cv::Mat img(480, 640, CV_8UC3, background);
+  const auto t = io::draw_synthetic_face(img, p);
+  return {red_blue_swapped(img), t};
+}
+
 vision::DetectorConfig without_scan() {
   vision::DetectorConfig c = vision::DetectorConfig::defaults();
   c.align_search_scales = 0;
@@ -956,9 +967,7 @@ vision::DetectorConfig without_scan() {
 TEST(DefaultDetectorScan, FindsADrawnFaceInAFrameWithoutSkin) {
   io::SyntheticFaceParams p;
   p.mouth_open = 1.0;
-  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));  // grey: not skin
-  const auto t = io::draw_synthetic_face(img, p);
-  img = red_blue_swapped(img);
+  const auto [img, t] = skinless_face(p, cv::Scalar(128, 128, 128));  // grey: not skin either
   vision::Detector off(without_scan());
   const vision::DetectionResult& r0 = off.detect(io::view_of(img));
   EXPECT_EQ(r0.skin_blocks, 0);
@@ -977,9 +986,7 @@ TEST(DefaultDetectorScan, FindsTheFaceWhenTheSkinStartLandsOnSomethingElse) {
   p.centre_x_px = 450;
   p.face_width_px = 180;
   p.mouth_open = 0.0;
-  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(150, 120, 100));
-  const auto t = io::draw_synthetic_face(img, p);
-  img = red_blue_swapped(img);
+  auto [img, t] = skinless_face(p, cv::Scalar(150, 120, 100));
   cv::rectangle(img, cv::Rect(20, 60, 260, 360), cv::Scalar(70, 100, 150), cv::FILLED);
   vision::Detector off(without_scan());
   const vision::DetectionResult& r0 = off.detect(io::view_of(img));
@@ -1038,9 +1045,7 @@ TEST(DefaultDetectorScan, AFineGridStillCoversTheWholeFrame) {
   p.centre_y_px = 330;
   p.face_width_px = 170;
   p.mouth_open = 1.0;
-  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
-  const auto t = io::draw_synthetic_face(img, p);
-  img = red_blue_swapped(img);
+  const auto [img, t] = skinless_face(p, cv::Scalar(128, 128, 128));
   for (int rule : {0, 1}) {
     vision::DetectorConfig c = vision::DetectorConfig::defaults();
     c.align_search_step = 0.1;
