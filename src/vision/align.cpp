@@ -287,14 +287,16 @@ bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignSc
   out = place_mean_shape(m, start);
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, 0, g, s, out)) return false;
-  if (!m.ert.empty()) {
-    // The trees from the window of the global stages' shape (its square in pixel-index
-    // coordinates: centres at integers).
-    const Window w = m.window_of(out);
-    const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
-    if (!ert_fit(img, m, x0, y0, x0 + w.side, y0 + w.side, s, out)) return false;
-  }
+  if (!ert_from_window(img, m, s, out)) return false;
   return !all || align_from(img, m, g, m.stages.size() - g, s, out);
+}
+
+bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
+  if (m.ert.empty()) return true;
+  // The window's square in pixel-index coordinates (centres at integers).
+  const Window w = m.window_of(shape);
+  const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
+  return ert_fit(img, m, x0, y0, x0 + w.side, y0 + w.side, s, shape);
 }
 
 int face_input_length(const AlignModel& m) noexcept {

@@ -228,11 +228,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     for (int k = 0; k < kept && !(best > pass); ++k) {
       const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
       Shape68 sh = p.shape;
-      if (!m.ert.empty()) {
-        const Window tw = m.window_of(sh);
-        const double x0 = tw.cx - 0.5 - tw.side / 2, y0 = tw.cy - 0.5 - tw.side / 2;
-        if (!ert_fit(img, m, x0, y0, x0 + tw.side, y0 + tw.side, align_scratch, sh)) continue;
-      }
+      if (!ert_from_window(img, m, align_scratch, sh)) continue;
       const double score = face_score(img, m, sh, align_scratch);
       if (std::isfinite(score) && (!scored || score > best)) {
         scored = true;

@@ -169,6 +169,10 @@ bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignSc
 /// the model has no trees or the rectangle is degenerate.
 bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
              AlignScratch& s, Shape68& out) noexcept;
+/// The tree cascade in place, started from the window of `shape` (its square in pixel-index
+/// coordinates), as align() runs it after the global stages. True (shape unchanged) when the
+/// model has no trees; false on a degenerate window.
+bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept;
 /// The grey value the trees read: (R + 2 G + B) / 4, truncated.
 inline std::uint8_t ert_grey(std::uint8_t r, std::uint8_t g, std::uint8_t b) noexcept {
   return static_cast<std::uint8_t>((r + 2 * g + b) >> 2);
