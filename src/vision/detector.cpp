@@ -45,6 +45,12 @@ struct Bounds {
     return {a, b, static_cast<int>(std::ceil(x1)) - a, static_cast<int>(std::ceil(y1)) - b};
   }
 };
+// The pixels x0..x1 x y0..y1 (end exclusive) moved inside a w x h image, at least one pixel.
+RectI inside_image(int x0, int y0, int x1, int y1, int w, int h) {
+  const int ax = std::clamp(x0, 0, w - 1), ay = std::clamp(y0, 0, h - 1);
+  const int bx = std::clamp(x1, ax + 1, w), by = std::clamp(y1, ay + 1, h);
+  return {ax, ay, bx - ax, by - ay};
+}
 }  // namespace
 
 struct Detector::Impl {
@@ -180,6 +186,15 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   double best = -1e300;
   Shape68 shape{};
   bool scored = false;
+  // Scores an aligned shape; keeps it when it beats the best so far (true then).
+  auto take = [&](const Shape68& sh) {
+    const double score = face_score(img, m, sh, align_scratch);
+    if (!std::isfinite(score) || (scored && !(score > best))) return false;
+    scored = true;
+    best = score;
+    shape = sh;
+    return true;
+  };
   for (const Blob& comp : comps) {
     if (comp.area < c.min_face_blocks) continue;
     const PointF centroid{comp.sum_x / comp.area * B + (B - 1) / 2.0,
@@ -190,12 +205,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     if (coarse.empty()) continue;
     Shape68 sh;
     if (!align(img, m, m.initial_window(coarse), align_scratch, sh)) continue;
-    const double score = face_score(img, m, sh, align_scratch);
-    if (!std::isfinite(score)) continue;
-    if (!scored || score > best) {
-      scored = true;
-      best = score;
-      shape = sh;
+    if (take(sh)) {
       r.coarse_face = coarse;
       r.coarse_centroid = centroid;
       r.face_blocks = comp.area;
@@ -214,12 +224,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
       const auto& q = kStarts[static_cast<std::size_t>(k)];
       const Window w{w0.cx + q[0] * w0.side, w0.cy + q[1] * w0.side, w0.side * q[2]};
       Shape68 sh;
-      if (!align(img, m, w, align_scratch, sh)) continue;
-      const double score = face_score(img, m, sh, align_scratch);
-      if (std::isfinite(score) && score > best) {
-        best = score;
-        shape = sh;
-      }
+      if (align(img, m, w, align_scratch, sh)) take(sh);
     }
   }
   // Still none: the scan of the whole frame; the kept windows on through the trees.
@@ -228,21 +233,13 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
     for (int k = 0; k < kept && !(best > pass); ++k) {
       const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
       Shape68 sh = p.shape;
-      if (!ert_from_window(img, m, align_scratch, sh)) continue;
-      const double score = face_score(img, m, sh, align_scratch);
-      if (std::isfinite(score) && (!scored || score > best)) {
-        scored = true;
-        best = score;
-        shape = sh;
-        // The window, inside the image, as the coarse rectangle (later steps read its pixels).
-        const Window& w = search_windows[static_cast<std::size_t>(p.window)];
-        const int x0 = std::clamp(static_cast<int>(std::lround(w.cx - w.side / 2)), 0, img.width - 1);
-        const int y0 = std::clamp(static_cast<int>(std::lround(w.cy - w.side / 2)), 0, img.height - 1);
-        const int x1 = std::clamp(static_cast<int>(std::lround(w.cx + w.side / 2)), x0 + 1, img.width);
-        const int y1 = std::clamp(static_cast<int>(std::lround(w.cy + w.side / 2)), y0 + 1, img.height);
-        r.coarse_face = {x0, y0, x1 - x0, y1 - y0};
-        r.coarse_centroid = {w.cx, w.cy};
-      }
+      if (!ert_from_window(img, m, align_scratch, sh) || !take(sh)) continue;
+      // The window, inside the image, as the coarse rectangle (later steps read its pixels).
+      const Window& w = search_windows[static_cast<std::size_t>(p.window)];
+      auto px = [](double v) { return static_cast<int>(std::lround(v)); };
+      r.coarse_face = inside_image(px(w.cx - w.side / 2), px(w.cy - w.side / 2), px(w.cx + w.side / 2),
+                                   px(w.cy + w.side / 2), img.width, img.height);
+      r.coarse_centroid = {w.cx, w.cy};
     }
   }
   // A frame without any skin that the scan did not save stays no_skin.
@@ -262,11 +259,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   Bounds fb;
   for (const PointF& p : shape) fb.add(p);
   const RectI px = fb.pixels();
-  const int ix0 = std::clamp(px.x, 0, img.width - 1);
-  const int iy0 = std::clamp(px.y, 0, img.height - 1);
-  const int ix1 = std::clamp(px.x + px.width, ix0 + 1, img.width);
-  const int iy1 = std::clamp(px.y + px.height, iy0 + 1, img.height);
-  r.face = {ix0, iy0, ix1 - ix0, iy1 - iy0};
+  r.face = inside_image(px.x, px.y, px.x + px.width, px.y + px.height, img.width, img.height);
   r.face_centroid = {(fb.x0 + fb.x1) / 2.0, (fb.y0 + fb.y1) / 2.0};
   r.face_found = true;
   r.shape_found = true;
