@@ -18,10 +18,15 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
+#include <span>
+#include <iterator>
+#include <stdexcept>
+#include <cstdlib>
 
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/peers/peers.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 #include "vision/steps.hpp"
 
@@ -226,6 +231,23 @@ void BM_OpenCV_ConnectedComponents_FullFrame(benchmark::State& st) {
 
 // ---- whole detections and peers, per frame ------------------------------------------------
 
+// The preset; with MEALASSIST_BENCH_MODEL=FILE (a `mealassist train` model) the default preset
+// uses that model instead of the built-in one (to time a candidate before it is shipped).
+DetectorConfig bench_config(const char* preset) {
+  DetectorConfig c = DetectorConfig::preset(preset);
+  static const std::shared_ptr<const AlignModel> model = []() -> std::shared_ptr<const AlignModel> {
+    const char* f = std::getenv("MEALASSIST_BENCH_MODEL");
+    if (!f || !*f) return nullptr;
+    std::ifstream in(f, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (!in && !in.eof()) throw std::runtime_error(std::string("MEALASSIST_BENCH_MODEL ") + f + ": cannot read");
+    return std::make_shared<const AlignModel>(AlignModel::parse(
+        std::span<const std::byte>(reinterpret_cast<const std::byte*>(bytes.data()), bytes.size())));
+  }();
+  if (model && c.learned_alignment) c.align_model = model;
+  return c;
+}
+
 void register_all() {
   benchmark::RegisterBenchmark("step1_mosaic_skin", BM_Step1_MosaicSkin);
   benchmark::RegisterBenchmark("step2_smooth3x3", BM_Step2_Smooth3x3);
@@ -247,7 +269,7 @@ void register_all() {
     for (const char* preset : {"thesis", "default"}) {
       benchmark::RegisterBenchmark(("detect/" + std::string(preset) + "/" + fr.name).c_str(),
                                    [img, preset](benchmark::State& st) {
-                                     Detector d(DetectorConfig::preset(preset));
+                                     Detector d(bench_config(preset));
                                      const RgbView v = io::view_of(*img);
                                      d.detect(v);
                                      for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
@@ -268,7 +290,7 @@ void register_all() {
     const cv::Mat* m = &keep[used++];
     benchmark::RegisterBenchmark(("face_free/default/" + fs::path(name).stem().string()).c_str(),
                                  [m](benchmark::State& st) {
-                                   Detector d(DetectorConfig::defaults());
+                                   Detector d(bench_config("default"));
                                    const RgbView v = io::view_of(*m);
                                    d.detect(v);
                                    for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);

@@ -126,6 +126,23 @@ std::vector<fs::path> list_images(const std::vector<fs::path>& paths) {
   return out;
 }
 
+// Calls fn(view) on every face-free view (evaluate's crops) of every readable photo of
+// opt.negatives; unreadable files go to sum.skipped once (`note`). Returns the photos read.
+int for_each_face_free_view(const TrainOptions& opt, TrainSummary& sum, bool note,
+                            const std::function<void(const cv::Mat&)>& fn) {
+  int photos = 0;
+  for (const auto& p : list_images(opt.negatives)) {
+    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+    if (img.empty()) {
+      if (note) sum.skipped.push_back(p.string() + ": unreadable");
+      continue;
+    }
+    ++photos;
+    for (const CropTransform& t : face_free_views(img.size(), opt.crop)) fn(render_crop(img, t, opt.crop));
+  }
+  return photos;
+}
+
 // dlib's shape_predictor_trainer on the crops' grey images (the trees' own grey), one object
 // per starting window: its square as the rectangle, the true points rounded to pixel indices
 // (dlib's convention: a pixel's centre at its integer index, ours at +0.5).
@@ -261,6 +278,155 @@ void write_align_model(const AlignModel& m, const fs::path& file) {
   if (ec) throw IoError("model: cannot move " + tmp.string() + " to " + file.string() + ": " + ec.message());
 }
 
+// 6b. The scan gates (AlignModel::scan_gate) on the default preset's scan of every training
+// crop: a window is good when the stages and trees from it end on the face (key error < 0.15)
+// and bad when they end far from it (> 0.4); the windows of the face-free views are bad. Gate
+// k is a ridge score (classes weighted alike) on stage k's input, trained on the windows the
+// gates before it let through; its threshold lets opt.gate_keep of the crops that still have
+// a good window keep their best one.
+void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& samples, AlignModel& m,
+                      std::mt19937& rng, TrainSummary& sum,
+                      const std::function<void(const std::string&)>& log) {
+  m.scan_gate.clear();
+  m.scan_gate_threshold.clear();
+  const std::size_t G = std::min(static_cast<std::size_t>(opt.scan_gates), m.global_stages());
+  if (G == 0) return;
+  const vision::DetectorConfig dc = vision::DetectorConfig::defaults();
+  std::array<Window, vision::kMaxSearchWindows> grid;
+  vision::AlignScratch scratch;
+  scratch.reserve(m);
+  std::vector<std::size_t> off{0};  // gate k's input: floats off[k] .. off[k + 1] of a window's
+  for (std::size_t k = 0; k < G; ++k)
+    off.push_back(off.back() + static_cast<std::size_t>(vision::stage_input_length(m, k)));
+  struct Win {
+    std::vector<float> in;
+    int crop;    // index among the crops with a good window; -1 none
+    bool good;
+    bool face_free;
+  };
+  std::vector<Win> wins;
+  constexpr std::size_t kBadPerCrop = 16;
+  // Each gate's input on the way through the stages from w; the final shape in sh.
+  auto trace = [&](const cv::Mat& img, const Window& w, std::vector<float>& in, Shape68& sh) {
+    in.resize(off.back());
+    sh = vision::place_mean_shape(m, w);
+    for (std::size_t k = 0; k < G; ++k) {
+      if (!vision::stage_descriptor(view_of(img), m, k, sh, scratch,
+                                    std::span<float>(in.data() + off[k], off[k + 1] - off[k])) ||
+          !vision::align_from(view_of(img), m, k, 1, scratch, sh))
+        return false;
+    }
+    return true;
+  };
+  int crops = 0;
+  for (const Sample& smp : samples) {
+    const int n = vision::scan_windows(smp.bgr.cols, smp.bgr.rows, dc.align_search_scales,
+                                       dc.align_search_min_side, dc.align_search_step, grid);
+    std::vector<Win> good, bad;
+    for (int k = 0; k < n; ++k) {
+      Win w{{}, -1, false, false};
+      Shape68 sh;
+      if (!trace(smp.bgr, grid[static_cast<std::size_t>(k)], w.in, sh) ||
+          !vision::align_from(view_of(smp.bgr), m, G, m.global_stages() - G, scratch, sh) ||
+          !vision::ert_from_window(view_of(smp.bgr), m, scratch, sh))
+        continue;
+      const double e = key_error(sh, smp);
+      if (e < 0.15) good.push_back(std::move(w));
+      else if (e > 0.4) bad.push_back(std::move(w));
+    }
+    std::shuffle(bad.begin(), bad.end(), rng);
+    if (bad.size() > kBadPerCrop) bad.resize(kBadPerCrop);
+    if (!good.empty()) ++crops;
+    for (Win& w : good) {
+      w.crop = crops - 1;
+      w.good = true;
+      wins.push_back(std::move(w));
+    }
+    for (Win& w : bad) wins.push_back(std::move(w));
+  }
+  for_each_face_free_view(opt, sum, false, [&](const cv::Mat& v) {
+    const int n = vision::scan_windows(v.cols, v.rows, dc.align_search_scales,
+                                       dc.align_search_min_side, dc.align_search_step, grid);
+    for (int k = 0; k < n; ++k) {
+      Win w{{}, -1, false, true};
+      Shape68 sh;
+      if (trace(v, grid[static_cast<std::size_t>(k)], w.in, sh)) wins.push_back(std::move(w));
+    }
+  });
+  auto count = [&](auto pred) {
+    return static_cast<int>(std::count_if(wins.begin(), wins.end(), pred));
+  };
+  const int all_bad = count([](const Win& w) { return !w.good; });
+  const int all_free = count([](const Win& w) { return w.face_free; });
+  std::vector<char> alive(wins.size(), 1);
+  for (std::size_t k = 0; k < G; ++k) {
+    int pos = 0, neg = 0;
+    for (std::size_t i = 0; i < wins.size(); ++i)
+      if (alive[i]) (wins[i].good ? pos : neg)++;
+    if (pos < 20 || neg < 20) {
+      log("scan gate " + std::to_string(k + 1) + ": too few windows (" + std::to_string(pos) +
+          " good, " + std::to_string(neg) + " bad): no more gates");
+      break;
+    }
+    // Classes weighted alike: rows scaled by sqrt(0.5 / class size).
+    const int len = static_cast<int>(off[k + 1] - off[k]);
+    cv::Mat X(pos + neg, len + 1, CV_64F), Y(pos + neg, 1, CV_64F);
+    int r = 0;
+    for (std::size_t i = 0; i < wins.size(); ++i) {
+      if (!alive[i]) continue;
+      const double w = std::sqrt(0.5 / (wins[i].good ? pos : neg));
+      double* row = X.ptr<double>(r);
+      for (int c = 0; c < len; ++c) row[c] = w * wins[i].in[off[k] + static_cast<std::size_t>(c)];
+      row[len] = w;
+      Y.at<double>(r++, 0) = w * (wins[i].good ? 1.0 : -1.0);
+    }
+    m.scan_gate.push_back(to_map(ridge(X, Y, opt.ridge)));
+    const std::span<const float> wk(m.scan_gate.back().w);
+    auto score = [&](const Win& w) {
+      double v = wk[static_cast<std::size_t>(len)];
+      for (int c = 0; c < len; ++c) v += wk[static_cast<std::size_t>(c)] * w.in[off[k] + static_cast<std::size_t>(c)];
+      return v;
+    };
+    std::vector<double> sc(wins.size(), 0.0), best(static_cast<std::size_t>(crops), -1e300);
+    std::vector<char> has(static_cast<std::size_t>(crops), 0);
+    for (std::size_t i = 0; i < wins.size(); ++i) {
+      if (!alive[i]) continue;
+      sc[i] = score(wins[i]);
+      if (wins[i].good) {
+        const auto c = static_cast<std::size_t>(wins[i].crop);
+        best[c] = std::max(best[c], sc[i]);
+        has[c] = 1;
+      }
+    }
+    std::vector<double> b;
+    for (std::size_t c = 0; c < best.size(); ++c)
+      if (has[c]) b.push_back(best[c]);
+    std::sort(b.begin(), b.end());
+    const std::size_t drop = static_cast<std::size_t>((1.0 - opt.gate_keep) * static_cast<double>(b.size()));
+    // Just below the best score of the lowest crop kept: it and every crop above pass (>).
+    m.scan_gate_threshold.push_back(std::nextafter(static_cast<float>(b[std::min(drop, b.size() - 1)]), -1e30f));
+    for (std::size_t i = 0; i < wins.size(); ++i) alive[i] = alive[i] && sc[i] > m.scan_gate_threshold.back();
+    std::vector<char> kept(static_cast<std::size_t>(crops), 0);
+    for (std::size_t i = 0; i < wins.size(); ++i)
+      if (alive[i] && wins[i].good) kept[static_cast<std::size_t>(wins[i].crop)] = 1;
+    sum.gate_crops = crops;
+    sum.gate_crop_pass = static_cast<double>(std::count(kept.begin(), kept.end(), 1)) / std::max(1, crops);
+    int bad_pass = 0, free_pass = 0;
+    for (std::size_t i = 0; i < wins.size(); ++i)
+      if (alive[i] && !wins[i].good) {
+        ++bad_pass;
+        free_pass += wins[i].face_free ? 1 : 0;
+      }
+    sum.gate_bad_pass = static_cast<double>(bad_pass) / std::max(1, all_bad);
+    sum.gate_free_pass = all_free > 0 ? static_cast<double>(free_pass) / all_free : std::nan("");
+    log("scan gate " + std::to_string(k + 1) + ": " + std::to_string(pos) + " good and " +
+        std::to_string(neg) + " bad windows in; after it, crops with a good window " +
+        std::to_string(sum.gate_crop_pass) + ", bad windows " + std::to_string(sum.gate_bad_pass) +
+        ", face-free windows " + std::to_string(sum.gate_free_pass) + " (of " + std::to_string(crops) +
+        " crops, " + std::to_string(all_bad) + " bad, " + std::to_string(all_free) + " face-free)");
+  }
+}
+
 AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
                            const std::function<void(const std::string&)>& log) {
   if (opt.stages < 1 || opt.local_stages < 0 || opt.stages + opt.local_stages > 16)
@@ -275,6 +441,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
                       "--tree-depth 1..8, --tree-pool 2..4096, --tree-starts 1..--starts, "
                       "--tree-oversampling 1..100, --tree-nu (0, 1], --tree-splits 1..1000, "
                       "--threads 1..64)");
+  if (!(opt.gate_keep > 0 && opt.gate_keep <= 1)) throw ConfigError("train: --gate-keep must be in (0, 1]");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
@@ -611,30 +778,19 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       }
     }
     // Face-free photos: each view, the skin rectangle's start and random starts.
-    const auto neg_files = list_images(opt.negatives);
-    int neg_photos = 0;
-    for (const auto& p : neg_files) {
-      cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
-      if (img.empty()) {
-        sum.skipped.push_back(p.string() + ": unreadable");
-        continue;
+    const int neg_photos = for_each_face_free_view(opt, sum, true, [&](const cv::Mat& v) {
+      std::vector<Window> ws;
+      const auto& r = det.detect(view_of(v));
+      if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
+      for (int k = 0; k < 12; ++k) {
+        const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
+        ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
       }
-      ++neg_photos;
-      for (const CropTransform& t : face_free_views(img.size(), opt.crop)) {
-        const cv::Mat v = render_crop(img, t, opt.crop);
-        std::vector<Window> ws;
-        const auto& r = det.detect(view_of(v));
-        if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
-        for (int k = 0; k < 12; ++k) {
-          const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
-          ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
-        }
-        for (const Window& w : ws) {
-          Shape68 sh;
-          if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
-        }
+      for (const Window& w : ws) {
+        Shape68 sh;
+        if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
       }
-    }
+    });
     if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
     log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
         " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
@@ -666,6 +822,9 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
         std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
   }
+
+  // 6b. The scan gate, on the stages and trees as they now are.
+  train_scan_gates(opt, samples, m, rng, sum, log);
 
   // 7. Open score on the aligned mouths of crops with an open / closed label.
   m.open_shape = opt.open_shape ? 1 : 0;

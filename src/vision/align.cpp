@@ -263,22 +263,42 @@ bool stage_descriptor(const RgbView& img, const AlignModel& m, std::size_t stage
   return true;
 }
 
-bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
-                AlignScratch& s, Shape68& shape) noexcept {
+namespace {
+// Stages first .. first + count - 1 from `shape`; with `gated`, each stage's input is first
+// scored by the model's gate for it (if any). 1 all ran, 0 a gate said no (gate = its index),
+// -1 a degenerate window.
+int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
+               AlignScratch& s, Shape68& shape, bool gated, int& gate) noexcept {
   for (std::size_t st = first; st < first + count && st < m.stages.size(); ++st) {
     const Window w = m.window_of(shape);
     const std::size_t len = static_cast<std::size_t>(stage_input_length(m, st));
     if (s.desc.size() < len ||
         !stage_descriptor(img, m, st, shape, s, std::span<float>(s.desc.data(), len)))
-      return false;
-    m.stages[st].apply(std::span<const float>(s.desc.data(), len),
-                       std::span<float>(s.delta.data(), 2 * kShapePoints));
+      return -1;
+    const std::span<const float> in(s.desc.data(), len);
+    if (gated && st < m.scan_gate.size() && !(m.scan_gate[st].apply1(in) > m.scan_gate_threshold[st])) {
+      gate = static_cast<int>(st);
+      return 0;
+    }
+    m.stages[st].apply(in, std::span<float>(s.delta.data(), 2 * kShapePoints));
     for (std::size_t k = 0; k < shape.size(); ++k) {
       shape[k].x += s.delta[2 * k] * w.side;
       shape[k].y += s.delta[2 * k + 1] * w.side;
     }
   }
-  return true;
+  return 1;
+}
+}  // namespace
+
+bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
+                AlignScratch& s, Shape68& shape) noexcept {
+  int gate = -1;
+  return run_stages(img, m, first, count, s, shape, false, gate) == 1;
+}
+
+int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape, bool gated,
+               int& gate) noexcept {
+  return run_stages(img, m, 0, m.global_stages(), s, shape, gated, gate);
 }
 
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
@@ -326,6 +346,33 @@ double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
   if (s.desc.size() < len || !face_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.face.apply1(std::span<const float>(s.desc.data(), len));
+}
+
+int scan_windows(int width, int height, int sizes, double min_side, double step_frac,
+                 std::span<Window> out) noexcept {
+  if (sizes < 1 || width < 1 || height < 1 || !(min_side > 0) || !(step_frac > 0)) return 0;
+  const int budget = static_cast<int>(out.size()) / sizes;
+  if (budget < 1) return 0;
+  auto count = [](double length, double side, double step) {
+    if (!(length > side)) return 1;
+    const double q = std::floor((length - side) / step + 1e-9);  // 1e-9: an exact fit counts
+    return 1 + static_cast<int>(std::min(q, 4096.0));
+  };
+  int n = 0;
+  double side = min_side * width;
+  for (int k = 0; k < sizes; ++k, side *= 4.0 / 3.0) {
+    double step = step_frac * side;
+    int nx = count(width, side, step), ny = count(height, side, step);
+    while (nx * ny > budget) {
+      step *= std::sqrt(static_cast<double>(nx * ny) / budget) * 1.01;
+      nx = count(width, side, step);
+      ny = count(height, side, step);
+    }
+    const double x0 = (width - (nx - 1) * step) / 2.0, y0 = (height - (ny - 1) * step) / 2.0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) out[static_cast<std::size_t>(n++)] = {x0 + i * step, y0 + j * step, side};
+  }
+  return n;
 }
 
 Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
@@ -385,7 +432,7 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-constexpr std::uint32_t kVersion = 4;  // 3 is read too (then open_shape = 0)
+constexpr std::uint32_t kVersion = 5;  // 3 and 4 are read too (then no scan gate; 3: open_shape = 0)
 
 class Writer {
  public:
@@ -525,6 +572,12 @@ std::vector<std::byte> AlignModel::serialize() const {
     w.f32(lv.leaf_scale);
     for (std::int16_t q : lv.leaves) w.i16(q);
   }
+  // Version 5: the scan gate (0 = none).
+  w.i32(static_cast<std::int32_t>(scan_gate.size()));
+  for (std::size_t k = 0; k < scan_gate.size(); ++k) {
+    w.map(scan_gate[k]);
+    w.f32(k < scan_gate_threshold.size() ? scan_gate_threshold[k] : 0.0);
+  }
   return std::move(w.bytes);
 }
 
@@ -532,8 +585,8 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   Reader r(bytes);
   if (r.i32("magic") != 0x4C41414D) Reader::fail("not a mealassist model (bad magic)");
   const auto version = r.i32("version");
-  if (version != static_cast<std::int32_t>(kVersion) && version != 3)
-    Reader::fail("version " + std::to_string(version) + ", this program reads versions 3 and " +
+  if (version < 3 || version > static_cast<std::int32_t>(kVersion))
+    Reader::fail("version " + std::to_string(version) + ", this program reads versions 3 to " +
                  std::to_string(kVersion));
   AlignModel m;
   m.face_spec = r.spec("face descriptor");
@@ -622,6 +675,16 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
       m.ert.push_back(std::move(lv));
     }
   }
+  if (version >= 5) {
+    const auto gates = r.i32("scan gate count");
+    if (gates < 0 || gates > static_cast<std::int32_t>(m.global_stages()))
+      Reader::fail("scan gate count " + std::to_string(gates) + " is not 0.." +
+                   std::to_string(m.global_stages()) + " (the global stages)");
+    for (int k = 0; k < gates; ++k) {
+      m.scan_gate.push_back(r.map("scan gate", stage_input_length(m, static_cast<std::size_t>(k)) + 1, 1));
+      m.scan_gate_threshold.push_back(r.f32("scan gate threshold"));
+    }
+  }
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
   return m;
@@ -685,6 +748,13 @@ void AlignModel::check() const {
   }
   if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");
   if (!map_ok(open, open_input_length(*this) + 1, 1)) bad("open score has the wrong size");
+  if (scan_gate.size() > global_stages() || scan_gate_threshold.size() != scan_gate.size())
+    bad("more scan gates than global stages, or gates and thresholds differ in number");
+  for (std::size_t k = 0; k < scan_gate.size(); ++k) {
+    if (!map_ok(scan_gate[k], stage_input_length(*this, k) + 1, 1))
+      bad("scan gate " + std::to_string(k + 1) + " has the wrong size for its stage's input");
+    if (!std::isfinite(scan_gate_threshold[k])) bad("non-finite scan gate threshold");
+  }
 }
 
 }  // namespace mealassist::vision

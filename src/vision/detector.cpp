@@ -67,6 +67,7 @@ struct Detector::Impl {
     int window;
   };
   std::array<SearchPick, kMaxSearchKeep> search_picks{};
+  int search_count = 0, search_gated = 0;  // the last scan's windows, and those the gate turned away
   std::vector<std::int32_t> grid_labels, grid_stack;
   std::vector<std::uint8_t> skin_mask, dark, mouth_mask;
   std::vector<float> profile_raw, profile;
@@ -128,41 +129,24 @@ struct Detector::Impl {
 };
 
 int Detector::Impl::search_grid(const RgbView& img) {
-  const DetectorConfig& c = cfg;
-  // Each size gets an equal share of kMaxSearchWindows; a grid that would not fit in it is
-  // spread wider (its step grows), so the whole frame is still covered.
-  const int budget = kMaxSearchWindows / std::max(1, c.align_search_scales);
-  auto count = [](double length, double side, double step) {
-    if (!(length > side)) return 1;
-    const double q = std::floor((length - side) / step + 1e-9);  // 1e-9: an exact fit counts
-    return 1 + static_cast<int>(std::min(q, 4096.0));
-  };
-  int n = 0;
-  double side = c.align_search_min_side * img.width;
-  for (int k = 0; k < c.align_search_scales; ++k, side *= 4.0 / 3.0) {
-    double step = c.align_search_step * side;
-    int nx = count(img.width, side, step), ny = count(img.height, side, step);
-    while (nx * ny > budget) {
-      step *= std::sqrt(static_cast<double>(nx * ny) / budget) * 1.01;
-      nx = count(img.width, side, step);
-      ny = count(img.height, side, step);
-    }
-    const double x0 = (img.width - (nx - 1) * step) / 2.0, y0 = (img.height - (ny - 1) * step) / 2.0;
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-        search_windows[static_cast<std::size_t>(n++)] = {x0 + i * step, y0 + j * step, side};
-  }
-  return n;
+  return scan_windows(img.width, img.height, cfg.align_search_scales, cfg.align_search_min_side,
+                      cfg.align_search_step, search_windows);
 }
 
 int Detector::Impl::search_picks_of(const RgbView& img) {
   const AlignModel& m = *model;
   const int n = search_grid(img);
+  search_count = n;
   const int keep = cfg.align_search_keep;
   int kept = 0;
+  const bool gate = cfg.align_search_gate && m.has_scan_gate();
+  search_gated = 0;
   for (int k = 0; k < n; ++k) {
     SearchPick p{0.0, place_mean_shape(m, search_windows[static_cast<std::size_t>(k)]), k};
-    if (!align_from(img, m, 0, m.global_stages(), align_scratch, p.shape)) continue;
+    int stopped_at = -1;
+    const int ran = align_scan(img, m, align_scratch, p.shape, gate, stopped_at);
+    if (ran == 0) ++search_gated;
+    if (ran != 1) continue;
     p.score = face_score(img, m, p.shape, align_scratch);
     if (!std::isfinite(p.score)) continue;
     if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score)) continue;
@@ -230,6 +214,8 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   // Still none: the scan of the whole frame; the kept windows on through the trees.
   if (!(best > pass) && c.align_search_scales > 0) {
     const int kept = search_picks_of(img);
+    r.search_windows = search_count;
+    r.search_gated = search_gated;
     for (int k = 0; k < kept && !(best > pass); ++k) {
       const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
       Shape68 sh = p.shape;

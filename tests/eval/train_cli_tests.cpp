@@ -29,7 +29,7 @@ TEST(TrainCli, HelpExitsZeroAndListsTheOptions) {
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 0) << r.describe();
     for (const char* opt : {"--dataset", "--negatives", "--out", "--limit", "--stages", "--skip-fold",
-                            "--synthetic", "--augment", "--local-stages"})
+                            "--synthetic", "--augment", "--local-stages", "--scan-gates", "--gate-keep"})
       EXPECT_TRUE(contains(r.out, opt)) << opt << "\n" << r.out;
   }
 }
@@ -49,6 +49,10 @@ TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --skip-fold 2/2", "--skip-fold"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --augment 17", "--augment"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --synthetic -1", "--synthetic"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --scan-gates 9", "--scan-gates"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --scan-gates -1", "--scan-gates"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --gate-keep 0", "--gate-keep"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --gate-keep 1.01", "--gate-keep"},
   };
   for (const Case& c : cases) {
     const CliResult r = train(c.args);

@@ -131,6 +131,9 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.tree_starts = 7; }, "--tree-starts");  // more than --starts (6)
   bad([](TrainOptions& o) { o.tree_nu = 0.0; }, "--tree-nu");
   bad([](TrainOptions& o) { o.threads = 0; }, "--threads");
+  bad([](TrainOptions& o) { o.gate_keep = 0.0; }, "--gate-keep");
+  bad([](TrainOptions& o) { o.gate_keep = 1.5; }, "--gate-keep");
+  bad([](TrainOptions& o) { o.gate_keep = std::nan(""); }, "--gate-keep");
 }
 
 class TrainFolder : public mealassist::test::TempDirTest {
@@ -231,12 +234,39 @@ TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingMod
   EXPECT_LT(sum.face_neg_pass, sum.face_pos_pass);
   EXPECT_GE(sum.open_samples, 20);
   EXPECT_GT(sum.open_train_accuracy, 0.5);
+  // Two scan gates (the default): through both, about gate_keep x gate_keep of the crops with
+  // a good scan window keep one, and far fewer bad windows get through.
+  ASSERT_EQ(m.scan_gate.size(), 2u);
+  EXPECT_GT(sum.gate_crops, 0);
+  EXPECT_GE(sum.gate_crop_pass, o.gate_keep * o.gate_keep - 0.03);
+  EXPECT_LT(sum.gate_bad_pass, 0.8);
+  EXPECT_LT(sum.gate_free_pass, 0.8);
   // What is written reads back, bit for bit.
   const auto bytes = m.serialize();
   const vision::AlignModel back = vision::AlignModel::parse(bytes);
   EXPECT_EQ(back.serialize(), bytes);
   EXPECT_EQ(back.stages.size(), m.stages.size());
   EXPECT_EQ(back.face_threshold, static_cast<double>(static_cast<float>(m.face_threshold)));
+}
+
+// --scan-gates 0: no gates; more gates than global stages: one per global stage.
+TEST(TrainAlignment, ScanGatesFollowTheirOption) {
+  TrainOptions o;
+  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.limit = 25;
+  o.stages = 1;
+  o.tree_levels = 0;
+  o.face_parts = false;
+  o.synthetic = 0;
+  o.scan_gates = 0;
+  TrainSummary s0;
+  EXPECT_FALSE(eval::train_alignment(o, s0, quiet).has_scan_gate());
+  EXPECT_EQ(s0.gate_crops, 0);
+  o.scan_gates = 3;
+  TrainSummary s1;
+  const vision::AlignModel m = eval::train_alignment(o, s1, quiet);
+  EXPECT_EQ(m.scan_gate.size(), 1u);  // one global stage
+  EXPECT_NO_THROW(m.check());
 }
 
 // The same with regression trees after two stages and the face score's parts.
@@ -314,6 +344,9 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   fs::remove(file);
   EXPECT_EQ(m.open_shape, 1);
   EXPECT_EQ(m.open.rows, m.mouth_spec.length() + vision::kOpenShapeFeatures + 1);
+  EXPECT_EQ(m.scan_gate.size(), 2u);  // trained again too, without face-free photos here
+  EXPECT_GT(rs.gate_crops, 0);
+  EXPECT_TRUE(std::isnan(rs.gate_free_pass));
   ASSERT_EQ(m.stages.size(), stored.stages.size());
   for (std::size_t k = 0; k < m.stages.size(); ++k) EXPECT_EQ(m.stages[k].w, stored.stages[k].w) << k;
   EXPECT_EQ(m.face.w, stored.face.w);

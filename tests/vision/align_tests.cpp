@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <opencv2/imgcodecs.hpp>
+#include <span>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -76,6 +79,12 @@ TEST(AlignModel, BuiltinModelParsesAndHasStagesAndScores) {
   EXPECT_EQ(m.face_parts, 1);  // the shipped model: window + eyes, nose, mouth
   EXPECT_GE(m.ert.size(), 1u);  // and regression trees after the linear stages
   EXPECT_EQ(m.open.rows, vision::open_input_length(m) + 1);
+  ASSERT_EQ(m.scan_gate.size(), 2u);  // the scan's gates on stage 1's and stage 2's input
+  for (std::size_t k = 0; k < m.scan_gate.size(); ++k) {
+    EXPECT_EQ(m.scan_gate[k].rows, vision::stage_input_length(m, k) + 1);
+    EXPECT_EQ(m.scan_gate[k].cols, 1);
+    EXPECT_TRUE(std::isfinite(m.scan_gate_threshold[k]));
+  }
   for (const LinearMap& s : m.stages) {
     EXPECT_EQ(s.cols, 2 * vision::kShapePoints);
     EXPECT_EQ(s.w.size(), static_cast<std::size_t>(s.rows) * static_cast<std::size_t>(s.cols));
@@ -139,23 +148,89 @@ std::size_t open_shape_offset(const AlignModel& m, const std::vector<std::byte>&
   return 0;
 }
 
+/// The built-in model without its scan gates, written in `version` (3 or 4: the trailing gate
+/// count of version 5 taken out).
+std::vector<std::byte> without_gates(AlignModel& m, std::int32_t version) {
+  m.scan_gate.clear();
+  m.scan_gate_threshold.clear();
+  std::vector<std::byte> b = m.serialize();
+  EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no gates
+  b.resize(b.size() - 4);
+  write_i32(b, 4, version);
+  return b;
+}
+
+TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
+  AlignModel m = AlignModel::builtin();
+  const std::vector<std::byte> b = without_gates(m, 4);
+  const AlignModel v4 = AlignModel::parse(b);
+  EXPECT_FALSE(v4.has_scan_gate());
+  EXPECT_EQ(v4.serialize(), m.serialize());  // written back as version 5, with no gates
+  // A version-4 file with the gate count still at its end: trailing bytes, refused.
+  std::vector<std::byte> extra = b;
+  extra.resize(extra.size() + 4, std::byte{0});
+  EXPECT_TRUE(contains(parse_error(extra), "trailing")) << parse_error(extra);
+}
+
+TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
+  const AlignModel& m = AlignModel::builtin();
+  ASSERT_EQ(m.scan_gate.size(), 2u);
+  AlignModel edited = m;
+  edited.scan_gate[1].w[5] = 0.75f;
+  edited.scan_gate_threshold[0] = -0.5;
+  const AlignModel back = AlignModel::parse(edited.serialize());
+  EXPECT_EQ(back.scan_gate[1].w[5], 0.75f);
+  EXPECT_EQ(back.scan_gate_threshold[0], -0.5);
+  // The gate count: after the trees, then per gate rows, cols, weights and a threshold.
+  std::vector<std::byte> b = m.serialize();
+  std::size_t tail = 0;
+  for (const LinearMap& g : m.scan_gate) tail += 8 + 4 * g.w.size() + 4;
+  const std::size_t at = b.size() - tail - 4;
+  ASSERT_EQ(read_i32(b, at), 2);
+  for (std::int32_t bad : {-1, 4}) {  // the model has 3 global stages
+    write_i32(b, at, bad);
+    const std::string e = parse_error(b);
+    EXPECT_TRUE(contains(e, "scan gate count " + std::to_string(bad))) << e;
+  }
+  write_i32(b, at, 1);  // one gate, then the second one's bytes are left over
+  EXPECT_TRUE(contains(parse_error(b), "trailing")) << parse_error(b);
+  // check(): a threshold missing or not finite, a gate of the wrong size, more gates than
+  // global stages.
+  AlignModel e1 = m;
+  e1.scan_gate_threshold.pop_back();
+  EXPECT_THROW(e1.check(), ConfigError);
+  AlignModel e2 = m;
+  e2.scan_gate_threshold[1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(e2.check(), ConfigError);
+  AlignModel e3 = m;
+  e3.scan_gate[0].rows -= 1;
+  e3.scan_gate[0].w.pop_back();
+  EXPECT_THROW(e3.check(), ConfigError);
+  AlignModel e4 = m;
+  while (e4.scan_gate.size() <= e4.global_stages()) {
+    e4.scan_gate.push_back(e4.scan_gate[0]);
+    e4.scan_gate_threshold.push_back(0.0);
+  }
+  EXPECT_THROW(e4.check(), ConfigError);
+}
+
 TEST(AlignModel, Version3FilesAreReadWithoutTheOpenShape) {
-  // A version-3 file: the built-in model with a mouth-descriptor-only open score, written as
-  // version 4 and then with the version field set to 3 and the open_shape field taken out.
+  // A version-3 file: the built-in model with a mouth-descriptor-only open score and no scan
+  // gates, written, then with the version field set to 3 and the open_shape field taken out.
   AlignModel m = AlignModel::builtin();
   m.open_shape = 0;
   m.open.rows = m.mouth_spec.length() + 1;
   m.open.w.assign(static_cast<std::size_t>(m.open.rows), 0.25f);
-  std::vector<std::byte> b = m.serialize();
+  std::vector<std::byte> b = without_gates(m, 3);
   const std::size_t at = open_shape_offset(m, b);
   ASSERT_GT(at, 0u);
   b.erase(b.begin() + static_cast<long>(at), b.begin() + static_cast<long>(at) + 4);
-  write_i32(b, 4, 3);
   const AlignModel v3 = AlignModel::parse(b);
   EXPECT_EQ(v3.open_shape, 0);
+  EXPECT_FALSE(v3.has_scan_gate());
   EXPECT_EQ(v3.open.rows, m.mouth_spec.length() + 1);
   EXPECT_EQ(v3.open.w, m.open.w);
-  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 4
+  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 5
   EXPECT_NO_THROW(v3.check());
 }
 
@@ -1058,6 +1133,88 @@ TEST(DefaultDetectorScan, AFineGridStillCoversTheWholeFrame) {
     EXPECT_LE(r.coarse_face.x + r.coarse_face.width, img.cols);
     EXPECT_LE(r.coarse_face.y + r.coarse_face.height, img.rows);
   }
+}
+
+TEST(ScanWindows, TheDefaultGridIs72WindowsCentredOnA640x480Frame) {
+  std::array<Window, vision::kMaxSearchWindows> w;
+  const vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  const int n = vision::scan_windows(640, 480, c.align_search_scales, c.align_search_min_side,
+                                     c.align_search_step, w);
+  ASSERT_EQ(n, 72);
+  // First size: side 160, step 64: 8 x 6 windows; second: side 213.3, step 85.3: 6 x 4.
+  EXPECT_DOUBLE_EQ(w[0].side, 160.0);
+  EXPECT_NEAR(w[48].side, 640.0 / 3.0, 1e-9);
+  EXPECT_NEAR(w[0].cx + w[7].cx, 640.0, 1e-9);  // each size's grid is centred
+  EXPECT_NEAR(w[0].cy + w[47].cy, 480.0, 1e-9);
+  EXPECT_NEAR(w[1].cx - w[0].cx, 64.0, 1e-9);
+  // A share too small for the grid spreads it wider; nothing for an empty output or no sizes.
+  std::array<Window, 10> few;
+  const int m = vision::scan_windows(640, 480, 2, 0.25, 0.4, few);
+  EXPECT_LE(m, 10);
+  EXPECT_GE(m, 2);
+  EXPECT_EQ(vision::scan_windows(640, 480, 0, 0.25, 0.4, w), 0);
+  EXPECT_EQ(vision::scan_windows(640, 480, 2, 0.25, 0.4, std::span<Window>()), 0);
+  EXPECT_EQ(vision::scan_windows(0, 480, 2, 0.25, 0.4, w), 0);
+}
+
+/// The built-in model with its first scan gate's threshold set to `t`.
+std::shared_ptr<const AlignModel> gate_at(double t) {
+  auto m = std::make_shared<AlignModel>(AlignModel::builtin());
+  m->scan_gate_threshold[0] = t;
+  return m;
+}
+
+TEST(DefaultDetectorScan, TheGatesTurnWindowsAwayAndAGateThatPassesAllChangesNothing) {
+  io::SyntheticFaceParams p;
+  p.mouth_open = 1.0;
+  const auto [img, t] = skinless_face(p, cv::Scalar(128, 128, 128));
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_search_gate = false;
+  vision::Detector ungated(c);
+  const vision::DetectionResult a = ungated.detect(io::view_of(img));
+  ASSERT_TRUE(a.face_found) << vision::to_string(a.reason);
+  EXPECT_EQ(a.search_windows, 72);
+  EXPECT_EQ(a.search_gated, 0);
+  // The shipped gates: the face is still found, and some windows were turned away.
+  const vision::DetectionResult g = run_default(img);
+  expect_near_truth(g, t, "no skin, gated scan");
+  EXPECT_EQ(g.search_windows, 72);
+  EXPECT_GT(g.search_gated, 0);
+  EXPECT_LT(g.search_gated, 72);
+  // Gate 1 passing every window, gate 2 off: what the ungated scan found, bit for bit.
+  auto all = std::make_shared<AlignModel>(AlignModel::builtin());
+  all->scan_gate.resize(1);
+  all->scan_gate_threshold = {-1e30};
+  vision::DetectorConfig ca = vision::DetectorConfig::defaults();
+  ca.align_model = all;
+  vision::Detector d_all(ca);
+  const vision::DetectionResult b = d_all.detect(io::view_of(img));
+  EXPECT_EQ(b.search_gated, 0);
+  EXPECT_TRUE(same_shape(a.shape, b.shape));
+  EXPECT_EQ(a.face_score, b.face_score);
+  // A gate no window passes: every window turned away, no face (the skin start missed).
+  vision::DetectorConfig cn = vision::DetectorConfig::defaults();
+  cn.align_model = gate_at(1e30);
+  vision::Detector d_none(cn);
+  const vision::DetectionResult r = d_none.detect(io::view_of(img));
+  EXPECT_EQ(r.search_gated, 72);
+  EXPECT_FALSE(r.face_found);
+  EXPECT_EQ(r.reason, vision::Reason::no_skin) << vision::to_string(r.reason);
+  // ... unless the detector is told not to use the gates.
+  cn.align_search_gate = false;
+  vision::Detector d_off(cn);
+  EXPECT_TRUE(d_off.detect(io::view_of(img)).face_found);
+}
+
+TEST(DefaultDetectorScan, TheShippedGatesTurnMostWindowsOfAFaceFreePhotoAway) {
+  const cv::Mat photo = cv::imread(std::string(MEALASSIST_OPENCV_SAMPLES) + "/fruits.jpg", cv::IMREAD_COLOR);
+  if (photo.empty()) GTEST_SKIP() << "OpenCV sample photos not installed (opencv-doc)";
+  cv::Mat frame;
+  cv::resize(photo, frame, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
+  const vision::DetectionResult r = run_default(frame);
+  EXPECT_FALSE(r.face_found);
+  ASSERT_EQ(r.search_windows, 72) << "the scan should run on a face-free photo";
+  EXPECT_GT(r.search_gated, 36) << "fewer than half the windows turned away";
 }
 
 TEST(DefaultDetectorScan, ValidateRejectsBadScanFieldsByName) {

@@ -62,10 +62,15 @@ struct TrainOptions {
   bool face_parts = true;
   /// The open score also reads the lip points' shape (AlignModel::open_shape).
   bool open_shape = true;
+  /// Train this many scan gates (AlignModel::scan_gate; at most the global stages) on the
+  /// training crops' own scan windows (and the face-free photos' when given); each one's
+  /// threshold lets gate_keep of the crops that still have a good scan window keep their best.
+  int scan_gates = 2;
+  double gate_keep = 0.99;
   /// When set: this model's stages, trees and face score are kept as they are, and only its
-  /// open score is trained again (on the same crops and starts as a full training, in the
-  /// model's window geometry, aligned by the model as at run time); the stage, tree and
-  /// face-score options and the negatives are then not used.
+  /// open score and scan gate are trained again (on the same crops and starts as a full
+  /// training, in the model's window geometry, aligned by the model as at run time); the
+  /// stage, tree and face-score options are then not used, the negatives only by the gate.
   std::filesystem::path refit_open;
 };
 
@@ -76,6 +81,9 @@ struct TrainSummary {
   std::vector<double> stage_error;  ///< after each stage: median nostril+mouth error / IOD
   int face_pos = 0, face_neg = 0;   ///< face-score training windows
   double face_pos_pass = 0.0, face_neg_pass = 0.0;  ///< shares above the threshold (training)
+  int gate_crops = 0;           ///< training crops with a good scan window
+  double gate_crop_pass = 0.0;  ///< of those, the share with a good window through every gate
+  double gate_bad_pass = 0.0, gate_free_pass = 0.0;  ///< bad / face-free windows through them
   int open_samples = 0;
   double open_train_accuracy = 0.0;
   std::vector<std::string> skipped;  ///< files left out, with why

@@ -120,6 +120,13 @@ struct AlignModel {
   /// units (the linear stages' shape gives only the window).
   std::array<PointF, kShapePoints> ert_mean{};
   std::vector<ErtLevel> ert;
+  /// The scan's gates (format version 5; empty: none), a cascade: gate k is a linear score on
+  /// the input of global stage k (the descriptor that stage reads anyway), and the detector's
+  /// scan stops aligning a window at the first gate it scores <= scan_gate_threshold[k] on.
+  /// Trained on the training crops' own scan windows (eval/train.hpp, TrainOptions::scan_gates).
+  std::vector<LinearMap> scan_gate;
+  std::vector<double> scan_gate_threshold;
+  bool has_scan_gate() const noexcept { return !scan_gate.empty(); }
 
   /// The leading global stages (the face score is taken after them, on every candidate; the
   /// local stages then refine the chosen one).
@@ -182,6 +189,20 @@ bool align_from(const RgbView& img, const AlignModel& m, std::size_t first_stage
                 std::size_t stage_count, AlignScratch& s, Shape68& shape) noexcept;
 /// Mean shape placed in a window.
 Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept;
+
+/// The global stages from `shape` for the scan: before stage k runs, its input is scored by
+/// the model's gate k (when `gated` and the model has one). 1: all ran; 0: gate k turned the
+/// window away (`gate` = k); -1: a degenerate window.
+int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape, bool gated,
+               int& gate) noexcept;
+
+/// The detector's scan of the whole frame (DetectorConfig::align_search_*): square windows at
+/// `sizes` sizes, the smallest min_side x width, each next 4/3 larger, centres step x the side
+/// apart and centred on the frame, smallest size first, row by row. Each size gets an equal
+/// share of out.size(); a grid that would not fit in its share is spread wider (its step
+/// grows), so the whole frame is still covered. Returns how many windows it wrote.
+int scan_windows(int width, int height, int sizes, double min_side, double step,
+                 std::span<Window> out) noexcept;
 
 /// Length of the face score's input, and the input itself for `shape` (false on a degenerate
 /// window).

@@ -175,6 +175,10 @@ struct DetectorConfig {
   double align_search_min_side = 0.25;
   double align_search_step = 0.4;
   int align_search_keep = 4;
+  /// The scan aligns only the windows that pass the model's scan gate (AlignModel::scan_gate,
+  /// when the model has one): one descriptor per window turned away instead of the linear
+  /// stages and the face score.
+  bool align_search_gate = true;
   double align_open_margin = 0.0;
   /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
   /// (the ground truth's own rule) instead of the mouth score.
@@ -292,6 +296,10 @@ struct DetectionResult {
   std::array<PointF, 68> shape{};
   double face_score = 0.0;   ///< best candidate's face score (NaN: no candidate could be scored)
   double open_score = 0.0;   ///< its mouth's open score
+  /// The scan of the whole frame (align_search_*), when it ran: its windows, and how many of
+  /// them the model's scan gate turned away before any alignment.
+  int search_windows = 0;
+  int search_gated = 0;
 };
 
 /// The detector: owns its scratch buffers, so detect() allocates nothing once it has seen a
