@@ -288,15 +288,22 @@ void register_all() {
     static std::size_t used = 0;
     cv::resize(img, keep[used], cv::Size(640, 480), 0, 0, cv::INTER_AREA);
     const cv::Mat* m = &keep[used++];
-    benchmark::RegisterBenchmark(("face_free/default/" + fs::path(name).stem().string()).c_str(),
-                                 [m](benchmark::State& st) {
-                                   Detector d(bench_config("default"));
-                                   const RgbView v = io::view_of(*m);
-                                   d.detect(v);
-                                   for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
-                                   st.SetLabel(std::string(to_string(d.detect(v).reason)));
-                                 })
-        ->Unit(benchmark::kMicrosecond);
+    // ... and with the scan gates on (DetectorConfig::align_search_gate, off by default).
+    for (const bool gated : {false, true})
+      benchmark::RegisterBenchmark(
+          ((gated ? "face_free/default+gates/" : "face_free/default/") + fs::path(name).stem().string()).c_str(),
+          [m, gated](benchmark::State& st) {
+            DetectorConfig c = bench_config("default");
+            c.align_search_gate = gated;
+            Detector d(c);
+            const RgbView v = io::view_of(*m);
+            d.detect(v);
+            for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
+            st.SetLabel(std::string(to_string(d.detect(v).reason)) + ", " +
+                        std::to_string(d.detect(v).search_gated) + " of " +
+                        std::to_string(d.detect(v).search_windows) + " scan windows gated");
+          })
+          ->Unit(benchmark::kMicrosecond);
   }
   const bool have_haar = fs::exists(MEALASSIST_HAAR_CASCADE);
   const bool have_dlib = fs::exists(MEALASSIST_DLIB_SHAPE_MODEL);
@@ -397,7 +404,7 @@ int main(int argc, char** argv) {
                 std::max(thesis, def) <= 0.25 ? "met" : "NOT met");
     double worst_free = 0;
     for (const auto& [name, t] : rec.ms)
-      if (name.rfind("face_free/", 0) == 0) worst_free = std::max(worst_free, t);
+      if (name.rfind("face_free/default/", 0) == 0) worst_free = std::max(worst_free, t);
     if (worst_free > 0)
       std::printf("  default preset on face-free photos: up to %.4f ms (%s 0.25 ms)\n", worst_free,
                   worst_free <= 0.25 ? "within" : "over");

@@ -427,6 +427,187 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
   }
 }
 
+using Log = std::function<void(const std::string&)>;
+
+// A regression sample: a crop and a start in it, its shape as the training moves it.
+struct Start {
+  std::size_t sample;
+  Shape68 shape;
+  Window window;
+};
+
+// 5-6 of a refit (replacing the stages, trees and face score): the given model as it is, each
+// start aligned the way the detector aligns it.
+void align_starts_with(const TrainOptions& opt, AlignModel&& given, const std::vector<Sample>& samples,
+                       std::vector<Start>& starts, AlignModel& m, TrainSummary& sum, const Log& log) {
+  vision::AlignScratch scratch;
+  m = std::move(given);
+  m.mouth_spec = {opt.mouth_patch, 4, 9};  // the open score's own window: these options apply
+  m.mouth_scale = opt.mouth_scale;
+  scratch.reserve(m);
+  std::vector<double> errs;
+  for (Start& s : starts) {
+    if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape, true))
+      s.shape = vision::place_mean_shape(m, s.window);
+    errs.push_back(key_error(s.shape, samples[s.sample]));
+  }
+  sum.stage_error.push_back(median(errs));
+  log("refit: " + opt.refit_open.string() + " aligns the starts, median error " +
+      std::to_string(sum.stage_error.back()) + " IOD (training)");
+}
+
+// 5. The cascade: the linear stages, then the trees; every start's shape follows, and
+// global_shapes holds each one after the global stages and the trees (for the face score).
+void train_cascade(const TrainOptions& opt, const std::vector<Sample>& samples, std::vector<Start>& starts,
+                   std::vector<Shape68>& global_shapes, AlignModel& m, TrainSummary& sum, const Log& log) {
+  vision::AlignScratch scratch;
+  std::vector<float> buf;
+  // 5. The cascade: trees (dlib's trainer) or ridge regressions.
+  scratch.reserve(m);
+  for (int st = 0; st < opt.stages + opt.local_stages; ++st) {
+    m.stage_local.push_back(st >= opt.stages ? 1 : 0);
+    m.stages.push_back({});
+    m.stages.back().rows = vision::stage_input_length(m, static_cast<std::size_t>(st)) + 1;
+    scratch.reserve(m);
+    cv::Mat X, Y;
+    std::vector<std::size_t> used;
+    const int len = vision::stage_input_length(m, static_cast<std::size_t>(st));
+    X.reserve(starts.size());
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      const Start& s = starts[j];
+      const Window w = m.window_of(s.shape);
+      buf.resize(static_cast<std::size_t>(len));
+      if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
+        continue;
+      push_row(buf, X);
+      cv::Mat y(1, 136, CV_64F);
+      for (std::size_t k = 0; k < 68; ++k) {
+        y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
+        y.at<double>(0, static_cast<int>(2 * k + 1)) = (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
+      }
+      Y.push_back(y);
+      used.push_back(j);
+    }
+    if (X.rows < 20)
+      throw ConfigError("train: stage " + std::to_string(st + 1) + " has only " +
+                        std::to_string(X.rows) + " usable windows (need >= 20)");
+    m.stages.back() = to_map(ridge(X, Y, opt.ridge));
+    std::vector<double> errs;
+    for (Start& s : starts) {
+      vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
+      errs.push_back(key_error(s.shape, samples[s.sample]));
+    }
+    sum.stage_error.push_back(median(errs));
+    if (st + 1 == opt.stages)
+      for (std::size_t j = 0; j < starts.size(); ++j) global_shapes[j] = starts[j].shape;
+    log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
+        std::to_string(sum.stage_error.back()) + " IOD");
+  }
+
+  // 5b. The trees, from the windows of the global stages' shapes.
+  if (opt.tree_levels > 0) {
+    std::vector<Start> tree_starts = starts;
+    for (std::size_t j = 0; j < starts.size(); ++j) tree_starts[j].window = m.window_of(global_shapes[j]);
+    train_trees(opt, samples, tree_starts, m, log);
+    scratch.reserve(m);
+    std::vector<double> errs;
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      Start& s = starts[j];
+      if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape))
+        s.shape = global_shapes[j];
+      global_shapes[j] = s.shape;
+      errs.push_back(key_error(s.shape, samples[s.sample]));
+    }
+    sum.stage_error.push_back(median(errs));
+    log("trees: median error " + std::to_string(sum.stage_error.back()) + " IOD (training)");
+  }
+
+}
+
+// 6. Face score: aligned training faces against face-free photos and misplaced starts.
+void train_face_score(const TrainOptions& opt, const std::vector<Sample>& samples,
+                      const std::vector<Start>& starts, const std::vector<Shape68>& global_shapes,
+                      vision::Detector& det, std::mt19937& rng, AlignModel& m, TrainSummary& sum,
+                      const Log& log) {
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  vision::AlignScratch scratch;
+  std::vector<float> buf;
+  cv::Mat FX, FY;
+  std::vector<double> pos_scores;
+  m.face_parts = opt.face_parts ? 1 : 0;
+  scratch.reserve(m);
+  auto add_face_row = [&](const cv::Mat& img, const Shape68& shape, double label) {
+    buf.resize(static_cast<std::size_t>(vision::face_input_length(m)));
+    if (!vision::face_descriptor(view_of(img), m, shape, scratch, buf)) return;
+    push_row(buf, FX);
+    FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
+    (label > 0 ? sum.face_pos : sum.face_neg)++;
+  };
+  for (std::size_t j = 0; j < starts.size(); ++j) {
+    const Start& s = starts[j];
+    const double e = key_error(global_shapes[j], samples[s.sample]);
+    if (e < 0.15) add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
+    else if (e > 0.4) add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
+  }
+  // Starts far from the face in the training crops.
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Window& t = samples[i].truth_window;
+    for (int k = 0; k < 2; ++k) {
+      const double side = t.side * std::exp(0.6 * U(rng));
+      const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
+      Shape68 sh;  // the run-time path: the global stages, then the trees
+      if (!vision::align(view_of(samples[i].bgr), m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side},
+                         scratch, sh))
+        continue;
+      if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
+    }
+  }
+  // Face-free photos: each view, the skin rectangle's start and random starts.
+  const int neg_photos = for_each_face_free_view(opt, sum, true, [&](const cv::Mat& v) {
+    std::vector<Window> ws;
+    const auto& r = det.detect(view_of(v));
+    if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
+    for (int k = 0; k < 12; ++k) {
+      const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
+      ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
+    }
+    for (const Window& w : ws) {
+      Shape68 sh;
+      if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
+    }
+  });
+  if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
+  log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
+      " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
+  if (sum.face_pos < 20 || sum.face_neg < 20)
+    throw ConfigError("train: the face score needs >= 20 aligned faces and >= 20 non-faces (got " +
+                      std::to_string(sum.face_pos) + " and " + std::to_string(sum.face_neg) +
+                      "): more faces, more stages or a smaller --ridge");
+  {
+    // Balance the classes by weighting rows.
+    const double wp = 0.5 / std::max(1, sum.face_pos), wn = 0.5 / std::max(1, sum.face_neg);
+    cv::Mat Xw = FX.clone(), Yw = FY.clone();
+    for (int r = 0; r < Xw.rows; ++r) {
+      const double w = std::sqrt(FY.at<double>(r, 0) > 0 ? wp : wn);
+      Xw.row(r) *= w;
+      Yw.row(r) *= w;
+    }
+    m.face = to_map(ridge(Xw, Yw, opt.ridge));
+  }
+  std::vector<double> neg_scores;
+  for (int r = 0; r < FX.rows; ++r) {
+    double v = 0;
+    for (int c = 0; c < FX.cols; ++c) v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
+    (FY.at<double>(r, 0) > 0 ? pos_scores : neg_scores).push_back(v);
+  }
+  std::sort(pos_scores.begin(), pos_scores.end());
+  m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) * static_cast<double>(pos_scores.size()))];
+  sum.face_pos_pass = static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(), m.face_threshold)) / static_cast<double>(pos_scores.size());
+  sum.face_neg_pass = static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(), [&](double v) { return v > m.face_threshold; })) / std::max<double>(1, static_cast<double>(neg_scores.size()));
+  log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
+      std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
+}
+
 AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
                            const std::function<void(const std::string&)>& log) {
   if (opt.stages < 1 || opt.local_stages < 0 || opt.stages + opt.local_stages > 16)
@@ -649,11 +830,6 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   // 4. Starting shapes: observed skin-rectangle offsets (jittered) and a share of wider ones.
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   std::uniform_int_distribution<std::size_t> pick(0, offs.size() - 1);
-  struct Start {
-    std::size_t sample;
-    Shape68 shape;
-    Window window;
-  };
   std::vector<Start> starts;
   for (std::size_t i = 0; i < samples.size(); ++i)
     for (int k = 0; k < opt.starts; ++k) {
@@ -671,159 +847,13 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   vision::AlignScratch scratch;
   std::vector<float> buf;
   if (refit) {
-    // 5-6 replaced: the given model as it is, each start aligned the way the detector does it.
-    m = std::move(*refit);
-    m.mouth_spec = {opt.mouth_patch, 4, 9};  // the open score's own window: these options apply
-    m.mouth_scale = opt.mouth_scale;
-    scratch.reserve(m);
-    std::vector<double> errs;
-    for (Start& s : starts) {
-      if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape, true))
-        s.shape = vision::place_mean_shape(m, s.window);
-      errs.push_back(key_error(s.shape, samples[s.sample]));
-    }
-    sum.stage_error.push_back(median(errs));
-    log("refit: " + opt.refit_open.string() + " aligns the starts, median error " +
-        std::to_string(sum.stage_error.back()) + " IOD (training)");
+    align_starts_with(opt, std::move(*refit), samples, starts, m, sum, log);
   } else {
-    // 5. The cascade: trees (dlib's trainer) or ridge regressions.
-    scratch.reserve(m);
-    for (int st = 0; st < opt.stages + opt.local_stages; ++st) {
-      m.stage_local.push_back(st >= opt.stages ? 1 : 0);
-      m.stages.push_back({});
-      m.stages.back().rows = vision::stage_input_length(m, static_cast<std::size_t>(st)) + 1;
-      scratch.reserve(m);
-      cv::Mat X, Y;
-      std::vector<std::size_t> used;
-      const int len = vision::stage_input_length(m, static_cast<std::size_t>(st));
-      X.reserve(starts.size());
-      for (std::size_t j = 0; j < starts.size(); ++j) {
-        const Start& s = starts[j];
-        const Window w = m.window_of(s.shape);
-        buf.resize(static_cast<std::size_t>(len));
-        if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
-          continue;
-        push_row(buf, X);
-        cv::Mat y(1, 136, CV_64F);
-        for (std::size_t k = 0; k < 68; ++k) {
-          y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
-          y.at<double>(0, static_cast<int>(2 * k + 1)) = (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
-        }
-        Y.push_back(y);
-        used.push_back(j);
-      }
-      if (X.rows < 20)
-        throw ConfigError("train: stage " + std::to_string(st + 1) + " has only " +
-                          std::to_string(X.rows) + " usable windows (need >= 20)");
-      m.stages.back() = to_map(ridge(X, Y, opt.ridge));
-      std::vector<double> errs;
-      for (Start& s : starts) {
-        vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
-        errs.push_back(key_error(s.shape, samples[s.sample]));
-      }
-      sum.stage_error.push_back(median(errs));
-      if (st + 1 == opt.stages)
-        for (std::size_t j = 0; j < starts.size(); ++j) global_shapes[j] = starts[j].shape;
-      log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
-          std::to_string(sum.stage_error.back()) + " IOD");
-    }
-
-    // 5b. The trees, from the windows of the global stages' shapes.
-    if (opt.tree_levels > 0) {
-      std::vector<Start> tree_starts = starts;
-      for (std::size_t j = 0; j < starts.size(); ++j) tree_starts[j].window = m.window_of(global_shapes[j]);
-      train_trees(opt, samples, tree_starts, m, log);
-      scratch.reserve(m);
-      std::vector<double> errs;
-      for (std::size_t j = 0; j < starts.size(); ++j) {
-        Start& s = starts[j];
-        if (!vision::align(view_of(samples[s.sample].bgr), m, s.window, scratch, s.shape))
-          s.shape = global_shapes[j];
-        global_shapes[j] = s.shape;
-        errs.push_back(key_error(s.shape, samples[s.sample]));
-      }
-      sum.stage_error.push_back(median(errs));
-      log("trees: median error " + std::to_string(sum.stage_error.back()) + " IOD (training)");
-    }
-
-    // 6. Face score: aligned training faces against face-free photos and misplaced starts.
-    cv::Mat FX, FY;
-    std::vector<double> pos_scores;
-    m.face_parts = opt.face_parts ? 1 : 0;
-    scratch.reserve(m);
-    auto add_face_row = [&](const cv::Mat& img, const Shape68& shape, double label) {
-      buf.resize(static_cast<std::size_t>(vision::face_input_length(m)));
-      if (!vision::face_descriptor(view_of(img), m, shape, scratch, buf)) return;
-      push_row(buf, FX);
-      FY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(label)));
-      (label > 0 ? sum.face_pos : sum.face_neg)++;
-    };
-    for (std::size_t j = 0; j < starts.size(); ++j) {
-      const Start& s = starts[j];
-      const double e = key_error(global_shapes[j], samples[s.sample]);
-      if (e < 0.15) add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
-      else if (e > 0.4) add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
-    }
-    // Starts far from the face in the training crops.
-    for (std::size_t i = 0; i < samples.size(); ++i) {
-      const Window& t = samples[i].truth_window;
-      for (int k = 0; k < 2; ++k) {
-        const double side = t.side * std::exp(0.6 * U(rng));
-        const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
-        Shape68 sh;  // the run-time path: the global stages, then the trees
-        if (!vision::align(view_of(samples[i].bgr), m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side},
-                           scratch, sh))
-          continue;
-        if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
-      }
-    }
-    // Face-free photos: each view, the skin rectangle's start and random starts.
-    const int neg_photos = for_each_face_free_view(opt, sum, true, [&](const cv::Mat& v) {
-      std::vector<Window> ws;
-      const auto& r = det.detect(view_of(v));
-      if (!r.coarse_face.empty()) ws.push_back(m.initial_window(r.coarse_face));
-      for (int k = 0; k < 12; ++k) {
-        const double side = v.cols * (0.25 + 0.35 * (U(rng) + 1));
-        ws.push_back({v.cols * (0.5 + 0.4 * U(rng)), v.rows * (0.5 + 0.4 * U(rng)), side});
-      }
-      for (const Window& w : ws) {
-        Shape68 sh;
-        if (vision::align(view_of(v), m, w, scratch, sh)) add_face_row(v, sh, -1.0);
-      }
-    });
-    if (neg_photos == 0) throw ConfigError("train: no readable face-free photo (--negatives)");
-    log("face score: " + std::to_string(sum.face_pos) + " faces, " + std::to_string(sum.face_neg) +
-        " non-faces (" + std::to_string(neg_photos) + " face-free photos)");
-    if (sum.face_pos < 20 || sum.face_neg < 20)
-      throw ConfigError("train: the face score needs >= 20 aligned faces and >= 20 non-faces (got " +
-                        std::to_string(sum.face_pos) + " and " + std::to_string(sum.face_neg) +
-                        "): more faces, more stages or a smaller --ridge");
-    {
-      // Balance the classes by weighting rows.
-      const double wp = 0.5 / std::max(1, sum.face_pos), wn = 0.5 / std::max(1, sum.face_neg);
-      cv::Mat Xw = FX.clone(), Yw = FY.clone();
-      for (int r = 0; r < Xw.rows; ++r) {
-        const double w = std::sqrt(FY.at<double>(r, 0) > 0 ? wp : wn);
-        Xw.row(r) *= w;
-        Yw.row(r) *= w;
-      }
-      m.face = to_map(ridge(Xw, Yw, opt.ridge));
-    }
-    std::vector<double> neg_scores;
-    for (int r = 0; r < FX.rows; ++r) {
-      double v = 0;
-      for (int c = 0; c < FX.cols; ++c) v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
-      (FY.at<double>(r, 0) > 0 ? pos_scores : neg_scores).push_back(v);
-    }
-    std::sort(pos_scores.begin(), pos_scores.end());
-    m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) * static_cast<double>(pos_scores.size()))];
-    sum.face_pos_pass = static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(), m.face_threshold)) / static_cast<double>(pos_scores.size());
-    sum.face_neg_pass = static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(), [&](double v) { return v > m.face_threshold; })) / std::max<double>(1, static_cast<double>(neg_scores.size()));
-    log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
-        std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
+    train_cascade(opt, samples, starts, global_shapes, m, sum, log);
+    train_face_score(opt, samples, starts, global_shapes, det, rng, m, sum, log);
   }
 
-  // 6b. The scan gate, on the stages and trees as they now are.
+  // 6b. The scan gates, on the stages and trees as they now are.
   train_scan_gates(opt, samples, m, rng, sum, log);
 
   // 7. Open score on the aligned mouths of crops with an open / closed label.

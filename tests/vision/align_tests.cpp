@@ -1175,8 +1175,13 @@ TEST(DefaultDetectorScan, TheGatesTurnWindowsAwayAndAGateThatPassesAllChangesNot
   ASSERT_TRUE(a.face_found) << vision::to_string(a.reason);
   EXPECT_EQ(a.search_windows, 72);
   EXPECT_EQ(a.search_gated, 0);
+  // The default preset does not use the gates.
+  EXPECT_EQ(run_default(img).search_gated, 0);
   // The shipped gates: the face is still found, and some windows were turned away.
-  const vision::DetectionResult g = run_default(img);
+  vision::DetectorConfig cg = vision::DetectorConfig::defaults();
+  cg.align_search_gate = true;
+  vision::Detector gated(cg);
+  const vision::DetectionResult g = gated.detect(io::view_of(img));
   expect_near_truth(g, t, "no skin, gated scan");
   EXPECT_EQ(g.search_windows, 72);
   EXPECT_GT(g.search_gated, 0);
@@ -1185,7 +1190,7 @@ TEST(DefaultDetectorScan, TheGatesTurnWindowsAwayAndAGateThatPassesAllChangesNot
   auto all = std::make_shared<AlignModel>(AlignModel::builtin());
   all->scan_gate.resize(1);
   all->scan_gate_threshold = {-1e30};
-  vision::DetectorConfig ca = vision::DetectorConfig::defaults();
+  vision::DetectorConfig ca = cg;
   ca.align_model = all;
   vision::Detector d_all(ca);
   const vision::DetectionResult b = d_all.detect(io::view_of(img));
@@ -1193,7 +1198,7 @@ TEST(DefaultDetectorScan, TheGatesTurnWindowsAwayAndAGateThatPassesAllChangesNot
   EXPECT_TRUE(same_shape(a.shape, b.shape));
   EXPECT_EQ(a.face_score, b.face_score);
   // A gate no window passes: every window turned away, no face (the skin start missed).
-  vision::DetectorConfig cn = vision::DetectorConfig::defaults();
+  vision::DetectorConfig cn = cg;
   cn.align_model = gate_at(1e30);
   vision::Detector d_none(cn);
   const vision::DetectionResult r = d_none.detect(io::view_of(img));
@@ -1211,7 +1216,10 @@ TEST(DefaultDetectorScan, TheShippedGatesTurnMostWindowsOfAFaceFreePhotoAway) {
   if (photo.empty()) GTEST_SKIP() << "OpenCV sample photos not installed (opencv-doc)";
   cv::Mat frame;
   cv::resize(photo, frame, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
-  const vision::DetectionResult r = run_default(frame);
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_search_gate = true;
+  vision::Detector d(c);
+  const vision::DetectionResult r = d.detect(io::view_of(frame));
   EXPECT_FALSE(r.face_found);
   ASSERT_EQ(r.search_windows, 72) << "the scan should run on a face-free photo";
   EXPECT_GT(r.search_gated, 36) << "fewer than half the windows turned away";

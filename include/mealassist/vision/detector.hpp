@@ -175,10 +175,13 @@ struct DetectorConfig {
   double align_search_min_side = 0.25;
   double align_search_step = 0.4;
   int align_search_keep = 4;
-  /// The scan aligns only the windows that pass the model's scan gate (AlignModel::scan_gate,
-  /// when the model has one): one descriptor per window turned away instead of the linear
-  /// stages and the face score.
-  bool align_search_gate = true;
+  /// The scan aligns only the windows that pass the model's scan gates (AlignModel::scan_gate,
+  /// when the model has them): a window turned away at gate k costs k + 1 descriptors instead
+  /// of the linear stages and the face score. Off in both presets: with the fold models' two
+  /// gates (evaluate --fold K/2) face-free photos took 8-13 ms instead of 16-20 ms, but afw
+  /// found fell 92.1 -> 91.4 % (fold 0) and 90.9 -> 88.3 % (fold 1): the hard faces are the
+  /// ones the scan is for. A power-saving choice, for long stretches with nobody seated.
+  bool align_search_gate = false;
   double align_open_margin = 0.0;
   /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
   /// (the ground truth's own rule) instead of the mouth score.
