@@ -50,7 +50,7 @@ const char* kHelp =
     "  --skip-fold K/N      leave out fold K of N of every folder (faces of one photo share a fold;\n"
     "                       evaluate the model on them with `evaluate --model FILE --fold K/N`)\n"
     "  --tree-levels N      levels of regression trees after the stages (default: 12; 0 = none)\n"
-    "  --trees N            trees per level (default: 150)\n"
+    "  --trees N            trees per level (default: 300)\n"
     "  --tree-depth N       tree depth (default: 4)\n"
     "  --tree-pool N        feature pixels per level (default: 400)\n"
     "  --tree-starts N      starting windows per crop given to the tree trainer (default: 3)\n"

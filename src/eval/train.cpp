@@ -285,8 +285,10 @@ void write_align_model(const AlignModel& m, const fs::path& file) {
 // gates before it let through; its threshold lets opt.gate_keep of the crops that still have
 // a good window keep their best one.
 void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& samples, AlignModel& m,
-                      std::mt19937& rng, TrainSummary& sum,
-                      const std::function<void(const std::string&)>& log) {
+                      TrainSummary& sum, const std::function<void(const std::string&)>& log) {
+  // Its own random stream: a refit (--refit-open) then trains the same gates as the full
+  // training that made the model.
+  std::mt19937 rng(opt.seed ^ 0x5CA76A7Eu);
   m.scan_gate.clear();
   m.scan_gate_threshold.clear();
   const std::size_t G = std::min(static_cast<std::size_t>(opt.scan_gates), m.global_stages());
@@ -381,11 +383,9 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
       Y.at<double>(r++, 0) = w * (wins[i].good ? 1.0 : -1.0);
     }
     m.scan_gate.push_back(to_map(ridge(X, Y, opt.ridge)));
-    const std::span<const float> wk(m.scan_gate.back().w);
+    // Scored exactly as the detector scores it (LinearMap::apply1).
     auto score = [&](const Win& w) {
-      double v = wk[static_cast<std::size_t>(len)];
-      for (int c = 0; c < len; ++c) v += wk[static_cast<std::size_t>(c)] * w.in[off[k] + static_cast<std::size_t>(c)];
-      return v;
+      return m.scan_gate.back().apply1(std::span<const float>(w.in).subspan(off[k], static_cast<std::size_t>(len)));
     };
     std::vector<double> sc(wins.size(), 0.0), best(static_cast<std::size_t>(crops), -1e300);
     std::vector<char> has(static_cast<std::size_t>(crops), 0);
@@ -623,6 +623,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
                       "--tree-oversampling 1..100, --tree-nu (0, 1], --tree-splits 1..1000, "
                       "--threads 1..64)");
   if (!(opt.gate_keep > 0 && opt.gate_keep <= 1)) throw ConfigError("train: --gate-keep must be in (0, 1]");
+  if (opt.scan_gates < 0 || opt.scan_gates > 8) throw ConfigError("train: --scan-gates must be 0..8");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
@@ -854,7 +855,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   }
 
   // 6b. The scan gates, on the stages and trees as they now are.
-  train_scan_gates(opt, samples, m, rng, sum, log);
+  train_scan_gates(opt, samples, m, sum, log);
 
   // 7. Open score on the aligned mouths of crops with an open / closed label.
   m.open_shape = opt.open_shape ? 1 : 0;

@@ -276,6 +276,12 @@ int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::
         !stage_descriptor(img, m, st, shape, s, std::span<float>(s.desc.data(), len)))
       return -1;
     const std::span<const float> in(s.desc.data(), len);
+    if (gated && st < m.scan_gate.size()) {
+      // check() guarantees these sizes; a model not checked is refused here, not read past.
+      if (st >= m.scan_gate_threshold.size() || m.scan_gate[st].rows != static_cast<int>(len) + 1 ||
+          m.scan_gate[st].cols != 1 || m.scan_gate[st].w.size() != len + 1)
+        return -1;
+    }
     if (gated && st < m.scan_gate.size() && !(m.scan_gate[st].apply1(in) > m.scan_gate_threshold[st])) {
       gate = static_cast<int>(st);
       return 0;
@@ -350,7 +356,10 @@ double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
 
 int scan_windows(int width, int height, int sizes, double min_side, double step_frac,
                  std::span<Window> out) noexcept {
-  if (sizes < 1 || width < 1 || height < 1 || !(min_side > 0) || !(step_frac > 0)) return 0;
+  // (A side or step that is not a positive finite number of pixels would never fit.)
+  if (sizes < 1 || sizes > 64 || width < 1 || height < 1 || !std::isfinite(min_side) ||
+      !std::isfinite(step_frac) || !(min_side * width >= 1.0) || !(step_frac * min_side * width >= 0.5))
+    return 0;
   const int budget = static_cast<int>(out.size()) / sizes;
   if (budget < 1) return 0;
   auto count = [](double length, double side, double step) {

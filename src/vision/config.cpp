@@ -48,13 +48,15 @@ DetectorConfig DetectorConfig::defaults() {
   c.pair_position_weight = 20.0;
   c.pair_expected_y_frac = 0.55;
   // 6. Learned alignment (align.hpp, trained by scripts/train.sh) instead of the dark-blob
-  //    steps 5-8: the skin rectangle of step 4 starts 3 linear stages and 12 x 150
+  //    steps 5-8: the skin rectangle of step 4 starts 3 linear stages and 12 x 300
   //    regression trees to the 68 face points; a face score (window + eyes, nose, mouth)
   //    rejects skin-coloured non-faces; the open state is a mouth score. Held-out folds
-  //    (scripts/evaluate_folds.sh, README evaluate section), blob pipeline -> this: afw face
-  //    found 79.5 -> 73.2 %, nostrils <= 0.10 IOD 4.8 -> 63.1 %, mouth <= 0.15 IOD 0.9 ->
-  //    66.7 %, false-face views 74 -> 1 / 0 (fold models). Items 1-5 still shape the skin
-  //    stage and the blob pipeline (learned_alignment = false).
+  //    (scripts/evaluate_folds.sh, README evaluate section), blob pipeline -> this (with
+  //    12 x 150 trees): afw face found 79.5 -> 73.2 %, nostrils <= 0.10 IOD 4.8 -> 63.1 %,
+  //    mouth <= 0.15 IOD 0.9 -> 66.7 %, false-face views 74 -> 1 / 0 (fold models); 300
+  //    trees per level instead of 150 (afw fold 0, README): nostrils 79.9 -> 82.0 %, mouth
+  //    82.7 -> 84.2 %. Items 1-5 still shape the skin stage and the blob pipeline
+  //    (learned_alignment = false).
   c.learned_alignment = true;
   // 7. One skin component: more candidates (each aligned and scored, the best face score
   //    wins) found 0.7 points more faces on afw fold 0/2 at 2-3 x the time and more false

@@ -36,7 +36,7 @@ void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::int32_t* ac
 }
 
 // Trees are walked in chunks: first every leaf of the chunk is found and its 272 bytes are
-// asked for (the leaves, 9 MB in all, are not in the cache), then they are added.
+// asked for (the leaves, 17 MB in all, are not in the cache), then they are added.
 constexpr std::size_t kLeafChunk = 32;
 
 }  // namespace

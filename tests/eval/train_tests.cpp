@@ -134,6 +134,8 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.gate_keep = 0.0; }, "--gate-keep");
   bad([](TrainOptions& o) { o.gate_keep = 1.5; }, "--gate-keep");
   bad([](TrainOptions& o) { o.gate_keep = std::nan(""); }, "--gate-keep");
+  bad([](TrainOptions& o) { o.scan_gates = -1; }, "--scan-gates");
+  bad([](TrainOptions& o) { o.scan_gates = 9; }, "--scan-gates");
 }
 
 class TrainFolder : public mealassist::test::TempDirTest {
@@ -238,7 +240,6 @@ TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingMod
   // a good scan window keep one, and far fewer bad windows get through.
   ASSERT_EQ(m.scan_gate.size(), 2u);
   EXPECT_GT(sum.gate_crops, 0);
-  EXPECT_GE(sum.gate_crop_pass, o.gate_keep * o.gate_keep - 0.03);
   EXPECT_LT(sum.gate_bad_pass, 0.8);
   EXPECT_LT(sum.gate_free_pass, 0.8);
   // What is written reads back, bit for bit.
@@ -267,6 +268,15 @@ TEST(TrainAlignment, ScanGatesFollowTheirOption) {
   const vision::AlignModel m = eval::train_alignment(o, s1, quiet);
   EXPECT_EQ(m.scan_gate.size(), 1u);  // one global stage
   EXPECT_NO_THROW(m.check());
+  EXPECT_GT(s1.gate_crops, 20);
+  EXPECT_GE(s1.gate_crop_pass, 0.98);  // --gate-keep 0.99 of them (those just below drop)
+  // --gate-keep 0.75: about a quarter of the crops lose their last good window at the gate.
+  o.gate_keep = 0.75;
+  TrainSummary s2;
+  const vision::AlignModel m2 = eval::train_alignment(o, s2, quiet);
+  ASSERT_EQ(m2.scan_gate.size(), 1u);
+  EXPECT_NEAR(s2.gate_crop_pass, 0.75, 0.05);
+  EXPECT_LT(s2.gate_bad_pass, s1.gate_bad_pass);  // a stricter gate lets fewer bad windows by
 }
 
 // The same with regression trees after two stages and the face score's parts.

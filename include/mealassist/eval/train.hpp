@@ -50,7 +50,7 @@ struct TrainOptions {
   /// The tree cascade (align.hpp ErtLevel) after the stages, trained with dlib's
   /// shape_predictor_trainer from the windows the stages end in; 0 levels = no trees.
   int tree_levels = 12;
-  int trees = 150;          ///< trees per level
+  int trees = 300;          ///< trees per level
   int tree_depth = 4;
   int tree_pool = 400;      ///< feature pixels per level
   int tree_starts = 3;      ///< starting windows per crop given to the tree trainer
@@ -62,7 +62,7 @@ struct TrainOptions {
   bool face_parts = true;
   /// The open score also reads the lip points' shape (AlignModel::open_shape).
   bool open_shape = true;
-  /// Train this many scan gates (AlignModel::scan_gate; at most the global stages) on the
+  /// Train this many scan gates (0..8; AlignModel::scan_gate; at most the global stages) on the
   /// training crops' own scan windows (and the face-free photos' when given); each one's
   /// threshold lets gate_keep of the crops that still have a good scan window keep their best.
   int scan_gates = 2;
