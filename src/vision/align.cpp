@@ -265,10 +265,10 @@ bool stage_descriptor(const RgbView& img, const AlignModel& m, std::size_t stage
 
 namespace {
 // Stages first .. first + count - 1 from `shape`; with `gated`, each stage's input is first
-// scored by the model's gate for it (if any). 1 all ran, 0 a gate said no (gate = its index),
-// -1 a degenerate window.
+// scored by the model's gate for it (if any). 1 all ran, 0 a gate said no, -1 a degenerate
+// window.
 int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
-               AlignScratch& s, Shape68& shape, bool gated, int& gate) noexcept {
+               AlignScratch& s, Shape68& shape, bool gated) noexcept {
   for (std::size_t st = first; st < first + count && st < m.stages.size(); ++st) {
     const Window w = m.window_of(shape);
     const std::size_t len = static_cast<std::size_t>(stage_input_length(m, st));
@@ -281,10 +281,7 @@ int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::
       if (st >= m.scan_gate_threshold.size() || m.scan_gate[st].rows != static_cast<int>(len) + 1 ||
           m.scan_gate[st].cols != 1 || m.scan_gate[st].w.size() != len + 1)
         return -1;
-    }
-    if (gated && st < m.scan_gate.size() && !(m.scan_gate[st].apply1(in) > m.scan_gate_threshold[st])) {
-      gate = static_cast<int>(st);
-      return 0;
+      if (!(m.scan_gate[st].apply1(in) > m.scan_gate_threshold[st])) return 0;
     }
     m.stages[st].apply(in, std::span<float>(s.delta.data(), 2 * kShapePoints));
     for (std::size_t k = 0; k < shape.size(); ++k) {
@@ -298,13 +295,12 @@ int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::
 
 bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
                 AlignScratch& s, Shape68& shape) noexcept {
-  int gate = -1;
-  return run_stages(img, m, first, count, s, shape, false, gate) == 1;
+  return run_stages(img, m, first, count, s, shape, false) == 1;
 }
 
-int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape, bool gated,
-               int& gate) noexcept {
-  return run_stages(img, m, 0, m.global_stages(), s, shape, gated, gate);
+int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape,
+               bool gated) noexcept {
+  return run_stages(img, m, 0, m.global_stages(), s, shape, gated);
 }
 
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,

@@ -67,7 +67,6 @@ struct Detector::Impl {
     int window;
   };
   std::array<SearchPick, kMaxSearchKeep> search_picks{};
-  int search_count = 0, search_gated = 0;  // the last scan's windows, and those the gate turned away
   std::vector<std::int32_t> grid_labels, grid_stack;
   std::vector<std::uint8_t> skin_mask, dark, mouth_mask;
   std::vector<float> profile_raw, profile;
@@ -124,8 +123,9 @@ struct Detector::Impl {
   // returns how many.
   int search_grid(const RgbView& img);
   // The scan: the align_search_keep windows with the best face score after the linear stages,
-  // in search_picks, best first (the earlier window on a tie); returns how many.
-  int search_picks_of(const RgbView& img);
+  // in search_picks, best first (the earlier window on a tie); returns how many
+  // (r: the scan's window count and those the gates turned away).
+  int search_picks_of(const RgbView& img, DetectionResult& r);
 };
 
 int Detector::Impl::search_grid(const RgbView& img) {
@@ -133,19 +133,17 @@ int Detector::Impl::search_grid(const RgbView& img) {
                       cfg.align_search_step, search_windows);
 }
 
-int Detector::Impl::search_picks_of(const RgbView& img) {
+int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r) {
   const AlignModel& m = *model;
   const int n = search_grid(img);
-  search_count = n;
+  r.search_windows = n;
   const int keep = cfg.align_search_keep;
   int kept = 0;
   const bool gate = cfg.align_search_gate && m.has_scan_gate();
-  search_gated = 0;
   for (int k = 0; k < n; ++k) {
     SearchPick p{0.0, place_mean_shape(m, search_windows[static_cast<std::size_t>(k)]), k};
-    int stopped_at = -1;
-    const int ran = align_scan(img, m, align_scratch, p.shape, gate, stopped_at);
-    if (ran == 0) ++search_gated;
+    const int ran = align_scan(img, m, align_scratch, p.shape, gate);
+    if (ran == 0) ++r.search_gated;
     if (ran != 1) continue;
     p.score = face_score(img, m, p.shape, align_scratch);
     if (!std::isfinite(p.score)) continue;
@@ -213,9 +211,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   }
   // Still none: the scan of the whole frame; the kept windows on through the trees.
   if (!(best > pass) && c.align_search_scales > 0) {
-    const int kept = search_picks_of(img);
-    r.search_windows = search_count;
-    r.search_gated = search_gated;
+    const int kept = search_picks_of(img, r);
     for (int k = 0; k < kept && !(best > pass); ++k) {
       const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
       Shape68 sh = p.shape;

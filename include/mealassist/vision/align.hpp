@@ -191,10 +191,10 @@ bool align_from(const RgbView& img, const AlignModel& m, std::size_t first_stage
 Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept;
 
 /// The global stages from `shape` for the scan: before stage k runs, its input is scored by
-/// the model's gate k (when `gated` and the model has one). 1: all ran; 0: gate k turned the
-/// window away (`gate` = k); -1: a degenerate window.
-int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape, bool gated,
-               int& gate) noexcept;
+/// the model's gate k (when `gated` and the model has one). 1: all ran; 0: a gate turned the
+/// window away; -1: a degenerate window.
+int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape,
+               bool gated) noexcept;
 
 /// The detector's scan of the whole frame (DetectorConfig::align_search_*): square windows at
 /// `sizes` sizes, the smallest min_side x width, each next 4/3 larger, centres step x the side
