@@ -156,6 +156,9 @@ int cmd_evaluate(const Argv& argv) {
       std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": " << s.reason << "\n";
     for (const auto& s : f.unreadable)
       std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": " << s.reason << "\n";
+    for (const auto& s : f.bad_faces)
+      std::cerr << "mealassist evaluate: skipped face " << s.file << " in " << f.dataset.root.string() << ": "
+                << s.reason << "\n";
     if (f.dataset.faces.empty())
       std::cerr << "mealassist evaluate: no annotated faces in " << f.dataset.root.string() << "\n";
   }

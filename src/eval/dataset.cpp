@@ -18,6 +18,15 @@ namespace mealassist::eval {
 
 namespace {
 
+// The mouth-open set's selfie-style crops are named NNNNN_k (five digits, a face number);
+// its HELEN crops <helenid>_<face>_k, and a few HELEN ids have one underscore too.
+bool is_selfie_name(const std::string& stem) {
+  const auto u = stem.find('_');
+  if (u != 5 || u + 1 >= stem.size()) return false;
+  const auto digits = [](char c) { return c >= '0' && c <= '9'; };
+  return std::all_of(stem.begin(), stem.begin() + 5, digits) && std::all_of(stem.begin() + 6, stem.end(), digits);
+}
+
 std::string trim(std::string_view s) {
   size_t a = 0, b = s.size();
   while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
@@ -455,7 +464,7 @@ Dataset load_dataset(const fs::path& dir) {
           s.mouth_open_from_label = true;
           // Selfie-style crops are named NNNNN_k.jpg; HELEN crops <helenid>_<face>_k.jpg.
           const std::string stem = fs::path(row.filename).stem().string();
-          s.subset = std::count(stem.begin(), stem.end(), '_') == 1 ? "selfie" : "helen";
+          s.subset = is_selfie_name(stem) ? "selfie" : "helen";
           referenced.insert(fs::weakly_canonical(img));
           ds.faces.push_back(std::move(s));
         }

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <map>
+#include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -109,6 +111,30 @@ int nostril_darkness(const cv::Mat& bgr, const FacePoints& f) {
   return worst;
 }
 
+// Why a face cannot be scored ("" when it can): its box must be finite, lie with its centre in
+// the photo and be at most twice the photo's size (the crop is three face widths, so a larger
+// box means broken annotation, and its window would not fit in memory); its points must give
+// an inter-ocular distance of at least a pixel (errors are divided by it).
+std::string face_problem(const FaceSample& s, cv::Size photo) {
+  const cv::Rect2f& b = s.face_box;
+  const double cx = b.x + b.width / 2.0, cy = b.y + b.height / 2.0;
+  const double most = 2.0 * std::max(photo.width, photo.height);
+  if (!std::isfinite(cx) || !std::isfinite(cy) || !(b.width > 0) || !(b.height > 0) || cx < 0 || cy < 0 ||
+      cx > photo.width || cy > photo.height || b.width > most || b.height > most) {
+    std::ostringstream m;
+    m << "face box " << b.width << " x " << b.height << " at (" << b.x << ", " << b.y << ") does not fit the "
+      << photo.width << " x " << photo.height << " photo";
+    return m.str();
+  }
+  if (s.landmarks) {
+    for (const cv::Point2f& p : *s.landmarks)
+      if (!std::isfinite(p.x) || !std::isfinite(p.y)) return "a landmark is not a finite number";
+    if (!(derive_points(*s.landmarks).iod_px >= 1.0))
+      return "inter-ocular distance under a pixel (points 36 and 45, 0-based, coincide)";
+  }
+  return "";
+}
+
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -120,11 +146,14 @@ class ImageCache {
   const cv::Mat* get(const fs::path& p, std::string& error) {
     std::error_code ec;
     const fs::path key = fs::weakly_canonical(p, ec);
-    if (key == key_) return image_.empty() ? nullptr : &image_;
+    if (key == key_) {
+      if (image_.empty()) error = error_;
+      return image_.empty() ? nullptr : &image_;
+    }
     key_ = key;
     image_ = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
     if (image_.empty()) {
-      error = "cannot decode the image";
+      error = error_ = "cannot decode the image";
       return nullptr;
     }
     if (image_.depth() != CV_8U) image_.convertTo(image_, CV_8U, image_.depth() == CV_16U ? 1.0 / 256 : 1.0);
@@ -137,6 +166,7 @@ class ImageCache {
 
  private:
   fs::path key_;
+  std::string error_;
   cv::Mat image_;
   bool gray_ = false;
 };
@@ -201,12 +231,22 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
         ++fr.grayscale_faces;
         continue;
       }
+      if (std::string bad = face_problem(*s, img->size()); !bad.empty()) {
+        fr.bad_faces.push_back({s->id, std::move(bad)});
+        continue;
+      }
       FaceRecord rec;
       rec.id = s->id;
       rec.image = s->image;
       rec.subset = s->subset;
       rec.crop = crop_window(s->face_box, img->size(), opt.crop);
-      const cv::Mat crop = render_crop(*img, rec.crop, opt.crop);
+      cv::Mat crop;
+      try {
+        crop = render_crop(*img, rec.crop, opt.crop);
+      } catch (const cv::Exception& e) {
+        fr.bad_faces.push_back({s->id, std::string("cannot cut its crop: ") + e.what()});
+        continue;
+      }
       rec.truth.face_box = rec.crop.apply(s->face_box);
       rec.truth.open = s->mouth_open;
       rec.open_from_label = s->mouth_open_from_label;

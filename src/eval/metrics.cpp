@@ -24,12 +24,14 @@ bool face_matches(const cv::Rect2f& f, const cv::Rect2f& t) {
 Score score(const MethodOutput& out, const GroundTruth& truth, bool method_has_open) {
   Score s;
   s.found = out.face.has_value() && face_matches(*out.face, truth.face_box);
-  if (truth.points && truth.points->iod_px > 0) {
+  // Points and the open answer count only for the annotated face: points of another face (or
+  // of a box somewhere else) are not this face's, and a face not found means "closed".
+  if (s.found && truth.points && truth.points->iod_px > 0) {
     const double iod = truth.points->iod_px;
     if (out.nostril_mid) s.nostril_err_iod = dist(*out.nostril_mid, truth.points->nostril_mid) / iod;
     if (out.mouth) s.mouth_err_iod = dist(*out.mouth, truth.points->mouth_centre) / iod;
   }
-  if (method_has_open) s.open_pred = out.open.value_or(false);
+  if (method_has_open) s.open_pred = s.found && out.open.value_or(false);
   return s;
 }
 

@@ -445,7 +445,7 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
   d.h(2, "Data");
   {
     Table t{{"folder", "formats", "faces annotated", "taken", "evaluated", "grayscale (photos / faces) left out",
-             "unreadable images", "skipped files", "unannotated images", "landmarks"},
+             "unreadable images", "skipped files", "faces left out", "unannotated images", "landmarks"},
             {}};
     for (const auto& f : run.folders) {
       std::string formats;
@@ -459,7 +459,7 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
                         std::to_string(f.considered), std::to_string(f.faces.size()),
                         std::to_string(f.grayscale_images) + " / " + std::to_string(f.grayscale_faces),
                         std::to_string(f.unreadable.size()), std::to_string(f.dataset.skipped.size()),
-                        std::to_string(f.dataset.unannotated_images), src});
+                        std::to_string(f.bad_faces.size()), std::to_string(f.dataset.unannotated_images), src});
     }
     d.table(t);
     std::string skipped;
@@ -473,6 +473,7 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
         skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
       }
       for (const auto& s : f.unreadable) skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
+      for (const auto& s : f.bad_faces) skipped += "- " + f.dataset.name + " face " + s.file + ": " + s.reason + "\n";
     }
     if (!skipped.empty()) {
       d.p("Files reported and skipped:");

@@ -208,9 +208,13 @@ TEST(LoadDataset, ReadsImglabOnceAndTheMouthOpenCsv) {
   for (int i = 0; i < 68; ++i) pts += (i ? ", " : "") + std::to_string(10 + i) + ", " + std::to_string(20 + i);
   d.image("y/images/00004_0.jpg");
   d.image("y/images/12345_1_0.jpg");
+  d.image("y/images/person_0.jpg");     // HELEN crops with one underscore: not selfies
+  d.image("y/images/2382SJ8_0.jpg");
+  d.image("y/images/01741_12.jpg");
   d.write("y/annotations.csv", "filename,smile,mouth_open,points,labeled\n00004_0.jpg,0,1,\"" + pts +
                                    "\",True\n12345_1_0.jpg,0,0,\"" + pts + "\",True\nmissing.jpg,0,0,\"" + pts +
-                                   "\",True\n");
+                                   "\",True\nperson_0.jpg,0,0,\"" + pts + "\",True\n2382SJ8_0.jpg,0,0,\"" + pts +
+                                   "\",True\n01741_12.jpg,0,0,\"" + pts + "\",True\n");
   const Dataset a = load_dataset(d.path() / "x");
   ASSERT_EQ(a.faces.size(), 1u);  // ignore='1' dropped, duplicate XML read once
   EXPECT_EQ(a.faces[0].face_box, cv::Rect2f(20, 10, 30, 40));
@@ -218,7 +222,10 @@ TEST(LoadDataset, ReadsImglabOnceAndTheMouthOpenCsv) {
   EXPECT_NE(a.skipped[0].reason.find("duplicate"), std::string::npos);
 
   const Dataset b = load_dataset(d.path() / "y");
-  ASSERT_EQ(b.faces.size(), 2u);
+  ASSERT_EQ(b.faces.size(), 5u);
+  EXPECT_EQ(b.faces[2].subset, "helen");   // person_0
+  EXPECT_EQ(b.faces[3].subset, "helen");   // 2382SJ8_0
+  EXPECT_EQ(b.faces[4].subset, "selfie");  // 01741_12
   EXPECT_EQ(b.formats, std::vector<std::string>{"mouth-open-csv"});
   EXPECT_TRUE(b.faces[0].mouth_open_from_label);
   EXPECT_EQ(b.faces[0].subset, "selfie");

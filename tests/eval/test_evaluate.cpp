@@ -3,6 +3,7 @@
 // and the targets checked from the scores.
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -88,6 +89,52 @@ TEST(RunEvaluation, CountsGrayscalePhotosAndReportsUndecodableOnes) {
   EXPECT_EQ(m->sizes[0], cv::Size(640, 480));
   // The truth box, moved into the crop, is a third of its width.
   EXPECT_NEAR(fr.faces[0].truth.face_box.width / 640.0, 1.0 / 3.0, 0.02);
+}
+
+// Broken annotation does not end the run: a box far larger than its photo (its crop would not
+// fit in memory), a box beside the photo and points whose eye corners coincide are left out by
+// name; an undecodable photo shared by two faces gives both the reason.
+TEST(RunEvaluation, LeavesOutFacesWithBrokenAnnotationByName) {
+  Folder f("badfaces");
+  f.face("good", colour());
+  ASSERT_TRUE(cv::imwrite((f.root / "huge.png").string(), colour()));
+  // Centred on the photo, 300 times its size.
+  std::ofstream(f.root / "huge.pts") << pts_square(-59800, -59800, 120000);
+  ASSERT_TRUE(cv::imwrite((f.root / "beside.png").string(), colour()));
+  std::ofstream(f.root / "beside.pts") << pts_square(900, 80, 120);
+  ASSERT_TRUE(cv::imwrite((f.root / "eyes.png").string(), colour()));
+  {
+    // Point 45 (0-based) written where point 36 is.
+    std::istringstream in(pts_square(100, 80, 120));
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    ASSERT_EQ(lines.size(), 68u);
+    lines[45] = lines[36];
+    std::ofstream out(f.root / "eyes.pts");
+    for (const auto& l : lines) out << l << '\n';
+  }
+  std::ofstream(f.root / "pair.xml")
+      << "<dataset><images><image file='broken.jpg'><box top='10' left='20' width='30' height='40'/>"
+         "<box top='60' left='20' width='30' height='40'/></image></images></dataset>";
+  std::ofstream(f.root / "broken.jpg") << "not a jpeg";
+  std::vector<std::unique_ptr<Method>> methods;
+  methods.push_back(std::make_unique<ScriptedMethod>(std::nullopt));
+  const EvalRun run = run_evaluation({f.root}, EvalOptions{}, methods, {true}, nullptr);
+  ASSERT_EQ(run.folders.size(), 1u);
+  const FolderRun& fr = run.folders[0];
+  ASSERT_EQ(fr.faces.size(), 1u);
+  EXPECT_EQ(fr.faces[0].id.find("good"), 0u) << fr.faces[0].id;
+  std::map<std::string, std::string> why;
+  for (const auto& b : fr.bad_faces) why[b.file] = b.reason;
+  ASSERT_EQ(why.size(), 3u);
+  for (const auto& [id, reason] : why) {
+    if (id.find("huge") != std::string::npos || id.find("beside") != std::string::npos)
+      EXPECT_NE(reason.find("does not fit the 400 x 400 photo"), std::string::npos) << id << ": " << reason;
+    else
+      EXPECT_NE(reason.find("inter-ocular distance"), std::string::npos) << id << ": " << reason;
+  }
+  ASSERT_EQ(fr.unreadable.size(), 2u);
+  for (const auto& u : fr.unreadable) EXPECT_EQ(u.reason, "cannot decode the image") << u.file;
 }
 
 TEST(RunEvaluation, SplitsACollectionIntoItsAnnotatedFolders) {

@@ -97,6 +97,15 @@ TEST(Score, NormalisesErrorsByTheInterOcularDistance) {
   EXPECT_FALSE(none.nostril_err_iod.has_value());
   EXPECT_FALSE(*none.open_pred);
   EXPECT_FALSE(score(MethodOutput{}, t, false).open_pred.has_value());
+  // Another face (the box elsewhere) with this face's points and "open": not this face's
+  // answer, so no point errors and "closed".
+  MethodOutput other = o;
+  other.face = cv::Rect2f(400, 90, 100, 130);
+  const Score wrong = score(other, t, true);
+  EXPECT_FALSE(wrong.found);
+  EXPECT_FALSE(wrong.nostril_err_iod.has_value());
+  EXPECT_FALSE(wrong.mouth_err_iod.has_value());
+  EXPECT_FALSE(*wrong.open_pred);
 }
 
 TEST(Confusion, AccuracyPrecisionRecallOnAHandCountedCase) {

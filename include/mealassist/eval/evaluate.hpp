@@ -52,6 +52,9 @@ struct FolderRun {
   int grayscale_images = 0;      ///< distinct photos without colour (their faces left out)
   int grayscale_faces = 0;
   std::vector<SkippedFile> unreadable;  ///< images that failed to decode
+  /// Faces left out by name (file = the face id): a box that does not fit its photo, an
+  /// inter-ocular distance under a pixel, a crop that could not be made.
+  std::vector<SkippedFile> bad_faces;
   double seconds = 0.0;
 };
 
