@@ -495,6 +495,26 @@ std::string photo_key(const FaceSample& f) {
   return cut == std::string::npos ? name : name.substr(0, cut);
 }
 
+std::string face_annotation_problem(const FaceSample& s, cv::Size photo) {
+  const cv::Rect2f& b = s.face_box;
+  const double cx = b.x + b.width / 2.0, cy = b.y + b.height / 2.0;
+  const double most = 2.0 * std::max(photo.width, photo.height);
+  if (!std::isfinite(cx) || !std::isfinite(cy) || !(b.width > 0) || !(b.height > 0) || cx < 0 || cy < 0 ||
+      cx > photo.width || cy > photo.height || b.width > most || b.height > most) {
+    std::ostringstream m;
+    m << "face box " << b.width << " x " << b.height << " at (" << b.x << ", " << b.y << ") does not fit the "
+      << photo.width << " x " << photo.height << " photo";
+    return m.str();
+  }
+  if (s.landmarks) {
+    for (const cv::Point2f& p : *s.landmarks)
+      if (!std::isfinite(p.x) || !std::isfinite(p.y)) return "a landmark is not a finite number";
+    if (!(derive_points(*s.landmarks).iod_px >= 1.0))
+      return "inter-ocular distance under a pixel (points 36 and 45, 0-based, coincide)";
+  }
+  return "";
+}
+
 int fold_of(const FaceSample& f, int n) {
   std::uint32_t h = 2166136261u;
   for (unsigned char c : photo_key(f)) h = (h ^ c) * 16777619u;

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <map>
-#include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -111,30 +109,6 @@ int nostril_darkness(const cv::Mat& bgr, const FacePoints& f) {
   return worst;
 }
 
-// Why a face cannot be scored ("" when it can): its box must be finite, lie with its centre in
-// the photo and be at most twice the photo's size (the crop is three face widths, so a larger
-// box means broken annotation, and its window would not fit in memory); its points must give
-// an inter-ocular distance of at least a pixel (errors are divided by it).
-std::string face_problem(const FaceSample& s, cv::Size photo) {
-  const cv::Rect2f& b = s.face_box;
-  const double cx = b.x + b.width / 2.0, cy = b.y + b.height / 2.0;
-  const double most = 2.0 * std::max(photo.width, photo.height);
-  if (!std::isfinite(cx) || !std::isfinite(cy) || !(b.width > 0) || !(b.height > 0) || cx < 0 || cy < 0 ||
-      cx > photo.width || cy > photo.height || b.width > most || b.height > most) {
-    std::ostringstream m;
-    m << "face box " << b.width << " x " << b.height << " at (" << b.x << ", " << b.y << ") does not fit the "
-      << photo.width << " x " << photo.height << " photo";
-    return m.str();
-  }
-  if (s.landmarks) {
-    for (const cv::Point2f& p : *s.landmarks)
-      if (!std::isfinite(p.x) || !std::isfinite(p.y)) return "a landmark is not a finite number";
-    if (!(derive_points(*s.landmarks).iod_px >= 1.0))
-      return "inter-ocular distance under a pixel (points 36 and 45, 0-based, coincide)";
-  }
-  return "";
-}
-
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -231,7 +205,7 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
         ++fr.grayscale_faces;
         continue;
       }
-      if (std::string bad = face_problem(*s, img->size()); !bad.empty()) {
+      if (std::string bad = face_annotation_problem(*s, img->size()); !bad.empty()) {
         fr.bad_faces.push_back({s->id, std::move(bad)});
         continue;
       }

@@ -667,6 +667,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
         sum.skipped.push_back(f.image.string() + ": grayscale");
         continue;
       }
+      if (const std::string bad = face_annotation_problem(f, img.size()); !bad.empty()) {
+        sum.skipped.push_back(f.image.string() + " face " + f.id + ": " + bad);
+        continue;
+      }
       const CropTransform t = crop_window(f.face_box, img.size(), opt.crop);
       Sample s;
       s.bgr = render_crop(img, t, opt.crop);

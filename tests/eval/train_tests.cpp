@@ -176,6 +176,31 @@ TEST_F(TrainFolder, TooFewFacesThrowAConfigErrorCountingThem) {
   EXPECT_TRUE(contains(config_error(o), "only 2 colour faces")) << config_error(o);
 }
 
+// A face whose box is far larger than its photo (broken annotation: its crop would not fit in
+// memory) is left out by name, not counted and not fatal.
+TEST_F(TrainFolder, AFaceWithABrokenBoxIsLeftOutByName) {
+  write_faces(5);
+  ASSERT_TRUE(cv::imwrite((dir_ / "huge.png").string(), cv::Mat(480, 640, CV_8UC3, cv::Scalar(60, 90, 160))));
+  {
+    std::ofstream pts(dir_ / "huge.pts");
+    for (int k = 0; k < 68; ++k)
+      pts << 320 + 90000 * std::cos(2 * M_PI * k / 68.0) << " " << 240 + 90000 * std::sin(2 * M_PI * k / 68.0) << "\n";
+  }
+  TrainOptions o;
+  o.datasets = {dir_};
+  o.negatives = {dir_ / "face0.png"};
+  TrainSummary sum;
+  try {
+    (void)eval::train_alignment(o, sum, quiet);
+    ADD_FAILURE() << "no error for 5 faces";
+  } catch (const ConfigError& e) {
+    EXPECT_TRUE(contains(e.what(), "only 5 colour faces")) << e.what();
+  }
+  bool named = false;
+  for (const auto& s : sum.skipped) named = named || (contains(s, "huge") && contains(s, "does not fit"));
+  EXPECT_TRUE(named);
+}
+
 TEST_F(TrainFolder, AMissingDatasetFolderThrowsAnIoErrorNamingIt) {
   TrainOptions o;
   o.datasets = {dir_ / "no_such_folder"};

@@ -87,6 +87,12 @@ struct Dataset {
 /// '_' ("images_and_pts/134212_2" -> "134212", "1079156334_1_0.jpg" -> "1079156334"), so the
 /// faces of one photo share a fold.
 std::string photo_key(const FaceSample& f);
+/// Why a face's annotation cannot be right in a photo of this size ("" when it can be): its
+/// box must be finite, have its centre in the photo and be at most twice the photo's size (the
+/// crop window is three face widths, so a larger box is broken annotation whose window would
+/// not fit in memory); its points must be finite and give an inter-ocular distance of at least
+/// a pixel (errors are divided by it). evaluate and train leave such faces out by name.
+std::string face_annotation_problem(const FaceSample& f, cv::Size photo);
 /// Fold 0 .. n-1 of a face: FNV-1a hash of photo_key modulo n (stable across runs and builds).
 int fold_of(const FaceSample& f, int n);
 /// Parses "K/N" (0 <= K < N <= 100); throws mealassist::UsageError naming `flag` otherwise.
