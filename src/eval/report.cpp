@@ -28,6 +28,32 @@ double MethodSummary::found_rate() const { return faces ? static_cast<double>(fo
 double MethodSummary::nostril_within(double t) const { return fraction_within(nostril, with_points, t); }
 double MethodSummary::mouth_within(double t) const { return fraction_within(mouth, with_points, t); }
 
+LabelGapAgreement label_gap_agreement(const std::vector<const FaceRecord*>& faces) {
+  std::vector<std::pair<double, bool>> v;  // gap ratio, human "open"
+  for (const FaceRecord* f : faces)
+    if (f->open_from_label && f->truth.open && f->landmarks)
+      v.push_back({derive_points(*f->landmarks).mouth_open_ratio, *f->truth.open});
+  LabelGapAgreement a;
+  a.faces = static_cast<int>(v.size());
+  if (v.empty()) return a;
+  const auto agree = [&](double cut) {
+    int n = 0;
+    for (const auto& [r, open] : v) n += (r > cut) == open ? 1 : 0;
+    return static_cast<double>(n) / static_cast<double>(v.size());
+  };
+  a.best_agreement = -1.0;
+  for (int k = 0; k <= 50; ++k) {
+    const double cut = k / 100.0, g = agree(cut);
+    if (g > a.best_agreement) a.best_agreement = g, a.best_cut = cut;
+  }
+  a.agreement_at_default = agree(kMouthOpenRatio);
+  int open = 0, below = 0;
+  for (const auto& [r, o] : v)
+    if (o) ++open, below += r <= kMouthOpenRatio ? 1 : 0;
+  a.open_below_default = open > 0 ? static_cast<double>(below) / open : 0.0;
+  return a;
+}
+
 MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
   MethodSummary s;
   for (const FaceRecord* f : faces) {
@@ -514,6 +540,12 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every point "
         "metric). Median errors are over the faces where the method gave that point. Open/closed: no face or no "
         "open mouth found = \"closed\" (the spoon stays).");
+    if (const LabelGapAgreement g = label_gap_agreement(faces); g.faces > 0)
+      d.p("The human open/closed labels against this folder's own 68 points (" + std::to_string(g.faces) +
+          " faces): the best single cut of their inner-lip gap ratio, " + num(g.best_cut, 2) + ", agrees with " +
+          pct(g.best_agreement) + " of the labels; the 0.15 cut with " + pct(g.agreement_at_default) + "; " +
+          pct(g.open_below_default) + " of the \"open\" labels have a ratio of 0.15 or less. No rule on the "
+          "gap of these points does better than the first figure.");
 
     // Conditions.
     std::map<std::string, std::vector<const FaceRecord*>> by_cond;

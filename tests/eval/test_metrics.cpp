@@ -151,6 +151,31 @@ TEST(Summarise, AggregatesFacesOfOneMethod) {
   EXPECT_DOUBLE_EQ(quantile(s.time_ms, 0.5), 3);
 }
 
+// Eight labelled mouths (gap ratio, human label) counted by hand: the cut 0.04 agrees on 6 of
+// 8 (as do 0.06-0.08; the lowest wins), 0.15 on 5; 3 of the 4 "open" are at or below 0.15. A face
+// whose open truth comes from the points, not a label, is left out.
+TEST(LabelGapAgreement, FindsTheBestCutOfTheLabelledMouths) {
+  const std::vector<std::pair<double, bool>> marks = {{0.025, false}, {0.035, false}, {0.045, true},
+                                                      {0.055, false}, {0.085, true},  {0.105, true},
+                                                      {0.125, false}, {0.205, true}};
+  std::vector<FaceRecord> recs(marks.size() + 1);
+  for (std::size_t i = 0; i < recs.size(); ++i) {
+    const double ratio = i < marks.size() ? marks[i].first : 0.5;
+    recs[i].landmarks = face(static_cast<float>(ratio * 60.0));
+    recs[i].truth.open = i < marks.size() ? marks[i].second : false;
+    recs[i].open_from_label = i < marks.size();
+  }
+  std::vector<const FaceRecord*> ptrs;
+  for (const auto& r : recs) ptrs.push_back(&r);
+  const LabelGapAgreement g = label_gap_agreement(ptrs);
+  EXPECT_EQ(g.faces, 8);
+  EXPECT_NEAR(g.best_cut, 0.04, 1e-12);
+  EXPECT_DOUBLE_EQ(g.best_agreement, 6.0 / 8.0);
+  EXPECT_DOUBLE_EQ(g.agreement_at_default, 5.0 / 8.0);
+  EXPECT_DOUBLE_EQ(g.open_below_default, 3.0 / 4.0);
+  EXPECT_EQ(label_gap_agreement({}).faces, 0);
+}
+
 TEST(ProgressBar, DrawsABarOnTtyAndPlainLinesOtherwise) {
   EXPECT_EQ(ProgressBar::render("afw", 5, 10, 2.0, 10), "afw [#####.....] 5/10  50% 2s eta 2s");
   std::ostringstream plain;

@@ -42,6 +42,18 @@ struct FaceFreeSummary {
 };
 FaceFreeSummary summarise_face_free(const EvalRun& run, size_t method);
 
+/// Human open / closed labels against the folder's own 68 points: how closely one cut of their
+/// inner-lip gap ratio (FacePoints::mouth_open_ratio > cut = open) follows the labels. Only faces
+/// with a human label and points count. It bounds what any gap rule can reach on those labels.
+struct LabelGapAgreement {
+  int faces = 0;
+  double best_cut = 0.0;        ///< the cut of 0.00 .. 0.50 (steps of 0.01) that agrees most (the lowest on a tie)
+  double best_agreement = 0.0;  ///< share of faces it agrees on
+  double agreement_at_default = 0.0;  ///< share at kMouthOpenRatio (0.15)
+  double open_below_default = 0.0;    ///< share of the "open" labels with a ratio <= 0.15 (0 without any)
+};
+LabelGapAgreement label_gap_agreement(const std::vector<const FaceRecord*>& faces);
+
 /// One target of issue 3 for one preset on one folder.
 struct TargetCheck {
   std::string target;  ///< e.g. "face found >= 95 %"
