@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "detector_settings.hpp"
 #include "mealassist/eval/train.hpp"
 #include "mealassist/vision/align.hpp"
 #include "mealassist/common/args.hpp"
@@ -31,7 +32,7 @@ using nlohmann::json;
 using vision::DetectionResult;
 
 constexpr const char* kUsage =
-    "usage: mealassist detect IMAGE... [--out DIR] [--json] [--preset thesis|default]\n"
+    "usage: mealassist detect IMAGE... [--out DIR] [--json] [--preset thesis|default] [--set N=V]...\n"
     "       mealassist detect --sample [--mouth-open X] [--out DIR] [--json] [--preset P]\n"
     "\n"
     "Finds the face, the nostrils and the mouth (thesis chapter 3) in each colour image, and\n"
@@ -42,6 +43,8 @@ constexpr const char* kUsage =
     "  --preset P     thesis (the thesis's numbers) or default (recommended; see README)\n"
     "  --model FILE   the default preset's alignment model (from `mealassist train`; default:\n"
     "                 the one built in)\n"
+    "  --set NAME=VALUE  change one field of the preset's DetectorConfig (repeatable), e.g.\n"
+    "                 --set align_face_margin=-0.1 --set skin.r_max=170 (README: Configuration)\n"
     "Exit code 0 when every image was read and processed, 1 when one could not be read or\n"
     "is too small for the detector (the others are still processed), 2 for bad usage.\n";
 
@@ -221,8 +224,8 @@ std::string unique_stem(const std::string& path, std::set<std::string>& used) {
 }  // namespace
 
 int cmd_detect(const Argv& argv) {
-  const Args args(argv, {"out", "preset", "mouth-open", "model"}, {"json", "sample", "help"},
-                  {{"-o", "out"}});
+  const Args args(argv, {"out", "preset", "mouth-open", "model", "set"}, {"json", "sample", "help"},
+                  {{"-o", "out"}}, {"set"});
   if (args.has("help")) {
     std::cout << kUsage;
     return 0;
@@ -244,6 +247,7 @@ int cmd_detect(const Argv& argv) {
                      "' does not use it");
   if (const auto mf = args.get("model"))
     config.align_model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
+  apply_settings(args.get_all("set"), config);
 
   const double mouth_open = args.get_double("mouth-open", 1.0);
   if (!(mouth_open >= 0.0 && mouth_open <= 1.0)) throw UsageError("--mouth-open must be in 0..1");

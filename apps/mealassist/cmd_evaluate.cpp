@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "commands.hpp"
+#include "detector_settings.hpp"
 #include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/evaluate.hpp"
@@ -40,6 +41,8 @@ const char* kHelp =
     "  --limit N            at most N faces per folder, spread evenly (default: all)\n"
     "  --fold K/N           only the faces of fold K of N (see `mealassist train --skip-fold`)\n"
     "  --model FILE         the default preset's alignment model (default: the built-in one)\n"
+    "  --set NAME=VALUE     change one field of each preset's DetectorConfig (repeatable), e.g.\n"
+    "                       --set align_face_margin=-0.1 (README: Configuration)\n"
     "  --face-free PATH     a face-free photo or folder of them (repeatable; default: the documented\n"
     "                       OpenCV sample photos in " MEALASSIST_OPENCV_SAMPLES ")\n"
     "  --no-face-free       skip the false-face test\n"
@@ -78,8 +81,8 @@ std::vector<fs::path> face_free_paths(const Args& a) {
 int cmd_evaluate(const Argv& argv) {
   const Args a(argv,
                {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar", "dlib-model",
-                "gallery", "model", "fold"},
-               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}}, {"dataset", "face-free"});
+                "gallery", "model", "fold", "set"},
+               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}}, {"dataset", "face-free", "set"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;
@@ -126,7 +129,10 @@ int cmd_evaluate(const Argv& argv) {
   std::vector<std::unique_ptr<eval::Method>> methods;
   std::vector<bool> is_vision;
   for (const auto& p : presets) {
-    methods.push_back(eval::make_vision_method(p, model));
+    vision::DetectorConfig c = vision::DetectorConfig::preset(p);
+    if (model) c.align_model = model;
+    apply_settings(a.get_all("set"), c);
+    methods.push_back(eval::make_vision_method(p, std::move(c)));
     is_vision.push_back(true);
   }
   if (!a.has("no-peers")) {

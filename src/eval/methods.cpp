@@ -43,6 +43,7 @@ class VisionMethod final : public Method {
  public:
   VisionMethod(const std::string& preset, std::shared_ptr<const vision::AlignModel> model)
       : preset_(preset), detector_(config(preset, std::move(model))) {}
+  VisionMethod(const std::string& name, vision::DetectorConfig c) : preset_(name), detector_(std::move(c)) {}
   static vision::DetectorConfig config(const std::string& preset,
                                        std::shared_ptr<const vision::AlignModel> model) {
     vision::DetectorConfig c = vision::DetectorConfig::preset(preset);
@@ -147,6 +148,9 @@ class DlibMethod final : public Method {
 std::unique_ptr<Method> make_vision_method(const std::string& preset,
                                            std::shared_ptr<const vision::AlignModel> model) {
   return std::make_unique<VisionMethod>(preset, std::move(model));
+}
+std::unique_ptr<Method> make_vision_method(const std::string& name, vision::DetectorConfig config) {
+  return std::make_unique<VisionMethod>(name, std::move(config));
 }
 std::unique_ptr<Method> make_haar_method(const std::string& path) { return std::make_unique<HaarMethod>(path); }
 std::unique_ptr<Method> make_dlib_method(const std::string& path) { return std::make_unique<DlibMethod>(path); }

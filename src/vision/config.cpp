@@ -1,7 +1,11 @@
 // DetectorConfig presets and validation, Reason names.
+#include <charconv>
 #include <cmath>
 #include <string>
 #include <tuple>
+#include <type_traits>
+#include <variant>
+#include <vector>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/vision/detector.hpp"
@@ -218,6 +222,147 @@ std::string_view to_string(Reason r) noexcept {
       return "bad_input";
   }
   return "unknown";
+}
+
+// ---- Setting a field by name (mealassist detect / evaluate --set NAME=VALUE) ----
+namespace {
+
+using Member = std::variant<int DetectorConfig::*, double DetectorConfig::*, bool DetectorConfig::*>;
+using SkinMember = std::variant<int SkinRule::*, double SkinRule::*>;
+struct Field {
+  std::string_view name;
+  Member member;
+};
+struct SkinField {
+  std::string_view name;
+  SkinMember member;
+};
+
+// Every scalar field of DetectorConfig, in declaration order (align_model is not text).
+const Field kFields[] = {
+    {"normalise_exposure", &DetectorConfig::normalise_exposure},
+    {"normalise_target", &DetectorConfig::normalise_target},
+    {"skin_sum_min_frac", &DetectorConfig::skin_sum_min_frac},
+    {"block_px_at_640", &DetectorConfig::block_px_at_640},
+    {"smooth_min_count", &DetectorConfig::smooth_min_count},
+    {"min_face_blocks", &DetectorConfig::min_face_blocks},
+    {"face_aspect_w", &DetectorConfig::face_aspect_w},
+    {"face_aspect_h", &DetectorConfig::face_aspect_h},
+    {"min_face_skin_px_at_640", &DetectorConfig::min_face_skin_px_at_640},
+    {"profile_half_window_frac", &DetectorConfig::profile_half_window_frac},
+    {"nostril_dark_ratio", &DetectorConfig::nostril_dark_ratio},
+    {"nostril_t_min", &DetectorConfig::nostril_t_min},
+    {"nostril_t_max", &DetectorConfig::nostril_t_max},
+    {"nostril_area_min_at_640", &DetectorConfig::nostril_area_min_at_640},
+    {"nostril_area_max_at_640", &DetectorConfig::nostril_area_max_at_640},
+    {"nostril_area_max_face_frac", &DetectorConfig::nostril_area_max_face_frac},
+    {"nostril_aspect_min", &DetectorConfig::nostril_aspect_min},
+    {"nostril_aspect_max", &DetectorConfig::nostril_aspect_max},
+    {"nostril_drop_border", &DetectorConfig::nostril_drop_border},
+    {"pair_area_ratio_min", &DetectorConfig::pair_area_ratio_min},
+    {"pair_area_ratio_max", &DetectorConfig::pair_area_ratio_max},
+    {"pair_slope_max", &DetectorConfig::pair_slope_max},
+    {"pair_distance_max_at_640", &DetectorConfig::pair_distance_max_at_640},
+    {"pair_distance_max_face_frac", &DetectorConfig::pair_distance_max_face_frac},
+    {"pair_slope_weight", &DetectorConfig::pair_slope_weight},
+    {"mouth_w_over_h_nose", &DetectorConfig::mouth_w_over_h_nose},
+    {"mouth_h_under_over_h_nose", &DetectorConfig::mouth_h_under_over_h_nose},
+    {"h_nose_over_face_height", &DetectorConfig::h_nose_over_face_height},
+    {"eye_search", &DetectorConfig::eye_search},
+    {"mouth_alpha_px_at_640", &DetectorConfig::mouth_alpha_px_at_640},
+    {"mouth_beta_px_at_640", &DetectorConfig::mouth_beta_px_at_640},
+    {"mouth_dark_ratio", &DetectorConfig::mouth_dark_ratio},
+    {"mouth_open_area_frac", &DetectorConfig::mouth_open_area_frac},
+    {"face_candidates", &DetectorConfig::face_candidates},
+    {"face_centre_weight", &DetectorConfig::face_centre_weight},
+    {"face_requires_nostrils", &DetectorConfig::face_requires_nostrils},
+    {"nostril_t_quantile", &DetectorConfig::nostril_t_quantile},
+    {"nostril_band_top", &DetectorConfig::nostril_band_top},
+    {"nostril_band_bottom", &DetectorConfig::nostril_band_bottom},
+    {"nostril_band_width", &DetectorConfig::nostril_band_width},
+    {"nostril_local_ratio", &DetectorConfig::nostril_local_ratio},
+    {"nostril_local_radius_face_frac", &DetectorConfig::nostril_local_radius_face_frac},
+    {"pair_position_weight", &DetectorConfig::pair_position_weight},
+    {"pair_expected_y_frac", &DetectorConfig::pair_expected_y_frac},
+    {"mouth_t_quantile", &DetectorConfig::mouth_t_quantile},
+    {"mouth_open_aspect", &DetectorConfig::mouth_open_aspect},
+    {"learned_alignment", &DetectorConfig::learned_alignment},
+    {"align_face_margin", &DetectorConfig::align_face_margin},
+    {"align_retry_starts", &DetectorConfig::align_retry_starts},
+    {"align_search_scales", &DetectorConfig::align_search_scales},
+    {"align_search_min_side", &DetectorConfig::align_search_min_side},
+    {"align_search_step", &DetectorConfig::align_search_step},
+    {"align_search_keep", &DetectorConfig::align_search_keep},
+    {"align_search_gate", &DetectorConfig::align_search_gate},
+    {"align_open_margin", &DetectorConfig::align_open_margin},
+    {"align_open_gap", &DetectorConfig::align_open_gap},
+    {"align_open_rule", &DetectorConfig::align_open_rule},
+    {"head_down_nostril_y_frac", &DetectorConfig::head_down_nostril_y_frac},
+    {"head_down_h_nose_frac", &DetectorConfig::head_down_h_nose_frac}};
+const SkinField kSkinFields[] = {
+    {"skin.r_max", &SkinRule::r_max},
+    {"skin.g_max", &SkinRule::g_max},
+    {"skin.b_max", &SkinRule::b_max},
+    {"skin.rg_min", &SkinRule::rg_min},
+    {"skin.rb_factor", &SkinRule::rb_factor},
+    {"skin.gb_min", &SkinRule::gb_min},
+    {"skin.r_lo", &SkinRule::r_lo},
+    {"skin.r_hi", &SkinRule::r_hi},
+    {"skin.g_lo", &SkinRule::g_lo},
+    {"skin.g_hi", &SkinRule::g_hi},
+    {"skin.b_lo", &SkinRule::b_lo},
+    {"skin.b_hi", &SkinRule::b_hi},
+    {"skin.sum_min", &SkinRule::sum_min}};
+
+bool parse_value(std::string_view v, bool& out) {
+  if (v == "1" || v == "true" || v == "on") return out = true, true;
+  if (v == "0" || v == "false" || v == "off") return out = false, true;
+  return false;
+}
+bool parse_value(std::string_view v, int& out) {
+  const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
+  return ec == std::errc() && end == v.data() + v.size() && !v.empty();
+}
+bool parse_value(std::string_view v, double& out) {
+  double d = 0.0;
+  const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), d);
+  if (ec != std::errc() || end != v.data() + v.size() || v.empty() || !std::isfinite(d)) return false;
+  out = d;
+  return true;
+}
+
+template <class Object, class Variant>
+void set_member(Object& obj, const Variant& member, std::string_view name, std::string_view value) {
+  std::visit(
+      [&](auto ptr) {
+        auto& field = obj.*ptr;
+        auto parsed = field;
+        if (!parse_value(value, parsed)) {
+          using T = std::remove_reference_t<decltype(field)>;
+          const char* kind = std::is_same_v<T, bool> ? "true or false" : std::is_same_v<T, int> ? "a whole number" : "a finite number";
+          throw ConfigError("detector setting " + std::string(name) + ": '" + std::string(value) + "' is not " + kind);
+        }
+        field = parsed;
+      },
+      member);
+}
+
+}  // namespace
+
+void set_config_field(DetectorConfig& c, std::string_view name, std::string_view value) {
+  for (const Field& f : kFields)
+    if (f.name == name) return set_member(c, f.member, name, value);
+  for (const SkinField& f : kSkinFields)
+    if (f.name == name) return set_member(c.skin, f.member, name, value);
+  throw ConfigError("unknown detector setting '" + std::string(name) +
+                    "' (the fields of mealassist::vision::DetectorConfig, e.g. align_face_margin or skin.r_max)");
+}
+
+std::vector<std::string_view> config_field_names() {
+  std::vector<std::string_view> v;
+  for (const Field& f : kFields) v.push_back(f.name);
+  for (const SkinField& f : kSkinFields) v.push_back(f.name);
+  return v;
 }
 
 }  // namespace mealassist::vision

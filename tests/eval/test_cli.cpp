@@ -32,6 +32,9 @@ TEST(EvaluateCli, UsageErrorsExitTwo) {
   EXPECT_EQ(run("--dataset /tmp --preset fancy").exit_code, 2);
   EXPECT_EQ(run("--dataset /tmp --window-scale -1").exit_code, 2);
   EXPECT_EQ(run("--bogus").exit_code, 2);
+  const Result set = run("--dataset /tmp --set align_face_margin=abc");
+  EXPECT_EQ(set.exit_code, 2);
+  EXPECT_NE(set.all.find("align_face_margin"), std::string::npos) << set.all;
   EXPECT_EQ(run("--help").exit_code, 0);
 }
 
@@ -75,5 +78,11 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   EXPECT_TRUE(fs::exists(out / "report.html"));
   EXPECT_TRUE(fs::exists(out / "plots" / "lfpw_300w_sample_superviseddescent_nostril_ced.png"));
   EXPECT_TRUE(fs::exists(out / "faces_lfpw_300w_sample_superviseddescent.csv"));
+  // --set reaches the preset: a face threshold no face passes finds none.
+  const Result none = run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --no-peers --preset default " +
+                          "--gallery 0 --set align_face_margin=100 --report " + out.string());
+  ASSERT_EQ(none.exit_code, 0) << none.all;
+  const std::string md2 = slurp(out / "report.md");
+  EXPECT_NE(md2.find("| `default` | 0.0 % (0/2)"), std::string::npos) << md2;
   fs::remove_all(out);
 }

@@ -130,6 +130,27 @@ TEST_F(DetectCli, BadFilesAreNamedTheOthersStillProcessedAndExitIsOne) {
   EXPECT_TRUE(fs::exists(out / "good.json"));
 }
 
+// --set changes the preset's fields: a skin rule no pixel passes finds no skin where the
+// thesis preset as shipped finds the drawn one; bad settings are usage errors naming them.
+TEST_F(DetectCli, SetChangesAFieldOfThePresetAndBadSettingsExitTwo) {
+  const std::string base = "detect --sample --json --preset thesis --out " + (dir_ / "s").string();
+  const CliResult as_is = run(base);
+  ASSERT_EQ(as_is.exit_code, 0) << as_is.err;
+  EXPECT_EQ(json_lines(as_is.out).at(0)["reason"], "ok");
+  const CliResult no_skin = run(base + " --set skin.r_max=1 --set skin.g_max=1");
+  ASSERT_EQ(no_skin.exit_code, 0) << no_skin.err;
+  EXPECT_EQ(json_lines(no_skin.out).at(0)["reason"], "no_skin");
+  for (const auto& [arg, says] : std::vector<std::pair<std::string, std::string>>{
+           {"--set bogus=1", "bogus"},
+           {"--set align_search_keep=x", "whole number"},
+           {"--set align_search_keep=99", "align_search_keep"},
+           {"--set noequals", "NAME=VALUE"}}) {
+    const CliResult r = run(base + " " + arg);
+    EXPECT_EQ(r.exit_code, 2) << arg << "\n" << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << arg << "\n" << r.err;
+  }
+}
+
 TEST_F(DetectCli, UsageErrorsExitTwo) {
   EXPECT_EQ(run("detect").exit_code, 2);
   const CliResult bad_preset = run("detect --sample --preset fancy --out " + dir_.string());

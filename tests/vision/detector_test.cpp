@@ -489,6 +489,53 @@ TEST(DetectorConfig, PresetsByNameAndUnknownNamesThrow) {
   }
 }
 
+// --set NAME=VALUE's core: every listed name is settable, values land in their field with the
+// field's type, and bad names or values are a ConfigError naming them.
+TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
+  DetectorConfig c = DetectorConfig::defaults();
+  vision::set_config_field(c, "align_face_margin", "-0.1");
+  EXPECT_DOUBLE_EQ(c.align_face_margin, -0.1);
+  vision::set_config_field(c, "align_search_keep", "8");
+  EXPECT_EQ(c.align_search_keep, 8);
+  vision::set_config_field(c, "align_search_gate", "true");
+  EXPECT_TRUE(c.align_search_gate);
+  vision::set_config_field(c, "align_search_gate", "0");
+  EXPECT_FALSE(c.align_search_gate);
+  vision::set_config_field(c, "skin.r_max", "170");
+  EXPECT_EQ(c.skin.r_max, 170);
+  vision::set_config_field(c, "skin.r_lo", "0.4");
+  EXPECT_DOUBLE_EQ(c.skin.r_lo, 0.4);
+  EXPECT_NO_THROW(c.validate());
+  // Every name it lists is known ("1" parses as a bool, an int and a double).
+  const auto names = vision::config_field_names();
+  EXPECT_GE(names.size(), 70u);
+  for (const auto name : names) {
+    DetectorConfig d = DetectorConfig::defaults();
+    EXPECT_NO_THROW(vision::set_config_field(d, name, "1")) << name;
+  }
+  const auto refused = [&](const char* name, const char* value, const char* says) {
+    DetectorConfig d = DetectorConfig::defaults();
+    const DetectorConfig before = d;
+    try {
+      vision::set_config_field(d, name, value);
+      ADD_FAILURE() << name << "=" << value << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(d.align_search_keep, before.align_search_keep);  // nothing half-set
+  };
+  refused("no_such_field", "1", "no_such_field");
+  refused("align_search_keep", "8.5", "align_search_keep");
+  refused("align_search_keep", "", "whole number");
+  refused("align_search_keep", "0x10", "whole number");
+  refused("align_face_margin", "nan", "finite number");
+  refused("align_face_margin", "1e999", "finite number");
+  refused("align_face_margin", "-0.1 ", "finite number");
+  refused("align_search_gate", "yes", "true or false");
+  refused("skin", "1", "unknown");
+  refused("align_model", "x", "unknown");
+}
+
 TEST(DetectorConfig, OutOfRangeFieldsAreNamedByValidate) {
   auto expect_bad = [](DetectorConfig c, const char* field) {
     try {

@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "mealassist/eval/landmarks.hpp"
+#include "mealassist/vision/detector.hpp"
 
 namespace mealassist::vision {
 struct AlignModel;
@@ -50,6 +51,8 @@ class Method {
 /// with `align_model` as its alignment model when given (else the built-in one).
 std::unique_ptr<Method> make_vision_method(
     const std::string& preset, std::shared_ptr<const vision::AlignModel> align_model = nullptr);
+/// The same with a configuration of its own (a preset with fields changed), named `name`.
+std::unique_ptr<Method> make_vision_method(const std::string& name, vision::DetectorConfig config);
 /// OpenCV Haar cascade (faces only). Throws mealassist::IoError naming a missing file.
 std::unique_ptr<Method> make_haar_method(const std::string& cascade_path);
 /// dlib HOG + 68 points; nostrils, mouth and open state by derive_points() (the ground

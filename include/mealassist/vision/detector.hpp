@@ -15,6 +15,7 @@
 #include <memory>
 #include <span>
 #include <string_view>
+#include <vector>
 
 #include "mealassist/vision/geometry.hpp"
 #include "mealassist/vision/image_view.hpp"
@@ -210,6 +211,14 @@ struct DetectorConfig {
   /// Throws mealassist::ConfigError naming the first field out of range.
   void validate() const;
 };
+
+/// Sets one scalar field of `c` by its C++ name ("align_face_margin", "skin.r_max") from text
+/// ("-0.1", "4", "true" / "false" / "1" / "0"). Throws mealassist::ConfigError naming the field
+/// for an unknown name or a value that does not parse as the field's type; ranges are
+/// validate()'s job, so call it after the last field is set.
+void set_config_field(DetectorConfig& c, std::string_view name, std::string_view value);
+/// The names set_config_field knows, in declaration order (skin fields last, as "skin.NAME").
+std::vector<std::string_view> config_field_names();
 
 /// Why a frame has no (open) mouth; `ok` means an open mouth was found.
 enum class Reason : std::uint8_t {

@@ -1,0 +1,17 @@
+// `--set NAME=VALUE` on detect and evaluate: any scalar field of vision::DetectorConfig,
+// changed on top of the chosen preset (see README "Configuration").
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mealassist/vision/detector.hpp"
+
+namespace mealassist::app {
+
+/// Applies each "NAME=VALUE" to `c` in order (vision::set_config_field), then validates the
+/// result. Throws mealassist::UsageError naming the setting that is malformed, unknown, of the
+/// wrong type or out of range.
+void apply_settings(const std::vector<std::string>& sets, vision::DetectorConfig& c);
+
+}  // namespace mealassist::app
