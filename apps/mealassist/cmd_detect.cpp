@@ -247,7 +247,8 @@ int cmd_detect(const Argv& argv) {
                      "' does not use it");
   if (const auto mf = args.get("model"))
     config.align_model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
-  apply_settings(args.get_all("set"), config);
+  const std::vector<std::string> settings = args.get_all("set");
+  apply_settings(settings, preset_name, config);
 
   const double mouth_open = args.get_double("mouth-open", 1.0);
   if (!(mouth_open >= 0.0 && mouth_open <= 1.0)) throw UsageError("--mouth-open must be in 0..1");
@@ -284,6 +285,7 @@ int cmd_detect(const Argv& argv) {
       return;
     }
     json rec{{"file", name}, {"width", bgr.cols}, {"height", bgr.rows}, {"preset", preset_name}};
+    if (!settings.empty()) rec["settings"] = settings;  // the preset's fields changed by --set
     rec.update(to_json(r));
     rec.update(extra);
     const std::string stem = unique_stem(name, used);

@@ -131,8 +131,11 @@ int cmd_evaluate(const Argv& argv) {
   for (const auto& p : presets) {
     vision::DetectorConfig c = vision::DetectorConfig::preset(p);
     if (model) c.align_model = model;
-    apply_settings(a.get_all("set"), c);
-    methods.push_back(eval::make_vision_method(p, std::move(c)));
+    const std::vector<std::string> settings = a.get_all("set");
+    apply_settings(settings, p, c);
+    // A preset with fields changed is not the preset: its rows say so (the settings are in
+    // the command line the report quotes).
+    methods.push_back(eval::make_vision_method(settings.empty() ? p : p + "+set", std::move(c)));
     is_vision.push_back(true);
   }
   if (!a.has("no-peers")) {

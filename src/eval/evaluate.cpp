@@ -120,11 +120,12 @@ class ImageCache {
   const cv::Mat* get(const fs::path& p, std::string& error) {
     std::error_code ec;
     const fs::path key = fs::weakly_canonical(p, ec);
-    if (key == key_) {
+    if (loaded_ && key == key_) {
       if (image_.empty()) error = error_;
       return image_.empty() ? nullptr : &image_;
     }
     key_ = key;
+    loaded_ = true;
     image_ = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
     if (image_.empty()) {
       error = error_ = "cannot decode the image";
@@ -140,6 +141,7 @@ class ImageCache {
 
  private:
   fs::path key_;
+  bool loaded_ = false;
   std::string error_;
   cv::Mat image_;
   bool gray_ = false;

@@ -544,8 +544,8 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
       d.p("The human open/closed labels against this folder's own 68 points (" + std::to_string(g.faces) +
           " faces): the best single cut of their inner-lip gap ratio, " + num(g.best_cut, 2) + ", agrees with " +
           pct(g.best_agreement) + " of the labels; the 0.15 cut with " + pct(g.agreement_at_default) + "; " +
-          pct(g.open_below_default) + " of the \"open\" labels have a ratio of 0.15 or less. No rule on the "
-          "gap of these points does better than the first figure.");
+          pct(g.open_below_default) + " of the \"open\" labels have a ratio of 0.15 or less (cuts 0.00 .. 0.50 in steps "
+          "of 0.01).");
 
     // Conditions.
     std::map<std::string, std::vector<const FaceRecord*>> by_cond;

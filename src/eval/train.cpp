@@ -673,7 +673,12 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       }
       const CropTransform t = crop_window(f.face_box, img.size(), opt.crop);
       Sample s;
-      s.bgr = render_crop(img, t, opt.crop);
+      try {
+        s.bgr = render_crop(img, t, opt.crop);
+      } catch (const cv::Exception& e) {
+        sum.skipped.push_back(f.image.string() + " face " + f.id + ": cannot cut its crop: " + e.what());
+        continue;
+      }
       for (std::size_t k = 0; k < 68; ++k) {
         const cv::Point2f q = t.apply((*f.landmarks)[k]);
         s.truth[k] = {q.x + 0.5, q.y + 0.5};

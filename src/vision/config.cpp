@@ -319,11 +319,15 @@ bool parse_value(std::string_view v, bool& out) {
   if (v == "0" || v == "false" || v == "off") return out = false, true;
   return false;
 }
+// Numbers: std::from_chars's decimal form, with one leading '+' allowed too.
+std::string_view unplus(std::string_view v) { return v.size() > 1 && v[0] == '+' && v[1] != '-' ? v.substr(1) : v; }
 bool parse_value(std::string_view v, int& out) {
+  v = unplus(v);
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
   return ec == std::errc() && end == v.data() + v.size() && !v.empty();
 }
 bool parse_value(std::string_view v, double& out) {
+  v = unplus(v);
   double d = 0.0;
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), d);
   if (ec != std::errc() || end != v.data() + v.size() || v.empty() || !std::isfinite(d)) return false;
@@ -339,7 +343,7 @@ void set_member(Object& obj, const Variant& member, std::string_view name, std::
         auto parsed = field;
         if (!parse_value(value, parsed)) {
           using T = std::remove_reference_t<decltype(field)>;
-          const char* kind = std::is_same_v<T, bool> ? "true or false" : std::is_same_v<T, int> ? "a whole number" : "a finite number";
+          const char* kind = std::is_same_v<T, bool> ? "true / false, on / off or 1 / 0" : std::is_same_v<T, int> ? "a whole number" : "a finite number";
           throw ConfigError("detector setting " + std::string(name) + ": '" + std::string(value) + "' is not " + kind);
         }
         field = parsed;

@@ -83,6 +83,6 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
                           "--gallery 0 --set align_face_margin=100 --report " + out.string());
   ASSERT_EQ(none.exit_code, 0) << none.all;
   const std::string md2 = slurp(out / "report.md");
-  EXPECT_NE(md2.find("| `default` | 0.0 % (0/2)"), std::string::npos) << md2;
+  EXPECT_NE(md2.find("| `default+set` | 0.0 % (0/2)"), std::string::npos) << md2;  // not called `default`
   fs::remove_all(out);
 }

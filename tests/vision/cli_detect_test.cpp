@@ -140,10 +140,12 @@ TEST_F(DetectCli, SetChangesAFieldOfThePresetAndBadSettingsExitTwo) {
   const CliResult no_skin = run(base + " --set skin.r_max=1 --set skin.g_max=1");
   ASSERT_EQ(no_skin.exit_code, 0) << no_skin.err;
   EXPECT_EQ(json_lines(no_skin.out).at(0)["reason"], "no_skin");
+  EXPECT_EQ(json_lines(no_skin.out).at(0)["settings"].size(), 2u);  // the record says what was changed
+  EXPECT_FALSE(json_lines(as_is.out).at(0).contains("settings"));
   for (const auto& [arg, says] : std::vector<std::pair<std::string, std::string>>{
            {"--set bogus=1", "bogus"},
            {"--set align_search_keep=x", "whole number"},
-           {"--set align_search_keep=99", "align_search_keep"},
+           {"--set align_search_keep=99", "(preset thesis): detector config: align_search_keep"},
            {"--set noequals", "NAME=VALUE"}}) {
     const CliResult r = run(base + " " + arg);
     EXPECT_EQ(r.exit_code, 2) << arg << "\n" << r.err;

@@ -508,7 +508,7 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
   EXPECT_NO_THROW(c.validate());
   // Every name it lists is known ("1" parses as a bool, an int and a double).
   const auto names = vision::config_field_names();
-  EXPECT_GE(names.size(), 70u);
+  EXPECT_EQ(names.size(), 59u + 13u);  // every scalar field of DetectorConfig and SkinRule
   for (const auto name : names) {
     DetectorConfig d = DetectorConfig::defaults();
     EXPECT_NO_THROW(vision::set_config_field(d, name, "1")) << name;
@@ -522,7 +522,10 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
     } catch (const ConfigError& e) {
       EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
     }
-    EXPECT_EQ(d.align_search_keep, before.align_search_keep);  // nothing half-set
+    // Nothing half-set.
+    EXPECT_EQ(d.align_search_keep, before.align_search_keep);
+    EXPECT_EQ(d.align_face_margin, before.align_face_margin);
+    EXPECT_EQ(d.align_search_gate, before.align_search_gate);
   };
   refused("no_such_field", "1", "no_such_field");
   refused("align_search_keep", "8.5", "align_search_keep");
@@ -531,7 +534,12 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
   refused("align_face_margin", "nan", "finite number");
   refused("align_face_margin", "1e999", "finite number");
   refused("align_face_margin", "-0.1 ", "finite number");
-  refused("align_search_gate", "yes", "true or false");
+  refused("align_search_gate", "yes", "true / false");
+  refused("align_face_margin", "+-1", "finite number");
+  vision::set_config_field(c, "align_face_margin", "+0.5");
+  EXPECT_DOUBLE_EQ(c.align_face_margin, 0.5);
+  vision::set_config_field(c, "align_search_keep", "+3");
+  EXPECT_EQ(c.align_search_keep, 3);
   refused("skin", "1", "unknown");
   refused("align_model", "x", "unknown");
 }

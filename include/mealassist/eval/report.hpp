@@ -44,7 +44,7 @@ FaceFreeSummary summarise_face_free(const EvalRun& run, size_t method);
 
 /// Human open / closed labels against the folder's own 68 points: how closely one cut of their
 /// inner-lip gap ratio (FacePoints::mouth_open_ratio > cut = open) follows the labels. Only faces
-/// with a human label and points count. It bounds what any gap rule can reach on those labels.
+/// with a human label and points count. Cuts on a 0.01 grid: a finer cut could do a little better.
 struct LabelGapAgreement {
   int faces = 0;
   double best_cut = 0.0;        ///< the cut of 0.00 .. 0.50 (steps of 0.01) that agrees most (the lowest on a tie)

@@ -213,7 +213,7 @@ struct DetectorConfig {
 };
 
 /// Sets one scalar field of `c` by its C++ name ("align_face_margin", "skin.r_max") from text
-/// ("-0.1", "4", "true" / "false" / "1" / "0"). Throws mealassist::ConfigError naming the field
+/// ("-0.1", "+4", "true" / "false", "on" / "off", "1" / "0"). Throws mealassist::ConfigError naming the field
 /// for an unknown name or a value that does not parse as the field's type; ranges are
 /// validate()'s job, so call it after the last field is set.
 void set_config_field(DetectorConfig& c, std::string_view name, std::string_view value);
