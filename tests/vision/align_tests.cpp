@@ -154,8 +154,12 @@ std::vector<std::byte> without_gates(AlignModel& m, std::int32_t version) {
   m.scan_gate.clear();
   m.scan_gate_threshold.clear();
   std::vector<std::byte> b = m.serialize();
+  if (b.size() < 8) {
+    ADD_FAILURE() << "a serialised model of " << b.size() << " bytes";
+    return b;
+  }
   EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no gates
-  b.resize(b.size() - 4);
+  b.erase(b.end() - 4, b.end());
   write_i32(b, 4, version);
   return b;
 }
