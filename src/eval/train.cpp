@@ -312,13 +312,7 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
   auto trace = [&](const cv::Mat& img, const Window& w, std::vector<float>& in, Shape68& sh) {
     in.resize(off.back());
     sh = vision::place_mean_shape(m, w);
-    for (std::size_t k = 0; k < G; ++k) {
-      if (!vision::stage_descriptor(view_of(img), m, k, sh, scratch,
-                                    std::span<float>(in.data() + off[k], off[k + 1] - off[k])) ||
-          !vision::align_from(view_of(img), m, k, 1, scratch, sh))
-        return false;
-    }
-    return true;
+    return vision::align_recording(view_of(img), m, G, scratch, sh, in);
   };
   int crops = 0;
   for (const Sample& smp : samples) {

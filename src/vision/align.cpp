@@ -265,10 +265,12 @@ bool stage_descriptor(const RgbView& img, const AlignModel& m, std::size_t stage
 
 namespace {
 // Stages first .. first + count - 1 from `shape`; with `gated`, each stage's input is first
-// scored by the model's gate for it (if any). 1 all ran, 0 a gate said no, -1 a degenerate
-// window.
+// scored by the model's gate for it (if any); a non-empty `inputs` gets each stage's input,
+// one after the other. 1 all ran, 0 a gate said no, -1 a degenerate window (or `inputs` too
+// short).
 int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::size_t count,
-               AlignScratch& s, Shape68& shape, bool gated) noexcept {
+               AlignScratch& s, Shape68& shape, bool gated, std::span<float> inputs = {}) noexcept {
+  std::size_t recorded = 0;
   for (std::size_t st = first; st < first + count && st < m.stages.size(); ++st) {
     const Window w = m.window_of(shape);
     const std::size_t len = static_cast<std::size_t>(stage_input_length(m, st));
@@ -276,6 +278,11 @@ int run_stages(const RgbView& img, const AlignModel& m, std::size_t first, std::
         !stage_descriptor(img, m, st, shape, s, std::span<float>(s.desc.data(), len)))
       return -1;
     const std::span<const float> in(s.desc.data(), len);
+    if (!inputs.empty()) {
+      if (inputs.size() < recorded + len) return -1;
+      std::copy(in.begin(), in.end(), inputs.begin() + static_cast<std::ptrdiff_t>(recorded));
+      recorded += len;
+    }
     if (gated && st < m.scan_gate.size()) {
       // check() guarantees these sizes; a model not checked is refused here, not read past.
       if (st >= m.scan_gate_threshold.size() || m.scan_gate[st].rows != static_cast<int>(len) + 1 ||
@@ -301,6 +308,11 @@ bool align_from(const RgbView& img, const AlignModel& m, std::size_t first, std:
 int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape,
                bool gated) noexcept {
   return run_stages(img, m, 0, m.global_stages(), s, shape, gated);
+}
+
+bool align_recording(const RgbView& img, const AlignModel& m, std::size_t count, AlignScratch& s,
+                     Shape68& shape, std::span<float> inputs) noexcept {
+  return !inputs.empty() && run_stages(img, m, 0, count, s, shape, false, inputs) == 1;
 }
 
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,

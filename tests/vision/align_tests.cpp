@@ -1161,6 +1161,43 @@ TEST(ScanWindows, TheDefaultGridIs72WindowsCentredOnA640x480Frame) {
   EXPECT_EQ(vision::scan_windows(0, 480, 2, 0.25, 0.4, w), 0);
 }
 
+// align_recording runs the stages as align_from does and hands out each stage's input: the
+// first is the descriptor at the start, the shape ends where align_from's ends; an output too
+// short for the inputs is refused.
+TEST(AlignRecording, RecordsEachStagesInputAndEndsWhereAlignFromEnds) {
+  const AlignModel& m = AlignModel::builtin();
+  io::SyntheticFaceParams p;
+  const cv::Mat img = io::render_synthetic_face(p).bgr;
+  const vision::RgbView v = io::view_of(img);
+  const Window start{320, 250, 260};
+  const std::size_t G = 2;
+  ASSERT_GE(m.global_stages(), G);
+  const auto len0 = static_cast<std::size_t>(vision::stage_input_length(m, 0));
+  const auto len1 = static_cast<std::size_t>(vision::stage_input_length(m, 1));
+  vision::AlignScratch s;
+  s.reserve(m);
+  std::vector<float> inputs(len0 + len1);
+  Shape68 rec = vision::place_mean_shape(m, start);
+  ASSERT_TRUE(vision::align_recording(v, m, G, s, rec, inputs));
+  Shape68 plain = vision::place_mean_shape(m, start);
+  std::vector<float> first(len0);
+  ASSERT_TRUE(vision::stage_descriptor(v, m, 0, plain, s, first));
+  EXPECT_TRUE(std::equal(first.begin(), first.end(), inputs.begin()));
+  ASSERT_TRUE(vision::align_from(v, m, 0, 1, s, plain));
+  std::vector<float> second(len1);
+  ASSERT_TRUE(vision::stage_descriptor(v, m, 1, plain, s, second));
+  EXPECT_TRUE(std::equal(second.begin(), second.end(), inputs.begin() + static_cast<std::ptrdiff_t>(len0)));
+  ASSERT_TRUE(vision::align_from(v, m, 1, 1, s, plain));
+  for (std::size_t k = 0; k < plain.size(); ++k) {
+    EXPECT_EQ(rec[k].x, plain[k].x) << k;
+    EXPECT_EQ(rec[k].y, plain[k].y) << k;
+  }
+  std::vector<float> short_inputs(len0 + len1 - 1);
+  Shape68 sh = vision::place_mean_shape(m, start);
+  EXPECT_FALSE(vision::align_recording(v, m, G, s, sh, short_inputs));
+  EXPECT_FALSE(vision::align_recording(v, m, G, s, sh, std::span<float>()));
+}
+
 /// The built-in model with its first scan gate's threshold set to `t`.
 std::shared_ptr<const AlignModel> gate_at(double t) {
   auto m = std::make_shared<AlignModel>(AlignModel::builtin());

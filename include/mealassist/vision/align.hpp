@@ -196,6 +196,12 @@ Shape68 place_mean_shape(const AlignModel& m, const Window& w) noexcept;
 int align_scan(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape,
                bool gated) noexcept;
 
+/// Stages 0 .. count - 1 from `shape` as align_from runs them, each stage's input copied into
+/// `inputs` one after the other (its size at least the sum of their stage_input_length): what
+/// the scan gates are trained on. False on a degenerate window or too short `inputs`.
+bool align_recording(const RgbView& img, const AlignModel& m, std::size_t count, AlignScratch& s,
+                     Shape68& shape, std::span<float> inputs) noexcept;
+
 /// The detector's scan of the whole frame (DetectorConfig::align_search_*): square windows at
 /// `sizes` sizes, the smallest min_side x width, each next 4/3 larger, centres step x the side
 /// apart and centred on the frame, smallest size first, row by row. Each size gets an equal
