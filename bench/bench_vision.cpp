@@ -18,11 +18,10 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
-#include <span>
-#include <iterator>
-#include <stdexcept>
 #include <cstdlib>
+#include <span>
 
+#include "mealassist/eval/train.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/peers/peers.hpp"
@@ -238,11 +237,7 @@ DetectorConfig bench_config(const char* preset) {
   static const std::shared_ptr<const AlignModel> model = []() -> std::shared_ptr<const AlignModel> {
     const char* f = std::getenv("MEALASSIST_BENCH_MODEL");
     if (!f || !*f) return nullptr;
-    std::ifstream in(f, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (!in && !in.eof()) throw std::runtime_error(std::string("MEALASSIST_BENCH_MODEL ") + f + ": cannot read");
-    return std::make_shared<const AlignModel>(AlignModel::parse(
-        std::span<const std::byte>(reinterpret_cast<const std::byte*>(bytes.data()), bytes.size())));
+    return std::make_shared<const AlignModel>(mealassist::eval::read_align_model(f));
   }();
   if (model && c.learned_alignment) c.align_model = model;
   return c;
