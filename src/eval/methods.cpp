@@ -41,16 +41,8 @@ cv::Rect2f from_vision(const vision::RectI& r) {
 
 class VisionMethod final : public Method {
  public:
-  VisionMethod(const std::string& preset, std::shared_ptr<const vision::AlignModel> model)
-      : preset_(preset), detector_(config(preset, std::move(model))) {}
-  VisionMethod(const std::string& name, vision::DetectorConfig c) : preset_(name), detector_(std::move(c)) {}
-  static vision::DetectorConfig config(const std::string& preset,
-                                       std::shared_ptr<const vision::AlignModel> model) {
-    vision::DetectorConfig c = vision::DetectorConfig::preset(preset);
-    if (model) c.align_model = std::move(model);
-    return c;
-  }
-  std::string name() const override { return preset_; }
+  VisionMethod(const std::string& name, vision::DetectorConfig c) : name_(name), detector_(std::move(c)) {}
+  std::string name() const override { return name_; }
   bool has_nostrils() const override { return true; }
   bool has_open() const override { return true; }
   MethodOutput run(const cv::Mat& bgr, cv::Point2f) override {
@@ -84,7 +76,7 @@ class VisionMethod final : public Method {
   }
 
  private:
-  std::string preset_;
+  std::string name_;
   vision::Detector detector_;
   vision::DetectionResult result_;
 };
@@ -147,7 +139,9 @@ class DlibMethod final : public Method {
 
 std::unique_ptr<Method> make_vision_method(const std::string& preset,
                                            std::shared_ptr<const vision::AlignModel> model) {
-  return std::make_unique<VisionMethod>(preset, std::move(model));
+  vision::DetectorConfig c = vision::DetectorConfig::preset(preset);
+  if (model) c.align_model = std::move(model);
+  return make_vision_method(preset, std::move(c));
 }
 std::unique_ptr<Method> make_vision_method(const std::string& name, vision::DetectorConfig config) {
   return std::make_unique<VisionMethod>(name, std::move(config));
