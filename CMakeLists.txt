@@ -50,11 +50,13 @@ add_subdirectory(src/common)
 add_subdirectory(src/vision)
 add_subdirectory(src/stereo)
 add_subdirectory(src/arm)
+add_subdirectory(src/control)
 # Edges (files, devices, serial, peers, evaluation).
 add_subdirectory(src/io)
 add_subdirectory(src/servo)
 add_subdirectory(src/peers)
 add_subdirectory(src/eval)
+add_subdirectory(src/app)
 # The command.
 add_subdirectory(apps/mealassist)
 

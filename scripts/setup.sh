@@ -8,7 +8,7 @@ PACKAGES=(
   libopencv-dev opencv-data opencv-doc
   libdlib-dev libdlib-data libblas-dev liblapack-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  nlohmann-json3-dev libcpp-httplib-dev
+  nlohmann-json3-dev libcpp-httplib-dev libtomlplusplus-dev
 )
 
 # One dpkg-query for all packages; anything not reported as installed is missing.

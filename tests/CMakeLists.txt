@@ -1,11 +1,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# add_mealassist_test(NAME name SOURCES ... LIBS ... [PROPERTIES key value ...]): one GoogleTest
-# executable, its tests found by CTest; PROPERTIES are extra CTest properties for each test
-# (e.g. RESOURCE_LOCK serial_timing for tests that measure time against the other tests' load).
+# add_mealassist_test(NAME name [NEEDS_APP] SOURCES ... LIBS ... [PROPERTIES key value ...]): one
+# GoogleTest executable, its tests found by CTest; PROPERTIES are extra CTest properties for each
+# test (e.g. RESOURCE_LOCK serial_timing for tests that measure time against the other tests'
+# load). NEEDS_APP: the tests run the mealassist binary, so it is built first (core test
+# targets do not wait for the app).
 function(add_mealassist_test)
-  cmake_parse_arguments(A "" "NAME" "SOURCES;LIBS;PROPERTIES" ${ARGN})
+  cmake_parse_arguments(A "NEEDS_APP" "NAME" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${A_NAME} ${A_SOURCES})
   target_link_libraries(${A_NAME} PRIVATE ${A_LIBS} GTest::gtest GTest::gmock GTest::gtest_main mealassist_warnings)
   target_include_directories(${A_NAME} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/src)
@@ -15,11 +17,13 @@ function(add_mealassist_test)
     MEALASSIST_HAAR_CASCADE="${MEALASSIST_HAAR_CASCADE}"
     MEALASSIST_DLIB_SHAPE_MODEL="${MEALASSIST_DLIB_SHAPE_MODEL}"
     MEALASSIST_BINARY="$<TARGET_FILE:mealassist>")
-  add_dependencies(${A_NAME} mealassist)
+  if(A_NEEDS_APP)
+    add_dependencies(${A_NAME} mealassist)
+  endif()
   gtest_discover_tests(${A_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${A_PROPERTIES})
 endfunction()
 
-foreach(dir common vision stereo arm io servo eval integration)
+foreach(dir common vision stereo arm control io servo eval integration)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

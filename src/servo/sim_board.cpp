@@ -16,7 +16,8 @@
 
 namespace mealassist::servo {
 
-SimBoard::SimBoard(SimConfig config) : device_(std::move(config)), t0_(std::chrono::steady_clock::now()) {
+SimBoard::SimBoard(SimConfig config, std::function<double()> clock)
+    : device_(std::move(config)), t0_(std::chrono::steady_clock::now()), clock_(std::move(clock)) {
   master_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
   if (master_ < 0) throw DeviceError(std::string("simulated board: posix_openpt failed: ") + std::strerror(errno));
   char name[128];
@@ -59,6 +60,7 @@ SimBoard::~SimBoard() {
 }
 
 double SimBoard::now_s() const {
+  if (clock_) return clock_();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
 }
 

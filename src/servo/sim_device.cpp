@@ -84,7 +84,8 @@ SimDevice::SimDevice(SimConfig config) : config_(std::move(config)), rng_(config
   for (int id : config_.ids) {
     Servo s;
     s.id = id;
-    s.from = s.to = config_.start_counts;
+    const auto start = config_.start_positions.find(id);
+    s.from = s.to = (start != config_.start_positions.end()) ? start->second : config_.start_counts;
     s.rate = config_.max_rate_counts_per_s;
     s.eeprom = default_eeprom(id);
     servos_.push_back(s);

@@ -3,6 +3,6 @@
 add_mealassist_test(NAME stereo_tests
   SOURCES model_test.cpp calibration_test.cpp experiment_test.cpp
   LIBS mealassist::stereo)
-add_mealassist_test(NAME stereo_io_tests
+add_mealassist_test(NAME stereo_io_tests NEEDS_APP
   SOURCES calib_file_test.cpp real_pairs_test.cpp cli_test.cpp
   LIBS mealassist::stereo mealassist::io ${OpenCV_LIBS})

@@ -1,4 +1,4 @@
-add_mealassist_test(NAME vision_tests
+add_mealassist_test(NAME vision_tests NEEDS_APP
   SOURCES steps_test.cpp detector_test.cpp cli_detect_test.cpp real_data_test.cpp
     robust_test.cpp
   LIBS mealassist::vision mealassist::io ${OpenCV_LIBS} nlohmann_json::nlohmann_json)

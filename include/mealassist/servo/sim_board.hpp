@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -47,6 +48,7 @@ struct SimConfig {
   int baud = 115200;                       ///< only changes the ID-0 quirk (a pty has no baud)
   std::vector<int> ids = {1, 2, 3};        ///< servo IDs present
   int start_counts = 7500;                 ///< every servo starts here, free (torque off)
+  std::map<int, int> start_positions;      ///< per-ID start position overriding start_counts
   double max_rate_counts_per_s = 8081.0;   ///< KRS-6003HV: 60 deg (1778 counts) in 0.22 s at speed 127
   bool ics36_position_read = true;         ///< answer `A0|id 05` (ICS 3.6); false = a pure ICS 3.5 servo
   int rcb4_sio = 1;                        ///< RCB-4: the servos sit on SIO1-4 (1) or SIO5-8 (2)
@@ -114,13 +116,17 @@ class SimDevice {
 class SimBoard {
  public:
   /// Throws DeviceError if no pseudo-terminal can be made.
-  explicit SimBoard(SimConfig config);
+  /// `clock` (s, never going backwards) runs the simulated hardware on another time than the
+  /// wall clock, e.g. a run's simulated time that goes faster than real time; empty = the
+  /// steady clock from construction. It is called from the board's thread.
+  explicit SimBoard(SimConfig config, std::function<double()> clock = {});
   ~SimBoard();
   SimBoard(const SimBoard&) = delete;
   SimBoard& operator=(const SimBoard&) = delete;
 
   /// The slave side, e.g. /dev/pts/5.
   const std::string& port_path() const { return path_; }
+
   void inject(const SimFault& fault);
   void clear_faults();
   int position(int id) const;
@@ -139,6 +145,7 @@ class SimBoard {
   int slave_keepalive_ = -1;
   int wake_ = -1;  ///< eventfd that stops the thread
   std::chrono::steady_clock::time_point t0_;
+  std::function<double()> clock_;
   std::atomic<bool> running_{true};
   std::thread thread_;
 };

@@ -1,0 +1,110 @@
+// mealassist run: the feeding system end to end (cameras or the synthetic scene -> vision ->
+// stereo -> controller -> arm -> servo bus).
+#include <atomic>
+#include <csignal>
+#include <fstream>
+#include <iostream>
+
+#include "commands.hpp"
+#include "mealassist/app/feeding_run.hpp"
+#include "mealassist/common/args.hpp"
+#include "mealassist/common/error.hpp"
+#include "mealassist/control/controller.hpp"
+#include "mealassist/io/scene.hpp"
+
+namespace mealassist::app {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+const char* kHelp =
+    "usage: mealassist run [--config FILE] [--scene SCRIPT | --left SRC --right SRC]\n"
+    "                      [--servo PORT|sim] [--fast] [--duration S] [--out DIR]\n"
+    "                      [--summary FILE] [--no-video]\n"
+    "       mealassist run --list-scenes | --print-config | --print-states\n"
+    "\n"
+    "Runs the feeding loop: both images -> face, nostrils, mouth -> 3D mouth -> controller ->\n"
+    "arm -> servos. With no arguments: the built-in synthetic scene `meal` (a person eating\n"
+    "four bites, about a minute) and the simulated servo board on a pseudo-terminal.\n"
+    "\n"
+    "  --config FILE     TOML configuration (docs/configuration.md; --print-config shows all keys)\n"
+    "  --scene SCRIPT    a built-in scene (--list-scenes) or a .scene file\n"
+    "  --left/--right    two cameras (/dev/videoN or N), two video files or two image folders\n"
+    "  --servo PORT      serial port of the USB-ICS adapter / RCB-4 board, or sim\n"
+    "  --fast            run the scene or files on simulated time, as fast as possible\n"
+    "  --duration S      stop after S seconds of run time (then retract home)\n"
+    "  --out DIR         summary.json, events.jsonl and run.avi go here (out/run)\n"
+    "  --summary FILE    the JSON summary here instead\n"
+    "  --no-video        do not write the annotated video\n"
+    "Ctrl-C (SIGINT / SIGTERM) retracts the arm home, then ends the run.\n";
+
+}  // namespace
+
+int cmd_run(const Argv& argv) {
+  const Args args(argv, {"config", "scene", "left", "right", "servo", "duration", "out", "summary"},
+                  {"fast", "no-video", "list-scenes", "print-config", "print-states", "help"}, {{"-h", "help"}});
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (args.has("list-scenes")) {
+    for (const std::string& n : io::builtin_scene_script_names()) {
+      const io::SceneScript s = io::builtin_scene_script(n);
+      std::cout << n << "  (" << s.duration_s << " s)  " << s.name << "\n";
+    }
+    return 0;
+  }
+  if (args.has("print-states")) {
+    std::cout << control::mermaid_diagram();
+    return 0;
+  }
+  if (args.has("print-config")) {
+    std::cout << default_config_toml();
+    return 0;
+  }
+  RunOptions o;
+  o.config = args.has("config") ? load_run_config(*args.get("config")) : default_run_config();
+  RunConfig& c = o.config;
+  if (args.has("scene") && (args.has("left") || args.has("right")))
+    throw UsageError("give either --scene or --left/--right, not both");
+  if (args.has("left") != args.has("right")) throw UsageError("--left and --right go together");
+  if (auto s = args.get("scene")) {
+    c.scene = *s;
+    c.left.clear();
+    c.right.clear();
+  }
+  if (args.has("left")) {
+    c.left = *args.get("left");
+    c.right = *args.get("right");
+  }
+  if (auto p = args.get("servo")) c.port = *p;
+  if (args.has("fast")) c.realtime = false;
+  if (args.has("no-video")) c.video = false;
+  if (auto d = args.get("out")) c.out_dir = *d;
+  o.max_duration_s = args.get_double("duration", 0.0);
+  if (o.max_duration_s < 0) throw UsageError("--duration must be positive");
+  o.summary_path = args.get_or("summary", "");
+  validate(c);
+
+  g_stop = false;
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  o.stop = &g_stop;
+  const RunResult r = run_feeding(o);
+  signal(SIGINT, SIG_DFL);
+  signal(SIGTERM, SIG_DFL);
+  if (r.commands_outside_limits > 0) {
+    std::cerr << "mealassist run: " << r.commands_outside_limits
+              << " servo commands left the safe range: this is a defect, report it\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace mealassist::app

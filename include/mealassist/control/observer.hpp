@@ -1,0 +1,115 @@
+// From two per-image detections to the controller's Observation: the left/right consistency
+// check (the two views' points must agree with the epipolar geometry and a plausible depth),
+// triangulation of the mouth (and of the eyes and nostrils, for the head's pitch), and a
+// temporal filter of the 3D mouth point and of the mouth-opening signal. Pure (time is a
+// parameter); the detector's points go to the stereo model as they are (OpenCV's pixel
+// convention at both ends, no half-pixel shifts).
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+#include "mealassist/control/controller.hpp"
+#include "mealassist/stereo/model.hpp"
+#include "mealassist/vision/detector.hpp"
+
+namespace mealassist::control {
+
+/// What one image gave (taken from a vision::DetectionResult).
+struct ViewFeatures {
+  bool face = false;
+  bool head_down = false;   ///< the detector's own head-drop rule
+  vision::PointF mouth;     ///< mouth centre
+  vision::PointF eyes;      ///< midpoint of the outer eye corners (when face)
+  vision::PointF nostrils;  ///< nostril midpoint
+  double opening = 0.0;     ///< inner-lip gap / mouth width (NaN when the points give none)
+  double mouth_width_px = 0.0;  ///< mouth corner distance (0 when unknown)
+  /// The image the features came from (not owned; must outlive update()). With both views'
+  /// images the observer refines the right view's mouth by matching the left view's mouth
+  /// patch along the epipolar line (zero-mean normalised cross-correlation, sub-pixel).
+  const vision::RgbView* image = nullptr;
+};
+ViewFeatures features_of(const vision::DetectionResult& r);
+
+/// The result of matching the left mouth patch in the right image.
+struct PatchMatch {
+  bool ok = false;
+  vision::PointF right;  ///< where the left patch's centre lies in the right image
+  double score = 0.0;    ///< ZNCC of the best position (-1..1)
+};
+/// The patch and the search of match_patch(), px.
+struct PatchSearch {
+  int half_w = 24, half_h = 12;    ///< patch half sizes (half_w <= 128)
+  int search_x = 12, search_y = 8; ///< search half ranges (<= 64)
+  int step = 1;                    ///< sample every step-th pixel of the patch
+  double sigma_x_px = 0.0;         ///< > 0: Gaussian column weights of this sigma
+};
+/// Searches the right image for the left image's patch centred on `left`, within the search
+/// ranges around `guess`, by (weighted) zero-mean normalised cross-correlation of the grey
+/// values; sub-pixel by a parabola through the best score and its neighbours. Not ok when
+/// the best lies on the search border or the patch is flat. Pure, no allocation.
+PatchMatch match_patch(const vision::RgbView& left_img, vision::PointF left, const vision::RgbView& right_img,
+                       vision::PointF guess, const PatchSearch& search);
+
+/// Why a frame pair did or did not give a measurement.
+enum class PairVerdict : std::uint8_t {
+  ok,
+  no_face_left,
+  no_face_right,
+  epipolar_mismatch,  ///< the two views' mouths are not on each other's epipolar line
+  no_match,           ///< the left mouth's patch was not found near the right view's mouth
+  unrefined,          ///< measured from the detectors' points alone (no patch match: e.g. the
+                      ///< spoon covers the mouth); less precise in depth
+  implausible_depth,  ///< triangulated outside [min_depth_mm, max_depth_mm]
+  no_triangulation,   ///< the stereo model could not intersect the rays
+  head_down,          ///< a view's detector or the 3D pitch says the head hangs down
+};
+std::string_view to_string(PairVerdict v);
+
+/// Settings (config section [perception]).
+struct ObserverConfig {
+  double max_epipolar_px = 4.0;    ///< consistency: mouth rays' epipolar mismatch (0.5..50)
+  double max_epipolar_unrefined_px = 10.0;  ///< the same for the detectors' points alone
+  double min_depth_mm = 250.0;     ///< plausible mouth depth Z (50..5000)
+  double max_depth_mm = 1200.0;
+  double position_tau_s = 0.15;    ///< time constant of the 3D mouth filter (0..2; 0 = off)
+  double opening_tau_s = 0.03;     ///< time constant of the opening filter (0..2; 0 = off)
+  double jump_reset_mm = 60.0;     ///< a measured jump larger than this restarts the filter
+  double head_down_pitch_deg = 30.0;  ///< eyes -> mouth tilted back by more than this (10..80)
+  bool refine_match = true;        ///< refine the right mouth by patch matching (needs images)
+  double min_match_score = 0.5;    ///< ZNCC a patch match needs (0..1)
+  double match_sigma_frac = 0.3;   ///< column weights' sigma / mouth width (0 = uniform; 0..2)
+  void validate() const;
+};
+
+/// The result of one pair, with what went into it (for logs and the dashboard).
+struct PairObservation {
+  Observation obs;             ///< what the controller gets
+  PairVerdict verdict = PairVerdict::no_face_left;
+  stereo::Point3Mm mouth_raw_mm;  ///< this pair's unfiltered mouth (verdict ok / head_down)
+  double epipolar_px = 0.0;
+  double match_score = 0.0;    ///< ZNCC of the refined match (0 when not refined)
+  bool refined = false;        ///< the mouth came from a patch match
+  double match_shift_px = 0.0; ///< refined right mouth minus the right detector's mouth
+  double pitch_deg = 0.0;      ///< head pitch from the 3D eyes -> mouth vector (0 upright)
+  double opening_raw = 0.0;
+};
+
+class Observer {
+ public:
+  explicit Observer(const ObserverConfig& config);
+  PairObservation update(double t_s, const ViewFeatures& left, const ViewFeatures& right,
+                         const stereo::StereoModel& model);
+  void reset();
+
+ private:
+  ObserverConfig config_;
+  bool have_position_ = false;
+  bool have_opening_ = false;
+  double last_t_s_ = 0.0;
+  double last_opening_t_s_ = 0.0;
+  stereo::Point3Mm position_;
+  double opening_ = 0.0;
+};
+
+}  // namespace mealassist::control

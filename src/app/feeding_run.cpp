@@ -1,0 +1,909 @@
+// The feeding loop (see feeding_run.hpp). Long by nature: FeedingRun's members each do one
+// step of the loop; run_feeding() wires them.
+#include "mealassist/app/feeding_run.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/control/motion.hpp"
+#include "mealassist/control/observer.hpp"
+#include "mealassist/io/calib_file.hpp"
+#include "mealassist/io/image_file.hpp"
+#include "mealassist/io/stereo_source.hpp"
+#include "mealassist/servo/serial_port.hpp"
+#include "mealassist/servo/sim_board.hpp"
+#include "mealassist/stereo/model.hpp"
+#include "mealassist/vision/detector.hpp"
+#include "run_record.hpp"
+
+namespace mealassist::app {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using control::State;
+using control::Trigger;
+
+namespace {
+
+double wall_s() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+// ---- the annotated video, written by its own thread (frames dropped, never queued long) ----
+class VideoSink {
+ public:
+  VideoSink(const std::string& path, cv::Size pair_size, double fps) : path_(path) {
+    const cv::Size size(pair_size.width * 2, pair_size.height);
+    if (!writer_.open(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, size))
+      throw IoError(path + ": the video cannot be written (MJPG / AVI)");
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~VideoSink() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  void push(cv::Mat frame) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (queue_.size() >= 3) {
+      ++dropped_;
+      return;
+    }
+    queue_.push_back(std::move(frame));
+    cv_.notify_one();
+  }
+  int written() const { return written_; }
+  int dropped() const { return dropped_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  void loop() {
+    for (;;) {
+      cv::Mat f;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait(lock, [this] { return done_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        f = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      writer_.write(f);
+      ++written_;
+    }
+  }
+  std::string path_;
+  cv::VideoWriter writer_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<cv::Mat> queue_;
+  bool done_ = false;
+  std::atomic<int> written_{0}, dropped_{0};
+  std::thread thread_;
+};
+
+// ---- cameras: a capture thread hands over the newest pair ----
+class LiveFeed {
+ public:
+  explicit LiveFeed(io::StereoSource& src) : src_(src) { thread_ = std::thread([this] { loop(); }); }
+  ~LiveFeed() {
+    running_ = false;
+    thread_.join();
+  }
+  /// Waits until `deadline_wall_s` for a pair; true when one was taken.
+  bool take(io::StereoFrame& out, double deadline_wall_s) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const auto dl = std::chrono::steady_clock::time_point(
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(deadline_wall_s)));
+    cv_.wait_until(lock, dl, [this] { return full_ || !error_.empty(); });
+    if (!error_.empty()) throw DeviceError(error_);
+    if (!full_) return false;
+    std::swap(out, slot_);
+    full_ = false;
+    busy_ = true;
+    return true;
+  }
+  void done_processing() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    busy_ = false;
+  }
+  int dropped() const { return dropped_; }
+
+ private:
+  void loop() {
+    io::StereoFrame f;
+    while (running_) {
+      try {
+        if (!src_.next(f)) break;
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        error_ = e.what();
+        cv_.notify_all();
+        return;
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (busy_ || full_) {  // the loop is still on the previous pair: drop this one
+        ++dropped_;
+        continue;
+      }
+      std::swap(slot_, f);
+      full_ = true;
+      cv_.notify_all();
+    }
+  }
+  io::StereoSource& src_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  io::StereoFrame slot_;
+  bool full_ = false, busy_ = false;
+  std::string error_;
+  std::atomic<int> dropped_{0};
+  std::atomic<bool> running_{true};
+  std::thread thread_;
+};
+
+std::unique_ptr<io::StereoSource> make_source(const RunConfig& c, const stereo::StereoCalibration& calib) {
+  if (c.left.empty()) {
+    std::error_code ec;
+    io::SceneScript script = fs::is_regular_file(c.scene, ec) ? io::read_scene_script(c.scene)
+                                                                 : io::builtin_scene_script(c.scene);
+    io::SceneConfig sc;
+    sc.calib = calib;
+    return std::make_unique<io::SceneSource>(std::move(script), sc, c.fps);
+  }
+  const auto l = io::camera_device(c.left), r = io::camera_device(c.right);
+  if (l && r) {
+    io::CameraSettings s{c.width_px, c.height_px, c.camera_fps};
+    return io::open_camera_pair(*l, *r, s);
+  }
+  std::error_code ec;
+  if (fs::is_directory(c.left, ec) || c.left.find('*') != std::string::npos)
+    return io::open_image_pairs(c.left, c.right, c.fps);
+  return io::open_video_pair(c.left, c.right, c.fps);
+}
+
+stereo::StereoCalibration load_calibration(const RunConfig& c, cv::Size size) {
+  stereo::StereoCalibration calib = c.calib_file.empty() ? stereo::thesis_hardware()
+                                                         : io::read_calibration(c.calib_file);
+  if (!c.calib_file.empty() && calib.angle.width_px == 0) calib.angle = stereo::fit_angle_model(calib);
+  if (size.width > 0 && (calib.left.width_px != size.width || calib.left.height_px != size.height))
+    throw ConfigError("calibration " + (c.calib_file.empty() ? std::string("(thesis hardware)") : c.calib_file) +
+                      " is for " + std::to_string(calib.left.width_px) + "x" +
+                      std::to_string(calib.left.height_px) + " images, the source gives " +
+                      std::to_string(size.width) + "x" + std::to_string(size.height));
+  return calib;
+}
+
+}  // namespace
+
+// ---- the run ----
+class FeedingRun {
+ public:
+  explicit FeedingRun(const RunOptions& o) : opt_(o), c_(o.config), arm_(c_.arm) {
+    validate(c_);
+    fs::create_directories(c_.out_dir);
+    calib_ = load_calibration(c_, {});
+    source_ = make_source(c_, calib_);
+    if (source_->size() != cv::Size(calib_.left.width_px, calib_.left.height_px))
+      load_calibration(c_, source_->size());  // throws the size mismatch
+    scene_ = dynamic_cast<io::SceneSource*>(source_.get());
+    model_ = stereo::make_model(*stereo::model_kind_from_string(c_.model), calib_);
+    const vision::DetectorConfig dc = vision::DetectorConfig::preset(c_.preset);
+    det_left_ = std::make_unique<vision::Detector>(dc);
+    det_right_ = std::make_unique<vision::Detector>(dc);
+    det_left_->reserve(source_->size().width, source_->size().height);
+    det_right_->reserve(source_->size().width, source_->size().height);
+    observer_ = std::make_unique<control::Observer>(c_.perception);
+    controller_ = std::make_unique<control::Controller>(c_.controller, arm_);
+    events_.open(fs::path(c_.out_dir) / "events.jsonl");
+    if (!events_) throw IoError(c_.out_dir + "/events.jsonl cannot be written");
+    open_servo();
+    if (c_.video)
+      video_ = std::make_unique<VideoSink>((fs::path(c_.out_dir) / "run.avi").string(),
+                                           source_->size(), 1.0 / source_->period_s());
+  }
+
+  RunResult run();
+
+ private:
+  void open_servo();
+  arm::JointAngles read_arm_pose();
+  void home_first();
+  void loop_sim();
+  void loop_live();
+  void handle_frame(io::StereoFrame& f, double t);
+  void tick(double t);
+  void step_controller(const control::Input& in);
+  void apply_output(const control::Output& out, double t);
+  void apply_scene_events(double t);
+  void send(const arm::ServoCounts& counts, double t);
+  void note_truth(const io::StereoFrame& f);
+  void note_transition(const control::Event& e);
+  void note_tip(double t);
+  void annotate(const io::StereoFrame& f, const control::PairObservation& po,
+                const vision::DetectionResult& dl, const vision::DetectionResult& dr);
+  void status_line(double t, bool final_line = false);
+  bool finished(double t);
+  arm::PlanarPointMm true_tip();
+  std::optional<arm::ArmPointMm> true_mouth_arm() const;
+  void update_spoon();
+  json summary_json(double t_end);
+  void log(const json& j) { events_ << j.dump() << '\n'; }
+
+  RunOptions opt_;
+  RunConfig c_;
+  arm::Arm arm_;
+  stereo::StereoCalibration calib_;
+  std::unique_ptr<io::StereoSource> source_;
+  io::SceneSource* scene_ = nullptr;
+  std::unique_ptr<stereo::StereoModel> model_;
+  std::unique_ptr<vision::Detector> det_left_, det_right_;
+  std::unique_ptr<control::Observer> observer_;
+  std::unique_ptr<control::Controller> controller_;
+  std::unique_ptr<control::MotionExecutor> exec_;
+  std::unique_ptr<servo::SimBoard> board_;
+  std::unique_ptr<servo::TermiosSerialPort> port_;
+  std::unique_ptr<servo::ServoBus> bus_;
+  std::unique_ptr<VideoSink> video_;
+  std::ofstream events_;
+
+  std::atomic<double> sim_t_{0.0};
+  double t_ = 0.0;
+  std::int64_t frame_index_ = -1;
+  double last_frame_t_ = -1.0;
+  double busy_until_ = -1.0;
+  control::Command pending_ = control::Command::none;
+  bool servo_fault_ = false;
+  bool ending_ = false;
+  double end_deadline_ = 0.0;
+  std::size_t next_scene_event_ = 0;
+  double wall_start_ = 0.0;
+  double last_status_wall_ = 0.0;
+  bool tty_ = false;
+
+  // counters and records
+  int frames_seen_ = 0, frames_processed_ = 0, frames_dropped_ = 0, frames_without_pair_ = 0;
+  int commands_sent_ = 0, command_faults_ = 0, outside_limits_ = 0;
+  double last_command_t_ = -1.0;
+  std::vector<StageTimes> times_;
+  std::vector<BiteRecord> bites_;
+  std::vector<SafetyRecord> safety_;
+  std::vector<json> refusals_;
+  TruthWatch truth_;
+  double stale_shown_s_ = -1;
+  control::PairObservation last_obs_;
+  double goal_mouth_cam_aim_t_ = -1;
+  std::optional<arm::ArmPointMm> aim_truth_;
+  double moved_shown_s_ = -1;
+  double fault_cmd_s_ = -1;
+  double estop_s_ = -1;
+  int perception_no_face_since_ = -1;
+  double perception_no_face_t_ = -1, perception_head_down_t_ = -1;
+};
+
+void FeedingRun::open_servo() {
+  if (c_.port == "sim") {
+    servo::SimConfig sc;
+    sc.protocol = c_.bus.protocol;
+    sc.baud = c_.bus.baud;
+    sc.ids = c_.bus.ids;
+    // The simulated arm starts parked at home (a real arm is read back and brought home slowly).
+    const arm::JointTarget home = arm_.solve_planar(c_.motion.home_tip_mm);
+    if (home.ok())
+      for (int j = 0; j < arm::kJointCount; ++j) sc.start_positions[c_.bus.ids[static_cast<std::size_t>(j)]] = home.counts[j];
+    std::function<double()> clock;
+    if (!source_->live()) clock = [this] { return sim_t_.load(); };
+    board_ = std::make_unique<servo::SimBoard>(sc, clock);
+    port_ = std::make_unique<servo::TermiosSerialPort>(board_->port_path(), c_.bus.baud);
+  } else {
+    port_ = std::make_unique<servo::TermiosSerialPort>(c_.port, c_.bus.baud);
+  }
+  bus_ = servo::make_bus(*port_, c_.bus);
+  bus_->set_logger([this](const servo::CommandRecord& r) {
+    json j{{"t", t_}, {"frame", frame_index_}, {"type", "servo"}, {"op", std::string(servo::to_string(r.op))},
+           {"attempt", r.attempt}, {"fault", std::string(servo::to_string(r.fault))},
+           {"tx", servo::to_hex(r.tx)}, {"round_trip_us", r.round_trip.count()}};
+    json targets = json::array();
+    for (const auto& tg : r.targets) targets.push_back({tg.id, tg.counts});
+    j["targets"] = targets;
+    if (!r.detail.empty()) j["detail"] = r.detail;
+    log(j);
+  });
+}
+
+arm::JointAngles FeedingRun::read_arm_pose() {
+  arm::ServoCounts counts;
+  for (int j = 0; j < arm::kJointCount; ++j) {
+    const int id = c_.bus.ids[static_cast<std::size_t>(j)];
+    const servo::BusResult r = bus_->read_position(id);
+    if (!r.ok() || !r.position_counts)
+      throw DeviceError("servo " + std::to_string(id) + " on " + port_->name() +
+                        ": its position cannot be read (" + r.detail +
+                        "); nothing was moved. Check power and wiring, then `mealassist servo ping`.");
+    counts.counts[static_cast<std::size_t>(j)] = *r.position_counts;
+  }
+  const arm::JointAngles q = arm_.angles_from_counts(counts);
+  const arm::JointTarget chk = arm_.check(q);
+  if (!chk.ok())
+    throw DeviceError("the arm stands outside its limits (" + std::string(arm::to_string(chk.reason)) +
+                      ", joint " + std::to_string(chk.joint) + "); nothing was moved: bring it inside by hand");
+  return q;
+}
+
+void FeedingRun::home_first() {
+  exec_ = std::make_unique<control::MotionExecutor>(arm_, c_.motion, read_arm_pose());
+  control::MotionGoal g{control::MotionKind::home, 0, {}, c_.controller.release_speed_mm_s};
+  const control::MotionStatus s = exec_->start(g, t_);
+  if (s.refused)
+    throw DeviceError(std::string("the arm cannot be brought home from where it stands (") +
+                      arm::to_string(s.refusal) + "); nothing was moved");
+  log({{"t", t_}, {"type", "homing"}});
+}
+
+void FeedingRun::send(const arm::ServoCounts& counts, double t) {
+  std::array<servo::ServoTarget, arm::kJointCount> targets{};
+  for (int j = 0; j < arm::kJointCount; ++j) {
+    targets[static_cast<std::size_t>(j)] = {c_.bus.ids[static_cast<std::size_t>(j)], counts[j]};
+    if (!c_.bus.safe.contains(counts[j])) ++outside_limits_;  // never: the arm checked them
+  }
+  const std::vector<servo::BusResult> res = bus_->move_many(targets);
+  ++commands_sent_;
+  last_command_t_ = t;
+  for (auto& sr : safety_)
+    if (sr.response_pending && sr.outcome != control::Outcome::hold) {
+      sr.response_s = t;
+      sr.response_pending = false;
+    }
+  for (auto& b : bites_) {
+    if (b.approach_cmd_s < 0 && b.open_truth_s >= -0.5 && !b.done && controller_->state() == State::approaching)
+      b.approach_cmd_s = t;
+    if (b.withdraw_cmd_s < 0 && b.close_truth_s >= -0.5 && controller_->state() == State::retracting && !b.done)
+      b.withdraw_cmd_s = t;
+  }
+  for (const auto& r : res) {
+    if (!r.ok()) {
+      ++command_faults_;
+      servo_fault_ = true;
+      fault_cmd_s_ = t;
+    }
+  }
+}
+
+void FeedingRun::step_controller(const control::Input& in) {
+  const control::Output out = controller_->step(in);
+  apply_output(out, in.t_s);
+}
+
+void FeedingRun::apply_output(const control::Output& out, double t) {
+  for (const control::Event& e : out.event_list()) {
+    json j{{"t", t}, {"frame", frame_index_}, {"type", "controller"},
+           {"event", e.kind == control::EventKind::transition      ? "transition"
+                     : e.kind == control::EventKind::baseline_ready ? "baseline_ready"
+                     : e.kind == control::EventKind::target_refused ? "target_refused"
+                                                                    : "bite_done"},
+           {"from", std::string(control::to_string(e.from))}, {"to", std::string(control::to_string(e.to))},
+           {"trigger", std::string(control::to_string(e.trigger))}};
+    if (e.kind == control::EventKind::target_refused) {
+      j["refusal"] = arm::to_string(e.refusal);
+      refusals_.push_back(j);
+    }
+    if (e.kind == control::EventKind::baseline_ready) {
+      j["closed"] = e.value1;
+      j["open"] = e.value2;
+      j["learned"] = controller_->baseline().learned;
+    }
+    log(j);
+    if (e.kind == control::EventKind::transition) note_transition(e);
+    if (e.kind == control::EventKind::target_refused) note_transition(e);
+  }
+  if (out.new_goal) {
+    const control::MotionStatus s = exec_->start(out.goal, t);
+    log({{"t", t}, {"frame", frame_index_}, {"type", "goal"}, {"kind", std::string(control::to_string(out.goal.kind))},
+         {"id", out.goal.id}, {"tip", {out.goal.tip_mm.x_mm, out.goal.tip_mm.y_mm}}, {"refused", s.refused},
+         {"refusal", arm::to_string(s.refusal)}});
+    if (out.goal.kind == control::MotionKind::standoff) aim_truth_ = true_mouth_arm();
+  }
+}
+
+bool is_safety(Trigger t) {
+  switch (t) {
+    case Trigger::face_lost: case Trigger::head_down: case Trigger::head_moved:
+    case Trigger::camera_stale: case Trigger::servo_fault: case Trigger::out_of_plane:
+    case Trigger::unreachable: case Trigger::cmd_estop:
+      return true;
+    default:
+      return false;
+  }
+}
+
+void FeedingRun::note_transition(const control::Event& e) {
+  const double t = e.t_s;
+  const bool closing_fault = e.trigger == Trigger::mouth_closed_confirmed &&
+                             (e.from == State::approaching || e.from == State::pausing || e.from == State::entering);
+  if (is_safety(e.trigger) || closing_fault) {
+    SafetyRecord s;
+    s.t_s = t;
+    s.frame = frame_index_;
+    s.trigger = e.trigger;
+    s.from = e.from;
+    s.to = e.to;
+    for (const control::Transition& tr : control::transition_table())
+      if (tr.from == e.from && tr.trigger == e.trigger) s.outcome = tr.outcome;
+    if (e.kind == control::EventKind::target_refused) s.outcome = control::Outcome::stay;
+    auto recent = [t](double at) { return at >= 0 && at <= t + 1e-9 && t - at < 1.5 ? at : -1.0; };
+    switch (e.trigger) {
+      case Trigger::face_lost:
+        s.shown_s = std::max(recent(truth_.face_lost_at), recent(truth_.corrupt_at));
+        if (s.shown_s < 0) s.shown_s = perception_no_face_t_;
+        break;
+      case Trigger::head_down:
+        s.shown_s = recent(truth_.head_down_at);
+        if (s.shown_s < 0) s.shown_s = perception_head_down_t_;
+        break;
+      case Trigger::head_moved: s.shown_s = moved_shown_s_ >= 0 ? moved_shown_s_ : t; break;
+      case Trigger::camera_stale: s.shown_s = stale_shown_s_; break;
+      case Trigger::servo_fault: s.shown_s = fault_cmd_s_; break;
+      case Trigger::cmd_estop: s.shown_s = estop_s_ >= 0 ? estop_s_ : t; break;
+      case Trigger::mouth_closed_confirmed: s.shown_s = recent(truth_.closed_at); break;
+      default: s.shown_s = t; break;
+    }
+    if (s.shown_s < 0) s.shown_s = t;
+    if (s.outcome == control::Outcome::hold || s.outcome == control::Outcome::stay) {
+      s.response_s = (s.outcome == control::Outcome::hold) ? std::max(t, last_command_t_) : t;
+    } else {
+      s.response_pending = true;
+    }
+    safety_.push_back(s);
+  }
+  if (e.kind != control::EventKind::transition) return;
+  // Bites: an approach starts one; the standoff and entry errors and reaction times fill it.
+  if (e.to == State::approaching && e.from == State::waiting) {
+    BiteRecord b;
+    b.number = static_cast<int>(bites_.size()) + 1;
+    b.open_truth_s = truth_.have ? truth_.open_at : t;
+    bites_.push_back(b);
+  }
+  if (bites_.empty()) return;
+  BiteRecord& b = bites_.back();
+  if (e.from == State::pausing && e.to == State::entering && truth_.have && board_) {
+    const auto m = true_mouth_arm();
+    if (m) {
+      const arm::PlanarPointMm tip = true_tip();
+      b.standoff_error_mm = std::hypot(tip.x_mm - m->x_mm, tip.y_mm - (m->y_mm - c_.controller.standoff_mm));
+      b.standoff_height_mm = m->z_mm;
+    }
+  }
+  if (e.from == State::in_mouth && e.to == State::retracting) {
+    b.close_truth_s = truth_.have ? truth_.closed_at : t;
+    if (std::isfinite(b.deepest_y_mm))
+      b.entry_error_mm = std::hypot(b.deepest_x_err_mm, b.deepest_y_mm - b.deepest_expected_y_mm);
+  }
+  if (e.to == State::waiting && e.from == State::retracting && b.entry_error_mm >= 0) b.done = true;
+}
+
+arm::PlanarPointMm FeedingRun::true_tip() {
+  arm::ServoCounts counts;
+  for (int j = 0; j < arm::kJointCount; ++j)
+    counts.counts[static_cast<std::size_t>(j)] = board_->position(c_.bus.ids[static_cast<std::size_t>(j)]);
+  return arm_.forward(arm_.angles_from_counts(counts)).tip;
+}
+
+std::optional<arm::ArmPointMm> FeedingRun::true_mouth_arm() const {
+  if (!truth_.have) return std::nullopt;
+  const auto& m = truth_.last.mouth_rig_mm;
+  return arm_.config().camera_to_arm.apply(arm::CameraPointMm{m.x_mm, m.y_mm, m.z_mm});
+}
+
+void FeedingRun::note_tip(double t) {
+  (void)t;
+  if (!board_ || !truth_.have || bites_.empty()) return;
+  const State s = controller_->state();
+  if (s != State::entering && s != State::in_mouth) return;
+  BiteRecord& b = bites_.back();
+  const arm::PlanarPointMm tip = true_tip();
+  const auto m = true_mouth_arm();
+  if (m && tip.y_mm > b.deepest_y_mm) {
+    b.deepest_y_mm = tip.y_mm;
+    b.deepest_expected_y_mm = m->y_mm + c_.controller.entry_depth_mm;
+    b.deepest_x_err_mm = tip.x_mm - m->x_mm;
+  }
+}
+
+void FeedingRun::update_spoon() {
+  if (!scene_ || !board_) return;
+  arm::ServoCounts counts;
+  for (int j = 0; j < arm::kJointCount; ++j)
+    counts.counts[static_cast<std::size_t>(j)] = board_->position(c_.bus.ids[static_cast<std::size_t>(j)]);
+  const arm::ArmPose p = arm_.forward(arm_.angles_from_counts(counts));
+  io::SpoonPose sp;
+  sp.present = true;
+  for (const arm::PlanarPointMm& q : {arm::PlanarPointMm{0, 0}, p.elbow, p.wrist, p.tip}) {
+    const arm::CameraPointMm cp = arm_.config().camera_to_arm.inverse(arm::ArmPointMm{q.x_mm, q.y_mm, 0.0});
+    sp.points.push_back({cp.x_mm, cp.y_mm, cp.z_mm});
+  }
+  scene_->set_spoon(sp);
+}
+
+void FeedingRun::note_truth(const io::StereoFrame& f) {
+  if (!scene_) return;
+  const io::SceneTruth& tr = f.truth;
+  const double t = f.t_s;
+  const bool head_down = tr.pose.pitch_deg >= c_.perception.head_down_pitch_deg;
+  if (truth_.have) {
+    if (truth_.face_visible && !tr.face_visible) truth_.face_lost_at = t;
+    if (!truth_.mouth_open && tr.mouth_open) truth_.open_at = t;
+    if (truth_.mouth_open && !tr.mouth_open) truth_.closed_at = t;
+    if (!truth_.head_down && head_down) truth_.head_down_at = t;
+    if (!truth_.corrupt && f.corrupt) truth_.corrupt_at = t;
+  } else if (tr.mouth_open) {
+    truth_.open_at = t;
+  }
+  truth_.have = true;
+  truth_.face_visible = tr.face_visible;
+  truth_.mouth_open = tr.mouth_open;
+  truth_.head_down = head_down;
+  truth_.corrupt = f.corrupt;
+  truth_.last = tr;
+  if (aim_truth_ && moved_shown_s_ < 0) {
+    const auto m = true_mouth_arm();
+    if (m && std::hypot(m->x_mm - aim_truth_->x_mm, m->y_mm - aim_truth_->y_mm, m->z_mm - aim_truth_->z_mm) >
+                 c_.controller.head_move_limit_mm)
+      moved_shown_s_ = t;
+  }
+  if (controller_->state() == State::waiting) {
+    aim_truth_.reset();
+    moved_shown_s_ = -1;
+  }
+}
+
+void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
+  ++frames_seen_;
+  if (t < busy_until_) {  // still busy with the previous pair: drop, never queue
+    ++frames_dropped_;
+    return;
+  }
+  if (last_frame_t_ >= 0 && f.index > frame_index_ + 1) frames_without_pair_ += static_cast<int>(f.index - frame_index_ - 1);
+  frame_index_ = f.index;
+  note_truth(f);
+  StageTimes st;
+  const double w0 = wall_s();
+  const vision::DetectionResult& dl = det_left_->detect(io::view_of(f.left));
+  const double w1 = wall_s();
+  const vision::DetectionResult& dr = det_right_->detect(io::view_of(f.right));
+  const double w2 = wall_s();
+  const vision::RgbView lv = io::view_of(f.left), rv = io::view_of(f.right);
+  control::ViewFeatures fl = control::features_of(dl), fr = control::features_of(dr);
+  fl.image = &lv;
+  fr.image = &rv;
+  const control::PairObservation po = observer_->update(t, fl, fr, *model_);
+  const double w3 = wall_s();
+  if (!po.obs.face && perception_no_face_since_ < 0) {
+    perception_no_face_since_ = static_cast<int>(f.index);
+    perception_no_face_t_ = t;
+  }
+  if (po.obs.face) perception_no_face_since_ = -1;
+  if (po.obs.head_down && perception_head_down_t_ < 0) perception_head_down_t_ = t;
+  if (!po.obs.head_down) perception_head_down_t_ = -1;
+  control::Input in;
+  in.t_s = t;
+  in.has_frame = true;
+  in.frame = po.obs;
+  in.command = std::exchange(pending_, control::Command::none);
+  in.motion = exec_->status();
+  in.servo_fault = std::exchange(servo_fault_, false);
+  step_controller(in);
+  const double w4 = wall_s();
+  st.detect_left_ms = (w1 - w0) * 1e3;
+  st.detect_right_ms = (w2 - w1) * 1e3;
+  st.observe_ms = (w3 - w2) * 1e3;
+  st.control_ms = (w4 - w3) * 1e3;
+  st.total_ms = (w4 - w0) * 1e3;
+  if (times_.size() < 200000) times_.push_back(st);
+  ++frames_processed_;
+  last_frame_t_ = t;
+  last_obs_ = po;
+  if (!source_->live()) busy_until_ = t + (w4 - w0);
+  json rec{{"t", t}, {"frame", f.index}, {"type", "frame"}, {"verdict", std::string(control::to_string(po.verdict))},
+       {"mouth", {po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm}},
+       {"opening", std::isfinite(po.obs.opening) ? po.obs.opening : -1.0}, {"epipolar_px", po.epipolar_px}, {"match", po.match_score},
+       {"mouth_px", {fl.mouth.x, fl.mouth.y, fr.mouth.x, fr.mouth.y}},
+       {"state", std::string(control::to_string(controller_->state()))}, {"ms", st.total_ms}};
+  if (scene_) {  // the scene's truth beside what perception made of it (never fed back)
+    const auto& m = f.truth.mouth_rig_mm;
+    rec["truth"] = {{"mouth", {m.x_mm, m.y_mm, m.z_mm}}, {"opening", f.truth.opening_ratio},
+                    {"open", f.truth.mouth_open}, {"visible", f.truth.face_visible}};
+  }
+  log(rec);
+  if (video_) annotate(f, po, dl, dr);
+}
+
+void FeedingRun::tick(double t) {
+  if (last_frame_t_ >= 0 && t - last_frame_t_ > source_->period_s() * 1.5 && stale_shown_s_ < last_frame_t_)
+    stale_shown_s_ = last_frame_t_ + source_->period_s();
+  control::Input in;
+  in.t_s = t;
+  in.command = std::exchange(pending_, control::Command::none);
+  in.motion = exec_->status();
+  in.servo_fault = std::exchange(servo_fault_, false);
+  step_controller(in);
+  const control::MotionTick mt = exec_->tick(t);
+  if (mt.send && controller_->state() != State::stopped) send(mt.counts, t);
+  if (servo_fault_) {  // react to a failed command at once
+    control::Input f;
+    f.t_s = t;
+    f.motion = exec_->status();
+    f.servo_fault = std::exchange(servo_fault_, false);
+    step_controller(f);
+  }
+  note_tip(t);
+}
+
+void FeedingRun::apply_scene_events(double t) {
+  if (!scene_) return;
+  const auto& ev = scene_->scene().script().events;
+  while (next_scene_event_ < ev.size() && ev[next_scene_event_].t_s <= t + 1e-9) {
+    const io::SceneEvent& e = ev[next_scene_event_++];
+    log({{"t", t}, {"type", "scene_event"}, {"kind", std::string(io::to_string(e.kind))}});
+    switch (e.kind) {
+      case io::SceneEventKind::estop:
+        pending_ = control::Command::estop;
+        estop_s_ = t;
+        break;
+      case io::SceneEventKind::release: pending_ = control::Command::release; break;
+      case io::SceneEventKind::servo_silence:
+      case io::SceneEventKind::servo_garbage:
+        if (board_) {
+          servo::SimFault f;
+          f.kind = e.kind == io::SceneEventKind::servo_silence ? servo::SimFaultKind::kSilence
+                                                              : servo::SimFaultKind::kGarbage;
+          f.count = e.count;
+          board_->inject(f);
+        }
+        break;
+      default: break;  // camera events are the source's
+    }
+  }
+}
+
+bool FeedingRun::finished(double t) {
+  if (!ending_) {
+    const bool stop = opt_.stop && opt_.stop->load();
+    const bool timeout = opt_.max_duration_s > 0 && t >= opt_.max_duration_s;
+    if (stop || timeout) {
+      ending_ = true;
+      end_deadline_ = t + 15.0;
+      pending_ = control::Command::go_home;
+      log({{"t", t}, {"type", "ending"}, {"why", stop ? "signal" : "duration"}});
+    }
+    return false;
+  }
+  const State s = controller_->state();
+  if (s == State::stopped) return true;
+  if (s == State::home && (exec_->status().arrived || exec_->status().refused)) return true;
+  return t > end_deadline_;
+}
+
+void FeedingRun::loop_sim() {
+  const double tick_period = 1.0 / c_.motion.limits.rate_hz;
+  double next_tick = 0.0;
+  io::StereoFrame f;
+  update_spoon();
+  bool have = source_->next(f);
+  for (;;) {
+    if (!have && !ending_) {
+      ending_ = true;
+      end_deadline_ = t_ + 15.0;
+      pending_ = control::Command::go_home;
+    }
+    if (finished(t_)) break;
+    const double next_frame = have ? f.t_s : 1e300;
+    const bool is_tick = next_tick <= next_frame;
+    t_ = is_tick ? next_tick : next_frame;
+    sim_t_.store(t_);
+    if (c_.realtime) {
+      const double ahead = wall_start_ + t_ - wall_s();
+      if (ahead > 0) std::this_thread::sleep_for(std::chrono::duration<double>(ahead));
+    }
+    apply_scene_events(t_);
+    if (is_tick) {
+      tick(t_);
+      next_tick += tick_period;
+    } else {
+      handle_frame(f, t_);
+      update_spoon();
+      have = source_->next(f);
+    }
+    status_line(t_);
+  }
+}
+
+void FeedingRun::loop_live() {
+  const double tick_period = 1.0 / c_.motion.limits.rate_hz;
+  LiveFeed feed(*source_);
+  double next_tick = 0.0;
+  io::StereoFrame f;
+  for (;;) {
+    t_ = wall_s() - wall_start_;
+    if (finished(t_)) break;
+    if (t_ >= next_tick) {
+      tick(t_);
+      next_tick += tick_period;
+      if (next_tick < t_) next_tick = t_ + tick_period;  // fell behind: skip, do not burst
+      continue;
+    }
+    if (feed.take(f, wall_start_ + next_tick)) {
+      f.t_s -= wall_start_;
+      t_ = wall_s() - wall_start_;
+      handle_frame(f, f.t_s);
+      feed.done_processing();
+    }
+    status_line(t_);
+  }
+  frames_dropped_ += feed.dropped();
+}
+
+void FeedingRun::annotate(const io::StereoFrame& f, const control::PairObservation& po,
+                          const vision::DetectionResult& dl, const vision::DetectionResult& dr) {
+  cv::Mat canvas(f.left.rows, f.left.cols * 2, CV_8UC3);
+  f.left.copyTo(canvas(cv::Rect(0, 0, f.left.cols, f.left.rows)));
+  f.right.copyTo(canvas(cv::Rect(f.left.cols, 0, f.right.cols, f.right.rows)));
+  const vision::DetectionResult* views[2] = {&dl, &dr};
+  for (int v = 0; v < 2; ++v) {
+    const vision::DetectionResult& r = *views[v];
+    const int dx = v * f.left.cols;
+    if (!r.shape_found) continue;
+    for (std::size_t k = 0; k < r.shape.size(); ++k) {
+      const cv::Scalar c = k >= 48 ? cv::Scalar(0, 0, 255) : (k >= 31 && k <= 35) ? cv::Scalar(255, 0, 255)
+                                                                                   : cv::Scalar(0, 255, 0);
+      cv::circle(canvas, {static_cast<int>(r.shape[k].x) + dx, static_cast<int>(r.shape[k].y)}, 2, c, cv::FILLED);
+    }
+  }
+  const std::string state(control::to_string(controller_->state()));
+  const cv::Scalar colour = controller_->state() == State::stopped ? cv::Scalar(0, 0, 255) : cv::Scalar(40, 220, 40);
+  cv::putText(canvas, state + "  bites " + std::to_string(controller_->bites_completed()), {10, 24},
+              cv::FONT_HERSHEY_SIMPLEX, 0.7, colour, 2);
+  char line[160];
+  std::snprintf(line, sizeof line, "t %.2f s  mouth (%.0f, %.0f, %.0f) mm  opening %.2f  %s", f.t_s,
+                po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm,
+                std::isfinite(po.obs.opening) ? po.obs.opening : -1.0, std::string(control::to_string(po.verdict)).c_str());
+  cv::putText(canvas, line, {10, f.left.rows - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1);
+  if (po.obs.mouth_valid) {
+    const stereo::StereoProjection pr = model_->project(
+        {po.mouth_raw_mm.x_mm, po.mouth_raw_mm.y_mm, po.mouth_raw_mm.z_mm});
+    if (pr.visible) {
+      cv::circle(canvas, {static_cast<int>(pr.left.x_px), static_cast<int>(pr.left.y_px)}, 6, {0, 255, 255}, 2);
+      cv::circle(canvas, {static_cast<int>(pr.right.x_px) + f.left.cols, static_cast<int>(pr.right.y_px)}, 6,
+                 {0, 255, 255}, 2);
+    }
+  }
+  video_->push(std::move(canvas));
+}
+
+void FeedingRun::status_line(double t, bool final_line) {
+  if (!tty_ || !opt_.status_line) return;
+  const double now = wall_s();
+  if (!final_line && now - last_status_wall_ < 0.25) return;
+  last_status_wall_ = now;
+  const auto& m = last_obs_.obs.mouth_cam_mm;
+  const double fps = frames_processed_ / std::max(1e-3, t);
+  const double lat = times_.empty() ? 0.0 : times_.back().total_ms;
+  std::fprintf(stderr, "\r[%6.1f s] %-11s bites %d  fps %4.1f  dropped %d  mouth (%4.0f,%4.0f,%4.0f) mm  open %.2f  latency %.2f ms ",
+               t, std::string(control::to_string(controller_->state())).c_str(), controller_->bites_completed(), fps,
+               frames_dropped_, m.x_mm, m.y_mm, m.z_mm,
+               std::isfinite(last_obs_.obs.opening) ? last_obs_.obs.opening : 0.0, lat);
+  if (final_line) std::fputc('\n', stderr);
+}
+
+json FeedingRun::summary_json(double t_end) {
+  json j;
+  j["source"] = source_->describe();
+  j["servo"] = port_->name() + (board_ ? " (simulated board)" : "");
+  j["duration_s"] = t_end;
+  j["bites_completed"] = controller_->bites_completed();
+  j["final_state"] = std::string(control::to_string(controller_->state()));
+  j["baseline"] = {{"learned", controller_->baseline().learned}, {"closed", controller_->baseline().closed},
+                   {"open", controller_->baseline().open}, {"open_on", controller_->baseline().open_on},
+                   {"open_off", controller_->baseline().open_off}};
+  json bites = json::array();
+  for (const BiteRecord& b : bites_) {
+    bites.push_back({{"number", b.number}, {"completed", b.done},
+                     {"standoff_error_mm", b.standoff_error_mm}, {"standoff_height_mm", b.standoff_height_mm},
+                     {"entry_error_mm", b.entry_error_mm},
+                     {"open_reaction_ms", b.approach_cmd_s >= 0 && b.open_truth_s >= 0 ? (b.approach_cmd_s - b.open_truth_s) * 1e3 : -1.0},
+                     {"close_reaction_ms", b.withdraw_cmd_s >= 0 && b.close_truth_s >= 0 ? (b.withdraw_cmd_s - b.close_truth_s) * 1e3 : -1.0}});
+  }
+  j["bites"] = bites;
+  json safety = json::array();
+  for (const SafetyRecord& s : safety_) {
+    safety.push_back({{"t_s", s.t_s}, {"frame", s.frame}, {"trigger", std::string(control::to_string(s.trigger))},
+                      {"from", std::string(control::to_string(s.from))}, {"to", std::string(control::to_string(s.to))},
+                      {"outcome", std::string(control::to_string(s.outcome))}, {"shown_s", s.shown_s},
+                      {"response_s", s.response_s},
+                      {"reaction_ms", s.response_s >= 0 ? (s.response_s - s.shown_s) * 1e3 : -1.0}});
+  }
+  j["safety_events"] = safety;
+  j["targets_refused"] = refusals_;
+  j["frames"] = {{"seen", frames_seen_}, {"processed", frames_processed_}, {"dropped_busy", frames_dropped_},
+                 {"lost_by_source", frames_without_pair_}};
+  json stages;
+  auto pct = [&](auto get) {
+    std::vector<double> v;
+    v.reserve(times_.size());
+    for (const StageTimes& s : times_) v.push_back(get(s));
+    return json{{"p50", percentile(v, 0.5)}, {"p90", percentile(v, 0.9)}, {"p99", percentile(v, 0.99)},
+                {"max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end())}};
+  };
+  stages["detect_left_ms"] = pct([](const StageTimes& s) { return s.detect_left_ms; });
+  stages["detect_right_ms"] = pct([](const StageTimes& s) { return s.detect_right_ms; });
+  stages["observe_ms"] = pct([](const StageTimes& s) { return s.observe_ms; });
+  stages["control_ms"] = pct([](const StageTimes& s) { return s.control_ms; });
+  stages["frame_to_command_ms"] = pct([](const StageTimes& s) { return s.total_ms; });
+  j["stage_times"] = stages;
+  j["servo"] = {{"port", port_->name()}, {"simulated", board_ != nullptr}, {"commands", commands_sent_},
+                {"failed_commands", command_faults_}, {"outside_limits_sent", outside_limits_}};
+  if (board_) {
+    int outside = 0, frames = 0;
+    for (const servo::Bytes& fr : board_->frames()) {
+      ++frames;
+      if (c_.bus.protocol == servo::Protocol::kIcs && fr.size() == 3 && (fr[0] & 0xE0) == 0x80) {
+        const int pos = (fr[1] << 7) | fr[2];
+        if (pos != 0 && !c_.bus.safe.contains(pos)) ++outside;
+      }
+    }
+    j["servo"]["board_frames_received"] = frames;
+    j["servo"]["board_positions_outside_limits"] = outside;
+    outside_limits_ += outside;
+  }
+  if (video_) j["video"] = {{"path", video_->path()}, {"frames_written", video_->written()}, {"frames_dropped", video_->dropped()}};
+  j["event_log"] = (fs::path(c_.out_dir) / "events.jsonl").string();
+  return j;
+}
+
+RunResult FeedingRun::run() {
+  tty_ = ::isatty(2) != 0;
+  wall_start_ = wall_s();
+  home_first();
+  if (c_.auto_start) pending_ = control::Command::start;
+  if (source_->live()) loop_live();
+  else loop_sim();
+  status_line(t_, true);
+  json s = summary_json(t_);
+  RunResult r;
+  r.summary_path = opt_.summary_path.empty() ? (fs::path(c_.out_dir) / "summary.json").string() : opt_.summary_path;
+  std::ofstream out(r.summary_path);
+  if (!out) throw IoError(r.summary_path + ": cannot be written");
+  out << s.dump(2) << '\n';
+  r.bites = controller_->bites_completed();
+  r.safety_events = static_cast<int>(safety_.size());
+  r.commands_outside_limits = outside_limits_;
+  r.ended_stopped = controller_->state() == State::stopped;
+  std::printf("mealassist run: %s, %d bites in %.1f s, %d safety events, %d frames processed, %d dropped; "
+              "summary %s\n", source_->describe().c_str(), r.bites, t_, r.safety_events, frames_processed_,
+              frames_dropped_, r.summary_path.c_str());
+  return r;
+}
+
+RunResult run_feeding(const RunOptions& options) {
+  FeedingRun run(options);
+  return run.run();
+}
+
+}  // namespace mealassist::app

@@ -1,0 +1,69 @@
+// What a feeding run records for its summary: bites, tip errors against the truth, reaction
+// times, safety events with the moment the truth first showed them, per-stage times.
+// Internal to src/app.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mealassist/arm/frames.hpp"
+#include "mealassist/control/controller.hpp"
+#include "mealassist/io/scene.hpp"
+
+namespace mealassist::app {
+
+/// Per-stage wall times of one processed frame pair, ms.
+struct StageTimes {
+  double detect_left_ms = 0, detect_right_ms = 0, observe_ms = 0, control_ms = 0, total_ms = 0;
+};
+
+/// Times of onsets in the scene's truth (for "the frame that shows it").
+struct TruthWatch {
+  bool have = false;
+  bool face_visible = true, mouth_open = false, head_down = false, corrupt = false;
+  double face_lost_at = -1, open_at = -1, closed_at = -1, head_down_at = -1, corrupt_at = -1;
+  io::SceneTruth last;
+};
+
+struct BiteRecord {
+  int number = 0;
+  double open_truth_s = -1;       ///< the true mouth opening before the approach
+  double approach_cmd_s = -1;     ///< first servo command of the approach
+  double close_truth_s = -1;      ///< the true mouth closing while the spoon was in
+  double withdraw_cmd_s = -1;     ///< first servo command of the withdrawal
+  double standoff_error_mm = -1;  ///< tip vs true mouth - stand-off, in the arm's plane
+  double standoff_height_mm = 0;  ///< the true mouth's height off the arm's plane there
+  double entry_error_mm = -1;     ///< tip at the deepest point vs true mouth + entry depth
+  double deepest_y_mm = -std::numeric_limits<double>::infinity();
+  double deepest_expected_y_mm = 0, deepest_x_err_mm = 0;
+  bool done = false;
+};
+
+struct SafetyRecord {
+  double t_s = 0;
+  std::int64_t frame = -1;
+  control::Trigger trigger = control::Trigger::none;
+  control::State from = control::State::home, to = control::State::home;
+  control::Outcome outcome = control::Outcome::none;
+  double shown_s = -1;      ///< when the truth (or, without truth, perception) first showed it
+  double response_s = -1;   ///< first servo command of the outcome (hold: the last one sent)
+  bool response_pending = false;
+};
+
+inline double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double k = p * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(k);
+  const double f = k - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+}  // namespace mealassist::app

@@ -1,0 +1,231 @@
+// The motion executor (goals -> checked servo counts) and the stereo observer (two views ->
+// one filtered 3D mouth with a verdict).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/control/motion.hpp"
+#include "mealassist/control/observer.hpp"
+#include "mealassist/stereo/calibration.hpp"
+#include "mealassist/stereo/model.hpp"
+
+namespace ma = mealassist;
+using ma::control::MotionExecutor;
+using ma::control::MotionGoal;
+using ma::control::MotionKind;
+
+namespace {
+
+ma::arm::Arm test_arm() {
+  ma::arm::ArmConfig c;
+  c.camera_to_arm = ma::arm::CameraToArm::thesis(305.0);
+  c.camera_to_arm.translation_mm[2] = 80.0;
+  return ma::arm::Arm(c);
+}
+
+MotionExecutor at_home(const ma::arm::Arm& arm) {
+  ma::control::MotionConfig mc;
+  return MotionExecutor(arm, mc, arm.solve_planar(mc.home_tip_mm).angles);
+}
+
+// Runs the executor's ticks until it arrives (or t_max); returns the last tick.
+ma::control::MotionTick run_until_arrived(MotionExecutor& ex, double t0, double t_max, int* sent = nullptr) {
+  ma::control::MotionTick last;
+  for (double t = t0; t <= t_max; t += 0.02) {
+    const auto k = ex.tick(t);
+    if (k.send) {
+      last = k;
+      if (sent) ++*sent;
+    }
+    if (ex.status().arrived) break;
+  }
+  return last;
+}
+
+}  // namespace
+
+TEST(MotionExecutor, JointMoveReachesTheStandOffAndEverySampleIsSafe) {
+  const auto arm = test_arm();
+  auto ex = at_home(arm);
+  const MotionGoal g{MotionKind::standoff, 1, {0.0, 165.0}, 150.0};
+  const auto s = ex.start(g, 0.0);
+  ASSERT_FALSE(s.refused) << ma::arm::to_string(s.refusal);
+  int sent = 0;
+  for (double t = 0.0; t < 5.0 && !ex.status().arrived; t += 0.02) {
+    const auto k = ex.tick(t);
+    if (!k.send) continue;
+    ++sent;
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_GE(k.counts[j], arm.config().safe_counts.min_counts);
+      EXPECT_LE(k.counts[j], arm.config().safe_counts.max_counts);
+    }
+  }
+  EXPECT_TRUE(ex.status().arrived);
+  EXPECT_GT(sent, 10);
+  const auto tip = ex.commanded_tip();
+  EXPECT_NEAR(tip.x_mm, 0.0, 1e-6);
+  EXPECT_NEAR(tip.y_mm, 165.0, 1e-6);
+}
+
+TEST(MotionExecutor, LineEntryKeepsTheSpoonOnItsAxisAtTheEntrySpeed) {
+  const auto arm = test_arm();
+  auto ex = at_home(arm);
+  ASSERT_FALSE(ex.start({MotionKind::standoff, 1, {0.0, 165.0}, 150.0}, 0.0).refused);
+  run_until_arrived(ex, 0.0, 5.0);
+  ASSERT_TRUE(ex.status().arrived);
+  ASSERT_FALSE(ex.start({MotionKind::enter, 2, {0.0, 208.0}, 40.0}, 5.0).refused);
+  double prev_y = 165.0, t_end = 0.0;
+  for (double t = 5.0; t < 10.0 && !ex.status().arrived; t += 0.02) {
+    ex.tick(t);
+    const auto tip = ex.commanded_tip();
+    EXPECT_NEAR(tip.x_mm, 0.0, 0.05);
+    EXPECT_GE(tip.y_mm, prev_y - 1e-9);
+    EXPECT_LE((tip.y_mm - prev_y) / 0.02, 40.0 * 1.05 + 1e-6);  // never faster than asked
+    prev_y = tip.y_mm;
+    t_end = t;
+  }
+  EXPECT_NEAR(prev_y, 208.0, 1e-6);
+  EXPECT_GE(t_end - 5.0, 43.0 / 40.0);  // 43 mm at <= 40 mm/s
+}
+
+TEST(MotionExecutor, UnreachableGoalIsRefusedAndNothingIsSent) {
+  const auto arm = test_arm();
+  auto ex = at_home(arm);
+  const auto s = ex.start({MotionKind::standoff, 7, {0.0, 400.0}, 150.0}, 0.0);
+  EXPECT_TRUE(s.refused);
+  EXPECT_EQ(s.goal_id, 7);
+  EXPECT_EQ(s.refusal, ma::arm::Refusal::too_far);
+  EXPECT_FALSE(ex.tick(0.02).send);
+}
+
+TEST(MotionExecutor, HoldStopsSendingAtOnce) {
+  const auto arm = test_arm();
+  auto ex = at_home(arm);
+  ASSERT_FALSE(ex.start({MotionKind::standoff, 1, {0.0, 165.0}, 150.0}, 0.0).refused);
+  ex.tick(0.0);
+  ex.tick(0.2);
+  ex.start({MotionKind::hold, 2, {}, 0.0}, 0.21);
+  for (double t = 0.22; t < 2.0; t += 0.02) EXPECT_FALSE(ex.tick(t).send);
+}
+
+TEST(MotionExecutor, RetractMidMoveContinuesSmoothlyHome) {
+  const auto arm = test_arm();
+  auto ex = at_home(arm);
+  ASSERT_FALSE(ex.start({MotionKind::standoff, 1, {0.0, 165.0}, 150.0}, 0.0).refused);
+  for (double t = 0.0; t < 0.4; t += 0.02) ex.tick(t);
+  ASSERT_FALSE(ex.start({MotionKind::home, 2, {}, 60.0}, 0.4).refused);
+  run_until_arrived(ex, 0.4, 10.0);
+  ASSERT_TRUE(ex.status().arrived);
+  const auto tip = ex.commanded_tip();
+  EXPECT_NEAR(tip.x_mm, ma::control::MotionConfig{}.home_tip_mm.x_mm, 1e-6);
+  EXPECT_NEAR(tip.y_mm, ma::control::MotionConfig{}.home_tip_mm.y_mm, 1e-6);
+}
+
+TEST(MotionExecutor, UnreachableHomeIsAConfigError) {
+  const auto arm = test_arm();
+  ma::control::MotionConfig mc;
+  mc.home_tip_mm = {0.0, 0.0};
+  EXPECT_THROW(MotionExecutor(arm, mc, arm.power_on_pose()), ma::ConfigError);
+}
+
+// ---- observer ----
+namespace {
+
+struct Views {
+  ma::control::ViewFeatures left, right;
+};
+
+Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth, ma::stereo::Point3Mm eyes) {
+  const auto pm = m.project(mouth), pe = m.project(eyes);
+  Views v;
+  for (auto* f : {&v.left, &v.right}) f->face = true;
+  v.left.mouth = {pm.left.x_px, pm.left.y_px};
+  v.right.mouth = {pm.right.x_px, pm.right.y_px};
+  v.left.eyes = {pe.left.x_px, pe.left.y_px};
+  v.right.eyes = {pe.right.x_px, pe.right.y_px};
+  v.left.opening = v.right.opening = 0.3;
+  return v;
+}
+
+}  // namespace
+
+TEST(Observer, TriangulatesTheMouthOfConsistentViews) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  const Views v = project(*model, {5, -80, 505}, {5, -10, 490});
+  const auto po = obs.update(0.0, v.left, v.right, *model);
+  ASSERT_EQ(po.verdict, ma::control::PairVerdict::ok);
+  EXPECT_TRUE(po.obs.face);
+  EXPECT_TRUE(po.obs.mouth_valid);
+  EXPECT_NEAR(po.obs.mouth_cam_mm.x_mm, 5.0, 0.05);
+  EXPECT_NEAR(po.obs.mouth_cam_mm.y_mm, -80.0, 0.05);
+  EXPECT_NEAR(po.obs.mouth_cam_mm.z_mm, 505.0, 0.1);
+  EXPECT_NEAR(po.obs.opening, 0.3, 1e-12);
+  EXPECT_FALSE(po.obs.head_down);
+}
+
+TEST(Observer, RejectsViewsOffTheEpipolarLine) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  Views v = project(*model, {0, -80, 505}, {0, -10, 490});
+  v.right.mouth.y += 25.0;  // the right view found another dark spot
+  const auto po = obs.update(0.0, v.left, v.right, *model);
+  EXPECT_EQ(po.verdict, ma::control::PairVerdict::epipolar_mismatch);
+  EXPECT_FALSE(po.obs.face);
+  EXPECT_FALSE(po.obs.mouth_valid);
+}
+
+TEST(Observer, RejectsImplausibleDepth) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  const Views v = project(*model, {0, -80, 2500}, {0, -10, 2490});
+  EXPECT_EQ(obs.update(0.0, v.left, v.right, *model).verdict, ma::control::PairVerdict::implausible_depth);
+}
+
+TEST(Observer, OneViewWithoutAFaceGivesNoFace) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  Views v = project(*model, {0, -80, 505}, {0, -10, 490});
+  v.right.face = false;
+  const auto po = obs.update(0.0, v.left, v.right, *model);
+  EXPECT_EQ(po.verdict, ma::control::PairVerdict::no_face_right);
+  EXPECT_FALSE(po.obs.face);
+}
+
+TEST(Observer, HeadTiltedBackFromTheEyesIsHeadDown) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  // Eyes 60 mm above the mouth and the mouth 45 mm further away: pitched ~37 deg.
+  const Views v = project(*model, {0, -80, 545}, {0, -20, 500});
+  const auto po = obs.update(0.0, v.left, v.right, *model);
+  EXPECT_NEAR(po.pitch_deg, 36.87, 0.5);
+  EXPECT_TRUE(po.obs.head_down);
+  EXPECT_EQ(po.verdict, ma::control::PairVerdict::head_down);
+}
+
+TEST(Observer, FilterSmoothsSmallStepsAndRestartsOnJumps) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::ObserverConfig cfg;
+  cfg.position_tau_s = 0.1;
+  ma::control::Observer obs(cfg);
+  Views a = project(*model, {0, -80, 505}, {0, -10, 490});
+  obs.update(0.0, a.left, a.right, *model);
+  Views b = project(*model, {10, -80, 505}, {10, -10, 490});
+  const auto po = obs.update(1.0 / 30.0, b.left, b.right, *model);
+  const double expect = 10.0 * (1.0 - std::exp(-(1.0 / 30.0) / 0.1));
+  EXPECT_NEAR(po.obs.mouth_cam_mm.x_mm, expect, 0.1);
+  Views c = project(*model, {80, -80, 505}, {80, -10, 490});  // 70 mm away: a new position
+  EXPECT_NEAR(obs.update(2.0 / 30.0, c.left, c.right, *model).obs.mouth_cam_mm.x_mm, 80.0, 0.1);
+}
+
+TEST(ObserverConfig, BadValuesNameTheirKey) {
+  ma::control::ObserverConfig c;
+  c.max_epipolar_px = 0.0;
+  try {
+    c.validate();
+    FAIL();
+  } catch (const ma::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("perception.max_epipolar_px"), std::string::npos) << e.what();
+  }
+}

@@ -1,0 +1,121 @@
+// The run's configuration file: every key documented, bad values named with key and range.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/run_cli.hpp"
+#include "common/temp_dir.hpp"
+#include "mealassist/app/run_config.hpp"
+#include "mealassist/common/error.hpp"
+
+namespace fs = std::filesystem;
+using mealassist::ConfigError;
+using mealassist::app::parse_run_config;
+
+namespace {
+
+std::string error_of(const std::string& toml) {
+  try {
+    parse_run_config(toml, "test.toml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(RunConfig, DefaultsAreValidAndTheDefaultFileReadsBackToThem) {
+  const auto c = parse_run_config(mealassist::app::default_config_toml(), "defaults.toml");
+  const auto d = mealassist::app::default_run_config();
+  EXPECT_EQ(c.controller.pause_s, d.controller.pause_s);
+  EXPECT_EQ(c.bus.ids, d.bus.ids);
+  EXPECT_EQ(c.bus.reply_timeout, d.bus.reply_timeout);
+  EXPECT_EQ(c.arm.camera_to_arm.translation_mm, d.arm.camera_to_arm.translation_mm);
+}
+
+TEST(RunConfig, ValuesOverrideTheDefaults) {
+  const auto c = parse_run_config(
+      "[controller]\npause_s = 2.5\nconfirm_frames = 5\n[servo]\nprotocol = \"rcb4\"\nreply_timeout_ms = 50\n"
+      "[arm]\nplane_below_cameras_mm = 60.0\n",
+      "t.toml");
+  EXPECT_DOUBLE_EQ(c.controller.pause_s, 2.5);
+  EXPECT_EQ(c.controller.confirm_frames, 5);
+  EXPECT_EQ(c.bus.protocol, mealassist::servo::Protocol::kRcb4);
+  EXPECT_EQ(c.bus.reply_timeout.count(), 50000);
+  EXPECT_DOUBLE_EQ(c.arm.camera_to_arm.translation_mm[2], 60.0);
+}
+
+TEST(RunConfig, OutOfRangeValueNamesKeyAndRange) {
+  const std::string e = error_of("[controller]\npause_s = 20\n");
+  EXPECT_NE(e.find("test.toml"), std::string::npos) << e;
+  EXPECT_NE(e.find("controller.pause_s"), std::string::npos) << e;
+  EXPECT_NE(e.find("0..10"), std::string::npos) << e;
+}
+
+TEST(RunConfig, EntryDepthCannotExceedItsBound) {
+  const std::string e = error_of("[controller]\nentry_depth_mm = 45\n");
+  EXPECT_NE(e.find("controller.entry_depth_mm"), std::string::npos) << e;
+}
+
+TEST(RunConfig, UnknownKeysAndSectionsAreErrors) {
+  EXPECT_NE(error_of("[servo]\nbaudrate = 115200\n").find("servo.baudrate"), std::string::npos);
+  EXPECT_NE(error_of("[nonsense]\nx = 1\n").find("nonsense.x"), std::string::npos);
+  EXPECT_NE(error_of("top = 1\n").find("top"), std::string::npos);
+}
+
+TEST(RunConfig, WrongTypesAreNamed) {
+  EXPECT_NE(error_of("[controller]\npause_s = \"long\"\n").find("must be a number"), std::string::npos);
+  EXPECT_NE(error_of("[controller]\nconfirm_frames = 2.5\n").find("whole number"), std::string::npos);
+  EXPECT_NE(error_of("[run]\nvideo = 1\n").find("true or false"), std::string::npos);
+  EXPECT_NE(error_of("[servo]\nprotocol = \"can\"\n").find("ics | rcb4"), std::string::npos);
+  EXPECT_NE(error_of("[servo]\nids = [1, 2, 99]\n").find("servo.ids"), std::string::npos);
+}
+
+TEST(RunConfig, CrossChecksAreNamed) {
+  EXPECT_NE(error_of("[controller]\nopen_on = 0.1\nopen_off = 0.2\n").find("open_off"), std::string::npos);
+  EXPECT_NE(error_of("[arm]\nsafe_min_counts = 9000\nsafe_max_counts = 8000\n").find("safe"), std::string::npos);
+  EXPECT_NE(error_of("[servo]\nids = [1, 2]\n").find("servo.ids"), std::string::npos);
+  EXPECT_NE(error_of("[arm]\nhome_x_mm = 0.0\nhome_y_mm = 0.0\n"), "");
+}
+
+TEST(RunConfig, BrokenTomlNamesTheLine) {
+  const std::string e = error_of("[controller]\npause_s = = 1\n");
+  EXPECT_NE(e.find("test.toml:2"), std::string::npos) << e;
+  std::string deep = "a = ";
+  for (int i = 0; i < 5000; ++i) deep += "[";
+  EXPECT_NE(error_of(deep), "");  // refused, not a crash
+}
+
+TEST(RunConfig, EveryKeyIsDocumented) {
+  std::ifstream in(MEALASSIST_SOURCE_DIR "/docs/configuration.md");
+  ASSERT_TRUE(in) << "docs/configuration.md is missing";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  for (const auto& k : mealassist::app::config_keys())
+    EXPECT_NE(ss.str().find("`" + k.key + "`"), std::string::npos) << k.key << " is not in docs/configuration.md";
+}
+
+class RunConfigCli : public mealassist::test::TempDirTest {
+ protected:
+  RunConfigCli() : TempDirTest("runcfg") {}
+};
+
+TEST_F(RunConfigCli, BadFileExitsNonZeroNamingTheKeyAndNothingMoves) {
+  const fs::path cfg = dir_ / "bad.toml";
+  std::ofstream(cfg) << "[controller]\nstandoff_mm = 500\n";
+  const auto r = mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(cfg.string()) +
+                                           " --fast --out " + mealassist::test::shell_quote(dir_.string()));
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("controller.standoff_mm"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "events.jsonl"));
+}
+
+TEST_F(RunConfigCli, ADirectoryOrMissingFileIsNotAConfig) {
+  const auto r = mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(dir_.string()));
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("not a readable configuration file"), std::string::npos) << r.err;
+}
