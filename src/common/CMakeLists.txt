@@ -1,1 +1,1 @@
-add_mealassist_library(NAME common SOURCES args.cpp)
+add_mealassist_library(NAME common SOURCES args.cpp text.cpp)

@@ -1,1 +1,1 @@
-add_mealassist_test(NAME common_tests SOURCES args_test.cpp cli_test.cpp LIBS mealassist::common)
+add_mealassist_test(NAME common_tests SOURCES args_test.cpp cli_test.cpp text_test.cpp LIBS mealassist::common)
