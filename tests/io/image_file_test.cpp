@@ -3,6 +3,7 @@
 #include "mealassist/io/image_file.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdint>
@@ -13,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "common/image_bytes.hpp"
 #include "mealassist/common/error.hpp"
 
 namespace {
@@ -211,6 +213,73 @@ TEST_F(ImageFile, RandomlyDamagedFilesEitherLoadOrThrowIoErrorNeverCrash) {
     EXPECT_EQ(loaded + refused, 150) << ext;
     EXPECT_GT(refused, 0) << ext;  // the checks do fire on damaged files
   }
+}
+
+TEST_F(ImageFile, AFifoIsRefusedWithoutBlockingByEveryLoader) {
+  const std::string fifo = path("fifo.png");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  expect_io_error(fifo, "not a regular file");
+  EXPECT_THROW(io::load_image(fifo), IoError);
+  EXPECT_THROW(io::load_image_gray(fifo), IoError);
+  std::string why;
+  EXPECT_TRUE(io::try_load_image_bgr(fifo, why).empty());
+  EXPECT_NE(why.find("not a regular file"), std::string::npos) << why;
+}
+
+TEST_F(ImageFile, DeclaredSizeIsReadFromPngJpegBmpAndPnmHeaders) {
+  const cv::Mat img = colour_noise(37, 23);
+  for (const char* ext : {".png", ".jpg", ".bmp", ".ppm"}) {
+    const auto b = encode(ext, img);
+    const io::DeclaredSize d = io::declared_size(b.data(), b.size());
+    EXPECT_EQ(d.width, 37u) << ext;
+    EXPECT_EQ(d.height, 23u) << ext;
+  }
+  const std::uint8_t text[] = "hello";
+  EXPECT_EQ(io::declared_size(text, sizeof text).width, 0u);
+}
+
+TEST_F(ImageFile, AHeaderDeclaringTooManyPixelsIsRefusedBeforeDecodingInWords) {
+  // An 85 kB JPEG whose header says 20000 x 20000 (400 megapixels; decoding it took 5.2 GB).
+  auto jpg = test::encode_image(".jpg", test::noise_image(200, 150), {cv::IMWRITE_JPEG_QUALITY, 95});
+  test::set_jpeg_size(jpg, 20000, 20000);
+  write(path("bomb.jpg"), jpg, jpg.size());
+  expect_io_error(path("bomb.jpg"), "20000 x 20000 px (400.0 megapixels), more than the limit of 40.0 megapixels");
+  expect_io_error(path("bomb.jpg"), "MEALASSIST_MAX_IMAGE_PIXELS");
+  // A PNG declaring 100000 x 100000 gave OpenCV's raw assertion text.
+  auto png = test::encode_image(".png", test::noise_image(16, 16));
+  test::set_png_size(png, 100000, 100000);
+  write(path("bomb.png"), png, png.size());
+  try {
+    io::load_image(path("bomb.png"));
+    ADD_FAILURE() << "loaded";
+  } catch (const IoError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("megapixels"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("Assertion"), std::string::npos) << msg;
+  }
+}
+
+TEST_F(ImageFile, ThePixelLimitCanBeChanged) {
+  const auto png = encode(".png", colour_noise(100, 100));
+  write(path("p.png"), png, png.size());
+  const std::uint64_t before = io::max_image_pixels();
+  EXPECT_EQ(before, 40'000'000u);
+  io::set_max_image_pixels(9999);
+  expect_io_error(path("p.png"), "100 x 100 px");
+  io::set_max_image_pixels(10000);
+  EXPECT_EQ(io::load_color_image(path("p.png")).cols, 100);
+  io::set_max_image_pixels(before);
+}
+
+TEST_F(ImageFile, AnIntactJpegWithAStrayFfByteInItsScanDataIsNotCalledTruncated) {
+  auto jpg = encode(".jpg", colour_noise(160, 120));
+  // An FF inserted into the last part of the scan data, before a byte that is no marker.
+  std::size_t at = jpg.size() - 200;
+  while (jpg[at] == 0x00 || jpg[at] >= 0xC0 || jpg[at - 1] == 0xFF) ++at;
+  jpg.insert(jpg.begin() + static_cast<std::ptrdiff_t>(at), std::uint8_t{0xFF});
+  write(path("stray.jpg"), jpg, jpg.size());
+  EXPECT_EQ(io::jpeg_structure_problem(jpg.data(), jpg.size()), "");
+  EXPECT_EQ(io::load_color_image(path("stray.jpg")).cols, 160);  // libjpeg decodes it (with a warning)
 }
 
 TEST(ViewOf, PointsAtTheMatWithItsStrideAndBgrOrder) {

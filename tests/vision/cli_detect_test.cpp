@@ -1,9 +1,12 @@
 // `mealassist detect` end to end: the built binary on the sample, on files, on bad files.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -13,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "common/image_bytes.hpp"
 #include "common/temp_dir.hpp"
 #include "common/run_cli.hpp"
 #include "mealassist/io/synthetic_face.hpp"
@@ -338,10 +342,43 @@ TEST_F(DetectCli, TheModelFileGivenIsTheOneUsed) {
   EXPECT_EQ(jb[0]["reason"], "no_face") << jb[0].dump();
 }
 
-
 TEST_F(DetectCli, AModelWithTheThesisPresetIsAUsageError) {
   const auto r = run("detect --sample --preset thesis --model whatever.bin --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 2) << r.all;
   EXPECT_NE(r.err.find("--model"), std::string::npos) << r.err;
 }
+// An 85 kB JPEG whose header says 20000 x 20000 (400 megapixels) made detect use 5.2 GB.
+fs::path write_bomb(const fs::path& dir) {
+  auto jpg = mealassist::test::encode_image(".jpg", mealassist::test::noise_image(300, 200),
+                                            {cv::IMWRITE_JPEG_QUALITY, 95});
+  mealassist::test::set_jpeg_size(jpg, 20000, 20000);
+  const fs::path p = dir / "bomb.jpg";
+  mealassist::test::write_image_bytes(p.string(), jpg);
+  return p;
+}
+
+fs::path write_face(const fs::path& dir) {
+  const fs::path p = dir / "face.png";
+  EXPECT_TRUE(cv::imwrite(p.string(), mealassist::io::render_synthetic_face({}).bgr));
+  return p;
+}
+
+TEST_F(DetectCli, AnImageOverThePixelLimitIsRefusedFromItsHeaderAndTheNextIsDetected) {
+  const fs::path bomb = write_bomb(dir_), face = write_face(dir_);
+  const CliResult r = run("detect " + bomb.string() + " " + face.string() + " --out " + (dir_ / "o").string());
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("'" + bomb.string() + "': it is 20000 x 20000 px (400.0 megapixels), more than the limit of "
+                       "40.0 megapixels (set MEALASSIST_MAX_IMAGE_PIXELS"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.out.find(face.string() + ": mouth_closed  face "), std::string::npos) << r.out;
+  // The limit is the environment's when set.
+  ::setenv("MEALASSIST_MAX_IMAGE_PIXELS", "1000", 1);
+  const CliResult small = run("detect " + face.string() + " --out " + (dir_ / "o").string());
+  ::unsetenv("MEALASSIST_MAX_IMAGE_PIXELS");
+  EXPECT_EQ(small.exit_code, 1) << small.describe();
+  EXPECT_NE(small.err.find("more than the limit of 0.0 megapixels"), std::string::npos) << small.err;
+}
+
 }  // namespace
