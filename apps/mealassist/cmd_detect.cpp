@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <new>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -45,8 +46,11 @@ constexpr const char* kUsage =
     "                 the one built in)\n"
     "  --set NAME=VALUE  change one field of the preset's DetectorConfig (repeatable), e.g.\n"
     "                 --set align_face_margin=-0.1 --set skin.r_max=170 (README: Configuration)\n"
-    "Exit code 0 when every image was read and processed, 1 when one could not be read or\n"
-    "is too small for the detector (the others are still processed), 2 for bad usage.\n";
+    "Images of more than 40 megapixels are refused before decoding (environment variable\n"
+    "MEALASSIST_MAX_IMAGE_PIXELS changes the limit; docs/reliability.md lists every limit).\n"
+    "Exit code 0 when every image was read and processed, 1 when one could not be read, is\n"
+    "too small for the detector or ran out of memory (the others are still processed), 2 for\n"
+    "bad usage.\n";
 
 json point(const vision::PointF& p) { return json::array({p.x, p.y}); }
 json rect(const vision::RectI& r) {
@@ -328,15 +332,25 @@ int cmd_detect(const Argv& argv) {
       throw IoError("cannot write '" + sample_path.string() + "'");
     process("sample.png", face.bgr, truth);
   }
-  for (const std::string& path : args.positional()) {
+  auto run_one = [&](const std::string& path) {
     cv::Mat bgr;
     try {
       bgr = io::load_color_image(path);
     } catch (const IoError& e) {
       fail(path, e.what(), json::object());
-      continue;
+      return;
     }
     process(path, bgr, json::object());
+  };
+  // One image's failure, out of memory included, is named and the next image is processed.
+  for (const std::string& path : args.positional()) {
+    try {
+      run_one(path);
+    } catch (const std::bad_alloc&) {
+      fail(path, "image '" + path + "': not enough memory to process it", json::object());
+    } catch (const cv::Exception& e) {
+      fail(path, "image '" + path + "': OpenCV failed on it (" + e.err + ")", json::object());
+    }
   }
   std::cout.flush();
   return failures ? 1 : 0;

@@ -381,4 +381,34 @@ TEST_F(DetectCli, AnImageOverThePixelLimitIsRefusedFromItsHeaderAndTheNextIsDete
   EXPECT_NE(small.err.find("more than the limit of 0.0 megapixels"), std::string::npos) << small.err;
 }
 
+TEST_F(DetectCli, AnImageThatRunsOutOfMemoryIsNamedAndTheBatchGoesOn) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves more address space than the limit this test sets";
+#endif
+  const fs::path bomb = write_bomb(dir_), face = write_face(dir_);
+  // The pixel limit raised past the bomb, and 2 GB of address space for the command: decoding
+  // (1.2 GB) succeeds and detecting on it does not.
+  ::setenv("MEALASSIST_MAX_IMAGE_PIXELS", "1000000000", 1);
+  rlimit before{};
+  ASSERT_EQ(::getrlimit(RLIMIT_AS, &before), 0);
+  rlimit limited = before;
+  limited.rlim_cur = std::min<rlim_t>(before.rlim_max, rlim_t{2} << 30);
+  ASSERT_EQ(::setrlimit(RLIMIT_AS, &limited), 0);
+  const CliResult r = run("detect " + bomb.string() + " " + face.string() + " --json --out " + (dir_ / "o").string());
+  ASSERT_EQ(::setrlimit(RLIMIT_AS, &before), 0);
+  ::unsetenv("MEALASSIST_MAX_IMAGE_PIXELS");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("'" + bomb.string() + "'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not enough memory"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("bad_alloc"), std::string::npos) << r.err;
+  const auto recs = json_lines(r.out);
+  ASSERT_EQ(recs.size(), 2u) << r.out;
+  EXPECT_EQ(recs[0].value("file", ""), bomb.string());
+  EXPECT_TRUE(recs[0].contains("error"));
+  EXPECT_EQ(recs[1].value("file", ""), face.string());
+  EXPECT_FALSE(recs[1].contains("error")) << recs[1].dump();
+  EXPECT_TRUE(recs[1]["face"]["found"].get<bool>()) << recs[1].dump();
+}
+
 }  // namespace
