@@ -17,6 +17,8 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/landmarks.hpp"
+#include "mealassist/io/checked_file.hpp"
+#include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
 
@@ -252,12 +254,10 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
 }
 
 AlignModel read_align_model(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw IoError("model " + file.string() + ": cannot open");
-  std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw IoError("model " + file.string() + ": read error");
+  // A regular file of bounded size: `--model /dev/zero` or a FIFO is refused, not read forever.
+  const std::vector<std::uint8_t> b = io::read_regular_file(file.string(), "model", io::kMaxModelFileBytes);
   try {
-    return AlignModel::parse(std::as_bytes(std::span<const char>(b.data(), b.size())));
+    return AlignModel::parse(std::as_bytes(std::span<const std::uint8_t>(b.data(), b.size())));
   } catch (const ConfigError& e) {
     throw ConfigError("model " + file.string() + ": " + e.what());
   }

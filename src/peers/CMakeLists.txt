@@ -3,4 +3,4 @@
 find_package(dlib REQUIRED)
 add_mealassist_library(NAME peers SOURCES haar_face_detector.cpp dlib_face_landmarker.cpp
   DEPS ${OpenCV_LIBS}
-  PRIVATE_DEPS mealassist::common dlib::dlib)
+  PRIVATE_DEPS mealassist::common mealassist::io dlib::dlib)

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/io/checked_file.hpp"
 #include "mealassist/peers/peers.hpp"
 
 namespace mealassist::peers {
@@ -37,6 +38,9 @@ const cv::Mat& as_bgr(const cv::Mat& in, cv::Mat& buffer) {
 
 DlibFaceLandmarker::DlibFaceLandmarker(const std::string& shape_model_path)
     : impl_(std::make_unique<Impl>()) {
+  // Only a regular file of bounded size: a FIFO or /dev/zero would be read forever.
+  if (const std::string p = io::regular_file_problem(shape_model_path, io::kMaxPeerModelFileBytes); !p.empty())
+    throw IoError("cannot load the dlib shape model '" + shape_model_path + "': " + p);
   try {
     dlib::deserialize(shape_model_path) >> impl_->predictor;
   } catch (const std::exception& e) {

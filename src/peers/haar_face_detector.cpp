@@ -5,6 +5,7 @@
 #include <opencv2/objdetect.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/io/checked_file.hpp"
 #include "mealassist/peers/peers.hpp"
 
 namespace mealassist::peers {
@@ -16,6 +17,11 @@ struct HaarFaceDetector::Impl {
 
 HaarFaceDetector::HaarFaceDetector(const std::string& cascade_path)
     : impl_(std::make_unique<Impl>()) {
+  // Only a regular file of bounded size (cv::FileStorage would block on a FIFO), whose XML
+  // nesting OpenCV's recursive parser survives.
+  const std::string where = "cannot load the Haar cascade '" + cascade_path + "': ";
+  const std::string text = io::read_regular_text(cascade_path, "Haar cascade", io::kMaxPeerModelFileBytes);
+  if (const std::string p = io::markup_nesting_problem(text); !p.empty()) throw IoError(where + p);
   bool ok = false;
   try {
     ok = impl_->cascade.load(cascade_path);

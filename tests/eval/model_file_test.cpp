@@ -1,6 +1,7 @@
 // Model files (eval/train.hpp): read_align_model / write_align_model, the files that
 // `mealassist train --out` writes and `detect / evaluate --model` read.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -59,6 +60,29 @@ TEST_F(ModelFile, AGarbageFileThrowsAConfigErrorNamingIt) {
     f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size() / 2));
   }
   EXPECT_THROW((void)mealassist::eval::read_align_model(cut), ConfigError);
+}
+
+TEST_F(ModelFile, DevZeroAFifoAndAnOversizedFileAreRefusedNotReadForever) {
+  const fs::path fifo = dir_ / "fifo.bin";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const fs::path& p : {fs::path("/dev/zero"), fifo}) {
+    try {
+      (void)mealassist::eval::read_align_model(p);
+      FAIL() << "read " << p;
+    } catch (const IoError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(p.string()), std::string::npos) << m;
+      EXPECT_NE(m.find("not a regular file"), std::string::npos) << m;
+    }
+  }
+  const fs::path big = dir_ / "big.bin";
+  fs::resize_file((std::ofstream(big).close(), big), (256u << 20) + 1);  // sparse
+  try {
+    (void)mealassist::eval::read_align_model(big);
+    FAIL() << "read " << big;
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("larger than 256 MiB"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(ModelFile, WriteThenReadGivesTheSameModel) {

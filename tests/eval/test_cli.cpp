@@ -52,6 +52,16 @@ TEST(EvaluateCli, AMissingModelFileExitsOneNamingIt) {
   EXPECT_NE(r.all.find("/nonexistent/mealassist_model.bin"), std::string::npos) << r.all;
 }
 
+TEST(EvaluateCli, AModelOrPeerModelThatIsNoRegularFileIsRefusedNotReadForever) {
+  for (const char* flags : {"--no-peers --model /dev/zero", "--dlib-model /dev/zero", "--haar /dev/zero"}) {
+    const Result r = mealassist::test::run_cli(std::string("evaluate --dataset /tmp --no-face-free ") + flags,
+                                               std::chrono::seconds(20));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << flags << ": " << r.all;
+    EXPECT_NE(r.all.find("'/dev/zero': is not a regular file"), std::string::npos) << flags << ": " << r.all;
+  }
+}
+
 TEST(EvaluateCli, AMissingFolderExitsOneNamingIt) {
   const Result r = run("--dataset /nonexistent/faces");
   EXPECT_EQ(r.exit_code, 1);

@@ -342,6 +342,7 @@ TEST_F(DetectCli, TheModelFileGivenIsTheOneUsed) {
   EXPECT_EQ(jb[0]["reason"], "no_face") << jb[0].dump();
 }
 
+
 TEST_F(DetectCli, AModelWithTheThesisPresetIsAUsageError) {
   const auto r = run("detect --sample --preset thesis --model whatever.bin --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 2) << r.all;
@@ -409,6 +410,18 @@ TEST_F(DetectCli, AnImageThatRunsOutOfMemoryIsNamedAndTheBatchGoesOn) {
   EXPECT_EQ(recs[1].value("file", ""), face.string());
   EXPECT_FALSE(recs[1].contains("error")) << recs[1].dump();
   EXPECT_TRUE(recs[1]["face"]["found"].get<bool>()) << recs[1].dump();
+}
+
+TEST_F(DetectCli, AModelThatIsDevZeroOrAFifoIsRefusedNotReadForever) {
+  const fs::path fifo = dir_ / "model.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& m : {std::string("/dev/zero"), fifo.string()}) {
+    const CliResult r = mealassist::test::run_cli("detect --sample --model " + m + " --out " + (dir_ / "o").string(),
+                                                  std::chrono::seconds(20));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.describe();
+    EXPECT_NE(r.err.find("model '" + m + "': is not a regular file"), std::string::npos) << r.err;
+  }
 }
 
 }  // namespace
