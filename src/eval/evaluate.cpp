@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <new>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/io/image_file.hpp"
 #include "mealassist/vision/detector.hpp"
 
 namespace fs = std::filesystem;
@@ -126,9 +128,9 @@ class ImageCache {
     }
     key_ = key;
     loaded_ = true;
-    image_ = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+    image_ = io::try_load_image(p.string(), error_);  // the checked loader: detect's
     if (image_.empty()) {
-      error = error_ = "cannot decode the image";
+      error = error_;
       return nullptr;
     }
     if (image_.depth() != CV_8U) image_.convertTo(image_, CV_8U, image_.depth() == CV_16U ? 1.0 / 256 : 1.0);
@@ -146,6 +148,113 @@ class ImageCache {
   cv::Mat image_;
   bool gray_ = false;
 };
+
+// The face's truth in crop pixels, its pose, light and skin measures, and its conditions.
+void describe_face(const FaceSample& s, const cv::Mat& crop, FaceRecord& rec) {
+  rec.truth.face_box = rec.crop.apply(s.face_box);
+  rec.truth.open = s.mouth_open;
+  rec.open_from_label = s.mouth_open_from_label;
+  rec.landmark_source = s.landmark_source;
+  if (s.landmarks) {
+    Landmarks68 lm;
+    for (size_t i = 0; i < 68; ++i) lm[i] = rec.crop.apply((*s.landmarks)[i]);
+    rec.landmarks = lm;
+    rec.truth.points = derive_points(lm);
+    rec.pose = head_pose(lm);
+  }
+  rec.face_red_median = median_red(crop, rec.truth.face_box);
+  rec.thesis_skin_share = skin_share(crop, rec.truth.face_box);
+  if (rec.truth.points) rec.nostril_min_red = nostril_darkness(crop, *rec.truth.points);
+  if (rec.truth.open) rec.conditions.push_back(*rec.truth.open ? "mouth open" : "mouth closed");
+  if (rec.pose) {
+    rec.conditions.emplace_back(yaw_bin(rec.pose->yaw_index));
+    rec.conditions.emplace_back(pitch_bin(rec.pose->pitch_index));
+    rec.conditions.emplace_back(roll_bin(rec.pose->roll_deg));
+  }
+  rec.conditions.push_back(light_bin(rec.face_red_median));
+  rec.conditions.emplace_back(rec.thesis_skin_share < 0.2 ? "thesis skin < 20 % of face" : "thesis skin >= 20 % of face");
+  if (!rec.subset.empty()) rec.conditions.push_back("subset " + rec.subset);
+  if (rec.crop.outside_frac > 0.05) rec.conditions.emplace_back("padded > 5%");
+}
+
+void run_methods(const cv::Mat& crop, std::vector<std::unique_ptr<Method>>& methods, FaceRecord& rec) {
+  const cv::Point2f target(rec.truth.face_box.x + rec.truth.face_box.width / 2,
+                           rec.truth.face_box.y + rec.truth.face_box.height / 2);
+  for (size_t m = 0; m < methods.size(); ++m) {
+    const auto t0 = std::chrono::steady_clock::now();
+    MethodOutput out = methods[m]->run(crop, target);
+    out.time_ms = ms_since(t0);
+    rec.scores.push_back(score(out, rec.truth, methods[m]->has_open()));
+    rec.outputs.push_back(std::move(out));
+  }
+}
+
+// Crops one face, runs every method on it and appends its record to fr (or names why it is
+// left out).
+void evaluate_face(const FaceSample& s, const EvalOptions& opt, std::vector<std::unique_ptr<Method>>& methods,
+                   ImageCache& cache, std::map<std::string, bool>& gray_images, FolderRun& fr) {
+  std::string err;
+  const cv::Mat* img = cache.get(s.image, err);
+  const std::string rel_image = fs::relative(s.image, fr.dataset.root).generic_string();
+  if (!img) {
+    fr.unreadable.push_back({rel_image, err});
+    return;
+  }
+  if (cache.gray()) {
+    gray_images[fs::weakly_canonical(s.image).string()] = true;
+    ++fr.grayscale_faces;
+    return;
+  }
+  if (std::string bad = face_annotation_problem(s, img->size()); !bad.empty()) {
+    fr.bad_faces.push_back({s.id, std::move(bad)});
+    return;
+  }
+  FaceRecord rec;
+  rec.id = s.id;
+  rec.image = s.image;
+  rec.subset = s.subset;
+  rec.crop = crop_window(s.face_box, img->size(), opt.crop);
+  cv::Mat crop;
+  try {
+    crop = render_crop(*img, rec.crop, opt.crop);
+  } catch (const cv::Exception& e) {
+    fr.bad_faces.push_back({s.id, std::string("cannot cut its crop: ") + e.what()});
+    return;
+  }
+  describe_face(s, crop, rec);
+  run_methods(crop, methods, rec);
+  fr.faces.push_back(std::move(rec));
+}
+
+// Every method on every view of one face-free photo (or why the photo is left out).
+void run_face_free(const fs::path& p, const EvalOptions& opt, std::vector<std::unique_ptr<Method>>& methods,
+                   EvalRun& run) {
+  std::string why;
+  const cv::Mat img = io::try_load_image_bgr(p.string(), why);
+  if (img.empty()) {
+    run.face_free_problems.push_back({p.string(), why});
+    return;
+  }
+  if (is_grayscale(img)) {
+    run.face_free_problems.push_back({p.string(), "grayscale photo (left out)"});
+    return;
+  }
+  const auto views = face_free_views(img.size(), opt.crop);
+  for (size_t v = 0; v < views.size(); ++v) {
+    const cv::Mat crop = render_crop(img, views[v], opt.crop);
+    FaceFreeRecord r;
+    r.image = p.filename().string();
+    r.view = static_cast<int>(v);
+    r.crop = views[v];
+    for (auto& m : methods) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const MethodOutput out = m->run(crop, cv::Point2f(320, 240));
+      r.time_ms.push_back(ms_since(t0));
+      r.faces.push_back(static_cast<int>(out.faces.size()));
+    }
+    run.face_free.push_back(std::move(r));
+  }
+}
 
 }  // namespace
 
@@ -195,68 +304,14 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
     for (const FaceSample* s : faces) {
       if (progress) progress(fr.dataset.name, done, fr.considered);
       ++done;
-      std::string err;
-      const cv::Mat* img = cache.get(s->image, err);
-      const std::string rel_image = fs::relative(s->image, fr.dataset.root).generic_string();
-      if (!img) {
-        fr.unreadable.push_back({rel_image, err});
-        continue;
-      }
-      if (cache.gray()) {
-        gray_images[fs::weakly_canonical(s->image).string()] = true;
-        ++fr.grayscale_faces;
-        continue;
-      }
-      if (std::string bad = face_annotation_problem(*s, img->size()); !bad.empty()) {
-        fr.bad_faces.push_back({s->id, std::move(bad)});
-        continue;
-      }
-      FaceRecord rec;
-      rec.id = s->id;
-      rec.image = s->image;
-      rec.subset = s->subset;
-      rec.crop = crop_window(s->face_box, img->size(), opt.crop);
-      cv::Mat crop;
+      // One face's failure (out of memory included) leaves that face out by name; the run goes on.
       try {
-        crop = render_crop(*img, rec.crop, opt.crop);
+        evaluate_face(*s, opt, methods, cache, gray_images, fr);
+      } catch (const std::bad_alloc&) {
+        fr.bad_faces.push_back({s->id, "not enough memory to evaluate it (image " + s->image.string() + ")"});
       } catch (const cv::Exception& e) {
-        fr.bad_faces.push_back({s->id, std::string("cannot cut its crop: ") + e.what()});
-        continue;
+        fr.bad_faces.push_back({s->id, "OpenCV failed on it (" + e.err + ")"});
       }
-      rec.truth.face_box = rec.crop.apply(s->face_box);
-      rec.truth.open = s->mouth_open;
-      rec.open_from_label = s->mouth_open_from_label;
-      rec.landmark_source = s->landmark_source;
-      if (s->landmarks) {
-        Landmarks68 lm;
-        for (size_t i = 0; i < 68; ++i) lm[i] = rec.crop.apply((*s->landmarks)[i]);
-        rec.landmarks = lm;
-        rec.truth.points = derive_points(lm);
-        rec.pose = head_pose(lm);
-      }
-      rec.face_red_median = median_red(crop, rec.truth.face_box);
-      rec.thesis_skin_share = skin_share(crop, rec.truth.face_box);
-      if (rec.truth.points) rec.nostril_min_red = nostril_darkness(crop, *rec.truth.points);
-      if (rec.truth.open) rec.conditions.push_back(*rec.truth.open ? "mouth open" : "mouth closed");
-      if (rec.pose) {
-        rec.conditions.emplace_back(yaw_bin(rec.pose->yaw_index));
-        rec.conditions.emplace_back(pitch_bin(rec.pose->pitch_index));
-        rec.conditions.emplace_back(roll_bin(rec.pose->roll_deg));
-      }
-      rec.conditions.push_back(light_bin(rec.face_red_median));
-      rec.conditions.emplace_back(rec.thesis_skin_share < 0.2 ? "thesis skin < 20 % of face" : "thesis skin >= 20 % of face");
-      if (!rec.subset.empty()) rec.conditions.push_back("subset " + rec.subset);
-      if (rec.crop.outside_frac > 0.05) rec.conditions.emplace_back("padded > 5%");
-      const cv::Point2f target(rec.truth.face_box.x + rec.truth.face_box.width / 2,
-                               rec.truth.face_box.y + rec.truth.face_box.height / 2);
-      for (size_t m = 0; m < methods.size(); ++m) {
-        const auto t0 = std::chrono::steady_clock::now();
-        MethodOutput out = methods[m]->run(crop, target);
-        out.time_ms = ms_since(t0);
-        rec.scores.push_back(score(out, rec.truth, methods[m]->has_open()));
-        rec.outputs.push_back(std::move(out));
-      }
-      fr.faces.push_back(std::move(rec));
     }
     if (progress) progress(fr.dataset.name, fr.considered, fr.considered);
     fr.grayscale_images = static_cast<int>(gray_images.size());
@@ -269,29 +324,12 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
   for (const auto& p : opt.face_free) {
     if (progress) progress("face-free", done, total);
     ++done;
-    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
-    if (img.empty()) {
-      run.face_free_problems.push_back({p.string(), "missing or cannot decode"});
-      continue;
-    }
-    if (is_grayscale(img)) {
-      run.face_free_problems.push_back({p.string(), "grayscale photo (left out)"});
-      continue;
-    }
-    const auto views = face_free_views(img.size(), opt.crop);
-    for (size_t v = 0; v < views.size(); ++v) {
-      const cv::Mat crop = render_crop(img, views[v], opt.crop);
-      FaceFreeRecord r;
-      r.image = p.filename().string();
-      r.view = static_cast<int>(v);
-      r.crop = views[v];
-      for (auto& m : methods) {
-        const auto t0 = std::chrono::steady_clock::now();
-        const MethodOutput out = m->run(crop, cv::Point2f(320, 240));
-        r.time_ms.push_back(ms_since(t0));
-        r.faces.push_back(static_cast<int>(out.faces.size()));
-      }
-      run.face_free.push_back(std::move(r));
+    try {
+      run_face_free(p, opt, methods, run);
+    } catch (const std::bad_alloc&) {
+      run.face_free_problems.push_back({p.string(), "not enough memory to test it (left out)"});
+    } catch (const cv::Exception& e) {
+      run.face_free_problems.push_back({p.string(), "OpenCV failed on it (" + e.err + ")"});
     }
   }
   if (progress && total > 0) progress("face-free", total, total);

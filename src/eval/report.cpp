@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/io/image_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -664,7 +665,8 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
         const FaceRecord& r = *order[static_cast<size_t>(k)];
         if (badness(r, m) <= 0.0) break;
         if (r.image != last) {
-          photo = cv::imread(r.image.string(), cv::IMREAD_COLOR);
+          std::string why;
+          photo = io::try_load_image_bgr(r.image.string(), why);
           last = r.image;
         }
         if (photo.empty()) continue;

@@ -134,9 +134,10 @@ int for_each_face_free_view(const TrainOptions& opt, TrainSummary& sum, bool not
                             const std::function<void(const cv::Mat&)>& fn) {
   int photos = 0;
   for (const auto& p : list_images(opt.negatives)) {
-    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+    std::string why;
+    const cv::Mat img = io::try_load_image_bgr(p.string(), why);
     if (img.empty()) {
-      if (note) sum.skipped.push_back(p.string() + ": unreadable");
+      if (note) sum.skipped.push_back(p.string() + ": " + why);
       continue;
     }
     ++photos;
@@ -652,9 +653,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       const FaceSample& f = ds.faces[want == n ? i : i * n / want];
       if (!f.landmarks) continue;
       if (opt.folds >= 2 && fold_of(f, opt.folds) == opt.skip_fold) continue;
-      cv::Mat img = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+      std::string why;
+      const cv::Mat img = io::try_load_image_bgr(f.image.string(), why);
       if (img.empty()) {
-        sum.skipped.push_back(f.image.string() + ": unreadable");
+        sum.skipped.push_back(f.image.string() + ": " + why);
         continue;
       }
       if (is_grayscale(img)) {

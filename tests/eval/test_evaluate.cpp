@@ -4,9 +4,11 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <new>
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "mealassist/eval/evaluate.hpp"
@@ -134,7 +136,66 @@ TEST(RunEvaluation, LeavesOutFacesWithBrokenAnnotationByName) {
       EXPECT_NE(reason.find("inter-ocular distance"), std::string::npos) << id << ": " << reason;
   }
   ASSERT_EQ(fr.unreadable.size(), 2u);
-  for (const auto& u : fr.unreadable) EXPECT_EQ(u.reason, "cannot decode the image") << u.file;
+  for (const auto& u : fr.unreadable)
+    EXPECT_EQ(u.reason, "unreadable or not an image format OpenCV decodes") << u.file;
+}
+
+// The photos go through detect's checked loader: a truncated JPEG (which plain cv::imread
+// decoded, its lower half grey, and scored as a face) and a FIFO (which hung the run) are
+// named as unreadable.
+TEST(RunEvaluation, TruncatedJpegsAndFifosAreUnreadableNotScored) {
+  Folder f("checked");
+  f.face("good", colour());
+  cv::Mat photo(400, 400, CV_8UC3);
+  cv::randu(photo, 0, 255);
+  std::vector<std::uint8_t> jpg;
+  ASSERT_TRUE(cv::imencode(".jpg", photo, jpg));
+  std::ofstream(f.root / "cut.jpg", std::ios::binary)
+      .write(reinterpret_cast<const char*>(jpg.data()), static_cast<std::streamsize>(jpg.size() * 2 / 3));
+  std::ofstream(f.root / "cut.pts") << pts_square(100, 80, 120);
+  ASSERT_EQ(::mkfifo((f.root / "fifo.png").c_str(), 0600), 0);
+  std::ofstream(f.root / "fifo.pts") << pts_square(100, 80, 120);
+  std::vector<std::unique_ptr<Method>> methods;
+  methods.push_back(std::make_unique<ScriptedMethod>(std::nullopt));
+  const EvalRun run = run_evaluation({f.root}, EvalOptions{}, methods, {true}, nullptr);
+  const FolderRun& fr = run.folders.at(0);
+  ASSERT_EQ(fr.faces.size(), 1u);
+  EXPECT_EQ(fr.faces[0].id, "good");
+  std::map<std::string, std::string> why;
+  for (const auto& u : fr.unreadable) why[u.file] = u.reason;
+  EXPECT_NE(why["cut.jpg"].find("truncated JPEG"), std::string::npos) << why["cut.jpg"];
+  EXPECT_NE(why["fifo.png"].find("not a regular file"), std::string::npos) << why["fifo.png"];
+}
+
+// Runs out of memory on the first face it is given.
+class OutOfMemoryOnce final : public Method {
+ public:
+  std::string name() const override { return "oom"; }
+  bool has_nostrils() const override { return false; }
+  bool has_open() const override { return false; }
+  MethodOutput run(const cv::Mat&, cv::Point2f) override {
+    if (calls_++ == 0) throw std::bad_alloc();
+    return {};
+  }
+
+ private:
+  int calls_ = 0;
+};
+
+TEST(RunEvaluation, AFaceThatRunsOutOfMemoryIsLeftOutByNameAndTheRunGoesOn) {
+  Folder f("oom");
+  f.face("a", colour());
+  f.face("b", colour());
+  std::vector<std::unique_ptr<Method>> methods;
+  methods.push_back(std::make_unique<OutOfMemoryOnce>());
+  const EvalRun run = run_evaluation({f.root}, EvalOptions{}, methods, {false}, nullptr);
+  const FolderRun& fr = run.folders.at(0);
+  ASSERT_EQ(fr.faces.size(), 1u);
+  EXPECT_EQ(fr.faces[0].id, "b");
+  ASSERT_EQ(fr.bad_faces.size(), 1u);
+  EXPECT_EQ(fr.bad_faces[0].file, "a");
+  EXPECT_NE(fr.bad_faces[0].reason.find("not enough memory"), std::string::npos) << fr.bad_faces[0].reason;
+  EXPECT_NE(fr.bad_faces[0].reason.find("a.png"), std::string::npos) << fr.bad_faces[0].reason;
 }
 
 TEST(RunEvaluation, SplitsACollectionIntoItsAnnotatedFolders) {
