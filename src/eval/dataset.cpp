@@ -11,6 +11,8 @@
 #include <sstream>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/common/text.hpp"
+#include "mealassist/io/checked_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -49,11 +51,7 @@ std::optional<double> to_double(std::string_view s) {
 }
 
 std::string read_text(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw IoError("cannot open '" + file.string() + "'");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return io::read_regular_text(file.string(), "annotation file", io::kMaxAnnotationFileBytes);
 }
 
 bool is_image_ext(const std::string& ext) {
@@ -82,7 +80,10 @@ Landmarks68 parse_pts(std::istream& in, const std::string& name) {
     }
     if (t.rfind("n_points:", 0) == 0) {
       const auto n = to_double(std::string_view(t).substr(9));
-      if (!n || *n != std::floor(*n)) throw IoError(where() + ": bad n_points");
+      // Range-checked before the conversion: 2147483648 or -1 must not become an int.
+      if (!n || *n != std::floor(*n) || *n < 0 || *n > 1e6)
+        throw IoError(where() + ": bad n_points '" + printable_excerpt(trim(std::string_view(t).substr(9))) +
+                      "' (expected 68)");
       declared = static_cast<int>(*n);
       header = true;
       continue;
@@ -103,7 +104,7 @@ Landmarks68 parse_pts(std::istream& in, const std::string& name) {
     std::string xs, ys, extra;
     ls >> xs >> ys;
     const auto x = to_double(xs), y = to_double(ys);
-    if (!x || !y || (ls >> extra)) throw IoError(where() + ": expected two numbers 'x y', got '" + t + "'");
+    if (!x || !y || (ls >> extra)) throw IoError(where() + ": expected two numbers 'x y', got '" + printable_excerpt(t) + "'");
     pts.emplace_back(static_cast<float>(*x - 1.0), static_cast<float>(*y - 1.0));
   }
   if (in_braces) throw IoError("'" + name + "': missing closing '}'");
@@ -117,8 +118,7 @@ Landmarks68 parse_pts(std::istream& in, const std::string& name) {
 }
 
 Landmarks68 read_pts(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw IoError("cannot open '" + file.string() + "'");
+  std::istringstream in(read_text(file));
   return parse_pts(in, file.string());
 }
 
@@ -152,15 +152,15 @@ std::map<std::string, std::string> tag_attributes(const std::string& text, size_
       ++i;
     const std::string key = text.substr(k0, i - k0);
     while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
-    if (i >= text.size() || text[i] != '=') throw std::runtime_error("attribute '" + key + "' without value");
+    if (i >= text.size() || text[i] != '=') throw std::runtime_error("attribute '" + printable_excerpt(key) + "' without value");
     ++i;
     while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
     if (i >= text.size() || (text[i] != '\'' && text[i] != '"'))
-      throw std::runtime_error("unquoted attribute '" + key + "'");
+      throw std::runtime_error("unquoted attribute '" + printable_excerpt(key) + "'");
     const char q = text[i++];
     const size_t v0 = i;
     while (i < text.size() && text[i] != q) ++i;
-    if (i >= text.size()) throw std::runtime_error("unterminated attribute '" + key + "'");
+    if (i >= text.size()) throw std::runtime_error("unterminated attribute '" + printable_excerpt(key) + "'");
     attrs[key] = text.substr(v0, i - v0);
     ++i;
   }
@@ -180,9 +180,9 @@ size_t find_tag(const std::string& text, const std::string& tag, size_t from) {
 
 double attr_number(const std::map<std::string, std::string>& a, const std::string& key) {
   const auto it = a.find(key);
-  if (it == a.end()) throw std::runtime_error("<box> without '" + key + "'");
+  if (it == a.end()) throw std::runtime_error("<box> without '" + printable_excerpt(key) + "'");
   const auto v = to_double(it->second);
-  if (!v) throw std::runtime_error("<box> " + key + "='" + it->second + "' is not a number");
+  if (!v) throw std::runtime_error("<box> " + key + "='" + printable_excerpt(it->second) + "' is not a number");
   return *v;
 }
 
@@ -202,7 +202,7 @@ std::vector<ImglabImage> parse_imglab(const std::string& text, const std::string
       if (!attrs.count("file")) throw std::runtime_error("<image> without file=");
       img.file = attrs["file"];
       size_t close = self_closing ? end : text.find("</image>", end);
-      if (close == std::string::npos) throw std::runtime_error("<image file='" + img.file + "'> not closed");
+      if (close == std::string::npos) throw std::runtime_error("<image file='" + printable_excerpt(img.file) + "'> not closed");
       for (size_t b = find_tag(text, "box", end); b != std::string::npos && b < close;) {
         size_t bend = 0;
         bool bself = false;

@@ -107,6 +107,23 @@ TEST(ParsePts, RejectsGarbageWithTheLineNumber) {
   EXPECT_FALSE(what_of("").empty());
 }
 
+TEST(ParsePts, RangeChecksNPointsBeforeConvertingIt) {
+  for (const char* n : {"2147483648", "-1", "1e300", "4294967364"}) {
+    const std::string w = what_of(std::string("version: 1\nn_points: ") + n + "\n{\n" + pts_body() + "}\n");
+    EXPECT_NE(w.find("line 2: bad n_points '" + std::string(n) + "'"), std::string::npos) << n << ": " << w;
+  }
+}
+
+TEST(ParsePts, EchoesAtMost80EscapedCharactersOfABadLine) {
+  const std::string huge(5 << 20, 'z');
+  const std::string w = what_of(huge + "\n" + pts_body(67));
+  EXPECT_LT(w.size(), 200u) << w.substr(0, 300);
+  EXPECT_NE(w.find("... (5242880 bytes)"), std::string::npos) << w;
+  const std::string binary = what_of(std::string("\x01\x02\xff\x1b[31m 2\n", 12) + pts_body(67));
+  EXPECT_NE(binary.find("\\x01\\x02\\xFF\\x1B[31m"), std::string::npos) << binary;
+  for (char c : binary) EXPECT_TRUE(c >= 0x20 && c < 0x7F) << binary;
+}
+
 TEST(ParseImglab, ReadsBoxesIgnoreFlagsAndParts) {
   const std::string xml =
       "<?xml version='1.0'?>\n<dataset><name>x</name><images>\n"
