@@ -350,6 +350,33 @@ std::optional<fs::path> image_beside(const fs::path& pts) {
   return std::nullopt;
 }
 
+// Whether `p`, after resolving "..", "." and symbolic links, lies inside the folder `root`
+// (already canonical): an annotation may only name images of its own dataset.
+bool inside(const fs::path& p, const fs::path& root) {
+  std::error_code ec;
+  const fs::path c = fs::weakly_canonical(p, ec);
+  if (ec) return false;
+  const auto [r, q] = std::mismatch(root.begin(), root.end(), c.begin(), c.end());
+  return r == root.end();
+}
+
+constexpr const char* kOutside = "lies outside the dataset folder (left out)";
+
+// The image a CSV row names: images/<name> beside the CSV, else <name> beside it; "" in `why`
+// when found, else why not.
+std::optional<fs::path> csv_image(const fs::path& csv_dir, const std::string& name, const fs::path& root,
+                                  std::string& why) {
+  for (const fs::path& c : {csv_dir / "images" / name, csv_dir / name}) {
+    if (!inside(c, root)) {
+      why = std::string("image named in the CSV ") + kOutside;
+      return std::nullopt;
+    }
+    if (fs::exists(c)) return c;
+  }
+  why = "image named in the CSV does not exist";
+  return std::nullopt;
+}
+
 }  // namespace
 
 Dataset load_dataset(const fs::path& dir) {
@@ -357,6 +384,7 @@ Dataset load_dataset(const fs::path& dir) {
   if (!fs::is_directory(dir, ec)) throw IoError("dataset '" + dir.string() + "' is not a readable folder");
   Dataset ds;
   ds.root = dir;
+  const fs::path root = fs::weakly_canonical(dir, ec);
   ds.name = fs::path(dir).lexically_normal().filename().string();
   if (ds.name.empty()) ds.name = fs::path(dir).lexically_normal().parent_path().filename().string();
 
@@ -413,8 +441,12 @@ Dataset load_dataset(const fs::path& dir) {
         int kept = 0, dup = 0;
         for (const auto& im : images) {
           const fs::path img = fs::weakly_canonical(f.parent_path() / im.file);
+          if (!inside(img, root)) {
+            ds.skipped.push_back({r + ": " + printable_excerpt(im.file), std::string("image named in the XML ") + kOutside});
+            continue;
+          }
           if (!fs::exists(img)) {
-            ds.skipped.push_back({r + ": " + im.file, "image named in the XML does not exist"});
+            ds.skipped.push_back({r + ": " + printable_excerpt(im.file), "image named in the XML does not exist"});
             continue;
           }
           if (xml_boxes_of.count(img)) {
@@ -448,12 +480,13 @@ Dataset load_dataset(const fs::path& dir) {
         const auto rows = parse_mouth_open_csv(read_text(f), r, problems);
         for (const auto& p : problems) ds.skipped.push_back({r + ":" + std::to_string(p.line), p.reason});
         for (const auto& row : rows) {
-          fs::path img = f.parent_path() / "images" / row.filename;
-          if (!fs::exists(img)) img = f.parent_path() / row.filename;
-          if (!fs::exists(img)) {
-            ds.skipped.push_back({r + ": " + row.filename, "image named in the CSV does not exist"});
+          std::string why;
+          const auto found = csv_image(f.parent_path(), row.filename, root, why);
+          if (!found) {
+            ds.skipped.push_back({r + ": " + printable_excerpt(row.filename), why});
             continue;
           }
+          const fs::path& img = *found;
           FaceSample s;
           s.id = row.filename;
           s.image = img;
