@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/io/checked_file.hpp"
 
 namespace mealassist::io {
 
@@ -151,17 +152,40 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
   fs.release();
 }
 
+namespace {
+
+// The file's text, checked before OpenCV's parser sees it: a regular file (a FIFO would block),
+// at most kMaxCalibrationFileBytes, not empty, and not nested deeper than the parser survives.
+std::string calibration_text(const std::string& path) {
+  const std::string where = "calibration file '" + path + "' ";
+  if (const std::string p = regular_file_problem(path, kMaxCalibrationFileBytes); p == "no such file")
+    throw ConfigError(where + "does not exist");
+  else if (!p.empty())
+    throw ConfigError(where + p);
+  std::string text;
+  try {
+    text = read_regular_text(path, "calibration file", kMaxCalibrationFileBytes);
+  } catch (const IoError& e) {
+    throw ConfigError(e.what());
+  }
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw ConfigError(where + "is empty (expected the YAML that `mealassist calibrate` writes)");
+  if (const std::string p = markup_nesting_problem(text); !p.empty())
+    throw ConfigError(where + "is refused: " + p);
+  return text;
+}
+
+}  // namespace
+
 StereoCalibration read_calibration(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw ConfigError("calibration file '" + path + "' does not exist or is not a file");
+  const std::string text = calibration_text(path);
   cv::FileStorage fs;
   try {
-    fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_AUTO);
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
   } catch (const cv::Exception& e) {
-    throw ConfigError("calibration file '" + path + "' is not valid YAML: " + e.msg);
+    throw ConfigError("calibration file '" + path + "' is not valid YAML (OpenCV's parser: " + e.err + ")");
   }
-  if (!fs.isOpened()) throw ConfigError("calibration file '" + path + "' cannot be opened");
+  if (!fs.isOpened()) throw ConfigError("calibration file '" + path + "' cannot be parsed");
   const Reader r(path);
   const cv::FileNode root = fs.root();
   if (!root.isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");

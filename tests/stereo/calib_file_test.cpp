@@ -1,6 +1,7 @@
 #include "mealassist/io/calib_file.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
@@ -74,6 +75,20 @@ TEST(CalibrationFile, CorruptYamlIsAConfigErrorNamingTheFile) {
   EXPECT_NE(msg.find("bad.yaml"), std::string::npos) << msg;
   dump(dir.file("text.yaml"), "this is not a calibration\n");
   EXPECT_NE(config_error(dir.file("text.yaml")).find("text.yaml"), std::string::npos);
+}
+
+TEST(CalibrationFile, AFifoAnEmptyFileAndDeepNestingAreConfigErrorsInWords) {
+  stereo::testing::TempDir dir;
+  ASSERT_EQ(::mkfifo(dir.file("fifo.yaml").c_str(), 0600), 0);
+  EXPECT_NE(config_error(dir.file("fifo.yaml")).find("not a regular file"), std::string::npos);
+  dump(dir.file("empty.yaml"), "");
+  EXPECT_NE(config_error(dir.file("empty.yaml")).find("empty.yaml' is empty"), std::string::npos);
+  dump(dir.file("deep.yaml"), "%YAML:1.0\na: " + std::string(50000, '{') + std::string(50000, '}') + "\n");
+  const std::string msg = config_error(dir.file("deep.yaml"));
+  EXPECT_NE(msg.find("deep.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("nests deeper than 64 levels"), std::string::npos) << msg;
+  dump(dir.file("big.yaml"), "%YAML:1.0\n# " + std::string(2 << 20, 'x') + "\n");
+  EXPECT_NE(config_error(dir.file("big.yaml")).find("larger than 1 MiB"), std::string::npos);
 }
 
 TEST(CalibrationFile, MissingOrImpossibleFieldsAreNamed) {

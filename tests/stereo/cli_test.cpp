@@ -1,8 +1,10 @@
 // End-to-end tests of `mealassist calibrate` and `mealassist measure` (MEALASSIST_BINARY).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -168,6 +170,32 @@ TEST(MeasureCli, ARigThatCannotSeeTheGridFailsInsteadOfReportingZeroError) {
   EXPECT_EQ(r.exit_code, 1) << r.all;
   EXPECT_TRUE(has(r, "out.yaml")) << r.all;
   EXPECT_FALSE(has(r, "0.000 % of Z")) << r.all;
+}
+
+TEST(MeasureCli, ADeeplyNestedCalibrationIsRefusedNamingTheFileInsteadOfCrashing) {
+  TempDir tmp;
+  // 50000 nested flow sequences overflowed the stack of OpenCV's recursive YAML parser.
+  std::ofstream(tmp.file("deep.yaml")) << "%YAML:1.0\na: " << std::string(50000, '[') << std::string(50000, ']')
+                                       << "\n";
+  std::string xml = "<?xml version=\"1.0\"?>\n<opencv_storage>";
+  for (int i = 0; i < 50000; ++i) xml += "<a>";
+  std::ofstream(tmp.file("deep.xml")) << xml;
+  for (const char* name : {"deep.yaml", "deep.xml"}) {
+    const CliRun r = run("measure grid --calib " + tmp.file(name) + " --out " + tmp.file("o"));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.all;
+    EXPECT_TRUE(has(r, tmp.file(name))) << r.all;
+    EXPECT_TRUE(has(r, "nests deeper than 64 levels")) << r.all;
+  }
+}
+
+TEST(MeasureCli, AnEmptyCalibrationSaysSoInWords) {
+  TempDir tmp;
+  std::ofstream(tmp.file("empty.yaml")).close();
+  const CliRun r = run("measure grid --calib " + tmp.file("empty.yaml") + " --out " + tmp.file("o"));
+  EXPECT_EQ(r.exit_code, 1) << r.all;
+  EXPECT_TRUE(has(r, "'" + tmp.file("empty.yaml") + "' is empty")) << r.all;
+  EXPECT_FALSE(has(r, "Assertion")) << r.all;
 }
 
 }  // namespace
