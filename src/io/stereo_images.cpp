@@ -3,12 +3,14 @@
 #include <glob.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/common/text.hpp"
+#include "mealassist/io/image_file.hpp"
 
 namespace mealassist::io {
 
@@ -35,8 +37,7 @@ StereoImagePairs pair_images(const std::string& left_glob, const std::string& ri
 }
 
 BoardDetection detect_chessboard(const std::string& path, int cols, int rows) {
-  const cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (img.empty()) throw IoError("cannot read image '" + path + "' (missing or not an image)");
+  const cv::Mat img = load_image_gray(path);  // the checked loader: never blocks on a FIFO
   BoardDetection d;
   d.width_px = img.cols;
   d.height_px = img.rows;

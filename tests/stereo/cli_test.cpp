@@ -198,4 +198,22 @@ TEST(MeasureCli, AnEmptyCalibrationSaysSoInWords) {
   EXPECT_FALSE(has(r, "Assertion")) << r.all;
 }
 
+TEST(StereoCli, AFifoGivenAsAnImageOrCalibrationIsRefusedInsteadOfHanging) {
+  TempDir tmp;
+  ASSERT_EQ(::mkfifo(tmp.file("left1.png").c_str(), 0600), 0);
+  ASSERT_EQ(::mkfifo(tmp.file("calib.yaml").c_str(), 0600), 0);
+  const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(90));
+  ASSERT_TRUE(cv::imwrite(tmp.file("right1.png"), grey));
+  const std::string globs = "--left " + tmp.file("left1.png") + " --right " + tmp.file("right1.png");
+  mealassist::io::write_calibration(tmp.file("good.yaml"), mealassist::stereo::thesis_hardware());
+  for (const std::string& args : {"calibrate " + globs + " -o " + tmp.file("c.yaml"),
+                                  "measure pairs --calib " + tmp.file("good.yaml") + " " + globs,
+                                  "measure pairs --calib " + tmp.file("calib.yaml") + " " + globs}) {
+    const CliRun r = mealassist::test::run_cli(args, std::chrono::seconds(20));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.all;
+    EXPECT_TRUE(has(r, "not a regular file")) << r.all;
+  }
+}
+
 }  // namespace
