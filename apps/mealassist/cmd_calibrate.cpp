@@ -26,7 +26,7 @@ const char* kHelp =
     "it)\n"
     "  --right GLOB    right-camera images; paired with the left ones by sorted order\n"
     "  --board CxR     inner corners per row x per column (default 9x6)\n"
-    "  --square MM     side of one square in mm (default 25)\n"
+    "  --square MM     side of one square in mm, 1 .. 500 (default 25)\n"
     "  -o, --out FILE  calibration YAML to write (required)\n"
     "Pairs whose board is not found in both images are named and skipped; at least 5 pairs\n"
     "must remain. Prints the RMS reprojection and epipolar errors and the fitted angle model.\n"
@@ -50,8 +50,7 @@ int cmd_calibrate(const Argv& argv) {
   if (!out) throw UsageError("-o FILE (the calibration to write) is required");
   int cols = 0, rows = 0;
   io::parse_board(args.get_or("board", "9x6"), cols, rows);
-  const double square = args.get_double("square", 25.0);
-  if (!(square > 0)) throw UsageError("--square must be positive, got " + *args.get("square"));
+  const double square = io::parse_square(args.get_or("square", "25"));
 
   {  // fail before the slow part when the output cannot be written
     std::error_code ec;

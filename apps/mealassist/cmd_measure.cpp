@@ -156,8 +156,7 @@ int measure_pairs(const Args& args) {
   if (!left || !right) throw UsageError("measure pairs needs --left and --right");
   int cols = 0, rows = 0;
   io::parse_board(args.get_or("board", "9x6"), cols, rows);
-  const double square = args.get_double("square", 25.0);
-  if (!(square > 0)) throw UsageError("--square must be positive");
+  const double square = io::parse_square(args.get_or("square", "25"));
   const auto ks = kinds(args.get_or("model", "both"), true);
   const StereoCalibration calib = io::read_calibration(*calib_path);
   const io::StereoImagePairs pairs = io::pair_images(*left, *right);

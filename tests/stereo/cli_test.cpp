@@ -216,4 +216,15 @@ TEST(StereoCli, AFifoGivenAsAnImageOrCalibrationIsRefusedInsteadOfHanging) {
   }
 }
 
+TEST(CalibrateCli, ASquareOutside1To500MmIsAUsageErrorInWords) {
+  for (const char* sq : {"1e10", "1e308", "1e-300", "0.5", "501", "-25", "nan", "25mm"}) {
+    for (const std::string cmd : {"calibrate --left a --right b -o x.yaml", "measure pairs --calib c.yaml --left a --right b"}) {
+      const CliRun r = run(cmd + " --square " + sq);
+      EXPECT_EQ(r.exit_code, 2) << sq << ": " << r.all;
+      EXPECT_TRUE(has(r, "--square is the side of one chessboard square in mm, from 1 to 500")) << r.all;
+      EXPECT_FALSE(has(r, "Assertion")) << r.all;
+    }
+  }
+}
+
 }  // namespace

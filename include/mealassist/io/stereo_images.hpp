@@ -40,6 +40,13 @@ struct DetectedPairs {
 };
 DetectedPairs detect_pairs(const StereoImagePairs& pairs, int cols, int rows, double square_mm);
 
+/// The chessboard's square side in mm (--square): kMinSquareMm .. kMaxSquareMm. Throws
+/// UsageError in words otherwise (a side of 1e10 mm would give a 4.4e10 mm baseline, 1e308
+/// or 1e-300 an OpenCV assertion).
+inline constexpr double kMinSquareMm = 1.0;
+inline constexpr double kMaxSquareMm = 500.0;
+double parse_square(const std::string& text);
+
 /// Parses "9x6" (inner corners per row x per column). Throws UsageError otherwise.
 void parse_board(const std::string& text, int& cols, int& rows);
 
