@@ -39,7 +39,8 @@ const char* kHelp =
     "  \"-\"; the command then exits 1 after printing the table (the experiment is incomplete).\n"
     "pairs: triangulates every chessboard corner of real pairs and compares the spacing of\n"
     "  adjacent corners with --square, per pair and in total (the uncorrected thesis model is\n"
-    "  shown last, for comparison).\n";
+    "  shown last, for comparison). Exits 1 when a model measured no spacing at all.\n"
+    "  --square MM: 1 .. 500 mm (default 25).\n";
 
 std::vector<ModelKind> kinds(const std::string& model, bool with_baseline) {
   std::vector<ModelKind> k;
@@ -169,6 +170,7 @@ int measure_pairs(const Args& args) {
                   std::to_string(calib.left.height_px));
   for (const auto& s : det.skipped) std::cout << "skipped " << s << "\n";
   if (det.used.empty()) throw Error("no pair shows the board in both images");
+  std::string unmeasured;  // models that measured no spacing at all
   for (ModelKind k : ks) {
     const auto m = make_model(k, calib);
     std::printf("\nmodel %s: spacing of adjacent corners vs %.3f mm squares\n", m->name().c_str(),
@@ -182,8 +184,16 @@ int measure_pairs(const Args& args) {
     }
     const SpacingStats t = total.stats();
     print_spacing("TOTAL", t);
+    if (t.spacings == 0) {
+      std::printf("  no spacing measured: every corner's triangulation failed\n");
+      unmeasured += (unmeasured.empty() ? "" : ", ") + m->name();
+      continue;
+    }
     std::printf("  |mean spacing - square| = %.3f mm\n", std::abs(t.mean_mm - square));
   }
+  if (!unmeasured.empty())
+    throw Error("model " + unmeasured + " measured no corner spacing on any pair (every triangulation failed: is '" +
+                *calib_path + "' the calibration of this rig?); the comparison is incomplete");
   return 0;
 }
 

@@ -227,4 +227,22 @@ TEST(CalibrateCli, ASquareOutside1To500MmIsAUsageErrorInWords) {
   }
 }
 
+TEST(MeasureCli, PairsExitsOneWhenAModelMeasuredNoSpacing) {
+  const std::string dir = opencv_pairs_dir();
+  if (dir.empty()) GTEST_SKIP() << "OpenCV sample stereo pairs not found";
+  TempDir tmp;
+  const std::string globs = "--left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/right[0-9]*.jpg'";
+  ASSERT_EQ(run("calibrate " + globs + " -o " + tmp.file("calib.yaml")).exit_code, 0);
+  // fx = 1e300: the angle model's triangulation fails at every corner.
+  std::ifstream in(tmp.file("calib.yaml"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto at = text.find("data: [ ", text.find("K_left")) + 8;
+  text.replace(at, text.find(',', at) - at, "1e300");
+  std::ofstream(tmp.file("huge.yaml")) << text;
+  const CliRun r = run("measure pairs --calib " + tmp.file("huge.yaml") + " " + globs);
+  EXPECT_EQ(r.exit_code, 1) << r.all;
+  EXPECT_TRUE(has(r, "measured no corner spacing")) << r.all;
+  EXPECT_TRUE(has(r, "huge.yaml")) << r.all;
+}
+
 }  // namespace
