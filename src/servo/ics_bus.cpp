@@ -14,6 +14,20 @@ constexpr const char* kNoReadOnlyRead =
     "or `hold` (free, then hold there) to learn where it is";
 }
 
+namespace {
+
+// Who a command addresses, for messages: the ID commands talk to the one servo on the bus,
+// whose ID is not known (read) or is being changed (write).
+std::string who_text(BusOp op, const std::vector<ServoTarget>& targets) {
+  if (op == BusOp::kReadId) return "the ICS servo (the only one on the bus; its ID is what is being read)";
+  if (op == BusOp::kWriteId && !targets.empty())
+    return "the ICS servo (the only one on the bus) being given ID " + std::to_string(targets.front().id);
+  if (targets.empty()) return "ICS servo (no ID)";
+  return "ICS servo " + detail::ids_text(targets);
+}
+
+}  // namespace
+
 IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config)), port_(port) {
   config_.protocol = Protocol::kIcs;
 }
@@ -21,7 +35,7 @@ IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config))
 BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
                            std::size_t reply_len,
                            const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries) {
-  const std::string who = "ICS servo " + detail::ids_text(targets) + " on " + port_.name();
+  const std::string who = who_text(op, targets) + " on " + port_.name();
   const auto timeout = (op == BusOp::kReadId || op == BusOp::kWriteId)
                            ? std::max(config_.reply_timeout, kIdCommandTimeout)
                            : config_.reply_timeout;
