@@ -55,7 +55,8 @@ options:
                      an ICS 3.5 servo is polled by re-sending the target it was just sent
   --dry-run          print the frames that would be sent, in hex, one per line; open no port
   --verbose          log every frame sent and received on stderr
-  --sim-fault K[@ID] with --port sim: inject silence|checksum|garbage|late|dead (dead needs @ID)
+  --sim-fault K[@ID] with --port sim (not --dry-run): inject silence|checksum|garbage|late|dead
+                     (dead needs @ID; ID 0..31)
 
 exit: 0 ok, 1 a servo or port failed (message on stderr), 2 bad usage.
 )";
@@ -90,6 +91,30 @@ std::vector<int> parse_ids(const std::string& text) {
     start = comma + 1;
   }
   return ids;
+}
+
+/// --sim-fault K[@ID], checked before anything is planned or opened: a usage error unless
+/// with --port sim (and no --dry-run, which simulates nothing), for an unknown kind, and for a
+/// servo ID outside 0..31.
+std::optional<SimFault> sim_fault_option(const Args& args) {
+  const auto f = args.get("sim-fault");
+  if (!f) return std::nullopt;
+  if (args.get_or("port", "") != "sim")
+    throw UsageError("--sim-fault injects a fault into the simulated board: it only goes with --port sim");
+  if (args.has("dry-run")) throw UsageError("--sim-fault does nothing with --dry-run (no board is simulated)");
+  const auto at = f->find('@');
+  const auto kind = parse_sim_fault(f->substr(0, at));
+  if (!kind || *kind == SimFaultKind::kNone)
+    throw UsageError("--sim-fault must be silence, checksum, garbage, late or dead@ID, got '" + *f + "'");
+  SimFault fault{*kind};
+  if (at != std::string::npos) {
+    fault.servo_id = parse_count("--sim-fault", f->substr(at + 1));
+    if (fault.servo_id < 0 || fault.servo_id > ics::kMaxId)
+      throw UsageError("--sim-fault " + *f + ": the servo ID must be 0..31");
+  }
+  if (*kind == SimFaultKind::kDeadServo && fault.servo_id < 0)
+    throw UsageError("--sim-fault dead needs the servo, e.g. dead@2");
+  return fault;
 }
 
 /// A port for --dry-run: never opened, fails loudly if anything tries to use it.
@@ -192,6 +217,7 @@ int cmd_servo(const Argv& argv) {
     }
 
   const std::string port_name = args.get_or("port", "");
+  const std::optional<SimFault> sim_fault = sim_fault_option(args);
   if (args.has("dry-run")) {
     NoPort none;
     auto bus = make_bus(none, cfg);
@@ -206,7 +232,6 @@ int cmd_servo(const Argv& argv) {
     return 0;
   }
   if (port_name.empty()) throw UsageError("give --port DEV (e.g. /dev/ttyUSB0) or --port sim");
-  if (args.get("sim-fault") && port_name != "sim") throw UsageError("--sim-fault only goes with --port sim");
 
   std::unique_ptr<SimBoard> sim;
   std::string device = port_name;
@@ -219,17 +244,7 @@ int cmd_servo(const Argv& argv) {
     sc.rcb4_sio = cfg.rcb4_sio;
     sim = std::make_unique<SimBoard>(sc);
     device = sim->port_path();
-    if (auto f = args.get("sim-fault")) {
-      const auto at = f->find('@');
-      const auto kind = parse_sim_fault(f->substr(0, at));
-      if (!kind || *kind == SimFaultKind::kNone)
-        throw UsageError("--sim-fault must be silence, checksum, garbage, late or dead@ID, got '" + *f + "'");
-      SimFault fault{*kind};
-      if (at != std::string::npos) fault.servo_id = parse_count("--sim-fault", f->substr(at + 1));
-      if (*kind == SimFaultKind::kDeadServo && fault.servo_id < 0)
-        throw UsageError("--sim-fault dead needs the servo, e.g. dead@2");
-      sim->inject(fault);
-    }
+    if (sim_fault) sim->inject(*sim_fault);
     std::cerr << "simulated " << (cfg.protocol == Protocol::kIcs ? "ICS servos" : "RCB-4 board") << " on "
               << device << "\n";
   }

@@ -154,6 +154,26 @@ TEST(ServoCli, IdCommandFailuresSayWhichServoTheyMean) {
                   "being given ID 3"));
 }
 
+TEST(ServoCli, SimFaultIsCheckedBeforeAnythingRunsEvenWithDryRun) {
+  struct Case {
+    const char* args;
+    const char* says;
+  } cases[] = {
+      {"--port /dev/ttyUSB0 --sim-fault bogus --dry-run ping", "only goes with --port sim"},
+      {"--sim-fault bogus --dry-run ping", "only goes with --port sim"},
+      {"--port sim --sim-fault silence --dry-run ping", "does nothing with --dry-run"},
+      {"--port sim --sim-fault dead@99 ping", "the servo ID must be 0..31"},
+      {"--port sim --sim-fault late@-1 ping", "the servo ID must be 0..31"},
+      {"--port sim --sim-fault dead@x ping", "needs a whole number"},
+  };
+  for (const auto& c : cases) {
+    auto r = run(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.all;
+    EXPECT_TRUE(has(r.all, c.says)) << c.args << ": " << r.all;
+    EXPECT_TRUE(r.out.empty()) << c.args << ": " << r.out;  // nothing planned or sent
+  }
+}
+
 TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
   struct Case {
     const char* args;
