@@ -192,7 +192,8 @@ int measure_pairs(const Args& args) {
     std::printf("  |mean spacing - square| = %.3f mm\n", std::abs(t.mean_mm - square));
   }
   if (!unmeasured.empty())
-    throw Error("model " + unmeasured + " measured no corner spacing on any pair (every triangulation failed: is '" +
+    throw Error("model " + unmeasured +
+                " measured no corner spacing on any pair (every triangulation failed: is '" +
                 *calib_path + "' the calibration of this rig?); the comparison is incomplete");
   return 0;
 }

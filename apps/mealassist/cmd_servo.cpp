@@ -100,12 +100,15 @@ std::optional<SimFault> sim_fault_option(const Args& args) {
   const auto f = args.get("sim-fault");
   if (!f) return std::nullopt;
   if (args.get_or("port", "") != "sim")
-    throw UsageError("--sim-fault injects a fault into the simulated board: it only goes with --port sim");
-  if (args.has("dry-run")) throw UsageError("--sim-fault does nothing with --dry-run (no board is simulated)");
+    throw UsageError(
+        "--sim-fault injects a fault into the simulated board: it only goes with --port sim");
+  if (args.has("dry-run"))
+    throw UsageError("--sim-fault does nothing with --dry-run (no board is simulated)");
   const auto at = f->find('@');
   const auto kind = parse_sim_fault(f->substr(0, at));
   if (!kind || *kind == SimFaultKind::kNone)
-    throw UsageError("--sim-fault must be silence, checksum, garbage, late or dead@ID, got '" + *f + "'");
+    throw UsageError("--sim-fault must be silence, checksum, garbage, late or dead@ID, got '" + *f +
+                     "'");
   SimFault fault{*kind};
   if (at != std::string::npos) {
     fault.servo_id = parse_count("--sim-fault", f->substr(at + 1));

@@ -82,8 +82,8 @@ Landmarks68 parse_pts(std::istream& in, const std::string& name) {
       const auto n = to_double(std::string_view(t).substr(9));
       // Range-checked before the conversion: 2147483648 or -1 must not become an int.
       if (!n || *n != std::floor(*n) || *n < 0 || *n > 1e6)
-        throw IoError(where() + ": bad n_points '" + printable_excerpt(trim(std::string_view(t).substr(9))) +
-                      "' (expected 68)");
+        throw IoError(where() + ": bad n_points '" +
+                      printable_excerpt(trim(std::string_view(t).substr(9))) + "' (expected 68)");
       declared = static_cast<int>(*n);
       header = true;
       continue;
@@ -104,7 +104,8 @@ Landmarks68 parse_pts(std::istream& in, const std::string& name) {
     std::string xs, ys, extra;
     ls >> xs >> ys;
     const auto x = to_double(xs), y = to_double(ys);
-    if (!x || !y || (ls >> extra)) throw IoError(where() + ": expected two numbers 'x y', got '" + printable_excerpt(t) + "'");
+    if (!x || !y || (ls >> extra))
+      throw IoError(where() + ": expected two numbers 'x y', got '" + printable_excerpt(t) + "'");
     pts.emplace_back(static_cast<float>(*x - 1.0), static_cast<float>(*y - 1.0));
   }
   if (in_braces) throw IoError("'" + name + "': missing closing '}'");
@@ -152,7 +153,8 @@ std::map<std::string, std::string> tag_attributes(const std::string& text, size_
       ++i;
     const std::string key = text.substr(k0, i - k0);
     while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
-    if (i >= text.size() || text[i] != '=') throw std::runtime_error("attribute '" + printable_excerpt(key) + "' without value");
+    if (i >= text.size() || text[i] != '=')
+      throw std::runtime_error("attribute '" + printable_excerpt(key) + "' without value");
     ++i;
     while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
     if (i >= text.size() || (text[i] != '\'' && text[i] != '"'))
@@ -160,7 +162,8 @@ std::map<std::string, std::string> tag_attributes(const std::string& text, size_
     const char q = text[i++];
     const size_t v0 = i;
     while (i < text.size() && text[i] != q) ++i;
-    if (i >= text.size()) throw std::runtime_error("unterminated attribute '" + printable_excerpt(key) + "'");
+    if (i >= text.size())
+      throw std::runtime_error("unterminated attribute '" + printable_excerpt(key) + "'");
     attrs[key] = text.substr(v0, i - v0);
     ++i;
   }
@@ -182,7 +185,9 @@ double attr_number(const std::map<std::string, std::string>& a, const std::strin
   const auto it = a.find(key);
   if (it == a.end()) throw std::runtime_error("<box> without '" + printable_excerpt(key) + "'");
   const auto v = to_double(it->second);
-  if (!v) throw std::runtime_error("<box> " + key + "='" + printable_excerpt(it->second) + "' is not a number");
+  if (!v)
+    throw std::runtime_error("<box> " + key + "='" + printable_excerpt(it->second) +
+                             "' is not a number");
   return *v;
 }
 
@@ -202,7 +207,8 @@ std::vector<ImglabImage> parse_imglab(const std::string& text, const std::string
       if (!attrs.count("file")) throw std::runtime_error("<image> without file=");
       img.file = attrs["file"];
       size_t close = self_closing ? end : text.find("</image>", end);
-      if (close == std::string::npos) throw std::runtime_error("<image file='" + printable_excerpt(img.file) + "'> not closed");
+      if (close == std::string::npos)
+        throw std::runtime_error("<image file='" + printable_excerpt(img.file) + "'> not closed");
       for (size_t b = find_tag(text, "box", end); b != std::string::npos && b < close;) {
         size_t bend = 0;
         bool bself = false;
@@ -364,8 +370,8 @@ constexpr const char* kOutside = "lies outside the dataset folder (left out)";
 
 // The image a CSV row names: images/<name> beside the CSV, else <name> beside it; "" in `why`
 // when found, else why not.
-std::optional<fs::path> csv_image(const fs::path& csv_dir, const std::string& name, const fs::path& root,
-                                  std::string& why) {
+std::optional<fs::path> csv_image(const fs::path& csv_dir, const std::string& name,
+                                  const fs::path& root, std::string& why) {
   for (const fs::path& c : {csv_dir / "images" / name, csv_dir / name}) {
     if (!inside(c, root)) {
       why = std::string("image named in the CSV ") + kOutside;
@@ -442,11 +448,13 @@ Dataset load_dataset(const fs::path& dir) {
         for (const auto& im : images) {
           const fs::path img = fs::weakly_canonical(f.parent_path() / im.file);
           if (!inside(img, root)) {
-            ds.skipped.push_back({r + ": " + printable_excerpt(im.file), std::string("image named in the XML ") + kOutside});
+            ds.skipped.push_back({r + ": " + printable_excerpt(im.file),
+                                  std::string("image named in the XML ") + kOutside});
             continue;
           }
           if (!fs::exists(img)) {
-            ds.skipped.push_back({r + ": " + printable_excerpt(im.file), "image named in the XML does not exist"});
+            ds.skipped.push_back(
+                {r + ": " + printable_excerpt(im.file), "image named in the XML does not exist"});
             continue;
           }
           if (xml_boxes_of.count(img)) {

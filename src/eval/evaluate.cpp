@@ -172,12 +172,14 @@ void describe_face(const FaceSample& s, const cv::Mat& crop, FaceRecord& rec) {
     rec.conditions.emplace_back(roll_bin(rec.pose->roll_deg));
   }
   rec.conditions.push_back(light_bin(rec.face_red_median));
-  rec.conditions.emplace_back(rec.thesis_skin_share < 0.2 ? "thesis skin < 20 % of face" : "thesis skin >= 20 % of face");
+  rec.conditions.emplace_back(rec.thesis_skin_share < 0.2 ? "thesis skin < 20 % of face"
+                                                          : "thesis skin >= 20 % of face");
   if (!rec.subset.empty()) rec.conditions.push_back("subset " + rec.subset);
   if (rec.crop.outside_frac > 0.05) rec.conditions.emplace_back("padded > 5%");
 }
 
-void run_methods(const cv::Mat& crop, std::vector<std::unique_ptr<Method>>& methods, FaceRecord& rec) {
+void run_methods(const cv::Mat& crop, std::vector<std::unique_ptr<Method>>& methods,
+                 FaceRecord& rec) {
   const cv::Point2f target(rec.truth.face_box.x + rec.truth.face_box.width / 2,
                            rec.truth.face_box.y + rec.truth.face_box.height / 2);
   for (size_t m = 0; m < methods.size(); ++m) {
@@ -191,8 +193,9 @@ void run_methods(const cv::Mat& crop, std::vector<std::unique_ptr<Method>>& meth
 
 // Crops one face, runs every method on it and appends its record to fr (or names why it is
 // left out).
-void evaluate_face(const FaceSample& s, const EvalOptions& opt, std::vector<std::unique_ptr<Method>>& methods,
-                   ImageCache& cache, std::map<std::string, bool>& gray_images, FolderRun& fr) {
+void evaluate_face(const FaceSample& s, const EvalOptions& opt,
+                   std::vector<std::unique_ptr<Method>>& methods, ImageCache& cache,
+                   std::map<std::string, bool>& gray_images, FolderRun& fr) {
   std::string err;
   const cv::Mat* img = cache.get(s.image, err);
   const std::string rel_image = fs::relative(s.image, fr.dataset.root).generic_string();
@@ -227,8 +230,8 @@ void evaluate_face(const FaceSample& s, const EvalOptions& opt, std::vector<std:
 }
 
 // Every method on every view of one face-free photo (or why the photo is left out).
-void run_face_free(const fs::path& p, const EvalOptions& opt, std::vector<std::unique_ptr<Method>>& methods,
-                   EvalRun& run) {
+void run_face_free(const fs::path& p, const EvalOptions& opt,
+                   std::vector<std::unique_ptr<Method>>& methods, EvalRun& run) {
   std::string why;
   const cv::Mat img = io::try_load_image_bgr(p.string(), why);
   if (img.empty()) {
@@ -308,7 +311,8 @@ EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt
       try {
         evaluate_face(*s, opt, methods, cache, gray_images, fr);
       } catch (const std::bad_alloc&) {
-        fr.bad_faces.push_back({s->id, "not enough memory to evaluate it (image " + s->image.string() + ")"});
+        fr.bad_faces.push_back(
+            {s->id, "not enough memory to evaluate it (image " + s->image.string() + ")"});
       } catch (const cv::Exception& e) {
         fr.bad_faces.push_back({s->id, "OpenCV failed on it (" + e.err + ")"});
       }

@@ -256,7 +256,8 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
 
 AlignModel read_align_model(const fs::path& file) {
   // A regular file of bounded size: `--model /dev/zero` or a FIFO is refused, not read forever.
-  const std::vector<std::uint8_t> b = io::read_regular_file(file.string(), "model", io::kMaxModelFileBytes);
+  const std::vector<std::uint8_t> b =
+      io::read_regular_file(file.string(), "model", io::kMaxModelFileBytes);
   try {
     return AlignModel::parse(std::as_bytes(std::span<const std::uint8_t>(b.data(), b.size())));
   } catch (const ConfigError& e) {

@@ -158,7 +158,8 @@ namespace {
 // at most kMaxCalibrationFileBytes, not empty, and not nested deeper than the parser survives.
 std::string calibration_text(const std::string& path) {
   const std::string where = "calibration file '" + path + "' ";
-  if (const std::string p = regular_file_problem(path, kMaxCalibrationFileBytes); p == "no such file")
+  if (const std::string p = regular_file_problem(path, kMaxCalibrationFileBytes);
+      p == "no such file")
     throw ConfigError(where + "does not exist");
   else if (!p.empty())
     throw ConfigError(where + p);
@@ -183,7 +184,8 @@ StereoCalibration read_calibration(const std::string& path) {
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
   } catch (const cv::Exception& e) {
-    throw ConfigError("calibration file '" + path + "' is not valid YAML (OpenCV's parser: " + e.err + ")");
+    throw ConfigError("calibration file '" + path +
+                      "' is not valid YAML (OpenCV's parser: " + e.err + ")");
   }
   if (!fs.isOpened()) throw ConfigError("calibration file '" + path + "' cannot be parsed");
   const Reader r(path);

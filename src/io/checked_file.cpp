@@ -20,7 +20,8 @@ std::string kind_problem(const struct stat& st, std::uintmax_t max_bytes) {
   if (S_ISDIR(st.st_mode)) return "is a directory";
   if (!S_ISREG(st.st_mode)) return "is not a regular file (a FIFO, device or socket)";
   if (static_cast<std::uintmax_t>(st.st_size) > max_bytes)
-    return "is larger than " + size_text(max_bytes) + " (" + size_text(static_cast<std::uintmax_t>(st.st_size)) +
+    return "is larger than " + size_text(max_bytes) + " (" +
+           size_text(static_cast<std::uintmax_t>(st.st_size)) +
            "), the limit for this kind of file";
   return "";
 }
@@ -47,7 +48,8 @@ std::vector<std::uint8_t> read_bounded(int fd, std::uintmax_t size_hint, std::ui
     if (got == 0) return out;
     out.insert(out.end(), buf, buf + got);
     if (out.size() > max_bytes)
-      throw IoError(where + "is larger than " + size_text(max_bytes) + ", the limit for this kind of file");
+      throw IoError(where + "is larger than " + size_text(max_bytes) +
+                    ", the limit for this kind of file");
   }
 }
 
@@ -61,8 +63,8 @@ struct NestingScan {
   std::string problem;
 
   void too_deep(const char* what) {
-    problem = "it nests deeper than " + std::to_string(max_depth) + " levels (" + what + ", at byte " +
-              std::to_string(i) + "); a calibration file nests 3 deep";
+    problem = "it nests deeper than " + std::to_string(max_depth) + " levels (" + what +
+              ", at byte " + std::to_string(i) + "); a calibration file nests 3 deep";
   }
   void line_start() {
     std::size_t j = i;
@@ -75,8 +77,10 @@ struct NestingScan {
   }
   void element() {  // at '<'
     const char next = i + 1 < t.size() ? t[i + 1] : '\0';
-    if (next == '/') --elements;
-    else if (std::isalpha(static_cast<unsigned char>(next)) || next == '_') ++elements;
+    if (next == '/')
+      --elements;
+    else if (std::isalpha(static_cast<unsigned char>(next)) || next == '_')
+      ++elements;
     if (elements > max_depth) too_deep("XML elements");
   }
   void step() {
@@ -131,7 +135,8 @@ std::string regular_file_problem(const std::string& path, std::uintmax_t max_byt
 std::vector<std::uint8_t> read_regular_file(const std::string& path, std::string_view what,
                                             std::uintmax_t max_bytes) {
   const std::string where = std::string(what) + " '" + path + "': ";
-  if (const std::string p = regular_file_problem(path, max_bytes); !p.empty()) throw IoError(where + p);
+  if (const std::string p = regular_file_problem(path, max_bytes); !p.empty())
+    throw IoError(where + p);
   Fd f{::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY)};
   if (f.fd < 0) throw IoError(where + "cannot open: " + std::strerror(errno));
   struct stat st {};
@@ -141,7 +146,8 @@ std::vector<std::uint8_t> read_regular_file(const std::string& path, std::string
   return read_bounded(f.fd, static_cast<std::uintmax_t>(st.st_size), max_bytes, where);
 }
 
-std::string read_regular_text(const std::string& path, std::string_view what, std::uintmax_t max_bytes) {
+std::string read_regular_text(const std::string& path, std::string_view what,
+                              std::uintmax_t max_bytes) {
   const auto bytes = read_regular_file(path, what, max_bytes);
   return std::string(bytes.begin(), bytes.end());
 }

@@ -29,8 +29,8 @@ bool is_rst(std::uint8_t m) { return m >= 0xD0 && m <= 0xD7; }
 // Markers that may follow entropy-coded data: EOI, SOS, tables, DNL, SOFn (hierarchical),
 // DHP / EXP, APPn and COM. After an FF in scan data, any other byte is data (a stray FF).
 bool ends_scan(std::uint8_t m) {
-  return (m >= 0xC0 && m <= 0xCF) || m == 0xD9 || (m >= 0xDA && m <= 0xDF) || (m >= 0xE0 && m <= 0xEF) ||
-         m == 0xFE;
+  return (m >= 0xC0 && m <= 0xCF) || m == 0xD9 || (m >= 0xDA && m <= 0xDF) ||
+         (m >= 0xE0 && m <= 0xEF) || m == 0xFE;
 }
 
 // Index of the FF of the marker that ends the scan data starting at i; n when none does.
@@ -57,8 +57,10 @@ struct JpegWalk {
   std::size_t first_scan = 0;  // where the first scan's data starts (0: none yet)
 
   std::string truncated() const {
-    if (first_scan > 0 && has_eoi_from(b, n, first_scan)) return {};  // lost its way: decoder decides
-    return "truncated JPEG: the file ends (" + std::to_string(n) + " bytes) before the end-of-image marker FFD9";
+    if (first_scan > 0 && has_eoi_from(b, n, first_scan))
+      return {};  // lost its way: decoder decides
+    return "truncated JPEG: the file ends (" + std::to_string(n) +
+           " bytes) before the end-of-image marker FFD9";
   }
   std::string corrupt(const std::string& what) const {
     if (first_scan > 0 && has_eoi_from(b, n, first_scan)) return {};
@@ -71,16 +73,19 @@ std::string JpegWalk::run() {
   std::size_t i = 2;
   for (;;) {
     if (i >= n) return truncated();
-    if (b[i] != 0xFF) return corrupt("expected a marker at byte " + std::to_string(i) + ", found garbage");
+    if (b[i] != 0xFF)
+      return corrupt("expected a marker at byte " + std::to_string(i) + ", found garbage");
     while (i < n && b[i] == 0xFF) ++i;  // fill bytes
     if (i >= n) return truncated();
     const std::uint8_t m = b[i++];
     if (m == 0xD9) return {};              // end of image: complete (trailing data ignored)
     if (m == 0x01 || is_rst(m)) continue;  // stand-alone markers
-    if (m == 0xD8 || m == 0x00) return corrupt("unexpected marker at byte " + std::to_string(i - 1));
+    if (m == 0xD8 || m == 0x00)
+      return corrupt("unexpected marker at byte " + std::to_string(i - 1));
     if (i + 2 > n) return truncated();
     const std::size_t len = (static_cast<std::size_t>(b[i]) << 8) | b[i + 1];
-    if (len < 2) return corrupt("segment length " + std::to_string(len) + " at byte " + std::to_string(i));
+    if (len < 2)
+      return corrupt("segment length " + std::to_string(len) + " at byte " + std::to_string(i));
     if (len > n - i) return truncated();
     i += len;
     if (m != 0xDA) continue;
@@ -90,15 +95,19 @@ std::string JpegWalk::run() {
 }
 
 std::uint32_t be32(const std::uint8_t* p) {
-  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
+         p[3];
 }
 std::uint32_t be16(const std::uint8_t* p) { return (std::uint32_t{p[0]} << 8) | p[1]; }
 std::uint32_t le32(const std::uint8_t* p) {
-  return (std::uint32_t{p[3]} << 24) | (std::uint32_t{p[2]} << 16) | (std::uint32_t{p[1]} << 8) | p[0];
+  return (std::uint32_t{p[3]} << 24) | (std::uint32_t{p[2]} << 16) | (std::uint32_t{p[1]} << 8) |
+         p[0];
 }
 std::uint32_t le16(const std::uint8_t* p) { return (std::uint32_t{p[1]} << 8) | p[0]; }
 
-bool is_sof(std::uint8_t m) { return m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC; }
+bool is_sof(std::uint8_t m) {
+  return m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+}
 
 DeclaredSize jpeg_size(const std::uint8_t* b, std::size_t n) {
   std::size_t i = 2;
@@ -117,8 +126,11 @@ DeclaredSize jpeg_size(const std::uint8_t* b, std::size_t n) {
 DeclaredSize bmp_size(const std::uint8_t* b, std::size_t n) {
   if (n < 26) return {};
   if (le32(b + 14) == 12) return {le16(b + 18), le16(b + 20)};  // OS/2 BITMAPCOREHEADER
-  const auto w = static_cast<std::int32_t>(le32(b + 18)), h = static_cast<std::int32_t>(le32(b + 22));
-  const auto mag = [](std::int32_t v) { return v < 0 ? std::uint64_t{0} - static_cast<std::uint64_t>(v) : std::uint64_t(v); };
+  const auto w = static_cast<std::int32_t>(le32(b + 18)),
+             h = static_cast<std::int32_t>(le32(b + 22));
+  const auto mag = [](std::int32_t v) {
+    return v < 0 ? std::uint64_t{0} - static_cast<std::uint64_t>(v) : std::uint64_t(v);
+  };
   return {mag(w), mag(h)};
 }
 
@@ -150,7 +162,8 @@ DeclaredSize declared_size(const std::uint8_t* b, std::size_t n) {
     return {be32(b + 16), be32(b + 20)};
   if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return jpeg_size(b, n);
   if (n >= 2 && b[0] == 'B' && b[1] == 'M') return bmp_size(b, n);
-  if (n >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' && std::isspace(b[2])) return pnm_size(b, n);
+  if (n >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' && std::isspace(b[2]))
+    return pnm_size(b, n);
   return {};
 }
 
@@ -214,7 +227,9 @@ std::atomic<std::uint64_t>& pixel_limit() {
 // formats whose header is not read here are still bounded while decoding.
 void limit_opencv_decoder() {
   static std::once_flag once;
-  std::call_once(once, [] { ::setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(max_image_pixels()).c_str(), 1); });
+  std::call_once(once, [] {
+    ::setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(max_image_pixels()).c_str(), 1);
+  });
 }
 
 std::string megapixels(std::uint64_t pixels) {
@@ -233,9 +248,11 @@ std::string too_many_pixels(std::uint64_t w, std::uint64_t h) {
 std::string decoder_problem(const cv::Exception& e) {
   if (e.func.find("validateInputImageSize") != std::string::npos)
     return e.err.find("MAX_IMAGE_PIXELS") != std::string::npos
-               ? "its header declares more pixels than the limit of " + megapixels(max_image_pixels()) +
+               ? "its header declares more pixels than the limit of " +
+                     megapixels(max_image_pixels()) +
                      " (set MEALASSIST_MAX_IMAGE_PIXELS to change it)"
-               : "its header declares an impossible size (zero, or wider or taller than the decoder allows)";
+               : "its header declares an impossible size (zero, or wider or taller than the "
+                 "decoder allows)";
   if (e.code == cv::Error::StsNoMem) return "not enough memory to decode it";
   return "the decoder failed on it (" + e.err + ")";
 }
@@ -246,7 +263,8 @@ std::string structure_problem(const Bytes& bytes) {
   // A cut-off file decodes "successfully" in libjpeg (grey lower half, a warning on stderr),
   // so the two formats a camera writes are walked segment by segment / chunk by chunk first.
   if (n >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return jpeg_structure_problem(b, n);
-  if (n >= 8 && b[0] == 0x89 && std::memcmp(b + 1, "PNG", 3) == 0) return png_structure_problem(b, n);
+  if (n >= 8 && b[0] == 0x89 && std::memcmp(b + 1, "PNG", 3) == 0)
+    return png_structure_problem(b, n);
   return {};
 }
 
@@ -254,8 +272,9 @@ cv::Mat decode(Bytes& bytes, const std::string& where) {
   limit_opencv_decoder();
   cv::Mat raw;
   try {
-    raw = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data()),  // < 2 GiB
-                       cv::IMREAD_UNCHANGED);
+    raw =
+        cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data()),  // < 2 GiB
+                     cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw IoError(where + decoder_problem(e));
   } catch (const std::bad_alloc&) {
@@ -295,12 +314,15 @@ cv::Mat load_image(const std::string& path) {
     throw IoError(where + "not enough memory to read it");
   }
   if (bytes.empty()) throw IoError(where + "the file is empty");
-  if (const std::string problem = structure_problem(bytes); !problem.empty()) throw IoError(where + problem);
+  if (const std::string problem = structure_problem(bytes); !problem.empty())
+    throw IoError(where + problem);
   const DeclaredSize d = declared_size(bytes.data(), bytes.size());
-  if (d.width * d.height > max_image_pixels()) throw IoError(where + too_many_pixels(d.width, d.height));
+  if (d.width * d.height > max_image_pixels())
+    throw IoError(where + too_many_pixels(d.width, d.height));
   cv::Mat raw = decode(bytes, where);
   if (raw.total() > max_image_pixels())
-    throw IoError(where + too_many_pixels(static_cast<std::uint64_t>(raw.cols), static_cast<std::uint64_t>(raw.rows)));
+    throw IoError(where + too_many_pixels(static_cast<std::uint64_t>(raw.cols),
+                                          static_cast<std::uint64_t>(raw.rows)));
   return raw;
 }
 
@@ -338,7 +360,9 @@ cv::Mat try_load(const std::string& path, std::string& why, Load load) {
 
 }  // namespace
 
-cv::Mat try_load_image(const std::string& path, std::string& why) { return try_load(path, why, load_image); }
+cv::Mat try_load_image(const std::string& path, std::string& why) {
+  return try_load(path, why, load_image);
+}
 cv::Mat try_load_image_bgr(const std::string& path, std::string& why) {
   return try_load(path, why, load_image_bgr);
 }

@@ -109,7 +109,8 @@ void parse_board(const std::string& text, int& cols, int& rows) {
 double parse_square(const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !(v >= kMinSquareMm && v <= kMaxSquareMm))
+  if (text.empty() || end != text.c_str() + text.size() ||
+      !(v >= kMinSquareMm && v <= kMaxSquareMm))
     throw UsageError("--square is the side of one chessboard square in mm, from 1 to 500; got '" +
                      printable_excerpt(text) + "'");
   return v;

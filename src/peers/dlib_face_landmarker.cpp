@@ -4,6 +4,7 @@
 #include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
 #include <dlib/opencv/cv_image.h>
+
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
@@ -39,7 +40,8 @@ const cv::Mat& as_bgr(const cv::Mat& in, cv::Mat& buffer) {
 DlibFaceLandmarker::DlibFaceLandmarker(const std::string& shape_model_path)
     : impl_(std::make_unique<Impl>()) {
   // Only a regular file of bounded size: a FIFO or /dev/zero would be read forever.
-  if (const std::string p = io::regular_file_problem(shape_model_path, io::kMaxPeerModelFileBytes); !p.empty())
+  if (const std::string p = io::regular_file_problem(shape_model_path, io::kMaxPeerModelFileBytes);
+      !p.empty())
     throw IoError("cannot load the dlib shape model '" + shape_model_path + "': " + p);
   try {
     dlib::deserialize(shape_model_path) >> impl_->predictor;

@@ -20,7 +20,8 @@ HaarFaceDetector::HaarFaceDetector(const std::string& cascade_path)
   // Only a regular file of bounded size (cv::FileStorage would block on a FIFO), whose XML
   // nesting OpenCV's recursive parser survives.
   const std::string where = "cannot load the Haar cascade '" + cascade_path + "': ";
-  const std::string text = io::read_regular_text(cascade_path, "Haar cascade", io::kMaxPeerModelFileBytes);
+  const std::string text =
+      io::read_regular_text(cascade_path, "Haar cascade", io::kMaxPeerModelFileBytes);
   if (const std::string p = io::markup_nesting_problem(text); !p.empty()) throw IoError(where + p);
   bool ok = false;
   try {

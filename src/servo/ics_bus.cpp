@@ -19,9 +19,11 @@ namespace {
 // Who a command addresses, for messages: the ID commands talk to the one servo on the bus,
 // whose ID is not known (read) or is being changed (write).
 std::string who_text(BusOp op, const std::vector<ServoTarget>& targets) {
-  if (op == BusOp::kReadId) return "the ICS servo (the only one on the bus; its ID is what is being read)";
+  if (op == BusOp::kReadId)
+    return "the ICS servo (the only one on the bus; its ID is what is being read)";
   if (op == BusOp::kWriteId && !targets.empty())
-    return "the ICS servo (the only one on the bus) being given ID " + std::to_string(targets.front().id);
+    return "the ICS servo (the only one on the bus) being given ID " +
+           std::to_string(targets.front().id);
   if (targets.empty()) return "ICS servo (no ID)";
   return "ICS servo " + detail::ids_text(targets);
 }

@@ -15,7 +15,8 @@ namespace mealassist::test {
 
 using ImageBytes = std::vector<std::uint8_t>;
 
-inline ImageBytes encode_image(const std::string& ext, const cv::Mat& img, const std::vector<int>& params = {}) {
+inline ImageBytes encode_image(const std::string& ext, const cv::Mat& img,
+                               const std::vector<int>& params = {}) {
   ImageBytes b;
   if (!cv::imencode(ext, img, b, params)) throw std::runtime_error("cannot encode " + ext);
   return b;

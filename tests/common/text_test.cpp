@@ -21,7 +21,8 @@ TEST(PrintableExcerpt, LongTextIsCutAt80CharactersAndSaysHowLongItWas) {
 }
 
 TEST(PrintableExcerpt, ControlBinaryAndNonAsciiBytesAreEscaped) {
-  EXPECT_EQ(printable_excerpt(std::string("a\tb\nc\x1b[31m\x00\xff\\", 13)), "a\\tb\\nc\\x1B[31m\\x00\\xFF\\\\");
+  EXPECT_EQ(printable_excerpt(std::string("a\tb\nc\x1b[31m\x00\xff\\", 13)),
+            "a\\tb\\nc\\x1B[31m\\x00\\xFF\\\\");
   // An escape is never cut in half.
   const std::string e = printable_excerpt(std::string(79, 'x') + "\x01", 80);
   EXPECT_EQ(e, std::string(79, 'x') + "... (80 bytes)");

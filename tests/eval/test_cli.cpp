@@ -53,12 +53,14 @@ TEST(EvaluateCli, AMissingModelFileExitsOneNamingIt) {
 }
 
 TEST(EvaluateCli, AModelOrPeerModelThatIsNoRegularFileIsRefusedNotReadForever) {
-  for (const char* flags : {"--no-peers --model /dev/zero", "--dlib-model /dev/zero", "--haar /dev/zero"}) {
-    const Result r = mealassist::test::run_cli(std::string("evaluate --dataset /tmp --no-face-free ") + flags,
-                                               std::chrono::seconds(20));
+  for (const char* flags :
+       {"--no-peers --model /dev/zero", "--dlib-model /dev/zero", "--haar /dev/zero"}) {
+    const Result r = mealassist::test::run_cli(
+        std::string("evaluate --dataset /tmp --no-face-free ") + flags, std::chrono::seconds(20));
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 1) << flags << ": " << r.all;
-    EXPECT_NE(r.all.find("'/dev/zero': is not a regular file"), std::string::npos) << flags << ": " << r.all;
+    EXPECT_NE(r.all.find("'/dev/zero': is not a regular file"), std::string::npos)
+        << flags << ": " << r.all;
   }
 }
 

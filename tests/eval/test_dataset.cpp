@@ -109,8 +109,10 @@ TEST(ParsePts, RejectsGarbageWithTheLineNumber) {
 
 TEST(ParsePts, RangeChecksNPointsBeforeConvertingIt) {
   for (const char* n : {"2147483648", "-1", "1e300", "4294967364"}) {
-    const std::string w = what_of(std::string("version: 1\nn_points: ") + n + "\n{\n" + pts_body() + "}\n");
-    EXPECT_NE(w.find("line 2: bad n_points '" + std::string(n) + "'"), std::string::npos) << n << ": " << w;
+    const std::string w =
+        what_of(std::string("version: 1\nn_points: ") + n + "\n{\n" + pts_body() + "}\n");
+    EXPECT_NE(w.find("line 2: bad n_points '" + std::string(n) + "'"), std::string::npos)
+        << n << ": " << w;
   }
 }
 
@@ -259,22 +261,27 @@ TEST(LoadDataset, LeavesOutImagesNamedOutsideTheDatasetFolderByName) {
   d.image("outside.jpg");  // beside the dataset folder, not in it
   d.image("set/in.jpg");
   d.write("set/faces.xml",
-          "<dataset><images><image file='../../../../etc/passwd'><box top='1' left='1' width='9' height='9'/></image>"
+          "<dataset><images><image file='../../../../etc/passwd'><box top='1' left='1' width='9' "
+          "height='9'/></image>"
           "<image file='../outside.jpg'><box top='1' left='1' width='9' height='9'/></image>"
           "<image file='/etc/hostname'><box top='1' left='1' width='9' height='9'/></image>"
-          "<image file='in.jpg'><box top='1' left='1' width='9' height='9'/></image></images></dataset>");
+          "<image file='in.jpg'><box top='1' left='1' width='9' "
+          "height='9'/></image></images></dataset>");
   std::string pts;
-  for (int i = 0; i < 68; ++i) pts += (i ? ", " : "") + std::to_string(10 + i) + ", " + std::to_string(20 + i);
-  d.write("set/rows.csv", "filename,mouth_open,points\n../outside.jpg,1,\"" + pts + "\"\nin.jpg,0,\"" + pts + "\"\n");
+  for (int i = 0; i < 68; ++i)
+    pts += (i ? ", " : "") + std::to_string(10 + i) + ", " + std::to_string(20 + i);
+  d.write("set/rows.csv", "filename,mouth_open,points\n../outside.jpg,1,\"" + pts +
+                              "\"\nin.jpg,0,\"" + pts + "\"\n");
   const Dataset ds = load_dataset(d.path() / "set");
   ASSERT_EQ(ds.faces.size(), 2u);  // in.jpg from the XML and from the CSV
   for (const auto& f : ds.faces) EXPECT_EQ(f.image.filename(), "in.jpg");
   std::string all;
   for (const auto& s : ds.skipped) all += s.file + ": " + s.reason + "\n";
-  for (const char* named : {"faces.xml: ../../../../etc/passwd: image named in the XML lies outside the dataset folder",
-                            "faces.xml: ../outside.jpg: image named in the XML lies outside",
-                            "faces.xml: /etc/hostname: image named in the XML lies outside",
-                            "rows.csv: ../outside.jpg: image named in the CSV lies outside"})
+  for (const char* named :
+       {"faces.xml: ../../../../etc/passwd: image named in the XML lies outside the dataset folder",
+        "faces.xml: ../outside.jpg: image named in the XML lies outside",
+        "faces.xml: /etc/hostname: image named in the XML lies outside",
+        "rows.csv: ../outside.jpg: image named in the CSV lies outside"})
     EXPECT_NE(all.find(named), std::string::npos) << named << "\n" << all;
 }
 

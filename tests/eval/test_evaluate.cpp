@@ -1,15 +1,15 @@
 // The evaluation run on hand-made folders with a scripted method: grayscale photos counted and
 // left out, undecodable images reported, collections split, the crop handed to the method,
 // and the targets checked from the scores.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <new>
-#include <sstream>
-
-#include <gtest/gtest.h>
-#include <sys/stat.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "mealassist/eval/evaluate.hpp"
 #include "mealassist/eval/report.hpp"
@@ -151,7 +151,8 @@ TEST(RunEvaluation, TruncatedJpegsAndFifosAreUnreadableNotScored) {
   std::vector<std::uint8_t> jpg;
   ASSERT_TRUE(cv::imencode(".jpg", photo, jpg));
   std::ofstream(f.root / "cut.jpg", std::ios::binary)
-      .write(reinterpret_cast<const char*>(jpg.data()), static_cast<std::streamsize>(jpg.size() * 2 / 3));
+      .write(reinterpret_cast<const char*>(jpg.data()),
+             static_cast<std::streamsize>(jpg.size() * 2 / 3));
   std::ofstream(f.root / "cut.pts") << pts_square(100, 80, 120);
   ASSERT_EQ(::mkfifo((f.root / "fifo.png").c_str(), 0600), 0);
   std::ofstream(f.root / "fifo.pts") << pts_square(100, 80, 120);
@@ -194,7 +195,8 @@ TEST(RunEvaluation, AFaceThatRunsOutOfMemoryIsLeftOutByNameAndTheRunGoesOn) {
   EXPECT_EQ(fr.faces[0].id, "b");
   ASSERT_EQ(fr.bad_faces.size(), 1u);
   EXPECT_EQ(fr.bad_faces[0].file, "a");
-  EXPECT_NE(fr.bad_faces[0].reason.find("not enough memory"), std::string::npos) << fr.bad_faces[0].reason;
+  EXPECT_NE(fr.bad_faces[0].reason.find("not enough memory"), std::string::npos)
+      << fr.bad_faces[0].reason;
   EXPECT_NE(fr.bad_faces[0].reason.find("a.png"), std::string::npos) << fr.bad_faces[0].reason;
 }
 

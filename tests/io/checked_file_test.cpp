@@ -39,7 +39,8 @@ TEST_F(CheckedFile, AFifoADeviceAndAFolderAreRefusedWithoutBlocking) {
   }
   EXPECT_NE(io_error(dir_.string(), 1000).find("is a directory"), std::string::npos);
   EXPECT_NE(io_error(file("missing"), 1000).find("no such file"), std::string::npos);
-  EXPECT_NE(io::regular_file_problem(file("fifo"), 1000).find("not a regular file"), std::string::npos);
+  EXPECT_NE(io::regular_file_problem(file("fifo"), 1000).find("not a regular file"),
+            std::string::npos);
 }
 
 TEST_F(CheckedFile, AFileOverItsLimitIsRefusedAndOneAtTheLimitIsRead) {
@@ -57,15 +58,17 @@ TEST(MarkupNesting, ACalibrationPassesAndDeepBracketsElementsOrIndentationDoNot)
       "   data: [ 1., 0., 2., # comment [[[[\n       -3., 4., 5. ]\nname: \"[[[[[[\"\n"
       "angle_model:\n   camera1_right:\n      alpha_deg: 60.\n";
   EXPECT_EQ(io::markup_nesting_problem(calib), "");
-  const std::string deep = "%YAML:1.0\na: " + std::string(50000, '[') + std::string(50000, ']') + "\n";
+  const std::string deep =
+      "%YAML:1.0\na: " + std::string(50000, '[') + std::string(50000, ']') + "\n";
   const std::string msg = io::markup_nesting_problem(deep);
   EXPECT_NE(msg.find("deeper than 64 levels"), std::string::npos) << msg;
   std::string xml = "<?xml version=\"1.0\"?>\n<opencv_storage>";
   for (int i = 0; i < 100; ++i) xml += "<a>";
   EXPECT_NE(io::markup_nesting_problem(xml).find("XML elements"), std::string::npos);
   EXPECT_EQ(io::markup_nesting_problem("<a><b/><c></c><d x='1'/></a>", 2), "");
-  EXPECT_NE(io::markup_nesting_problem("a:\n" + std::string(300, ' ') + "b: 1\n").find("indentation"),
-            std::string::npos);
+  EXPECT_NE(
+      io::markup_nesting_problem("a:\n" + std::string(300, ' ') + "b: 1\n").find("indentation"),
+      std::string::npos);
 }
 
 }  // namespace

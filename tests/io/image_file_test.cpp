@@ -240,10 +240,12 @@ TEST_F(ImageFile, DeclaredSizeIsReadFromPngJpegBmpAndPnmHeaders) {
 
 TEST_F(ImageFile, AHeaderDeclaringTooManyPixelsIsRefusedBeforeDecodingInWords) {
   // An 85 kB JPEG whose header says 20000 x 20000 (400 megapixels; decoding it took 5.2 GB).
-  auto jpg = test::encode_image(".jpg", test::noise_image(200, 150), {cv::IMWRITE_JPEG_QUALITY, 95});
+  auto jpg =
+      test::encode_image(".jpg", test::noise_image(200, 150), {cv::IMWRITE_JPEG_QUALITY, 95});
   test::set_jpeg_size(jpg, 20000, 20000);
   write(path("bomb.jpg"), jpg, jpg.size());
-  expect_io_error(path("bomb.jpg"), "20000 x 20000 px (400.0 megapixels), more than the limit of 40.0 megapixels");
+  expect_io_error(path("bomb.jpg"),
+                  "20000 x 20000 px (400.0 megapixels), more than the limit of 40.0 megapixels");
   expect_io_error(path("bomb.jpg"), "MEALASSIST_MAX_IMAGE_PIXELS");
   // A PNG declaring 100000 x 100000 gave OpenCV's raw assertion text.
   auto png = test::encode_image(".png", test::noise_image(16, 16));
@@ -279,7 +281,8 @@ TEST_F(ImageFile, AnIntactJpegWithAStrayFfByteInItsScanDataIsNotCalledTruncated)
   jpg.insert(jpg.begin() + static_cast<std::ptrdiff_t>(at), std::uint8_t{0xFF});
   write(path("stray.jpg"), jpg, jpg.size());
   EXPECT_EQ(io::jpeg_structure_problem(jpg.data(), jpg.size()), "");
-  EXPECT_EQ(io::load_color_image(path("stray.jpg")).cols, 160);  // libjpeg decodes it (with a warning)
+  EXPECT_EQ(io::load_color_image(path("stray.jpg")).cols,
+            160);  // libjpeg decodes it (with a warning)
 }
 
 TEST(ViewOf, PointsAtTheMatWithItsStrideAndBgrOrder) {

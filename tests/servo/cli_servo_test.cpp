@@ -145,13 +145,15 @@ TEST(ServoCli, IdCommandsMatchManualExamples4And5AndWorkOnASingleSimServo) {
 
 TEST(ServoCli, IdCommandFailuresSayWhichServoTheyMean) {
   for (const char* action : {"id", "set-id --to 3"}) {
-    auto r = run(std::string("--port sim --sim-fault silence --timeout-ms 20 --retries 0 ") + action);
+    auto r =
+        run(std::string("--port sim --sim-fault silence --timeout-ms 20 --retries 0 ") + action);
     EXPECT_EQ(r.exit_code, 1) << r.all;
     EXPECT_FALSE(has(r.all, "servo  on")) << action << ": " << r.all;  // no empty servo ID
     EXPECT_TRUE(has(r.all, "the ICS servo (the only one on the bus")) << action << ": " << r.all;
   }
-  EXPECT_TRUE(has(run("--port sim --sim-fault silence --timeout-ms 20 --retries 0 set-id --to 3").all,
-                  "being given ID 3"));
+  EXPECT_TRUE(
+      has(run("--port sim --sim-fault silence --timeout-ms 20 --retries 0 set-id --to 3").all,
+          "being given ID 3"));
 }
 
 TEST(ServoCli, SimFaultIsCheckedBeforeAnythingRunsEvenWithDryRun) {

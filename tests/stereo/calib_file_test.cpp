@@ -83,7 +83,8 @@ TEST(CalibrationFile, AFifoAnEmptyFileAndDeepNestingAreConfigErrorsInWords) {
   EXPECT_NE(config_error(dir.file("fifo.yaml")).find("not a regular file"), std::string::npos);
   dump(dir.file("empty.yaml"), "");
   EXPECT_NE(config_error(dir.file("empty.yaml")).find("empty.yaml' is empty"), std::string::npos);
-  dump(dir.file("deep.yaml"), "%YAML:1.0\na: " + std::string(50000, '{') + std::string(50000, '}') + "\n");
+  dump(dir.file("deep.yaml"),
+       "%YAML:1.0\na: " + std::string(50000, '{') + std::string(50000, '}') + "\n");
   const std::string msg = config_error(dir.file("deep.yaml"));
   EXPECT_NE(msg.find("deep.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("nests deeper than 64 levels"), std::string::npos) << msg;

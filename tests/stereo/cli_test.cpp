@@ -175,8 +175,8 @@ TEST(MeasureCli, ARigThatCannotSeeTheGridFailsInsteadOfReportingZeroError) {
 TEST(MeasureCli, ADeeplyNestedCalibrationIsRefusedNamingTheFileInsteadOfCrashing) {
   TempDir tmp;
   // 50000 nested flow sequences overflowed the stack of OpenCV's recursive YAML parser.
-  std::ofstream(tmp.file("deep.yaml")) << "%YAML:1.0\na: " << std::string(50000, '[') << std::string(50000, ']')
-                                       << "\n";
+  std::ofstream(tmp.file("deep.yaml"))
+      << "%YAML:1.0\na: " << std::string(50000, '[') << std::string(50000, ']') << "\n";
   std::string xml = "<?xml version=\"1.0\"?>\n<opencv_storage>";
   for (int i = 0; i < 50000; ++i) xml += "<a>";
   std::ofstream(tmp.file("deep.xml")) << xml;
@@ -192,7 +192,8 @@ TEST(MeasureCli, ADeeplyNestedCalibrationIsRefusedNamingTheFileInsteadOfCrashing
 TEST(MeasureCli, AnEmptyCalibrationSaysSoInWords) {
   TempDir tmp;
   std::ofstream(tmp.file("empty.yaml")).close();
-  const CliRun r = run("measure grid --calib " + tmp.file("empty.yaml") + " --out " + tmp.file("o"));
+  const CliRun r =
+      run("measure grid --calib " + tmp.file("empty.yaml") + " --out " + tmp.file("o"));
   EXPECT_EQ(r.exit_code, 1) << r.all;
   EXPECT_TRUE(has(r, "'" + tmp.file("empty.yaml") + "' is empty")) << r.all;
   EXPECT_FALSE(has(r, "Assertion")) << r.all;
@@ -204,11 +205,13 @@ TEST(StereoCli, AFifoGivenAsAnImageOrCalibrationIsRefusedInsteadOfHanging) {
   ASSERT_EQ(::mkfifo(tmp.file("calib.yaml").c_str(), 0600), 0);
   const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(90));
   ASSERT_TRUE(cv::imwrite(tmp.file("right1.png"), grey));
-  const std::string globs = "--left " + tmp.file("left1.png") + " --right " + tmp.file("right1.png");
+  const std::string globs =
+      "--left " + tmp.file("left1.png") + " --right " + tmp.file("right1.png");
   mealassist::io::write_calibration(tmp.file("good.yaml"), mealassist::stereo::thesis_hardware());
-  for (const std::string& args : {"calibrate " + globs + " -o " + tmp.file("c.yaml"),
-                                  "measure pairs --calib " + tmp.file("good.yaml") + " " + globs,
-                                  "measure pairs --calib " + tmp.file("calib.yaml") + " " + globs}) {
+  for (const std::string& args :
+       {"calibrate " + globs + " -o " + tmp.file("c.yaml"),
+        "measure pairs --calib " + tmp.file("good.yaml") + " " + globs,
+        "measure pairs --calib " + tmp.file("calib.yaml") + " " + globs}) {
     const CliRun r = mealassist::test::run_cli(args, std::chrono::seconds(20));
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 1) << r.all;
@@ -218,10 +221,12 @@ TEST(StereoCli, AFifoGivenAsAnImageOrCalibrationIsRefusedInsteadOfHanging) {
 
 TEST(CalibrateCli, ASquareOutside1To500MmIsAUsageErrorInWords) {
   for (const char* sq : {"1e10", "1e308", "1e-300", "0.5", "501", "-25", "nan", "25mm"}) {
-    for (const std::string cmd : {"calibrate --left a --right b -o x.yaml", "measure pairs --calib c.yaml --left a --right b"}) {
+    for (const std::string cmd : {"calibrate --left a --right b -o x.yaml",
+                                  "measure pairs --calib c.yaml --left a --right b"}) {
       const CliRun r = run(cmd + " --square " + sq);
       EXPECT_EQ(r.exit_code, 2) << sq << ": " << r.all;
-      EXPECT_TRUE(has(r, "--square is the side of one chessboard square in mm, from 1 to 500")) << r.all;
+      EXPECT_TRUE(has(r, "--square is the side of one chessboard square in mm, from 1 to 500"))
+          << r.all;
       EXPECT_FALSE(has(r, "Assertion")) << r.all;
     }
   }
@@ -231,7 +236,8 @@ TEST(MeasureCli, PairsExitsOneWhenAModelMeasuredNoSpacing) {
   const std::string dir = opencv_pairs_dir();
   if (dir.empty()) GTEST_SKIP() << "OpenCV sample stereo pairs not found";
   TempDir tmp;
-  const std::string globs = "--left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/right[0-9]*.jpg'";
+  const std::string globs =
+      "--left '" + dir + "/left[0-9]*.jpg' --right '" + dir + "/right[0-9]*.jpg'";
   ASSERT_EQ(run("calibrate " + globs + " -o " + tmp.file("calib.yaml")).exit_code, 0);
   // fx = 1e300: the angle model's triangulation fails at every corner.
   std::ifstream in(tmp.file("calib.yaml"));

@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "common/image_bytes.hpp"
-#include "common/temp_dir.hpp"
 #include "common/run_cli.hpp"
+#include "common/temp_dir.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
 
@@ -366,10 +366,12 @@ fs::path write_face(const fs::path& dir) {
 
 TEST_F(DetectCli, AnImageOverThePixelLimitIsRefusedFromItsHeaderAndTheNextIsDetected) {
   const fs::path bomb = write_bomb(dir_), face = write_face(dir_);
-  const CliResult r = run("detect " + bomb.string() + " " + face.string() + " --out " + (dir_ / "o").string());
+  const CliResult r =
+      run("detect " + bomb.string() + " " + face.string() + " --out " + (dir_ / "o").string());
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_EQ(r.exit_code, 1) << r.describe();
-  EXPECT_NE(r.err.find("'" + bomb.string() + "': it is 20000 x 20000 px (400.0 megapixels), more than the limit of "
+  EXPECT_NE(r.err.find("'" + bomb.string() +
+                       "': it is 20000 x 20000 px (400.0 megapixels), more than the limit of "
                        "40.0 megapixels (set MEALASSIST_MAX_IMAGE_PIXELS"),
             std::string::npos)
       << r.err;
@@ -379,7 +381,8 @@ TEST_F(DetectCli, AnImageOverThePixelLimitIsRefusedFromItsHeaderAndTheNextIsDete
   const CliResult small = run("detect " + face.string() + " --out " + (dir_ / "o").string());
   ::unsetenv("MEALASSIST_MAX_IMAGE_PIXELS");
   EXPECT_EQ(small.exit_code, 1) << small.describe();
-  EXPECT_NE(small.err.find("more than the limit of 0.0 megapixels"), std::string::npos) << small.err;
+  EXPECT_NE(small.err.find("more than the limit of 0.0 megapixels"), std::string::npos)
+      << small.err;
 }
 
 TEST_F(DetectCli, AnImageThatRunsOutOfMemoryIsNamedAndTheBatchGoesOn) {
@@ -395,7 +398,8 @@ TEST_F(DetectCli, AnImageThatRunsOutOfMemoryIsNamedAndTheBatchGoesOn) {
   rlimit limited = before;
   limited.rlim_cur = std::min<rlim_t>(before.rlim_max, rlim_t{2} << 30);
   ASSERT_EQ(::setrlimit(RLIMIT_AS, &limited), 0);
-  const CliResult r = run("detect " + bomb.string() + " " + face.string() + " --json --out " + (dir_ / "o").string());
+  const CliResult r = run("detect " + bomb.string() + " " + face.string() + " --json --out " +
+                          (dir_ / "o").string());
   ASSERT_EQ(::setrlimit(RLIMIT_AS, &before), 0);
   ::unsetenv("MEALASSIST_MAX_IMAGE_PIXELS");
   ASSERT_TRUE(r.exited()) << r.describe();
@@ -416,8 +420,9 @@ TEST_F(DetectCli, AModelThatIsDevZeroOrAFifoIsRefusedNotReadForever) {
   const fs::path fifo = dir_ / "model.fifo";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   for (const std::string& m : {std::string("/dev/zero"), fifo.string()}) {
-    const CliResult r = mealassist::test::run_cli("detect --sample --model " + m + " --out " + (dir_ / "o").string(),
-                                                  std::chrono::seconds(20));
+    const CliResult r = mealassist::test::run_cli(
+        "detect --sample --model " + m + " --out " + (dir_ / "o").string(),
+        std::chrono::seconds(20));
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 1) << r.describe();
     EXPECT_NE(r.err.find("model '" + m + "': is not a regular file"), std::string::npos) << r.err;
