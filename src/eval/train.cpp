@@ -17,6 +17,8 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/landmarks.hpp"
+#include "mealassist/io/checked_file.hpp"
+#include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
 
@@ -132,9 +134,10 @@ int for_each_face_free_view(const TrainOptions& opt, TrainSummary& sum, bool not
                             const std::function<void(const cv::Mat&)>& fn) {
   int photos = 0;
   for (const auto& p : list_images(opt.negatives)) {
-    cv::Mat img = cv::imread(p.string(), cv::IMREAD_COLOR);
+    std::string why;
+    const cv::Mat img = io::try_load_image_bgr(p.string(), why);
     if (img.empty()) {
-      if (note) sum.skipped.push_back(p.string() + ": unreadable");
+      if (note) sum.skipped.push_back(p.string() + ": " + why);
       continue;
     }
     ++photos;
@@ -252,12 +255,11 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
 }
 
 AlignModel read_align_model(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw IoError("model " + file.string() + ": cannot open");
-  std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw IoError("model " + file.string() + ": read error");
+  // A regular file of bounded size: `--model /dev/zero` or a FIFO is refused, not read forever.
+  const std::vector<std::uint8_t> b =
+      io::read_regular_file(file.string(), "model", io::kMaxModelFileBytes);
   try {
-    return AlignModel::parse(std::as_bytes(std::span<const char>(b.data(), b.size())));
+    return AlignModel::parse(std::as_bytes(std::span<const std::uint8_t>(b.data(), b.size())));
   } catch (const ConfigError& e) {
     throw ConfigError("model " + file.string() + ": " + e.what());
   }
@@ -652,9 +654,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       const FaceSample& f = ds.faces[want == n ? i : i * n / want];
       if (!f.landmarks) continue;
       if (opt.folds >= 2 && fold_of(f, opt.folds) == opt.skip_fold) continue;
-      cv::Mat img = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+      std::string why;
+      const cv::Mat img = io::try_load_image_bgr(f.image.string(), why);
       if (img.empty()) {
-        sum.skipped.push_back(f.image.string() + ": unreadable");
+        sum.skipped.push_back(f.image.string() + ": " + why);
         continue;
       }
       if (is_grayscale(img)) {

@@ -3,12 +3,14 @@
 #include <glob.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/common/text.hpp"
+#include "mealassist/io/image_file.hpp"
 
 namespace mealassist::io {
 
@@ -35,8 +37,7 @@ StereoImagePairs pair_images(const std::string& left_glob, const std::string& ri
 }
 
 BoardDetection detect_chessboard(const std::string& path, int cols, int rows) {
-  const cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (img.empty()) throw IoError("cannot read image '" + path + "' (missing or not an image)");
+  const cv::Mat img = load_image_gray(path);  // the checked loader: never blocks on a FIFO
   BoardDetection d;
   d.width_px = img.cols;
   d.height_px = img.rows;
@@ -103,6 +104,16 @@ void parse_board(const std::string& text, int& cols, int& rows) {
   if (x == std::string::npos || !whole(text.substr(0, x), cols) || !whole(text.substr(x + 1), rows))
     throw UsageError("--board needs inner corners as COLSxROWS (e.g. 9x6, each >= 2), got '" +
                      text + "'");
+}
+
+double parse_square(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() ||
+      !(v >= kMinSquareMm && v <= kMaxSquareMm))
+    throw UsageError("--square is the side of one chessboard square in mm, from 1 to 500; got '" +
+                     printable_excerpt(text) + "'");
+  return v;
 }
 
 }  // namespace mealassist::io

@@ -143,6 +143,39 @@ TEST(ServoCli, IdCommandsMatchManualExamples4And5AndWorkOnASingleSimServo) {
   EXPECT_EQ(run("--port sim set-id --to 32").exit_code, 2);
 }
 
+TEST(ServoCli, IdCommandFailuresSayWhichServoTheyMean) {
+  for (const char* action : {"id", "set-id --to 3"}) {
+    auto r =
+        run(std::string("--port sim --sim-fault silence --timeout-ms 20 --retries 0 ") + action);
+    EXPECT_EQ(r.exit_code, 1) << r.all;
+    EXPECT_FALSE(has(r.all, "servo  on")) << action << ": " << r.all;  // no empty servo ID
+    EXPECT_TRUE(has(r.all, "the ICS servo (the only one on the bus")) << action << ": " << r.all;
+  }
+  EXPECT_TRUE(
+      has(run("--port sim --sim-fault silence --timeout-ms 20 --retries 0 set-id --to 3").all,
+          "being given ID 3"));
+}
+
+TEST(ServoCli, SimFaultIsCheckedBeforeAnythingRunsEvenWithDryRun) {
+  struct Case {
+    const char* args;
+    const char* says;
+  } cases[] = {
+      {"--port /dev/ttyUSB0 --sim-fault bogus --dry-run ping", "only goes with --port sim"},
+      {"--sim-fault bogus --dry-run ping", "only goes with --port sim"},
+      {"--port sim --sim-fault silence --dry-run ping", "does nothing with --dry-run"},
+      {"--port sim --sim-fault dead@99 ping", "the servo ID must be 0..31"},
+      {"--port sim --sim-fault late@-1 ping", "the servo ID must be 0..31"},
+      {"--port sim --sim-fault dead@x ping", "needs a whole number"},
+  };
+  for (const auto& c : cases) {
+    auto r = run(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.all;
+    EXPECT_TRUE(has(r.all, c.says)) << c.args << ": " << r.all;
+    EXPECT_TRUE(r.out.empty()) << c.args << ": " << r.out;  // nothing planned or sent
+  }
+}
+
 TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
   struct Case {
     const char* args;

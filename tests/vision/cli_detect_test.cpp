@@ -1,9 +1,12 @@
 // `mealassist detect` end to end: the built binary on the sample, on files, on bad files.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -13,8 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "common/temp_dir.hpp"
+#include "common/image_bytes.hpp"
 #include "common/run_cli.hpp"
+#include "common/temp_dir.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
 
@@ -344,4 +348,85 @@ TEST_F(DetectCli, AModelWithTheThesisPresetIsAUsageError) {
   EXPECT_EQ(r.exit_code, 2) << r.all;
   EXPECT_NE(r.err.find("--model"), std::string::npos) << r.err;
 }
+// An 85 kB JPEG whose header says 20000 x 20000 (400 megapixels) made detect use 5.2 GB.
+fs::path write_bomb(const fs::path& dir) {
+  auto jpg = mealassist::test::encode_image(".jpg", mealassist::test::noise_image(300, 200),
+                                            {cv::IMWRITE_JPEG_QUALITY, 95});
+  mealassist::test::set_jpeg_size(jpg, 20000, 20000);
+  const fs::path p = dir / "bomb.jpg";
+  mealassist::test::write_image_bytes(p.string(), jpg);
+  return p;
+}
+
+fs::path write_face(const fs::path& dir) {
+  const fs::path p = dir / "face.png";
+  EXPECT_TRUE(cv::imwrite(p.string(), mealassist::io::render_synthetic_face({}).bgr));
+  return p;
+}
+
+TEST_F(DetectCli, AnImageOverThePixelLimitIsRefusedFromItsHeaderAndTheNextIsDetected) {
+  const fs::path bomb = write_bomb(dir_), face = write_face(dir_);
+  const CliResult r =
+      run("detect " + bomb.string() + " " + face.string() + " --out " + (dir_ / "o").string());
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("'" + bomb.string() +
+                       "': it is 20000 x 20000 px (400.0 megapixels), more than the limit of "
+                       "40.0 megapixels (set MEALASSIST_MAX_IMAGE_PIXELS"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.out.find(face.string() + ": mouth_closed  face "), std::string::npos) << r.out;
+  // The limit is the environment's when set.
+  ::setenv("MEALASSIST_MAX_IMAGE_PIXELS", "1000", 1);
+  const CliResult small = run("detect " + face.string() + " --out " + (dir_ / "o").string());
+  ::unsetenv("MEALASSIST_MAX_IMAGE_PIXELS");
+  EXPECT_EQ(small.exit_code, 1) << small.describe();
+  EXPECT_NE(small.err.find("more than the limit of 0.0 megapixels"), std::string::npos)
+      << small.err;
+}
+
+TEST_F(DetectCli, AnImageThatRunsOutOfMemoryIsNamedAndTheBatchGoesOn) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves more address space than the limit this test sets";
+#endif
+  const fs::path bomb = write_bomb(dir_), face = write_face(dir_);
+  // The pixel limit raised past the bomb, and 2 GB of address space for the command: decoding
+  // (1.2 GB) succeeds and detecting on it does not.
+  ::setenv("MEALASSIST_MAX_IMAGE_PIXELS", "1000000000", 1);
+  rlimit before{};
+  ASSERT_EQ(::getrlimit(RLIMIT_AS, &before), 0);
+  rlimit limited = before;
+  limited.rlim_cur = std::min<rlim_t>(before.rlim_max, rlim_t{2} << 30);
+  ASSERT_EQ(::setrlimit(RLIMIT_AS, &limited), 0);
+  const CliResult r = run("detect " + bomb.string() + " " + face.string() + " --json --out " +
+                          (dir_ / "o").string());
+  ASSERT_EQ(::setrlimit(RLIMIT_AS, &before), 0);
+  ::unsetenv("MEALASSIST_MAX_IMAGE_PIXELS");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("'" + bomb.string() + "'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not enough memory"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("bad_alloc"), std::string::npos) << r.err;
+  const auto recs = json_lines(r.out);
+  ASSERT_EQ(recs.size(), 2u) << r.out;
+  EXPECT_EQ(recs[0].value("file", ""), bomb.string());
+  EXPECT_TRUE(recs[0].contains("error"));
+  EXPECT_EQ(recs[1].value("file", ""), face.string());
+  EXPECT_FALSE(recs[1].contains("error")) << recs[1].dump();
+  EXPECT_TRUE(recs[1]["face"]["found"].get<bool>()) << recs[1].dump();
+}
+
+TEST_F(DetectCli, AModelThatIsDevZeroOrAFifoIsRefusedNotReadForever) {
+  const fs::path fifo = dir_ / "model.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& m : {std::string("/dev/zero"), fifo.string()}) {
+    const CliResult r = mealassist::test::run_cli(
+        "detect --sample --model " + m + " --out " + (dir_ / "o").string(),
+        std::chrono::seconds(20));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    EXPECT_EQ(r.exit_code, 1) << r.describe();
+    EXPECT_NE(r.err.find("model '" + m + "': is not a regular file"), std::string::npos) << r.err;
+  }
+}
+
 }  // namespace
