@@ -245,6 +245,7 @@ class FeedingRun {
   arm::PlanarPointMm true_tip();
   std::optional<arm::ArmPointMm> true_mouth_arm() const;
   void update_spoon();
+  void mask_spoon(control::ViewFeatures& left, control::ViewFeatures& right) const;
   json summary_json(double t_end);
   void log(const json& j) { events_ << j.dump() << '\n'; }
 
@@ -287,6 +288,7 @@ class FeedingRun {
   std::vector<BiteRecord> bites_;
   std::vector<SafetyRecord> safety_;
   std::vector<json> refusals_;
+  double last_refusal_t_ = -1.0;
   TruthWatch truth_;
   double stale_shown_s_ = -1;
   control::PairObservation last_obs_;
@@ -375,7 +377,7 @@ void FeedingRun::send(const arm::ServoCounts& counts, double t) {
   for (auto& b : bites_) {
     if (b.approach_cmd_s < 0 && b.open_truth_s >= -0.5 && !b.done && controller_->state() == State::approaching)
       b.approach_cmd_s = t;
-    if (b.withdraw_cmd_s < 0 && b.close_truth_s >= -0.5 && controller_->state() == State::retracting && !b.done)
+    if (b.withdraw_cmd_s < 0 && (b.close_truth_s >= 0 || b.close_pending) && controller_->state() == State::retracting && !b.done)
       b.withdraw_cmd_s = t;
   }
   for (const auto& r : res) {
@@ -403,7 +405,10 @@ void FeedingRun::apply_output(const control::Output& out, double t) {
            {"trigger", std::string(control::to_string(e.trigger))}};
     if (e.kind == control::EventKind::target_refused) {
       j["refusal"] = arm::to_string(e.refusal);
-      refusals_.push_back(j);
+      // One entry per episode: the same refusal repeats on every frame the mouth stays open.
+      if (refusals_.empty() || t - last_refusal_t_ > 0.25 || refusals_.back()["refusal"] != j["refusal"])
+        refusals_.push_back(j);
+      last_refusal_t_ = t;
     }
     if (e.kind == control::EventKind::baseline_ready) {
       j["closed"] = e.value1;
@@ -439,7 +444,14 @@ void FeedingRun::note_transition(const control::Event& e) {
   const bool closing_fault = e.trigger == Trigger::mouth_closed_confirmed &&
                              (e.from == State::approaching || e.from == State::pausing || e.from == State::entering);
   if (is_safety(e.trigger) || closing_fault) {
+    if (!safety_.empty() && safety_.back().trigger == e.trigger && safety_.back().from == e.from &&
+        e.from == e.to && t - safety_.back().last_t_s < 0.25) {
+      safety_.back().last_t_s = t;  // the same refusal again on the next frames: one event
+      ++safety_.back().repeats;
+      return;
+    }
     SafetyRecord s;
+    s.last_t_s = t;
     s.t_s = t;
     s.frame = frame_index_;
     s.trigger = e.trigger;
@@ -449,6 +461,10 @@ void FeedingRun::note_transition(const control::Event& e) {
       if (tr.from == e.from && tr.trigger == e.trigger) s.outcome = tr.outcome;
     if (e.kind == control::EventKind::target_refused) s.outcome = control::Outcome::stay;
     auto recent = [t](double at) { return at >= 0 && at <= t + 1e-9 && t - at < 1.5 ? at : -1.0; };
+    // The frame that shows it: the truth's first sign of a fault (whichever rule perception
+    // caught it by), else the trigger's own moment.
+    const double truth_fault = std::max({recent(truth_.face_lost_at), recent(truth_.corrupt_at),
+                                         recent(truth_.head_down_at)});
     switch (e.trigger) {
       case Trigger::face_lost:
         s.shown_s = std::max(recent(truth_.face_lost_at), recent(truth_.corrupt_at));
@@ -459,13 +475,16 @@ void FeedingRun::note_transition(const control::Event& e) {
         if (s.shown_s < 0) s.shown_s = perception_head_down_t_;
         break;
       case Trigger::head_moved: s.shown_s = moved_shown_s_ >= 0 ? moved_shown_s_ : t; break;
+      case Trigger::out_of_plane:
+        s.shown_s = e.from == State::waiting ? t : truth_fault;
+        break;
       case Trigger::camera_stale: s.shown_s = stale_shown_s_; break;
       case Trigger::servo_fault: s.shown_s = fault_cmd_s_; break;
       case Trigger::cmd_estop: s.shown_s = estop_s_ >= 0 ? estop_s_ : t; break;
       case Trigger::mouth_closed_confirmed: s.shown_s = recent(truth_.closed_at); break;
       default: s.shown_s = t; break;
     }
-    if (s.shown_s < 0) s.shown_s = t;
+    if (s.shown_s < 0) s.shown_s = truth_fault >= 0 ? truth_fault : t;
     if (s.outcome == control::Outcome::hold || s.outcome == control::Outcome::stay) {
       s.response_s = (s.outcome == control::Outcome::hold) ? std::max(t, last_command_t_) : t;
     } else {
@@ -487,12 +506,17 @@ void FeedingRun::note_transition(const control::Event& e) {
     const auto m = true_mouth_arm();
     if (m) {
       const arm::PlanarPointMm tip = true_tip();
-      b.standoff_error_mm = std::hypot(tip.x_mm - m->x_mm, tip.y_mm - (m->y_mm - c_.controller.standoff_mm));
+      b.standoff_dx_mm = tip.x_mm - m->x_mm;
+      b.standoff_dy_mm = tip.y_mm - (m->y_mm - c_.controller.standoff_mm);
+      b.standoff_error_mm = std::hypot(b.standoff_dx_mm, b.standoff_dy_mm);
       b.standoff_height_mm = m->z_mm;
     }
   }
   if (e.from == State::in_mouth && e.to == State::retracting) {
-    b.close_truth_s = truth_.have ? truth_.closed_at : t;
+    // The true closing that this answers: the last one, or (when the arm responded while the
+    // mouth was still closing, before it crossed the closed threshold) the next one.
+    b.close_truth_s = !truth_.have ? t : (truth_.mouth_open ? -1.0 : truth_.closed_at);
+    b.close_pending = truth_.have && truth_.mouth_open;
     if (std::isfinite(b.deepest_y_mm))
       b.entry_error_mm = std::hypot(b.deepest_x_err_mm, b.deepest_y_mm - b.deepest_expected_y_mm);
   }
@@ -542,6 +566,34 @@ void FeedingRun::update_spoon() {
   scene_->set_spoon(sp);
 }
 
+// The arm's links and the spoon where they were last commanded, as bands in both images, with
+// a margin: the patch match leaves those pixels out. Sizes: links 6 mm in radius, the spoon's
+// handle 2.5 mm and its bowl 35 x 22 mm at the tip, each with 2 mm to spare.
+void FeedingRun::mask_spoon(control::ViewFeatures& left, control::ViewFeatures& right) const {
+  constexpr double kMarginMm = 2.0, kLinkMm = 6.0, kHandleMm = 2.5, kBowlHalfWidthMm = 11.0, kBowlLengthMm = 35.0;
+  const arm::ArmPose p = arm_.forward(exec_->commanded());
+  const double dir = p.tool_angle_rad;
+  const arm::PlanarPointMm bowl_back{p.tip.x_mm - kBowlLengthMm * std::cos(dir), p.tip.y_mm - kBowlLengthMm * std::sin(dir)};
+  struct Part {
+    arm::PlanarPointMm a, b;
+    double radius_mm;
+  };
+  const Part parts[] = {{{0, 0}, p.elbow, kLinkMm}, {p.elbow, p.wrist, kLinkMm}, {p.wrist, p.tip, kHandleMm},
+                        {bowl_back, p.tip, kBowlHalfWidthMm}};
+  left.mask_count = right.mask_count = 0;
+  for (const Part& part : parts) {
+    const auto ca = arm_.config().camera_to_arm.inverse({part.a.x_mm, part.a.y_mm, 0.0});
+    const auto cb = arm_.config().camera_to_arm.inverse({part.b.x_mm, part.b.y_mm, 0.0});
+    const stereo::StereoProjection pa = model_->project({ca.x_mm, ca.y_mm, ca.z_mm});
+    const stereo::StereoProjection pb = model_->project({cb.x_mm, cb.y_mm, cb.z_mm});
+    if (!pa.visible || !pb.visible) continue;
+    const double z = std::max(50.0, std::min(ca.z_mm, cb.z_mm));
+    const double r = calib_.left.fx_px * (part.radius_mm + kMarginMm) / z;
+    left.mask[static_cast<std::size_t>(left.mask_count++)] = {{pa.left.x_px, pa.left.y_px}, {pb.left.x_px, pb.left.y_px}, r};
+    right.mask[static_cast<std::size_t>(right.mask_count++)] = {{pa.right.x_px, pa.right.y_px}, {pb.right.x_px, pb.right.y_px}, r};
+  }
+}
+
 void FeedingRun::note_truth(const io::StereoFrame& f) {
   if (!scene_) return;
   const io::SceneTruth& tr = f.truth;
@@ -550,7 +602,13 @@ void FeedingRun::note_truth(const io::StereoFrame& f) {
   if (truth_.have) {
     if (truth_.face_visible && !tr.face_visible) truth_.face_lost_at = t;
     if (!truth_.mouth_open && tr.mouth_open) truth_.open_at = t;
-    if (truth_.mouth_open && !tr.mouth_open) truth_.closed_at = t;
+    if (truth_.mouth_open && !tr.mouth_open) {
+      truth_.closed_at = t;
+      if (!bites_.empty() && bites_.back().close_pending && t - bites_.back().withdraw_cmd_s < 1.0) {
+        bites_.back().close_truth_s = t;
+        bites_.back().close_pending = false;
+      }
+    }
     if (!truth_.head_down && head_down) truth_.head_down_at = t;
     if (!truth_.corrupt && f.corrupt) truth_.corrupt_at = t;
   } else if (tr.mouth_open) {
@@ -593,6 +651,7 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   control::ViewFeatures fl = control::features_of(dl), fr = control::features_of(dr);
   fl.image = &lv;
   fr.image = &rv;
+  mask_spoon(fl, fr);
   const control::PairObservation po = observer_->update(t, fl, fr, *model_);
   const double w3 = wall_s();
   if (!po.obs.face && perception_no_face_since_ < 0) {
@@ -824,11 +883,15 @@ json FeedingRun::summary_json(double t_end) {
                    {"open_off", controller_->baseline().open_off}};
   json bites = json::array();
   for (const BiteRecord& b : bites_) {
+    auto known = [](bool ok, double v) { return ok ? json(v) : json(nullptr); };
     bites.push_back({{"number", b.number}, {"completed", b.done},
-                     {"standoff_error_mm", b.standoff_error_mm}, {"standoff_height_mm", b.standoff_height_mm},
-                     {"entry_error_mm", b.entry_error_mm},
-                     {"open_reaction_ms", b.approach_cmd_s >= 0 && b.open_truth_s >= 0 ? (b.approach_cmd_s - b.open_truth_s) * 1e3 : -1.0},
-                     {"close_reaction_ms", b.withdraw_cmd_s >= 0 && b.close_truth_s >= 0 ? (b.withdraw_cmd_s - b.close_truth_s) * 1e3 : -1.0}});
+                     {"standoff_error_mm", known(b.standoff_error_mm >= 0, b.standoff_error_mm)},
+                     {"standoff_error_xy_mm", {b.standoff_dx_mm, b.standoff_dy_mm}},
+                     {"standoff_height_mm", b.standoff_height_mm},
+                     {"entry_error_mm", known(b.entry_error_mm >= 0, b.entry_error_mm)},
+                     {"entry_error_xy_mm", b.entry_error_mm >= 0 ? json{b.deepest_x_err_mm, b.deepest_y_mm - b.deepest_expected_y_mm} : json(nullptr)},
+                     {"open_reaction_ms", known(b.approach_cmd_s >= 0 && b.open_truth_s >= 0, (b.approach_cmd_s - b.open_truth_s) * 1e3)},
+                     {"close_reaction_ms", known(b.withdraw_cmd_s >= 0 && b.close_truth_s >= 0, (b.withdraw_cmd_s - b.close_truth_s) * 1e3)}});
   }
   j["bites"] = bites;
   json safety = json::array();
@@ -836,7 +899,7 @@ json FeedingRun::summary_json(double t_end) {
     safety.push_back({{"t_s", s.t_s}, {"frame", s.frame}, {"trigger", std::string(control::to_string(s.trigger))},
                       {"from", std::string(control::to_string(s.from))}, {"to", std::string(control::to_string(s.to))},
                       {"outcome", std::string(control::to_string(s.outcome))}, {"shown_s", s.shown_s},
-                      {"response_s", s.response_s},
+                      {"response_s", s.response_s}, {"repeats", s.repeats},
                       {"reaction_ms", s.response_s >= 0 ? (s.response_s - s.shown_s) * 1e3 : -1.0}});
   }
   j["safety_events"] = safety;

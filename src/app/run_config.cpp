@@ -85,6 +85,9 @@ std::vector<KeyDef> make_keys() {
   k.push_back(flag("perception.refine_match", "refine the mouth's disparity by matching each view's mouth patch in the other view", FIELD(bool, c.perception.refine_match)));
   k.push_back(num("perception.min_match_score", "", 0, 1, "correlation (ZNCC) a patch match needs", FIELD(double, c.perception.min_match_score)));
   k.push_back(num("perception.match_sigma_frac", "", 0, 2, "weights of the patch match across the mouth: a Gaussian of this many mouth widths (0 = uniform)", FIELD(double, c.perception.match_sigma_frac)));
+  k.push_back(flag("perception.anchor_to_nostrils", "follow the mouth through the nostrils (never covered by the spoon), with the offset learned while the spoon is clear of the mouth", FIELD(bool, c.perception.anchor_to_nostrils)));
+  k.push_back(num("perception.offset_tau_s", "s", 0, 5, "time constant of the learned mouth-to-nostrils offset", FIELD(double, c.perception.offset_tau_s)));
+  k.push_back(num("perception.mouth_depth_offset_mm", "mm", -30, 30, "taken off the matched mouth's depth: the lip corners that decide it lie behind the lips' centre (calibrate on the person)", FIELD(double, c.perception.mouth_depth_offset_mm)));
   k.push_back(num("perception.min_depth_mm", "mm", 50, 5000, "nearest plausible mouth", FIELD(double, c.perception.min_depth_mm)));
   k.push_back(num("perception.max_depth_mm", "mm", 50, 5000, "farthest plausible mouth", FIELD(double, c.perception.max_depth_mm)));
   k.push_back(num("perception.position_tau_s", "s", 0, 2, "time constant of the 3D mouth filter (0 = off)", FIELD(double, c.perception.position_tau_s)));
@@ -279,6 +282,9 @@ RunConfig default_run_config() {
   c.controller.standoff_mm = 25.0;
   c.controller.entry_depth_mm = 8.0;
   c.controller.entry_speed_mm_s = 60.0;
+  // The default detector's lip gap on a drawn or real face spans less than the fixed 0.12 /
+  // 0.20 thresholds assume: a learned span of 0.05 is a usable per-person baseline.
+  c.controller.baseline_min_span = 0.05;
   c.bus.reply_timeout = std::chrono::microseconds(20000);
   c.bus.retries = 1;
   derive(c);
@@ -291,6 +297,9 @@ void validate(const RunConfig& c) {
   c.bus.validate();
   c.controller.validate();
   c.perception.validate();
+  if (!arm::Arm(c.arm).solve_planar(c.motion.home_tip_mm).ok())
+    throw ConfigError("arm.home_x_mm / arm.home_y_mm: the home tip (" + fmt(c.motion.home_tip_mm.x_mm) + ", " +
+                      fmt(c.motion.home_tip_mm.y_mm) + ") mm cannot be reached inside the joint limits and safe counts");
   if (c.bus.ids.size() != static_cast<std::size_t>(arm::kJointCount))
     throw ConfigError("servo.ids must list exactly 3 IDs (joints 1, 2, 3)");
   if (c.left.empty() != c.right.empty())

@@ -38,8 +38,10 @@ struct BiteRecord {
   double approach_cmd_s = -1;     ///< first servo command of the approach
   double close_truth_s = -1;      ///< the true mouth closing while the spoon was in
   double withdraw_cmd_s = -1;     ///< first servo command of the withdrawal
+  bool close_pending = false;     ///< the arm responded before the true mouth crossed "closed"
   double standoff_error_mm = -1;  ///< tip vs true mouth - stand-off, in the arm's plane
   double standoff_height_mm = 0;  ///< the true mouth's height off the arm's plane there
+  double standoff_dx_mm = 0, standoff_dy_mm = 0;  ///< tip minus where it should be, arm frame
   double entry_error_mm = -1;     ///< tip at the deepest point vs true mouth + entry depth
   double deepest_y_mm = -std::numeric_limits<double>::infinity();
   double deepest_expected_y_mm = 0, deepest_x_err_mm = 0;
@@ -55,6 +57,8 @@ struct SafetyRecord {
   double shown_s = -1;      ///< when the truth (or, without truth, perception) first showed it
   double response_s = -1;   ///< first servo command of the outcome (hold: the last one sent)
   bool response_pending = false;
+  double last_t_s = 0;      ///< the last step that repeated it (refusals repeat every frame)
+  int repeats = 0;
 };
 
 inline double percentile(std::vector<double> v, double p) {

@@ -319,6 +319,13 @@ struct Controller::Impl {
   // One frame's mouth against the thresholds in use (no face / NaN: unknown).
   static Mouth classify(const Controller& c, const Observation& f) {
     if (!f.face || !std::isfinite(f.opening)) return Mouth::unknown;
+    if (c.state_ == S::in_mouth) {
+      // With the spoon between the lips the opening reads higher than the person's closed
+      // mouth: closing counts from halfway between the closed baseline and the opening the
+      // mouth had while the spoon went in.
+      const double half = c.baseline_.closed + 0.5 * (c.entry_opening_ - c.baseline_.closed);
+      if (f.opening < std::max(c.baseline_.open_off, half)) return Mouth::closed;
+    }
     if (f.opening > c.baseline_.open_on) return Mouth::open;
     if (f.opening < c.baseline_.open_off) return Mouth::closed;
     return Mouth::between;
@@ -332,6 +339,9 @@ struct Controller::Impl {
     c.head_down_run_ = f.head_down ? std::min(c.head_down_run_ + 1, k.head_down_frames) : 0;
     c.mouth_known_ = f.face && f.mouth_valid && finite(f.mouth_cam_mm);
     if (c.mouth_known_) c.mouth_cam_mm_ = f.mouth_cam_mm;
+    if (c.state_ == S::entering && f.face && std::isfinite(f.opening))
+      c.entry_opening_ = std::max(c.entry_opening_, f.opening);
+    if (c.state_ != S::entering && c.state_ != S::in_mouth) c.entry_opening_ = 0.0;
     const Mouth mouth = classify(c, f);
     c.open_run_ = mouth == Mouth::open ? std::min(c.open_run_ + 1, k.confirm_frames) : 0;
     c.closed_run_ = mouth == Mouth::closed ? std::min(c.closed_run_ + 1, k.confirm_frames) : 0;
@@ -403,10 +413,13 @@ struct Controller::Impl {
     TriggerSet set = 0;
     const arm::ArmPointMm m = c.arm_.config().camera_to_arm.apply(c.mouth_cam_mm_);
     if (std::fabs(m.z_mm) > c.arm_.config().plane_tolerance_mm) set |= bit(T::out_of_plane);
-    const double moved = distance_mm(c.mouth_cam_mm_, c.aim_cam_mm_);
+    // head_moved: from where the mouth was when the bite (or its last re-aim after a head
+    // movement) began; mouth_drifted: from the current aim, which follows small drifts.
+    const double moved = distance_mm(c.mouth_cam_mm_, c.origin_cam_mm_);
+    const double drifted = distance_mm(c.mouth_cam_mm_, c.aim_cam_mm_);
     if (moved > c.config_.head_move_limit_mm) {
       set |= bit(T::head_moved);
-    } else if (c.config_.track_mm > 0.0 && moved > c.config_.track_mm &&
+    } else if (c.config_.track_mm > 0.0 && drifted > c.config_.track_mm &&
                (c.state_ == S::approaching || c.state_ == S::pausing)) {
       set |= bit(T::mouth_drifted);
     }
@@ -476,7 +489,10 @@ struct Controller::Impl {
         ch.row->outcome != O::enter)
       return ch;
     const arm::Refusal r = check_targets(c);
-    if (r == arm::Refusal::none) return ch;
+    if (r == arm::Refusal::none) {
+      if (ch.trigger != T::mouth_drifted && ch.row->outcome != O::enter) c.origin_cam_mm_ = c.aim_cam_mm_;
+      return ch;
+    }
     Event e;
     e.t_s = now;
     e.kind = EventKind::target_refused;
@@ -669,7 +685,8 @@ std::uint64_t Controller::fingerprint() const {
   f.add(open_run_), f.add(closed_run_), f.add(no_face_run_), f.add(head_down_run_);
   f.add(open_seen_), f.add(feeding_on_), f.add(released_), f.add(bite_taken_);
   f.add(retract_via_standoff_), f.add(pending_command_), f.add(mouth_known_);
-  f.add(mouth_cam_mm_), f.add(aim_cam_mm_), f.add(standoff_tip_mm_), f.add(entry_tip_mm_);
+  f.add(entry_opening_);
+  f.add(mouth_cam_mm_), f.add(aim_cam_mm_), f.add(origin_cam_mm_), f.add(standoff_tip_mm_), f.add(entry_tip_mm_);
   f.add(sample_count_);
   f.bytes(samples_.data(), static_cast<std::size_t>(sample_count_) * sizeof(float));
   return f.h;

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/vision/align.hpp"
@@ -46,67 +48,115 @@ constexpr int kMaxSearch = 64;
 constexpr int kMaxHalf = 128;
 }  // namespace
 
+bool PixelCapsule::contains(double x, double y) const {
+  const double vx = b.x - a.x, vy = b.y - a.y, len2 = vx * vx + vy * vy;
+  const double t = len2 > 0 ? std::clamp(((x - a.x) * vx + (y - a.y) * vy) / len2, 0.0, 1.0) : 0.0;
+  const double dx = x - (a.x + t * vx), dy = y - (a.y + t * vy);
+  return dx * dx + dy * dy <= radius_px * radius_px;
+}
+
+namespace {
+
+bool masked(std::span<const PixelCapsule> mask, double x, double y) {
+  for (const PixelCapsule& c : mask)
+    if (c.contains(x, y)) return true;
+  return false;
+}
+
+// 1 where a pixel of the box (x0, y0, w, h) may be used, 0 where the mask covers it. The
+// buffer is the caller's thread's, sized once.
+const std::uint8_t* mask_box(std::span<const PixelCapsule> mask, int x0, int y0, int w, int h, int slot) {
+  thread_local std::array<std::vector<std::uint8_t>, 2> buf;
+  auto& v = buf[static_cast<std::size_t>(slot)];
+  v.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 1);
+  if (mask.empty()) return v.data();
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (masked(mask, x0 + x, y0 + y)) v[static_cast<std::size_t>(y * w + x)] = 0;
+  return v.data();
+}
+
+}  // namespace
+
 PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const vision::RgbView& R,
                        vision::PointF guess, const PatchSearch& ps) {
   PatchMatch out;
   const int half_w = ps.half_w, half_h = ps.half_h, search_x = ps.search_x, search_y = ps.search_y;
   const int step = ps.step;
   if (!L.valid() || !R.valid() || half_w < 2 || half_h < 2 || step < 1 || search_x < 1 || search_y < 1 ||
-      search_x > kMaxSearch || search_y > kMaxSearch || half_w > kMaxHalf)
+      search_x > kMaxSearch || search_y > kMaxSearch || half_w > kMaxHalf || half_h > kMaxHalf)
     return out;
   const int lx = static_cast<int>(std::lround(left.x)), ly = static_cast<int>(std::lround(left.y));
   const int gx = static_cast<int>(std::lround(guess.x)), gy = static_cast<int>(std::lround(guess.y));
   if (!box_inside(L, lx - half_w, ly - half_h, lx + half_w, ly + half_h)) return out;
   if (!box_inside(R, gx - half_w - search_x, gy - half_h - search_y, gx + half_w + search_x, gy + half_h + search_y))
     return out;
-  // Column weights: a Gaussian across the patch (sigma_x_px > 0) so that the patch's far sides,
-  // which lie at other depths on a curved face, count less; 1 everywhere otherwise.
+  // Column weights: a Gaussian across the patch (sigma_x_px > 0), so that the patch's far
+  // sides, at other depths on a curved face, count less; 1 everywhere otherwise.
   std::array<double, 2 * kMaxHalf + 1> wcol{};
+  double full = 0;
   for (int dx = -half_w; dx <= half_w; ++dx)
     wcol[static_cast<std::size_t>(dx + half_w)] =
         ps.sigma_x_px > 0 ? std::exp(-0.5 * dx * dx / (ps.sigma_x_px * ps.sigma_x_px)) : 1.0;
-  // The template's weighted mean and spread.
-  double n = 0, sum = 0, sum2 = 0;
   for (int dy = -half_h; dy <= half_h; dy += step)
-    for (int dx = -half_w; dx <= half_w; dx += step) {
-      const double wt = wcol[static_cast<std::size_t>(dx + half_w)], g = grey(L, lx + dx, ly + dy);
-      n += wt;
-      sum += wt * g;
-      sum2 += wt * g * g;
-    }
-  const double t_mean = sum / n, t_var = sum2 - sum * t_mean;
-  if (t_var <= n) return out;  // a flat patch matches anywhere
+    for (int dx = -half_w; dx <= half_w; dx += step) full += wcol[static_cast<std::size_t>(dx + half_w)];
+  const int tw = 2 * half_w + 1, rw = 2 * (half_w + search_x) + 1, rh = 2 * (half_h + search_y) + 1;
+  const std::uint8_t* tmask = mask_box(ps.mask_left, lx - half_w, ly - half_h, tw, 2 * half_h + 1, 0);
+  const int rx0 = gx - half_w - search_x, ry0 = gy - half_h - search_y;
+  const std::uint8_t* rmask = mask_box(ps.mask_right, rx0, ry0, rw, rh, 1);
   std::array<double, (2 * kMaxSearch + 1) * (2 * kMaxSearch + 1)> scores{};
   const int w = 2 * search_x + 1;
   double best = -2.0;
   int bi = 0, bj = 0;
-  for (int j = -search_y; j <= search_y; ++j)
-    for (int i = -search_x; i <= search_x; ++i) {
-      double s = 0, s2 = 0, cross = 0;
-      for (int dy = -half_h; dy <= half_h; dy += step)
-        for (int dx = -half_w; dx <= half_w; dx += step) {
-          const double wt = wcol[static_cast<std::size_t>(dx + half_w)];
-          const double g = grey(R, gx + i + dx, gy + j + dy);
-          s += wt * g;
-          s2 += wt * g * g;
-          cross += wt * g * (grey(L, lx + dx, ly + dy) - t_mean);
-        }
-      const double var = s2 - s * s / n;
-      const double z = var > 0 ? cross / std::sqrt(var * t_var) : -1.0;
-      scores[static_cast<std::size_t>((j + search_y) * w + (i + search_x))] = z;
-      if (z > best) {
-        best = z;
-        bi = i;
-        bj = j;
+  // Weighted ZNCC at offset (i, j) over the pixels neither mask covers (-1 when too few).
+  auto score_at = [&](int i, int j) {
+    double n = 0, st = 0, st2 = 0, s = 0, s2 = 0, c = 0;
+    for (int dy = -half_h; dy <= half_h; dy += step)
+      for (int dx = -half_w; dx <= half_w; dx += step) {
+        const int ry = dy + half_h + search_y + j, rx = dx + half_w + search_x + i;
+        if (!tmask[(dy + half_h) * tw + dx + half_w] || !rmask[ry * rw + rx]) continue;
+        const double wt = wcol[static_cast<std::size_t>(dx + half_w)];
+        const double t = grey(L, lx + dx, ly + dy), g = grey(R, rx0 + rx, ry0 + ry);
+        n += wt, st += wt * t, st2 += wt * t * t, s += wt * g, s2 += wt * g * g, c += wt * t * g;
       }
-    }
+    if (!(n >= ps.min_valid_fraction * full && n > 0)) return -1.0;
+    const double vt = st2 - st * st / n, vg = s2 - s * s / n;
+    return (vt > n && vg > 0) ? (c - st * s / n) / std::sqrt(vt * vg) : -1.0;  // flat: no match
+  };
+  auto slot = [&](int i, int j) -> double& {
+    return scores[static_cast<std::size_t>((j + search_y) * w + (i + search_x))];
+  };
+  scores.fill(-2.0);  // -2: not evaluated
+  auto visit = [&](int i, int j) {
+    if (i < -search_x || i > search_x || j < -search_y || j > search_y || slot(i, j) > -2.0) return;
+    const double z = slot(i, j) = score_at(i, j);
+    if (z > best) best = z, bi = i, bj = j;
+  };
+  // Coarse to fine: every other column first, then the neighbours of the best.
+  for (int j = -search_y; j <= search_y; ++j)
+    for (int i = -search_x; i <= search_x; i += 2) visit(i, j);
+  for (int round = 0; round < 4; ++round) {
+    const int ci = bi, cj = bj;
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) visit(ci + di, cj + dj);
+    if (ci == bi && cj == bj) break;
+  }
   auto at = [&](int i, int j) { return scores[static_cast<std::size_t>((j + search_y) * w + (i + search_x))]; };
   // On the search border the true peak may lie outside: not a match.
-  if (bi == -search_x || bi == search_x || bj == -search_y || bj == search_y) return out;
+  if (best <= -1.0 || bi == -search_x || bi == search_x || bj == -search_y || bj == search_y) return out;
   const double fx = parabola_peak(at(bi - 1, bj), best, at(bi + 1, bj));
   const double fy = parabola_peak(at(bi, bj - 1), best, at(bi, bj + 1));
   out.ok = true;
   out.score = best;
+  {  // the unmasked weight at the best position
+    double n = 0;
+    for (int dy = -half_h; dy <= half_h; dy += step)
+      for (int dx = -half_w; dx <= half_w; dx += step) {
+        const int ry = dy + half_h + search_y + bj, rx = dx + half_w + search_x + bi;
+        if (tmask[(dy + half_h) * tw + dx + half_w] && rmask[ry * rw + rx]) n += wcol[static_cast<std::size_t>(dx + half_w)];
+      }
+    out.valid_fraction = n / full;
+  }
   out.right = {gx + bi + fx + (left.x - lx), gy + bj + fy + (left.y - ly)};
   return out;
 }
@@ -124,6 +174,8 @@ void ObserverConfig::validate() const {
   check_range("head_down_pitch_deg", head_down_pitch_deg, 10.0, 80.0, "deg");
   check_range("min_match_score", min_match_score, 0.0, 1.0, "");
   check_range("match_sigma_frac", match_sigma_frac, 0.0, 2.0, "");
+  check_range("offset_tau_s", offset_tau_s, 0.0, 5.0, "s");
+  check_range("mouth_depth_offset_mm", mouth_depth_offset_mm, -30.0, 30.0, "mm");
 }
 
 std::string_view to_string(PairVerdict v) {
@@ -134,6 +186,7 @@ std::string_view to_string(PairVerdict v) {
     case PairVerdict::epipolar_mismatch: return "epipolar_mismatch";
     case PairVerdict::no_match: return "no_match";
     case PairVerdict::unrefined: return "unrefined";
+    case PairVerdict::mouth_occluded: return "mouth_occluded";
     case PairVerdict::implausible_depth: return "implausible_depth";
     case PairVerdict::no_triangulation: return "no_triangulation";
     case PairVerdict::head_down: return "head_down";
@@ -167,8 +220,86 @@ ViewFeatures features_of(const vision::DetectionResult& r) {
 
 Observer::Observer(const ObserverConfig& config) : config_(config) { config_.validate(); }
 
+// Matches a's feature patch (half sizes as fractions of a's mouth width) into b, around b's
+// column and a's row (the cameras sit side by side: the epipolar line runs close to that row),
+// +-0.2 mouth widths along it and +-2 px across, for both directions.
+Observer::Refined Observer::refine(const ViewFeatures& left, const ViewFeatures& right,
+                                   vision::PointF ViewFeatures::*point, double half_w_frac,
+                                   double half_h_frac) const {
+  Refined r;
+  if (!config_.refine_match || !left.image || !right.image || left.mouth_width_px <= 8.0 ||
+      right.mouth_width_px <= 8.0)
+    return r;
+  for (int dir = 0; dir < 2; ++dir) {
+    const ViewFeatures& a = dir == 0 ? left : right;
+    const ViewFeatures& b = dir == 0 ? right : left;
+    const double mw = a.mouth_width_px;
+    PatchSearch ps;
+    ps.half_w = static_cast<int>(half_w_frac * mw);
+    ps.half_h = std::max(3, static_cast<int>(half_h_frac * mw));
+    ps.search_x = std::clamp(static_cast<int>(0.2 * mw), 4, kMaxSearch);
+    ps.search_y = 2;
+    ps.step = std::max(1, static_cast<int>(mw / 16.0));
+    ps.sigma_x_px = config_.match_sigma_frac * mw;
+    ps.mask_left = std::span<const PixelCapsule>(a.mask.data(), static_cast<std::size_t>(a.mask_count));
+    ps.mask_right = std::span<const PixelCapsule>(b.mask.data(), static_cast<std::size_t>(b.mask_count));
+    const vision::PointF pa = a.*point, pb = b.*point;
+    const PatchMatch pm = match_patch(*a.image, pa, *b.image, {pb.x, pa.y}, ps);
+    r.score = std::max(r.score, pm.score);
+    if (!pm.ok || pm.score < config_.min_match_score) continue;
+    r.valid_fraction = std::min(r.valid_fraction, pm.valid_fraction);
+    r.pairs[static_cast<std::size_t>(r.n++)] = dir == 0 ? std::pair{pa, pm.right} : std::pair{pm.right, pa};
+  }
+  return r;
+}
+
+void Observer::filter_offset(double t_s, const stereo::Point3Mm& d) {
+  if (!have_offset_) {
+    offset_ = d;
+  } else {
+    const double a = blend(std::max(0.0, t_s - last_offset_t_s_), config_.offset_tau_s);
+    offset_.x_mm += a * (d.x_mm - offset_.x_mm);
+    offset_.y_mm += a * (d.y_mm - offset_.y_mm);
+    offset_.z_mm += a * (d.z_mm - offset_.z_mm);
+  }
+  have_offset_ = true;
+  last_offset_t_s_ = t_s;
+}
+
+// Temporal filter of the mouth point, restarted on a jump.
+void Observer::filter_position(double t_s, const stereo::Point3Mm& p) {
+  const double jump = have_position_ ? std::hypot(p.x_mm - position_.x_mm, p.y_mm - position_.y_mm,
+                                                  p.z_mm - position_.z_mm)
+                                     : 0.0;
+  if (!have_position_ || jump > config_.jump_reset_mm) {
+    position_ = p;
+  } else {
+    const double a = blend(std::max(0.0, t_s - last_t_s_), config_.position_tau_s);
+    position_.x_mm += a * (p.x_mm - position_.x_mm);
+    position_.y_mm += a * (p.y_mm - position_.y_mm);
+    position_.z_mm += a * (p.z_mm - position_.z_mm);
+  }
+  have_position_ = true;
+  last_t_s_ = t_s;
+}
+
+void Observer::filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right,
+                              PairObservation& out) {
+  const double raw = (std::isfinite(left.opening) && std::isfinite(right.opening))
+                         ? 0.5 * (left.opening + right.opening)
+                         : std::nan("");
+  out.opening_raw = raw;
+  if (!std::isfinite(raw)) return;
+  const double a = have_opening_ ? blend(t_s - last_opening_t_s_, config_.opening_tau_s) : 1.0;
+  opening_ += a * (raw - opening_);
+  have_opening_ = true;
+  last_opening_t_s_ = t_s;
+  out.obs.opening = opening_;
+}
+
 void Observer::reset() {
   have_position_ = false;
+  have_offset_ = false;
   have_opening_ = false;
 }
 
@@ -181,111 +312,113 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
     out.verdict = left.face ? PairVerdict::no_face_right : PairVerdict::no_face_left;
     return out;
   }
-  // The mouth pair(s) to triangulate: the detectors' own points, or each view's mouth matched
-  // into the other view (both directions, so neither detector's bias dominates).
-  std::array<std::pair<vision::PointF, vision::PointF>, 2> pairs{};
-  int n_pairs = 0;
-  if (config_.refine_match && left.image && right.image && left.mouth_width_px > 8.0 &&
-      right.mouth_width_px > 8.0) {
-    double best_score = -1.0;
-    for (int dir = 0; dir < 2; ++dir) {
-      const ViewFeatures& a = dir == 0 ? left : right;
-      const ViewFeatures& b = dir == 0 ? right : left;
-      // a's mouth patch (1.2 x 0.5 mouth widths), searched in b around b's column and a's row
-      // (the cameras sit side by side: the epipolar line runs close to that row), +-0.3 mouth
-      // widths along it and +-8 px across.
-      const double mw = a.mouth_width_px;
-      const int half_w = static_cast<int>(0.6 * mw), half_h = std::max(3, static_cast<int>(0.25 * mw));
-      const int sx = std::clamp(static_cast<int>(0.3 * mw), 4, kMaxSearch), sy = 8;
-      const int step = std::max(1, static_cast<int>(mw / 24.0));
-      PatchSearch ps;
-      ps.half_w = half_w;
-      ps.half_h = half_h;
-      ps.search_x = sx;
-      ps.search_y = sy;
-      ps.step = step;
-      ps.sigma_x_px = config_.match_sigma_frac * mw;
-      const PatchMatch pm = match_patch(*a.image, a.mouth, *b.image, {b.mouth.x, a.mouth.y}, ps);
-      best_score = std::max(best_score, pm.score);
-      if (!pm.ok || pm.score < config_.min_match_score) continue;
-      pairs[static_cast<std::size_t>(n_pairs++)] = dir == 0 ? std::pair{a.mouth, pm.right} : std::pair{pm.right, a.mouth};
-      out.match_shift_px = std::max(out.match_shift_px, std::hypot(pm.right.x - b.mouth.x, pm.right.y - b.mouth.y));
+  // The face is one face in both views when its nostrils (which the spoon never covers) agree
+  // with the epipolar geometry at a plausible depth: matched from one view into the other, or
+  // else the detectors' own nostril points (within the looser limit).
+  std::optional<stereo::Point3Mm> nostrils;
+  if (config_.anchor_to_nostrils) {
+    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2);
+    stereo::Point3Mm q{0, 0, 0};
+    int used = 0;
+    for (int k = 0; k < nr.n; ++k) {
+      const auto& [l, r] = nr.pairs[static_cast<std::size_t>(k)];
+      const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
+      if (!m.ok() || m.epipolar_px > config_.max_epipolar_px) continue;
+      q.x_mm += m.point_rig_mm.x_mm, q.y_mm += m.point_rig_mm.y_mm, q.z_mm += m.point_rig_mm.z_mm;
+      ++used;
     }
-    out.match_score = best_score;
-    out.refined = n_pairs > 0;
+    if (used > 0) nostrils = stereo::Point3Mm{q.x_mm / used, q.y_mm / used, q.z_mm / used};
   }
-  if (n_pairs == 0) {  // no refinement (or no match, e.g. the spoon covers the mouth): the detectors' points
-    pairs[0] = {left.mouth, right.mouth};
-    n_pairs = 1;
-  }
-  stereo::Point3Mm p{0, 0, 0};
-  for (int k = 0; k < n_pairs; ++k) {
-    const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
-    const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
-    out.epipolar_px = std::max(out.epipolar_px, m.epipolar_px);
-    if (!m.ok()) {
-      out.verdict = PairVerdict::no_triangulation;
+  if (!nostrils) {
+    const stereo::StereoMeasurement nm = model.triangulate(px(left.nostrils), px(right.nostrils));
+    out.epipolar_px = nm.epipolar_px;
+    if (!nm.ok() || nm.epipolar_px > config_.max_epipolar_unrefined_px) {
+      out.verdict = nm.ok() ? PairVerdict::epipolar_mismatch : PairVerdict::no_triangulation;
       return out;
     }
-    if (m.epipolar_px > (out.refined ? config_.max_epipolar_px : config_.max_epipolar_unrefined_px)) {
-      out.verdict = PairVerdict::epipolar_mismatch;
-      return out;
-    }
-    p.x_mm += m.point_rig_mm.x_mm / n_pairs;
-    p.y_mm += m.point_rig_mm.y_mm / n_pairs;
-    p.z_mm += m.point_rig_mm.z_mm / n_pairs;
+    nostrils = nm.point_rig_mm;
   }
-  if (p.z_mm < config_.min_depth_mm || p.z_mm > config_.max_depth_mm) {
+  if (nostrils->z_mm < config_.min_depth_mm || nostrils->z_mm > config_.max_depth_mm) {
     out.verdict = PairVerdict::implausible_depth;
     return out;
   }
-  out.mouth_raw_mm = p;
   out.obs.face = true;
-  // Head pitch from the 3D eyes -> mouth vector: upright it points down (-Y); a dropped head
-  // turns it back, away from the cameras (+Z).
+  // The mouth pair(s) to triangulate: each view's mouth matched into the other view (both
+  // directions, so neither detector's bias dominates), else the detectors' own points.
+  Refined mouth = refine(left, right, &ViewFeatures::mouth, 0.6, 0.25);
+  auto pairs = mouth.pairs;
+  const int n_pairs = mouth.n;
+  out.match_score = mouth.score;
+  out.refined = n_pairs > 0;
+  // Triangulates pairs[0 .. n): each must agree with the epipolar geometry within `limit`, their
+  // mean must lie at a plausible depth; else the verdict says why and nothing is returned.
+  auto measure = [&](int n, double limit) -> std::optional<stereo::Point3Mm> {
+    stereo::Point3Mm q{0, 0, 0};
+    for (int k = 0; k < n; ++k) {
+      const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
+      const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
+      out.epipolar_px = m.epipolar_px;
+      if (!m.ok()) {
+        out.verdict = PairVerdict::no_triangulation;
+        return std::nullopt;
+      }
+      if (m.epipolar_px > limit) {
+        out.verdict = PairVerdict::epipolar_mismatch;
+        return std::nullopt;
+      }
+      q.x_mm += m.point_rig_mm.x_mm / n;
+      q.y_mm += m.point_rig_mm.y_mm / n;
+      q.z_mm += m.point_rig_mm.z_mm / n;
+    }
+    if (q.z_mm < config_.min_depth_mm || q.z_mm > config_.max_depth_mm) {
+      out.verdict = PairVerdict::implausible_depth;
+      return std::nullopt;
+    }
+    return q;
+  };
+  std::optional<stereo::Point3Mm> measured;
+  if (n_pairs > 0) measured = measure(n_pairs, config_.max_epipolar_px);
+  if (!measured) {  // no (consistent) match, e.g. the spoon covers the mouth: the detectors' points
+    out.refined = false;
+    pairs[0] = {left.mouth, right.mouth};
+    measured = measure(1, config_.max_epipolar_unrefined_px);
+  }
+  if (measured && out.refined) measured->z_mm -= config_.mouth_depth_offset_mm;
+  const bool clean = measured && out.refined && mouth.valid_fraction >= 0.95;
+  // Without both images there is no matching: the detectors' points are all there is.
+  const bool matching = config_.refine_match && left.image != nullptr && right.image != nullptr;
+  const bool anchored = config_.anchor_to_nostrils && matching;
+  if (measured) {
+    out.mouth_raw_mm = *measured;
+    if (anchored) {
+      // The mouth follows the nostrils with the offset learned while the spoon was clear of it.
+      if (clean) filter_offset(t_s, {measured->x_mm - nostrils->x_mm, measured->y_mm - nostrils->y_mm,
+                                     measured->z_mm - nostrils->z_mm});
+    } else if (out.refined || !matching) {
+      filter_position(t_s, *measured);
+    }
+  } else {
+    out.verdict = PairVerdict::mouth_occluded;  // the face is there; its mouth could not be measured
+    out.refined = false;
+  }
+  // Head pitch from the 3D eyes -> mouth (or nostrils) vector: upright it points down (-Y); a
+  // dropped head turns it back, away from the cameras (+Z).
   const stereo::StereoMeasurement e = model.triangulate(px(left.eyes), px(right.eyes));
   if (e.ok()) {
-    const double dy = p.y_mm - e.point_rig_mm.y_mm, dz = p.z_mm - e.point_rig_mm.z_mm;
+    const stereo::Point3Mm q = measured ? *measured : *nostrils;
+    const double dy = q.y_mm - e.point_rig_mm.y_mm, dz = q.z_mm - e.point_rig_mm.z_mm;
     out.pitch_deg = std::atan2(dz, -dy) * kRadToDeg;
   }
-  out.obs.head_down = left.head_down || right.head_down ||
-                      out.pitch_deg > config_.head_down_pitch_deg;
-  out.verdict = out.obs.head_down ? PairVerdict::head_down : out.refined || !config_.refine_match ? PairVerdict::ok : PairVerdict::unrefined;
-
-  // Temporal filter of the mouth point (restarted on a jump). A pair measured from the
-  // detectors' points alone while the patch match failed (the spoon covering the mouth, most
-  // often) says the face is there, but its depth is not trusted: the position holds.
-  const bool trusted = out.refined || !config_.refine_match;
-  if (trusted) {
-    const double dt = std::max(0.0, t_s - last_t_s_);
-    const double jump = have_position_ ? std::hypot(p.x_mm - position_.x_mm, p.y_mm - position_.y_mm,
-                                                    p.z_mm - position_.z_mm)
-                                       : 0.0;
-    if (!have_position_ || jump > config_.jump_reset_mm) {
-      position_ = p;
-    } else {
-      const double a = blend(dt, config_.position_tau_s);
-      position_.x_mm += a * (p.x_mm - position_.x_mm);
-      position_.y_mm += a * (p.y_mm - position_.y_mm);
-      position_.z_mm += a * (p.z_mm - position_.z_mm);
-    }
-    have_position_ = true;
-    last_t_s_ = t_s;
-  }
+  out.obs.head_down = left.head_down || right.head_down || out.pitch_deg > config_.head_down_pitch_deg;
+  if (out.obs.head_down) out.verdict = PairVerdict::head_down;
+  else if (measured) out.verdict = out.refined || !matching ? PairVerdict::ok : PairVerdict::unrefined;
+  // A pair measured from the detectors' points alone (the patch match failed) says where the
+  // face is, but its depth is not trusted: the filtered position holds.
+  if (anchored && have_offset_)
+    filter_position(t_s, {nostrils->x_mm + offset_.x_mm, nostrils->y_mm + offset_.y_mm, nostrils->z_mm + offset_.z_mm});
   out.obs.mouth_valid = have_position_;
   out.obs.mouth_cam_mm = {position_.x_mm, position_.y_mm, position_.z_mm};
-
-  const double raw = (std::isfinite(left.opening) && std::isfinite(right.opening))
-                         ? 0.5 * (left.opening + right.opening)
-                         : std::nan("");
-  out.opening_raw = raw;
-  if (std::isfinite(raw)) {
-    const double a = have_opening_ ? blend(t_s - last_opening_t_s_, config_.opening_tau_s) : 1.0;
-    opening_ += a * (raw - opening_);
-    have_opening_ = true;
-    last_opening_t_s_ = t_s;
-    out.obs.opening = opening_;
-  }
+  filter_opening(t_s, left, right, out);
   return out;
 }
 

@@ -144,6 +144,10 @@ Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth, ma::
   v.right.mouth = {pm.right.x_px, pm.right.y_px};
   v.left.eyes = {pe.left.x_px, pe.left.y_px};
   v.right.eyes = {pe.right.x_px, pe.right.y_px};
+  // The nostrils halfway between the eyes and the mouth.
+  const auto pn = m.project({(mouth.x_mm + eyes.x_mm) / 2, (mouth.y_mm + eyes.y_mm) / 2, (mouth.z_mm + eyes.z_mm) / 2});
+  v.left.nostrils = {pn.left.x_px, pn.left.y_px};
+  v.right.nostrils = {pn.right.x_px, pn.right.y_px};
   v.left.opening = v.right.opening = 0.3;
   return v;
 }
@@ -165,15 +169,26 @@ TEST(Observer, TriangulatesTheMouthOfConsistentViews) {
   EXPECT_FALSE(po.obs.head_down);
 }
 
-TEST(Observer, RejectsViewsOffTheEpipolarLine) {
+TEST(Observer, RejectsViewsWhoseNostrilsAreOffTheEpipolarLine) {
   const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   Views v = project(*model, {0, -80, 505}, {0, -10, 490});
-  v.right.mouth.y += 25.0;  // the right view found another dark spot
+  v.right.nostrils.y += 25.0;  // the right view's face is another face
   const auto po = obs.update(0.0, v.left, v.right, *model);
   EXPECT_EQ(po.verdict, ma::control::PairVerdict::epipolar_mismatch);
   EXPECT_FALSE(po.obs.face);
   EXPECT_FALSE(po.obs.mouth_valid);
+}
+
+TEST(Observer, AMouthOffTheEpipolarLineKeepsTheFaceButNotItsPosition) {
+  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  Views v = project(*model, {0, -80, 505}, {0, -10, 490});
+  v.right.mouth.y += 25.0;  // e.g. the spoon pulled the right view's mouth points down
+  const auto po = obs.update(0.0, v.left, v.right, *model);
+  EXPECT_EQ(po.verdict, ma::control::PairVerdict::mouth_occluded);
+  EXPECT_TRUE(po.obs.face);
+  EXPECT_FALSE(po.obs.mouth_valid);  // nothing measured yet
 }
 
 TEST(Observer, RejectsImplausibleDepth) {

@@ -119,3 +119,12 @@ TEST_F(RunConfigCli, ADirectoryOrMissingFileIsNotAConfig) {
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_NE(r.err.find("not a readable configuration file"), std::string::npos) << r.err;
 }
+
+TEST(RunConfig, TheShippedExampleFileIsTheCurrentDefaults) {
+  std::ifstream in(MEALASSIST_SOURCE_DIR "/config/mealassist.toml");
+  ASSERT_TRUE(in) << "config/mealassist.toml is missing";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), mealassist::app::default_config_toml())
+      << "regenerate it: build/mealassist run --print-config > config/mealassist.toml";
+}

@@ -102,7 +102,8 @@ TEST_F(Run, NothingEntersTheMouthUnlessItWasOpen) {
 
 struct FaultCase {
   const char* scene;
-  const char* trigger;
+  const char* trigger;   ///< the rule expected to catch it ...
+  const char* also;      ///< ... or this one (a dropped head also leaves the arm's plane)
   const char* outcome;
 };
 
@@ -112,8 +113,9 @@ TEST_P(RunFault, EndsInItsOutcomeWithin100MsOfTheFrameThatShowsIt) {
   const FaultCase fc = GetParam();
   const json s = run_scene(fc.scene);
   ASSERT_FALSE(s.empty());
-  const json e = safety_event(s, fc.trigger);
-  ASSERT_FALSE(e.is_null()) << "no " << fc.trigger << " event: " << s["safety_events"].dump(2);
+  ASSERT_FALSE(s["safety_events"].empty()) << "no safety event: " << s.dump(2);
+  const json e = s["safety_events"][0];  // the first response to the fault
+  EXPECT_TRUE(e["trigger"] == fc.trigger || e["trigger"] == fc.also) << e.dump();
   EXPECT_EQ(e["outcome"], fc.outcome) << e.dump();
   EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
   EXPECT_LE(e["reaction_ms"].get<double>(), 100.0) << e.dump();
@@ -121,11 +123,11 @@ TEST_P(RunFault, EndsInItsOutcomeWithin100MsOfTheFrameThatShowsIt) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, RunFault,
-                         ::testing::Values(FaultCase{"face_lost", "face_lost", "retract"},
-                                           FaultCase{"head_down", "head_down", "retract"},
-                                           FaultCase{"camera_stall", "camera_stale", "retract"},
-                                           FaultCase{"servo_fault", "servo_fault", "hold"},
-                                           FaultCase{"estop", "cmd_estop", "hold"}),
+                         ::testing::Values(FaultCase{"face_lost", "face_lost", "face_lost", "retract"},
+                                           FaultCase{"head_down", "head_down", "out_of_plane", "retract"},
+                                           FaultCase{"camera_stall", "camera_stale", "camera_stale", "retract"},
+                                           FaultCase{"servo_fault", "servo_fault", "servo_fault", "hold"},
+                                           FaultCase{"estop", "cmd_estop", "cmd_estop", "hold"}),
                          [](const ::testing::TestParamInfo<FaultCase>& p) { return std::string(p.param.scene); });
 
 TEST_F(Run, MouthClosingDuringTheApproachRetracts) {

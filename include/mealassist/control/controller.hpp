@@ -200,7 +200,8 @@ struct ControllerConfig {
   double head_move_limit_mm = 25.0;   ///< mouth moving more than this from the aim (5..200)
   /// While approaching or pausing, the stand-off point follows a mouth that drifts more than
   /// this from the aim (0 = off; 0..50, below head_move_limit_mm); the entry point is always
-  /// taken from the mouth as it is when the pause ends.
+  /// taken from the mouth as it is when the pause ends. head_move_limit_mm counts from where
+  /// the mouth was when the bite began, so a fast large movement is not followed.
   double track_mm = 3.0;
   double release_speed_mm_s = 60.0;   ///< tip speed of the retraction after a release (5..400)
   void validate() const;
@@ -251,6 +252,7 @@ class Controller {
   int next_goal_id_ = 1;
   Baseline baseline_{};
   bool baseline_ready_ = false;  // learned or given up: thresholds final
+  double entry_opening_ = 0.0;   // highest opening seen while the spoon went in
   int bites_ = 0;
   bool clock_started_ = false;
   double last_t_s_ = 0.0;
@@ -271,6 +273,7 @@ class Controller {
   bool mouth_known_ = false;     // the latest frame measured the mouth
   arm::CameraPointMm mouth_cam_mm_{};  // latest measured mouth
   arm::CameraPointMm aim_cam_mm_{};    // mouth the current goals were computed from
+  arm::CameraPointMm origin_cam_mm_{}; // mouth when the bite (or its last re-aim) began
   arm::PlanarPointMm standoff_tip_mm_{};
   arm::PlanarPointMm entry_tip_mm_{};
   // Baseline learning: opening samples (fixed capacity; learning ends early when full).

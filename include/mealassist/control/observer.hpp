@@ -6,7 +6,9 @@
 // convention at both ends, no half-pixel shifts).
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <span>
 #include <string_view>
 
 #include "mealassist/control/controller.hpp"
@@ -14,6 +16,15 @@
 #include "mealassist/vision/detector.hpp"
 
 namespace mealassist::control {
+
+/// A round-ended band in an image (px): the projection of an arm link or the spoon, whose
+/// pixels the patch match leaves out (the spoon in front of the mouth is not the mouth).
+struct PixelCapsule {
+  vision::PointF a, b;
+  double radius_px = 0.0;
+  bool contains(double x, double y) const;
+};
+inline constexpr int kMaxMaskCapsules = 6;
 
 /// What one image gave (taken from a vision::DetectionResult).
 struct ViewFeatures {
@@ -28,6 +39,10 @@ struct ViewFeatures {
   /// images the observer refines the right view's mouth by matching the left view's mouth
   /// patch along the epipolar line (zero-mean normalised cross-correlation, sub-pixel).
   const vision::RgbView* image = nullptr;
+  /// Where the arm and the spoon are in this image (from the commanded pose): left out of the
+  /// patch match.
+  std::array<PixelCapsule, kMaxMaskCapsules> mask{};
+  int mask_count = 0;
 };
 ViewFeatures features_of(const vision::DetectionResult& r);
 
@@ -36,6 +51,7 @@ struct PatchMatch {
   bool ok = false;
   vision::PointF right;  ///< where the left patch's centre lies in the right image
   double score = 0.0;    ///< ZNCC of the best position (-1..1)
+  double valid_fraction = 0.0;  ///< of the patch's weight left unmasked there
 };
 /// The patch and the search of match_patch(), px.
 struct PatchSearch {
@@ -43,6 +59,9 @@ struct PatchSearch {
   int search_x = 12, search_y = 8; ///< search half ranges (<= 64)
   int step = 1;                    ///< sample every step-th pixel of the patch
   double sigma_x_px = 0.0;         ///< > 0: Gaussian column weights of this sigma
+  std::span<const PixelCapsule> mask_left;   ///< pixels left out of the template
+  std::span<const PixelCapsule> mask_right;  ///< pixels left out of the search image
+  double min_valid_fraction = 0.3; ///< of the patch's weight that must remain unmasked
 };
 /// Searches the right image for the left image's patch centred on `left`, within the search
 /// ranges around `guess`, by (weighted) zero-mean normalised cross-correlation of the grey
@@ -58,6 +77,8 @@ enum class PairVerdict : std::uint8_t {
   no_face_right,
   epipolar_mismatch,  ///< the two views' mouths are not on each other's epipolar line
   no_match,           ///< the left mouth's patch was not found near the right view's mouth
+  mouth_occluded,     ///< the face is there (its nostrils agree) but the mouth could not be
+                      ///< measured: the position holds
   unrefined,          ///< measured from the detectors' points alone (no patch match: e.g. the
                       ///< spoon covers the mouth); less precise in depth
   implausible_depth,  ///< triangulated outside [min_depth_mm, max_depth_mm]
@@ -79,6 +100,14 @@ struct ObserverConfig {
   bool refine_match = true;        ///< refine the right mouth by patch matching (needs images)
   double min_match_score = 0.5;    ///< ZNCC a patch match needs (0..1)
   double match_sigma_frac = 0.3;   ///< column weights' sigma / mouth width (0 = uniform; 0..2)
+  /// The mouth is followed through the nostrils (which the spoon never covers): its offset from
+  /// them is learned on frames where the spoon is clear of the mouth, with this time constant.
+  bool anchor_to_nostrils = true;
+  /// The matched mouth's depth is decided by the lip corners, which lie behind the lips'
+  /// centre on a curved face: this much is taken off its Z (mm, -30..30; calibrate by holding
+  /// the spoon tip to the lips, docs/controller.md). 4 mm: the synthetic head's measured offset.
+  double mouth_depth_offset_mm = 4.0;
+  double offset_tau_s = 0.3;       ///< (0..5)
   void validate() const;
 };
 
@@ -103,12 +132,26 @@ class Observer {
   void reset();
 
  private:
+  struct Refined {
+    std::array<std::pair<vision::PointF, vision::PointF>, 2> pairs{};
+    int n = 0;
+    double score = -1.0;
+    double valid_fraction = 1.0;
+  };
+  Refined refine(const ViewFeatures& left, const ViewFeatures& right, vision::PointF ViewFeatures::*point,
+                 double half_w_frac, double half_h_frac) const;
+  void filter_position(double t_s, const stereo::Point3Mm& p);
+  void filter_offset(double t_s, const stereo::Point3Mm& d);
+  void filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right, PairObservation& out);
   ObserverConfig config_;
   bool have_position_ = false;
   bool have_opening_ = false;
   double last_t_s_ = 0.0;
   double last_opening_t_s_ = 0.0;
   stereo::Point3Mm position_;
+  bool have_offset_ = false;       // mouth - nostrils, learned on frames with a clean mouth
+  double last_offset_t_s_ = 0.0;
+  stereo::Point3Mm offset_;
   double opening_ = 0.0;
 };
 
