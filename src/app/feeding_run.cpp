@@ -238,6 +238,9 @@ class FeedingRun {
   void note_truth(const io::StereoFrame& f);
   void note_transition(const control::Event& e);
   void note_tip(double t);
+  void publish(const io::StereoFrame& f, const control::PairObservation& po, const vision::DetectionResult& dl,
+               const vision::DetectionResult& dr, const StageTimes& st);
+  void poll_view();
   void annotate(const io::StereoFrame& f, const control::PairObservation& po,
                 const vision::DetectionResult& dl, const vision::DetectionResult& dr);
   void status_line(double t, bool final_line = false);
@@ -265,6 +268,7 @@ class FeedingRun {
   std::unique_ptr<servo::ServoBus> bus_;
   std::unique_ptr<VideoSink> video_;
   std::ofstream events_;
+  RunSnapshot snapshot_;
 
   std::atomic<double> sim_t_{0.0};
   double t_ = 0.0;
@@ -416,6 +420,7 @@ void FeedingRun::apply_output(const control::Output& out, double t) {
       j["learned"] = controller_->baseline().learned;
     }
     log(j);
+    if (opt_.view && snapshot_.new_events.size() < 64) snapshot_.new_events.push_back(j.dump());
     if (e.kind == control::EventKind::transition) note_transition(e);
     if (e.kind == control::EventKind::target_refused) note_transition(e);
   }
@@ -692,9 +697,58 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   }
   log(rec);
   if (video_) annotate(f, po, dl, dr);
+  if (opt_.view) publish(f, po, dl, dr, st);
+}
+
+void FeedingRun::publish(const io::StereoFrame& f, const control::PairObservation& po,
+                         const vision::DetectionResult& dl, const vision::DetectionResult& dr,
+                         const StageTimes& st) {
+  RunSnapshot& s = snapshot_;
+  s.t_s = f.t_s;
+  s.frame = f.index;
+  s.left = f.left;
+  s.right = f.right;
+  s.shape_found = {dl.shape_found, dr.shape_found};
+  s.shape = {dl.shape, dr.shape};
+  s.observation = po;
+  s.state = controller_->state();
+  s.bites = controller_->bites_completed();
+  s.commanded = exec_->commanded();
+  const arm::JointTarget chk = arm_.check(s.commanded);
+  s.counts = chk.counts;
+  s.sim_board = board_ != nullptr;
+  s.fps = frames_processed_ / std::max(1e-3, f.t_s);
+  s.dropped = frames_dropped_;
+  s.latency_ms = st.total_ms;
+  opt_.view->on_frame(s);
+  s.new_events.clear();
+}
+
+void FeedingRun::poll_view() {
+  if (!opt_.view) return;
+  if (const auto cmd = opt_.view->take_command()) {
+    pending_ = *cmd;
+    log({{"t", t_}, {"type", "command"}, {"command", std::string(control::to_string(*cmd))}, {"from", "view"}});
+  }
+  if (const auto change = opt_.view->take_settings()) {
+    control::ControllerConfig c = controller_->config();
+    if (change->approach_speed_mm_s) c.approach_speed_mm_s = *change->approach_speed_mm_s;
+    if (change->entry_speed_mm_s) c.entry_speed_mm_s = *change->entry_speed_mm_s;
+    if (change->standoff_mm) c.standoff_mm = *change->standoff_mm;
+    if (change->pause_s) c.pause_s = *change->pause_s;
+    try {
+      controller_->set_config(c);
+      opt_.view->settings_result(true, "applied");
+      log({{"t", t_}, {"type", "settings"}, {"applied", true}});
+    } catch (const ConfigError& e) {
+      opt_.view->settings_result(false, e.what());
+      log({{"t", t_}, {"type", "settings"}, {"applied", false}, {"why", e.what()}});
+    }
+  }
 }
 
 void FeedingRun::tick(double t) {
+  poll_view();
   if (last_frame_t_ >= 0 && t - last_frame_t_ > source_->period_s() * 1.5 && stale_shown_s_ < last_frame_t_)
     stale_shown_s_ = last_frame_t_ + source_->period_s();
   control::Input in;
@@ -948,6 +1002,7 @@ RunResult FeedingRun::run() {
   if (source_->live()) loop_live();
   else loop_sim();
   status_line(t_, true);
+  if (opt_.view) opt_.view->on_end();
   json s = summary_json(t_);
   RunResult r;
   r.summary_path = opt_.summary_path.empty() ? (fs::path(c_.out_dir) / "summary.json").string() : opt_.summary_path;

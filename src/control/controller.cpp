@@ -640,6 +640,15 @@ Output Controller::step(const Input& input) {
   return out;
 }
 
+void Controller::set_config(const ControllerConfig& config) {
+  config.validate();
+  config_ = config;
+  if (!baseline_.learned) {
+    baseline_.open_on = config_.open_on;
+    baseline_.open_off = config_.open_off;
+  }
+}
+
 State Controller::state() const { return state_; }
 const Baseline& Controller::baseline() const { return baseline_; }
 int Controller::bites_completed() const { return bites_; }

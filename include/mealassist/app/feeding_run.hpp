@@ -12,6 +12,7 @@
 #include <string>
 
 #include "mealassist/app/run_config.hpp"
+#include "mealassist/app/run_view.hpp"
 
 namespace mealassist::app {
 
@@ -21,6 +22,7 @@ struct RunOptions {
   bool status_line = true;         ///< live status line on stderr when it is a terminal
   double max_duration_s = 0.0;     ///< stop after this much run time (0: the source's end)
   const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT / SIGTERM: retract, then end
+  RunView* view = nullptr;         ///< a viewer (dashboard): snapshots out, commands in
 };
 
 /// What the run ended with (the summary has the details).

@@ -224,6 +224,11 @@ class Controller {
   /// Throws ConfigError when config.validate() or arm::validate(arm.config()) does.
   Controller(const ControllerConfig& config, const arm::Arm& arm);
 
+  /// Changes the settings while running (a caregiver's speeds, stand-off, pause). Throws
+  /// ConfigError (nothing changes) when config.validate() does. The learned baseline stays.
+  void set_config(const ControllerConfig& config);
+  const ControllerConfig& config() const { return config_; }
+
   /// One step at input.t_s (t must not go backwards; a step with an earlier t is treated as
   /// happening at the last t).
   Output step(const Input& input);
