@@ -1,4 +1,4 @@
-// Speed of the arm's real-time path. Targets (issue 5): IK + conversion <= 1 us; one trajectory
+// Speed of the arm's real-time path. Targets: IK + conversion <= 1 us; one trajectory
 // sample <= 0.2 us. Run: build/bench/mealassist_bench_arm
 #include <benchmark/benchmark.h>
 

@@ -458,7 +458,7 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     if (!run.methods[m].is_vision) continue;
     const auto checks = check_targets(run, m);
     if (checks.empty()) continue;
-    d.h(2, "Targets (issue 3), preset `" + run.methods[m].name + "`");
+    d.h(2, "Targets, preset `" + run.methods[m].name + "`");
     Table t{{"target", "folder", "measured", "met", "note"}, {}};
     for (const auto& c : checks) {
       const bool ms = c.target.find("ms") != std::string::npos;

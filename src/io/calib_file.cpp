@@ -135,7 +135,7 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
       "mealassist stereo calibration. Left camera frame: x right, y down, z forward (mm);\n"
       "p_right = R * p_left + T. Rig frame: origin midway between the cameras, X toward\n"
       "the left camera, Y up, Z forward. angle_model: camera1 = right (X = -L/2),\n"
-      "camera2 = left (X = +L/2), fitted from K, D, R, T (see README, section stereo).");
+      "camera2 = left (X = +L/2), fitted from K, D, R, T (see docs/stereo.md).");
   fs << "image_width" << c.left.width_px << "image_height" << c.left.height_px;
   fs << "K_left" << k_matrix(c.left) << "D_left" << d_matrix(c.left);
   fs << "K_right" << k_matrix(c.right) << "D_right" << d_matrix(c.right);

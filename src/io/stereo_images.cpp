@@ -48,7 +48,7 @@ BoardDetection detect_chessboard(const std::string& path, int cols, int rows) {
   // Half-size 7 (a 15x15 px search window). OpenCV's sample uses 11 (23x23 px), which on
   // the OpenCV sample pairs reaches into neighbouring squares: a scan of half-sizes 3..11 on
   // those 13 pairs gave the lowest errors at 7 (RMS reprojection 0.444 -> 0.201 px, mean
-  // |corner spacing - 25 mm| 0.152 -> 0.117 mm; README, section stereo).
+  // |corner spacing - 25 mm| 0.152 -> 0.117 mm; docs/stereo.md).
   cv::cornerSubPix(img, corners, cv::Size(7, 7), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 0.01));
   for (const auto& c : corners) d.corners.push_back({c.x, c.y});

@@ -33,15 +33,15 @@ DetectorConfig DetectorConfig::defaults() {
   // 3. No absolute colour caps (R < 160, G < 120, B < 90 -> 256): only the rule's ratios and
   //    differences remain, which a uniform exposure change does not move. Tuned on 300 faces
   //    of helen_mouth_open_fantopop (`mealassist evaluate --limit 300`, spread evenly): found
-  //    50.5 -> 73.0 %; measured on every folder in the README (evaluate section).
+  //    50.5 -> 73.0 %; measured on every folder by mealassist evaluate (docs/evaluation.md).
   c.skin.r_max = 256;
   c.skin.g_max = 256;
   c.skin.b_max = 256;
   // 4. Nostrils are pixels darker than 0.7 x the mean red of the square around them (half side
   //    4 % of the face width), searched in the band 20 .. 95 % of the face height, middle 80 %
   //    of its width, instead of R < 0.55 x the skin median over the whole face rectangle. On
-  //    these photos the true nostrils are often only 10 % darker than the face (README,
-  //    "Why it fails"): a contrast against their surroundings finds more of them. Same tuning
+  //    these photos the true nostrils are often only 10 % darker than the face: a contrast
+  //    against their surroundings finds more of them. Same tuning
   //    set: nostril midpoint <= 0.10 IOD 10.7 -> 15.7 % (with 3.).
   c.nostril_local_ratio = 0.7;
   c.nostril_local_radius_face_frac = 0.04;
@@ -55,10 +55,10 @@ DetectorConfig DetectorConfig::defaults() {
   //    steps 5-8: the skin rectangle of step 4 starts 3 linear stages and 12 x 300
   //    regression trees to the 68 face points; a face score (window + eyes, nose, mouth)
   //    rejects skin-coloured non-faces; the open state is a mouth score. Held-out folds
-  //    (scripts/evaluate_folds.sh, README evaluate section), blob pipeline -> this (with
+  //    (scripts/evaluate_folds.sh, docs/evaluation.md), blob pipeline -> this (with
   //    12 x 150 trees): afw face found 79.5 -> 73.2 %, nostrils <= 0.10 IOD 4.8 -> 63.1 %,
   //    mouth <= 0.15 IOD 0.9 -> 66.7 %, false-face views 74 -> 1 / 0 (fold models); 300
-  //    trees per level instead of 150 (afw fold 0, README): nostrils 79.9 -> 82.0 %, mouth
+  //    trees per level instead of 150 (afw fold 0): nostrils 79.9 -> 82.0 %, mouth
   //    82.7 -> 84.2 %. Items 1-5 still shape the skin stage and the blob pipeline
   //    (learned_alignment = false).
   c.learned_alignment = true;
@@ -69,14 +69,14 @@ DetectorConfig DetectorConfig::defaults() {
   // 8. Up to six more starts (the rectangle x 0.75, x 1.33, higher, lower, left, right) while
   //    none passes the face score: with the tree model, afw fold 0/2 found 71.2 -> 78.4 %,
   //    mouth-open set 72.9 -> 80.5 %, false-face views 0 -> 1 of 100; a frame without a face
-  //    then costs up to 7 alignments (README: measured times).
+  //    then costs up to 7 alignments (docs/detector.md: measured times).
   c.align_retry_starts = 6;
   // 9. Still none: a scan of the whole frame (2 window sizes, a quarter and a third of the
   //    frame width, centres 0.4 side apart: 72 windows at 640 x 480), each through the linear
   //    stages and face-scored, the 4 best on through the trees. With the fold models
   //    (evaluate --fold K/2, held out): afw found 78.4 -> 92.1 % (fold 0) and 69.5 -> 90.9 %
   //    (fold 1), mouth-open set 80.8 -> 99.8 and 82.9 -> 98.9 %; false-face views 1 -> 4 and
-  //    0 -> 0 of 100; a frame without a face then costs about 14 ms (README: measured).
+  //    0 -> 0 of 100; a frame without a face then costs about 14 ms (docs/detector.md: measured).
   c.align_search_scales = 2;
   return c;
 }

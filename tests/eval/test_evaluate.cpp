@@ -1,6 +1,6 @@
 // The evaluation run on hand-made folders with a scripted method: grayscale photos counted and
 // left out, undecodable images reported, collections split, the crop handed to the method,
-// and the targets checked from the scores.
+// and the accuracy targets checked from the scores.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 

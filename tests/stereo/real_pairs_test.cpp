@@ -66,8 +66,8 @@ TEST_F(RealPairs, TriangulatedCornerSpacingIsTheSquareSize) {
     EXPECT_EQ(s.spacings, 13 * 93) << to_string(k);
     EXPECT_EQ(s.corners_failed, 0) << to_string(k);
     // Measured: |mean - 25| 0.006 mm, mean |spacing - 25| 0.117 (pinhole) / 0.122 (angle) mm,
-    // RMS 0.164 / 0.170, worst 1.05 / 1.08 mm. The bounds leave ~25 % headroom; the issue's
-    // "mean |spacing - 25 mm| <= 0.1 mm" read as the mean of |error| is NOT met (README).
+    // RMS 0.164 / 0.170, worst 1.05 / 1.08 mm. The bounds leave ~25 % headroom; the target
+    // "mean |spacing - 25 mm| <= 0.1 mm" read as the mean of |error| is NOT met (docs/stereo.md).
     EXPECT_LE(std::abs(s.mean_mm - 25.0), 0.03) << to_string(k);
     EXPECT_LE(s.mean_abs_error_mm, 0.15) << to_string(k);
     EXPECT_LE(s.rms_error_mm, 0.22) << to_string(k);

@@ -849,7 +849,7 @@ TEST(DefaultDetector, ManyCandidatesAndOneCandidateAgreeOnASingleFace) {
 // with the shipped model (commit 271dd3d; open threshold 0.034), reason at openings 0 .. 1 in
 // steps of 0.05: at 200 px, 0.3 (open by kSyntheticMouthOpenFrom = 0.25) scores -0.55 and 0.5
 // scores -0.17, both told closed (a genuine limitation of the learned default on drawn faces,
-// documented in the README); 0.7 and every larger opening are told open. The smallest opening
+// documented in docs/detector.md); 0.7 and every larger opening are told open. The smallest opening
 // told open at all of 100, 200 and 300 px is 0.75 (0.6, 0.65 fail at 200 px, 0.7 at 100 px);
 // at 150 and 250 px even 0.75 is told closed, while 0.9, 0.95 and 1.0 are told open at every
 // size from 100 to 300 px in steps of 50.
@@ -922,7 +922,7 @@ TEST(DefaultDetector, TiltedFacesUpToThirtyDegreesAreFound) {
 
 // Head down on the drawn face. The renderer's pitch only slides the features down inside the
 // drawn ellipse; the learned points keep a face's proportions and do not see it as a head drop
-// (a genuine limitation, documented in the README): measured with the shipped model at pitch
+// (a genuine limitation, documented in docs/detector.md): measured with the shipped model at pitch
 // 0 .. 40 deg, eyes-to-nostrils / face height stays 0.29 .. 0.36, far above
 // head_down_h_nose_frac = 0.12, and the pitched face is reported ok with its mouth. Squashing
 // the drawn face vertically with cv::resize does not help either (0.31 at 40 % height, or no

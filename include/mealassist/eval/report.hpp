@@ -1,7 +1,7 @@
 // The evaluation report: Markdown + HTML tables per dataset folder (every method side by
 // side), cumulative error curves (PNG, drawn with OpenCV), a gallery of the worst failures of
 // mealassist's detector drawn with the ground truth and the detections, one CSV per folder
-// with every face's result, and the issue's targets checked.
+// with every face's result, and the detector's accuracy targets checked.
 #pragma once
 
 #include <filesystem>
@@ -54,7 +54,7 @@ struct LabelGapAgreement {
 };
 LabelGapAgreement label_gap_agreement(const std::vector<const FaceRecord*>& faces);
 
-/// One target of issue 3 for one preset on one folder.
+/// One accuracy target for one preset on one folder (docs/evaluation.md).
 struct TargetCheck {
   std::string target;  ///< e.g. "face found >= 95 %"
   std::string folder;
@@ -64,7 +64,7 @@ struct TargetCheck {
   bool met = false;
   std::string note;
 };
-/// Checks the issue's targets for `method` on the folders named like afw_300w and the
+/// Checks the accuracy targets for `method` on the folders named like afw_300w and the
 /// mouth-open set (each apart), the face-free views, and the speed budget `budget_ms`.
 std::vector<TargetCheck> check_targets(const EvalRun& run, size_t method, double budget_ms = 33.0);
 

@@ -98,7 +98,7 @@ struct CalibrationProblem {
   bool ok() const { return field.empty(); }
 };
 
-/// Limits of check_calibration (documented in the README, section stereo).
+/// Limits of check_calibration (documented in docs/stereo.md).
 inline constexpr double kMinBaselineMm = 10.0;         ///< shorter: the same images on both sides?
 inline constexpr double kMaxAxisOffForwardDeg = 45.0;  ///< |theta0 - 90|, |phi0 - 90| at most
 inline constexpr double kMaxRadialCoeff = 1000.0;      ///< |k1|, |k2|, |k3| at most

@@ -171,7 +171,7 @@ struct DetectorConfig {
   /// gets an equal share of kMaxSearchWindows; a grid too fine for it is spread wider, so the
   /// whole frame is still covered). Every window goes through the linear stages and is face-scored; the
   /// align_search_keep best then get the trees and are scored again, best first, until one
-  /// passes. Costs time only on frames the starts above missed (README: measured).
+  /// passes. Costs time only on frames the starts above missed (docs/detector.md: measured).
   int align_search_scales = 0;
   double align_search_min_side = 0.25;
   double align_search_step = 0.4;
@@ -204,7 +204,7 @@ struct DetectorConfig {
   /// W/h_nose 2.01, h_under/h_nose 1.35, alpha = beta = 5), our choices where it gives none.
   static DetectorConfig thesis();
   /// The recommended preset; each difference from thesis() is commented in detector.cpp and
-  /// listed in the README.
+  /// listed in docs/detector.md.
   static DetectorConfig defaults();
   /// "thesis" or "default"; throws mealassist::ConfigError naming the preset otherwise.
   static DetectorConfig preset(std::string_view name);
