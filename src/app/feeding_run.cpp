@@ -8,6 +8,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -38,6 +39,18 @@ using control::State;
 using control::Trigger;
 
 namespace {
+
+// Private_Dirty and Rss of this process (kB) from /proc/self/smaps_rollup; -1 when unreadable.
+std::pair<long, long> memory_kb() {
+  std::ifstream in("/proc/self/smaps_rollup");
+  long priv = -1, rss = -1;
+  std::string line;
+  while (std::getline(in, line)) {
+    long* field = line.rfind("Rss:", 0) == 0 ? &rss : line.rfind("Private_Dirty:", 0) == 0 ? &priv : nullptr;
+    if (field) *field = std::strtol(line.c_str() + line.find(':') + 1, nullptr, 10);
+  }
+  return {priv, rss};
+}
 
 double wall_s() {
   using namespace std::chrono;
@@ -181,8 +194,16 @@ std::unique_ptr<io::StereoSource> make_source(const RunConfig& c, const stereo::
 }
 
 stereo::StereoCalibration load_calibration(const RunConfig& c, cv::Size size) {
-  stereo::StereoCalibration calib = c.calib_file.empty() ? stereo::thesis_hardware()
-                                                         : io::read_calibration(c.calib_file);
+  stereo::StereoCalibration calib;
+  if (c.calib_file.empty()) {
+    calib = stereo::thesis_hardware();
+  } else if (io::is_opencv_stereo_intrinsics(c.calib_file)) {  // made by OpenCV's stereo_calib
+    calib = io::read_opencv_stereo_calibration(c.calib_file, c.calib_extrinsics.empty() ? c.calib_file : c.calib_extrinsics,
+                                               size.width > 0 ? size.width : c.width_px,
+                                               size.height > 0 ? size.height : c.height_px, c.calib_t_unit_mm);
+  } else {
+    calib = io::read_calibration(c.calib_file);
+  }
   if (!c.calib_file.empty() && calib.angle.width_px == 0) calib.angle = stereo::fit_angle_model(calib);
   if (size.width > 0 && (calib.left.width_px != size.width || calib.left.height_px != size.height))
     throw ConfigError("calibration " + (c.calib_file.empty() ? std::string("(thesis hardware)") : c.calib_file) +
@@ -216,6 +237,7 @@ class FeedingRun {
     events_.open(fs::path(c_.out_dir) / "events.jsonl");
     if (!events_) throw IoError(c_.out_dir + "/events.jsonl cannot be written");
     open_servo();
+    times_.reserve(1 << 20);  // a 9-hour run at 30 fps; further frames are not timed
     if (c_.video)
       video_ = std::make_unique<VideoSink>((fs::path(c_.out_dir) / "run.avi").string(),
                                            source_->size(), 1.0 / source_->period_s());
@@ -244,6 +266,7 @@ class FeedingRun {
   void annotate(const io::StereoFrame& f, const control::PairObservation& po,
                 const vision::DetectionResult& dl, const vision::DetectionResult& dr);
   void status_line(double t, bool final_line = false);
+  void sample_memory(double t, bool force = false);
   bool finished(double t);
   arm::PlanarPointMm true_tip();
   std::optional<arm::ArmPointMm> true_mouth_arm() const;
@@ -289,6 +312,12 @@ class FeedingRun {
   int commands_sent_ = 0, command_faults_ = 0, outside_limits_ = 0;
   double last_command_t_ = -1.0;
   std::vector<StageTimes> times_;
+  struct MemorySample {
+    double t_s;
+    long private_dirty_kb, rss_kb;
+  };
+  std::vector<MemorySample> memory_;
+  double next_memory_t_ = 0.0;
   std::vector<BiteRecord> bites_;
   std::vector<SafetyRecord> safety_;
   std::vector<json> refusals_;
@@ -680,7 +709,7 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   st.observe_ms = (w3 - w2) * 1e3;
   st.control_ms = (w4 - w3) * 1e3;
   st.total_ms = (w4 - w0) * 1e3;
-  if (times_.size() < 200000) times_.push_back(st);
+  if (times_.size() < times_.capacity()) times_.push_back(st);  // reserved: no allocation here
   ++frames_processed_;
   last_frame_t_ = t;
   last_obs_ = po;
@@ -845,6 +874,7 @@ void FeedingRun::loop_sim() {
       have = source_->next(f);
     }
     status_line(t_);
+    sample_memory(t_);
   }
 }
 
@@ -869,6 +899,7 @@ void FeedingRun::loop_live() {
       feed.done_processing();
     }
     status_line(t_);
+    sample_memory(t_);
   }
   frames_dropped_ += feed.dropped();
 }
@@ -908,6 +939,15 @@ void FeedingRun::annotate(const io::StereoFrame& f, const control::PairObservati
     }
   }
   video_->push(std::move(canvas));
+}
+
+// Memory every 5 s of run time (and at the end): private dirty (heap, frames, models) and
+// resident, for the summary's curve.
+void FeedingRun::sample_memory(double t, bool force) {
+  if (!force && t < next_memory_t_) return;
+  next_memory_t_ = t + 5.0;
+  const auto [priv, rss] = memory_kb();
+  if (memory_.size() < 100000) memory_.push_back({t, priv, rss});
 }
 
 void FeedingRun::status_line(double t, bool final_line) {
@@ -991,6 +1031,9 @@ json FeedingRun::summary_json(double t_end) {
   }
   if (video_) j["video"] = {{"path", video_->path()}, {"frames_written", video_->written()}, {"frames_dropped", video_->dropped()}};
   j["event_log"] = (fs::path(c_.out_dir) / "events.jsonl").string();
+  json mem = json::array();
+  for (const MemorySample& m : memory_) mem.push_back({{"t_s", m.t_s}, {"private_dirty_kb", m.private_dirty_kb}, {"rss_kb", m.rss_kb}});
+  j["memory"] = mem;
   return j;
 }
 
@@ -1002,6 +1045,7 @@ RunResult FeedingRun::run() {
   if (source_->live()) loop_live();
   else loop_sim();
   status_line(t_, true);
+  sample_memory(t_, true);
   if (opt_.view) opt_.view->on_end();
   json s = summary_json(t_);
   RunResult r;

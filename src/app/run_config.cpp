@@ -76,6 +76,8 @@ std::vector<KeyDef> make_keys() {
   k.push_back(num("camera.fps", "Hz", 1, 120, "capture rate", FIELD(double, c.camera_fps)));
   // [calibration]
   k.push_back(text("calibration.file", "stereo calibration (OpenCV YAML with K / D / R / T, as `mealassist calibrate` or OpenCV's stereo_calib write it); empty = the thesis hardware", FIELD(std::string, c.calib_file)));
+  k.push_back(text("calibration.extrinsics", "with a calibration made by OpenCV's stereo_calib sample: its extrinsics.yml (R, T), calibration.file being its intrinsics.yml (M1, D1, M2, D2); empty = both in calibration.file", FIELD(std::string, c.calib_extrinsics)));
+  k.push_back(num("calibration.t_unit_mm", "mm", 0, 10000, "with such a calibration: millimetres per unit of its T (the square size it was calibrated with, e.g. 25 for 25 mm squares given as 1); required for it", FIELD(double, c.calib_t_unit_mm)));
   k.push_back(choice("calibration.model", "pinhole|angle|angle-uncorrected", "triangulation model", FIELD(std::string, c.model)));
   // [detector]
   k.push_back(choice("detector.preset", "default|thesis", "detector preset", FIELD(std::string, c.preset)));
@@ -357,6 +359,13 @@ std::vector<ConfigKey> config_keys() {
   std::vector<ConfigKey> out;
   RunConfig c = default_run_config();
   for (const KeyDef& d : keys()) out.push_back({d.key, d.unit, range_text(d), d.doc, default_of(d, c)});
+  return out;
+}
+
+std::vector<ConfigKey> config_values(const RunConfig& c) {
+  std::vector<ConfigKey> out;
+  RunConfig copy = c;
+  for (const KeyDef& d : keys()) out.push_back({d.key, d.unit, range_text(d), d.doc, default_of(d, copy)});
   return out;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <opencv2/core.hpp>
 
 #include "mealassist/common/error.hpp"
@@ -224,6 +225,113 @@ StereoCalibration read_calibration(const std::string& path) {
   c.angle.camera2 = read_angle_camera(r, am, "camera2_left");
   if (const auto problem = stereo::check_calibration(c); !problem.ok())
     r.fail(problem.field, problem.what);
+  return c;
+}
+
+namespace {
+
+cv::FileStorage open_text(const std::string& path, const std::string& text) {
+  cv::FileStorage fs;
+  try {
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
+  } catch (const cv::Exception& e) {
+    throw ConfigError("calibration file '" + path + "' is not valid YAML (OpenCV's parser: " + e.err + ")");
+  }
+  if (!fs.isOpened() || !fs.root().isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
+  return fs;
+}
+
+// The first of the names present in the map.
+std::string first_present(const cv::FileNode& root, std::initializer_list<const char*> names) {
+  for (const char* n : names)
+    if (!root[n].empty() && !root[n].isNone()) return n;
+  return *names.begin();
+}
+
+CameraIntrinsics opencv_camera(const Reader& r, const cv::FileNode& root, int k, int w, int h) {
+  const std::string idx = std::to_string(k);
+  const std::string kname = first_present(root, {("M" + idx).c_str(), ("K" + idx).c_str(), ("cameraMatrix" + idx).c_str()});
+  const std::string dname = first_present(root, {("D" + idx).c_str(), ("distCoeffs" + idx).c_str()});
+  const cv::Mat km = r.mat(root, kname, 3, 3);
+  const cv::FileNode dn = root[dname];
+  if (dn.empty()) r.fail(dname, "is missing");
+  cv::Mat d;
+  try {
+    dn >> d;
+  } catch (const cv::Exception&) {
+    r.fail(dname, "is not an OpenCV matrix");
+  }
+  const int n = static_cast<int>(d.total());
+  if (d.empty() || d.channels() != 1 || (n != 4 && n != 5 && n != 8 && n != 12 && n != 14))
+    r.fail(dname, "must hold 4, 5, 8, 12 or 14 distortion coefficients");
+  d.convertTo(d, CV_64F);
+  d = d.reshape(1, 1);
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(d.at<double>(0, i))) r.fail(dname, "holds a non-finite value");
+  for (int i = 5; i < n; ++i)
+    if (d.at<double>(0, i) != 0.0)
+      r.fail(dname, "uses coefficient " + std::to_string(i + 1) +
+                        " (rational, thin-prism or tilt model), which this program cannot represent: "
+                        "calibrate with the 5-coefficient model (or `mealassist calibrate`)");
+  CameraIntrinsics c;
+  c.width_px = w;
+  c.height_px = h;
+  c.fx_px = km.at<double>(0, 0);
+  c.fy_px = km.at<double>(1, 1);
+  c.cx_px = km.at<double>(0, 2);
+  c.cy_px = km.at<double>(1, 2);
+  r.positive(c.fx_px, kname + " (fx)");
+  r.positive(c.fy_px, kname + " (fy)");
+  if (c.cx_px < 0 || c.cx_px > w || c.cy_px < 0 || c.cy_px > h)
+    r.fail(kname, "has its principal point outside a " + std::to_string(w) + "x" + std::to_string(h) +
+                      " image (is the stated image size the calibrated one?)");
+  auto at = [&](int i) { return i < n ? d.at<double>(0, i) : 0.0; };
+  c.distortion = {at(0), at(1), at(2), at(3), at(4)};
+  return c;
+}
+
+}  // namespace
+
+bool is_opencv_stereo_intrinsics(const std::string& path) {
+  try {
+    const std::string text = calibration_text(path);
+    const cv::FileStorage fs = open_text(path, text);
+    const cv::FileNode root = fs.root();
+    return !root["M1"].empty() || !root["K1"].empty() || !root["cameraMatrix1"].empty();
+  } catch (const ConfigError&) {
+    return false;
+  }
+}
+
+StereoCalibration read_opencv_stereo_calibration(const std::string& intrinsics_path,
+                                                 const std::string& extrinsics_path, int width_px,
+                                                 int height_px, double t_unit_mm) {
+  if (!(width_px >= 1 && height_px >= 1 && width_px <= 100000 && height_px <= 100000))
+    throw ConfigError("calibration: the image size must be stated (width and height in px)");
+  if (!(std::isfinite(t_unit_mm) && t_unit_mm > 0 && t_unit_mm <= 10000))
+    throw ConfigError("calibration file '" + extrinsics_path +
+                      "': state the unit of T (calibration.t_unit_mm, millimetres per unit: the square "
+                      "size the board was calibrated with, e.g. 25 for 25 mm squares given as 1)");
+  const std::string itext = calibration_text(intrinsics_path);
+  const cv::FileStorage ifs = open_text(intrinsics_path, itext);
+  const Reader ri(intrinsics_path);
+  StereoCalibration c;
+  c.left = opencv_camera(ri, ifs.root(), 1, width_px, height_px);
+  c.right = opencv_camera(ri, ifs.root(), 2, width_px, height_px);
+  const std::string etext = calibration_text(extrinsics_path);
+  const cv::FileStorage efs = open_text(extrinsics_path, etext);
+  const Reader re(extrinsics_path);
+  const cv::Mat R = re.mat(efs.root(), "R", 3, 3);
+  const cv::Mat T = re.mat(efs.root(), "T", 3, 1);
+  if (cv::norm(R * R.t() - cv::Mat::eye(3, 3, CV_64F)) > 1e-6 || cv::determinant(R) < 0)
+    re.fail("R", "is not a rotation matrix");
+  for (int i = 0; i < 9; ++i) c.R[static_cast<size_t>(i)] = R.at<double>(i / 3, i % 3);
+  for (int i = 0; i < 3; ++i) c.T_mm[static_cast<size_t>(i)] = T.at<double>(i, 0) * t_unit_mm;
+  if (!(cv::norm(T) > 1e-9)) re.fail("T", "is zero (the cameras would coincide)");
+  c.angle = stereo::fit_angle_model(c);
+  if (const auto problem = stereo::check_calibration(c); !problem.ok())
+    throw ConfigError("calibration '" + intrinsics_path + "' + '" + extrinsics_path + "': field '" +
+                      problem.field + "' " + problem.what);
   return c;
 }
 

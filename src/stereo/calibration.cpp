@@ -263,14 +263,20 @@ CalibrationProblem check_lens(const CameraIntrinsics& cam, const std::string& si
                        fmt("%g", kMaxTangentialCoeff) + ".." + fmt("%g", kMaxTangentialCoeff) +
                        " (not a real lens)"};
   if (!(cam.fx_px > 0) || !(cam.fy_px > 0) || cam.width_px < 1 || cam.height_px < 1) return {};
+  // A lens model that folds over near the image corners (a large k3 from a few-frame
+  // calibration) is kept: the pixels beyond the fold are outside its valid region, and a
+  // triangulation there says so (kOutsideImage). It must hold over the middle half of the
+  // image (the face is there), else the calibration is refused.
   const double w = cam.width_px - 1.0, h = cam.height_px - 1.0;
   for (const PixelPoint p :
-       {PixelPoint{0, 0}, PixelPoint{w, 0}, PixelPoint{0, h}, PixelPoint{w, h},
-        PixelPoint{w / 2, 0}, PixelPoint{w / 2, h}, PixelPoint{0, h / 2}, PixelPoint{w, h / 2}}) {
+       {PixelPoint{w / 2, h / 2}, PixelPoint{w / 4, h / 4}, PixelPoint{3 * w / 4, h / 4},
+        PixelPoint{w / 4, 3 * h / 4}, PixelPoint{3 * w / 4, 3 * h / 4}, PixelPoint{w / 4, h / 2},
+        PixelPoint{3 * w / 4, h / 2}, PixelPoint{w / 2, h / 4}, PixelPoint{w / 2, 3 * h / 4}}) {
     NormalizedPoint ideal;
     if (!pixel_to_normalized(cam, p, ideal))
       return {field, "cannot be inverted at pixel (" + fmt("%.0f", p.x_px) + ", " +
-                         fmt("%.0f", p.y_px) + "): the lens model breaks down inside the image"};
+                         fmt("%.0f", p.y_px) +
+                         "): the lens model breaks down inside the middle of the image"};
   }
   return {};
 }

@@ -12,6 +12,8 @@
 #include "common/run_cli.hpp"
 #include "common/temp_dir.hpp"
 #include "mealassist/io/stereo_source.hpp"
+#include "mealassist/stereo/calibration.hpp"
+#include <opencv2/core.hpp>
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -239,4 +241,36 @@ TEST_F(Run, UnknownSceneIsNamed) {
   const auto r = run_cli("run --scene no_such_scene --out " + shell_quote(dir_.string()));
   EXPECT_NE(r.exit_code, 0) << r.describe();
   EXPECT_NE(r.err.find("no_such_scene"), std::string::npos) << r.err;
+}
+
+TEST_F(Run, ACalibrationFromOpenCvsStereoSampleIsUsedWithItsStatedUnit) {
+  // The thesis rig written as OpenCV's stereo_calib sample writes it (T in 25 mm squares).
+  const auto c = mealassist::stereo::thesis_hardware();
+  auto k = [](const mealassist::stereo::CameraIntrinsics& i) -> cv::Mat {
+    return (cv::Mat_<double>(3, 3) << i.fx_px, 0, i.cx_px, 0, i.fy_px, i.cy_px, 0, 0, 1);
+  };
+  auto d = [](const mealassist::stereo::CameraIntrinsics& i) -> cv::Mat {
+    return (cv::Mat_<double>(1, 8) << i.distortion.k1, i.distortion.k2, i.distortion.p1, i.distortion.p2,
+            i.distortion.k3, 0, 0, 0);
+  };
+  {
+    cv::FileStorage fi((dir_ / "intrinsics.yml").string(), cv::FileStorage::WRITE);
+    fi << "M1" << k(c.left) << "D1" << d(c.left) << "M2" << k(c.right) << "D2" << d(c.right);
+    cv::FileStorage fe((dir_ / "extrinsics.yml").string(), cv::FileStorage::WRITE);
+    const cv::Mat t = (cv::Mat_<double>(3, 1) << c.T_mm[0] / 25, c.T_mm[1] / 25, c.T_mm[2] / 25);
+    fe << "R" << cv::Mat(3, 3, CV_64F, const_cast<double*>(c.R.data())).clone() << "T" << t;
+  }
+  std::ofstream(dir_ / "run.toml") << "[calibration]\nfile = \"" << (dir_ / "intrinsics.yml").string()
+                                   << "\"\nextrinsics = \"" << (dir_ / "extrinsics.yml").string()
+                                   << "\"\nt_unit_mm = 25.0\n";
+  const json s = run_scene("meal", "--duration 12 --config " + shell_quote((dir_ / "run.toml").string()));
+  ASSERT_FALSE(s.empty());
+  EXPECT_GE(s["bites_completed"].get<int>(), 1) << s.dump(2);
+  // Without the unit the run refuses to start, naming the key.
+  std::ofstream(dir_ / "bad.toml") << "[calibration]\nfile = \"" << (dir_ / "intrinsics.yml").string()
+                                   << "\"\nextrinsics = \"" << (dir_ / "extrinsics.yml").string() << "\"\n";
+  const auto r = run_cli("run --fast --no-video --config " + shell_quote((dir_ / "bad.toml").string()) +
+                         " --out " + shell_quote((dir_ / "bad").string()));
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("t_unit_mm"), std::string::npos) << r.err;
 }

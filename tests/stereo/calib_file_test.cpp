@@ -1,6 +1,7 @@
 #include "mealassist/io/calib_file.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 #include <sys/stat.h>
 
 #include <cmath>
@@ -237,4 +238,102 @@ TEST(CalibrationFile, ReaderRefusesImpossibleRigsNamingFileAndField) {
 }
 
 }  // namespace
+}  // namespace mealassist::io
+
+// ---- calibrations made elsewhere: OpenCV's stereo_calib sample (intrinsics.yml + extrinsics.yml) ----
+namespace mealassist::io {
+using stereo::StereoCalibration;
+
+namespace {
+
+// Writes the two files as OpenCV's samples/cpp/stereo_calib.cpp does: M1 D1 M2 D2, then R T
+// (and R1 R2 P1 P2 Q, which the reader ignores), T in units of the board's squares.
+void write_opencv_sample(const std::string& intr, const std::string& extr, const StereoCalibration& c,
+                         double square_mm, int n_dist = 8) {
+  auto k = [](const mealassist::stereo::CameraIntrinsics& i) -> cv::Mat {
+    return (cv::Mat_<double>(3, 3) << i.fx_px, 0, i.cx_px, 0, i.fy_px, i.cy_px, 0, 0, 1);
+  };
+  auto d = [n_dist](const mealassist::stereo::CameraIntrinsics& i) {
+    cv::Mat m = cv::Mat::zeros(1, n_dist, CV_64F);
+    const double v[5] = {i.distortion.k1, i.distortion.k2, i.distortion.p1, i.distortion.p2, i.distortion.k3};
+    for (int j = 0; j < std::min(5, n_dist); ++j) m.at<double>(0, j) = v[j];
+    return m;
+  };
+  cv::FileStorage fi(intr, cv::FileStorage::WRITE);
+  fi << "M1" << k(c.left) << "D1" << d(c.left) << "M2" << k(c.right) << "D2" << d(c.right);
+  fi.release();
+  cv::FileStorage fe(extr, cv::FileStorage::WRITE);
+  fe << "R" << cv::Mat(3, 3, CV_64F, const_cast<double*>(c.R.data())).clone();
+  const cv::Mat t = (cv::Mat_<double>(3, 1) << c.T_mm[0] / square_mm, c.T_mm[1] / square_mm, c.T_mm[2] / square_mm);
+  fe << "T" << t << "R1" << cv::Mat::eye(3, 3, CV_64F) << "Q" << cv::Mat::eye(4, 4, CV_64F);
+  fe.release();
+}
+
+}  // namespace
+
+TEST(OpenCvStereoCalibration, TheSampleFilesReadWithTheStatedUnitAndTheAngleModelFitted) {
+  stereo::testing::TempDir dir;
+  const StereoCalibration c = stereo::testing::tilted_rig();
+  write_opencv_sample(dir.file("intrinsics.yml"), dir.file("extrinsics.yml"), c, 25.0);
+  EXPECT_TRUE(mealassist::io::is_opencv_stereo_intrinsics(dir.file("intrinsics.yml")));
+  EXPECT_FALSE(mealassist::io::is_opencv_stereo_intrinsics(dir.file("extrinsics.yml")));
+  const StereoCalibration r = mealassist::io::read_opencv_stereo_calibration(
+      dir.file("intrinsics.yml"), dir.file("extrinsics.yml"), 640, 480, 25.0);
+  EXPECT_DOUBLE_EQ(r.left.fx_px, c.left.fx_px);
+  EXPECT_DOUBLE_EQ(r.right.distortion.k1, c.right.distortion.k1);
+  for (size_t i = 0; i < 3; ++i) EXPECT_NEAR(r.T_mm[i], c.T_mm[i], 1e-9);
+  // The angle model is fitted on load, as `mealassist calibrate` fits it.
+  const auto fitted = mealassist::stereo::fit_angle_model(c);
+  EXPECT_NEAR(r.angle.baseline_mm, fitted.baseline_mm, 1e-9);
+  EXPECT_NEAR(r.angle.camera1.theta0_deg, fitted.camera1.theta0_deg, 1e-9);
+}
+
+TEST(OpenCvStereoCalibration, AMissingUnitOrImageSizeIsAskedFor) {
+  stereo::testing::TempDir dir;
+  write_opencv_sample(dir.file("i.yml"), dir.file("e.yml"), stereo::testing::tilted_rig(), 25.0);
+  try {
+    mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 640, 480, 0.0);
+    FAIL() << "accepted T without a unit";
+  } catch (const mealassist::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("t_unit_mm"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 0, 0, 25.0),
+               mealassist::ConfigError);
+}
+
+TEST(OpenCvStereoCalibration, ARationalModelWithNonZeroHigherTermsIsRefusedNamingTheField) {
+  stereo::testing::TempDir dir;
+  write_opencv_sample(dir.file("i.yml"), dir.file("e.yml"), stereo::testing::tilted_rig(), 25.0);
+  cv::FileStorage fi(dir.file("i.yml"), cv::FileStorage::READ);
+  cv::Mat m1, d1, m2, d2;
+  fi["M1"] >> m1, fi["D1"] >> d1, fi["M2"] >> m2, fi["D2"] >> d2;
+  fi.release();
+  d2.at<double>(0, 7) = 0.01;  // k6
+  cv::FileStorage fo(dir.file("i.yml"), cv::FileStorage::WRITE);
+  fo << "M1" << m1 << "D1" << d1 << "M2" << m2 << "D2" << d2;
+  fo.release();
+  try {
+    mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 640, 480, 25.0);
+    FAIL();
+  } catch (const mealassist::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("D2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(OpenCvStereoCalibration, AWebcamLensThatFoldsInItsCornersIsKeptWithThoseCornersInvalid) {
+  // As a 10-frame OpenCV calibration of a 1280x720 webcam gave: a large negative k3.
+  stereo::testing::TempDir dir;
+  StereoCalibration c = stereo::testing::tilted_rig();
+  for (auto* cam : {&c.left, &c.right}) {
+    cam->width_px = 1280, cam->height_px = 720, cam->fx_px = cam->fy_px = 900.0;
+    cam->cx_px = 640, cam->cy_px = 360, cam->distortion = {0.1, -0.2, 0.0, 0.0, -4.0};
+  }
+  write_opencv_sample(dir.file("i.yml"), dir.file("e.yml"), c, 1.0, 5);
+  const StereoCalibration r =
+      mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 1280, 720, 1.0);
+  mealassist::stereo::NormalizedPoint ideal;
+  EXPECT_FALSE(mealassist::stereo::pixel_to_normalized(r.left, {0.0, 0.0}, ideal));  // past the fold
+  EXPECT_TRUE(mealassist::stereo::pixel_to_normalized(r.left, {640.0, 360.0}, ideal));
+}
+
 }  // namespace mealassist::io

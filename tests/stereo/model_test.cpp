@@ -283,3 +283,37 @@ TEST(LensModel, UndistortInvertsDistortOverTheImage) {
 
 }  // namespace
 }  // namespace mealassist::stereo
+
+// A lens model that folds near the corners (large negative k3, as a few-frame calibration of
+// a wide webcam gives): the calibration is kept, the middle of the image triangulates, and
+// pixels past the fold are reported outside the valid region instead of folded back.
+TEST(LensFold, FoldingCornersAreOutsideTheValidRegionNotARefusal) {
+  using namespace mealassist::stereo;
+  StereoCalibration c = thesis_hardware();
+  for (CameraIntrinsics* cam : {&c.left, &c.right}) cam->distortion = {0.05, -0.1, 0.0, 0.0, -2.5};
+  const LensFold fold = lens_fold(c.left.distortion);
+  ASSERT_TRUE(std::isfinite(fold.ideal_radius));
+  // The image corner lies past the fold.
+  const double corner_r = std::hypot((0 - c.left.cx_px) / c.left.fx_px, (0 - c.left.cy_px) / c.left.fy_px);
+  ASSERT_GT(corner_r, fold.distorted_radius);
+  EXPECT_TRUE(check_calibration(c).ok()) << check_calibration(c).what;
+  NormalizedPoint ideal;
+  EXPECT_FALSE(pixel_to_normalized(c.left, {0.0, 0.0}, ideal));
+  EXPECT_TRUE(pixel_to_normalized(c.left, {c.left.cx_px, c.left.cy_px}, ideal));
+  // Inside the valid region the inverse is exact; at the corner triangulation says why not.
+  const NormalizedPoint p{0.2, -0.1};
+  ASSERT_TRUE(undistort(c.left.distortion, distort(c.left.distortion, p), ideal));
+  EXPECT_NEAR(ideal.x, p.x, 1e-9);
+  EXPECT_NEAR(ideal.y, p.y, 1e-9);
+  PinholeStereoModel m(c);
+  EXPECT_EQ(m.triangulate({0.0, 0.0}, {5.0, 0.0}).status, TriangulationStatus::kOutsideImage);
+}
+
+TEST(LensFold, AModelThatFoldsInTheMiddleIsRefused) {
+  using namespace mealassist::stereo;
+  StereoCalibration c = thesis_hardware();
+  c.left.distortion = {-0.9, 0.0, 0.0, 0.0, -400.0};
+  const CalibrationProblem p = check_calibration(c);
+  EXPECT_FALSE(p.ok());
+  EXPECT_EQ(p.field, "D_left");
+}

@@ -33,6 +33,8 @@ struct RunConfig {
   // [calibration]
   std::string calib_file;          ///< OpenCV YAML (K / D / R / T); empty = the thesis hardware
   std::string model = "pinhole";   ///< pinhole | angle | angle-uncorrected
+  std::string calib_extrinsics;    ///< OpenCV stereo_calib's extrinsics.yml (with its intrinsics.yml as calib_file)
+  double calib_t_unit_mm = 0.0;    ///< mm per unit of that file's T (0: not stated)
   // [detector]
   std::string preset = "default";
   // [perception]
@@ -70,6 +72,9 @@ struct ConfigKey {
   std::string default_text;
 };
 std::vector<ConfigKey> config_keys();
+/// The same keys with the values of `c` in default_text (the active configuration, e.g. for
+/// the dashboard's read-only view).
+std::vector<ConfigKey> config_values(const RunConfig& c);
 /// The defaults as a commented TOML file (every key with unit, range and meaning).
 std::string default_config_toml();
 

@@ -31,8 +31,20 @@ struct NormalizedPoint {
 /// Applies the lens distortion to an ideal normalized point.
 NormalizedPoint distort(const LensDistortion& d, NormalizedPoint ideal);
 
+/// The radial lens model r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) folds over where it stops
+/// growing with r (large negative coefficients, e.g. a few-frame calibration's k3): the ideal
+/// radius of the first fold, and the distorted radius it maps to (normalized units; infinity
+/// when the model does not fold up to r = 3, i.e. far outside any real field of view).
+struct LensFold {
+  double ideal_radius = 0.0;
+  double distorted_radius = 0.0;
+};
+LensFold lens_fold(const LensDistortion& d);
+
 /// Inverts distort() by fixed-point iteration (as cv::undistortPoints, but iterated to
-/// convergence). Returns false when it does not converge (far outside the lens's range).
+/// convergence). Returns false when it does not converge (far outside the lens's range) or
+/// the point lies beyond the lens model's fold (outside its valid region, where one observed
+/// point has two ideal ones).
 bool undistort(const LensDistortion& d, NormalizedPoint distorted, NormalizedPoint& ideal);
 
 /// Ideal normalized point -> observed (distorted) pixel.
