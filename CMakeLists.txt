@@ -57,6 +57,7 @@ add_subdirectory(src/servo)
 add_subdirectory(src/peers)
 add_subdirectory(src/eval)
 add_subdirectory(src/app)
+add_subdirectory(src/web)
 # The command.
 add_subdirectory(apps/mealassist)
 

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Installs every Debian package that the build, the tests and the demo need.
+# Installs every Debian package that the build, the tests and the demo need, and the
+# dashboard's browser test's npm package (playwright-core, package-lock.json) into
+# node_modules/ when that is missing.
 # Idempotent: when everything is present it only checks and returns (well under a second).
 set -euo pipefail
 
@@ -9,6 +11,7 @@ PACKAGES=(
   libdlib-dev libdlib-data libblas-dev liblapack-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcpp-httplib-dev libtomlplusplus-dev
+  chromium
 )
 
 # One dpkg-query for all packages; anything not reported as installed is missing.
@@ -17,8 +20,20 @@ missing=()
 for p in "${PACKAGES[@]}"; do
   grep -qx "$p" <<<"$installed" || missing+=("$p")
 done
+# node and npm: Debian's packages, unless a node (with its npm) is installed otherwise.
+command -v node >/dev/null 2>&1 || missing+=(nodejs)
+command -v npm >/dev/null 2>&1 || missing+=(npm)
+
+root="$(cd "$(dirname "$0")/.." && pwd)"
+npm_packages() {
+  if [ ! -d "$root/node_modules/playwright-core" ]; then
+    echo "setup: npm ci (playwright-core for the dashboard's browser test)" >&2
+    (cd "$root" && npm ci --no-audit --no-fund --loglevel=error)
+  fi
+}
 
 if [ ${#missing[@]} -eq 0 ]; then
+  npm_packages
   exit 0
 fi
 
@@ -32,3 +47,4 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -q
 $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+npm_packages

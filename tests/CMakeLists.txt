@@ -23,7 +23,7 @@ function(add_mealassist_test)
   gtest_discover_tests(${A_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${A_PROPERTIES})
 endfunction()
 
-foreach(dir common vision stereo arm control io servo eval integration)
+foreach(dir common vision stereo arm control io servo eval integration web)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -4,6 +4,7 @@
 #include <csignal>
 #include <fstream>
 #include <iostream>
+#include <memory>
 
 #include "commands.hpp"
 #include "mealassist/app/feeding_run.hpp"
@@ -11,6 +12,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/control/controller.hpp"
 #include "mealassist/io/scene.hpp"
+#include "mealassist/web/dashboard.hpp"
 
 namespace mealassist::app {
 
@@ -22,7 +24,7 @@ extern "C" void on_signal(int) { g_stop.store(true); }
 const char* kHelp =
     "usage: mealassist run [--config FILE] [--scene SCRIPT | --left SRC --right SRC]\n"
     "                      [--servo PORT|sim] [--fast] [--duration S] [--out DIR]\n"
-    "                      [--summary FILE] [--no-video]\n"
+    "                      [--summary FILE] [--no-video] [--ui [ADDR:PORT]] [--ui-token TOKEN]\n"
     "       mealassist run --list-scenes | --print-config | --print-states\n"
     "\n"
     "Runs the feeding loop: both images -> face, nostrils, mouth -> 3D mouth -> controller ->\n"
@@ -38,12 +40,21 @@ const char* kHelp =
     "  --out DIR         summary.json, events.jsonl and run.avi go here (out/run)\n"
     "  --summary FILE    the JSON summary here instead\n"
     "  --no-video        do not write the annotated video\n"
+    "  --ui [ADDR:PORT]  the caregiver's dashboard in a browser (default 127.0.0.1:8080; port 0:\n"
+    "                    any free port); the URL and the control token are printed at start\n"
+    "  --ui-token TOKEN  the control token (8..128 of A-Z a-z 0-9 . _ ~ -) instead of a random one\n"
     "Ctrl-C (SIGINT / SIGTERM) retracts the arm home, then ends the run.\n";
 
 }  // namespace
 
-int cmd_run(const Argv& argv) {
-  const Args args(argv, {"config", "scene", "left", "right", "servo", "duration", "out", "summary"},
+int cmd_run(const Argv& argv_in) {
+  // --ui takes an optional value: alone (or before another option) it is the default address.
+  Argv argv;
+  for (std::size_t i = 0; i < argv_in.size(); ++i) {
+    argv.push_back(argv_in[i]);
+    if (argv_in[i] == "--ui" && (i + 1 == argv_in.size() || argv_in[i + 1].rfind("-", 0) == 0)) argv.push_back("");
+  }
+  const Args args(argv, {"config", "scene", "left", "right", "servo", "duration", "out", "summary", "ui", "ui-token"},
                   {"fast", "no-video", "list-scenes", "print-config", "print-states", "help"}, {{"-h", "help"}});
   if (args.has("help")) {
     std::cout << kHelp;
@@ -88,6 +99,22 @@ int cmd_run(const Argv& argv) {
   if (o.max_duration_s < 0) throw UsageError("--duration must be positive");
   o.summary_path = args.get_or("summary", "");
   validate(c);
+  if (args.has("ui-token") && !args.has("ui")) throw UsageError("--ui-token goes with --ui");
+  std::unique_ptr<web::Dashboard> dashboard;
+  if (args.has("ui")) {
+    web::DashboardOptions d;
+    d.listen = web::parse_listen_address(*args.get("ui"));
+    d.token = args.get_or("ui-token", "");
+    if (!d.token.empty()) web::check_token(d.token);
+    d.config = c;
+    dashboard = std::make_unique<web::Dashboard>(d);
+    std::cout << "dashboard: " << dashboard->url() << "?token=" << dashboard->token() << "\n"
+              << "dashboard: control token " << dashboard->token() << std::endl;
+    if (!web::is_loopback(d.listen.host))
+      std::cerr << "mealassist run: the dashboard listens on " << d.listen.host
+                << ": anyone on that network can watch (controls need the token)\n";
+    o.view = dashboard.get();
+  }
 
   g_stop = false;
   struct sigaction sa {};
