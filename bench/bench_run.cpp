@@ -24,7 +24,11 @@ std::vector<ma::io::StereoFrame> meal_pairs(int n) {
   ma::io::StereoFrame f;
   int k = 0;
   while (static_cast<int>(out.size()) < n && src.next(f))
-    if (k++ % 20 == 0) out.push_back(f);  // spread over the meal: closed, open, moving
+    if (k++ % 20 == 0) {  // spread over the meal: closed, open, moving
+      out.push_back(f);
+      out.back().left = f.left.clone();  // the source renders into the same buffers
+      out.back().right = f.right.clone();
+    }
   return out;
 }
 
@@ -65,6 +69,19 @@ void BM_FramePairToServoCommand(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_FramePairToServoCommand)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// The two detections alone, on the same pairs (the rest of the path is the difference).
+void BM_BothDetections(benchmark::State& state) {
+  const auto pairs = meal_pairs(64);
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto& f = pairs[i++ % pairs.size()];
+    benchmark::DoNotOptimize(left.detect(ma::io::view_of(f.left)).reason);
+    benchmark::DoNotOptimize(right.detect(ma::io::view_of(f.right)).reason);
+  }
+}
+BENCHMARK(BM_BothDetections)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 

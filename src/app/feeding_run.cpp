@@ -351,7 +351,11 @@ void FeedingRun::open_servo() {
   } else {
     port_ = std::make_unique<servo::TermiosSerialPort>(c_.port, c_.bus.baud);
   }
-  bus_ = servo::make_bus(*port_, c_.bus);
+  servo::BusConfig bus = c_.bus;
+  // The simulated board on simulated time: its replies come over a pseudo-terminal on this
+  // machine, whose load is no servo fault (the time waited is wall time, not run time).
+  if (board_ && !source_->live()) bus.reply_timeout = std::max(bus.reply_timeout, std::chrono::microseconds(250000));
+  bus_ = servo::make_bus(*port_, bus);
   bus_->set_logger([this](const servo::CommandRecord& r) {
     json j{{"t", t_}, {"frame", frame_index_}, {"type", "servo"}, {"op", std::string(servo::to_string(r.op))},
            {"attempt", r.attempt}, {"fault", std::string(servo::to_string(r.fault))},
@@ -713,7 +717,10 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   ++frames_processed_;
   last_frame_t_ = t;
   last_obs_ = po;
-  if (!source_->live()) busy_until_ = t + (w4 - w0);
+  // Paced runs: the next pair due before this one is done is dropped. On simulated time as
+  // fast as possible (--fast) the processing takes no simulated time, so results do not
+  // depend on the machine's load.
+  if (!source_->live() && c_.realtime) busy_until_ = t + (w4 - w0);
   json rec{{"t", t}, {"frame", f.index}, {"type", "frame"}, {"verdict", std::string(control::to_string(po.verdict))},
        {"mouth", {po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm}},
        {"opening", std::isfinite(po.obs.opening) ? po.obs.opening : -1.0}, {"epipolar_px", po.epipolar_px}, {"match", po.match_score},

@@ -115,7 +115,7 @@ std::vector<KeyDef> make_keys() {
     return s;
   }));
   k.push_back(integer("servo.baud", "baud", 9600, 1250000, "line rate (ICS: 115200, 625000 or 1250000)", FIELD(int, c.bus.baud)));
-  k.push_back(integer("servo.reply_timeout_ms", "ms", 1, 1000, "time a servo has to answer one command", [](RunConfig& c) -> int& {
+  k.push_back(integer("servo.reply_timeout_ms", "ms", 1, 1000, "time a servo has to answer one command (the simulated board on simulated time gets at least 250 ms: the machine's load is no servo fault)", [](RunConfig& c) -> int& {
     static thread_local int v;
     v = static_cast<int>(c.bus.reply_timeout.count() / 1000);
     return v;
@@ -287,7 +287,7 @@ RunConfig default_run_config() {
   // The default detector's lip gap on a drawn or real face spans less than the fixed 0.12 /
   // 0.20 thresholds assume: a learned span of 0.05 is a usable per-person baseline.
   c.controller.baseline_min_span = 0.05;
-  c.bus.reply_timeout = std::chrono::microseconds(20000);
+  c.bus.reply_timeout = std::chrono::microseconds(50000);
   c.bus.retries = 1;
   derive(c);
   return c;

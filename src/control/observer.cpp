@@ -68,6 +68,8 @@ bool masked(std::span<const PixelCapsule> mask, double x, double y) {
 const std::uint8_t* mask_box(std::span<const PixelCapsule> mask, int x0, int y0, int w, int h, int slot) {
   thread_local std::array<std::vector<std::uint8_t>, 2> buf;
   auto& v = buf[static_cast<std::size_t>(slot)];
+  constexpr std::size_t kMaxBox = (2 * (kMaxHalf + kMaxSearch) + 1) * (2 * (kMaxHalf + kMaxSearch) + 1);
+  if (v.capacity() < kMaxBox) v.reserve(kMaxBox);  // once per thread: no allocation per frame
   v.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 1);
   if (mask.empty()) return v.data();
   for (int y = 0; y < h; ++y)
@@ -222,15 +224,15 @@ Observer::Observer(const ObserverConfig& config) : config_(config) { config_.val
 
 // Matches a's feature patch (half sizes as fractions of a's mouth width) into b, around b's
 // column and a's row (the cameras sit side by side: the epipolar line runs close to that row),
-// +-0.2 mouth widths along it and +-2 px across, for both directions.
+// +-0.2 mouth widths along it and +-2 px across, left into right and (directions = 2) back.
 Observer::Refined Observer::refine(const ViewFeatures& left, const ViewFeatures& right,
                                    vision::PointF ViewFeatures::*point, double half_w_frac,
-                                   double half_h_frac) const {
+                                   double half_h_frac, int directions) const {
   Refined r;
   if (!config_.refine_match || !left.image || !right.image || left.mouth_width_px <= 8.0 ||
       right.mouth_width_px <= 8.0)
     return r;
-  for (int dir = 0; dir < 2; ++dir) {
+  for (int dir = 0; dir < directions; ++dir) {
     const ViewFeatures& a = dir == 0 ? left : right;
     const ViewFeatures& b = dir == 0 ? right : left;
     const double mw = a.mouth_width_px;
@@ -317,7 +319,9 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // else the detectors' own nostril points (within the looser limit).
   std::optional<stereo::Point3Mm> nostrils;
   if (config_.anchor_to_nostrils) {
-    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2);
+    // One direction is enough here: the nostrils anchor the head's motion; the mouth's own
+    // offset from them carries both views' average.
+    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2, 1);
     stereo::Point3Mm q{0, 0, 0};
     int used = 0;
     for (int k = 0; k < nr.n; ++k) {

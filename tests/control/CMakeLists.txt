@@ -5,3 +5,6 @@ target_compile_definitions(control_tests PRIVATE MEALASSIST_SOURCE_DIR="${CMAKE_
 add_mealassist_test(NAME control_motion_tests
   SOURCES motion_observer_test.cpp
   LIBS mealassist::control)
+add_mealassist_test(NAME control_alloc_tests
+  SOURCES loop_alloc_test.cpp
+  LIBS mealassist::app mealassist::control mealassist::io mealassist::vision ${OpenCV_LIBS})

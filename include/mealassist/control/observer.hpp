@@ -139,7 +139,7 @@ class Observer {
     double valid_fraction = 1.0;
   };
   Refined refine(const ViewFeatures& left, const ViewFeatures& right, vision::PointF ViewFeatures::*point,
-                 double half_w_frac, double half_h_frac) const;
+                 double half_w_frac, double half_h_frac, int directions = 2) const;
   void filter_position(double t_s, const stereo::Point3Mm& p);
   void filter_offset(double t_s, const stereo::Point3Mm& d);
   void filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right, PairObservation& out);
