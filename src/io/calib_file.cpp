@@ -50,6 +50,17 @@ class Reader {
   cv::Mat mat(const cv::FileNode& root, const std::string& key, int rows, int cols) const {
     const cv::FileNode n = root[key];
     if (n.empty() || n.isNone()) fail(key, "is missing");
+    // The declared size is checked before OpenCV allocates it (a file may declare 10^9 rows).
+    const std::string shape =
+        "must be a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix";
+    if (n.isMap()) {
+      const cv::FileNode nr = n["rows"], nc = n["cols"];
+      if (!nr.isInt() || !nc.isInt()) fail(key, shape);
+      const long long declared_rows = static_cast<int>(nr), declared_cols = static_cast<int>(nc);
+      if (declared_rows < 1 || declared_cols < 1 ||
+          declared_rows * declared_cols != static_cast<long long>(rows) * cols)
+        fail(key, shape);
+    }
     cv::Mat m;
     try {
       n >> m;
@@ -57,7 +68,7 @@ class Reader {
       fail(key, "is not an OpenCV matrix");
     }
     if (m.empty() || m.total() != static_cast<size_t>(rows * cols) || m.channels() != 1)
-      fail(key, "must be a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix");
+      fail(key, shape);
     m.convertTo(m, CV_64F);
     m = m.reshape(1, rows);
     for (int i = 0; i < rows; ++i)
@@ -187,6 +198,9 @@ StereoCalibration read_calibration(const std::string& path) {
   } catch (const cv::Exception& e) {
     throw ConfigError("calibration file '" + path +
                       "' is not valid YAML (OpenCV's parser: " + e.err + ")");
+  } catch (const std::exception&) {  // its YAML parser also throws std::length_error
+    throw ConfigError("calibration file '" + path +
+                      "' is not valid YAML (OpenCV's parser failed on it)");
   }
   if (!fs.isOpened()) throw ConfigError("calibration file '" + path + "' cannot be parsed");
   const Reader r(path);
@@ -236,6 +250,9 @@ cv::FileStorage open_text(const std::string& path, const std::string& text) {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
   } catch (const cv::Exception& e) {
     throw ConfigError("calibration file '" + path + "' is not valid YAML (OpenCV's parser: " + e.err + ")");
+  } catch (const std::exception&) {  // its YAML parser also throws std::length_error
+    throw ConfigError("calibration file '" + path +
+                      "' is not valid YAML (OpenCV's parser failed on it)");
   }
   if (!fs.isOpened() || !fs.root().isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
   return fs;

@@ -78,6 +78,32 @@ TEST(CalibrationFile, CorruptYamlIsAConfigErrorNamingTheFile) {
   EXPECT_NE(config_error(dir.file("text.yaml")).find("text.yaml"), std::string::npos);
 }
 
+TEST(CalibrationFile, YamlThatMakesOpenCvsParserThrowALengthErrorIsAConfigError) {
+  // Found by fuzz/fuzz_calibration: OpenCV's YAML parser throws std::length_error (not a
+  // cv::Exception) on this 16-byte file.
+  stereo::testing::TempDir dir;
+  dump(dir.file("short.yaml"), "%YAML:1.\n s:3\n :");
+  const std::string msg = config_error(dir.file("short.yaml"));
+  EXPECT_NE(msg.find("short.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not valid YAML"), std::string::npos) << msg;
+  EXPECT_FALSE(is_opencv_stereo_intrinsics(dir.file("short.yaml")));
+}
+
+TEST(CalibrationFile, AMatrixDeclaringAHugeSizeIsRefusedBeforeItIsAllocated) {
+  // Found by fuzz/fuzz_calibration: `rows: 1000000000` made OpenCV allocate 24 GB for K_left.
+  stereo::testing::TempDir dir;
+  write_calibration(dir.file("c.yaml"), stereo::testing::tilted_rig());
+  std::string text = slurp(dir.file("c.yaml"));
+  const auto at = text.find("rows: 3", text.find("K_left"));
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 7, "rows: 1000000000");
+  dump(dir.file("huge.yaml"), text);
+  const std::string msg = config_error(dir.file("huge.yaml"));
+  EXPECT_NE(msg.find("huge.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("K_left"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("3x3 matrix"), std::string::npos) << msg;
+}
+
 TEST(CalibrationFile, AFifoAnEmptyFileAndDeepNestingAreConfigErrorsInWords) {
   stereo::testing::TempDir dir;
   ASSERT_EQ(::mkfifo(dir.file("fifo.yaml").c_str(), 0600), 0);
