@@ -13,6 +13,7 @@ option(MEALASSIST_BUILD_TESTS "Build the unit and integration tests" ON)
 option(MEALASSIST_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(MEALASSIST_WERROR "Treat warnings as errors" OFF)
 option(MEALASSIST_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MEALASSIST_FUZZ "Build the libFuzzer targets in fuzz/ (clang; everything with coverage, ASan, UBSan)" OFF)
 
 # Warnings for our own targets only (third-party headers come in as SYSTEM).
 add_library(mealassist_warnings INTERFACE)
@@ -21,6 +22,15 @@ target_compile_options(mealassist_warnings INTERFACE -Wall -Wextra -Wpedantic -W
 if(MEALASSIST_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(MEALASSIST_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MEALASSIST_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fsanitize=float-cast-overflow
+                      -fno-sanitize-recover=undefined,float-cast-overflow -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fsanitize=float-cast-overflow)
 endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d objdetect)
@@ -67,4 +77,7 @@ if(MEALASSIST_BUILD_TESTS)
 endif()
 if(MEALASSIST_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(MEALASSIST_FUZZ)
+  add_subdirectory(fuzz)
 endif()

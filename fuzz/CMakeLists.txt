@@ -1,0 +1,34 @@
+# libFuzzer targets (fuzz/README.md). Configured only with -DMEALASSIST_FUZZ=ON and clang; the
+# top-level CMakeLists.txt then builds every library with coverage and ASan + UBSan.
+# Build only these (and the libraries they need): cmake --build build-fuzz --target fuzz_targets
+find_package(tomlplusplus REQUIRED)
+
+set(MEALASSIST_FUZZ_TARGETS "")
+function(add_mealassist_fuzzer NAME)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${NAME} ${NAME}.cpp ${A_SOURCES})
+  target_link_libraries(${NAME} PRIVATE ${A_LIBS} mealassist_warnings)
+  target_include_directories(${NAME} PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src
+                                             ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_options(${NAME} PRIVATE -fsanitize=fuzzer)
+  set(MEALASSIST_FUZZ_TARGETS ${MEALASSIST_FUZZ_TARGETS} ${NAME} PARENT_SCOPE)
+endfunction()
+
+# The dataset readers are compiled in directly: the eval library also pulls in the peers (dlib).
+set(dataset_sources ${CMAKE_SOURCE_DIR}/src/eval/dataset.cpp ${CMAKE_SOURCE_DIR}/src/eval/landmarks.cpp)
+
+add_mealassist_fuzzer(fuzz_image LIBS mealassist::io)
+add_mealassist_fuzzer(fuzz_pts SOURCES ${dataset_sources} LIBS mealassist::io)
+add_mealassist_fuzzer(fuzz_dataset_csv SOURCES ${dataset_sources} LIBS mealassist::io)
+add_mealassist_fuzzer(fuzz_dataset_xml SOURCES ${dataset_sources} LIBS mealassist::io)
+add_mealassist_fuzzer(fuzz_calibration LIBS mealassist::io)
+# The configuration reader alone (the app library also holds the feeding loop).
+add_mealassist_fuzzer(fuzz_run_config SOURCES ${CMAKE_SOURCE_DIR}/src/app/run_config.cpp
+  LIBS mealassist::control mealassist::servo mealassist::arm mealassist::stereo mealassist::common
+       tomlplusplus::tomlplusplus)
+add_mealassist_fuzzer(fuzz_scene LIBS mealassist::io)
+add_mealassist_fuzzer(fuzz_ics LIBS mealassist::servo)
+add_mealassist_fuzzer(fuzz_rcb4 LIBS mealassist::servo)
+add_mealassist_fuzzer(fuzz_model LIBS mealassist::vision)
+
+add_custom_target(fuzz_targets DEPENDS ${MEALASSIST_FUZZ_TARGETS})
