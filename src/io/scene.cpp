@@ -343,6 +343,7 @@ SceneScript read_scene_script(const std::string& path) {
 }
 
 SceneScript builtin_scene_script(const std::string& name) {
+  if (name.rfind("soak:", 0) == 0) return soak_scene_script(name);
   for (std::size_t i = 0; i < detail::kBuiltinSceneCount; ++i)
     if (name == detail::kBuiltinScenes[i].name)
       return parse_scene_script(detail::kBuiltinScenes[i].text, "builtin:" + name);

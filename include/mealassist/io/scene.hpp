@@ -97,6 +97,18 @@ SceneScript read_scene_script(const std::string& path);
 /// The scripts built into the program by name ("meal", "face_lost", ...) and their names.
 SceneScript builtin_scene_script(const std::string& name);
 std::vector<std::string> builtin_scene_script_names();
+/// A long random scene for soak runs (src/io/scene_random.cpp), also built in by the name
+/// "soak:SECONDS:SEED" (or "soak:SECONDS", seed 1): a person eating bite after bite (mouth
+/// open about 4.5 s, closed about 4.5 s) with small natural head motion, the face leaving and
+/// the head dropping now and then, and at random moments camera stalls, dropped and corrupt
+/// frames, and single servo replies lost or garbled (the bus's default single retry absorbs
+/// them). The last 10 % (at least 40 s; none under 80 s) is the stopping phase: a servo
+/// outage of 2 or 3 replies (one failed command) during an approach, then e-stops, each
+/// followed by a release (after a release the arm parks with feeding off, so no bites
+/// follow). The same length and seed give the same script everywhere. ConfigError for a
+/// length outside 10..36000 s or a bad name.
+SceneScript soak_scene_script(double duration_s, std::uint32_t seed);
+SceneScript soak_scene_script(const std::string& name);
 
 /// The spoon and the arm's links where the simulated arm holds them, rig frame, mm:
 /// points[0] the base joint, then elbow, wrist, and the spoon tip (points.size() == 4).
