@@ -109,6 +109,8 @@ struct FaultCase {
   const char* outcome;
 };
 
+void PrintTo(const FaultCase& f, std::ostream* os) { *os << f.scene; }
+
 class RunFault : public Run, public ::testing::WithParamInterface<FaultCase> {};
 
 TEST_P(RunFault, EndsInItsOutcomeWithin100MsOfTheFrameThatShowsIt) {
