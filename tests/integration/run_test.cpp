@@ -139,7 +139,8 @@ TEST_F(Run, MouthClosingDuringTheApproachRetracts) {
   const json e = safety_event(s, "mouth_closed_confirmed");
   ASSERT_FALSE(e.is_null()) << s["safety_events"].dump(2);
   EXPECT_EQ(e["outcome"], "retract");
-  EXPECT_LE(e["reaction_ms"].get<double>(), 200.0) << e.dump();  // N = 3 frames must confirm it
+  EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
+  EXPECT_LE(e["reaction_ms"].get<double>(), 100.0) << e.dump();  // 3 frames confirm it: 67 ms + a tick
   expect_no_command_outside_limits(s);
 }
 
@@ -148,6 +149,8 @@ TEST_F(Run, HeadMovingAwayReaimsOrRetracts) {
   const json e = safety_event(s, "head_moved");
   ASSERT_FALSE(e.is_null()) << s["safety_events"].dump(2);
   EXPECT_TRUE(e["outcome"] == "back_to_standoff" || e["outcome"] == "retract") << e.dump();
+  EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
+  EXPECT_LE(e["reaction_ms"].get<double>(), 100.0) << e.dump();
   expect_no_command_outside_limits(s);
 }
 
