@@ -296,6 +296,7 @@ class FeedingRun {
   std::atomic<double> sim_t_{0.0};
   double t_ = 0.0;
   std::int64_t frame_index_ = -1;
+  std::int64_t last_seen_index_ = -1;
   double last_frame_t_ = -1.0;
   double busy_until_ = -1.0;
   control::Command pending_ = control::Command::none;
@@ -672,11 +673,14 @@ void FeedingRun::note_truth(const io::StereoFrame& f) {
 
 void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   ++frames_seen_;
+  // Pairs the source never delivered (a stalled camera, lost transfers): gaps in its numbering.
+  if (last_seen_index_ >= 0 && f.index > last_seen_index_ + 1)
+    frames_without_pair_ += static_cast<int>(f.index - last_seen_index_ - 1);
+  last_seen_index_ = f.index;
   if (t < busy_until_) {  // still busy with the previous pair: drop, never queue
     ++frames_dropped_;
     return;
   }
-  if (last_frame_t_ >= 0 && f.index > frame_index_ + 1) frames_without_pair_ += static_cast<int>(f.index - frame_index_ - 1);
   frame_index_ = f.index;
   note_truth(f);
   StageTimes st;
