@@ -237,7 +237,7 @@ class FeedingRun {
     events_.open(fs::path(c_.out_dir) / "events.jsonl");
     if (!events_) throw IoError(c_.out_dir + "/events.jsonl cannot be written");
     open_servo();
-    times_.reserve(1 << 20);  // a 9-hour run at 30 fps; further frames are not timed
+    times_.reserve(kTimedPairs);
     if (c_.video)
       video_ = std::make_unique<VideoSink>((fs::path(c_.out_dir) / "run.avi").string(),
                                            source_->size(), 1.0 / source_->period_s());
@@ -294,6 +294,7 @@ class FeedingRun {
   RunSnapshot snapshot_;
 
   std::atomic<double> sim_t_{0.0};
+  std::atomic<int> board_outside_{0};
   double t_ = 0.0;
   std::int64_t frame_index_ = -1;
   std::int64_t last_seen_index_ = -1;
@@ -312,6 +313,7 @@ class FeedingRun {
   int frames_seen_ = 0, frames_processed_ = 0, frames_dropped_ = 0, frames_without_pair_ = 0;
   int commands_sent_ = 0, command_faults_ = 0, outside_limits_ = 0;
   double last_command_t_ = -1.0;
+  static constexpr std::size_t kTimedPairs = 1 << 16;  // 36 min at 30 fps
   std::vector<StageTimes> times_;
   struct MemorySample {
     double t_s;
@@ -345,6 +347,13 @@ void FeedingRun::open_servo() {
     const arm::JointTarget home = arm_.solve_planar(c_.motion.home_tip_mm);
     if (home.ok())
       for (int j = 0; j < arm::kJointCount; ++j) sc.start_positions[c_.bus.ids[static_cast<std::size_t>(j)]] = home.counts[j];
+    // Every frame the board receives is checked against the safe range as it arrives (ICS
+    // position commands: 0x80 | id, then the 14-bit position; 0 = free).
+    sc.on_frame = [this](const servo::Bytes& fr) {
+      if (c_.bus.protocol != servo::Protocol::kIcs || fr.size() != 3 || (fr[0] & 0xE0) != 0x80) return;
+      const int pos = (fr[1] << 7) | fr[2];
+      if (pos != 0 && !c_.bus.safe.contains(pos)) board_outside_.fetch_add(1);
+    };
     std::function<double()> clock;
     if (!source_->live()) clock = [this] { return sim_t_.load(); };
     board_ = std::make_unique<servo::SimBoard>(sc, clock);
@@ -717,7 +726,9 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   st.observe_ms = (w3 - w2) * 1e3;
   st.control_ms = (w4 - w3) * 1e3;
   st.total_ms = (w4 - w0) * 1e3;
-  if (times_.size() < times_.capacity()) times_.push_back(st);  // reserved: no allocation here
+  // The latest kTimedPairs pairs' times (a ring: a long run's memory stays flat).
+  if (times_.size() < kTimedPairs) times_.push_back(st);
+  else times_[static_cast<std::size_t>(frames_processed_) % kTimedPairs] = st;
   ++frames_processed_;
   last_frame_t_ = t;
   last_obs_ = po;
@@ -1028,15 +1039,8 @@ json FeedingRun::summary_json(double t_end) {
   j["servo"] = {{"port", port_->name()}, {"simulated", board_ != nullptr}, {"commands", commands_sent_},
                 {"failed_commands", command_faults_}, {"outside_limits_sent", outside_limits_}};
   if (board_) {
-    int outside = 0, frames = 0;
-    for (const servo::Bytes& fr : board_->frames()) {
-      ++frames;
-      if (c_.bus.protocol == servo::Protocol::kIcs && fr.size() == 3 && (fr[0] & 0xE0) == 0x80) {
-        const int pos = (fr[1] << 7) | fr[2];
-        if (pos != 0 && !c_.bus.safe.contains(pos)) ++outside;
-      }
-    }
-    j["servo"]["board_frames_received"] = frames;
+    const int outside = board_outside_.load();
+    j["servo"]["board_frames_received"] = board_->frames_received();
     j["servo"]["board_positions_outside_limits"] = outside;
     outside_limits_ += outside;
   }

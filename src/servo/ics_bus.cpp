@@ -6,6 +6,10 @@
 #include "mealassist/servo/servo_bus.hpp"
 
 namespace mealassist::servo {
+
+namespace {
+constexpr std::chrono::microseconds kRetryQuiet{3000};  // ~30 bytes at 115200 baud
+}  // namespace
 namespace {
 constexpr std::chrono::microseconds kIdCommandTimeout{600000};  // ID replies take ~500 ms
 constexpr const char* kNoReadOnlyRead =
@@ -45,6 +49,11 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
   std::string why;
   for (int attempt = 1; attempt <= config_.retries + 1; ++attempt) {
     port_.flush_input();
+    // Before a retry, let the line go quiet: the earlier attempt's echo and reply may still be
+    // arriving, and the retry's echo (the same bytes) would otherwise resynchronise on them.
+    if (attempt > 1)
+      for (int k = 0; k < 16 && !port_.read(64, kRetryQuiet).empty(); ++k) {
+      }
     const auto sent_at = std::chrono::steady_clock::now();
     port_.write(tx);
     const auto start = std::chrono::steady_clock::now();

@@ -126,6 +126,11 @@ int SimBoard::position(int id) const {
   std::lock_guard<std::mutex> lock(mutex_);
   return device_.position(id, now_s());
 }
+std::uint64_t SimBoard::frames_received() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return device_.frames_received();
+}
+
 int SimBoard::target(int id) const {
   std::lock_guard<std::mutex> lock(mutex_);
   return device_.target(id);

@@ -120,6 +120,12 @@ bool SimDevice::dead(int id) const {
   });
 }
 
+void SimDevice::keep(const Bytes& frame) {
+  ++frames_received_;
+  if (frames_.size() < kMaxKeptFrames) frames_.push_back(frame);
+  if (config_.on_frame) config_.on_frame(frame);
+}
+
 int SimDevice::position(int id, double now_s) const {
   const Servo* s = find(id);
   if (!s) throw std::out_of_range("simulated servo " + std::to_string(id) + " does not exist");
@@ -183,7 +189,7 @@ std::vector<SimDevice::Output> SimDevice::feed(const Bytes& in, double now_s) {
       if (len == 0 || pending_.size() < len) break;
       Bytes f(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(len));
       pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(len));
-      frames_.push_back(f);
+      keep(f);
       int replier = -1;
       auto reply = handle_ics(f, now_s, &replier);
       auto o = apply_faults(std::move(reply), replier, now_s, f[0]);
@@ -198,7 +204,7 @@ std::vector<SimDevice::Output> SimDevice::feed(const Bytes& in, double now_s) {
       if (pending_.size() < size) break;
       Bytes f(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(size));
       pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(size));
-      frames_.push_back(f);
+      keep(f);
       int addressed = -1;
       auto reply = handle_rcb4(f, now_s, &addressed);
       auto o = apply_faults(std::move(reply), addressed, now_s, f[1]);

@@ -54,6 +54,9 @@ struct SimConfig {
   int rcb4_sio = 1;                        ///< RCB-4: the servos sit on SIO1-4 (1) or SIO5-8 (2)
   int rcb4_cycle_ms = 10;                  ///< RCB-4 output cycle: a move of `speed` frames takes speed*cycle
   std::uint32_t seed = 1;                  ///< garbage bytes
+  /// Every complete frame received is also handed to this (when set), e.g. to check a long
+  /// run's every command without keeping them all: frames() keeps only the first kMaxKeptFrames.
+  std::function<void(const Bytes&)> on_frame;
 };
 
 /// The hardware's behaviour, without I/O. Not thread-safe (SimBoard locks around it).
@@ -77,8 +80,11 @@ class SimDevice {
   int target(int id) const;
   bool is_free(int id) const;
   int speed(int id) const;
-  /// Every complete frame received, in order (checked by the safety tests).
+  /// The complete frames received, in order (checked by the safety tests): the first
+  /// kMaxKeptFrames of them, so that a long run's memory stays flat; frames_received() counts all.
   const std::vector<Bytes>& frames() const { return frames_; }
+  std::uint64_t frames_received() const { return frames_received_; }
+  static constexpr std::size_t kMaxKeptFrames = 100000;
   const SimConfig& config() const { return config_; }
 
  private:
@@ -105,6 +111,8 @@ class SimDevice {
   std::vector<Servo> servos_;
   std::vector<SimFault> faults_;
   std::vector<Bytes> frames_;
+  std::uint64_t frames_received_ = 0;
+  void keep(const Bytes& frame);
   Bytes pending_;
   double last_byte_s_ = 0;
   std::array<std::uint8_t, 0x490> ram_{};
@@ -133,6 +141,7 @@ class SimBoard {
   int target(int id) const;
   bool is_free(int id) const;
   std::vector<Bytes> frames() const;
+  std::uint64_t frames_received() const;
 
  private:
   void run();
