@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/io/checked_file.hpp"
 #include "mealassist/stereo/model.hpp"
 
 namespace mealassist::app {
@@ -343,16 +344,15 @@ RunConfig parse_run_config(const std::string& text, const std::string& origin) {
 }
 
 RunConfig load_run_config(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw ConfigError(path + ": not a readable configuration file");
-  if (std::filesystem::file_size(path, ec) > kMaxConfigBytes)
-    throw ConfigError(path + ": larger than 256 kB; not a configuration file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot be read");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_run_config(ss.str(), path);
+  // Only a regular file (a FIFO is refused without blocking), up to 256 kB
+  // (MEALASSIST_MAX_FILE_BYTES overrides it, docs/reliability.md).
+  if (const std::string p = io::regular_file_problem(path, kMaxConfigBytes); !p.empty())
+    throw ConfigError(path + ": not a readable configuration file (" + p + ")");
+  try {
+    return parse_run_config(io::read_regular_text(path, "configuration file", kMaxConfigBytes), path);
+  } catch (const IoError& e) {
+    throw ConfigError(e.what());
+  }
 }
 
 std::vector<ConfigKey> config_keys() {

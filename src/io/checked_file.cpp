@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 
 #include "mealassist/common/error.hpp"
@@ -125,7 +126,24 @@ std::string size_text(std::uintmax_t bytes) {
   return std::to_string((bytes + kMiB - 1) / kMiB) + " MiB";
 }
 
+std::uintmax_t file_size_limit(std::uintmax_t default_bytes) {
+  // Read once: a whole number of bytes, 1 .. 2^40; anything else is refused by the first read.
+  static const std::uintmax_t override_bytes = [] {
+    const char* text = std::getenv("MEALASSIST_MAX_FILE_BYTES");
+    if (text == nullptr || *text == '\0') return std::uintmax_t{0};
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long v = std::strtoull(text, &end, 10);
+    if (errno != 0 || *end != '\0' || v < 1 || v > (1ull << 40))
+      throw ConfigError("MEALASSIST_MAX_FILE_BYTES='" + std::string(text).substr(0, 40) +
+                        "' must be a whole number of bytes, 1 .. 1099511627776");
+    return static_cast<std::uintmax_t>(v);
+  }();
+  return override_bytes != 0 ? override_bytes : default_bytes;
+}
+
 std::string regular_file_problem(const std::string& path, std::uintmax_t max_bytes) {
+  max_bytes = file_size_limit(max_bytes);
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0)
     return errno == ENOENT || errno == ENOTDIR ? "no such file" : std::strerror(errno);
@@ -135,6 +153,7 @@ std::string regular_file_problem(const std::string& path, std::uintmax_t max_byt
 std::vector<std::uint8_t> read_regular_file(const std::string& path, std::string_view what,
                                             std::uintmax_t max_bytes) {
   const std::string where = std::string(what) + " '" + path + "': ";
+  max_bytes = file_size_limit(max_bytes);
   if (const std::string p = regular_file_problem(path, max_bytes); !p.empty())
     throw IoError(where + p);
   Fd f{::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY)};

@@ -1,6 +1,7 @@
 // The run's configuration file: every key documented, bad values named with key and range.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -127,4 +128,19 @@ TEST(RunConfig, TheShippedExampleFileIsTheCurrentDefaults) {
   ss << in.rdbuf();
   EXPECT_EQ(ss.str(), mealassist::app::default_config_toml())
       << "regenerate it: build/mealassist run --print-config > config/mealassist.toml";
+}
+
+TEST_F(RunConfigCli, TheFileSizeLimitCanBeChangedByTheEnvironment) {
+  const fs::path cfg = dir_ / "ok.toml";
+  std::ofstream(cfg) << "# a comment long enough to pass one hundred bytes ..........................................\n"
+                        "[controller]\npause_s = 1.0\n";
+  ::setenv("MEALASSIST_MAX_FILE_BYTES", "100", 1);
+  const std::string args = "run --config " + mealassist::test::shell_quote(cfg.string()) +
+                           " --fast --no-video --duration 0.5 --out " + mealassist::test::shell_quote(dir_.string());
+  const auto r = mealassist::test::run_cli(args);
+  ::unsetenv("MEALASSIST_MAX_FILE_BYTES");
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("larger than 100 bytes"), std::string::npos) << r.err;
+  const auto ok = mealassist::test::run_cli(args);
+  EXPECT_EQ(ok.exit_code, 0) << ok.describe();
 }

@@ -17,7 +17,12 @@ inline constexpr std::uintmax_t kMaxCalibrationFileBytes = 1ull << 20;
 inline constexpr std::uintmax_t kMaxAnnotationFileBytes = 256ull << 20;
 inline constexpr std::uintmax_t kMaxPeerModelFileBytes = 512ull << 20;
 
-/// Why `path` cannot be read as a file of at most max_bytes ("" when it can): "no such
+/// The limit in force for a kind whose default is default_bytes: the environment variable
+/// MEALASSIST_MAX_FILE_BYTES (a whole number of bytes, read once) overrides every file-size
+/// limit when set; throws ConfigError naming it when it is not a number in 1 .. 2^40.
+std::uintmax_t file_size_limit(std::uintmax_t default_bytes);
+
+/// Why `path` cannot be read as a file of at most file_size_limit(max_bytes) ("" when it can): "no such
 /// file", "is a directory", "is not a regular file (a FIFO, device or socket)", "is larger
 /// than N MiB (the limit for ...)". Follows symbolic links; never opens the file.
 std::string regular_file_problem(const std::string& path, std::uintmax_t max_bytes);
