@@ -237,7 +237,6 @@ class FeedingRun {
     events_.open(fs::path(c_.out_dir) / "events.jsonl");
     if (!events_) throw IoError(c_.out_dir + "/events.jsonl cannot be written");
     open_servo();
-    times_.reserve(kTimedPairs);
     if (c_.video)
       video_ = std::make_unique<VideoSink>((fs::path(c_.out_dir) / "run.avi").string(),
                                            source_->size(), 1.0 / source_->period_s());
@@ -313,8 +312,9 @@ class FeedingRun {
   int frames_seen_ = 0, frames_processed_ = 0, frames_dropped_ = 0, frames_without_pair_ = 0;
   int commands_sent_ = 0, command_faults_ = 0, outside_limits_ = 0;
   double last_command_t_ = -1.0;
-  static constexpr std::size_t kTimedPairs = 1 << 16;  // 36 min at 30 fps
-  std::vector<StageTimes> times_;
+  // Stage times of every processed pair, in fixed memory (a long run's memory stays flat).
+  std::array<TimeHistogram, 5> stage_hist_{};
+  StageTimes last_times_{};
   struct MemorySample {
     double t_s;
     long private_dirty_kb, rss_kb;
@@ -726,9 +726,12 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   st.observe_ms = (w3 - w2) * 1e3;
   st.control_ms = (w4 - w3) * 1e3;
   st.total_ms = (w4 - w0) * 1e3;
-  // The latest kTimedPairs pairs' times (a ring: a long run's memory stays flat).
-  if (times_.size() < kTimedPairs) times_.push_back(st);
-  else times_[static_cast<std::size_t>(frames_processed_) % kTimedPairs] = st;
+  stage_hist_[0].add(st.detect_left_ms);
+  stage_hist_[1].add(st.detect_right_ms);
+  stage_hist_[2].add(st.observe_ms);
+  stage_hist_[3].add(st.control_ms);
+  stage_hist_[4].add(st.total_ms);
+  last_times_ = st;
   ++frames_processed_;
   last_frame_t_ = t;
   last_obs_ = po;
@@ -979,7 +982,7 @@ void FeedingRun::status_line(double t, bool final_line) {
   last_status_wall_ = now;
   const auto& m = last_obs_.obs.mouth_cam_mm;
   const double fps = frames_processed_ / std::max(1e-3, t);
-  const double lat = times_.empty() ? 0.0 : times_.back().total_ms;
+  const double lat = last_times_.total_ms;
   std::fprintf(stderr, "\r[%6.1f s] %-11s bites %d  fps %4.1f  dropped %d  mouth (%4.0f,%4.0f,%4.0f) mm  open %.2f  latency %.2f ms ",
                t, std::string(control::to_string(controller_->state())).c_str(), controller_->bites_completed(), fps,
                frames_dropped_, m.x_mm, m.y_mm, m.z_mm,
@@ -1023,18 +1026,11 @@ json FeedingRun::summary_json(double t_end) {
   j["frames"] = {{"seen", frames_seen_}, {"processed", frames_processed_}, {"dropped_busy", frames_dropped_},
                  {"lost_by_source", frames_without_pair_}};
   json stages;
-  auto pct = [&](auto get) {
-    std::vector<double> v;
-    v.reserve(times_.size());
-    for (const StageTimes& s : times_) v.push_back(get(s));
-    return json{{"p50", percentile(v, 0.5)}, {"p90", percentile(v, 0.9)}, {"p99", percentile(v, 0.99)},
-                {"max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end())}};
+  auto pct = [](const TimeHistogram& h) {
+    return json{{"p50", h.percentile(0.5)}, {"p90", h.percentile(0.9)}, {"p99", h.percentile(0.99)}, {"max", h.max()}};
   };
-  stages["detect_left_ms"] = pct([](const StageTimes& s) { return s.detect_left_ms; });
-  stages["detect_right_ms"] = pct([](const StageTimes& s) { return s.detect_right_ms; });
-  stages["observe_ms"] = pct([](const StageTimes& s) { return s.observe_ms; });
-  stages["control_ms"] = pct([](const StageTimes& s) { return s.control_ms; });
-  stages["frame_to_command_ms"] = pct([](const StageTimes& s) { return s.total_ms; });
+  const char* names[] = {"detect_left_ms", "detect_right_ms", "observe_ms", "control_ms", "frame_to_command_ms"};
+  for (std::size_t k = 0; k < stage_hist_.size(); ++k) stages[names[k]] = pct(stage_hist_[k]);
   j["stage_times"] = stages;
   j["servo"] = {{"port", port_->name()}, {"simulated", board_ != nullptr}, {"commands", commands_sent_},
                 {"failed_commands", command_faults_}, {"outside_limits_sent", outside_limits_}};

@@ -3,6 +3,8 @@
 // Internal to src/app.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -59,6 +61,35 @@ struct SafetyRecord {
   bool response_pending = false;
   double last_t_s = 0;      ///< the last step that repeated it (refusals repeat every frame)
   int repeats = 0;
+};
+
+/// Times of a whole run in fixed memory: 10 us buckets up to 100 ms (beyond: the last one),
+/// percentiles to 10 us, the maximum exact.
+class TimeHistogram {
+ public:
+  void add(double ms) {
+    const double b = std::floor(std::max(0.0, ms) * 100.0);
+    ++counts_[static_cast<std::size_t>(std::min(b, static_cast<double>(kBuckets - 1)))];
+    ++n_;
+    max_ = std::max(max_, ms);
+  }
+  double percentile(double p) const {
+    if (n_ == 0) return 0.0;
+    const auto want = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(n_)));
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i < kBuckets; ++i) {
+      seen += counts_[i];
+      if (seen >= std::max<std::uint64_t>(want, 1)) return (static_cast<double>(i) + 0.5) / 100.0;
+    }
+    return max_;
+  }
+  double max() const { return max_; }
+
+ private:
+  static constexpr std::size_t kBuckets = 10000;
+  std::array<std::uint32_t, kBuckets> counts_{};
+  std::uint64_t n_ = 0;
+  double max_ = 0.0;
 };
 
 inline double percentile(std::vector<double> v, double p) {

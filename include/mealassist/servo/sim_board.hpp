@@ -84,7 +84,7 @@ class SimDevice {
   /// kMaxKeptFrames of them, so that a long run's memory stays flat; frames_received() counts all.
   const std::vector<Bytes>& frames() const { return frames_; }
   std::uint64_t frames_received() const { return frames_received_; }
-  static constexpr std::size_t kMaxKeptFrames = 100000;
+  static constexpr std::size_t kMaxKeptFrames = 20000;
   const SimConfig& config() const { return config_; }
 
  private:
