@@ -24,8 +24,8 @@ add_mealassist_fuzzer(fuzz_dataset_xml SOURCES ${dataset_sources} LIBS mealassis
 add_mealassist_fuzzer(fuzz_calibration LIBS mealassist::io)
 # The configuration reader alone (the app library also holds the feeding loop).
 add_mealassist_fuzzer(fuzz_run_config SOURCES ${CMAKE_SOURCE_DIR}/src/app/run_config.cpp
-  LIBS mealassist::control mealassist::servo mealassist::arm mealassist::stereo mealassist::common
-       tomlplusplus::tomlplusplus)
+  LIBS mealassist::control mealassist::servo mealassist::io mealassist::arm mealassist::stereo
+       mealassist::common tomlplusplus::tomlplusplus)
 add_mealassist_fuzzer(fuzz_scene LIBS mealassist::io)
 add_mealassist_fuzzer(fuzz_ics LIBS mealassist::servo)
 add_mealassist_fuzzer(fuzz_rcb4 LIBS mealassist::servo)

@@ -27,6 +27,8 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 summary="$BUILD/fuzz-summary.txt"
 printf '%-18s %10s %8s %12s %6s %7s\n' target executions exec/s corpus cov seconds >"$summary"
 failed=0
+passed_count=0
+failed_count=0
 for t in $TARGETS; do
   corpus="$BUILD/corpus/$t"
   mkdir -p "$corpus"
@@ -44,8 +46,10 @@ for t in $TARGETS; do
     echo "fuzz: $t FAILED (log $log):" >&2
     grep -E -A25 'ERROR|runtime error|deadly signal|Test unit written' "$log" | head -60 >&2 || tail -40 "$log" >&2
     failed=1
+    failed_count=$((failed_count + 1))
     continue
   fi
+  passed_count=$((passed_count + 1))
   end=$(date +%s)
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
@@ -56,6 +60,7 @@ for t in $TARGETS; do
     "$((end - start))" >>"$summary"
 done
 cat "$summary"
+echo "fuzz: $passed_count passed, $failed_count failed"
 if [ "$failed" -ne 0 ]; then
   echo "fuzz: a target failed; reproduce with $BUILD/fuzz/<target> $BUILD/artifacts/<file>" >&2
   exit 1
