@@ -255,14 +255,20 @@ Observer::Refined Observer::refine(const ViewFeatures& left, const ViewFeatures&
   return r;
 }
 
+namespace {
+// Moves `state` the fraction a of the way toward `target`.
+void blend_toward(stereo::Point3Mm& state, const stereo::Point3Mm& target, double a) {
+  state.x_mm += a * (target.x_mm - state.x_mm);
+  state.y_mm += a * (target.y_mm - state.y_mm);
+  state.z_mm += a * (target.z_mm - state.z_mm);
+}
+}  // namespace
+
 void Observer::filter_offset(double t_s, const stereo::Point3Mm& d) {
   if (!have_offset_) {
     offset_ = d;
   } else {
-    const double a = blend(std::max(0.0, t_s - last_offset_t_s_), config_.offset_tau_s);
-    offset_.x_mm += a * (d.x_mm - offset_.x_mm);
-    offset_.y_mm += a * (d.y_mm - offset_.y_mm);
-    offset_.z_mm += a * (d.z_mm - offset_.z_mm);
+    blend_toward(offset_, d, blend(std::max(0.0, t_s - last_offset_t_s_), config_.offset_tau_s));
   }
   have_offset_ = true;
   last_offset_t_s_ = t_s;
@@ -276,10 +282,7 @@ void Observer::filter_position(double t_s, const stereo::Point3Mm& p) {
   if (!have_position_ || jump > config_.jump_reset_mm) {
     position_ = p;
   } else {
-    const double a = blend(std::max(0.0, t_s - last_t_s_), config_.position_tau_s);
-    position_.x_mm += a * (p.x_mm - position_.x_mm);
-    position_.y_mm += a * (p.y_mm - position_.y_mm);
-    position_.z_mm += a * (p.z_mm - position_.z_mm);
+    blend_toward(position_, p, blend(std::max(0.0, t_s - last_t_s_), config_.position_tau_s));
   }
   have_position_ = true;
   last_t_s_ = t_s;
@@ -317,46 +320,9 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // The face is one face in both views when its nostrils (which the spoon never covers) agree
   // with the epipolar geometry at a plausible depth: matched from one view into the other, or
   // else the detectors' own nostril points (within the looser limit).
-  std::optional<stereo::Point3Mm> nostrils;
-  if (config_.anchor_to_nostrils) {
-    // One direction is enough here: the nostrils anchor the head's motion; the mouth's own
-    // offset from them carries both views' average.
-    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2, 1);
-    stereo::Point3Mm q{0, 0, 0};
-    int used = 0;
-    for (int k = 0; k < nr.n; ++k) {
-      const auto& [l, r] = nr.pairs[static_cast<std::size_t>(k)];
-      const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
-      if (!m.ok() || m.epipolar_px > config_.max_epipolar_px) continue;
-      q.x_mm += m.point_rig_mm.x_mm, q.y_mm += m.point_rig_mm.y_mm, q.z_mm += m.point_rig_mm.z_mm;
-      ++used;
-    }
-    if (used > 0) nostrils = stereo::Point3Mm{q.x_mm / used, q.y_mm / used, q.z_mm / used};
-  }
-  if (!nostrils) {
-    const stereo::StereoMeasurement nm = model.triangulate(px(left.nostrils), px(right.nostrils));
-    out.epipolar_px = nm.epipolar_px;
-    if (!nm.ok() || nm.epipolar_px > config_.max_epipolar_unrefined_px) {
-      out.verdict = nm.ok() ? PairVerdict::epipolar_mismatch : PairVerdict::no_triangulation;
-      return out;
-    }
-    nostrils = nm.point_rig_mm;
-  }
-  if (nostrils->z_mm < config_.min_depth_mm || nostrils->z_mm > config_.max_depth_mm) {
-    out.verdict = PairVerdict::implausible_depth;
-    return out;
-  }
-  out.obs.face = true;
-  // The mouth pair(s) to triangulate: each view's mouth matched into the other view (both
-  // directions, so neither detector's bias dominates), else the detectors' own points.
-  Refined mouth = refine(left, right, &ViewFeatures::mouth, 0.6, 0.25);
-  auto pairs = mouth.pairs;
-  const int n_pairs = mouth.n;
-  out.match_score = mouth.score;
-  out.refined = n_pairs > 0;
   // Triangulates pairs[0 .. n): each must agree with the epipolar geometry within `limit`, their
   // mean must lie at a plausible depth; else the verdict says why and nothing is returned.
-  auto measure = [&](int n, double limit) -> std::optional<stereo::Point3Mm> {
+  auto measure = [&](const Refined::Pairs& pairs, int n, double limit) -> std::optional<stereo::Point3Mm> {
     stereo::Point3Mm q{0, 0, 0};
     for (int k = 0; k < n; ++k) {
       const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
@@ -380,12 +346,34 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
     }
     return q;
   };
+  // The face is one face in both views when its nostrils (which the spoon never covers) agree
+  // with the epipolar geometry at a plausible depth: matched from one view into the other, or
+  // else the detectors' own nostril points (within the looser limit).
+  std::optional<stereo::Point3Mm> nostrils;
+  if (config_.anchor_to_nostrils) {
+    // One direction is enough here: the nostrils anchor the head's motion; the mouth's own
+    // offset from them carries both views' average.
+    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2, 1);
+    if (nr.n > 0) nostrils = measure(nr.pairs, nr.n, config_.max_epipolar_px);
+    if (!nostrils && out.verdict == PairVerdict::implausible_depth) return out;
+  }
+  if (!nostrils) {
+    const Refined::Pairs detected{{{left.nostrils, right.nostrils}, {}}};
+    nostrils = measure(detected, 1, config_.max_epipolar_unrefined_px);
+    if (!nostrils) return out;
+  }
+  out.obs.face = true;
+  // The mouth pair(s) to triangulate: each view's mouth matched into the other view (both
+  // directions, so neither detector's bias dominates), else the detectors' own points.
+  Refined mouth = refine(left, right, &ViewFeatures::mouth, 0.6, 0.25);
+  out.match_score = mouth.score;
+  out.refined = mouth.n > 0;
   std::optional<stereo::Point3Mm> measured;
-  if (n_pairs > 0) measured = measure(n_pairs, config_.max_epipolar_px);
+  if (mouth.n > 0) measured = measure(mouth.pairs, mouth.n, config_.max_epipolar_px);
   if (!measured) {  // no (consistent) match, e.g. the spoon covers the mouth: the detectors' points
     out.refined = false;
-    pairs[0] = {left.mouth, right.mouth};
-    measured = measure(1, config_.max_epipolar_unrefined_px);
+    const Refined::Pairs detected{{{left.mouth, right.mouth}, {}}};
+    measured = measure(detected, 1, config_.max_epipolar_unrefined_px);
   }
   if (measured && out.refined) measured->z_mm -= config_.mouth_depth_offset_mm;
   const bool clean = measured && out.refined && mouth.valid_fraction >= 0.95;

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <span>
 #include <string_view>
+#include <utility>
 
 #include "mealassist/control/controller.hpp"
 #include "mealassist/stereo/model.hpp"
@@ -119,7 +120,6 @@ struct PairObservation {
   double epipolar_px = 0.0;
   double match_score = 0.0;    ///< ZNCC of the refined match (0 when not refined)
   bool refined = false;        ///< the mouth came from a patch match
-  double match_shift_px = 0.0; ///< refined right mouth minus the right detector's mouth
   double pitch_deg = 0.0;      ///< head pitch from the 3D eyes -> mouth vector (0 upright)
   double opening_raw = 0.0;
 };
@@ -133,7 +133,8 @@ class Observer {
 
  private:
   struct Refined {
-    std::array<std::pair<vision::PointF, vision::PointF>, 2> pairs{};
+    using Pairs = std::array<std::pair<vision::PointF, vision::PointF>, 2>;  ///< (left, right)
+    Pairs pairs{};
     int n = 0;
     double score = -1.0;
     double valid_fraction = 1.0;
