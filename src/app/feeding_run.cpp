@@ -173,15 +173,18 @@ class LiveFeed {
   std::thread thread_;
 };
 
-std::unique_ptr<io::StereoSource> make_source(const RunConfig& c, const stereo::StereoCalibration& calib) {
-  if (c.left.empty()) {
-    std::error_code ec;
-    io::SceneScript script = fs::is_regular_file(c.scene, ec) ? io::read_scene_script(c.scene)
-                                                                 : io::builtin_scene_script(c.scene);
-    io::SceneConfig sc;
-    sc.calib = calib;
-    return std::make_unique<io::SceneSource>(std::move(script), sc, c.fps);
-  }
+// The synthetic scene, rendered through `calib` (its images have the calibration's size).
+std::unique_ptr<io::StereoSource> make_scene_source(const RunConfig& c, const stereo::StereoCalibration& calib) {
+  std::error_code ec;
+  io::SceneScript script = fs::is_regular_file(c.scene, ec) ? io::read_scene_script(c.scene)
+                                                               : io::builtin_scene_script(c.scene);
+  io::SceneConfig sc;
+  sc.calib = calib;
+  return std::make_unique<io::SceneSource>(std::move(script), sc, c.fps);
+}
+
+// Cameras, image folders or videos (camera.left / camera.right).
+std::unique_ptr<io::StereoSource> make_device_source(const RunConfig& c) {
   const auto l = io::camera_device(c.left), r = io::camera_device(c.right);
   if (l && r) {
     io::CameraSettings s{c.width_px, c.height_px, c.camera_fps};
@@ -221,10 +224,15 @@ class FeedingRun {
   explicit FeedingRun(const RunOptions& o) : opt_(o), c_(o.config), arm_(c_.arm) {
     validate(c_);
     fs::create_directories(c_.out_dir);
-    calib_ = load_calibration(c_, {});
-    source_ = make_source(c_, calib_);
-    if (source_->size() != cv::Size(calib_.left.width_px, calib_.left.height_px))
-      load_calibration(c_, source_->size());  // throws the size mismatch
+    // The scene is rendered at the calibration's size; other sources' size is checked against
+    // it (and states the image size of a calibration file that has none).
+    if (c_.left.empty()) {
+      calib_ = load_calibration(c_, {});
+      source_ = make_scene_source(c_, calib_);
+    } else {
+      source_ = make_device_source(c_);
+      calib_ = load_calibration(c_, source_->size());
+    }
     scene_ = dynamic_cast<io::SceneSource*>(source_.get());
     model_ = stereo::make_model(*stereo::model_kind_from_string(c_.model), calib_);
     const vision::DetectorConfig dc = vision::DetectorConfig::preset(c_.preset);
@@ -296,6 +304,7 @@ class FeedingRun {
   std::atomic<int> board_outside_{0};
   double t_ = 0.0;
   std::int64_t frame_index_ = -1;
+  std::size_t first_pending_safety_ = 0;  // safety_[i] for i >= this may await their response
   std::int64_t last_seen_index_ = -1;
   double last_frame_t_ = -1.0;
   double busy_until_ = -1.0;
@@ -328,7 +337,6 @@ class FeedingRun {
   TruthWatch truth_;
   double stale_shown_s_ = -1;
   control::PairObservation last_obs_;
-  double goal_mouth_cam_aim_t_ = -1;
   std::optional<arm::ArmPointMm> aim_truth_;
   double moved_shown_s_ = -1;
   double fault_cmd_s_ = -1;
@@ -416,15 +424,21 @@ void FeedingRun::send(const arm::ServoCounts& counts, double t) {
   const std::vector<servo::BusResult> res = bus_->move_many(targets);
   ++commands_sent_;
   last_command_t_ = t;
-  for (auto& sr : safety_)
+  // The outcomes waiting for their first command: every event since the last command.
+  for (std::size_t i = first_pending_safety_; i < safety_.size(); ++i) {
+    SafetyRecord& sr = safety_[i];
     if (sr.response_pending && sr.outcome != control::Outcome::hold) {
       sr.response_s = t;
       sr.response_pending = false;
     }
-  for (auto& b : bites_) {
-    if (b.approach_cmd_s < 0 && b.open_truth_s >= -0.5 && !b.done && controller_->state() == State::approaching)
+  }
+  first_pending_safety_ = safety_.size();
+  // Only the latest bite can still wait for its approach or withdrawal command.
+  if (!bites_.empty() && !bites_.back().done) {
+    BiteRecord& b = bites_.back();
+    if (b.approach_cmd_s < 0 && b.open_truth_s >= -0.5 && controller_->state() == State::approaching)
       b.approach_cmd_s = t;
-    if (b.withdraw_cmd_s < 0 && (b.close_truth_s >= 0 || b.close_pending) && controller_->state() == State::retracting && !b.done)
+    if (b.withdraw_cmd_s < 0 && (b.close_truth_s >= 0 || b.close_pending) && controller_->state() == State::retracting)
       b.withdraw_cmd_s = t;
   }
   for (const auto& r : res) {

@@ -92,13 +92,5 @@ class TimeHistogram {
   double max_ = 0.0;
 };
 
-inline double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double k = p * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(k);
-  const double f = k - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
 
 }  // namespace mealassist::app

@@ -206,8 +206,7 @@ std::string SceneSource::describe() const { return "scene " + scene_.script().na
 cv::Size SceneSource::size() const { return scene_.image_size(); }
 double SceneSource::next_time_s() const { return static_cast<double>(index_) / fps_; }
 
-bool SceneSource::lost(std::int64_t index, double t, bool& corrupt) const {
-  (void)index;
+bool SceneSource::lost(double t, bool& corrupt) const {
   corrupt = false;
   const double period = 1.0 / fps_;
   bool gone = false;
@@ -229,7 +228,7 @@ bool SceneSource::next(StereoFrame& out) {
     if (t > scene_.script().duration_s + 1e-9) return false;
     const std::int64_t index = index_++;
     bool corrupt = false;
-    if (lost(index, t, corrupt)) continue;
+    if (lost(t, corrupt)) continue;
     out.index = index;
     out.t_s = t;
     out.corrupt = corrupt;

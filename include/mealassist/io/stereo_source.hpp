@@ -82,7 +82,7 @@ class SceneSource final : public StereoSource {
   double next_time_s() const;
 
  private:
-  bool lost(std::int64_t index, double t_s, bool& corrupt) const;
+  bool lost(double t_s, bool& corrupt) const;
   SyntheticScene scene_;
   double fps_;
   std::int64_t index_ = 0;
