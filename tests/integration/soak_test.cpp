@@ -143,16 +143,18 @@ TEST_F(Soak, TwoMinutesOfRandomFaultsEndInDefinedOutcomesWithFlatMemory) {
   EXPECT_EQ(s["servo"]["outside_limits_sent"].get<int>(), 0);
   EXPECT_GT(s["servo"]["board_frames_received"].get<int>(), 0);
 
-  // Memory: private dirty at the end within 4 MB of the value 10 s in.
+  // Memory: resident at the end within 4 MB of the value 10 s in. (Resident, not private
+  // dirty: on this machine private dirty moves by some 15 MB between samples while resident
+  // stays within a few hundred kB, so it cannot tell growth from the allocator's moves.)
   const json& mem = s["memory"];
   ASSERT_GE(mem.size(), 20u) << mem.dump();
   long after_10s = -1;
   for (const json& m : mem)
     if (m["t_s"].get<double>() >= 10.0) {
-      after_10s = m["private_dirty_kb"].get<long>();
+      after_10s = m["rss_kb"].get<long>();
       break;
     }
-  const long at_end = mem.back()["private_dirty_kb"].get<long>();
+  const long at_end = mem.back()["rss_kb"].get<long>();
   ASSERT_GT(after_10s, 0);
   EXPECT_LE(std::abs(at_end - after_10s), 4096) << mem.dump();
 }
