@@ -7,11 +7,14 @@
 #   scripts/fuzz.sh          # a short run (what CI runs: 10 targets x 5 s)
 #   scripts/fuzz.sh 600      # the longer run of docs/reliability.md ("Fuzzing")
 #   FUZZ_TARGETS="fuzz_ics fuzz_rcb4" scripts/fuzz.sh 30   # only some targets
+#   FUZZ_SEED=0 scripts/fuzz.sh 600   # a random seed (the default seed 1 makes a short run on a
+#                                     # clean tree try the same inputs first every time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-5}
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
 JOBS=${JOBS:-$(nproc)}
+SEED=${FUZZ_SEED:-1}
 
 if [ ! -f "$BUILD/CMakeCache.txt" ]; then
   cmake -S . -B "$BUILD" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -40,7 +43,7 @@ for t in $TARGETS; do
   log="$BUILD/logs/$t.log"
   echo "fuzz: $t for ${SECONDS_PER_TARGET} s" >&2
   start=$(date +%s)
-  if ! "$BUILD/fuzz/$t" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 \
+  if ! "$BUILD/fuzz/$t" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 -seed="$SEED" \
       -max_len="$max_len" -print_final_stats=1 -artifact_prefix="$BUILD/artifacts/$t-" \
       "$corpus" "$BUILD/seeds/$t" >"$log" 2>&1; then
     echo "fuzz: $t FAILED (log $log):" >&2

@@ -167,7 +167,9 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
 namespace {
 
 // The file's text, checked before OpenCV's parser sees it: a regular file (a FIFO would block),
-// at most kMaxCalibrationFileBytes, not empty, and not nested deeper than the parser survives.
+// at most kMaxCalibrationFileBytes, not empty, not nested deeper than the parser survives, and
+// one document: OpenCV 4.6's YAML parser loops for ever on a second `%YAML` directive (found by
+// fuzz_calibration: "%YAML:1.0\n---%YAML:1.0\n---\n-\n"), and no file it writes has one.
 std::string calibration_text(const std::string& path) {
   const std::string where = "calibration file '" + path + "' ";
   if (const std::string p = regular_file_problem(path, kMaxCalibrationFileBytes);
@@ -185,6 +187,9 @@ std::string calibration_text(const std::string& path) {
     throw ConfigError(where + "is empty (expected the YAML that `mealassist calibrate` writes)");
   if (const std::string p = markup_nesting_problem(text); !p.empty())
     throw ConfigError(where + "is refused: " + p);
+  if (text.find("%YAML", 1) != std::string::npos)
+    throw ConfigError(where + "is refused: a second %YAML directive (one YAML document expected, "
+                              "the directive only on the first line)");
   return text;
 }
 

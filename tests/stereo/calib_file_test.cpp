@@ -119,6 +119,18 @@ TEST(CalibrationFile, AFifoAnEmptyFileAndDeepNestingAreConfigErrorsInWords) {
   EXPECT_NE(config_error(dir.file("big.yaml")).find("larger than 1 MiB"), std::string::npos);
 }
 
+TEST(CalibrationFile, ASecondYamlDirectiveIsRefusedBeforeOpenCVsParserLoopsOnIt) {
+  // OpenCV 4.6's YAML parser never returns on this file (found by fuzz_calibration).
+  stereo::testing::TempDir dir;
+  dump(dir.file("two.yaml"), "%YAML:1.0\n---%YAML:1.0\n---\n- 1\n");
+  const std::string msg = config_error(dir.file("two.yaml"));
+  EXPECT_NE(msg.find("two.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("second %YAML directive"), std::string::npos) << msg;
+  // The file `mealassist calibrate` writes still reads.
+  write_calibration(dir.file("c.yaml"), stereo::testing::tilted_rig());
+  EXPECT_NO_THROW((void)read_calibration(dir.file("c.yaml")));
+}
+
 TEST(CalibrationFile, MissingOrImpossibleFieldsAreNamed) {
   stereo::testing::TempDir dir;
   write_calibration(dir.file("c.yaml"), stereo::testing::tilted_rig());
