@@ -18,13 +18,16 @@ namespace ma = mealassist;
 
 namespace {
 
+// Consecutive pairs of the first 16 s of the meal scene at 15 fps.
+constexpr int kPairs = 240;
+
 std::vector<ma::io::StereoFrame> meal_pairs(int n) {
   ma::io::SceneSource src(ma::io::builtin_scene_script("meal"), {}, 30.0);
   std::vector<ma::io::StereoFrame> out;
   ma::io::StereoFrame f;
   int k = 0;
   while (static_cast<int>(out.size()) < n && src.next(f))
-    if (k++ % 20 == 0) {  // spread over the meal: closed, open, moving
+    if (k++ % 2 == 0) {  // every second frame (15 fps) from the start: closed, open, moving
       out.push_back(f);
       out.back().left = f.left.clone();  // the source renders into the same buffers
       out.back().right = f.right.clone();
@@ -33,7 +36,7 @@ std::vector<ma::io::StereoFrame> meal_pairs(int n) {
 }
 
 void BM_FramePairToServoCommand(benchmark::State& state) {
-  const auto pairs = meal_pairs(64);
+  const auto pairs = meal_pairs(kPairs);
   const ma::app::RunConfig c = ma::app::default_run_config();
   const ma::arm::Arm arm(c.arm);
   const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
@@ -46,14 +49,18 @@ void BM_FramePairToServoCommand(benchmark::State& state) {
   ma::control::Input start;
   start.command = ma::control::Command::start;
   controller.step(start);
+  ma::vision::FaceTrack tl, tr;  // as `mealassist run` keeps them
+  ma::vision::DetectionResult dl, dr;
   for (auto _ : state) {
     const auto& f = pairs[i++ % pairs.size()];
     t += 1.0 / 30.0;
-    const auto& dl = left.detect(ma::io::view_of(f.left));
+    left.detect(ma::io::view_of(f.left), tl, dl);
+    tl = ma::vision::next_track(dl, tl);
     auto fl = ma::control::features_of(dl);
     const auto lv = ma::io::view_of(f.left), rv = ma::io::view_of(f.right);
     fl.image = &lv;
-    const auto& dr = right.detect(ma::io::view_of(f.right));
+    right.detect(ma::io::view_of(f.right), tr, dr);
+    tr = ma::vision::next_track(dr, tr);
     auto fr = ma::control::features_of(dr);
     fr.image = &rv;
     const auto po = observer.update(t, fl, fr, *model);
@@ -70,9 +77,29 @@ void BM_FramePairToServoCommand(benchmark::State& state) {
 }
 BENCHMARK(BM_FramePairToServoCommand)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-// The two detections alone, on the same pairs (the rest of the path is the difference).
+// The two detections alone, on the same pairs (the rest of the path is the difference):
+// tracked from frame to frame as the run does, and each frame searched afresh.
 void BM_BothDetections(benchmark::State& state) {
-  const auto pairs = meal_pairs(64);
+  const auto pairs = meal_pairs(kPairs);
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  ma::vision::FaceTrack tl, tr;
+  ma::vision::DetectionResult dl, dr;
+  std::size_t i = 0, tracked = 0, n = 0;
+  for (auto _ : state) {
+    const auto& f = pairs[i++ % pairs.size()];
+    left.detect(ma::io::view_of(f.left), tl, dl);
+    tl = ma::vision::next_track(dl, tl);
+    right.detect(ma::io::view_of(f.right), tr, dr);
+    tr = ma::vision::next_track(dr, tr);
+    tracked += (dl.tracked ? 1 : 0) + (dr.tracked ? 1 : 0);
+    n += 2;
+  }
+  state.counters["tracked_share"] = n ? static_cast<double>(tracked) / static_cast<double>(n) : 0.0;
+}
+BENCHMARK(BM_BothDetections)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+void BM_BothDetectionsFresh(benchmark::State& state) {
+  const auto pairs = meal_pairs(kPairs);
   ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
   std::size_t i = 0;
   for (auto _ : state) {
@@ -81,7 +108,7 @@ void BM_BothDetections(benchmark::State& state) {
     benchmark::DoNotOptimize(right.detect(ma::io::view_of(f.right)).reason);
   }
 }
-BENCHMARK(BM_BothDetections)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_BothDetectionsFresh)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 

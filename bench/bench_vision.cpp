@@ -272,6 +272,20 @@ void register_all() {
                                    })
           ->Unit(benchmark::kMicrosecond);
     }
+    // The same frame again in a stream (Detector::detect with a FaceTrack): the previous
+    // frame's points start the trees, no mosaic or search when the face score passes.
+    benchmark::RegisterBenchmark(("tracked/default/" + fr.name).c_str(), [img](benchmark::State& st) {
+      Detector d(bench_config("default"));
+      const RgbView v = io::view_of(*img);
+      DetectionResult r;
+      d.detect(v, r);
+      const vision::FaceTrack t = vision::next_track(r, vision::FaceTrack{});
+      for (auto _ : st) {
+        d.detect(v, t, r);
+        benchmark::DoNotOptimize(r.reason);
+      }
+      st.SetLabel(std::string(to_string(r.reason)) + (r.tracked ? ", tracked" : ", searched"));
+    })->Unit(benchmark::kMicrosecond);
   }
   // Frames without a face (the default preset then tries every retry start on the skin
   // component): three OpenCV sample photos scaled to 640 x 480. Not in the 6-frame mean.
@@ -299,6 +313,23 @@ void register_all() {
                         std::to_string(d.detect(v).search_windows) + " scan windows gated");
           })
           ->Unit(benchmark::kMicrosecond);
+    // ... and in a stream with nobody seated: a slice of the scan per frame (the mean over
+    // the slices).
+    benchmark::RegisterBenchmark(("face_free/default+stream/" + fs::path(name).stem().string()).c_str(),
+                                 [m](benchmark::State& st) {
+                                   Detector d(bench_config("default"));
+                                   const RgbView v = io::view_of(*m);
+                                   DetectionResult r;
+                                   vision::FaceTrack t;
+                                   t.frames_without_face = 1;
+                                   for (auto _ : st) {
+                                     d.detect(v, t, r);
+                                     t = vision::next_track(r, t);
+                                   }
+                                   st.SetLabel(std::string(to_string(r.reason)) + ", 1 of " +
+                                               std::to_string(r.scan_slices) + " scan slices a frame");
+                                 })
+        ->Unit(benchmark::kMicrosecond);
   }
   const bool have_haar = fs::exists(MEALASSIST_HAAR_CASCADE);
   const bool have_dlib = fs::exists(MEALASSIST_DLIB_SHAPE_MODEL);

@@ -290,6 +290,8 @@ class FeedingRun {
   io::SceneSource* scene_ = nullptr;
   std::unique_ptr<stereo::StereoModel> model_;
   std::unique_ptr<vision::Detector> det_left_, det_right_;
+  vision::DetectionResult res_left_, res_right_;
+  vision::FaceTrack track_left_, track_right_;
   std::unique_ptr<control::Observer> observer_;
   std::unique_ptr<control::Controller> controller_;
   std::unique_ptr<control::MotionExecutor> exec_;
@@ -708,10 +710,15 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   note_truth(f);
   StageTimes st;
   const double w0 = wall_s();
-  const vision::DetectionResult& dl = det_left_->detect(io::view_of(f.left));
+  // Each camera's previous face starts its search (vision::FaceTrack).
+  det_left_->detect(io::view_of(f.left), track_left_, res_left_);
+  track_left_ = vision::next_track(res_left_, track_left_);
   const double w1 = wall_s();
-  const vision::DetectionResult& dr = det_right_->detect(io::view_of(f.right));
+  det_right_->detect(io::view_of(f.right), track_right_, res_right_);
+  track_right_ = vision::next_track(res_right_, track_right_);
   const double w2 = wall_s();
+  const vision::DetectionResult& dl = res_left_;
+  const vision::DetectionResult& dr = res_right_;
   const vision::RgbView lv = io::view_of(f.left), rv = io::view_of(f.right);
   control::ViewFeatures fl = control::features_of(dl), fr = control::features_of(dr);
   fl.image = &lv;

@@ -5,6 +5,7 @@
 
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/peers/peers.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 
 namespace mealassist::eval {
@@ -69,6 +70,7 @@ class VisionMethod final : public Method {
                                        static_cast<float>(m.angle_rad * 180.0 / 3.14159265358979323846));
     }
     if (r.mouth_found) o.mouth = from_vision(r.mouth_centre);
+    if (r.shape_found) o.opening = vision::derive(r.shape).gap_ratio;
     // The system's answer to "is there an open mouth to feed": Reason::ok. Anything else
     // (no face, no nostrils, closed, head down) means the spoon stays: counted as "closed".
     o.open = r.reason == vision::Reason::ok;
@@ -128,6 +130,7 @@ class DlibMethod final : public Method {
     o.nostril_mid = p.nostril_mid;
     o.mouth = p.mouth_centre;
     o.open = p.mouth_open_ratio > kMouthOpenRatio;
+    o.opening = p.mouth_open_ratio;
     return o;
   }
 

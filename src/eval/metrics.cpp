@@ -32,6 +32,7 @@ Score score(const MethodOutput& out, const GroundTruth& truth, bool method_has_o
     if (out.mouth) s.mouth_err_iod = dist(*out.mouth, truth.points->mouth_centre) / iod;
   }
   if (method_has_open) s.open_pred = s.found && out.open.value_or(false);
+  if (s.found && out.opening) s.opening_pred = *out.opening;
   return s;
 }
 

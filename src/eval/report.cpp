@@ -73,8 +73,29 @@ MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
     }
     s.time_ms.push_back(f->outputs[m].time_ms);
     ++s.reasons[f->outputs[m].reason];
+    if (f->truth.points) s.opening.push_back({f->truth.points->mouth_open_ratio, sc.opening_pred.value_or(kNaN)});
   }
   return s;
+}
+
+OpeningSummary summarise_opening(const MethodSummary& s, double cut) {
+  OpeningSummary o;
+  std::vector<double> err;
+  for (const auto& [truth, pred] : s.opening) {
+    ++o.faces;
+    const bool measured = std::isfinite(pred);
+    if (measured) {
+      ++o.measured;
+      err.push_back(std::abs(pred - truth));
+    }
+    const bool said_open = measured && pred > cut;
+    o.cut.add(said_open, truth > cut);
+    if (truth <= 0.10) ++o.clear_closed, o.clear_closed_called_open += said_open ? 1 : 0;
+    if (truth >= 0.20) ++o.clear_open, o.clear_open_called_open += said_open ? 1 : 0;
+  }
+  o.median_err = quantile(err, 0.5);
+  o.p90_err = quantile(err, 0.9);
+  return o;
 }
 
 FaceFreeSummary summarise_face_free(const EvalRun& run, size_t m) {
@@ -541,6 +562,28 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every point "
         "metric). Median errors are over the faces where the method gave that point. Open/closed: no face or no "
         "open mouth found = \"closed\" (the spoon stays).");
+    {  // The opening ratio, for the methods that measure one.
+      Table op{{"method", "ratio median err", "ratio p90 err", "open/closed at 0.15", "closed called open",
+                "clearly closed (<= 0.10) called open", "clearly open (>= 0.20) called open"},
+               {}};
+      for (const auto& [name, s] : sums) {
+        const OpeningSummary o = summarise_opening(s);
+        if (o.measured == 0) continue;
+        const Confusion& c = o.cut;
+        const double false_open = c.fp + c.tn > 0 ? static_cast<double>(c.fp) / (c.fp + c.tn) : kNaN;
+        auto share = [](int a, int b) { return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")" : std::string("-"); };
+        op.rows.push_back({"`" + name + "`", num(o.median_err), num(o.p90_err), pct(c.accuracy()),
+                           pct(false_open) + " (" + frac(c.fp, c.fp + c.tn) + ")",
+                           share(o.clear_closed_called_open, o.clear_closed),
+                           share(o.clear_open_called_open, o.clear_open)});
+      }
+      if (!op.rows.empty()) {
+        d.h(3, "Mouth opening: inner-lip gap / mouth width against the truth's 68 points");
+        d.table(op);
+        d.p("Errors over the faces the method found; the open/closed columns cut both ratios at 0.15 (a face "
+            "not found = closed) and count every face with points. The truth is the folder's own 68 points.");
+      }
+    }
     if (const LabelGapAgreement g = label_gap_agreement(faces); g.faces > 0)
       d.p("The human open/closed labels against this folder's own 68 points (" + std::to_string(g.faces) +
           " faces): the best single cut of their inner-lip gap ratio, " + num(g.best_cut, 2) + ", agrees with " +

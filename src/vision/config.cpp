@@ -192,6 +192,7 @@ void DetectorConfig::validate() const {
        "must be in [0, 1)");
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
   need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales", "must be in 0..6");
+  need(track_scan_slices >= 1 && track_scan_slices <= 16, "track_scan_slices", "must be in 1..16");
   need(std::isfinite(align_search_min_side) && align_search_min_side >= 0.05 &&
            align_search_min_side <= 1.0,
        "align_search_min_side", "must be in [0.05, 1]");
@@ -297,6 +298,8 @@ const Field kFields[] = {
     {"align_open_margin", &DetectorConfig::align_open_margin},
     {"align_open_gap", &DetectorConfig::align_open_gap},
     {"align_open_rule", &DetectorConfig::align_open_rule},
+    {"track_faces", &DetectorConfig::track_faces},
+    {"track_scan_slices", &DetectorConfig::track_scan_slices},
     {"head_down_nostril_y_frac", &DetectorConfig::head_down_nostril_y_frac},
     {"head_down_h_nose_frac", &DetectorConfig::head_down_h_nose_frac}};
 const SkinField kSkinFields[] = {

@@ -103,7 +103,7 @@ struct Detector::Impl {
     mouth_labeler.reserve(m, m);
   }
 
-  void run(const RgbView& img, DetectionResult& r);
+  void run(const RgbView& img, DetectionResult& r, const FaceTrack* track = nullptr);
   // Steps 4 - 9 on one mosaic component (r holds the mosaic results).
   void from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
   void search_eyes(const RgbView& img, DetectionResult& r);
@@ -117,15 +117,22 @@ struct Detector::Impl {
       if (!best || b.area > best->area) best = &b;
     return best;
   }
-  // Steps 4-9 with the learned alignment, over the mosaic candidates.
-  void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
+  // Steps 4-9 with the learned alignment, over the mosaic candidates (the scan, when it runs,
+  // over slice `slice` of `slices`).
+  void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r,
+                   int slice = 0, int slices = 1);
+  // The trees from the window of the previous frame's points; true (r filled as run_aligned
+  // fills it, r.tracked) when the face score passes.
+  bool run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r);
+  // Steps 5-9 on the chosen shape (face score `best`, above the threshold).
+  void finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r);
   // The scan's windows (align_search_*) in search_windows, smallest size first, row by row;
   // returns how many.
   int search_grid(const RgbView& img);
   // The scan: the align_search_keep windows with the best face score after the linear stages,
   // in search_picks, best first (the earlier window on a tie); returns how many
   // (r: the scan's window count and those the gates turned away).
-  int search_picks_of(const RgbView& img, DetectionResult& r);
+  int search_picks_of(const RgbView& img, DetectionResult& r, int slice, int slices);
 };
 
 int Detector::Impl::search_grid(const RgbView& img) {
@@ -133,14 +140,17 @@ int Detector::Impl::search_grid(const RgbView& img) {
                       cfg.align_search_step, search_windows);
 }
 
-int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r) {
+int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int slice,
+                                    int slices) {
   const AlignModel& m = *model;
   const int n = search_grid(img);
-  r.search_windows = n;
+  r.scan_slice = slice;
+  r.scan_slices = slices;
   const int keep = cfg.align_search_keep;
   int kept = 0;
   const bool gate = cfg.align_search_gate && m.has_scan_gate();
-  for (int k = 0; k < n; ++k) {
+  for (int k = slice; k < n; k += slices) {
+    ++r.search_windows;
     SearchPick p{0.0, place_mean_shape(m, search_windows[static_cast<std::size_t>(k)]), k};
     const int ran = align_scan(img, m, align_scratch, p.shape, gate);
     if (ran == 0) ++r.search_gated;
@@ -160,8 +170,29 @@ int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r) {
   return kept;
 }
 
+bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r) {
+  const AlignModel& m = *model;
+  Shape68 shape = track.shape;
+  const std::size_t g = m.global_stages();
+  if (g > 0 && !align_from(img, m, g - 1, 1, align_scratch, shape)) return false;
+  if (!ert_from_window(img, m, align_scratch, shape)) return false;
+  const double score = face_score(img, m, shape, align_scratch);
+  if (!std::isfinite(score) || !(score > m.face_threshold + cfg.align_face_margin)) return false;
+  r.tracked = true;
+  r.face_score = score;
+  // The previous points' window, inside the image, as the coarse rectangle.
+  const Window w = m.window_of(track.shape);
+  auto px = [](double v) { return static_cast<int>(std::lround(v)); };
+  r.coarse_face = inside_image(px(w.cx - w.side / 2), px(w.cy - w.side / 2), px(w.cx + w.side / 2),
+                               px(w.cy + w.side / 2), img.width, img.height);
+  r.coarse_centroid = {w.cx, w.cy};
+  r.reason = Reason::no_face;
+  finish_aligned(img, shape, r);
+  return r.shape_found;
+}
+
 void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps,
-                                 DetectionResult& r) {
+                                 DetectionResult& r, int slice, int slices) {
   const DetectorConfig& c = cfg;
   const AlignModel& m = *model;
   const int B = r.block_px;
@@ -202,7 +233,8 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
         {0.0, 0.15, 1.0}, {-0.15, 0.0, 1.0}, {0.15, 0.0, 1.0}}};
     const Window w0 = m.initial_window(r.coarse_face);
     const int n = std::min(c.align_retry_starts, static_cast<int>(kStarts.size()));
-    for (int k = 0; k < n && !(best > pass); ++k) {
+    // In a stream without a face, each start on one frame of every `slices` (like the scan).
+    for (int k = slice % std::max(1, std::min(slices, n)); k < n && !(best > pass); k += slices) {
       const auto& q = kStarts[static_cast<std::size_t>(k)];
       const Window w{w0.cx + q[0] * w0.side, w0.cy + q[1] * w0.side, w0.side * q[2]};
       Shape68 sh;
@@ -211,7 +243,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   }
   // Still none: the scan of the whole frame; the kept windows on through the trees.
   if (!(best > pass) && c.align_search_scales > 0) {
-    const int kept = search_picks_of(img, r);
+    const int kept = search_picks_of(img, r, slice, slices);
     for (int k = 0; k < kept && !(best > pass); ++k) {
       const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
       Shape68 sh = p.shape;
@@ -228,6 +260,12 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
   r.face_score = scored ? best : std::nan("");
   if (!scored || !(best > pass)) return;
+  finish_aligned(img, shape, r);
+}
+
+void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const AlignModel& m = *model;
   // The local stages refine the chosen candidate only.
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
@@ -405,7 +443,7 @@ void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
   r.h_nose_from_eyes = true;
 }
 
-void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
+void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack* track) {
   r = DetectionResult{};
   profile_len = 0;
   r.reason = Reason::bad_input;
@@ -423,6 +461,19 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   frame_skin =
       c.normalise_exposure ? skin.scaled_for_gain(exposure_gain(img, B, c.normalise_target)) : skin;
 
+  // A stream with a face in the previous frame: its points first (no mosaic, no search).
+  const bool tracking = track != nullptr && model != nullptr && c.track_faces;
+  if (tracking && track->has_face) {
+    if (run_tracked(img, *track, r)) return;
+    r = DetectionResult{};  // lost: the full search, over the whole scan
+    r.block_px = B;
+    r.grid_cols = img.width / B;
+    r.grid_rows = img.height / B;
+  }
+  // Nothing tracked for a frame or more: the scan a slice at a time.
+  const int slices = tracking && !track->has_face ? c.track_scan_slices : 1;
+  const int slice = slices > 1 ? track->frames_without_face % slices : 0;
+
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
   const int cols = r.grid_cols, rows = r.grid_rows;
   if (c.skin_sum_min_frac > 0.0)  // brightness floor relative to this frame's exposure
@@ -431,7 +482,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
-    if (model && c.align_search_scales > 0) run_aligned(img, {}, r);  // the scan needs no skin
+    if (model && c.align_search_scales > 0) run_aligned(img, {}, r, slice, slices);  // the scan needs no skin
     return;
   }
   smooth3x3(grid_skin, cols, rows, c.smooth_min_count, grid_smooth);
@@ -454,7 +505,8 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r) {
   r.face_blocks = comps[0].area;
   r.reason = Reason::no_face;
   if (model && (comps[0].area >= c.min_face_blocks || c.align_search_scales > 0)) {
-    run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r);
+    run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r,
+                slice, slices);
     return;
   }
   if (comps[0].area < c.min_face_blocks) return;
@@ -646,6 +698,22 @@ const DetectionResult& Detector::detect(const RgbView& image) {
 }
 
 void Detector::detect(const RgbView& image, DetectionResult& out) { impl_->run(image, out); }
+
+void Detector::detect(const RgbView& image, const FaceTrack& track, DetectionResult& out) {
+  impl_->run(image, out, &track);
+}
+
+FaceTrack next_track(const DetectionResult& r, const FaceTrack& previous) noexcept {
+  FaceTrack t;
+  if (r.shape_found) {
+    t.has_face = true;
+    t.shape = r.shape;
+    return t;
+  }
+  t.frames_without_face =
+      previous.has_face || previous.frames_without_face >= (1 << 30) ? 1 : previous.frames_without_face + 1;
+  return t;
+}
 
 void Detector::reserve(int width, int height) {
   if (width > 0 && height > 0) impl_->reserve(width, height);

@@ -6,5 +6,5 @@ add_mealassist_test(NAME vision_tests NEEDS_APP
 add_mealassist_test(NAME vision_alloc_tests SOURCES alloc_test.cpp
   LIBS mealassist::vision mealassist::io ${OpenCV_LIBS})
 # The learned face alignment (model format, descriptor) and the default preset that runs it.
-add_mealassist_test(NAME vision_align_tests SOURCES align_tests.cpp ert_tests.cpp
+add_mealassist_test(NAME vision_align_tests SOURCES align_tests.cpp ert_tests.cpp track_test.cpp
   LIBS mealassist::vision mealassist::io ${OpenCV_LIBS})

@@ -28,6 +28,9 @@ struct MethodOutput {
   std::optional<cv::Point2f> mouth;       ///< mouth centre
   std::optional<bool> open;               ///< nullopt: the method has no open/closed output
   std::optional<Landmarks68> landmarks;   ///< dlib only
+  /// Inner-lip gap / mouth width of the method's own 68 points (derive_points' rule), for
+  /// methods that give them (the default preset, dlib).
+  std::optional<double> opening;
   std::string reason = "ok";              ///< vision::Reason name, or ok / no_face
   std::optional<cv::RotatedRect> mouth_search;  ///< vision only, for drawing
   int nostril_candidates = 0;             ///< vision only

@@ -25,6 +25,8 @@ struct Score {
   std::optional<double> nostril_err_iod;  ///< |nostril midpoint - truth| / IOD (when both exist)
   std::optional<double> mouth_err_iod;    ///< |mouth centre - truth| / IOD
   std::optional<bool> open_pred;          ///< methods with an open output; no face = closed
+  /// The method's mouth-opening ratio on the annotated face (found, and the method gives one).
+  std::optional<double> opening_pred;
 };
 
 /// A reported face box counts as the annotated face when its centre lies inside the truth box

@@ -24,12 +24,28 @@ struct MethodSummary {
   Confusion open_when_found;      ///< the same, only faces the method found
   std::vector<double> time_ms;
   std::map<std::string, int> reasons;
+  /// Faces with 68-point truth, for methods that give an opening ratio: (the truth's ratio, the
+  /// method's, NaN when it did not find the face or give one).
+  std::vector<std::pair<double, double>> opening;
 
   double found_rate() const;
   double nostril_within(double t) const;  ///< share of with_points faces with error <= t
   double mouth_within(double t) const;
 };
 MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t method);
+
+/// The mouth-opening ratio (inner-lip gap / mouth width) against the truth's, and the open /
+/// closed answer of the ratio cut at kMouthOpenRatio on both (a face not found = closed).
+struct OpeningSummary {
+  int faces = 0;             ///< faces with truth
+  int measured = 0;          ///< of them, with a ratio from the method
+  double median_err = 0.0;   ///< |ratio - truth|, over the measured faces
+  double p90_err = 0.0;
+  Confusion cut;             ///< ratio > cut against truth > cut, every face
+  int clear_closed = 0, clear_closed_called_open = 0;  ///< truth <= 0.10
+  int clear_open = 0, clear_open_called_open = 0;      ///< truth >= 0.20
+};
+OpeningSummary summarise_opening(const MethodSummary& s, double cut = kMouthOpenRatio);
 
 /// Faces reported on the face-free views, per method.
 struct FaceFreeSummary {

@@ -193,6 +193,18 @@ struct DetectorConfig {
   /// 2 both must say open; 3 either.
   int align_open_rule = 0;
 
+  // -- frame to frame (not in the thesis; used when detect() is given a FaceTrack) --
+  /// With a track whose previous frame had a face, the trees start from the window of that
+  /// frame's points; when the face score passes, the mosaic, the candidates and the scan are
+  /// skipped (a tracked frame). Off: every frame is searched afresh.
+  bool track_faces = true;
+  /// While no face is tracked (the previous frame had none either), each frame scans only
+  /// every track_scan_slices-th window of the frame scan (align_search_*) and tries only every
+  /// track_scan_slices-th retry start, the next slice on the next frame: all of them are tried
+  /// every track_scan_slices frames (1 = all on every frame). The mosaic candidates still run
+  /// on every frame.
+  int track_scan_slices = 8;
+
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height
   /// (measured from its top), or when the eyes are found closer than head_down_h_nose_frac *
@@ -312,7 +324,23 @@ struct DetectionResult {
   /// them the model's scan gate turned away before any alignment.
   int search_windows = 0;
   int search_gated = 0;
+  /// The face came from the previous frame's points (FaceTrack), without a search.
+  bool tracked = false;
+  /// The scan covered slice scan_slice of scan_slices (0 of 1: the whole frame).
+  int scan_slice = 0;
+  int scan_slices = 1;
 };
+
+/// What one camera's previous frame hands to the next (a value the caller keeps):
+///   FaceTrack t;  for each frame { det.detect(view, t, r); t = next_track(r, t); }
+struct FaceTrack {
+  bool has_face = false;             ///< the previous frame had a face, with these points
+  std::array<PointF, 68> shape{};
+  int frames_without_face = 0;       ///< consecutive frames without one (picks the scan slice)
+};
+/// The track after a frame with result `r`: its points when it found a face (shape_found),
+/// else none and one more frame without a face.
+FaceTrack next_track(const DetectionResult& r, const FaceTrack& previous) noexcept;
 
 /// The detector: owns its scratch buffers, so detect() allocates nothing once it has seen a
 /// frame of the current size (or after reserve()). Not thread-safe; one per camera.
@@ -333,6 +361,10 @@ class Detector {
   const DetectionResult& detect(const RgbView& image);
   /// Same, writing into a caller-owned result.
   void detect(const RgbView& image, DetectionResult& out);
+  /// Detects in one frame of a stream: the previous frame's face (track) is tried first and
+  /// an empty stream is scanned a slice per frame (DetectorConfig::track_*). Without a face in
+  /// the track and with track_scan_slices = 1 it is detect(image, out).
+  void detect(const RgbView& image, const FaceTrack& track, DetectionResult& out);
 
   /// Sizes the scratch buffers for frames up to width x height (optional).
   void reserve(int width, int height);

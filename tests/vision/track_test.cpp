@@ -1,0 +1,215 @@
+// Frame-to-frame detection (Detector::detect with a FaceTrack, DetectorConfig::track_*): a
+// tracked face keeps its points without a search, a lost face is searched afresh over the whole
+// frame, an empty stream is scanned a slice per frame, and nothing is tracked onto a frame
+// whose face has gone.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <set>
+#include <vector>
+
+#include "mealassist/common/error.hpp"
+#include "mealassist/io/image_file.hpp"
+#include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/align.hpp"
+#include "mealassist/vision/detector.hpp"
+
+namespace {
+
+using namespace mealassist;
+using vision::DetectionResult;
+using vision::Detector;
+using vision::DetectorConfig;
+using vision::FaceTrack;
+
+io::SyntheticFace face_at(double cx, double cy, double open = 1.0, double width = 200.0) {
+  io::SyntheticFaceParams p;
+  p.centre_x_px = cx;
+  p.centre_y_px = cy;
+  p.mouth_open = open;
+  p.face_width_px = width;
+  return io::render_synthetic_face(p);
+}
+
+double dist(const vision::PointF& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+// Half the drawn nostril-to-mouth distance: the learned points' tolerance on drawn faces
+// (align_tests.cpp says why).
+double tolerance(const io::SyntheticFaceTruth& t) {
+  return 0.5 * std::hypot(t.mouth_centre.x - t.nostril_centre.x, t.mouth_centre.y - t.nostril_centre.y);
+}
+
+TEST(FaceTrack, AMovingFaceIsTrackedFrameToFrameAndKeepsItsPoints) {
+  Detector det(DetectorConfig::defaults());
+  FaceTrack track;
+  DetectionResult r;
+  int tracked = 0;
+  for (int k = 0; k < 12; ++k) {
+    // 4 px right and 2 px down per frame, the mouth closing over the last frames.
+    const double open = k < 8 ? 1.0 : 0.0;
+    const auto f = face_at(300 + 4.0 * k, 230 + 2.0 * k, open);
+    det.detect(io::view_of(f.bgr), track, r);
+    ASSERT_TRUE(r.shape_found) << "frame " << k << ": " << vision::to_string(r.reason);
+    EXPECT_EQ(r.tracked, k > 0) << "frame " << k;
+    tracked += r.tracked ? 1 : 0;
+    const double tol = tolerance(f.truth);
+    EXPECT_LT(dist(r.nostril_centre, f.truth.nostril_centre), tol) << "frame " << k;
+    EXPECT_LT(dist(r.mouth_centre, f.truth.mouth_centre), tol) << "frame " << k;
+    EXPECT_GT(r.face_score, vision::AlignModel::builtin().face_threshold);
+    // The same answer as a fresh search of the frame.
+    Detector fresh(DetectorConfig::defaults());
+    const DetectionResult& g = fresh.detect(io::view_of(f.bgr));
+    EXPECT_EQ(r.reason, g.reason) << "frame " << k;
+    EXPECT_LT(std::hypot(r.mouth_centre.x - g.mouth_centre.x, r.mouth_centre.y - g.mouth_centre.y),
+              0.25 * tol)
+        << "frame " << k;
+    track = vision::next_track(r, track);
+    EXPECT_TRUE(track.has_face);
+  }
+  EXPECT_EQ(tracked, 11);
+}
+
+TEST(FaceTrack, AFaceThatLeavesIsNotTrackedOntoTheEmptyFrame) {
+  Detector det(DetectorConfig::defaults());
+  FaceTrack track;
+  DetectionResult r;
+  const auto f = face_at(320, 240);
+  det.detect(io::view_of(f.bgr), track, r);
+  ASSERT_TRUE(r.shape_found);
+  track = vision::next_track(r, track);
+  // The same background without the face, then skin-coloured noise where the face was.
+  const cv::Mat empty(f.bgr.size(), CV_8UC3, f.bgr.at<cv::Vec3b>(5, 5));
+  cv::Mat blob = empty.clone();
+  cv::RNG rng(7);
+  cv::Mat patch = blob(cv::Rect(220, 110, 200, 260));
+  rng.fill(patch, cv::RNG::NORMAL, cv::Scalar(70, 100, 150), cv::Scalar(20, 20, 20));
+  for (const cv::Mat* img : std::vector<const cv::Mat*>{&empty, &blob}) {
+    FaceTrack t = track;
+    det.detect(io::view_of(*img), t, r);
+    EXPECT_FALSE(r.shape_found) << vision::to_string(r.reason);
+    EXPECT_FALSE(r.tracked);
+    EXPECT_FALSE(r.mouth_open);
+    // Lost after a face: the whole frame was scanned, not a slice.
+    EXPECT_EQ(r.scan_slices, 1);
+    t = vision::next_track(r, t);
+    EXPECT_FALSE(t.has_face);
+    EXPECT_EQ(t.frames_without_face, 1);
+  }
+}
+
+TEST(FaceTrack, AFaceThatJumpsIsFoundAfreshWhereItNowIs) {
+  Detector det(DetectorConfig::defaults());
+  FaceTrack track;
+  DetectionResult r;
+  const auto a = face_at(180, 240, 1.0, 160);
+  det.detect(io::view_of(a.bgr), track, r);
+  ASSERT_TRUE(r.shape_found);
+  track = vision::next_track(r, track);
+  const auto b = face_at(470, 240, 1.0, 160);  // across the frame in one frame
+  det.detect(io::view_of(b.bgr), track, r);
+  ASSERT_TRUE(r.shape_found) << vision::to_string(r.reason);
+  EXPECT_FALSE(r.tracked);
+  EXPECT_LT(dist(r.mouth_centre, b.truth.mouth_centre), tolerance(b.truth));
+}
+
+TEST(FaceTrack, AnEmptyStreamIsScannedASliceAFrameAndCoveredEveryNFrames) {
+  DetectorConfig c = DetectorConfig::defaults();
+  ASSERT_GT(c.align_search_scales, 0);
+  ASSERT_EQ(c.track_scan_slices, 8);
+  const cv::Mat grey(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  Detector whole(c);
+  const int all_windows = whole.detect(io::view_of(grey)).search_windows;
+  ASSERT_GT(all_windows, 8);
+  Detector det(c);
+  FaceTrack track;
+  track.frames_without_face = 1;  // the previous frame had no face
+  DetectionResult r;
+  std::set<int> slices;
+  int windows = 0;
+  for (int k = 0; k < 16; ++k) {
+    det.detect(io::view_of(grey), track, r);
+    EXPECT_FALSE(r.shape_found);
+    EXPECT_EQ(r.scan_slices, 8);
+    slices.insert(r.scan_slice);
+    if (k < 8) windows += r.search_windows;
+    EXPECT_LE(r.search_windows, (all_windows + 7) / 8);
+    track = vision::next_track(r, track);
+  }
+  EXPECT_EQ(slices, (std::set<int>{0, 1, 2, 3, 4, 5, 6, 7}));
+  EXPECT_EQ(windows, all_windows);  // eight frames cover every window once
+}
+
+TEST(FaceTrack, APersonSittingDownInAnEmptyStreamIsFoundOnTheFirstFrame) {
+  Detector det(DetectorConfig::defaults());
+  FaceTrack track;
+  track.frames_without_face = 37;
+  DetectionResult r;
+  const auto f = face_at(330, 250);
+  det.detect(io::view_of(f.bgr), track, r);
+  ASSERT_TRUE(r.shape_found) << vision::to_string(r.reason);
+  EXPECT_FALSE(r.tracked);
+  EXPECT_LT(dist(r.nostril_centre, f.truth.nostril_centre), tolerance(f.truth));
+}
+
+TEST(FaceTrack, TrackingOffOrNoTrackIsTheFreshSearch) {
+  const auto f = face_at(320, 240);
+  DetectorConfig off = DetectorConfig::defaults();
+  off.track_faces = false;
+  off.track_scan_slices = 1;
+  Detector a(DetectorConfig::defaults()), b(off);
+  DetectionResult first, fresh, untracked;
+  a.detect(io::view_of(f.bgr), first);
+  ASSERT_TRUE(first.shape_found);
+  const FaceTrack t = vision::next_track(first, FaceTrack{});
+  b.detect(io::view_of(f.bgr), t, untracked);
+  a.detect(io::view_of(f.bgr), fresh);
+  EXPECT_FALSE(untracked.tracked);
+  EXPECT_EQ(untracked.reason, fresh.reason);
+  for (std::size_t i = 0; i < fresh.shape.size(); ++i) {
+    EXPECT_EQ(untracked.shape[i].x, fresh.shape[i].x);
+    EXPECT_EQ(untracked.shape[i].y, fresh.shape[i].y);
+  }
+  // An empty track is the fresh search as well (no slice: the previous frame is unknown).
+  DetectionResult none;
+  a.detect(io::view_of(f.bgr), FaceTrack{}, none);
+  EXPECT_EQ(none.reason, fresh.reason);
+  EXPECT_EQ(none.scan_slices, 1);
+}
+
+TEST(FaceTrack, NextTrackCountsFramesWithoutAFace) {
+  DetectionResult none;
+  FaceTrack t;
+  t = vision::next_track(none, t);
+  EXPECT_FALSE(t.has_face);
+  EXPECT_EQ(t.frames_without_face, 1);
+  t = vision::next_track(none, t);
+  EXPECT_EQ(t.frames_without_face, 2);
+  DetectionResult face;
+  face.shape_found = true;
+  face.shape[0] = {12.0, 34.0};
+  t = vision::next_track(face, t);
+  EXPECT_TRUE(t.has_face);
+  EXPECT_EQ(t.frames_without_face, 0);
+  EXPECT_EQ(t.shape[0].x, 12.0);
+  t = vision::next_track(none, t);
+  EXPECT_EQ(t.frames_without_face, 1);
+  t.frames_without_face = 1 << 30;  // a long empty stretch wraps, it does not overflow
+  t = vision::next_track(none, t);
+  EXPECT_EQ(t.frames_without_face, 1);
+}
+
+TEST(FaceTrack, ScanSlicesOutOfRangeAreRefusedByName) {
+  DetectorConfig c = DetectorConfig::defaults();
+  c.track_scan_slices = 0;
+  EXPECT_THROW(c.validate(), ConfigError);
+  c.track_scan_slices = 17;
+  try {
+    c.validate();
+    ADD_FAILURE() << "17 slices accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("track_scan_slices"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
