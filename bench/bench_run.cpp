@@ -36,8 +36,10 @@ void BM_FramePairToServoCommand(benchmark::State& state) {
   const auto pairs = meal_pairs(64);
   const ma::app::RunConfig c = ma::app::default_run_config();
   const ma::arm::Arm arm(c.arm);
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
-  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()),
+      right(ma::vision::DetectorConfig::defaults());
   ma::control::Observer observer(c.perception);
   ma::control::Controller controller(c.controller, arm);
   ma::control::MotionExecutor exec(arm, c.motion, arm.solve_planar(c.motion.home_tip_mm).angles);
@@ -73,7 +75,8 @@ BENCHMARK(BM_FramePairToServoCommand)->Unit(benchmark::kMillisecond)->MinTime(2.
 // The two detections alone, on the same pairs (the rest of the path is the difference).
 void BM_BothDetections(benchmark::State& state) {
   const auto pairs = meal_pairs(64);
-  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()),
+      right(ma::vision::DetectorConfig::defaults());
   std::size_t i = 0;
   for (auto _ : state) {
     const auto& f = pairs[i++ % pairs.size()];

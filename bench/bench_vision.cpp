@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -16,10 +17,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <span>
 #include <string>
 #include <vector>
-#include <cstdlib>
-#include <span>
 
 #include "mealassist/eval/train.hpp"
 #include "mealassist/io/image_file.hpp"
@@ -285,19 +285,21 @@ void register_all() {
     const cv::Mat* m = &keep[used++];
     // ... and with the scan gates on (DetectorConfig::align_search_gate, off by default).
     for (const bool gated : {false, true})
-      benchmark::RegisterBenchmark(
-          ((gated ? "face_free/default+gates/" : "face_free/default/") + fs::path(name).stem().string()).c_str(),
-          [m, gated](benchmark::State& st) {
-            DetectorConfig c = bench_config("default");
-            c.align_search_gate = gated;
-            Detector d(c);
-            const RgbView v = io::view_of(*m);
-            d.detect(v);
-            for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
-            st.SetLabel(std::string(to_string(d.detect(v).reason)) + ", " +
-                        std::to_string(d.detect(v).search_gated) + " of " +
-                        std::to_string(d.detect(v).search_windows) + " scan windows gated");
-          })
+      benchmark::RegisterBenchmark(((gated ? "face_free/default+gates/" : "face_free/default/") +
+                                    fs::path(name).stem().string())
+                                       .c_str(),
+                                   [m, gated](benchmark::State& st) {
+                                     DetectorConfig c = bench_config("default");
+                                     c.align_search_gate = gated;
+                                     Detector d(c);
+                                     const RgbView v = io::view_of(*m);
+                                     d.detect(v);
+                                     for (auto _ : st) benchmark::DoNotOptimize(d.detect(v).reason);
+                                     st.SetLabel(std::string(to_string(d.detect(v).reason)) + ", " +
+                                                 std::to_string(d.detect(v).search_gated) + " of " +
+                                                 std::to_string(d.detect(v).search_windows) +
+                                                 " scan windows gated");
+                                   })
           ->Unit(benchmark::kMicrosecond);
   }
   const bool have_haar = fs::exists(MEALASSIST_HAAR_CASCADE);

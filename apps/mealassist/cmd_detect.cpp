@@ -16,12 +16,12 @@
 
 #include "commands.hpp"
 #include "detector_settings.hpp"
-#include "mealassist/eval/train.hpp"
-#include "mealassist/vision/align.hpp"
 #include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
+#include "mealassist/eval/train.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 
 namespace mealassist::app {
@@ -33,7 +33,8 @@ using nlohmann::json;
 using vision::DetectionResult;
 
 constexpr const char* kUsage =
-    "usage: mealassist detect IMAGE... [--out DIR] [--json] [--preset thesis|default] [--set N=V]...\n"
+    "usage: mealassist detect IMAGE... [--out DIR] [--json] [--preset thesis|default] [--set "
+    "N=V]...\n"
     "       mealassist detect --sample [--mouth-open X] [--out DIR] [--json] [--preset P]\n"
     "\n"
     "Finds the face, the nostrils and the mouth (thesis chapter 3) in each colour image, and\n"
@@ -115,7 +116,8 @@ json to_json(const DetectionResult& r) {
   if (r.shape_found) {  // the default preset's learned alignment
     json pts = json::array();
     for (const auto& p : r.shape) pts.push_back(point(p));
-    j["alignment"] = {{"points68", pts}, {"face_score", r.face_score}, {"open_score", r.open_score}};
+    j["alignment"] = {
+        {"points68", pts}, {"face_score", r.face_score}, {"open_score", r.open_score}};
   }
   return j;
 }

@@ -3,9 +3,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <sstream>
-
+#include <memory>
 #include <opencv2/core.hpp>
+#include <sstream>
+#include <tuple>
 
 #include "commands.hpp"
 #include "detector_settings.hpp"
@@ -15,8 +16,6 @@
 #include "mealassist/eval/progress.hpp"
 #include "mealassist/eval/report.hpp"
 #include "mealassist/eval/train.hpp"
-#include <memory>
-#include <tuple>
 
 namespace fs = std::filesystem;
 
@@ -37,18 +36,23 @@ const char* kHelp =
     "  --preset P           thesis | default | both (default: both)\n"
     "  --report DIR         report folder (default: out/evaluate)\n"
     "  --window-scale S     window width / face width (default: 3.0)\n"
-    "  --pad MODE           replicate | black: fill where the window leaves the photo (default: replicate)\n"
+    "  --pad MODE           replicate | black: fill where the window leaves the photo (default: "
+    "replicate)\n"
     "  --limit N            at most N faces per folder, spread evenly (default: all)\n"
     "  --fold K/N           only the faces of fold K of N (see `mealassist train --skip-fold`)\n"
     "  --model FILE         the default preset's alignment model (default: the built-in one)\n"
     "  --set NAME=VALUE     change one field of each preset's DetectorConfig (repeatable), e.g.\n"
     "                       --set align_face_margin=-0.1 (README: Configuration)\n"
-    "  --face-free PATH     a face-free photo or folder of them (repeatable; default: the documented\n"
-    "                       OpenCV sample photos in " MEALASSIST_OPENCV_SAMPLES ")\n"
+    "  --face-free PATH     a face-free photo or folder of them (repeatable; default: the "
+    "documented\n"
+    "                       OpenCV sample photos in " MEALASSIST_OPENCV_SAMPLES
+    ")\n"
     "  --no-face-free       skip the false-face test\n"
     "  --no-peers           only mealassist's detector\n"
-    "  --haar FILE          Haar cascade (default: " MEALASSIST_HAAR_CASCADE ")\n"
-    "  --dlib-model FILE    dlib 68-point model (default: " MEALASSIST_DLIB_SHAPE_MODEL ")\n"
+    "  --haar FILE          Haar cascade (default: " MEALASSIST_HAAR_CASCADE
+    ")\n"
+    "  --dlib-model FILE    dlib 68-point model (default: " MEALASSIST_DLIB_SHAPE_MODEL
+    ")\n"
     "  --gallery N          worst cases drawn per folder and preset (default: 8)\n"
     "\n"
     "Runs single-threaded (cv::setNumThreads(1)) so times compare like for like.\n";
@@ -58,7 +62,8 @@ std::vector<fs::path> face_free_paths(const Args& a) {
   if (a.has("no-face-free")) return out;
   const auto given = a.get_all("face-free");
   if (given.empty()) {
-    for (const auto& n : eval::default_face_free_names()) out.push_back(fs::path(MEALASSIST_OPENCV_SAMPLES) / n);
+    for (const auto& n : eval::default_face_free_names())
+      out.push_back(fs::path(MEALASSIST_OPENCV_SAMPLES) / n);
     return out;
   }
   for (const auto& g : given) {
@@ -80,14 +85,16 @@ std::vector<fs::path> face_free_paths(const Args& a) {
 
 int cmd_evaluate(const Argv& argv) {
   const Args a(argv,
-               {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar", "dlib-model",
-                "gallery", "model", "fold", "set"},
-               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}}, {"dataset", "face-free", "set"});
+               {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar",
+                "dlib-model", "gallery", "model", "fold", "set"},
+               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}},
+               {"dataset", "face-free", "set"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;
   }
-  if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'");
+  if (!a.positional().empty())
+    throw UsageError("unexpected argument '" + a.positional().front() + "'");
   const auto datasets = a.get_all("dataset");
   if (datasets.empty()) throw UsageError("--dataset DIR is required");
 
@@ -96,7 +103,8 @@ int cmd_evaluate(const Argv& argv) {
   if (!(opt.crop.window_scale >= 1.0 && opt.crop.window_scale <= 20.0))
     throw UsageError("--window-scale must be within 1 .. 20, got " + a.get_or("window-scale", ""));
   const std::string pad = a.get_or("pad", "replicate");
-  if (pad != "replicate" && pad != "black") throw UsageError("--pad must be replicate or black, got '" + pad + "'");
+  if (pad != "replicate" && pad != "black")
+    throw UsageError("--pad must be replicate or black, got '" + pad + "'");
   opt.crop.pad_black = pad == "black";
   opt.limit = a.get_int("limit", 0);
   if (const auto f = a.get("fold")) std::tie(opt.fold, opt.folds) = eval::parse_fold(*f, "--fold");
@@ -115,7 +123,8 @@ int cmd_evaluate(const Argv& argv) {
   else
     throw UsageError("--preset must be thesis, default or both, got '" + preset + "'");
   if (model && preset == "thesis")
-    throw UsageError("--model is the default preset's alignment model; --preset thesis does not use it");
+    throw UsageError(
+        "--model is the default preset's alignment model; --preset thesis does not use it");
   opt.face_free = face_free_paths(a);
 
   std::vector<fs::path> dirs;
@@ -152,22 +161,26 @@ int cmd_evaluate(const Argv& argv) {
     fs::create_directories(report_dir, ec);
     const fs::path probe = report_dir / ".mealassist_write_test";
     std::ofstream(probe) << "x";
-    if (!fs::exists(probe, ec)) throw IoError("cannot write the report folder '" + report_dir.string() + "'");
+    if (!fs::exists(probe, ec))
+      throw IoError("cannot write the report folder '" + report_dir.string() + "'");
     fs::remove(probe, ec);
   }
   eval::ProgressBar bar(std::cerr, eval::stderr_is_tty());
   const eval::EvalRun run = eval::run_evaluation(
-      dirs, opt, methods, is_vision, [&](const std::string& s, int done, int total) { bar.update(s, done, total); });
+      dirs, opt, methods, is_vision,
+      [&](const std::string& s, int done, int total) { bar.update(s, done, total); });
   bar.finish();
 
   for (const auto& f : run.folders) {
     for (const auto& s : f.dataset.skipped)
-      std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": " << s.reason << "\n";
-    for (const auto& s : f.unreadable)
-      std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": " << s.reason << "\n";
-    for (const auto& s : f.bad_faces)
-      std::cerr << "mealassist evaluate: skipped face " << s.file << " in " << f.dataset.root.string() << ": "
+      std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": "
                 << s.reason << "\n";
+    for (const auto& s : f.unreadable)
+      std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": "
+                << s.reason << "\n";
+    for (const auto& s : f.bad_faces)
+      std::cerr << "mealassist evaluate: skipped face " << s.file << " in "
+                << f.dataset.root.string() << ": " << s.reason << "\n";
     if (f.dataset.faces.empty())
       std::cerr << "mealassist evaluate: no annotated faces in " << f.dataset.root.string() << "\n";
   }
@@ -184,7 +197,8 @@ int cmd_evaluate(const Argv& argv) {
   eval::write_report(run, ro);
 
   std::cout << eval::summary_text(run);
-  std::cout << "report: " << (report_dir / "report.md").string() << " and report.html (" << run.seconds << " s)\n";
+  std::cout << "report: " << (report_dir / "report.md").string() << " and report.html ("
+            << run.seconds << " s)\n";
   int evaluated = 0;
   for (const auto& f : run.folders) evaluated += static_cast<int>(f.faces.size());
   if (evaluated == 0) {

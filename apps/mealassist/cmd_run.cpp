@@ -31,7 +31,8 @@ const char* kHelp =
     "arm -> servos. With no arguments: the built-in synthetic scene `meal` (a person eating\n"
     "four bites, about a minute) and the simulated servo board on a pseudo-terminal.\n"
     "\n"
-    "  --config FILE     TOML configuration (docs/configuration.md; --print-config shows all keys)\n"
+    "  --config FILE     TOML configuration (docs/configuration.md; --print-config shows all "
+    "keys)\n"
     "  --scene SCRIPT    a built-in scene (--list-scenes) or a .scene file\n"
     "  --left/--right    two cameras (/dev/videoN or N), two video files or two image folders\n"
     "  --servo PORT      serial port of the USB-ICS adapter / RCB-4 board, or sim\n"
@@ -42,7 +43,8 @@ const char* kHelp =
     "  --no-video        do not write the annotated video\n"
     "  --ui [ADDR:PORT]  the caregiver's dashboard in a browser (default 127.0.0.1:8080; port 0:\n"
     "                    any free port); the URL and the control token are printed at start\n"
-    "  --ui-token TOKEN  the control token (8..128 of A-Z a-z 0-9 . _ ~ -) instead of a random one\n"
+    "  --ui-token TOKEN  the control token (8..128 of A-Z a-z 0-9 . _ ~ -) instead of a random "
+    "one\n"
     "Ctrl-C (SIGINT / SIGTERM) retracts the arm home, then ends the run.\n";
 
 }  // namespace
@@ -52,15 +54,20 @@ int cmd_run(const Argv& argv_in) {
   Argv argv;
   for (std::size_t i = 0; i < argv_in.size(); ++i) {
     argv.push_back(argv_in[i]);
-    if (argv_in[i] == "--ui" && (i + 1 == argv_in.size() || argv_in[i + 1].rfind("-", 0) == 0)) argv.push_back("");
+    if (argv_in[i] == "--ui" && (i + 1 == argv_in.size() || argv_in[i + 1].rfind("-", 0) == 0))
+      argv.push_back("");
   }
-  const Args args(argv, {"config", "scene", "left", "right", "servo", "duration", "out", "summary", "ui", "ui-token"},
-                  {"fast", "no-video", "list-scenes", "print-config", "print-states", "help"}, {{"-h", "help"}});
+  const Args args(
+      argv,
+      {"config", "scene", "left", "right", "servo", "duration", "out", "summary", "ui", "ui-token"},
+      {"fast", "no-video", "list-scenes", "print-config", "print-states", "help"},
+      {{"-h", "help"}});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   if (args.has("list-scenes")) {
     for (const std::string& n : io::builtin_scene_script_names()) {
       const io::SceneScript s = io::builtin_scene_script(n);

@@ -7,8 +7,8 @@
 #include <thread>
 
 #include "commands.hpp"
-#include "mealassist/common/args.hpp"
 #include "mealassist/arm/arm.hpp"
+#include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/servo/ics.hpp"
 #include "mealassist/servo/servo_bus.hpp"
@@ -80,12 +80,14 @@ std::vector<int> parse_ids(const std::string& text) {
   std::size_t start = 0;
   while (true) {
     const std::size_t comma = text.find(',', start);
-    const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const std::string item =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     if (item.empty())
       throw UsageError("option --ids needs a list like 1,2,3 (no empty item), got '" + text + "'");
     const int id = parse_count("--ids", item);
     for (int seen : ids)
-      if (seen == id) throw UsageError("option --ids names servo " + item + " twice, got '" + text + "'");
+      if (seen == id)
+        throw UsageError("option --ids names servo " + item + " twice, got '" + text + "'");
     ids.push_back(id);
     if (comma == std::string::npos) break;
     start = comma + 1;
@@ -124,7 +126,9 @@ std::optional<SimFault> sim_fault_option(const Args& args) {
 struct NoPort final : SerialPort {
   std::string n = "(dry run)";
   void write(const Bytes&) override { throw DeviceError("dry run: no port is open"); }
-  Bytes read(std::size_t, std::chrono::microseconds) override { throw DeviceError("dry run: no port is open"); }
+  Bytes read(std::size_t, std::chrono::microseconds) override {
+    throw DeviceError("dry run: no port is open");
+  }
   void flush_input() override {}
   const std::string& name() const override { return n; }
 };
@@ -133,8 +137,8 @@ struct NoPort final : SerialPort {
 
 int cmd_servo(const Argv& argv) {
   Args args(argv,
-            {"port", "protocol", "baud", "id", "ids", "pos", "timeout-ms", "retries", "safe-min", "safe-max",
-             "speed", "sio", "frames", "sim-fault", "to"},
+            {"port", "protocol", "baud", "id", "ids", "pos", "timeout-ms", "retries", "safe-min",
+             "safe-max", "speed", "sio", "frames", "sim-fault", "to"},
             {"dry-run", "verbose", "wait", "help"}, {{"-h", "--help"}});
   if (args.has("help")) {
     std::cout << kHelp;
@@ -144,18 +148,28 @@ int cmd_servo(const Argv& argv) {
     throw UsageError("give exactly one action: ping, move, home, free, hold or read");
   const std::string action = args.positional()[0];
   BusOp op;
-  if (action == "ping") op = BusOp::kPing;
-  else if (action == "move" || action == "home") op = BusOp::kMove;
-  else if (action == "free") op = BusOp::kFree;
-  else if (action == "hold") op = BusOp::kHold;
-  else if (action == "read") op = BusOp::kRead;
-  else if (action == "id") op = BusOp::kReadId;
-  else if (action == "set-id") op = BusOp::kWriteId;
-  else throw UsageError("unknown action '" + action + "' (ping, move, home, free, hold, read, id, set-id)");
+  if (action == "ping")
+    op = BusOp::kPing;
+  else if (action == "move" || action == "home")
+    op = BusOp::kMove;
+  else if (action == "free")
+    op = BusOp::kFree;
+  else if (action == "hold")
+    op = BusOp::kHold;
+  else if (action == "read")
+    op = BusOp::kRead;
+  else if (action == "id")
+    op = BusOp::kReadId;
+  else if (action == "set-id")
+    op = BusOp::kWriteId;
+  else
+    throw UsageError("unknown action '" + action +
+                     "' (ping, move, home, free, hold, read, id, set-id)");
 
   BusConfig cfg;
   const auto protocol = parse_protocol(args.get_or("protocol", "ics"));
-  if (!protocol) throw UsageError("--protocol must be ics or rcb4, got '" + args.get_or("protocol", "") + "'");
+  if (!protocol)
+    throw UsageError("--protocol must be ics or rcb4, got '" + args.get_or("protocol", "") + "'");
   cfg.protocol = *protocol;
   cfg.baud = args.get_int("baud", 115200);
   if (!ics::is_supported_baud(cfg.baud))
@@ -177,7 +191,8 @@ int cmd_servo(const Argv& argv) {
     throw UsageError(e.what());
   }
   const int speed_value = args.get_int("speed", 0);
-  if (args.get("speed") && (speed_value < 1 || speed_value > 127)) throw UsageError("--speed must be 1..127");
+  if (args.get("speed") && (speed_value < 1 || speed_value > 127))
+    throw UsageError("--speed must be 1..127");
   const bool set_speed = args.get("speed").has_value();
 
   int target = 0;
@@ -195,8 +210,10 @@ int cmd_servo(const Argv& argv) {
   std::vector<ServoTarget> targets;
   for (int id : cfg.ids) targets.push_back({id, target});
   if (op == BusOp::kReadId || op == BusOp::kWriteId) {
-    if (cfg.protocol != Protocol::kIcs) throw UsageError(action + " is an ICS command (--protocol ics)");
-    if (args.get("id") || args.get("ids")) throw UsageError(action + " talks to the only servo on the bus: no --id");
+    if (cfg.protocol != Protocol::kIcs)
+      throw UsageError(action + " is an ICS command (--protocol ics)");
+    if (args.get("id") || args.get("ids"))
+      throw UsageError(action + " talks to the only servo on the bus: no --id");
     if (op == BusOp::kWriteId) {
       if (!args.get("to")) throw UsageError("set-id needs --to N");
       const int to = parse_count("--to", *args.get("to"));
@@ -227,11 +244,13 @@ int cmd_servo(const Argv& argv) {
     if (set_speed)
       for (const auto& t : targets) {
         const ServoTarget s{t.id, speed_value};
-        for (const Bytes& f : bus->plan(BusOp::kSetSpeed, std::span(&s, 1))) std::cout << to_hex(f) << "\n";
+        for (const Bytes& f : bus->plan(BusOp::kSetSpeed, std::span(&s, 1)))
+          std::cout << to_hex(f) << "\n";
       }
     for (const Bytes& f : bus->plan(op, targets)) std::cout << to_hex(f) << "\n";
     if (op == BusOp::kHold)
-      std::cerr << "(dry run: hold then sends the position the servo reports; it cannot be known here)\n";
+      std::cerr
+          << "(dry run: hold then sends the position the servo reports; it cannot be known here)\n";
     return 0;
   }
   if (port_name.empty()) throw UsageError("give --port DEV (e.g. /dev/ttyUSB0) or --port sim");
@@ -248,24 +267,27 @@ int cmd_servo(const Argv& argv) {
     sim = std::make_unique<SimBoard>(sc);
     device = sim->port_path();
     if (sim_fault) sim->inject(*sim_fault);
-    std::cerr << "simulated " << (cfg.protocol == Protocol::kIcs ? "ICS servos" : "RCB-4 board") << " on "
-              << device << "\n";
+    std::cerr << "simulated " << (cfg.protocol == Protocol::kIcs ? "ICS servos" : "RCB-4 board")
+              << " on " << device << "\n";
   }
   TermiosSerialPort port(device, cfg.baud);
   auto bus = make_bus(port, cfg);
-  if (args.has("verbose")) bus->set_logger([](const CommandRecord& r) { std::cerr << describe(r) << "\n"; });
+  if (args.has("verbose"))
+    bus->set_logger([](const CommandRecord& r) { std::cerr << describe(r) << "\n"; });
 
   int failures = 0;
   std::string last_error;
   auto report = [&](int id, const BusResult& r, const std::string& what) {
     if (!r.ok()) {
       ++failures;
-      if (r.detail != last_error) std::cerr << "mealassist servo: " << r.detail << "\n";  // once per packet
+      if (r.detail != last_error)
+        std::cerr << "mealassist servo: " << r.detail << "\n";  // once per packet
       last_error = r.detail;
       return;
     }
     std::cout << "servo " << id << ": " << what;
-    if (r.position_counts) std::cout << (op == BusOp::kMove ? " (was at " : " (at ") << *r.position_counts << " counts)";
+    if (r.position_counts)
+      std::cout << (op == BusOp::kMove ? " (was at " : " (at ") << *r.position_counts << " counts)";
     std::cout << "\n";
   };
 
@@ -282,7 +304,8 @@ int cmd_servo(const Argv& argv) {
     case BusOp::kMove: {
       auto results = bus->move_many(targets);
       for (std::size_t i = 0; i < results.size(); ++i)
-        report(targets[i].id, results[i], "moving to " + std::to_string(targets[i].counts) + " counts");
+        report(targets[i].id, results[i],
+               "moving to " + std::to_string(targets[i].counts) + " counts");
       break;
     }
     case BusOp::kFree:
@@ -294,19 +317,24 @@ int cmd_servo(const Argv& argv) {
     case BusOp::kRead:  // read-only: never re-sends a move (see IcsBus::read_position)
       for (int id : cfg.ids) {
         auto r = bus->read_position(id);
-        if (r.ok()) std::cout << "servo " << id << ": " << *r.position_counts << " counts\n";
-        else report(id, r, "");
+        if (r.ok())
+          std::cout << "servo " << id << ": " << *r.position_counts << " counts\n";
+        else
+          report(id, r, "");
       }
       break;
     case BusOp::kReadId:
     case BusOp::kWriteId: {
       auto& ics_bus = dynamic_cast<IcsBus&>(*bus);
       auto r = op == BusOp::kReadId ? ics_bus.read_id() : ics_bus.write_id(targets[0].id);
-      if (r.ok()) std::cout << "servo ID " << *r.value << (op == BusOp::kWriteId ? " set\n" : "\n");
-      else report(0, r, "");
+      if (r.ok())
+        std::cout << "servo ID " << *r.value << (op == BusOp::kWriteId ? " set\n" : "\n");
+      else
+        report(0, r, "");
       break;
     }
-    default: break;
+    default:
+      break;
   }
   if (!failures && op == BusOp::kMove && args.has("wait")) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -327,7 +355,8 @@ int cmd_servo(const Argv& argv) {
       }
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (at && std::abs(*at - t.counts) <= 10) {
-        std::cout << "servo " << t.id << ": at " << *at << " counts after " << static_cast<int>(s * 1000) << " ms\n";
+        std::cout << "servo " << t.id << ": at " << *at << " counts after "
+                  << static_cast<int>(s * 1000) << " ms\n";
       } else if (at) {
         ++failures;
         std::cerr << "mealassist servo: servo " << t.id << " on " << device << " is at " << *at

@@ -4,15 +4,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-
 #include <opencv2/core.hpp>
+#include <tuple>
 
 #include "commands.hpp"
 #include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/train.hpp"
-#include <tuple>
 
 namespace fs = std::filesystem;
 
@@ -42,12 +41,14 @@ const char* kHelp =
     "  --mouth-scale S      mouth window side / mouth-corner distance (default: 1.6)\n"
     "  --starts N           starting windows per crop (default: 6)\n"
     "  --ridge R            ridge weight, relative (default: 0.02)\n"
-    "  --keep-faces F       share of aligned training faces above the face threshold (default: 0.97)\n"
+    "  --keep-faces F       share of aligned training faces above the face threshold (default: "
+    "0.97)\n"
     "  --window-scale S     crop window width / face width (default: 3.0, as evaluate)\n"
     "  --align-window S     alignment window side / RMS spread of the points (default: 2.5)\n"
     "  --augment N          turned / blurred / re-exposed copies per crop (default: 2)\n"
     "  --no-mirror          do not add mirrored crops\n"
-    "  --skip-fold K/N      leave out fold K of N of every folder (faces of one photo share a fold;\n"
+    "  --skip-fold K/N      leave out fold K of N of every folder (faces of one photo share a "
+    "fold;\n"
     "                       evaluate the model on them with `evaluate --model FILE --fold K/N`)\n"
     "  --tree-levels N      levels of regression trees after the stages (default: 12; 0 = none)\n"
     "  --trees N            trees per level (default: 300)\n"
@@ -73,14 +74,20 @@ const char* kHelp =
 
 int cmd_train(const Argv& argv) {
   const Args a(argv,
-               {"dataset", "negatives", "out", "limit", "stages", "starts", "ridge", "keep-faces",
-                "window-scale", "seed", "align-window", "augment", "local-stages", "skip-fold", "patch", "cell", "synthetic", "mouth-patch", "mouth-scale", "tree-levels", "trees", "tree-depth", "tree-pool", "tree-starts", "tree-oversampling", "tree-nu", "tree-splits", "threads", "face-parts", "open-shape", "refit-open", "scan-gates", "gate-keep"},
+               {"dataset",      "negatives",   "out",          "limit",        "stages",
+                "starts",       "ridge",       "keep-faces",   "window-scale", "seed",
+                "align-window", "augment",     "local-stages", "skip-fold",    "patch",
+                "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
+                "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
+                "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
+                "refit-open",   "scan-gates",  "gate-keep"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;
   }
-  if (!a.positional().empty()) throw UsageError("train: unexpected argument '" + a.positional()[0] + "'");
+  if (!a.positional().empty())
+    throw UsageError("train: unexpected argument '" + a.positional()[0] + "'");
   eval::TrainOptions o;
   for (const auto& d : a.get_all("dataset")) o.datasets.emplace_back(d);
   for (const auto& d : a.get_all("negatives")) o.negatives.emplace_back(d);
@@ -102,7 +109,8 @@ int cmd_train(const Argv& argv) {
   o.local_stages = a.get_int("local-stages", o.local_stages);
   o.patch = a.get_int("patch", o.patch);
   o.synthetic = a.get_int("synthetic", o.synthetic);
-  if (o.synthetic < 0 || o.synthetic > 100000) throw UsageError("train: --synthetic must be 0..100000");
+  if (o.synthetic < 0 || o.synthetic > 100000)
+    throw UsageError("train: --synthetic must be 0..100000");
   o.cell = a.get_int("cell", o.cell);
   o.mouth_patch = a.get_int("mouth-patch", o.mouth_patch);
   o.mouth_scale = a.get_double("mouth-scale", o.mouth_scale);
@@ -128,20 +136,25 @@ int cmd_train(const Argv& argv) {
   o.scan_gates = a.get_int("scan-gates", o.scan_gates);
   if (o.scan_gates < 0 || o.scan_gates > 8) throw UsageError("train: --scan-gates must be 0..8");
   o.gate_keep = a.get_double("gate-keep", o.gate_keep);
-  if (!(o.gate_keep > 0 && o.gate_keep <= 1)) throw UsageError("train: --gate-keep must be in (0, 1]");
+  if (!(o.gate_keep > 0 && o.gate_keep <= 1))
+    throw UsageError("train: --gate-keep must be in (0, 1]");
   if (const auto f = a.get("refit-open")) {
     o.refit_open = *f;
     std::error_code ec;
-    if (!fs::is_regular_file(o.refit_open, ec)) throw IoError("train: --refit-open " + *f + ": no such model file");
+    if (!fs::is_regular_file(o.refit_open, ec))
+      throw IoError("train: --refit-open " + *f + ": no such model file");
   }
-  if (const auto f = a.get("skip-fold")) std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
+  if (const auto f = a.get("skip-fold"))
+    std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");
   if (o.limit < 0) throw UsageError("train: --limit must be >= 0");
   {
     // Fail now, not after the training, when the model cannot be written there.
-    const fs::path dir = fs::path(*out).parent_path().empty() ? fs::path(".") : fs::path(*out).parent_path();
+    const fs::path dir =
+        fs::path(*out).parent_path().empty() ? fs::path(".") : fs::path(*out).parent_path();
     std::error_code ec;
-    if (!fs::is_directory(dir, ec)) throw IoError("train: --out folder " + dir.string() + " does not exist");
+    if (!fs::is_directory(dir, ec))
+      throw IoError("train: --out folder " + dir.string() + " does not exist");
   }
   cv::setNumThreads(1);
   eval::TrainSummary sum;
@@ -150,11 +163,14 @@ int cmd_train(const Argv& argv) {
   eval::write_align_model(m, *out);
   const auto bytes = m.serialize();
   std::cout << "wrote " << *out << " (" << bytes.size() << " bytes): " << sum.faces << " faces, "
-            << sum.samples << " crops, " << m.stages.size() << " stages, median error after the last "
-            << (sum.stage_error.empty() ? 0.0 : sum.stage_error.back()) << " IOD (training), face score "
-            << sum.face_pos << " / " << sum.face_neg << " windows, open score " << sum.open_samples
-            << " mouths (training accuracy " << sum.open_train_accuracy << "), scan "
-            << (m.has_scan_gate() ? std::to_string(m.scan_gate.size()) + " gates" : std::string("none"))
+            << sum.samples << " crops, " << m.stages.size()
+            << " stages, median error after the last "
+            << (sum.stage_error.empty() ? 0.0 : sum.stage_error.back())
+            << " IOD (training), face score " << sum.face_pos << " / " << sum.face_neg
+            << " windows, open score " << sum.open_samples << " mouths (training accuracy "
+            << sum.open_train_accuracy << "), scan "
+            << (m.has_scan_gate() ? std::to_string(m.scan_gate.size()) + " gates"
+                                  : std::string("none"))
             << "\n";
   for (const auto& s : sum.skipped) std::cerr << "skipped: " << s << "\n";
   return 0;

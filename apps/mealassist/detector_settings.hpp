@@ -12,6 +12,7 @@ namespace mealassist::app {
 /// Applies each "NAME=VALUE" to `c` in order (vision::set_config_field), then validates the
 /// result. Throws mealassist::UsageError naming the setting that is malformed, unknown, of the
 /// wrong type or out of range, and the preset it was applied to.
-void apply_settings(const std::vector<std::string>& sets, const std::string& preset, vision::DetectorConfig& c);
+void apply_settings(const std::vector<std::string>& sets, const std::string& preset,
+                    vision::DetectorConfig& c);
 
 }  // namespace mealassist::app

@@ -18,15 +18,18 @@ struct Command {
 
 const Command kCommands[] = {
     {"run", mealassist::app::cmd_run,
-     "run [--config FILE] [--scene SCRIPT | --left SRC --right SRC] [--servo PORT|sim] [--fast]: feed"},
+     "run [--config FILE] [--scene SCRIPT | --left SRC --right SRC] [--servo PORT|sim] [--fast]: "
+     "feed"},
     {"detect", mealassist::app::cmd_detect,
-     "detect IMAGE...|--sample [--out DIR] [--json] [--preset thesis|default]: face, nostrils, mouth"},
+     "detect IMAGE...|--sample [--out DIR] [--json] [--preset thesis|default]: face, nostrils, "
+     "mouth"},
     {"evaluate", mealassist::app::cmd_evaluate,
      "evaluate --dataset DIR [--preset thesis|default] [--report DIR]: accuracy on labelled faces"},
     {"train", mealassist::app::cmd_train,
      "train --dataset DIR --negatives PATH --out FILE: the default preset's face alignment model"},
     {"calibrate", mealassist::app::cmd_calibrate,
-     "calibrate --left GLOB --right GLOB --board 9x6 --square 25 -o calib.yaml: stereo calibration"},
+     "calibrate --left GLOB --right GLOB --board 9x6 --square 25 -o calib.yaml: stereo "
+     "calibration"},
     {"measure", mealassist::app::cmd_measure,
      "measure grid|pairs ...: the thesis's 3D accuracy experiment, or spacing on real pairs"},
     {"servo", mealassist::app::cmd_servo,

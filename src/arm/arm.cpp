@@ -57,7 +57,8 @@ void validate(const ArmConfig& c) {
       fail(joint_name(i) + " counts_per_rad = " + std::to_string(m.counts_per_rad) +
            " must be positive");
     }
-    if (!std::isfinite(m.theta_at_centre_rad)) fail(joint_name(i) + " theta_at_centre_rad is not finite");
+    if (!std::isfinite(m.theta_at_centre_rad))
+      fail(joint_name(i) + " theta_at_centre_rad is not finite");
     if (!std::isfinite(m.centre_counts) || m.centre_counts < kIcsMinCounts ||
         m.centre_counts > kIcsMaxCounts) {
       fail(joint_name(i) + " centre_counts = " + std::to_string(m.centre_counts) +

@@ -7,15 +7,24 @@ namespace mealassist::arm {
 
 const char* to_string(Refusal r) {
   switch (r) {
-    case Refusal::none: return "none";
-    case Refusal::non_finite: return "non_finite";
-    case Refusal::out_of_plane: return "out_of_plane";
-    case Refusal::too_far: return "too_far";
-    case Refusal::too_near: return "too_near";
-    case Refusal::joint_limit: return "joint_limit";
-    case Refusal::outside_safe_counts: return "outside_safe_counts";
-    case Refusal::singular: return "singular";
-    case Refusal::state_over_limit: return "state_over_limit";
+    case Refusal::none:
+      return "none";
+    case Refusal::non_finite:
+      return "non_finite";
+    case Refusal::out_of_plane:
+      return "out_of_plane";
+    case Refusal::too_far:
+      return "too_far";
+    case Refusal::too_near:
+      return "too_near";
+    case Refusal::joint_limit:
+      return "joint_limit";
+    case Refusal::outside_safe_counts:
+      return "outside_safe_counts";
+    case Refusal::singular:
+      return "singular";
+    case Refusal::state_over_limit:
+      return "state_over_limit";
   }
   return "unknown";
 }

@@ -126,10 +126,26 @@ const Transition* find_row(State s, Trigger t) {
 
 // Trigger priority, highest first (one trigger acts per step).
 constexpr std::array kPriority = {
-    T::cmd_estop, T::cmd_release,  T::servo_fault,  T::camera_stale,  T::face_lost,
-    T::head_down, T::out_of_plane, T::head_moved,   T::mouth_drifted, T::unreachable,   T::mouth_closed_confirmed,
-    T::arrived,   T::withdrawn,    T::arrived_idle, T::pause_elapsed, T::mouth_open_confirmed,
-    T::cmd_start, T::cmd_pause,    T::cmd_bite_now, T::cmd_home,
+    T::cmd_estop,
+    T::cmd_release,
+    T::servo_fault,
+    T::camera_stale,
+    T::face_lost,
+    T::head_down,
+    T::out_of_plane,
+    T::head_moved,
+    T::mouth_drifted,
+    T::unreachable,
+    T::mouth_closed_confirmed,
+    T::arrived,
+    T::withdrawn,
+    T::arrived_idle,
+    T::pause_elapsed,
+    T::mouth_open_confirmed,
+    T::cmd_start,
+    T::cmd_pause,
+    T::cmd_bite_now,
+    T::cmd_home,
 };
 
 using TriggerSet = std::uint32_t;
@@ -490,7 +506,8 @@ struct Controller::Impl {
       return ch;
     const arm::Refusal r = check_targets(c);
     if (r == arm::Refusal::none) {
-      if (ch.trigger != T::mouth_drifted && ch.row->outcome != O::enter) c.origin_cam_mm_ = c.aim_cam_mm_;
+      if (ch.trigger != T::mouth_drifted && ch.row->outcome != O::enter)
+        c.origin_cam_mm_ = c.aim_cam_mm_;
       return ch;
     }
     Event e;
@@ -695,7 +712,8 @@ std::uint64_t Controller::fingerprint() const {
   f.add(open_seen_), f.add(feeding_on_), f.add(released_), f.add(bite_taken_);
   f.add(retract_via_standoff_), f.add(pending_command_), f.add(mouth_known_);
   f.add(entry_opening_);
-  f.add(mouth_cam_mm_), f.add(aim_cam_mm_), f.add(origin_cam_mm_), f.add(standoff_tip_mm_), f.add(entry_tip_mm_);
+  f.add(mouth_cam_mm_), f.add(aim_cam_mm_), f.add(origin_cam_mm_), f.add(standoff_tip_mm_),
+      f.add(entry_tip_mm_);
   f.add(sample_count_);
   f.bytes(samples_.data(), static_cast<std::size_t>(sample_count_) * sizeof(float));
   return f.h;

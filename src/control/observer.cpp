@@ -65,10 +65,12 @@ bool masked(std::span<const PixelCapsule> mask, double x, double y) {
 
 // 1 where a pixel of the box (x0, y0, w, h) may be used, 0 where the mask covers it. The
 // buffer is the caller's thread's, sized once.
-const std::uint8_t* mask_box(std::span<const PixelCapsule> mask, int x0, int y0, int w, int h, int slot) {
+const std::uint8_t* mask_box(std::span<const PixelCapsule> mask, int x0, int y0, int w, int h,
+                             int slot) {
   thread_local std::array<std::vector<std::uint8_t>, 2> buf;
   auto& v = buf[static_cast<std::size_t>(slot)];
-  constexpr std::size_t kMaxBox = (2 * (kMaxHalf + kMaxSearch) + 1) * (2 * (kMaxHalf + kMaxSearch) + 1);
+  constexpr std::size_t kMaxBox =
+      (2 * (kMaxHalf + kMaxSearch) + 1) * (2 * (kMaxHalf + kMaxSearch) + 1);
   if (v.capacity() < kMaxBox) v.reserve(kMaxBox);  // once per thread: no allocation per frame
   v.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 1);
   if (mask.empty()) return v.data();
@@ -85,13 +87,16 @@ PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const visi
   PatchMatch out;
   const int half_w = ps.half_w, half_h = ps.half_h, search_x = ps.search_x, search_y = ps.search_y;
   const int step = ps.step;
-  if (!L.valid() || !R.valid() || half_w < 2 || half_h < 2 || step < 1 || search_x < 1 || search_y < 1 ||
-      search_x > kMaxSearch || search_y > kMaxSearch || half_w > kMaxHalf || half_h > kMaxHalf)
+  if (!L.valid() || !R.valid() || half_w < 2 || half_h < 2 || step < 1 || search_x < 1 ||
+      search_y < 1 || search_x > kMaxSearch || search_y > kMaxSearch || half_w > kMaxHalf ||
+      half_h > kMaxHalf)
     return out;
   const int lx = static_cast<int>(std::lround(left.x)), ly = static_cast<int>(std::lround(left.y));
-  const int gx = static_cast<int>(std::lround(guess.x)), gy = static_cast<int>(std::lround(guess.y));
+  const int gx = static_cast<int>(std::lround(guess.x)),
+            gy = static_cast<int>(std::lround(guess.y));
   if (!box_inside(L, lx - half_w, ly - half_h, lx + half_w, ly + half_h)) return out;
-  if (!box_inside(R, gx - half_w - search_x, gy - half_h - search_y, gx + half_w + search_x, gy + half_h + search_y))
+  if (!box_inside(R, gx - half_w - search_x, gy - half_h - search_y, gx + half_w + search_x,
+                  gy + half_h + search_y))
     return out;
   // Column weights: a Gaussian across the patch (sigma_x_px > 0), so that the patch's far
   // sides, at other depths on a curved face, count less; 1 everywhere otherwise.
@@ -101,9 +106,11 @@ PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const visi
     wcol[static_cast<std::size_t>(dx + half_w)] =
         ps.sigma_x_px > 0 ? std::exp(-0.5 * dx * dx / (ps.sigma_x_px * ps.sigma_x_px)) : 1.0;
   for (int dy = -half_h; dy <= half_h; dy += step)
-    for (int dx = -half_w; dx <= half_w; dx += step) full += wcol[static_cast<std::size_t>(dx + half_w)];
+    for (int dx = -half_w; dx <= half_w; dx += step)
+      full += wcol[static_cast<std::size_t>(dx + half_w)];
   const int tw = 2 * half_w + 1, rw = 2 * (half_w + search_x) + 1, rh = 2 * (half_h + search_y) + 1;
-  const std::uint8_t* tmask = mask_box(ps.mask_left, lx - half_w, ly - half_h, tw, 2 * half_h + 1, 0);
+  const std::uint8_t* tmask =
+      mask_box(ps.mask_left, lx - half_w, ly - half_h, tw, 2 * half_h + 1, 0);
   const int rx0 = gx - half_w - search_x, ry0 = gy - half_h - search_y;
   const std::uint8_t* rmask = mask_box(ps.mask_right, rx0, ry0, rw, rh, 1);
   std::array<double, (2 * kMaxSearch + 1) * (2 * kMaxSearch + 1)> scores{};
@@ -143,9 +150,12 @@ PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const visi
       for (int di = -1; di <= 1; ++di) visit(ci + di, cj + dj);
     if (ci == bi && cj == bj) break;
   }
-  auto at = [&](int i, int j) { return scores[static_cast<std::size_t>((j + search_y) * w + (i + search_x))]; };
+  auto at = [&](int i, int j) {
+    return scores[static_cast<std::size_t>((j + search_y) * w + (i + search_x))];
+  };
   // On the search border the true peak may lie outside: not a match.
-  if (best <= -1.0 || bi == -search_x || bi == search_x || bj == -search_y || bj == search_y) return out;
+  if (best <= -1.0 || bi == -search_x || bi == search_x || bj == -search_y || bj == search_y)
+    return out;
   const double fx = parabola_peak(at(bi - 1, bj), best, at(bi + 1, bj));
   const double fy = parabola_peak(at(bi, bj - 1), best, at(bi, bj + 1));
   out.ok = true;
@@ -155,7 +165,8 @@ PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const visi
     for (int dy = -half_h; dy <= half_h; dy += step)
       for (int dx = -half_w; dx <= half_w; dx += step) {
         const int ry = dy + half_h + search_y + bj, rx = dx + half_w + search_x + bi;
-        if (tmask[(dy + half_h) * tw + dx + half_w] && rmask[ry * rw + rx]) n += wcol[static_cast<std::size_t>(dx + half_w)];
+        if (tmask[(dy + half_h) * tw + dx + half_w] && rmask[ry * rw + rx])
+          n += wcol[static_cast<std::size_t>(dx + half_w)];
       }
     out.valid_fraction = n / full;
   }
@@ -182,16 +193,26 @@ void ObserverConfig::validate() const {
 
 std::string_view to_string(PairVerdict v) {
   switch (v) {
-    case PairVerdict::ok: return "ok";
-    case PairVerdict::no_face_left: return "no_face_left";
-    case PairVerdict::no_face_right: return "no_face_right";
-    case PairVerdict::epipolar_mismatch: return "epipolar_mismatch";
-    case PairVerdict::no_match: return "no_match";
-    case PairVerdict::unrefined: return "unrefined";
-    case PairVerdict::mouth_occluded: return "mouth_occluded";
-    case PairVerdict::implausible_depth: return "implausible_depth";
-    case PairVerdict::no_triangulation: return "no_triangulation";
-    case PairVerdict::head_down: return "head_down";
+    case PairVerdict::ok:
+      return "ok";
+    case PairVerdict::no_face_left:
+      return "no_face_left";
+    case PairVerdict::no_face_right:
+      return "no_face_right";
+    case PairVerdict::epipolar_mismatch:
+      return "epipolar_mismatch";
+    case PairVerdict::no_match:
+      return "no_match";
+    case PairVerdict::unrefined:
+      return "unrefined";
+    case PairVerdict::mouth_occluded:
+      return "mouth_occluded";
+    case PairVerdict::implausible_depth:
+      return "implausible_depth";
+    case PairVerdict::no_triangulation:
+      return "no_triangulation";
+    case PairVerdict::head_down:
+      return "head_down";
   }
   return "?";
 }
@@ -243,14 +264,17 @@ Observer::Refined Observer::refine(const ViewFeatures& left, const ViewFeatures&
     ps.search_y = 2;
     ps.step = std::max(1, static_cast<int>(mw / 16.0));
     ps.sigma_x_px = config_.match_sigma_frac * mw;
-    ps.mask_left = std::span<const PixelCapsule>(a.mask.data(), static_cast<std::size_t>(a.mask_count));
-    ps.mask_right = std::span<const PixelCapsule>(b.mask.data(), static_cast<std::size_t>(b.mask_count));
+    ps.mask_left =
+        std::span<const PixelCapsule>(a.mask.data(), static_cast<std::size_t>(a.mask_count));
+    ps.mask_right =
+        std::span<const PixelCapsule>(b.mask.data(), static_cast<std::size_t>(b.mask_count));
     const vision::PointF pa = a.*point, pb = b.*point;
     const PatchMatch pm = match_patch(*a.image, pa, *b.image, {pb.x, pa.y}, ps);
     r.score = std::max(r.score, pm.score);
     if (!pm.ok || pm.score < config_.min_match_score) continue;
     r.valid_fraction = std::min(r.valid_fraction, pm.valid_fraction);
-    r.pairs[static_cast<std::size_t>(r.n++)] = dir == 0 ? std::pair{pa, pm.right} : std::pair{pm.right, pa};
+    r.pairs[static_cast<std::size_t>(r.n++)] =
+        dir == 0 ? std::pair{pa, pm.right} : std::pair{pm.right, pa};
   }
   return r;
 }
@@ -322,7 +346,8 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // else the detectors' own nostril points (within the looser limit).
   // Triangulates pairs[0 .. n): each must agree with the epipolar geometry within `limit`, their
   // mean must lie at a plausible depth; else the verdict says why and nothing is returned.
-  auto measure = [&](const Refined::Pairs& pairs, int n, double limit) -> std::optional<stereo::Point3Mm> {
+  auto measure = [&](const Refined::Pairs& pairs, int n,
+                     double limit) -> std::optional<stereo::Point3Mm> {
     stereo::Point3Mm q{0, 0, 0};
     for (int k = 0; k < n; ++k) {
       const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
@@ -384,13 +409,15 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
     out.mouth_raw_mm = *measured;
     if (anchored) {
       // The mouth follows the nostrils with the offset learned while the spoon was clear of it.
-      if (clean) filter_offset(t_s, {measured->x_mm - nostrils->x_mm, measured->y_mm - nostrils->y_mm,
-                                     measured->z_mm - nostrils->z_mm});
+      if (clean)
+        filter_offset(t_s, {measured->x_mm - nostrils->x_mm, measured->y_mm - nostrils->y_mm,
+                            measured->z_mm - nostrils->z_mm});
     } else if (out.refined || !matching) {
       filter_position(t_s, *measured);
     }
   } else {
-    out.verdict = PairVerdict::mouth_occluded;  // the face is there; its mouth could not be measured
+    out.verdict =
+        PairVerdict::mouth_occluded;  // the face is there; its mouth could not be measured
     out.refined = false;
   }
   // Head pitch from the 3D eyes -> mouth (or nostrils) vector: upright it points down (-Y); a
@@ -401,13 +428,17 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
     const double dy = q.y_mm - e.point_rig_mm.y_mm, dz = q.z_mm - e.point_rig_mm.z_mm;
     out.pitch_deg = std::atan2(dz, -dy) * kRadToDeg;
   }
-  out.obs.head_down = left.head_down || right.head_down || out.pitch_deg > config_.head_down_pitch_deg;
-  if (out.obs.head_down) out.verdict = PairVerdict::head_down;
-  else if (measured) out.verdict = out.refined || !matching ? PairVerdict::ok : PairVerdict::unrefined;
+  out.obs.head_down =
+      left.head_down || right.head_down || out.pitch_deg > config_.head_down_pitch_deg;
+  if (out.obs.head_down)
+    out.verdict = PairVerdict::head_down;
+  else if (measured)
+    out.verdict = out.refined || !matching ? PairVerdict::ok : PairVerdict::unrefined;
   // A pair measured from the detectors' points alone (the patch match failed) says where the
   // face is, but its depth is not trusted: the filtered position holds.
   if (anchored && have_offset_)
-    filter_position(t_s, {nostrils->x_mm + offset_.x_mm, nostrils->y_mm + offset_.y_mm, nostrils->z_mm + offset_.z_mm});
+    filter_position(t_s, {nostrils->x_mm + offset_.x_mm, nostrils->y_mm + offset_.y_mm,
+                          nostrils->z_mm + offset_.z_mm});
   out.obs.mouth_valid = have_position_;
   out.obs.mouth_cam_mm = {position_.x_mm, position_.y_mm, position_.z_mm};
   filter_opening(t_s, left, right, out);

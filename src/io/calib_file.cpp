@@ -188,8 +188,9 @@ std::string calibration_text(const std::string& path) {
   if (const std::string p = markup_nesting_problem(text); !p.empty())
     throw ConfigError(where + "is refused: " + p);
   if (text.find("%YAML", 1) != std::string::npos)
-    throw ConfigError(where + "is refused: a second %YAML directive (one YAML document expected, "
-                              "the directive only on the first line)");
+    throw ConfigError(where +
+                      "is refused: a second %YAML directive (one YAML document expected, "
+                      "the directive only on the first line)");
   return text;
 }
 
@@ -254,12 +255,14 @@ cv::FileStorage open_text(const std::string& path, const std::string& text) {
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
   } catch (const cv::Exception& e) {
-    throw ConfigError("calibration file '" + path + "' is not valid YAML (OpenCV's parser: " + e.err + ")");
+    throw ConfigError("calibration file '" + path +
+                      "' is not valid YAML (OpenCV's parser: " + e.err + ")");
   } catch (const std::exception&) {  // its YAML parser also throws std::length_error
     throw ConfigError("calibration file '" + path +
                       "' is not valid YAML (OpenCV's parser failed on it)");
   }
-  if (!fs.isOpened() || !fs.root().isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
+  if (!fs.isOpened() || !fs.root().isMap())
+    throw ConfigError("calibration file '" + path + "' holds no YAML map");
   return fs;
 }
 
@@ -272,8 +275,10 @@ std::string first_present(const cv::FileNode& root, std::initializer_list<const 
 
 CameraIntrinsics opencv_camera(const Reader& r, const cv::FileNode& root, int k, int w, int h) {
   const std::string idx = std::to_string(k);
-  const std::string kname = first_present(root, {("M" + idx).c_str(), ("K" + idx).c_str(), ("cameraMatrix" + idx).c_str()});
-  const std::string dname = first_present(root, {("D" + idx).c_str(), ("distCoeffs" + idx).c_str()});
+  const std::string kname = first_present(
+      root, {("M" + idx).c_str(), ("K" + idx).c_str(), ("cameraMatrix" + idx).c_str()});
+  const std::string dname =
+      first_present(root, {("D" + idx).c_str(), ("distCoeffs" + idx).c_str()});
   const cv::Mat km = r.mat(root, kname, 3, 3);
   const cv::FileNode dn = root[dname];
   if (dn.empty()) r.fail(dname, "is missing");
@@ -292,9 +297,10 @@ CameraIntrinsics opencv_camera(const Reader& r, const cv::FileNode& root, int k,
     if (!std::isfinite(d.at<double>(0, i))) r.fail(dname, "holds a non-finite value");
   for (int i = 5; i < n; ++i)
     if (d.at<double>(0, i) != 0.0)
-      r.fail(dname, "uses coefficient " + std::to_string(i + 1) +
-                        " (rational, thin-prism or tilt model), which this program cannot represent: "
-                        "calibrate with the 5-coefficient model (or `mealassist calibrate`)");
+      r.fail(dname,
+             "uses coefficient " + std::to_string(i + 1) +
+                 " (rational, thin-prism or tilt model), which this program cannot represent: "
+                 "calibrate with the 5-coefficient model (or `mealassist calibrate`)");
   CameraIntrinsics c;
   c.width_px = w;
   c.height_px = h;
@@ -305,8 +311,8 @@ CameraIntrinsics opencv_camera(const Reader& r, const cv::FileNode& root, int k,
   r.positive(c.fx_px, kname + " (fx)");
   r.positive(c.fy_px, kname + " (fy)");
   if (c.cx_px < 0 || c.cx_px > w || c.cy_px < 0 || c.cy_px > h)
-    r.fail(kname, "has its principal point outside a " + std::to_string(w) + "x" + std::to_string(h) +
-                      " image (is the stated image size the calibrated one?)");
+    r.fail(kname, "has its principal point outside a " + std::to_string(w) + "x" +
+                      std::to_string(h) + " image (is the stated image size the calibrated one?)");
   auto at = [&](int i) { return i < n ? d.at<double>(0, i) : 0.0; };
   c.distortion = {at(0), at(1), at(2), at(3), at(4)};
   return c;
@@ -331,9 +337,10 @@ StereoCalibration read_opencv_stereo_calibration(const std::string& intrinsics_p
   if (!(width_px >= 1 && height_px >= 1 && width_px <= 100000 && height_px <= 100000))
     throw ConfigError("calibration: the image size must be stated (width and height in px)");
   if (!(std::isfinite(t_unit_mm) && t_unit_mm > 0 && t_unit_mm <= 10000))
-    throw ConfigError("calibration file '" + extrinsics_path +
-                      "': state the unit of T (calibration.t_unit_mm, millimetres per unit: the square "
-                      "size the board was calibrated with, e.g. 25 for 25 mm squares given as 1)");
+    throw ConfigError(
+        "calibration file '" + extrinsics_path +
+        "': state the unit of T (calibration.t_unit_mm, millimetres per unit: the square "
+        "size the board was calibrated with, e.g. 25 for 25 mm squares given as 1)");
   const std::string itext = calibration_text(intrinsics_path);
   const cv::FileStorage ifs = open_text(intrinsics_path, itext);
   const Reader ri(intrinsics_path);

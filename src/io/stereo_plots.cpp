@@ -5,10 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "mealassist/common/error.hpp"
 
@@ -16,7 +15,8 @@ namespace mealassist::io {
 
 namespace {
 
-const cv::Scalar kColours[] = {{200, 80, 0}, {0, 140, 0}, {0, 0, 220}, {160, 0, 160}, {0, 140, 200}};
+const cv::Scalar kColours[] = {
+    {200, 80, 0}, {0, 140, 0}, {0, 0, 220}, {160, 0, 160}, {0, 140, 200}};
 
 std::string fmt(double v, int prec) {
   std::ostringstream s;
@@ -44,13 +44,16 @@ cv::Mat grid_figure(const ModelGridResults& r, double magnify) {
   const int panel_w = 300, panel_h = 220;
   const int n = static_cast<int>(r.second.size());
   cv::Mat img(panel_h + 40, std::max(1, n) * panel_w, CV_8UC3, cv::Scalar(255, 255, 255));
-  text(img, "model " + r.first + ": true grid (o) and measured (+) in X-Y, errors x" +
-                fmt(magnify, 0) + "; mean measured Z per panel", {8, 18});
+  text(img,
+       "model " + r.first + ": true grid (o) and measured (+) in X-Y, errors x" + fmt(magnify, 0) +
+           "; mean measured Z per panel",
+       {8, 18});
   for (int k = 0; k < n; ++k) {
     const auto& d = r.second[static_cast<size_t>(k)];
     const cv::Point origin(k * panel_w + panel_w / 2, 40 + panel_h / 2);
     const double s = 0.9;  // px per mm
-    cv::rectangle(img, {k * panel_w + 5, 30}, {(k + 1) * panel_w - 5, 30 + panel_h}, {180, 180, 180});
+    cv::rectangle(img, {k * panel_w + 5, 30}, {(k + 1) * panel_w - 5, 30 + panel_h},
+                  {180, 180, 180});
     double zsum = 0;
     int zn = 0;
     for (const auto& p : d.points) {
@@ -67,8 +70,9 @@ cv::Mat grid_figure(const ModelGridResults& r, double magnify) {
       zsum += p.measured.point_rig_mm.z_mm;
       ++zn;
     }
-    text(img, "Z = " + fmt(d.z_mm, 0) + " mm, n = " + std::to_string(d.points_measured) + "/" +
-                  std::to_string(d.points_total),
+    text(img,
+         "Z = " + fmt(d.z_mm, 0) + " mm, n = " + std::to_string(d.points_measured) + "/" +
+             std::to_string(d.points_total),
          {k * panel_w + 12, 48});
     if (zn) text(img, "mean Z " + fmt(zsum / zn, 1) + " mm", {k * panel_w + 12, 30 + panel_h - 10});
   }
@@ -87,7 +91,8 @@ cv::Mat error_figure(const std::vector<ModelGridResults>& results) {
   for (int a = 0; a < 3; ++a) {
     double emax = 0.1;
     for (const auto& r : results)
-      for (const auto& d : r.second) emax = std::max(emax, a == 0 ? d.x.worst_mm : a == 1 ? d.y.worst_mm : d.z.worst_mm);
+      for (const auto& d : r.second)
+        emax = std::max(emax, a == 0 ? d.x.worst_mm : a == 1 ? d.y.worst_mm : d.z.worst_mm);
     emax *= 1.1;
     const int x0 = a * pw + left, x1 = (a + 1) * pw - 15, y0 = top, y1 = ph - bottom + top;
     cv::rectangle(img, {x0, y0}, {x1, y1}, {0, 0, 0});
@@ -130,22 +135,27 @@ std::vector<std::string> write_grid_plots(const std::string& dir,
                                           const std::vector<ModelGridResults>& results) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (!std::filesystem::is_directory(dir)) throw IoError("cannot create output directory '" + dir + "'");
+  if (!std::filesystem::is_directory(dir))
+    throw IoError("cannot create output directory '" + dir + "'");
   std::vector<std::string> written;
   for (const auto& r : results)
-    save((std::filesystem::path(dir) / ("grid_xy_" + r.first + ".png")).string(), grid_figure(r, 10.0), written);
-  save((std::filesystem::path(dir) / "grid_error_vs_z.png").string(), error_figure(results), written);
+    save((std::filesystem::path(dir) / ("grid_xy_" + r.first + ".png")).string(),
+         grid_figure(r, 10.0), written);
+  save((std::filesystem::path(dir) / "grid_error_vs_z.png").string(), error_figure(results),
+       written);
   const std::string csv = (std::filesystem::path(dir) / "grid_points.csv").string();
   std::ofstream f(csv);
   if (!f) throw IoError("cannot write '" + csv + "'");
-  f << "model,z_nominal_mm,true_x_mm,true_y_mm,true_z_mm,x_mm,y_mm,z_mm,status,reprojection_px,epipolar_px\n";
+  f << "model,z_nominal_mm,true_x_mm,true_y_mm,true_z_mm,x_mm,y_mm,z_mm,status,reprojection_px,"
+       "epipolar_px\n";
   for (const auto& r : results)
     for (const auto& d : r.second)
       for (const auto& p : d.points)
         f << r.first << ',' << d.z_mm << ',' << p.truth_mm.x_mm << ',' << p.truth_mm.y_mm << ','
-          << p.truth_mm.z_mm << ',' << p.measured.point_rig_mm.x_mm << ',' << p.measured.point_rig_mm.y_mm
-          << ',' << p.measured.point_rig_mm.z_mm << ',' << stereo::to_string(p.measured.status) << ','
-          << p.measured.reprojection_px << ',' << p.measured.epipolar_px << '\n';
+          << p.truth_mm.z_mm << ',' << p.measured.point_rig_mm.x_mm << ','
+          << p.measured.point_rig_mm.y_mm << ',' << p.measured.point_rig_mm.z_mm << ','
+          << stereo::to_string(p.measured.status) << ',' << p.measured.reprojection_px << ','
+          << p.measured.epipolar_px << '\n';
   if (!f) throw IoError("cannot write '" + csv + "'");
   written.push_back(csv);
   return written;

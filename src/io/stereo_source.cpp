@@ -44,7 +44,8 @@ class CameraPair final : public StereoSource {
     out.t_s = steady_now_s();
     out.index = index_++;
     if (!cap_[0].retrieve(out.left) || !cap_[1].retrieve(out.right))
-      throw DeviceError("camera " + names_[out.left.empty() ? 0 : 1] + ": a frame could not be decoded");
+      throw DeviceError("camera " + names_[out.left.empty() ? 0 : 1] +
+                        ": a frame could not be decoded");
     check_size(out.left, 0);
     check_size(out.right, 1);
     return true;
@@ -54,9 +55,13 @@ class CameraPair final : public StereoSource {
   void open(int k) {
     std::error_code ec;
     if (!fs::exists(names_[k], ec))
-      throw DeviceError("camera " + names_[k] + " does not exist (is it plugged in? `v4l2-ctl --list-devices` lists the cameras)");
+      throw DeviceError(
+          "camera " + names_[k] +
+          " does not exist (is it plugged in? `v4l2-ctl --list-devices` lists the cameras)");
     if (!cap_[k].open(names_[k], cv::CAP_V4L2))
-      throw DeviceError("camera " + names_[k] + " cannot be opened with V4L2 (busy, or not a capture device; is the user in the video group?)");
+      throw DeviceError("camera " + names_[k] +
+                        " cannot be opened with V4L2 (busy, or not a capture device; is the user "
+                        "in the video group?)");
     cap_[k].set(cv::CAP_PROP_FRAME_WIDTH, settings_.width_px);
     cap_[k].set(cv::CAP_PROP_FRAME_HEIGHT, settings_.height_px);
     cap_[k].set(cv::CAP_PROP_FPS, settings_.fps);
@@ -85,7 +90,8 @@ class CameraPair final : public StereoSource {
 // ---- two video files ----
 class VideoPair final : public StereoSource {
  public:
-  VideoPair(std::string left, std::string right, double fps) : names_{std::move(left), std::move(right)} {
+  VideoPair(std::string left, std::string right, double fps)
+      : names_{std::move(left), std::move(right)} {
     for (int k = 0; k < 2; ++k) {
       std::error_code ec;
       if (!fs::is_regular_file(names_[k], ec))
@@ -106,7 +112,8 @@ class VideoPair final : public StereoSource {
     const bool a = cap_[0].read(out.left), b = cap_[1].read(out.right);
     if (!a || !b) return false;  // the shorter file ends the run
     if (out.left.size() != out.right.size() || out.left.type() != CV_8UC3)
-      throw IoError(names_[1] + ": frame " + std::to_string(index_) + " differs in size from " + names_[0]);
+      throw IoError(names_[1] + ": frame " + std::to_string(index_) + " differs in size from " +
+                    names_[0]);
     out.index = index_;
     out.t_s = static_cast<double>(index_++) / fps_;
     return true;
@@ -129,7 +136,8 @@ std::string folder_glob(const std::string& arg) {
 std::vector<std::string> images_only(std::vector<std::string> paths) {
   std::erase_if(paths, [](const std::string& p) {
     std::string ext = fs::path(p).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     return ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".bmp" && ext != ".ppm";
   });
   return paths;
@@ -211,8 +219,8 @@ bool SceneSource::lost(double t, bool& corrupt) const {
   const double period = 1.0 / fps_;
   bool gone = false;
   for (const SceneEvent& e : scene_.script().events) {
-    const double span = e.kind == SceneEventKind::camera_stall ? e.duration_s
-                                                                : period * std::max(0, e.count);
+    const double span =
+        e.kind == SceneEventKind::camera_stall ? e.duration_s : period * std::max(0, e.count);
     // A pair counts as hit when its time falls in [start, start + span).
     const bool hit = t + 1e-9 >= e.t_s && t < e.t_s + span - 1e-9;
     if (!hit) continue;

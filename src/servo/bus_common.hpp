@@ -42,9 +42,9 @@ inline BusResult refuse(const CommandLogger& logger, const std::string& port, Pr
 /// Books one sent attempt into `result` (attempt count, per-attempt fault, outcome so far) and
 /// passes it to the logger with its round trip measured from `sent_at`.
 inline void record_attempt(BusResult& result, const CommandLogger& logger, const std::string& port,
-                           Protocol protocol, BusOp op, const std::vector<ServoTarget>& targets, int attempt,
-                           const Bytes& tx, const Bytes& rx, Fault fault, const std::string& why,
-                           std::chrono::steady_clock::time_point sent_at) {
+                           Protocol protocol, BusOp op, const std::vector<ServoTarget>& targets,
+                           int attempt, const Bytes& tx, const Bytes& rx, Fault fault,
+                           const std::string& why, std::chrono::steady_clock::time_point sent_at) {
   result.attempts = attempt;
   result.attempt_faults.push_back(fault);
   result.fault = fault;

@@ -31,9 +31,9 @@ template <class T>
 std::optional<Decoded<T>> check_param_header(const Bytes& reply, std::size_t want_len,
                                              std::uint8_t want_cmd, Sub sub) {
   if (reply.size() != want_len)
-    return Decoded<T>::bad(Fault::kBadLength, "expected " + std::to_string(want_len) +
-                                                  " reply bytes, got " + std::to_string(reply.size()) +
-                                                  " " + hex_of(reply));
+    return Decoded<T>::bad(Fault::kBadLength,
+                           "expected " + std::to_string(want_len) + " reply bytes, got " +
+                               std::to_string(reply.size()) + " " + hex_of(reply));
   if ((reply[0] & 0xE0) != (want_cmd & 0xE0))
     return Decoded<T>::bad(Fault::kWrongCommand, "reply command byte " + hex_of({reply[0]}) +
                                                      " is not the answer to this command");
@@ -58,7 +58,8 @@ bool is_supported_baud(int baud) {
 
 Bytes encode_position(int id, int counts) {
   if (counts < kMinCounts || counts > kMaxCounts)
-    throw std::invalid_argument("ICS position " + std::to_string(counts) + " is outside 3500..11500");
+    throw std::invalid_argument("ICS position " + std::to_string(counts) +
+                                " is outside 3500..11500");
   return position_frame(id, counts);
 }
 
@@ -75,8 +76,12 @@ Bytes encode_write(int id, Sub sub, int value) {
   switch (sub) {
     case Sub::kStretch:
     case Sub::kSpeed:
-    case Sub::kTemperature: hi = 127; break;
-    case Sub::kCurrent: hi = 63; break;
+    case Sub::kTemperature:
+      hi = 127;
+      break;
+    case Sub::kCurrent:
+      hi = 63;
+      break;
     default:
       throw std::invalid_argument("ICS sub-command " + std::to_string(int(sub)) +
                                   " cannot be written with a single value");
@@ -107,7 +112,8 @@ Bytes encode_write_id(int new_id) {
 std::size_t reply_length(const Bytes& tx) {
   if (tx.empty()) return 0;
   switch (tx[0] & 0xE0) {
-    case 0x80: return tx.size() == 3 ? 3 : 0;
+    case 0x80:
+      return tx.size() == 3 ? 3 : 0;
     case 0xA0:
       if (tx.size() != 2) return 0;
       if (tx[1] == 0x00) return 66;
@@ -116,8 +122,10 @@ std::size_t reply_length(const Bytes& tx) {
     case 0xC0:
       if (tx.size() == 66 && tx[1] == 0x00) return 2;
       return tx.size() == 3 ? 3 : 0;
-    case 0xE0: return tx.size() == 4 ? 1 : 0;
-    default: return 0;
+    case 0xE0:
+      return tx.size() == 4 ? 1 : 0;
+    default:
+      return 0;
   }
 }
 
@@ -128,17 +136,18 @@ std::uint8_t position_reply_command(int id, int baud) {
 Decoded<int> decode_position_reply(const Bytes& reply, int id, int baud) {
   using D = Decoded<int>;
   if (reply.size() != 3)
-    return D::bad(Fault::kBadLength,
-                  "expected 3 reply bytes, got " + std::to_string(reply.size()) + " " + hex_of(reply));
+    return D::bad(Fault::kBadLength, "expected 3 reply bytes, got " + std::to_string(reply.size()) +
+                                         " " + hex_of(reply));
   const std::uint8_t r = reply[0];
   const std::uint8_t want = position_reply_command(id, baud);
   // ID 0 at 115200 answers 0x80 (ICS 2.0 compatible); the masked 0x00 is accepted there too.
   const bool match = r == want || (want == 0x80 && r == 0x00);
   if (!match) {
     if (r == 0x80 && id == 0)
-      return D::bad(Fault::kWrongCommand,
-                    "ID 0 answered 80 (MSB set), which only happens at 115200 baud; the port is at " +
-                        std::to_string(baud));
+      return D::bad(
+          Fault::kWrongCommand,
+          "ID 0 answered 80 (MSB set), which only happens at 115200 baud; the port is at " +
+              std::to_string(baud));
     if (r == 0x80 && baud == kBaudQuirk)
       return D::bad(Fault::kWrongId, "position reply from ID 0, expected ID " + std::to_string(id));
     if (r > 0x1F)
@@ -185,7 +194,8 @@ Decoded<int> decode_write_reply(const Bytes& reply, int id, Sub sub, int value) 
 Decoded<int> decode_id_reply(const Bytes& reply) {
   if (reply.size() != 1)
     return Decoded<int>::bad(Fault::kBadLength, "expected 1 reply byte to the ID command, got " +
-                                                    std::to_string(reply.size()) + " " + hex_of(reply));
+                                                    std::to_string(reply.size()) + " " +
+                                                    hex_of(reply));
   if ((reply[0] & 0xE0) != 0xE0)
     return Decoded<int>::bad(Fault::kWrongCommand,
                              "ID reply " + hex_of(reply) + " does not start with bits 111");
@@ -203,8 +213,8 @@ int nibbles(const std::array<std::uint8_t, 64>& im, int first_1based, int count)
 Decoded<Eeprom> parse_eeprom(const std::array<std::uint8_t, 64>& im) {
   for (std::size_t i = 0; i < im.size(); ++i)
     if (im[i] > 0x0F)
-      return Decoded<Eeprom>::bad(Fault::kBadData, "EEPROM byte " + std::to_string(i + 1) +
-                                                       " holds more than one nibble");
+      return Decoded<Eeprom>::bad(
+          Fault::kBadData, "EEPROM byte " + std::to_string(i + 1) + " holds more than one nibble");
   if (nibbles(im, 1, 2) != 0x5A)
     return Decoded<Eeprom>::bad(Fault::kBadData, "EEPROM bytes 1-2 are not the fixed 0x5A marker");
   Eeprom e;
@@ -229,10 +239,14 @@ Decoded<Eeprom> parse_eeprom(const std::array<std::uint8_t, 64>& im) {
 
 int baud_from_code(int code) {
   switch (code) {
-    case 10: return 115200;
-    case 1: return 625000;
-    case 0: return 1250000;
-    default: return 0;
+    case 10:
+      return 115200;
+    case 1:
+      return 625000;
+    case 0:
+      return 1250000;
+    default:
+      return 0;
   }
 }
 

@@ -13,10 +13,12 @@ constexpr std::chrono::microseconds kRetryQuiet{3000};  // ~30 bytes at 115200 b
 namespace {
 constexpr std::chrono::microseconds kIdCommandTimeout{600000};  // ID replies take ~500 ms
 constexpr const char* kNoReadOnlyRead =
-    "an ICS 3.5 servo has no read-only position read (A0|id 05 is ICS 3.6): it reports its position only in "
-    "reply to a position or free command. Nothing was sent that could move it; use `free` (torque off) "
+    "an ICS 3.5 servo has no read-only position read (A0|id 05 is ICS 3.6): it reports its "
+    "position only in "
+    "reply to a position or free command. Nothing was sent that could move it; use `free` (torque "
+    "off) "
     "or `hold` (free, then hold there) to learn where it is";
-}
+}  // namespace
 
 namespace {
 
@@ -40,7 +42,8 @@ IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config))
 
 BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
                            std::size_t reply_len,
-                           const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries) {
+                           const std::function<Decoded<int>(const Bytes&)>& decode,
+                           Carries carries) {
   const std::string who = who_text(op, targets) + " on " + port_.name();
   const auto timeout = (op == BusOp::kReadId || op == BusOp::kWriteId)
                            ? std::max(config_.reply_timeout, kIdCommandTimeout)
@@ -77,12 +80,14 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
       fault = Fault::kTimeout;
       why = "no echo and no reply: is the USB-ICS adapter connected, powered and in ICS mode?";
     } else if (rx.size() < tx.size()) {
-      fault = std::equal(rx.begin(), rx.end(), tx.begin()) ? Fault::kShortReply : Fault::kEchoMismatch;
+      fault =
+          std::equal(rx.begin(), rx.end(), tx.begin()) ? Fault::kShortReply : Fault::kEchoMismatch;
       why = "only " + std::to_string(rx.size()) + " of the " + std::to_string(tx.size()) +
             " echo bytes came back [" + to_hex(rx) + "]";
     } else if (!std::equal(tx.begin(), tx.end(), rx.begin())) {
       fault = Fault::kEchoMismatch;
-      why = "the adapter echoed [" + to_hex(Bytes(rx.begin(), rx.begin() + static_cast<std::ptrdiff_t>(tx.size()))) +
+      why = "the adapter echoed [" +
+            to_hex(Bytes(rx.begin(), rx.begin() + static_cast<std::ptrdiff_t>(tx.size()))) +
             "] for [" + to_hex(tx) + "] (line noise or another device on the bus)";
     } else if (rx.size() == tx.size()) {
       fault = Fault::kTimeout;
@@ -98,8 +103,8 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
       why = d.detail;
       value = d.value;
     }
-    detail::record_attempt(result, logger_, port_.name(), Protocol::kIcs, op, targets, attempt, tx, rx, fault, why,
-                           sent_at);
+    detail::record_attempt(result, logger_, port_.name(), Protocol::kIcs, op, targets, attempt, tx,
+                           rx, fault, why, sent_at);
     if (fault == Fault::kNone) {
       if (carries == Carries::kPosition) result.position_counts = value;
       if (carries == Carries::kValue) result.value = value;
@@ -114,22 +119,26 @@ BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Byt
 BusResult IcsBus::ping(int id) {
   if (id < 0 || id > ics::kMaxId)
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kPing, {{id, 0}},
-                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
-  auto r = transact(BusOp::kPing, {{id, 0}}, ics::encode_read(id, ics::Sub::kStretch), 3,
-                    [id](const Bytes& b) { return ics::decode_read_reply(b, id, ics::Sub::kStretch); },
-                    Carries::kValue);
+                          Fault::kInvalidArgument,
+                          "ICS servo ID " + std::to_string(id) + " is outside 0..31");
+  auto r = transact(
+      BusOp::kPing, {{id, 0}}, ics::encode_read(id, ics::Sub::kStretch), 3,
+      [id](const Bytes& b) { return ics::decode_read_reply(b, id, ics::Sub::kStretch); },
+      Carries::kValue);
   return r;
 }
 
 BusResult IcsBus::move(int id, int counts) {
   std::string why;
   if (Fault f = check_target(config_, id, counts, &why); f != Fault::kNone)
-    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kMove, {{id, counts}}, f, why);
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kMove, {{id, counts}}, f,
+                          why);
   last_command_[id] = counts;
   const int baud = config_.baud;
-  return transact(BusOp::kMove, {{id, counts}}, ics::encode_position(id, counts), 3,
-                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
-                  Carries::kPosition);
+  return transact(
+      BusOp::kMove, {{id, counts}}, ics::encode_position(id, counts), 3,
+      [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+      Carries::kPosition);
 }
 
 std::vector<BusResult> IcsBus::move_many(std::span<const ServoTarget> targets) {
@@ -151,25 +160,29 @@ std::vector<BusResult> IcsBus::move_many(std::span<const ServoTarget> targets) {
 BusResult IcsBus::free(int id) {
   if (id < 0 || id > ics::kMaxId)
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kFree, {{id, 0}},
-                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
+                          Fault::kInvalidArgument,
+                          "ICS servo ID " + std::to_string(id) + " is outside 0..31");
   last_command_[id] = ics::kFreeCounts;
   const int baud = config_.baud;
-  return transact(BusOp::kFree, {{id, 0}}, ics::encode_free(id), 3,
-                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
-                  Carries::kPosition);
+  return transact(
+      BusOp::kFree, {{id, 0}}, ics::encode_free(id), 3,
+      [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+      Carries::kPosition);
 }
 
 BusResult IcsBus::read_position(int id) {
   if (id < 0 || id > ics::kMaxId)
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}},
-                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(id) + " is outside 0..31");
+                          Fault::kInvalidArgument,
+                          "ICS servo ID " + std::to_string(id) + " is outside 0..31");
   const auto last = last_command_.find(id);
   const bool last_was_free = last != last_command_.end() && last->second == ics::kFreeCounts;
   if (!no_position_read_.contains(id)) {
     // Read-only ICS 3.6 position read: changes nothing on the servo.
-    auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kPosition), 4,
-                      [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); },
-                      Carries::kPosition);
+    auto r = transact(
+        BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kPosition), 4,
+        [id](const Bytes& b) { return ics::decode_position_read_reply(b, id); },
+        Carries::kPosition);
     if (r.fault != Fault::kTimeout) return r;
     // Echo only, every attempt: an ICS 3.5 servo (or a silent one). Not probed again.
     no_position_read_.insert(id);
@@ -183,12 +196,14 @@ BusResult IcsBus::read_position(int id) {
   if (last_was_free) {
     // Re-sending free changes nothing on a free servo (and only ever takes torque off).
     const int baud = config_.baud;
-    return transact(BusOp::kRead, {{id, ics::kFreeCounts}}, ics::encode_free(id), 3,
-                    [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
-                    Carries::kPosition);
+    return transact(
+        BusOp::kRead, {{id, ics::kFreeCounts}}, ics::encode_free(id), 3,
+        [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+        Carries::kPosition);
   }
-  return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kUnsupported,
-                        "ICS servo " + std::to_string(id) + " on " + port_.name() + ": " + kNoReadOnlyRead);
+  return detail::refuse(
+      logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kUnsupported,
+      "ICS servo " + std::to_string(id) + " on " + port_.name() + ": " + kNoReadOnlyRead);
 }
 
 BusResult IcsBus::read_position_resending_move(int id) {
@@ -196,17 +211,20 @@ BusResult IcsBus::read_position_resending_move(int id) {
   if (r.fault != Fault::kUnsupported) return r;
   const auto last = last_command_.find(id);
   if (last == last_command_.end())
-    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kUnsupported,
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}},
+                          Fault::kUnsupported,
                           "ICS servo " + std::to_string(id) + " on " + port_.name() +
                               ": no read-only position read and no move sent yet to re-send");
   const int counts = last->second;
   std::string why;
   if (Fault f = check_target(config_, id, counts, &why); f != Fault::kNone)
-    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, counts}}, f, why);
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, counts}}, f,
+                          why);
   const int baud = config_.baud;
-  return transact(BusOp::kRead, {{id, counts}}, ics::encode_position(id, counts), 3,
-                  [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
-                  Carries::kPosition);
+  return transact(
+      BusOp::kRead, {{id, counts}}, ics::encode_position(id, counts), 3,
+      [id, baud](const Bytes& b) { return ics::decode_position_reply(b, id, baud); },
+      Carries::kPosition);
 }
 
 BusResult IcsBus::hold(int id) {
@@ -216,7 +234,8 @@ BusResult IcsBus::hold(int id) {
     // (ICS35-SW p.13, KondoIcs PseudoCaptureAndHold). Never re-sends an old target.
     auto f = free(id);
     f.attempts += r.attempts;
-    f.attempt_faults.insert(f.attempt_faults.begin(), r.attempt_faults.begin(), r.attempt_faults.end());
+    f.attempt_faults.insert(f.attempt_faults.begin(), r.attempt_faults.begin(),
+                            r.attempt_faults.end());
     r = std::move(f);
   }
   if (!r.ok()) return r;
@@ -227,7 +246,8 @@ BusResult IcsBus::hold(int id) {
                           "cannot hold servo " + std::to_string(id) + " where it is: " + why);
   auto h = move(id, at);
   h.attempts += r.attempts;
-  h.attempt_faults.insert(h.attempt_faults.begin(), r.attempt_faults.begin(), r.attempt_faults.end());
+  h.attempt_faults.insert(h.attempt_faults.begin(), r.attempt_faults.begin(),
+                          r.attempt_faults.end());
   return h;
 }
 
@@ -235,57 +255,68 @@ BusResult IcsBus::set_speed(int id, int speed) {
   if (id < 0 || id > ics::kMaxId || speed < 1 || speed > 127)
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kSetSpeed, {{id, speed}},
                           Fault::kInvalidArgument,
-                          "ICS speed " + std::to_string(speed) + " for servo " + std::to_string(id) +
-                              ": speed must be 1..127 and the ID 0..31");
-  auto r = transact(BusOp::kSetSpeed, {{id, speed}}, ics::encode_write(id, ics::Sub::kSpeed, speed), 3,
-                    [id, speed](const Bytes& b) { return ics::decode_write_reply(b, id, ics::Sub::kSpeed, speed); },
-                    Carries::kValue);
+                          "ICS speed " + std::to_string(speed) + " for servo " +
+                              std::to_string(id) + ": speed must be 1..127 and the ID 0..31");
+  auto r = transact(
+      BusOp::kSetSpeed, {{id, speed}}, ics::encode_write(id, ics::Sub::kSpeed, speed), 3,
+      [id, speed](const Bytes& b) {
+        return ics::decode_write_reply(b, id, ics::Sub::kSpeed, speed);
+      },
+      Carries::kValue);
   return r;
 }
 
 BusResult IcsBus::read_id() {
-  return transact(BusOp::kReadId, {}, ics::encode_read_id(), 1, ics::decode_id_reply, Carries::kValue);
+  return transact(BusOp::kReadId, {}, ics::encode_read_id(), 1, ics::decode_id_reply,
+                  Carries::kValue);
 }
 
 BusResult IcsBus::write_id(int new_id) {
   if (new_id < 0 || new_id > ics::kMaxId)
     return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kWriteId, {{new_id, 0}},
-                          Fault::kInvalidArgument, "ICS servo ID " + std::to_string(new_id) + " is outside 0..31");
-  return transact(BusOp::kWriteId, {{new_id, 0}}, ics::encode_write_id(new_id), 1,
-                  [new_id](const Bytes& b) {
-                    auto d = ics::decode_id_reply(b);
-                    if (d.ok() && *d.value != new_id)
-                      return Decoded<int>::bad(Fault::kWrongId, "servo confirmed ID " + std::to_string(*d.value) +
-                                                                    ", expected " + std::to_string(new_id));
-                    return d;
-                  },
-                  Carries::kValue);
+                          Fault::kInvalidArgument,
+                          "ICS servo ID " + std::to_string(new_id) + " is outside 0..31");
+  return transact(
+      BusOp::kWriteId, {{new_id, 0}}, ics::encode_write_id(new_id), 1,
+      [new_id](const Bytes& b) {
+        auto d = ics::decode_id_reply(b);
+        if (d.ok() && *d.value != new_id)
+          return Decoded<int>::bad(Fault::kWrongId, "servo confirmed ID " +
+                                                        std::to_string(*d.value) + ", expected " +
+                                                        std::to_string(new_id));
+        return d;
+      },
+      Carries::kValue);
 }
 
 BusResult IcsBus::read_parameter(int id, std::uint8_t sub) {
   if (id < 0 || id > ics::kMaxId || sub < 1 || sub > 4)
-    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}}, Fault::kInvalidArgument,
+    return detail::refuse(logger_, port_.name(), Protocol::kIcs, BusOp::kRead, {{id, 0}},
+                          Fault::kInvalidArgument,
                           "ICS parameter read: the ID must be 0..31 and the sub-command 1..4 "
                           "(stretch, speed, current, temperature)");
   const auto s = static_cast<ics::Sub>(sub);
-  return transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, s), 3,
-                  [id, s](const Bytes& b) { return ics::decode_read_reply(b, id, s); }, Carries::kValue);
+  return transact(
+      BusOp::kRead, {{id, 0}}, ics::encode_read(id, s), 3,
+      [id, s](const Bytes& b) { return ics::decode_read_reply(b, id, s); }, Carries::kValue);
 }
 
 Decoded<std::array<std::uint8_t, 64>> IcsBus::read_eeprom(int id) {
   using D = Decoded<std::array<std::uint8_t, 64>>;
-  if (id < 0 || id > ics::kMaxId) return D::bad(Fault::kInvalidArgument, "ICS servo ID must be 0..31");
+  if (id < 0 || id > ics::kMaxId)
+    return D::bad(Fault::kInvalidArgument, "ICS servo ID must be 0..31");
   std::array<std::uint8_t, 64> image{};
-  auto r = transact(BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kEeprom), 66,
-                    [id, &image](const Bytes& b) {
-                      auto d = ics::decode_eeprom_reply(b, id);
-                      if (!d.ok()) return Decoded<int>::bad(d.fault, d.detail);
-                      auto parsed = ics::parse_eeprom(*d.value);
-                      if (!parsed.ok()) return Decoded<int>::bad(parsed.fault, parsed.detail);
-                      image = *d.value;
-                      return Decoded<int>::good(0);
-                    },
-                    Carries::kNothing);
+  auto r = transact(
+      BusOp::kRead, {{id, 0}}, ics::encode_read(id, ics::Sub::kEeprom), 66,
+      [id, &image](const Bytes& b) {
+        auto d = ics::decode_eeprom_reply(b, id);
+        if (!d.ok()) return Decoded<int>::bad(d.fault, d.detail);
+        auto parsed = ics::parse_eeprom(*d.value);
+        if (!parsed.ok()) return Decoded<int>::bad(parsed.fault, parsed.detail);
+        image = *d.value;
+        return Decoded<int>::good(0);
+      },
+      Carries::kNothing);
   if (!r.ok()) return D::bad(r.fault, r.detail);
   return D::good(image);
 }
@@ -298,23 +329,36 @@ std::vector<Bytes> IcsBus::plan(BusOp op, std::span<const ServoTarget> targets) 
     switch (op) {
       case BusOp::kMove: {
         std::string why;
-        if (check_target(config_, t.id, t.counts, &why) != Fault::kNone) throw std::invalid_argument(why);
+        if (check_target(config_, t.id, t.counts, &why) != Fault::kNone)
+          throw std::invalid_argument(why);
         frames.push_back(ics::encode_position(t.id, t.counts));
         break;
       }
-      case BusOp::kFree: frames.push_back(ics::encode_free(t.id)); break;
-      case BusOp::kPing: frames.push_back(ics::encode_read(t.id, ics::Sub::kStretch)); break;
+      case BusOp::kFree:
+        frames.push_back(ics::encode_free(t.id));
+        break;
+      case BusOp::kPing:
+        frames.push_back(ics::encode_read(t.id, ics::Sub::kStretch));
+        break;
       case BusOp::kRead:
       case BusOp::kHold: {  // hold: the read comes first; what follows depends on the reply
         auto it = last_command_.find(t.id);
         const bool free_known = it != last_command_.end() && it->second == ics::kFreeCounts;
-        if (no_position_read_.contains(t.id) && free_known) frames.push_back(ics::encode_free(t.id));
-        else frames.push_back(ics::encode_read(t.id, ics::Sub::kPosition));
+        if (no_position_read_.contains(t.id) && free_known)
+          frames.push_back(ics::encode_free(t.id));
+        else
+          frames.push_back(ics::encode_read(t.id, ics::Sub::kPosition));
         break;
       }
-      case BusOp::kSetSpeed: frames.push_back(ics::encode_write(t.id, ics::Sub::kSpeed, t.counts)); break;
-      case BusOp::kReadId: frames.push_back(ics::encode_read_id()); break;
-      case BusOp::kWriteId: frames.push_back(ics::encode_write_id(t.id)); break;
+      case BusOp::kSetSpeed:
+        frames.push_back(ics::encode_write(t.id, ics::Sub::kSpeed, t.counts));
+        break;
+      case BusOp::kReadId:
+        frames.push_back(ics::encode_read_id());
+        break;
+      case BusOp::kWriteId:
+        frames.push_back(ics::encode_write_id(t.id));
+        break;
     }
   }
   return frames;

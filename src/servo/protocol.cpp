@@ -6,20 +6,34 @@ namespace mealassist::servo {
 
 std::string_view to_string(Fault f) {
   switch (f) {
-    case Fault::kNone: return "ok";
-    case Fault::kOutOfSafeRange: return "outside the safe range";
-    case Fault::kInvalidArgument: return "invalid argument";
-    case Fault::kTimeout: return "no reply (timeout)";
-    case Fault::kShortReply: return "short reply";
-    case Fault::kEchoMismatch: return "echo mismatch";
-    case Fault::kBadLength: return "bad length";
-    case Fault::kWrongCommand: return "wrong command in reply";
-    case Fault::kWrongId: return "reply from another servo";
-    case Fault::kBadChecksum: return "bad checksum";
-    case Fault::kBadData: return "bad data byte";
-    case Fault::kNak: return "NAK";
-    case Fault::kUnsupported: return "not supported by the device";
-    case Fault::kPortError: return "serial port error";
+    case Fault::kNone:
+      return "ok";
+    case Fault::kOutOfSafeRange:
+      return "outside the safe range";
+    case Fault::kInvalidArgument:
+      return "invalid argument";
+    case Fault::kTimeout:
+      return "no reply (timeout)";
+    case Fault::kShortReply:
+      return "short reply";
+    case Fault::kEchoMismatch:
+      return "echo mismatch";
+    case Fault::kBadLength:
+      return "bad length";
+    case Fault::kWrongCommand:
+      return "wrong command in reply";
+    case Fault::kWrongId:
+      return "reply from another servo";
+    case Fault::kBadChecksum:
+      return "bad checksum";
+    case Fault::kBadData:
+      return "bad data byte";
+    case Fault::kNak:
+      return "NAK";
+    case Fault::kUnsupported:
+      return "not supported by the device";
+    case Fault::kPortError:
+      return "serial port error";
   }
   return "unknown fault";
 }
@@ -53,10 +67,14 @@ std::optional<Bytes> from_hex(std::string_view text) {
       continue;
     }
     int v;
-    if (c >= '0' && c <= '9') v = c - '0';
-    else if (c >= 'a' && c <= 'f') v = c - 'a' + 10;
-    else if (c >= 'A' && c <= 'F') v = c - 'A' + 10;
-    else return std::nullopt;
+    if (c >= '0' && c <= '9')
+      v = c - '0';
+    else if (c >= 'a' && c <= 'f')
+      v = c - 'a' + 10;
+    else if (c >= 'A' && c <= 'F')
+      v = c - 'A' + 10;
+    else
+      return std::nullopt;
     if (nibble < 0) {
       nibble = v;
     } else {

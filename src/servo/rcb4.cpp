@@ -161,9 +161,10 @@ Bytes encode_read_device(int offset, int ics_no, int n) {
 
 Bytes encode_call(std::uint32_t address, std::uint8_t condition) {
   if (address > 0xFFFFFF) throw std::invalid_argument("RCB-4 address above 24 bits");
-  return make_packet(u8(int(Cmd::kCall)), {u8(static_cast<int>(address & 0xFF)),
-                                           u8(static_cast<int>((address >> 8) & 0xFF)),
-                                           u8(static_cast<int>((address >> 16) & 0xFF)), condition});
+  return make_packet(
+      u8(int(Cmd::kCall)),
+      {u8(static_cast<int>(address & 0xFF)), u8(static_cast<int>((address >> 8) & 0xFF)),
+       u8(static_cast<int>((address >> 16) & 0xFF)), condition});
 }
 
 Bytes encode_jump(std::uint32_t address, std::uint8_t condition) {
@@ -179,10 +180,12 @@ Decoded<Packet> decode_packet(const Bytes& bytes) {
     return D::bad(Fault::kBadLength, "packet " + hex_of(bytes) + " is shorter than 3 bytes");
   if (bytes[0] != bytes.size())
     return D::bad(Fault::kBadLength, "SIZE byte says " + std::to_string(bytes[0]) + " but " +
-                                         std::to_string(bytes.size()) + " bytes came " + hex_of(bytes));
+                                         std::to_string(bytes.size()) + " bytes came " +
+                                         hex_of(bytes));
   const std::uint8_t want = checksum(bytes.data(), bytes.size() - 1);
   if (bytes.back() != want)
-    return D::bad(Fault::kBadChecksum, "checksum of " + hex_of(bytes) + " should be " + to_hex({want}));
+    return D::bad(Fault::kBadChecksum,
+                  "checksum of " + hex_of(bytes) + " should be " + to_hex({want}));
   Packet p;
   p.cmd = bytes[1];
   p.payload.assign(bytes.begin() + 2, bytes.end() - 1);
@@ -198,7 +201,8 @@ Decoded<bool> decode_ack(const Bytes& reply, std::uint8_t cmd) {
                                             to_hex({p.value->cmd}) + ", expected " + to_hex({cmd}));
   if (p.value->payload.size() != 1)
     return D::bad(Fault::kBadLength, "ACK/NAK reply " + hex_of(reply) + " should be 4 bytes");
-  if (p.value->payload[0] == kNak) return D::bad(Fault::kNak, "board answered NAK " + hex_of(reply));
+  if (p.value->payload[0] == kNak)
+    return D::bad(Fault::kNak, "board answered NAK " + hex_of(reply));
   if (p.value->payload[0] != kAck)
     return D::bad(Fault::kBadData, "reply " + hex_of(reply) + " is neither ACK (06) nor NAK (15)");
   return D::good(true);

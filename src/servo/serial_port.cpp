@@ -57,21 +57,24 @@ TermiosSerialPort::TermiosSerialPort(const std::string& path, int baud) : path_(
     fail("serial port " + path + " is in use by another process (flock: " + why(errno) + ")");
 
   struct termios2 tio {};
-  if (ioctl(fd_, TCGETS2, &tio) != 0) fail("serial port " + path + ": TCGETS2 failed: " + why(errno));
+  if (ioctl(fd_, TCGETS2, &tio) != 0)
+    fail("serial port " + path + ": TCGETS2 failed: " + why(errno));
   // Raw 8E1: no input/output processing, no echo, no flow control.
   tio.c_iflag &= ~static_cast<tcflag_t>(IGNBRK | BRKINT | PARMRK | ISTRIP | INLCR | IGNCR | ICRNL |
                                         IXON | IXOFF | IXANY | IGNPAR);
   tio.c_iflag |= INPCK;  // a byte with a parity error reads as 0 and fails the reply checks
   tio.c_oflag &= ~static_cast<tcflag_t>(OPOST);
   tio.c_lflag &= ~static_cast<tcflag_t>(ECHO | ECHONL | ICANON | ISIG | IEXTEN);
-  tio.c_cflag &= ~static_cast<tcflag_t>(CSIZE | PARODD | CSTOPB | CRTSCTS | CBAUD | (CBAUD << IBSHIFT));
+  tio.c_cflag &=
+      ~static_cast<tcflag_t>(CSIZE | PARODD | CSTOPB | CRTSCTS | CBAUD | (CBAUD << IBSHIFT));
   tio.c_cflag |= CS8 | PARENB | CLOCAL | CREAD | BOTHER | (BOTHER << IBSHIFT);
   tio.c_ispeed = static_cast<speed_t>(baud);
   tio.c_ospeed = static_cast<speed_t>(baud);
   tio.c_cc[VMIN] = 0;
   tio.c_cc[VTIME] = 0;
   if (ioctl(fd_, TCSETS2, &tio) != 0)
-    fail("serial port " + path + ": cannot set 8E1 at " + std::to_string(baud) + " baud: " + why(errno));
+    fail("serial port " + path + ": cannot set 8E1 at " + std::to_string(baud) +
+         " baud: " + why(errno));
   struct termios2 check {};
   if (ioctl(fd_, TCGETS2, &check) == 0 && (check.c_cflag & CBAUD) == BOTHER &&
       check.c_ospeed != tio.c_ospeed) {
@@ -97,7 +100,8 @@ void TermiosSerialPort::write(const Bytes& frame) {
       if (errno == EINTR) continue;
       if (errno == EAGAIN) {
         pollfd p{fd_, POLLOUT, 0};
-        if (::poll(&p, 1, 100) <= 0) throw DeviceError("serial port " + path_ + ": write timed out");
+        if (::poll(&p, 1, 100) <= 0)
+          throw DeviceError("serial port " + path_ + ": write timed out");
         continue;
       }
       throw DeviceError("serial port " + path_ + ": write failed: " + why(errno));
@@ -113,7 +117,8 @@ Bytes TermiosSerialPort::read(std::size_t n, std::chrono::microseconds timeout) 
   out.reserve(n);
   std::uint8_t buf[256];
   while (out.size() < n) {
-    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::microseconds>(deadline - clock::now());
     if (left.count() <= 0) break;
     pollfd p{fd_, POLLIN, 0};
     const timespec ts{static_cast<time_t>(left.count() / 1000000),

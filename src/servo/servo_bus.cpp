@@ -12,20 +12,29 @@ namespace mealassist::servo {
 
 std::string_view to_string(BusOp op) {
   switch (op) {
-    case BusOp::kPing: return "ping";
-    case BusOp::kMove: return "move";
-    case BusOp::kFree: return "free";
-    case BusOp::kHold: return "hold";
-    case BusOp::kRead: return "read";
-    case BusOp::kSetSpeed: return "set-speed";
-    case BusOp::kReadId: return "read-id";
-    case BusOp::kWriteId: return "write-id";
+    case BusOp::kPing:
+      return "ping";
+    case BusOp::kMove:
+      return "move";
+    case BusOp::kFree:
+      return "free";
+    case BusOp::kHold:
+      return "hold";
+    case BusOp::kRead:
+      return "read";
+    case BusOp::kSetSpeed:
+      return "set-speed";
+    case BusOp::kReadId:
+      return "read-id";
+    case BusOp::kWriteId:
+      return "write-id";
   }
   return "?";
 }
 
 std::string describe(const CommandRecord& r) {
-  std::string s = std::string(to_string(r.protocol)) + " " + r.port + " " + std::string(to_string(r.op));
+  std::string s =
+      std::string(to_string(r.protocol)) + " " + r.port + " " + std::string(to_string(r.op));
   for (std::size_t i = 0; i < r.targets.size(); ++i) {
     s += i ? "," : " ";
     s += std::to_string(r.targets[i].id);
@@ -69,9 +78,10 @@ void BusConfig::validate() const {
   std::set<int> seen;
   for (int id : ids) {
     if (id < 0 || id > max_id)
-      throw ConfigError("servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(max_id) +
-                        " for " + std::string(to_string(protocol)));
-    if (!seen.insert(id).second) throw ConfigError("servo ID " + std::to_string(id) + " listed twice");
+      throw ConfigError("servo ID " + std::to_string(id) + " is outside 0.." +
+                        std::to_string(max_id) + " for " + std::string(to_string(protocol)));
+    if (!seen.insert(id).second)
+      throw ConfigError("servo ID " + std::to_string(id) + " listed twice");
   }
 }
 

@@ -1,4 +1,6 @@
 // SimBoard: a SimDevice served on a pseudo-terminal by one background thread.
+#include "mealassist/servo/sim_board.hpp"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <sys/eventfd.h>
@@ -12,19 +14,21 @@
 #include <cstring>
 
 #include "mealassist/common/error.hpp"
-#include "mealassist/servo/sim_board.hpp"
 
 namespace mealassist::servo {
 
 SimBoard::SimBoard(SimConfig config, std::function<double()> clock)
     : device_(std::move(config)), t0_(std::chrono::steady_clock::now()), clock_(std::move(clock)) {
   master_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (master_ < 0) throw DeviceError(std::string("simulated board: posix_openpt failed: ") + std::strerror(errno));
+  if (master_ < 0)
+    throw DeviceError(std::string("simulated board: posix_openpt failed: ") + std::strerror(errno));
   char name[128];
-  if (::grantpt(master_) != 0 || ::unlockpt(master_) != 0 || ::ptsname_r(master_, name, sizeof name) != 0) {
+  if (::grantpt(master_) != 0 || ::unlockpt(master_) != 0 ||
+      ::ptsname_r(master_, name, sizeof name) != 0) {
     const int e = errno;
     ::close(master_);
-    throw DeviceError(std::string("simulated board: cannot set up the pseudo-terminal: ") + std::strerror(e));
+    throw DeviceError(std::string("simulated board: cannot set up the pseudo-terminal: ") +
+                      std::strerror(e));
   }
   path_ = name;
   // Keep the slave open (so the master never sees a hang-up between clients) and raw from the
@@ -85,8 +89,9 @@ void SimBoard::run() {
           outs = device_.feed(Bytes(buf, buf + got), now_s());
         }
         for (auto& o : outs) {
-          auto at = std::upper_bound(queue.begin(), queue.end(), o.at_s,
-                                     [](double t, const SimDevice::Output& q) { return t < q.at_s; });
+          auto at =
+              std::upper_bound(queue.begin(), queue.end(), o.at_s,
+                               [](double t, const SimDevice::Output& q) { return t < q.at_s; });
           queue.insert(at, std::move(o));
         }
       }

@@ -37,7 +37,7 @@ std::array<std::uint8_t, 64> default_eeprom(int id) {
   put_nibbles(im, 15, 2, 0x0C);  // PWMINH + fixed 1
   put_nibbles(im, 17, 4, 11500);
   put_nibbles(im, 21, 4, 3500);
-  put_nibbles(im, 27, 2, 10);    // 115200
+  put_nibbles(im, 27, 2, 10);  // 115200
   put_nibbles(im, 29, 2, 80);
   put_nibbles(im, 31, 2, 63);
   put_nibbles(im, 51, 2, 3);
@@ -55,12 +55,18 @@ int baud_code_rcb4(int baud) { return baud == 625000 ? 1 : baud == 1250000 ? 2 :
 
 std::string_view to_string(SimFaultKind k) {
   switch (k) {
-    case SimFaultKind::kNone: return "none";
-    case SimFaultKind::kSilence: return "silence";
-    case SimFaultKind::kBadChecksum: return "checksum";
-    case SimFaultKind::kGarbage: return "garbage";
-    case SimFaultKind::kLate: return "late";
-    case SimFaultKind::kDeadServo: return "dead";
+    case SimFaultKind::kNone:
+      return "none";
+    case SimFaultKind::kSilence:
+      return "silence";
+    case SimFaultKind::kBadChecksum:
+      return "checksum";
+    case SimFaultKind::kGarbage:
+      return "garbage";
+    case SimFaultKind::kLate:
+      return "late";
+    case SimFaultKind::kDeadServo:
+      return "dead";
   }
   return "?";
 }
@@ -92,10 +98,17 @@ SimDevice::SimDevice(SimConfig config) : config_(std::move(config)), rng_(config
   }
   int cycle_bits = 0;
   switch (config_.rcb4_cycle_ms) {
-    case 15: cycle_bits = 1; break;
-    case 20: cycle_bits = 2; break;
-    case 25: cycle_bits = 3; break;
-    default: cycle_bits = 0;
+    case 15:
+      cycle_bits = 1;
+      break;
+    case 20:
+      cycle_bits = 2;
+      break;
+    case 25:
+      cycle_bits = 3;
+      break;
+    default:
+      cycle_bits = 0;
   }
   const int code = baud_code_rcb4(config_.baud);
   const int sysreg = 0x0001 | (cycle_bits << 4) | (code << 6) | (code << 13);
@@ -165,19 +178,24 @@ void SimDevice::move_to(Servo& s, int counts, double now, double duration_s) {
 
 std::size_t SimDevice::ics_frame_length() const {
   switch (pending_[0] & 0xE0) {
-    case 0x80: return 3;
-    case 0xA0: return 2;
+    case 0x80:
+      return 3;
+    case 0xA0:
+      return 2;
     case 0xC0:
       if (pending_.size() < 2) return 0;
       return pending_[1] == 0x00 ? 66 : 3;
-    case 0xE0: return 4;
-    default: return 0;
+    case 0xE0:
+      return 4;
+    default:
+      return 0;
   }
 }
 
 std::vector<SimDevice::Output> SimDevice::feed(const Bytes& in, double now_s) {
   std::vector<Output> out;
-  if (config_.protocol == Protocol::kIcs && !in.empty()) out.push_back({in, now_s});  // adapter loop-back
+  if (config_.protocol == Protocol::kIcs && !in.empty())
+    out.push_back({in, now_s});                                            // adapter loop-back
   if (!pending_.empty() && now_s - last_byte_s_ > 0.05) pending_.clear();  // a stale partial frame
   if (!in.empty()) last_byte_s_ = now_s;
   pending_.insert(pending_.end(), in.begin(), in.end());
@@ -214,8 +232,8 @@ std::vector<SimDevice::Output> SimDevice::feed(const Bytes& in, double now_s) {
   return out;
 }
 
-std::vector<SimDevice::Output> SimDevice::apply_faults(std::optional<Bytes> reply, int servo, double now,
-                                                       std::uint8_t) {
+std::vector<SimDevice::Output> SimDevice::apply_faults(std::optional<Bytes> reply, int servo,
+                                                       double now, std::uint8_t) {
   if (!reply) return {};
   for (auto it = faults_.begin(); it != faults_.end(); ++it) {
     if (it->kind == SimFaultKind::kDeadServo) continue;
@@ -224,11 +242,15 @@ std::vector<SimDevice::Output> SimDevice::apply_faults(std::optional<Bytes> repl
     if (it->count > 0 && --it->count == 0) faults_.erase(it);
     Bytes r = *reply;
     switch (f.kind) {
-      case SimFaultKind::kSilence: return {};
+      case SimFaultKind::kSilence:
+        return {};
       case SimFaultKind::kBadChecksum:
-        if (config_.protocol == Protocol::kRcb4) r.back() = u8(r.back() + 1);
-        else if (r.size() == 1) r[0] = u8(r[0] ^ 0x40);  // ID reply: breaks its 111 header
-        else r.back() |= 0x80;
+        if (config_.protocol == Protocol::kRcb4)
+          r.back() = u8(r.back() + 1);
+        else if (r.size() == 1)
+          r[0] = u8(r[0] ^ 0x40);  // ID reply: breaks its 111 header
+        else
+          r.back() |= 0x80;
         return {{r, now}};
       case SimFaultKind::kGarbage: {
         Bytes g(std::max<std::size_t>(r.size(), 3));
@@ -237,8 +259,10 @@ std::vector<SimDevice::Output> SimDevice::apply_faults(std::optional<Bytes> repl
         g[0] = u8((config_.protocol == Protocol::kIcs ? 0x70 : 0xF0) | (g[0] & 0x0F));
         return {{g, now}};
       }
-      case SimFaultKind::kLate: return {{r, now + std::chrono::duration<double>(f.delay).count()}};
-      default: return {{r, now}};
+      case SimFaultKind::kLate:
+        return {{r, now + std::chrono::duration<double>(f.delay).count()}};
+      default:
+        return {{r, now}};
     }
   }
   return {{*reply, now}};
@@ -258,7 +282,8 @@ std::optional<Bytes> SimDevice::handle_ics(const Bytes& f, double now, int* repl
     const int value = (f[1] << 7) | f[2];
     each([&](Servo& s) {
       const int cur = static_cast<int>(std::lround(s.at(now)));
-      replies.push_back({ics::position_reply_command(id, config_.baud), u8((cur >> 7) & 0x7F), u8(cur & 0x7F)});
+      replies.push_back(
+          {ics::position_reply_command(id, config_.baud), u8((cur >> 7) & 0x7F), u8(cur & 0x7F)});
       if (value == ics::kFreeCounts) {
         s.from = s.to = s.at(now);
         s.free = true;
@@ -271,10 +296,18 @@ std::optional<Bytes> SimDevice::handle_ics(const Bytes& f, double now, int* repl
     each([&](Servo& s) {
       const auto h = u8(0x20 | id);
       switch (sub) {
-        case 1: replies.push_back({h, 1, u8(s.stretch)}); break;
-        case 2: replies.push_back({h, 2, u8(s.speed)}); break;
-        case 3: replies.push_back({h, 3, u8(s.current)}); break;
-        case 4: replies.push_back({h, 4, u8(s.temperature)}); break;
+        case 1:
+          replies.push_back({h, 1, u8(s.stretch)});
+          break;
+        case 2:
+          replies.push_back({h, 2, u8(s.speed)});
+          break;
+        case 3:
+          replies.push_back({h, 3, u8(s.current)});
+          break;
+        case 4:
+          replies.push_back({h, 4, u8(s.temperature)});
+          break;
         case 5:
           if (config_.ics36_position_read) {
             const int cur = static_cast<int>(std::lround(s.at(now)));
@@ -287,7 +320,8 @@ std::optional<Bytes> SimDevice::handle_ics(const Bytes& f, double now, int* repl
           replies.push_back(r);
           break;
         }
-        default: break;
+        default:
+          break;
       }
     });
   } else if (c == 0xC0) {
@@ -313,7 +347,8 @@ std::optional<Bytes> SimDevice::handle_ics(const Bytes& f, double now, int* repl
     const bool write = f[1] == 1 && f[2] == 1 && f[3] == 1;
     for (auto& s : servos_) {
       if (dead(s.id)) continue;
-      if (read) replies.push_back({u8(0xE0 | s.id)});
+      if (read)
+        replies.push_back({u8(0xE0 | s.id)});
       else if (write) {
         s.id = id;
         put_nibbles(s.eeprom, 57, 2, id);
@@ -329,7 +364,8 @@ std::optional<Bytes> SimDevice::handle_ics(const Bytes& f, double now, int* repl
   return r;
 }
 
-std::optional<Bytes> SimDevice::read_ram(int address, int n, double now, bool* touches_missing) const {
+std::optional<Bytes> SimDevice::read_ram(int address, int n, double now,
+                                         bool* touches_missing) const {
   Bytes data;
   const int block_end = rcb4::kServoBlockBase + rcb4::kServoBlockSize * (rcb4::kMaxIcsNo + 1);
   for (int a = address; a < address + n; ++a) {
@@ -347,12 +383,23 @@ std::optional<Bytes> SimDevice::read_ram(int address, int n, double now, bool* t
       const int out = s->free ? rcb4::kFreeValue : static_cast<int>(std::lround(s->to));
       std::uint8_t b = 0;
       switch (off) {
-        case 1: b = u8(s->id); break;
-        case 4: b = u8(cur); break;
-        case 5: b = u8(cur >> 8); break;
-        case 6: b = u8(out); break;
-        case 7: b = u8(out >> 8); break;
-        default: b = 0;
+        case 1:
+          b = u8(s->id);
+          break;
+        case 4:
+          b = u8(cur);
+          break;
+        case 5:
+          b = u8(cur >> 8);
+          break;
+        case 6:
+          b = u8(out);
+          break;
+        case 7:
+          b = u8(out >> 8);
+          break;
+        default:
+          b = 0;
       }
       data.push_back(b);
     } else {
@@ -391,8 +438,9 @@ std::optional<Bytes> SimDevice::handle_rcb4(const Bytes& f, double now, int* add
   };
   switch (cmd) {
     case 0xFE:
-      return p.empty() || p == Bytes{rcb4::kAck} ? std::optional<Bytes>(rcb4::make_packet(0xFE, {rcb4::kAck}))
-                                                 : nak;
+      return p.empty() || p == Bytes{rcb4::kAck}
+                 ? std::optional<Bytes>(rcb4::make_packet(0xFE, {rcb4::kAck}))
+                 : nak;
     case 0xFD: {
       if (!p.empty()) return nak;
       std::string v = "RCB-4HV mealassist sim V1.0";
@@ -413,7 +461,8 @@ std::optional<Bytes> SimDevice::handle_rcb4(const Bytes& f, double now, int* add
       const auto nos = mask_nos(0);
       const std::size_t per = cmd == 0x10 ? 2 : 3;
       const std::size_t head = cmd == 0x10 ? 6 : 5;
-      if (nos.empty() || p.size() != head + per * nos.size() || (cmd == 0x10 && p[5] == 0)) return nak;
+      if (nos.empty() || p.size() != head + per * nos.size() || (cmd == 0x10 && p[5] == 0))
+        return nak;
       std::vector<Servo*> ss;
       for (int n : nos) {
         Servo* s = servo_of(n);
@@ -468,8 +517,10 @@ std::optional<Bytes> SimDevice::handle_rcb4(const Bytes& f, double now, int* add
       return nak;
     }
     case 0x0B:
-    case 0x0C: return p.size() == 4 ? ack : nak;  // no motion programs in the simulator
-    default: return nak;
+    case 0x0C:
+      return p.size() == 4 ? ack : nak;  // no motion programs in the simulator
+    default:
+      return nak;
   }
 }
 

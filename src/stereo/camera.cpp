@@ -79,7 +79,7 @@ bool undistort(const LensDistortion& d, NormalizedPoint distorted, NormalizedPoi
   }
   const NormalizedPoint back = distort(d, {x, y});
   if (!(std::abs(back.x - distorted.x) < 1e-9 && std::abs(back.y - distorted.y) < 1e-9))
-    return false;  // did not converge
+    return false;                                           // did not converge
   if (std::hypot(x, y) >= fold.ideal_radius) return false;  // the folded branch
   ideal = {x, y};
   return true;
@@ -92,7 +92,8 @@ PixelPoint normalized_to_pixel(const CameraIntrinsics& cam, NormalizedPoint idea
 
 bool pixel_to_normalized(const CameraIntrinsics& cam, PixelPoint pixel, NormalizedPoint& ideal) {
   return undistort(cam.distortion,
-                   {(pixel.x_px - cam.cx_px) / cam.fx_px, (pixel.y_px - cam.cy_px) / cam.fy_px}, ideal);
+                   {(pixel.x_px - cam.cx_px) / cam.fx_px, (pixel.y_px - cam.cy_px) / cam.fy_px},
+                   ideal);
 }
 
 bool undistort_pixel(const CameraIntrinsics& cam, PixelPoint pixel, PixelPoint& undistorted) {

@@ -77,7 +77,8 @@ std::vector<GridObservations> simulate_grid(const StereoCalibration& truth,
         const Point3Mm p{(j - (cfg.cols - 1) / 2.0) * cfg.spacing_mm,
                          ((cfg.rows - 1) / 2.0 - i) * cfg.spacing_mm, z};
         const StereoProjection pr = model.project(p);
-        if (!pr.visible || !inside_image(truth.left, pr.left) || !inside_image(truth.right, pr.right))
+        if (!pr.visible || !inside_image(truth.left, pr.left) ||
+            !inside_image(truth.right, pr.right))
           continue;  // outside the field of view of a camera
         GridObservation o;
         o.truth_mm = p;
@@ -142,16 +143,18 @@ void SpacingAccumulator::add_board(const StereoModel& model, const std::vector<P
   for (size_t k = 0; k < n; ++k) {
     m[k] = model.triangulate(left[k], right[k]);
     ++corners_;
-    if (!m[k].ok()) ++failed_;
-    else sum_epi_ += m[k].epipolar_px;
+    if (!m[k].ok())
+      ++failed_;
+    else
+      sum_epi_ += m[k].epipolar_px;
   }
   auto spacing = [&](size_t a, size_t b) {
     if (!m[a].ok() || !m[b].ok()) return;
     const Point3Mm& p = m[a].point_rig_mm;
     const Point3Mm& q = m[b].point_rig_mm;
-    const double s = std::sqrt((p.x_mm - q.x_mm) * (p.x_mm - q.x_mm) +
-                               (p.y_mm - q.y_mm) * (p.y_mm - q.y_mm) +
-                               (p.z_mm - q.z_mm) * (p.z_mm - q.z_mm));
+    const double s =
+        std::sqrt((p.x_mm - q.x_mm) * (p.x_mm - q.x_mm) + (p.y_mm - q.y_mm) * (p.y_mm - q.y_mm) +
+                  (p.z_mm - q.z_mm) * (p.z_mm - q.z_mm));
     const double e = s - square_mm;
     ++n_;
     sum_ += s;

@@ -11,20 +11,28 @@ using namespace detail;
 
 const char* to_string(TriangulationStatus s) {
   switch (s) {
-    case TriangulationStatus::kOk: return "ok";
-    case TriangulationStatus::kInvalidInput: return "invalid input (NaN or infinite pixel)";
-    case TriangulationStatus::kOutsideImage: return "pixel outside the image";
-    case TriangulationStatus::kNonPositiveDisparity: return "zero or negative disparity";
-    case TriangulationStatus::kBehindCamera: return "behind the cameras";
+    case TriangulationStatus::kOk:
+      return "ok";
+    case TriangulationStatus::kInvalidInput:
+      return "invalid input (NaN or infinite pixel)";
+    case TriangulationStatus::kOutsideImage:
+      return "pixel outside the image";
+    case TriangulationStatus::kNonPositiveDisparity:
+      return "zero or negative disparity";
+    case TriangulationStatus::kBehindCamera:
+      return "behind the cameras";
   }
   return "unknown";
 }
 
 const char* to_string(ModelKind k) {
   switch (k) {
-    case ModelKind::kPinhole: return "pinhole";
-    case ModelKind::kAngle: return "angle";
-    case ModelKind::kAngleThesis: return "angle-uncorrected";
+    case ModelKind::kPinhole:
+      return "pinhole";
+    case ModelKind::kAngle:
+      return "angle";
+    case ModelKind::kAngleThesis:
+      return "angle-uncorrected";
   }
   return "unknown";
 }
@@ -151,8 +159,10 @@ bool AngleStereoModel::ray(const Cam& c, PixelPoint px, std::array<double, 3>& d
   if (options_.exact_angles) {
     dir = mul(c.R, V3{(u.x_px - c.p.centre_x_px) / c.fx, (u.y_px - c.p.centre_y_px) / c.fy, 1.0});
   } else {  // thesis 2.1, 2.2 (with the image centre as a parameter)
-    const double theta = (c.p.theta0_deg - (u.x_px - c.p.centre_x_px) * c.p.alpha_deg / params_.width_px) * kDeg;
-    const double phi = (c.p.phi0_deg + (u.y_px - c.p.centre_y_px) * c.p.beta_deg / params_.height_px) * kDeg;
+    const double theta =
+        (c.p.theta0_deg - (u.x_px - c.p.centre_x_px) * c.p.alpha_deg / params_.width_px) * kDeg;
+    const double phi =
+        (c.p.phi0_deg + (u.y_px - c.p.centre_y_px) * c.p.beta_deg / params_.height_px) * kDeg;
     dir = {-std::cos(theta) * std::sin(phi), std::cos(phi), std::sin(theta) * std::sin(phi)};
   }
   return true;
@@ -173,8 +183,8 @@ bool AngleStereoModel::forward(const Cam& c, Point3Mm p, PixelPoint& px) const {
          c.p.centre_y_px + (phi - c.p.phi0_deg) * params_.height_px / c.p.beta_deg};
   }
   if (options_.correct_distortion) {
-    px = normalized_to_pixel(c.lens, {(u.x_px - c.lens.cx_px) / c.lens.fx_px,
-                                      (u.y_px - c.lens.cy_px) / c.lens.fy_px});
+    px = normalized_to_pixel(
+        c.lens, {(u.x_px - c.lens.cx_px) / c.lens.fx_px, (u.y_px - c.lens.cy_px) / c.lens.fy_px});
   } else {
     px = u;
   }
@@ -195,7 +205,8 @@ StereoMeasurement AngleStereoModel::triangulate(PixelPoint left, PixelPoint righ
   if (!inside_image(cam2_.lens, left) || !inside_image(cam1_.lens, right))
     return fail(TriangulationStatus::kOutsideImage);
   V3 d1, d2;  // camera 1 = right, camera 2 = left
-  if (!ray(cam1_, right, d1) || !ray(cam2_, left, d2)) return fail(TriangulationStatus::kOutsideImage);
+  if (!ray(cam1_, right, d1) || !ray(cam2_, left, d2))
+    return fail(TriangulationStatus::kOutsideImage);
   // sin(theta) > 0 <=> the ray goes forward (dZ > 0); cot(theta) = -dX / dZ;
   // cot(phi1) / sin(theta1) = dY1 / dZ1.
   if (!(d1[2] > 0) || !(d2[2] > 0)) return fail(TriangulationStatus::kBehindCamera);
@@ -203,10 +214,10 @@ StereoMeasurement AngleStereoModel::triangulate(PixelPoint left, PixelPoint righ
   const double disparity = cot2 - cot1;  // = (tan1 - tan2) / (tan1 tan2)
   if (!(disparity > 0)) return fail(TriangulationStatus::kNonPositiveDisparity);
   const double L = params_.baseline_mm;
-  const double z = L / disparity;                 // (2.5)
+  const double z = L / disparity;  // (2.5)
   if (!(z < kMaxRangeMm)) return fail(TriangulationStatus::kNonPositiveDisparity);
-  const double x = -L / 2.0 - z * cot1;           // (2.6)
-  const double y = z * d1[1] / d1[2];             // (2.7)
+  const double x = -L / 2.0 - z * cot1;  // (2.6)
+  const double y = z * d1[1] / d1[2];    // (2.7)
   const V3 baseline{L, 0, 0};
   return finish(*this, {x, y, z}, left, right, epipolar_px(baseline, d1, d2, cam2_.fy));
 }
@@ -220,8 +231,10 @@ StereoProjection AngleStereoModel::project(Point3Mm p) const {
 
 std::unique_ptr<StereoModel> make_model(ModelKind kind, const StereoCalibration& calib) {
   switch (kind) {
-    case ModelKind::kPinhole: return std::make_unique<PinholeStereoModel>(calib);
-    case ModelKind::kAngle: return std::make_unique<AngleStereoModel>(calib.angle, calib);
+    case ModelKind::kPinhole:
+      return std::make_unique<PinholeStereoModel>(calib);
+    case ModelKind::kAngle:
+      return std::make_unique<AngleStereoModel>(calib.angle, calib);
     case ModelKind::kAngleThesis:
       return std::make_unique<AngleStereoModel>(thesis_linear_params(calib), calib,
                                                 AngleModelOptions{false, false});

@@ -23,9 +23,9 @@ const double kNan = std::numeric_limits<double>::quiet_NaN();
 TEST(CameraToArm, ThesisTransformIsEquation41) {
   const CameraToArm t = CameraToArm::thesis();
   const ArmPointMm a = t.apply(CameraPointMm{12.0, -4.0, 530.0});
-  EXPECT_DOUBLE_EQ(a.x_mm, -12.0);        // x3 = -X
+  EXPECT_DOUBLE_EQ(a.x_mm, -12.0);          // x3 = -X
   EXPECT_DOUBLE_EQ(a.y_mm, 530.0 - 350.0);  // y3 = Z - 350
-  EXPECT_DOUBLE_EQ(a.z_mm, -4.0);         // height off the plane = camera Y
+  EXPECT_DOUBLE_EQ(a.z_mm, -4.0);           // height off the plane = camera Y
   EXPECT_NO_THROW(validate(t));
   const ArmPointMm b = CameraToArm::thesis(400.0).apply(CameraPointMm{0.0, 0.0, 530.0});
   EXPECT_DOUBLE_EQ(b.y_mm, 130.0);
@@ -38,7 +38,10 @@ TEST(CameraToArm, InverseUndoesApplyForAnyRotation) {
     // Random rotation from a random unit quaternion.
     double w = u(rng), x = u(rng), y = u(rng), z = u(rng);
     const double norm = std::sqrt(w * w + x * x + y * y + z * z);
-    w /= norm; x /= norm; y /= norm; z /= norm;
+    w /= norm;
+    x /= norm;
+    y /= norm;
+    z /= norm;
     CameraToArm t;
     t.rotation = {1 - 2 * (y * y + z * z), 2 * (x * y - z * w),     2 * (x * z + y * w),
                   2 * (x * y + z * w),     1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
@@ -80,8 +83,8 @@ TEST(Arm, MouthInFrontOfTheArmGivesSafeCountsAndTheRightTip) {
   for (int i = 0; i < kJointCount; ++i) {
     EXPECT_GE(t.counts[i], 4000);
     EXPECT_LE(t.counts[i], 11000);
-    EXPECT_EQ(t.counts[i], counts_rounded(arm.config().servos[static_cast<std::size_t>(i)],
-                                          t.angles[i]));
+    EXPECT_EQ(t.counts[i],
+              counts_rounded(arm.config().servos[static_cast<std::size_t>(i)], t.angles[i]));
   }
 }
 
@@ -244,18 +247,37 @@ TEST(ArmConfig, EveryBrokenFieldIsRejectedWithItsName) {
       {"negative tolerance", [](ArmConfig& c) { c.plane_tolerance_mm = -1.0; },
        "plane_tolerance_mm"},
       {"bad elbow", [](ArmConfig& c) { c.elbow = static_cast<Elbow>(7); }, "elbow"},
-      {"min above max", [](ArmConfig& c) { c.joint_limits[1] = {1.0, -1.0}; }, "joint 2"},
+      {"min above max",
+       [](ArmConfig& c) {
+         c.joint_limits[1] = {1.0, -1.0};
+       },
+       "joint 2"},
       {"nan limit", [](ArmConfig& c) { c.joint_limits[0].max_rad = kNan; }, "joint 1"},
-      {"limit wider than a turn", [](ArmConfig& c) { c.joint_limits[2] = {-4.0, 4.0}; },
+      {"limit wider than a turn",
+       [](ArmConfig& c) {
+         c.joint_limits[2] = {-4.0, 4.0};
+       },
        "joint 3"},
       {"zero sign", [](ArmConfig& c) { c.servos[0].sign = 0; }, "sign"},
       {"sign two", [](ArmConfig& c) { c.servos[1].sign = 2; }, "sign"},
       {"zero kappa", [](ArmConfig& c) { c.servos[2].counts_per_rad = 0.0; }, "counts_per_rad"},
       {"centre off range", [](ArmConfig& c) { c.servos[0].centre_counts = 12000.0; },
        "centre_counts"},
-      {"safe min below ICS", [](ArmConfig& c) { c.safe_counts = {3000, 11000}; }, "safe count"},
-      {"safe max above ICS", [](ArmConfig& c) { c.safe_counts = {4000, 12000}; }, "safe count"},
-      {"safe range empty", [](ArmConfig& c) { c.safe_counts = {8000, 7000}; }, "safe count"},
+      {"safe min below ICS",
+       [](ArmConfig& c) {
+         c.safe_counts = {3000, 11000};
+       },
+       "safe count"},
+      {"safe max above ICS",
+       [](ArmConfig& c) {
+         c.safe_counts = {4000, 12000};
+       },
+       "safe count"},
+      {"safe range empty",
+       [](ArmConfig& c) {
+         c.safe_counts = {8000, 7000};
+       },
+       "safe count"},
   };
   for (const BadConfig& bc : cases) {
     ArmConfig cfg;

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-
 #include <string>
 #include <vector>
 
@@ -44,7 +43,8 @@ TEST(ConfigJson, RoundTripsEveryField) {
 }
 
 TEST(ConfigJson, PartialObjectChangesOnlyWhatItNames) {
-  const ArmConfig c = arm_config_from_json(json::parse(R"({"safe_counts": {"max_counts": 10500}})"));
+  const ArmConfig c =
+      arm_config_from_json(json::parse(R"({"safe_counts": {"max_counts": 10500}})"));
   EXPECT_EQ(c.safe_counts.max_counts, 10500);
   EXPECT_EQ(c.safe_counts.min_counts, 4000);
   EXPECT_EQ(c.links.l3_mm, 85.0);
@@ -57,7 +57,8 @@ TEST(ConfigJson, BadInputIsAConfigErrorNamingTheKey) {
       {R"({"links": {"l4_mm": 3}})", "arm.links.l4_mm: unknown key"},
       {R"({"links": {"l1_mm": "69"}})", "arm.links.l1_mm: must be a number"},
       {R"({"links": {"l2_mm": -1}})", "l2_mm"},
-      {R"({"camera_to_arm": {"rotation": [1, 0, 0]}})", "arm.camera_to_arm.rotation: must be an array of 9"},
+      {R"({"camera_to_arm": {"rotation": [1, 0, 0]}})",
+       "arm.camera_to_arm.rotation: must be an array of 9"},
       {R"({"camera_to_arm": {"rotation": [1,0,0, 0,1,0, 0,0,-1]}})", "determinant"},
       {R"({"elbow": "up"})", "arm.elbow"},
       {R"({"joint_limits": [{}, {}]})", "arm.joint_limits: must be an array of 3"},

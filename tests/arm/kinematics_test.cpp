@@ -111,8 +111,8 @@ TEST(InverseKinematics, RecoversRandomPosesOnTheirBranch) {
     const double a = t1(rng), b = t2(rng);
     const JointAngles q{{a, b, kPi / 2 - a - b}};
     const ArmPose p = forward_kinematics(kLinks, q);
-    const IkResult ik = inverse_kinematics(
-        kLinks, p.tip, b >= 0 ? Elbow::positive_theta2 : Elbow::negative_theta2);
+    const IkResult ik =
+        inverse_kinematics(kLinks, p.tip, b >= 0 ? Elbow::positive_theta2 : Elbow::negative_theta2);
     ASSERT_EQ(ik.status, Refusal::none);
     ASSERT_NEAR(ik.angles[0], a, 1e-9) << n;
     ASSERT_NEAR(ik.angles[1], b, 1e-9) << n;
@@ -130,8 +130,8 @@ TEST(InverseKinematics, AgreesWithThesisFormWhereTheWristIsRightOfTheBase) {
       const double x2 = x, y2 = y - 85.0;
       const double r = std::hypot(x2, y2);
       if (r > 135.0 || r < 3.0) continue;
-      const double th2 = std::acos((x2 * x2 + y2 * y2 - 69.0 * 69.0 - 66.0 * 66.0) /
-                                   (2.0 * 69.0 * 66.0));
+      const double th2 =
+          std::acos((x2 * x2 + y2 * y2 - 69.0 * 69.0 - 66.0 * 66.0) / (2.0 * 69.0 * 66.0));
       const double phi = std::atan(66.0 * std::sin(th2) / (69.0 + 66.0 * std::cos(th2)));
       const double th1 = std::asin(y2 / r) - phi;
       const double th3 = kPi / 2 - th1 - th2;
@@ -150,8 +150,8 @@ TEST(InverseKinematics, ThesisAsinFormLosesTheQuadrantLeftOfTheBase) {
   const double x2 = x, y2 = y - 85.0, r = std::hypot(x2, y2);
   const double th2 = std::acos((r * r - 69.0 * 69.0 - 66.0 * 66.0) / (2.0 * 69.0 * 66.0));
   const double gamma = -th2;  // (4.10), x2 < 0
-  const double th1 = std::asin(y2 / r) - std::atan(66.0 * std::sin(gamma) /
-                                                    (69.0 + 66.0 * std::cos(gamma)));
+  const double th1 =
+      std::asin(y2 / r) - std::atan(66.0 * std::sin(gamma) / (69.0 + 66.0 * std::cos(gamma)));
   const ArmPose thesis = forward_kinematics(kLinks, JointAngles{{th1, th2, kPi / 2 - th1 - th2}});
   EXPECT_GT(std::hypot(thesis.tip.x_mm - x, thesis.tip.y_mm - y), 10.0);
   const IkResult ik = inverse_kinematics(kLinks, {x, y}, Elbow::positive_theta2);

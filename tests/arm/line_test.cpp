@@ -42,8 +42,9 @@ void check_line(const Arm& arm, const LineTrajectory& tr, const MotionLimits& m)
     ASSERT_NEAR(p.tip.x_mm, want.x_mm, 1e-6);
     ASSERT_NEAR(p.tip.y_mm, want.y_mm, 1e-6);
     // On the segment: distance from the line ~ 0.
-    const double cross = ((b.x_mm - a.x_mm) * (p.tip.y_mm - a.y_mm) -
-                          (b.y_mm - a.y_mm) * (p.tip.x_mm - a.x_mm)) / std::max(len, 1e-12);
+    const double cross =
+        ((b.x_mm - a.x_mm) * (p.tip.y_mm - a.y_mm) - (b.y_mm - a.y_mm) * (p.tip.x_mm - a.x_mm)) /
+        std::max(len, 1e-12);
     ASSERT_NEAR(len > 0 ? cross : 0.0, 0.0, 1e-6);
     ASSERT_NEAR(std::remainder(p.tool_angle_rad - kPi / 2, 2 * kPi), 0.0, 1e-9);
     const JointTarget chk = arm.check(s.angles);

@@ -54,8 +54,8 @@ void check_move(const Arm& arm, const JointTrajectory& tr, const JointState& fro
 TEST(Replan, MouthMovedMidApproachContinuesWithoutAJump) {
   const Arm arm;
   const MotionLimits m;
-  const JointPlan first = plan_joint_move(arm, arm.power_on_pose(),
-                                          arm.solve_planar({-10.0, 195.0}).angles, m);
+  const JointPlan first =
+      plan_joint_move(arm, arm.power_on_pose(), arm.solve_planar({-10.0, 195.0}).angles, m);
   ASSERT_TRUE(first.ok());
   const TrajectorySample now = first.trajectory.sample(0.31);
   const JointAngles new_goal = arm.solve_planar({25.0, 185.0}).angles;

@@ -49,7 +49,7 @@ TEST(ServoMap, AllServosAt7500IsTheStraightPowerOnPose) {
 
 TEST(ServoMap, ServoTravelEndsAre135DegreesFromCentre) {
   const auto maps = thesis_servo_maps();
-  EXPECT_NEAR(angle_from_counts(maps[1], 3500), 0.75 * kPi, 1e-12);   // s2 = 7500 - k theta2
+  EXPECT_NEAR(angle_from_counts(maps[1], 3500), 0.75 * kPi, 1e-12);  // s2 = 7500 - k theta2
   EXPECT_NEAR(angle_from_counts(maps[1], 11500), -0.75 * kPi, 1e-12);
   EXPECT_NEAR(angle_from_counts(maps[0], 11500), -0.25 * kPi, 1e-12);  // pi/2 - 3pi/4
   EXPECT_NEAR(angle_from_counts(maps[2], 11500), 0.75 * kPi, 1e-12);

@@ -4,8 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
 #include <vector>
@@ -58,8 +58,9 @@ TEST(JointTrajectory, LongMoveStretchesToTheTightestLimit) {
   const MotionLimits m;
   const JointPlan plan = plan_joint_move(arm, a, b, m);
   ASSERT_TRUE(plan.ok());
-  const double need = std::max(1.875 * 3.0 / m.max_velocity_rad_s[1],
-                               std::sqrt(10.0 / std::sqrt(3.0) * 3.0 / m.max_acceleration_rad_s2[1]));
+  const double need =
+      std::max(1.875 * 3.0 / m.max_velocity_rad_s[1],
+               std::sqrt(10.0 / std::sqrt(3.0) * 3.0 / m.max_acceleration_rad_s2[1]));
   EXPECT_GE(plan.trajectory.duration_s(), need);
   EXPECT_LT(plan.trajectory.duration_s(), need + 1.0 / m.rate_hz + 1e-12);
   // Tight, not merely safe: the peak speed of joint 2 is within one tick's rounding of the limit.

@@ -8,7 +8,8 @@ using mealassist::Args;
 using mealassist::UsageError;
 
 TEST(Args, SplitsFlagsValuesAndPositionals) {
-  Args a({"a.jpg", "--out", "dir", "--json", "--preset=thesis", "b.jpg"}, {"out", "preset"}, {"json"});
+  Args a({"a.jpg", "--out", "dir", "--json", "--preset=thesis", "b.jpg"}, {"out", "preset"},
+         {"json"});
   EXPECT_EQ(a.positional(), (std::vector<std::string>{"a.jpg", "b.jpg"}));
   EXPECT_EQ(a.get_or("out", "x"), "dir");
   EXPECT_EQ(a.get_or("preset", "x"), "thesis");

@@ -73,18 +73,36 @@ std::vector<Hit> scan_string(const std::string& text) {
 TEST(DocsWording, PatternsCatchProcessWording) {
   // The samples are split into adjacent literals so that a search of the sources for such
   // wording does not find them here.
-  for (const char* bad : {"measured in ses" "sion 6", "Ses" "sions 4 and 5", "in this ses" "sion",
-                          "ses" "sion's last run", "Targets (is" "sue 3)", "see is" "sue #12",
-                          "the is" "sue's targets", "a later is" "sue adds it", "done this tu" "rn",
-                          "once the controller la" "nds", "Is" "sue 5: speed"}) {
+  for (const char* bad : {"measured in ses"
+                          "sion 6",
+                          "Ses"
+                          "sions 4 and 5",
+                          "in this ses"
+                          "sion",
+                          "ses"
+                          "sion's last run",
+                          "Targets (is"
+                          "sue 3)",
+                          "see is"
+                          "sue #12",
+                          "the is"
+                          "sue's targets",
+                          "a later is"
+                          "sue adds it",
+                          "done this tu"
+                          "rn",
+                          "once the controller la"
+                          "nds",
+                          "Is"
+                          "sue 5: speed"}) {
     EXPECT_FALSE(scan_string(bad).empty()) << bad;
   }
 }
 
 TEST(DocsWording, PatternsLeaveOrdinaryWordsAlone) {
   for (const char* ok : {"the servo issues a reply", "a known issue with the driver",
-                         "a turn of 30 deg", "the spoon lands in the mouth",
-                         "session-free", "Targets, preset `default`", "the issue of light"}) {
+                         "a turn of 30 deg", "the spoon lands in the mouth", "session-free",
+                         "Targets, preset `default`", "the issue of light"}) {
     EXPECT_TRUE(scan_string(ok).empty()) << ok;
   }
 }

@@ -2,12 +2,11 @@
 // name>"), removed after the test: derive a fixture and use dir_.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace mealassist::test {
 

@@ -30,8 +30,10 @@ TEST(FeedingLoop, APairToAServoCommandAllocatesNothingOnceWarm) {
       pairs.back().left = f.left.clone();  // the source renders into the same buffers
       pairs.back().right = f.right.clone();
     }
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
-  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()),
+      right(ma::vision::DetectorConfig::defaults());
   ma::control::Observer observer(c.perception);
   ma::control::ControllerConfig cc = c.controller;
   cc.stale_frame_s = 0.5;  // every fifth pair of the scene is kept

@@ -30,7 +30,8 @@ MotionExecutor at_home(const ma::arm::Arm& arm) {
 }
 
 // Runs the executor's ticks until it arrives (or t_max); returns the last tick.
-ma::control::MotionTick run_until_arrived(MotionExecutor& ex, double t0, double t_max, int* sent = nullptr) {
+ma::control::MotionTick run_until_arrived(MotionExecutor& ex, double t0, double t_max,
+                                          int* sent = nullptr) {
   ma::control::MotionTick last;
   for (double t = t0; t <= t_max; t += 0.02) {
     const auto k = ex.tick(t);
@@ -136,7 +137,8 @@ struct Views {
   ma::control::ViewFeatures left, right;
 };
 
-Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth, ma::stereo::Point3Mm eyes) {
+Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth,
+              ma::stereo::Point3Mm eyes) {
   const auto pm = m.project(mouth), pe = m.project(eyes);
   Views v;
   for (auto* f : {&v.left, &v.right}) f->face = true;
@@ -145,7 +147,8 @@ Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth, ma::
   v.left.eyes = {pe.left.x_px, pe.left.y_px};
   v.right.eyes = {pe.right.x_px, pe.right.y_px};
   // The nostrils halfway between the eyes and the mouth.
-  const auto pn = m.project({(mouth.x_mm + eyes.x_mm) / 2, (mouth.y_mm + eyes.y_mm) / 2, (mouth.z_mm + eyes.z_mm) / 2});
+  const auto pn = m.project(
+      {(mouth.x_mm + eyes.x_mm) / 2, (mouth.y_mm + eyes.y_mm) / 2, (mouth.z_mm + eyes.z_mm) / 2});
   v.left.nostrils = {pn.left.x_px, pn.left.y_px};
   v.right.nostrils = {pn.right.x_px, pn.right.y_px};
   v.left.opening = v.right.opening = 0.3;
@@ -155,7 +158,8 @@ Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth, ma::
 }  // namespace
 
 TEST(Observer, TriangulatesTheMouthOfConsistentViews) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   const Views v = project(*model, {5, -80, 505}, {5, -10, 490});
   const auto po = obs.update(0.0, v.left, v.right, *model);
@@ -170,7 +174,8 @@ TEST(Observer, TriangulatesTheMouthOfConsistentViews) {
 }
 
 TEST(Observer, RejectsViewsWhoseNostrilsAreOffTheEpipolarLine) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   Views v = project(*model, {0, -80, 505}, {0, -10, 490});
   v.right.nostrils.y += 25.0;  // the right view's face is another face
@@ -181,7 +186,8 @@ TEST(Observer, RejectsViewsWhoseNostrilsAreOffTheEpipolarLine) {
 }
 
 TEST(Observer, AMouthOffTheEpipolarLineKeepsTheFaceButNotItsPosition) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   Views v = project(*model, {0, -80, 505}, {0, -10, 490});
   v.right.mouth.y += 25.0;  // e.g. the spoon pulled the right view's mouth points down
@@ -192,14 +198,17 @@ TEST(Observer, AMouthOffTheEpipolarLineKeepsTheFaceButNotItsPosition) {
 }
 
 TEST(Observer, RejectsImplausibleDepth) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   const Views v = project(*model, {0, -80, 2500}, {0, -10, 2490});
-  EXPECT_EQ(obs.update(0.0, v.left, v.right, *model).verdict, ma::control::PairVerdict::implausible_depth);
+  EXPECT_EQ(obs.update(0.0, v.left, v.right, *model).verdict,
+            ma::control::PairVerdict::implausible_depth);
 }
 
 TEST(Observer, OneViewWithoutAFaceGivesNoFace) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   Views v = project(*model, {0, -80, 505}, {0, -10, 490});
   v.right.face = false;
@@ -209,7 +218,8 @@ TEST(Observer, OneViewWithoutAFaceGivesNoFace) {
 }
 
 TEST(Observer, HeadTiltedBackFromTheEyesIsHeadDown) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::Observer obs({});
   // Eyes 60 mm above the mouth and the mouth 45 mm further away: pitched ~37 deg.
   const Views v = project(*model, {0, -80, 545}, {0, -20, 500});
@@ -220,7 +230,8 @@ TEST(Observer, HeadTiltedBackFromTheEyesIsHeadDown) {
 }
 
 TEST(Observer, FilterSmoothsSmallStepsAndRestartsOnJumps) {
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
   ma::control::ObserverConfig cfg;
   cfg.position_tau_s = 0.1;
   ma::control::Observer obs(cfg);
@@ -241,6 +252,7 @@ TEST(ObserverConfig, BadValuesNameTheirKey) {
     c.validate();
     FAIL();
   } catch (const ma::ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("perception.max_epipolar_px"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("perception.max_epipolar_px"), std::string::npos)
+        << e.what();
   }
 }

@@ -32,7 +32,8 @@ const dlib::shape_predictor& dlib_model() {
 }  // namespace
 
 TEST(ErtFromDlib, SameInferenceAsDlibOnARealFace) {
-  if (!fs::exists(MEALASSIST_DLIB_SHAPE_MODEL)) GTEST_SKIP() << "missing " << MEALASSIST_DLIB_SHAPE_MODEL;
+  if (!fs::exists(MEALASSIST_DLIB_SHAPE_MODEL))
+    GTEST_SKIP() << "missing " << MEALASSIST_DLIB_SHAPE_MODEL;
   const fs::path photo = fs::path(MEALASSIST_OPENCV_SAMPLES) / "messi5.jpg";
   if (!fs::exists(photo)) GTEST_SKIP() << "missing " << photo;
   const cv::Mat small = cv::imread(photo.string(), cv::IMREAD_COLOR);
@@ -59,19 +60,26 @@ TEST(ErtFromDlib, SameInferenceAsDlibOnARealFace) {
   ASSERT_FALSE(faces.empty());
   const dlib::rectangle f = faces[0];
   const long w = f.width();
-  for (const dlib::rectangle r : {f, dlib::rectangle(f.left() - w / 8, f.top() + w / 10, f.right() + w / 8, f.bottom() + w / 10 + w / 4),
-                                  dlib::rectangle(f.left() + w / 10, f.top() - w / 12, f.right() - w / 10, f.bottom() - w / 12 - w / 5)}) {
+  for (const dlib::rectangle r :
+       {f,
+        dlib::rectangle(f.left() - w / 8, f.top() + w / 10, f.right() + w / 8,
+                        f.bottom() + w / 10 + w / 4),
+        dlib::rectangle(f.left() + w / 10, f.top() - w / 12, f.right() - w / 10,
+                        f.bottom() - w / 12 - w / 5)}) {
     const dlib::full_object_detection d = dlib_model()(grey, r);
     vision::Shape68 ours;
-    ASSERT_TRUE(vision::ert_fit(view, m, static_cast<double>(r.left()), static_cast<double>(r.top()),
-                                static_cast<double>(r.right()), static_cast<double>(r.bottom()), s, ours));
+    ASSERT_TRUE(vision::ert_fit(view, m, static_cast<double>(r.left()),
+                                static_cast<double>(r.top()), static_cast<double>(r.right()),
+                                static_cast<double>(r.bottom()), s, ours));
     // dlib rounds its points to whole pixels; ours are at pixel centres + 0.5; our leaves are
     // int16 (steps of 1/32767 of a level's largest), so a feature pixel can round the other way
     // now and then: the same points within about a pixel, not bit for bit.
     double sum = 0, worst = 0;
     for (std::size_t k = 0; k < 68; ++k) {
-      const double dx = ours[k].x - 0.5 - static_cast<double>(d.part(static_cast<unsigned long>(k)).x());
-      const double dy = ours[k].y - 0.5 - static_cast<double>(d.part(static_cast<unsigned long>(k)).y());
+      const double dx =
+          ours[k].x - 0.5 - static_cast<double>(d.part(static_cast<unsigned long>(k)).x());
+      const double dy =
+          ours[k].y - 0.5 - static_cast<double>(d.part(static_cast<unsigned long>(k)).y());
       sum += std::hypot(dx, dy);
       worst = std::max(worst, std::hypot(dx, dy));
     }

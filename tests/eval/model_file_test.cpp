@@ -57,7 +57,8 @@ TEST_F(ModelFile, AGarbageFileThrowsAConfigErrorNamingIt) {
   const fs::path cut = dir_ / "cut.bin";
   {
     std::ofstream f(cut, std::ios::binary);
-    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size() / 2));
+    f.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size() / 2));
   }
   EXPECT_THROW((void)mealassist::eval::read_align_model(cut), ConfigError);
 }

@@ -1,11 +1,11 @@
 // mealassist evaluate end to end: usage errors, a missing folder, and a small real run whose
 // report holds the tables. The real run skips when ../shared/data is absent.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "common/run_cli.hpp"
 
@@ -47,7 +47,8 @@ TEST(EvaluateCli, ABadFoldExitsTwoNamingTheFlag) {
 }
 
 TEST(EvaluateCli, AMissingModelFileExitsOneNamingIt) {
-  const Result r = run("--dataset /tmp --no-face-free --no-peers --model /nonexistent/mealassist_model.bin");
+  const Result r =
+      run("--dataset /tmp --no-face-free --no-peers --model /nonexistent/mealassist_model.bin");
   EXPECT_EQ(r.exit_code, 1) << r.all;
   EXPECT_NE(r.all.find("/nonexistent/mealassist_model.bin"), std::string::npos) << r.all;
 }
@@ -73,7 +74,9 @@ TEST(EvaluateCli, AMissingFolderExitsOneNamingIt) {
 TEST(EvaluateCli, AnUnwritableReportFolderFailsBeforeTheRun) {
   const Result r = run("--dataset /tmp --report /proc/mealassist_no_such_dir --no-face-free");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.all.find("cannot write the report folder '/proc/mealassist_no_such_dir'"), std::string::npos) << r.all;
+  EXPECT_NE(r.all.find("cannot write the report folder '/proc/mealassist_no_such_dir'"),
+            std::string::npos)
+      << r.all;
 }
 
 TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
@@ -81,20 +84,24 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   if (!fs::exists(lfpw)) GTEST_SKIP() << "shared data absent: " << lfpw;
   const fs::path out = fs::temp_directory_path() / "mealassist_eval_cli_report";
   fs::remove_all(out);
-  const Result r = run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --gallery 1 --report " + out.string());
+  const Result r = run("--dataset " + lfpw.string() +
+                       " --limit 2 --no-face-free --gallery 1 --report " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.all;
   const std::string md = slurp(out / "report.md");
-  EXPECT_NE(md.find("Folder `lfpw_300w_sample_superviseddescent` (2 faces"), std::string::npos) << md;
+  EXPECT_NE(md.find("Folder `lfpw_300w_sample_superviseddescent` (2 faces"), std::string::npos)
+      << md;
   for (const char* m : {"`thesis`", "`default`", "`opencv-haar`", "`dlib-hog68`"})
     EXPECT_NE(md.find(m), std::string::npos) << m;
   EXPECT_TRUE(fs::exists(out / "report.html"));
   EXPECT_TRUE(fs::exists(out / "plots" / "lfpw_300w_sample_superviseddescent_nostril_ced.png"));
   EXPECT_TRUE(fs::exists(out / "faces_lfpw_300w_sample_superviseddescent.csv"));
   // --set reaches the preset: a face threshold no face passes finds none.
-  const Result none = run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --no-peers --preset default " +
-                          "--gallery 0 --set align_face_margin=100 --report " + out.string());
+  const Result none =
+      run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --no-peers --preset default " +
+          "--gallery 0 --set align_face_margin=100 --report " + out.string());
   ASSERT_EQ(none.exit_code, 0) << none.all;
   const std::string md2 = slurp(out / "report.md");
-  EXPECT_NE(md2.find("| `default+set` | 0.0 % (0/2)"), std::string::npos) << md2;  // not called `default`
+  EXPECT_NE(md2.find("| `default+set` | 0.0 % (0/2)"), std::string::npos)
+      << md2;  // not called `default`
   fs::remove_all(out);
 }

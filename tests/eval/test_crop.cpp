@@ -1,9 +1,9 @@
 // Webcam-like crops: 4:3, the face a third of the width, 640x480, and points that move with
 // the pixels (checked by drawing a dot and finding it again in the rendered crop).
-#include <random>
-
 #include <gtest/gtest.h>
+
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/crop.hpp"
@@ -36,10 +36,12 @@ TEST(CropWindow, UsesTheHeightForTallNarrowFacesAndHonoursTheScale) {
 TEST(CropWindow, RejectsBadConfigs) {
   CropConfig cfg;
   cfg.window_scale = 0;
-  EXPECT_THROW(crop_window(cv::Rect2f(0, 0, 10, 10), cv::Size(100, 100), cfg), mealassist::ConfigError);
+  EXPECT_THROW(crop_window(cv::Rect2f(0, 0, 10, 10), cv::Size(100, 100), cfg),
+               mealassist::ConfigError);
   cfg.window_scale = 3;
   cfg.out_height = 500;
-  EXPECT_THROW(crop_window(cv::Rect2f(0, 0, 10, 10), cv::Size(100, 100), cfg), mealassist::ConfigError);
+  EXPECT_THROW(crop_window(cv::Rect2f(0, 0, 10, 10), cv::Size(100, 100), cfg),
+               mealassist::ConfigError);
 }
 
 TEST(CropTransform, ApplyAndInvertAreInverse) {
@@ -60,12 +62,13 @@ TEST(RenderCrop, PointsMoveWithThePixels) {
   for (int trial = 0; trial < 40; ++trial) {
     const int w = 200 + static_cast<int>(u(rng) * 1800), h = 200 + static_cast<int>(u(rng) * 1400);
     const float face_w = static_cast<float>(30 + u(rng) * 0.5 * std::min(w, h));
-    const cv::Rect2f face(static_cast<float>(u(rng) * (double(w) - face_w)), static_cast<float>(u(rng) * (double(h) - face_w)), face_w,
-                          face_w * 1.1f);
+    const cv::Rect2f face(static_cast<float>(u(rng) * (double(w) - face_w)),
+                          static_cast<float>(u(rng) * (double(h) - face_w)), face_w, face_w * 1.1f);
     const CropConfig cfg;
     const CropTransform t = crop_window(face, cv::Size(w, h), cfg);
     cv::Mat img(h, w, CV_8UC3, cv::Scalar(20, 20, 20));
-    const cv::Point dot(static_cast<int>(face.x + face.width * u(rng)), static_cast<int>(face.y + face.height * u(rng)));
+    const cv::Point dot(static_cast<int>(face.x + face.width * u(rng)),
+                        static_cast<int>(face.y + face.height * u(rng)));
     if (dot.x < 1 || dot.y < 1 || dot.x >= w - 1 || dot.y >= h - 1) continue;
     cv::rectangle(img, cv::Rect(dot.x - 1, dot.y - 1, 3, 3), cv::Scalar(255, 255, 255), cv::FILLED);
     const cv::Mat crop = render_crop(img, t, cfg);
@@ -85,7 +88,8 @@ TEST(RenderCrop, PointsMoveWithThePixels) {
 TEST(RenderCrop, PadsOutsideThePhotoByReplicateOrBlack) {
   cv::Mat img(100, 100, CV_8UC3, cv::Scalar(10, 200, 30));
   CropConfig cfg;
-  const CropTransform t = crop_window(cv::Rect2f(0, 0, 40, 40), img.size(), cfg);  // reaches left/top out
+  const CropTransform t =
+      crop_window(cv::Rect2f(0, 0, 40, 40), img.size(), cfg);  // reaches left/top out
   ASSERT_GT(t.outside_frac, 0.0);
   const cv::Mat rep = render_crop(img, t, cfg);
   EXPECT_EQ(rep.at<cv::Vec3b>(0, 0), cv::Vec3b(10, 200, 30));

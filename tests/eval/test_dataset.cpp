@@ -1,12 +1,12 @@
 // Readers of the labelled face formats: 300-W .pts (header / no header, 1-based), dlib
 // imglab XML, the mouth-open CSV, and the folder loader's skipping of broken files.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
@@ -43,9 +43,10 @@ std::string what_of(const std::string& text) {
 class TempDir {
  public:
   TempDir() {
-    path_ = fs::temp_directory_path() /
-            ("mealassist_eval_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    path_ =
+        fs::temp_directory_path() /
+        ("mealassist_eval_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+         "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(path_);
     fs::create_directories(path_);
   }
@@ -102,7 +103,8 @@ TEST(ParsePts, RejectsGarbageWithTheLineNumber) {
   const std::string w = what_of(t);
   EXPECT_NE(w.find("line 4"), std::string::npos) << w;
   EXPECT_NE(what_of("1 2 3\n" + pts_body(67)).find("line 1"), std::string::npos);
-  EXPECT_NE(what_of("version: 1\nn_points: 68\n{\n" + pts_body()).find("missing closing"), std::string::npos);
+  EXPECT_NE(what_of("version: 1\nn_points: 68\n{\n" + pts_body()).find("missing closing"),
+            std::string::npos);
   EXPECT_NE(what_of("nan 2\n" + pts_body(67)).find("line 1"), std::string::npos);
   EXPECT_FALSE(what_of("").empty());
 }
@@ -153,24 +155,32 @@ TEST(ParseImglab, ReadsBoxesIgnoreFlagsAndParts) {
 
 TEST(ParseImglab, RejectsNonImglabAndBrokenBoxes) {
   EXPECT_THROW(parse_imglab("<opencv_storage/>", "c.xml"), mealassist::IoError);
-  EXPECT_THROW(parse_imglab("<dataset><images><image file='a'><box top='x' left='1' width='2' height='3'/>"
-                            "</image></images></dataset>",
-                            "d.xml"),
-               mealassist::IoError);
-  EXPECT_THROW(parse_imglab("<dataset><images><image file='a'><box top='1' left='1' width='0' height='3'/>"
-                            "</image></images></dataset>",
-                            "e.xml"),
-               mealassist::IoError);
+  EXPECT_THROW(
+      parse_imglab("<dataset><images><image file='a'><box top='x' left='1' width='2' height='3'/>"
+                   "</image></images></dataset>",
+                   "d.xml"),
+      mealassist::IoError);
+  EXPECT_THROW(
+      parse_imglab("<dataset><images><image file='a'><box top='1' left='1' width='0' height='3'/>"
+                   "</image></images></dataset>",
+                   "e.xml"),
+      mealassist::IoError);
 }
 
 TEST(ParseMouthOpenCsv, ReadsLabelsAndPointsAndListsBadRows) {
   std::string pts;
   for (int i = 0; i < 136; ++i) pts += (i ? ", " : "") + std::to_string(i);
-  const std::string text = "filename,smile,mouth_open,points,labeled\n"
-                           "a.jpg,1,0,\"" + pts + "\",True\n"
-                           "b.jpg,0,1,\"1, 2, 3\",True\n"
-                           "c.jpg,0,maybe,\"" + pts + "\",True\n"
-                           "d.jpg,0,1,\"" + pts + "\",True\n";
+  const std::string text =
+      "filename,smile,mouth_open,points,labeled\n"
+      "a.jpg,1,0,\"" +
+      pts +
+      "\",True\n"
+      "b.jpg,0,1,\"1, 2, 3\",True\n"
+      "c.jpg,0,maybe,\"" +
+      pts +
+      "\",True\n"
+      "d.jpg,0,1,\"" +
+      pts + "\",True\n";
   std::vector<CsvProblem> problems;
   const auto rows = parse_mouth_open_csv(text, "t.csv", problems);
   ASSERT_EQ(rows.size(), 2u);
@@ -192,8 +202,8 @@ TEST(LoadDataset, ReadsPtsBesideImagesAndSkipsBrokenFilesByName) {
   d.image("faces/b.png");
   d.write("faces/b.pts", pts_body());
   d.image("faces/c.jpg");
-  d.write("faces/c.pts", pts_body(12));          // broken
-  d.write("faces/lonely.pts", pts_body());       // no image
+  d.write("faces/c.pts", pts_body(12));                             // broken
+  d.write("faces/lonely.pts", pts_body());                          // no image
   d.write("faces/calib.xml", "<opencv_storage></opencv_storage>");  // unknown XML
   d.image("faces/unlabelled.jpg");
   d.write("notes.txt", "hello");
@@ -202,7 +212,7 @@ TEST(LoadDataset, ReadsPtsBesideImagesAndSkipsBrokenFilesByName) {
   EXPECT_EQ(ds.formats, std::vector<std::string>{"pts"});
   EXPECT_EQ(ds.faces[0].id, "faces/a");
   EXPECT_EQ(ds.faces[0].landmark_source, LandmarkSource::human);
-  EXPECT_FLOAT_EQ(ds.faces[0].face_box.x, 9.5f);    // bbox of the 0-based points
+  EXPECT_FLOAT_EQ(ds.faces[0].face_box.x, 9.5f);  // bbox of the 0-based points
   EXPECT_FLOAT_EQ(ds.faces[0].face_box.width, 67.f);
   ASSERT_TRUE(ds.faces[0].mouth_open.has_value());
   EXPECT_EQ(ds.faces[1].image.extension(), ".png");
@@ -219,21 +229,24 @@ TEST(LoadDataset, ReadsPtsBesideImagesAndSkipsBrokenFilesByName) {
 TEST(LoadDataset, ReadsImglabOnceAndTheMouthOpenCsv) {
   TempDir d;
   d.image("x/p.jpg");
-  const std::string xml = "<dataset><images><image file='p.jpg'><box top='10' left='20' width='30' height='40'/>"
-                          "<box top='1' left='1' width='9' height='9' ignore='1'/></image></images></dataset>";
+  const std::string xml =
+      "<dataset><images><image file='p.jpg'><box top='10' left='20' width='30' height='40'/>"
+      "<box top='1' left='1' width='9' height='9' ignore='1'/></image></images></dataset>";
   d.write("x/testing.xml", xml);
   d.write("x/testing_with_parts.xml", xml);  // the same boxes again
   std::string pts;
-  for (int i = 0; i < 68; ++i) pts += (i ? ", " : "") + std::to_string(10 + i) + ", " + std::to_string(20 + i);
+  for (int i = 0; i < 68; ++i)
+    pts += (i ? ", " : "") + std::to_string(10 + i) + ", " + std::to_string(20 + i);
   d.image("y/images/00004_0.jpg");
   d.image("y/images/12345_1_0.jpg");
-  d.image("y/images/person_0.jpg");     // HELEN crops with one underscore: not selfies
+  d.image("y/images/person_0.jpg");  // HELEN crops with one underscore: not selfies
   d.image("y/images/2382SJ8_0.jpg");
   d.image("y/images/01741_12.jpg");
-  d.write("y/annotations.csv", "filename,smile,mouth_open,points,labeled\n00004_0.jpg,0,1,\"" + pts +
-                                   "\",True\n12345_1_0.jpg,0,0,\"" + pts + "\",True\nmissing.jpg,0,0,\"" + pts +
-                                   "\",True\nperson_0.jpg,0,0,\"" + pts + "\",True\n2382SJ8_0.jpg,0,0,\"" + pts +
-                                   "\",True\n01741_12.jpg,0,0,\"" + pts + "\",True\n");
+  d.write("y/annotations.csv",
+          "filename,smile,mouth_open,points,labeled\n00004_0.jpg,0,1,\"" + pts +
+              "\",True\n12345_1_0.jpg,0,0,\"" + pts + "\",True\nmissing.jpg,0,0,\"" + pts +
+              "\",True\nperson_0.jpg,0,0,\"" + pts + "\",True\n2382SJ8_0.jpg,0,0,\"" + pts +
+              "\",True\n01741_12.jpg,0,0,\"" + pts + "\",True\n");
   const Dataset a = load_dataset(d.path() / "x");
   ASSERT_EQ(a.faces.size(), 1u);  // ignore='1' dropped, duplicate XML read once
   EXPECT_EQ(a.faces[0].face_box, cv::Rect2f(20, 10, 30, 40));

@@ -46,8 +46,8 @@ std::string pts_square(float x0, float y0, float size) {
   // 68 points spread over a square face box (only the box and IOD matter here).
   std::ostringstream s;
   for (int i = 0; i < 68; ++i)
-    s << (x0 + 1 + size * static_cast<float>(i % 9) / 8.f) << ' ' << (y0 + 1 + size * static_cast<float>(i / 9) / 7.f)
-      << '\n';
+    s << (x0 + 1 + size * static_cast<float>(i % 9) / 8.f) << ' '
+      << (y0 + 1 + size * static_cast<float>(i / 9) / 7.f) << '\n';
   return s.str();
 }
 
@@ -116,7 +116,8 @@ TEST(RunEvaluation, LeavesOutFacesWithBrokenAnnotationByName) {
     for (const auto& l : lines) out << l << '\n';
   }
   std::ofstream(f.root / "pair.xml")
-      << "<dataset><images><image file='broken.jpg'><box top='10' left='20' width='30' height='40'/>"
+      << "<dataset><images><image file='broken.jpg'><box top='10' left='20' width='30' "
+         "height='40'/>"
          "<box top='60' left='20' width='30' height='40'/></image></images></dataset>";
   std::ofstream(f.root / "broken.jpg") << "not a jpeg";
   std::vector<std::unique_ptr<Method>> methods;
@@ -131,7 +132,8 @@ TEST(RunEvaluation, LeavesOutFacesWithBrokenAnnotationByName) {
   ASSERT_EQ(why.size(), 3u);
   for (const auto& [id, reason] : why) {
     if (id.find("huge") != std::string::npos || id.find("beside") != std::string::npos)
-      EXPECT_NE(reason.find("does not fit the 400 x 400 photo"), std::string::npos) << id << ": " << reason;
+      EXPECT_NE(reason.find("does not fit the 400 x 400 photo"), std::string::npos)
+          << id << ": " << reason;
     else
       EXPECT_NE(reason.find("inter-ocular distance"), std::string::npos) << id << ": " << reason;
   }

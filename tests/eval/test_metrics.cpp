@@ -1,9 +1,9 @@
 // Metrics and the 68-point derivations on hand-made cases.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "mealassist/eval/landmarks.hpp"
 #include "mealassist/eval/metrics.hpp"
@@ -56,7 +56,7 @@ TEST(DerivePoints, OpenRatioIsTheInnerLipGapOverMouthWidth) {
 
 TEST(HeadPose, YawFollowsTheNoseAlongTheEyeLineAndBinsName) {
   EXPECT_NEAR(head_pose(face()).yaw_index, 0.0, 1e-9);
-  EXPECT_NEAR(head_pose(face(0, 25)).yaw_index, 0.5, 1e-6);   // nose a quarter IOD to the right
+  EXPECT_NEAR(head_pose(face(0, 25)).yaw_index, 0.5, 1e-6);    // nose a quarter IOD to the right
   EXPECT_NEAR(head_pose(face(0, -50)).yaw_index, -1.0, 1e-6);  // over the left eye corner
   EXPECT_EQ(yaw_bin(0.1), "yaw frontal");
   EXPECT_EQ(yaw_bin(-0.3), "yaw turned");

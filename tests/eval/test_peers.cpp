@@ -1,11 +1,11 @@
 // The peer detectors (OpenCV Haar, dlib HOG + 68 landmarks) load their models and find a
 // real face. Skips when the model files or ../shared/data are absent.
-#include <filesystem>
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/peers/peers.hpp"

@@ -19,17 +19,18 @@ bool contains(const std::string& s, const std::string& what) {
   return s.find(what) != std::string::npos;
 }
 
-const std::string kOut = (fs::temp_directory_path() /
-                          ("mealassist_train_cli_" + std::to_string(::getpid()) + ".bin"))
-                             .string();
+const std::string kOut =
+    (fs::temp_directory_path() / ("mealassist_train_cli_" + std::to_string(::getpid()) + ".bin"))
+        .string();
 
 TEST(TrainCli, HelpExitsZeroAndListsTheOptions) {
   for (const char* h : {"--help", "-h"}) {
     const CliResult r = train(h);
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 0) << r.describe();
-    for (const char* opt : {"--dataset", "--negatives", "--out", "--limit", "--stages", "--skip-fold",
-                            "--synthetic", "--augment", "--local-stages", "--scan-gates", "--gate-keep"})
+    for (const char* opt :
+         {"--dataset", "--negatives", "--out", "--limit", "--stages", "--skip-fold", "--synthetic",
+          "--augment", "--local-stages", "--scan-gates", "--gate-keep"})
       EXPECT_TRUE(contains(r.out, opt)) << opt << "\n" << r.out;
   }
 }
@@ -39,9 +40,9 @@ TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
     std::string args, message;
   };
   const Case cases[] = {
-      {"--negatives /tmp --out " + kOut, "--dataset"},             // no --dataset
-      {"--dataset /tmp --negatives /tmp", "--out"},                // no --out
-      {"--dataset /tmp --out " + kOut, "--negatives"},             // no --negatives
+      {"--negatives /tmp --out " + kOut, "--dataset"},                          // no --dataset
+      {"--dataset /tmp --negatives /tmp", "--out"},                             // no --out
+      {"--dataset /tmp --out " + kOut, "--negatives"},                          // no --negatives
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --bogus", "bogus"},  // unknown flag
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --limit -3", "--limit"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " extra", "extra"},
@@ -64,7 +65,8 @@ TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
 }
 
 TEST(TrainCli, AMissingDatasetFolderExitsOneNamingIt) {
-  const CliResult r = train("--dataset /nonexistent/mealassist_faces --negatives /tmp --out " + kOut);
+  const CliResult r =
+      train("--dataset /nonexistent/mealassist_faces --negatives /tmp --out " + kOut);
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_TRUE(contains(r.err, "/nonexistent/mealassist_faces")) << r.describe();
@@ -84,7 +86,8 @@ TEST(TrainCli, BadOpenScoreOptionsFailNamingThem) {
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_NE(r.exit_code, 0) << r.describe();
   EXPECT_TRUE(contains(r.err, "--open-shape")) << r.describe();
-  r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --refit-open /nonexistent/model.bin");
+  r = train("--dataset /tmp --negatives /tmp --out " + kOut +
+            " --refit-open /nonexistent/model.bin");
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_NE(r.exit_code, 0) << r.describe();
   EXPECT_TRUE(contains(r.err, "/nonexistent/model.bin")) << r.describe();

@@ -1,20 +1,19 @@
 // Training the default preset's face alignment (eval/train.hpp): the mirror map, option and
 // input checks, and a small real training run (skipped when ../shared/data is absent).
-#include "common/temp_dir.hpp"
-#include "mealassist/eval/train.hpp"
-
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
+#include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
+#include "mealassist/eval/train.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
 
@@ -125,7 +124,12 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.keep_faces = -0.1; }, "--keep-faces");
   bad([](TrainOptions& o) { o.keep_faces = std::nan(""); }, "--keep-faces");
   bad([](TrainOptions& o) { o.tree_levels = 33; }, "--tree-levels");
-  bad([](TrainOptions& o) { o.tree_levels = 2; o.trees = 0; }, "--trees");
+  bad(
+      [](TrainOptions& o) {
+        o.tree_levels = 2;
+        o.trees = 0;
+      },
+      "--trees");
   bad([](TrainOptions& o) { o.tree_depth = 9; }, "--tree-depth");
   bad([](TrainOptions& o) { o.tree_pool = 1; }, "--tree-pool");
   bad([](TrainOptions& o) { o.tree_starts = 7; }, "--tree-starts");  // more than --starts (6)
@@ -180,11 +184,13 @@ TEST_F(TrainFolder, TooFewFacesThrowAConfigErrorCountingThem) {
 // memory) is left out by name, not counted and not fatal.
 TEST_F(TrainFolder, AFaceWithABrokenBoxIsLeftOutByName) {
   write_faces(5);
-  ASSERT_TRUE(cv::imwrite((dir_ / "huge.png").string(), cv::Mat(480, 640, CV_8UC3, cv::Scalar(60, 90, 160))));
+  ASSERT_TRUE(cv::imwrite((dir_ / "huge.png").string(),
+                          cv::Mat(480, 640, CV_8UC3, cv::Scalar(60, 90, 160))));
   {
     std::ofstream pts(dir_ / "huge.pts");
     for (int k = 0; k < 68; ++k)
-      pts << 320 + 90000 * std::cos(2 * M_PI * k / 68.0) << " " << 240 + 90000 * std::sin(2 * M_PI * k / 68.0) << "\n";
+      pts << 320 + 90000 * std::cos(2 * M_PI * k / 68.0) << " "
+          << 240 + 90000 * std::sin(2 * M_PI * k / 68.0) << "\n";
   }
   TrainOptions o;
   o.datasets = {dir_};
@@ -197,7 +203,8 @@ TEST_F(TrainFolder, AFaceWithABrokenBoxIsLeftOutByName) {
     EXPECT_TRUE(contains(e.what(), "only 5 colour faces")) << e.what();
   }
   bool named = false;
-  for (const auto& s : sum.skipped) named = named || (contains(s, "huge") && contains(s, "does not fit"));
+  for (const auto& s : sum.skipped)
+    named = named || (contains(s, "huge") && contains(s, "does not fit"));
   EXPECT_TRUE(named);
 }
 
@@ -335,7 +342,8 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
   EXPECT_EQ(back.serialize(), bytes);
   // The model aligns alike after the round trip (its mean shapes are stored as float32).
   const auto f = io::render_synthetic_face(io::SyntheticFaceParams{});
-  const vision::RgbView v{f.bgr.data, f.bgr.cols, f.bgr.rows, f.bgr.step[0], vision::ChannelOrder::bgr};
+  const vision::RgbView v{f.bgr.data, f.bgr.cols, f.bgr.rows, f.bgr.step[0],
+                          vision::ChannelOrder::bgr};
   vision::AlignScratch s1, s2;
   s1.reserve(m);
   s2.reserve(back);
@@ -363,17 +371,17 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   TrainSummary sum;
   const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
   ASSERT_EQ(base.open_shape, 0);
-  const fs::path file = fs::temp_directory_path() /
-                        ("mealassist_refit_" + std::to_string(::getpid()) + ".bin");
+  const fs::path file =
+      fs::temp_directory_path() / ("mealassist_refit_" + std::to_string(::getpid()) + ".bin");
   eval::write_align_model(base, file);
   const vision::AlignModel stored = eval::read_align_model(file);
   TrainOptions r = o;
   r.refit_open = file;
   r.open_shape = true;
-  r.stages = 5;         // unused when refitting
-  r.tree_levels = 0;    // unused
+  r.stages = 5;          // unused when refitting
+  r.tree_levels = 0;     // unused
   r.align_window = 3.5;  // unused: the starts are in the model's geometry
-  r.negatives.clear();  // not needed
+  r.negatives.clear();   // not needed
   TrainSummary rs;
   const vision::AlignModel m = eval::train_alignment(r, rs, quiet);
   fs::remove(file);
@@ -383,7 +391,8 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   EXPECT_GT(rs.gate_crops, 0);
   EXPECT_TRUE(std::isnan(rs.gate_free_pass));
   ASSERT_EQ(m.stages.size(), stored.stages.size());
-  for (std::size_t k = 0; k < m.stages.size(); ++k) EXPECT_EQ(m.stages[k].w, stored.stages[k].w) << k;
+  for (std::size_t k = 0; k < m.stages.size(); ++k)
+    EXPECT_EQ(m.stages[k].w, stored.stages[k].w) << k;
   EXPECT_EQ(m.face.w, stored.face.w);
   EXPECT_EQ(m.face_threshold, stored.face_threshold);
   EXPECT_EQ(m.init_side, stored.init_side);

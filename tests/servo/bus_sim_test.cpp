@@ -1,9 +1,8 @@
 // The real driver (TermiosSerialPort + IcsBus / Rcb4Bus) against the simulated board on a
 // pseudo-terminal, end to end: moves, reads, echo, the ID-0 quirk, every injected fault,
 // bounded retries, and the safe range (nothing outside it ever reaches the line).
-#include <gtest/gtest.h>
-
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -66,7 +65,9 @@ SimConfig fast_servos() {
 
 class BothProtocols : public ::testing::TestWithParam<Protocol> {};
 INSTANTIATE_TEST_SUITE_P(Servo, BothProtocols, ::testing::Values(Protocol::kIcs, Protocol::kRcb4),
-                         [](const auto& param_info) { return std::string(to_string(param_info.param)); });
+                         [](const auto& param_info) {
+                           return std::string(to_string(param_info.param));
+                         });
 
 TEST_P(BothProtocols, MoveReachesTargetAndReadReportsIt) {
   Rig rig(GetParam(), fast_servos());
@@ -166,11 +167,13 @@ struct FaultCase {
 class EveryFault : public ::testing::TestWithParam<std::tuple<Protocol, FaultCase>> {};
 INSTANTIATE_TEST_SUITE_P(
     Servo, EveryFault,
-    ::testing::Combine(::testing::Values(Protocol::kIcs, Protocol::kRcb4),
-                       ::testing::Values(FaultCase{SimFaultKind::kSilence, Fault::kTimeout, Fault::kTimeout},
-                                         FaultCase{SimFaultKind::kBadChecksum, Fault::kBadData, Fault::kBadChecksum},
-                                         FaultCase{SimFaultKind::kGarbage, Fault::kWrongCommand, Fault::kBadLength},
-                                         FaultCase{SimFaultKind::kLate, Fault::kTimeout, Fault::kTimeout})),
+    ::testing::Combine(
+        ::testing::Values(Protocol::kIcs, Protocol::kRcb4),
+        ::testing::Values(
+            FaultCase{SimFaultKind::kSilence, Fault::kTimeout, Fault::kTimeout},
+            FaultCase{SimFaultKind::kBadChecksum, Fault::kBadData, Fault::kBadChecksum},
+            FaultCase{SimFaultKind::kGarbage, Fault::kWrongCommand, Fault::kBadLength},
+            FaultCase{SimFaultKind::kLate, Fault::kTimeout, Fault::kTimeout})),
     [](const auto& param_info) {
       return std::string(to_string(std::get<0>(param_info.param))) + "_" +
              std::string(to_string(std::get<1>(param_info.param).kind));
@@ -417,7 +420,8 @@ TEST(IcsBusRead, Ics35ServoWithoutHistoryReportsUnsupportedAndStaysFree) {
 
 /// Reads servo `id` until it reports a position strictly between `from` and `to` (mid-way),
 /// or `limit` passes; the last result is returned.
-BusResult read_until_midway(ServoBus& bus, int id, int from, int to, std::chrono::milliseconds limit) {
+BusResult read_until_midway(ServoBus& bus, int id, int from, int to,
+                            std::chrono::milliseconds limit) {
   const auto deadline = std::chrono::steady_clock::now() + limit;
   BusResult r;
   do {
@@ -461,13 +465,15 @@ TEST(IcsBusRead, ReadAfterAnotherClientFreedTheServoDoesNotReEnergiseIt) {
     auto r = rig.bus->read_position(1);
     EXPECT_TRUE(rig.board.is_free(1)) << "ics36=" << ics36;
     for (std::size_t i = before; i < rig.board.frames().size(); ++i)
-      EXPECT_EQ(rig.board.frames()[i], ics::encode_read(1, ics::Sub::kPosition)) << to_hex(rig.board.frames()[i]);
+      EXPECT_EQ(rig.board.frames()[i], ics::encode_read(1, ics::Sub::kPosition))
+          << to_hex(rig.board.frames()[i]);
     if (ics36) {
       ASSERT_TRUE(r.ok()) << r.detail;
       EXPECT_EQ(r.position_counts, 8500);
     } else {
       EXPECT_EQ(r.fault, Fault::kUnsupported);
-      EXPECT_NE(r.detail.find("Nothing was sent that could move it"), std::string::npos) << r.detail;
+      EXPECT_NE(r.detail.find("Nothing was sent that could move it"), std::string::npos)
+          << r.detail;
       // Known ICS 3.5 now: the next read sends nothing at all.
       const std::size_t n = rig.board.frames().size();
       EXPECT_EQ(rig.bus->read_position(1).fault, Fault::kUnsupported);
@@ -500,7 +506,8 @@ TEST(IcsBusRead, HoldOfAnIcs35ServoCapturesWithFreeAndNeverResendsTheOldTarget) 
   ASSERT_GE(frames.size(), 3u);
   EXPECT_EQ(frames[frames.size() - 2], ics::encode_free(1));
   EXPECT_EQ(frames.back(), ics::encode_position(1, *h.position_counts));
-  for (std::size_t i = 1; i < frames.size(); ++i) EXPECT_NE(frames[i], ics::encode_position(1, 8500));
+  for (std::size_t i = 1; i < frames.size(); ++i)
+    EXPECT_NE(frames[i], ics::encode_position(1, 8500));
 }
 
 TEST(IcsBusId, ReadsAndWritesTheIdOfASingleServo) {
@@ -575,7 +582,10 @@ TEST(BusConfig, RejectsUnsafeOrMalformedSettings) {
   bad([](BusConfig& c) { c.reply_timeout = 0ms; });
   bad([](BusConfig& c) { c.ids = {1, 1}; });
   bad([](BusConfig& c) { c.ids = {32}; });
-  bad([](BusConfig& c) { c.protocol = Protocol::kRcb4; c.ids = {18}; });
+  bad([](BusConfig& c) {
+    c.protocol = Protocol::kRcb4;
+    c.ids = {18};
+  });
   bad([](BusConfig& c) { c.rcb4_speed_frames = 0; });
   EXPECT_NO_THROW(BusConfig{}.validate());
 }

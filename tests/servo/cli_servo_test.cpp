@@ -15,7 +15,9 @@ using mealassist::test::CliResult;
 // Fields used: exit_code, out (stdout), all (stdout and stderr).
 CliResult run(const std::string& args) { return mealassist::test::run_cli("servo " + args); }
 
-bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+bool has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
 
 TEST(ServoCli, DryRunPrintsTheIcsFramesOnePerLine) {
   auto r = run("--protocol ics --dry-run home");
@@ -32,13 +34,18 @@ TEST(ServoCli, DryRunPrintsTheIcsFramesOnePerLine) {
 
 TEST(ServoCli, DryRunPrintsTheRcb4Packets) {
   // Servos 1,2,3 on SIO1-4 are icsNo 2,4,6; home is one 0x10 packet, default 2 frames.
-  EXPECT_EQ(run("--protocol rcb4 --dry-run home").out, "0F 10 54 00 00 00 00 02 4C 1D 4C 1D 4C 1D B0\n");
+  EXPECT_EQ(run("--protocol rcb4 --dry-run home").out,
+            "0F 10 54 00 00 00 00 02 4C 1D 4C 1D 4C 1D B0\n");
   // ID 0 on SIO1-4, 30 frames: KONDO.md R8.
-  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 --frames 30 move --pos 7500").out, "07 0F 00 1E 4C 1D 9D\n");
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 --frames 30 move --pos 7500").out,
+            "07 0F 00 1E 4C 1D 9D\n");
   EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 free").out, "07 0F 00 01 00 80 97\n");  // R10
-  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 read").out, "0A 00 20 00 00 00 94 00 02 C0\n");  // R19
-  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 16 read").out, "0A 00 20 00 00 00 14 03 02 43\n");  // R20
-  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 ping").out, "04 FE 06 08\n0A 00 20 00 00 00 94 00 02 C0\n");
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 read").out,
+            "0A 00 20 00 00 00 94 00 02 C0\n");  // R19
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 16 read").out,
+            "0A 00 20 00 00 00 14 03 02 43\n");  // R20
+  EXPECT_EQ(run("--protocol rcb4 --dry-run --id 0 ping").out,
+            "04 FE 06 08\n0A 00 20 00 00 00 94 00 02 C0\n");
 }
 
 TEST(ServoCli, DryRunOpensNoPortEvenAMissingOne) {
@@ -53,8 +60,8 @@ TEST(ServoCli, UnsafeTargetIsRefusedBeforeAnythingIsOpenedOrSent) {
   for (const char* args : {"--dry-run --id 1 move --pos 12000", "--dry-run --id 1 move --pos 3499",
                            "--dry-run --id 1 move --pos 3600", "--dry-run --id 3 move --pos 11400",
                            "--port /dev/ttyUSB-mealassist-missing --id 1 move --pos 2000",
-                           "--dry-run --safe-min 6000 --id 1 move --pos 5999", "--port sim --id 2 move --pos 0",
-                           "--port sim --id 2 move --pos 3999"}) {
+                           "--dry-run --safe-min 6000 --id 1 move --pos 5999",
+                           "--port sim --id 2 move --pos 0", "--port sim --id 2 move --pos 3999"}) {
     auto r = run(args);
     EXPECT_EQ(r.exit_code, 1) << args;
     EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;  // no frame printed
@@ -93,10 +100,12 @@ TEST(ServoCli, SimPortPingsMovesAndReadsThroughTheRealDriver) {
     EXPECT_TRUE(has(p.out, "servo 1: answers")) << p.out;
     EXPECT_TRUE(has(p.out, "servo 3: answers")) << p.out;
     EXPECT_TRUE(has(p.all, "/dev/pts/")) << p.all;
-    auto m = run(std::string("--port sim --protocol ") + protocol + " --id 2 move --pos 9000 --wait");
+    auto m =
+        run(std::string("--port sim --protocol ") + protocol + " --id 2 move --pos 9000 --wait");
     EXPECT_EQ(m.exit_code, 0) << m.all;
     EXPECT_TRUE(has(m.out, "servo 2: moving to 9000 counts")) << m.out;
-    // Arrived within the 10-count arrival tolerance (8990..9010: "at 8995" is as good as "at 9003").
+    // Arrived within the 10-count arrival tolerance (8990..9010: "at 8995" is as good as "at
+    // 9003").
     const auto at = m.out.find("servo 2: at ");
     ASSERT_NE(at, std::string::npos) << m.out;
     const int arrived = std::stoi(m.out.substr(at + 12));
@@ -115,7 +124,8 @@ TEST(ServoCli, VerboseLogsEveryFrameWithItsReply) {
 }
 
 TEST(ServoCli, NoReplyIsAClearMessageAndExitOne) {
-  auto r = run("--port sim --protocol ics --sim-fault silence --timeout-ms 20 --retries 1 --id 1 ping");
+  auto r =
+      run("--port sim --protocol ics --sim-fault silence --timeout-ms 20 --retries 1 --id 1 ping");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_TRUE(has(r.all, "no reply")) << r.all;
   EXPECT_TRUE(has(r.all, "2 attempt")) << r.all;

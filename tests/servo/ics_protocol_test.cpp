@@ -169,10 +169,12 @@ TEST(IcsDecode, RejectsGarbageWithAReason) {
     EXPECT_EQ(d.fault, c.fault) << c.reply << ": " << d.detail;
     EXPECT_FALSE(d.detail.empty()) << c.reply;
   }
-  EXPECT_EQ(ics::decode_read_reply(H("21 02 1E"), 1, ics::Sub::kStretch).fault, Fault::kWrongCommand);
+  EXPECT_EQ(ics::decode_read_reply(H("21 02 1E"), 1, ics::Sub::kStretch).fault,
+            Fault::kWrongCommand);
   EXPECT_EQ(ics::decode_read_reply(H("22 01 1E"), 1, ics::Sub::kStretch).fault, Fault::kWrongId);
   EXPECT_EQ(ics::decode_read_reply(H("21 01 9E"), 1, ics::Sub::kStretch).fault, Fault::kBadData);
-  EXPECT_EQ(ics::decode_write_reply(H("4A 02 63"), 10, ics::Sub::kSpeed, 100).fault, Fault::kBadData);
+  EXPECT_EQ(ics::decode_write_reply(H("4A 02 63"), 10, ics::Sub::kSpeed, 100).fault,
+            Fault::kBadData);
   EXPECT_EQ(ics::decode_id_reply(H("74")).fault, Fault::kWrongCommand);
   EXPECT_EQ(ics::decode_id_reply(H("F4 F4")).fault, Fault::kBadLength);
 }
@@ -200,11 +202,24 @@ TEST(IcsEeprom, ParsesTheDefaultImageOfTheSources) {
   // safe timer 250, max 11500, min 3500, baud 10, temp 80, current 63, response 3, offset 0.
   std::array<std::uint8_t, 64> im{};
   auto put = [&](int first, int count, int value) {
-    for (int i = count - 1; i >= 0; --i, value >>= 4) im[static_cast<std::size_t>(first - 1 + i)] = value & 0xF;
+    for (int i = count - 1; i >= 0; --i, value >>= 4)
+      im[static_cast<std::size_t>(first - 1 + i)] = value & 0xF;
   };
-  put(1, 2, 0x5A); put(3, 2, 60); put(5, 2, 127); put(7, 2, 1); put(9, 2, 2); put(11, 2, 40);
-  put(13, 2, 250); put(17, 4, 11500); put(21, 4, 3500); put(27, 2, 10); put(29, 2, 80);
-  put(31, 2, 63); put(51, 2, 3); put(53, 2, 255); put(57, 2, 7);
+  put(1, 2, 0x5A);
+  put(3, 2, 60);
+  put(5, 2, 127);
+  put(7, 2, 1);
+  put(9, 2, 2);
+  put(11, 2, 40);
+  put(13, 2, 250);
+  put(17, 4, 11500);
+  put(21, 4, 3500);
+  put(27, 2, 10);
+  put(29, 2, 80);
+  put(31, 2, 63);
+  put(51, 2, 3);
+  put(53, 2, 255);
+  put(57, 2, 7);
   auto d = ics::parse_eeprom(im);
   ASSERT_TRUE(d.ok()) << d.detail;
   EXPECT_EQ(d.value->stretch_gain, 60);

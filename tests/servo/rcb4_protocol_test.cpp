@@ -60,8 +60,10 @@ TEST(Rcb4Encode, SingleServoR8FreeR10HoldR11) {
 TEST(Rcb4Encode, MultiServoR13HoldR14FreeR15) {
   EXPECT_EQ(rcb4::encode_multi_servo({{34, 7500, 0}, {32, 7500, 0}}, 127),
             H("0D 10 00 00 00 00 05 7F 4C 1D 4C 1D 73"));
-  EXPECT_EQ(rcb4::encode_multi_servo({{32, rcb4::kHoldValue, 0}}, 127), H("0B 10 00 00 00 00 01 7F FF 7F 19"));
-  EXPECT_EQ(rcb4::encode_multi_servo({{32, rcb4::kFreeValue, 0}}, 127), H("0B 10 00 00 00 00 01 7F 00 80 1B"));
+  EXPECT_EQ(rcb4::encode_multi_servo({{32, rcb4::kHoldValue, 0}}, 127),
+            H("0B 10 00 00 00 00 01 7F FF 7F 19"));
+  EXPECT_EQ(rcb4::encode_multi_servo({{32, rcb4::kFreeValue, 0}}, 127),
+            H("0B 10 00 00 00 00 01 7F 00 80 1B"));
 }
 
 TEST(Rcb4Encode, MultiServoSortsByIcsNumberSoValuesFollowTheMask) {
@@ -71,7 +73,8 @@ TEST(Rcb4Encode, MultiServoSortsByIcsNumberSoValuesFollowTheMask) {
 }
 
 TEST(Rcb4Encode, ParamStretchR17SpeedR18) {
-  EXPECT_EQ(rcb4::encode_servo_param(1, {{2, 60, 0}, {0, 60, 0}}), H("0B 12 05 00 00 00 00 01 3C 3C 9B"));
+  EXPECT_EQ(rcb4::encode_servo_param(1, {{2, 60, 0}, {0, 60, 0}}),
+            H("0B 12 05 00 00 00 00 01 3C 3C 9B"));
   EXPECT_EQ(rcb4::encode_servo_param(2, {{32, 127, 0}}), H("0A 12 00 00 00 00 01 02 7F 9E"));
 }
 
@@ -84,14 +87,14 @@ TEST(Rcb4Encode, ReadCurrentPositionR19R20R21) {
   auto d = rcb4::decode_position_reply(rcb4::make_packet(0x00, H("4C 1D")));
   ASSERT_TRUE(d.ok()) << d.detail;
   EXPECT_EQ(*d.value, 7500);
-  EXPECT_EQ(*rcb4::decode_position_reply(rcb4::make_packet(0x00, H("FF FF"))).value, -1);  // signed <h
+  EXPECT_EQ(*rcb4::decode_position_reply(rcb4::make_packet(0x00, H("FF FF"))).value,
+            -1);  // signed <h
 }
 
 TEST(Rcb4Decode, AckFormsOfSection22) {
-  const std::pair<const char*, std::uint8_t> acks[] = {{"04 00 06 0A", 0x00}, {"04 0F 06 19", 0x0F},
-                                                       {"04 10 06 1A", 0x10}, {"04 11 06 1B", 0x11},
-                                                       {"04 12 06 1C", 0x12}, {"04 0C 06 16", 0x0C},
-                                                       {"04 FE 06 08", 0xFE}};
+  const std::pair<const char*, std::uint8_t> acks[] = {
+      {"04 00 06 0A", 0x00}, {"04 0F 06 19", 0x0F}, {"04 10 06 1A", 0x10}, {"04 11 06 1B", 0x11},
+      {"04 12 06 1C", 0x12}, {"04 0C 06 16", 0x0C}, {"04 FE 06 08", 0xFE}};
   for (const auto& [hex, cmd] : acks) {
     EXPECT_EQ(rcb4::make_packet(cmd, {rcb4::kAck}), H(hex));
     auto d = rcb4::decode_ack(H(hex), cmd);
@@ -116,7 +119,8 @@ TEST(Rcb4Decode, RejectsGarbageWithAReason) {
   EXPECT_EQ(rcb4::decode_ack(H("05 0F 06 00 1A"), 0x0F).fault, Fault::kBadLength);
   EXPECT_EQ(rcb4::decode_position_reply(H("04 00 06 0A")).fault, Fault::kBadLength);
   EXPECT_EQ(rcb4::decode_position_reply(H("04 00 15 19")).fault, Fault::kNak);
-  EXPECT_EQ(rcb4::decode_position_reply(rcb4::make_packet(0x0F, H("4C 1D"))).fault, Fault::kWrongCommand);
+  EXPECT_EQ(rcb4::decode_position_reply(rcb4::make_packet(0x0F, H("4C 1D"))).fault,
+            Fault::kWrongCommand);
   auto d = rcb4::decode_packet(H("0A 00 20"));
   EXPECT_EQ(d.fault, Fault::kBadLength);
   EXPECT_NE(d.detail.find("SIZE"), std::string::npos);
@@ -177,7 +181,8 @@ TEST(Rcb4Property, EveryEncodedPacketHasConsistentSizeAndChecksum) {
     for (int n = 0; n < 36; ++n)
       if (rng() % 3 == 0) v.push_back({n, pos(rng), frames(rng)});
     if (v.empty()) continue;
-    for (const Bytes& b : {rcb4::encode_multi_servo(v, frames(rng)), rcb4::encode_multi_servo_speeds(v)}) {
+    for (const Bytes& b :
+         {rcb4::encode_multi_servo(v, frames(rng)), rcb4::encode_multi_servo_speeds(v)}) {
       auto d = rcb4::decode_packet(b);
       ASSERT_TRUE(d.ok()) << d.detail;
       EXPECT_EQ(b[0], b.size());

@@ -125,7 +125,7 @@ TEST(SimFaults, EachKindChangesTheReplyAsDocumented) {
   {
     SimDevice d(ics_config());
     d.inject({SimFaultKind::kSilence, 1});
-    EXPECT_EQ(all(d.feed(tx, 0)), tx);                       // echo, no reply
+    EXPECT_EQ(all(d.feed(tx, 0)), tx);                      // echo, no reply
     EXPECT_EQ(all(d.feed(tx, 0)), H("81 3A 4C 01 3A 4C"));  // cleared after one reply
   }
   {
@@ -133,7 +133,8 @@ TEST(SimFaults, EachKindChangesTheReplyAsDocumented) {
     d.inject({SimFaultKind::kBadChecksum, -1});
     auto r = all(d.feed(tx, 0));
     EXPECT_EQ(r, H("81 3A 4C 01 3A CC"));
-    EXPECT_EQ(ics::decode_position_reply(Bytes(r.begin() + 3, r.end()), 1, 115200).fault, Fault::kBadData);
+    EXPECT_EQ(ics::decode_position_reply(Bytes(r.begin() + 3, r.end()), 1, 115200).fault,
+              Fault::kBadData);
   }
   {
     SimDevice d(ics_config());
@@ -189,7 +190,8 @@ TEST(SimRcb4, AnswersAckVersionAndMovesOverTheCommandedFrames) {
 
 TEST(SimRcb4, MultiFreeHoldAndParameterCommands) {
   SimDevice d(rcb4_config());
-  EXPECT_EQ(all(d.feed(rcb4::encode_multi_servo({{2, 9000, 0}, {4, 6000, 0}}, 1), 0)), H("04 10 06 1A"));
+  EXPECT_EQ(all(d.feed(rcb4::encode_multi_servo({{2, 9000, 0}, {4, 6000, 0}}, 1), 0)),
+            H("04 10 06 1A"));
   EXPECT_EQ(d.target(1), 9000);
   EXPECT_EQ(d.target(2), 6000);
   EXPECT_EQ(all(d.feed(rcb4::encode_single_servo(4, 1, rcb4::kFreeValue), 0.05)), H("04 0F 06 19"));
@@ -206,10 +208,12 @@ TEST(SimRcb4, NaksBadChecksumsUnknownCommandsAndMissingOrDeadServos) {
   SimDevice d(rcb4_config());
   EXPECT_EQ(all(d.feed(H("07 0F 02 01 4C 1D 00"), 0)), H("04 0F 15 28"));  // bad SUM
   EXPECT_EQ(all(d.feed(rcb4::make_packet(0x0E, {}), 0)), rcb4::make_packet(0x0E, {rcb4::kNak}));
-  EXPECT_EQ(all(d.feed(rcb4::encode_single_servo(20, 1, 7500), 0)), H("04 0F 15 28"));  // nobody there
+  EXPECT_EQ(all(d.feed(rcb4::encode_single_servo(20, 1, 7500), 0)),
+            H("04 0F 15 28"));  // nobody there
   d.inject({SimFaultKind::kDeadServo, -1, 1});
   EXPECT_EQ(all(d.feed(rcb4::encode_single_servo(2, 1, 7500), 0)), H("04 0F 15 28"));
-  EXPECT_EQ(all(d.feed(rcb4::encode_read_ram(rcb4::servo_ram_address(2, 4), 2), 0)), H("04 00 15 19"));
+  EXPECT_EQ(all(d.feed(rcb4::encode_read_ram(rcb4::servo_ram_address(2, 4), 2), 0)),
+            H("04 00 15 19"));
   EXPECT_EQ(all(d.feed(rcb4::encode_single_servo(4, 1, 7500), 0)), H("04 0F 06 19"));
 }
 

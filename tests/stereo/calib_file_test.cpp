@@ -1,12 +1,12 @@
 #include "mealassist/io/calib_file.hpp"
 
 #include <gtest/gtest.h>
-#include <opencv2/core.hpp>
 #include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <regex>
 #include <sstream>
 
@@ -278,7 +278,8 @@ TEST(CalibrationFile, ReaderRefusesImpossibleRigsNamingFileAndField) {
 }  // namespace
 }  // namespace mealassist::io
 
-// ---- calibrations made elsewhere: OpenCV's stereo_calib sample (intrinsics.yml + extrinsics.yml) ----
+// ---- calibrations made elsewhere: OpenCV's stereo_calib sample (intrinsics.yml + extrinsics.yml)
+// ----
 namespace mealassist::io {
 using stereo::StereoCalibration;
 
@@ -286,14 +287,15 @@ namespace {
 
 // Writes the two files as OpenCV's samples/cpp/stereo_calib.cpp does: M1 D1 M2 D2, then R T
 // (and R1 R2 P1 P2 Q, which the reader ignores), T in units of the board's squares.
-void write_opencv_sample(const std::string& intr, const std::string& extr, const StereoCalibration& c,
-                         double square_mm, int n_dist = 8) {
+void write_opencv_sample(const std::string& intr, const std::string& extr,
+                         const StereoCalibration& c, double square_mm, int n_dist = 8) {
   auto k = [](const mealassist::stereo::CameraIntrinsics& i) -> cv::Mat {
     return (cv::Mat_<double>(3, 3) << i.fx_px, 0, i.cx_px, 0, i.fy_px, i.cy_px, 0, 0, 1);
   };
   auto d = [n_dist](const mealassist::stereo::CameraIntrinsics& i) {
     cv::Mat m = cv::Mat::zeros(1, n_dist, CV_64F);
-    const double v[5] = {i.distortion.k1, i.distortion.k2, i.distortion.p1, i.distortion.p2, i.distortion.k3};
+    const double v[5] = {i.distortion.k1, i.distortion.k2, i.distortion.p1, i.distortion.p2,
+                         i.distortion.k3};
     for (int j = 0; j < std::min(5, n_dist); ++j) m.at<double>(0, j) = v[j];
     return m;
   };
@@ -302,7 +304,8 @@ void write_opencv_sample(const std::string& intr, const std::string& extr, const
   fi.release();
   cv::FileStorage fe(extr, cv::FileStorage::WRITE);
   fe << "R" << cv::Mat(3, 3, CV_64F, const_cast<double*>(c.R.data())).clone();
-  const cv::Mat t = (cv::Mat_<double>(3, 1) << c.T_mm[0] / square_mm, c.T_mm[1] / square_mm, c.T_mm[2] / square_mm);
+  const cv::Mat t = (cv::Mat_<double>(3, 1) << c.T_mm[0] / square_mm, c.T_mm[1] / square_mm,
+                     c.T_mm[2] / square_mm);
   fe << "T" << t << "R1" << cv::Mat::eye(3, 3, CV_64F) << "Q" << cv::Mat::eye(4, 4, CV_64F);
   fe.release();
 }
@@ -330,12 +333,14 @@ TEST(OpenCvStereoCalibration, AMissingUnitOrImageSizeIsAskedFor) {
   stereo::testing::TempDir dir;
   write_opencv_sample(dir.file("i.yml"), dir.file("e.yml"), stereo::testing::tilted_rig(), 25.0);
   try {
-    mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 640, 480, 0.0);
+    mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 640, 480,
+                                                   0.0);
     FAIL() << "accepted T without a unit";
   } catch (const mealassist::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("t_unit_mm"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 0, 0, 25.0),
+  EXPECT_THROW(mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"),
+                                                              0, 0, 25.0),
                mealassist::ConfigError);
 }
 
@@ -351,7 +356,8 @@ TEST(OpenCvStereoCalibration, ARationalModelWithNonZeroHigherTermsIsRefusedNamin
   fo << "M1" << m1 << "D1" << d1 << "M2" << m2 << "D2" << d2;
   fo.release();
   try {
-    mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 640, 480, 25.0);
+    mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 640, 480,
+                                                   25.0);
     FAIL();
   } catch (const mealassist::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("D2"), std::string::npos) << e.what();
@@ -367,10 +373,11 @@ TEST(OpenCvStereoCalibration, AWebcamLensThatFoldsInItsCornersIsKeptWithThoseCor
     cam->cx_px = 640, cam->cy_px = 360, cam->distortion = {0.1, -0.2, 0.0, 0.0, -4.0};
   }
   write_opencv_sample(dir.file("i.yml"), dir.file("e.yml"), c, 1.0, 5);
-  const StereoCalibration r =
-      mealassist::io::read_opencv_stereo_calibration(dir.file("i.yml"), dir.file("e.yml"), 1280, 720, 1.0);
+  const StereoCalibration r = mealassist::io::read_opencv_stereo_calibration(
+      dir.file("i.yml"), dir.file("e.yml"), 1280, 720, 1.0);
   mealassist::stereo::NormalizedPoint ideal;
-  EXPECT_FALSE(mealassist::stereo::pixel_to_normalized(r.left, {0.0, 0.0}, ideal));  // past the fold
+  EXPECT_FALSE(
+      mealassist::stereo::pixel_to_normalized(r.left, {0.0, 0.0}, ideal));  // past the fold
   EXPECT_TRUE(mealassist::stereo::pixel_to_normalized(r.left, {640.0, 360.0}, ideal));
 }
 

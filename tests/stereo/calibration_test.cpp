@@ -34,7 +34,8 @@ TEST(AngleModelFit, RecoversYawPitchRollOfAYawOnlyRigExactly) {
   p.camera1 = {60.0, 47.0, 93.1, 90.0, 0.0, 410.0, 290.0};
   p.camera2 = {61.0, 46.0, 87.2, 90.0, 0.0, 395.0, 305.0};
   const StereoCalibration c = calibration_from_angle_model(p, {}, {});
-  for (const auto& [fit, want] : {std::pair{c.angle.camera1, p.camera1}, std::pair{c.angle.camera2, p.camera2}}) {
+  for (const auto& [fit, want] :
+       {std::pair{c.angle.camera1, p.camera1}, std::pair{c.angle.camera2, p.camera2}}) {
     EXPECT_NEAR(fit.alpha_deg, want.alpha_deg, 1e-9);
     EXPECT_NEAR(fit.beta_deg, want.beta_deg, 1e-9);
     EXPECT_NEAR(fit.theta0_deg, want.theta0_deg, 1e-9);

@@ -1,10 +1,10 @@
+#include "mealassist/stereo/experiment.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-
-#include "mealassist/stereo/experiment.hpp"
 
 namespace mealassist::stereo {
 namespace {
@@ -111,7 +111,8 @@ TEST(Spacing, ExactCornersGiveTheSquareSize) {
   const ChessboardObservations obs = simulate_chessboard_views(truth, cfg);
   const PinholeStereoModel m(truth);
   SpacingAccumulator acc;
-  for (size_t i = 0; i < obs.left.size(); ++i) acc.add_board(m, obs.left[i], obs.right[i], 9, 6, 25.0);
+  for (size_t i = 0; i < obs.left.size(); ++i)
+    acc.add_board(m, obs.left[i], obs.right[i], 9, 6, 25.0);
   const SpacingStats s = acc.stats();
   EXPECT_EQ(s.spacings, 3 * (8 * 6 + 9 * 5));
   EXPECT_NEAR(s.mean_mm, 25.0, 1e-6);

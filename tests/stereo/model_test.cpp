@@ -1,3 +1,5 @@
+#include "mealassist/stereo/model.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -5,7 +7,6 @@
 #include <limits>
 #include <random>
 
-#include "mealassist/stereo/model.hpp"
 #include "test_rigs.hpp"
 
 namespace mealassist::stereo {
@@ -116,9 +117,9 @@ TEST(StereoFrame, AxesPointLeftUpForward) {
   const StereoProjection centre = m.project({0, 0, 600});
   const StereoProjection left = m.project({100, 0, 600});  // +X: toward the left camera
   const StereoProjection up = m.project({0, 100, 600});    // +Y: up
-  EXPECT_LT(left.left.x_px, centre.left.x_px);  // appears further left in the image
+  EXPECT_LT(left.left.x_px, centre.left.x_px);             // appears further left in the image
   EXPECT_LT(left.right.x_px, centre.right.x_px);
-  EXPECT_LT(up.left.y_px, centre.left.y_px);    // appears higher in the image
+  EXPECT_LT(up.left.y_px, centre.left.y_px);  // appears higher in the image
   // The left camera sees a point in front of the origin right of its centre, and vice versa.
   EXPECT_GT(centre.left.x_px, 320.0);
   EXPECT_LT(centre.right.x_px, 320.0);
@@ -149,9 +150,10 @@ TEST(ThesisFormulas, Equations25To27RecoverTheProjectedPoint) {
         EXPECT_NEAR(p1, std::atan2(std::hypot(x + L / 2, z), y) / kDeg, 1e-9);
         if (std::abs(t1 - 90) < 1e-3 || std::abs(t2 - 90) < 1e-3) continue;  // tan infinite
         const double tan1 = std::tan(t1 * kDeg), tan2 = std::tan(t2 * kDeg);
-        const double Z = tan1 * tan2 / (tan1 - tan2) * L;                           // (2.5)
-        const double X = (tan1 + tan2) / (2 * (tan2 - tan1)) * L;                   // (2.6)
-        const double Y = tan2 / (std::tan(p1 * kDeg) * std::cos(t1 * kDeg) * (tan1 - tan2)) * L;  // (2.7)
+        const double Z = tan1 * tan2 / (tan1 - tan2) * L;          // (2.5)
+        const double X = (tan1 + tan2) / (2 * (tan2 - tan1)) * L;  // (2.6)
+        const double Y =
+            tan2 / (std::tan(p1 * kDeg) * std::cos(t1 * kDeg) * (tan1 - tan2)) * L;  // (2.7)
         EXPECT_NEAR(Z, z, 1e-7 * z);
         EXPECT_NEAR(X, x, 1e-7 * z);
         EXPECT_NEAR(Y, y, 1e-7 * z);
@@ -172,8 +174,9 @@ TEST(ThesisFormulas, LinearPixelToAngleIsEquations21And22) {
       double theta, phi;
       ASSERT_TRUE(m.pixel_to_angles(1, {x, y}, theta, phi));
       const auto& c = p.camera1;
-      EXPECT_NEAR(theta, (c.theta0_deg + c.alpha_deg / 2) - x / 640.0 * c.alpha_deg, 1e-9);  // (2.1)
-      EXPECT_NEAR(phi, (c.phi0_deg - c.beta_deg / 2) + y / 480.0 * c.beta_deg, 1e-9);        // (2.2)
+      EXPECT_NEAR(theta, (c.theta0_deg + c.alpha_deg / 2) - x / 640.0 * c.alpha_deg,
+                  1e-9);                                                               // (2.1)
+      EXPECT_NEAR(phi, (c.phi0_deg - c.beta_deg / 2) + y / 480.0 * c.beta_deg, 1e-9);  // (2.2)
     }
 }
 
@@ -200,7 +203,8 @@ TEST(StereoDegenerate, ZeroOrNegativeDisparityIsRejected) {
     const StereoMeasurement swapped = m->triangulate(pr.right, pr.left);
     EXPECT_EQ(swapped.status, TriangulationStatus::kNonPositiveDisparity) << m->name();
     // The same pixel in both: these cameras converge by 0.08 deg only, the rays meet behind.
-    EXPECT_EQ(m->triangulate({320, 240}, {320, 240}).status, TriangulationStatus::kNonPositiveDisparity)
+    EXPECT_EQ(m->triangulate({320, 240}, {320, 240}).status,
+              TriangulationStatus::kNonPositiveDisparity)
         << m->name();
   }
 }
@@ -294,7 +298,8 @@ TEST(LensFold, FoldingCornersAreOutsideTheValidRegionNotARefusal) {
   const LensFold fold = lens_fold(c.left.distortion);
   ASSERT_TRUE(std::isfinite(fold.ideal_radius));
   // The image corner lies past the fold.
-  const double corner_r = std::hypot((0 - c.left.cx_px) / c.left.fx_px, (0 - c.left.cy_px) / c.left.fy_px);
+  const double corner_r =
+      std::hypot((0 - c.left.cx_px) / c.left.fx_px, (0 - c.left.cy_px) / c.left.fy_px);
   ASSERT_GT(corner_r, fold.distorted_radius);
   EXPECT_TRUE(check_calibration(c).ok()) << check_calibration(c).what;
   NormalizedPoint ideal;

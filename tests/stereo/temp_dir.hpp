@@ -11,7 +11,8 @@ namespace mealassist::stereo::testing {
 class TempDir {
  public:
   TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "mealassist_stereo_XXXXXX").string();
+    std::string tmpl =
+        (std::filesystem::temp_directory_path() / "mealassist_stereo_XXXXXX").string();
     if (::mkdtemp(tmpl.data())) path_ = tmpl;
   }
   ~TempDir() {
@@ -20,7 +21,9 @@ class TempDir {
   }
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (std::filesystem::path(path_) / name).string(); }
+  std::string file(const std::string& name) const {
+    return (std::filesystem::path(path_) / name).string();
+  }
   const std::string& path() const { return path_; }
 
  private:
@@ -30,8 +33,9 @@ class TempDir {
 /// The 13 real OpenCV stereo chessboard pairs (left01..14, no 10), or "" when absent.
 inline std::string opencv_pairs_dir() {
   for (const std::string& d : {std::string(MEALASSIST_OPENCV_SAMPLES),
-                              std::string(MEALASSIST_SHARED_DATA) + "/opencv_stereo_chessboard"})
-    if (std::filesystem::exists(d + "/left01.jpg") && std::filesystem::exists(d + "/right14.jpg")) return d;
+                               std::string(MEALASSIST_SHARED_DATA) + "/opencv_stereo_chessboard"})
+    if (std::filesystem::exists(d + "/left01.jpg") && std::filesystem::exists(d + "/right14.jpg"))
+      return d;
   return "";
 }
 

@@ -1,5 +1,7 @@
 // The dashboard on its own: the token check, the asset lookup (nothing outside the embedded
 // files), the API's answers, and the loop's side never waiting on the server.
+#include "mealassist/web/dashboard.hpp"
+
 #include <gtest/gtest.h>
 #include <httplib.h>
 
@@ -15,7 +17,6 @@
 #include "mealassist/app/run_config.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/web/access.hpp"
-#include "mealassist/web/dashboard.hpp"
 
 namespace mealassist::web {
 namespace {
@@ -45,7 +46,8 @@ TEST(WebAccess, ListenAddressForms) {
   a = parse_listen_address("[::1]:8082");
   EXPECT_EQ(a.host, "::1");
   EXPECT_EQ(a.port, 8082);
-  for (const char* bad : {"host:", "host:99999", "host:-1", "host:80x", "::1:80", "[::1]80", "a b:80", "x"})
+  for (const char* bad :
+       {"host:", "host:99999", "host:-1", "host:80x", "::1:80", "[::1]80", "a b:80", "x"})
     EXPECT_THROW(parse_listen_address(bad), UsageError) << bad;
 }
 
@@ -123,11 +125,27 @@ TEST(WebAssets, ThePageAndItsFilesAreEmbedded) {
 }
 
 TEST(WebAssets, NothingOutsideTheAssetsIsFound) {
-  for (const char* p :
-       {"", "/assets/", "/assets", "/../../etc/passwd", "/assets/../CMakeLists.txt", "/assets/../../etc/passwd",
-        "/assets/%2e%2e/CMakeLists.txt", "/assets/..%2fCMakeLists.txt", "/assets/./app.js", "/assets//app.js",
-        "/assets/app.js/", "/assets/APP.JS", "/web/app.js", "/app.js", "/etc/passwd",
-        "/CMakeLists.txt", "/index.html/", "//", "/assets/index.html/../app.js", "/assets/app.js?x", "/assets/\\app.js"})
+  for (const char* p : {"",
+                        "/assets/",
+                        "/assets",
+                        "/../../etc/passwd",
+                        "/assets/../CMakeLists.txt",
+                        "/assets/../../etc/passwd",
+                        "/assets/%2e%2e/CMakeLists.txt",
+                        "/assets/..%2fCMakeLists.txt",
+                        "/assets/./app.js",
+                        "/assets//app.js",
+                        "/assets/app.js/",
+                        "/assets/APP.JS",
+                        "/web/app.js",
+                        "/app.js",
+                        "/etc/passwd",
+                        "/CMakeLists.txt",
+                        "/index.html/",
+                        "//",
+                        "/assets/index.html/../app.js",
+                        "/assets/app.js?x",
+                        "/assets/\\app.js"})
     EXPECT_EQ(find_asset(p), nullptr) << p;
 }
 
@@ -207,7 +225,8 @@ TEST(WebDashboard, ControlNeedsTheTokenReadingDoesNot) {
   EXPECT_TRUE(s["running"].get<bool>());
   EXPECT_FALSE(s["config"].empty());
   EXPECT_EQ(s["arm"]["counts"].size(), 3u);
-  EXPECT_DOUBLE_EQ(s["settings"]["standoff_mm"].get<double>(), app::default_run_config().controller.standoff_mm);
+  EXPECT_DOUBLE_EQ(s["settings"]["standoff_mm"].get<double>(),
+                   app::default_run_config().controller.standoff_mm);
   r = c.Get("/api/frame/left.jpg");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);
@@ -229,17 +248,20 @@ TEST(WebDashboard, ControlNeedsTheTokenReadingDoesNot) {
   EXPECT_EQ(r->status, 401);
   EXPECT_TRUE(loop.taken().empty());
 
-  r = c.Post("/api/command", {{"Authorization", "Bearer test-token-123"}}, body, "application/json");
+  r = c.Post("/api/command", {{"Authorization", "Bearer test-token-123"}}, body,
+             "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);
   EXPECT_TRUE(json::parse(r->body)["taken"].get<bool>());
   ASSERT_EQ(loop.taken().size(), 1u);
   EXPECT_EQ(loop.taken()[0], control::Command::estop);
 
-  r = c.Post("/api/command", {{"Authorization", "Bearer test-token-123"}}, R"({"command":"fly"})", "application/json");
+  r = c.Post("/api/command", {{"Authorization", "Bearer test-token-123"}}, R"({"command":"fly"})",
+             "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 400);
-  r = c.Post("/api/command", {{"Authorization", "Bearer test-token-123"}}, "not json", "application/json");
+  r = c.Post("/api/command", {{"Authorization", "Bearer test-token-123"}}, "not json",
+             "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 400);
 }
@@ -249,7 +271,8 @@ TEST(WebDashboard, SettingsGoThroughTheLoop) {
   FakeLoop loop(d);
   httplib::Client c("127.0.0.1", d.port());
   const httplib::Headers auth{{"Authorization", "Bearer test-token-123"}};
-  auto r = c.Post("/api/settings", auth, R"({"standoff_mm": 55, "pause_s": 2})", "application/json");
+  auto r =
+      c.Post("/api/settings", auth, R"({"standoff_mm": 55, "pause_s": 2})", "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200) << r->body;
   json j = json::parse(r->body);
@@ -280,8 +303,9 @@ TEST(WebDashboard, OnlyTheAssetsAreServed) {
   r = c.Get("/assets/app.js");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);
-  for (const char* p : {"/../../etc/passwd", "/assets/../CMakeLists.txt", "/assets/%2e%2e/CMakeLists.txt",
-                        "/etc/passwd", "/api/frame/middle.jpg", "/api", "/assets/"}) {
+  for (const char* p :
+       {"/../../etc/passwd", "/assets/../CMakeLists.txt", "/assets/%2e%2e/CMakeLists.txt",
+        "/etc/passwd", "/api/frame/middle.jpg", "/api", "/assets/"}) {
     r = c.Get(p);
     ASSERT_TRUE(r) << p;
     EXPECT_EQ(r->status, 404) << p;
@@ -314,7 +338,9 @@ TEST(WebDashboard, TheLoopNeverWaitsOnBrowsers) {
     browsers.emplace_back([&, b] {
       httplib::Client c("127.0.0.1", d.port());
       while (!stop) {
-        auto r = c.Get(b % 3 == 0 ? "/api/state" : b % 3 == 1 ? "/api/frame/left.jpg" : "/api/frame/right.jpg");
+        auto r = c.Get(b % 3 == 0   ? "/api/state"
+                       : b % 3 == 1 ? "/api/frame/left.jpg"
+                                    : "/api/frame/right.jpg");
         if (r && r->status == 200) ++answers;
       }
     });
@@ -335,19 +361,22 @@ TEST(WebDashboard, TheLoopNeverWaitsOnBrowsers) {
   std::sort(on_frame_ms.begin(), on_frame_ms.end());
   std::sort(take_ms.begin(), take_ms.end());
   // A copy of two 640x480 images takes well under a millisecond; a JPEG encode (which holds the
-  // server's lock) a few. Waiting on the server would show in the median and in the 95th percentile.
+  // server's lock) a few. Waiting on the server would show in the median and in the 95th
+  // percentile.
   EXPECT_LT(on_frame_ms[150], 2.0) << "median on_frame " << on_frame_ms[150] << " ms";
   EXPECT_LT(on_frame_ms[285], 5.0) << "95th percentile on_frame " << on_frame_ms[285] << " ms";
   EXPECT_LT(take_ms[285], 1.0) << "95th percentile take_command " << take_ms[285] << " ms";
   EXPECT_EQ(d.frames_received(), 301);
-  EXPECT_LT(d.frames_taken(), d.frames_received());  // frames the server was too busy for were dropped
+  EXPECT_LT(d.frames_taken(),
+            d.frames_received());  // frames the server was too busy for were dropped
   EXPECT_GT(answers.load(), 20);
 }
 
 TEST(WebDashboard, TimelineCarriesEventsAndCommands) {
   Dashboard d(test_options());
   app::RunSnapshot s = make_snapshot(1);
-  s.new_events = {R"({"t":0.5,"type":"controller","event":"transition","from":"waiting","to":"approaching","trigger":"mouth_open_confirmed"})"};
+  s.new_events = {
+      R"({"t":0.5,"type":"controller","event":"transition","from":"waiting","to":"approaching","trigger":"mouth_open_confirmed"})"};
   d.on_frame(s);
   d.post_command(control::Command::pause);
   ASSERT_TRUE(d.take_command());

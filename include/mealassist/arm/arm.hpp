@@ -34,9 +34,9 @@ struct ArmConfig {
   Elbow elbow = Elbow::positive_theta2;
   /// Defaults: link 1 stays in the front half-plane (theta1 in [0, pi]); links 2 and 3 within
   /// +-135 deg (the servo's travel about its centre).
-  std::array<JointLimit, kJointCount> joint_limits{
-      JointLimit{0.0, kPi}, JointLimit{-0.75 * kPi, 0.75 * kPi},
-      JointLimit{-0.75 * kPi, 0.75 * kPi}};
+  std::array<JointLimit, kJointCount> joint_limits{JointLimit{0.0, kPi},
+                                                   JointLimit{-0.75 * kPi, 0.75 * kPi},
+                                                   JointLimit{-0.75 * kPi, 0.75 * kPi}};
   std::array<ServoJointMap, kJointCount> servos = thesis_servo_maps();
   CountRange safe_counts;
 };

@@ -13,9 +13,8 @@
 // fails validate() throws mealassist::ConfigError naming the key (e.g. "arm.servos[1].sign").
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json_fwd.hpp>
+#include <string>
 
 #include "mealassist/arm/arm.hpp"
 #include "mealassist/arm/trajectory.hpp"

@@ -43,9 +43,9 @@ struct PlanarPointMm {
 /// Rigid transform from the camera frame to the arm frame: p_arm = R * p_cam + t.
 /// R is row-major and must be a proper rotation (orthonormal, det +1); validate() checks it.
 struct CameraToArm {
-  std::array<double, 9> rotation{-1.0, 0.0, 0.0,   // arm x = -X
-                                 0.0,  0.0, 1.0,   // arm y =  Z
-                                 0.0,  1.0, 0.0};  // arm z =  Y
+  std::array<double, 9> rotation{-1.0, 0.0, 0.0,           // arm x = -X
+                                 0.0,  0.0, 1.0,           // arm y =  Z
+                                 0.0,  1.0, 0.0};          // arm z =  Y
   std::array<double, 3> translation_mm{0.0, -350.0, 0.0};  // arm y = Z - 350
 
   /// The thesis's mounting (4.1) with its 350 mm camera-to-base distance along Z.

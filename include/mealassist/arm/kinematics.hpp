@@ -69,7 +69,8 @@ struct IkResult {
 
 /// IK with the third link parallel to the arm's +y axis (4.5-4.11), atan2 form:
 ///   wrist = (x, y - l3); c2 = (r^2 - l1^2 - l2^2) / (2 l1 l2); theta2 = +-atan2(sqrt(1-c2^2), c2);
-///   theta1 = atan2(wy, wx) - atan2(l2 sin theta2, l1 + l2 cos theta2); theta3 = pi/2 - theta1 - theta2.
+///   theta1 = atan2(wy, wx) - atan2(l2 sin theta2, l1 + l2 cos theta2); theta3 = pi/2 - theta1 -
+///   theta2.
 /// Only too_far / too_near / non_finite are reported here (1e-9 mm of rounding slack at the
 /// reach boundaries). Angles are returned in windows centred on the power-on pose:
 /// theta1 in [-pi/2, 3pi/2) (i.e. within pi of +y), theta2 in [-pi, pi], theta3 in (-pi, pi].

@@ -3,8 +3,9 @@
 //   kappa = (11500 - 3500) / (3 pi / 2) = 1697.65 counts per rad
 //   s1 = 7500 + kappa (pi/2 - theta1),  s2 = 7500 - kappa theta2,  s3 = 7500 + kappa theta3
 //
-// Every joint uses the one form  s = centre_counts + sign * counts_per_rad * (theta - theta_at_centre),
-// so a servo mounted the other way round (sign) or trimmed (centre_counts) is a config change.
+// Every joint uses the one form  s = centre_counts + sign * counts_per_rad * (theta -
+// theta_at_centre), so a servo mounted the other way round (sign) or trimmed (centre_counts) is a
+// config change.
 #pragma once
 
 #include <array>
@@ -13,7 +14,7 @@
 
 namespace mealassist::arm {
 
-inline constexpr int kIcsMinCounts = 3500;     // ICS position range (KONDO.md)
+inline constexpr int kIcsMinCounts = 3500;  // ICS position range (KONDO.md)
 inline constexpr int kIcsMaxCounts = 11500;
 inline constexpr int kIcsCentreCounts = 7500;  // neutral: the power-on position
 inline constexpr double kKappaCountsPerRad =
@@ -21,8 +22,8 @@ inline constexpr double kKappaCountsPerRad =
 
 /// How one joint's angle maps to its servo's position count.
 struct ServoJointMap {
-  int sign = 1;                         // +1 or -1: count grows with (+1) or against (-1) theta
-  double theta_at_centre_rad = 0.0;     // joint angle when the servo reads centre_counts
+  int sign = 1;                             // +1 or -1: count grows with (+1) or against (-1) theta
+  double theta_at_centre_rad = 0.0;         // joint angle when the servo reads centre_counts
   double centre_counts = kIcsCentreCounts;  // 7500 + per-servo trim (horn offset), counts
   double counts_per_rad = kKappaCountsPerRad;
 };

@@ -28,8 +28,8 @@ inline constexpr double kDefaultMaxAccelRadS2 = kKrsNoLoadSpeedRadS * kDefaultSp
 /// Per-joint limits and timing of a move.
 struct MotionLimits {
   std::array<double, kJointCount> max_velocity_rad_s{
-      kKrsNoLoadSpeedRadS * kDefaultSpeedDerating, kKrsNoLoadSpeedRadS * kDefaultSpeedDerating,
-      kKrsNoLoadSpeedRadS * kDefaultSpeedDerating};  // 2.38 rad/s = 136 deg/s
+      kKrsNoLoadSpeedRadS * kDefaultSpeedDerating, kKrsNoLoadSpeedRadS* kDefaultSpeedDerating,
+      kKrsNoLoadSpeedRadS* kDefaultSpeedDerating};  // 2.38 rad/s = 136 deg/s
   std::array<double, kJointCount> max_acceleration_rad_s2{
       kDefaultMaxAccelRadS2, kDefaultMaxAccelRadS2, kDefaultMaxAccelRadS2};  // 11.9 rad/s^2
   double min_duration_s = 0.8;  // the thesis's reach time; longer when the limits need it

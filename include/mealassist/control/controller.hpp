@@ -36,10 +36,10 @@ std::string_view to_string(State s);
 
 /// What the pipeline measured on one frame pair (all values filtered over time by the pipeline).
 struct Observation {
-  double t_s = 0.0;             ///< grab time of the pair, s (same clock as Input::t_s)
-  bool face = false;            ///< a face found in both views, the views consistent
-  bool head_down = false;       ///< head hangs down (either view, or the 3D face pose)
-  bool mouth_valid = false;     ///< mouth_cam_mm is a measured 3D mouth centre
+  double t_s = 0.0;                 ///< grab time of the pair, s (same clock as Input::t_s)
+  bool face = false;                ///< a face found in both views, the views consistent
+  bool head_down = false;           ///< head hangs down (either view, or the 3D face pose)
+  bool mouth_valid = false;         ///< mouth_cam_mm is a measured 3D mouth centre
   arm::CameraPointMm mouth_cam_mm;  ///< mouth centre, camera (rig) frame, mm
   /// Mouth-opening signal: inner-lip gap / mouth width (0 closed .. ~0.6 wide open); NaN when
   /// not measured this frame.
@@ -80,49 +80,54 @@ struct MotionGoal {
 
 /// How the motion executor is doing with the latest goal.
 struct MotionStatus {
-  int goal_id = 0;        ///< the goal this status is about
-  bool arrived = false;   ///< the goal's trajectory has finished
-  bool refused = false;   ///< the goal could not be planned (unreachable, limits)
+  int goal_id = 0;       ///< the goal this status is about
+  bool arrived = false;  ///< the goal's trajectory has finished
+  bool refused = false;  ///< the goal could not be planned (unreachable, limits)
   arm::Refusal refusal = arm::Refusal::none;
 };
 
 /// One step's input: time, and whatever happened since the last step.
 struct Input {
   double t_s = 0.0;
-  bool has_frame = false;      ///< a new frame pair was processed (frame is valid)
+  bool has_frame = false;  ///< a new frame pair was processed (frame is valid)
   Observation frame;
   Command command = Command::none;
   MotionStatus motion;
-  bool servo_fault = false;    ///< the last servo command failed (timeout, bad reply)
+  bool servo_fault = false;  ///< the last servo command failed (timeout, bad reply)
 };
 
 /// Why something happened.
 enum class EventKind : std::uint8_t {
-  transition,       ///< a state change (from -> to), with its trigger
-  baseline_ready,   ///< the person's closed / open mouth learned (values in the event)
-  target_refused,   ///< a stand-off / entry point failed the arm's checks (no motion)
-  bite_done,        ///< a bite completed (home again after in_mouth)
+  transition,      ///< a state change (from -> to), with its trigger
+  baseline_ready,  ///< the person's closed / open mouth learned (values in the event)
+  target_refused,  ///< a stand-off / entry point failed the arm's checks (no motion)
+  bite_done,       ///< a bite completed (home again after in_mouth)
 };
 
 /// What made the controller act (the guards of the transition table).
 enum class Trigger : std::uint8_t {
   none,
-  cmd_start, cmd_pause, cmd_bite_now, cmd_home, cmd_estop, cmd_release,
-  mouth_open_confirmed,   ///< open for confirm_frames frames (hysteresis, baseline)
-  mouth_closed_confirmed, ///< closed for confirm_frames frames
-  arrived,                ///< the motion reached its goal
-  pause_elapsed,          ///< pause_s at the stand-off with the mouth open
-  face_lost,              ///< no consistent face for face_lost_frames frames
-  head_down,              ///< head drop for head_down_frames frames
-  head_moved,             ///< mouth moved more than head_move_limit_mm from the aim
-  camera_stale,           ///< no frame for stale_frame_s
-  servo_fault,            ///< a servo command failed
-  out_of_plane,           ///< the mouth is off the arm's plane (|z| > tolerance)
-  unreachable,            ///< the stand-off or entry point cannot be reached (or a goal refused)
-  withdrawn,              ///< a withdraw reached the stand-off point: go on home
-  arrived_idle,           ///< home reached with feeding off (pause / go_home / a release)
-  mouth_drifted,          ///< approaching / pausing: the mouth moved more than track_mm (but
-                          ///< less than head_move_limit_mm) from the aim: re-aim
+  cmd_start,
+  cmd_pause,
+  cmd_bite_now,
+  cmd_home,
+  cmd_estop,
+  cmd_release,
+  mouth_open_confirmed,    ///< open for confirm_frames frames (hysteresis, baseline)
+  mouth_closed_confirmed,  ///< closed for confirm_frames frames
+  arrived,                 ///< the motion reached its goal
+  pause_elapsed,           ///< pause_s at the stand-off with the mouth open
+  face_lost,               ///< no consistent face for face_lost_frames frames
+  head_down,               ///< head drop for head_down_frames frames
+  head_moved,              ///< mouth moved more than head_move_limit_mm from the aim
+  camera_stale,            ///< no frame for stale_frame_s
+  servo_fault,             ///< a servo command failed
+  out_of_plane,            ///< the mouth is off the arm's plane (|z| > tolerance)
+  unreachable,             ///< the stand-off or entry point cannot be reached (or a goal refused)
+  withdrawn,               ///< a withdraw reached the stand-off point: go on home
+  arrived_idle,            ///< home reached with feeding off (pause / go_home / a release)
+  mouth_drifted,           ///< approaching / pausing: the mouth moved more than track_mm (but
+                           ///< less than head_move_limit_mm) from the aim: re-aim
 };
 inline constexpr int kTriggerCount = 21;
 std::string_view to_string(Trigger t);
@@ -179,31 +184,32 @@ std::string mermaid_diagram();
 /// The controller's settings (units in the names). validate() throws ConfigError naming the
 /// field and its allowed range.
 struct ControllerConfig {
-  int confirm_frames = 3;             ///< frames a mouth state must hold (1..30)
-  int face_lost_frames = 2;           ///< frames without a face before face_lost (1..30)
-  int head_down_frames = 2;           ///< frames of head drop before head_down (1..30)
-  double stale_frame_s = 0.1;         ///< no frame for this long -> camera_stale (0.02..2)
+  int confirm_frames = 3;      ///< frames a mouth state must hold (1..30)
+  int face_lost_frames = 2;    ///< frames without a face before face_lost (1..30)
+  int head_down_frames = 2;    ///< frames of head drop before head_down (1..30)
+  double stale_frame_s = 0.1;  ///< no frame for this long -> camera_stale (0.02..2)
   /// Fixed open / close thresholds on the opening (used until the baseline is learned, or
   /// when it could not be): open when > open_on, closed when < open_off (hysteresis).
-  double open_on = 0.20;              ///< (0..1), > open_off
-  double open_off = 0.12;             ///< (0..1)
+  double open_on = 0.20;   ///< (0..1), > open_off
+  double open_off = 0.12;  ///< (0..1)
   /// Per-person baseline: learned over the first baseline_s of frames with a face after start.
-  double baseline_s = 3.0;            ///< 0 = no learning, fixed thresholds (0..30)
-  double baseline_min_span = 0.08;    ///< open - closed must be at least this to use it (0..1)
-  double baseline_on_frac = 0.5;      ///< open_on = closed + frac * (open - closed) (0..1)
-  double baseline_off_frac = 0.3;     ///< open_off = closed + frac * (open - closed) (0..1), < on
-  double standoff_mm = 40.0;          ///< stand-off point this far in front of the mouth (10..150)
-  double entry_depth_mm = 10.0;       ///< entry point this far past the mouth centre (0..kMaxEntryDepthMm)
-  double pause_s = 1.0;               ///< pause at the stand-off (0..10)
-  double approach_speed_mm_s = 150.0; ///< tip speed to the stand-off (10..400)
-  double entry_speed_mm_s = 40.0;     ///< tip speed in and out of the mouth (5..100), <= approach
-  double head_move_limit_mm = 25.0;   ///< mouth moving more than this from the aim (5..200)
+  double baseline_s = 3.0;          ///< 0 = no learning, fixed thresholds (0..30)
+  double baseline_min_span = 0.08;  ///< open - closed must be at least this to use it (0..1)
+  double baseline_on_frac = 0.5;    ///< open_on = closed + frac * (open - closed) (0..1)
+  double baseline_off_frac = 0.3;   ///< open_off = closed + frac * (open - closed) (0..1), < on
+  double standoff_mm = 40.0;        ///< stand-off point this far in front of the mouth (10..150)
+  double entry_depth_mm =
+      10.0;              ///< entry point this far past the mouth centre (0..kMaxEntryDepthMm)
+  double pause_s = 1.0;  ///< pause at the stand-off (0..10)
+  double approach_speed_mm_s = 150.0;  ///< tip speed to the stand-off (10..400)
+  double entry_speed_mm_s = 40.0;      ///< tip speed in and out of the mouth (5..100), <= approach
+  double head_move_limit_mm = 25.0;    ///< mouth moving more than this from the aim (5..200)
   /// While approaching or pausing, the stand-off point follows a mouth that drifts more than
   /// this from the aim (0 = off; 0..50, below head_move_limit_mm); the entry point is always
   /// taken from the mouth as it is when the pause ends. head_move_limit_mm counts from where
   /// the mouth was when the bite began, so a fast large movement is not followed.
   double track_mm = 3.0;
-  double release_speed_mm_s = 60.0;   ///< tip speed of the retraction after a release (5..400)
+  double release_speed_mm_s = 60.0;  ///< tip speed of the retraction after a release (5..400)
   void validate() const;
 };
 /// The entry depth can never be configured deeper than this (mm past the mouth centre).
@@ -211,10 +217,10 @@ inline constexpr double kMaxEntryDepthMm = 30.0;
 
 /// The learned per-person mouth baseline.
 struct Baseline {
-  bool learned = false;   ///< from the person (else the fixed thresholds are used)
-  double closed = 0.0;    ///< typical closed opening
-  double open = 0.0;      ///< typical open opening
-  double open_on = 0.0;   ///< thresholds in use
+  bool learned = false;  ///< from the person (else the fixed thresholds are used)
+  double closed = 0.0;   ///< typical closed opening
+  double open = 0.0;     ///< typical open opening
+  double open_on = 0.0;  ///< thresholds in use
   double open_off = 0.0;
 };
 
@@ -269,16 +275,16 @@ class Controller {
   int closed_run_ = 0;
   int no_face_run_ = 0;
   int head_down_run_ = 0;
-  bool open_seen_ = false;       // open confirmed since this approach began
-  bool feeding_on_ = false;      // start .. pause / go_home / release
-  bool released_ = false;        // retracting after a release: release speed
-  bool bite_taken_ = false;      // in_mouth ended by the mouth closing
-  bool retract_via_standoff_ = false;  // the spoon may be past the stand-off point
+  bool open_seen_ = false;                   // open confirmed since this approach began
+  bool feeding_on_ = false;                  // start .. pause / go_home / release
+  bool released_ = false;                    // retracting after a release: release speed
+  bool bite_taken_ = false;                  // in_mouth ended by the mouth closing
+  bool retract_via_standoff_ = false;        // the spoon may be past the stand-off point
   Command pending_command_ = Command::none;  // a command outranked last step
-  bool mouth_known_ = false;     // the latest frame measured the mouth
-  arm::CameraPointMm mouth_cam_mm_{};  // latest measured mouth
-  arm::CameraPointMm aim_cam_mm_{};    // mouth the current goals were computed from
-  arm::CameraPointMm origin_cam_mm_{}; // mouth when the bite (or its last re-aim) began
+  bool mouth_known_ = false;                 // the latest frame measured the mouth
+  arm::CameraPointMm mouth_cam_mm_{};        // latest measured mouth
+  arm::CameraPointMm aim_cam_mm_{};          // mouth the current goals were computed from
+  arm::CameraPointMm origin_cam_mm_{};       // mouth when the bite (or its last re-aim) began
   arm::PlanarPointMm standoff_tip_mm_{};
   arm::PlanarPointMm entry_tip_mm_{};
   // Baseline learning: opening samples (fixed capacity; learning ends early when full).

@@ -11,16 +11,17 @@ namespace mealassist::control {
 
 /// Settings of the executor.
 struct MotionConfig {
-  arm::MotionLimits limits;          ///< joint speed / acceleration limits, command rate
-  arm::PlanarPointMm home_tip_mm{-90.0, 120.0};  ///< home: the spoon tip here, arm frame (to the side, low)
+  arm::MotionLimits limits;  ///< joint speed / acceleration limits, command rate
+  arm::PlanarPointMm home_tip_mm{
+      -90.0, 120.0};  ///< home: the spoon tip here, arm frame (to the side, low)
 };
 
 /// One servo tick.
 struct MotionTick {
-  bool send = false;           ///< counts below are to be sent now
-  arm::ServoCounts counts;     ///< checked counts (when send)
-  arm::JointAngles angles;     ///< the commanded pose (also when not sending)
-  bool moving = false;         ///< a trajectory is running
+  bool send = false;        ///< counts below are to be sent now
+  arm::ServoCounts counts;  ///< checked counts (when send)
+  arm::JointAngles angles;  ///< the commanded pose (also when not sending)
+  bool moving = false;      ///< a trajectory is running
 };
 
 class MotionExecutor {

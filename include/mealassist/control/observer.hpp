@@ -30,11 +30,11 @@ inline constexpr int kMaxMaskCapsules = 6;
 /// What one image gave (taken from a vision::DetectionResult).
 struct ViewFeatures {
   bool face = false;
-  bool head_down = false;   ///< the detector's own head-drop rule
-  vision::PointF mouth;     ///< mouth centre
-  vision::PointF eyes;      ///< midpoint of the outer eye corners (when face)
-  vision::PointF nostrils;  ///< nostril midpoint
-  double opening = 0.0;     ///< inner-lip gap / mouth width (NaN when the points give none)
+  bool head_down = false;       ///< the detector's own head-drop rule
+  vision::PointF mouth;         ///< mouth centre
+  vision::PointF eyes;          ///< midpoint of the outer eye corners (when face)
+  vision::PointF nostrils;      ///< nostril midpoint
+  double opening = 0.0;         ///< inner-lip gap / mouth width (NaN when the points give none)
   double mouth_width_px = 0.0;  ///< mouth corner distance (0 when unknown)
   /// The image the features came from (not owned; must outlive update()). With both views'
   /// images the observer refines the right view's mouth by matching the left view's mouth
@@ -50,26 +50,27 @@ ViewFeatures features_of(const vision::DetectionResult& r);
 /// The result of matching the left mouth patch in the right image.
 struct PatchMatch {
   bool ok = false;
-  vision::PointF right;  ///< where the left patch's centre lies in the right image
-  double score = 0.0;    ///< ZNCC of the best position (-1..1)
+  vision::PointF right;         ///< where the left patch's centre lies in the right image
+  double score = 0.0;           ///< ZNCC of the best position (-1..1)
   double valid_fraction = 0.0;  ///< of the patch's weight left unmasked there
 };
 /// The patch and the search of match_patch(), px.
 struct PatchSearch {
-  int half_w = 24, half_h = 12;    ///< patch half sizes (half_w <= 128)
-  int search_x = 12, search_y = 8; ///< search half ranges (<= 64)
-  int step = 1;                    ///< sample every step-th pixel of the patch
-  double sigma_x_px = 0.0;         ///< > 0: Gaussian column weights of this sigma
+  int half_w = 24, half_h = 12;              ///< patch half sizes (half_w <= 128)
+  int search_x = 12, search_y = 8;           ///< search half ranges (<= 64)
+  int step = 1;                              ///< sample every step-th pixel of the patch
+  double sigma_x_px = 0.0;                   ///< > 0: Gaussian column weights of this sigma
   std::span<const PixelCapsule> mask_left;   ///< pixels left out of the template
   std::span<const PixelCapsule> mask_right;  ///< pixels left out of the search image
-  double min_valid_fraction = 0.3; ///< of the patch's weight that must remain unmasked
+  double min_valid_fraction = 0.3;           ///< of the patch's weight that must remain unmasked
 };
 /// Searches the right image for the left image's patch centred on `left`, within the search
 /// ranges around `guess`, by (weighted) zero-mean normalised cross-correlation of the grey
 /// values; sub-pixel by a parabola through the best score and its neighbours. Not ok when
 /// the best lies on the search border or the patch is flat. Pure, no allocation.
-PatchMatch match_patch(const vision::RgbView& left_img, vision::PointF left, const vision::RgbView& right_img,
-                       vision::PointF guess, const PatchSearch& search);
+PatchMatch match_patch(const vision::RgbView& left_img, vision::PointF left,
+                       const vision::RgbView& right_img, vision::PointF guess,
+                       const PatchSearch& search);
 
 /// Why a frame pair did or did not give a measurement.
 enum class PairVerdict : std::uint8_t {
@@ -90,17 +91,17 @@ std::string_view to_string(PairVerdict v);
 
 /// Settings (config section [perception]).
 struct ObserverConfig {
-  double max_epipolar_px = 4.0;    ///< consistency: mouth rays' epipolar mismatch (0.5..50)
+  double max_epipolar_px = 4.0;  ///< consistency: mouth rays' epipolar mismatch (0.5..50)
   double max_epipolar_unrefined_px = 10.0;  ///< the same for the detectors' points alone
-  double min_depth_mm = 250.0;     ///< plausible mouth depth Z (50..5000)
+  double min_depth_mm = 250.0;              ///< plausible mouth depth Z (50..5000)
   double max_depth_mm = 1200.0;
-  double position_tau_s = 0.15;    ///< time constant of the 3D mouth filter (0..2; 0 = off)
-  double opening_tau_s = 0.03;     ///< time constant of the opening filter (0..2; 0 = off)
-  double jump_reset_mm = 60.0;     ///< a measured jump larger than this restarts the filter
+  double position_tau_s = 0.15;       ///< time constant of the 3D mouth filter (0..2; 0 = off)
+  double opening_tau_s = 0.03;        ///< time constant of the opening filter (0..2; 0 = off)
+  double jump_reset_mm = 60.0;        ///< a measured jump larger than this restarts the filter
   double head_down_pitch_deg = 30.0;  ///< eyes -> mouth tilted back by more than this (10..80)
-  bool refine_match = true;        ///< refine the right mouth by patch matching (needs images)
-  double min_match_score = 0.5;    ///< ZNCC a patch match needs (0..1)
-  double match_sigma_frac = 0.3;   ///< column weights' sigma / mouth width (0 = uniform; 0..2)
+  bool refine_match = true;           ///< refine the right mouth by patch matching (needs images)
+  double min_match_score = 0.5;       ///< ZNCC a patch match needs (0..1)
+  double match_sigma_frac = 0.3;      ///< column weights' sigma / mouth width (0 = uniform; 0..2)
   /// The mouth is followed through the nostrils (which the spoon never covers): its offset from
   /// them is learned on frames where the spoon is clear of the mouth, with this time constant.
   bool anchor_to_nostrils = true;
@@ -108,19 +109,19 @@ struct ObserverConfig {
   /// centre on a curved face: this much is taken off its Z (mm, -30..30; calibrate by holding
   /// the spoon tip to the lips, docs/controller.md). 4 mm: the synthetic head's measured offset.
   double mouth_depth_offset_mm = 4.0;
-  double offset_tau_s = 0.3;       ///< (0..5)
+  double offset_tau_s = 0.3;  ///< (0..5)
   void validate() const;
 };
 
 /// The result of one pair, with what went into it (for logs and the dashboard).
 struct PairObservation {
-  Observation obs;             ///< what the controller gets
+  Observation obs;  ///< what the controller gets
   PairVerdict verdict = PairVerdict::no_face_left;
   stereo::Point3Mm mouth_raw_mm;  ///< this pair's unfiltered mouth (verdict ok / head_down)
   double epipolar_px = 0.0;
-  double match_score = 0.0;    ///< ZNCC of the refined match (0 when not refined)
-  bool refined = false;        ///< the mouth came from a patch match
-  double pitch_deg = 0.0;      ///< head pitch from the 3D eyes -> mouth vector (0 upright)
+  double match_score = 0.0;  ///< ZNCC of the refined match (0 when not refined)
+  bool refined = false;      ///< the mouth came from a patch match
+  double pitch_deg = 0.0;    ///< head pitch from the 3D eyes -> mouth vector (0 upright)
   double opening_raw = 0.0;
 };
 
@@ -139,18 +140,20 @@ class Observer {
     double score = -1.0;
     double valid_fraction = 1.0;
   };
-  Refined refine(const ViewFeatures& left, const ViewFeatures& right, vision::PointF ViewFeatures::*point,
-                 double half_w_frac, double half_h_frac, int directions = 2) const;
+  Refined refine(const ViewFeatures& left, const ViewFeatures& right,
+                 vision::PointF ViewFeatures::*point, double half_w_frac, double half_h_frac,
+                 int directions = 2) const;
   void filter_position(double t_s, const stereo::Point3Mm& p);
   void filter_offset(double t_s, const stereo::Point3Mm& d);
-  void filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right, PairObservation& out);
+  void filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right,
+                      PairObservation& out);
   ObserverConfig config_;
   bool have_position_ = false;
   bool have_opening_ = false;
   double last_t_s_ = 0.0;
   double last_opening_t_s_ = 0.0;
   stereo::Point3Mm position_;
-  bool have_offset_ = false;       // mouth - nostrils, learned on frames with a clean mouth
+  bool have_offset_ = false;  // mouth - nostrils, learned on frames with a clean mouth
   double last_offset_t_s_ = 0.0;
   stereo::Point3Mm offset_;
   double opening_ = 0.0;

@@ -22,8 +22,8 @@ inline constexpr std::uintmax_t kMaxPeerModelFileBytes = 512ull << 20;
 /// limit when set; throws ConfigError naming it when it is not a number in 1 .. 2^40.
 std::uintmax_t file_size_limit(std::uintmax_t default_bytes);
 
-/// Why `path` cannot be read as a file of at most file_size_limit(max_bytes) ("" when it can): "no such
-/// file", "is a directory", "is not a regular file (a FIFO, device or socket)", "is larger
+/// Why `path` cannot be read as a file of at most file_size_limit(max_bytes) ("" when it can): "no
+/// such file", "is a directory", "is not a regular file (a FIFO, device or socket)", "is larger
 /// than N MiB (the limit for ...)". Follows symbolic links; never opens the file.
 std::string regular_file_problem(const std::string& path, std::uintmax_t max_bytes);
 

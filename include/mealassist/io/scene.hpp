@@ -11,12 +11,11 @@
 
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "mealassist/stereo/calibration.hpp"
 #include "mealassist/stereo/types.hpp"
@@ -47,13 +46,13 @@ struct HeadKeyframe {
 
 /// Something that happens to the system at a moment of the script (beyond the head).
 enum class SceneEventKind : std::uint8_t {
-  camera_stall,    ///< both cameras deliver nothing for duration_s
-  frame_drop,      ///< `count` frame pairs are lost
-  frame_corrupt,   ///< `count` frame pairs arrive as noise
-  servo_silence,   ///< the servo board stops answering for `count` replies (-1: until cleared)
-  servo_garbage,   ///< `count` replies are garbage bytes
-  estop,           ///< the emergency stop is pressed
-  release,         ///< the emergency stop is released
+  camera_stall,   ///< both cameras deliver nothing for duration_s
+  frame_drop,     ///< `count` frame pairs are lost
+  frame_corrupt,  ///< `count` frame pairs arrive as noise
+  servo_silence,  ///< the servo board stops answering for `count` replies (-1: until cleared)
+  servo_garbage,  ///< `count` replies are garbage bytes
+  estop,          ///< the emergency stop is pressed
+  release,        ///< the emergency stop is released
 };
 std::string_view to_string(SceneEventKind k);
 
@@ -121,20 +120,20 @@ struct SpoonPose {
 /// How the scene is rendered (besides the script).
 struct SceneConfig {
   stereo::StereoCalibration calib = stereo::thesis_hardware();  ///< both views' cameras
-  double noise_sigma = 2.0;       ///< sensor noise, grey levels (0 = none)
-  std::uint32_t seed = 1;         ///< noise
-  double face_width_mm = 150.0;   ///< width of the head (its height is 1.3x)
-  bool background = true;         ///< a textured wall behind the head (else flat)
+  double noise_sigma = 2.0;      ///< sensor noise, grey levels (0 = none)
+  std::uint32_t seed = 1;        ///< noise
+  double face_width_mm = 150.0;  ///< width of the head (its height is 1.3x)
+  bool background = true;        ///< a textured wall behind the head (else flat)
 };
 
 /// What is true at one frame (for summaries and tests, never for perception).
 struct SceneTruth {
   double t_s = 0.0;
-  HeadPose pose;                  ///< the script's pose at t_s
-  bool face_visible = false;      ///< present and the mouth is inside both images
-  stereo::Point3Mm mouth_rig_mm;  ///< 3D mouth centre (on the lips)
-  double opening_ratio = 0.0;     ///< inner-lip gap / mouth width of the drawn mouth
-  bool mouth_open = false;        ///< mouth_open >= kSyntheticMouthOpenFrom
+  HeadPose pose;                      ///< the script's pose at t_s
+  bool face_visible = false;          ///< present and the mouth is inside both images
+  stereo::Point3Mm mouth_rig_mm;      ///< 3D mouth centre (on the lips)
+  double opening_ratio = 0.0;         ///< inner-lip gap / mouth width of the drawn mouth
+  bool mouth_open = false;            ///< mouth_open >= kSyntheticMouthOpenFrom
   stereo::StereoProjection mouth_px;  ///< where the mouth centre appears in both views
 };
 

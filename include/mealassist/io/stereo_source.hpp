@@ -7,12 +7,11 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "mealassist/io/scene.hpp"
 
@@ -21,10 +20,10 @@ namespace mealassist::io {
 /// One frame pair. Images are BGR 8-bit of the source's size.
 struct StereoFrame {
   cv::Mat left, right;
-  double t_s = 0.0;         ///< grab time on the source's clock (s)
-  std::int64_t index = 0;   ///< frame number from the start (gaps = frames lost)
-  bool corrupt = false;     ///< synthetic scene: this pair was made noise on purpose
-  SceneTruth truth;         ///< synthetic scene only (never given to perception)
+  double t_s = 0.0;        ///< grab time on the source's clock (s)
+  std::int64_t index = 0;  ///< frame number from the start (gaps = frames lost)
+  bool corrupt = false;    ///< synthetic scene: this pair was made noise on purpose
+  SceneTruth truth;        ///< synthetic scene only (never given to perception)
 };
 
 /// A source of frame pairs.

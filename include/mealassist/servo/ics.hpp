@@ -12,12 +12,13 @@
 
 namespace mealassist::servo::ics {
 
-inline constexpr int kMaxId = 31;             ///< IDs 0..31
-inline constexpr int kMinCounts = 3500;       ///< -135 deg
-inline constexpr int kNeutralCounts = 7500;   ///< 0 deg
-inline constexpr int kMaxCounts = 11500;      ///< +135 deg
-inline constexpr int kFreeCounts = 0;         ///< position 0 = torque off, reply still returns position
-inline constexpr int kBaudQuirk = 115200;     ///< ID 0 at this rate answers the position command with MSB set
+inline constexpr int kMaxId = 31;            ///< IDs 0..31
+inline constexpr int kMinCounts = 3500;      ///< -135 deg
+inline constexpr int kNeutralCounts = 7500;  ///< 0 deg
+inline constexpr int kMaxCounts = 11500;     ///< +135 deg
+inline constexpr int kFreeCounts = 0;  ///< position 0 = torque off, reply still returns position
+inline constexpr int kBaudQuirk =
+    115200;  ///< ID 0 at this rate answers the position command with MSB set
 
 /// The three baud rates ICS 3.5 servos (and the RCB-4 COM port) offer.
 inline constexpr std::array<int, 3> kBaudRates = {115200, 625000, 1250000};
@@ -72,21 +73,22 @@ Decoded<int> decode_id_reply(const Bytes& reply);
 
 /// Fields of the 64-byte EEPROM image (KONDO.md 1.7); each field is nibbles, high first.
 struct Eeprom {
-  int stretch_gain = 0;      ///< 2..254 (twice the wire stretch)
-  int speed = 0;             ///< 1..127
-  int punch = 0;             ///< 0..10
-  int dead_band = 0;         ///< 0..5
-  int damping = 0;           ///< 1..255
-  int safe_timer = 0;        ///< 10..255
-  int flags = 0;             ///< bytes 15-16: b0 reverse, b1 free, b2 fixed 1, b3 PWMINH, b4 rotation, b7 slave
-  int max_pulse_counts = 0;  ///< 3500..11500
-  int min_pulse_counts = 0;  ///< 3500..11500
-  int baud_code = 0;         ///< 10 = 115200, 1 = 625000, 0 = 1250000
-  int temperature_limit = 0; ///< 1..127
-  int current_limit = 0;     ///< 1..63
-  int response = 0;          ///< 1..5
-  int user_offset = 0;       ///< signed 8-bit
-  int id = 0;                ///< 0..31
+  int stretch_gain = 0;  ///< 2..254 (twice the wire stretch)
+  int speed = 0;         ///< 1..127
+  int punch = 0;         ///< 0..10
+  int dead_band = 0;     ///< 0..5
+  int damping = 0;       ///< 1..255
+  int safe_timer = 0;    ///< 10..255
+  int flags =
+      0;  ///< bytes 15-16: b0 reverse, b1 free, b2 fixed 1, b3 PWMINH, b4 rotation, b7 slave
+  int max_pulse_counts = 0;   ///< 3500..11500
+  int min_pulse_counts = 0;   ///< 3500..11500
+  int baud_code = 0;          ///< 10 = 115200, 1 = 625000, 0 = 1250000
+  int temperature_limit = 0;  ///< 1..127
+  int current_limit = 0;      ///< 1..63
+  int response = 0;           ///< 1..5
+  int user_offset = 0;        ///< signed 8-bit
+  int id = 0;                 ///< 0..31
 };
 /// Parses the nibble image; rejects a byte above 0x0F or a missing 0x5A marker.
 Decoded<Eeprom> parse_eeprom(const std::array<std::uint8_t, 64>& image);

@@ -14,26 +14,27 @@
 
 namespace mealassist::servo::rcb4 {
 
-inline constexpr int kMaxPacket = 128;            ///< bytes per command (RCB4-FW p.9)
+inline constexpr int kMaxPacket = 128;  ///< bytes per command (RCB4-FW p.9)
 inline constexpr int kMaxIcsNo = 35;
 inline constexpr std::uint8_t kAck = 0x06;
 inline constexpr std::uint8_t kNak = 0x15;
 inline constexpr std::uint16_t kFreeValue = 0x8000;  ///< single/multi position value: torque off
-inline constexpr std::uint16_t kHoldValue = 0x7FFF;  ///< single/multi position value: hold where it is
+inline constexpr std::uint16_t kHoldValue =
+    0x7FFF;  ///< single/multi position value: hold where it is
 inline constexpr std::uint16_t kServoBlockBase = 0x0090;  ///< RAM of servo icsNo at base + 20*icsNo
 inline constexpr int kServoBlockSize = 20;
-inline constexpr int kOffsetCurrentPos = 4;       ///< +4: measured position (int16 LE)
-inline constexpr int kOffsetTargetPos = 6;        ///< +6: output (target) position
+inline constexpr int kOffsetCurrentPos = 4;  ///< +4: measured position (int16 LE)
+inline constexpr int kOffsetTargetPos = 6;   ///< +6: output (target) position
 
 /// Command codes used here.
 enum class Cmd : std::uint8_t {
-  kMove = 0x00,         ///< MOV between RAM / ICS / COM / ROM
+  kMove = 0x00,  ///< MOV between RAM / ICS / COM / ROM
   kJump = 0x0B,
   kCall = 0x0C,
   kSingleServo = 0x0F,
-  kMultiServo = 0x10,   ///< one speed for all
+  kMultiServo = 0x10,  ///< one speed for all
   kMultiServoSpeeds = 0x11,
-  kServoParam = 0x12,   ///< stretch (sub 1) / speed (sub 2)
+  kServoParam = 0x12,  ///< stretch (sub 1) / speed (sub 2)
   kVersion = 0xFD,
   kAckCheck = 0xFE,
 };

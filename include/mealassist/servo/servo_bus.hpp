@@ -40,13 +40,13 @@ inline constexpr int kHomeCounts = 7500;
 /// Settings of a bus. validate() throws ConfigError on a bad value.
 struct BusConfig {
   Protocol protocol = Protocol::kIcs;
-  int baud = 115200;                               ///< 115200, 625000 or 1250000
+  int baud = 115200;  ///< 115200, 625000 or 1250000
   SafeRange safe{};
   std::chrono::microseconds reply_timeout{100000};  ///< per attempt, for the whole reply
   int retries = 2;                                  ///< extra attempts after the first (0..10)
   std::vector<int> ids = kDefaultJointIds;          ///< servos this bus drives
   int rcb4_sio = 1;                                 ///< RCB-4: servos on SIO1-4 (1) or SIO5-8 (2)
-  int rcb4_speed_frames = 2;                        ///< RCB-4: interpolation frames per move (1..255)
+  int rcb4_speed_frames = 2;  ///< RCB-4: interpolation frames per move (1..255)
   void validate() const;
 };
 
@@ -56,8 +56,8 @@ struct [[nodiscard]] BusResult {
   int attempts = 0;                    ///< frames sent (0 when refused before sending)
   std::vector<Fault> attempt_faults;   ///< one per attempt; the last one is the outcome
   std::optional<int> position_counts;  ///< the servo's reported current position, if any
-  std::optional<int> value;            ///< another value the reply carried (ICS ping: stretch; ID; parameter)
-  std::string detail;                  ///< a sentence naming the servo and port when not ok
+  std::optional<int> value;  ///< another value the reply carried (ICS ping: stretch; ID; parameter)
+  std::string detail;        ///< a sentence naming the servo and port when not ok
   bool ok() const { return fault == Fault::kNone; }
 };
 
@@ -167,8 +167,9 @@ class IcsBus final : public ServoBus {
   enum class Carries : std::uint8_t { kNothing, kPosition, kValue };
   /// Sends tx, reads echo + reply_len bytes, verifies the echo and decodes the reply with
   /// `decode`, retrying up to config.retries times.
-  BusResult transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx, std::size_t reply_len,
-                     const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries);
+  BusResult transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
+                     std::size_t reply_len, const std::function<Decoded<int>(const Bytes&)>& decode,
+                     Carries carries);
   SerialPort& port_;
   std::map<int, int> last_command_;  ///< id -> last position value sent (0 = free)
   std::set<int> no_position_read_;   ///< ids that did not answer the ICS 3.6 position read

@@ -38,22 +38,24 @@ std::optional<SimFaultKind> parse_sim_fault(std::string_view text);
 
 struct SimFault {
   SimFaultKind kind = SimFaultKind::kNone;
-  int count = -1;     ///< replies affected before it clears itself; -1 = until cleared
-  int servo_id = -1;  ///< kDeadServo: which servo; other kinds: only replies of this servo (-1 = any)
+  int count = -1;  ///< replies affected before it clears itself; -1 = until cleared
+  int servo_id =
+      -1;  ///< kDeadServo: which servo; other kinds: only replies of this servo (-1 = any)
   std::chrono::milliseconds delay{200};  ///< kLate
 };
 
 struct SimConfig {
   Protocol protocol = Protocol::kIcs;
-  int baud = 115200;                       ///< only changes the ID-0 quirk (a pty has no baud)
-  std::vector<int> ids = {1, 2, 3};        ///< servo IDs present
-  int start_counts = 7500;                 ///< every servo starts here, free (torque off)
-  std::map<int, int> start_positions;      ///< per-ID start position overriding start_counts
-  double max_rate_counts_per_s = 8081.0;   ///< KRS-6003HV: 60 deg (1778 counts) in 0.22 s at speed 127
-  bool ics36_position_read = true;         ///< answer `A0|id 05` (ICS 3.6); false = a pure ICS 3.5 servo
-  int rcb4_sio = 1;                        ///< RCB-4: the servos sit on SIO1-4 (1) or SIO5-8 (2)
-  int rcb4_cycle_ms = 10;                  ///< RCB-4 output cycle: a move of `speed` frames takes speed*cycle
-  std::uint32_t seed = 1;                  ///< garbage bytes
+  int baud = 115200;                   ///< only changes the ID-0 quirk (a pty has no baud)
+  std::vector<int> ids = {1, 2, 3};    ///< servo IDs present
+  int start_counts = 7500;             ///< every servo starts here, free (torque off)
+  std::map<int, int> start_positions;  ///< per-ID start position overriding start_counts
+  double max_rate_counts_per_s =
+      8081.0;                       ///< KRS-6003HV: 60 deg (1778 counts) in 0.22 s at speed 127
+  bool ics36_position_read = true;  ///< answer `A0|id 05` (ICS 3.6); false = a pure ICS 3.5 servo
+  int rcb4_sio = 1;                 ///< RCB-4: the servos sit on SIO1-4 (1) or SIO5-8 (2)
+  int rcb4_cycle_ms = 10;  ///< RCB-4 output cycle: a move of `speed` frames takes speed*cycle
+  std::uint32_t seed = 1;  ///< garbage bytes
   /// Every complete frame received is also handed to this (when set), e.g. to check a long
   /// run's every command without keeping them all: frames() keeps only the first kMaxKeptFrames.
   std::function<void(const Bytes&)> on_frame;
@@ -105,7 +107,8 @@ class SimDevice {
   std::optional<Bytes> handle_rcb4(const Bytes& f, double now, int* addressed);
   std::optional<Bytes> read_ram(int address, int n, double now, bool* touches_dead) const;
   std::size_t ics_frame_length() const;
-  std::vector<Output> apply_faults(std::optional<Bytes> reply, int servo, double now, std::uint8_t cmd);
+  std::vector<Output> apply_faults(std::optional<Bytes> reply, int servo, double now,
+                                   std::uint8_t cmd);
 
   SimConfig config_;
   std::vector<Servo> servos_;

@@ -93,13 +93,13 @@ std::vector<GridDistanceResult> evaluate_grid(const StereoModel& model,
 /// Spacing of adjacent chessboard corners (horizontal and vertical neighbours) triangulated
 /// by a model, against the true square size.
 struct SpacingStats {
-  int spacings = 0;             ///< adjacent pairs measured
-  int corners_failed = 0;       ///< corners whose triangulation failed
-  double mean_mm = 0;           ///< mean spacing
-  double mean_abs_error_mm = 0; ///< mean |spacing - square|
-  double rms_error_mm = 0;      ///< RMS of (spacing - square)
-  double worst_error_mm = 0;    ///< max |spacing - square|
-  double mean_epipolar_px = 0;  ///< mean epipolar residual of the corners
+  int spacings = 0;              ///< adjacent pairs measured
+  int corners_failed = 0;        ///< corners whose triangulation failed
+  double mean_mm = 0;            ///< mean spacing
+  double mean_abs_error_mm = 0;  ///< mean |spacing - square|
+  double rms_error_mm = 0;       ///< RMS of (spacing - square)
+  double worst_error_mm = 0;     ///< max |spacing - square|
+  double mean_epipolar_px = 0;   ///< mean epipolar residual of the corners
 };
 
 /// Accumulates spacing samples; `merge` combines per-pair statistics into a total.

@@ -34,8 +34,8 @@ class PinholeStereoModel final : public StereoModel {
 
  private:
   CameraIntrinsics left_, right_;
-  std::array<double, 9> R_rig_left_{};   // rig <- left camera
-  std::array<double, 9> R_rig_right_{};  // rig <- right camera
+  std::array<double, 9> R_rig_left_{};          // rig <- left camera
+  std::array<double, 9> R_rig_right_{};         // rig <- right camera
   std::array<double, 3> c_left_{}, c_right_{};  // optical centres, rig frame
 };
 
@@ -72,9 +72,9 @@ class AngleStereoModel final : public StereoModel {
   struct Cam {
     AngleCameraParams p;
     CameraIntrinsics lens;
-    double fx = 0, fy = 0;               // from alpha, beta
-    std::array<double, 9> R{};           // rig <- camera
-    double cx_rig_mm = 0;                // optical centre X (Y = Z = 0)
+    double fx = 0, fy = 0;      // from alpha, beta
+    std::array<double, 9> R{};  // rig <- camera
+    double cx_rig_mm = 0;       // optical centre X (Y = Z = 0)
   };
   bool ray(const Cam& c, PixelPoint px, std::array<double, 3>& dir) const;
   bool forward(const Cam& c, Point3Mm p, PixelPoint& px) const;
