@@ -172,8 +172,9 @@ int cmd_servo(const Argv& argv) {
     throw UsageError("--protocol must be ics or rcb4, got '" + args.get_or("protocol", "") + "'");
   cfg.protocol = *protocol;
   cfg.baud = args.get_int("baud", 115200);
-  if (!ics::is_supported_baud(cfg.baud))
-    throw UsageError("--baud must be 115200, 625000 or 1250000, got " + std::to_string(cfg.baud));
+  if (!is_supported_baud(cfg.protocol, cfg.baud))
+    throw UsageError("--baud must be " + supported_bauds_text(cfg.protocol) + " for --protocol " +
+                     std::string(to_string(cfg.protocol)) + ", got " + std::to_string(cfg.baud));
   if (args.get("id") && args.get("ids")) throw UsageError("give --id or --ids, not both");
   if (auto id = args.get("id")) cfg.ids = {parse_count("--id", *id)};
   if (auto ids = args.get("ids")) cfg.ids = parse_ids(*ids);

@@ -36,9 +36,8 @@ std::string who_text(BusOp op, const std::vector<ServoTarget>& targets) {
 
 }  // namespace
 
-IcsBus::IcsBus(SerialPort& port, BusConfig config) : ServoBus(std::move(config)), port_(port) {
-  config_.protocol = Protocol::kIcs;
-}
+IcsBus::IcsBus(SerialPort& port, BusConfig config)
+    : ServoBus(std::move(config), Protocol::kIcs), port_(port) {}
 
 BusResult IcsBus::transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
                            std::size_t reply_len,

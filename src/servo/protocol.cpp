@@ -38,7 +38,15 @@ std::string_view to_string(Fault f) {
   return "unknown fault";
 }
 
-std::string_view to_string(Protocol p) { return p == Protocol::kIcs ? "ics" : "rcb4"; }
+std::string_view to_string(Protocol p) {
+  switch (p) {
+    case Protocol::kIcs:
+      return "ics";
+    case Protocol::kRcb4:
+      return "rcb4";
+  }
+  return "unknown protocol";
+}
 
 std::optional<Protocol> parse_protocol(std::string_view text) {
   if (text == "ics") return Protocol::kIcs;

@@ -4,6 +4,10 @@
 #include <stdexcept>
 
 namespace mealassist::servo::rcb4 {
+
+bool is_supported_baud(int baud) {
+  return std::find(kBaudRates.begin(), kBaudRates.end(), baud) != kBaudRates.end();
+}
 namespace {
 
 std::uint8_t u8(int v) { return static_cast<std::uint8_t>(v & 0xFF); }
@@ -68,7 +72,7 @@ Bytes make_packet(std::uint8_t cmd, const Bytes& payload) {
 }
 
 int ics_number(int id, int sio) {
-  check_range(id, 0, 17, "servo ID");
+  check_range(id, 0, kMaxId, "servo ID");
   check_range(sio, 1, 2, "SIO line");
   return id * 2 + (sio - 1);
 }

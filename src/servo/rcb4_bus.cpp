@@ -18,9 +18,8 @@ Decoded<int> ack_of(const Bytes& reply, rcb4::Cmd c) {
 
 }  // namespace
 
-Rcb4Bus::Rcb4Bus(SerialPort& port, BusConfig config) : ServoBus(std::move(config)), port_(port) {
-  config_.protocol = Protocol::kRcb4;
-}
+Rcb4Bus::Rcb4Bus(SerialPort& port, BusConfig config)
+    : ServoBus(std::move(config), Protocol::kRcb4), port_(port) {}
 
 int Rcb4Bus::ics_no(int id) const { return rcb4::ics_number(id, config_.rcb4_sio); }
 
@@ -87,20 +86,20 @@ BusResult Rcb4Bus::transact(BusOp op, std::vector<ServoTarget> targets, const By
 }
 
 BusResult Rcb4Bus::read_position(int id) {
-  if (id < 0 || id > 17)
-    return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kRead, {{id, 0}},
-                          Fault::kInvalidArgument,
-                          "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
+  if (id < 0 || id > rcb4::kMaxId)
+    return detail::refuse(
+        logger_, port_.name(), Protocol::kRcb4, BusOp::kRead, {{id, 0}}, Fault::kInvalidArgument,
+        "RCB-4 servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(rcb4::kMaxId));
   const Bytes tx =
       rcb4::encode_read_ram(rcb4::servo_ram_address(ics_no(id), rcb4::kOffsetCurrentPos), 2);
   return transact(BusOp::kRead, {{id, 0}}, tx, rcb4::decode_position_reply, Carries::kPosition);
 }
 
 BusResult Rcb4Bus::ping(int id) {
-  if (id < 0 || id > 17)
-    return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kPing, {{id, 0}},
-                          Fault::kInvalidArgument,
-                          "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
+  if (id < 0 || id > rcb4::kMaxId)
+    return detail::refuse(
+        logger_, port_.name(), Protocol::kRcb4, BusOp::kPing, {{id, 0}}, Fault::kInvalidArgument,
+        "RCB-4 servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(rcb4::kMaxId));
   auto a = transact(
       BusOp::kPing, {}, rcb4::encode_ack_check(),
       [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kAckCheck); }, Carries::kNothing);
@@ -160,10 +159,10 @@ std::vector<BusResult> Rcb4Bus::move_many(std::span<const ServoTarget> targets) 
 }
 
 BusResult Rcb4Bus::free(int id) {
-  if (id < 0 || id > 17)
-    return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kFree, {{id, 0}},
-                          Fault::kInvalidArgument,
-                          "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
+  if (id < 0 || id > rcb4::kMaxId)
+    return detail::refuse(
+        logger_, port_.name(), Protocol::kRcb4, BusOp::kFree, {{id, 0}}, Fault::kInvalidArgument,
+        "RCB-4 servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(rcb4::kMaxId));
   auto r = transact(
       BusOp::kFree, {{id, 0}}, rcb4::encode_single_servo(ics_no(id), 1, rcb4::kFreeValue),
       [](const Bytes& b) { return ack_of(b, rcb4::Cmd::kSingleServo); }, Carries::kNothing);
@@ -171,10 +170,10 @@ BusResult Rcb4Bus::free(int id) {
 }
 
 BusResult Rcb4Bus::hold(int id) {
-  if (id < 0 || id > 17)
-    return detail::refuse(logger_, port_.name(), Protocol::kRcb4, BusOp::kHold, {{id, 0}},
-                          Fault::kInvalidArgument,
-                          "RCB-4 servo ID " + std::to_string(id) + " is outside 0..17");
+  if (id < 0 || id > rcb4::kMaxId)
+    return detail::refuse(
+        logger_, port_.name(), Protocol::kRcb4, BusOp::kHold, {{id, 0}}, Fault::kInvalidArgument,
+        "RCB-4 servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(rcb4::kMaxId));
   // Hold where the servo is: refuse if that is outside the safe range (the servo stays as it was).
   auto at = read_position(id);
   if (!at.ok()) return at;
@@ -223,7 +222,8 @@ Decoded<std::string> Rcb4Bus::version() {
 std::vector<Bytes> Rcb4Bus::plan(BusOp op, std::span<const ServoTarget> targets) const {
   for (const auto& t : targets)
     if (t.id < 0 || t.id > 17)
-      throw std::invalid_argument("RCB-4 servo ID " + std::to_string(t.id) + " is outside 0..17");
+      throw std::invalid_argument("RCB-4 servo ID " + std::to_string(t.id) + " is outside 0.." +
+                                  std::to_string(rcb4::kMaxId));
   std::vector<Bytes> frames;
   switch (op) {
     case BusOp::kMove: {

@@ -7,6 +7,7 @@
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/servo/ics.hpp"
+#include "mealassist/servo/rcb4.hpp"
 
 namespace mealassist::servo {
 
@@ -60,10 +61,66 @@ std::string describe(const CommandRecord& r) {
   return s;
 }
 
+namespace {
+
+// Who offers the rates of supported_bauds(protocol), for a message.
+std::string_view baud_owner(Protocol protocol) {
+  switch (protocol) {
+    case Protocol::kIcs:
+      return "ICS 3.5 servos offer";
+    case Protocol::kRcb4:
+      return "the RCB-4HV's COM port offers";
+  }
+  return "the link offers";
+}
+
+}  // namespace
+
+std::span<const int> supported_bauds(Protocol protocol) {
+  switch (protocol) {
+    case Protocol::kIcs:
+      return ics::kBaudRates;
+    case Protocol::kRcb4:
+      return rcb4::kBaudRates;
+  }
+  return {};
+}
+
+bool is_supported_baud(Protocol protocol, int baud) {
+  switch (protocol) {
+    case Protocol::kIcs:
+      return ics::is_supported_baud(baud);
+    case Protocol::kRcb4:
+      return rcb4::is_supported_baud(baud);
+  }
+  return false;
+}
+
+std::string supported_bauds_text(Protocol protocol) {
+  const auto rates = supported_bauds(protocol);
+  std::string s;
+  for (std::size_t i = 0; i < rates.size(); ++i) {
+    if (i > 0) s += i + 1 == rates.size() ? " or " : ", ";
+    s += std::to_string(rates[i]);
+  }
+  return s;
+}
+
+int max_servo_id(Protocol protocol) {
+  switch (protocol) {
+    case Protocol::kIcs:
+      return ics::kMaxId;
+    case Protocol::kRcb4:
+      return rcb4::kMaxId;
+  }
+  return -1;
+}
+
 void BusConfig::validate() const {
-  if (!ics::is_supported_baud(baud))
-    throw ConfigError("servo baud rate " + std::to_string(baud) +
-                      " is not one of 115200, 625000, 1250000");
+  if (!is_supported_baud(protocol, baud))
+    throw ConfigError("servo baud rate " + std::to_string(baud) + " is not one " +
+                      std::string(baud_owner(protocol)) + " (" + supported_bauds_text(protocol) +
+                      ")");
   if (safe.min_counts < ics::kMinCounts || safe.max_counts > ics::kMaxCounts ||
       safe.min_counts >= safe.max_counts)
     throw ConfigError("servo safe range " + std::to_string(safe.min_counts) + ".." +
@@ -74,7 +131,7 @@ void BusConfig::validate() const {
   if (rcb4_sio != 1 && rcb4_sio != 2) throw ConfigError("RCB-4 SIO line must be 1 or 2");
   if (rcb4_speed_frames < 1 || rcb4_speed_frames > 255)
     throw ConfigError("RCB-4 speed must be 1..255 frames");
-  const int max_id = protocol == Protocol::kIcs ? ics::kMaxId : 17;
+  const int max_id = max_servo_id(protocol);
   std::set<int> seen;
   for (int id : ids) {
     if (id < 0 || id > max_id)
@@ -85,10 +142,13 @@ void BusConfig::validate() const {
   }
 }
 
-ServoBus::ServoBus(BusConfig config) : config_(std::move(config)) { config_.validate(); }
+ServoBus::ServoBus(BusConfig config, Protocol protocol) : config_(std::move(config)) {
+  config_.protocol = protocol;
+  config_.validate();
+}
 
 Fault check_target(const BusConfig& config, int id, int counts, std::string* why) {
-  const int max_id = config.protocol == Protocol::kIcs ? ics::kMaxId : 17;
+  const int max_id = max_servo_id(config.protocol);
   if (id < 0 || id > max_id) {
     if (why) *why = "servo ID " + std::to_string(id) + " is outside 0.." + std::to_string(max_id);
     return Fault::kInvalidArgument;
@@ -104,8 +164,16 @@ Fault check_target(const BusConfig& config, int id, int counts, std::string* why
 }
 
 std::unique_ptr<ServoBus> make_bus(SerialPort& port, const BusConfig& config) {
-  if (config.protocol == Protocol::kIcs) return std::make_unique<IcsBus>(port, config);
-  return std::make_unique<Rcb4Bus>(port, config);
+  // Every protocol has its case and none a default: a new Protocol fails to compile
+  // (-Werror=switch) until it gets a bus here.
+  switch (config.protocol) {
+    case Protocol::kIcs:
+      return std::make_unique<IcsBus>(port, config);
+    case Protocol::kRcb4:
+      return std::make_unique<Rcb4Bus>(port, config);
+  }
+  throw ConfigError("servo protocol " + std::to_string(static_cast<int>(config.protocol)) +
+                    " has no bus");
 }
 
 const BusResult& require(const BusResult& result) {

@@ -590,6 +590,76 @@ TEST(BusConfig, RejectsUnsafeOrMalformedSettings) {
   EXPECT_NO_THROW(BusConfig{}.validate());
 }
 
+TEST(BusConfig, Rcb4TakesTheThreeRatesOfItsComPortAndNoOther) {
+  BusConfig c;
+  c.protocol = Protocol::kRcb4;
+  for (int baud : {115200, 625000, 1250000}) {
+    c.baud = baud;
+    EXPECT_NO_THROW(c.validate()) << baud;
+  }
+  const auto rates = supported_bauds(Protocol::kRcb4);
+  EXPECT_EQ(std::vector<int>(rates.begin(), rates.end()),
+            (std::vector<int>{115200, 625000, 1250000}));
+  for (int baud : {0, -115200, 9600, 57600, 115201, 250000, 1000000, 1500000, 3000000}) {
+    c.baud = baud;
+    try {
+      c.validate();
+      ADD_FAILURE() << baud << " accepted for RCB-4";
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("servo baud rate " + std::to_string(baud)), std::string::npos) << what;
+      EXPECT_NE(what.find("RCB-4HV's COM port"), std::string::npos) << what;
+      EXPECT_NE(what.find("(115200, 625000 or 1250000)"), std::string::npos) << what;
+    }
+  }
+}
+
+TEST(BusConfig, EachProtocolChecksItsOwnRatesAndIds) {
+  for (Protocol p : {Protocol::kIcs, Protocol::kRcb4}) {
+    EXPECT_TRUE(is_supported_baud(p, 625000)) << to_string(p);
+    EXPECT_FALSE(is_supported_baud(p, 38400)) << to_string(p);
+  }
+  BusConfig ics;
+  ics.baud = 9600;
+  try {
+    ics.validate();
+    ADD_FAILURE() << "9600 accepted for ICS";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("ICS 3.5 servos"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(max_servo_id(Protocol::kIcs), 31);
+  EXPECT_EQ(max_servo_id(Protocol::kRcb4), 17);
+}
+
+TEST(MakeBus, GivesTheBusOfTheConfiguredProtocol) {
+  for (Protocol p : {Protocol::kIcs, Protocol::kRcb4}) {
+    SimConfig sim;
+    sim.protocol = p;
+    SimBoard board(sim);
+    TermiosSerialPort port(board.port_path(), 115200);
+    BusConfig cfg;
+    cfg.protocol = p;
+    auto bus = make_bus(port, cfg);
+    ASSERT_NE(bus, nullptr);
+    EXPECT_EQ(bus->config().protocol, p);
+    if (p == Protocol::kIcs) EXPECT_NE(dynamic_cast<IcsBus*>(bus.get()), nullptr);
+    if (p == Protocol::kRcb4) EXPECT_NE(dynamic_cast<Rcb4Bus*>(bus.get()), nullptr);
+  }
+}
+
+TEST(Rcb4Bus, ValidatesItsSettingsAsRcb4WhateverTheConfigSaid) {
+  SimConfig sim;
+  sim.protocol = Protocol::kRcb4;
+  SimBoard board(sim);
+  TermiosSerialPort port(board.port_path(), 115200);
+  BusConfig cfg;  // protocol kIcs, where ID 20 is fine; the RCB-4 addresses 0..17 only
+  cfg.ids = {1, 20};
+  EXPECT_THROW({ Rcb4Bus refused(port, cfg); }, ConfigError);
+  cfg.ids = {1, 17};
+  Rcb4Bus bus(port, cfg);
+  EXPECT_EQ(bus.config().protocol, Protocol::kRcb4);
+}
+
 TEST(SerialPortErrors, MissingDeviceNamesItAndSaysWhatToCheck) {
   try {
     TermiosSerialPort p("/dev/ttyUSB-mealassist-missing", 115200);

@@ -201,6 +201,8 @@ TEST(ServoCli, BadUsageExitsTwoWithTheReason) {
       {"--port sim dance", "unknown action"},
       {"--port sim --protocol can ping", "--protocol must be ics or rcb4"},
       {"--port sim --baud 9600 ping", "--baud must be"},
+      {"--port sim --protocol rcb4 --baud 57600 ping",
+       "--baud must be 115200, 625000 or 1250000 for --protocol rcb4, got 57600"},
       {"--port sim --id 40 ping", "outside 0..31"},
       {"--port sim --protocol rcb4 --id 18 ping", "outside 0..17"},
       {"--port sim --sim-fault gremlins ping", "--sim-fault must be"},

@@ -20,7 +20,8 @@ inline constexpr int kFreeCounts = 0;  ///< position 0 = torque off, reply still
 inline constexpr int kBaudQuirk =
     115200;  ///< ID 0 at this rate answers the position command with MSB set
 
-/// The three baud rates ICS 3.5 servos (and the RCB-4 COM port) offer.
+/// The three baud rates ICS 3.5 servos offer (ICS35-SW p.10; ../shared/KONDO.md 1.1). The old
+/// "ICS USB adapter" (No.01106) only does 115200.
 inline constexpr std::array<int, 3> kBaudRates = {115200, 625000, 1250000};
 bool is_supported_baud(int baud);
 

@@ -16,6 +16,11 @@ namespace mealassist::servo::rcb4 {
 
 inline constexpr int kMaxPacket = 128;  ///< bytes per command (RCB4-FW p.9)
 inline constexpr int kMaxIcsNo = 35;
+inline constexpr int kMaxId = 17;  ///< servo IDs 0..17 on each SIO line (icsNo = ID*2 + sio-1)
+/// The baud rates of the RCB-4HV's COM port (RCB4-FW p.2, p.9; ../shared/KONDO.md 2.1), chosen
+/// by bits 6-7 of its system register. The same three as ICS 3.5, but the board's own list.
+inline constexpr std::array<int, 3> kBaudRates = {115200, 625000, 1250000};
+bool is_supported_baud(int baud);
 inline constexpr std::uint8_t kAck = 0x06;
 inline constexpr std::uint8_t kNak = 0x15;
 inline constexpr std::uint16_t kFreeValue = 0x8000;  ///< single/multi position value: torque off

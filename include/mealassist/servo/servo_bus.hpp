@@ -40,7 +40,7 @@ inline constexpr int kHomeCounts = 7500;
 /// Settings of a bus. validate() throws ConfigError on a bad value.
 struct BusConfig {
   Protocol protocol = Protocol::kIcs;
-  int baud = 115200;  ///< 115200, 625000 or 1250000
+  int baud = 115200;  ///< one of supported_bauds(protocol): 115200, 625000 or 1250000
   SafeRange safe{};
   std::chrono::microseconds reply_timeout{100000};  ///< per attempt, for the whole reply
   int retries = 2;                                  ///< extra attempts after the first (0..10)
@@ -49,6 +49,15 @@ struct BusConfig {
   int rcb4_speed_frames = 2;  ///< RCB-4: interpolation frames per move (1..255)
   void validate() const;
 };
+
+/// The baud rates `protocol`'s link offers: ics::kBaudRates for servos on a USB-ICS adapter,
+/// rcb4::kBaudRates for the RCB-4HV's COM port.
+std::span<const int> supported_bauds(Protocol protocol);
+bool is_supported_baud(Protocol protocol, int baud);
+/// "115200, 625000 or 1250000": the rates of supported_bauds(protocol) for a message.
+std::string supported_bauds_text(Protocol protocol);
+/// The highest servo ID `protocol` addresses: 31 (ICS 3.5), 17 (RCB-4, per SIO line).
+int max_servo_id(Protocol protocol);
 
 /// What a bus call did. ok() when fault == kNone.
 struct [[nodiscard]] BusResult {
@@ -120,7 +129,9 @@ class ServoBus {
   void set_logger(CommandLogger logger) { logger_ = std::move(logger); }
 
  protected:
-  explicit ServoBus(BusConfig config);
+  /// Validates `config` as a bus of `protocol` (the protocol of the subclass, whatever
+  /// config.protocol said).
+  ServoBus(BusConfig config, Protocol protocol);
   BusConfig config_;
   CommandLogger logger_;
 };
