@@ -642,8 +642,11 @@ TEST(MakeBus, GivesTheBusOfTheConfiguredProtocol) {
     auto bus = make_bus(port, cfg);
     ASSERT_NE(bus, nullptr);
     EXPECT_EQ(bus->config().protocol, p);
-    if (p == Protocol::kIcs) EXPECT_NE(dynamic_cast<IcsBus*>(bus.get()), nullptr);
-    if (p == Protocol::kRcb4) EXPECT_NE(dynamic_cast<Rcb4Bus*>(bus.get()), nullptr);
+    if (p == Protocol::kIcs) {
+      EXPECT_NE(dynamic_cast<IcsBus*>(bus.get()), nullptr);
+    } else {
+      EXPECT_NE(dynamic_cast<Rcb4Bus*>(bus.get()), nullptr);
+    }
   }
 }
 
