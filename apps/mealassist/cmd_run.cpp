@@ -61,7 +61,7 @@ int cmd_run(const Argv& argv_in) {
       argv,
       {"config", "scene", "left", "right", "servo", "duration", "out", "summary", "ui", "ui-token"},
       {"fast", "no-video", "list-scenes", "print-config", "print-states", "help"},
-      {{"-h", "help"}});
+      {{"-h", "--help"}});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;

@@ -145,7 +145,7 @@ int cmd_servo(const Argv& argv) {
     return 0;
   }
   if (args.positional().size() != 1)
-    throw UsageError("give exactly one action: ping, move, home, free, hold or read");
+    throw UsageError(std::string("give exactly one action: ") + kServoActions);
   const std::string action = args.positional()[0];
   BusOp op;
   if (action == "ping")
@@ -163,8 +163,7 @@ int cmd_servo(const Argv& argv) {
   else if (action == "set-id")
     op = BusOp::kWriteId;
   else
-    throw UsageError("unknown action '" + action +
-                     "' (ping, move, home, free, hold, read, id, set-id)");
+    throw UsageError("unknown action '" + action + "' (" + kServoActions + ")");
 
   BusConfig cfg;
   const auto protocol = parse_protocol(args.get_or("protocol", "ics"));

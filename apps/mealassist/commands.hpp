@@ -9,6 +9,9 @@ namespace mealassist::app {
 
 using Argv = std::vector<std::string>;
 
+/// The actions of `mealassist servo`, as its help, its errors and `mealassist help` list them.
+inline constexpr const char* kServoActions = "ping, move, home, free, hold, read, id, set-id";
+
 int cmd_run(const Argv& args);        // cmd_run.cpp       (app: the feeding loop)
 int cmd_detect(const Argv& args);     // cmd_detect.cpp    (vision)
 int cmd_evaluate(const Argv& args);   // cmd_evaluate.cpp  (eval)
