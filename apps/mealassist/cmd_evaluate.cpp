@@ -38,7 +38,7 @@ const char* kHelp =
     "  --window-scale S     window width / face width (default: 3.0)\n"
     "  --pad MODE           replicate | black: fill where the window leaves the photo (default: "
     "replicate)\n"
-    "  --limit N            at most N faces per folder, spread evenly (default: all)\n"
+    "  --limit N            at most N >= 1 faces per folder, spread evenly (default: all)\n"
     "  --fold K/N           only the faces of fold K of N (see `mealassist train --skip-fold`)\n"
     "  --model FILE         the default preset's alignment model (default: the built-in one)\n"
     "  --set NAME=VALUE     change one field of each preset's DetectorConfig (repeatable), e.g.\n"
@@ -111,7 +111,9 @@ int cmd_evaluate(const Argv& argv) {
   std::shared_ptr<const vision::AlignModel> model;
   if (const auto mf = a.get("model"))
     model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
-  if (opt.limit < 0) throw UsageError("--limit must be >= 0");
+  if (a.get("limit") && opt.limit < 1)  // 0 would mean "no face"; leaving --limit out means all
+    throw UsageError("--limit must be at least 1, got " + a.get_or("limit", "") +
+                     " (leave --limit out to take every face)");
   const int gallery = a.get_int("gallery", 8);
   if (gallery < 0 || gallery > 100) throw UsageError("--gallery must be within 0 .. 100");
   const std::string preset = a.get_or("preset", "both");
@@ -141,7 +143,7 @@ int cmd_evaluate(const Argv& argv) {
     vision::DetectorConfig c = vision::DetectorConfig::preset(p);
     if (model) c.align_model = model;
     const std::vector<std::string> settings = a.get_all("set");
-    apply_settings(settings, p, c);
+    apply_settings(settings, p, c, /*refuse_unused=*/preset != "both");
     // A preset with fields changed is not the preset: its rows say so (the settings are in
     // the command line the report quotes).
     methods.push_back(eval::make_vision_method(settings.empty() ? p : p + "+set", std::move(c)));

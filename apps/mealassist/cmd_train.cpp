@@ -32,7 +32,7 @@ const char* kHelp =
     "  --dataset DIR        a folder of labelled faces (repeatable)\n"
     "  --negatives PATH     a face-free photo or folder of them (repeatable, at least one)\n"
     "  --out FILE           the model file to write\n"
-    "  --limit N            at most N faces per folder (default: all)\n"
+    "  --limit N            at most N >= 1 faces per folder (default: all)\n"
     "  --stages N           global regression stages (default: 3)\n"
     "  --local-stages N     local stages after them (default: 0)\n"
     "  --patch N, --cell N  face descriptor: N x N grey samples, cells of N x N (default: 32, 4)\n"
@@ -147,7 +147,9 @@ int cmd_train(const Argv& argv) {
   if (const auto f = a.get("skip-fold"))
     std::tie(o.skip_fold, o.folds) = eval::parse_fold(*f, "--skip-fold");
   if (o.augment < 0 || o.augment > 16) throw UsageError("train: --augment must be 0..16");
-  if (o.limit < 0) throw UsageError("train: --limit must be >= 0");
+  if (a.get("limit") && o.limit < 1)  // 0 would mean "no face"; leaving --limit out means all
+    throw UsageError("train: --limit must be at least 1, got " + a.get_or("limit", "") +
+                     " (leave --limit out to take every face)");
   {
     // Fail now, not after the training, when the model cannot be written there.
     const fs::path dir =

@@ -5,7 +5,7 @@
 namespace mealassist::app {
 
 void apply_settings(const std::vector<std::string>& sets, const std::string& preset,
-                    vision::DetectorConfig& c) {
+                    vision::DetectorConfig& c, bool refuse_unused) {
   const std::string where = "--set (preset " + preset + "): ";
   for (const std::string& s : sets) {
     const auto eq = s.find('=');
@@ -20,6 +20,15 @@ void apply_settings(const std::vector<std::string>& sets, const std::string& pre
     }
   }
   if (sets.empty()) return;
+  // The align_* fields steer the learned alignment (the default preset's); a preset that does
+  // not run it would take them and change nothing, so they are refused.
+  if (refuse_unused && !c.learned_alignment)
+    for (const std::string& s : sets)
+      if (s.rfind("align_", 0) == 0)
+        throw UsageError(where + "'" + s.substr(0, s.find('=')) +
+                         "' is a field of the learned face alignment, which preset " + preset +
+                         " does not run, so it would change nothing; use --preset default, or "
+                         "add --set learned_alignment=true");
   try {
     c.validate();
   } catch (const ConfigError& e) {
