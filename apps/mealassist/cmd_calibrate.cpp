@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <string>
+#include <utility>
 
 #include "commands.hpp"
 #include "mealassist/common/args.hpp"
@@ -16,6 +18,16 @@ namespace mealassist::app {
 namespace {
 
 constexpr int kMinPairs = 5;
+/// Above this RMS reprojection error the result is suspect (the OpenCV sample pairs give
+/// 0.20 px; a board size or square side that does not fit the board gives several px).
+constexpr double kHighReprojectionPx = 1.0;
+
+/// What to check when few boards are found or the error is high.
+std::string board_advice(int cols, int rows) {
+  return "is --board " + std::to_string(cols) + "x" + std::to_string(rows) +
+         " right? It counts INNER corners per row x per column (a board of 10 x 7 squares is "
+         "9x6)";
+}
 
 const char* kHelp =
     "usage: mealassist calibrate --left GLOB --right GLOB [--board 9x6] [--square 25] -o "
@@ -29,7 +41,9 @@ const char* kHelp =
     "  --square MM     side of one square in mm, 1 .. 500 (default 25)\n"
     "  -o, --out FILE  calibration YAML to write (required)\n"
     "Pairs whose board is not found in both images are named and skipped; at least 5 pairs\n"
-    "must remain. Prints the RMS reprojection and epipolar errors and the fitted angle model.\n"
+    "must remain. Prints the RMS reprojection and epipolar errors and the fitted angle model,\n"
+    "and a warning when the board is found in fewer than half the pairs or the RMS\n"
+    "reprojection error is above 1 px (a wrong --board or --square?).\n"
     "The result is refused (exit 1, nothing written) when the baseline is under 10 mm (the same\n"
     "images on both sides?), a camera's axis is more than 45 deg from straight ahead (left and\n"
     "right swapped?), or a distortion coefficient is out of bounds.\n";
@@ -69,7 +83,25 @@ int cmd_calibrate(const Argv& argv) {
     throw Error("only " + std::to_string(det.used.size()) + " of " +
                 std::to_string(pairs.left.size()) +
                 " pairs show the board in both images; calibration needs at least " +
-                std::to_string(kMinPairs));
+                std::to_string(kMinPairs) + "; " + board_advice(cols, rows));
+  // A --board smaller than the board still fits it (8x6 inner corners lie on a 9x6 board),
+  // found in most images at a low error but on different parts of the board: look for one
+  // more corner per row or per column in the first image where the board was found.
+  for (const auto& path : pairs.left) {
+    const std::string name = std::filesystem::path(path).filename().string() + " + ";
+    if (det.used.empty() || det.used.front().rfind(name, 0) != 0) continue;
+    for (const auto& [c, r] : {std::pair{cols + 1, rows}, std::pair{cols, rows + 1}})
+      if (io::detect_chessboard(path, c, r).found) {
+        std::cerr << "warning: " << path << " shows a board of at least " << c << "x" << r
+                  << " inner corners; " << board_advice(cols, rows) << "\n";
+        break;
+      }
+    break;
+  }
+  if (2 * det.used.size() < pairs.left.size())
+    std::cerr << "warning: the " << cols << "x" << rows << " board was found in only "
+              << det.used.size() << " of " << pairs.left.size() << " pairs; "
+              << board_advice(cols, rows) << "\n";
 
   const stereo::StereoCalibration calib = stereo::calibrate_stereo(det.observations, kMinPairs);
   const auto& a = calib.angle;
@@ -79,6 +111,12 @@ int cmd_calibrate(const Argv& argv) {
       "  RMS reprojection error: %.3f px\n  RMS epipolar error:     %.3f px\n"
       "  epipolar error as OpenCV's stereo_calib sample reports it (left + right): %.3f px\n",
       calib.rms_reprojection_px, calib.rms_epipolar_px, calib.opencv_sample_epipolar_px);
+  std::fflush(stdout);
+  if (calib.rms_reprojection_px > kHighReprojectionPx)
+    std::cerr << "warning: the RMS reprojection error " << calib.rms_reprojection_px
+              << " px is high (over " << kHighReprojectionPx
+              << " px; sharp images of a flat board give well under 0.5 px): "
+              << board_advice(cols, rows) << ", and is --square the side of one square?\n";
   std::printf("  left : fx %.2f fy %.2f cx %.2f cy %.2f  k1 %.4f k2 %.4f\n", calib.left.fx_px,
               calib.left.fy_px, calib.left.cx_px, calib.left.cy_px, calib.left.distortion.k1,
               calib.left.distortion.k2);

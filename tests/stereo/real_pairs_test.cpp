@@ -119,6 +119,22 @@ TEST(StereoImages, GlobWithoutMatchesAndUnequalCountsAreNamed) {
   EXPECT_LT(sorted[0], sorted[1]);
 }
 
+TEST(StereoImages, GlobOddOnesAreTheNamesThatDoNotFitTheOthersWithANarrowerGlob) {
+  stereo::testing::TempDir tmp;
+  const cv::Mat grey(48, 64, CV_8UC1, cv::Scalar(128));
+  for (const char* n : {"left.png", "left01.png", "left02.png", "left10.png", "left_x.png"})
+    cv::imwrite(tmp.file(n), grey);
+  const std::string pattern = tmp.file("left*.png");
+  const GlobOddOnes odd = glob_odd_ones(pattern, expand_glob(pattern));
+  EXPECT_EQ(odd.files, (std::vector<std::string>{tmp.file("left.png"), tmp.file("left_x.png")}));
+  EXPECT_EQ(odd.narrower, tmp.file("left[0-9]*.png"));
+  ASSERT_EQ(expand_glob(odd.narrower).size(), 3u);
+  // All of one shape: nothing odd, no suggestion.
+  const GlobOddOnes none = glob_odd_ones(odd.narrower, expand_glob(odd.narrower));
+  EXPECT_TRUE(none.files.empty());
+  EXPECT_TRUE(none.narrower.empty());
+}
+
 TEST(StereoImages, PairsWithoutABoardAreSkippedAndNamed) {
   stereo::testing::TempDir tmp;
   const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(128));

@@ -13,10 +13,23 @@ namespace mealassist::io {
 /// IoError naming the pattern when nothing matches. A plain existing path matches itself.
 std::vector<std::string> expand_glob(const std::string& pattern);
 
-/// Left and right image paths paired by sorted order. Throws IoError when the counts differ.
+/// Files a glob matched whose names do not fit the others': names compared with every run of
+/// digits as one symbol, the largest group is the pattern's intent ("left01.jpg", "left02.jpg")
+/// and the rest are odd ("left.jpg", "left_intrinsics.yml"). `narrower` is a pattern that
+/// matches exactly the largest group (the first `*` of the file name made `[0-9]*`), when one
+/// does ("DIR/left[0-9]*.jpg"); empty otherwise.
+struct GlobOddOnes {
+  std::vector<std::string> files;
+  std::string narrower;
+};
+GlobOddOnes glob_odd_ones(const std::string& pattern, const std::vector<std::string>& matches);
+
+/// Left and right image paths paired by sorted order. Throws IoError when the counts differ
+/// (naming the files whose names do not fit the others', and a narrower glob when there is one).
 struct StereoImagePairs {
   std::vector<std::string> left;
   std::vector<std::string> right;
+  std::string left_glob, right_glob;  ///< the patterns they came from (for messages)
 };
 StereoImagePairs pair_images(const std::string& left_glob, const std::string& right_glob);
 
@@ -32,7 +45,8 @@ BoardDetection detect_chessboard(const std::string& path, int cols, int rows);
 
 /// Boards detected in every pair. Pairs where a board is missing in either image are
 /// skipped and named in `skipped` ("left01.jpg + right01.jpg: no board in the right image").
-/// Every image must have the size of the first one, else IoError naming the file.
+/// Every image must have the size most of them have (the first image's on a tie), else IoError
+/// naming the file, and the narrower glob when its name does not fit the others' either.
 struct DetectedPairs {
   stereo::ChessboardObservations observations;
   std::vector<std::string> used;     ///< "left.jpg + right.jpg" of each used pair
