@@ -1,6 +1,9 @@
 // mealassist detect: the thesis's face / nostril / mouth detector on image files or on the
 // built-in synthetic face; annotated images and one JSON record per image.
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -23,6 +26,7 @@
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
+#include "version.hpp"
 
 namespace mealassist::app {
 
@@ -58,7 +62,11 @@ json rect(const vision::RectI& r) {
   return json{{"x", r.x}, {"y", r.y}, {"width", r.width}, {"height", r.height}};
 }
 
-json to_json(const DetectionResult& r) {
+/// The record of one result. `learned`: the learned alignment finds the features (the default
+/// preset), so the dark-blob steps' fields it never fills (skin pixels and their median R, the
+/// nostril threshold, the nostril candidates, the pair's indices among them and its score, the
+/// mouth's dark area) are left out instead of reported as 0, [] and [-1, -1].
+json to_json(const DetectionResult& r, bool learned) {
   json j;
   j["reason"] = std::string(vision::to_string(r.reason));
   j["mosaic"] = {{"block_px", r.block_px},
@@ -72,27 +80,30 @@ json to_json(const DetectionResult& r) {
     face["coarse_centroid"] = point(r.coarse_centroid);
     face["final"] = rect(r.face);
     face["centroid"] = point(r.face_centroid);
-    face["skin_px"] = r.face_skin_px;
-    face["skin_median_r"] = r.skin_median_r;
+    if (!learned || r.face_skin_px > 0) face["skin_px"] = r.face_skin_px;
+    if (!learned || r.skin_median_r > 0) face["skin_median_r"] = r.skin_median_r;
   }
   j["face"] = face;
-  json nos{{"found", r.nostrils_found}, {"dark_threshold", r.dark_threshold}};
-  json cands = json::array();
-  for (int i = 0; i < r.candidate_count; ++i) {
-    const auto& c = r.candidates[static_cast<std::size_t>(i)];
-    cands.push_back({{"centroid", point(c.centroid)},
-                     {"box", rect(c.box)},
-                     {"area_px", c.area_px},
-                     {"aspect", c.aspect}});
+  json nos{{"found", r.nostrils_found}};
+  if (!learned || r.dark_threshold > 0) nos["dark_threshold"] = r.dark_threshold;
+  if (!learned || r.candidate_count > 0 || r.candidates_dropped > 0) {
+    json cands = json::array();
+    for (int i = 0; i < r.candidate_count; ++i) {
+      const auto& c = r.candidates[static_cast<std::size_t>(i)];
+      cands.push_back({{"centroid", point(c.centroid)},
+                       {"box", rect(c.box)},
+                       {"area_px", c.area_px},
+                       {"aspect", c.aspect}});
+    }
+    nos["candidates"] = cands;
+    nos["candidates_dropped"] = r.candidates_dropped;
   }
-  nos["candidates"] = cands;
-  nos["candidates_dropped"] = r.candidates_dropped;
   if (r.nostrils_found) {
-    nos["pair"] = json::array({r.pair_first, r.pair_second});
+    if (!learned || r.pair_first >= 0) nos["pair"] = json::array({r.pair_first, r.pair_second});
     nos["left"] = point(r.nostril_left);
     nos["right"] = point(r.nostril_right);
     nos["centre"] = point(r.nostril_centre);
-    nos["score"] = r.pair_score;
+    if (!learned || r.pair_score != 0.0) nos["score"] = r.pair_score;
     nos["slope"] = r.pair_slope;
     nos["distance_px"] = r.pair_distance_px;
   }
@@ -108,8 +119,10 @@ json to_json(const DetectionResult& r) {
   if (r.mouth_found) {
     mouth["box"] = rect(r.mouth_box);
     mouth["centre"] = point(r.mouth_centre);
-    mouth["area_px"] = r.mouth_area_px;
-    mouth["area_norm"] = r.mouth_area_norm;
+    if (!learned || r.mouth_area_px > 0) {  // the thesis's dark-area rule (align_open_rule)
+      mouth["area_px"] = r.mouth_area_px;
+      mouth["area_norm"] = r.mouth_area_norm;
+    }
   }
   j["mouth"] = mouth;
   j["head_down"] = r.head_down;
@@ -218,6 +231,21 @@ std::string refusal(const std::string& name, const cv::Mat& bgr, const Detection
   return os.str();
 }
 
+/// Now as UTC ISO 8601 with milliseconds: "2026-12-17T14:56:21.042Z".
+std::string utc_now() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()) % 1000;
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  char out[40];
+  std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms.count()));
+  return out;
+}
+
 std::string unique_stem(const std::string& path, std::set<std::string>& used) {
   std::string stem = fs::path(path).stem().string();
   if (stem.empty()) stem = "image";
@@ -231,7 +259,7 @@ std::string unique_stem(const std::string& path, std::set<std::string>& used) {
 
 int cmd_detect(const Argv& argv) {
   const Args args(argv, {"out", "preset", "mouth-open", "model", "set"}, {"json", "sample", "help"},
-                  {{"-o", "out"}}, {"set"});
+                  {{"-o", "--out"}}, {"set"});
   if (args.has("help")) {
     std::cout << kUsage;
     return 0;
@@ -279,7 +307,12 @@ int cmd_detect(const Argv& argv) {
   };
 
   auto process = [&](const std::string& name, const cv::Mat& bgr, const json& extra) {
+    const auto started = std::chrono::steady_clock::now();
+    const std::string detected_at = utc_now();
     const DetectionResult& r = detector.detect(io::view_of(bgr));
+    const double detect_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started)
+            .count();
     if (const std::string why = refusal(name, bgr, r); !why.empty()) {
       fail(name, why,
            json{{"width", bgr.cols},
@@ -290,9 +323,15 @@ int cmd_detect(const Argv& argv) {
                 {"min_px", kMinMosaicBlocks * r.block_px}});
       return;
     }
-    json rec{{"file", name}, {"width", bgr.cols}, {"height", bgr.rows}, {"preset", preset_name}};
+    json rec{{"file", name},
+             {"width", bgr.cols},
+             {"height", bgr.rows},
+             {"preset", preset_name},
+             {"version", kVersionText},
+             {"detected_at", detected_at},
+             {"detect_ms", std::round(detect_ms * 1000.0) / 1000.0}};
     if (!settings.empty()) rec["settings"] = settings;  // the preset's fields changed by --set
-    rec.update(to_json(r));
+    rec.update(to_json(r, config.learned_alignment));
     rec.update(extra);
     const std::string stem = unique_stem(name, used);
     const fs::path img_path = out_dir / (stem + "_detect.png");
