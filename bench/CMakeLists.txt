@@ -4,7 +4,7 @@ function(add_mealassist_bench)
   cmake_parse_arguments(A "" "NAME" "SOURCES;LIBS" ${ARGN})
   add_executable(${A_NAME} ${A_SOURCES})
   target_link_libraries(${A_NAME} PRIVATE ${A_LIBS} benchmark::benchmark mealassist_warnings)
-  target_include_directories(${A_NAME} PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_include_directories(${A_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${A_NAME} PRIVATE
     MEALASSIST_SHARED_DATA="${MEALASSIST_SHARED_DATA}"
     MEALASSIST_HAAR_CASCADE="${MEALASSIST_HAAR_CASCADE}"

@@ -8,14 +8,14 @@ function(add_mealassist_fuzzer NAME)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${NAME} ${NAME}.cpp ${A_SOURCES})
   target_link_libraries(${NAME} PRIVATE ${A_LIBS} mealassist_warnings)
-  target_include_directories(${NAME} PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src
+  target_include_directories(${NAME} PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src
                                              ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_options(${NAME} PRIVATE -fsanitize=fuzzer)
   set(MEALASSIST_FUZZ_TARGETS ${MEALASSIST_FUZZ_TARGETS} ${NAME} PARENT_SCOPE)
 endfunction()
 
 # The dataset readers are compiled in directly: the eval library also pulls in the peers (dlib).
-set(dataset_sources ${CMAKE_SOURCE_DIR}/src/eval/dataset.cpp ${CMAKE_SOURCE_DIR}/src/eval/landmarks.cpp)
+set(dataset_sources ${PROJECT_SOURCE_DIR}/src/eval/dataset.cpp ${PROJECT_SOURCE_DIR}/src/eval/landmarks.cpp)
 
 add_mealassist_fuzzer(fuzz_image LIBS mealassist::io)
 add_mealassist_fuzzer(fuzz_pts SOURCES ${dataset_sources} LIBS mealassist::io)
@@ -23,7 +23,7 @@ add_mealassist_fuzzer(fuzz_dataset_csv SOURCES ${dataset_sources} LIBS mealassis
 add_mealassist_fuzzer(fuzz_dataset_xml SOURCES ${dataset_sources} LIBS mealassist::io)
 add_mealassist_fuzzer(fuzz_calibration LIBS mealassist::io)
 # The configuration reader alone (the app library also holds the feeding loop).
-add_mealassist_fuzzer(fuzz_run_config SOURCES ${CMAKE_SOURCE_DIR}/src/app/run_config.cpp
+add_mealassist_fuzzer(fuzz_run_config SOURCES ${PROJECT_SOURCE_DIR}/src/app/run_config.cpp
   LIBS mealassist::control mealassist::servo mealassist::io mealassist::arm mealassist::stereo
        mealassist::common tomlplusplus::tomlplusplus)
 add_mealassist_fuzzer(fuzz_scene LIBS mealassist::io)

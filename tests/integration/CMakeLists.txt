@@ -4,7 +4,7 @@ add_mealassist_test(NAME integration_tests NEEDS_APP
   SOURCES run_test.cpp run_config_test.cpp
   LIBS mealassist::app mealassist::io nlohmann_json::nlohmann_json ${OpenCV_LIBS}
   PROPERTIES RESOURCE_LOCK run_timing)
-target_compile_definitions(integration_tests PRIVATE MEALASSIST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(integration_tests PRIVATE MEALASSIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # A short soak: `mealassist run` on two minutes of the random soak scene (io/scene.hpp).
 add_mealassist_test(NAME integration_soak NEEDS_APP
   SOURCES soak_test.cpp

@@ -3,6 +3,11 @@
 add_mealassist_test(NAME stereo_tests
   SOURCES model_test.cpp calibration_test.cpp experiment_test.cpp
   LIBS mealassist::stereo)
-add_mealassist_test(NAME stereo_io_tests NEEDS_APP
-  SOURCES calib_file_test.cpp real_pairs_test.cpp cli_test.cpp
+add_mealassist_test(NAME stereo_io_tests
+  SOURCES calib_file_test.cpp real_pairs_test.cpp
+  LIBS mealassist::stereo mealassist::io ${OpenCV_LIBS})
+# `mealassist calibrate` / `measure` end to end: its own executable (stereo_io_tests never
+# wait for the app).
+add_mealassist_test(NAME stereo_cli_tests NEEDS_APP
+  SOURCES cli_test.cpp
   LIBS mealassist::stereo mealassist::io ${OpenCV_LIBS})

@@ -11,9 +11,9 @@ if(NODE_EXECUTABLE)
   add_test(NAME web_dashboard_browser
     COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard.spec.mjs $<TARGET_FILE:mealassist>
             ${CMAKE_CURRENT_BINARY_DIR}/browser_run
-    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(web_dashboard_browser PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
-    RESOURCE_LOCK run_timing ENVIRONMENT "NODE_PATH=${CMAKE_SOURCE_DIR}/node_modules")
+    RESOURCE_LOCK run_timing ENVIRONMENT "NODE_PATH=${PROJECT_SOURCE_DIR}/node_modules")
 else()
   message(STATUS "node not found: the dashboard's browser test is left out")
 endif()
