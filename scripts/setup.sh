@@ -3,7 +3,7 @@
 # dashboard's browser test's npm package (playwright-core, package-lock.json) into
 # node_modules/ when that is missing. clang and libclang-rt-dev are for the fuzz targets
 # (scripts/fuzz.sh): -fsanitize=fuzzer links libclang_rt.fuzzer, which Debian's clang only
-# recommends.
+# recommends. clang-format and clang-tidy are for scripts/lint.sh.
 # Idempotent: when everything is present it only checks and returns (well under a second).
 set -euo pipefail
 
@@ -14,7 +14,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcpp-httplib-dev libtomlplusplus-dev
   chromium
-  clang libclang-rt-dev
+  clang libclang-rt-dev clang-format clang-tidy
 )
 
 # One dpkg-query for all packages; anything not reported as installed is missing.
