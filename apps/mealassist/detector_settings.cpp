@@ -20,8 +20,14 @@ void apply_settings(const std::vector<std::string>& sets, const std::string& pre
     }
   }
   if (sets.empty()) return;
+  try {
+    c.validate();
+  } catch (const ConfigError& e) {
+    throw UsageError(where + e.what());
+  }
   // The align_* fields steer the learned alignment (the default preset's); a preset that does
-  // not run it would take them and change nothing, so they are refused.
+  // not run it would take them and change nothing, so they are refused (after the range
+  // checks, which name a bad value first).
   if (refuse_unused && !c.learned_alignment)
     for (const std::string& s : sets)
       if (s.rfind("align_", 0) == 0)
@@ -29,11 +35,6 @@ void apply_settings(const std::vector<std::string>& sets, const std::string& pre
                          "' is a field of the learned face alignment, which preset " + preset +
                          " does not run, so it would change nothing; use --preset default, or "
                          "add --set learned_alignment=true");
-  try {
-    c.validate();
-  } catch (const ConfigError& e) {
-    throw UsageError(where + e.what());
-  }
 }
 
 }  // namespace mealassist::app
