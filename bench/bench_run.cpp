@@ -39,8 +39,10 @@ void BM_FramePairToServoCommand(benchmark::State& state) {
   const auto pairs = meal_pairs(kPairs);
   const ma::app::RunConfig c = ma::app::default_run_config();
   const ma::arm::Arm arm(c.arm);
-  const auto model = ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
-  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()),
+      right(ma::vision::DetectorConfig::defaults());
   ma::control::Observer observer(c.perception);
   ma::control::Controller controller(c.controller, arm);
   ma::control::MotionExecutor exec(arm, c.motion, arm.solve_planar(c.motion.home_tip_mm).angles);

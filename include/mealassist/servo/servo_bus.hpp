@@ -40,15 +40,24 @@ inline constexpr int kHomeCounts = 7500;
 /// Settings of a bus. validate() throws ConfigError on a bad value.
 struct BusConfig {
   Protocol protocol = Protocol::kIcs;
-  int baud = 115200;                               ///< 115200, 625000 or 1250000
+  int baud = 115200;  ///< one of supported_bauds(protocol): 115200, 625000 or 1250000
   SafeRange safe{};
   std::chrono::microseconds reply_timeout{100000};  ///< per attempt, for the whole reply
   int retries = 2;                                  ///< extra attempts after the first (0..10)
   std::vector<int> ids = kDefaultJointIds;          ///< servos this bus drives
   int rcb4_sio = 1;                                 ///< RCB-4: servos on SIO1-4 (1) or SIO5-8 (2)
-  int rcb4_speed_frames = 2;                        ///< RCB-4: interpolation frames per move (1..255)
+  int rcb4_speed_frames = 2;  ///< RCB-4: interpolation frames per move (1..255)
   void validate() const;
 };
+
+/// The baud rates `protocol`'s link offers: ics::kBaudRates for servos on a USB-ICS adapter,
+/// rcb4::kBaudRates for the RCB-4HV's COM port.
+std::span<const int> supported_bauds(Protocol protocol);
+bool is_supported_baud(Protocol protocol, int baud);
+/// "115200, 625000 or 1250000": the rates of supported_bauds(protocol) for a message.
+std::string supported_bauds_text(Protocol protocol);
+/// The highest servo ID `protocol` addresses: 31 (ICS 3.5), 17 (RCB-4, per SIO line).
+int max_servo_id(Protocol protocol);
 
 /// What a bus call did. ok() when fault == kNone.
 struct [[nodiscard]] BusResult {
@@ -56,8 +65,8 @@ struct [[nodiscard]] BusResult {
   int attempts = 0;                    ///< frames sent (0 when refused before sending)
   std::vector<Fault> attempt_faults;   ///< one per attempt; the last one is the outcome
   std::optional<int> position_counts;  ///< the servo's reported current position, if any
-  std::optional<int> value;            ///< another value the reply carried (ICS ping: stretch; ID; parameter)
-  std::string detail;                  ///< a sentence naming the servo and port when not ok
+  std::optional<int> value;  ///< another value the reply carried (ICS ping: stretch; ID; parameter)
+  std::string detail;        ///< a sentence naming the servo and port when not ok
   bool ok() const { return fault == Fault::kNone; }
 };
 
@@ -120,7 +129,9 @@ class ServoBus {
   void set_logger(CommandLogger logger) { logger_ = std::move(logger); }
 
  protected:
-  explicit ServoBus(BusConfig config);
+  /// Validates `config` as a bus of `protocol` (the protocol of the subclass, whatever
+  /// config.protocol said).
+  ServoBus(BusConfig config, Protocol protocol);
   BusConfig config_;
   CommandLogger logger_;
 };
@@ -167,8 +178,9 @@ class IcsBus final : public ServoBus {
   enum class Carries : std::uint8_t { kNothing, kPosition, kValue };
   /// Sends tx, reads echo + reply_len bytes, verifies the echo and decodes the reply with
   /// `decode`, retrying up to config.retries times.
-  BusResult transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx, std::size_t reply_len,
-                     const std::function<Decoded<int>(const Bytes&)>& decode, Carries carries);
+  BusResult transact(BusOp op, std::vector<ServoTarget> targets, const Bytes& tx,
+                     std::size_t reply_len, const std::function<Decoded<int>(const Bytes&)>& decode,
+                     Carries carries);
   SerialPort& port_;
   std::map<int, int> last_command_;  ///< id -> last position value sent (0 = free)
   std::set<int> no_position_read_;   ///< ids that did not answer the ICS 3.6 position read
