@@ -83,7 +83,8 @@ BENCHMARK(BM_FramePairToServoCommand)->Unit(benchmark::kMillisecond)->MinTime(2.
 // tracked from frame to frame as the run does, and each frame searched afresh.
 void BM_BothDetections(benchmark::State& state) {
   const auto pairs = meal_pairs(kPairs);
-  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()),
+      right(ma::vision::DetectorConfig::defaults());
   ma::vision::FaceTrack tl, tr;
   ma::vision::DetectionResult dl, dr;
   std::size_t i = 0, tracked = 0, n = 0;
@@ -102,7 +103,8 @@ BENCHMARK(BM_BothDetections)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void BM_BothDetectionsFresh(benchmark::State& state) {
   const auto pairs = meal_pairs(kPairs);
-  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()), right(ma::vision::DetectorConfig::defaults());
+  ma::vision::Detector left(ma::vision::DetectorConfig::defaults()),
+      right(ma::vision::DetectorConfig::defaults());
   std::size_t i = 0;
   for (auto _ : state) {
     const auto& f = pairs[i++ % pairs.size()];

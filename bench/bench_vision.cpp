@@ -274,7 +274,8 @@ void register_all() {
     }
     // The same frame again in a stream (Detector::detect with a FaceTrack): the previous
     // frame's points start the trees, no mosaic or search when the face score passes.
-    benchmark::RegisterBenchmark(("tracked/default/" + fr.name).c_str(), [img](benchmark::State& st) {
+    benchmark::RegisterBenchmark(("tracked/default/" + fr.name).c_str(), [img](
+                                                                             benchmark::State& st) {
       Detector d(bench_config("default"));
       const RgbView v = io::view_of(*img);
       DetectionResult r;
@@ -317,20 +318,21 @@ void register_all() {
           ->Unit(benchmark::kMicrosecond);
     // ... and in a stream with nobody seated: a slice of the scan per frame (the mean over
     // the slices).
-    benchmark::RegisterBenchmark(("face_free/default+stream/" + fs::path(name).stem().string()).c_str(),
-                                 [m](benchmark::State& st) {
-                                   Detector d(bench_config("default"));
-                                   const RgbView v = io::view_of(*m);
-                                   DetectionResult r;
-                                   vision::FaceTrack t;
-                                   t.frames_without_face = 1;
-                                   for (auto _ : st) {
-                                     d.detect(v, t, r);
-                                     t = vision::next_track(r, t);
-                                   }
-                                   st.SetLabel(std::string(to_string(r.reason)) + ", 1 of " +
-                                               std::to_string(r.scan_slices) + " scan slices a frame");
-                                 })
+    benchmark::RegisterBenchmark(
+        ("face_free/default+stream/" + fs::path(name).stem().string()).c_str(),
+        [m](benchmark::State& st) {
+          Detector d(bench_config("default"));
+          const RgbView v = io::view_of(*m);
+          DetectionResult r;
+          vision::FaceTrack t;
+          t.frames_without_face = 1;
+          for (auto _ : st) {
+            d.detect(v, t, r);
+            t = vision::next_track(r, t);
+          }
+          st.SetLabel(std::string(to_string(r.reason)) + ", 1 of " + std::to_string(r.scan_slices) +
+                      " scan slices a frame");
+        })
         ->Unit(benchmark::kMicrosecond);
   }
   const bool have_haar = fs::exists(MEALASSIST_HAAR_CASCADE);
