@@ -1,4 +1,4 @@
-add_executable(mealassist main.cpp cmd_run.cpp detector_settings.cpp cmd_detect.cpp cmd_evaluate.cpp cmd_calibrate.cpp cmd_measure.cpp cmd_servo.cpp cmd_train.cpp)
+add_executable(mealassist main.cpp cmd_run.cpp cmd_replay.cpp detector_settings.cpp cmd_detect.cpp cmd_evaluate.cpp cmd_calibrate.cpp cmd_measure.cpp cmd_servo.cpp cmd_train.cpp)
 target_link_libraries(mealassist PRIVATE mealassist::common mealassist::vision mealassist::stereo
   mealassist::arm mealassist::io mealassist::servo mealassist::peers mealassist::eval mealassist::app mealassist::web
   ${OpenCV_LIBS} nlohmann_json::nlohmann_json mealassist_warnings)

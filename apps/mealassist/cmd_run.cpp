@@ -25,6 +25,7 @@ const char* kHelp =
     "usage: mealassist run [--config FILE] [--scene SCRIPT | --left SRC --right SRC]\n"
     "                      [--servo PORT|sim] [--fast] [--duration S] [--out DIR]\n"
     "                      [--summary FILE] [--no-video] [--ui [ADDR:PORT]] [--ui-token TOKEN]\n"
+    "                      [--record DIR] [--report FILE]\n"
     "       mealassist run --list-scenes | --print-config | --print-states\n"
     "\n"
     "Runs the feeding loop: both images -> face, nostrils, mouth -> 3D mouth -> controller ->\n"
@@ -43,6 +44,9 @@ const char* kHelp =
     "  --ui [ADDR:PORT]  the caregiver's dashboard in a browser (default 127.0.0.1:8080; port 0:\n"
     "                    any free port); the URL and the control token are printed at start\n"
     "  --ui-token TOKEN  the control token (8..128 of A-Z a-z 0-9 . _ ~ -) instead of a random one\n"
+    "  --record DIR      record both camera streams (PNG pairs), timestamps, configuration,\n"
+    "                    calibration and the event log into DIR for `mealassist replay`\n"
+    "  --report FILE     write an HTML report (plots, state timeline, latency, safety events)\n"
     "Ctrl-C (SIGINT / SIGTERM) retracts the arm home, then ends the run.\n";
 
 }  // namespace
@@ -54,7 +58,8 @@ int cmd_run(const Argv& argv_in) {
     argv.push_back(argv_in[i]);
     if (argv_in[i] == "--ui" && (i + 1 == argv_in.size() || argv_in[i + 1].rfind("-", 0) == 0)) argv.push_back("");
   }
-  const Args args(argv, {"config", "scene", "left", "right", "servo", "duration", "out", "summary", "ui", "ui-token"},
+  const Args args(argv, {"config", "scene", "left", "right", "servo", "duration", "out", "summary", "ui", "ui-token",
+                         "record", "report"},
                   {"fast", "no-video", "list-scenes", "print-config", "print-states", "help"}, {{"-h", "help"}});
   if (args.has("help")) {
     std::cout << kHelp;
@@ -98,6 +103,8 @@ int cmd_run(const Argv& argv_in) {
   o.max_duration_s = args.get_double("duration", 0.0);
   if (o.max_duration_s < 0) throw UsageError("--duration must be positive");
   o.summary_path = args.get_or("summary", "");
+  o.record_dir = args.get_or("record", "");
+  o.report_path = args.get_or("report", "");
   validate(c);
   if (args.has("ui-token") && !args.has("ui")) throw UsageError("--ui-token goes with --ui");
   std::unique_ptr<web::Dashboard> dashboard;
@@ -122,10 +129,13 @@ int cmd_run(const Argv& argv_in) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  // A file-size limit is a write error to report (recording, event log), not the end of the run.
+  signal(SIGXFSZ, SIG_IGN);
   o.stop = &g_stop;
   const RunResult r = run_feeding(o);
   signal(SIGINT, SIG_DFL);
   signal(SIGTERM, SIG_DFL);
+  if (!r.report_path.empty()) std::cout << "mealassist run: report " << r.report_path << "\n";
   if (r.commands_outside_limits > 0) {
     std::cerr << "mealassist run: " << r.commands_outside_limits
               << " servo commands left the safe range: this is a defect, report it\n";

@@ -10,6 +10,7 @@ namespace mealassist::app {
 using Argv = std::vector<std::string>;
 
 int cmd_run(const Argv& args);        // cmd_run.cpp       (app: the feeding loop)
+int cmd_replay(const Argv& args);     // cmd_replay.cpp    (app: the loop on a recording)
 int cmd_detect(const Argv& args);     // cmd_detect.cpp    (vision)
 int cmd_evaluate(const Argv& args);   // cmd_evaluate.cpp  (eval)
 int cmd_calibrate(const Argv& args);  // cmd_calibrate.cpp (stereo)

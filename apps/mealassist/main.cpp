@@ -19,6 +19,8 @@ struct Command {
 const Command kCommands[] = {
     {"run", mealassist::app::cmd_run,
      "run [--config FILE] [--scene SCRIPT | --left SRC --right SRC] [--servo PORT|sim] [--fast]: feed"},
+    {"replay", mealassist::app::cmd_replay,
+     "replay DIR [--report FILE] [--out DIR] [--no-video]: the feeding loop again on a recording"},
     {"detect", mealassist::app::cmd_detect,
      "detect IMAGE...|--sample [--out DIR] [--json] [--preset thesis|default]: face, nostrils, mouth"},
     {"evaluate", mealassist::app::cmd_evaluate,

@@ -9,12 +9,14 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <thread>
@@ -24,12 +26,14 @@
 #include "mealassist/control/observer.hpp"
 #include "mealassist/io/calib_file.hpp"
 #include "mealassist/io/image_file.hpp"
+#include "mealassist/io/recording.hpp"
 #include "mealassist/io/stereo_source.hpp"
 #include "mealassist/servo/serial_port.hpp"
 #include "mealassist/servo/sim_board.hpp"
 #include "mealassist/stereo/model.hpp"
 #include "mealassist/vision/detector.hpp"
 #include "run_record.hpp"
+#include "run_report.hpp"
 
 namespace mealassist::app {
 
@@ -226,7 +230,15 @@ class FeedingRun {
     fs::create_directories(c_.out_dir);
     // The scene is rendered at the calibration's size; other sources' size is checked against
     // it (and states the image size of a calibration file that has none).
-    if (c_.left.empty()) {
+    if (!opt_.replay_dir.empty()) {
+      auto rec = std::make_unique<io::RecordingSource>(opt_.replay_dir);
+      replay_ = rec.get();
+      source_ = std::move(rec);
+      calib_ = load_calibration(c_, source_->size());
+      inputs_ = read_replay_inputs((fs::path(opt_.replay_dir) / "events.jsonl").string());
+      for (const ReplayInput& in : inputs_)
+        if (in.kind == ReplayInput::Kind::end && opt_.max_duration_s <= 0 && in.t_s > 0) opt_.max_duration_s = in.t_s;
+    } else if (c_.left.empty()) {
       calib_ = load_calibration(c_, {});
       source_ = make_scene_source(c_, calib_);
     } else {
@@ -242,9 +254,17 @@ class FeedingRun {
     det_right_->reserve(source_->size().width, source_->size().height);
     observer_ = std::make_unique<control::Observer>(c_.perception);
     controller_ = std::make_unique<control::Controller>(c_.controller, arm_);
-    events_.open(fs::path(c_.out_dir) / "events.jsonl");
-    if (!events_) throw IoError(c_.out_dir + "/events.jsonl cannot be written");
+    fs::path events_path = fs::path(c_.out_dir) / "events.jsonl";
+    if (!opt_.record_dir.empty()) open_recording(events_path);
+    events_path_ = events_path.string();
+    events_.open(events_path);
+    if (!events_) throw IoError(events_path.string() + " cannot be written");
     open_servo();
+    if (!opt_.report_path.empty()) {
+      report_ = std::make_unique<ReportData>();
+      for (int k = 0; k < control::kStateCount; ++k)
+        report_->state_names.emplace_back(control::to_string(static_cast<State>(k)));
+    }
     if (c_.video)
       video_ = std::make_unique<VideoSink>((fs::path(c_.out_dir) / "run.avi").string(),
                                            source_->size(), 1.0 / source_->period_s());
@@ -253,6 +273,12 @@ class FeedingRun {
   RunResult run();
 
  private:
+  void open_recording(fs::path& events_path);
+  void poll_recording(double t);
+  void apply_scene_event(io::SceneEventKind kind, int count, double t);
+  void report_frame(const io::StereoFrame& f, const control::PairObservation& po, const StageTimes& st);
+  ReportThumb encode_thumb(std::size_t ring_slot);
+  void write_report(const json& summary);
   void open_servo();
   arm::JointAngles read_arm_pose();
   void home_first();
@@ -297,6 +323,24 @@ class FeedingRun {
   std::unique_ptr<servo::TermiosSerialPort> port_;
   std::unique_ptr<servo::ServoBus> bus_;
   std::unique_ptr<VideoSink> video_;
+  std::unique_ptr<io::RecordingWriter> recorder_;
+  io::RecordingSource* replay_ = nullptr;
+  std::vector<ReplayInput> inputs_;
+  std::size_t next_input_ = 0;
+  std::string events_path_;
+  bool events_error_reported_ = false;
+  // The report (opt_.report_path): samples, state changes, safety events with thumbnails
+  // (a ring of the last pairs, small).
+  std::unique_ptr<ReportData> report_;
+  struct Thumb {
+    cv::Mat image;
+    std::int64_t frame = -1;
+    double t_s = 0;
+  };
+  std::array<Thumb, 3> thumb_ring_{};
+  std::size_t thumb_next_ = 0;
+  std::int64_t report_count_ = 0;
+  int last_report_state_ = -1;
   std::ofstream events_;
   RunSnapshot snapshot_;
 
@@ -344,6 +388,99 @@ class FeedingRun {
   int perception_no_face_since_ = -1;
   double perception_no_face_t_ = -1, perception_head_down_t_ = -1;
 };
+
+// The recording folder: the writer, the configuration and calibration in force, and the event
+// log (the run's events.jsonl lives there; out_dir gets a link to it).
+void FeedingRun::open_recording(fs::path& events_path) {
+  io::RecordingWriterOptions ro;
+  ro.dir = opt_.record_dir;
+  ro.slots = opt_.record_slots;
+  // On simulated time that is not paced there is no deadline: wait for the writer, so that
+  // such a recording holds every pair. Otherwise (cameras, paced runs) never wait: drop.
+  ro.wait_when_full = !source_->live() && !c_.realtime;
+  ro.source = source_->describe();
+  ro.live = source_->live();
+  ro.size = source_->size();
+  ro.period_s = source_->period_s();
+  recorder_ = std::make_unique<io::RecordingWriter>(ro);
+  const fs::path dir(opt_.record_dir);
+  {
+    RunConfig rc = c_;
+    rc.calib_file = c_.calib_file.empty() ? "" : "calib.yaml";  // the copy beside it
+    rc.calib_extrinsics.clear();
+    rc.calib_t_unit_mm = 0.0;
+    std::ofstream cfg(dir / "config.toml");
+    cfg << config_toml(rc);
+    if (!cfg.flush()) throw IoError((dir / "config.toml").string() + ": cannot be written");
+  }
+  io::write_calibration((dir / "calib.yaml").string(), calib_);
+  const fs::path rec_events = dir / "events.jsonl";
+  std::error_code ec;
+  if (fs::weakly_canonical(rec_events, ec) != fs::weakly_canonical(events_path, ec)) {
+    fs::remove(events_path, ec);
+    fs::create_symlink(fs::absolute(rec_events, ec), events_path, ec);
+  }
+  events_path = rec_events;
+}
+
+// A write error of the recorder (at most one a second) or of the event log: stderr, the log.
+void FeedingRun::poll_recording(double t) {
+  std::string msg;
+  if (recorder_ && recorder_->take_error(msg)) {
+    std::fprintf(stderr, "mealassist run: recording: %s (the run goes on; pairs are lost)\n", msg.c_str());
+    log({{"t", t}, {"type", "recording"}, {"error", msg}});
+  }
+  if (!events_error_reported_ && !events_.good()) {
+    events_error_reported_ = true;
+    std::fprintf(stderr, "mealassist run: %s: cannot be written any more (disk full or file too large); the run goes on\n",
+                 events_path_.c_str());
+  }
+}
+
+ReportThumb FeedingRun::encode_thumb(std::size_t slot) {
+  ReportThumb th;
+  const Thumb& t = thumb_ring_[slot];
+  th.frame = t.frame;
+  th.t_s = t.t_s;
+  std::vector<uchar> buf;
+  if (!t.image.empty() && cv::imencode(".jpg", t.image, buf, {cv::IMWRITE_JPEG_QUALITY, 75}))
+    th.jpeg_base64 = base64(buf.data(), buf.size());
+  return th;
+}
+
+// One processed pair into the report: its thumbnail (into the ring, and to the safety events
+// still waiting for the pairs after them), the plotted values, the latency.
+void FeedingRun::report_frame(const io::StereoFrame& f, const control::PairObservation& po, const StageTimes& st) {
+  ReportData& r = *report_;
+  Thumb& th = thumb_ring_[thumb_next_];
+  const int w = 160, h = std::max(1, f.left.rows * 160 / std::max(1, f.left.cols));
+  th.image.create(h, 2 * w, CV_8UC3);
+  cv::Mat lhs = th.image(cv::Rect(0, 0, w, h)), rhs = th.image(cv::Rect(w, 0, w, h));
+  cv::resize(f.left, lhs, lhs.size(), 0, 0, cv::INTER_AREA);
+  cv::resize(f.right, rhs, rhs.size(), 0, 0, cv::INTER_AREA);
+  th.frame = f.index;
+  th.t_s = f.t_s;
+  const std::size_t slot = thumb_next_;
+  thumb_next_ = (thumb_next_ + 1) % thumb_ring_.size();
+  for (ReportSafety& s : r.safety)
+    if (s.thumbs_after_wanted > 0) {
+      s.thumbs.push_back(encode_thumb(slot));
+      --s.thumbs_after_wanted;
+    }
+  ReportSample smp;
+  smp.t_s = f.t_s;
+  smp.mouth_valid = po.obs.mouth_valid;
+  smp.x_mm = static_cast<float>(po.obs.mouth_cam_mm.x_mm);
+  smp.y_mm = static_cast<float>(po.obs.mouth_cam_mm.y_mm);
+  smp.z_mm = static_cast<float>(po.obs.mouth_cam_mm.z_mm);
+  smp.opening = std::isfinite(po.obs.opening) ? static_cast<float>(po.obs.opening) : -1.0f;
+  smp.has_truth = f.has_truth;
+  smp.truth_opening = static_cast<float>(f.truth.opening_ratio);
+  smp.truth_z_mm = static_cast<float>(f.truth.mouth_rig_mm.z_mm);
+  smp.state = static_cast<std::uint8_t>(controller_->state());
+  r.add_sample(smp, report_count_++);
+  r.add_latency(st.total_ms);
+}
 
 void FeedingRun::open_servo() {
   if (c_.port == "sim") {
@@ -453,6 +590,11 @@ void FeedingRun::send(const arm::ServoCounts& counts, double t) {
 void FeedingRun::step_controller(const control::Input& in) {
   const control::Output out = controller_->step(in);
   apply_output(out, in.t_s);
+  if (report_ && static_cast<int>(controller_->state()) != last_report_state_) {
+    last_report_state_ = static_cast<int>(controller_->state());
+    if (report_->states.size() < 100000)
+      report_->states.emplace_back(report_->states.empty() ? 0.0 : in.t_s, static_cast<std::uint8_t>(last_report_state_));
+  }
 }
 
 void FeedingRun::apply_output(const control::Output& out, double t) {
@@ -553,6 +695,19 @@ void FeedingRun::note_transition(const control::Event& e) {
       s.response_pending = true;
     }
     safety_.push_back(s);
+    if (report_) {
+      ReportSafety rs;
+      rs.t_s = s.t_s;
+      rs.frame = s.frame;
+      if (report_->safety.size() < 24) {  // thumbnails of the first 24 events
+        for (std::size_t k = 0; k < thumb_ring_.size(); ++k) {  // the ring, oldest first
+          const std::size_t slot = (thumb_next_ + k) % thumb_ring_.size();
+          if (thumb_ring_[slot].frame >= 0) rs.thumbs.push_back(encode_thumb(slot));
+        }
+        rs.thumbs_after_wanted = 2;
+      }
+      report_->safety.push_back(std::move(rs));
+    }
   }
   if (e.kind != control::EventKind::transition) return;
   // Bites: an approach starts one; the standoff and entry errors and reaction times fill it.
@@ -657,7 +812,7 @@ void FeedingRun::mask_spoon(control::ViewFeatures& left, control::ViewFeatures& 
 }
 
 void FeedingRun::note_truth(const io::StereoFrame& f) {
-  if (!scene_) return;
+  if (!f.has_truth) return;
   const io::SceneTruth& tr = f.truth;
   const double t = f.t_s;
   const bool head_down = tr.pose.pitch_deg >= c_.perception.head_down_pitch_deg;
@@ -705,6 +860,7 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
     return;
   }
   frame_index_ = f.index;
+  if (recorder_) recorder_->push(f);
   note_truth(f);
   StageTimes st;
   const double w0 = wall_s();
@@ -758,12 +914,13 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
        {"opening", std::isfinite(po.obs.opening) ? po.obs.opening : -1.0}, {"epipolar_px", po.epipolar_px}, {"match", po.match_score},
        {"mouth_px", {fl.mouth.x, fl.mouth.y, fr.mouth.x, fr.mouth.y}},
        {"state", std::string(control::to_string(controller_->state()))}, {"ms", st.total_ms}};
-  if (scene_) {  // the scene's truth beside what perception made of it (never fed back)
+  if (f.has_truth) {  // the scene's truth beside what perception made of it (never fed back)
     const auto& m = f.truth.mouth_rig_mm;
     rec["truth"] = {{"mouth", {m.x_mm, m.y_mm, m.z_mm}}, {"opening", f.truth.opening_ratio},
                     {"open", f.truth.mouth_open}, {"visible", f.truth.face_visible}};
   }
   log(rec);
+  if (report_) report_frame(f, po, st);
   if (video_) annotate(f, po, dl, dr);
   if (opt_.view) publish(f, po, dl, dr, st);
 }
@@ -817,6 +974,7 @@ void FeedingRun::poll_view() {
 
 void FeedingRun::tick(double t) {
   poll_view();
+  poll_recording(t);
   if (last_frame_t_ >= 0 && t - last_frame_t_ > source_->period_s() * 1.5 && stale_shown_s_ < last_frame_t_)
     stale_shown_s_ = last_frame_t_ + source_->period_s();
   control::Input in;
@@ -838,12 +996,31 @@ void FeedingRun::tick(double t) {
 }
 
 void FeedingRun::apply_scene_events(double t) {
+  // A replay: the recorded run's scene events and dashboard commands at their times.
+  while (next_input_ < inputs_.size() && inputs_[next_input_].t_s <= t + 1e-9) {
+    const ReplayInput& in = inputs_[next_input_++];
+    if (in.kind == ReplayInput::Kind::command) {
+      for (int k = 0; k <= static_cast<int>(control::Command::release); ++k)
+        if (control::to_string(static_cast<control::Command>(k)) == in.name) pending_ = static_cast<control::Command>(k);
+      log({{"t", t}, {"type", "command"}, {"command", in.name}, {"from", "recording"}});
+    } else if (in.kind == ReplayInput::Kind::scene_event) {
+      for (int k = 0; k <= static_cast<int>(io::SceneEventKind::release); ++k)
+        if (io::to_string(static_cast<io::SceneEventKind>(k)) == in.name)
+          apply_scene_event(static_cast<io::SceneEventKind>(k), in.count, t);
+    }
+  }
   if (!scene_) return;
   const auto& ev = scene_->scene().script().events;
   while (next_scene_event_ < ev.size() && ev[next_scene_event_].t_s <= t + 1e-9) {
     const io::SceneEvent& e = ev[next_scene_event_++];
-    log({{"t", t}, {"type", "scene_event"}, {"kind", std::string(io::to_string(e.kind))}});
-    switch (e.kind) {
+    apply_scene_event(e.kind, e.count, t);
+  }
+}
+
+void FeedingRun::apply_scene_event(io::SceneEventKind kind, int count, double t) {
+  {
+    log({{"t", t}, {"type", "scene_event"}, {"kind", std::string(io::to_string(kind))}, {"count", count}});
+    switch (kind) {
       case io::SceneEventKind::estop:
         pending_ = control::Command::estop;
         estop_s_ = t;
@@ -853,9 +1030,9 @@ void FeedingRun::apply_scene_events(double t) {
       case io::SceneEventKind::servo_garbage:
         if (board_) {
           servo::SimFault f;
-          f.kind = e.kind == io::SceneEventKind::servo_silence ? servo::SimFaultKind::kSilence
-                                                              : servo::SimFaultKind::kGarbage;
-          f.count = e.count;
+          f.kind = kind == io::SceneEventKind::servo_silence ? servo::SimFaultKind::kSilence
+                                                            : servo::SimFaultKind::kGarbage;
+          f.count = count;
           board_->inject(f);
         }
         break;
@@ -1055,7 +1232,20 @@ json FeedingRun::summary_json(double t_end) {
     outside_limits_ += outside;
   }
   if (video_) j["video"] = {{"path", video_->path()}, {"frames_written", video_->written()}, {"frames_dropped", video_->dropped()}};
-  j["event_log"] = (fs::path(c_.out_dir) / "events.jsonl").string();
+  j["event_log"] = events_path_;
+  if (!events_.good()) j["event_log_error"] = events_path_ + ": not all of it was written (disk full or file too large)";
+  if (recorder_) {
+    const io::RecordingStatus rs = recorder_->status();
+    j["recording"] = {{"dir", recorder_->dir()}, {"pairs_pushed", rs.pushed}, {"pairs_written", rs.written},
+                      {"pairs_dropped", rs.dropped}, {"write_errors", rs.write_errors},
+                      {"first_error", rs.first_error}, {"png_bytes", rs.bytes}};
+  }
+  if (replay_) {
+    const io::RecordingInfo& ri = replay_->info();
+    j["replay"] = {{"recording", ri.dir}, {"recorded_source", ri.source}, {"recorded_live", ri.live},
+                   {"pairs_indexed", replay_->pairs()}, {"complete", replay_->end_note().empty()},
+                   {"stopped", replay_->end_note()}, {"inputs_fed", next_input_}};
+  }
   json mem = json::array();
   for (const MemorySample& m : memory_) mem.push_back({{"t_s", m.t_s}, {"private_dirty_kb", m.private_dirty_kb}, {"rss_kb", m.rss_kb}});
   j["memory"] = mem;
@@ -1072,6 +1262,16 @@ RunResult FeedingRun::run() {
   status_line(t_, true);
   sample_memory(t_, true);
   if (opt_.view) opt_.view->on_end();
+  if (recorder_) {
+    poll_recording(t_);
+    const io::RecordingStatus rs = recorder_->finish();
+    if (rs.write_errors > 0)
+      std::fprintf(stderr, "mealassist run: recording %s: %d pairs lost to write errors (first: %s)\n",
+                   recorder_->dir().c_str(), rs.write_errors, rs.first_error.c_str());
+  }
+  if (replay_ && !replay_->end_note().empty())
+    std::fprintf(stderr, "mealassist replay: the recording is cut off: %s\n", replay_->end_note().c_str());
+  events_.flush();
   json s = summary_json(t_);
   RunResult r;
   r.summary_path = opt_.summary_path.empty() ? (fs::path(c_.out_dir) / "summary.json").string() : opt_.summary_path;
@@ -1082,10 +1282,100 @@ RunResult FeedingRun::run() {
   r.safety_events = static_cast<int>(safety_.size());
   r.commands_outside_limits = outside_limits_;
   r.ended_stopped = controller_->state() == State::stopped;
-  std::printf("mealassist run: %s, %d bites in %.1f s, %d safety events, %d frames processed, %d dropped; "
-              "summary %s\n", source_->describe().c_str(), r.bites, t_, r.safety_events, frames_processed_,
+  if (replay_) r.replay_note = replay_->end_note();
+  if (recorder_) {
+    r.record_write_errors = recorder_->status().write_errors;
+    r.record_dropped = recorder_->status().dropped;
+  }
+  if (report_) {
+    write_report(s);
+    r.report_path = opt_.report_path;
+  }
+  std::printf("mealassist %s: %s, %d bites in %.1f s, %d safety events, %d frames processed, %d dropped; "
+              "summary %s\n", replay_ ? "replay" : "run", source_->describe().c_str(), r.bites, t_, r.safety_events, frames_processed_,
               frames_dropped_, r.summary_path.c_str());
   return r;
+}
+
+void FeedingRun::write_report(const json& summary) {
+  ReportData& r = *report_;
+  r.title = (replay_ ? "replay of " : "run: ") + source_->describe();
+  r.source = source_->describe();
+  {
+    const std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    char b[32];
+    std::strftime(b, sizeof b, "%Y-%m-%d %H:%M:%S UTC", &tm);
+    r.generated_utc = b;
+  }
+  r.duration_s = t_;
+  r.bites = controller_->bites_completed();
+  r.final_state = std::string(control::to_string(controller_->state()));
+  r.frames_processed = frames_processed_;
+  r.frames_dropped = frames_dropped_;
+  const TimeHistogram& lat = stage_hist_[4];
+  r.latency_p50_ms = lat.percentile(0.5);
+  r.latency_p90_ms = lat.percentile(0.9);
+  r.latency_p99_ms = lat.percentile(0.99);
+  r.latency_max_ms = lat.max();
+  if (replay_ && !replay_->end_note().empty()) r.notes.push_back("The recording is cut off: " + replay_->end_note() + ".");
+  if (replay_ && replay_->info().live)
+    r.notes.push_back("Recorded from cameras on the wall clock: the detections on each pair are those of the run; the "
+                      "controller's decisions are recomputed on the recorded timestamps with the simulated board.");
+  if (summary.contains("recording") && summary["recording"]["write_errors"].get<int>() > 0)
+    r.notes.push_back("Recording: " + std::to_string(summary["recording"]["write_errors"].get<int>()) +
+                      " pairs lost to write errors (first: " + summary["recording"]["first_error"].get<std::string>() + ").");
+  const json& se = summary["safety_events"];
+  for (std::size_t i = 0; i < r.safety.size() && i < se.size(); ++i) {
+    r.safety[i].trigger = se[i]["trigger"].get<std::string>();
+    r.safety[i].from = se[i]["from"].get<std::string>();
+    r.safety[i].to = se[i]["to"].get<std::string>();
+    r.safety[i].outcome = se[i]["outcome"].get<std::string>();
+    r.safety[i].reaction_ms = se[i]["reaction_ms"].get<double>();
+    r.safety[i].repeats = se[i]["repeats"].get<int>();
+  }
+  const fs::path path(opt_.report_path);
+  std::error_code ec;
+  if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
+  std::ofstream out(path);
+  out << report_html(r);
+  if (!out.flush()) throw IoError(opt_.report_path + ": the report cannot be written");
+}
+
+std::vector<ReplayInput> read_replay_inputs(const std::string& path) {
+  std::vector<ReplayInput> out;
+  std::ifstream in(path);
+  if (!in) return out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (in.eof() && !line.empty()) break;  // the last line without its newline: cut off
+    json j;
+    try {
+      j = json::parse(line);
+      if (!j.is_object() || !j.contains("type") || !j.contains("t")) continue;
+      const std::string type = j["type"].get<std::string>();
+      ReplayInput r;
+      r.t_s = j["t"].get<double>();
+      if (type == "scene_event") {
+        r.kind = ReplayInput::Kind::scene_event;
+        r.name = j["kind"].get<std::string>();
+        r.count = j.value("count", 0);
+      } else if (type == "command") {
+        r.kind = ReplayInput::Kind::command;
+        r.name = j["command"].get<std::string>();
+      } else if (type == "ending") {
+        r.kind = ReplayInput::Kind::end;
+        r.name = j.value("why", std::string());
+      } else {
+        continue;
+      }
+      out.push_back(r);
+    } catch (const json::exception&) {
+      break;  // a damaged line: the log ends here
+    }
+  }
+  return out;
 }
 
 RunResult run_feeding(const RunOptions& options) {

@@ -1,6 +1,8 @@
 #include "mealassist/app/run_config.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -175,13 +177,38 @@ std::string range_text(const KeyDef& d) {
   return "";
 }
 
-std::string default_of(const KeyDef& d, RunConfig& c) {
+std::string fmt_exact(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  std::string s = b;
+  // Shortest text that reads back to the same double.
+  for (int prec = 1; prec < 17; ++prec) {
+    std::snprintf(b, sizeof b, "%.*g", prec, v);
+    if (std::strtod(b, nullptr) == v) {
+      s = b;
+      break;
+    }
+  }
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string toml_string(const std::string& v) {
+  std::string o = "\"";
+  for (char ch : v) {
+    if (ch == '"' || ch == '\\') o += '\\';
+    o += ch;
+  }
+  return o + "\"";
+}
+
+std::string default_of(const KeyDef& d, RunConfig& c, bool exact = false) {
   switch (d.kind) {
-    case Kind::number: return fmt(d.num(c));
+    case Kind::number: return exact ? fmt_exact(d.num(c)) : fmt(d.num(c));
     case Kind::integer: return std::to_string(d.integer(c));
     case Kind::boolean: return d.flag(c) ? "true" : "false";
     case Kind::choice:
-    case Kind::text: return "\"" + d.text(c) + "\"";
+    case Kind::text: return exact ? toml_string(d.text(c)) : "\"" + d.text(c) + "\"";
     case Kind::int_list: {
       std::string s = "[";
       for (std::size_t i = 0; i < d.list(c).size(); ++i) s += (i ? ", " : "") + std::to_string(d.list(c)[i]);
@@ -383,6 +410,23 @@ std::string default_config_toml() {
     }
     os << "# " << k.doc << " (" << (k.unit.empty() ? "" : k.unit + ", ") << k.range << ")\n";
     os << k.key.substr(k.key.find('.') + 1) << " = " << k.default_text << "\n";
+  }
+  return os.str();
+}
+
+std::string config_toml(const RunConfig& c) {
+  std::ostringstream os;
+  os << "# mealassist run configuration in force for this run (every key; numbers exact).\n";
+  std::string section;
+  RunConfig copy = c;
+  for (const KeyDef& d : keys()) {
+    const std::string key = d.key;
+    const std::string s = key.substr(0, key.find('.'));
+    if (s != section) {
+      os << "\n[" << s << "]\n";
+      section = s;
+    }
+    os << key.substr(key.find('.') + 1) << " = " << default_of(d, copy, true) << "\n";
   }
   return os.str();
 }

@@ -38,4 +38,4 @@ file(WRITE ${builtin_scenes_cpp}.in
 configure_file(${builtin_scenes_cpp}.in ${builtin_scenes_cpp} COPYONLY)
 
 add_mealassist_library(NAME io SOURCES ${io_sources} ${builtin_scenes_cpp}
-  DEPS mealassist::common mealassist::vision mealassist::stereo ${OpenCV_LIBS})
+  DEPS mealassist::common mealassist::vision mealassist::stereo ${OpenCV_LIBS} nlohmann_json::nlohmann_json Threads::Threads)

@@ -233,6 +233,7 @@ bool SceneSource::next(StereoFrame& out) {
     out.t_s = t;
     out.corrupt = corrupt;
     out.truth = scene_.render(t, spoon_, out.left, out.right);
+    out.has_truth = true;
     if (corrupt) {  // a broken transfer: the pair arrives as noise
       std::mt19937 rng(static_cast<std::uint32_t>(index) * 2654435761u);
       cv::theRNG().state = rng();

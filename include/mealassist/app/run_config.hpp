@@ -77,5 +77,8 @@ std::vector<ConfigKey> config_keys();
 std::vector<ConfigKey> config_values(const RunConfig& c);
 /// The defaults as a commented TOML file (every key with unit, range and meaning).
 std::string default_config_toml();
+/// The configuration `c` as a TOML file that parse_run_config() reads back to the same values
+/// (numbers to full precision): what a recording keeps of its run.
+std::string config_toml(const RunConfig& c);
 
 }  // namespace mealassist::app

@@ -24,6 +24,7 @@ struct StereoFrame {
   double t_s = 0.0;         ///< grab time on the source's clock (s)
   std::int64_t index = 0;   ///< frame number from the start (gaps = frames lost)
   bool corrupt = false;     ///< synthetic scene: this pair was made noise on purpose
+  bool has_truth = false;   ///< truth holds the synthetic scene's truth (scene, or its recording)
   SceneTruth truth;         ///< synthetic scene only (never given to perception)
 };
 
