@@ -382,6 +382,15 @@ RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_
   if (entries_.empty())
     throw IoError(dir + ": the recording holds no complete frame pair" +
                   (index_note_.empty() ? std::string() : " (" + index_note_ + ")"));
+  // A recording whose first pair cannot be read is no recording to replay.
+  for (char view : {'L', 'R'}) {
+    std::string why;
+    const cv::Mat m = try_load_image_bgr(frame_path(entries_[0].index, view), why);
+    if (m.empty()) throw IoError(dir + ": the first recorded pair cannot be read (" + frame_path(entries_[0].index, view) + ": " + why + ")");
+    if (m.cols != info_.width_px || m.rows != info_.height_px)
+      throw IoError(frame_path(entries_[0].index, view) + ": " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                    ", the manifest says " + std::to_string(info_.width_px) + "x" + std::to_string(info_.height_px));
+  }
 }
 
 std::string RecordingSource::describe() const {
