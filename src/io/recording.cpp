@@ -1,6 +1,10 @@
 // Recordings of a run: the writer thread and the replaying source (recording.hpp).
 #include "mealassist/io/recording.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -118,6 +122,7 @@ RecordingWriter::RecordingWriter(RecordingWriterOptions o) : options_(std::move(
   if (options_.slots < 2 || options_.slots > 256) throw ConfigError("recording: slots must be 2..256");
   if (options_.png_compression < 0 || options_.png_compression > 9)
     throw ConfigError("recording: png_compression must be 0..9");
+  if (options_.threads < 1 || options_.threads > 4) throw ConfigError("recording: threads must be 1..4");
   std::error_code ec;
   fs::create_directories(fs::path(options_.dir) / "frames", ec);
   if (ec) throw IoError(options_.dir + ": the recording folder cannot be created (" + ec.message() + ")");
@@ -133,7 +138,7 @@ RecordingWriter::RecordingWriter(RecordingWriterOptions o) : options_(std::move(
   }
   slots_.resize(static_cast<std::size_t>(options_.slots));
   for (std::size_t i = slots_.size(); i-- > 0;) free_.push_back(i);
-  thread_ = std::thread([this] { loop(); });
+  for (int k = 0; k < options_.threads; ++k) threads_.emplace_back([this] { loop(); });
 }
 
 RecordingWriter::~RecordingWriter() { finish(); }
@@ -194,7 +199,10 @@ void RecordingWriter::note_error(const std::string& why) {
 }
 
 bool RecordingWriter::write_slot(const Slot& s, std::string& why) {
-  const std::vector<int> params{cv::IMWRITE_PNG_COMPRESSION, options_.png_compression};
+  // Huffman-only coding after PNG's filters: on camera-like images about as small as zlib's
+  // level 1 with string matching, and faster (docs/recording.md).
+  const std::vector<int> params{cv::IMWRITE_PNG_COMPRESSION, options_.png_compression, cv::IMWRITE_PNG_STRATEGY,
+                                cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY};
   std::vector<uchar> buf;
   std::int64_t bytes = 0;
   for (char view : {'L', 'R'}) {
@@ -215,10 +223,13 @@ bool RecordingWriter::write_slot(const Slot& s, std::string& why) {
   }
   // Indexed only once both files are complete: a cut-off recording never indexes a partial PNG.
   const std::string line = recording_index_line(s.index, s.t_s, s.corrupt, s.has_truth, s.truth) + "\n";
-  if (std::fputs(line.c_str(), index_) < 0 || std::fflush(index_) != 0) {
-    why = options_.dir + "/frames.csv: cannot be written (" + std::strerror(errno) + ")";
-    std::clearerr(index_);
-    return false;
+  {
+    std::lock_guard<std::mutex> lock(index_mutex_);
+    if (std::fputs(line.c_str(), index_) < 0 || std::fflush(index_) != 0) {
+      why = options_.dir + "/frames.csv: cannot be written (" + std::strerror(errno) + ")";
+      std::clearerr(index_);
+      return false;
+    }
   }
   std::lock_guard<std::mutex> lock(mutex_);
   status_.bytes += bytes;
@@ -226,6 +237,7 @@ bool RecordingWriter::write_slot(const Slot& s, std::string& why) {
 }
 
 void RecordingWriter::loop() {
+  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);  // below the loop
   for (;;) {
     std::size_t slot;
     {
@@ -256,7 +268,8 @@ RecordingStatus RecordingWriter::finish() {
   }
   cv_.notify_all();
   cv_free_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  for (std::thread& t : threads_)
+    if (t.joinable()) t.join();
   if (index_) {
     std::fclose(index_);
     index_ = nullptr;
@@ -356,7 +369,6 @@ RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_
   if (!in) throw IoError(index.string() + ": cannot be read");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::size_t pos = 0, line_no = 0;
-  double last_t = -1e300;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
     ++line_no;
@@ -372,12 +384,19 @@ RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_
       index_note_ = "index line " + std::to_string(line_no) + " is not a complete entry";
       break;
     }
-    if (e.t_s < last_t || (!entries_.empty() && e.index <= entries_.back().index)) {
-      index_note_ = "index line " + std::to_string(line_no) + " goes back in time or frame number";
+    entries_.push_back(e);
+  }
+  // The writer threads append as they finish: put the pairs back in frame order. A frame
+  // number twice, or time going back with the frame number, is no index this program wrote.
+  std::stable_sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.index < b.index; });
+  for (std::size_t k = 1; k < entries_.size(); ++k) {
+    if (entries_[k].index == entries_[k - 1].index || entries_[k].t_s < entries_[k - 1].t_s) {
+      index_note_ = "the index holds frame " + std::to_string(entries_[k].index) +
+                    (entries_[k].index == entries_[k - 1].index ? " twice" : " earlier in time than frame " +
+                                                                                 std::to_string(entries_[k - 1].index));
+      entries_.resize(k);
       break;
     }
-    last_t = e.t_s;
-    entries_.push_back(e);
   }
   if (entries_.empty())
     throw IoError(dir + ": the recording holds no complete frame pair" +

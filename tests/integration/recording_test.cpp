@@ -6,9 +6,12 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -145,9 +148,22 @@ TEST_F(Recorded, ACutOffRecordingReplaysUpToWhereItEndsAndSaysSo) {
   std::size_t pos = 0;
   for (int k = 0; k < 101; ++k) pos = index.find('\n', pos) + 1;  // header + 100 pairs
   std::ofstream(d / "frames.csv", std::ios::trunc) << index.substr(0, pos + 7);
-  fs::remove(d / "frames" / "000099_R.png");  // a hard link: cut a copy
-  fs::copy_file(rec() / "frames" / "000099_R.png", d / "frames" / "000099_R.png");
-  fs::resize_file(d / "frames" / "000099_R.png", 1000);
+  // The kept lines' frames in order (the writer threads may append a pair or two out of
+  // order); the 61st one's right view is cut to 1000 bytes.
+  std::vector<int> kept;
+  {
+    std::istringstream in(index.substr(0, pos));
+    std::string line;
+    while (std::getline(in, line))
+      if (!line.empty() && line[0] != '#') kept.push_back(std::stoi(line.substr(0, line.find(','))));
+  }
+  std::sort(kept.begin(), kept.end());
+  ASSERT_EQ(kept.size(), 100u);
+  char name[32];
+  std::snprintf(name, sizeof name, "%06d_R.png", kept[60]);
+  fs::remove(d / "frames" / name);  // a hard link: cut a copy
+  fs::copy_file(rec() / "frames" / name, d / "frames" / name);
+  fs::resize_file(d / "frames" / name, 1000);
   const fs::path out = root() / "cut_replay";
   const auto r = run_cli("replay " + shell_quote(d.string()) + " --no-video --out " + shell_quote(out.string()) +
                              " --report " + shell_quote((root() / "cut.html").string()),
@@ -155,15 +171,17 @@ TEST_F(Recorded, ACutOffRecordingReplaysUpToWhereItEndsAndSaysSo) {
   ASSERT_TRUE(r.exited()) << r.describe();
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   EXPECT_NE(r.err.find("cut off"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("000099_R.png"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(name), std::string::npos) << r.err;
   const json s = read_json(out / "summary.json");
-  EXPECT_EQ(s["frames"]["processed"].get<int>(), 99);
-  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame 98"), std::string::npos) << s["replay"];
+  EXPECT_EQ(s["frames"]["processed"].get<int>(), 60);
+  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame " + std::to_string(kept[59]) + " "),
+            std::string::npos)
+      << s["replay"];
   // Up to the cut, the same decisions as the recorded run.
   const std::vector<json> ra = read_events(rec() / "events.jsonl"), rb = read_events(out / "events.jsonl");
   std::vector<json> fa, fb;
   for (const json& e : ra)
-    if (e["type"] == "frame" && e["frame"].get<int>() < 99) fa.push_back(e);
+    if (e["type"] == "frame" && e["frame"].get<int>() < kept[60]) fa.push_back(e);
   for (const json& e : rb)
     if (e["type"] == "frame") fb.push_back(e);
   ASSERT_EQ(fa.size(), fb.size());

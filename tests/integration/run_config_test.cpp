@@ -144,3 +144,20 @@ TEST_F(RunConfigCli, TheFileSizeLimitCanBeChangedByTheEnvironment) {
   const auto ok = mealassist::test::run_cli(args);
   EXPECT_EQ(ok.exit_code, 0) << ok.describe();
 }
+
+TEST(RunConfig, TheConfigurationInForceReadsBackToTheSameValuesToTheLastBit) {
+  auto c = mealassist::app::default_run_config();
+  c.controller.standoff_mm = 20.0 + 1.0 / 3.0;
+  c.controller.pause_s = 0.1 + 0.2;  // 0.30000000000000004
+  c.perception.mouth_depth_offset_mm = 4.000000000000001;
+  c.calib_file = "my \"rig\" \\ calib.yaml";
+  c.preset = "thesis";
+  const std::string text = mealassist::app::config_toml(c);
+  const auto back = parse_run_config(text, "in_force.toml");
+  EXPECT_EQ(back.controller.standoff_mm, c.controller.standoff_mm);
+  EXPECT_EQ(back.controller.pause_s, c.controller.pause_s);
+  EXPECT_EQ(back.perception.mouth_depth_offset_mm, c.perception.mouth_depth_offset_mm);
+  EXPECT_EQ(back.calib_file, c.calib_file);
+  EXPECT_EQ(back.preset, "thesis");
+  EXPECT_EQ(mealassist::app::config_toml(back), text);
+}

@@ -29,6 +29,7 @@ class Recording : public test::TempDirTest {
     o.source = "test pattern";
     o.size = {64, 48};
     o.period_s = 0.04;
+    o.threads = 1;  // the index in frame order, for the tests that cut it
     return o;
   }
   static io::StereoFrame frame(int i) {
@@ -99,6 +100,27 @@ TEST_F(Recording, AFullWriterDropsAndCountsPairsInsteadOfQueueingThem) {
   EXPECT_EQ(accepted, st.written);
   io::RecordingSource src((dir_ / "rec").string());
   EXPECT_EQ(static_cast<int>(src.pairs()), st.written);
+}
+
+TEST_F(Recording, TwoWriterThreadsGiveTheSamePairsInFrameOrder) {
+  io::RecordingWriterOptions o = options(6, true);
+  o.threads = 2;
+  std::vector<io::StereoFrame> frames;
+  {
+    io::RecordingWriter w(o);
+    for (int i = 0; i < 30; ++i) {
+      frames.push_back(frame(i));
+      w.push(frames.back());
+    }
+  }
+  io::RecordingSource src(o.dir);
+  io::StereoFrame f;
+  for (const io::StereoFrame& want : frames) {
+    ASSERT_TRUE(src.next(f));
+    EXPECT_EQ(f.index, want.index);
+    EXPECT_EQ(cv::norm(f.left, want.left, cv::NORM_INF), 0.0);
+  }
+  EXPECT_FALSE(src.next(f));
 }
 
 TEST_F(Recording, RefusesAFolderThatAlreadyHoldsARecording) {

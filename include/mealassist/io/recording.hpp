@@ -8,7 +8,8 @@
 //   DIR/frames.csv       one line per pair, appended once both PNGs are complete
 //   DIR/frames/NNNNNN_L.png, NNNNNN_R.png   the pair with source frame number NNNNNN
 //
-// RecordingWriter encodes and writes on its own thread from a fixed set of slots: push() copies
+// RecordingWriter encodes and writes on its own threads (2, at nice 10, below the loop) from a
+// fixed set of slots: push() copies
 // a pair into a free slot and returns at once; with no free slot the pair is dropped and
 // counted (or, for a run on simulated time that is not paced, push() waits for a slot: there
 // is no wall-clock deadline to miss). A write error (full disk, file-size limit, permissions)
@@ -54,7 +55,8 @@ struct RecordingWriterOptions {
   std::string dir;
   int slots = 8;               ///< pairs waiting to be written at most (2..256)
   bool wait_when_full = false; ///< simulated, unpaced time only: wait for a slot instead of dropping
-  int png_compression = 1;     ///< zlib level 0..9 (1: fast, about 2.5x smaller than raw)
+  int png_compression = 1;     ///< zlib level 0..9 (1 with Huffman-only coding: the fastest that compresses)
+  int threads = 2;             ///< writer threads (1..4), each encoding whole pairs
   std::string source;          ///< the source's describe()
   bool live = false;
   cv::Size size;
@@ -114,8 +116,9 @@ class RecordingWriter {
   RecordingStatus status_;
   std::string pending_error_;
   double last_error_report_s_ = -1e9;
+  std::mutex index_mutex_;
   std::FILE* index_ = nullptr;
-  std::thread thread_;
+  std::vector<std::thread> threads_;
 };
 
 /// Reads a recording's manifest. Throws IoError naming the folder and what is wrong.
@@ -161,6 +164,8 @@ class RecordingSource final : public StereoSource {
 };
 
 /// One index line (no newline) and its parse; false for a line that is not a complete entry.
+/// Lines are appended as the writer threads finish, so they may come out of frame order by a
+/// few pairs; the reader sorts them.
 std::string recording_index_line(std::int64_t index, double t_s, bool corrupt, bool has_truth,
                                  const SceneTruth& truth);
 bool parse_recording_index_line(const std::string& line, std::int64_t& index, double& t_s,
