@@ -29,6 +29,7 @@ std::string esc(const std::string& s) {
 
 std::string num(double v, int decimals = 1) {
   if (!std::isfinite(v)) return "-";
+  if (std::fabs(v) < 0.5 * std::pow(10.0, -decimals)) v = 0.0;  // no "-0"
   char b[64];
   std::snprintf(b, sizeof b, "%.*f", decimals, v);
   return b;
@@ -98,7 +99,7 @@ std::string line_plot(const std::string& title, const std::string& unit, double 
   axes(o, f, title, unit);
   double lx = f.w - f.right - 6;
   for (auto it = series.rbegin(); it != series.rend(); ++it) {  // legend, right to left
-    o << "<text x='" << lx << "' y='14' class='lg' text-anchor='end' fill='" << it->colour << "'>" << esc(it->name)
+    o << "<text x='" << lx << "' y='14' class='lg' style='text-anchor:end' fill='" << it->colour << "'>" << esc(it->name)
       << "</text>";
     lx -= 16 + 6.5 * static_cast<double>(it->name.size());
   }
@@ -121,7 +122,7 @@ std::string line_plot(const std::string& title, const std::string& unit, double 
     o << "<path d='" << d << "' fill='none' stroke='" << s.colour << "' stroke-width='1.3'"
       << (s.dashed ? " stroke-dasharray='4 3'" : "") << "/>";
   }
-  o << "<text x='" << (f.w - f.right) << "' y='" << (f.h - 2) << "' class='tx' text-anchor='end'>" << esc(xlabel)
+  o << "<text x='" << (f.w - f.right) << "' y='" << (f.h - 2) << "' class='tx' style='text-anchor:end'>" << esc(xlabel)
     << "</text></svg>";
   return o.str();
 }
@@ -197,7 +198,7 @@ std::string latency_histogram(const ReportData& d) {
       << "' stroke='#d62728' stroke-dasharray='3 3'/><text x='" << num(f.px(v) + 3) << "' y='" << (f.top + 12)
       << "' class='lg' fill='#d62728'>" << name << " " << num(v, 2) << " ms</text>";
   }
-  o << "<text x='" << (f.w - f.right) << "' y='" << (f.h - 2) << "' class='tx' text-anchor='end'>ms</text></svg>";
+  o << "<text x='" << (f.w - f.right) << "' y='" << (f.h - 2) << "' class='tx' style='text-anchor:end'>ms</text></svg>";
   return o.str();
 }
 
@@ -241,7 +242,7 @@ std::string report_html(const ReportData& d) {
        "h1{font-size:20px}h2{font-size:16px;margin-top:26px}table{border-collapse:collapse}"
        "td,th{border:1px solid #d4d8dd;padding:3px 8px;text-align:left}th{background:#f1f3f5}"
        ".plot{display:block;margin:6px 0}.pt{font:600 12px sans-serif}.tx{font:10px sans-serif;text-anchor:middle;fill:#555}"
-       ".ty{font:10px sans-serif;text-anchor:end;fill:#555}.lg{font:11px sans-serif;text-anchor:start}"
+       ".ty{font:10px sans-serif;text-anchor:end;fill:#555}.lg{font:11px sans-serif}"
        ".g{stroke:#eceef1}.note{background:#fff4d6;border:1px solid #e8c15a;padding:6px 10px}"
        ".thumbs{display:flex;gap:6px;flex-wrap:wrap}.thumbs figure{margin:0;font-size:11px}"
        ".thumbs img{display:block;border:2px solid #ccc}.thumbs .at img{border-color:#d62728}</style></head><body>\n";
