@@ -207,6 +207,30 @@ TEST_F(Recorded, AnIndexCutInsideALineReplaysItsCompleteLines) {
   EXPECT_EQ(read_json(out / "summary.json")["frames"]["processed"].get<int>(), 40);
 }
 
+class RecordKilled : public mealassist::test::TempDirTest {
+ protected:
+  RecordKilled() : TempDirTest("record_killed") {}
+};
+
+TEST_F(RecordKilled, ARecordingWhoseProgramWasKilledReplaysUpToItsLastCompletePair) {
+  // The run is killed (SIGKILL, by the timeout) while it records: no closing manifest, the
+  // index and the last PNGs as the kill left them.
+  const fs::path rec = dir_ / "rec";
+  const auto killed = run_cli("run --scene meal --fast --no-video --out " + shell_quote((dir_ / "run").string()) +
+                                  " --record " + shell_quote(rec.string()),
+                              std::chrono::seconds(5));
+  ASSERT_TRUE(killed.timed_out) << killed.describe();
+  ASSERT_FALSE(read_json(rec / "recording.json")["complete"].get<bool>());
+  const auto r = run_cli("replay " + shell_quote(rec.string()) + " --no-video --out " + shell_quote((dir_ / "replay").string()),
+                         std::chrono::seconds(120));
+  ASSERT_TRUE(r.exited()) << r.describe();
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  EXPECT_NE(r.out.find("the recording is cut off"), std::string::npos) << r.out;
+  const json s = read_json(dir_ / "replay" / "summary.json");
+  EXPECT_GT(s["frames"]["processed"].get<int>(), 0);
+  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame"), std::string::npos) << s["replay"];
+}
+
 class ReplayRefuses : public mealassist::test::TempDirTest {
  protected:
   ReplayRefuses() : TempDirTest("replay_refuses") {}
