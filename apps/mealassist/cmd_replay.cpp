@@ -41,10 +41,12 @@ int cmd_replay(const Argv& argv) {
   }
   if (args.positional().size() != 1) throw UsageError("give one recording folder");
   const std::string dir = args.positional()[0];
-  const io::RecordingInfo info = io::read_recording_info(dir);  // a clear IoError for a non-recording
+  const io::RecordingInfo info =
+      io::read_recording_info(dir);  // a clear IoError for a non-recording
   const fs::path cfg = fs::path(dir) / "config.toml";
   std::error_code ec;
-  if (!fs::is_regular_file(cfg, ec)) throw IoError(dir + ": the recording has no configuration (config.toml)");
+  if (!fs::is_regular_file(cfg, ec))
+    throw IoError(dir + ": the recording has no configuration (config.toml)");
   RunOptions o;
   o.config = load_run_config(cfg.string());
   RunConfig& c = o.config;

@@ -29,7 +29,9 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kIndexHeader =
-    "# index,t_s,corrupt,has_truth,face_visible,mouth_open,opening,mouth_x_mm,mouth_y_mm,mouth_z_mm,pitch_deg";
+    "# "
+    "index,t_s,corrupt,has_truth,face_visible,mouth_open,opening,mouth_x_mm,mouth_y_mm,mouth_z_mm,"
+    "pitch_deg";
 constexpr std::size_t kMaxManifestBytes = 1 << 20;
 
 double steady_s() {
@@ -60,23 +62,27 @@ std::string write_file(const fs::path& path, const void* data, std::size_t n) {
   int err = put == n ? 0 : errno;
   if (std::fflush(f) != 0 && !err) err = errno;
   if (std::fclose(f) != 0 && !err) err = errno;
-  if (put != n || err) return path.string() + ": cannot be written (" + std::strerror(err ? err : EIO) + ")";
+  if (put != n || err)
+    return path.string() + ": cannot be written (" + std::strerror(err ? err : EIO) + ")";
   return "";
 }
 
 }  // namespace
 
 // ---- index lines ----
-std::string recording_index_line(std::int64_t index, double t_s, bool corrupt, bool has_truth, const SceneTruth& tr) {
+std::string recording_index_line(std::int64_t index, double t_s, bool corrupt, bool has_truth,
+                                 const SceneTruth& tr) {
   char b[320];
-  std::snprintf(b, sizeof b, "%lld,%.17g,%d,%d,%d,%d,%.17g,%.17g,%.17g,%.17g,%.17g", static_cast<long long>(index),
-                t_s, corrupt ? 1 : 0, has_truth ? 1 : 0, tr.face_visible ? 1 : 0, tr.mouth_open ? 1 : 0,
-                tr.opening_ratio, tr.mouth_rig_mm.x_mm, tr.mouth_rig_mm.y_mm, tr.mouth_rig_mm.z_mm, tr.pose.pitch_deg);
+  std::snprintf(b, sizeof b, "%lld,%.17g,%d,%d,%d,%d,%.17g,%.17g,%.17g,%.17g,%.17g",
+                static_cast<long long>(index), t_s, corrupt ? 1 : 0, has_truth ? 1 : 0,
+                tr.face_visible ? 1 : 0, tr.mouth_open ? 1 : 0, tr.opening_ratio,
+                tr.mouth_rig_mm.x_mm, tr.mouth_rig_mm.y_mm, tr.mouth_rig_mm.z_mm,
+                tr.pose.pitch_deg);
   return b;
 }
 
-bool parse_recording_index_line(const std::string& line, std::int64_t& index, double& t_s, bool& corrupt,
-                                bool& has_truth, SceneTruth& tr) {
+bool parse_recording_index_line(const std::string& line, std::int64_t& index, double& t_s,
+                                bool& corrupt, bool& has_truth, SceneTruth& tr) {
   std::vector<std::string> f;
   std::stringstream ss(line);
   std::string item;
@@ -119,15 +125,19 @@ bool parse_recording_index_line(const std::string& line, std::int64_t& index, do
 
 // ---- the writer ----
 RecordingWriter::RecordingWriter(RecordingWriterOptions o) : options_(std::move(o)) {
-  if (options_.slots < 2 || options_.slots > 256) throw ConfigError("recording: slots must be 2..256");
+  if (options_.slots < 2 || options_.slots > 256)
+    throw ConfigError("recording: slots must be 2..256");
   if (options_.png_compression < 0 || options_.png_compression > 9)
     throw ConfigError("recording: png_compression must be 0..9");
-  if (options_.threads < 1 || options_.threads > 4) throw ConfigError("recording: threads must be 1..4");
+  if (options_.threads < 1 || options_.threads > 4)
+    throw ConfigError("recording: threads must be 1..4");
   std::error_code ec;
   fs::create_directories(fs::path(options_.dir) / "frames", ec);
-  if (ec) throw IoError(options_.dir + ": the recording folder cannot be created (" + ec.message() + ")");
+  if (ec)
+    throw IoError(options_.dir + ": the recording folder cannot be created (" + ec.message() + ")");
   if (fs::exists(fs::path(options_.dir) / "frames.csv", ec))
-    throw IoError(options_.dir + ": holds a recording already (frames.csv); give an empty or new folder");
+    throw IoError(options_.dir +
+                  ": holds a recording already (frames.csv); give an empty or new folder");
   write_manifest(false, status_);
   index_ = std::fopen((fs::path(options_.dir) / "frames.csv").c_str(), "wb");
   if (!index_ || std::fprintf(index_, "%s\n", kIndexHeader) < 0 || std::fflush(index_) != 0) {
@@ -149,7 +159,8 @@ bool RecordingWriter::push(const StereoFrame& f) {
     std::unique_lock<std::mutex> lock(mutex_);
     if (finished_) return false;
     ++status_.pushed;
-    if (free_.empty() && options_.wait_when_full) cv_free_.wait(lock, [this] { return !free_.empty() || done_; });
+    if (free_.empty() && options_.wait_when_full)
+      cv_free_.wait(lock, [this] { return !free_.empty() || done_; });
     if (free_.empty()) {
       ++status_.dropped;
       return false;
@@ -201,8 +212,8 @@ void RecordingWriter::note_error(const std::string& why) {
 bool RecordingWriter::write_slot(const Slot& s, std::string& why) {
   // Huffman-only coding after PNG's filters: on camera-like images about as small as zlib's
   // level 1 with string matching, and faster (docs/recording.md).
-  const std::vector<int> params{cv::IMWRITE_PNG_COMPRESSION, options_.png_compression, cv::IMWRITE_PNG_STRATEGY,
-                                cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY};
+  const std::vector<int> params{cv::IMWRITE_PNG_COMPRESSION, options_.png_compression,
+                                cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY};
   std::vector<uchar> buf;
   std::int64_t bytes = 0;
   for (char view : {'L', 'R'}) {
@@ -222,7 +233,8 @@ bool RecordingWriter::write_slot(const Slot& s, std::string& why) {
     bytes += static_cast<std::int64_t>(buf.size());
   }
   // Indexed only once both files are complete: a cut-off recording never indexes a partial PNG.
-  const std::string line = recording_index_line(s.index, s.t_s, s.corrupt, s.has_truth, s.truth) + "\n";
+  const std::string line =
+      recording_index_line(s.index, s.t_s, s.corrupt, s.has_truth, s.truth) + "\n";
   {
     std::lock_guard<std::mutex> lock(index_mutex_);
     if (std::fputs(line.c_str(), index_) < 0 || std::fflush(index_) != 0) {
@@ -319,7 +331,8 @@ void RecordingWriter::write_manifest(bool complete, const RecordingStatus& st) {
 // ---- reading ----
 RecordingInfo read_recording_info(const std::string& dir) {
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw IoError(dir + ": not a folder (give the folder `mealassist run --record` wrote)");
+  if (!fs::is_directory(dir, ec))
+    throw IoError(dir + ": not a folder (give the folder `mealassist run --record` wrote)");
   const fs::path manifest = fs::path(dir) / "recording.json";
   if (!fs::exists(manifest, ec))
     throw IoError(dir + ": not a mealassist recording (no recording.json)");
@@ -351,7 +364,8 @@ RecordingInfo read_recording_info(const std::string& dir) {
     info.pairs_dropped = j.value("pairs_dropped", -1);
     info.write_errors = j.value("write_errors", -1);
   } catch (const json::exception& e) {
-    throw IoError(manifest.string() + ": a field is missing or of the wrong type (" + e.what() + ")");
+    throw IoError(manifest.string() + ": a field is missing or of the wrong type (" + e.what() +
+                  ")");
   }
   if (info.width_px < 16 || info.width_px > 8192 || info.height_px < 16 || info.height_px > 8192)
     throw IoError(manifest.string() + ": image size " + std::to_string(info.width_px) + "x" +
@@ -364,7 +378,8 @@ RecordingInfo read_recording_info(const std::string& dir) {
 RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_info(dir)) {
   const fs::path index = fs::path(dir) / "frames.csv";
   std::error_code ec;
-  if (!fs::is_regular_file(index, ec)) throw IoError(dir + ": the recording has no index (frames.csv)");
+  if (!fs::is_regular_file(index, ec))
+    throw IoError(dir + ": the recording has no index (frames.csv)");
   std::ifstream in(index, std::ios::binary);
   if (!in) throw IoError(index.string() + ": cannot be read");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -373,7 +388,8 @@ RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_
     const std::size_t nl = text.find('\n', pos);
     ++line_no;
     if (nl == std::string::npos) {
-      index_note_ = "the index ends inside line " + std::to_string(line_no) + " (cut off while being written)";
+      index_note_ = "the index ends inside line " + std::to_string(line_no) +
+                    " (cut off while being written)";
       break;
     }
     const std::string line = text.substr(pos, nl - pos);
@@ -388,12 +404,14 @@ RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_
   }
   // The writer threads append as they finish: put the pairs back in frame order. A frame
   // number twice, or time going back with the frame number, is no index this program wrote.
-  std::stable_sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.index < b.index; });
+  std::stable_sort(entries_.begin(), entries_.end(),
+                   [](const Entry& a, const Entry& b) { return a.index < b.index; });
   for (std::size_t k = 1; k < entries_.size(); ++k) {
     if (entries_[k].index == entries_[k - 1].index || entries_[k].t_s < entries_[k - 1].t_s) {
       index_note_ = "the index holds frame " + std::to_string(entries_[k].index) +
-                    (entries_[k].index == entries_[k - 1].index ? " twice" : " earlier in time than frame " +
-                                                                                 std::to_string(entries_[k - 1].index));
+                    (entries_[k].index == entries_[k - 1].index
+                         ? " twice"
+                         : " earlier in time than frame " + std::to_string(entries_[k - 1].index));
       entries_.resize(k);
       break;
     }
@@ -405,15 +423,19 @@ RecordingSource::RecordingSource(const std::string& dir) : info_(read_recording_
   for (char view : {'L', 'R'}) {
     std::string why;
     const cv::Mat m = try_load_image_bgr(frame_path(entries_[0].index, view), why);
-    if (m.empty()) throw IoError(dir + ": the first recorded pair cannot be read (" + frame_path(entries_[0].index, view) + ": " + why + ")");
+    if (m.empty())
+      throw IoError(dir + ": the first recorded pair cannot be read (" +
+                    frame_path(entries_[0].index, view) + ": " + why + ")");
     if (m.cols != info_.width_px || m.rows != info_.height_px)
-      throw IoError(frame_path(entries_[0].index, view) + ": " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                    ", the manifest says " + std::to_string(info_.width_px) + "x" + std::to_string(info_.height_px));
+      throw IoError(frame_path(entries_[0].index, view) + ": " + std::to_string(m.cols) + "x" +
+                    std::to_string(m.rows) + ", the manifest says " +
+                    std::to_string(info_.width_px) + "x" + std::to_string(info_.height_px));
   }
 }
 
 std::string RecordingSource::describe() const {
-  return "recording " + info_.dir + (info_.source.empty() ? std::string() : " (" + info_.source + ")");
+  return "recording " + info_.dir +
+         (info_.source.empty() ? std::string() : " (" + info_.source + ")");
 }
 
 std::string RecordingSource::frame_path(std::int64_t index, char view) const {
@@ -423,7 +445,8 @@ std::string RecordingSource::frame_path(std::int64_t index, char view) const {
 void RecordingSource::stop(const std::string& why) {
   char when[160];
   if (last_index_ >= 0)
-    std::snprintf(when, sizeof when, "; replayed up to frame %lld at %.3f s (%zu of %zu indexed pairs)",
+    std::snprintf(when, sizeof when,
+                  "; replayed up to frame %lld at %.3f s (%zu of %zu indexed pairs)",
                   static_cast<long long>(last_index_), last_t_, returned_, entries_.size());
   else
     std::snprintf(when, sizeof when, "; no pair replayed");
@@ -434,7 +457,8 @@ bool RecordingSource::next(StereoFrame& out) {
   if (next_ >= entries_.size()) {
     if (end_note_.empty()) {
       std::string why = index_note_;
-      if (why.empty() && !info_.complete) why = "the recording was not closed (cut off while being written)";
+      if (why.empty() && !info_.complete)
+        why = "the recording was not closed (cut off while being written)";
       if (!why.empty()) {
         ++next_;
         stop(why);
@@ -448,8 +472,10 @@ bool RecordingSource::next(StereoFrame& out) {
   cv::Mat r = l.empty() ? cv::Mat() : try_load_image_bgr(frame_path(e.index, 'R'), why_r);
   const cv::Size want = size();
   std::string why;
-  if (l.empty()) why = frame_path(e.index, 'L') + ": " + why_l;
-  else if (r.empty()) why = frame_path(e.index, 'R') + ": " + why_r;
+  if (l.empty())
+    why = frame_path(e.index, 'L') + ": " + why_l;
+  else if (r.empty())
+    why = frame_path(e.index, 'R') + ": " + why_r;
   else if (l.size() != want || r.size() != want || l.type() != CV_8UC3 || r.type() != CV_8UC3)
     why = "frame " + std::to_string(e.index) + " is not " + std::to_string(want.width) + "x" +
           std::to_string(want.height) + " colour";

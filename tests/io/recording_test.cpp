@@ -1,6 +1,8 @@
 // The recording format (io/recording.hpp): the writer's slots drop and count instead of
 // queueing, every written pair reads back bit for bit with its timestamp and truth, and a
 // cut-off or foreign folder is read up to where it ends or refused with a message.
+#include "mealassist/io/recording.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +13,6 @@
 
 #include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
-#include "mealassist/io/recording.hpp"
 
 namespace fs = std::filesystem;
 using namespace mealassist;
@@ -185,7 +186,8 @@ TEST_F(Recording, AFolderThatIsNoRecordingIsRefusedWithAMessage) {
   EXPECT_NE(message().find("no recording.json"), std::string::npos) << message();
   std::ofstream(d / "recording.json") << "\x89PNG garbage {{{";
   EXPECT_NE(message().find("not a readable recording manifest"), std::string::npos) << message();
-  std::ofstream(d / "recording.json", std::ios::trunc) << R"({"format": "something-else", "version": 1})";
+  std::ofstream(d / "recording.json", std::ios::trunc)
+      << R"({"format": "something-else", "version": 1})";
   EXPECT_NE(message().find("not a mealassist recording"), std::string::npos) << message();
   std::ofstream(d / "recording.json", std::ios::trunc)
       << R"({"format": "mealassist-recording", "version": 1, "width_px": 64, "height_px": 48, "period_s": 0.04})";
@@ -215,7 +217,9 @@ TEST(RecordingIndex, LinesRoundTripAndPartialLinesAreRefused) {
   // missing newline: RecordingSource only reads complete lines).
   for (std::size_t cut = 1; cut < line.size(); ++cut) {
     if (std::count(line.begin(), line.begin() + static_cast<long>(cut), ',') < 10) {
-      EXPECT_FALSE(io::parse_recording_index_line(line.substr(0, cut), index, t, corrupt, has_truth, back)) << cut;
+      EXPECT_FALSE(
+          io::parse_recording_index_line(line.substr(0, cut), index, t, corrupt, has_truth, back))
+          << cut;
     }
   }
 }

@@ -40,24 +40,26 @@ inline constexpr int kRecordingVersion = 1;
 /// What the manifest says about the recorded source.
 struct RecordingInfo {
   std::string dir;
-  std::string source;        ///< the recorded source's describe()
-  bool live = false;         ///< recorded from wall-clock devices (cameras)
+  std::string source;  ///< the recorded source's describe()
+  bool live = false;   ///< recorded from wall-clock devices (cameras)
   int width_px = 0, height_px = 0;
   double period_s = 1.0 / 30.0;
-  bool complete = false;     ///< closed normally (false: cut off while being written)
-  int pairs_written = -1;    ///< from a closed manifest; -1 when unknown
-  int pairs_dropped = -1;    ///< pairs the writer had no slot for (closed manifest)
+  bool complete = false;   ///< closed normally (false: cut off while being written)
+  int pairs_written = -1;  ///< from a closed manifest; -1 when unknown
+  int pairs_dropped = -1;  ///< pairs the writer had no slot for (closed manifest)
   int write_errors = -1;
 };
 
 /// Writer settings.
 struct RecordingWriterOptions {
   std::string dir;
-  int slots = 8;               ///< pairs waiting to be written at most (2..256)
-  bool wait_when_full = false; ///< simulated, unpaced time only: wait for a slot instead of dropping
-  int png_compression = 1;     ///< zlib level 0..9 (1 with Huffman-only coding: the fastest that compresses)
-  int threads = 2;             ///< writer threads (1..4), each encoding whole pairs
-  std::string source;          ///< the source's describe()
+  int slots = 8;  ///< pairs waiting to be written at most (2..256)
+  bool wait_when_full =
+      false;  ///< simulated, unpaced time only: wait for a slot instead of dropping
+  int png_compression =
+      1;            ///< zlib level 0..9 (1 with Huffman-only coding: the fastest that compresses)
+  int threads = 2;  ///< writer threads (1..4), each encoding whole pairs
+  std::string source;  ///< the source's describe()
   bool live = false;
   cv::Size size;
   double period_s = 1.0 / 30.0;
@@ -108,8 +110,8 @@ class RecordingWriter {
 
   RecordingWriterOptions options_;
   std::vector<Slot> slots_;
-  std::vector<std::size_t> free_;     // slot numbers free to fill
-  std::deque<std::size_t> queue_;     // slot numbers filled, oldest first
+  std::vector<std::size_t> free_;  // slot numbers free to fill
+  std::deque<std::size_t> queue_;  // slot numbers filled, oldest first
   mutable std::mutex mutex_;
   std::condition_variable cv_, cv_free_;
   bool done_ = false, finished_ = false;

@@ -20,11 +20,11 @@ namespace mealassist::io {
 /// One frame pair. Images are BGR 8-bit of the source's size.
 struct StereoFrame {
   cv::Mat left, right;
-  double t_s = 0.0;         ///< grab time on the source's clock (s)
-  std::int64_t index = 0;   ///< frame number from the start (gaps = frames lost)
-  bool corrupt = false;     ///< synthetic scene: this pair was made noise on purpose
-  bool has_truth = false;   ///< truth holds the synthetic scene's truth (scene, or its recording)
-  SceneTruth truth;         ///< synthetic scene only (never given to perception)
+  double t_s = 0.0;        ///< grab time on the source's clock (s)
+  std::int64_t index = 0;  ///< frame number from the start (gaps = frames lost)
+  bool corrupt = false;    ///< synthetic scene: this pair was made noise on purpose
+  bool has_truth = false;  ///< truth holds the synthetic scene's truth (scene, or its recording)
+  SceneTruth truth;        ///< synthetic scene only (never given to perception)
 };
 
 /// A source of frame pairs.
