@@ -136,8 +136,8 @@ TEST(Summarise, AggregatesFacesOfOneMethod) {
     r->truth.open = r == &a;
     r->outputs.resize(1);
   }
-  a.scores = {Score{true, 0.05, 0.2, true}};
-  b.scores = {Score{false, std::nullopt, std::nullopt, false}};
+  a.scores = {Score{true, 0.05, 0.2, true, std::nullopt}};
+  b.scores = {Score{false, std::nullopt, std::nullopt, false, std::nullopt}};
   a.outputs[0].time_ms = 2;
   b.outputs[0].time_ms = 4;
   b.outputs[0].reason = "no_face";
@@ -149,6 +149,30 @@ TEST(Summarise, AggregatesFacesOfOneMethod) {
   EXPECT_DOUBLE_EQ(s.open.accuracy(), 1.0);
   EXPECT_EQ(s.reasons.at("no_face"), 1);
   EXPECT_DOUBLE_EQ(quantile(s.time_ms, 0.5), 3);
+}
+
+// Six faces (truth ratio, the method's ratio; NaN = face not found) counted by hand: errors
+// 0.01, 0.03, 0.05, 0.02, 0.00 over the 5 measured (median 0.02); at the 0.15 cut 4 of 6 agree
+// (0.14 -> 0.16 is a false "open", the missed 0.30 face a false "closed"); of the 3 clearly
+// closed (<= 0.10) are called open: none; 1 of the 2 clearly open (>= 0.20) is.
+TEST(SummariseOpening, ErrorsCutAndClearCasesOfTheRatio) {
+  MethodSummary s;
+  const double nan = std::nan("");
+  s.opening = {{0.02, 0.03}, {0.05, 0.08}, {0.10, 0.05}, {0.14, 0.16}, {0.22, 0.22}, {0.30, nan}};
+  const OpeningSummary o = summarise_opening(s);
+  EXPECT_EQ(o.faces, 6);
+  EXPECT_EQ(o.measured, 5);
+  EXPECT_NEAR(o.median_err, 0.02, 1e-12);
+  EXPECT_EQ(o.cut.tp, 1);  // 0.22
+  EXPECT_EQ(o.cut.fp, 1);  // 0.14 said 0.16
+  EXPECT_EQ(o.cut.fn, 1);  // 0.30 not found
+  EXPECT_EQ(o.cut.tn, 3);
+  EXPECT_EQ(o.clear_closed, 3);
+  EXPECT_EQ(o.clear_closed_called_open, 0);
+  EXPECT_EQ(o.clear_open, 2);
+  EXPECT_EQ(o.clear_open_called_open, 1);
+  // A stricter cut turns the false "open" away.
+  EXPECT_EQ(summarise_opening(s, 0.17).cut.fp, 0);
 }
 
 // Eight labelled mouths (gap ratio, human label) counted by hand: the cut 0.04 agrees on 6 of
