@@ -193,6 +193,7 @@ void DetectorConfig::validate() const {
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
   need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales", "must be in 0..6");
   need(track_scan_slices >= 1 && track_scan_slices <= 16, "track_scan_slices", "must be in 1..16");
+  need(track_slice_after >= 0 && track_slice_after <= 100000, "track_slice_after", "must be in 0..100000");
   need(std::isfinite(align_search_min_side) && align_search_min_side >= 0.05 &&
            align_search_min_side <= 1.0,
        "align_search_min_side", "must be in [0.05, 1]");
@@ -300,6 +301,7 @@ const Field kFields[] = {
     {"align_open_rule", &DetectorConfig::align_open_rule},
     {"track_faces", &DetectorConfig::track_faces},
     {"track_scan_slices", &DetectorConfig::track_scan_slices},
+    {"track_slice_after", &DetectorConfig::track_slice_after},
     {"head_down_nostril_y_frac", &DetectorConfig::head_down_nostril_y_frac},
     {"head_down_h_nose_frac", &DetectorConfig::head_down_h_nose_frac}};
 const SkinField kSkinFields[] = {

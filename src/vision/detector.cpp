@@ -470,8 +470,9 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
     r.grid_cols = img.width / B;
     r.grid_rows = img.height / B;
   }
-  // Nothing tracked for a frame or more: the scan a slice at a time.
-  const int slices = tracking && !track->has_face ? c.track_scan_slices : 1;
+  // Nothing tracked for a while: the scan a slice at a time.
+  const int slices =
+      tracking && !track->has_face && track->frames_without_face > c.track_slice_after ? c.track_scan_slices : 1;
   const int slice = slices > 1 ? track->frames_without_face % slices : 0;
 
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.

@@ -123,7 +123,17 @@ TEST(FaceTrack, AnEmptyStreamIsScannedASliceAFrameAndCoveredEveryNFrames) {
   ASSERT_GT(all_windows, 8);
   Detector det(c);
   FaceTrack track;
-  track.frames_without_face = 1;  // the previous frame had no face
+  // A face gone for a moment still gets the whole search ...
+  for (int k = 1; k <= c.track_slice_after; ++k) {
+    track.frames_without_face = k;
+    EXPECT_EQ(det.detect(io::view_of(grey)).search_windows, all_windows);
+    DetectionResult full;
+    det.detect(io::view_of(grey), track, full);
+    EXPECT_EQ(full.scan_slices, 1) << k;
+    EXPECT_EQ(full.search_windows, all_windows) << k;
+  }
+  // ... and after track_slice_after frames without one, the slices.
+  track.frames_without_face = c.track_slice_after + 1;
   DetectionResult r;
   std::set<int> slices;
   int windows = 0;
@@ -137,6 +147,7 @@ TEST(FaceTrack, AnEmptyStreamIsScannedASliceAFrameAndCoveredEveryNFrames) {
     track = vision::next_track(r, track);
   }
   EXPECT_EQ(slices, (std::set<int>{0, 1, 2, 3, 4, 5, 6, 7}));
+  EXPECT_EQ(c.track_slice_after, 15);
   EXPECT_EQ(windows, all_windows);  // eight frames cover every window once
 }
 

@@ -198,12 +198,14 @@ struct DetectorConfig {
   /// frame's points; when the face score passes, the mosaic, the candidates and the scan are
   /// skipped (a tracked frame). Off: every frame is searched afresh.
   bool track_faces = true;
-  /// While no face is tracked (the previous frame had none either), each frame scans only
+  /// Once more than track_slice_after frames in a row had no face (nobody seated: a face
+  /// hidden for a moment, by the spoon say, still gets the whole search), each frame scans only
   /// every track_scan_slices-th window of the frame scan (align_search_*) and tries only every
   /// track_scan_slices-th retry start, the next slice on the next frame: all of them are tried
   /// every track_scan_slices frames (1 = all on every frame). The mosaic candidates still run
   /// on every frame.
   int track_scan_slices = 8;
+  int track_slice_after = 15;
 
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height
