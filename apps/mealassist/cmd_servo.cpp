@@ -19,11 +19,6 @@ namespace {
 
 using namespace mealassist::servo;
 
-// One safe count range: the servo link's default is the arm's (the arm library owns it).
-static_assert(SafeRange{}.min_counts == arm::CountRange{}.min_counts &&
-                  SafeRange{}.max_counts == arm::CountRange{}.max_counts,
-              "servo::SafeRange default must equal arm::CountRange default");
-
 const char* kHelp = R"(usage: mealassist servo --port DEV|sim --protocol ics|rcb4 [options] ACTION
 
 actions:

@@ -3,30 +3,31 @@
 #include <cmath>
 #include <numbers>
 
+#include "mealassist/vision/align.hpp"
+
 namespace mealassist::eval {
 
 namespace {
-
-cv::Point2f mean_of(const Landmarks68& p, int first, int last) {
-  cv::Point2d s(0, 0);
-  for (int i = first; i <= last; ++i) s += cv::Point2d(p[i]);
-  const double n = last - first + 1;
-  return {static_cast<float>(s.x / n), static_cast<float>(s.y / n)};
-}
 
 double dist(cv::Point2f a, cv::Point2f b) { return std::hypot(double(a.x - b.x), double(a.y - b.y)); }
 
 }  // namespace
 
 FacePoints derive_points(const Landmarks68& p) {
+  // The detector's own derivation (vision::derive), so the truth and the detector's features
+  // cannot drift apart; the points keep their coordinates (no pixel-convention shift).
+  vision::Shape68 s;
+  for (std::size_t k = 0; k < s.size(); ++k) s[k] = {p[k].x, p[k].y};
+  const vision::ShapePoints d = vision::derive(s);
+  auto f2 = [](const vision::PointF& q) {
+    return cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y));
+  };
   FacePoints f;
-  f.nostril_left = (p[31] + p[32]) * 0.5f;
-  f.nostril_right = (p[34] + p[35]) * 0.5f;
-  f.nostril_mid = mean_of(p, 31, 35);
-  f.mouth_centre = mean_of(p, 48, 67);
-  const double width = dist(p[48], p[54]);
-  const double gap = (dist(p[61], p[67]) + dist(p[62], p[66]) + dist(p[63], p[65])) / 3.0;
-  f.mouth_open_ratio = width > 0 ? gap / width : 0.0;
+  f.nostril_left = f2(d.nostril_left);
+  f.nostril_right = f2(d.nostril_right);
+  f.nostril_mid = f2(d.nostril_mid);
+  f.mouth_centre = f2(d.mouth);
+  f.mouth_open_ratio = d.gap_ratio;
   f.iod_px = dist(p[36], p[45]);
   return f;
 }

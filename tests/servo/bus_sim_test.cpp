@@ -8,7 +8,9 @@
 
 #include <random>
 #include <thread>
+#include <type_traits>
 
+#include "mealassist/arm/arm.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/servo/ics.hpp"
 #include "mealassist/servo/rcb4.hpp"
@@ -344,6 +346,10 @@ TEST_P(BothProtocols, RandomTargetsNeverPutAnUnsafeValueOnTheLine) {
     EXPECT_TRUE(cfg.safe.contains(value)) << to_hex(f);
   }
 }
+
+// The arm's count range and the bus's last check are one type with one default.
+static_assert(std::is_same_v<servo::SafeRange, arm::CountRange>);
+static_assert(servo::SafeRange{}.min_counts == 4000 && servo::SafeRange{}.max_counts == 11000);
 
 TEST_P(BothProtocols, HoldIsRefusedWhenTheServoRestsOutsideTheSafeRange) {
   SimConfig sim;

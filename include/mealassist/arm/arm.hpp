@@ -9,6 +9,7 @@
 #include "mealassist/arm/frames.hpp"
 #include "mealassist/arm/kinematics.hpp"
 #include "mealassist/arm/servo_map.hpp"
+#include "mealassist/common/count_range.hpp"
 
 namespace mealassist::arm {
 
@@ -18,11 +19,8 @@ struct JointLimit {
   double max_rad = 0.0;
 };
 
-/// Allowed servo counts (inclusive); must lie inside the ICS range 3500..11500.
-struct CountRange {
-  int min_counts = 4000;  // default: ~17 deg clear of each end of the servo's 270 deg travel
-  int max_counts = 11000;
-};
+/// Allowed servo counts (inclusive): common/count_range.hpp, the type the servo bus checks too.
+using CountRange = mealassist::CountRange;
 
 /// Everything the arm needs to turn a target into servo counts. Defaults = the thesis's arm.
 struct ArmConfig {

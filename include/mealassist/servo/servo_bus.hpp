@@ -18,19 +18,14 @@
 #include <string>
 #include <vector>
 
+#include "mealassist/common/count_range.hpp"
 #include "mealassist/servo/protocol.hpp"
 #include "mealassist/servo/serial_port.hpp"
 
 namespace mealassist::servo {
 
-/// Positions (servo counts) a servo may be sent. Must lie inside the ICS travel 3500..11500.
-/// The default is the arm's safe range (arm::CountRange's default, 4000..11000: ~17 deg clear of
-/// each end of the travel); the `mealassist servo` CLI static_asserts that the two agree.
-struct SafeRange {
-  int min_counts = 4000;
-  int max_counts = 11000;
-  bool contains(int counts) const { return counts >= min_counts && counts <= max_counts; }
-};
+/// Positions (servo counts) a servo may be sent: the arm's own range type (common/count_range.hpp).
+using SafeRange = CountRange;
 
 /// The three arm joints' servo IDs by default: 1 (shoulder), 2 (elbow), 3 (wrist). ID 0 is
 /// the factory ID; give each servo its own ID (one at a time on the bus) before chaining them.
