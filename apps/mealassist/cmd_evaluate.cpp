@@ -34,7 +34,11 @@ const char* kHelp =
     "options:\n"
     "  --dataset DIR        a dataset folder (repeatable)\n"
     "  --preset P           thesis | default | both (default: both)\n"
-    "  --report DIR         report folder (default: out/evaluate)\n"
+    "  --report DIR         report folder (default: out/evaluate); it gets report.md, "
+    "report.html,\n"
+    "                       faces_<folder>.csv, plots/<folder>_*_ced.png and\n"
+    "                       gallery/<folder>_<preset>_<k>.jpg. These files of an earlier run are\n"
+    "                       removed first; nothing else in the folder is touched\n"
     "  --window-scale S     window width / face width (default: 3.0)\n"
     "  --pad MODE           replicate | black: fill where the window leaves the photo (default: "
     "replicate)\n"
@@ -55,7 +59,11 @@ const char* kHelp =
     ")\n"
     "  --gallery N          worst cases drawn per folder and preset (default: 8)\n"
     "\n"
-    "Runs single-threaded (cv::setNumThreads(1)) so times compare like for like.\n";
+    "Runs single-threaded (cv::setNumThreads(1)) so times compare like for like. Progress goes to\n"
+    "stderr: a bar on a terminal, otherwise one line per folder when it is done.\n"
+    "The default preset's built-in model was trained on afw_300w, helen_mouth_open_fantopop and\n"
+    "lfpw_300w_sample_superviseddescent: the report marks its figures there in-sample. Held-out\n"
+    "figures: --fold K/N with a --model from `mealassist train --skip-fold K/N`.\n";
 
 std::vector<fs::path> face_free_paths(const Args& a) {
   std::vector<fs::path> out;
@@ -139,6 +147,7 @@ int cmd_evaluate(const Argv& argv) {
   cv::setNumThreads(1);
   std::vector<std::unique_ptr<eval::Method>> methods;
   std::vector<bool> is_vision;
+  std::vector<std::string> in_sample_methods;  // the presets running the built-in model
   for (const auto& p : presets) {
     vision::DetectorConfig c = vision::DetectorConfig::preset(p);
     if (model) c.align_model = model;
@@ -146,7 +155,9 @@ int cmd_evaluate(const Argv& argv) {
     apply_settings(settings, p, c, /*refuse_unused=*/preset != "both");
     // A preset with fields changed is not the preset: its rows say so (the settings are in
     // the command line the report quotes).
-    methods.push_back(eval::make_vision_method(settings.empty() ? p : p + "+set", std::move(c)));
+    const std::string name = settings.empty() ? p : p + "+set";
+    if (c.learned_alignment && !model) in_sample_methods.push_back(name);
+    methods.push_back(eval::make_vision_method(name, std::move(c)));
     is_vision.push_back(true);
   }
   if (!a.has("no-peers")) {
@@ -192,6 +203,7 @@ int cmd_evaluate(const Argv& argv) {
   eval::ReportOptions ro;
   ro.dir = report_dir;
   ro.gallery_per_method = gallery;
+  ro.in_sample_methods = in_sample_methods;
   std::ostringstream cmd;
   cmd << "mealassist evaluate";
   for (const auto& x : argv) cmd << ' ' << x;
@@ -200,7 +212,7 @@ int cmd_evaluate(const Argv& argv) {
 
   std::cout << eval::summary_text(run);
   std::cout << "report: " << (report_dir / "report.md").string() << " and report.html ("
-            << run.seconds << " s)\n";
+            << eval::format_seconds(run.seconds) << ")\n";
   int evaluated = 0;
   for (const auto& f : run.folders) evaluated += static_cast<int>(f.faces.size());
   if (evaluated == 0) {

@@ -10,7 +10,7 @@ namespace mealassist::eval {
 
 bool stderr_is_tty() { return ::isatty(STDERR_FILENO) == 1; }
 
-ProgressBar::ProgressBar(std::ostream& os, bool tty, double period) : os_(os), tty_(tty), period_s_(period) {}
+ProgressBar::ProgressBar(std::ostream& os, bool tty) : os_(os), tty_(tty) {}
 
 std::string ProgressBar::render(const std::string& stage, int done, int total, double elapsed, int width) {
   const double frac = total > 0 ? std::clamp(static_cast<double>(done) / total, 0.0, 1.0) : 1.0;
@@ -34,6 +34,7 @@ void ProgressBar::update(const std::string& stage, int done, int total) {
     open_line_ = false;
     stage_ = stage;
     stage_start_ = now;
+    done_line_ = false;
     last_print_ = now - std::chrono::hours(1);
   }
   const double elapsed = std::chrono::duration<double>(now - stage_start_).count();
@@ -44,8 +45,10 @@ void ProgressBar::update(const std::string& stage, int done, int total) {
     os_ << "\r" << render(stage, done, total, elapsed) << "\x1b[K" << std::flush;
     open_line_ = true;
   } else {
-    if (since < period_s_ && !end) return;
+    // Not a terminal (a log file, a pipe): one line per stage, when it ends.
+    if (!end || done_line_) return;
     os_ << render(stage, done, total, elapsed) << "\n" << std::flush;
+    done_line_ = true;
   }
   last_print_ = now;
 }

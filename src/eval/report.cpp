@@ -144,6 +144,24 @@ std::string frac(int a, int b) { return std::to_string(a) + "/" + std::to_string
 
 }  // namespace
 
+std::string format_seconds(double s) {
+  if (!std::isfinite(s)) return "-";
+  char b[32];
+  if (s >= 9.95)
+    std::snprintf(b, sizeof b, "%.0f s", s);
+  else if (s >= 0.995)
+    std::snprintf(b, sizeof b, "%.1f s", s);
+  else
+    std::snprintf(b, sizeof b, "%.2g s", s);
+  return b;
+}
+
+const std::vector<std::string>& shipped_model_folders() {
+  static const std::vector<std::string> v{"afw_300w", "helen_mouth_open_fantopop",
+                                          "lfpw_300w_sample_superviseddescent"};
+  return v;
+}
+
 std::vector<TargetCheck> check_targets(const EvalRun& run, size_t m, double budget_ms) {
   std::vector<TargetCheck> out;
   const auto add = [&](std::string target, std::string folder, double value, double goal, bool higher,
@@ -211,16 +229,31 @@ class Doc {
         case Block::para: o << b.text << "\n\n"; break;
         case Block::code: o << "```\n" << b.text << "\n```\n\n"; break;
         case Block::table: {
-          o << '|';
-          for (const auto& c : b.tab.head) o << ' ' << c << " |";
-          o << "\n|";
-          for (size_t i = 0; i < b.tab.head.size(); ++i) o << (i == 0 ? "---|" : "---:|");
-          o << '\n';
-          for (const auto& r : b.tab.rows) {
+          // Cells padded to their column's width: the first column left-aligned, the figures
+          // right-aligned (as the separator row says), so the plain text lines up too.
+          std::vector<size_t> w(b.tab.head.size(), 3);
+          const auto grow = [&](const std::vector<std::string>& r) {
+            for (size_t i = 0; i < r.size(); ++i) {
+              if (i >= w.size()) w.push_back(3);
+              w[i] = std::max(w[i], text_width(r[i]));
+            }
+          };
+          grow(b.tab.head);
+          for (const auto& r : b.tab.rows) grow(r);
+          const auto row = [&](const std::vector<std::string>& r) {
             o << '|';
-            for (const auto& c : r) o << ' ' << c << " |";
+            for (size_t i = 0; i < r.size(); ++i) {
+              const std::string pad(w[i] - text_width(r[i]), ' ');
+              o << ' ' << (i == 0 ? r[i] + pad : pad + r[i]) << " |";
+            }
             o << '\n';
-          }
+          };
+          row(b.tab.head);
+          o << '|';
+          for (size_t i = 0; i < b.tab.head.size(); ++i)
+            o << (i == 0 ? std::string(w[i] + 2, '-') : std::string(w[i] + 1, '-') + ":") << '|';
+          o << '\n';
+          for (const auto& r : b.tab.rows) row(r);
           o << '\n';
           break;
         }
@@ -272,6 +305,12 @@ class Doc {
   }
 
  private:
+  // Characters shown (UTF-8 code points), for padding.
+  static size_t text_width(const std::string& s) {
+    size_t n = 0;
+    for (char c : s) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80 ? 1 : 0;
+    return n;
+  }
   static std::string esc(const std::string& s) {
     std::string o;
     for (char c : s) {
@@ -455,8 +494,69 @@ std::string nostril_miss_place(const FaceRecord& f, cv::Point2f p) {
 }  // namespace
 
 // ---------------------------------------------------------------- the report
+namespace {
+
+constexpr const char* kInSample = "in-sample (the shipped model was trained on these faces)";
+
+bool folder_in_sample(const std::string& name) {
+  const auto& v = shipped_model_folders();
+  return std::find(v.begin(), v.end(), name) != v.end();
+}
+
+// "in-sample (...)" naming the methods when the run has others too, empty when no method runs the
+// built-in model.
+std::string in_sample_text(const EvalRun& run, const ReportOptions& opt) {
+  std::string names;
+  int k = 0;
+  for (const auto& m : run.methods)
+    if (std::count(opt.in_sample_methods.begin(), opt.in_sample_methods.end(), m.name) > 0)
+      names += (k++ ? ", `" : "`") + m.name + "`";
+  if (k == 0) return {};
+  return "- " + names + ": " + kInSample;
+}
+
+bool is_report_image(const fs::path& p, const std::string& ext) {
+  const std::string n = p.filename().string();
+  return p.extension() == ext && n.size() > ext.size();
+}
+
+}  // namespace
+
+std::vector<fs::path> previous_report_files(const fs::path& dir) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const char* n : {"report.md", "report.html"})
+    if (fs::is_regular_file(dir / n, ec)) out.push_back(dir / n);
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (e.is_regular_file(ec) && n.rfind("faces_", 0) == 0 && e.path().extension() == ".csv") out.push_back(e.path());
+  }
+  // gallery/<folder>_<method>_<k>.jpg and plots/<folder>_{nostril,mouth}_ced.png only.
+  for (const auto& e : fs::directory_iterator(dir / "gallery", ec)) {
+    const std::string stem = e.path().stem().string();
+    const size_t u = stem.rfind('_');
+    const bool numbered = u != std::string::npos && u + 1 < stem.size() &&
+                          std::all_of(stem.begin() + static_cast<std::ptrdiff_t>(u + 1), stem.end(),
+                                      [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; });
+    if (e.is_regular_file(ec) && numbered && is_report_image(e.path(), ".jpg")) out.push_back(e.path());
+  }
+  for (const auto& e : fs::directory_iterator(dir / "plots", ec)) {
+    const std::string stem = e.path().stem().string();
+    const auto ends = [&](const std::string& t) {
+      return stem.size() > t.size() && stem.compare(stem.size() - t.size(), t.size(), t) == 0;
+    };
+    if (e.is_regular_file(ec) && is_report_image(e.path(), ".png") && (ends("_nostril_ced") || ends("_mouth_ced")))
+      out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 void write_report(const EvalRun& run, const ReportOptions& opt) {
   std::error_code ec;
+  // The files of an earlier report go first (a folder or method no longer in the run would
+  // leave its CSV and pictures behind); anything else in the folder stays.
+  for (const auto& p : previous_report_files(opt.dir)) fs::remove(p, ec);
   fs::create_directories(opt.dir / "plots", ec);
   fs::create_directories(opt.dir / "gallery", ec);
   if (!fs::is_directory(opt.dir / "gallery")) throw IoError("cannot create the report folder '" + opt.dir.string() + "'");
@@ -471,7 +571,7 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
         ". Crops: a 4:3 window around each annotated face, face width 1/" + num(run.options.crop.window_scale, 1) +
         " of it, scaled to 640x480 (" + (run.options.crop.pad_black ? "black" : "border-replicate") +
         " padding where the window leaves the photo). Method and definitions: docs/evaluation.md. Run time " +
-        num(run.seconds, 0) + " s.");
+        format_seconds(run.seconds) + ".");
   }
 
   // Targets.
@@ -481,10 +581,14 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     if (checks.empty()) continue;
     d.h(2, "Targets, preset `" + run.methods[m].name + "`");
     Table t{{"target", "folder", "measured", "met", "note"}, {}};
+    const bool model_in_sample = std::count(opt.in_sample_methods.begin(), opt.in_sample_methods.end(),
+                                            run.methods[m].name) > 0;
     for (const auto& c : checks) {
       const bool ms = c.target.find("ms") != std::string::npos;
-      t.rows.push_back({c.target, c.folder, ms ? num(c.value, 1) + " ms" : pct(c.value), c.met ? "**yes**" : "no",
-                        c.note});
+      const bool in_sample = model_in_sample && folder_in_sample(c.folder);
+      t.rows.push_back({c.target, in_sample ? c.folder + ", " + std::string(kInSample) : c.folder,
+                        ms ? num(c.value, 1) + " ms" : pct(c.value),
+                        std::string(c.met ? "**yes**" : "no") + (in_sample ? " (in-sample)" : ""), c.note});
     }
     d.table(t);
   }
@@ -533,8 +637,13 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
   for (const auto& f : run.folders) {
     if (f.faces.empty()) continue;
     const auto faces = all_faces(f);
-    d.h(2, "Folder `" + f.dataset.name + "` (" + std::to_string(f.faces.size()) + " faces, " + num(f.seconds, 0) +
-               " s)");
+    const std::string in_sample = folder_in_sample(f.dataset.name) ? in_sample_text(run, opt) : std::string();
+    d.h(2, "Folder `" + f.dataset.name + "` (" + std::to_string(f.faces.size()) + " faces, " +
+               format_seconds(f.seconds) + ")" + (in_sample.empty() ? "" : " " + in_sample));
+    if (!in_sample.empty())
+      d.p("The built-in alignment model was trained on every face of this folder: its figures here are "
+          "in-sample, not held-out. Held-out figures: `mealassist evaluate --fold K/N --model M` with M from "
+          "`mealassist train --skip-fold K/N` (scripts/evaluate_folds.sh).");
     const bool machine = f.faces.front().landmark_source == LandmarkSource::machine;
     if (machine)
       d.p("Landmark errors here are measured against dlib's own 68 points shipped with the data (machine output, "
@@ -808,7 +917,7 @@ std::string summary_text(const EvalRun& run) {
     for (size_t m = 0; m < run.methods.size(); ++m) {
       const MethodSummary s = summarise(faces, m);
       char line[320];
-      std::snprintf(line, sizeof line, "  %-12s found %6s  nostril<=.10 %6s  mouth<=.15 %6s  open acc %6s  %6s ms\n",
+      std::snprintf(line, sizeof line, "  %-12s found %7s  nostril<=.10 %7s  mouth<=.15 %7s  open acc %7s  %7s ms\n",
                     run.methods[m].name.c_str(), pct(s.found_rate()).c_str(),
                     run.methods[m].has_nostrils && s.with_points ? pct(s.nostril_within(kNostrilTarget)).c_str() : "-",
                     run.methods[m].has_nostrils && s.with_points ? pct(s.mouth_within(kMouthTarget)).c_str() : "-",

@@ -84,12 +84,58 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   if (!fs::exists(lfpw)) GTEST_SKIP() << "shared data absent: " << lfpw;
   const fs::path out = fs::temp_directory_path() / "mealassist_eval_cli_report";
   fs::remove_all(out);
+  // An earlier run's files go, the user's own files stay.
+  fs::create_directories(out / "gallery");
+  fs::create_directories(out / "plots");
+  for (const char* f : {"report.md", "faces_gone_folder.csv", "gallery/gone_folder_thesis_3.jpg",
+                        "plots/gone_folder_mouth_ced.png", "notes.txt", "gallery/mine.jpg",
+                        "plots/mine.png", "faces.txt"})
+    std::ofstream(out / f) << "x";
   const Result r = run("--dataset " + lfpw.string() +
                        " --limit 2 --no-face-free --gallery 1 --report " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.all;
+  for (const char* f : {"faces_gone_folder.csv", "gallery/gone_folder_thesis_3.jpg",
+                        "plots/gone_folder_mouth_ced.png"})
+    EXPECT_FALSE(fs::exists(out / f)) << f;
+  for (const char* f : {"notes.txt", "gallery/mine.jpg", "plots/mine.png", "faces.txt"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
   const std::string md = slurp(out / "report.md");
   EXPECT_NE(md.find("Folder `lfpw_300w_sample_superviseddescent` (2 faces"), std::string::npos)
       << md;
+  // The built-in model was trained on this folder: its figures are marked in-sample.
+  EXPECT_NE(md.find("- `default`: in-sample (the shipped model was trained on these faces)"),
+            std::string::npos)
+      << md;
+  // Not a terminal: one progress line for the folder, and the run time rounded.
+  size_t lines = 0;
+  for (size_t at = r.all.find("lfpw_300w_sample_superviseddescent ["); at != std::string::npos;
+       at = r.all.find("lfpw_300w_sample_superviseddescent [", at + 1))
+    ++lines;
+  EXPECT_EQ(lines, 1u) << r.all;
+  EXPECT_EQ(r.all.find('\r'), std::string::npos);
+  const size_t rt = r.all.find("and report.html (");
+  ASSERT_NE(rt, std::string::npos) << r.all;
+  const std::string took = r.all.substr(rt + 17, r.all.find(')', rt) - rt - 17);
+  EXPECT_LE(took.size(), 6u) << took;  // "51 s", "5.1 s", "0.42 s"
+  // Markdown tables: every line of a table as wide as its header.
+  {
+    std::istringstream in(md);
+    std::string line;
+    size_t width = 0;
+    const auto shown = [](const std::string& t) {
+      size_t n = 0;
+      for (char c : t) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80 ? 1 : 0;
+      return n;
+    };
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] != '|') {
+        width = 0;
+        continue;
+      }
+      if (width == 0) width = shown(line);
+      EXPECT_EQ(shown(line), width) << line;
+    }
+  }
   for (const char* m : {"`thesis`", "`default`", "`opencv-haar`", "`dlib-hog68`"})
     EXPECT_NE(md.find(m), std::string::npos) << m;
   EXPECT_TRUE(fs::exists(out / "report.html"));
@@ -100,6 +146,8 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
       run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --no-peers --preset default " +
           "--gallery 0 --set align_face_margin=100 --report " + out.string());
   ASSERT_EQ(none.exit_code, 0) << none.all;
+  EXPECT_FALSE(fs::exists(out / "gallery" / "lfpw_300w_sample_superviseddescent_thesis_1.jpg"));
+  EXPECT_TRUE(fs::exists(out / "notes.txt"));
   const std::string md2 = slurp(out / "report.md");
   EXPECT_NE(md2.find("| `default+set` | 0.0 % (0/2)"), std::string::npos)
       << md2;  // not called `default`

@@ -200,16 +200,24 @@ TEST(LabelGapAgreement, FindsTheBestCutOfTheLabelledMouths) {
   EXPECT_EQ(label_gap_agreement({}).faces, 0);
 }
 
-TEST(ProgressBar, DrawsABarOnTtyAndPlainLinesOtherwise) {
+TEST(ProgressBar, DrawsABarOnTtyAndOneLinePerFolderOtherwise) {
   EXPECT_EQ(ProgressBar::render("afw", 5, 10, 2.0, 10), "afw [#####.....] 5/10  50% 2s eta 2s");
   std::ostringstream plain;
-  ProgressBar p(plain, false, 3600.0);
-  for (int i = 0; i <= 50; ++i) p.update("x", i, 50);
+  ProgressBar p(plain, false);
+  for (int i = 0; i <= 50; ++i) p.update("afw", i, 50);
+  p.update("afw", 50, 50);  // the end reported twice: still one line
+  for (int i = 0; i <= 7; ++i) p.update("helen", i, 7);
   p.finish();
-  // One line at the start and one at the end: nothing in between within the period.
+  // Not a terminal: one line per folder, at its end, nothing while it runs.
   const std::string text = plain.str();
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
   EXPECT_EQ(text.find('\r'), std::string::npos);
+  EXPECT_EQ(text.find("\x1b"), std::string::npos);
+  EXPECT_EQ(text.find("afw"), 0u) << text;
+  EXPECT_NE(text.find("50/50 100%"), std::string::npos) << text;
+  EXPECT_NE(text.find("helen ["), std::string::npos) << text;
+  EXPECT_NE(text.find("7/7 100%"), std::string::npos) << text;
+  EXPECT_EQ(text.find(" 1/50"), std::string::npos) << text;
   std::ostringstream tty;
   ProgressBar t(tty, true);
   t.update("x", 0, 2);
@@ -217,4 +225,13 @@ TEST(ProgressBar, DrawsABarOnTtyAndPlainLinesOtherwise) {
   t.finish();
   EXPECT_NE(tty.str().find('\r'), std::string::npos);
   EXPECT_NE(tty.str().find("2/2 100%"), std::string::npos);
+}
+
+TEST(FormatSeconds, TwoSignificantDigitsAtMostAndNoRawDoubles) {
+  EXPECT_EQ(format_seconds(50.7746), "51 s");
+  EXPECT_EQ(format_seconds(123.4), "123 s");
+  EXPECT_EQ(format_seconds(5.07), "5.1 s");
+  EXPECT_EQ(format_seconds(9.96), "10 s");
+  EXPECT_EQ(format_seconds(0.4213), "0.42 s");
+  EXPECT_EQ(format_seconds(std::nan("")), "-");
 }

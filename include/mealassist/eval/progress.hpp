@@ -1,5 +1,5 @@
-// Progress on the terminal: a redrawn bar when the stream is a terminal, otherwise a plain
-// line at most every `plain_period_s` seconds (and at each stage's end), so logs stay short.
+// Progress on the terminal: a redrawn bar when the stream is a terminal, otherwise one plain
+// line per stage (dataset folder) at its end, so logs stay short.
 #pragma once
 
 #include <chrono>
@@ -10,8 +10,8 @@ namespace mealassist::eval {
 
 class ProgressBar {
  public:
-  /// tty: draw a bar with '\r'; false: plain periodic lines.
-  ProgressBar(std::ostream& os, bool tty, double plain_period_s = 10.0);
+  /// tty: draw a bar with '\r'; false: one plain line per stage, at its end.
+  ProgressBar(std::ostream& os, bool tty);
   /// Reports `done` of `total` items of `stage` (a new stage starts a new line).
   void update(const std::string& stage, int done, int total);
   /// Ends the current line (call once at the end).
@@ -22,10 +22,10 @@ class ProgressBar {
  private:
   std::ostream& os_;
   bool tty_;
-  double period_s_;
   std::string stage_;
   std::chrono::steady_clock::time_point stage_start_, last_print_;
   bool open_line_ = false;
+  bool done_line_ = false;  ///< not a terminal: the current stage's line is printed
 };
 
 /// True when file descriptor 2 (stderr) is a terminal.

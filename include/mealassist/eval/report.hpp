@@ -88,11 +88,25 @@ struct ReportOptions {
   std::filesystem::path dir;       ///< created when missing
   int gallery_per_method = 8;      ///< worst faces drawn per folder and vision preset
   std::string command;             ///< the command line, quoted in the report
+  /// Methods running the built-in alignment model (the default preset without --model): on the
+  /// folders of shipped_model_folders() their figures are marked in-sample.
+  std::vector<std::string> in_sample_methods;
 };
 
-/// Writes report.md, report.html, plots/*.png, gallery/*.jpg, faces_<folder>.csv into
-/// options.dir. Throws mealassist::IoError naming the file that cannot be written.
+/// The folders the shipped alignment model was trained on (scripts/train.sh).
+const std::vector<std::string>& shipped_model_folders();
+
+/// The files a report writes that are in `dir` now: report.md, report.html, faces_*.csv,
+/// gallery/<folder>_<method>_<k>.jpg, plots/<folder>_{nostril,mouth}_ced.png.
+std::vector<std::filesystem::path> previous_report_files(const std::filesystem::path& dir);
+
+/// Removes previous_report_files(options.dir), then writes report.md, report.html,
+/// plots/*.png, gallery/*.jpg, faces_<folder>.csv into options.dir; nothing else there is
+/// touched. Throws mealassist::IoError naming the file that cannot be written.
 void write_report(const EvalRun& run, const ReportOptions& options);
+
+/// A duration for people: "51 s", "5.1 s", "0.42 s" (two significant digits below 10 s).
+std::string format_seconds(double seconds);
 
 /// A short plain-text summary for the terminal (one line per folder and method).
 std::string summary_text(const EvalRun& run);
