@@ -51,6 +51,9 @@ constexpr const char* kUsage =
     "                 the one built in)\n"
     "  --set NAME=VALUE  change one field of the preset's DetectorConfig (repeatable), e.g.\n"
     "                 --set align_face_margin=-0.1 --set skin.r_max=170 (README: Configuration)\n"
+    "The annotated image draws the detector's steps (legend along its bottom); with the default\n"
+    "preset also the 68 points as dots and the face and open scores. Images wider than 1280 px\n"
+    "are annotated scaled down to 1280 px wide (the record's annotated_scale; 1: not scaled).\n"
     "Images of more than 40 megapixels are refused before decoding (environment variable\n"
     "MEALASSIST_MAX_IMAGE_PIXELS changes the limit; docs/reliability.md lists every limit).\n"
     "Exit code 0 when every image was read and processed, 1 when one could not be read, is\n"
@@ -140,9 +143,23 @@ cv::Point pt(const vision::PointF& p) {
 }
 cv::Rect cvrect(const vision::RectI& r) { return {r.x, r.y, r.width, r.height}; }
 
+/// Annotated images wider than this are written scaled down to it (a photo's annotation stays
+/// a reasonable file); the JSON record's annotated_scale says by how much.
+constexpr int kMaxAnnotatedWidth = 1280;
+/// The colour of the learned alignment's 68 points (BGR magenta).
+const cv::Scalar kPointColour(255, 0, 255);
+
+void outlined_text(cv::Mat& img, const std::string& text, cv::Point at, double fs, int th,
+                   const cv::Scalar& colour) {
+  cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, fs, {0, 0, 0}, th + 2, cv::LINE_AA);
+  cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, fs, colour, th, cv::LINE_AA);
+}
+
 /// Draws the result as in the thesis's figures: coarse face rectangle red, final white,
 /// nostril candidates yellow, chosen pair green, mouth search rectangle cyan, mouth box
-/// green when open and orange when closed, and the state in the corner.
+/// green when open and orange when closed, and the state in the corner. With the learned
+/// alignment (the default preset) also its 68 points as small magenta dots and its face and
+/// open scores under the state; a one-line legend along the bottom.
 cv::Mat annotate(const cv::Mat& bgr, const DetectionResult& r) {
   cv::Mat out = bgr.clone();
   const double s = std::max(1.0, bgr.cols / 640.0);
@@ -175,18 +192,54 @@ cv::Mat annotate(const cv::Mat& bgr, const DetectionResult& r) {
     cv::drawMarker(out, pt(r.mouth_centre), col, cv::MARKER_CROSS,
                    static_cast<int>(std::lround(8 * s)), th);
   }
+  if (r.shape_found) {
+    const int radius = std::max(1, static_cast<int>(std::lround(1.5 * s)));
+    for (const auto& p : r.shape)
+      cv::circle(out, pt(p), radius, kPointColour, cv::FILLED, cv::LINE_8);
+  }
   std::string label = r.reason == vision::Reason::ok ? "OPEN"
                       : r.reason == vision::Reason::mouth_closed
                           ? "CLOSED"
                           : std::string(vision::to_string(r.reason));
   const double fs = 0.8 * s;
-  cv::putText(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)},
-              cv::FONT_HERSHEY_SIMPLEX, fs, {0, 0, 0}, th + 2, cv::LINE_AA);
-  cv::putText(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)},
-              cv::FONT_HERSHEY_SIMPLEX, fs,
-              r.reason == vision::Reason::ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 200, 255), th,
-              cv::LINE_AA);
+  outlined_text(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)}, fs, th,
+                r.reason == vision::Reason::ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 200, 255));
+  if (r.shape_found) {
+    char scores[96];
+    std::snprintf(scores, sizeof scores, "face score %.2f  open score %.2f", r.face_score,
+                  r.open_score);
+    outlined_text(out, scores, {static_cast<int>(10 * s), static_cast<int>(58 * s)}, 0.6 * s, th,
+                  {255, 255, 255});
+  }
+  const std::string legend =
+      r.shape_found ? "dots: 68 points  white: face  green: nostrils  mouth box: green open, "
+                      "orange closed"
+                    : "red: coarse face  white: face  yellow: nostril candidates  green: nostrils  "
+                      "cyan: mouth search  mouth box: green open, orange closed";
+  // Font scale so the legend fits the width.
+  int base = 0;
+  const cv::Size one = cv::getTextSize(legend, cv::FONT_HERSHEY_SIMPLEX, 1.0, th, &base);
+  const double lfs = std::min(0.45 * s, 0.96 * out.cols / std::max(1, one.width));
+  const int lh = static_cast<int>(std::ceil(lfs * (one.height + base))) + 6;
+  if (out.rows > 4 * lh) {
+    cv::rectangle(out, cv::Rect(0, out.rows - lh, out.cols, lh), {0, 0, 0}, cv::FILLED);
+    cv::putText(out, legend,
+                {static_cast<int>(0.02 * out.cols), out.rows - 4 - static_cast<int>(lfs * base)},
+                cv::FONT_HERSHEY_SIMPLEX, lfs, {255, 255, 255}, std::max(1, th / 2), cv::LINE_AA);
+  }
   return out;
+}
+
+/// The annotation as written: scaled down to kMaxAnnotatedWidth when wider. `scale`: the
+/// written width over the image's.
+cv::Mat annotated_for_file(const cv::Mat& annotated, double& scale) {
+  scale = 1.0;
+  if (annotated.cols <= kMaxAnnotatedWidth) return annotated;
+  scale = static_cast<double>(kMaxAnnotatedWidth) / annotated.cols;
+  cv::Mat small;
+  const int h = std::max(1, static_cast<int>(std::lround(annotated.rows * scale)));
+  cv::resize(annotated, small, cv::Size(kMaxAnnotatedWidth, h), 0, 0, cv::INTER_AREA);
+  return small;
 }
 
 std::string human_line(const std::string& name, const DetectionResult& r) {
@@ -339,7 +392,11 @@ int cmd_detect(const Argv& argv) {
     rec["annotated"] = img_path.string();
     bool ok = false;
     try {
-      ok = cv::imwrite(img_path.string(), annotate(bgr, r));
+      double scale = 1.0;
+      const cv::Mat written = annotated_for_file(annotate(bgr, r), scale);
+      // annotated pixel = image pixel * annotated_scale (1: not scaled)
+      rec["annotated_scale"] = std::round(scale * 1e6) / 1e6;
+      ok = cv::imwrite(img_path.string(), written);
     } catch (const cv::Exception&) {
       ok = false;
     }

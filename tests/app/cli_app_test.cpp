@@ -3,6 +3,7 @@
 // messages about globs and board sizes, and detect's JSON record.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -173,6 +174,52 @@ TEST(DetectJson, EveryRecordCarriesTheVersionAndTheDetectionTime) {
     EXPECT_EQ(at.back(), 'Z') << at;
     EXPECT_EQ(at[10], 'T') << at;
   }
+}
+
+TEST(DetectImage, TheDefaultPresetDrawsThe68PointsAndAWidePhotoIsWrittenAt1280Px) {
+  TempDir tmp;
+  const auto rec = detect_record("", tmp);
+  ASSERT_TRUE(rec.contains("alignment")) << rec.dump(2);
+  EXPECT_DOUBLE_EQ(rec.at("annotated_scale").get<double>(), 1.0) << rec.dump(2);
+  const cv::Mat img = cv::imread(rec.at("annotated").get<std::string>());
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, rec.at("width").get<int>());
+  // The points are small magenta dots (a few may lie under another drawing).
+  int dots = 0;
+  for (const auto& p : rec["alignment"].at("points68")) {
+    const int x = static_cast<int>(std::lround(p[0].get<double>()));
+    const int y = static_cast<int>(std::lround(p[1].get<double>()));
+    if (x < 0 || y < 0 || x >= img.cols || y >= img.rows) continue;
+    dots += img.at<cv::Vec3b>(y, x) == cv::Vec3b(255, 0, 255) ? 1 : 0;
+  }
+  EXPECT_GE(dots, 60);
+  // The thesis preset draws no points.
+  const auto thesis = detect_record(" --preset thesis", tmp);
+  EXPECT_FALSE(thesis.contains("alignment"));
+
+  // A photo wider than 1280 px: the annotation is written 1280 px wide and the record says so.
+  const cv::Mat sample = cv::imread(tmp.file("sample.png"));
+  ASSERT_FALSE(sample.empty());
+  cv::Mat big;
+  cv::resize(sample, big, cv::Size(sample.cols * 4, sample.rows * 4), 0, 0, cv::INTER_CUBIC);
+  cv::imwrite(tmp.file("wide.png"), big);
+  const CliResult r = run_cli("detect --json --out " + shell_quote(tmp.path()) + " " +
+                              shell_quote(tmp.file("wide.png")));
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const auto wide = nlohmann::json::parse(r.out.substr(0, r.out.find('\n')));
+  EXPECT_EQ(wide.at("width").get<int>(), big.cols);
+  EXPECT_NEAR(wide.at("annotated_scale").get<double>(), 1280.0 / big.cols, 1e-6) << wide.dump(2);
+  const cv::Mat small = cv::imread(wide.at("annotated").get<std::string>());
+  ASSERT_FALSE(small.empty());
+  EXPECT_EQ(small.cols, 1280);
+  EXPECT_NEAR(small.rows, big.rows * 1280.0 / big.cols, 1.0);
+}
+
+TEST(DetectImage, TheHelpSaysWhatTheAnnotationShows) {
+  const CliResult r = run_cli("detect --help");
+  EXPECT_TRUE(has(r.out, "68 points")) << r.out;
+  EXPECT_TRUE(has(r.out, "1280 px")) << r.out;
+  EXPECT_TRUE(has(r.out, "annotated_scale")) << r.out;
 }
 
 // ---- calibrate: the glob that also matches another file, a board size that does not fit ----
