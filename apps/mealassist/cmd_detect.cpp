@@ -212,7 +212,8 @@ cv::Mat annotate(const cv::Mat& bgr, const DetectionResult& r) {
                   {255, 255, 255});
   }
   const std::string legend =
-      r.shape_found ? "dots: 68 points  white: face  green: nostrils  mouth box: green open, "
+      r.shape_found ? "dots: 68 points  red: coarse face  white: face  green: nostrils  mouth box: "
+                      "green open, "
                       "orange closed"
                     : "red: coarse face  white: face  yellow: nostril candidates  green: nostrils  "
                       "cyan: mouth search  mouth box: green open, orange closed";

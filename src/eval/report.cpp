@@ -229,9 +229,14 @@ class Doc {
         case Block::para: o << b.text << "\n\n"; break;
         case Block::code: o << "```\n" << b.text << "\n```\n\n"; break;
         case Block::table: {
-          // Cells padded to their column's width: the first column left-aligned, the figures
-          // right-aligned (as the separator row says), so the plain text lines up too.
+          // Cells padded to their column's width: columns of figures right-aligned (as the
+          // separator row says), the others left-aligned, so the plain text lines up too.
           std::vector<size_t> w(b.tab.head.size(), 3);
+          std::vector<bool> right(b.tab.head.size(), true);
+          right[0] = false;
+          for (const auto& r : b.tab.rows)
+            for (size_t i = 1; i < r.size() && i < right.size(); ++i)
+              if (!r[i].empty() && r[i] != "-" && !std::isdigit(static_cast<unsigned char>(r[i][0]))) right[i] = false;
           const auto grow = [&](const std::vector<std::string>& r) {
             for (size_t i = 0; i < r.size(); ++i) {
               if (i >= w.size()) w.push_back(3);
@@ -244,14 +249,14 @@ class Doc {
             o << '|';
             for (size_t i = 0; i < r.size(); ++i) {
               const std::string pad(w[i] - text_width(r[i]), ' ');
-              o << ' ' << (i == 0 ? r[i] + pad : pad + r[i]) << " |";
+              o << ' ' << (i < right.size() && right[i] ? pad + r[i] : r[i] + pad) << " |";
             }
             o << '\n';
           };
           row(b.tab.head);
           o << '|';
           for (size_t i = 0; i < b.tab.head.size(); ++i)
-            o << (i == 0 ? std::string(w[i] + 2, '-') : std::string(w[i] + 1, '-') + ":") << '|';
+            o << (right[i] ? std::string(w[i] + 1, '-') + ":" : std::string(w[i] + 2, '-')) << '|';
           o << '\n';
           for (const auto& r : b.tab.rows) row(r);
           o << '\n';
