@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "mealassist/eval/train.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/peers/peers.hpp"
@@ -237,7 +237,7 @@ DetectorConfig bench_config(const char* preset) {
   static const std::shared_ptr<const AlignModel> model = []() -> std::shared_ptr<const AlignModel> {
     const char* f = std::getenv("MEALASSIST_BENCH_MODEL");
     if (!f || !*f) return nullptr;
-    return std::make_shared<const AlignModel>(mealassist::eval::read_align_model(f));
+    return std::make_shared<const AlignModel>(mealassist::io::read_align_model(f));
   }();
   if (model && c.learned_alignment) c.align_model = model;
   return c;

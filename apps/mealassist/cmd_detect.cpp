@@ -21,7 +21,7 @@
 #include "detector_settings.hpp"
 #include "mealassist/common/args.hpp"
 #include "mealassist/common/error.hpp"
-#include "mealassist/eval/train.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
@@ -280,7 +280,7 @@ int cmd_detect(const Argv& argv) {
     throw UsageError("--model is the default preset's alignment model; preset '" + preset_name +
                      "' does not use it");
   if (const auto mf = args.get("model"))
-    config.align_model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
+    config.align_model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
   const std::vector<std::string> settings = args.get_all("set");
   apply_settings(settings, preset_name, config);
 

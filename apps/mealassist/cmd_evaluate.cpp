@@ -15,7 +15,7 @@
 #include "mealassist/eval/evaluate.hpp"
 #include "mealassist/eval/progress.hpp"
 #include "mealassist/eval/report.hpp"
-#include "mealassist/eval/train.hpp"
+#include "mealassist/io/align_model_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -110,7 +110,7 @@ int cmd_evaluate(const Argv& argv) {
   if (const auto f = a.get("fold")) std::tie(opt.fold, opt.folds) = eval::parse_fold(*f, "--fold");
   std::shared_ptr<const vision::AlignModel> model;
   if (const auto mf = a.get("model"))
-    model = std::make_shared<const vision::AlignModel>(eval::read_align_model(*mf));
+    model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
   if (a.get("limit") && opt.limit < 1)  // 0 would mean "no face"; leaving --limit out means all
     throw UsageError("--limit must be at least 1, got " + a.get_or("limit", "") +
                      " (leave --limit out to take every face)");

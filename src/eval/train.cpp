@@ -17,7 +17,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/landmarks.hpp"
-#include "mealassist/io/checked_file.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
@@ -251,17 +251,6 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
     }
     lv.set_leaves(values);
     m.ert.push_back(std::move(lv));
-  }
-}
-
-AlignModel read_align_model(const fs::path& file) {
-  // A regular file of bounded size: `--model /dev/zero` or a FIFO is refused, not read forever.
-  const std::vector<std::uint8_t> b =
-      io::read_regular_file(file.string(), "model", io::kMaxModelFileBytes);
-  try {
-    return AlignModel::parse(std::as_bytes(std::span<const std::uint8_t>(b.data(), b.size())));
-  } catch (const ConfigError& e) {
-    throw ConfigError("model " + file.string() + ": " + e.what());
   }
 }
 
@@ -626,7 +615,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     throw ConfigError("train: --align-window must be in (0.5, 10)");
   // The model whose open score is refitted: read first, so a bad file fails before any work.
   std::optional<AlignModel> refit;
-  if (!opt.refit_open.empty()) refit = read_align_model(opt.refit_open);
+  if (!opt.refit_open.empty()) refit = io::read_align_model(opt.refit_open);
   std::mt19937 rng(opt.seed);
   AlignModel m;
   if (opt.patch < 8 || opt.patch > 64 || opt.cell < 2 || opt.patch % opt.cell != 0)

@@ -1,5 +1,6 @@
-// Model files (eval/train.hpp): read_align_model / write_align_model, the files that
-// `mealassist train --out` writes and `detect / evaluate --model` read.
+// Model files (io/align_model_file.hpp, eval/train.hpp): io::read_align_model /
+// eval::write_align_model, the files that `mealassist train --out` writes and
+// `detect / evaluate --model` read.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -11,6 +12,7 @@
 #include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/train.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/vision/align.hpp"
 
 namespace {
@@ -28,7 +30,7 @@ class ModelFile : public mealassist::test::TempDirTest {
 TEST_F(ModelFile, AMissingFileThrowsAnIoErrorNamingIt) {
   const fs::path missing = dir_ / "no_such_model.bin";
   try {
-    (void)mealassist::eval::read_align_model(missing);
+    (void)mealassist::io::read_align_model(missing);
     FAIL() << "read a missing file";
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find(missing.string()), std::string::npos) << e.what();
@@ -42,7 +44,7 @@ TEST_F(ModelFile, AGarbageFileThrowsAConfigErrorNamingIt) {
     f << "this is not a face alignment model, just some text\n";
   }
   try {
-    (void)mealassist::eval::read_align_model(junk);
+    (void)mealassist::io::read_align_model(junk);
     FAIL() << "parsed garbage";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
@@ -52,7 +54,7 @@ TEST_F(ModelFile, AGarbageFileThrowsAConfigErrorNamingIt) {
   // An empty file and a truncated real model are refused the same way.
   const fs::path empty = dir_ / "empty.bin";
   { std::ofstream f(empty, std::ios::binary); }
-  EXPECT_THROW((void)mealassist::eval::read_align_model(empty), ConfigError);
+  EXPECT_THROW((void)mealassist::io::read_align_model(empty), ConfigError);
   const auto bytes = AlignModel::builtin().serialize();
   const fs::path cut = dir_ / "cut.bin";
   {
@@ -60,7 +62,7 @@ TEST_F(ModelFile, AGarbageFileThrowsAConfigErrorNamingIt) {
     f.write(reinterpret_cast<const char*>(bytes.data()),
             static_cast<std::streamsize>(bytes.size() / 2));
   }
-  EXPECT_THROW((void)mealassist::eval::read_align_model(cut), ConfigError);
+  EXPECT_THROW((void)mealassist::io::read_align_model(cut), ConfigError);
 }
 
 TEST_F(ModelFile, DevZeroAFifoAndAnOversizedFileAreRefusedNotReadForever) {
@@ -68,7 +70,7 @@ TEST_F(ModelFile, DevZeroAFifoAndAnOversizedFileAreRefusedNotReadForever) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   for (const fs::path& p : {fs::path("/dev/zero"), fifo}) {
     try {
-      (void)mealassist::eval::read_align_model(p);
+      (void)mealassist::io::read_align_model(p);
       FAIL() << "read " << p;
     } catch (const IoError& e) {
       const std::string m = e.what();
@@ -79,7 +81,7 @@ TEST_F(ModelFile, DevZeroAFifoAndAnOversizedFileAreRefusedNotReadForever) {
   const fs::path big = dir_ / "big.bin";
   fs::resize_file((std::ofstream(big).close(), big), (256u << 20) + 1);  // sparse
   try {
-    (void)mealassist::eval::read_align_model(big);
+    (void)mealassist::io::read_align_model(big);
     FAIL() << "read " << big;
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("larger than 256 MiB"), std::string::npos) << e.what();
@@ -95,14 +97,14 @@ TEST_F(ModelFile, WriteThenReadGivesTheSameModel) {
   ASSERT_TRUE(fs::exists(file));
   EXPECT_FALSE(fs::exists(file.string() + ".tmp"));  // the temporary file was moved
   EXPECT_EQ(fs::file_size(file), m.serialize().size());
-  const AlignModel back = mealassist::eval::read_align_model(file);
+  const AlignModel back = mealassist::io::read_align_model(file);
   EXPECT_EQ(back.serialize(), m.serialize());
   EXPECT_EQ(back.face_threshold, 0.375);
   EXPECT_EQ(back.stages[0].w[7], -2.5f);
   // Writing again over the file replaces it.
   m.face_threshold = -1.0;
   mealassist::eval::write_align_model(m, file);
-  EXPECT_EQ(mealassist::eval::read_align_model(file).face_threshold, -1.0);
+  EXPECT_EQ(mealassist::io::read_align_model(file).face_threshold, -1.0);
 }
 
 TEST_F(ModelFile, WritingIntoAMissingFolderThrowsAnIoErrorNamingIt) {

@@ -14,6 +14,7 @@
 #include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/train.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
 
@@ -374,7 +375,7 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   const fs::path file =
       fs::temp_directory_path() / ("mealassist_refit_" + std::to_string(::getpid()) + ".bin");
   eval::write_align_model(base, file);
-  const vision::AlignModel stored = eval::read_align_model(file);
+  const vision::AlignModel stored = io::read_align_model(file);
   TrainOptions r = o;
   r.refit_open = file;
   r.open_shape = true;

@@ -94,9 +94,8 @@ struct TrainSummary {
 vision::AlignModel train_alignment(const TrainOptions& opt, TrainSummary& summary,
                                    const std::function<void(const std::string&)>& log);
 
-/// Reads / writes a model file (AlignModel's binary format). Throws mealassist::IoError naming
-/// the file when it cannot be read or written, ConfigError when its content is bad.
-vision::AlignModel read_align_model(const std::filesystem::path& file);
+/// Writes a model file (AlignModel's binary format; io::read_align_model reads it). Throws
+/// mealassist::IoError naming the file when it cannot be written.
 void write_align_model(const vision::AlignModel& m, const std::filesystem::path& file);
 
 /// Replaces m's tree cascade with a dlib 68-point shape predictor's (same inference: dlib's
