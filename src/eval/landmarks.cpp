@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include "mealassist/vision/align.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 
 namespace mealassist::eval {
 
@@ -28,7 +29,7 @@ FacePoints derive_points(const Landmarks68& p) {
   f.nostril_mid = f2(d.nostril_mid);
   f.mouth_centre = f2(d.mouth);
   f.mouth_open_ratio = d.gap_ratio;
-  f.iod_px = dist(p[36], p[45]);
+  f.iod_px = dist(p[vision::lm::kEyeLeftOuter], p[vision::lm::kEyeRightOuter]);
   return f;
 }
 
@@ -45,7 +46,8 @@ cv::Rect2f landmark_box(const Landmarks68& p) {
 
 HeadPose head_pose(const Landmarks68& p) {
   HeadPose h;
-  const cv::Point2d e0(p[36]), e1(p[45]), nose(p[30]);
+  const cv::Point2d e0(p[vision::lm::kEyeLeftOuter]), e1(p[vision::lm::kEyeRightOuter]),
+      nose(p[vision::lm::kNoseTip]);
   const cv::Point2d eye = e1 - e0;
   const double eye_len2 = eye.dot(eye);
   if (eye_len2 > 0) h.yaw_index = 2.0 * (nose - e0).dot(eye) / eye_len2 - 1.0;

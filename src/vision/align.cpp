@@ -8,6 +8,7 @@
 #include <string>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 #include "vision/steps.hpp"
 
 namespace mealassist::vision {
@@ -344,8 +345,10 @@ bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
   const Window w = m.window_of(shape);
   if (!window_descriptor(img, w, m.face_spec, s, out.first(len))) return false;
   if (!m.face_parts) return true;
-  const std::array<PointF, 4> at = {mean_of(shape, 36, 41), mean_of(shape, 42, 47),
-                                     mean_of(shape, 27, 35), mean_of(shape, 48, 67)};
+  const std::array<PointF, 4> at = {mean_of(shape, lm::kEyeLeftFirst, lm::kEyeLeftLast),
+                                     mean_of(shape, lm::kEyeRightFirst, lm::kEyeRightLast),
+                                     mean_of(shape, lm::kNoseFirst, lm::kNoseLast),
+                                     mean_of(shape, lm::kMouthFirst, lm::kMouthLast)};
   const std::size_t pl = static_cast<std::size_t>(m.part_spec.length());
   for (std::size_t i = 0; i < at.size(); ++i)
     if (!window_descriptor(img, {at[i].x, at[i].y, m.part_scale * w.side}, m.part_spec, s,
@@ -394,7 +397,8 @@ int scan_windows(int width, int height, int sizes, double min_side, double step_
 
 Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
   const ShapePoints d = derive(p);
-  const double w = std::hypot(p[54].x - p[48].x, p[54].y - p[48].y);
+  const PointF l = p[lm::kMouthCornerLeft], r = p[lm::kMouthCornerRight];
+  const double w = std::hypot(r.x - l.x, r.y - l.y);
   return {d.mouth.x, d.mouth.y, m.mouth_scale * w};
 }
 
@@ -408,14 +412,15 @@ bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
   if (out.size() < static_cast<std::size_t>(open_input_length(m))) return false;
   if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s, out.first(len))) return false;
   if (!m.open_shape) return true;
-  const PointF c = mean_of(shape, 48, 67);
-  const double ex = shape[54].x - shape[48].x, ey = shape[54].y - shape[48].y;
+  const PointF c = mean_of(shape, lm::kMouthFirst, lm::kMouthLast);
+  const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
+  const double ex = r.x - l.x, ey = r.y - l.y;
   const double w2 = ex * ex + ey * ey;
   if (!(w2 > 1e-6) || !std::isfinite(w2)) return false;
-  for (std::size_t k = 48; k < 68; ++k) {
+  for (std::size_t k = lm::kMouthFirst; k <= lm::kMouthLast; ++k) {
     const double dx = shape[k].x - c.x, dy = shape[k].y - c.y;
-    out[len + 2 * (k - 48)] = static_cast<float>((dx * ex + dy * ey) / w2);
-    out[len + 2 * (k - 48) + 1] = static_cast<float>((-dx * ey + dy * ex) / w2);
+    out[len + 2 * (k - lm::kMouthFirst)] = static_cast<float>((dx * ex + dy * ey) / w2);
+    out[len + 2 * (k - lm::kMouthFirst) + 1] = static_cast<float>((-dx * ey + dy * ex) / w2);
   }
   out[len + 40] = static_cast<float>(derive(shape).gap_ratio);
   return true;
@@ -432,18 +437,21 @@ double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
 ShapePoints derive(const Shape68& s) noexcept {
   auto mean = [&](std::size_t a, std::size_t b) { return mean_of(s, a, b); };
   ShapePoints d;
-  d.nostril_left = mean(31, 32);
-  d.nostril_right = mean(34, 35);
-  d.nostril_mid = mean(31, 35);
-  d.mouth = mean(48, 67);
-  d.eye_left = s[36];
-  d.eye_right = s[45];
-  auto dist = [&](int a, int b) {
-    return std::hypot(s[static_cast<std::size_t>(a)].x - s[static_cast<std::size_t>(b)].x,
-                      s[static_cast<std::size_t>(a)].y - s[static_cast<std::size_t>(b)].y);
+  d.nostril_left = mean(lm::kNostrilLeftA, lm::kNostrilLeftB);
+  d.nostril_right = mean(lm::kNostrilRightA, lm::kNostrilRightB);
+  d.nostril_mid = mean(lm::kNostrilLeftA, lm::kNostrilRightB);
+  d.mouth = mean(lm::kMouthFirst, lm::kMouthLast);
+  d.eye_left = s[lm::kEyeLeftOuter];
+  d.eye_right = s[lm::kEyeRightOuter];
+  auto dist = [&](std::size_t a, std::size_t b) {
+    return std::hypot(s[a].x - s[b].x, s[a].y - s[b].y);
   };
-  const double wdt = dist(48, 54);
-  d.gap_ratio = wdt > 0 ? (dist(61, 67) + dist(62, 66) + dist(63, 65)) / 3.0 / wdt : 0.0;
+  const double wdt = dist(lm::kMouthCornerLeft, lm::kMouthCornerRight);
+  d.gap_ratio = wdt > 0 ? (dist(lm::kInnerUpperLeft, lm::kInnerLowerLeft) +
+                           dist(lm::kInnerUpperMid, lm::kInnerLowerMid) +
+                           dist(lm::kInnerUpperRight, lm::kInnerLowerRight)) /
+                              3.0 / wdt
+                        : 0.0;
   return d;
 }
 

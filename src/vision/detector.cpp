@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "mealassist/vision/align.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 #include "vision/steps.hpp"
 
 namespace mealassist::vision {
@@ -331,8 +332,8 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   r.mouth_found = true;
   r.mouth_centre = d.mouth;
   {
-    Bounds mb;  // the outer lips, points 48 .. 59
-    for (std::size_t k = 48; k < 60; ++k) mb.add(shape[k]);
+    Bounds mb;  // the outer lips
+    for (std::size_t k = lm::kMouthFirst; k <= lm::kOuterLipLast; ++k) mb.add(shape[k]);
     r.mouth_box = mb.pixels();
   }
   r.open_score = open_score(img, m, shape, align_scratch);
@@ -354,10 +355,10 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   if (c.align_open_rule != 0 && !skin_face.empty() && r.skin_median_r > 0) {
     // The thesis's step 7-8 inside the mouth the points give: a rectangle along the mouth
     // corners, 1.2 x their distance wide and 0.8 x high, the largest dark component.
-    const double mw = std::hypot(shape[54].x - shape[48].x, shape[54].y - shape[48].y);
+    const PointF ml = shape[lm::kMouthCornerLeft], mr = shape[lm::kMouthCornerRight];
+    const double mw = std::hypot(mr.x - ml.x, mr.y - ml.y);
     r.mouth_searched = true;
-    r.mouth_search = {d.mouth, 1.2 * mw, 0.8 * mw,
-                      std::atan2(shape[54].y - shape[48].y, shape[54].x - shape[48].x)};
+    r.mouth_search = {d.mouth, 1.2 * mw, 0.8 * mw, std::atan2(mr.y - ml.y, mr.x - ml.x)};
     const Grid mg = grid_of(r.mouth_search, img);
     if (mg.cols >= 1 && mg.rows >= 1) {
       const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),
