@@ -196,6 +196,8 @@ void BM_Step6b_LabelNostrilRegion(benchmark::State& st) {
 void BM_Step6c_FilterAndPair(benchmark::State& st) {
   auto& f = fx();
   std::array<NostrilCandidate, kMaxNostrilCandidates> c{};
+  PairRules rules;
+  rules.slope_max = 0.7;
   for (auto _ : st) {
     int dropped = 0;
     const int n = filter_nostril_candidates(f.labeler.blobs(), f.r.face, true, 10, 200, 1.0 / 3,
@@ -204,7 +206,7 @@ void BM_Step6c_FilterAndPair(benchmark::State& st) {
     benchmark::DoNotOptimize(choose_nostril_pair(
         std::span<const NostrilCandidate>(c.data(), static_cast<std::size_t>(n)),
         std::span<const float>(f.profile.data(), static_cast<std::size_t>(f.r.face.height)),
-        f.r.face, 1.0 / 3, 3, 0.7, 50, 10, pc));
+        f.r.face, rules, pc));
   }
 }
 void BM_Step7_MouthSampleAndLabel(benchmark::State& st) {

@@ -611,11 +611,16 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   PairChoice pc;
   const std::span<const NostrilCandidate> cands(r.candidates.data(),
                                                 static_cast<std::size_t>(r.candidate_count));
-  if (!choose_nostril_pair(
-          cands, std::span<const float>(profile.data(), profile_len), r.face, c.pair_area_ratio_min,
-          c.pair_area_ratio_max, c.pair_slope_max, dmax, c.pair_slope_weight, pc,
-          c.pair_position_weight,
-          PointF{r.face.x + r.face.width / 2.0, r.face.y + c.pair_expected_y_frac * r.face.height}))
+  PairRules rules;
+  rules.area_ratio_min = c.pair_area_ratio_min;
+  rules.area_ratio_max = c.pair_area_ratio_max;
+  rules.slope_max = c.pair_slope_max;
+  rules.distance_max = dmax;
+  rules.slope_weight = c.pair_slope_weight;
+  rules.position_weight = c.pair_position_weight;
+  rules.expected = {r.face.x + r.face.width / 2.0, r.face.y + c.pair_expected_y_frac * r.face.height};
+  if (!choose_nostril_pair(cands, std::span<const float>(profile.data(), profile_len), r.face,
+                           rules, pc))
     return;
   r.nostrils_found = true;
   r.pair_first = pc.first;

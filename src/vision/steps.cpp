@@ -844,9 +844,7 @@ int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop
 }
 
 bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
-                         RectI face, double area_ratio_min, double area_ratio_max, double slope_max,
-                         double distance_max, double slope_weight, PairChoice& out,
-                         double position_weight, PointF expected) noexcept {
+                         RectI face, const PairRules& rules, PairChoice& out) noexcept {
   auto w_at = [&](double y) -> double {
     if (profile.empty()) return 0.0;
     const long row = std::lround(y) - face.y;
@@ -860,20 +858,20 @@ bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<cons
       const NostrilCandidate& a = cands[static_cast<std::size_t>(m)];
       const NostrilCandidate& b = cands[static_cast<std::size_t>(k)];
       const double ratio = static_cast<double>(a.area_px) / b.area_px;
-      if (!(ratio > area_ratio_min && ratio < area_ratio_max)) continue;
+      if (!(ratio > rules.area_ratio_min && ratio < rules.area_ratio_max)) continue;
       const double dx = b.centroid.x - a.centroid.x, dy = b.centroid.y - a.centroid.y;
       if (dx == 0.0) continue;  // vertical pair: slope infinite
       const double slope = dy / dx;
-      if (!(std::abs(slope) < slope_max)) continue;
+      if (!(std::abs(slope) < rules.slope_max)) continue;
       const double d = std::hypot(dx, dy);
-      if (!(d < distance_max)) continue;
-      double e = (slope_weight * std::abs(slope) + d) * (1.0 - w_at(a.centroid.y)) *
+      if (!(d < rules.distance_max)) continue;
+      double e = (rules.slope_weight * std::abs(slope) + d) * (1.0 - w_at(a.centroid.y)) *
                  (1.0 - w_at(b.centroid.y));
-      if (position_weight > 0.0) {
-        const double mx = (a.centroid.x + b.centroid.x) / 2.0 - expected.x;
-        const double my = (a.centroid.y + b.centroid.y) / 2.0 - expected.y;
-        e *= 1.0 +
-             position_weight * (mx * mx + my * my) / (static_cast<double>(face.width) * face.width);
+      if (rules.position_weight > 0.0) {
+        const double mx = (a.centroid.x + b.centroid.x) / 2.0 - rules.expected.x;
+        const double my = (a.centroid.y + b.centroid.y) / 2.0 - rules.expected.y;
+        e *= 1.0 + rules.position_weight * (mx * mx + my * my) /
+                       (static_cast<double>(face.width) * face.width);
       }
       if (!found || e < out.score) {
         found = true;

@@ -173,18 +173,28 @@ int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop
                               int area_min, int area_max, double ar_min, double ar_max,
                               std::span<NostrilCandidate> out, int* dropped) noexcept;
 
-/// Step 6c: pair filters and score (3.13 - 3.15) over all pairs; profile is w' over the rows
-/// of `face`. Returns false when no pair passes. first is the image-left one. position_weight
-/// > 0 (not in the thesis) multiplies e by 1 + weight * (distance of the pair's midpoint from
-/// `expected` / face width)^2.
+/// Step 6c's rules for a pair of nostril candidates m, n (3.13 - 3.15); the defaults are the
+/// thesis's numbers (its distance_max, 50 px, is for a 640 x 480 frame).
+struct PairRules {
+  double area_ratio_min = 1.0 / 3.0;  ///< S_m / S_n must be in (min, max), exclusive
+  double area_ratio_max = 3.0;
+  double slope_max = 0.5;             ///< |dy / dx| < this (3.13)
+  double distance_max = 50.0;         ///< centroid distance d < this, px (3.14)
+  double slope_weight = 10.0;  ///< e = (weight * |slope| + d) (1 - w'[ym]) (1 - w'[yn]) (3.15)
+  /// > 0 (not in the thesis): e is multiplied by 1 + weight * (distance of the pair's
+  /// midpoint from `expected` / face width)^2.
+  double position_weight = 0.0;
+  PointF expected{};  ///< image pixels
+};
+
+/// Step 6c: pair filters and score (PairRules) over all pairs; profile is w' over the rows
+/// of `face`. Returns false when no pair passes. first is the image-left one.
 struct PairChoice {
   int first = -1, second = -1;
   double score = 0.0, slope = 0.0, distance = 0.0;
 };
 bool choose_nostril_pair(std::span<const NostrilCandidate> cands, std::span<const float> profile,
-                         RectI face, double area_ratio_min, double area_ratio_max, double slope_max,
-                         double distance_max, double slope_weight, PairChoice& out,
-                         double position_weight = 0.0, PointF expected = {}) noexcept;
+                         RectI face, const PairRules& rules, PairChoice& out) noexcept;
 
 /// Step 7a (3.16 - 3.22): the mouth search rectangle below the nostril centre, turned with
 /// the nostril axis: along the axis from -(W/2 - beta) to +(W/2 - beta), along the downward

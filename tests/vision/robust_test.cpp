@@ -232,11 +232,13 @@ TEST(RobustSteps, PositionWeightPrefersThePairNearTheExpectedNostrils) {
   }
   const RectI face{230, 130, 200, 267};
   PairChoice plain, weighted;
-  ASSERT_TRUE(choose_nostril_pair(c, {}, face, 1.0 / 3, 3.0, 0.5, 50.0, 10.0, plain));
+  ASSERT_TRUE(choose_nostril_pair(c, {}, face, PairRules{}, plain));
   EXPECT_EQ(plain.first, 2);
   EXPECT_DOUBLE_EQ(plain.score, 12.0);
-  ASSERT_TRUE(
-      choose_nostril_pair(c, {}, face, 1.0 / 3, 3.0, 0.5, 50.0, 10.0, weighted, 20.0, {330, 300}));
+  PairRules near_expected;
+  near_expected.position_weight = 20.0;
+  near_expected.expected = {330, 300};
+  ASSERT_TRUE(choose_nostril_pair(c, {}, face, near_expected, weighted));
   EXPECT_EQ(weighted.first, 0);
   EXPECT_EQ(weighted.second, 1);
   EXPECT_DOUBLE_EQ(weighted.score, 20.0);  // at the expected point: factor 1

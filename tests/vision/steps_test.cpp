@@ -452,7 +452,7 @@ TEST(NostrilPair, PicksTheMinimumScoreAndOrdersLeftRight) {
   const std::vector<NostrilCandidate> c{cand(140, 100, 50), cand(100, 100, 50), cand(120, 100, 50)};
   const std::vector<float> profile(200, 0.0f);
   PairChoice pc;
-  ASSERT_TRUE(choose_nostril_pair(c, profile, RectI{0, 0, 200, 200}, 1.0 / 3, 3, 0.5, 50, 10, pc));
+  ASSERT_TRUE(choose_nostril_pair(c, profile, RectI{0, 0, 200, 200}, PairRules{}, pc));
   // Pairs at distance 20 (0-2, 1-2) tie below 40 (0-1); the first found (0, 2) wins.
   EXPECT_DOUBLE_EQ(pc.distance, 20.0);
   EXPECT_DOUBLE_EQ(pc.score, 20.0);
@@ -464,24 +464,25 @@ TEST(NostrilPair, RejectsSteepFarAndUnequalPairs) {
   const std::vector<float> profile(300, 0.0f);
   PairChoice pc;
   const RectI face{0, 0, 300, 300};
+  const PairRules rules;  // the thesis's: area ratio in (1/3, 3), |slope| < 0.5, d < 50
   // slope 0.5 exactly is rejected (|slope| < 0.5), 0.49 passes.
   EXPECT_FALSE(choose_nostril_pair(std::vector{cand(100, 100, 50), cand(120, 110, 50)}, profile,
-                                   face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                   face, rules, pc));
   EXPECT_TRUE(choose_nostril_pair(std::vector{cand(100, 100, 50), cand(120, 109.8, 50)}, profile,
-                                  face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                  face, rules, pc));
   // d = 50 is rejected, 49 passes.
   EXPECT_FALSE(choose_nostril_pair(std::vector{cand(100, 100, 50), cand(150, 100, 50)}, profile,
-                                   face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                   face, rules, pc));
   EXPECT_TRUE(choose_nostril_pair(std::vector{cand(100, 100, 50), cand(149, 100, 50)}, profile,
-                                  face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                  face, rules, pc));
   // area ratio 3 is rejected, 2.9 passes.
   EXPECT_FALSE(choose_nostril_pair(std::vector{cand(100, 100, 30), cand(120, 100, 90)}, profile,
-                                   face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                   face, rules, pc));
   EXPECT_TRUE(choose_nostril_pair(std::vector{cand(100, 100, 31), cand(120, 100, 90)}, profile,
-                                  face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                  face, rules, pc));
   // a vertical pair has no finite slope
   EXPECT_FALSE(choose_nostril_pair(std::vector{cand(100, 100, 50), cand(100, 120, 50)}, profile,
-                                   face, 1.0 / 3, 3, 0.5, 50, 10, pc));
+                                   face, rules, pc));
 }
 
 TEST(NostrilPair, ScoreFollowsEquationThreeFifteen) {
@@ -491,7 +492,7 @@ TEST(NostrilPair, ScoreFollowsEquationThreeFifteen) {
   const std::vector<NostrilCandidate> c{cand(100, 100, 50), cand(130, 100, 50),   // B, d = 30
                                         cand(100, 200, 50), cand(140, 204, 50)};  // A, d ~ 40.2
   PairChoice pc;
-  ASSERT_TRUE(choose_nostril_pair(c, profile, RectI{0, 0, 300, 300}, 1.0 / 3, 3, 0.5, 50, 10, pc));
+  ASSERT_TRUE(choose_nostril_pair(c, profile, RectI{0, 0, 300, 300}, PairRules{}, pc));
   EXPECT_EQ(pc.first, 2);
   EXPECT_EQ(pc.second, 3);
   const double d = std::hypot(40.0, 4.0);
