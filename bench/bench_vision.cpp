@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "mealassist/eval/train.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/peers/peers.hpp"
@@ -196,6 +196,8 @@ void BM_Step6b_LabelNostrilRegion(benchmark::State& st) {
 void BM_Step6c_FilterAndPair(benchmark::State& st) {
   auto& f = fx();
   std::array<NostrilCandidate, kMaxNostrilCandidates> c{};
+  PairRules rules;
+  rules.slope_max = 0.7;
   for (auto _ : st) {
     int dropped = 0;
     const int n = filter_nostril_candidates(f.labeler.blobs(), f.r.face, true, 10, 200, 1.0 / 3,
@@ -204,7 +206,7 @@ void BM_Step6c_FilterAndPair(benchmark::State& st) {
     benchmark::DoNotOptimize(choose_nostril_pair(
         std::span<const NostrilCandidate>(c.data(), static_cast<std::size_t>(n)),
         std::span<const float>(f.profile.data(), static_cast<std::size_t>(f.r.face.height)),
-        f.r.face, 1.0 / 3, 3, 0.7, 50, 10, pc));
+        f.r.face, rules, pc));
   }
 }
 void BM_Step7_MouthSampleAndLabel(benchmark::State& st) {
@@ -237,7 +239,7 @@ DetectorConfig bench_config(const char* preset) {
   static const std::shared_ptr<const AlignModel> model = []() -> std::shared_ptr<const AlignModel> {
     const char* f = std::getenv("MEALASSIST_BENCH_MODEL");
     if (!f || !*f) return nullptr;
-    return std::make_shared<const AlignModel>(mealassist::eval::read_align_model(f));
+    return std::make_shared<const AlignModel>(mealassist::io::read_align_model(f));
   }();
   if (model && c.learned_alignment) c.align_model = model;
   return c;
