@@ -194,10 +194,8 @@ std::string calibration_text(const std::string& path) {
   return text;
 }
 
-}  // namespace
-
-StereoCalibration read_calibration(const std::string& path) {
-  const std::string text = calibration_text(path);
+// The checked text through OpenCV's parser; a map at its root, or a ConfigError naming the file.
+cv::FileStorage open_text(const std::string& path, const std::string& text) {
   cv::FileStorage fs;
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
@@ -209,9 +207,17 @@ StereoCalibration read_calibration(const std::string& path) {
                       "' is not valid YAML (OpenCV's parser failed on it)");
   }
   if (!fs.isOpened()) throw ConfigError("calibration file '" + path + "' cannot be parsed");
+  if (!fs.root().isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
+  return fs;
+}
+
+}  // namespace
+
+StereoCalibration read_calibration(const std::string& path) {
+  const std::string text = calibration_text(path);
+  const cv::FileStorage fs = open_text(path, text);
   const Reader r(path);
   const cv::FileNode root = fs.root();
-  if (!root.isMap()) throw ConfigError("calibration file '" + path + "' holds no YAML map");
   const double w = r.num(root, "image_width", "image_width");
   const double h = r.num(root, "image_height", "image_height");
   if (!(w >= 1 && w <= 100000 && w == std::floor(w)))
@@ -249,22 +255,6 @@ StereoCalibration read_calibration(const std::string& path) {
 }
 
 namespace {
-
-cv::FileStorage open_text(const std::string& path, const std::string& text) {
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_AUTO);
-  } catch (const cv::Exception& e) {
-    throw ConfigError("calibration file '" + path +
-                      "' is not valid YAML (OpenCV's parser: " + e.err + ")");
-  } catch (const std::exception&) {  // its YAML parser also throws std::length_error
-    throw ConfigError("calibration file '" + path +
-                      "' is not valid YAML (OpenCV's parser failed on it)");
-  }
-  if (!fs.isOpened() || !fs.root().isMap())
-    throw ConfigError("calibration file '" + path + "' holds no YAML map");
-  return fs;
-}
 
 // The first of the names present in the map.
 std::string first_present(const cv::FileNode& root, std::initializer_list<const char*> names) {
