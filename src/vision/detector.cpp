@@ -52,6 +52,12 @@ RectI inside_image(int x0, int y0, int x1, int y1, int w, int h) {
   const int bx = std::clamp(x1, ax + 1, w), by = std::clamp(y1, ay + 1, h);
   return {ax, ay, bx - ax, by - ay};
 }
+// A square window's pixels inside a w x h image (the coarse rectangle of a scan or track).
+RectI window_pixels(const Window& win, int w, int h) {
+  auto px = [](double v) { return static_cast<int>(std::lround(v)); };
+  return inside_image(px(win.cx - win.side / 2), px(win.cy - win.side / 2), px(win.cx + win.side / 2),
+                      px(win.cy + win.side / 2), w, h);
+}
 }  // namespace
 
 struct Detector::Impl {
@@ -183,9 +189,7 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   r.face_score = score;
   // The previous points' window, inside the image, as the coarse rectangle.
   const Window w = m.window_of(track.shape);
-  auto px = [](double v) { return static_cast<int>(std::lround(v)); };
-  r.coarse_face = inside_image(px(w.cx - w.side / 2), px(w.cy - w.side / 2), px(w.cx + w.side / 2),
-                               px(w.cy + w.side / 2), img.width, img.height);
+  r.coarse_face = window_pixels(w, img.width, img.height);
   r.coarse_centroid = {w.cx, w.cy};
   r.reason = Reason::no_face;
   finish_aligned(img, shape, r);
@@ -251,9 +255,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
       if (!ert_from_window(img, m, align_scratch, sh) || !take(sh)) continue;
       // The window, inside the image, as the coarse rectangle (later steps read its pixels).
       const Window& w = search_windows[static_cast<std::size_t>(p.window)];
-      auto px = [](double v) { return static_cast<int>(std::lround(v)); };
-      r.coarse_face = inside_image(px(w.cx - w.side / 2), px(w.cy - w.side / 2), px(w.cx + w.side / 2),
-                                   px(w.cy + w.side / 2), img.width, img.height);
+      r.coarse_face = window_pixels(w, img.width, img.height);
       r.coarse_centroid = {w.cx, w.cy};
     }
   }

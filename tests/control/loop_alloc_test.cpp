@@ -43,13 +43,20 @@ TEST(FeedingLoop, APairToAServoCommandAllocatesNothingOnceWarm) {
   start.command = ma::control::Command::start;
   controller.step(start);
   long allocs = 0;
-  int goals = 0, sent = 0;
+  int goals = 0, sent = 0, tracked = 0;
+  ma::vision::FaceTrack tl, tr;  // each camera tracked, as `mealassist run` does
+  ma::vision::DetectionResult dl, dr;
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const double t = static_cast<double>(i) * 5.0 / 30.0;
     const long before = ma_test_alloc_count();
     const auto lv = ma::io::view_of(pairs[i].left), rv = ma::io::view_of(pairs[i].right);
-    auto fl = ma::control::features_of(left.detect(lv));
-    auto fr = ma::control::features_of(right.detect(rv));
+    left.detect(lv, tl, dl);
+    tl = ma::vision::next_track(dl, tl);
+    right.detect(rv, tr, dr);
+    tr = ma::vision::next_track(dr, tr);
+    tracked += (dl.tracked ? 1 : 0) + (dr.tracked ? 1 : 0);
+    auto fl = ma::control::features_of(dl);
+    auto fr = ma::control::features_of(dr);
     fl.image = &lv;
     fr.image = &rv;
     fl.mask[0] = fr.mask[0] = {{300, 400}, {500, 380}, 12.0};  // an arm link in both views
@@ -71,4 +78,5 @@ TEST(FeedingLoop, APairToAServoCommandAllocatesNothingOnceWarm) {
   EXPECT_EQ(allocs, 0);
   EXPECT_GT(goals, 0);  // the path did real work: a bite was started
   EXPECT_GT(sent, 0);
+  EXPECT_GT(tracked, 0);  // the tracked path ran too
 }
