@@ -38,9 +38,9 @@
 namespace mealassist::app {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using control::State;
 using control::Trigger;
+using nlohmann::json;
 
 namespace {
 
@@ -50,7 +50,9 @@ std::pair<long, long> memory_kb() {
   long priv = -1, rss = -1;
   std::string line;
   while (std::getline(in, line)) {
-    long* field = line.rfind("Rss:", 0) == 0 ? &rss : line.rfind("Private_Dirty:", 0) == 0 ? &priv : nullptr;
+    long* field = line.rfind("Rss:", 0) == 0             ? &rss
+                  : line.rfind("Private_Dirty:", 0) == 0 ? &priv
+                                                         : nullptr;
     if (field) *field = std::strtol(line.c_str() + line.find(':') + 1, nullptr, 10);
   }
   return {priv, rss};
@@ -119,7 +121,9 @@ class VideoSink {
 // ---- cameras: a capture thread hands over the newest pair ----
 class LiveFeed {
  public:
-  explicit LiveFeed(io::StereoSource& src) : src_(src) { thread_ = std::thread([this] { loop(); }); }
+  explicit LiveFeed(io::StereoSource& src) : src_(src) {
+    thread_ = std::thread([this] { loop(); });
+  }
   ~LiveFeed() {
     running_ = false;
     thread_.join();
@@ -178,10 +182,11 @@ class LiveFeed {
 };
 
 // The synthetic scene, rendered through `calib` (its images have the calibration's size).
-std::unique_ptr<io::StereoSource> make_scene_source(const RunConfig& c, const stereo::StereoCalibration& calib) {
+std::unique_ptr<io::StereoSource> make_scene_source(const RunConfig& c,
+                                                    const stereo::StereoCalibration& calib) {
   std::error_code ec;
   io::SceneScript script = fs::is_regular_file(c.scene, ec) ? io::read_scene_script(c.scene)
-                                                               : io::builtin_scene_script(c.scene);
+                                                            : io::builtin_scene_script(c.scene);
   io::SceneConfig sc;
   sc.calib = calib;
   return std::make_unique<io::SceneSource>(std::move(script), sc, c.fps);
@@ -205,15 +210,18 @@ stereo::StereoCalibration load_calibration(const RunConfig& c, cv::Size size) {
   if (c.calib_file.empty()) {
     calib = stereo::thesis_hardware();
   } else if (io::is_opencv_stereo_intrinsics(c.calib_file)) {  // made by OpenCV's stereo_calib
-    calib = io::read_opencv_stereo_calibration(c.calib_file, c.calib_extrinsics.empty() ? c.calib_file : c.calib_extrinsics,
-                                               size.width > 0 ? size.width : c.width_px,
-                                               size.height > 0 ? size.height : c.height_px, c.calib_t_unit_mm);
+    calib = io::read_opencv_stereo_calibration(
+        c.calib_file, c.calib_extrinsics.empty() ? c.calib_file : c.calib_extrinsics,
+        size.width > 0 ? size.width : c.width_px, size.height > 0 ? size.height : c.height_px,
+        c.calib_t_unit_mm);
   } else {
     calib = io::read_calibration(c.calib_file);
   }
-  if (!c.calib_file.empty() && calib.angle.width_px == 0) calib.angle = stereo::fit_angle_model(calib);
+  if (!c.calib_file.empty() && calib.angle.width_px == 0)
+    calib.angle = stereo::fit_angle_model(calib);
   if (size.width > 0 && (calib.left.width_px != size.width || calib.left.height_px != size.height))
-    throw ConfigError("calibration " + (c.calib_file.empty() ? std::string("(thesis hardware)") : c.calib_file) +
+    throw ConfigError("calibration " +
+                      (c.calib_file.empty() ? std::string("(thesis hardware)") : c.calib_file) +
                       " is for " + std::to_string(calib.left.width_px) + "x" +
                       std::to_string(calib.left.height_px) + " images, the source gives " +
                       std::to_string(size.width) + "x" + std::to_string(size.height));
@@ -237,7 +245,8 @@ class FeedingRun {
       calib_ = load_calibration(c_, source_->size());
       inputs_ = read_replay_inputs((fs::path(opt_.replay_dir) / "events.jsonl").string());
       for (const ReplayInput& in : inputs_)
-        if (in.kind == ReplayInput::Kind::end && opt_.max_duration_s <= 0 && in.t_s > 0) opt_.max_duration_s = in.t_s;
+        if (in.kind == ReplayInput::Kind::end && opt_.max_duration_s <= 0 && in.t_s > 0)
+          opt_.max_duration_s = in.t_s;
     } else if (c_.left.empty()) {
       calib_ = load_calibration(c_, {});
       source_ = make_scene_source(c_, calib_);
@@ -276,7 +285,8 @@ class FeedingRun {
   void open_recording(fs::path& events_path);
   void poll_recording(double t);
   void apply_scene_event(io::SceneEventKind kind, int count, double t);
-  void report_frame(const io::StereoFrame& f, const control::PairObservation& po, const StageTimes& st);
+  void report_frame(const io::StereoFrame& f, const control::PairObservation& po,
+                    const StageTimes& st);
   ReportThumb encode_thumb(std::size_t ring_slot);
   void write_report(const json& summary);
   void open_servo();
@@ -293,8 +303,9 @@ class FeedingRun {
   void note_truth(const io::StereoFrame& f);
   void note_transition(const control::Event& e);
   void note_tip(double t);
-  void publish(const io::StereoFrame& f, const control::PairObservation& po, const vision::DetectionResult& dl,
-               const vision::DetectionResult& dr, const StageTimes& st);
+  void publish(const io::StereoFrame& f, const control::PairObservation& po,
+               const vision::DetectionResult& dl, const vision::DetectionResult& dr,
+               const StageTimes& st);
   void poll_view();
   void annotate(const io::StereoFrame& f, const control::PairObservation& po,
                 const vision::DetectionResult& dl, const vision::DetectionResult& dr);
@@ -429,12 +440,15 @@ void FeedingRun::open_recording(fs::path& events_path) {
 void FeedingRun::poll_recording(double t) {
   std::string msg;
   if (recorder_ && recorder_->take_error(msg)) {
-    std::fprintf(stderr, "mealassist run: recording: %s (the run goes on; pairs are lost)\n", msg.c_str());
+    std::fprintf(stderr, "mealassist run: recording: %s (the run goes on; pairs are lost)\n",
+                 msg.c_str());
     log({{"t", t}, {"type", "recording"}, {"error", msg}});
   }
   if (!events_error_reported_ && !events_.good()) {
     events_error_reported_ = true;
-    std::fprintf(stderr, "mealassist run: %s: cannot be written any more (disk full or file too large); the run goes on\n",
+    std::fprintf(stderr,
+                 "mealassist run: %s: cannot be written any more (disk full or file too large); "
+                 "the run goes on\n",
                  events_path_.c_str());
   }
 }
@@ -452,7 +466,8 @@ ReportThumb FeedingRun::encode_thumb(std::size_t slot) {
 
 // One processed pair into the report: its thumbnail (into the ring, and to the safety events
 // still waiting for the pairs after them), the plotted values, the latency.
-void FeedingRun::report_frame(const io::StereoFrame& f, const control::PairObservation& po, const StageTimes& st) {
+void FeedingRun::report_frame(const io::StereoFrame& f, const control::PairObservation& po,
+                              const StageTimes& st) {
   ReportData& r = *report_;
   Thumb& th = thumb_ring_[thumb_next_];
   const int w = 160, h = std::max(1, f.left.rows * 160 / std::max(1, f.left.cols));
@@ -493,11 +508,13 @@ void FeedingRun::open_servo() {
     // The simulated arm starts parked at home (a real arm is read back and brought home slowly).
     const arm::JointTarget home = arm_.solve_planar(c_.motion.home_tip_mm);
     if (home.ok())
-      for (int j = 0; j < arm::kJointCount; ++j) sc.start_positions[c_.bus.ids[static_cast<std::size_t>(j)]] = home.counts[j];
+      for (int j = 0; j < arm::kJointCount; ++j)
+        sc.start_positions[c_.bus.ids[static_cast<std::size_t>(j)]] = home.counts[j];
     // Every frame the board receives is checked against the safe range as it arrives (ICS
     // position commands: 0x80 | id, then the 14-bit position; 0 = free).
     sc.on_frame = [this](const servo::Bytes& fr) {
-      if (c_.bus.protocol != servo::Protocol::kIcs || fr.size() != 3 || (fr[0] & 0xE0) != 0x80) return;
+      if (c_.bus.protocol != servo::Protocol::kIcs || fr.size() != 3 || (fr[0] & 0xE0) != 0x80)
+        return;
       const int pos = (fr[1] << 7) | fr[2];
       if (pos != 0 && !c_.bus.safe.contains(pos)) board_outside_.fetch_add(1);
     };
@@ -511,12 +528,18 @@ void FeedingRun::open_servo() {
   servo::BusConfig bus = c_.bus;
   // The simulated board on simulated time: its replies come over a pseudo-terminal on this
   // machine, whose load is no servo fault (the time waited is wall time, not run time).
-  if (board_ && !source_->live()) bus.reply_timeout = std::max(bus.reply_timeout, std::chrono::microseconds(250000));
+  if (board_ && !source_->live())
+    bus.reply_timeout = std::max(bus.reply_timeout, std::chrono::microseconds(250000));
   bus_ = servo::make_bus(*port_, bus);
   bus_->set_logger([this](const servo::CommandRecord& r) {
-    json j{{"t", t_}, {"frame", frame_index_}, {"type", "servo"}, {"op", std::string(servo::to_string(r.op))},
-           {"attempt", r.attempt}, {"fault", std::string(servo::to_string(r.fault))},
-           {"tx", servo::to_hex(r.tx)}, {"round_trip_us", r.round_trip.count()}};
+    json j{{"t", t_},
+           {"frame", frame_index_},
+           {"type", "servo"},
+           {"op", std::string(servo::to_string(r.op))},
+           {"attempt", r.attempt},
+           {"fault", std::string(servo::to_string(r.fault))},
+           {"tx", servo::to_hex(r.tx)},
+           {"round_trip_us", r.round_trip.count()}};
     json targets = json::array();
     for (const auto& tg : r.targets) targets.push_back({tg.id, tg.counts});
     j["targets"] = targets;
@@ -531,16 +554,18 @@ arm::JointAngles FeedingRun::read_arm_pose() {
     const int id = c_.bus.ids[static_cast<std::size_t>(j)];
     const servo::BusResult r = bus_->read_position(id);
     if (!r.ok() || !r.position_counts)
-      throw DeviceError("servo " + std::to_string(id) + " on " + port_->name() +
-                        ": its position cannot be read (" + r.detail +
-                        "); nothing was moved. Check power and wiring, then `mealassist servo ping`.");
+      throw DeviceError(
+          "servo " + std::to_string(id) + " on " + port_->name() +
+          ": its position cannot be read (" + r.detail +
+          "); nothing was moved. Check power and wiring, then `mealassist servo ping`.");
     counts.counts[static_cast<std::size_t>(j)] = *r.position_counts;
   }
   const arm::JointAngles q = arm_.angles_from_counts(counts);
   const arm::JointTarget chk = arm_.check(q);
   if (!chk.ok())
-    throw DeviceError("the arm stands outside its limits (" + std::string(arm::to_string(chk.reason)) +
-                      ", joint " + std::to_string(chk.joint) + "); nothing was moved: bring it inside by hand");
+    throw DeviceError("the arm stands outside its limits (" +
+                      std::string(arm::to_string(chk.reason)) + ", joint " +
+                      std::to_string(chk.joint) + "); nothing was moved: bring it inside by hand");
   return q;
 }
 
@@ -575,9 +600,11 @@ void FeedingRun::send(const arm::ServoCounts& counts, double t) {
   // Only the latest bite can still wait for its approach or withdrawal command.
   if (!bites_.empty() && !bites_.back().done) {
     BiteRecord& b = bites_.back();
-    if (b.approach_cmd_s < 0 && b.open_truth_s >= -0.5 && controller_->state() == State::approaching)
+    if (b.approach_cmd_s < 0 && b.open_truth_s >= -0.5 &&
+        controller_->state() == State::approaching)
       b.approach_cmd_s = t;
-    if (b.withdraw_cmd_s < 0 && (b.close_truth_s >= 0 || b.close_pending) && controller_->state() == State::retracting)
+    if (b.withdraw_cmd_s < 0 && (b.close_truth_s >= 0 || b.close_pending) &&
+        controller_->state() == State::retracting)
       b.withdraw_cmd_s = t;
   }
   for (const auto& r : res) {
@@ -595,23 +622,28 @@ void FeedingRun::step_controller(const control::Input& in) {
   if (report_ && static_cast<int>(controller_->state()) != last_report_state_) {
     last_report_state_ = static_cast<int>(controller_->state());
     if (report_->states.size() < 100000)
-      report_->states.emplace_back(report_->states.empty() ? 0.0 : in.t_s, static_cast<std::uint8_t>(last_report_state_));
+      report_->states.emplace_back(report_->states.empty() ? 0.0 : in.t_s,
+                                   static_cast<std::uint8_t>(last_report_state_));
   }
 }
 
 void FeedingRun::apply_output(const control::Output& out, double t) {
   for (const control::Event& e : out.event_list()) {
-    json j{{"t", t}, {"frame", frame_index_}, {"type", "controller"},
-           {"event", e.kind == control::EventKind::transition      ? "transition"
+    json j{{"t", t},
+           {"frame", frame_index_},
+           {"type", "controller"},
+           {"event", e.kind == control::EventKind::transition       ? "transition"
                      : e.kind == control::EventKind::baseline_ready ? "baseline_ready"
                      : e.kind == control::EventKind::target_refused ? "target_refused"
                                                                     : "bite_done"},
-           {"from", std::string(control::to_string(e.from))}, {"to", std::string(control::to_string(e.to))},
+           {"from", std::string(control::to_string(e.from))},
+           {"to", std::string(control::to_string(e.to))},
            {"trigger", std::string(control::to_string(e.trigger))}};
     if (e.kind == control::EventKind::target_refused) {
       j["refusal"] = arm::to_string(e.refusal);
       // One entry per episode: the same refusal repeats on every frame the mouth stays open.
-      if (refusals_.empty() || t - last_refusal_t_ > 0.25 || refusals_.back()["refusal"] != j["refusal"])
+      if (refusals_.empty() || t - last_refusal_t_ > 0.25 ||
+          refusals_.back()["refusal"] != j["refusal"])
         refusals_.push_back(j);
       last_refusal_t_ = t;
     }
@@ -627,8 +659,13 @@ void FeedingRun::apply_output(const control::Output& out, double t) {
   }
   if (out.new_goal) {
     const control::MotionStatus s = exec_->start(out.goal, t);
-    log({{"t", t}, {"frame", frame_index_}, {"type", "goal"}, {"kind", std::string(control::to_string(out.goal.kind))},
-         {"id", out.goal.id}, {"tip", {out.goal.tip_mm.x_mm, out.goal.tip_mm.y_mm}}, {"refused", s.refused},
+    log({{"t", t},
+         {"frame", frame_index_},
+         {"type", "goal"},
+         {"kind", std::string(control::to_string(out.goal.kind))},
+         {"id", out.goal.id},
+         {"tip", {out.goal.tip_mm.x_mm, out.goal.tip_mm.y_mm}},
+         {"refused", s.refused},
          {"refusal", arm::to_string(s.refusal)}});
     if (out.goal.kind == control::MotionKind::standoff) aim_truth_ = true_mouth_arm();
   }
@@ -636,9 +673,14 @@ void FeedingRun::apply_output(const control::Output& out, double t) {
 
 bool is_safety(Trigger t) {
   switch (t) {
-    case Trigger::face_lost: case Trigger::head_down: case Trigger::head_moved:
-    case Trigger::camera_stale: case Trigger::servo_fault: case Trigger::out_of_plane:
-    case Trigger::unreachable: case Trigger::cmd_estop:
+    case Trigger::face_lost:
+    case Trigger::head_down:
+    case Trigger::head_moved:
+    case Trigger::camera_stale:
+    case Trigger::servo_fault:
+    case Trigger::out_of_plane:
+    case Trigger::unreachable:
+    case Trigger::cmd_estop:
       return true;
     default:
       return false;
@@ -647,8 +689,9 @@ bool is_safety(Trigger t) {
 
 void FeedingRun::note_transition(const control::Event& e) {
   const double t = e.t_s;
-  const bool closing_fault = e.trigger == Trigger::mouth_closed_confirmed &&
-                             (e.from == State::approaching || e.from == State::pausing || e.from == State::entering);
+  const bool closing_fault =
+      e.trigger == Trigger::mouth_closed_confirmed &&
+      (e.from == State::approaching || e.from == State::pausing || e.from == State::entering);
   if (is_safety(e.trigger) || closing_fault) {
     if (!safety_.empty() && safety_.back().trigger == e.trigger && safety_.back().from == e.from &&
         e.from == e.to && t - safety_.back().last_t_s < 0.25) {
@@ -669,8 +712,8 @@ void FeedingRun::note_transition(const control::Event& e) {
     auto recent = [t](double at) { return at >= 0 && at <= t + 1e-9 && t - at < 1.5 ? at : -1.0; };
     // The frame that shows it: the truth's first sign of a fault (whichever rule perception
     // caught it by), else the trigger's own moment.
-    const double truth_fault = std::max({recent(truth_.face_lost_at), recent(truth_.corrupt_at),
-                                         recent(truth_.head_down_at)});
+    const double truth_fault = std::max(
+        {recent(truth_.face_lost_at), recent(truth_.corrupt_at), recent(truth_.head_down_at)});
     switch (e.trigger) {
       case Trigger::face_lost:
         s.shown_s = std::max(recent(truth_.face_lost_at), recent(truth_.corrupt_at));
@@ -680,15 +723,27 @@ void FeedingRun::note_transition(const control::Event& e) {
         s.shown_s = recent(truth_.head_down_at);
         if (s.shown_s < 0) s.shown_s = perception_head_down_t_;
         break;
-      case Trigger::head_moved: s.shown_s = moved_shown_s_ >= 0 ? moved_shown_s_ : t; break;
+      case Trigger::head_moved:
+        s.shown_s = moved_shown_s_ >= 0 ? moved_shown_s_ : t;
+        break;
       case Trigger::out_of_plane:
         s.shown_s = e.from == State::waiting ? t : truth_fault;
         break;
-      case Trigger::camera_stale: s.shown_s = stale_shown_s_; break;
-      case Trigger::servo_fault: s.shown_s = fault_cmd_s_; break;
-      case Trigger::cmd_estop: s.shown_s = estop_s_ >= 0 ? estop_s_ : t; break;
-      case Trigger::mouth_closed_confirmed: s.shown_s = recent(truth_.closed_at); break;
-      default: s.shown_s = t; break;
+      case Trigger::camera_stale:
+        s.shown_s = stale_shown_s_;
+        break;
+      case Trigger::servo_fault:
+        s.shown_s = fault_cmd_s_;
+        break;
+      case Trigger::cmd_estop:
+        s.shown_s = estop_s_ >= 0 ? estop_s_ : t;
+        break;
+      case Trigger::mouth_closed_confirmed:
+        s.shown_s = recent(truth_.closed_at);
+        break;
+      default:
+        s.shown_s = t;
+        break;
     }
     if (s.shown_s < 0) s.shown_s = truth_fault >= 0 ? truth_fault : t;
     if (s.outcome == control::Outcome::hold || s.outcome == control::Outcome::stay) {
@@ -701,7 +756,7 @@ void FeedingRun::note_transition(const control::Event& e) {
       ReportSafety rs;
       rs.t_s = s.t_s;
       rs.frame = s.frame;
-      if (report_->safety.size() < 24) {  // thumbnails of the first 24 events
+      if (report_->safety.size() < 24) {                        // thumbnails of the first 24 events
         for (std::size_t k = 0; k < thumb_ring_.size(); ++k) {  // the ring, oldest first
           const std::size_t slot = (thumb_next_ + k) % thumb_ring_.size();
           if (thumb_ring_[slot].frame >= 0) rs.thumbs.push_back(encode_thumb(slot));
@@ -745,7 +800,8 @@ void FeedingRun::note_transition(const control::Event& e) {
 arm::PlanarPointMm FeedingRun::true_tip() {
   arm::ServoCounts counts;
   for (int j = 0; j < arm::kJointCount; ++j)
-    counts.counts[static_cast<std::size_t>(j)] = board_->position(c_.bus.ids[static_cast<std::size_t>(j)]);
+    counts.counts[static_cast<std::size_t>(j)] =
+        board_->position(c_.bus.ids[static_cast<std::size_t>(j)]);
   return arm_.forward(arm_.angles_from_counts(counts)).tip;
 }
 
@@ -774,12 +830,14 @@ void FeedingRun::update_spoon() {
   if (!scene_ || !board_) return;
   arm::ServoCounts counts;
   for (int j = 0; j < arm::kJointCount; ++j)
-    counts.counts[static_cast<std::size_t>(j)] = board_->position(c_.bus.ids[static_cast<std::size_t>(j)]);
+    counts.counts[static_cast<std::size_t>(j)] =
+        board_->position(c_.bus.ids[static_cast<std::size_t>(j)]);
   const arm::ArmPose p = arm_.forward(arm_.angles_from_counts(counts));
   io::SpoonPose sp;
   sp.present = true;
   for (const arm::PlanarPointMm& q : {arm::PlanarPointMm{0, 0}, p.elbow, p.wrist, p.tip}) {
-    const arm::CameraPointMm cp = arm_.config().camera_to_arm.inverse(arm::ArmPointMm{q.x_mm, q.y_mm, 0.0});
+    const arm::CameraPointMm cp =
+        arm_.config().camera_to_arm.inverse(arm::ArmPointMm{q.x_mm, q.y_mm, 0.0});
     sp.points.push_back({cp.x_mm, cp.y_mm, cp.z_mm});
   }
   scene_->set_spoon(sp);
@@ -789,15 +847,19 @@ void FeedingRun::update_spoon() {
 // a margin: the patch match leaves those pixels out. Sizes: links 6 mm in radius, the spoon's
 // handle 2.5 mm and its bowl 35 x 22 mm at the tip, each with 2 mm to spare.
 void FeedingRun::mask_spoon(control::ViewFeatures& left, control::ViewFeatures& right) const {
-  constexpr double kMarginMm = 2.0, kLinkMm = 6.0, kHandleMm = 2.5, kBowlHalfWidthMm = 11.0, kBowlLengthMm = 35.0;
+  constexpr double kMarginMm = 2.0, kLinkMm = 6.0, kHandleMm = 2.5, kBowlHalfWidthMm = 11.0,
+                   kBowlLengthMm = 35.0;
   const arm::ArmPose p = arm_.forward(exec_->commanded());
   const double dir = p.tool_angle_rad;
-  const arm::PlanarPointMm bowl_back{p.tip.x_mm - kBowlLengthMm * std::cos(dir), p.tip.y_mm - kBowlLengthMm * std::sin(dir)};
+  const arm::PlanarPointMm bowl_back{p.tip.x_mm - kBowlLengthMm * std::cos(dir),
+                                     p.tip.y_mm - kBowlLengthMm * std::sin(dir)};
   struct Part {
     arm::PlanarPointMm a, b;
     double radius_mm;
   };
-  const Part parts[] = {{{0, 0}, p.elbow, kLinkMm}, {p.elbow, p.wrist, kLinkMm}, {p.wrist, p.tip, kHandleMm},
+  const Part parts[] = {{{0, 0}, p.elbow, kLinkMm},
+                        {p.elbow, p.wrist, kLinkMm},
+                        {p.wrist, p.tip, kHandleMm},
                         {bowl_back, p.tip, kBowlHalfWidthMm}};
   left.mask_count = right.mask_count = 0;
   for (const Part& part : parts) {
@@ -808,8 +870,10 @@ void FeedingRun::mask_spoon(control::ViewFeatures& left, control::ViewFeatures& 
     if (!pa.visible || !pb.visible) continue;
     const double z = std::max(50.0, std::min(ca.z_mm, cb.z_mm));
     const double r = calib_.left.fx_px * (part.radius_mm + kMarginMm) / z;
-    left.mask[static_cast<std::size_t>(left.mask_count++)] = {{pa.left.x_px, pa.left.y_px}, {pb.left.x_px, pb.left.y_px}, r};
-    right.mask[static_cast<std::size_t>(right.mask_count++)] = {{pa.right.x_px, pa.right.y_px}, {pb.right.x_px, pb.right.y_px}, r};
+    left.mask[static_cast<std::size_t>(left.mask_count++)] = {
+        {pa.left.x_px, pa.left.y_px}, {pb.left.x_px, pb.left.y_px}, r};
+    right.mask[static_cast<std::size_t>(right.mask_count++)] = {
+        {pa.right.x_px, pa.right.y_px}, {pb.right.x_px, pb.right.y_px}, r};
   }
 }
 
@@ -823,7 +887,8 @@ void FeedingRun::note_truth(const io::StereoFrame& f) {
     if (!truth_.mouth_open && tr.mouth_open) truth_.open_at = t;
     if (truth_.mouth_open && !tr.mouth_open) {
       truth_.closed_at = t;
-      if (!bites_.empty() && bites_.back().close_pending && t - bites_.back().withdraw_cmd_s < 1.0) {
+      if (!bites_.empty() && bites_.back().close_pending &&
+          t - bites_.back().withdraw_cmd_s < 1.0) {
         bites_.back().close_truth_s = t;
         bites_.back().close_pending = false;
       }
@@ -841,8 +906,8 @@ void FeedingRun::note_truth(const io::StereoFrame& f) {
   truth_.last = tr;
   if (aim_truth_ && moved_shown_s_ < 0) {
     const auto m = true_mouth_arm();
-    if (m && std::hypot(m->x_mm - aim_truth_->x_mm, m->y_mm - aim_truth_->y_mm, m->z_mm - aim_truth_->z_mm) >
-                 c_.controller.head_move_limit_mm)
+    if (m && std::hypot(m->x_mm - aim_truth_->x_mm, m->y_mm - aim_truth_->y_mm,
+                        m->z_mm - aim_truth_->z_mm) > c_.controller.head_move_limit_mm)
       moved_shown_s_ = t;
   }
   if (controller_->state() == State::waiting) {
@@ -916,15 +981,24 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
   // fast as possible (--fast) the processing takes no simulated time, so results do not
   // depend on the machine's load.
   if (!source_->live() && c_.realtime) busy_until_ = t + (w4 - w0);
-  json rec{{"t", t}, {"frame", f.index}, {"type", "frame"}, {"verdict", std::string(control::to_string(po.verdict))},
-       {"mouth", {po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm}},
-       {"opening", std::isfinite(po.obs.opening) ? po.obs.opening : -1.0}, {"epipolar_px", po.epipolar_px}, {"match", po.match_score},
-       {"mouth_px", {fl.mouth.x, fl.mouth.y, fr.mouth.x, fr.mouth.y}},
-       {"state", std::string(control::to_string(controller_->state()))}, {"ms", st.total_ms}};
+  json rec{
+      {"t", t},
+      {"frame", f.index},
+      {"type", "frame"},
+      {"verdict", std::string(control::to_string(po.verdict))},
+      {"mouth", {po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm}},
+      {"opening", std::isfinite(po.obs.opening) ? po.obs.opening : -1.0},
+      {"epipolar_px", po.epipolar_px},
+      {"match", po.match_score},
+      {"mouth_px", {fl.mouth.x, fl.mouth.y, fr.mouth.x, fr.mouth.y}},
+      {"state", std::string(control::to_string(controller_->state()))},
+      {"ms", st.total_ms}};
   if (f.has_truth) {  // the scene's truth beside what perception made of it (never fed back)
     const auto& m = f.truth.mouth_rig_mm;
-    rec["truth"] = {{"mouth", {m.x_mm, m.y_mm, m.z_mm}}, {"opening", f.truth.opening_ratio},
-                    {"open", f.truth.mouth_open}, {"visible", f.truth.face_visible}};
+    rec["truth"] = {{"mouth", {m.x_mm, m.y_mm, m.z_mm}},
+                    {"opening", f.truth.opening_ratio},
+                    {"open", f.truth.mouth_open},
+                    {"visible", f.truth.face_visible}};
   }
   log(rec);
   if (report_) report_frame(f, po, st);
@@ -960,7 +1034,10 @@ void FeedingRun::poll_view() {
   if (!opt_.view) return;
   if (const auto cmd = opt_.view->take_command()) {
     pending_ = *cmd;
-    log({{"t", t_}, {"type", "command"}, {"command", std::string(control::to_string(*cmd))}, {"from", "view"}});
+    log({{"t", t_},
+         {"type", "command"},
+         {"command", std::string(control::to_string(*cmd))},
+         {"from", "view"}});
   }
   if (const auto change = opt_.view->take_settings()) {
     control::ControllerConfig c = controller_->config();
@@ -982,7 +1059,8 @@ void FeedingRun::poll_view() {
 void FeedingRun::tick(double t) {
   poll_view();
   poll_recording(t);
-  if (last_frame_t_ >= 0 && t - last_frame_t_ > source_->period_s() * 1.5 && stale_shown_s_ < last_frame_t_)
+  if (last_frame_t_ >= 0 && t - last_frame_t_ > source_->period_s() * 1.5 &&
+      stale_shown_s_ < last_frame_t_)
     stale_shown_s_ = last_frame_t_ + source_->period_s();
   control::Input in;
   in.t_s = t;
@@ -1008,7 +1086,8 @@ void FeedingRun::apply_scene_events(double t) {
     const ReplayInput& in = inputs_[next_input_++];
     if (in.kind == ReplayInput::Kind::command) {
       for (int k = 0; k <= static_cast<int>(control::Command::release); ++k)
-        if (control::to_string(static_cast<control::Command>(k)) == in.name) pending_ = static_cast<control::Command>(k);
+        if (control::to_string(static_cast<control::Command>(k)) == in.name)
+          pending_ = static_cast<control::Command>(k);
       log({{"t", t}, {"type", "command"}, {"command", in.name}, {"from", "recording"}});
     } else if (in.kind == ReplayInput::Kind::scene_event) {
       for (int k = 0; k <= static_cast<int>(io::SceneEventKind::release); ++k)
@@ -1026,24 +1105,30 @@ void FeedingRun::apply_scene_events(double t) {
 
 void FeedingRun::apply_scene_event(io::SceneEventKind kind, int count, double t) {
   {
-    log({{"t", t}, {"type", "scene_event"}, {"kind", std::string(io::to_string(kind))}, {"count", count}});
+    log({{"t", t},
+         {"type", "scene_event"},
+         {"kind", std::string(io::to_string(kind))},
+         {"count", count}});
     switch (kind) {
       case io::SceneEventKind::estop:
         pending_ = control::Command::estop;
         estop_s_ = t;
         break;
-      case io::SceneEventKind::release: pending_ = control::Command::release; break;
+      case io::SceneEventKind::release:
+        pending_ = control::Command::release;
+        break;
       case io::SceneEventKind::servo_silence:
       case io::SceneEventKind::servo_garbage:
         if (board_) {
           servo::SimFault f;
           f.kind = kind == io::SceneEventKind::servo_silence ? servo::SimFaultKind::kSilence
-                                                            : servo::SimFaultKind::kGarbage;
+                                                             : servo::SimFaultKind::kGarbage;
           f.count = count;
           board_->inject(f);
         }
         break;
-      default: break;  // camera events are the source's
+      default:
+        break;  // camera events are the source's
     }
   }
 }
@@ -1138,27 +1223,34 @@ void FeedingRun::annotate(const io::StereoFrame& f, const control::PairObservati
     const int dx = v * f.left.cols;
     if (!r.shape_found) continue;
     for (std::size_t k = 0; k < r.shape.size(); ++k) {
-      const cv::Scalar c = k >= 48 ? cv::Scalar(0, 0, 255) : (k >= 31 && k <= 35) ? cv::Scalar(255, 0, 255)
-                                                                                   : cv::Scalar(0, 255, 0);
-      cv::circle(canvas, {static_cast<int>(r.shape[k].x) + dx, static_cast<int>(r.shape[k].y)}, 2, c, cv::FILLED);
+      const cv::Scalar c = k >= 48                ? cv::Scalar(0, 0, 255)
+                           : (k >= 31 && k <= 35) ? cv::Scalar(255, 0, 255)
+                                                  : cv::Scalar(0, 255, 0);
+      cv::circle(canvas, {static_cast<int>(r.shape[k].x) + dx, static_cast<int>(r.shape[k].y)}, 2,
+                 c, cv::FILLED);
     }
   }
   const std::string state(control::to_string(controller_->state()));
-  const cv::Scalar colour = controller_->state() == State::stopped ? cv::Scalar(0, 0, 255) : cv::Scalar(40, 220, 40);
+  const cv::Scalar colour =
+      controller_->state() == State::stopped ? cv::Scalar(0, 0, 255) : cv::Scalar(40, 220, 40);
   cv::putText(canvas, state + "  bites " + std::to_string(controller_->bites_completed()), {10, 24},
               cv::FONT_HERSHEY_SIMPLEX, 0.7, colour, 2);
   char line[160];
   std::snprintf(line, sizeof line, "t %.2f s  mouth (%.0f, %.0f, %.0f) mm  opening %.2f  %s", f.t_s,
                 po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm,
-                std::isfinite(po.obs.opening) ? po.obs.opening : -1.0, std::string(control::to_string(po.verdict)).c_str());
-  cv::putText(canvas, line, {10, f.left.rows - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1);
+                std::isfinite(po.obs.opening) ? po.obs.opening : -1.0,
+                std::string(control::to_string(po.verdict)).c_str());
+  cv::putText(canvas, line, {10, f.left.rows - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255},
+              1);
   if (po.obs.mouth_valid) {
-    const stereo::StereoProjection pr = model_->project(
-        {po.mouth_raw_mm.x_mm, po.mouth_raw_mm.y_mm, po.mouth_raw_mm.z_mm});
+    const stereo::StereoProjection pr =
+        model_->project({po.mouth_raw_mm.x_mm, po.mouth_raw_mm.y_mm, po.mouth_raw_mm.z_mm});
     if (pr.visible) {
-      cv::circle(canvas, {static_cast<int>(pr.left.x_px), static_cast<int>(pr.left.y_px)}, 6, {0, 255, 255}, 2);
-      cv::circle(canvas, {static_cast<int>(pr.right.x_px) + f.left.cols, static_cast<int>(pr.right.y_px)}, 6,
+      cv::circle(canvas, {static_cast<int>(pr.left.x_px), static_cast<int>(pr.left.y_px)}, 6,
                  {0, 255, 255}, 2);
+      cv::circle(canvas,
+                 {static_cast<int>(pr.right.x_px) + f.left.cols, static_cast<int>(pr.right.y_px)},
+                 6, {0, 255, 255}, 2);
     }
   }
   video_->push(std::move(canvas));
@@ -1181,9 +1273,11 @@ void FeedingRun::status_line(double t, bool final_line) {
   const auto& m = last_obs_.obs.mouth_cam_mm;
   const double fps = frames_processed_ / std::max(1e-3, t);
   const double lat = last_times_.total_ms;
-  std::fprintf(stderr, "\r[%6.1f s] %-11s bites %d  fps %4.1f  dropped %d  mouth (%4.0f,%4.0f,%4.0f) mm  open %.2f  latency %.2f ms ",
-               t, std::string(control::to_string(controller_->state())).c_str(), controller_->bites_completed(), fps,
-               frames_dropped_, m.x_mm, m.y_mm, m.z_mm,
+  std::fprintf(stderr,
+               "\r[%6.1f s] %-11s bites %d  fps %4.1f  dropped %d  mouth (%4.0f,%4.0f,%4.0f) mm  "
+               "open %.2f  latency %.2f ms ",
+               t, std::string(control::to_string(controller_->state())).c_str(),
+               controller_->bites_completed(), fps, frames_dropped_, m.x_mm, m.y_mm, m.z_mm,
                std::isfinite(last_obs_.obs.opening) ? last_obs_.obs.opening : 0.0, lat);
   if (final_line) std::fputc('\n', stderr);
 }
@@ -1195,66 +1289,103 @@ json FeedingRun::summary_json(double t_end) {
   j["duration_s"] = t_end;
   j["bites_completed"] = controller_->bites_completed();
   j["final_state"] = std::string(control::to_string(controller_->state()));
-  j["baseline"] = {{"learned", controller_->baseline().learned}, {"closed", controller_->baseline().closed},
-                   {"open", controller_->baseline().open}, {"open_on", controller_->baseline().open_on},
+  j["baseline"] = {{"learned", controller_->baseline().learned},
+                   {"closed", controller_->baseline().closed},
+                   {"open", controller_->baseline().open},
+                   {"open_on", controller_->baseline().open_on},
                    {"open_off", controller_->baseline().open_off}};
   json bites = json::array();
   for (const BiteRecord& b : bites_) {
     auto known = [](bool ok, double v) { return ok ? json(v) : json(nullptr); };
-    bites.push_back({{"number", b.number}, {"completed", b.done},
-                     {"standoff_error_mm", known(b.standoff_error_mm >= 0, b.standoff_error_mm)},
-                     {"standoff_error_xy_mm", {b.standoff_dx_mm, b.standoff_dy_mm}},
-                     {"standoff_height_mm", b.standoff_height_mm},
-                     {"entry_error_mm", known(b.entry_error_mm >= 0, b.entry_error_mm)},
-                     {"entry_error_xy_mm", b.entry_error_mm >= 0 ? json{b.deepest_x_err_mm, b.deepest_y_mm - b.deepest_expected_y_mm} : json(nullptr)},
-                     {"open_reaction_ms", known(b.approach_cmd_s >= 0 && b.open_truth_s >= 0, (b.approach_cmd_s - b.open_truth_s) * 1e3)},
-                     {"close_reaction_ms", known(b.withdraw_cmd_s >= 0 && b.close_truth_s >= 0, (b.withdraw_cmd_s - b.close_truth_s) * 1e3)}});
+    bites.push_back(
+        {{"number", b.number},
+         {"completed", b.done},
+         {"standoff_error_mm", known(b.standoff_error_mm >= 0, b.standoff_error_mm)},
+         {"standoff_error_xy_mm", {b.standoff_dx_mm, b.standoff_dy_mm}},
+         {"standoff_height_mm", b.standoff_height_mm},
+         {"entry_error_mm", known(b.entry_error_mm >= 0, b.entry_error_mm)},
+         {"entry_error_xy_mm",
+          b.entry_error_mm >= 0 ? json{b.deepest_x_err_mm, b.deepest_y_mm - b.deepest_expected_y_mm}
+                                : json(nullptr)},
+         {"open_reaction_ms", known(b.approach_cmd_s >= 0 && b.open_truth_s >= 0,
+                                    (b.approach_cmd_s - b.open_truth_s) * 1e3)},
+         {"close_reaction_ms", known(b.withdraw_cmd_s >= 0 && b.close_truth_s >= 0,
+                                     (b.withdraw_cmd_s - b.close_truth_s) * 1e3)}});
   }
   j["bites"] = bites;
   json safety = json::array();
   for (const SafetyRecord& s : safety_) {
-    safety.push_back({{"t_s", s.t_s}, {"frame", s.frame}, {"trigger", std::string(control::to_string(s.trigger))},
-                      {"from", std::string(control::to_string(s.from))}, {"to", std::string(control::to_string(s.to))},
-                      {"outcome", std::string(control::to_string(s.outcome))}, {"shown_s", s.shown_s},
-                      {"response_s", s.response_s}, {"repeats", s.repeats},
-                      {"reaction_ms", s.response_s >= 0 ? (s.response_s - s.shown_s) * 1e3 : -1.0}});
+    safety.push_back(
+        {{"t_s", s.t_s},
+         {"frame", s.frame},
+         {"trigger", std::string(control::to_string(s.trigger))},
+         {"from", std::string(control::to_string(s.from))},
+         {"to", std::string(control::to_string(s.to))},
+         {"outcome", std::string(control::to_string(s.outcome))},
+         {"shown_s", s.shown_s},
+         {"response_s", s.response_s},
+         {"repeats", s.repeats},
+         {"reaction_ms", s.response_s >= 0 ? (s.response_s - s.shown_s) * 1e3 : -1.0}});
   }
   j["safety_events"] = safety;
   j["targets_refused"] = refusals_;
-  j["frames"] = {{"seen", frames_seen_}, {"processed", frames_processed_}, {"dropped_busy", frames_dropped_},
+  j["frames"] = {{"seen", frames_seen_},
+                 {"processed", frames_processed_},
+                 {"dropped_busy", frames_dropped_},
                  {"lost_by_source", frames_without_pair_}};
   json stages;
   auto pct = [](const TimeHistogram& h) {
-    return json{{"p50", h.percentile(0.5)}, {"p90", h.percentile(0.9)}, {"p99", h.percentile(0.99)}, {"max", h.max()}};
+    return json{{"p50", h.percentile(0.5)},
+                {"p90", h.percentile(0.9)},
+                {"p99", h.percentile(0.99)},
+                {"max", h.max()}};
   };
-  const char* names[] = {"detect_left_ms", "detect_right_ms", "observe_ms", "control_ms", "frame_to_command_ms"};
+  const char* names[] = {"detect_left_ms", "detect_right_ms", "observe_ms", "control_ms",
+                         "frame_to_command_ms"};
   for (std::size_t k = 0; k < stage_hist_.size(); ++k) stages[names[k]] = pct(stage_hist_[k]);
   j["stage_times"] = stages;
-  j["servo"] = {{"port", port_->name()}, {"simulated", board_ != nullptr}, {"commands", commands_sent_},
-                {"failed_commands", command_faults_}, {"outside_limits_sent", outside_limits_}};
+  j["servo"] = {{"port", port_->name()},
+                {"simulated", board_ != nullptr},
+                {"commands", commands_sent_},
+                {"failed_commands", command_faults_},
+                {"outside_limits_sent", outside_limits_}};
   if (board_) {
     const int outside = board_outside_.load();
     j["servo"]["board_frames_received"] = board_->frames_received();
     j["servo"]["board_positions_outside_limits"] = outside;
     outside_limits_ += outside;
   }
-  if (video_) j["video"] = {{"path", video_->path()}, {"frames_written", video_->written()}, {"frames_dropped", video_->dropped()}};
+  if (video_)
+    j["video"] = {{"path", video_->path()},
+                  {"frames_written", video_->written()},
+                  {"frames_dropped", video_->dropped()}};
   j["event_log"] = events_path_;
-  if (!events_.good()) j["event_log_error"] = events_path_ + ": not all of it was written (disk full or file too large)";
+  if (!events_.good())
+    j["event_log_error"] =
+        events_path_ + ": not all of it was written (disk full or file too large)";
   if (recorder_) {
     const io::RecordingStatus rs = recorder_->status();
-    j["recording"] = {{"dir", recorder_->dir()}, {"pairs_pushed", rs.pushed}, {"pairs_written", rs.written},
-                      {"pairs_dropped", rs.dropped}, {"write_errors", rs.write_errors},
-                      {"first_error", rs.first_error}, {"png_bytes", rs.bytes}};
+    j["recording"] = {{"dir", recorder_->dir()},
+                      {"pairs_pushed", rs.pushed},
+                      {"pairs_written", rs.written},
+                      {"pairs_dropped", rs.dropped},
+                      {"write_errors", rs.write_errors},
+                      {"first_error", rs.first_error},
+                      {"png_bytes", rs.bytes}};
   }
   if (replay_) {
     const io::RecordingInfo& ri = replay_->info();
-    j["replay"] = {{"recording", ri.dir}, {"recorded_source", ri.source}, {"recorded_live", ri.live},
-                   {"pairs_indexed", replay_->pairs()}, {"complete", replay_->end_note().empty()},
-                   {"stopped", replay_->end_note()}, {"inputs_fed", next_input_}};
+    j["replay"] = {{"recording", ri.dir},
+                   {"recorded_source", ri.source},
+                   {"recorded_live", ri.live},
+                   {"pairs_indexed", replay_->pairs()},
+                   {"complete", replay_->end_note().empty()},
+                   {"stopped", replay_->end_note()},
+                   {"inputs_fed", next_input_}};
   }
   json mem = json::array();
-  for (const MemorySample& m : memory_) mem.push_back({{"t_s", m.t_s}, {"private_dirty_kb", m.private_dirty_kb}, {"rss_kb", m.rss_kb}});
+  for (const MemorySample& m : memory_)
+    mem.push_back({{"t_s", m.t_s}, {"private_dirty_kb", m.private_dirty_kb}, {"rss_kb", m.rss_kb}});
   j["memory"] = mem;
   return j;
 }
@@ -1264,8 +1395,10 @@ RunResult FeedingRun::run() {
   wall_start_ = wall_s();
   home_first();
   if (c_.auto_start) pending_ = control::Command::start;
-  if (source_->live()) loop_live();
-  else loop_sim();
+  if (source_->live())
+    loop_live();
+  else
+    loop_sim();
   status_line(t_, true);
   sample_memory(t_, true);
   if (opt_.view) opt_.view->on_end();
@@ -1273,15 +1406,18 @@ RunResult FeedingRun::run() {
     poll_recording(t_);
     const io::RecordingStatus rs = recorder_->finish();
     if (rs.write_errors > 0)
-      std::fprintf(stderr, "mealassist run: recording %s: %d pairs lost to write errors (first: %s)\n",
+      std::fprintf(stderr,
+                   "mealassist run: recording %s: %d pairs lost to write errors (first: %s)\n",
                    recorder_->dir().c_str(), rs.write_errors, rs.first_error.c_str());
   }
   if (replay_ && !replay_->end_note().empty())
-    std::fprintf(stderr, "mealassist replay: the recording is cut off: %s\n", replay_->end_note().c_str());
+    std::fprintf(stderr, "mealassist replay: the recording is cut off: %s\n",
+                 replay_->end_note().c_str());
   events_.flush();
   json s = summary_json(t_);
   RunResult r;
-  r.summary_path = opt_.summary_path.empty() ? (fs::path(c_.out_dir) / "summary.json").string() : opt_.summary_path;
+  r.summary_path = opt_.summary_path.empty() ? (fs::path(c_.out_dir) / "summary.json").string()
+                                             : opt_.summary_path;
   std::ofstream out(r.summary_path);
   if (!out) throw IoError(r.summary_path + ": cannot be written");
   out << s.dump(2) << '\n';
@@ -1298,9 +1434,11 @@ RunResult FeedingRun::run() {
     write_report(s);
     r.report_path = opt_.report_path;
   }
-  std::printf("mealassist %s: %s, %d bites in %.1f s, %d safety events, %d frames processed, %d dropped; "
-              "summary %s\n", replay_ ? "replay" : "run", source_->describe().c_str(), r.bites, t_, r.safety_events, frames_processed_,
-              frames_dropped_, r.summary_path.c_str());
+  std::printf(
+      "mealassist %s: %s, %d bites in %.1f s, %d safety events, %d frames processed, %d dropped; "
+      "summary %s\n",
+      replay_ ? "replay" : "run", source_->describe().c_str(), r.bites, t_, r.safety_events,
+      frames_processed_, frames_dropped_, r.summary_path.c_str());
   return r;
 }
 
@@ -1326,13 +1464,19 @@ void FeedingRun::write_report(const json& summary) {
   r.latency_p90_ms = lat.percentile(0.9);
   r.latency_p99_ms = lat.percentile(0.99);
   r.latency_max_ms = lat.max();
-  if (replay_ && !replay_->end_note().empty()) r.notes.push_back("The recording is cut off: " + replay_->end_note() + ".");
+  if (replay_ && !replay_->end_note().empty())
+    r.notes.push_back("The recording is cut off: " + replay_->end_note() + ".");
   if (replay_ && replay_->info().live)
-    r.notes.push_back("Recorded from cameras on the wall clock: the detections on each pair are those of the run; the "
-                      "controller's decisions are recomputed on the recorded timestamps with the simulated board.");
+    r.notes.push_back(
+        "Recorded from cameras on the wall clock: the detections on each pair are those of the "
+        "run; the "
+        "controller's decisions are recomputed on the recorded timestamps with the simulated "
+        "board.");
   if (summary.contains("recording") && summary["recording"]["write_errors"].get<int>() > 0)
-    r.notes.push_back("Recording: " + std::to_string(summary["recording"]["write_errors"].get<int>()) +
-                      " pairs lost to write errors (first: " + summary["recording"]["first_error"].get<std::string>() + ").");
+    r.notes.push_back(
+        "Recording: " + std::to_string(summary["recording"]["write_errors"].get<int>()) +
+        " pairs lost to write errors (first: " +
+        summary["recording"]["first_error"].get<std::string>() + ").");
   const json& se = summary["safety_events"];
   for (std::size_t i = 0; i < r.safety.size() && i < se.size(); ++i) {
     r.safety[i].trigger = se[i]["trigger"].get<std::string>();

@@ -9,11 +9,10 @@
 #include <cstdint>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "mealassist/arm/frames.hpp"
 #include "mealassist/control/controller.hpp"
@@ -44,7 +43,7 @@ struct BiteRecord {
   double standoff_error_mm = -1;  ///< tip vs true mouth - stand-off, in the arm's plane
   double standoff_height_mm = 0;  ///< the true mouth's height off the arm's plane there
   double standoff_dx_mm = 0, standoff_dy_mm = 0;  ///< tip minus where it should be, arm frame
-  double entry_error_mm = -1;     ///< tip at the deepest point vs true mouth + entry depth
+  double entry_error_mm = -1;  ///< tip at the deepest point vs true mouth + entry depth
   double deepest_y_mm = -std::numeric_limits<double>::infinity();
   double deepest_expected_y_mm = 0, deepest_x_err_mm = 0;
   bool done = false;
@@ -56,10 +55,10 @@ struct SafetyRecord {
   control::Trigger trigger = control::Trigger::none;
   control::State from = control::State::home, to = control::State::home;
   control::Outcome outcome = control::Outcome::none;
-  double shown_s = -1;      ///< when the truth (or, without truth, perception) first showed it
-  double response_s = -1;   ///< first servo command of the outcome (hold: the last one sent)
+  double shown_s = -1;     ///< when the truth (or, without truth, perception) first showed it
+  double response_s = -1;  ///< first servo command of the outcome (hold: the last one sent)
   bool response_pending = false;
-  double last_t_s = 0;      ///< the last step that repeated it (refusals repeat every frame)
+  double last_t_s = 0;  ///< the last step that repeated it (refusals repeat every frame)
   int repeats = 0;
 };
 
@@ -91,6 +90,5 @@ class TimeHistogram {
   std::uint64_t n_ = 0;
   double max_ = 0.0;
 };
-
 
 }  // namespace mealassist::app

@@ -18,7 +18,7 @@ struct ReportSample {
   float opening = -1;                  ///< filtered opening (-1: none)
   bool has_truth = false;
   float truth_opening = 0, truth_z_mm = 0;
-  std::uint8_t state = 0;              ///< control::State
+  std::uint8_t state = 0;  ///< control::State
 };
 
 /// A thumbnail of one pair (both views side by side, small), JPEG bytes in base64.
@@ -39,16 +39,16 @@ struct ReportSafety {
 };
 
 struct ReportData {
-  std::string title;                ///< "run: scene meal", "replay: recording ..."
+  std::string title;  ///< "run: scene meal", "replay: recording ..."
   std::string source;
   std::string generated_utc;
   double duration_s = 0;
   int bites = 0;
   std::string final_state;
   int frames_processed = 0, frames_dropped = 0;
-  std::vector<std::string> notes;   ///< e.g. where a cut-off recording stopped
-  std::vector<ReportSample> samples;  ///< decimated to at most kMaxSamples
-  int sample_stride = 1;            ///< every n-th pair kept
+  std::vector<std::string> notes;                       ///< e.g. where a cut-off recording stopped
+  std::vector<ReportSample> samples;                    ///< decimated to at most kMaxSamples
+  int sample_stride = 1;                                ///< every n-th pair kept
   std::vector<std::pair<double, std::uint8_t>> states;  ///< (t_s, state) at each change
   static constexpr int kLatencyBuckets = 500;  ///< 0.1 ms each (0..50 ms), the last one open
   std::array<std::uint32_t, kLatencyBuckets> latency_counts{};

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
@@ -31,10 +30,11 @@ namespace {
 
 void check(const CropConfig& cfg) {
   if (!(cfg.window_scale > 0) || !std::isfinite(cfg.window_scale))
-    throw ConfigError("crop window scale must be a positive number, got " + std::to_string(cfg.window_scale));
+    throw ConfigError("crop window scale must be a positive number, got " +
+                      std::to_string(cfg.window_scale));
   if (cfg.out_width <= 0 || cfg.out_height <= 0 || cfg.out_width * 3 != cfg.out_height * 4)
-    throw ConfigError("crop output must be 4:3 and non-empty, got " + std::to_string(cfg.out_width) + "x" +
-                      std::to_string(cfg.out_height));
+    throw ConfigError("crop output must be 4:3 and non-empty, got " +
+                      std::to_string(cfg.out_width) + "x" + std::to_string(cfg.out_height));
 }
 
 CropTransform make(int x0, int y0, int w, cv::Size image, const CropConfig& cfg) {
@@ -55,8 +55,8 @@ CropTransform crop_window(const cv::Rect2f& box, cv::Size image, const CropConfi
   w = std::max(w, 4);
   const double cx = box.x + box.width / 2.0, cy = box.y + box.height / 2.0;
   const int h = w / 4 * 3;
-  return make(static_cast<int>(std::lround(cx - w / 2.0)), static_cast<int>(std::lround(cy - h / 2.0)), w, image,
-              cfg);
+  return make(static_cast<int>(std::lround(cx - w / 2.0)),
+              static_cast<int>(std::lround(cy - h / 2.0)), w, image, cfg);
 }
 
 std::vector<CropTransform> face_free_views(cv::Size image, const CropConfig& cfg) {
@@ -66,12 +66,13 @@ std::vector<CropTransform> face_free_views(cv::Size image, const CropConfig& cfg
     int w = static_cast<int>(std::min(max_w, max_h * 4.0 / 3.0) / 4.0) * 4;
     w = std::max(w, 4);
     const int h = w / 4 * 3;
-    v.push_back(make(static_cast<int>(std::lround(cx - w / 2.0)), static_cast<int>(std::lround(cy - h / 2.0)), w,
-                     image, cfg));
+    v.push_back(make(static_cast<int>(std::lround(cx - w / 2.0)),
+                     static_cast<int>(std::lround(cy - h / 2.0)), w, image, cfg));
   };
   const double W = image.width, H = image.height;
   centred(W / 2, H / 2, W, H);
-  for (int q = 0; q < 4; ++q) centred(W * (q % 2 ? 0.75 : 0.25), H * (q / 2 ? 0.75 : 0.25), W / 2, H / 2);
+  for (int q = 0; q < 4; ++q)
+    centred(W * (q % 2 ? 0.75 : 0.25), H * (q / 2 ? 0.75 : 0.25), W / 2, H / 2);
   return v;
 }
 
@@ -88,7 +89,8 @@ cv::Mat render_crop(const cv::Mat& image, const CropTransform& t, const CropConf
     const int bottom = t.window.br().y - inside.br().y, right = t.window.br().x - inside.br().x;
     if (top || left || bottom || right)
       cv::copyMakeBorder(image(inside), window, top, bottom, left, right,
-                         cfg.pad_black ? cv::BORDER_CONSTANT : cv::BORDER_REPLICATE, cv::Scalar::all(0));
+                         cfg.pad_black ? cv::BORDER_CONSTANT : cv::BORDER_REPLICATE,
+                         cv::Scalar::all(0));
     else
       window = image(inside);
   }

@@ -1,10 +1,10 @@
 #include "mealassist/eval/dataset.hpp"
 
 #include <algorithm>
-#include <cstdint>
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <map>
 #include <set>
@@ -26,7 +26,8 @@ bool is_selfie_name(const std::string& stem) {
   const auto u = stem.find('_');
   if (u != 5 || u + 1 >= stem.size()) return false;
   const auto digits = [](char c) { return c >= '0' && c <= '9'; };
-  return std::all_of(stem.begin(), stem.begin() + 5, digits) && std::all_of(stem.begin() + 6, stem.end(), digits);
+  return std::all_of(stem.begin(), stem.begin() + 5, digits) &&
+         std::all_of(stem.begin() + 6, stem.end(), digits);
 }
 
 std::string trim(std::string_view s) {
@@ -55,7 +56,8 @@ std::string read_text(const fs::path& file) {
 }
 
 bool is_image_ext(const std::string& ext) {
-  static const std::set<std::string> kExt = {".jpg", ".jpeg", ".png", ".bmp", ".ppm", ".tif", ".tiff"};
+  static const std::set<std::string> kExt = {".jpg", ".jpeg", ".png", ".bmp",
+                                             ".ppm", ".tif",  ".tiff"};
   return kExt.count(lower(ext)) > 0;
 }
 
@@ -148,8 +150,8 @@ std::map<std::string, std::string> tag_attributes(const std::string& text, size_
       return attrs;
     }
     const size_t k0 = i;
-    while (i < text.size() && text[i] != '=' && !std::isspace(static_cast<unsigned char>(text[i])) &&
-           text[i] != '>')
+    while (i < text.size() && text[i] != '=' &&
+           !std::isspace(static_cast<unsigned char>(text[i])) && text[i] != '>')
       ++i;
     const std::string key = text.substr(k0, i - k0);
     while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
@@ -175,7 +177,8 @@ size_t find_tag(const std::string& text, const std::string& tag, size_t from) {
   const std::string open = "<" + tag;
   for (size_t p = text.find(open, from); p != std::string::npos; p = text.find(open, p + 1)) {
     const size_t q = p + open.size();
-    if (q < text.size() && (std::isspace(static_cast<unsigned char>(text[q])) || text[q] == '>' || text[q] == '/'))
+    if (q < text.size() &&
+        (std::isspace(static_cast<unsigned char>(text[q])) || text[q] == '>' || text[q] == '/'))
       return p;
   }
   return std::string::npos;
@@ -194,7 +197,8 @@ double attr_number(const std::map<std::string, std::string>& a, const std::strin
 }  // namespace
 
 std::vector<ImglabImage> parse_imglab(const std::string& text, const std::string& name) {
-  if (find_tag(text, "dataset", 0) == std::string::npos || find_tag(text, "images", 0) == std::string::npos)
+  if (find_tag(text, "dataset", 0) == std::string::npos ||
+      find_tag(text, "images", 0) == std::string::npos)
     throw IoError("'" + name + "' is not a dlib imglab dataset (no <dataset><images>)");
   std::vector<ImglabImage> images;
   try {
@@ -214,10 +218,12 @@ std::vector<ImglabImage> parse_imglab(const std::string& text, const std::string
         bool bself = false;
         const auto ba = tag_attributes(text, b, bend, bself);
         ImglabBox box;
-        box.box = cv::Rect2f(static_cast<float>(attr_number(ba, "left")), static_cast<float>(attr_number(ba, "top")),
+        box.box = cv::Rect2f(static_cast<float>(attr_number(ba, "left")),
+                             static_cast<float>(attr_number(ba, "top")),
                              static_cast<float>(attr_number(ba, "width")),
                              static_cast<float>(attr_number(ba, "height")));
-        if (box.box.width <= 0 || box.box.height <= 0) throw std::runtime_error("<box> with non-positive size");
+        if (box.box.width <= 0 || box.box.height <= 0)
+          throw std::runtime_error("<box> with non-positive size");
         const auto ig = ba.find("ignore");
         box.ignore = ig != ba.end() && ig->second != "0";
         size_t next = find_tag(text, "box", bend);
@@ -294,7 +300,8 @@ std::vector<MouthOpenRow> parse_mouth_open_csv(const std::string& text, const st
   if (header)
     for (size_t i = 0; i < header->size(); ++i) col[lower(trim((*header)[i]))] = i;
   for (const char* need : {"filename", "mouth_open", "points"})
-    if (!col.count(need)) throw IoError("'" + name + "' has no column '" + need + "' (not a mouth-open CSV)");
+    if (!col.count(need))
+      throw IoError("'" + name + "' has no column '" + need + "' (not a mouth-open CSV)");
   std::vector<MouthOpenRow> rows;
   int line_no = 1;
   while (std::getline(in, line)) {
@@ -332,7 +339,8 @@ std::vector<MouthOpenRow> parse_mouth_open_csv(const std::string& text, const st
       v.push_back(*d);
     }
     if (!ok || v.size() != 136) {
-      bad("points: expected 136 numbers, got " + (ok ? std::to_string(v.size()) : std::string("a non-number")));
+      bad("points: expected 136 numbers, got " +
+          (ok ? std::to_string(v.size()) : std::string("a non-number")));
       continue;
     }
     for (size_t i = 0; i < 68; ++i)
@@ -345,7 +353,9 @@ std::vector<MouthOpenRow> parse_mouth_open_csv(const std::string& text, const st
 // ---- folder loader ----
 namespace {
 
-std::string rel(const fs::path& p, const fs::path& root) { return fs::relative(p, root).generic_string(); }
+std::string rel(const fs::path& p, const fs::path& root) {
+  return fs::relative(p, root).generic_string();
+}
 
 std::optional<fs::path> image_beside(const fs::path& pts) {
   for (const char* ext : {".jpg", ".png", ".jpeg", ".JPG", ".PNG", ".JPEG"}) {
@@ -387,7 +397,8 @@ std::optional<fs::path> csv_image(const fs::path& csv_dir, const std::string& na
 
 Dataset load_dataset(const fs::path& dir) {
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw IoError("dataset '" + dir.string() + "' is not a readable folder");
+  if (!fs::is_directory(dir, ec))
+    throw IoError("dataset '" + dir.string() + "' is not a readable folder");
   Dataset ds;
   ds.root = dir;
   const fs::path root = fs::weakly_canonical(dir, ec);
@@ -395,7 +406,8 @@ Dataset load_dataset(const fs::path& dir) {
   if (ds.name.empty()) ds.name = fs::path(dir).lexically_normal().parent_path().filename().string();
 
   std::vector<fs::path> files;
-  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+  for (auto it =
+           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
        it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (ec) break;
     if (it->is_regular_file(ec)) files.push_back(it->path());
@@ -403,7 +415,7 @@ Dataset load_dataset(const fs::path& dir) {
   std::sort(files.begin(), files.end());
 
   std::set<std::string> formats;
-  std::set<fs::path> referenced;  // canonical image paths some annotation names
+  std::set<fs::path> referenced;                 // canonical image paths some annotation names
   std::map<fs::path, std::string> xml_boxes_of;  // image -> the XML whose boxes we kept
   const auto add_format = [&](const std::string& f) { formats.insert(f); };
 
@@ -468,7 +480,8 @@ Dataset load_dataset(const fs::path& dir) {
             ++k;
             if (b.ignore) continue;
             FaceSample s;
-            s.id = fs::relative(img, fs::weakly_canonical(dir)).generic_string() + "#" + std::to_string(k);
+            s.id = fs::relative(img, fs::weakly_canonical(dir)).generic_string() + "#" +
+                   std::to_string(k);
             s.image = img;
             s.face_box = b.box;
             ds.faces.push_back(std::move(s));
@@ -476,8 +489,9 @@ Dataset load_dataset(const fs::path& dir) {
           }
         }
         if (dup > 0 && kept == 0)
-          ds.skipped.push_back({r, "duplicate: its " + std::to_string(dup) +
-                                       " images were already read from another XML (boxes kept once)"});
+          ds.skipped.push_back(
+              {r, "duplicate: its " + std::to_string(dup) +
+                      " images were already read from another XML (boxes kept once)"});
         add_format("imglab-xml");
       } catch (const IoError& e) {
         ds.skipped.push_back({r, e.what()});
@@ -486,7 +500,8 @@ Dataset load_dataset(const fs::path& dir) {
       try {
         std::vector<CsvProblem> problems;
         const auto rows = parse_mouth_open_csv(read_text(f), r, problems);
-        for (const auto& p : problems) ds.skipped.push_back({r + ":" + std::to_string(p.line), p.reason});
+        for (const auto& p : problems)
+          ds.skipped.push_back({r + ":" + std::to_string(p.line), p.reason});
         for (const auto& row : rows) {
           std::string why;
           const auto found = csv_image(f.parent_path(), row.filename, root, why);
@@ -540,11 +555,11 @@ std::string face_annotation_problem(const FaceSample& s, cv::Size photo) {
   const cv::Rect2f& b = s.face_box;
   const double cx = b.x + b.width / 2.0, cy = b.y + b.height / 2.0;
   const double most = 2.0 * std::max(photo.width, photo.height);
-  if (!std::isfinite(cx) || !std::isfinite(cy) || !(b.width > 0) || !(b.height > 0) || cx < 0 || cy < 0 ||
-      cx > photo.width || cy > photo.height || b.width > most || b.height > most) {
+  if (!std::isfinite(cx) || !std::isfinite(cy) || !(b.width > 0) || !(b.height > 0) || cx < 0 ||
+      cy < 0 || cx > photo.width || cy > photo.height || b.width > most || b.height > most) {
     std::ostringstream m;
-    m << "face box " << b.width << " x " << b.height << " at (" << b.x << ", " << b.y << ") does not fit the "
-      << photo.width << " x " << photo.height << " photo";
+    m << "face box " << b.width << " x " << b.height << " at (" << b.x << ", " << b.y
+      << ") does not fit the " << photo.width << " x " << photo.height << " photo";
     return m.str();
   }
   if (s.landmarks) {

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <map>
 #include <new>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -22,11 +21,11 @@ const std::vector<std::string>& default_face_free_names() {
   // Blender_Suzanne (a face model), basketball1/2 and messi5 (people), blox and other grey
   // or synthetic pictures.
   static const std::vector<std::string> kNames = {
-      "fruits.jpg",  "building.jpg",     "home.jpg",   "baboon.jpg",       "apple.jpg",
-      "orange.jpg",  "board.jpg",        "smarties.png", "stuff.jpg",      "starry_night.jpg",
-      "aero1.jpg",   "aero3.jpg",        "leuvenA.jpg", "leuvenB.jpg",     "butterfly.jpg",
-      "squirrel_cls.jpg", "chicky_512.png", "rubberwhale1.png", "ela_original.jpg",
-      "licenseplate_motion.jpg"};
+      "fruits.jpg",     "building.jpg",     "home.jpg",         "baboon.jpg",
+      "apple.jpg",      "orange.jpg",       "board.jpg",        "smarties.png",
+      "stuff.jpg",      "starry_night.jpg", "aero1.jpg",        "aero3.jpg",
+      "leuvenA.jpg",    "leuvenB.jpg",      "butterfly.jpg",    "squirrel_cls.jpg",
+      "chicky_512.png", "rubberwhale1.png", "ela_original.jpg", "licenseplate_motion.jpg"};
   return kNames;
 }
 
@@ -37,7 +36,8 @@ bool has_own_annotations(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (!e.is_regular_file(ec)) continue;
     const auto ext = e.path().extension().string();
-    if (ext == ".pts" || ext == ".xml" || ext == ".csv" || e.path().filename() == "SOURCE.txt") return true;
+    if (ext == ".pts" || ext == ".xml" || ext == ".csv" || e.path().filename() == "SOURCE.txt")
+      return true;
   }
   return false;
 }
@@ -49,16 +49,20 @@ std::vector<const FaceSample*> take_evenly(const std::vector<FaceSample>& faces,
     for (const auto& f : faces) out.push_back(&f);
     return out;
   }
-  for (int i = 0; i < limit; ++i) out.push_back(&faces[static_cast<size_t>(i) * n / static_cast<size_t>(limit)]);
+  for (int i = 0; i < limit; ++i)
+    out.push_back(&faces[static_cast<size_t>(i) * n / static_cast<size_t>(limit)]);
   return out;
 }
 
-std::string light_bin(double r) { return r < 90 ? "light dark" : r < 160 ? "light normal" : "light bright"; }
+std::string light_bin(double r) {
+  return r < 90 ? "light dark" : r < 160 ? "light normal" : "light bright";
+}
 
 double median_red(const cv::Mat& bgr, const cv::Rect2f& box) {
   // The middle half of the box (cheeks, nose, mouth), inside the image.
-  cv::Rect r(static_cast<int>(box.x + box.width * 0.25f), static_cast<int>(box.y + box.height * 0.25f),
-             static_cast<int>(box.width * 0.5f), static_cast<int>(box.height * 0.5f));
+  cv::Rect r(static_cast<int>(box.x + box.width * 0.25f),
+             static_cast<int>(box.y + box.height * 0.25f), static_cast<int>(box.width * 0.5f),
+             static_cast<int>(box.height * 0.5f));
   r &= cv::Rect(0, 0, bgr.cols, bgr.rows);
   if (r.area() == 0) return 0.0;
   std::vector<int> hist(256, 0);
@@ -82,7 +86,8 @@ bool thesis_skin(const cv::Vec3b& p, const vision::SkinRule& k) {
   if (S == 0) return false;
   const double r = double(R) / S, g = double(G) / S, b = double(B) / S;
   return R < k.r_max && G < k.g_max && B < k.b_max && R - G > k.rg_min && R - k.rb_factor * B > 0 &&
-         G - B > k.gb_min && r > k.r_lo && r < k.r_hi && g > k.g_lo && g < k.g_hi && b > k.b_lo && b < k.b_hi;
+         G - B > k.gb_min && r > k.r_lo && r < k.r_hi && g > k.g_lo && g < k.g_hi && b > k.b_lo &&
+         b < k.b_hi;
 }
 
 double skin_share(const cv::Mat& bgr, const cv::Rect2f& box) {
@@ -133,7 +138,8 @@ class ImageCache {
       error = error_;
       return nullptr;
     }
-    if (image_.depth() != CV_8U) image_.convertTo(image_, CV_8U, image_.depth() == CV_16U ? 1.0 / 256 : 1.0);
+    if (image_.depth() != CV_8U)
+      image_.convertTo(image_, CV_8U, image_.depth() == CV_16U ? 1.0 / 256 : 1.0);
     if (image_.channels() == 4) cv::cvtColor(image_, image_, cv::COLOR_BGRA2BGR);
     gray_ = is_grayscale(image_);
     if (image_.channels() == 1) cv::cvtColor(image_, image_, cv::COLOR_GRAY2BGR);
@@ -265,7 +271,8 @@ std::vector<fs::path> expand_dataset_dirs(const std::vector<fs::path>& dirs) {
   std::vector<fs::path> out;
   for (const auto& d : dirs) {
     std::error_code ec;
-    if (!fs::is_directory(d, ec)) throw IoError("dataset '" + d.string() + "' is not a readable folder");
+    if (!fs::is_directory(d, ec))
+      throw IoError("dataset '" + d.string() + "' is not a readable folder");
     if (has_own_annotations(d)) {
       out.push_back(d);
       continue;
@@ -283,8 +290,8 @@ std::vector<fs::path> expand_dataset_dirs(const std::vector<fs::path>& dirs) {
 }
 
 EvalRun run_evaluation(const std::vector<fs::path>& dirs, const EvalOptions& opt,
-                       std::vector<std::unique_ptr<Method>>& methods, const std::vector<bool>& is_vision,
-                       const ProgressFn& progress) {
+                       std::vector<std::unique_ptr<Method>>& methods,
+                       const std::vector<bool>& is_vision, const ProgressFn& progress) {
   const auto t_run = std::chrono::steady_clock::now();
   EvalRun run;
   run.options = opt;

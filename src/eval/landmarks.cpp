@@ -10,7 +10,9 @@ namespace mealassist::eval {
 
 namespace {
 
-double dist(cv::Point2f a, cv::Point2f b) { return std::hypot(double(a.x - b.x), double(a.y - b.y)); }
+double dist(cv::Point2f a, cv::Point2f b) {
+  return std::hypot(double(a.x - b.x), double(a.y - b.y));
+}
 
 }  // namespace
 

@@ -36,13 +36,14 @@ cv::Point2f from_vision(const vision::PointF& p) {
   return {static_cast<float>(p.x - 0.5), static_cast<float>(p.y - 0.5)};
 }
 cv::Rect2f from_vision(const vision::RectI& r) {
-  return {static_cast<float>(r.x) - 0.5f, static_cast<float>(r.y) - 0.5f, static_cast<float>(r.width),
-          static_cast<float>(r.height)};
+  return {static_cast<float>(r.x) - 0.5f, static_cast<float>(r.y) - 0.5f,
+          static_cast<float>(r.width), static_cast<float>(r.height)};
 }
 
 class VisionMethod final : public Method {
  public:
-  VisionMethod(const std::string& name, vision::DetectorConfig c) : name_(name), detector_(std::move(c)) {}
+  VisionMethod(const std::string& name, vision::DetectorConfig c)
+      : name_(name), detector_(std::move(c)) {}
   std::string name() const override { return name_; }
   bool has_nostrils() const override { return true; }
   bool has_open() const override { return true; }
@@ -65,9 +66,10 @@ class VisionMethod final : public Method {
     }
     if (r.mouth_searched) {
       const auto& m = r.mouth_search;
-      o.mouth_search = cv::RotatedRect(from_vision(m.centre),
-                                       cv::Size2f(static_cast<float>(m.width_px), static_cast<float>(m.height_px)),
-                                       static_cast<float>(m.angle_rad * 180.0 / 3.14159265358979323846));
+      o.mouth_search = cv::RotatedRect(
+          from_vision(m.centre),
+          cv::Size2f(static_cast<float>(m.width_px), static_cast<float>(m.height_px)),
+          static_cast<float>(m.angle_rad * 180.0 / 3.14159265358979323846));
     }
     if (r.mouth_found) o.mouth = from_vision(r.mouth_centre);
     if (r.shape_found) o.opening = vision::derive(r.shape).gap_ratio;
@@ -149,7 +151,11 @@ std::unique_ptr<Method> make_vision_method(const std::string& preset,
 std::unique_ptr<Method> make_vision_method(const std::string& name, vision::DetectorConfig config) {
   return std::make_unique<VisionMethod>(name, std::move(config));
 }
-std::unique_ptr<Method> make_haar_method(const std::string& path) { return std::make_unique<HaarMethod>(path); }
-std::unique_ptr<Method> make_dlib_method(const std::string& path) { return std::make_unique<DlibMethod>(path); }
+std::unique_ptr<Method> make_haar_method(const std::string& path) {
+  return std::make_unique<HaarMethod>(path);
+}
+std::unique_ptr<Method> make_dlib_method(const std::string& path) {
+  return std::make_unique<DlibMethod>(path);
+}
 
 }  // namespace mealassist::eval

@@ -12,7 +12,8 @@ bool stderr_is_tty() { return ::isatty(STDERR_FILENO) == 1; }
 
 ProgressBar::ProgressBar(std::ostream& os, bool tty) : os_(os), tty_(tty) {}
 
-std::string ProgressBar::render(const std::string& stage, int done, int total, double elapsed, int width) {
+std::string ProgressBar::render(const std::string& stage, int done, int total, double elapsed,
+                                int width) {
   const double frac = total > 0 ? std::clamp(static_cast<double>(done) / total, 0.0, 1.0) : 1.0;
   const int fill = static_cast<int>(std::lround(frac * width));
   std::string bar = stage + " [" + std::string(static_cast<size_t>(fill), '#') +

@@ -6,11 +6,10 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <set>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
+#include <sstream>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/io/image_file.hpp"
@@ -25,9 +24,15 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kNostrilTarget = 0.10, kMouthTarget = 0.15;
 }  // namespace
 
-double MethodSummary::found_rate() const { return faces ? static_cast<double>(found) / faces : kNaN; }
-double MethodSummary::nostril_within(double t) const { return fraction_within(nostril, with_points, t); }
-double MethodSummary::mouth_within(double t) const { return fraction_within(mouth, with_points, t); }
+double MethodSummary::found_rate() const {
+  return faces ? static_cast<double>(found) / faces : kNaN;
+}
+double MethodSummary::nostril_within(double t) const {
+  return fraction_within(nostril, with_points, t);
+}
+double MethodSummary::mouth_within(double t) const {
+  return fraction_within(mouth, with_points, t);
+}
 
 LabelGapAgreement label_gap_agreement(const std::vector<const FaceRecord*>& faces) {
   std::vector<std::pair<double, bool>> v;  // gap ratio, human "open"
@@ -73,7 +78,8 @@ MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
     }
     s.time_ms.push_back(f->outputs[m].time_ms);
     ++s.reasons[f->outputs[m].reason];
-    if (f->truth.points) s.opening.push_back({f->truth.points->mouth_open_ratio, sc.opening_pred.value_or(kNaN)});
+    if (f->truth.points)
+      s.opening.push_back({f->truth.points->mouth_open_ratio, sc.opening_pred.value_or(kNaN)});
   }
   return s;
 }
@@ -164,9 +170,10 @@ const std::vector<std::string>& shipped_model_folders() {
 
 std::vector<TargetCheck> check_targets(const EvalRun& run, size_t m, double budget_ms) {
   std::vector<TargetCheck> out;
-  const auto add = [&](std::string target, std::string folder, double value, double goal, bool higher,
-                       std::string note) {
-    TargetCheck t{std::move(target), std::move(folder), value, goal, higher, false, std::move(note)};
+  const auto add = [&](std::string target, std::string folder, double value, double goal,
+                       bool higher, std::string note) {
+    TargetCheck t{std::move(target), std::move(folder), value, goal, higher, false,
+                  std::move(note)};
     t.met = std::isfinite(value) && (higher ? value >= goal : value <= goal);
     out.push_back(std::move(t));
   };
@@ -174,25 +181,29 @@ std::vector<TargetCheck> check_targets(const EvalRun& run, size_t m, double budg
     if (!is_afw(f.dataset.name) && !is_mouth_set(f.dataset.name)) continue;
     const MethodSummary s = summarise(all_faces(f), m);
     if (s.faces == 0) continue;
-    const std::string ref = is_mouth_set(f.dataset.name) ? "truth = dlib's points (machine, not human)" : "";
+    const std::string ref =
+        is_mouth_set(f.dataset.name) ? "truth = dlib's points (machine, not human)" : "";
     add("face found >= 95 %", f.dataset.name, s.found_rate(), 0.95, true, frac(s.found, s.faces));
     if (run.methods[m].has_nostrils && s.with_points > 0) {
-      add("nostril midpoint <= 0.10 IOD on >= 90 %", f.dataset.name, s.nostril_within(kNostrilTarget), 0.90, true,
-          ref);
-      add("mouth centre <= 0.15 IOD on >= 90 %", f.dataset.name, s.mouth_within(kMouthTarget), 0.90, true, ref);
+      add("nostril midpoint <= 0.10 IOD on >= 90 %", f.dataset.name,
+          s.nostril_within(kNostrilTarget), 0.90, true, ref);
+      add("mouth centre <= 0.15 IOD on >= 90 %", f.dataset.name, s.mouth_within(kMouthTarget), 0.90,
+          true, ref);
     }
     if (run.methods[m].has_open && s.open.total() > 0)
       add("open/closed accuracy >= 90 %", f.dataset.name, s.open.accuracy(), 0.90, true,
           is_mouth_set(f.dataset.name) ? "human labels" : "truth = 300-W inner-lip gap > 0.15");
     if (is_afw(f.dataset.name))
       add("median time per 640x480 frame <= " + num(budget_ms, 0) + " ms", f.dataset.name,
-          quantile(s.time_ms, 0.5), budget_ms, false, "p95 " + num(quantile(s.time_ms, 0.95), 1) + " ms");
+          quantile(s.time_ms, 0.5), budget_ms, false,
+          "p95 " + num(quantile(s.time_ms, 0.95), 1) + " ms");
   }
   const FaceFreeSummary ff = summarise_face_free(run, m);
   if (ff.views > 0)
     add("false faces <= 5 % of face-free images", "face-free views",
         static_cast<double>(ff.views_with_face) / ff.views, 0.05, false,
-        frac(ff.views_with_face, ff.views) + " views, " + frac(ff.images_with_face, ff.images) + " photos");
+        frac(ff.views_with_face, ff.views) + " views, " + frac(ff.images_with_face, ff.images) +
+            " photos");
   return out;
 }
 
@@ -213,7 +224,9 @@ struct Block {
 
 class Doc {
  public:
-  void h(int level, std::string t) { blocks_.push_back({Block::heading, level, std::move(t), {}, {}}); }
+  void h(int level, std::string t) {
+    blocks_.push_back({Block::heading, level, std::move(t), {}, {}});
+  }
   void p(std::string t) { blocks_.push_back({Block::para, 0, std::move(t), {}, {}}); }
   void code(std::string t) { blocks_.push_back({Block::code, 0, std::move(t), {}, {}}); }
   void table(Table t) { blocks_.push_back({Block::table, 0, {}, std::move(t), {}}); }
@@ -225,9 +238,15 @@ class Doc {
     std::ostringstream o;
     for (const auto& b : blocks_) {
       switch (b.kind) {
-        case Block::heading: o << std::string(static_cast<size_t>(b.level), '#') << ' ' << b.text << "\n\n"; break;
-        case Block::para: o << b.text << "\n\n"; break;
-        case Block::code: o << "```\n" << b.text << "\n```\n\n"; break;
+        case Block::heading:
+          o << std::string(static_cast<size_t>(b.level), '#') << ' ' << b.text << "\n\n";
+          break;
+        case Block::para:
+          o << b.text << "\n\n";
+          break;
+        case Block::code:
+          o << "```\n" << b.text << "\n```\n\n";
+          break;
         case Block::table: {
           // Cells padded to their column's width: columns of figures right-aligned (as the
           // separator row says), the others left-aligned, so the plain text lines up too.
@@ -236,7 +255,9 @@ class Doc {
           right[0] = false;
           for (const auto& r : b.tab.rows)
             for (size_t i = 1; i < r.size() && i < right.size(); ++i)
-              if (!r[i].empty() && r[i] != "-" && !std::isdigit(static_cast<unsigned char>(r[i][0]))) right[i] = false;
+              if (!r[i].empty() && r[i] != "-" &&
+                  !std::isdigit(static_cast<unsigned char>(r[i][0])))
+                right[i] = false;
           const auto grow = [&](const std::vector<std::string>& r) {
             for (size_t i = 0; i < r.size(); ++i) {
               if (i >= w.size()) w.push_back(3);
@@ -274,16 +295,24 @@ class Doc {
   std::string html(const std::string& title) const {
     std::ostringstream o;
     o << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" << esc(title)
-      << "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
+      << "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 "
+         "1em}"
          "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
          "text-align:right}td:first-child,th:first-child{text-align:left}th{background:#eee}"
          ".g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;width:320px}.g img{width:320px}"
-         "figcaption{font-size:80%}pre{background:#f4f4f4;padding:8px;overflow-x:auto}</style></head><body>\n";
+         "figcaption{font-size:80%}pre{background:#f4f4f4;padding:8px;overflow-x:auto}</style></"
+         "head><body>\n";
     for (const auto& b : blocks_) {
       switch (b.kind) {
-        case Block::heading: o << "<h" << b.level << ">" << inline_md(b.text) << "</h" << b.level << ">\n"; break;
-        case Block::para: o << "<p>" << inline_md(b.text) << "</p>\n"; break;
-        case Block::code: o << "<pre>" << esc(b.text) << "</pre>\n"; break;
+        case Block::heading:
+          o << "<h" << b.level << ">" << inline_md(b.text) << "</h" << b.level << ">\n";
+          break;
+        case Block::para:
+          o << "<p>" << inline_md(b.text) << "</p>\n";
+          break;
+        case Block::code:
+          o << "<pre>" << esc(b.text) << "</pre>\n";
+          break;
         case Block::table: {
           o << "<table><tr>";
           for (const auto& c : b.tab.head) o << "<th>" << inline_md(c) << "</th>";
@@ -299,8 +328,8 @@ class Doc {
         case Block::images:
           o << "<div class=\"g\">";
           for (const auto& [path, cap] : b.imgs)
-            o << "<figure><a href=\"" << esc(path) << "\"><img src=\"" << esc(path) << "\" alt=\"" << esc(cap)
-              << "\"></a><figcaption>" << esc(cap) << "</figcaption></figure>";
+            o << "<figure><a href=\"" << esc(path) << "\"><img src=\"" << esc(path) << "\" alt=\""
+              << esc(cap) << "\"></a><figcaption>" << esc(cap) << "</figcaption></figure>";
           o << "</div>\n";
           break;
       }
@@ -320,11 +349,20 @@ class Doc {
     std::string o;
     for (char c : s) {
       switch (c) {
-        case '<': o += "&lt;"; break;
-        case '>': o += "&gt;"; break;
-        case '&': o += "&amp;"; break;
-        case '"': o += "&quot;"; break;
-        default: o += c;
+        case '<':
+          o += "&lt;";
+          break;
+        case '>':
+          o += "&gt;";
+          break;
+        case '&':
+          o += "&amp;";
+          break;
+        case '"':
+          o += "&quot;";
+          break;
+        default:
+          o += c;
       }
     }
     return o;
@@ -375,29 +413,38 @@ std::string safe(std::string s) {
   return s;
 }
 
-const cv::Scalar kColours[] = {{40, 40, 220}, {0, 150, 0}, {200, 120, 0}, {160, 0, 160}, {0, 160, 200}, {90, 90, 90}};
+const cv::Scalar kColours[] = {{40, 40, 220}, {0, 150, 0},   {200, 120, 0},
+                               {160, 0, 160}, {0, 160, 200}, {90, 90, 90}};
 
 // Cumulative error curve: share of faces (with truth points) whose error <= x, x in 0..0.5 IOD.
-cv::Mat ced_plot(const std::string& title, const std::vector<std::pair<std::string, MethodSummary>>& series,
-                 bool nostril, double target) {
+cv::Mat ced_plot(const std::string& title,
+                 const std::vector<std::pair<std::string, MethodSummary>>& series, bool nostril,
+                 double target) {
   const int W = 720, H = 450, L = 60, R = 180, T = 40, B = 50;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   const double xmax = 0.5;
-  const auto px = [&](double x) { return L + static_cast<int>(std::lround(x / xmax * (W - L - R))); };
+  const auto px = [&](double x) {
+    return L + static_cast<int>(std::lround(x / xmax * (W - L - R)));
+  };
   const auto py = [&](double y) { return H - B - static_cast<int>(std::lround(y * (H - T - B))); };
   for (int i = 0; i <= 10; ++i) {
     const double y = i / 10.0, x = xmax * i / 10.0;
     cv::line(img, {L, py(y)}, {W - R, py(y)}, cv::Scalar(225, 225, 225));
     cv::line(img, {px(x), T}, {px(x), H - B}, cv::Scalar(225, 225, 225));
-    cv::putText(img, num(y, 1), {L - 34, py(y) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
-    cv::putText(img, num(x, 2), {px(x) - 14, H - B + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
+    cv::putText(img, num(y, 1), {L - 34, py(y) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0));
+    cv::putText(img, num(x, 2), {px(x) - 14, H - B + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0));
   }
   cv::rectangle(img, {L, T}, {W - R, H - B}, cv::Scalar(0, 0, 0));
   cv::line(img, {px(target), T}, {px(target), H - B}, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   cv::line(img, {L, py(0.9)}, {W - R, py(0.9)}, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(img, title, {L, T - 14}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(img, std::string(nostril ? "nostril midpoint" : "mouth centre") + " error / inter-ocular distance",
-              {L + 80, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, title, {L, T - 14}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  cv::putText(
+      img,
+      std::string(nostril ? "nostril midpoint" : "mouth centre") + " error / inter-ocular distance",
+      {L + 80, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   int k = 0;
   for (const auto& [name, s] : series) {
     const auto& errs = nostril ? s.nostril : s.mouth;
@@ -410,8 +457,8 @@ cv::Mat ced_plot(const std::string& title, const std::vector<std::pair<std::stri
     }
     cv::polylines(img, poly, false, c, 2, cv::LINE_AA);
     cv::line(img, {W - R + 12, T + 14 + 20 * k}, {W - R + 36, T + 14 + 20 * k}, c, 2, cv::LINE_AA);
-    cv::putText(img, name, {W - R + 42, T + 18 + 20 * k}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
+    cv::putText(img, name, {W - R + 42, T + 18 + 20 * k}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     ++k;
   }
   return img;
@@ -445,18 +492,22 @@ cv::Mat draw_case(const cv::Mat& crop, const FaceRecord& f, size_t m, const std:
   cv::Mat out(img.rows + 62, img.cols, CV_8UC3, cv::Scalar(255, 255, 255));
   img.copyTo(out(cv::Rect(0, 0, img.cols, img.rows)));
   const Score& s = f.scores[m];
-  const std::string l1 = f.id + "  " + method + ": " + o.reason + (s.found ? "" : " (face not matched)");
-  std::string l2 = "nostril " + (s.nostril_err_iod ? num(*s.nostril_err_iod, 2) : std::string("-")) + " IOD, mouth " +
-                   (s.mouth_err_iod ? num(*s.mouth_err_iod, 2) : std::string("-")) + " IOD";
+  const std::string l1 =
+      f.id + "  " + method + ": " + o.reason + (s.found ? "" : " (face not matched)");
+  std::string l2 =
+      "nostril " + (s.nostril_err_iod ? num(*s.nostril_err_iod, 2) : std::string("-")) +
+      " IOD, mouth " + (s.mouth_err_iod ? num(*s.mouth_err_iod, 2) : std::string("-")) + " IOD";
   if (f.truth.open) l2 += std::string(", truth ") + (*f.truth.open ? "open" : "closed");
   if (s.open_pred) l2 += std::string(", said ") + (*s.open_pred ? "open" : "closed");
   const std::string l3 = "face R " + num(f.face_red_median, 0) + ", thesis skin " +
                          num(f.thesis_skin_share * 100, 0) + "% of face, skin median R " +
-                         std::to_string(o.skin_median_r) + ", t " + std::to_string(o.dark_threshold) + ", " +
+                         std::to_string(o.skin_median_r) + ", t " +
+                         std::to_string(o.dark_threshold) + ", " +
                          std::to_string(o.nostril_candidates) + " nostril candidates";
   int y = img.rows + 17;
   for (const auto& l : {l1, l2, l3}) {
-    cv::putText(out, l, {6, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(out, l, {6, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
     y += 19;
   }
   return out;
@@ -478,12 +529,13 @@ std::string nostril_miss_place(const FaceRecord& f, cv::Point2f p) {
   for (int i = 17; i <= 26; ++i) brows += l[i] * (1.0f / 10);
   const cv::Rect2f& box = f.truth.face_box;
   if (!box.contains(p)) return "outside the face";
-  const std::pair<const char*, cv::Point2f> places[] = {{"nostrils (> 0.10 IOD off)", f.truth.points->nostril_mid},
-                                                        {"eyes", eyes},
-                                                        {"brows", brows},
-                                                        {"nose bridge", l[28]},
-                                                        {"mouth", f.truth.points->mouth_centre},
-                                                        {"chin", l[8]}};
+  const std::pair<const char*, cv::Point2f> places[] = {
+      {"nostrils (> 0.10 IOD off)", f.truth.points->nostril_mid},
+      {"eyes", eyes},
+      {"brows", brows},
+      {"nose bridge", l[28]},
+      {"mouth", f.truth.points->mouth_centre},
+      {"chin", l[8]}};
   std::string best;
   double bd = 1e18;
   for (const auto& [name, q] : places) {
@@ -534,23 +586,27 @@ std::vector<fs::path> previous_report_files(const fs::path& dir) {
     if (fs::is_regular_file(dir / n, ec)) out.push_back(dir / n);
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
-    if (e.is_regular_file(ec) && n.rfind("faces_", 0) == 0 && e.path().extension() == ".csv") out.push_back(e.path());
+    if (e.is_regular_file(ec) && n.rfind("faces_", 0) == 0 && e.path().extension() == ".csv")
+      out.push_back(e.path());
   }
   // gallery/<folder>_<method>_<k>.jpg and plots/<folder>_{nostril,mouth}_ced.png only.
   for (const auto& e : fs::directory_iterator(dir / "gallery", ec)) {
     const std::string stem = e.path().stem().string();
     const size_t u = stem.rfind('_');
-    const bool numbered = u != std::string::npos && u + 1 < stem.size() &&
-                          std::all_of(stem.begin() + static_cast<std::ptrdiff_t>(u + 1), stem.end(),
-                                      [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; });
-    if (e.is_regular_file(ec) && numbered && is_report_image(e.path(), ".jpg")) out.push_back(e.path());
+    const bool numbered =
+        u != std::string::npos && u + 1 < stem.size() &&
+        std::all_of(stem.begin() + static_cast<std::ptrdiff_t>(u + 1), stem.end(),
+                    [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; });
+    if (e.is_regular_file(ec) && numbered && is_report_image(e.path(), ".jpg"))
+      out.push_back(e.path());
   }
   for (const auto& e : fs::directory_iterator(dir / "plots", ec)) {
     const std::string stem = e.path().stem().string();
     const auto ends = [&](const std::string& t) {
       return stem.size() > t.size() && stem.compare(stem.size() - t.size(), t.size(), t) == 0;
     };
-    if (e.is_regular_file(ec) && is_report_image(e.path(), ".png") && (ends("_nostril_ced") || ends("_mouth_ced")))
+    if (e.is_regular_file(ec) && is_report_image(e.path(), ".png") &&
+        (ends("_nostril_ced") || ends("_mouth_ced")))
       out.push_back(e.path());
   }
   std::sort(out.begin(), out.end());
@@ -564,7 +620,8 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
   for (const auto& p : previous_report_files(opt.dir)) fs::remove(p, ec);
   fs::create_directories(opt.dir / "plots", ec);
   fs::create_directories(opt.dir / "gallery", ec);
-  if (!fs::is_directory(opt.dir / "gallery")) throw IoError("cannot create the report folder '" + opt.dir.string() + "'");
+  if (!fs::is_directory(opt.dir / "gallery"))
+    throw IoError("cannot create the report folder '" + opt.dir.string() + "'");
 
   Doc d;
   d.h(1, "mealassist evaluate: face, nostrils, mouth on real faces");
@@ -573,9 +630,11 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     std::string methods;
     for (const auto& m : run.methods) methods += (methods.empty() ? "`" : ", `") + m.name + "`";
     d.p("Methods, all on the same 640x480 crops: " + methods +
-        ". Crops: a 4:3 window around each annotated face, face width 1/" + num(run.options.crop.window_scale, 1) +
-        " of it, scaled to 640x480 (" + (run.options.crop.pad_black ? "black" : "border-replicate") +
-        " padding where the window leaves the photo). Method and definitions: docs/evaluation.md. Run time " +
+        ". Crops: a 4:3 window around each annotated face, face width 1/" +
+        num(run.options.crop.window_scale, 1) + " of it, scaled to 640x480 (" +
+        (run.options.crop.pad_black ? "black" : "border-replicate") +
+        " padding where the window leaves the photo). Method and definitions: docs/evaluation.md. "
+        "Run time " +
         format_seconds(run.seconds) + ".");
   }
 
@@ -586,14 +645,15 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     if (checks.empty()) continue;
     d.h(2, "Targets, preset `" + run.methods[m].name + "`");
     Table t{{"target", "folder", "measured", "met", "note"}, {}};
-    const bool model_in_sample = std::count(opt.in_sample_methods.begin(), opt.in_sample_methods.end(),
-                                            run.methods[m].name) > 0;
+    const bool model_in_sample = std::count(opt.in_sample_methods.begin(),
+                                            opt.in_sample_methods.end(), run.methods[m].name) > 0;
     for (const auto& c : checks) {
       const bool ms = c.target.find("ms") != std::string::npos;
       const bool in_sample = model_in_sample && folder_in_sample(c.folder);
       t.rows.push_back({c.target, in_sample ? c.folder + ", " + std::string(kInSample) : c.folder,
                         ms ? num(c.value, 1) + " ms" : pct(c.value),
-                        std::string(c.met ? "**yes**" : "no") + (in_sample ? " (in-sample)" : ""), c.note});
+                        std::string(c.met ? "**yes**" : "no") + (in_sample ? " (in-sample)" : ""),
+                        c.note});
     }
     d.table(t);
   }
@@ -601,22 +661,26 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
   // Overview of the folders.
   d.h(2, "Data");
   {
-    Table t{{"folder", "formats", "faces annotated", "taken", "evaluated", "grayscale (photos / faces) left out",
-             "unreadable images", "skipped files", "faces left out", "unannotated images", "landmarks"},
+    Table t{{"folder", "formats", "faces annotated", "taken", "evaluated",
+             "grayscale (photos / faces) left out", "unreadable images", "skipped files",
+             "faces left out", "unannotated images", "landmarks"},
             {}};
     for (const auto& f : run.folders) {
       std::string formats;
       for (const auto& x : f.dataset.formats) formats += (formats.empty() ? "" : ", ") + x;
       std::string src = "none (boxes only)";
-      if (!f.dataset.faces.empty() && f.dataset.faces.front().landmark_source == LandmarkSource::human)
+      if (!f.dataset.faces.empty() &&
+          f.dataset.faces.front().landmark_source == LandmarkSource::human)
         src = "human (300-W)";
-      else if (!f.dataset.faces.empty() && f.dataset.faces.front().landmark_source == LandmarkSource::machine)
+      else if (!f.dataset.faces.empty() &&
+               f.dataset.faces.front().landmark_source == LandmarkSource::machine)
         src = "dlib output (reference only)";
-      t.rows.push_back({f.dataset.name, formats.empty() ? "-" : formats, std::to_string(f.dataset.faces.size()),
-                        std::to_string(f.considered), std::to_string(f.faces.size()),
-                        std::to_string(f.grayscale_images) + " / " + std::to_string(f.grayscale_faces),
-                        std::to_string(f.unreadable.size()), std::to_string(f.dataset.skipped.size()),
-                        std::to_string(f.bad_faces.size()), std::to_string(f.dataset.unannotated_images), src});
+      t.rows.push_back(
+          {f.dataset.name, formats.empty() ? "-" : formats, std::to_string(f.dataset.faces.size()),
+           std::to_string(f.considered), std::to_string(f.faces.size()),
+           std::to_string(f.grayscale_images) + " / " + std::to_string(f.grayscale_faces),
+           std::to_string(f.unreadable.size()), std::to_string(f.dataset.skipped.size()),
+           std::to_string(f.bad_faces.size()), std::to_string(f.dataset.unannotated_images), src});
     }
     d.table(t);
     std::string skipped;
@@ -624,13 +688,16 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
       int k = 0;
       for (const auto& s : f.dataset.skipped) {
         if (k++ == 25) {
-          skipped += "- " + f.dataset.name + ": ... " + std::to_string(f.dataset.skipped.size() - 25) + " more\n";
+          skipped += "- " + f.dataset.name + ": ... " +
+                     std::to_string(f.dataset.skipped.size() - 25) + " more\n";
           break;
         }
         skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
       }
-      for (const auto& s : f.unreadable) skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
-      for (const auto& s : f.bad_faces) skipped += "- " + f.dataset.name + " face " + s.file + ": " + s.reason + "\n";
+      for (const auto& s : f.unreadable)
+        skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
+      for (const auto& s : f.bad_faces)
+        skipped += "- " + f.dataset.name + " face " + s.file + ": " + s.reason + "\n";
     }
     if (!skipped.empty()) {
       d.p("Files reported and skipped:");
@@ -642,50 +709,65 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
   for (const auto& f : run.folders) {
     if (f.faces.empty()) continue;
     const auto faces = all_faces(f);
-    const std::string in_sample = folder_in_sample(f.dataset.name) ? in_sample_text(run, opt) : std::string();
+    const std::string in_sample =
+        folder_in_sample(f.dataset.name) ? in_sample_text(run, opt) : std::string();
     d.h(2, "Folder `" + f.dataset.name + "` (" + std::to_string(f.faces.size()) + " faces, " +
                format_seconds(f.seconds) + ")" + (in_sample.empty() ? "" : " " + in_sample));
     if (!in_sample.empty())
-      d.p("The built-in alignment model was trained on every face of this folder: its figures here are "
-          "in-sample, not held-out. Held-out figures: `mealassist evaluate --fold K/N --model M` with M from "
+      d.p("The built-in alignment model was trained on every face of this folder: its figures here "
+          "are "
+          "in-sample, not held-out. Held-out figures: `mealassist evaluate --fold K/N --model M` "
+          "with M from "
           "`mealassist train --skip-fold K/N` (scripts/evaluate_folds.sh).");
     const bool machine = f.faces.front().landmark_source == LandmarkSource::machine;
     if (machine)
-      d.p("Landmark errors here are measured against dlib's own 68 points shipped with the data (machine output, "
-          "not human ground truth): they show agreement with dlib, and the dlib-hog68 row is not a fair score. "
+      d.p("Landmark errors here are measured against dlib's own 68 points shipped with the data "
+          "(machine output, "
+          "not human ground truth): they show agreement with dlib, and the dlib-hog68 row is not a "
+          "fair score. "
           "Open/closed truth is the human label.");
     std::vector<std::pair<std::string, MethodSummary>> sums;
-    for (size_t m = 0; m < run.methods.size(); ++m) sums.emplace_back(run.methods[m].name, summarise(faces, m));
+    for (size_t m = 0; m < run.methods.size(); ++m)
+      sums.emplace_back(run.methods[m].name, summarise(faces, m));
 
-    Table t{{"method", "face found", "nostril <= 0.10 IOD", "nostril median err", "mouth <= 0.15 IOD",
-             "mouth median err", "open acc", "open precision", "open recall", "open acc (face found)", "ms median",
-             "ms p95"},
+    Table t{{"method", "face found", "nostril <= 0.10 IOD", "nostril median err",
+             "mouth <= 0.15 IOD", "mouth median err", "open acc", "open precision", "open recall",
+             "open acc (face found)", "ms median", "ms p95"},
             {}};
     for (size_t m = 0; m < sums.size(); ++m) {
       const auto& [name, s] = sums[m];
       const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
       const bool op = run.methods[m].has_open && s.open.total() > 0;
       t.rows.push_back({"`" + name + "`", pct(s.found_rate()) + " (" + frac(s.found, s.faces) + ")",
-                        pts ? pct(s.nostril_within(kNostrilTarget)) : "-", pts ? num(quantile(s.nostril, 0.5)) : "-",
-                        pts ? pct(s.mouth_within(kMouthTarget)) : "-", pts ? num(quantile(s.mouth, 0.5)) : "-",
-                        op ? pct(s.open.accuracy()) : "-", op ? pct(s.open.precision()) : "-",
-                        op ? pct(s.open.recall()) : "-", op ? pct(s.open_when_found.accuracy()) : "-",
+                        pts ? pct(s.nostril_within(kNostrilTarget)) : "-",
+                        pts ? num(quantile(s.nostril, 0.5)) : "-",
+                        pts ? pct(s.mouth_within(kMouthTarget)) : "-",
+                        pts ? num(quantile(s.mouth, 0.5)) : "-", op ? pct(s.open.accuracy()) : "-",
+                        op ? pct(s.open.precision()) : "-", op ? pct(s.open.recall()) : "-",
+                        op ? pct(s.open_when_found.accuracy()) : "-",
                         num(quantile(s.time_ms, 0.5), 1), num(quantile(s.time_ms, 0.95), 1)});
     }
     d.table(t);
-    d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every point "
-        "metric). Median errors are over the faces where the method gave that point. Open/closed: no face or no "
+    d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every "
+        "point "
+        "metric). Median errors are over the faces where the method gave that point. Open/closed: "
+        "no face or no "
         "open mouth found = \"closed\" (the spoon stays).");
     {  // The opening ratio, for the methods that measure one.
-      Table op{{"method", "ratio median err", "ratio p90 err", "open/closed at 0.15", "closed called open",
-                "clearly closed (<= 0.10) called open", "clearly open (>= 0.20) called open"},
+      Table op{{"method", "ratio median err", "ratio p90 err", "open/closed at 0.15",
+                "closed called open", "clearly closed (<= 0.10) called open",
+                "clearly open (>= 0.20) called open"},
                {}};
       for (const auto& [name, s] : sums) {
         const OpeningSummary o = summarise_opening(s);
         if (o.measured == 0) continue;
         const Confusion& c = o.cut;
-        const double false_open = c.fp + c.tn > 0 ? static_cast<double>(c.fp) / (c.fp + c.tn) : kNaN;
-        auto share = [](int a, int b) { return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")" : std::string("-"); };
+        const double false_open =
+            c.fp + c.tn > 0 ? static_cast<double>(c.fp) / (c.fp + c.tn) : kNaN;
+        auto share = [](int a, int b) {
+          return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")"
+                       : std::string("-");
+        };
         op.rows.push_back({"`" + name + "`", num(o.median_err), num(o.p90_err), pct(c.accuracy()),
                            pct(false_open) + " (" + frac(c.fp, c.fp + c.tn) + ")",
                            share(o.clear_closed_called_open, o.clear_closed),
@@ -694,15 +776,19 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
       if (!op.rows.empty()) {
         d.h(3, "Mouth opening: inner-lip gap / mouth width against the truth's 68 points");
         d.table(op);
-        d.p("Errors over the faces the method found; the open/closed columns cut both ratios at 0.15 (a face "
-            "not found = closed) and count every face with points. The truth is the folder's own 68 points.");
+        d.p("Errors over the faces the method found; the open/closed columns cut both ratios at "
+            "0.15 (a face "
+            "not found = closed) and count every face with points. The truth is the folder's own "
+            "68 points.");
       }
     }
     if (const LabelGapAgreement g = label_gap_agreement(faces); g.faces > 0)
-      d.p("The human open/closed labels against this folder's own 68 points (" + std::to_string(g.faces) +
-          " faces): the best single cut of their inner-lip gap ratio, " + num(g.best_cut, 2) + ", agrees with " +
-          pct(g.best_agreement) + " of the labels; the 0.15 cut with " + pct(g.agreement_at_default) + "; " +
-          pct(g.open_below_default) + " of the \"open\" labels have a ratio of 0.15 or less (cuts 0.00 .. 0.50 in steps "
+      d.p("The human open/closed labels against this folder's own 68 points (" +
+          std::to_string(g.faces) + " faces): the best single cut of their inner-lip gap ratio, " +
+          num(g.best_cut, 2) + ", agrees with " + pct(g.best_agreement) +
+          " of the labels; the 0.15 cut with " + pct(g.agreement_at_default) + "; " +
+          pct(g.open_below_default) +
+          " of the \"open\" labels have a ratio of 0.15 or less (cuts 0.00 .. 0.50 in steps "
           "of 0.01).");
 
     // Conditions.
@@ -711,23 +797,33 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
       for (const auto& c : r->conditions) by_cond[c].push_back(r);
     if (!by_cond.empty()) {
       Table c{{"condition", "faces"}, {}};
-      for (const auto& m : run.methods) c.head.push_back("`" + m.name + "` found / nos / mouth / open");
+      for (const auto& m : run.methods)
+        c.head.push_back("`" + m.name + "` found / nos / mouth / open");
       for (const auto& [cond, list] : by_cond) {
         std::vector<std::string> row{cond, std::to_string(list.size())};
         for (size_t m = 0; m < run.methods.size(); ++m) {
           const MethodSummary s = summarise(list, m);
           const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
           const bool op = run.methods[m].has_open && s.open.total() > 0;
-          const auto p0 = [](double v) { return std::isfinite(v) ? std::to_string(static_cast<int>(std::lround(v * 100))) : std::string("-"); };
-          row.push_back(p0(s.found_rate()) + " / " + (pts ? p0(s.nostril_within(kNostrilTarget)) : "-") + " / " +
-                        (pts ? p0(s.mouth_within(kMouthTarget)) : "-") + " / " + (op ? p0(s.open.accuracy()) : "-"));
+          const auto p0 = [](double v) {
+            return std::isfinite(v) ? std::to_string(static_cast<int>(std::lround(v * 100)))
+                                    : std::string("-");
+          };
+          row.push_back(p0(s.found_rate()) + " / " +
+                        (pts ? p0(s.nostril_within(kNostrilTarget)) : "-") + " / " +
+                        (pts ? p0(s.mouth_within(kMouthTarget)) : "-") + " / " +
+                        (op ? p0(s.open.accuracy()) : "-"));
         }
         c.rows.push_back(row);
       }
-      d.h(3, "By condition (percent: face found / nostril <= 0.10 IOD / mouth <= 0.15 IOD / open-closed accuracy)");
+      d.h(3,
+          "By condition (percent: face found / nostril <= 0.10 IOD / mouth <= 0.15 IOD / "
+          "open-closed accuracy)");
       d.table(c);
-      d.p("Pose from the truth landmarks: yaw index = nose tip on the eye line (0 frontal, +-1 over an eye "
-          "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = median red of the "
+      d.p("Pose from the truth landmarks: yaw index = nose tip on the eye line (0 frontal, +-1 "
+          "over an eye "
+          "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = "
+          "median red of the "
           "face's middle (the thesis's skin rule needs R < 160). See docs/evaluation.md.");
     }
 
@@ -763,7 +859,8 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
           const auto& o = r->outputs[m];
           if (!r->landmarks || !o.nostril_mid || !r->scores[m].nostril_err_iod) continue;
           if (*r->scores[m].nostril_err_iod <= kNostrilTarget) continue;
-          ++miss["wrong nostril pair, nearest feature: " + nostril_miss_place(*r, *o.nostril_mid)][m];
+          ++miss["wrong nostril pair, nearest feature: " + nostril_miss_place(*r, *o.nostril_mid)]
+                [m];
         }
       for (const auto& [what, per] : miss) {
         std::vector<std::string> row{what};
@@ -771,7 +868,8 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
         rt.rows.push_back(row);
       }
       // Were the true nostrils dark enough for the detector's own threshold t?
-      std::vector<std::string> dark{"true nostrils both darker than the detector's t (faces where t was set)"};
+      std::vector<std::string> dark{
+          "true nostrils both darker than the detector's t (faces where t was set)"};
       for (size_t m : vis) {
         int n = 0, k = 0;
         for (const auto* r : faces) {
@@ -786,26 +884,34 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
       d.table(rt);
       std::vector<double> shares;
       for (const auto* r : faces) shares.push_back(r->thesis_skin_share);
-      const auto low = std::count_if(shares.begin(), shares.end(), [](double v) { return v < 0.2; });
+      const auto low =
+          std::count_if(shares.begin(), shares.end(), [](double v) { return v < 0.2; });
       d.p("Skin: the thesis's skin rule accepts a median " + pct(quantile(shares, 0.5)) +
-          " of the pixels of the true face box (landmark bounding box); " + frac(static_cast<int>(low), static_cast<int>(shares.size())) +
-          " faces have less than 20 %. Nostril darkness: for each true nostril the darkest R within 0.04 IOD, the "
-          "brighter of the two, compared with the t (R < t is dark) the detector chose on that face.");
+          " of the pixels of the true face box (landmark bounding box); " +
+          frac(static_cast<int>(low), static_cast<int>(shares.size())) +
+          " faces have less than 20 %. Nostril darkness: for each true nostril the darkest R "
+          "within 0.04 IOD, the "
+          "brighter of the two, compared with the t (R < t is dark) the detector chose on that "
+          "face.");
     }
 
     // Plots.
     bool any_points = false;
-    for (size_t m = 0; m < sums.size(); ++m) any_points |= run.methods[m].has_nostrils && sums[m].second.with_points > 0;
+    for (size_t m = 0; m < sums.size(); ++m)
+      any_points |= run.methods[m].has_nostrils && sums[m].second.with_points > 0;
     if (any_points) {
       std::vector<std::pair<std::string, MethodSummary>> pts;
       for (size_t m = 0; m < sums.size(); ++m)
         if (run.methods[m].has_nostrils) pts.push_back(sums[m]);
       const std::string base = safe(f.dataset.name);
-      const std::string pn = "plots/" + base + "_nostril_ced.png", pm = "plots/" + base + "_mouth_ced.png";
+      const std::string pn = "plots/" + base + "_nostril_ced.png",
+                        pm = "plots/" + base + "_mouth_ced.png";
       const cv::Mat a = ced_plot(f.dataset.name + ": nostril midpoint", pts, true, kNostrilTarget);
       const cv::Mat b = ced_plot(f.dataset.name + ": mouth centre", pts, false, kMouthTarget);
-      if (!cv::imwrite((opt.dir / pn).string(), a)) throw IoError("cannot write '" + (opt.dir / pn).string() + "'");
-      if (!cv::imwrite((opt.dir / pm).string(), b)) throw IoError("cannot write '" + (opt.dir / pm).string() + "'");
+      if (!cv::imwrite((opt.dir / pn).string(), a))
+        throw IoError("cannot write '" + (opt.dir / pn).string() + "'");
+      if (!cv::imwrite((opt.dir / pm).string(), b))
+        throw IoError("cannot write '" + (opt.dir / pm).string() + "'");
       d.h(3, "Error distribution (share of faces with error <= x; misses never reach the curve)");
       d.images({{pn, "nostril midpoint, cumulative"}, {pm, "mouth centre, cumulative"}});
     }
@@ -813,8 +919,9 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     // Gallery of the worst cases of each vision preset.
     for (size_t m : vis) {
       std::vector<const FaceRecord*> order = faces;
-      std::stable_sort(order.begin(), order.end(),
-                       [&](const FaceRecord* x, const FaceRecord* y) { return badness(*x, m) > badness(*y, m); });
+      std::stable_sort(order.begin(), order.end(), [&](const FaceRecord* x, const FaceRecord* y) {
+        return badness(*x, m) > badness(*y, m);
+      });
       std::vector<std::pair<std::string, std::string>> imgs;
       fs::path last;
       cv::Mat photo;
@@ -828,13 +935,14 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
         }
         if (photo.empty()) continue;
         const cv::Mat crop = render_crop(photo, r.crop, run.options.crop);
-        const std::string name = "gallery/" + safe(f.dataset.name) + "_" + safe(run.methods[m].name) + "_" +
-                                 std::to_string(k + 1) + ".jpg";
+        const std::string name = "gallery/" + safe(f.dataset.name) + "_" +
+                                 safe(run.methods[m].name) + "_" + std::to_string(k + 1) + ".jpg";
         write_image(opt.dir / name, draw_case(crop, r, m, run.methods[m].name));
         imgs.emplace_back(name, r.id + ": " + r.outputs[m].reason);
       }
       if (!imgs.empty()) {
-        d.h(3, "Worst cases of `" + run.methods[m].name + "` (green: truth box, nostrils, mouth centre; red: "
+        d.h(3, "Worst cases of `" + run.methods[m].name +
+                   "` (green: truth box, nostrils, mouth centre; red: "
                    "detected face, nostrils, mouth; orange: mouth search rectangle)");
         d.images(imgs);
       }
@@ -844,29 +952,32 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     std::ostringstream csv;
     csv << "id,image,conditions";
     for (const auto& m : run.methods)
-      csv << ',' << m.name << "_found," << m.name << "_nostril_iod," << m.name << "_mouth_iod," << m.name << "_open,"
-          << m.name << "_reason," << m.name << "_ms" << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name +
-                                                          "_dark_threshold," + m.name + "_skin_median_r"
-                                                    : std::string());
-    csv << ",truth_open,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_index,pitch_index,roll_deg\n";
+      csv << ',' << m.name << "_found," << m.name << "_nostril_iod," << m.name << "_mouth_iod,"
+          << m.name << "_open," << m.name << "_reason," << m.name << "_ms"
+          << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name + "_dark_threshold," +
+                                m.name + "_skin_median_r"
+                          : std::string());
+    csv << ",truth_open,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_index,pitch_"
+           "index,roll_deg\n";
     for (const auto* r : faces) {
       std::string conds;
       for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;
-      csv << '"' << r->id << "\",\"" << fs::relative(r->image, f.dataset.root).generic_string() << "\",\"" << conds
-          << '"';
+      csv << '"' << r->id << "\",\"" << fs::relative(r->image, f.dataset.root).generic_string()
+          << "\",\"" << conds << '"';
       for (size_t m = 0; m < run.methods.size(); ++m) {
         const Score& s = r->scores[m];
-        csv << ',' << (s.found ? 1 : 0) << ',' << (s.nostril_err_iod ? num(*s.nostril_err_iod, 4) : "") << ','
+        csv << ',' << (s.found ? 1 : 0) << ','
+            << (s.nostril_err_iod ? num(*s.nostril_err_iod, 4) : "") << ','
             << (s.mouth_err_iod ? num(*s.mouth_err_iod, 4) : "") << ','
             << (s.open_pred ? (*s.open_pred ? "1" : "0") : "") << ',' << r->outputs[m].reason << ','
             << num(r->outputs[m].time_ms, 2);
         if (run.methods[m].is_vision)
-          csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold << ','
-              << r->outputs[m].skin_median_r;
+          csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold
+              << ',' << r->outputs[m].skin_median_r;
       }
-      csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ',' << num(r->face_red_median, 0) << ','
-          << num(r->thesis_skin_share, 3) << ',' << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "")
-          << ','
+      csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ','
+          << num(r->face_red_median, 0) << ',' << num(r->thesis_skin_share, 3) << ','
+          << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "") << ','
           << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','
           << (r->pose ? num(r->pose->yaw_index, 3) + "," + num(r->pose->pitch_index, 3) + "," +
                             num(r->pose->roll_deg, 1)
@@ -886,16 +997,18 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     std::string list;
     for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
     d.p("Photos (OpenCV samples, no human face, checked by eye): " + list +
-        ". Each gives 5 views at 640x480: the whole photo (largest centred 4:3 window) and its four 4:3 quarters.");
+        ". Each gives 5 views at 640x480: the whole photo (largest centred 4:3 window) and its "
+        "four 4:3 quarters.");
     Table t{{"method", "views with a face", "photos with a face", "ms median", "photos hit"}, {}};
     for (size_t m = 0; m < run.methods.size(); ++m) {
       const FaceFreeSummary s = summarise_face_free(run, m);
       std::string hit;
       for (const auto& n : s.images_hit) hit += (hit.empty() ? "" : ", ") + n;
       t.rows.push_back({"`" + run.methods[m].name + "`",
-                        pct(s.views ? static_cast<double>(s.views_with_face) / s.views : kNaN) + " (" +
-                            frac(s.views_with_face, s.views) + ")",
-                        frac(s.images_with_face, s.images), num(quantile(s.time_ms, 0.5), 1), hit.empty() ? "-" : hit});
+                        pct(s.views ? static_cast<double>(s.views_with_face) / s.views : kNaN) +
+                            " (" + frac(s.views_with_face, s.views) + ")",
+                        frac(s.images_with_face, s.images), num(quantile(s.time_ms, 0.5), 1),
+                        hit.empty() ? "-" : hit});
     }
     d.table(t);
     if (!run.face_free_problems.empty()) {
@@ -913,8 +1026,8 @@ std::string summary_text(const EvalRun& run) {
   std::ostringstream o;
   for (const auto& f : run.folders) {
     if (f.faces.empty()) {
-      o << f.dataset.name << ": no evaluated faces (" << f.dataset.skipped.size() << " files skipped, "
-        << f.grayscale_faces << " grayscale faces)\n";
+      o << f.dataset.name << ": no evaluated faces (" << f.dataset.skipped.size()
+        << " files skipped, " << f.grayscale_faces << " grayscale faces)\n";
       continue;
     }
     o << f.dataset.name << " (" << f.faces.size() << " faces):\n";
@@ -922,12 +1035,17 @@ std::string summary_text(const EvalRun& run) {
     for (size_t m = 0; m < run.methods.size(); ++m) {
       const MethodSummary s = summarise(faces, m);
       char line[320];
-      std::snprintf(line, sizeof line, "  %-12s found %7s  nostril<=.10 %7s  mouth<=.15 %7s  open acc %7s  %7s ms\n",
-                    run.methods[m].name.c_str(), pct(s.found_rate()).c_str(),
-                    run.methods[m].has_nostrils && s.with_points ? pct(s.nostril_within(kNostrilTarget)).c_str() : "-",
-                    run.methods[m].has_nostrils && s.with_points ? pct(s.mouth_within(kMouthTarget)).c_str() : "-",
-                    run.methods[m].has_open && s.open.total() ? pct(s.open.accuracy()).c_str() : "-",
-                    num(quantile(s.time_ms, 0.5), 1).c_str());
+      std::snprintf(
+          line, sizeof line,
+          "  %-12s found %7s  nostril<=.10 %7s  mouth<=.15 %7s  open acc %7s  %7s ms\n",
+          run.methods[m].name.c_str(), pct(s.found_rate()).c_str(),
+          run.methods[m].has_nostrils && s.with_points
+              ? pct(s.nostril_within(kNostrilTarget)).c_str()
+              : "-",
+          run.methods[m].has_nostrils && s.with_points ? pct(s.mouth_within(kMouthTarget)).c_str()
+                                                       : "-",
+          run.methods[m].has_open && s.open.total() ? pct(s.open.accuracy()).c_str() : "-",
+          num(quantile(s.time_ms, 0.5), 1).c_str());
       o << line;
     }
   }

@@ -1,18 +1,17 @@
 #include "mealassist/eval/train.hpp"
 
+#include <dlib/image_processing.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iterator>
-#include <optional>
-#include <random>
-
-#include <sstream>
-
-#include <dlib/image_processing.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
+#include <random>
+#include <sstream>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
@@ -27,13 +26,13 @@ namespace fs = std::filesystem;
 namespace mealassist::eval {
 
 const std::array<int, 68> kMirror68 = {
-    16, 15, 14, 13, 12, 11, 10, 9,  8,  7,  6,  5,  4,  3,  2,  1,  0,   // jaw
-    26, 25, 24, 23, 22, 21, 20, 19, 18, 17,                              // brows
-    27, 28, 29, 30,                                                      // nose bridge
-    35, 34, 33, 32, 31,                                                  // nose base
-    45, 44, 43, 42, 47, 46, 39, 38, 37, 36, 41, 40,                      // eyes
-    54, 53, 52, 51, 50, 49, 48, 59, 58, 57, 56, 55,                      // outer lips
-    64, 63, 62, 61, 60, 67, 66, 65};                                     // inner lips
+    16, 15, 14, 13, 12, 11, 10, 9,  8,  7,  6,  5,  4, 3, 2, 1, 0,  // jaw
+    26, 25, 24, 23, 22, 21, 20, 19, 18, 17,                         // brows
+    27, 28, 29, 30,                                                 // nose bridge
+    35, 34, 33, 32, 31,                                             // nose base
+    45, 44, 43, 42, 47, 46, 39, 38, 37, 36, 41, 40,                 // eyes
+    54, 53, 52, 51, 50, 49, 48, 59, 58, 57, 56, 55,                 // outer lips
+    64, 63, 62, 61, 60, 67, 66, 65};                                // inner lips
 
 namespace {
 
@@ -43,7 +42,7 @@ using vision::Shape68;
 using vision::Window;
 
 struct Sample {
-  cv::Mat bgr;  // 640 x 480 crop
+  cv::Mat bgr;      // 640 x 480 crop
   Shape68 truth{};  // vision pixels (centres at +0.5)
   int open = -1;    // 1 open, 0 closed, -1 unknown
   double iod = 1.0;
@@ -57,7 +56,8 @@ vision::RgbView view_of(const cv::Mat& m) {
 // Nostril-midpoint and mouth-centre error of a shape, the larger, over the IOD.
 double key_error(const Shape68& s, const Sample& t) {
   const auto a = vision::derive(s), b = vision::derive(t.truth);
-  const double en = std::hypot(a.nostril_mid.x - b.nostril_mid.x, a.nostril_mid.y - b.nostril_mid.y);
+  const double en =
+      std::hypot(a.nostril_mid.x - b.nostril_mid.x, a.nostril_mid.y - b.nostril_mid.y);
   const double em = std::hypot(a.mouth.x - b.mouth.x, a.mouth.y - b.mouth.y);
   return std::max(en, em) / t.iod;
 }
@@ -90,8 +90,8 @@ vision::LinearMap to_map(const cv::Mat& W) {
   m.w.resize(static_cast<std::size_t>(W.rows) * static_cast<std::size_t>(W.cols));
   for (int r = 0; r < W.rows; ++r)
     for (int c = 0; c < W.cols; ++c)
-      m.w[static_cast<std::size_t>(r) * static_cast<std::size_t>(W.cols) + static_cast<std::size_t>(c)] =
-          static_cast<float>(W.at<double>(r, c));
+      m.w[static_cast<std::size_t>(r) * static_cast<std::size_t>(W.cols) +
+          static_cast<std::size_t>(c)] = static_cast<float>(W.at<double>(r, c));
   return m;
 }
 
@@ -141,7 +141,8 @@ int for_each_face_free_view(const TrainOptions& opt, TrainSummary& sum, bool not
       continue;
     }
     ++photos;
-    for (const CropTransform& t : face_free_views(img.size(), opt.crop)) fn(render_crop(img, t, opt.crop));
+    for (const CropTransform& t : face_free_views(img.size(), opt.crop))
+      fn(render_crop(img, t, opt.crop));
   }
   return photos;
 }
@@ -189,7 +190,8 @@ void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
   tr.set_num_threads(static_cast<unsigned long>(std::max(1, opt.threads)));
   tr.set_random_seed(std::to_string(opt.seed));
   log("trees: " + std::to_string(opt.tree_levels) + " levels x " + std::to_string(opt.trees) +
-      " trees of depth " + std::to_string(opt.tree_depth) + " on " + std::to_string(samples.size()) + " crops");
+      " trees of depth " + std::to_string(opt.tree_depth) + " on " +
+      std::to_string(samples.size()) + " crops");
   const dlib::shape_predictor sp = tr.train(images, objects);
   ert_from_dlib(sp, m);
 }
@@ -220,7 +222,8 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
   for (std::size_t l = 0; l < forests.size(); ++l) {
     vision::ErtLevel lv;
     if (deltas[l].size() != anchors[l].size() || anchors[l].size() < 2 || anchors[l].size() > 4096)
-      throw ConfigError("dlib shape predictor: level " + std::to_string(l + 1) + " has a bad feature pixel list");
+      throw ConfigError("dlib shape predictor: level " + std::to_string(l + 1) +
+                        " has a bad feature pixel list");
     for (std::size_t i = 0; i < anchors[l].size(); ++i) {
       if (anchors[l][i] >= vision::kShapePoints)
         throw ConfigError("dlib shape predictor: a feature anchor beyond 68 points");
@@ -241,7 +244,8 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
       for (const auto& split : tree.splits) {
         if (split.idx1 >= anchors[l].size() || split.idx2 >= anchors[l].size())
           throw ConfigError("dlib shape predictor: a split reads a pixel beyond its level's list");
-        lv.splits.push_back({static_cast<std::uint16_t>(split.idx1), static_cast<std::uint16_t>(split.idx2), split.thresh});
+        lv.splits.push_back({static_cast<std::uint16_t>(split.idx1),
+                             static_cast<std::uint16_t>(split.idx2), split.thresh});
       }
       for (const auto& leaf : tree.leaf_values) {
         if (leaf.size() != 2 * vision::kShapePoints)
@@ -261,12 +265,15 @@ void write_align_model(const AlignModel& m, const fs::path& file) {
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) throw IoError("model " + tmp.string() + ": cannot write");
-    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    f.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
     if (!f) throw IoError("model " + tmp.string() + ": write failed");
   }
   std::error_code ec;
   fs::rename(tmp, file, ec);
-  if (ec) throw IoError("model: cannot move " + tmp.string() + " to " + file.string() + ": " + ec.message());
+  if (ec)
+    throw IoError("model: cannot move " + tmp.string() + " to " + file.string() + ": " +
+                  ec.message());
 }
 
 // 6b. The scan gates (AlignModel::scan_gate) on the default preset's scan of every training
@@ -293,7 +300,7 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
     off.push_back(off.back() + static_cast<std::size_t>(vision::stage_input_length(m, k)));
   struct Win {
     std::vector<float> in;
-    int crop;    // index among the crops with a good window; -1 none
+    int crop;  // index among the crops with a good window; -1 none
     bool good;
     bool face_free;
   };
@@ -318,8 +325,10 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
           !vision::ert_from_window(view_of(smp.bgr), m, scratch, sh))
         continue;
       const double e = key_error(sh, smp);
-      if (e < 0.15) good.push_back(std::move(w));
-      else if (e > 0.4) bad.push_back(std::move(w));
+      if (e < 0.15)
+        good.push_back(std::move(w));
+      else if (e > 0.4)
+        bad.push_back(std::move(w));
     }
     std::shuffle(bad.begin(), bad.end(), rng);
     if (bad.size() > kBadPerCrop) bad.resize(kBadPerCrop);
@@ -370,7 +379,8 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
     m.scan_gate.push_back(to_map(ridge(X, Y, opt.ridge)));
     // Scored exactly as the detector scores it (LinearMap::apply1).
     auto score = [&](const Win& w) {
-      return m.scan_gate.back().apply1(std::span<const float>(w.in).subspan(off[k], static_cast<std::size_t>(len)));
+      return m.scan_gate.back().apply1(
+          std::span<const float>(w.in).subspan(off[k], static_cast<std::size_t>(len)));
     };
     std::vector<double> sc(wins.size(), 0.0), best(static_cast<std::size_t>(crops), -1e300);
     std::vector<char> has(static_cast<std::size_t>(crops), 0);
@@ -387,15 +397,19 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
     for (std::size_t c = 0; c < best.size(); ++c)
       if (has[c]) b.push_back(best[c]);
     std::sort(b.begin(), b.end());
-    const std::size_t drop = static_cast<std::size_t>((1.0 - opt.gate_keep) * static_cast<double>(b.size()));
+    const std::size_t drop =
+        static_cast<std::size_t>((1.0 - opt.gate_keep) * static_cast<double>(b.size()));
     // Just below the best score of the lowest crop kept: it and every crop above pass (>).
-    m.scan_gate_threshold.push_back(std::nextafter(static_cast<float>(b[std::min(drop, b.size() - 1)]), -1e30f));
-    for (std::size_t i = 0; i < wins.size(); ++i) alive[i] = alive[i] && sc[i] > m.scan_gate_threshold.back();
+    m.scan_gate_threshold.push_back(
+        std::nextafter(static_cast<float>(b[std::min(drop, b.size() - 1)]), -1e30f));
+    for (std::size_t i = 0; i < wins.size(); ++i)
+      alive[i] = alive[i] && sc[i] > m.scan_gate_threshold.back();
     std::vector<char> kept(static_cast<std::size_t>(crops), 0);
     for (std::size_t i = 0; i < wins.size(); ++i)
       if (alive[i] && wins[i].good) kept[static_cast<std::size_t>(wins[i].crop)] = 1;
     sum.gate_crops = crops;
-    sum.gate_crop_pass = static_cast<double>(std::count(kept.begin(), kept.end(), 1)) / std::max(1, crops);
+    sum.gate_crop_pass =
+        static_cast<double>(std::count(kept.begin(), kept.end(), 1)) / std::max(1, crops);
     int bad_pass = 0, free_pass = 0;
     for (std::size_t i = 0; i < wins.size(); ++i)
       if (alive[i] && !wins[i].good) {
@@ -407,8 +421,9 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
     log("scan gate " + std::to_string(k + 1) + ": " + std::to_string(pos) + " good and " +
         std::to_string(neg) + " bad windows in; after it, crops with a good window " +
         std::to_string(sum.gate_crop_pass) + ", bad windows " + std::to_string(sum.gate_bad_pass) +
-        ", face-free windows " + std::to_string(sum.gate_free_pass) + " (of " + std::to_string(crops) +
-        " crops, " + std::to_string(all_bad) + " bad, " + std::to_string(all_free) + " face-free)");
+        ", face-free windows " + std::to_string(sum.gate_free_pass) + " (of " +
+        std::to_string(crops) + " crops, " + std::to_string(all_bad) + " bad, " +
+        std::to_string(all_free) + " face-free)");
   }
 }
 
@@ -423,8 +438,9 @@ struct Start {
 
 // 5-6 of a refit (replacing the stages, trees and face score): the given model as it is, each
 // start aligned the way the detector aligns it.
-void align_starts_with(const TrainOptions& opt, AlignModel&& given, const std::vector<Sample>& samples,
-                       std::vector<Start>& starts, AlignModel& m, TrainSummary& sum, const Log& log) {
+void align_starts_with(const TrainOptions& opt, AlignModel&& given,
+                       const std::vector<Sample>& samples, std::vector<Start>& starts,
+                       AlignModel& m, TrainSummary& sum, const Log& log) {
   vision::AlignScratch scratch;
   m = std::move(given);
   m.mouth_spec = {opt.mouth_patch, 4, 9};  // the open score's own window: these options apply
@@ -443,8 +459,9 @@ void align_starts_with(const TrainOptions& opt, AlignModel&& given, const std::v
 
 // 5. The cascade: the linear stages, then the trees; every start's shape follows, and
 // global_shapes holds each one after the global stages and the trees (for the face score).
-void train_cascade(const TrainOptions& opt, const std::vector<Sample>& samples, std::vector<Start>& starts,
-                   std::vector<Shape68>& global_shapes, AlignModel& m, TrainSummary& sum, const Log& log) {
+void train_cascade(const TrainOptions& opt, const std::vector<Sample>& samples,
+                   std::vector<Start>& starts, std::vector<Shape68>& global_shapes, AlignModel& m,
+                   TrainSummary& sum, const Log& log) {
   vision::AlignScratch scratch;
   std::vector<float> buf;
   // 5. The cascade: trees (dlib's trainer) or ridge regressions.
@@ -462,13 +479,16 @@ void train_cascade(const TrainOptions& opt, const std::vector<Sample>& samples, 
       const Start& s = starts[j];
       const Window w = m.window_of(s.shape);
       buf.resize(static_cast<std::size_t>(len));
-      if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), s.shape, scratch, buf))
+      if (!vision::stage_descriptor(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st),
+                                    s.shape, scratch, buf))
         continue;
       push_row(buf, X);
       cv::Mat y(1, 136, CV_64F);
       for (std::size_t k = 0; k < 68; ++k) {
-        y.at<double>(0, static_cast<int>(2 * k)) = (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
-        y.at<double>(0, static_cast<int>(2 * k + 1)) = (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
+        y.at<double>(0, static_cast<int>(2 * k)) =
+            (samples[s.sample].truth[k].x - s.shape[k].x) / w.side;
+        y.at<double>(0, static_cast<int>(2 * k + 1)) =
+            (samples[s.sample].truth[k].y - s.shape[k].y) / w.side;
       }
       Y.push_back(y);
       used.push_back(j);
@@ -479,20 +499,22 @@ void train_cascade(const TrainOptions& opt, const std::vector<Sample>& samples, 
     m.stages.back() = to_map(ridge(X, Y, opt.ridge));
     std::vector<double> errs;
     for (Start& s : starts) {
-      vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1, scratch, s.shape);
+      vision::align_from(view_of(samples[s.sample].bgr), m, static_cast<std::size_t>(st), 1,
+                         scratch, s.shape);
       errs.push_back(key_error(s.shape, samples[s.sample]));
     }
     sum.stage_error.push_back(median(errs));
     if (st + 1 == opt.stages)
       for (std::size_t j = 0; j < starts.size(); ++j) global_shapes[j] = starts[j].shape;
-    log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) + " windows, median error " +
-        std::to_string(sum.stage_error.back()) + " IOD");
+    log("stage " + std::to_string(st + 1) + ": " + std::to_string(X.rows) +
+        " windows, median error " + std::to_string(sum.stage_error.back()) + " IOD");
   }
 
   // 5b. The trees, from the windows of the global stages' shapes.
   if (opt.tree_levels > 0) {
     std::vector<Start> tree_starts = starts;
-    for (std::size_t j = 0; j < starts.size(); ++j) tree_starts[j].window = m.window_of(global_shapes[j]);
+    for (std::size_t j = 0; j < starts.size(); ++j)
+      tree_starts[j].window = m.window_of(global_shapes[j]);
     train_trees(opt, samples, tree_starts, m, log);
     scratch.reserve(m);
     std::vector<double> errs;
@@ -506,7 +528,6 @@ void train_cascade(const TrainOptions& opt, const std::vector<Sample>& samples, 
     sum.stage_error.push_back(median(errs));
     log("trees: median error " + std::to_string(sum.stage_error.back()) + " IOD (training)");
   }
-
 }
 
 // 6. Face score: aligned training faces against face-free photos and misplaced starts.
@@ -531,8 +552,10 @@ void train_face_score(const TrainOptions& opt, const std::vector<Sample>& sample
   for (std::size_t j = 0; j < starts.size(); ++j) {
     const Start& s = starts[j];
     const double e = key_error(global_shapes[j], samples[s.sample]);
-    if (e < 0.15) add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
-    else if (e > 0.4) add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
+    if (e < 0.15)
+      add_face_row(samples[s.sample].bgr, global_shapes[j], 1.0);
+    else if (e > 0.4)
+      add_face_row(samples[s.sample].bgr, global_shapes[j], -1.0);
   }
   // Starts far from the face in the training crops.
   for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -541,8 +564,9 @@ void train_face_score(const TrainOptions& opt, const std::vector<Sample>& sample
       const double side = t.side * std::exp(0.6 * U(rng));
       const double ang = 3.14159265 * U(rng), dist = t.side * (0.9 + 0.4 * (U(rng) + 1));
       Shape68 sh;  // the run-time path: the global stages, then the trees
-      if (!vision::align(view_of(samples[i].bgr), m, {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side},
-                         scratch, sh))
+      if (!vision::align(view_of(samples[i].bgr), m,
+                         {t.cx + dist * std::cos(ang), t.cy + dist * std::sin(ang), side}, scratch,
+                         sh))
         continue;
       if (key_error(sh, samples[i]) > 0.4) add_face_row(samples[i].bgr, sh, -1.0);
     }
@@ -582,13 +606,21 @@ void train_face_score(const TrainOptions& opt, const std::vector<Sample>& sample
   std::vector<double> neg_scores;
   for (int r = 0; r < FX.rows; ++r) {
     double v = 0;
-    for (int c = 0; c < FX.cols; ++c) v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
+    for (int c = 0; c < FX.cols; ++c)
+      v += FX.at<double>(r, c) * m.face.w[static_cast<std::size_t>(c)];
     (FY.at<double>(r, 0) > 0 ? pos_scores : neg_scores).push_back(v);
   }
   std::sort(pos_scores.begin(), pos_scores.end());
-  m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) * static_cast<double>(pos_scores.size()))];
-  sum.face_pos_pass = static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(), m.face_threshold)) / static_cast<double>(pos_scores.size());
-  sum.face_neg_pass = static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(), [&](double v) { return v > m.face_threshold; })) / std::max<double>(1, static_cast<double>(neg_scores.size()));
+  m.face_threshold = pos_scores[static_cast<std::size_t>((1.0 - opt.keep_faces) *
+                                                         static_cast<double>(pos_scores.size()))];
+  sum.face_pos_pass =
+      static_cast<double>(pos_scores.end() - std::upper_bound(pos_scores.begin(), pos_scores.end(),
+                                                              m.face_threshold)) /
+      static_cast<double>(pos_scores.size());
+  sum.face_neg_pass =
+      static_cast<double>(std::count_if(neg_scores.begin(), neg_scores.end(),
+                                        [&](double v) { return v > m.face_threshold; })) /
+      std::max<double>(1, static_cast<double>(neg_scores.size()));
   log("face threshold " + std::to_string(m.face_threshold) + ": faces pass " +
       std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
 }
@@ -603,12 +635,15 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       opt.tree_starts < 1 || opt.tree_starts > opt.starts || opt.tree_oversampling < 1 ||
       opt.tree_oversampling > 100 || !(opt.tree_nu > 0 && opt.tree_nu <= 1) ||
       opt.tree_splits < 1 || opt.tree_splits > 1000 || opt.threads < 1 || opt.threads > 64)
-    throw ConfigError("train: tree options out of range (--tree-levels 0..32, --trees 1..10000, "
-                      "--tree-depth 1..8, --tree-pool 2..4096, --tree-starts 1..--starts, "
-                      "--tree-oversampling 1..100, --tree-nu (0, 1], --tree-splits 1..1000, "
-                      "--threads 1..64)");
-  if (!(opt.gate_keep > 0 && opt.gate_keep <= 1)) throw ConfigError("train: --gate-keep must be in (0, 1]");
-  if (opt.scan_gates < 0 || opt.scan_gates > 8) throw ConfigError("train: --scan-gates must be 0..8");
+    throw ConfigError(
+        "train: tree options out of range (--tree-levels 0..32, --trees 1..10000, "
+        "--tree-depth 1..8, --tree-pool 2..4096, --tree-starts 1..--starts, "
+        "--tree-oversampling 1..100, --tree-nu (0, 1], --tree-splits 1..1000, "
+        "--threads 1..64)");
+  if (!(opt.gate_keep > 0 && opt.gate_keep <= 1))
+    throw ConfigError("train: --gate-keep must be in (0, 1]");
+  if (opt.scan_gates < 0 || opt.scan_gates > 8)
+    throw ConfigError("train: --scan-gates must be 0..8");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
@@ -621,8 +656,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   if (opt.patch < 8 || opt.patch > 64 || opt.cell < 2 || opt.patch % opt.cell != 0)
     throw ConfigError("train: --patch must be 8..64 and a multiple of --cell (>= 2)");
   m.face_spec = {opt.patch, opt.cell, 9};
-  if (opt.mouth_patch < 8 || opt.mouth_patch > 64 || opt.mouth_patch % 4 != 0 || !(opt.mouth_scale > 0.2 && opt.mouth_scale < 5))
-    throw ConfigError("train: --mouth-patch must be 8..64, a multiple of 4; --mouth-scale in (0.2, 5)");
+  if (opt.mouth_patch < 8 || opt.mouth_patch > 64 || opt.mouth_patch % 4 != 0 ||
+      !(opt.mouth_scale > 0.2 && opt.mouth_scale < 5))
+    throw ConfigError(
+        "train: --mouth-patch must be 8..64, a multiple of 4; --mouth-scale in (0.2, 5)");
   m.mouth_spec = {opt.mouth_patch, 4, 9};
   m.window_scale = opt.align_window;
   if (refit) m.window_scale = refit->window_scale;  // the starts in the refitted model's geometry
@@ -638,7 +675,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     const Dataset ds = load_dataset(dir);
     int taken = 0;
     const std::size_t n = ds.faces.size();
-    const std::size_t want = opt.limit > 0 ? std::min<std::size_t>(n, static_cast<std::size_t>(opt.limit)) : n;
+    const std::size_t want =
+        opt.limit > 0 ? std::min<std::size_t>(n, static_cast<std::size_t>(opt.limit)) : n;
     for (std::size_t i = 0; i < want; ++i) {
       const FaceSample& f = ds.faces[want == n ? i : i * n / want];
       if (!f.landmarks) continue;
@@ -662,7 +700,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       try {
         s.bgr = render_crop(img, t, opt.crop);
       } catch (const cv::Exception& e) {
-        sum.skipped.push_back(f.image.string() + " face " + f.id + ": cannot cut its crop: " + e.what());
+        sum.skipped.push_back(f.image.string() + " face " + f.id +
+                              ": cannot cut its crop: " + e.what());
         continue;
       }
       for (std::size_t k = 0; k < 68; ++k) {
@@ -693,13 +732,15 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
           cx /= 68;
           cy /= 68;
           const double ang = opt.max_roll_deg * U1(rng);
-          const cv::Mat R = cv::getRotationMatrix2D(cv::Point2f(static_cast<float>(cx - 0.5), static_cast<float>(cy - 0.5)), ang, 1.0);
+          const cv::Mat R = cv::getRotationMatrix2D(
+              cv::Point2f(static_cast<float>(cx - 0.5), static_cast<float>(cy - 0.5)), ang, 1.0);
           Sample a;
           cv::warpAffine(src.bgr, a.bgr, R, src.bgr.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
           for (std::size_t q = 0; q < 68; ++q) {
             const double x = src.truth[q].x - 0.5, y = src.truth[q].y - 0.5;
-            a.truth[q] = {R.at<double>(0, 0) * x + R.at<double>(0, 1) * y + R.at<double>(0, 2) + 0.5,
-                          R.at<double>(1, 0) * x + R.at<double>(1, 1) * y + R.at<double>(1, 2) + 0.5};
+            a.truth[q] = {
+                R.at<double>(0, 0) * x + R.at<double>(0, 1) * y + R.at<double>(0, 2) + 0.5,
+                R.at<double>(1, 0) * x + R.at<double>(1, 1) * y + R.at<double>(1, 2) + 0.5};
           }
           if (U1(rng) > 0) {
             const double sigma = 1.0 + (U1(rng) + 1.0) / 2.0;
@@ -733,18 +774,22 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       m.mean_shape[k].x += (s.truth[k].x - s.truth_window.cx) / s.truth_window.side;
       m.mean_shape[k].y += (s.truth[k].y - s.truth_window.cy) / s.truth_window.side;
     }
-  for (PointF& p : m.mean_shape) p.x /= static_cast<double>(samples.size()), p.y /= static_cast<double>(samples.size());
+  for (PointF& p : m.mean_shape)
+    p.x /= static_cast<double>(samples.size()), p.y /= static_cast<double>(samples.size());
 
   // 2b. Drawn faces, labelled by the mean shape fitted to their drawn features.
   {
     std::uniform_real_distribution<double> U0(0.0, 1.0);
     auto mean_of = [&](int a, int b) {
       PointF q{};
-      for (int k = a; k <= b; ++k) q.x += m.mean_shape[static_cast<std::size_t>(k)].x, q.y += m.mean_shape[static_cast<std::size_t>(k)].y;
+      for (int k = a; k <= b; ++k)
+        q.x += m.mean_shape[static_cast<std::size_t>(k)].x,
+            q.y += m.mean_shape[static_cast<std::size_t>(k)].y;
       return PointF{q.x / (b - a + 1), q.y / (b - a + 1)};
     };
     // Mean-shape counterparts of the drawn pupils, nostrils and mouth centre.
-    const std::array<PointF, 5> src = {mean_of(36, 41), mean_of(42, 47), mean_of(31, 32), mean_of(34, 35), mean_of(48, 67)};
+    const std::array<PointF, 5> src = {mean_of(36, 41), mean_of(42, 47), mean_of(31, 32),
+                                       mean_of(34, 35), mean_of(48, 67)};
     for (int k = 0; k < opt.synthetic; ++k) {
       io::SyntheticFaceParams p;
       p.face_width_px = 110 + 250 * U0(rng);
@@ -754,21 +799,29 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       p.pitch_deg = -20 + 55 * U0(rng);
       p.mouth_open = U0(rng) < 0.5 ? 0.0 : U0(rng);
       p.brightness = 0.55 + 0.8 * U0(rng);
-      p.skin = {static_cast<std::uint8_t>(120 + 80 * U0(rng)), static_cast<std::uint8_t>(75 + 50 * U0(rng)), static_cast<std::uint8_t>(50 + 40 * U0(rng))};
+      p.skin = {static_cast<std::uint8_t>(120 + 80 * U0(rng)),
+                static_cast<std::uint8_t>(75 + 50 * U0(rng)),
+                static_cast<std::uint8_t>(50 + 40 * U0(rng))};
       p.draw_hair = U0(rng) < 0.5;
       p.draw_eyes = U0(rng) < 0.9;
-      const io::Rgb8 bg{static_cast<std::uint8_t>(255 * U0(rng)), static_cast<std::uint8_t>(255 * U0(rng)), static_cast<std::uint8_t>(255 * U0(rng))};
-      io::SyntheticFace f = io::render_synthetic_face(p, cv::Size(opt.crop.out_width, opt.crop.out_height), bg);
+      const io::Rgb8 bg{static_cast<std::uint8_t>(255 * U0(rng)),
+                        static_cast<std::uint8_t>(255 * U0(rng)),
+                        static_cast<std::uint8_t>(255 * U0(rng))};
+      io::SyntheticFace f =
+          io::render_synthetic_face(p, cv::Size(opt.crop.out_width, opt.crop.out_height), bg);
       const auto& t = f.truth;
-      const std::array<PointF, 5> dst = {PointF{t.eye_left.x, t.eye_left.y}, PointF{t.eye_right.x, t.eye_right.y},
-                                         PointF{t.nostril_left.x, t.nostril_left.y}, PointF{t.nostril_right.x, t.nostril_right.y},
-                                         PointF{t.mouth_centre.x, t.mouth_centre.y}};
+      const std::array<PointF, 5> dst = {
+          PointF{t.eye_left.x, t.eye_left.y}, PointF{t.eye_right.x, t.eye_right.y},
+          PointF{t.nostril_left.x, t.nostril_left.y}, PointF{t.nostril_right.x, t.nostril_right.y},
+          PointF{t.mouth_centre.x, t.mouth_centre.y}};
       // Least-squares similarity src -> dst (complex-number form: z' = a z + b).
       PointF ms{}, md{};
-      for (std::size_t q = 0; q < 5; ++q) ms.x += src[q].x / 5, ms.y += src[q].y / 5, md.x += dst[q].x / 5, md.y += dst[q].y / 5;
+      for (std::size_t q = 0; q < 5; ++q)
+        ms.x += src[q].x / 5, ms.y += src[q].y / 5, md.x += dst[q].x / 5, md.y += dst[q].y / 5;
       double num_re = 0, num_im = 0, den = 0;
       for (std::size_t q = 0; q < 5; ++q) {
-        const double sx = src[q].x - ms.x, sy = src[q].y - ms.y, dx = dst[q].x - md.x, dy = dst[q].y - md.y;
+        const double sx = src[q].x - ms.x, sy = src[q].y - ms.y, dx = dst[q].x - md.x,
+                     dy = dst[q].y - md.y;
         num_re += sx * dx + sy * dy;
         num_im += sx * dy - sy * dx;
         den += sx * sx + sy * sy;
@@ -781,7 +834,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
         s.truth[q] = {md.x + are * sx - aim * sy, md.y + aim * sx + are * sy};
       }
       s.open = t.mouth_open ? 1 : 0;
-      s.iod = std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
+      s.iod =
+          std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
       s.truth_window = m.window_of(s.truth);
       samples.push_back(std::move(s));
     }
@@ -817,7 +871,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   m.init_side = std::exp(median(lss));
   std::vector<Off> offs;
   for (const auto& q : raw)
-    offs.push_back({(q[0] - m.init_dx) * std::exp(-q[2]), q[3] * (q[1] - m.init_dy) * std::exp(-q[2]),
+    offs.push_back({(q[0] - m.init_dx) * std::exp(-q[2]),
+                    q[3] * (q[1] - m.init_dy) * std::exp(-q[2]),
                     std::exp(std::log(m.init_side) - q[2])});
   log("skin rectangle on " + std::to_string(raw.size()) + "/" + std::to_string(samples.size()) +
       " crops: init dx " + std::to_string(m.init_dx) + " dy " + std::to_string(m.init_dy) +
@@ -872,7 +927,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     std::vector<std::pair<double, int>> sc;
     for (int r = 0; r < OX.rows; ++r) {
       double v = 0;
-      for (int c = 0; c < OX.cols; ++c) v += OX.at<double>(r, c) * m.open.w[static_cast<std::size_t>(c)];
+      for (int c = 0; c < OX.cols; ++c)
+        v += OX.at<double>(r, c) * m.open.w[static_cast<std::size_t>(c)];
       sc.push_back({v, OY.at<double>(r, 0) > 0 ? 1 : 0});
     }
     std::sort(sc.begin(), sc.end());

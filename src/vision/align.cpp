@@ -36,9 +36,7 @@ PointF mean_of(const Shape68& s, std::size_t a, std::size_t b) noexcept {
   return PointF{m.x / n, m.y / n};
 }
 
-inline int clampi(long v, int hi) noexcept {
-  return static_cast<int>(std::clamp<long>(v, 0, hi));
-}
+inline int clampi(long v, int hi) noexcept { return static_cast<int>(std::clamp<long>(v, 0, hi)); }
 
 }  // namespace
 
@@ -89,7 +87,8 @@ int stage_input_length(const AlignModel& m, std::size_t stage) noexcept {
 }
 
 void AlignScratch::reserve(const AlignModel& m) {
-  const int n = std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch, m.part_spec.patch});
+  const int n =
+      std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch, m.part_spec.patch});
   const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
   if (grey.size() < nn) grey.resize(nn);
   if (work.size() < 4 * nn) work.resize(4 * nn);
@@ -99,8 +98,8 @@ void AlignScratch::reserve(const AlignModel& m) {
   if (hist.size() < 2 * h) hist.resize(2 * h);
   std::size_t d = std::max({h, static_cast<std::size_t>(face_input_length(m)),
                             static_cast<std::size_t>(open_input_length(m))});
-  const std::size_t hp = static_cast<std::size_t>(m.part_spec.cells() * m.part_spec.cells() *
-                                                  (m.part_spec.bins + 1));
+  const std::size_t hp =
+      static_cast<std::size_t>(m.part_spec.cells() * m.part_spec.cells() * (m.part_spec.bins + 1));
   if (hist.size() < 2 * hp) hist.resize(2 * hp);
   for (std::size_t k = 0; k < m.stages.size(); ++k)
     d = std::max(d, static_cast<std::size_t>(stage_input_length(m, k)));
@@ -143,11 +142,9 @@ MA_CLONES bool window_descriptor(const RgbView& img, const Window& w, const HogS
     for (int j = 0; j < n; ++j) {
       const std::size_t a = static_cast<std::size_t>(xa[static_cast<std::size_t>(j)]) * 3;
       const std::size_t b = static_cast<std::size_t>(xb[static_cast<std::size_t>(j)]) * 3;
-      auto grey = [&](const std::uint8_t* p) {
-        return p[ch.r] + 2 * p[ch.g] + p[ch.b];
-      };
-      g[i * n + j] = static_cast<float>(grey(r0 + a) + grey(r0 + b) + grey(r1 + a) + grey(r1 + b)) /
-                     16.0f;
+      auto grey = [&](const std::uint8_t* p) { return p[ch.r] + 2 * p[ch.g] + p[ch.b]; };
+      g[i * n + j] =
+          static_cast<float>(grey(r0 + a) + grey(r0 + b) + grey(r1 + a) + grey(r1 + b)) / 16.0f;
     }
   }
   const std::size_t cells = static_cast<std::size_t>(C) * static_cast<std::size_t>(C);
@@ -209,8 +206,9 @@ MA_CLONES bool window_descriptor(const RgbView& img, const Window& w, const HogS
   std::array<float, (kMaxPatch / 2) * (kMaxPatch / 2)> energy{};
   for (std::size_t c = 0; c < cells; ++c) {
     float e = 0;
-    for (int k = 0; k < nb; ++k) e += hist[c * static_cast<std::size_t>(nb) + static_cast<std::size_t>(k)] *
-                                      hist[c * static_cast<std::size_t>(nb) + static_cast<std::size_t>(k)];
+    for (int k = 0; k < nb; ++k)
+      e += hist[c * static_cast<std::size_t>(nb) + static_cast<std::size_t>(k)] *
+           hist[c * static_cast<std::size_t>(nb) + static_cast<std::size_t>(k)];
     energy[c] = e;
   }
   float* o = out.data();
@@ -326,7 +324,8 @@ bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignSc
   return !all || align_from(img, m, g, m.stages.size() - g, s, out);
 }
 
-bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
+bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s,
+                     Shape68& shape) noexcept {
   if (m.ert.empty()) return true;
   // The window's square in pixel-index coordinates (centres at integers).
   const Window w = m.window_of(shape);
@@ -338,17 +337,17 @@ int face_input_length(const AlignModel& m) noexcept {
   return m.face_spec.length() + (m.face_parts ? 4 * m.part_spec.length() : 0);
 }
 
-bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
-                     AlignScratch& s, std::span<float> out) noexcept {
+bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     std::span<float> out) noexcept {
   const std::size_t len = static_cast<std::size_t>(m.face_spec.length());
   if (out.size() < static_cast<std::size_t>(face_input_length(m))) return false;
   const Window w = m.window_of(shape);
   if (!window_descriptor(img, w, m.face_spec, s, out.first(len))) return false;
   if (!m.face_parts) return true;
   const std::array<PointF, 4> at = {mean_of(shape, lm::kEyeLeftFirst, lm::kEyeLeftLast),
-                                     mean_of(shape, lm::kEyeRightFirst, lm::kEyeRightLast),
-                                     mean_of(shape, lm::kNoseFirst, lm::kNoseLast),
-                                     mean_of(shape, lm::kMouthFirst, lm::kMouthLast)};
+                                    mean_of(shape, lm::kEyeRightFirst, lm::kEyeRightLast),
+                                    mean_of(shape, lm::kNoseFirst, lm::kNoseLast),
+                                    mean_of(shape, lm::kMouthFirst, lm::kMouthLast)};
   const std::size_t pl = static_cast<std::size_t>(m.part_spec.length());
   for (std::size_t i = 0; i < at.size(); ++i)
     if (!window_descriptor(img, {at[i].x, at[i].y, m.part_scale * w.side}, m.part_spec, s,
@@ -360,7 +359,8 @@ bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
   const std::size_t len = static_cast<std::size_t>(face_input_length(m));
-  if (s.desc.size() < len || !face_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
+  if (s.desc.size() < len ||
+      !face_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.face.apply1(std::span<const float>(s.desc.data(), len));
 }
@@ -369,7 +369,8 @@ int scan_windows(int width, int height, int sizes, double min_side, double step_
                  std::span<Window> out) noexcept {
   // (A side or step that is not a positive finite number of pixels would never fit.)
   if (sizes < 1 || sizes > 64 || width < 1 || height < 1 || !std::isfinite(min_side) ||
-      !std::isfinite(step_frac) || !(min_side * width >= 1.0) || !(step_frac * min_side * width >= 0.5))
+      !std::isfinite(step_frac) || !(min_side * width >= 1.0) ||
+      !(step_frac * min_side * width >= 0.5))
     return 0;
   const int budget = static_cast<int>(out.size()) / sizes;
   if (budget < 1) return 0;
@@ -390,7 +391,8 @@ int scan_windows(int width, int height, int sizes, double min_side, double step_
     }
     const double x0 = (width - (nx - 1) * step) / 2.0, y0 = (height - (ny - 1) * step) / 2.0;
     for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) out[static_cast<std::size_t>(n++)] = {x0 + i * step, y0 + j * step, side};
+      for (int i = 0; i < nx; ++i)
+        out[static_cast<std::size_t>(n++)] = {x0 + i * step, y0 + j * step, side};
   }
   return n;
 }
@@ -406,11 +408,12 @@ int open_input_length(const AlignModel& m) noexcept {
   return m.mouth_spec.length() + (m.open_shape ? kOpenShapeFeatures : 0);
 }
 
-bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
-                     AlignScratch& s, std::span<float> out) noexcept {
+bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     std::span<float> out) noexcept {
   const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
   if (out.size() < static_cast<std::size_t>(open_input_length(m))) return false;
-  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s, out.first(len))) return false;
+  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s, out.first(len)))
+    return false;
   if (!m.open_shape) return true;
   const PointF c = mean_of(shape, lm::kMouthFirst, lm::kMouthLast);
   const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
@@ -429,7 +432,8 @@ bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
   const std::size_t len = static_cast<std::size_t>(open_input_length(m));
-  if (s.desc.size() < len || !open_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
+  if (s.desc.size() < len ||
+      !open_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
     return std::nan("");
   return m.open.apply1(std::span<const float>(s.desc.data(), len));
 }
@@ -457,7 +461,8 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-constexpr std::uint32_t kVersion = 5;  // 3 and 4 are read too (then no scan gate; 3: open_shape = 0)
+constexpr std::uint32_t kVersion =
+    5;  // 3 and 4 are read too (then no scan gate; 3: open_shape = 0)
 
 class Writer {
  public:
@@ -628,7 +633,8 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   if (np < 0 || np > kShapePoints) Reader::fail("local point count is not 0..68");
   for (int k = 0; k < np; ++k) {
     const auto idx = r.i32("local point");
-    if (idx < 0 || idx >= kShapePoints) Reader::fail("local point index " + std::to_string(idx) + " is not 0..67");
+    if (idx < 0 || idx >= kShapePoints)
+      Reader::fail("local point index " + std::to_string(idx) + " is not 0..67");
     m.local_points.push_back(idx);
   }
   const auto n = r.i32("stage count");
@@ -636,14 +642,16 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   const int len = m.face_spec.length();
   for (int k = 0; k < n; ++k) {
     const auto kind = r.i32("stage kind");
-    if (kind != 0 && kind != 1) Reader::fail("stage kind " + std::to_string(kind) + " is not 0 or 1");
+    if (kind != 0 && kind != 1)
+      Reader::fail("stage kind " + std::to_string(kind) + " is not 0 or 1");
     if (kind == 1 && np == 0) Reader::fail("a local stage without local points");
     m.stage_local.push_back(static_cast<std::uint8_t>(kind));
     const int in = kind ? m.local_spec.length() * np : len;
     m.stages.push_back(r.map("stage", in + 1, 2 * kShapePoints));
   }
   m.face_parts = r.i32("face parts");
-  if (m.face_parts != 0 && m.face_parts != 1) Reader::fail("face parts " + std::to_string(m.face_parts) + " is not 0 or 1");
+  if (m.face_parts != 0 && m.face_parts != 1)
+    Reader::fail("face parts " + std::to_string(m.face_parts) + " is not 0 or 1");
   m.part_spec = r.spec("part descriptor");
   m.part_scale = r.f32("part_scale");
   if (!(m.part_scale > 0 && m.part_scale < 10)) Reader::fail("part_scale must be in (0, 10)");
@@ -654,23 +662,28 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   if (!(m.mouth_scale > 0)) Reader::fail("mouth_scale must be positive");
   if (version >= 4) {
     m.open_shape = r.i32("open shape");
-    if (m.open_shape != 0 && m.open_shape != 1) Reader::fail("open shape " + std::to_string(m.open_shape) + " is not 0 or 1");
+    if (m.open_shape != 0 && m.open_shape != 1)
+      Reader::fail("open shape " + std::to_string(m.open_shape) + " is not 0 or 1");
   }
   m.open = r.map("open score", open_input_length(m) + 1, 1);
   m.open_threshold = r.f32("open threshold");
   {
     const auto levels = r.i32("tree level count");
-    if (levels < 0 || levels > 32) Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
+    if (levels < 0 || levels > 32)
+      Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
     if (levels > 0)
       for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
     for (int l = 0; l < levels; ++l) {
       ErtLevel lv;
       const auto pool = r.i32("feature pixel count");
-      if (pool < 2 || pool > 4096) Reader::fail("feature pixel count " + std::to_string(pool) + " is not 2..4096");
-      if (r.left() / 12 < static_cast<std::size_t>(pool)) Reader::fail("truncated at the feature pixels");
+      if (pool < 2 || pool > 4096)
+        Reader::fail("feature pixel count " + std::to_string(pool) + " is not 2..4096");
+      if (r.left() / 12 < static_cast<std::size_t>(pool))
+        Reader::fail("truncated at the feature pixels");
       for (int i = 0; i < pool; ++i) {
         const auto a = r.i32("feature anchor");
-        if (a < 0 || a >= kShapePoints) Reader::fail("feature anchor " + std::to_string(a) + " is not 0..67");
+        if (a < 0 || a >= kShapePoints)
+          Reader::fail("feature anchor " + std::to_string(a) + " is not 0..67");
         lv.anchor.push_back(static_cast<std::uint8_t>(a));
         const double dx = r.f32("feature offset"), dy = r.f32("feature offset");
         lv.delta.push_back({dx, dy});
@@ -678,16 +691,18 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
       const auto trees = r.i32("tree count");
       lv.depth = r.i32("tree depth");
       if (trees < 1 || trees > 10000 || lv.depth < 1 || lv.depth > 8)
-        Reader::fail("tree count " + std::to_string(trees) + " / depth " + std::to_string(lv.depth) +
-                     " is not 1..10000 / 1..8");
+        Reader::fail("tree count " + std::to_string(trees) + " / depth " +
+                     std::to_string(lv.depth) + " is not 1..10000 / 1..8");
       const std::size_t per = (std::size_t{1} << lv.depth) - 1;
       const std::size_t leaf_len = (per + 1) * 2 * kShapePoints;
       const std::size_t nt = static_cast<std::size_t>(trees);
-      if (r.left() / 12 / per < nt) Reader::fail("truncated at the tree splits");  // before allocating
+      if (r.left() / 12 / per < nt)
+        Reader::fail("truncated at the tree splits");  // before allocating
       lv.splits.resize(nt * per);
       for (ErtSplit& sp : lv.splits) {
         const auto a = r.i32("split pixel"), b = r.i32("split pixel");
-        if (a < 0 || b < 0 || a >= pool || b >= pool) Reader::fail("split pixel index out of the feature pixels");
+        if (a < 0 || b < 0 || a >= pool || b >= pool)
+          Reader::fail("split pixel index out of the feature pixels");
         sp.a = static_cast<std::uint16_t>(a);
         sp.b = static_cast<std::uint16_t>(b);
         sp.thresh = static_cast<float>(r.f32("split threshold"));
@@ -706,7 +721,8 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
       Reader::fail("scan gate count " + std::to_string(gates) + " is not 0.." +
                    std::to_string(m.global_stages()) + " (the global stages)");
     for (int k = 0; k < gates; ++k) {
-      m.scan_gate.push_back(r.map("scan gate", stage_input_length(m, static_cast<std::size_t>(k)) + 1, 1));
+      m.scan_gate.push_back(
+          r.map("scan gate", stage_input_length(m, static_cast<std::size_t>(k)) + 1, 1));
       m.scan_gate_threshold.push_back(r.f32("scan gate threshold"));
     }
   }
@@ -760,15 +776,18 @@ void AlignModel::check() const {
     const std::string at = "tree level " + std::to_string(l + 1) + ": ";
     if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
     const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-    if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool()) bad(at + "feature pixels");
+    if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool())
+      bad(at + "feature pixels");
     if (lv.splits.empty() || lv.splits.size() % per != 0 ||
         lv.leaves.size() != lv.trees() * (per + 1) * 2 * kShapePoints)
       bad(at + "splits and leaves differ in number");
     for (std::size_t i = 0; i < lv.pool(); ++i)
-      if (lv.anchor[i] >= kShapePoints || !std::isfinite(lv.delta[i].x) || !std::isfinite(lv.delta[i].y))
+      if (lv.anchor[i] >= kShapePoints || !std::isfinite(lv.delta[i].x) ||
+          !std::isfinite(lv.delta[i].y))
         bad(at + "bad feature pixel");
     for (const ErtSplit& sp : lv.splits)
-      if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh)) bad(at + "bad split");
+      if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh))
+        bad(at + "bad split");
     if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
   }
   if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");

@@ -12,7 +12,8 @@ __asm__(
     ".balign 16\n"
     ".global mealassist_align_model_begin\n"
     "mealassist_align_model_begin:\n"
-    ".incbin \"" MEALASSIST_ALIGN_MODEL "\"\n"
+    ".incbin \"" MEALASSIST_ALIGN_MODEL
+    "\"\n"
     ".global mealassist_align_model_end\n"
     "mealassist_align_model_end:\n"
     ".previous\n");

@@ -186,14 +186,16 @@ void DetectorConfig::validate() const {
        "must be >= 0");
   need(std::isfinite(head_down_nostril_y_frac) && head_down_nostril_y_frac > 0.0,
        "head_down_nostril_y_frac", "must be positive");
-  need(std::isfinite(align_face_margin) && std::isfinite(align_open_margin), "align_face/open_margin",
-       "must be finite");
-  need(std::isfinite(align_open_gap) && align_open_gap >= 0.0 && align_open_gap < 1.0, "align_open_gap",
-       "must be in [0, 1)");
+  need(std::isfinite(align_face_margin) && std::isfinite(align_open_margin),
+       "align_face/open_margin", "must be finite");
+  need(std::isfinite(align_open_gap) && align_open_gap >= 0.0 && align_open_gap < 1.0,
+       "align_open_gap", "must be in [0, 1)");
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
-  need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales", "must be in 0..6");
+  need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales",
+       "must be in 0..6");
   need(track_scan_slices >= 1 && track_scan_slices <= 16, "track_scan_slices", "must be in 1..16");
-  need(track_slice_after >= 0 && track_slice_after <= 100000, "track_slice_after", "must be in 0..100000");
+  need(track_slice_after >= 0 && track_slice_after <= 100000, "track_slice_after",
+       "must be in 0..100000");
   need(std::isfinite(align_search_min_side) && align_search_min_side >= 0.05 &&
            align_search_min_side <= 1.0,
        "align_search_min_side", "must be in [0.05, 1]");
@@ -229,7 +231,8 @@ std::string_view to_string(Reason r) noexcept {
 // ---- Setting a field by name (mealassist detect / evaluate --set NAME=VALUE) ----
 namespace {
 
-using Member = std::variant<int DetectorConfig::*, double DetectorConfig::*, bool DetectorConfig::*>;
+using Member =
+    std::variant<int DetectorConfig::*, double DetectorConfig::*, bool DetectorConfig::*>;
 using SkinMember = std::variant<int SkinRule::*, double SkinRule::*>;
 struct Field {
   std::string_view name;
@@ -305,18 +308,12 @@ const Field kFields[] = {
     {"head_down_nostril_y_frac", &DetectorConfig::head_down_nostril_y_frac},
     {"head_down_h_nose_frac", &DetectorConfig::head_down_h_nose_frac}};
 const SkinField kSkinFields[] = {
-    {"skin.r_max", &SkinRule::r_max},
-    {"skin.g_max", &SkinRule::g_max},
-    {"skin.b_max", &SkinRule::b_max},
-    {"skin.rg_min", &SkinRule::rg_min},
-    {"skin.rb_factor", &SkinRule::rb_factor},
-    {"skin.gb_min", &SkinRule::gb_min},
-    {"skin.r_lo", &SkinRule::r_lo},
-    {"skin.r_hi", &SkinRule::r_hi},
-    {"skin.g_lo", &SkinRule::g_lo},
-    {"skin.g_hi", &SkinRule::g_hi},
-    {"skin.b_lo", &SkinRule::b_lo},
-    {"skin.b_hi", &SkinRule::b_hi},
+    {"skin.r_max", &SkinRule::r_max},         {"skin.g_max", &SkinRule::g_max},
+    {"skin.b_max", &SkinRule::b_max},         {"skin.rg_min", &SkinRule::rg_min},
+    {"skin.rb_factor", &SkinRule::rb_factor}, {"skin.gb_min", &SkinRule::gb_min},
+    {"skin.r_lo", &SkinRule::r_lo},           {"skin.r_hi", &SkinRule::r_hi},
+    {"skin.g_lo", &SkinRule::g_lo},           {"skin.g_hi", &SkinRule::g_hi},
+    {"skin.b_lo", &SkinRule::b_lo},           {"skin.b_hi", &SkinRule::b_hi},
     {"skin.sum_min", &SkinRule::sum_min}};
 
 bool parse_value(std::string_view v, bool& out) {
@@ -325,7 +322,9 @@ bool parse_value(std::string_view v, bool& out) {
   return false;
 }
 // Numbers: std::from_chars's decimal form, with one leading '+' allowed too.
-std::string_view unplus(std::string_view v) { return v.size() > 1 && v[0] == '+' && v[1] != '-' ? v.substr(1) : v; }
+std::string_view unplus(std::string_view v) {
+  return v.size() > 1 && v[0] == '+' && v[1] != '-' ? v.substr(1) : v;
+}
 bool parse_value(std::string_view v, int& out) {
   v = unplus(v);
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
@@ -335,7 +334,8 @@ bool parse_value(std::string_view v, double& out) {
   v = unplus(v);
   double d = 0.0;
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), d);
-  if (ec != std::errc() || end != v.data() + v.size() || v.empty() || !std::isfinite(d)) return false;
+  if (ec != std::errc() || end != v.data() + v.size() || v.empty() || !std::isfinite(d))
+    return false;
   out = d;
   return true;
 }
@@ -348,8 +348,11 @@ void set_member(Object& obj, const Variant& member, std::string_view name, std::
         auto parsed = field;
         if (!parse_value(value, parsed)) {
           using T = std::remove_reference_t<decltype(field)>;
-          const char* kind = std::is_same_v<T, bool> ? "true / false, on / off or 1 / 0" : std::is_same_v<T, int> ? "a whole number" : "a finite number";
-          throw ConfigError("detector setting " + std::string(name) + ": '" + std::string(value) + "' is not " + kind);
+          const char* kind = std::is_same_v<T, bool>  ? "true / false, on / off or 1 / 0"
+                             : std::is_same_v<T, int> ? "a whole number"
+                                                      : "a finite number";
+          throw ConfigError("detector setting " + std::string(name) + ": '" + std::string(value) +
+                            "' is not " + kind);
         }
         field = parsed;
       },
@@ -363,8 +366,9 @@ void set_config_field(DetectorConfig& c, std::string_view name, std::string_view
     if (f.name == name) return set_member(c, f.member, name, value);
   for (const SkinField& f : kSkinFields)
     if (f.name == name) return set_member(c.skin, f.member, name, value);
-  throw ConfigError("unknown detector setting '" + std::string(name) +
-                    "' (the fields of mealassist::vision::DetectorConfig, e.g. align_face_margin or skin.r_max)");
+  throw ConfigError(
+      "unknown detector setting '" + std::string(name) +
+      "' (the fields of mealassist::vision::DetectorConfig, e.g. align_face_margin or skin.r_max)");
 }
 
 std::vector<std::string_view> config_field_names() {

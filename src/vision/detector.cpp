@@ -55,8 +55,8 @@ RectI inside_image(int x0, int y0, int x1, int y1, int w, int h) {
 // A square window's pixels inside a w x h image (the coarse rectangle of a scan or track).
 RectI window_pixels(const Window& win, int w, int h) {
   auto px = [](double v) { return static_cast<int>(std::lround(v)); };
-  return inside_image(px(win.cx - win.side / 2), px(win.cy - win.side / 2), px(win.cx + win.side / 2),
-                      px(win.cy + win.side / 2), w, h);
+  return inside_image(px(win.cx - win.side / 2), px(win.cy - win.side / 2),
+                      px(win.cx + win.side / 2), px(win.cy + win.side / 2), w, h);
 }
 }  // namespace
 
@@ -147,8 +147,7 @@ int Detector::Impl::search_grid(const RgbView& img) {
                       cfg.align_search_step, search_windows);
 }
 
-int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int slice,
-                                    int slices) {
+int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int slice, int slices) {
   const AlignModel& m = *model;
   const int n = search_grid(img);
   r.scan_slice = slice;
@@ -164,7 +163,8 @@ int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int 
     if (ran != 1) continue;
     p.score = face_score(img, m, p.shape, align_scratch);
     if (!std::isfinite(p.score)) continue;
-    if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score)) continue;
+    if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score))
+      continue;
     // Insert in descending order (the last one drops out when all are kept).
     int at = std::min(kept, keep - 1);
     while (at > 0 && search_picks[static_cast<std::size_t>(at - 1)].score < p.score) {
@@ -233,9 +233,12 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   // higher / lower), while any are left and none passes.
   const double pass = m.face_threshold + c.align_face_margin;
   if (scored && !(best > pass) && c.align_retry_starts > 0) {
-    static constexpr std::array<std::array<double, 3>, 6> kStarts = {{
-        {0.0, 0.0, 0.75}, {0.0, 0.0, 1.33}, {0.0, -0.15, 1.0},
-        {0.0, 0.15, 1.0}, {-0.15, 0.0, 1.0}, {0.15, 0.0, 1.0}}};
+    static constexpr std::array<std::array<double, 3>, 6> kStarts = {{{0.0, 0.0, 0.75},
+                                                                      {0.0, 0.0, 1.33},
+                                                                      {0.0, -0.15, 1.0},
+                                                                      {0.0, 0.15, 1.0},
+                                                                      {-0.15, 0.0, 1.0},
+                                                                      {0.15, 0.0, 1.0}}};
     const Window w0 = m.initial_window(r.coarse_face);
     const int n = std::min(c.align_retry_starts, static_cast<int>(kStarts.size()));
     // In a stream without a face, each start on one frame of every `slices` (like the scan).
@@ -301,11 +304,11 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   r.nostril_left = d.nostril_left;
   r.nostril_right = d.nostril_right;
   r.nostril_centre = d.nostril_mid;
-  r.pair_distance_px = std::hypot(d.nostril_right.x - d.nostril_left.x,
-                                  d.nostril_right.y - d.nostril_left.y);
-  r.pair_slope = d.nostril_right.x != d.nostril_left.x
-                     ? (d.nostril_right.y - d.nostril_left.y) / (d.nostril_right.x - d.nostril_left.x)
-                     : 0.0;
+  r.pair_distance_px =
+      std::hypot(d.nostril_right.x - d.nostril_left.x, d.nostril_right.y - d.nostril_left.y);
+  r.pair_slope = d.nostril_right.x != d.nostril_left.x ? (d.nostril_right.y - d.nostril_left.y) /
+                                                             (d.nostril_right.x - d.nostril_left.x)
+                                                       : 0.0;
   r.eyes_found = true;
   r.eye_left = d.eye_left;
   r.eye_right = d.eye_right;
@@ -373,10 +376,17 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     }
   }
   switch (c.align_open_rule) {
-    case 1: r.mouth_open = dark_open; break;
-    case 2: r.mouth_open = dark_open && score_open; break;
-    case 3: r.mouth_open = dark_open || score_open; break;
-    default: r.mouth_open = score_open;
+    case 1:
+      r.mouth_open = dark_open;
+      break;
+    case 2:
+      r.mouth_open = dark_open && score_open;
+      break;
+    case 3:
+      r.mouth_open = dark_open || score_open;
+      break;
+    default:
+      r.mouth_open = score_open;
   }
   if (c.align_open_gap > 0.0) r.mouth_open = d.gap_ratio > c.align_open_gap;
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
@@ -475,7 +485,9 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   }
   // Nothing tracked for a while: the scan a slice at a time.
   const int slices =
-      tracking && !track->has_face && track->frames_without_face > c.track_slice_after ? c.track_scan_slices : 1;
+      tracking && !track->has_face && track->frames_without_face > c.track_slice_after
+          ? c.track_scan_slices
+          : 1;
   const int slice = slices > 1 ? track->frames_without_face % slices : 0;
 
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
@@ -486,7 +498,8 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
-    if (model && c.align_search_scales > 0) run_aligned(img, {}, r, slice, slices);  // the scan needs no skin
+    if (model && c.align_search_scales > 0)
+      run_aligned(img, {}, r, slice, slices);  // the scan needs no skin
     return;
   }
   smooth3x3(grid_skin, cols, rows, c.smooth_min_count, grid_smooth);
@@ -509,8 +522,8 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   r.face_blocks = comps[0].area;
   r.reason = Reason::no_face;
   if (model && (comps[0].area >= c.min_face_blocks || c.align_search_scales > 0)) {
-    run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r,
-                slice, slices);
+    run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r, slice,
+                slices);
     return;
   }
   if (comps[0].area < c.min_face_blocks) return;
@@ -620,7 +633,8 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   rules.distance_max = dmax;
   rules.slope_weight = c.pair_slope_weight;
   rules.position_weight = c.pair_position_weight;
-  rules.expected = {r.face.x + r.face.width / 2.0, r.face.y + c.pair_expected_y_frac * r.face.height};
+  rules.expected = {r.face.x + r.face.width / 2.0,
+                    r.face.y + c.pair_expected_y_frac * r.face.height};
   if (!choose_nostril_pair(cands, std::span<const float>(profile.data(), profile_len), r.face,
                            rules, pc))
     return;
@@ -719,8 +733,9 @@ FaceTrack next_track(const DetectionResult& r, const FaceTrack& previous) noexce
     t.shape = r.shape;
     return t;
   }
-  t.frames_without_face =
-      previous.has_face || previous.frames_without_face >= (1 << 30) ? 1 : previous.frames_without_face + 1;
+  t.frames_without_face = previous.has_face || previous.frames_without_face >= (1 << 30)
+                              ? 1
+                              : previous.frames_without_face + 1;
   return t;
 }
 

@@ -21,7 +21,8 @@ void ErtLevel::set_leaves(std::span<const float> values) {
   leaf_scale = mx > 0.0f ? mx / 32767.0f : 1.0f;
   leaves.resize(values.size());
   for (std::size_t k = 0; k < values.size(); ++k)
-    leaves[k] = static_cast<std::int16_t>(std::clamp(std::lround(values[k] / leaf_scale), -32767L, 32767L));
+    leaves[k] =
+        static_cast<std::int16_t>(std::clamp(std::lround(values[k] / leaf_scale), -32767L, 32767L));
 }
 
 namespace {
@@ -87,7 +88,8 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
       const double px = x0 + u * sx, py = y0 + v * sy;
       float val = 0.0f;
       if (px > -1.0 && py > -1.0 && px < static_cast<double>(W) && py < static_cast<double>(H)) {
-        const long ix = static_cast<long>(std::floor(px + 0.5)), iy = static_cast<long>(std::floor(py + 0.5));
+        const long ix = static_cast<long>(std::floor(px + 0.5)),
+                   iy = static_cast<long>(std::floor(py + 0.5));
         if (ix >= 0 && iy >= 0 && ix < W && iy < H) {
           const std::uint8_t* q = img.row(static_cast<int>(iy)) + 3 * ix;
           val = ert_grey(q[ch.r], q[ch.g], q[ch.b]);
@@ -110,8 +112,10 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
         while (i < per) i = f[sp[i].a] - f[sp[i].b] > sp[i].thresh ? 2 * i + 1 : 2 * i + 2;
         const std::int16_t* leaf = lv.leaves.data() + (t * leaves + (i - per)) * 2 * N;
         const char* bytes = reinterpret_cast<const char*>(leaf);
-        for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64) __builtin_prefetch(bytes + off);
-        __builtin_prefetch(bytes + 2 * N * sizeof(std::int16_t) - 1);  // the last line, when it starts one
+        for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64)
+          __builtin_prefetch(bytes + off);
+        __builtin_prefetch(bytes + 2 * N * sizeof(std::int16_t) -
+                           1);  // the last line, when it starts one
         chunk[j] = leaf;
       }
       add_leaves(chunk.data(), n, acc.data());

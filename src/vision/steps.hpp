@@ -178,8 +178,8 @@ int filter_nostril_candidates(std::span<const Blob> blobs, RectI rect, bool drop
 struct PairRules {
   double area_ratio_min = 1.0 / 3.0;  ///< S_m / S_n must be in (min, max), exclusive
   double area_ratio_max = 3.0;
-  double slope_max = 0.5;             ///< |dy / dx| < this (3.13)
-  double distance_max = 50.0;         ///< centroid distance d < this, px (3.14)
+  double slope_max = 0.5;      ///< |dy / dx| < this (3.13)
+  double distance_max = 50.0;  ///< centroid distance d < this, px (3.14)
   double slope_weight = 10.0;  ///< e = (weight * |slope| + d) (1 - w'[ym]) (1 - w'[yn]) (3.15)
   /// > 0 (not in the thesis): e is multiplied by 1 + weight * (distance of the pair's
   /// midpoint from `expected` / face width)^2.

@@ -23,7 +23,8 @@ namespace {
 int parse_port(std::string_view text, std::string_view whole) {
   int port = -1;
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), port);
-  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || port < 0 || port > 65535)
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || port < 0 ||
+      port > 65535)
     throw UsageError("--ui: '" + std::string(whole) + "' is not ADDR:PORT with a port 0..65535");
   return port;
 }
@@ -64,13 +65,15 @@ ListenAddress parse_listen_address(std::string_view text) {
   } else {
     colon = text.rfind(':');
     if (colon == std::string_view::npos || text.find(':') != colon)
-      throw UsageError("--ui: '" + std::string(text) + "' is not ADDR:PORT (an IPv6 address goes in [ ])");
+      throw UsageError("--ui: '" + std::string(text) +
+                       "' is not ADDR:PORT (an IPv6 address goes in [ ])");
     a.host = std::string(text.substr(0, colon));
   }
   if (a.host.empty()) a.host = "127.0.0.1";
   for (char c : a.host)
     if (!(token_char(c) || c == ':'))
-      throw UsageError("--ui: '" + std::string(text) + "' has an address with a character that is not allowed");
+      throw UsageError("--ui: '" + std::string(text) +
+                       "' has an address with a character that is not allowed");
   a.port = parse_port(text.substr(colon + 1), text);
   return a;
 }
@@ -92,7 +95,8 @@ std::string random_token() {
 
 void check_token(std::string_view token) {
   if (token.size() < 8 || token.size() > 128)
-    throw UsageError("--ui-token: the token must have 8 to 128 characters (it has " + std::to_string(token.size()) + ")");
+    throw UsageError("--ui-token: the token must have 8 to 128 characters (it has " +
+                     std::to_string(token.size()) + ")");
   for (char c : token)
     if (!token_char(c))
       throw UsageError("--ui-token: the token may contain only letters, digits and . _ ~ -");
@@ -102,7 +106,8 @@ bool bearer_matches(std::string_view authorization, std::string_view token) {
   constexpr std::string_view kScheme = "Bearer ";
   if (token.empty() || authorization.size() != kScheme.size() + token.size()) return false;
   unsigned diff = 0;
-  for (std::size_t i = 0; i < kScheme.size(); ++i) diff |= static_cast<unsigned char>(authorization[i] ^ kScheme[i]);
+  for (std::size_t i = 0; i < kScheme.size(); ++i)
+    diff |= static_cast<unsigned char>(authorization[i] ^ kScheme[i]);
   for (std::size_t i = 0; i < token.size(); ++i)
     diff |= static_cast<unsigned char>(authorization[kScheme.size() + i] ^ token[i]);
   return diff == 0;
@@ -111,9 +116,12 @@ bool bearer_matches(std::string_view authorization, std::string_view token) {
 const Asset* find_asset(std::string_view path) {
   std::string_view name;
   constexpr std::string_view kPrefix = "/assets/";
-  if (path == "/" || path == "/index.html") name = "index.html";
-  else if (path.size() > kPrefix.size() && path.substr(0, kPrefix.size()) == kPrefix) name = path.substr(kPrefix.size());
-  else return nullptr;
+  if (path == "/" || path == "/index.html")
+    name = "index.html";
+  else if (path.size() > kPrefix.size() && path.substr(0, kPrefix.size()) == kPrefix)
+    name = path.substr(kPrefix.size());
+  else
+    return nullptr;
   for (const Asset& a : assets())
     if (a.name == name) return &a;  // exact names only: "..", "/" or "%" never match one
   return nullptr;

@@ -1,5 +1,6 @@
 #include "mealassist/web/dashboard.hpp"
 
+#include <httplib.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -9,13 +10,11 @@
 #include <cmath>
 #include <deque>
 #include <mutex>
-#include <thread>
-#include <vector>
-
-#include <httplib.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
+#include <vector>
 
 #include "mealassist/arm/arm.hpp"
 #include "mealassist/common/error.hpp"
@@ -29,8 +28,8 @@ using json = nlohmann::json;
 
 namespace {
 
-constexpr int kHistory = 300;      // rolling plots: the last 300 pairs (10 s at 30 fps)
-constexpr int kEventsKept = 200;   // timeline entries handed to the server
+constexpr int kHistory = 300;     // rolling plots: the last 300 pairs (10 s at 30 fps)
+constexpr int kEventsKept = 200;  // timeline entries handed to the server
 constexpr int kEventsPerReply = 80;
 
 double wall_s() {
@@ -76,8 +75,8 @@ const char* kSettingKeys[] = {"approach_speed_mm_s", "entry_speed_mm_s", "stando
 
 std::optional<control::Command> command_from_string(std::string_view name) {
   using control::Command;
-  for (Command c : {Command::start, Command::pause, Command::bite_now, Command::go_home, Command::estop,
-                    Command::release})
+  for (Command c : {Command::start, Command::pause, Command::bite_now, Command::go_home,
+                    Command::estop, Command::release})
     if (control::to_string(c) == name) return c;
   return std::nullopt;
 }
@@ -123,11 +122,11 @@ struct Dashboard::Impl {
   // an emergency stop also flagged so that it gets through while a server thread holds the lock.
   std::mutex cmd_mutex;
   std::deque<std::pair<control::Command, std::uint64_t>> cmds;
-  std::uint64_t cmd_issued = 0;                   // under cmd_mutex
-  std::atomic<std::uint64_t> cmd_taken{0};        // every command up to this one was taken
+  std::uint64_t cmd_issued = 0;             // under cmd_mutex
+  std::atomic<std::uint64_t> cmd_taken{0};  // every command up to this one was taken
   std::atomic<bool> estop_pending{false};
-  std::atomic<std::uint64_t> estop_seq{0};        // the newest emergency stop's number
-  std::uint64_t estop_bypassed = 0;               // the loop's: taken through the flag
+  std::atomic<std::uint64_t> estop_seq{0};  // the newest emergency stop's number
+  std::uint64_t estop_bypassed = 0;         // the loop's: taken through the flag
   std::atomic<double> last_take_wall{0.0};
 
   // ---- settings: one pending change, its outcome ----
@@ -137,7 +136,7 @@ struct Dashboard::Impl {
   std::uint64_t settings_done = 0;                      // under settings_mutex
   bool settings_applied = false;
   std::string settings_message;
-  control::ControllerConfig current;                    // under settings_mutex: values in force
+  control::ControllerConfig current;  // under settings_mutex: values in force
   // the loop's side: the change it took and an outcome not yet handed over
   std::optional<app::SettingsChange> loop_change;
   std::uint64_t loop_change_seq = 0;
@@ -145,8 +144,10 @@ struct Dashboard::Impl {
 
   explicit Impl(DashboardOptions o) : opt(std::move(o)), arm(opt.config.arm) {
     const app::RunConfig& c = opt.config;
-    stereo::StereoCalibration calib = c.calib_file.empty() ? stereo::thesis_hardware() : io::read_calibration(c.calib_file);
-    if (!c.calib_file.empty() && calib.angle.width_px == 0) calib.angle = stereo::fit_angle_model(calib);
+    stereo::StereoCalibration calib =
+        c.calib_file.empty() ? stereo::thesis_hardware() : io::read_calibration(c.calib_file);
+    if (!c.calib_file.empty() && calib.angle.width_px == 0)
+      calib.angle = stereo::fit_angle_model(calib);
     const auto kind = stereo::model_kind_from_string(c.model);
     if (!kind) throw ConfigError("calibration.model '" + c.model + "' is not a stereo model");
     model = stereo::make_model(*kind, calib);
@@ -154,7 +155,11 @@ struct Dashboard::Impl {
     current = c.controller;
     json cfg = json::array();
     for (const app::ConfigKey& k : app::config_values(c))
-      cfg.push_back({{"key", k.key}, {"value", k.default_text}, {"unit", k.unit}, {"range", k.range}, {"doc", k.doc}});
+      cfg.push_back({{"key", k.key},
+                     {"value", k.default_text},
+                     {"unit", k.unit},
+                     {"range", k.range},
+                     {"doc", k.doc}});
     config_json = std::move(cfg);
     if (opt.token.empty()) opt.token = random_token();
     check_token(opt.token);
@@ -177,8 +182,12 @@ struct Dashboard::Impl {
       if (events.size() > static_cast<std::size_t>(kEventsKept)) events.pop_front();
     }
     const control::Observation& o = s.observation.obs;
-    history[static_cast<std::size_t>(history_head)] = {s.t_s, o.mouth_valid, o.mouth_cam_mm.x_mm, o.mouth_cam_mm.y_mm,
-                                                       o.mouth_cam_mm.z_mm, std::isfinite(o.opening) ? o.opening : -1.0};
+    history[static_cast<std::size_t>(history_head)] = {s.t_s,
+                                                       o.mouth_valid,
+                                                       o.mouth_cam_mm.x_mm,
+                                                       o.mouth_cam_mm.y_mm,
+                                                       o.mouth_cam_mm.z_mm,
+                                                       std::isfinite(o.opening) ? o.opening : -1.0};
     history_head = (history_head + 1) % kHistory;
     history_n = std::min(history_n + 1, kHistory);
 
@@ -200,7 +209,9 @@ struct Dashboard::Impl {
     w.dropped = s.dropped;
     w.latency_ms = s.latency_ms;
     const int start = (history_head - history_n + kHistory) % kHistory;
-    for (int i = 0; i < history_n; ++i) w.history[static_cast<std::size_t>(i)] = history[static_cast<std::size_t>((start + i) % kHistory)];
+    for (int i = 0; i < history_n; ++i)
+      w.history[static_cast<std::size_t>(i)] =
+          history[static_cast<std::size_t>((start + i) % kHistory)];
     w.history_n = history_n;
     w.events.resize(events.size());
     for (std::size_t i = 0; i < events.size(); ++i) w.events[i] = events[i];
@@ -245,7 +256,10 @@ struct Dashboard::Impl {
   }
 
   control::Command took(control::Command c) {
-    add_event({{"t", last_t_s}, {"type", "command"}, {"command", std::string(control::to_string(c))}, {"from", "view"}});
+    add_event({{"t", last_t_s},
+               {"type", "command"},
+               {"command", std::string(control::to_string(c))},
+               {"from", "view"}});
     return c;
   }
 
@@ -274,7 +288,8 @@ struct Dashboard::Impl {
     settings_message = loop_result->second;
     settings_done = loop_change_seq;
     if (settings_applied && loop_change) {
-      if (loop_change->approach_speed_mm_s) current.approach_speed_mm_s = *loop_change->approach_speed_mm_s;
+      if (loop_change->approach_speed_mm_s)
+        current.approach_speed_mm_s = *loop_change->approach_speed_mm_s;
       if (loop_change->entry_speed_mm_s) current.entry_speed_mm_s = *loop_change->entry_speed_mm_s;
       if (loop_change->standoff_mm) current.standoff_mm = *loop_change->standoff_mm;
       if (loop_change->pause_s) current.pause_s = *loop_change->pause_s;
@@ -360,18 +375,20 @@ struct Dashboard::Impl {
       theta.push_back(s.commanded[k] * 180.0 / arm::kPi);
       counts.push_back(s.counts[k]);
     }
-    j["arm"] = {{"theta_deg", theta},
-                {"counts", counts},
-                {"links_mm", {links.l1_mm, links.l2_mm, links.l3_mm}},
-                {"elbow_mm", {p.elbow.x_mm, p.elbow.y_mm}},
-                {"wrist_mm", {p.wrist.x_mm, p.wrist.y_mm}},
-                {"tip_mm", {p.tip.x_mm, p.tip.y_mm}},
-                {"home_tip_mm", {opt.config.motion.home_tip_mm.x_mm, opt.config.motion.home_tip_mm.y_mm}}};
+    j["arm"] = {
+        {"theta_deg", theta},
+        {"counts", counts},
+        {"links_mm", {links.l1_mm, links.l2_mm, links.l3_mm}},
+        {"elbow_mm", {p.elbow.x_mm, p.elbow.y_mm}},
+        {"wrist_mm", {p.wrist.x_mm, p.wrist.y_mm}},
+        {"tip_mm", {p.tip.x_mm, p.tip.y_mm}},
+        {"home_tip_mm", {opt.config.motion.home_tip_mm.x_mm, opt.config.motion.home_tip_mm.y_mm}}};
     j["sim_board"] = s.sim_board;
     j["fps"] = s.fps;
     j["dropped"] = s.dropped;
     j["latency_ms"] = s.latency_ms;
-    json ht = json::array(), hx = json::array(), hy = json::array(), hz = json::array(), ho = json::array();
+    json ht = json::array(), hx = json::array(), hy = json::array(), hz = json::array(),
+         ho = json::array();
     for (int i = 0; i < s.history_n; ++i) {
       const Sample& h = s.history[static_cast<std::size_t>(i)];
       ht.push_back(std::round(h.t_s * 1000.0) / 1000.0);
@@ -400,7 +417,8 @@ struct Dashboard::Impl {
     Jpeg& cache = jpeg[static_cast<std::size_t>(v)];
     const double now = wall_s();
     if (!s.have) return {};
-    if (cache.frame == s.frame || (now - cache.wall < opt.min_encode_interval_s && !cache.bytes.empty()))
+    if (cache.frame == s.frame ||
+        (now - cache.wall < opt.min_encode_interval_s && !cache.bytes.empty()))
       return {cache.bytes, cache.frame};
     cv::Mat img = (v == 0 ? s.left : s.right).clone();
     draw(img, s, v);
@@ -413,43 +431,56 @@ struct Dashboard::Impl {
   }
 
   void draw(cv::Mat& img, const Slot& s, int v) {
-    const auto pt = [](double x, double y) { return cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y))); };
+    const auto pt = [](double x, double y) {
+      return cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
+    };
     const auto proj = [&](const stereo::Point3Mm& p) -> std::optional<cv::Point> {
       const stereo::StereoProjection pr = model->project(p);
       if (!pr.visible) return std::nullopt;
       const stereo::PixelPoint& q = v == 0 ? pr.left : pr.right;
-      if (!std::isfinite(q.x_px) || !std::isfinite(q.y_px) || std::abs(q.x_px) > 1e5 || std::abs(q.y_px) > 1e5) return std::nullopt;
+      if (!std::isfinite(q.x_px) || !std::isfinite(q.y_px) || std::abs(q.x_px) > 1e5 ||
+          std::abs(q.y_px) > 1e5)
+        return std::nullopt;
       return pt(q.x_px, q.y_px);
     };
     // the spoon and the arm where they were last commanded
     const arm::ArmPose p = arm.forward(s.commanded);
     const auto cam = [&](const arm::PlanarPointMm& a) {
-      const arm::CameraPointMm c = arm.config().camera_to_arm.inverse(arm::ArmPointMm{a.x_mm, a.y_mm, 0.0});
+      const arm::CameraPointMm c =
+          arm.config().camera_to_arm.inverse(arm::ArmPointMm{a.x_mm, a.y_mm, 0.0});
       return stereo::Point3Mm{c.x_mm, c.y_mm, c.z_mm};
     };
     const arm::PlanarPointMm joints[] = {{0, 0}, p.elbow, p.wrist, p.tip};
     std::optional<cv::Point> prev;
     for (int k = 0; k < 4; ++k) {
       const auto q = proj(cam(joints[k]));
-      if (q && prev) cv::line(img, *prev, *q, k == 3 ? cv::Scalar(255, 255, 0) : cv::Scalar(255, 160, 0), k == 3 ? 2 : 3, cv::LINE_AA);
+      if (q && prev)
+        cv::line(img, *prev, *q, k == 3 ? cv::Scalar(255, 255, 0) : cv::Scalar(255, 160, 0),
+                 k == 3 ? 2 : 3, cv::LINE_AA);
       prev = q;
     }
     if (prev) {
       const double z = std::max(50.0, cam(p.tip).z_mm);
-      cv::circle(img, *prev, std::max(3, static_cast<int>(fx_px * 11.0 / z)), {255, 255, 0}, 2, cv::LINE_AA);
+      cv::circle(img, *prev, std::max(3, static_cast<int>(fx_px * 11.0 / z)), {255, 255, 0}, 2,
+                 cv::LINE_AA);
     }
     if (s.shape_found[static_cast<std::size_t>(v)]) {
       const auto& sh = s.shape[static_cast<std::size_t>(v)];
       for (std::size_t k = 0; k < sh.size(); ++k) {
-        const cv::Scalar c = k >= 48 ? cv::Scalar(0, 0, 255) : (k >= 31 && k <= 35) ? cv::Scalar(255, 0, 255) : cv::Scalar(0, 255, 0);
-        cv::circle(img, pt(sh[k].x, sh[k].y), k >= 31 && k <= 35 ? 3 : 2, c, cv::FILLED, cv::LINE_AA);
+        const cv::Scalar c = k >= 48                ? cv::Scalar(0, 0, 255)
+                             : (k >= 31 && k <= 35) ? cv::Scalar(255, 0, 255)
+                                                    : cv::Scalar(0, 255, 0);
+        cv::circle(img, pt(sh[k].x, sh[k].y), k >= 31 && k <= 35 ? 3 : 2, c, cv::FILLED,
+                   cv::LINE_AA);
       }
     }
     if (s.po.obs.mouth_valid) {
       const arm::CameraPointMm& m = s.po.obs.mouth_cam_mm;
-      if (const auto q = proj({m.x_mm, m.y_mm, m.z_mm})) cv::circle(img, *q, 7, {0, 255, 255}, 2, cv::LINE_AA);
+      if (const auto q = proj({m.x_mm, m.y_mm, m.z_mm}))
+        cv::circle(img, *q, 7, {0, 255, 255}, 2, cv::LINE_AA);
     }
-    cv::putText(img, v == 0 ? "left" : "right", {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {255, 255, 255}, 2, cv::LINE_AA);
+    cv::putText(img, v == 0 ? "left" : "right", {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                {255, 255, 255}, 2, cv::LINE_AA);
   }
 };
 
@@ -457,7 +488,9 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
   Impl& m = *impl_;
   httplib::Server& s = m.server;
   const int threads = std::max(2, m.opt.threads);
-  s.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+  s.new_task_queue = [threads] {
+    return new httplib::ThreadPool(static_cast<std::size_t>(threads));
+  };
   // SO_REUSEADDR (a restart finds the port free at once) but not httplib's default
   // SO_REUSEPORT, with which a second program could bind the same port and share the requests.
   s.set_socket_options([](socket_t sock) {
@@ -468,11 +501,12 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
   s.set_read_timeout(5);
   s.set_write_timeout(5);
   s.set_payload_max_length(8 * 1024);
-  s.set_default_headers({{"Cache-Control", "no-store"},
-                         {"X-Content-Type-Options", "nosniff"},
-                         {"Referrer-Policy", "no-referrer"},
-                         {"Content-Security-Policy",
-                          "default-src 'self'; img-src 'self' blob:; connect-src 'self'; frame-ancestors 'none'"}});
+  s.set_default_headers(
+      {{"Cache-Control", "no-store"},
+       {"X-Content-Type-Options", "nosniff"},
+       {"Referrer-Policy", "no-referrer"},
+       {"Content-Security-Policy",
+        "default-src 'self'; img-src 'self' blob:; connect-src 'self'; frame-ancestors 'none'"}});
   const auto send_json = [](httplib::Response& res, int status, const json& j) {
     res.status = status;
     res.set_content(j.dump(), "application/json");
@@ -501,46 +535,57 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
     send_json(res, 200, j);
   });
   for (int v = 0; v < 2; ++v) {
-    s.Get(v == 0 ? "/api/frame/left.jpg" : "/api/frame/right.jpg", [this, v](const httplib::Request&, httplib::Response& res) {
-      auto [bytes, frame] = impl_->jpeg_of(v);
-      if (bytes.empty()) {
-        res.status = 503;
-        res.set_content("no frame yet", "text/plain");
-        return;
-      }
-      res.set_header("X-Frame", std::to_string(frame));
-      res.set_content(std::move(bytes), "image/jpeg");
-    });
+    s.Get(v == 0 ? "/api/frame/left.jpg" : "/api/frame/right.jpg",
+          [this, v](const httplib::Request&, httplib::Response& res) {
+            auto [bytes, frame] = impl_->jpeg_of(v);
+            if (bytes.empty()) {
+              res.status = 503;
+              res.set_content("no frame yet", "text/plain");
+              return;
+            }
+            res.set_header("X-Frame", std::to_string(frame));
+            res.set_content(std::move(bytes), "image/jpeg");
+          });
   }
-  s.Post("/api/command", [this, send_json, authorised](const httplib::Request& req, httplib::Response& res) {
+  s.Post("/api/command", [this, send_json, authorised](const httplib::Request& req,
+                                                       httplib::Response& res) {
     if (!authorised(req, res)) return;
     const json body = json::parse(req.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object() || !body.contains("command") || !body["command"].is_string())
+    if (body.is_discarded() || !body.is_object() || !body.contains("command") ||
+        !body["command"].is_string())
       return send_json(res, 400, {{"error", "the body must be {\"command\": NAME}"}});
     const std::string name = body["command"].get<std::string>();
     const auto cmd = command_from_string(name);
     if (!cmd)
-      return send_json(res, 400, {{"error", "unknown command '" + name.substr(0, 40) +
-                                                "' (start, pause, bite_now, go_home, estop, release)"}});
-    if (impl_->ended.load()) return send_json(res, 409, {{"error", "the run has ended"}, {"command", name}});
+      return send_json(res, 400,
+                       {{"error", "unknown command '" + name.substr(0, 40) +
+                                      "' (start, pause, bite_now, go_home, estop, release)"}});
+    if (impl_->ended.load())
+      return send_json(res, 409, {{"error", "the run has ended"}, {"command", name}});
     const double t0 = wall_s();
     const std::uint64_t seq = impl_->post(*cmd);
     bool done = false;
-    while (!(done = impl_->cmd_taken.load() >= seq) && wall_s() - t0 < impl_->opt.command_wait_s && !impl_->ended.load())
+    while (!(done = impl_->cmd_taken.load() >= seq) && wall_s() - t0 < impl_->opt.command_wait_s &&
+           !impl_->ended.load())
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    send_json(res, done ? 200 : 202, {{"command", name}, {"taken", done}, {"wait_ms", (wall_s() - t0) * 1e3}});
+    send_json(res, done ? 200 : 202,
+              {{"command", name}, {"taken", done}, {"wait_ms", (wall_s() - t0) * 1e3}});
   });
-  s.Post("/api/settings", [this, send_json, authorised](const httplib::Request& req, httplib::Response& res) {
+  s.Post("/api/settings", [this, send_json, authorised](const httplib::Request& req,
+                                                        httplib::Response& res) {
     if (!authorised(req, res)) return;
     const json body = json::parse(req.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object()) return send_json(res, 400, {{"error", "the body must be a JSON object"}});
+    if (body.is_discarded() || !body.is_object())
+      return send_json(res, 400, {{"error", "the body must be a JSON object"}});
     app::SettingsChange change;
-    std::optional<double>* fields[] = {&change.approach_speed_mm_s, &change.entry_speed_mm_s, &change.standoff_mm, &change.pause_s};
+    std::optional<double>* fields[] = {&change.approach_speed_mm_s, &change.entry_speed_mm_s,
+                                       &change.standoff_mm, &change.pause_s};
     int n = 0;
     for (auto it = body.begin(); it != body.end(); ++it) {
       int k = 0;
       while (k < 4 && it.key() != kSettingKeys[k]) ++k;
-      if (k == 4) return send_json(res, 400, {{"error", "unknown setting '" + it.key().substr(0, 40) + "'"}});
+      if (k == 4)
+        return send_json(res, 400, {{"error", "unknown setting '" + it.key().substr(0, 40) + "'"}});
       if (!it->is_number() || !std::isfinite(it->get<double>()))
         return send_json(res, 400, {{"error", it.key() + " must be a number"}});
       *fields[k] = it->get<double>();
@@ -560,14 +605,16 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
         std::lock_guard<std::mutex> lk(impl_->settings_mutex);
         if (impl_->settings_done >= seq)
           return send_json(res, impl_->settings_applied ? 200 : 422,
-                           {{"applied", impl_->settings_applied}, {"message", impl_->settings_message},
+                           {{"applied", impl_->settings_applied},
+                            {"message", impl_->settings_message},
                             {"settings",
                              {{"approach_speed_mm_s", impl_->current.approach_speed_mm_s},
                               {"entry_speed_mm_s", impl_->current.entry_speed_mm_s},
                               {"standoff_mm", impl_->current.standoff_mm},
                               {"pause_s", impl_->current.pause_s}}}});
       }
-      if (wall_s() - t0 > 2.0 || impl_->ended.load()) return send_json(res, 504, {{"error", "the loop did not answer"}});
+      if (wall_s() - t0 > 2.0 || impl_->ended.load())
+        return send_json(res, 504, {{"error", "the loop did not answer"}});
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   });
@@ -591,8 +638,9 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
     if (m.port <= 0) throw DeviceError("dashboard: cannot listen on " + a.host + " (any port)");
   } else {
     if (!s.bind_to_port(a.host, a.port))
-      throw DeviceError("dashboard: cannot listen on " + a.host + ":" + std::to_string(a.port) +
-                        " (in use, or not an address of this machine); choose another with --ui ADDR:PORT");
+      throw DeviceError(
+          "dashboard: cannot listen on " + a.host + ":" + std::to_string(a.port) +
+          " (in use, or not an address of this machine); choose another with --ui ADDR:PORT");
     m.port = a.port;
   }
   m.listener = std::thread([&m] {
@@ -617,13 +665,18 @@ int Dashboard::port() const { return impl_->port; }
 const std::string& Dashboard::token() const { return impl_->opt.token; }
 std::string Dashboard::url() const {
   const std::string& h = impl_->opt.listen.host;
-  const std::string host = h == "0.0.0.0" ? "127.0.0.1" : h == "::" ? "[::1]" : h.find(':') != std::string::npos ? "[" + h + "]" : h;
+  const std::string host = h == "0.0.0.0"                     ? "127.0.0.1"
+                           : h == "::"                        ? "[::1]"
+                           : h.find(':') != std::string::npos ? "[" + h + "]"
+                                                              : h;
   return "http://" + host + ":" + std::to_string(impl_->port) + "/";
 }
 void Dashboard::on_frame(const app::RunSnapshot& snapshot) { impl_->on_frame(snapshot); }
 std::optional<control::Command> Dashboard::take_command() { return impl_->take_command(); }
 std::optional<app::SettingsChange> Dashboard::take_settings() { return impl_->take_settings(); }
-void Dashboard::settings_result(bool applied, const std::string& message) { impl_->settings_result(applied, message); }
+void Dashboard::settings_result(bool applied, const std::string& message) {
+  impl_->settings_result(applied, message);
+}
 void Dashboard::on_end() { impl_->ended.store(true); }
 long Dashboard::frames_received() const { return impl_->received.load(); }
 long Dashboard::frames_taken() const { return impl_->taken.load(); }

@@ -19,9 +19,9 @@
 #include "common/temp_dir.hpp"
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using mealassist::test::run_cli;
 using mealassist::test::shell_quote;
+using nlohmann::json;
 
 namespace {
 
@@ -51,7 +51,9 @@ std::vector<std::string> decisions(const std::vector<json>& events) {
   for (const json& e : events) {
     const std::string type = e["type"];
     if (type == "frame")
-      out.push_back(json{type, e["t"], e["frame"], e["verdict"], e["mouth"], e["opening"], e["mouth_px"], e["state"]}.dump());
+      out.push_back(json{type, e["t"], e["frame"], e["verdict"], e["mouth"], e["opening"],
+                         e["mouth_px"], e["state"]}
+                        .dump());
     else if (type == "controller")
       out.push_back(json{type, e["t"], e["event"], e["from"], e["to"], e["trigger"]}.dump());
     else if (type == "goal")
@@ -66,15 +68,18 @@ std::vector<std::string> decisions(const std::vector<json>& events) {
 // (a bite's approach, pause and entry, the e-stop at 6.4 s), recorded.
 class Recorded : public ::testing::Test {
  protected:
-  static fs::path root() { return fs::temp_directory_path() / ("mealassist_recorded_" + std::to_string(::getpid())); }
+  static fs::path root() {
+    return fs::temp_directory_path() / ("mealassist_recorded_" + std::to_string(::getpid()));
+  }
   static fs::path rec() { return root() / "rec"; }
   static fs::path run_out() { return root() / "run"; }
   static void SetUpTestSuite() {
     fs::remove_all(root());
     fs::create_directories(root());
-    record_result_ = run_cli("run --scene estop --fast --duration 7 --no-video --out " + shell_quote(run_out().string()) +
-                                 " --record " + shell_quote(rec().string()),
-                             std::chrono::seconds(240));
+    record_result_ =
+        run_cli("run --scene estop --fast --duration 7 --no-video --out " +
+                    shell_quote(run_out().string()) + " --record " + shell_quote(rec().string()),
+                std::chrono::seconds(240));
   }
   static void TearDownTestSuite() { fs::remove_all(root()); }
   void SetUp() override {
@@ -86,9 +91,11 @@ class Recorded : public ::testing::Test {
     const fs::path d = root() / name;
     fs::remove_all(d);
     fs::create_directories(d / "frames");
-    for (const char* f : {"recording.json", "frames.csv", "config.toml", "calib.yaml", "events.jsonl"})
+    for (const char* f :
+         {"recording.json", "frames.csv", "config.toml", "calib.yaml", "events.jsonl"})
       fs::copy_file(rec() / f, d / f);
-    for (const auto& e : fs::directory_iterator(rec() / "frames")) fs::create_hard_link(e.path(), d / "frames" / e.path().filename());
+    for (const auto& e : fs::directory_iterator(rec() / "frames"))
+      fs::create_hard_link(e.path(), d / "frames" / e.path().filename());
     return d;
   }
   static mealassist::test::CliResult record_result_;
@@ -104,7 +111,8 @@ TEST_F(Recorded, TheFolderHoldsEveryPairTheConfigurationTheCalibrationAndTheLog)
   const json s = read_json(run_out() / "summary.json");
   EXPECT_EQ(m["pairs_written"].get<int>(), s["frames"]["processed"].get<int>());
   EXPECT_EQ(s["recording"]["pairs_written"], m["pairs_written"]);
-  for (const char* f : {"config.toml", "calib.yaml", "events.jsonl", "frames.csv"}) EXPECT_TRUE(fs::is_regular_file(rec() / f)) << f;
+  for (const char* f : {"config.toml", "calib.yaml", "events.jsonl", "frames.csv"})
+    EXPECT_TRUE(fs::is_regular_file(rec() / f)) << f;
   EXPECT_TRUE(fs::is_regular_file(rec() / "frames" / "000000_L.png"));
   EXPECT_TRUE(fs::is_regular_file(rec() / "frames" / "000000_R.png"));
   EXPECT_TRUE(fs::exists(run_out() / "events.jsonl"));  // a link to the recording's log
@@ -113,9 +121,10 @@ TEST_F(Recorded, TheFolderHoldsEveryPairTheConfigurationTheCalibrationAndTheLog)
 TEST_F(Recorded, ReplayGivesTheSameDetectionsAndTheSameControllerDecisions) {
   const fs::path out = root() / "replay";
   const fs::path report = root() / "replay.html";
-  const auto r = run_cli("replay " + shell_quote(rec().string()) + " --no-video --out " + shell_quote(out.string()) +
-                             " --report " + shell_quote(report.string()),
-                         std::chrono::seconds(240));
+  const auto r =
+      run_cli("replay " + shell_quote(rec().string()) + " --no-video --out " +
+                  shell_quote(out.string()) + " --report " + shell_quote(report.string()),
+              std::chrono::seconds(240));
   ASSERT_TRUE(r.exited()) << r.describe();
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   const std::vector<std::string> a = decisions(read_events(rec() / "events.jsonl"));
@@ -142,7 +151,8 @@ TEST_F(Recorded, ACutOffRecordingReplaysUpToWhereItEndsAndSaysSo) {
   const fs::path d = copy_recording("cut");
   json m = read_json(d / "recording.json");
   m["complete"] = false;
-  for (const char* k : {"pairs_written", "pairs_dropped", "pairs_pushed", "write_errors"}) m.erase(k);
+  for (const char* k : {"pairs_written", "pairs_dropped", "pairs_pushed", "write_errors"})
+    m.erase(k);
   std::ofstream(d / "recording.json", std::ios::trunc) << m.dump(2);
   std::string index = read_text(d / "frames.csv");
   std::size_t pos = 0;
@@ -155,7 +165,8 @@ TEST_F(Recorded, ACutOffRecordingReplaysUpToWhereItEndsAndSaysSo) {
     std::istringstream in(index.substr(0, pos));
     std::string line;
     while (std::getline(in, line))
-      if (!line.empty() && line[0] != '#') kept.push_back(std::stoi(line.substr(0, line.find(','))));
+      if (!line.empty() && line[0] != '#')
+        kept.push_back(std::stoi(line.substr(0, line.find(','))));
   }
   std::sort(kept.begin(), kept.end());
   ASSERT_EQ(kept.size(), 100u);
@@ -165,8 +176,9 @@ TEST_F(Recorded, ACutOffRecordingReplaysUpToWhereItEndsAndSaysSo) {
   fs::copy_file(rec() / "frames" / name, d / "frames" / name);
   fs::resize_file(d / "frames" / name, 1000);
   const fs::path out = root() / "cut_replay";
-  const auto r = run_cli("replay " + shell_quote(d.string()) + " --no-video --out " + shell_quote(out.string()) +
-                             " --report " + shell_quote((root() / "cut.html").string()),
+  const auto r = run_cli("replay " + shell_quote(d.string()) + " --no-video --out " +
+                             shell_quote(out.string()) + " --report " +
+                             shell_quote((root() / "cut.html").string()),
                          std::chrono::seconds(240));
   ASSERT_TRUE(r.exited()) << r.describe();
   ASSERT_EQ(r.exit_code, 0) << r.describe();
@@ -174,11 +186,13 @@ TEST_F(Recorded, ACutOffRecordingReplaysUpToWhereItEndsAndSaysSo) {
   EXPECT_NE(r.err.find(name), std::string::npos) << r.err;
   const json s = read_json(out / "summary.json");
   EXPECT_EQ(s["frames"]["processed"].get<int>(), 60);
-  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame " + std::to_string(kept[59]) + " "),
+  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame " +
+                                                           std::to_string(kept[59]) + " "),
             std::string::npos)
       << s["replay"];
   // Up to the cut, the same decisions as the recorded run.
-  const std::vector<json> ra = read_events(rec() / "events.jsonl"), rb = read_events(out / "events.jsonl");
+  const std::vector<json> ra = read_events(rec() / "events.jsonl"),
+                          rb = read_events(out / "events.jsonl");
   std::vector<json> fa, fb;
   for (const json& e : ra)
     if (e["type"] == "frame" && e["frame"].get<int>() < kept[60]) fa.push_back(e);
@@ -199,8 +213,9 @@ TEST_F(Recorded, AnIndexCutInsideALineReplaysItsCompleteLines) {
   for (int k = 0; k < 41; ++k) pos = index.find('\n', pos) + 1;  // header + 40 pairs
   std::ofstream(d / "frames.csv", std::ios::trunc) << index.substr(0, pos + 12);
   const fs::path out = root() / "cut_index_replay";
-  const auto r = run_cli("replay " + shell_quote(d.string()) + " --no-video --out " + shell_quote(out.string()),
-                         std::chrono::seconds(120));
+  const auto r = run_cli(
+      "replay " + shell_quote(d.string()) + " --no-video --out " + shell_quote(out.string()),
+      std::chrono::seconds(120));
   ASSERT_TRUE(r.exited()) << r.describe();
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   EXPECT_NE(r.err.find("the index ends inside line 42"), std::string::npos) << r.err;
@@ -216,19 +231,23 @@ TEST_F(RecordKilled, ARecordingWhoseProgramWasKilledReplaysUpToItsLastCompletePa
   // The run is killed (SIGKILL, by the timeout) while it records: no closing manifest, the
   // index and the last PNGs as the kill left them.
   const fs::path rec = dir_ / "rec";
-  const auto killed = run_cli("run --scene meal --fast --no-video --out " + shell_quote((dir_ / "run").string()) +
-                                  " --record " + shell_quote(rec.string()),
-                              std::chrono::seconds(5));
+  const auto killed =
+      run_cli("run --scene meal --fast --no-video --out " + shell_quote((dir_ / "run").string()) +
+                  " --record " + shell_quote(rec.string()),
+              std::chrono::seconds(5));
   ASSERT_TRUE(killed.timed_out) << killed.describe();
   ASSERT_FALSE(read_json(rec / "recording.json")["complete"].get<bool>());
-  const auto r = run_cli("replay " + shell_quote(rec.string()) + " --no-video --out " + shell_quote((dir_ / "replay").string()),
+  const auto r = run_cli("replay " + shell_quote(rec.string()) + " --no-video --out " +
+                             shell_quote((dir_ / "replay").string()),
                          std::chrono::seconds(120));
   ASSERT_TRUE(r.exited()) << r.describe();
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   EXPECT_NE(r.out.find("the recording is cut off"), std::string::npos) << r.out;
   const json s = read_json(dir_ / "replay" / "summary.json");
   EXPECT_GT(s["frames"]["processed"].get<int>(), 0);
-  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame"), std::string::npos) << s["replay"];
+  EXPECT_NE(s["replay"]["stopped"].get<std::string>().find("replayed up to frame"),
+            std::string::npos)
+      << s["replay"];
 }
 
 class ReplayRefuses : public mealassist::test::TempDirTest {
@@ -236,7 +255,8 @@ class ReplayRefuses : public mealassist::test::TempDirTest {
   ReplayRefuses() : TempDirTest("replay_refuses") {}
   // Replays `dir`; expects exit 1, no crash, and `words` in the message.
   void expect_refused(const fs::path& dir, const std::string& words) {
-    const auto r = run_cli("replay " + shell_quote(dir.string()) + " --no-video --out " + shell_quote((dir_ / "o").string()));
+    const auto r = run_cli("replay " + shell_quote(dir.string()) + " --no-video --out " +
+                           shell_quote((dir_ / "o").string()));
     ASSERT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 1) << r.describe();
     EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
@@ -274,8 +294,9 @@ TEST_F(RecordWriteError, AFullDiskIsReportedAndTheRunGoesOn) {
   rlimit lim = old;
   lim.rlim_cur = 256 * 1024;
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &lim), 0);
-  const auto r = run_cli("run --scene estop --fast --duration 2 --no-video --out " + shell_quote((dir_ / "out").string()) +
-                             " --record " + shell_quote((dir_ / "rec").string()),
+  const auto r = run_cli("run --scene estop --fast --duration 2 --no-video --out " +
+                             shell_quote((dir_ / "out").string()) + " --record " +
+                             shell_quote((dir_ / "rec").string()),
                          std::chrono::seconds(120));
   setrlimit(RLIMIT_FSIZE, &old);
   ASSERT_TRUE(r.exited()) << r.describe();
@@ -289,7 +310,8 @@ TEST_F(RecordWriteError, AFullDiskIsReportedAndTheRunGoesOn) {
   EXPECT_NE(s["recording"]["first_error"].get<std::string>().find("_L.png"), std::string::npos);
   EXPECT_GT(s["frames"]["processed"].get<int>(), 50);  // the loop kept going
   bool logged = false;
-  for (const json& e : read_events(dir_ / "rec" / "events.jsonl")) logged = logged || e["type"] == "recording";
+  for (const json& e : read_events(dir_ / "rec" / "events.jsonl"))
+    logged = logged || e["type"] == "recording";
   EXPECT_TRUE(logged);
   EXPECT_TRUE(read_json(dir_ / "rec" / "recording.json")["complete"].get<bool>());
 }
@@ -301,15 +323,17 @@ class RunReport : public mealassist::test::TempDirTest {
 
 TEST_F(RunReport, ASyntheticRunsReportHoldsThePlotsAndTheSafetyEvents) {
   const fs::path report = dir_ / "report.html";
-  const auto r = run_cli("run --scene face_lost --fast --no-video --out " + shell_quote((dir_ / "out").string()) +
-                             " --report " + shell_quote(report.string()),
+  const auto r = run_cli("run --scene face_lost --fast --no-video --out " +
+                             shell_quote((dir_ / "out").string()) + " --report " +
+                             shell_quote(report.string()),
                          std::chrono::seconds(240));
   ASSERT_TRUE(r.exited()) << r.describe();
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   const std::string html = read_text(report);
   ASSERT_FALSE(html.empty());
-  for (const char* part : {"<svg", "aria-label='mouth X'", "aria-label='mouth Z'", "id='opening'", "id='states'",
-                           "id='latency'", "class='safety-event'", "face_lost", "data:image/jpeg;base64,", "truth Z"})
+  for (const char* part :
+       {"<svg", "aria-label='mouth X'", "aria-label='mouth Z'", "id='opening'", "id='states'",
+        "id='latency'", "class='safety-event'", "face_lost", "data:image/jpeg;base64,", "truth Z"})
     EXPECT_NE(html.find(part), std::string::npos) << part;
   // Self-contained: no scripts, nothing fetched.
   EXPECT_EQ(html.find("<script"), std::string::npos);

@@ -1,4 +1,6 @@
 // The run's configuration file: every key documented, bad values named with key and range.
+#include "mealassist/app/run_config.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -8,7 +10,6 @@
 
 #include "common/run_cli.hpp"
 #include "common/temp_dir.hpp"
-#include "mealassist/app/run_config.hpp"
 #include "mealassist/common/error.hpp"
 
 namespace fs = std::filesystem;
@@ -39,7 +40,8 @@ TEST(RunConfig, DefaultsAreValidAndTheDefaultFileReadsBackToThem) {
 
 TEST(RunConfig, ValuesOverrideTheDefaults) {
   const auto c = parse_run_config(
-      "[controller]\npause_s = 2.5\nconfirm_frames = 5\n[servo]\nprotocol = \"rcb4\"\nreply_timeout_ms = 50\n"
+      "[controller]\npause_s = 2.5\nconfirm_frames = 5\n[servo]\nprotocol = "
+      "\"rcb4\"\nreply_timeout_ms = 50\n"
       "[arm]\nplane_below_cameras_mm = 60.0\n",
       "t.toml");
   EXPECT_DOUBLE_EQ(c.controller.pause_s, 2.5);
@@ -68,16 +70,20 @@ TEST(RunConfig, UnknownKeysAndSectionsAreErrors) {
 }
 
 TEST(RunConfig, WrongTypesAreNamed) {
-  EXPECT_NE(error_of("[controller]\npause_s = \"long\"\n").find("must be a number"), std::string::npos);
-  EXPECT_NE(error_of("[controller]\nconfirm_frames = 2.5\n").find("whole number"), std::string::npos);
+  EXPECT_NE(error_of("[controller]\npause_s = \"long\"\n").find("must be a number"),
+            std::string::npos);
+  EXPECT_NE(error_of("[controller]\nconfirm_frames = 2.5\n").find("whole number"),
+            std::string::npos);
   EXPECT_NE(error_of("[run]\nvideo = 1\n").find("true or false"), std::string::npos);
   EXPECT_NE(error_of("[servo]\nprotocol = \"can\"\n").find("ics | rcb4"), std::string::npos);
   EXPECT_NE(error_of("[servo]\nids = [1, 2, 99]\n").find("servo.ids"), std::string::npos);
 }
 
 TEST(RunConfig, CrossChecksAreNamed) {
-  EXPECT_NE(error_of("[controller]\nopen_on = 0.1\nopen_off = 0.2\n").find("open_off"), std::string::npos);
-  EXPECT_NE(error_of("[arm]\nsafe_min_counts = 9000\nsafe_max_counts = 8000\n").find("safe"), std::string::npos);
+  EXPECT_NE(error_of("[controller]\nopen_on = 0.1\nopen_off = 0.2\n").find("open_off"),
+            std::string::npos);
+  EXPECT_NE(error_of("[arm]\nsafe_min_counts = 9000\nsafe_max_counts = 8000\n").find("safe"),
+            std::string::npos);
   EXPECT_NE(error_of("[servo]\nids = [1, 2]\n").find("servo.ids"), std::string::npos);
   EXPECT_NE(error_of("[arm]\nhome_x_mm = 0.0\nhome_y_mm = 0.0\n"), "");
 }
@@ -96,7 +102,8 @@ TEST(RunConfig, EveryKeyIsDocumented) {
   std::stringstream ss;
   ss << in.rdbuf();
   for (const auto& k : mealassist::app::config_keys())
-    EXPECT_NE(ss.str().find("`" + k.key + "`"), std::string::npos) << k.key << " is not in docs/configuration.md";
+    EXPECT_NE(ss.str().find("`" + k.key + "`"), std::string::npos)
+        << k.key << " is not in docs/configuration.md";
 }
 
 class RunConfigCli : public mealassist::test::TempDirTest {
@@ -107,8 +114,9 @@ class RunConfigCli : public mealassist::test::TempDirTest {
 TEST_F(RunConfigCli, BadFileExitsNonZeroNamingTheKeyAndNothingMoves) {
   const fs::path cfg = dir_ / "bad.toml";
   std::ofstream(cfg) << "[controller]\nstandoff_mm = 500\n";
-  const auto r = mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(cfg.string()) +
-                                           " --fast --out " + mealassist::test::shell_quote(dir_.string()));
+  const auto r =
+      mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(cfg.string()) +
+                                " --fast --out " + mealassist::test::shell_quote(dir_.string()));
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_NE(r.err.find("controller.standoff_mm"), std::string::npos) << r.err;
@@ -116,7 +124,8 @@ TEST_F(RunConfigCli, BadFileExitsNonZeroNamingTheKeyAndNothingMoves) {
 }
 
 TEST_F(RunConfigCli, ADirectoryOrMissingFileIsNotAConfig) {
-  const auto r = mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(dir_.string()));
+  const auto r =
+      mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(dir_.string()));
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_NE(r.err.find("not a readable configuration file"), std::string::npos) << r.err;
 }
@@ -132,11 +141,13 @@ TEST(RunConfig, TheShippedExampleFileIsTheCurrentDefaults) {
 
 TEST_F(RunConfigCli, TheFileSizeLimitCanBeChangedByTheEnvironment) {
   const fs::path cfg = dir_ / "ok.toml";
-  std::ofstream(cfg) << "# a comment long enough to pass one hundred bytes ..........................................\n"
+  std::ofstream(cfg) << "# a comment long enough to pass one hundred bytes "
+                        "..........................................\n"
                         "[controller]\npause_s = 1.0\n";
   ::setenv("MEALASSIST_MAX_FILE_BYTES", "100", 1);
   const std::string args = "run --config " + mealassist::test::shell_quote(cfg.string()) +
-                           " --fast --no-video --duration 0.5 --out " + mealassist::test::shell_quote(dir_.string());
+                           " --fast --no-video --duration 0.5 --out " +
+                           mealassist::test::shell_quote(dir_.string());
   const auto r = mealassist::test::run_cli(args);
   ::unsetenv("MEALASSIST_MAX_FILE_BYTES");
   EXPECT_EQ(r.exit_code, 1) << r.describe();

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
@@ -13,12 +14,11 @@
 #include "common/temp_dir.hpp"
 #include "mealassist/io/stereo_source.hpp"
 #include "mealassist/stereo/calibration.hpp"
-#include <opencv2/core.hpp>
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using mealassist::test::run_cli;
 using mealassist::test::shell_quote;
+using nlohmann::json;
 
 namespace {
 
@@ -28,9 +28,10 @@ class Run : public mealassist::test::TempDirTest {
   // Runs a scene fast and returns its summary (fails the test when the run fails).
   json run_scene(const std::string& scene, const std::string& extra = "") {
     const fs::path summary = dir_ / (scene + ".json");
-    const auto r = run_cli("run --scene " + scene + " --fast --no-video --out " + shell_quote(dir_.string()) +
-                               " --summary " + shell_quote(summary.string()) + " " + extra,
-                           std::chrono::seconds(240));
+    const auto r =
+        run_cli("run --scene " + scene + " --fast --no-video --out " + shell_quote(dir_.string()) +
+                    " --summary " + shell_quote(summary.string()) + " " + extra,
+                std::chrono::seconds(240));
     EXPECT_TRUE(r.exited()) << r.describe();
     EXPECT_EQ(r.exit_code, 0) << r.describe();
     std::ifstream in(summary);
@@ -104,8 +105,8 @@ TEST_F(Run, NothingEntersTheMouthUnlessItWasOpen) {
 
 struct FaultCase {
   const char* scene;
-  const char* trigger;   ///< the rule expected to catch it ...
-  const char* also;      ///< ... or this one (a dropped head also leaves the arm's plane)
+  const char* trigger;  ///< the rule expected to catch it ...
+  const char* also;     ///< ... or this one (a dropped head also leaves the arm's plane)
   const char* outcome;
 };
 
@@ -126,13 +127,14 @@ TEST_P(RunFault, EndsInItsOutcomeWithin100MsOfTheFrameThatShowsIt) {
   expect_no_command_outside_limits(s);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenes, RunFault,
-                         ::testing::Values(FaultCase{"face_lost", "face_lost", "face_lost", "retract"},
-                                           FaultCase{"head_down", "head_down", "out_of_plane", "retract"},
-                                           FaultCase{"camera_stall", "camera_stale", "camera_stale", "retract"},
-                                           FaultCase{"servo_fault", "servo_fault", "servo_fault", "hold"},
-                                           FaultCase{"estop", "cmd_estop", "cmd_estop", "hold"}),
-                         [](const ::testing::TestParamInfo<FaultCase>& p) { return std::string(p.param.scene); });
+INSTANTIATE_TEST_SUITE_P(
+    Scenes, RunFault,
+    ::testing::Values(FaultCase{"face_lost", "face_lost", "face_lost", "retract"},
+                      FaultCase{"head_down", "head_down", "out_of_plane", "retract"},
+                      FaultCase{"camera_stall", "camera_stale", "camera_stale", "retract"},
+                      FaultCase{"servo_fault", "servo_fault", "servo_fault", "hold"},
+                      FaultCase{"estop", "cmd_estop", "cmd_estop", "hold"}),
+    [](const ::testing::TestParamInfo<FaultCase>& p) { return std::string(p.param.scene); });
 
 TEST_F(Run, MouthClosingDuringTheApproachRetracts) {
   const json s = run_scene("mouth_closes");
@@ -140,7 +142,8 @@ TEST_F(Run, MouthClosingDuringTheApproachRetracts) {
   ASSERT_FALSE(e.is_null()) << s["safety_events"].dump(2);
   EXPECT_EQ(e["outcome"], "retract");
   EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
-  EXPECT_LE(e["reaction_ms"].get<double>(), 100.0) << e.dump();  // 3 frames confirm it: 67 ms + a tick
+  EXPECT_LE(e["reaction_ms"].get<double>(), 100.0)
+      << e.dump();  // 3 frames confirm it: 67 ms + a tick
   expect_no_command_outside_limits(s);
 }
 
@@ -181,7 +184,8 @@ TEST_F(Run, EmergencyStopSendsNothingUntilReleased) {
   for (const json& e : events()) {
     if (e["type"] != "servo" || e["op"] != "move") continue;
     const double t = e["t"].get<double>();
-    EXPECT_FALSE(t > estop && t < release) << "a move between the e-stop and its release: " << e.dump();
+    EXPECT_FALSE(t > estop && t < release)
+        << "a move between the e-stop and its release: " << e.dump();
     if (t >= release) ++moves_after_release;
   }
   EXPECT_GT(moves_after_release, 0);  // the release brings it home
@@ -200,9 +204,10 @@ TEST_F(Run, ImageFoldersRunThroughThePipeline) {
     cv::imwrite((dir_ / "r" / name).string(), f.right);
   }
   const fs::path summary = dir_ / "s.json";
-  const auto r = run_cli("run --left " + shell_quote((dir_ / "l").string()) + " --right " +
-                         shell_quote((dir_ / "r").string()) + " --fast --no-video --out " +
-                         shell_quote((dir_ / "out").string()) + " --summary " + shell_quote(summary.string()));
+  const auto r =
+      run_cli("run --left " + shell_quote((dir_ / "l").string()) + " --right " +
+              shell_quote((dir_ / "r").string()) + " --fast --no-video --out " +
+              shell_quote((dir_ / "out").string()) + " --summary " + shell_quote(summary.string()));
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   std::ifstream in(summary);
   const json s = json::parse(in);
@@ -213,7 +218,7 @@ TEST_F(Run, ImageFoldersRunThroughThePipeline) {
 TEST_F(Run, InterruptRetractsHomeThenExits) {
   const fs::path summary = dir_ / "s.json";
   const auto r = run_cli("run --no-video --out " + shell_quote(dir_.string()) + " --summary " +
-                         shell_quote(summary.string()) + " & sleep 4; kill -INT $!; wait $!",
+                             shell_quote(summary.string()) + " & sleep 4; kill -INT $!; wait $!",
                          std::chrono::seconds(60));
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   std::ifstream in(summary);
@@ -228,7 +233,8 @@ TEST_F(Run, InterruptRetractsHomeThenExits) {
 }
 
 TEST_F(Run, MissingServoPortIsNamedAndNothingRuns) {
-  const auto r = run_cli("run --fast --servo /dev/mealassist-no-such-port --out " + shell_quote(dir_.string()));
+  const auto r = run_cli("run --fast --servo /dev/mealassist-no-such-port --out " +
+                         shell_quote(dir_.string()));
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_NE(r.err.find("/dev/mealassist-no-such-port"), std::string::npos) << r.err;
@@ -236,7 +242,8 @@ TEST_F(Run, MissingServoPortIsNamedAndNothingRuns) {
 }
 
 TEST_F(Run, MissingCameraIsNamed) {
-  const auto r = run_cli("run --left /dev/video97 --right /dev/video98 --out " + shell_quote(dir_.string()));
+  const auto r =
+      run_cli("run --left /dev/video97 --right /dev/video98 --out " + shell_quote(dir_.string()));
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_NE(r.err.find("/dev/video97"), std::string::npos) << r.err;
@@ -255,8 +262,8 @@ TEST_F(Run, ACalibrationFromOpenCvsStereoSampleIsUsedWithItsStatedUnit) {
     return (cv::Mat_<double>(3, 3) << i.fx_px, 0, i.cx_px, 0, i.fy_px, i.cy_px, 0, 0, 1);
   };
   auto d = [](const mealassist::stereo::CameraIntrinsics& i) -> cv::Mat {
-    return (cv::Mat_<double>(1, 8) << i.distortion.k1, i.distortion.k2, i.distortion.p1, i.distortion.p2,
-            i.distortion.k3, 0, 0, 0);
+    return (cv::Mat_<double>(1, 8) << i.distortion.k1, i.distortion.k2, i.distortion.p1,
+            i.distortion.p2, i.distortion.k3, 0, 0, 0);
   };
   {
     cv::FileStorage fi((dir_ / "intrinsics.yml").string(), cv::FileStorage::WRITE);
@@ -265,17 +272,20 @@ TEST_F(Run, ACalibrationFromOpenCvsStereoSampleIsUsedWithItsStatedUnit) {
     const cv::Mat t = (cv::Mat_<double>(3, 1) << c.T_mm[0] / 25, c.T_mm[1] / 25, c.T_mm[2] / 25);
     fe << "R" << cv::Mat(3, 3, CV_64F, const_cast<double*>(c.R.data())).clone() << "T" << t;
   }
-  std::ofstream(dir_ / "run.toml") << "[calibration]\nfile = \"" << (dir_ / "intrinsics.yml").string()
-                                   << "\"\nextrinsics = \"" << (dir_ / "extrinsics.yml").string()
-                                   << "\"\nt_unit_mm = 25.0\n";
-  const json s = run_scene("meal", "--duration 12 --config " + shell_quote((dir_ / "run.toml").string()));
+  std::ofstream(dir_ / "run.toml")
+      << "[calibration]\nfile = \"" << (dir_ / "intrinsics.yml").string() << "\"\nextrinsics = \""
+      << (dir_ / "extrinsics.yml").string() << "\"\nt_unit_mm = 25.0\n";
+  const json s =
+      run_scene("meal", "--duration 12 --config " + shell_quote((dir_ / "run.toml").string()));
   ASSERT_FALSE(s.empty());
   EXPECT_GE(s["bites_completed"].get<int>(), 1) << s.dump(2);
   // Without the unit the run refuses to start, naming the key.
-  std::ofstream(dir_ / "bad.toml") << "[calibration]\nfile = \"" << (dir_ / "intrinsics.yml").string()
-                                   << "\"\nextrinsics = \"" << (dir_ / "extrinsics.yml").string() << "\"\n";
-  const auto r = run_cli("run --fast --no-video --config " + shell_quote((dir_ / "bad.toml").string()) +
-                         " --out " + shell_quote((dir_ / "bad").string()));
+  std::ofstream(dir_ / "bad.toml")
+      << "[calibration]\nfile = \"" << (dir_ / "intrinsics.yml").string() << "\"\nextrinsics = \""
+      << (dir_ / "extrinsics.yml").string() << "\"\n";
+  const auto r =
+      run_cli("run --fast --no-video --config " + shell_quote((dir_ / "bad.toml").string()) +
+              " --out " + shell_quote((dir_ / "bad").string()));
   EXPECT_EQ(r.exit_code, 1) << r.describe();
   EXPECT_NE(r.err.find("t_unit_mm"), std::string::npos) << r.err;
 }

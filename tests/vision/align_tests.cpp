@@ -1,26 +1,25 @@
 // The learned face alignment (vision/align.hpp): the model format and its validation, the
 // window descriptor, the linear maps, the derived points, and the default detector preset
 // (which runs it) on drawn faces and on frames without a face.
-#include "mealassist/vision/align.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <opencv2/imgcodecs.hpp>
-#include <span>
 #include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 #include "vision/presets.hpp"
 
@@ -76,7 +75,7 @@ TEST(AlignModel, BuiltinModelParsesAndHasStagesAndScores) {
   EXPECT_EQ(m.face.cols, 1);
   EXPECT_EQ(m.open.cols, 1);
   EXPECT_EQ(m.face.rows, vision::face_input_length(m) + 1);
-  EXPECT_EQ(m.face_parts, 1);  // the shipped model: window + eyes, nose, mouth
+  EXPECT_EQ(m.face_parts, 1);   // the shipped model: window + eyes, nose, mouth
   EXPECT_GE(m.ert.size(), 1u);  // and regression trees after the linear stages
   EXPECT_EQ(m.open.rows, vision::open_input_length(m) + 1);
   ASSERT_EQ(m.scan_gate.size(), 2u);  // the scan's gates on stage 1's and stage 2's input
@@ -256,9 +255,9 @@ TEST(AlignModel, ParseRejectsABadOpenShapeAndAMismatchedOpenScore) {
 
 TEST(AlignModel, ParseRejectsTruncationAnywhere) {
   const auto full = AlignModel::builtin().serialize();
-  for (std::size_t keep : {std::size_t{0}, std::size_t{3}, std::size_t{4}, std::size_t{8},
-                           std::size_t{30}, full.size() / 3, full.size() / 2, full.size() - 5,
-                           full.size() - 1}) {
+  for (std::size_t keep :
+       {std::size_t{0}, std::size_t{3}, std::size_t{4}, std::size_t{8}, std::size_t{30},
+        full.size() / 3, full.size() / 2, full.size() - 5, full.size() - 1}) {
     const std::vector<std::byte> cut(full.begin(), full.begin() + static_cast<long>(keep));
     const std::string e = parse_error(cut);
     EXPECT_TRUE(contains(e, "truncated")) << keep << " of " << full.size() << ": " << e;
@@ -436,9 +435,9 @@ TEST(WindowDescriptor, DegenerateWindowsAndInputsReturnFalse) {
   std::vector<float> out(static_cast<std::size_t>(spec.length()));
   const auto v = io::view_of(img);
   const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
-  for (const Window& w : {Window{160, 120, 3.9}, Window{160, 120, 0}, Window{160, 120, -50},
-                          Window{nan, 120, 50}, Window{160, nan, 50}, Window{160, 120, nan},
-                          Window{inf, 120, 50}, Window{160, 120, inf}})
+  for (const Window& w :
+       {Window{160, 120, 3.9}, Window{160, 120, 0}, Window{160, 120, -50}, Window{nan, 120, 50},
+        Window{160, nan, 50}, Window{160, 120, nan}, Window{inf, 120, 50}, Window{160, 120, inf}})
     EXPECT_FALSE(vision::window_descriptor(v, w, spec, s, out))
         << w.cx << " " << w.cy << " " << w.side;
   EXPECT_TRUE(vision::window_descriptor(v, {160, 120, 4.0}, spec, s, out));  // the limit
@@ -504,14 +503,14 @@ TEST(LinearMap, ApplyIsWTransposedTimesXWithABiasRow) {
   LinearMap m;
   m.rows = 4;
   m.cols = 2;
-  m.w = {1, 2,     // x0
-         -1, 0.5,  // x1
-         3, -2,    // x2
-         10, 20};  // bias
+  m.w = {1,  2,                             // x0
+         -1, 0.5,                           // x1
+         3,  -2,                            // x2
+         10, 20};                           // bias
   const std::vector<float> x = {2, 0, -1};  // a zero input too
   std::vector<float> y(2, -1.0f);
   m.apply(x, y);
-  EXPECT_FLOAT_EQ(y[0], 10 + 2 * 1 + 0 * -1 + -1 * 3);  // 9
+  EXPECT_FLOAT_EQ(y[0], 10 + 2 * 1 + 0 * -1 + -1 * 3);     // 9
   EXPECT_FLOAT_EQ(y[1], 20 + 2 * 2 + 0 * 0.5f + -1 * -2);  // 26
   const std::vector<float> x2 = {0.5f, 4, 2};
   m.apply(x2, y);
@@ -724,8 +723,8 @@ vision::DetectionResult run_default(const cv::Mat& bgr) {
 /// open 200 px face, mostly downwards); within half that distance a point is unambiguously
 /// at its own feature, not the neighbouring one.
 double half_nostril_mouth(const io::SyntheticFaceTruth& t) {
-  return 0.5 * std::hypot(t.mouth_centre.x - t.nostril_centre.x,
-                          t.mouth_centre.y - t.nostril_centre.y);
+  return 0.5 *
+         std::hypot(t.mouth_centre.x - t.nostril_centre.x, t.mouth_centre.y - t.nostril_centre.y);
 }
 
 void expect_near_truth(const vision::DetectionResult& r, const io::SyntheticFaceTruth& t,
@@ -741,8 +740,8 @@ void expect_near_truth(const vision::DetectionResult& r, const io::SyntheticFace
   if (r.mouth_found) {
     EXPECT_LT(dist(r.mouth_centre, t.mouth_centre), tol) << what;
   }
-  EXPECT_TRUE(r.face.contains(static_cast<int>(t.nostril_centre.x),
-                              static_cast<int>(t.nostril_centre.y)))
+  EXPECT_TRUE(
+      r.face.contains(static_cast<int>(t.nostril_centre.x), static_cast<int>(t.nostril_centre.y)))
       << what;
 }
 
@@ -863,8 +862,8 @@ TEST(DefaultDetector, MouthOpenAndClosedAreTold) {
   // Not 0.3 or 0.5: told closed by the learned mouth score (see above).
   for (double open : {0.75, 0.8, 0.9, 1.0}) {
     const vision::DetectionResult r = run_default(drawn(open).bgr);
-    EXPECT_EQ(r.reason, vision::Reason::ok) << open << ": " << vision::to_string(r.reason)
-                                            << ", open score " << r.open_score;
+    EXPECT_EQ(r.reason, vision::Reason::ok)
+        << open << ": " << vision::to_string(r.reason) << ", open score " << r.open_score;
     EXPECT_TRUE(r.mouth_open) << open;
   }
 }
@@ -876,15 +875,15 @@ TEST(DefaultDetector, OpenStateDoesNotDependOnDistance) {
     for (double open : {0.75, 1.0}) {
       const auto f = drawn(open, 0.0, w);
       const vision::DetectionResult r = run_default(f.bgr);
-      EXPECT_EQ(r.reason, vision::Reason::ok) << w << " px, " << open << ": "
-                                              << vision::to_string(r.reason) << ", open score "
-                                              << r.open_score;
+      EXPECT_EQ(r.reason, vision::Reason::ok)
+          << w << " px, " << open << ": " << vision::to_string(r.reason) << ", open score "
+          << r.open_score;
     }
   for (double w : {100.0, 150.0, 200.0, 250.0, 300.0})
     for (double open : {0.9, 0.95}) {
       const vision::DetectionResult r = run_default(drawn(open, 0.0, w).bgr);
-      EXPECT_EQ(r.reason, vision::Reason::ok) << w << " px, " << open << ", open score "
-                                              << r.open_score;
+      EXPECT_EQ(r.reason, vision::Reason::ok)
+          << w << " px, " << open << ", open score " << r.open_score;
     }
 }
 
@@ -935,7 +934,8 @@ TEST(ThesisDetector, HeadDownIsToldOnTheDrawnPitchedFaceAndReportsNoMouth) {
   p.mouth_open = 1.0;
   p.pitch_deg = 30.0;
   const auto f = io::render_synthetic_face(p);
-  for (const vision::DetectorConfig& c : {vision::DetectorConfig::thesis(), test::blob_defaults()}) {
+  for (const vision::DetectorConfig& c :
+       {vision::DetectorConfig::thesis(), test::blob_defaults()}) {
     vision::Detector d(c);
     const vision::DetectionResult& r = d.detect(io::view_of(f.bgr));
     EXPECT_EQ(r.reason, vision::Reason::head_down) << vision::to_string(r.reason);
@@ -1050,7 +1050,8 @@ TEST(DefaultDetectorScan, FindsADrawnFaceInAFrameWithoutSkin) {
   vision::Detector off(without_scan());
   const vision::DetectionResult& r0 = off.detect(io::view_of(img));
   EXPECT_EQ(r0.skin_blocks, 0);
-  ASSERT_FALSE(r0.face_found) << "the skin start should miss this face: " << vision::to_string(r0.reason);
+  ASSERT_FALSE(r0.face_found) << "the skin start should miss this face: "
+                              << vision::to_string(r0.reason);
   const vision::DetectionResult r = run_default(img);
   EXPECT_EQ(r.reason, vision::Reason::ok) << vision::to_string(r.reason);
   expect_near_truth(r, t, "no skin, scan");
@@ -1103,9 +1104,10 @@ TEST(DefaultDetectorScan, FaceFreeFramesStayFaceFreeAtEveryScanSetting) {
           vision::Detector d(c);
           for (std::size_t i = 0; i < frames.size(); ++i) {
             const vision::DetectionResult& r = d.detect(io::view_of(frames[i]));
-            const std::string what = std::to_string(scales) + " sizes from " + std::to_string(min_side) +
-                                     ", step " + std::to_string(step) + ", rule " + std::to_string(rule) +
-                                     ", frame " + std::to_string(i) + ": " + std::string(vision::to_string(r.reason));
+            const std::string what =
+                std::to_string(scales) + " sizes from " + std::to_string(min_side) + ", step " +
+                std::to_string(step) + ", rule " + std::to_string(rule) + ", frame " +
+                std::to_string(i) + ": " + std::string(vision::to_string(r.reason));
             EXPECT_FALSE(r.face_found) << what;
             EXPECT_FALSE(r.mouth_open) << what;
           }
@@ -1186,7 +1188,8 @@ TEST(AlignRecording, RecordsEachStagesInputAndEndsWhereAlignFromEnds) {
   ASSERT_TRUE(vision::align_from(v, m, 0, 1, s, plain));
   std::vector<float> second(len1);
   ASSERT_TRUE(vision::stage_descriptor(v, m, 1, plain, s, second));
-  EXPECT_TRUE(std::equal(second.begin(), second.end(), inputs.begin() + static_cast<std::ptrdiff_t>(len0)));
+  EXPECT_TRUE(
+      std::equal(second.begin(), second.end(), inputs.begin() + static_cast<std::ptrdiff_t>(len0)));
   ASSERT_TRUE(vision::align_from(v, m, 1, 1, s, plain));
   for (std::size_t k = 0; k < plain.size(); ++k) {
     EXPECT_EQ(rec[k].x, plain[k].x) << k;
@@ -1253,7 +1256,8 @@ TEST(DefaultDetectorScan, TheGatesTurnWindowsAwayAndAGateThatPassesAllChangesNot
 }
 
 TEST(DefaultDetectorScan, TheShippedGatesTurnMostWindowsOfAFaceFreePhotoAway) {
-  const cv::Mat photo = cv::imread(std::string(MEALASSIST_OPENCV_SAMPLES) + "/fruits.jpg", cv::IMREAD_COLOR);
+  const cv::Mat photo =
+      cv::imread(std::string(MEALASSIST_OPENCV_SAMPLES) + "/fruits.jpg", cv::IMREAD_COLOR);
   if (photo.empty()) GTEST_SKIP() << "OpenCV sample photos not installed (opencv-doc)";
   cv::Mat frame;
   cv::resize(photo, frame, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
@@ -1274,13 +1278,21 @@ TEST(DefaultDetectorScan, ValidateRejectsBadScanFieldsByName) {
     return validate_error(c);
   };
   for (int v : {-1, 7})
-    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_scales = v; }), "align_search_scales")) << v;
+    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_scales = v; }),
+                         "align_search_scales"))
+        << v;
   for (double v : {0.0, 0.04, 1.01, std::nan("")})
-    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_min_side = v; }), "align_search_min_side")) << v;
+    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_min_side = v; }),
+                         "align_search_min_side"))
+        << v;
   for (double v : {0.0, 0.09, 1.5, std::nan("")})
-    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_step = v; }), "align_search_step")) << v;
+    EXPECT_TRUE(
+        contains(with([&](DetectorConfig& c) { c.align_search_step = v; }), "align_search_step"))
+        << v;
   for (int v : {0, -1, vision::kMaxSearchKeep + 1})
-    EXPECT_TRUE(contains(with([&](DetectorConfig& c) { c.align_search_keep = v; }), "align_search_keep")) << v;
+    EXPECT_TRUE(
+        contains(with([&](DetectorConfig& c) { c.align_search_keep = v; }), "align_search_keep"))
+        << v;
   EXPECT_EQ(with([](DetectorConfig& c) {
               c.align_search_scales = 0;  // off
               c.align_search_min_side = 1.0;
@@ -1301,7 +1313,8 @@ TEST(DefaultDetectorConfig, ValidateRejectsBadLearnedAlignmentFieldsByName) {
   for (int rule : {4, -1}) {
     DetectorConfig c = DetectorConfig::defaults();
     c.align_open_rule = rule;
-    EXPECT_TRUE(contains(validate_error(c), "align_open_rule")) << rule << ": " << validate_error(c);
+    EXPECT_TRUE(contains(validate_error(c), "align_open_rule"))
+        << rule << ": " << validate_error(c);
   }
   for (double gap : {1.5, 1.0, -0.1, std::nan("")}) {
     DetectorConfig c = DetectorConfig::defaults();
@@ -1371,7 +1384,6 @@ TEST(DefaultDetector, TheConfiguredAlignModelIsTheOneUsed) {
   EXPECT_EQ(r2.reason, vision::Reason::mouth_closed) << vision::to_string(r2.reason);
 }
 
-
 // Safety: points the model puts outside the frame are never reported as a mouth to feed.
 TEST(DefaultDetector, PointsOutsideTheFrameAreNotReportedAsAMouth) {
   const auto f = drawn(1.0);
@@ -1380,7 +1392,8 @@ TEST(DefaultDetector, PointsOutsideTheFrameAreNotReportedAsAMouth) {
   auto shifted = std::make_shared<AlignModel>(AlignModel::builtin());
   LinearMap& last = shifted->stages.back();
   for (int k = 0; k < 68; ++k)
-    last.w[static_cast<std::size_t>(last.rows - 1) * 136 + static_cast<std::size_t>(2 * k + 1)] += 2.0f;
+    last.w[static_cast<std::size_t>(last.rows - 1) * 136 + static_cast<std::size_t>(2 * k + 1)] +=
+        2.0f;
   vision::DetectorConfig c = vision::DetectorConfig::defaults();
   c.align_model = shifted;
   c.align_face_margin = -1e6;  // let the face score pass: the check under test comes after it

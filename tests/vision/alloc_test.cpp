@@ -10,13 +10,11 @@
 #include <new>
 #include <vector>
 
+#include "common/counting_new.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
 #include "vision/presets.hpp"
-
-#include "common/counting_new.hpp"
-
 
 namespace {
 
@@ -111,8 +109,8 @@ TEST(Allocation, DetectAllocatesNothingPerFrameOnceWarm) {
 
 TEST(Allocation, DefaultPresetWithLearnedAlignmentAllocatesNothingPerFrameOnceWarm) {
   const auto imgs = frames();
-  for (const int candidates : {vision::DetectorConfig::defaults().face_candidates,
-                               vision::kMaxFaceCandidates}) {
+  for (const int candidates :
+       {vision::DetectorConfig::defaults().face_candidates, vision::kMaxFaceCandidates}) {
     vision::DetectorConfig cfg = vision::DetectorConfig::defaults();
     ASSERT_TRUE(cfg.learned_alignment);
     cfg.face_candidates = candidates;

@@ -59,8 +59,9 @@ TEST_F(DetectCli, SampleWritesAnnotatedImageAndJsonAndFindsTheOpenMouth) {
   // each must lie nearer its drawn feature than the other (within half the drawn
   // nostril-to-mouth distance, 39 px here). The blob pipeline's sub-pixel centroids are
   // checked through the CLI with --preset thesis below.
-  const double tcx = (j["truth"]["nostril_left"][0].get<double>() +
-                      j["truth"]["nostril_right"][0].get<double>()) / 2.0;
+  const double tcx =
+      (j["truth"]["nostril_left"][0].get<double>() + j["truth"]["nostril_right"][0].get<double>()) /
+      2.0;
   const double tcy = j["truth"]["nostril_left"][1];
   const double tmx = j["truth"]["mouth_centre"][0], tmy = j["truth"]["mouth_centre"][1];
   const double half_gap = 0.5 * std::hypot(tmx - tcx, tmy - tcy);
@@ -144,7 +145,8 @@ TEST_F(DetectCli, SetChangesAFieldOfThePresetAndBadSettingsExitTwo) {
   const CliResult no_skin = run(base + " --set skin.r_max=1 --set skin.g_max=1");
   ASSERT_EQ(no_skin.exit_code, 0) << no_skin.err;
   EXPECT_EQ(json_lines(no_skin.out).at(0)["reason"], "no_skin");
-  EXPECT_EQ(json_lines(no_skin.out).at(0)["settings"].size(), 2u);  // the record says what was changed
+  EXPECT_EQ(json_lines(no_skin.out).at(0)["settings"].size(),
+            2u);  // the record says what was changed
   EXPECT_FALSE(json_lines(as_is.out).at(0).contains("settings"));
   for (const auto& [arg, says] : std::vector<std::pair<std::string, std::string>>{
            {"--set bogus=1", "bogus"},
@@ -327,7 +329,8 @@ TEST_F(DetectCli, TheModelFileGivenIsTheOneUsed) {
   std::ofstream(same_file, std::ios::binary)
       .write(reinterpret_cast<const char*>(same.data()), static_cast<std::streamsize>(same.size()));
   std::ofstream(strict_file, std::ios::binary)
-      .write(reinterpret_cast<const char*>(strict.data()), static_cast<std::streamsize>(strict.size()));
+      .write(reinterpret_cast<const char*>(strict.data()),
+             static_cast<std::streamsize>(strict.size()));
   const CliResult a = run("detect --sample --json --model " + same_file.string() + " --out " +
                           (dir_ / "a").string());
   ASSERT_EQ(a.exit_code, 0) << a.describe();
@@ -342,9 +345,9 @@ TEST_F(DetectCli, TheModelFileGivenIsTheOneUsed) {
   EXPECT_EQ(jb[0]["reason"], "no_face") << jb[0].dump();
 }
 
-
 TEST_F(DetectCli, AModelWithTheThesisPresetIsAUsageError) {
-  const auto r = run("detect --sample --preset thesis --model whatever.bin --out " + (dir_ / "o").string());
+  const auto r =
+      run("detect --sample --preset thesis --model whatever.bin --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 2) << r.all;
   EXPECT_NE(r.err.find("--model"), std::string::npos) << r.err;
 }

@@ -20,10 +20,10 @@
 namespace {
 
 using namespace mealassist;
+using test::blob_defaults;
 using vision::DetectionResult;
 using vision::DetectorConfig;
 using vision::Reason;
-using test::blob_defaults;
 
 double dist(const vision::PointF& a, const cv::Point2d& b) {
   return std::hypot(a.x - b.x, a.y - b.y);

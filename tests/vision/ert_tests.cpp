@@ -5,9 +5,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
 #include <tuple>
 #include <utility>
-#include <string>
 #include <vector>
 
 #include "mealassist/common/error.hpp"
@@ -39,16 +39,18 @@ AlignModel one_split(double u0, double v0, float thresh) {
   m.scan_gate.clear();  // nor the scan gates (the trees then end the file, but for a 0 count)
   m.scan_gate_threshold.clear();
   for (std::size_t k = 0; k < 68; ++k)
-    m.ert_mean[k] = {0.3 + 0.4 * static_cast<double>(k % 8) / 7.0, 0.3 + 0.4 * static_cast<double>(k / 8) / 8.0};
+    m.ert_mean[k] = {0.3 + 0.4 * static_cast<double>(k % 8) / 7.0,
+                     0.3 + 0.4 * static_cast<double>(k / 8) / 8.0};
   ErtLevel lv;
   lv.depth = 1;
   lv.anchor = {0, 0};
-  lv.delta = {{u0 - m.ert_mean[0].x, v0 - m.ert_mean[0].y}, {0.2 - m.ert_mean[0].x, 0.2 - m.ert_mean[0].y}};
+  lv.delta = {{u0 - m.ert_mean[0].x, v0 - m.ert_mean[0].y},
+              {0.2 - m.ert_mean[0].x, 0.2 - m.ert_mean[0].y}};
   lv.splits = {{0, 1, thresh}};
   std::vector<float> leaves(2 * 136, 0.0f);
   for (std::size_t k = 0; k < 68; ++k) {
-    leaves[2 * k] = 0.05f;              // left leaf: x
-    leaves[136 + 2 * k + 1] = -0.05f;   // right leaf: y
+    leaves[2 * k] = 0.05f;             // left leaf: x
+    leaves[136 + 2 * k + 1] = -0.05f;  // right leaf: y
   }
   lv.set_leaves(leaves);
   m.ert = {lv};
@@ -97,8 +99,8 @@ TEST(ErtFit, FeaturePixelsRoundToTheNearestPixelIndex) {
   Img img;  // bright pixel index (60, 40): its centre is at 60, 40 in the trees' coordinates
   vision::AlignScratch s;
   Shape68 out;
-  for (const auto& [u, left] : {std::pair{0.596, true}, std::pair{0.604, true}, std::pair{0.594, false},
-                                std::pair{0.606, false}}) {
+  for (const auto& [u, left] : {std::pair{0.596, true}, std::pair{0.604, true},
+                                std::pair{0.594, false}, std::pair{0.606, false}}) {
     const AlignModel m = one_split(u, 0.4, 100.0f);
     s.reserve(m);
     ASSERT_TRUE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, s, out));
@@ -135,7 +137,8 @@ TEST(ErtFit, FeatureOffsetsTurnAndScaleWithTheCurrentShape) {
   const double x0 = mx - (m.ert_mean[0].y - my), y0 = my + (m.ert_mean[0].x - mx);
   Img img;
   img.set(60, 40, 50);
-  img.set(static_cast<int>(std::lround(x0 * 100)), static_cast<int>(std::lround((y0 + 0.1) * 100)), 200);
+  img.set(static_cast<int>(std::lround(x0 * 100)), static_cast<int>(std::lround((y0 + 0.1) * 100)),
+          200);
   vision::AlignScratch s;
   s.reserve(m);
   Shape68 out;
@@ -217,9 +220,10 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
     ASSERT_EQ(v, 1);
     std::memcpy(&v, ok.data() + depth_at - 4, 4);
     ASSERT_EQ(v, 1);
-    for (const auto& [at, value, what] : {std::tuple{depth_at, 9, "depth 9"}, std::tuple{depth_at, 0, "depth 0"},
-                                          std::tuple{depth_at - 4, 0, "tree count 0"},
-                                          std::tuple{depth_at - 4, 10001, "tree count 10001"}}) {
+    for (const auto& [at, value, what] :
+         {std::tuple{depth_at, 9, "depth 9"}, std::tuple{depth_at, 0, "depth 0"},
+          std::tuple{depth_at - 4, 0, "tree count 0"},
+          std::tuple{depth_at - 4, 10001, "tree count 10001"}}) {
       auto b = ok;
       const std::int32_t w = value;
       std::memcpy(b.data() + at, &w, 4);
@@ -231,7 +235,8 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
     const std::int32_t trees = 10000, depth = 8;
     std::memcpy(b.data() + depth_at - 4, &trees, 4);
     std::memcpy(b.data() + depth_at, &depth, 4);
-    EXPECT_NE(parse_error(b).find("truncated at the tree splits"), std::string::npos) << parse_error(b);
+    EXPECT_NE(parse_error(b).find("truncated at the tree splits"), std::string::npos)
+        << parse_error(b);
   }
   m = good;
   m.ert[0].delta[0].x = std::nan("");

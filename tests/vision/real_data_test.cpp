@@ -145,7 +145,8 @@ void expect_aligned_result_consistent(const vision::DetectionResult& r,
   ASSERT_TRUE(r.mouth_found);
   EXPECT_DOUBLE_EQ(r.mouth_centre.x, d.mouth.x);
   EXPECT_DOUBLE_EQ(r.mouth_centre.y, d.mouth.y);
-  EXPECT_EQ(r.mouth_open, std::isfinite(r.open_score) && r.open_score > m.open_threshold + cfg.align_open_margin);
+  EXPECT_EQ(r.mouth_open,
+            std::isfinite(r.open_score) && r.open_score > m.open_threshold + cfg.align_open_margin);
   EXPECT_EQ(r.reason, r.mouth_open ? vision::Reason::ok : vision::Reason::mouth_closed);
 }
 

@@ -32,12 +32,15 @@ io::SyntheticFace face_at(double cx, double cy, double open = 1.0, double width 
   return io::render_synthetic_face(p);
 }
 
-double dist(const vision::PointF& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+double dist(const vision::PointF& a, const cv::Point2d& b) {
+  return std::hypot(a.x - b.x, a.y - b.y);
+}
 
 // Half the drawn nostril-to-mouth distance: the learned points' tolerance on drawn faces
 // (align_tests.cpp says why).
 double tolerance(const io::SyntheticFaceTruth& t) {
-  return 0.5 * std::hypot(t.mouth_centre.x - t.nostril_centre.x, t.mouth_centre.y - t.nostril_centre.y);
+  return 0.5 *
+         std::hypot(t.mouth_centre.x - t.nostril_centre.x, t.mouth_centre.y - t.nostril_centre.y);
 }
 
 TEST(FaceTrack, AMovingFaceIsTrackedFrameToFrameAndKeepsItsPoints) {

@@ -19,17 +19,17 @@ namespace mealassist::app {
 
 struct RunOptions {
   RunConfig config = default_run_config();
-  std::string summary_path;        ///< JSON summary (default: out_dir/summary.json)
-  bool status_line = true;         ///< live status line on stderr when it is a terminal
-  double max_duration_s = 0.0;     ///< stop after this much run time (0: the source's end)
+  std::string summary_path;                 ///< JSON summary (default: out_dir/summary.json)
+  bool status_line = true;                  ///< live status line on stderr when it is a terminal
+  double max_duration_s = 0.0;              ///< stop after this much run time (0: the source's end)
   const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT / SIGTERM: retract, then end
-  RunView* view = nullptr;         ///< a viewer (dashboard): snapshots out, commands in
+  RunView* view = nullptr;                  ///< a viewer (dashboard): snapshots out, commands in
   /// Record both streams (lossless PNG pairs), their timestamps, the active configuration and
   /// the calibration into this folder, with the event log (docs/recording.md). Written by a
   /// thread of its own: pairs it has no room for are dropped and counted, a write error is
   /// reported (stderr, event log, summary) and the run goes on.
   std::string record_dir;
-  int record_slots = 8;            ///< pairs the recorder may hold waiting to be written
+  int record_slots = 8;  ///< pairs the recorder may hold waiting to be written
   /// Replay this recording (io::RecordingSource) instead of the configured source, on its
   /// recorded timestamps, with the scene events, dashboard commands and the end of the run
   /// from its event log fed in at their recorded times.
@@ -55,13 +55,14 @@ std::vector<ReplayInput> read_replay_inputs(const std::string& events_path);
 struct RunResult {
   int bites = 0;
   int safety_events = 0;
-  int commands_outside_limits = 0;  ///< servo frames whose positions left the safe range (must be 0)
-  bool ended_stopped = false;       ///< the run ended in the stopped state (e-stop / servo fault)
+  int commands_outside_limits =
+      0;                       ///< servo frames whose positions left the safe range (must be 0)
+  bool ended_stopped = false;  ///< the run ended in the stopped state (e-stop / servo fault)
   std::string summary_path;
-  std::string report_path;          ///< the HTML report ("" when none was asked for)
-  std::string replay_note;          ///< replay: where and why a cut-off recording stopped ("" when whole)
-  int record_write_errors = 0;      ///< recording: pairs lost to write errors
-  int record_dropped = 0;           ///< recording: pairs the writer had no room for
+  std::string report_path;  ///< the HTML report ("" when none was asked for)
+  std::string replay_note;  ///< replay: where and why a cut-off recording stopped ("" when whole)
+  int record_write_errors = 0;  ///< recording: pairs lost to write errors
+  int record_dropped = 0;       ///< recording: pairs the writer had no room for
 };
 
 /// Runs until the source ends (then retracts home), max_duration_s passes or *stop is set.

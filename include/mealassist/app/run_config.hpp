@@ -18,35 +18,37 @@ namespace mealassist::app {
 
 struct RunConfig {
   // [run]
-  std::string scene = "meal";      ///< built-in script name or a .scene file
-  bool realtime = true;            ///< pace the scene / files at their frame rate (false: as fast as possible)
-  double fps = 30.0;               ///< frame rate of the scene and of image folders
+  std::string scene = "meal";  ///< built-in script name or a .scene file
+  bool realtime =
+      true;           ///< pace the scene / files at their frame rate (false: as fast as possible)
+  double fps = 30.0;  ///< frame rate of the scene and of image folders
   std::string out_dir = "out/run";
-  bool video = true;               ///< write the annotated video of both views
-  bool auto_start = true;          ///< feeding on at start (else wait for the start command)
+  bool video = true;       ///< write the annotated video of both views
+  bool auto_start = true;  ///< feeding on at start (else wait for the start command)
   // [camera]
-  std::string left;                ///< camera device, video file or image folder (empty: the scene)
+  std::string left;  ///< camera device, video file or image folder (empty: the scene)
   std::string right;
   int width_px = 640;
   int height_px = 480;
   double camera_fps = 30.0;
   // [calibration]
-  std::string calib_file;          ///< OpenCV YAML (K / D / R / T); empty = the thesis hardware
-  std::string model = "pinhole";   ///< pinhole | angle | angle-uncorrected
-  std::string calib_extrinsics;    ///< OpenCV stereo_calib's extrinsics.yml (with its intrinsics.yml as calib_file)
-  double calib_t_unit_mm = 0.0;    ///< mm per unit of that file's T (0: not stated)
+  std::string calib_file;         ///< OpenCV YAML (K / D / R / T); empty = the thesis hardware
+  std::string model = "pinhole";  ///< pinhole | angle | angle-uncorrected
+  std::string calib_extrinsics;   ///< OpenCV stereo_calib's extrinsics.yml (with its intrinsics.yml
+                                  ///< as calib_file)
+  double calib_t_unit_mm = 0.0;   ///< mm per unit of that file's T (0: not stated)
   // [detector]
   std::string preset = "default";
   // [perception]
   control::ObserverConfig perception;
   // [arm]
-  double camera_to_base_mm = 310.0;  ///< arm base this far in front of the cameras along Z
+  double camera_to_base_mm = 310.0;      ///< arm base this far in front of the cameras along Z
   double plane_below_cameras_mm = 80.0;  ///< the arm's plane lies this far below the cameras
   arm::ArmConfig arm;
   control::MotionConfig motion;
-  double speed_derating = 0.5;     ///< fraction of the servo's no-load speed used
+  double speed_derating = 0.5;  ///< fraction of the servo's no-load speed used
   // [servo]
-  std::string port = "sim";        ///< serial device, or "sim" for the simulated board
+  std::string port = "sim";  ///< serial device, or "sim" for the simulated board
   servo::BusConfig bus;
   // [controller]
   control::ControllerConfig controller;

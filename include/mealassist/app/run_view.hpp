@@ -5,11 +5,10 @@
 
 #include <array>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "mealassist/arm/kinematics.hpp"
 #include "mealassist/arm/servo_map.hpp"
@@ -26,16 +25,17 @@ struct RunSnapshot {
   cv::Mat left, right;  ///< BGR, as captured (never annotated)
   std::array<bool, 2> shape_found{};
   std::array<std::array<vision::PointF, 68>, 2> shape{};  ///< the 68 points of each view
-  control::PairObservation observation;  ///< verdict, filtered 3D mouth, opening
+  control::PairObservation observation;                   ///< verdict, filtered 3D mouth, opening
   control::State state = control::State::home;
   int bites = 0;
-  arm::JointAngles commanded;   ///< the arm's last commanded pose
-  arm::ServoCounts counts;      ///< and its servo counts
+  arm::JointAngles commanded;  ///< the arm's last commanded pose
+  arm::ServoCounts counts;     ///< and its servo counts
   bool sim_board = false;
-  double fps = 0.0;             ///< processed pairs per second of run time
-  int dropped = 0;              ///< pairs dropped while busy
-  double latency_ms = 0.0;      ///< this pair: both detections to the controller's answer
-  std::vector<std::string> new_events;  ///< controller events since the last snapshot, one line each
+  double fps = 0.0;         ///< processed pairs per second of run time
+  int dropped = 0;          ///< pairs dropped while busy
+  double latency_ms = 0.0;  ///< this pair: both detections to the controller's answer
+  std::vector<std::string>
+      new_events;  ///< controller events since the last snapshot, one line each
 };
 
 /// A person's settings a caregiver may change while running (validated by the loop; a bad

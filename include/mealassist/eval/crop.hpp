@@ -12,15 +12,15 @@ struct CropConfig {
   double window_scale = 3.0;  ///< window width / face width (face width = max(box w, 0.75 box h))
   int out_width = 640;        ///< output pixels; the output is always 4:3
   int out_height = 480;
-  bool pad_black = false;     ///< outside the photo: false = replicate the border, true = black
+  bool pad_black = false;  ///< outside the photo: false = replicate the border, true = black
 };
 
 /// The window in source pixels and the map source -> crop:
 ///   crop = (src - origin + 0.5) * scale - 0.5   (both axes, the same scale)
 /// which is what cv::resize does to pixel centres.
 struct CropTransform {
-  cv::Rect window;        ///< source pixels (may reach outside the photo)
-  double scale = 1.0;     ///< crop pixels per source pixel
+  cv::Rect window;            ///< source pixels (may reach outside the photo)
+  double scale = 1.0;         ///< crop pixels per source pixel
   double outside_frac = 0.0;  ///< share of the window's area outside the photo (padded)
 
   cv::Point2f apply(cv::Point2f src) const;

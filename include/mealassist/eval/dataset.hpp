@@ -6,11 +6,10 @@
 
 #include <filesystem>
 #include <istream>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "mealassist/eval/landmarks.hpp"
 
@@ -40,8 +39,8 @@ std::vector<ImglabImage> parse_imglab(const std::string& xml_text, const std::st
 struct MouthOpenRow {
   std::string filename;
   bool smile = false;
-  bool mouth_open = false;     ///< human label
-  Landmarks68 points{};        ///< dlib output (0-based), NOT ground truth
+  bool mouth_open = false;  ///< human label
+  Landmarks68 points{};     ///< dlib output (0-based), NOT ground truth
 };
 struct CsvProblem {
   int line = 0;
@@ -57,30 +56,30 @@ enum class LandmarkSource { none, human, machine };
 
 /// One annotated face of a dataset.
 struct FaceSample {
-  std::string id;                       ///< unique within the dataset, e.g. "134212_1" or "x.jpg#2"
+  std::string id;  ///< unique within the dataset, e.g. "134212_1" or "x.jpg#2"
   std::filesystem::path image;
-  cv::Rect2f face_box;                  ///< pixels: landmark bounding box or the human box
-  std::optional<Landmarks68> landmarks; ///< 0-based pixels
+  cv::Rect2f face_box;                   ///< pixels: landmark bounding box or the human box
+  std::optional<Landmarks68> landmarks;  ///< 0-based pixels
   LandmarkSource landmark_source = LandmarkSource::none;
-  std::optional<bool> mouth_open;       ///< human label, or human landmarks' gap ratio > 0.15
-  bool mouth_open_from_label = false;   ///< true: a person's label; false: derived from points
-  std::string subset;                   ///< e.g. "selfie" / "helen" for the mouth-open set
+  std::optional<bool> mouth_open;      ///< human label, or human landmarks' gap ratio > 0.15
+  bool mouth_open_from_label = false;  ///< true: a person's label; false: derived from points
+  std::string subset;                  ///< e.g. "selfie" / "helen" for the mouth-open set
 };
 
 struct SkippedFile {
-  std::string file;    ///< path relative to the dataset folder (with ":line" for CSV rows)
+  std::string file;  ///< path relative to the dataset folder (with ":line" for CSV rows)
   std::string reason;
 };
 
 /// A folder of labelled faces, in a stable (sorted) order.
 struct Dataset {
-  std::string name;                   ///< folder name
+  std::string name;  ///< folder name
   std::filesystem::path root;
-  std::vector<std::string> formats;   ///< "pts", "imglab-xml", "mouth-open-csv"
+  std::vector<std::string> formats;  ///< "pts", "imglab-xml", "mouth-open-csv"
   std::vector<FaceSample> faces;
-  std::vector<SkippedFile> skipped;   ///< broken or unknown annotation files, duplicates
-  int unannotated_images = 0;         ///< image files no annotation refers to
-  int other_files = 0;                ///< files that are neither images nor annotations
+  std::vector<SkippedFile> skipped;  ///< broken or unknown annotation files, duplicates
+  int unannotated_images = 0;        ///< image files no annotation refers to
+  int other_files = 0;               ///< files that are neither images nor annotations
 };
 
 /// The photo a face comes from, for splitting: the file-name part of its id up to the first

@@ -11,8 +11,8 @@
 
 #include "mealassist/eval/crop.hpp"
 #include "mealassist/eval/dataset.hpp"
-#include "mealassist/eval/metrics.hpp"
 #include "mealassist/eval/methods.hpp"
+#include "mealassist/eval/metrics.hpp"
 
 namespace mealassist::eval {
 
@@ -29,18 +29,18 @@ struct FaceRecord {
   std::filesystem::path image;
   std::string subset;
   CropTransform crop;
-  GroundTruth truth;                       ///< in crop pixels
-  std::optional<Landmarks68> landmarks;    ///< in crop pixels
+  GroundTruth truth;                     ///< in crop pixels
+  std::optional<Landmarks68> landmarks;  ///< in crop pixels
   LandmarkSource landmark_source = LandmarkSource::none;
   bool open_from_label = false;
   std::optional<HeadPose> pose;
-  double face_red_median = 0.0;            ///< median R (0..255) in the middle of the truth box
-  double thesis_skin_share = 0.0;          ///< share of truth-box pixels passing the thesis skin rule
+  double face_red_median = 0.0;    ///< median R (0..255) in the middle of the truth box
+  double thesis_skin_share = 0.0;  ///< share of truth-box pixels passing the thesis skin rule
   /// Darkness of the true nostrils: for each nostril the minimum R within max(2, 0.04 IOD) px
   /// of its truth point; the larger (brighter) of the two. -1 without truth points.
   int nostril_min_red = -1;
-  std::vector<std::string> conditions;     ///< "mouth open", "yaw frontal", "light bright", ...
-  std::vector<MethodOutput> outputs;       ///< one per method, in EvalRun::methods order
+  std::vector<std::string> conditions;  ///< "mouth open", "yaw frontal", "light bright", ...
+  std::vector<MethodOutput> outputs;    ///< one per method, in EvalRun::methods order
   std::vector<Score> scores;
 };
 
@@ -48,8 +48,8 @@ struct FaceRecord {
 struct FolderRun {
   Dataset dataset;
   std::vector<FaceRecord> faces;
-  int considered = 0;            ///< faces taken (after --limit)
-  int grayscale_images = 0;      ///< distinct photos without colour (their faces left out)
+  int considered = 0;        ///< faces taken (after --limit)
+  int grayscale_images = 0;  ///< distinct photos without colour (their faces left out)
   int grayscale_faces = 0;
   std::vector<SkippedFile> unreadable;  ///< images that failed to decode
   /// Faces left out by name (file = the face id): a box that does not fit its photo, an
@@ -60,10 +60,10 @@ struct FolderRun {
 
 /// One view of a face-free photo.
 struct FaceFreeRecord {
-  std::string image;      ///< file name
-  int view = 0;           ///< 0 = whole, 1..4 = quarters
+  std::string image;  ///< file name
+  int view = 0;       ///< 0 = whole, 1..4 = quarters
   CropTransform crop;
-  std::vector<int> faces; ///< faces reported, per method
+  std::vector<int> faces;  ///< faces reported, per method
   std::vector<double> time_ms;
 };
 
@@ -71,7 +71,7 @@ struct MethodInfo {
   std::string name;
   bool has_nostrils = false;
   bool has_open = false;
-  bool is_vision = false;   ///< mealassist's own detector (a preset)
+  bool is_vision = false;  ///< mealassist's own detector (a preset)
 };
 
 struct EvalRun {
@@ -90,11 +90,12 @@ using ProgressFn = std::function<void(const std::string& stage, int done, int to
 /// subfolders (like ../shared/data) is split into them. Methods run in the given order.
 /// Throws mealassist::IoError when a folder does not exist.
 EvalRun run_evaluation(const std::vector<std::filesystem::path>& dirs, const EvalOptions& options,
-                       std::vector<std::unique_ptr<Method>>& methods, const std::vector<bool>& is_vision,
-                       const ProgressFn& progress);
+                       std::vector<std::unique_ptr<Method>>& methods,
+                       const std::vector<bool>& is_vision, const ProgressFn& progress);
 
 /// Expands `dirs` as run_evaluation does (collections split into annotated subfolders).
-std::vector<std::filesystem::path> expand_dataset_dirs(const std::vector<std::filesystem::path>& dirs);
+std::vector<std::filesystem::path> expand_dataset_dirs(
+    const std::vector<std::filesystem::path>& dirs);
 
 /// The documented face-free list: OpenCV sample photos (Debian opencv-doc) checked by eye to
 /// hold no human face. Names only; join with the samples folder.

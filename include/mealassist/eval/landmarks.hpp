@@ -4,9 +4,8 @@
 #pragma once
 
 #include <array>
-#include <string_view>
-
 #include <opencv2/core.hpp>
+#include <string_view>
 
 namespace mealassist::eval {
 
@@ -15,10 +14,10 @@ using Landmarks68 = std::array<cv::Point2f, 68>;
 
 /// Nostrils, mouth and eyes derived from 68 points, in the same pixels.
 struct FacePoints {
-  cv::Point2f nostril_left;   ///< image-left nostril: mean of points 31, 32
-  cv::Point2f nostril_right;  ///< image-right nostril: mean of points 34, 35
-  cv::Point2f nostril_mid;    ///< mean of points 31..35
-  cv::Point2f mouth_centre;   ///< mean of points 48..67
+  cv::Point2f nostril_left;       ///< image-left nostril: mean of points 31, 32
+  cv::Point2f nostril_right;      ///< image-right nostril: mean of points 34, 35
+  cv::Point2f nostril_mid;        ///< mean of points 31..35
+  cv::Point2f mouth_centre;       ///< mean of points 48..67
   double mouth_open_ratio = 0.0;  ///< mean inner-lip gap (61-67, 62-66, 63-65) / |48-54|
   double iod_px = 0.0;            ///< inter-ocular distance |36-45| (outer eye corners)
 };
@@ -44,8 +43,11 @@ struct HeadPose {
 HeadPose head_pose(const Landmarks68& p);
 
 /// Condition bins used by the report. Thresholds documented in docs/evaluation.md.
-std::string_view yaw_bin(double yaw_index);      ///< "yaw frontal" |y|<0.2, "yaw turned" <0.5, "yaw strong"
-std::string_view pitch_bin(double pitch_index);  ///< "pitch up" <0.42, "pitch level" <=0.58, "pitch down"
-std::string_view roll_bin(double roll_deg);      ///< "roll level" |r|<10, "roll tilted" <25, "roll strong"
+std::string_view yaw_bin(
+    double yaw_index);  ///< "yaw frontal" |y|<0.2, "yaw turned" <0.5, "yaw strong"
+std::string_view pitch_bin(
+    double pitch_index);  ///< "pitch up" <0.42, "pitch level" <=0.58, "pitch down"
+std::string_view roll_bin(
+    double roll_deg);  ///< "roll level" |r|<10, "roll tilted" <25, "roll strong"
 
 }  // namespace mealassist::eval

@@ -5,11 +5,10 @@
 #pragma once
 
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "mealassist/eval/landmarks.hpp"
 #include "mealassist/vision/detector.hpp"
@@ -22,21 +21,21 @@ namespace mealassist::eval {
 
 /// What one method reported on one frame.
 struct MethodOutput {
-  std::vector<cv::Rect2f> faces;          ///< every face box reported
-  std::optional<cv::Rect2f> face;         ///< the face the points below belong to
+  std::vector<cv::Rect2f> faces;   ///< every face box reported
+  std::optional<cv::Rect2f> face;  ///< the face the points below belong to
   std::optional<cv::Point2f> nostril_left, nostril_right, nostril_mid;
-  std::optional<cv::Point2f> mouth;       ///< mouth centre
-  std::optional<bool> open;               ///< nullopt: the method has no open/closed output
-  std::optional<Landmarks68> landmarks;   ///< dlib only
+  std::optional<cv::Point2f> mouth;      ///< mouth centre
+  std::optional<bool> open;              ///< nullopt: the method has no open/closed output
+  std::optional<Landmarks68> landmarks;  ///< dlib only
   /// Inner-lip gap / mouth width of the method's own 68 points (derive_points' rule), for
   /// methods that give them (the default preset, dlib).
   std::optional<double> opening;
-  std::string reason = "ok";              ///< vision::Reason name, or ok / no_face
+  std::string reason = "ok";                    ///< vision::Reason name, or ok / no_face
   std::optional<cv::RotatedRect> mouth_search;  ///< vision only, for drawing
-  int nostril_candidates = 0;             ///< vision only
-  int dark_threshold = 0;                 ///< vision only
-  int skin_median_r = 0;                  ///< vision only
-  double time_ms = 0.0;                   ///< wall time of the call (filled by the runner)
+  int nostril_candidates = 0;                   ///< vision only
+  int dark_threshold = 0;                       ///< vision only
+  int skin_median_r = 0;                        ///< vision only
+  double time_ms = 0.0;                         ///< wall time of the call (filled by the runner)
 };
 
 /// A detector under test. `target` (crop pixels) picks among several faces: the one whose

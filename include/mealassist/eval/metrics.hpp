@@ -2,10 +2,9 @@
 // of the report (rates, IOD-normalised error fractions, open/closed confusion).
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "mealassist/eval/landmarks.hpp"
 #include "mealassist/eval/methods.hpp"
@@ -14,9 +13,9 @@ namespace mealassist::eval {
 
 /// A face's ground truth in the crop's pixels.
 struct GroundTruth {
-  cv::Rect2f face_box;                ///< landmark bounding box or the human box
-  std::optional<FacePoints> points;   ///< from the 68 points (when the folder has them)
-  std::optional<bool> open;           ///< mouth open
+  cv::Rect2f face_box;               ///< landmark bounding box or the human box
+  std::optional<FacePoints> points;  ///< from the 68 points (when the folder has them)
+  std::optional<bool> open;          ///< mouth open
 };
 
 /// One method on one face.

@@ -17,7 +17,8 @@ class ProgressBar {
   /// Ends the current line (call once at the end).
   void finish();
   /// The bar text for a state, without control characters (for tests and logs).
-  static std::string render(const std::string& stage, int done, int total, double elapsed_s, int width = 30);
+  static std::string render(const std::string& stage, int done, int total, double elapsed_s,
+                            int width = 30);
 
  private:
   std::ostream& os_;

@@ -17,11 +17,11 @@ namespace mealassist::eval {
 struct MethodSummary {
   int faces = 0;
   int found = 0;
-  int with_points = 0;            ///< faces with 68-point truth (errors measurable)
-  std::vector<double> nostril;    ///< errors / IOD of faces where the method gave nostrils
-  std::vector<double> mouth;      ///< errors / IOD of faces where it gave a mouth centre
-  Confusion open;                 ///< every face with an open/closed truth (no face = closed)
-  Confusion open_when_found;      ///< the same, only faces the method found
+  int with_points = 0;          ///< faces with 68-point truth (errors measurable)
+  std::vector<double> nostril;  ///< errors / IOD of faces where the method gave nostrils
+  std::vector<double> mouth;    ///< errors / IOD of faces where it gave a mouth centre
+  Confusion open;               ///< every face with an open/closed truth (no face = closed)
+  Confusion open_when_found;    ///< the same, only faces the method found
   std::vector<double> time_ms;
   std::map<std::string, int> reasons;
   /// Faces with 68-point truth, for methods that give an opening ratio: (the truth's ratio, the
@@ -37,11 +37,11 @@ MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t meth
 /// The mouth-opening ratio (inner-lip gap / mouth width) against the truth's, and the open /
 /// closed answer of the ratio cut at kMouthOpenRatio on both (a face not found = closed).
 struct OpeningSummary {
-  int faces = 0;             ///< faces with truth
-  int measured = 0;          ///< of them, with a ratio from the method
-  double median_err = 0.0;   ///< |ratio - truth|, over the measured faces
+  int faces = 0;            ///< faces with truth
+  int measured = 0;         ///< of them, with a ratio from the method
+  double median_err = 0.0;  ///< |ratio - truth|, over the measured faces
   double p90_err = 0.0;
-  Confusion cut;             ///< ratio > cut against truth > cut, every face
+  Confusion cut;  ///< ratio > cut against truth > cut, every face
   int clear_closed = 0, clear_closed_called_open = 0;  ///< truth <= 0.10
   int clear_open = 0, clear_open_called_open = 0;      ///< truth >= 0.20
 };
@@ -63,10 +63,12 @@ FaceFreeSummary summarise_face_free(const EvalRun& run, size_t method);
 /// with a human label and points count. Cuts on a 0.01 grid: a finer cut could do a little better.
 struct LabelGapAgreement {
   int faces = 0;
-  double best_cut = 0.0;        ///< the cut of 0.00 .. 0.50 (steps of 0.01) that agrees most (the lowest on a tie)
-  double best_agreement = 0.0;  ///< share of faces it agrees on
+  double best_cut =
+      0.0;  ///< the cut of 0.00 .. 0.50 (steps of 0.01) that agrees most (the lowest on a tie)
+  double best_agreement = 0.0;        ///< share of faces it agrees on
   double agreement_at_default = 0.0;  ///< share at kMouthOpenRatio (0.15)
-  double open_below_default = 0.0;    ///< share of the "open" labels with a ratio <= 0.15 (0 without any)
+  double open_below_default =
+      0.0;  ///< share of the "open" labels with a ratio <= 0.15 (0 without any)
 };
 LabelGapAgreement label_gap_agreement(const std::vector<const FaceRecord*>& faces);
 
@@ -85,9 +87,9 @@ struct TargetCheck {
 std::vector<TargetCheck> check_targets(const EvalRun& run, size_t method, double budget_ms = 33.0);
 
 struct ReportOptions {
-  std::filesystem::path dir;       ///< created when missing
-  int gallery_per_method = 8;      ///< worst faces drawn per folder and vision preset
-  std::string command;             ///< the command line, quoted in the report
+  std::filesystem::path dir;   ///< created when missing
+  int gallery_per_method = 8;  ///< worst faces drawn per folder and vision preset
+  std::string command;         ///< the command line, quoted in the report
   /// Methods running the built-in alignment model (the default preset without --model): on the
   /// folders of shipped_model_folders() their figures are marked in-sample.
   std::vector<std::string> in_sample_methods;

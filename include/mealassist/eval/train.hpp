@@ -23,12 +23,12 @@ struct TrainOptions {
   std::vector<std::filesystem::path> datasets;   ///< folders with 68-point faces
   std::vector<std::filesystem::path> negatives;  ///< face-free photos or folders of them
   CropConfig crop;
-  int limit = 0;           ///< at most this many faces per folder (0 = all), spread evenly
-  bool mirror = true;      ///< also train on every crop mirrored
-  int starts = 6;          ///< starting windows per crop
-  int stages = 3;          ///< global regression stages
-  int local_stages = 0;    ///< local stages after them (descriptors around key points)
-  double ridge = 0.02;     ///< ridge weight, relative to the mean diagonal of X^T X
+  int limit = 0;             ///< at most this many faces per folder (0 = all), spread evenly
+  bool mirror = true;        ///< also train on every crop mirrored
+  int starts = 6;            ///< starting windows per crop
+  int stages = 3;            ///< global regression stages
+  int local_stages = 0;      ///< local stages after them (descriptors around key points)
+  double ridge = 0.02;       ///< ridge weight, relative to the mean diagonal of X^T X
   double keep_faces = 0.97;  ///< face threshold: this share of well-aligned training faces pass
   unsigned seed = 7;
   double align_window = 2.5;  ///< AlignModel::window_scale
@@ -50,13 +50,13 @@ struct TrainOptions {
   /// The tree cascade (align.hpp ErtLevel) after the stages, trained with dlib's
   /// shape_predictor_trainer from the windows the stages end in; 0 levels = no trees.
   int tree_levels = 12;
-  int trees = 300;          ///< trees per level
+  int trees = 300;  ///< trees per level
   int tree_depth = 4;
-  int tree_pool = 400;      ///< feature pixels per level
-  int tree_starts = 3;      ///< starting windows per crop given to the tree trainer
+  int tree_pool = 400;         ///< feature pixels per level
+  int tree_starts = 3;         ///< starting windows per crop given to the tree trainer
   int tree_oversampling = 10;  ///< dlib's extra starting shapes per window
-  double tree_nu = 0.1;     ///< shrinkage
-  int tree_splits = 20;     ///< random split tests per node
+  double tree_nu = 0.1;        ///< shrinkage
+  int tree_splits = 20;        ///< random split tests per node
   int threads = 2;
   /// The face score also reads the eyes, the nose and the mouth (AlignModel::face_parts).
   bool face_parts = true;
@@ -75,13 +75,13 @@ struct TrainOptions {
 };
 
 struct TrainSummary {
-  int faces = 0;             ///< labelled colour faces used
-  int samples = 0;           ///< crops (with mirrors)
-  int starts = 0;            ///< regression samples (crops x starts)
+  int faces = 0;                    ///< labelled colour faces used
+  int samples = 0;                  ///< crops (with mirrors)
+  int starts = 0;                   ///< regression samples (crops x starts)
   std::vector<double> stage_error;  ///< after each stage: median nostril+mouth error / IOD
   int face_pos = 0, face_neg = 0;   ///< face-score training windows
   double face_pos_pass = 0.0, face_neg_pass = 0.0;  ///< shares above the threshold (training)
-  int gate_crops = 0;           ///< training crops with a good scan window
+  int gate_crops = 0;                               ///< training crops with a good scan window
   double gate_crop_pass = 0.0;  ///< of those, the share with a good window through every gate
   double gate_bad_pass = 0.0, gate_free_pass = 0.0;  ///< bad / face-free windows through them
   int open_samples = 0;

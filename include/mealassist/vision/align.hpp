@@ -162,8 +162,8 @@ struct AlignScratch {
 
 /// The descriptor of `w` (out.size() >= spec.length()). Pixels outside the image repeat the
 /// border. Returns false when the window is degenerate (side < 4 px, not finite).
-bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
-                       AlignScratch& s, std::span<float> out) noexcept;
+bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec, AlignScratch& s,
+                       std::span<float> out) noexcept;
 
 /// Runs the global stages of the cascade from `start`, then the trees (if any) from the window
 /// of their shape, then (with `all`) the local stages; out = the 68 points in image pixels.
@@ -179,7 +179,8 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
 /// The tree cascade in place, started from the window of `shape` (its square in pixel-index
 /// coordinates), as align() runs it after the global stages. True (shape unchanged) when the
 /// model has no trees; false on a degenerate window.
-bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept;
+bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s,
+                     Shape68& shape) noexcept;
 /// The grey value the trees read: (R + 2 G + B) / 4, truncated.
 inline std::uint8_t ert_grey(std::uint8_t r, std::uint8_t g, std::uint8_t b) noexcept {
   return static_cast<std::uint8_t>((r + 2 * g + b) >> 2);
@@ -213,8 +214,8 @@ int scan_windows(int width, int height, int sizes, double min_side, double step,
 /// Length of the face score's input, and the input itself for `shape` (false on a degenerate
 /// window).
 int face_input_length(const AlignModel& m) noexcept;
-bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
-                     AlignScratch& s, std::span<float> out) noexcept;
+bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     std::span<float> out) noexcept;
 /// Face score of the window of `shape` (NaN on a degenerate window).
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;
@@ -227,8 +228,8 @@ inline constexpr int kOpenShapeFeatures = 41;
 /// Length of the open score's input, and the input itself (false on a degenerate window or
 /// mouth).
 int open_input_length(const AlignModel& m) noexcept;
-bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
-                     AlignScratch& s, std::span<float> out) noexcept;
+bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     std::span<float> out) noexcept;
 /// Open score of the mouth window (NaN on a degenerate window).
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;

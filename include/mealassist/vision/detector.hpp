@@ -169,8 +169,8 @@ struct DetectorConfig {
   /// the whole frame at this many sizes (0 = off): the smallest align_search_min_side x the
   /// frame width, each next 4/3 larger, centres align_search_step x the side apart (each size
   /// gets an equal share of kMaxSearchWindows; a grid too fine for it is spread wider, so the
-  /// whole frame is still covered). Every window goes through the linear stages and is face-scored; the
-  /// align_search_keep best then get the trees and are scored again, best first, until one
+  /// whole frame is still covered). Every window goes through the linear stages and is face-scored;
+  /// the align_search_keep best then get the trees and are scored again, best first, until one
   /// passes. Costs time only on frames the starts above missed (docs/detector.md: measured).
   int align_search_scales = 0;
   double align_search_min_side = 0.25;
@@ -227,8 +227,8 @@ struct DetectorConfig {
 };
 
 /// Sets one scalar field of `c` by its C++ name ("align_face_margin", "skin.r_max") from text
-/// ("-0.1", "+4", "true" / "false", "on" / "off", "1" / "0"). Throws mealassist::ConfigError naming the field
-/// for an unknown name or a value that does not parse as the field's type; ranges are
+/// ("-0.1", "+4", "true" / "false", "on" / "off", "1" / "0"). Throws mealassist::ConfigError naming
+/// the field for an unknown name or a value that does not parse as the field's type; ranges are
 /// validate()'s job, so call it after the last field is set.
 void set_config_field(DetectorConfig& c, std::string_view name, std::string_view value);
 /// The names set_config_field knows, in declaration order (skin fields last, as "skin.NAME").
@@ -320,8 +320,8 @@ struct DetectionResult {
   // learned alignment (only with DetectorConfig::learned_alignment)
   bool shape_found = false;  ///< the 68 points below are the face's
   std::array<PointF, 68> shape{};
-  double face_score = 0.0;   ///< best candidate's face score (NaN: no candidate could be scored)
-  double open_score = 0.0;   ///< its mouth's open score
+  double face_score = 0.0;  ///< best candidate's face score (NaN: no candidate could be scored)
+  double open_score = 0.0;  ///< its mouth's open score
   /// The scan of the whole frame (align_search_*), when it ran: its windows, and how many of
   /// them the model's scan gate turned away before any alignment.
   int search_windows = 0;
@@ -336,9 +336,9 @@ struct DetectionResult {
 /// What one camera's previous frame hands to the next (a value the caller keeps):
 ///   FaceTrack t;  for each frame { det.detect(view, t, r); t = next_track(r, t); }
 struct FaceTrack {
-  bool has_face = false;             ///< the previous frame had a face, with these points
+  bool has_face = false;  ///< the previous frame had a face, with these points
   std::array<PointF, 68> shape{};
-  int frames_without_face = 0;       ///< consecutive frames without one (picks the scan slice)
+  int frames_without_face = 0;  ///< consecutive frames without one (picks the scan slice)
 };
 /// The track after a frame with result `r`: its points when it found a face (shape_found),
 /// else none and one more frame without a face.

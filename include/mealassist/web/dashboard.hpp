@@ -24,9 +24,10 @@ namespace mealassist::web {
 
 struct DashboardOptions {
   ListenAddress listen;
-  std::string token;      ///< control token; empty: random_token()
-  app::RunConfig config;  ///< the run's configuration: shown read-only, and where the spoon is drawn
-  int threads = 12;       ///< HTTP worker threads (a browser keeps a few connections open)
+  std::string token;  ///< control token; empty: random_token()
+  app::RunConfig
+      config;        ///< the run's configuration: shown read-only, and where the spoon is drawn
+  int threads = 12;  ///< HTTP worker threads (a browser keeps a few connections open)
   double min_encode_interval_s = 0.08;  ///< a view's JPEG is re-encoded at most this often
   int jpeg_quality = 80;
   double command_wait_s = 1.0;  ///< a POST answers once the loop took the command, or after this
