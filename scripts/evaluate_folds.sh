@@ -9,6 +9,6 @@ mkdir -p out/folds
 for K in 0 1; do
   OUT=out/folds/model-$K.bin scripts/train.sh --skip-fold $K/2
   "${BUILD_DIR:-build}/mealassist" evaluate --model out/folds/model-$K.bin --fold $K/2 \
-    --dataset "$DATA/afw_300w" --dataset "$DATA/helen_mouth_open_fantopop" \
+    --dataset "$DATA/afw_300w" --dataset "$DATA/helen_train_300w" --dataset "$DATA/helen_mouth_open_fantopop" \
     --dataset "$DATA/lfpw_300w_sample_superviseddescent" --report out/folds/fold-$K "$@"
 done

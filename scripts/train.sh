@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-../shared/data}
 OUT=${OUT:-src/vision/models/face_align.bin}
-for d in afw_300w helen_mouth_open_fantopop lfpw_300w_sample_superviseddescent dlib_examples_faces; do
+for d in afw_300w helen_train_300w helen_mouth_open_fantopop lfpw_300w_sample_superviseddescent dlib_examples_faces; do
   [ -d "$DATA/$d" ] || { echo "train.sh: $DATA/$d not found (set DATA=... to the labelled data)" >&2; exit 1; }
 done
 scripts/setup.sh   # the build's packages, opencv-doc (face-free sample photos) among them
@@ -34,7 +34,7 @@ for f in aloeL.jpg aloeR.jpg box_in_scene.png cards.png LinuxLogo.jpg WindowsLog
   NEG+=(--negatives "$S/$f")
 done
 NEG+=(--negatives /usr/share/backgrounds/gnome --negatives "$DATA/dlib_examples_faces/dogs.jpg")
-"$BIN" train --dataset "$DATA/helen_mouth_open_fantopop" \
+"$BIN" train --dataset "$DATA/helen_train_300w" --dataset "$DATA/helen_mouth_open_fantopop" \
   --dataset "$DATA/lfpw_300w_sample_superviseddescent" --dataset "$DATA/afw_300w" \
   "${NEG[@]}" --out "$OUT" "$@"
 if [ "$(realpath -m "$OUT")" = "$(realpath -m src/vision/models/face_align.bin)" ]; then
