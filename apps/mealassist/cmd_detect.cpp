@@ -134,6 +134,7 @@ json to_json(const DetectionResult& r, bool learned) {
     for (const auto& p : r.shape) pts.push_back(point(p));
     j["alignment"] = {
         {"points68", pts}, {"face_score", r.face_score}, {"open_score", r.open_score}};
+    if (std::isfinite(r.opening)) j["alignment"]["opening"] = r.opening;
   }
   return j;
 }
@@ -205,9 +206,9 @@ cv::Mat annotate(const cv::Mat& bgr, const DetectionResult& r) {
   outlined_text(out, label, {static_cast<int>(10 * s), static_cast<int>(30 * s)}, fs, th,
                 r.reason == vision::Reason::ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 200, 255));
   if (r.shape_found) {
-    char scores[96];
-    std::snprintf(scores, sizeof scores, "face score %.2f  open score %.2f", r.face_score,
-                  r.open_score);
+    char scores[128];
+    std::snprintf(scores, sizeof scores, "face score %.2f  open score %.2f  opening %.2f",
+                  r.face_score, r.open_score, r.opening);
     outlined_text(out, scores, {static_cast<int>(10 * s), static_cast<int>(58 * s)}, 0.6 * s, th,
                   {255, 255, 255});
   }
@@ -255,8 +256,8 @@ std::string human_line(const std::string& name, const DetectionResult& r) {
     os << "  mouth " << (r.mouth_open ? "OPEN" : "CLOSED") << " (" << r.mouth_centre.x << ","
        << r.mouth_centre.y << ")";
     if (r.shape_found)  // learned alignment: the scores, not a dark area
-      os << " face score " << std::setprecision(3) << r.face_score << " open score "
-         << r.open_score;
+      os << " face score " << std::setprecision(3) << r.face_score << " open score " << r.open_score
+         << " opening " << r.opening;
     else
       os << " area " << std::setprecision(4) << r.mouth_area_norm;
   }

@@ -60,15 +60,19 @@ const char* kHelp =
     "  --threads N          tree-training threads (default: 2)\n"
     "  --face-parts 0|1     the face score also reads the eyes, nose and mouth (default: 1)\n"
     "  --open-shape 0|1     the open score also reads the lip points' shape (default: 1)\n"
+    "  --opening 0|1        train the opening regressor (inner-lip gap / mouth width) on the\n"
+    "                       faces with human 68-point annotations and the drawn faces (default: "
+    "1)\n"
     "  --scan-gates N       train N scan gates (at most the global stages; 0 = none): gate k\n"
     "                       scores a scan window on stage k's input and turns most non-face\n"
     "                       windows away early (default: 2)\n"
     "  --gate-keep K        share of the training crops that must keep a good scan window\n"
     "                       through each gate (default: 0.99)\n"
-    "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its open score and\n"
-    "                       its scan gates again on these folders (crop, start and seed options\n"
-    "                       apply as in training, the window geometry is MODEL's; stage / tree /\n"
-    "                       face options are not used, --negatives only by the gate)\n"
+    "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its open score,\n"
+    "                       opening regressor and scan gates again on these folders (crop,\n"
+    "                       start and seed options apply as in training, the window geometry\n"
+    "                       is MODEL's; stage / tree / face options are not used, --negatives\n"
+    "                       only by the gate)\n"
     "  --seed N             random seed (default: 7)\n";
 }  // namespace
 
@@ -80,7 +84,7 @@ int cmd_train(const Argv& argv) {
                 "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
                 "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
                 "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
-                "refit-open",   "scan-gates",  "gate-keep"},
+                "refit-open",   "scan-gates",  "gate-keep",    "opening"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -133,6 +137,11 @@ int cmd_train(const Argv& argv) {
     if (shape != 0 && shape != 1) throw UsageError("--open-shape must be 0 or 1");
     o.open_shape = shape == 1;
   }
+  {
+    const int opening = a.get_int("opening", o.opening ? 1 : 0);
+    if (opening != 0 && opening != 1) throw UsageError("--opening must be 0 or 1");
+    o.opening = opening == 1;
+  }
   o.scan_gates = a.get_int("scan-gates", o.scan_gates);
   if (o.scan_gates < 0 || o.scan_gates > 8) throw UsageError("train: --scan-gates must be 0..8");
   o.gate_keep = a.get_double("gate-keep", o.gate_keep);
@@ -170,7 +179,8 @@ int cmd_train(const Argv& argv) {
             << (sum.stage_error.empty() ? 0.0 : sum.stage_error.back())
             << " IOD (training), face score " << sum.face_pos << " / " << sum.face_neg
             << " windows, open score " << sum.open_samples << " mouths (training accuracy "
-            << sum.open_train_accuracy << "), scan "
+            << sum.open_train_accuracy << "), opening regressor " << sum.opening_samples
+            << " mouths (median error " << sum.opening_train_error << ", training), scan "
             << (m.has_scan_gate() ? std::to_string(m.scan_gate.size()) + " gates"
                                   : std::string("none"))
             << "\n";

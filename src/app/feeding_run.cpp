@@ -988,6 +988,7 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
       {"verdict", std::string(control::to_string(po.verdict))},
       {"mouth", {po.obs.mouth_cam_mm.x_mm, po.obs.mouth_cam_mm.y_mm, po.obs.mouth_cam_mm.z_mm}},
       {"opening", std::isfinite(po.obs.opening) ? po.obs.opening : -1.0},
+      {"lip_gap_mm", std::isfinite(po.lip_gap_mm) ? po.lip_gap_mm : -1.0},
       {"epipolar_px", po.epipolar_px},
       {"match", po.match_score},
       {"mouth_px", {fl.mouth.x, fl.mouth.y, fr.mouth.x, fr.mouth.y}},

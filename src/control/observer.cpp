@@ -9,6 +9,7 @@
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/vision/align.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 
 namespace mealassist::control {
 
@@ -227,8 +228,11 @@ ViewFeatures features_of(const vision::DetectionResult& r) {
     f.mouth = d.mouth;
     f.nostrils = d.nostril_mid;
     f.eyes = {(d.eye_left.x + d.eye_right.x) / 2.0, (d.eye_left.y + d.eye_right.y) / 2.0};
-    f.opening = d.gap_ratio;
+    f.opening = std::isfinite(r.opening) ? r.opening : d.gap_ratio;
     f.mouth_width_px = std::hypot(r.shape[54].x - r.shape[48].x, r.shape[54].y - r.shape[48].y);
+    f.lips = true;
+    f.lip_upper = r.shape[vision::lm::kInnerUpperMid];
+    f.lip_lower = r.shape[vision::lm::kInnerLowerMid];
   } else {  // the blob pipeline (thesis preset): no eye points, no lip gap
     f.mouth = r.mouth_found ? r.mouth_centre : r.nostril_centre;
     f.nostrils = r.nostril_centre;
@@ -439,6 +443,15 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   if (anchored && have_offset_)
     filter_position(t_s, {nostrils->x_mm + offset_.x_mm, nostrils->y_mm + offset_.y_mm,
                           nostrils->z_mm + offset_.z_mm});
+  if (left.lips && right.lips) {
+    const stereo::StereoMeasurement up = model.triangulate(px(left.lip_upper), px(right.lip_upper));
+    const stereo::StereoMeasurement lo = model.triangulate(px(left.lip_lower), px(right.lip_lower));
+    if (up.ok() && lo.ok() && up.epipolar_px <= config_.max_epipolar_unrefined_px &&
+        lo.epipolar_px <= config_.max_epipolar_unrefined_px)
+      out.lip_gap_mm = std::hypot(up.point_rig_mm.x_mm - lo.point_rig_mm.x_mm,
+                                  up.point_rig_mm.y_mm - lo.point_rig_mm.y_mm,
+                                  up.point_rig_mm.z_mm - lo.point_rig_mm.z_mm);
+  }
   out.obs.mouth_valid = have_position_;
   out.obs.mouth_cam_mm = {position_.x_mm, position_.y_mm, position_.z_mm};
   filter_opening(t_s, left, right, out);

@@ -72,7 +72,8 @@ class VisionMethod final : public Method {
           static_cast<float>(m.angle_rad * 180.0 / 3.14159265358979323846));
     }
     if (r.mouth_found) o.mouth = from_vision(r.mouth_centre);
-    if (r.shape_found) o.opening = vision::derive(r.shape).gap_ratio;
+    if (r.shape_found)
+      o.opening = std::isfinite(r.opening) ? r.opening : vision::derive(r.shape).gap_ratio;
     // The system's answer to "is there an open mouth to feed": Reason::ok. Anything else
     // (no face, no nostrils, closed, head down) means the spoon stays: counted as "closed".
     o.open = r.reason == vision::Reason::ok;

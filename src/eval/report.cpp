@@ -84,7 +84,7 @@ MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
   return s;
 }
 
-OpeningSummary summarise_opening(const MethodSummary& s, double cut) {
+OpeningSummary summarise_opening(const MethodSummary& s, double cut, double truth_cut) {
   OpeningSummary o;
   std::vector<double> err;
   for (const auto& [truth, pred] : s.opening) {
@@ -95,7 +95,7 @@ OpeningSummary summarise_opening(const MethodSummary& s, double cut) {
       err.push_back(std::abs(pred - truth));
     }
     const bool said_open = measured && pred > cut;
-    o.cut.add(said_open, truth > cut);
+    o.cut.add(said_open, truth > truth_cut);
     if (truth <= 0.10) ++o.clear_closed, o.clear_closed_called_open += said_open ? 1 : 0;
     if (truth >= 0.20) ++o.clear_open, o.clear_open_called_open += said_open ? 1 : 0;
   }
@@ -773,9 +773,32 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
                            share(o.clear_closed_called_open, o.clear_closed),
                            share(o.clear_open_called_open, o.clear_open)});
       }
+      // The trade a higher cut on the measured ratio buys (DetectorConfig::align_open_gap):
+      // fewer closed mouths called open, fewer open ones too.
+      Table tr{{"method", "cut on its ratio", "closed called open",
+                "clearly closed (<= 0.10) called open", "open called open",
+                "clearly open (>= 0.20) called open"},
+               {}};
+      for (const auto& [name, s] : sums)
+        for (const double cut : {0.15, 0.18, 0.20, 0.22, 0.25}) {
+          const OpeningSummary o = summarise_opening(s, cut, kMouthOpenRatio);
+          if (o.measured == 0) break;
+          const Confusion& c = o.cut;
+          auto share = [](int a, int b) {
+            return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")"
+                         : std::string("-");
+          };
+          tr.rows.push_back({"`" + name + "`", num(cut, 2), share(c.fp, c.fp + c.tn),
+                             share(o.clear_closed_called_open, o.clear_closed),
+                             share(c.tp, c.tp + c.fn),
+                             share(o.clear_open_called_open, o.clear_open)});
+        }
       if (!op.rows.empty()) {
         d.h(3, "Mouth opening: inner-lip gap / mouth width against the truth's 68 points");
         d.table(op);
+        d.p("The same ratios with a higher cut on the method's ratio (the truth still open above "
+            "0.15): what `--set align_open_gap=CUT` trades.");
+        d.table(tr);
         d.p("Errors over the faces the method found; the open/closed columns cut both ratios at "
             "0.15 (a face "
             "not found = closed) and count every face with points. The truth is the folder's own "

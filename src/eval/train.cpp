@@ -42,9 +42,10 @@ using vision::Shape68;
 using vision::Window;
 
 struct Sample {
-  cv::Mat bgr;      // 640 x 480 crop
-  Shape68 truth{};  // vision pixels (centres at +0.5)
-  int open = -1;    // 1 open, 0 closed, -1 unknown
+  cv::Mat bgr;                  // 640 x 480 crop
+  Shape68 truth{};              // vision pixels (centres at +0.5)
+  int open = -1;                // 1 open, 0 closed, -1 unknown
+  double ratio = std::nan("");  // true inner-lip gap / mouth width (human points, drawn faces)
   double iod = 1.0;
   Window truth_window;
 };
@@ -625,6 +626,30 @@ void train_face_score(const TrainOptions& opt, const std::vector<Sample>& sample
       std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
 }
 
+// 7a. The opening regressor: ridge from the open score's input to the true inner-lip gap /
+// mouth width, on the aligned mouths of crops whose ratio is known (opt.opening).
+void train_opening(const TrainOptions& opt, const cv::Mat& X, const cv::Mat& Y, AlignModel& m,
+                   TrainSummary& sum, const Log& log) {
+  m.opening = {};
+  sum.opening_samples = X.rows;
+  if (!opt.opening) return;
+  if (X.rows < 20) {
+    log("opening regressor: only " + std::to_string(X.rows) + " mouths with a known ratio, none");
+    return;
+  }
+  m.opening = to_map(ridge(X, Y, opt.ridge));
+  std::vector<double> err;
+  for (int r = 0; r < X.rows; ++r) {
+    double v = 0;
+    for (int c = 0; c < X.cols; ++c)
+      v += X.at<double>(r, c) * m.opening.w[static_cast<std::size_t>(c)];
+    err.push_back(std::abs(std::clamp(v, 0.0, 1.0) - Y.at<double>(r, 0)));
+  }
+  sum.opening_train_error = median(err);
+  log("opening regressor: " + std::to_string(X.rows) + " mouths, median error " +
+      std::to_string(sum.opening_train_error) + " (training)");
+}
+
 AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
                            const std::function<void(const std::string&)>& log) {
   if (opt.stages < 1 || opt.local_stages < 0 || opt.stages + opt.local_stages > 16)
@@ -709,6 +734,9 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
         s.truth[k] = {q.x + 0.5, q.y + 0.5};
       }
       if (f.mouth_open) s.open = *f.mouth_open ? 1 : 0;
+      // The opening regressor learns from people's annotations only (not from points a
+      // program gave, as the mouth-open set's).
+      if (f.landmark_source == LandmarkSource::human) s.ratio = vision::derive(s.truth).gap_ratio;
       samples.push_back(std::move(s));
       ++taken;
       if (opt.mirror) {
@@ -719,6 +747,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
           r.truth[k] = {r.bgr.cols - p.x, p.y};
         }
         r.open = samples.back().open;
+        r.ratio = samples.back().ratio;
         samples.push_back(std::move(r));
       }
       const std::size_t originals = opt.mirror ? 2 : 1;
@@ -752,6 +781,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
           for (auto& c : ch) c.convertTo(c, -1, gain * (1.0 + 0.1 * U1(rng)), 0.0);
           cv::merge(ch, a.bgr);
           a.open = src.open;
+          a.ratio = src.ratio;  // a turn keeps the lips' proportions
           samples.push_back(std::move(a));
         }
       }
@@ -834,6 +864,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
         s.truth[q] = {md.x + are * sx - aim * sy, md.y + aim * sx + are * sy};
       }
       s.open = t.mouth_open ? 1 : 0;
+      s.ratio = t.opening_ratio;
       s.iod =
           std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
       s.truth_window = m.window_of(s.truth);
@@ -910,15 +941,22 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   // 7. Open score on the aligned mouths of crops with an open / closed label.
   m.open_shape = opt.open_shape ? 1 : 0;
   scratch.reserve(m);
-  cv::Mat OX, OY;
+  cv::Mat OX, OY, RX, RY;
   for (const Start& s : starts) {
     const Sample& smp = samples[s.sample];
-    if (smp.open < 0 || key_error(s.shape, smp) > 0.3) continue;
+    if ((smp.open < 0 && !std::isfinite(smp.ratio)) || key_error(s.shape, smp) > 0.3) continue;
     buf.resize(static_cast<std::size_t>(vision::open_input_length(m)));
     if (!vision::open_descriptor(view_of(smp.bgr), m, s.shape, scratch, buf)) continue;
-    push_row(buf, OX);
-    OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
+    if (smp.open >= 0) {
+      push_row(buf, OX);
+      OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
+    }
+    if (std::isfinite(smp.ratio)) {
+      push_row(buf, RX);
+      RY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.ratio)));
+    }
   }
+  train_opening(opt, RX, RY, m, sum, log);
   sum.open_samples = OX.rows;
   if (OX.rows < 20) throw ConfigError("train: fewer than 20 labelled open/closed mouths");
   m.open = to_map(ridge(OX, OY, opt.ridge));

@@ -110,6 +110,7 @@ SyntheticFaceTruth draw_synthetic_face(cv::Mat& canvas, const SyntheticFaceParam
     const double iu = 0.15 * (0.8 + 0.2 * open), iv = 0.055 * open;
     ellipse(canvas, f, 0.0, 0.27, iu, iv, lit(p.mouth_inside, k));
     t.mouth_inside_area_px = kPi * iu * f.W * iv * f.H * f.pitch_cos;
+    t.opening_ratio = (2.0 * iv * f.H * f.pitch_cos) / (2.0 * 0.18 * f.W);
   } else {
     // Closed: a thin dark line between the lips.
     ellipse(canvas, f, 0.0, 0.27, 0.16, std::max(0.6, 0.005 * f.W) / f.H, lit({70, 30, 30}, k));

@@ -438,6 +438,20 @@ double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
   return m.open.apply1(std::span<const float>(s.desc.data(), len));
 }
 
+MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                           AlignScratch& s) noexcept {
+  const std::size_t len = static_cast<std::size_t>(open_input_length(m));
+  if (s.desc.size() < len ||
+      !open_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
+    return {std::nan(""), std::nan("")};
+  const std::span<const float> x(s.desc.data(), len);
+  MouthReading r;
+  r.open_score = m.open.apply1(x);
+  r.opening = m.has_opening() ? std::clamp(m.opening.apply1(x), 0.0, 1.0) : derive(shape).gap_ratio;
+  if (!std::isfinite(r.opening)) r.opening = std::nan("");
+  return r;
+}
+
 ShapePoints derive(const Shape68& s) noexcept {
   auto mean = [&](std::size_t a, std::size_t b) { return mean_of(s, a, b); };
   ShapePoints d;
@@ -462,7 +476,7 @@ ShapePoints derive(const Shape68& s) noexcept {
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
 constexpr std::uint32_t kVersion =
-    5;  // 3 and 4 are read too (then no scan gate; 3: open_shape = 0)
+    6;  // 3 to 5 are read too (then no opening regressor; 3, 4: no scan gate; 3: open_shape = 0)
 
 class Writer {
  public:
@@ -608,6 +622,9 @@ std::vector<std::byte> AlignModel::serialize() const {
     w.map(scan_gate[k]);
     w.f32(k < scan_gate_threshold.size() ? scan_gate_threshold[k] : 0.0);
   }
+  // Version 6: the opening regressor (0 = none).
+  w.i32(has_opening() ? 1 : 0);
+  if (has_opening()) w.map(opening);
   return std::move(w.bytes);
 }
 
@@ -726,6 +743,12 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
       m.scan_gate_threshold.push_back(r.f32("scan gate threshold"));
     }
   }
+  if (version >= 6) {
+    const auto has = r.i32("opening regressor count");
+    if (has != 0 && has != 1)
+      Reader::fail("opening regressor count " + std::to_string(has) + " is not 0 or 1");
+    if (has == 1) m.opening = r.map("opening regressor", open_input_length(m) + 1, 1);
+  }
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
   return m;
@@ -792,6 +815,8 @@ void AlignModel::check() const {
   }
   if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");
   if (!map_ok(open, open_input_length(*this) + 1, 1)) bad("open score has the wrong size");
+  if (has_opening() && !map_ok(opening, open_input_length(*this) + 1, 1))
+    bad("opening regressor has the wrong size");
   if (scan_gate.size() > global_stages() || scan_gate_threshold.size() != scan_gate.size())
     bad("more scan gates than global stages, or gates and thresholds differ in number");
   for (std::size_t k = 0; k < scan_gate.size(); ++k) {

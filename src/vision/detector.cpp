@@ -341,7 +341,9 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     for (std::size_t k = lm::kMouthFirst; k <= lm::kOuterLipLast; ++k) mb.add(shape[k]);
     r.mouth_box = mb.pixels();
   }
-  r.open_score = open_score(img, m, shape, align_scratch);
+  const MouthReading mouth = mouth_reading(img, m, shape, align_scratch);
+  r.open_score = mouth.open_score;
+  r.opening = mouth.opening;
   const bool score_open =
       std::isfinite(r.open_score) && r.open_score > m.open_threshold + c.align_open_margin;
   bool dark_open = false;
@@ -388,7 +390,8 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     default:
       r.mouth_open = score_open;
   }
-  if (c.align_open_gap > 0.0) r.mouth_open = d.gap_ratio > c.align_open_gap;
+  if (c.align_open_gap > 0.0)
+    r.mouth_open = std::isfinite(r.opening) && r.opening > c.align_open_gap;
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
 }
 

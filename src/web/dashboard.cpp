@@ -365,6 +365,7 @@ struct Dashboard::Impl {
     j["mouth"] = mouth;
     j["opening"] = number_or_null(po.obs.opening);
     j["opening_raw"] = number_or_null(po.opening_raw);
+    j["lip_gap_mm"] = number_or_null(po.lip_gap_mm);
     j["epipolar_px"] = po.epipolar_px;
     j["match_score"] = po.match_score;
     j["pitch_deg"] = po.pitch_deg;

@@ -173,6 +173,28 @@ TEST(Observer, TriangulatesTheMouthOfConsistentViews) {
   EXPECT_FALSE(po.obs.head_down);
 }
 
+TEST(Observer, TheLipsGapInMmIsTheDistanceOfTheTriangulatedInnerLips) {
+  const auto model =
+      ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());
+  ma::control::Observer obs({});
+  Views v = project(*model, {5, -80, 505}, {5, -10, 490});
+  // Without lip points: no gap.
+  EXPECT_TRUE(std::isnan(obs.update(0.0, v.left, v.right, *model).lip_gap_mm));
+  // The inner lips 12 mm apart, the lower one also 3 mm further back (the jaw turns down and
+  // back): a gap of hypot(12, 3) mm.
+  const auto up = model->project({5, -74, 503}), lo = model->project({5, -86, 506});
+  for (auto* f : {&v.left, &v.right}) f->lips = true;
+  v.left.lip_upper = {up.left.x_px, up.left.y_px};
+  v.right.lip_upper = {up.right.x_px, up.right.y_px};
+  v.left.lip_lower = {lo.left.x_px, lo.left.y_px};
+  v.right.lip_lower = {lo.right.x_px, lo.right.y_px};
+  const auto po = obs.update(0.033, v.left, v.right, *model);
+  EXPECT_NEAR(po.lip_gap_mm, std::hypot(12.0, 3.0), 0.05);
+  // One view's lower lip off the epipolar line (another point than the other view's): no gap.
+  v.right.lip_lower.y += 40.0;
+  EXPECT_TRUE(std::isnan(obs.update(0.066, v.left, v.right, *model).lip_gap_mm));
+}
+
 TEST(Observer, RejectsViewsWhoseNostrilsAreOffTheEpipolarLine) {
   const auto model =
       ma::stereo::make_model(ma::stereo::ModelKind::kPinhole, ma::stereo::thesis_hardware());

@@ -171,8 +171,16 @@ TEST(SummariseOpening, ErrorsCutAndClearCasesOfTheRatio) {
   EXPECT_EQ(o.clear_closed_called_open, 0);
   EXPECT_EQ(o.clear_open, 2);
   EXPECT_EQ(o.clear_open_called_open, 1);
-  // A stricter cut turns the false "open" away.
+  // A stricter cut on the method's ratio turns the false "open" away; the truth stays cut at
+  // 0.15, so a cut above 0.22 also calls the open 0.22 mouth closed.
   EXPECT_EQ(summarise_opening(s, 0.17).cut.fp, 0);
+  const OpeningSummary strict = summarise_opening(s, 0.23);
+  EXPECT_EQ(strict.cut.tp, 0);
+  EXPECT_EQ(strict.cut.fn, 2);
+  EXPECT_EQ(strict.clear_open_called_open, 0);
+  // Both cut alike when asked: the 0.22 mouth is then a true "closed".
+  EXPECT_EQ(summarise_opening(s, 0.23, 0.23).cut.tn, 5);
+  EXPECT_EQ(summarise_opening(s, 0.23, 0.23).cut.fn, 1);
 }
 
 // Eight labelled mouths (gap ratio, human label) counted by hand: the cut 0.04 agrees on 6 of

@@ -416,6 +416,13 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   EXPECT_EQ(rs.face_pos, 0);  // the face score was not trained again
   EXPECT_GE(rs.open_samples, 20);
   EXPECT_GT(rs.open_train_accuracy, 0.5);
+  // The opening regressor: on the human-annotated and drawn mouths, its training error well
+  // under the spread of the true ratios (about 0.1).
+  ASSERT_TRUE(m.has_opening());
+  EXPECT_GE(rs.opening_samples, 20);
+  // Only the drawn faces: the mouth-open set's points were given by a program, not a person.
+  EXPECT_LE(rs.opening_samples, r.synthetic * r.starts);
+  EXPECT_LT(rs.opening_train_error, 0.05);
   EXPECT_NO_THROW(m.check());
   EXPECT_EQ(vision::AlignModel::parse(m.serialize()).serialize(), m.serialize());
   // A missing model is an error naming it, before any work.

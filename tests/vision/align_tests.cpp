@@ -147,20 +147,78 @@ std::size_t open_shape_offset(const AlignModel& m, const std::vector<std::byte>&
   return 0;
 }
 
-/// The built-in model without its scan gates, written in `version` (3 or 4: the trailing gate
-/// count of version 5 taken out).
-std::vector<std::byte> without_gates(AlignModel& m, std::int32_t version) {
-  m.scan_gate.clear();
-  m.scan_gate_threshold.clear();
+/// `m` without its opening regressor, written in version 5 (the trailing opening count of
+/// version 6 taken out).
+std::vector<std::byte> without_opening(AlignModel& m) {
+  m.opening = {};
   std::vector<std::byte> b = m.serialize();
   if (b.size() < 8) {
     ADD_FAILURE() << "a serialised model of " << b.size() << " bytes";
     return b;
   }
+  EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no opening regressor
+  b.erase(b.end() - 4, b.end());
+  write_i32(b, 4, 5);
+  return b;
+}
+
+/// The built-in model without its scan gates and opening regressor, written in `version` (3
+/// or 4: the trailing gate count of version 5 taken out too).
+std::vector<std::byte> without_gates(AlignModel& m, std::int32_t version) {
+  m.scan_gate.clear();
+  m.scan_gate_threshold.clear();
+  std::vector<std::byte> b = without_opening(m);
+  if (b.size() < 8) return b;
   EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no gates
   b.erase(b.end() - 4, b.end());
   write_i32(b, 4, version);
   return b;
+}
+
+TEST(AlignModel, Version5FilesAreReadWithoutTheOpeningRegressor) {
+  AlignModel m = AlignModel::builtin();
+  const std::vector<std::byte> b = without_opening(m);
+  const AlignModel v5 = AlignModel::parse(b);
+  EXPECT_FALSE(v5.has_opening());
+  EXPECT_EQ(v5.scan_gate.size(), AlignModel::builtin().scan_gate.size());
+  EXPECT_EQ(v5.serialize(), m.serialize());  // written back as version 6, with no regressor
+}
+
+TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
+  AlignModel m = AlignModel::builtin();
+  m.opening.rows = vision::open_input_length(m) + 1;
+  m.opening.cols = 1;
+  m.opening.w.assign(static_cast<std::size_t>(m.opening.rows), 0.0f);
+  m.opening.w.back() = 0.3f;  // the bias alone: every mouth reads 0.3
+  const AlignModel back = AlignModel::parse(m.serialize());
+  ASSERT_TRUE(back.has_opening());
+  EXPECT_EQ(back.opening.w, m.opening.w);
+  // The count field: 0 or 1 only.
+  std::vector<std::byte> b = m.serialize();
+  const std::size_t at = b.size() - 4 * m.opening.w.size() - 8 - 4;
+  ASSERT_EQ(read_i32(b, at), 1);
+  write_i32(b, at, 2);
+  EXPECT_TRUE(contains(parse_error(b), "opening regressor count 2")) << parse_error(b);
+  // A regressor of the wrong size.
+  AlignModel wrong = m;
+  wrong.opening.rows -= 1;
+  wrong.opening.w.pop_back();
+  EXPECT_THROW(wrong.check(), ConfigError);
+  // It is what mouth_reading reports (clamped to 0..1), beside the open score.
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(90, 120, 170));
+  const vision::RgbView v = io::view_of(img);
+  vision::AlignScratch s;
+  s.reserve(back);
+  const vision::Shape68 shape = vision::place_mean_shape(back, vision::Window{160.0, 120.0, 150.0});
+  const vision::MouthReading r = vision::mouth_reading(v, back, shape, s);
+  EXPECT_NEAR(r.opening, 0.3, 1e-6);
+  EXPECT_EQ(r.open_score, vision::open_score(v, back, shape, s));
+  AlignModel big = back;
+  big.opening.w.back() = 7.0f;
+  EXPECT_EQ(vision::mouth_reading(v, big, shape, s).opening, 1.0);
+  // Without a regressor: the points' own gap ratio.
+  EXPECT_EQ(vision::mouth_reading(v, AlignModel::builtin(), shape, s).opening,
+            vision::derive(shape).gap_ratio);
 }
 
 TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
@@ -168,7 +226,7 @@ TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
   const std::vector<std::byte> b = without_gates(m, 4);
   const AlignModel v4 = AlignModel::parse(b);
   EXPECT_FALSE(v4.has_scan_gate());
-  EXPECT_EQ(v4.serialize(), m.serialize());  // written back as version 5, with no gates
+  EXPECT_EQ(v4.serialize(), m.serialize());  // written back as version 6, with no gates
   // A version-4 file with the gate count still at its end: trailing bytes, refused.
   std::vector<std::byte> extra = b;
   extra.resize(extra.size() + 4, std::byte{0});
@@ -184,19 +242,22 @@ TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
   const AlignModel back = AlignModel::parse(edited.serialize());
   EXPECT_EQ(back.scan_gate[1].w[5], 0.75f);
   EXPECT_EQ(back.scan_gate_threshold[0], -0.5);
-  // The gate count: after the trees, then per gate rows, cols, weights and a threshold.
+  // The gate count: after the trees, then per gate rows, cols, weights and a threshold, then
+  // the opening regressor's count.
   std::vector<std::byte> b = m.serialize();
   std::size_t tail = 0;
   for (const LinearMap& g : m.scan_gate) tail += 8 + 4 * g.w.size() + 4;
-  const std::size_t at = b.size() - tail - 4;
+  const std::size_t at = b.size() - 4 - tail - 4;  // the opening count (0) is last
   ASSERT_EQ(read_i32(b, at), 2);
   for (std::int32_t bad : {-1, 4}) {  // the model has 3 global stages
     write_i32(b, at, bad);
     const std::string e = parse_error(b);
     EXPECT_TRUE(contains(e, "scan gate count " + std::to_string(bad))) << e;
   }
-  write_i32(b, at, 1);  // one gate, then the second one's bytes are left over
-  EXPECT_TRUE(contains(parse_error(b), "trailing")) << parse_error(b);
+  write_i32(b, at, 1);  // one gate, then the second one's bytes are read as what follows
+  const std::string left_over = parse_error(b);
+  EXPECT_TRUE(contains(left_over, "opening regressor count") || contains(left_over, "trailing"))
+      << left_over;
   // check(): a threshold missing or not finite, a gate of the wrong size, more gates than
   // global stages.
   AlignModel e1 = m;
@@ -233,7 +294,7 @@ TEST(AlignModel, Version3FilesAreReadWithoutTheOpenShape) {
   EXPECT_FALSE(v3.has_scan_gate());
   EXPECT_EQ(v3.open.rows, m.mouth_spec.length() + 1);
   EXPECT_EQ(v3.open.w, m.open.w);
-  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 5
+  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 6
   EXPECT_NO_THROW(v3.check());
 }
 

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 #include <utility>
@@ -36,6 +37,9 @@ struct ViewFeatures {
   vision::PointF nostrils;      ///< nostril midpoint
   double opening = 0.0;         ///< inner-lip gap / mouth width (NaN when the points give none)
   double mouth_width_px = 0.0;  ///< mouth corner distance (0 when unknown)
+  /// The inner lips' midpoints (68-point markup 62 and 66), when the detector gave points.
+  bool lips = false;
+  vision::PointF lip_upper, lip_lower;
   /// The image the features came from (not owned; must outlive update()). With both views'
   /// images the observer refines the right view's mouth by matching the left view's mouth
   /// patch along the epipolar line (zero-mean normalised cross-correlation, sub-pixel).
@@ -123,6 +127,10 @@ struct PairObservation {
   bool refined = false;      ///< the mouth came from a patch match
   double pitch_deg = 0.0;    ///< head pitch from the 3D eyes -> mouth vector (0 upright)
   double opening_raw = 0.0;
+  /// The lips' gap in mm: the distance between the triangulated inner upper and inner lower
+  /// lip midpoints (both views' points; NaN without them, or when either pair fails the
+  /// epipolar check for unrefined points).
+  double lip_gap_mm = std::numeric_limits<double>::quiet_NaN();
 };
 
 class Observer {

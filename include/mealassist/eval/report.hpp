@@ -35,17 +35,19 @@ struct MethodSummary {
 MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t method);
 
 /// The mouth-opening ratio (inner-lip gap / mouth width) against the truth's, and the open /
-/// closed answer of the ratio cut at kMouthOpenRatio on both (a face not found = closed).
+/// closed answer of the method's ratio cut at `cut` against the truth's cut at `truth_cut`
+/// (a face not found = closed).
 struct OpeningSummary {
   int faces = 0;            ///< faces with truth
   int measured = 0;         ///< of them, with a ratio from the method
   double median_err = 0.0;  ///< |ratio - truth|, over the measured faces
   double p90_err = 0.0;
-  Confusion cut;  ///< ratio > cut against truth > cut, every face
+  Confusion cut;  ///< ratio > cut against truth > truth_cut, every face
   int clear_closed = 0, clear_closed_called_open = 0;  ///< truth <= 0.10
   int clear_open = 0, clear_open_called_open = 0;      ///< truth >= 0.20
 };
-OpeningSummary summarise_opening(const MethodSummary& s, double cut = kMouthOpenRatio);
+OpeningSummary summarise_opening(const MethodSummary& s, double cut = kMouthOpenRatio,
+                                 double truth_cut = kMouthOpenRatio);
 
 /// Faces reported on the face-free views, per method.
 struct FaceFreeSummary {

@@ -62,6 +62,10 @@ struct TrainOptions {
   bool face_parts = true;
   /// The open score also reads the lip points' shape (AlignModel::open_shape).
   bool open_shape = true;
+  /// Train the opening regressor (AlignModel::opening) on the crops whose inner-lip gap /
+  /// mouth width is known: folders with human 68-point annotations (not the points a program
+  /// gave) and the drawn faces.
+  bool opening = true;
   /// Train this many scan gates (0..8; AlignModel::scan_gate; at most the global stages) on the
   /// training crops' own scan windows (and the face-free photos' when given); each one's
   /// threshold lets gate_keep of the crops that still have a good scan window keep their best.
@@ -86,6 +90,8 @@ struct TrainSummary {
   double gate_bad_pass = 0.0, gate_free_pass = 0.0;  ///< bad / face-free windows through them
   int open_samples = 0;
   double open_train_accuracy = 0.0;
+  int opening_samples = 0;           ///< mouths the opening regressor was trained on
+  double opening_train_error = 0.0;  ///< its median absolute error on them (training)
   std::vector<std::string> skipped;  ///< files left out, with why
 };
 

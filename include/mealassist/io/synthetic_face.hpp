@@ -46,6 +46,9 @@ struct SyntheticFaceTruth {
   cv::Point2d eye_right;
   bool mouth_open = false;            ///< mouth_open >= kSyntheticMouthOpenFrom
   double mouth_inside_area_px = 0.0;  ///< area of the dark mouth interior (0 when closed)
+  /// Inner-lip gap / mouth width of the drawn mouth (the dark interior's height over the
+  /// lips' width, foreshortened by the pitch; 0 when closed).
+  double opening_ratio = 0.0;
 };
 
 /// Draws one face onto an existing BGR image (several faces = several calls).

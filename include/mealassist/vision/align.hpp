@@ -127,6 +127,11 @@ struct AlignModel {
   std::vector<LinearMap> scan_gate;
   std::vector<double> scan_gate_threshold;
   bool has_scan_gate() const noexcept { return !scan_gate.empty(); }
+  /// The opening regressor (format version 6; empty: none): the inner-lip gap / mouth width
+  /// (derive()'s gap_ratio of the true points) estimated by a linear map of the open score's
+  /// input, trained on human 68-point annotations (eval/train.hpp). mouth_reading() applies it.
+  LinearMap opening;
+  bool has_opening() const noexcept { return opening.rows > 0; }
 
   /// The leading global stages (the face score is taken after them, on every candidate; the
   /// local stages then refine the chosen one).
@@ -233,6 +238,15 @@ bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
 /// Open score of the mouth window (NaN on a degenerate window).
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;
+/// The open score and the opening estimate of one mouth, from one open_descriptor().
+struct MouthReading {
+  double open_score = 0.0;  ///< NaN on a degenerate window
+  /// The opening regressor's inner-lip gap / mouth width (clamped to 0 .. 1); without a
+  /// regressor the points' own gap_ratio (derive()); NaN on a degenerate window.
+  double opening = 0.0;
+};
+MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                           AlignScratch& s) noexcept;
 
 /// Points derived from the 68 (data README): nostrils mean(31,32) and mean(34,35), nostril
 /// midpoint mean(31..35), mouth centre mean(48..67), inner-lip gap / mouth width.

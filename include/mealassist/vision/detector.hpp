@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string_view>
@@ -184,8 +185,10 @@ struct DetectorConfig {
   /// ones the scan is for. A power-saving choice, for long stretches with nobody seated.
   bool align_search_gate = false;
   double align_open_margin = 0.0;
-  /// When > 0, the mouth is open when the points' inner-lip gap / mouth width exceeds this
-  /// (the ground truth's own rule) instead of the mouth score.
+  /// When > 0, the mouth is open when the measured opening (DetectionResult::opening: the
+  /// model's opening regressor, else the points' inner-lip gap / mouth width) exceeds this,
+  /// instead of the mouth score: the ground truth's own rule (0.15). Higher: fewer false
+  /// "open" answers, at the cost of more open mouths called closed (docs/evaluation.md).
   double align_open_gap = 0.0;
   /// How the open state is decided with the learned alignment: 0 the mouth score; 1 the
   /// thesis's rule (step 8: the largest dark component inside the points' mouth, R <
@@ -322,6 +325,10 @@ struct DetectionResult {
   std::array<PointF, 68> shape{};
   double face_score = 0.0;  ///< best candidate's face score (NaN: no candidate could be scored)
   double open_score = 0.0;  ///< its mouth's open score
+  /// Its mouth's opening, inner-lip gap / mouth width (0 closed, about 0.6 wide open): the
+  /// model's opening regressor (AlignModel::opening), else the points' gap ratio. NaN when
+  /// no mouth was read (no points, the mouth outside the frame, head down).
+  double opening = std::numeric_limits<double>::quiet_NaN();
   /// The scan of the whole frame (align_search_*), when it ran: its windows, and how many of
   /// them the model's scan gate turned away before any alignment.
   int search_windows = 0;
