@@ -73,6 +73,8 @@ const char* kHelp =
     "                       start and seed options apply as in training, the window geometry\n"
     "                       is MODEL's; stage / tree / face options are not used, --negatives\n"
     "                       only by the gate)\n"
+    "  --refit-gates 0|1    with --refit-open: train the scan gates again (1, default) or keep\n"
+    "                       MODEL's (0)\n"
     "  --seed N             random seed (default: 7)\n";
 }  // namespace
 
@@ -84,7 +86,7 @@ int cmd_train(const Argv& argv) {
                 "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
                 "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
                 "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
-                "refit-open",   "scan-gates",  "gate-keep",    "opening"},
+                "refit-open",   "scan-gates",  "gate-keep",    "opening",      "refit-gates"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -141,6 +143,11 @@ int cmd_train(const Argv& argv) {
     const int opening = a.get_int("opening", o.opening ? 1 : 0);
     if (opening != 0 && opening != 1) throw UsageError("--opening must be 0 or 1");
     o.opening = opening == 1;
+  }
+  {
+    const int gates = a.get_int("refit-gates", o.refit_gates ? 1 : 0);
+    if (gates != 0 && gates != 1) throw UsageError("--refit-gates must be 0 or 1");
+    o.refit_gates = gates == 1;
   }
   o.scan_gates = a.get_int("scan-gates", o.scan_gates);
   if (o.scan_gates < 0 || o.scan_gates > 8) throw UsageError("train: --scan-gates must be 0..8");

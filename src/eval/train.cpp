@@ -626,10 +626,13 @@ void train_face_score(const TrainOptions& opt, const std::vector<Sample>& sample
       std::to_string(sum.face_pos_pass) + ", non-faces pass " + std::to_string(sum.face_neg_pass));
 }
 
-// 7a. The opening regressor: ridge from the open score's input to the true inner-lip gap /
-// mouth width, on the aligned mouths of crops whose ratio is known (opt.opening).
-void train_opening(const TrainOptions& opt, const cv::Mat& X, const cv::Mat& Y, AlignModel& m,
-                   TrainSummary& sum, const Log& log) {
+// 7a. The opening regressor: ridge from opening_descriptor() to the correction the points'
+// own inner-lip gap / mouth width needs (true ratio - points' ratio), on the aligned mouths of
+// crops whose ratio is known (opt.opening). X rows with the bias, Y the true ratios, base the
+// points' ratios.
+void train_opening(const TrainOptions& opt, const cv::Mat& X, const std::vector<double>& truth,
+                   const std::vector<double>& base, AlignModel& m, TrainSummary& sum,
+                   const Log& log) {
   m.opening = {};
   sum.opening_samples = X.rows;
   if (!opt.opening) return;
@@ -637,17 +640,23 @@ void train_opening(const TrainOptions& opt, const cv::Mat& X, const cv::Mat& Y, 
     log("opening regressor: only " + std::to_string(X.rows) + " mouths with a known ratio, none");
     return;
   }
-  m.opening = to_map(ridge(X, Y, opt.ridge));
-  std::vector<double> err;
+  cv::Mat Y(X.rows, 1, CV_64F);
+  for (int r = 0; r < X.rows; ++r)
+    Y.at<double>(r, 0) = truth[static_cast<std::size_t>(r)] - base[static_cast<std::size_t>(r)];
+  m.opening = to_map(ridge(X, Y, opt.opening_ridge));
+  std::vector<double> err, err_points;
   for (int r = 0; r < X.rows; ++r) {
     double v = 0;
     for (int c = 0; c < X.cols; ++c)
       v += X.at<double>(r, c) * m.opening.w[static_cast<std::size_t>(c)];
-    err.push_back(std::abs(std::clamp(v, 0.0, 1.0) - Y.at<double>(r, 0)));
+    const std::size_t i = static_cast<std::size_t>(r);
+    err.push_back(std::abs(std::clamp(base[i] + v, 0.0, 1.0) - truth[i]));
+    err_points.push_back(std::abs(base[i] - truth[i]));
   }
   sum.opening_train_error = median(err);
   log("opening regressor: " + std::to_string(X.rows) + " mouths, median error " +
-      std::to_string(sum.opening_train_error) + " (training)");
+      std::to_string(sum.opening_train_error) + " (the points' own ratio " +
+      std::to_string(median(err_points)) + "; training)");
 }
 
 AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
@@ -935,28 +944,38 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     train_face_score(opt, samples, starts, global_shapes, det, rng, m, sum, log);
   }
 
-  // 6b. The scan gates, on the stages and trees as they now are.
-  train_scan_gates(opt, samples, m, sum, log);
+  // 6b. The scan gates, on the stages and trees as they now are (a refit may keep its own).
+  if (!refit || opt.refit_gates) train_scan_gates(opt, samples, m, sum, log);
 
   // 7. Open score on the aligned mouths of crops with an open / closed label.
   m.open_shape = opt.open_shape ? 1 : 0;
   scratch.reserve(m);
-  cv::Mat OX, OY, RX, RY;
+  m.opening_spec = {opt.opening_patch, 4, 9};
+  m.opening_scale = opt.opening_scale;
+  scratch.reserve(m);
+  cv::Mat OX, OY, RX;
+  std::vector<double> ratio_truth, ratio_points;
+  std::vector<float> obuf;
   for (const Start& s : starts) {
     const Sample& smp = samples[s.sample];
     if ((smp.open < 0 && !std::isfinite(smp.ratio)) || key_error(s.shape, smp) > 0.3) continue;
-    buf.resize(static_cast<std::size_t>(vision::open_input_length(m)));
-    if (!vision::open_descriptor(view_of(smp.bgr), m, s.shape, scratch, buf)) continue;
     if (smp.open >= 0) {
-      push_row(buf, OX);
-      OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
+      buf.resize(static_cast<std::size_t>(vision::open_input_length(m)));
+      if (vision::open_descriptor(view_of(smp.bgr), m, s.shape, scratch, buf)) {
+        push_row(buf, OX);
+        OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
+      }
     }
     if (std::isfinite(smp.ratio)) {
-      push_row(buf, RX);
-      RY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.ratio)));
+      obuf.resize(static_cast<std::size_t>(vision::opening_input_length(m)));
+      if (vision::opening_descriptor(view_of(smp.bgr), m, s.shape, scratch, obuf)) {
+        push_row(obuf, RX);
+        ratio_truth.push_back(smp.ratio);
+        ratio_points.push_back(vision::derive(s.shape).gap_ratio);
+      }
     }
   }
-  train_opening(opt, RX, RY, m, sum, log);
+  train_opening(opt, RX, ratio_truth, ratio_points, m, sum, log);
   sum.open_samples = OX.rows;
   if (OX.rows < 20) throw ConfigError("train: fewer than 20 labelled open/closed mouths");
   m.open = to_map(ridge(OX, OY, opt.ridge));

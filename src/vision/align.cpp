@@ -87,8 +87,8 @@ int stage_input_length(const AlignModel& m, std::size_t stage) noexcept {
 }
 
 void AlignScratch::reserve(const AlignModel& m) {
-  const int n =
-      std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch, m.part_spec.patch});
+  const int n = std::max({m.face_spec.patch, m.mouth_spec.patch, m.local_spec.patch,
+                          m.part_spec.patch, m.opening_spec.patch});
   const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
   if (grey.size() < nn) grey.resize(nn);
   if (work.size() < 4 * nn) work.resize(4 * nn);
@@ -106,6 +106,10 @@ void AlignScratch::reserve(const AlignModel& m) {
   const std::size_t hl = static_cast<std::size_t>(m.local_spec.cells() * m.local_spec.cells() *
                                                   (m.local_spec.bins + 1));
   if (hist.size() < 2 * hl) hist.resize(2 * hl);
+  const std::size_t ho = static_cast<std::size_t>(m.opening_spec.cells() * m.opening_spec.cells() *
+                                                  (m.opening_spec.bins + 1));
+  if (hist.size() < 2 * ho) hist.resize(2 * ho);
+  d = std::max(d, static_cast<std::size_t>(opening_input_length(m)));
   if (desc.size() < d) desc.resize(d);
   if (delta.size() < 2 * kShapePoints) delta.resize(2 * kShapePoints);
   std::size_t pool = 0;
@@ -408,13 +412,9 @@ int open_input_length(const AlignModel& m) noexcept {
   return m.mouth_spec.length() + (m.open_shape ? kOpenShapeFeatures : 0);
 }
 
-bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
-                     std::span<float> out) noexcept {
-  const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
-  if (out.size() < static_cast<std::size_t>(open_input_length(m))) return false;
-  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s, out.first(len)))
-    return false;
-  if (!m.open_shape) return true;
+namespace {
+// The kOpenShapeFeatures of the lips: the 20 mouth points in the mouth frame, then the gap.
+bool lip_shape_features(const Shape68& shape, std::span<float> out) noexcept {
   const PointF c = mean_of(shape, lm::kMouthFirst, lm::kMouthLast);
   const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
   const double ex = r.x - l.x, ey = r.y - l.y;
@@ -422,11 +422,37 @@ bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
   if (!(w2 > 1e-6) || !std::isfinite(w2)) return false;
   for (std::size_t k = lm::kMouthFirst; k <= lm::kMouthLast; ++k) {
     const double dx = shape[k].x - c.x, dy = shape[k].y - c.y;
-    out[len + 2 * (k - lm::kMouthFirst)] = static_cast<float>((dx * ex + dy * ey) / w2);
-    out[len + 2 * (k - lm::kMouthFirst) + 1] = static_cast<float>((-dx * ey + dy * ex) / w2);
+    out[2 * (k - lm::kMouthFirst)] = static_cast<float>((dx * ex + dy * ey) / w2);
+    out[2 * (k - lm::kMouthFirst) + 1] = static_cast<float>((-dx * ey + dy * ex) / w2);
   }
-  out[len + 40] = static_cast<float>(derive(shape).gap_ratio);
+  out[40] = static_cast<float>(derive(shape).gap_ratio);
   return true;
+}
+}  // namespace
+
+bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     std::span<float> out) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.mouth_spec.length());
+  if (out.size() < static_cast<std::size_t>(open_input_length(m))) return false;
+  if (!window_descriptor(img, mouth_window(m, shape), m.mouth_spec, s, out.first(len)))
+    return false;
+  if (!m.open_shape) return true;
+  return lip_shape_features(shape, out.subspan(len, kOpenShapeFeatures));
+}
+
+int opening_input_length(const AlignModel& m) noexcept {
+  return m.opening_spec.length() + kOpenShapeFeatures;
+}
+
+bool opening_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                        AlignScratch& s, std::span<float> out) noexcept {
+  const std::size_t len = static_cast<std::size_t>(m.opening_spec.length());
+  if (out.size() < static_cast<std::size_t>(opening_input_length(m))) return false;
+  const PointF c = mean_of(shape, lm::kInnerLipFirst, lm::kMouthLast);
+  const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
+  const Window w{c.x, c.y, m.opening_scale * std::hypot(r.x - l.x, r.y - l.y)};
+  if (!window_descriptor(img, w, m.opening_spec, s, out.first(len))) return false;
+  return lip_shape_features(shape, out.subspan(len, kOpenShapeFeatures));
 }
 
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
@@ -444,10 +470,17 @@ MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape6
   if (s.desc.size() < len ||
       !open_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
     return {std::nan(""), std::nan("")};
-  const std::span<const float> x(s.desc.data(), len);
   MouthReading r;
-  r.open_score = m.open.apply1(x);
-  r.opening = m.has_opening() ? std::clamp(m.opening.apply1(x), 0.0, 1.0) : derive(shape).gap_ratio;
+  r.open_score = m.open.apply1(std::span<const float>(s.desc.data(), len));
+  r.opening = derive(shape).gap_ratio;
+  if (m.has_opening()) {
+    const std::size_t n = static_cast<std::size_t>(opening_input_length(m));
+    if (s.desc.size() < n ||
+        !opening_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), n)))
+      return {r.open_score, std::nan("")};
+    r.opening = std::clamp(r.opening + m.opening.apply1(std::span<const float>(s.desc.data(), n)),
+                           0.0, 1.0);
+  }
   if (!std::isfinite(r.opening)) r.opening = std::nan("");
   return r;
 }
@@ -624,7 +657,11 @@ std::vector<std::byte> AlignModel::serialize() const {
   }
   // Version 6: the opening regressor (0 = none).
   w.i32(has_opening() ? 1 : 0);
-  if (has_opening()) w.map(opening);
+  if (has_opening()) {
+    w.spec(opening_spec);
+    w.f32(opening_scale);
+    w.map(opening);
+  }
   return std::move(w.bytes);
 }
 
@@ -747,7 +784,13 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
     const auto has = r.i32("opening regressor count");
     if (has != 0 && has != 1)
       Reader::fail("opening regressor count " + std::to_string(has) + " is not 0 or 1");
-    if (has == 1) m.opening = r.map("opening regressor", open_input_length(m) + 1, 1);
+    if (has == 1) {
+      m.opening_spec = r.spec("opening descriptor");
+      m.opening_scale = r.f32("opening_scale");
+      if (!(m.opening_scale > 0 && m.opening_scale < 10))
+        Reader::fail("opening_scale must be in (0, 10)");
+      m.opening = r.map("opening regressor", opening_input_length(m) + 1, 1);
+    }
   }
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
@@ -815,8 +858,10 @@ void AlignModel::check() const {
   }
   if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");
   if (!map_ok(open, open_input_length(*this) + 1, 1)) bad("open score has the wrong size");
-  if (has_opening() && !map_ok(opening, open_input_length(*this) + 1, 1))
-    bad("opening regressor has the wrong size");
+  if (has_opening() &&
+      (!spec_ok(opening_spec) || !(std::isfinite(opening_scale) && opening_scale > 0) ||
+       !map_ok(opening, opening_input_length(*this) + 1, 1)))
+    bad("opening regressor has the wrong size or layout");
   if (scan_gate.size() > global_stages() || scan_gate_threshold.size() != scan_gate.size())
     bad("more scan gates than global stages, or gates and thresholds differ in number");
   for (std::size_t k = 0; k < scan_gate.size(); ++k) {

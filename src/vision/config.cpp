@@ -78,6 +78,12 @@ DetectorConfig DetectorConfig::defaults() {
   //    (fold 1), mouth-open set 80.8 -> 99.8 and 82.9 -> 98.9 %; false-face views 1 -> 4 and
   //    0 -> 0 of 100; a frame without a face then costs about 14 ms (docs/detector.md: measured).
   c.align_search_scales = 2;
+  // 10. Open when the measured opening (the points' inner-lip gap / mouth width corrected by
+  //     the model's opening regressor) exceeds 0.15, the truth's own cut, instead of the open
+  //     score. On the HELEN faces the shipped trees never saw (docs/evaluation.md), with the
+  //     regressor trained without them: open/closed 81.7 -> 88.8 %, closed mouths called open
+  //     21.5 -> 9.4 %. A higher cut calls fewer closed mouths open (and more open ones closed).
+  c.align_open_gap = 0.15;
   return c;
 }
 

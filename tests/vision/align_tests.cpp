@@ -186,24 +186,35 @@ TEST(AlignModel, Version5FilesAreReadWithoutTheOpeningRegressor) {
 
 TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   AlignModel m = AlignModel::builtin();
-  m.opening.rows = vision::open_input_length(m) + 1;
+  m.opening.rows = vision::opening_input_length(m) + 1;
   m.opening.cols = 1;
   m.opening.w.assign(static_cast<std::size_t>(m.opening.rows), 0.0f);
-  m.opening.w.back() = 0.3f;  // the bias alone: every mouth reads 0.3
+  m.opening.w.back() = 0.3f;  // the bias alone: every mouth reads 0.3 more than its points
   const AlignModel back = AlignModel::parse(m.serialize());
   ASSERT_TRUE(back.has_opening());
   EXPECT_EQ(back.opening.w, m.opening.w);
   // The count field: 0 or 1 only.
   std::vector<std::byte> b = m.serialize();
-  const std::size_t at = b.size() - 4 * m.opening.w.size() - 8 - 4;
+  // count, descriptor layout (3 x int32), scale (float32), rows, cols, weights
+  const std::size_t at = b.size() - 4 * m.opening.w.size() - 8 - 4 - 12 - 4;
   ASSERT_EQ(read_i32(b, at), 1);
   write_i32(b, at, 2);
   EXPECT_TRUE(contains(parse_error(b), "opening regressor count 2")) << parse_error(b);
-  // A regressor of the wrong size.
+  // A regressor of the wrong size, a bad layout or scale.
   AlignModel wrong = m;
   wrong.opening.rows -= 1;
   wrong.opening.w.pop_back();
   EXPECT_THROW(wrong.check(), ConfigError);
+  AlignModel layout = m;
+  layout.opening_spec.cell = 5;  // 32 is no multiple of 5
+  EXPECT_THROW(layout.check(), ConfigError);
+  AlignModel scale = m;
+  scale.opening_scale = 0.0;
+  EXPECT_THROW(scale.check(), ConfigError);
+  std::vector<std::byte> bs = m.serialize();
+  const float zero = 0.0f;
+  std::memcpy(bs.data() + at + 4 + 12, &zero, 4);
+  EXPECT_TRUE(contains(parse_error(bs), "opening_scale")) << parse_error(bs);
   // It is what mouth_reading reports (clamped to 0..1), beside the open score.
   cv::Mat img(240, 320, CV_8UC3, cv::Scalar(90, 120, 170));
   const vision::RgbView v = io::view_of(img);
@@ -211,7 +222,7 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   s.reserve(back);
   const vision::Shape68 shape = vision::place_mean_shape(back, vision::Window{160.0, 120.0, 150.0});
   const vision::MouthReading r = vision::mouth_reading(v, back, shape, s);
-  EXPECT_NEAR(r.opening, 0.3, 1e-6);
+  EXPECT_NEAR(r.opening, std::clamp(vision::derive(shape).gap_ratio + 0.3, 0.0, 1.0), 1e-6);
   EXPECT_EQ(r.open_score, vision::open_score(v, back, shape, s));
   AlignModel big = back;
   big.opening.w.back() = 7.0f;

@@ -66,6 +66,11 @@ struct TrainOptions {
   /// mouth width is known: folders with human 68-point annotations (not the points a program
   /// gave) and the drawn faces.
   bool opening = true;
+  int opening_patch = 32;       ///< its descriptor's grid (cells of 4)
+  double opening_scale = 1.0;   ///< its window side / mouth-corner distance
+  double opening_ridge = 0.02;  ///< its ridge weight (relative, as ridge)
+  /// With refit_open: train the scan gates again too (false: the model's gates are kept).
+  bool refit_gates = true;
   /// Train this many scan gates (0..8; AlignModel::scan_gate; at most the global stages) on the
   /// training crops' own scan windows (and the face-free photos' when given); each one's
   /// threshold lets gate_keep of the crops that still have a good scan window keep their best.

@@ -127,9 +127,13 @@ struct AlignModel {
   std::vector<LinearMap> scan_gate;
   std::vector<double> scan_gate_threshold;
   bool has_scan_gate() const noexcept { return !scan_gate.empty(); }
-  /// The opening regressor (format version 6; empty: none): the inner-lip gap / mouth width
-  /// (derive()'s gap_ratio of the true points) estimated by a linear map of the open score's
-  /// input, trained on human 68-point annotations (eval/train.hpp). mouth_reading() applies it.
+  /// The opening regressor (format version 6; empty: none): a correction to the points' own
+  /// inner-lip gap / mouth width (derive()'s gap_ratio), a linear map of opening_descriptor():
+  /// an opening_spec descriptor of the square of side opening_scale x the corner distance
+  /// centred on the inner lips (mean of points 60..67), then the kOpenShapeFeatures. Trained
+  /// on human 68-point annotations' ratio (eval/train.hpp); mouth_reading() applies it.
+  HogSpec opening_spec{32, 4, 9};
+  double opening_scale = 1.0;
   LinearMap opening;
   bool has_opening() const noexcept { return opening.rows > 0; }
 
@@ -238,11 +242,17 @@ bool open_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
 /// Open score of the mouth window (NaN on a degenerate window).
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;
-/// The open score and the opening estimate of one mouth, from one open_descriptor().
+/// Length of the opening regressor's input, and the input itself (false on a degenerate
+/// window or mouth).
+int opening_input_length(const AlignModel& m) noexcept;
+bool opening_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
+                        AlignScratch& s, std::span<float> out) noexcept;
+/// The open score and the opening estimate of one mouth.
 struct MouthReading {
   double open_score = 0.0;  ///< NaN on a degenerate window
-  /// The opening regressor's inner-lip gap / mouth width (clamped to 0 .. 1); without a
-  /// regressor the points' own gap_ratio (derive()); NaN on a degenerate window.
+  /// Inner-lip gap / mouth width: the points' gap_ratio (derive()) plus the opening
+  /// regressor's correction, clamped to 0 .. 1 (without a regressor the points' ratio); NaN
+  /// on a degenerate window.
   double opening = 0.0;
 };
 MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape68& shape,
