@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
@@ -1226,8 +1227,11 @@ void FeedingRun::annotate(const io::StereoFrame& f, const control::PairObservati
       const cv::Scalar c = k >= 48                ? cv::Scalar(0, 0, 255)
                            : (k >= 31 && k <= 35) ? cv::Scalar(255, 0, 255)
                                                   : cv::Scalar(0, 255, 0);
-      cv::circle(canvas, {static_cast<int>(r.shape[k].x) + dx, static_cast<int>(r.shape[k].y)}, 2,
-                 c, cv::FILLED);
+      // The nearest pixel (the points are in the image frame: pixel centres at integers).
+      cv::circle(canvas,
+                 {static_cast<int>(std::lround(r.shape[k].x)) + dx,
+                  static_cast<int>(std::lround(r.shape[k].y))},
+                 2, c, cv::FILLED);
     }
   }
   const std::string state(control::to_string(controller_->state()));

@@ -31,13 +31,15 @@ int closest(const Rects& rects, cv::Point2f target) {
   return best;
 }
 
-// vision puts pixel centres at +0.5; the evaluation at integers.
-cv::Point2f from_vision(const vision::PointF& p) {
-  return {static_cast<float>(p.x - 0.5), static_cast<float>(p.y - 0.5)};
+// The detector's coordinates are already the evaluation's (pixel centres on integers, as in
+// OpenCV): only the types change. A whole-pixel rectangle becomes a box the way the peers'
+// cv::Rect do.
+cv::Point2f to_cv(const vision::PointF& p) {
+  return {static_cast<float>(p.x), static_cast<float>(p.y)};
 }
-cv::Rect2f from_vision(const vision::RectI& r) {
-  return {static_cast<float>(r.x) - 0.5f, static_cast<float>(r.y) - 0.5f,
-          static_cast<float>(r.width), static_cast<float>(r.height)};
+cv::Rect2f to_cv(const vision::RectI& r) {
+  return {static_cast<float>(r.x), static_cast<float>(r.y), static_cast<float>(r.width),
+          static_cast<float>(r.height)};
 }
 
 class VisionMethod final : public Method {
@@ -56,22 +58,22 @@ class VisionMethod final : public Method {
     o.dark_threshold = r.dark_threshold;
     o.skin_median_r = r.skin_median_r;
     if (r.face_found) {
-      o.face = from_vision(r.face);
+      o.face = to_cv(r.face);
       o.faces.push_back(*o.face);
     }
     if (r.nostrils_found) {
-      o.nostril_left = from_vision(r.nostril_left);
-      o.nostril_right = from_vision(r.nostril_right);
-      o.nostril_mid = from_vision(r.nostril_centre);
+      o.nostril_left = to_cv(r.nostril_left);
+      o.nostril_right = to_cv(r.nostril_right);
+      o.nostril_mid = to_cv(r.nostril_centre);
     }
     if (r.mouth_searched) {
       const auto& m = r.mouth_search;
       o.mouth_search = cv::RotatedRect(
-          from_vision(m.centre),
+          to_cv(m.centre),
           cv::Size2f(static_cast<float>(m.width_px), static_cast<float>(m.height_px)),
           static_cast<float>(m.angle_rad * 180.0 / 3.14159265358979323846));
     }
-    if (r.mouth_found) o.mouth = from_vision(r.mouth_centre);
+    if (r.mouth_found) o.mouth = to_cv(r.mouth_centre);
     if (r.shape_found) o.opening = vision::derive(r.shape).gap_ratio;
     // The system's answer to "is there an open mouth to feed": Reason::ok. Anything else
     // (no face, no nostrils, closed, head down) means the spoon stays: counted as "closed".

@@ -40,7 +40,8 @@ struct Bounds {
     x1 = std::max(x1, p.x);
     y1 = std::max(y1, p.y);
   }
-  /// The whole pixels it touches (floor / ceil), unclamped.
+  /// The whole pixels it touches (floor / ceil), unclamped, of points in a frame where pixel k
+  /// spans k .. k + 1 (the alignment's frame, or pixel edges).
   RectI pixels() const {
     const int a = static_cast<int>(std::floor(x0)), b = static_cast<int>(std::floor(y0));
     return {a, b, static_cast<int>(std::ceil(x1)) - a, static_cast<int>(std::ceil(y1)) - b};
@@ -52,12 +53,15 @@ RectI inside_image(int x0, int y0, int x1, int y1, int w, int h) {
   const int bx = std::clamp(x1, ax + 1, w), by = std::clamp(y1, ay + 1, h);
   return {ax, ay, bx - ax, by - ay};
 }
-// A square window's pixels inside a w x h image (the coarse rectangle of a scan or track).
+// A square window's pixels inside a w x h image (the coarse rectangle of a scan or track; the
+// window in the alignment's frame, where pixel k spans k .. k + 1).
 RectI window_pixels(const Window& win, int w, int h) {
   auto px = [](double v) { return static_cast<int>(std::lround(v)); };
   return inside_image(px(win.cx - win.side / 2), px(win.cy - win.side / 2),
                       px(win.cx + win.side / 2), px(win.cy + win.side / 2), w, h);
 }
+// The centre of a window of the alignment's frame in the image frame.
+PointF centre_in_image(const Window& w) noexcept { return to_image_frame(PointF{w.cx, w.cy}); }
 }  // namespace
 
 struct Detector::Impl {
@@ -179,7 +183,8 @@ int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int 
 
 bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r) {
   const AlignModel& m = *model;
-  Shape68 shape = track.shape;
+  const Shape68 previous = to_align_frame(track.shape);
+  Shape68 shape = previous;
   const std::size_t g = m.global_stages();
   if (g > 0 && !align_from(img, m, g - 1, 1, align_scratch, shape)) return false;
   if (!ert_from_window(img, m, align_scratch, shape)) return false;
@@ -188,9 +193,9 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   r.tracked = true;
   r.face_score = score;
   // The previous points' window, inside the image, as the coarse rectangle.
-  const Window w = m.window_of(track.shape);
+  const Window w = m.window_of(previous);
   r.coarse_face = window_pixels(w, img.width, img.height);
-  r.coarse_centroid = {w.cx, w.cy};
+  r.coarse_centroid = centre_in_image(w);
   r.reason = Reason::no_face;
   finish_aligned(img, shape, r);
   return r.shape_found;
@@ -259,7 +264,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
       // The window, inside the image, as the coarse rectangle (later steps read its pixels).
       const Window& w = search_windows[static_cast<std::size_t>(p.window)];
       r.coarse_face = window_pixels(w, img.width, img.height);
-      r.coarse_centroid = {w.cx, w.cy};
+      r.coarse_centroid = centre_in_image(w);
     }
   }
   // A frame without any skin that the scan did not save stays no_skin.
@@ -281,15 +286,17 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || std::abs(p.x) > lim || std::abs(p.y) > lim)
       return;
 
+  // `shape` and `d` are in the alignment's frame (pixel k spans k .. k + 1, so the image spans
+  // 0 .. width); what goes into r is in the image frame (to_image_frame).
   // The face: the points' bounding box, inside the image.
   Bounds fb;
   for (const PointF& p : shape) fb.add(p);
   const RectI px = fb.pixels();
   r.face = inside_image(px.x, px.y, px.x + px.width, px.y + px.height, img.width, img.height);
-  r.face_centroid = {(fb.x0 + fb.x1) / 2.0, (fb.y0 + fb.y1) / 2.0};
+  r.face_centroid = to_image_frame(PointF{(fb.x0 + fb.x1) / 2.0, (fb.y0 + fb.y1) / 2.0});
   r.face_found = true;
   r.shape_found = true;
-  std::copy(shape.begin(), shape.end(), r.shape.begin());
+  r.shape = to_image_frame(shape);
 
   const ShapePoints d = derive(shape);
   auto inside = [&](const PointF& p) {
@@ -301,17 +308,17 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     return;
   }
   r.nostrils_found = true;
-  r.nostril_left = d.nostril_left;
-  r.nostril_right = d.nostril_right;
-  r.nostril_centre = d.nostril_mid;
+  r.nostril_left = to_image_frame(d.nostril_left);
+  r.nostril_right = to_image_frame(d.nostril_right);
+  r.nostril_centre = to_image_frame(d.nostril_mid);
   r.pair_distance_px =
       std::hypot(d.nostril_right.x - d.nostril_left.x, d.nostril_right.y - d.nostril_left.y);
   r.pair_slope = d.nostril_right.x != d.nostril_left.x ? (d.nostril_right.y - d.nostril_left.y) /
                                                              (d.nostril_right.x - d.nostril_left.x)
                                                        : 0.0;
   r.eyes_found = true;
-  r.eye_left = d.eye_left;
-  r.eye_right = d.eye_right;
+  r.eye_left = to_image_frame(d.eye_left);
+  r.eye_right = to_image_frame(d.eye_right);
   // h_nose: eye midpoint to nostril midpoint, along the face's downward axis (perpendicular
   // to the eye line).
   const double ex = d.eye_right.x - d.eye_left.x, ey = d.eye_right.y - d.eye_left.y;
@@ -335,7 +342,7 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     return;
   }
   r.mouth_found = true;
-  r.mouth_centre = d.mouth;
+  r.mouth_centre = to_image_frame(d.mouth);
   {
     Bounds mb;  // the outer lips
     for (std::size_t k = lm::kMouthFirst; k <= lm::kOuterLipLast; ++k) mb.add(shape[k]);
@@ -359,11 +366,12 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   }
   if (c.align_open_rule != 0 && !skin_face.empty() && r.skin_median_r > 0) {
     // The thesis's step 7-8 inside the mouth the points give: a rectangle along the mouth
-    // corners, 1.2 x their distance wide and 0.8 x high, the largest dark component.
+    // corners, 1.2 x their distance wide and 0.8 x high, the largest dark component (the
+    // rectangle in the image frame, where the thesis's steps sample).
     const PointF ml = shape[lm::kMouthCornerLeft], mr = shape[lm::kMouthCornerRight];
     const double mw = std::hypot(mr.x - ml.x, mr.y - ml.y);
     r.mouth_searched = true;
-    r.mouth_search = {d.mouth, 1.2 * mw, 0.8 * mw, std::atan2(mr.y - ml.y, mr.x - ml.x)};
+    r.mouth_search = {r.mouth_centre, 1.2 * mw, 0.8 * mw, std::atan2(mr.y - ml.y, mr.x - ml.x)};
     const Grid mg = grid_of(r.mouth_search, img);
     if (mg.cols >= 1 && mg.rows >= 1) {
       const int tm = std::clamp(static_cast<int>(std::lround(c.mouth_dark_ratio * r.skin_median_r)),

@@ -1415,6 +1415,103 @@ TEST(DefaultDetector, PointsOutsideTheFrameAreNotReportedAsAMouth) {
   EXPECT_EQ(r2.reason, vision::Reason::no_face) << vision::to_string(r2.reason);
 }
 
+// ---- the pixel convention at the Detector's boundary ---------------------------------------
+// The alignment works in its own frame (pixel centres at +0.5, align.hpp); DetectionResult and
+// FaceTrack are in geometry.hpp's (centres at the pixel indices, as in OpenCV).
+
+// The Detector's points are the alignment's own, run by hand from the same start, moved by
+// exactly -0.5 px in x and y; so are the points derived from them.
+TEST(PixelConvention, TheDetectorReportsTheAlignmentsPointsHalfAPixelUpAndLeft) {
+  const auto f = drawn(1.0);
+  const vision::DetectionResult r = run_default(f.bgr);
+  ASSERT_TRUE(r.shape_found) << vision::to_string(r.reason);
+  ASSERT_TRUE(r.mouth_found);
+  const AlignModel& m = AlignModel::builtin();
+  AlignScratch s;
+  s.reserve(m);
+  Shape68 own;
+  ASSERT_TRUE(vision::align(io::view_of(f.bgr), m, m.initial_window(r.coarse_face), s, own, true));
+  for (std::size_t k = 0; k < own.size(); ++k) {
+    EXPECT_EQ(r.shape[k].x, own[k].x - 0.5) << k;
+    EXPECT_EQ(r.shape[k].y, own[k].y - 0.5) << k;
+  }
+  const vision::ShapePoints d = vision::derive(own);
+  auto expect_moved = [](const PointF& reported, const PointF& own_point, const char* what) {
+    EXPECT_EQ(reported.x, own_point.x - 0.5) << what;
+    EXPECT_EQ(reported.y, own_point.y - 0.5) << what;
+  };
+  expect_moved(r.nostril_left, d.nostril_left, "nostril_left");
+  expect_moved(r.nostril_right, d.nostril_right, "nostril_right");
+  expect_moved(r.nostril_centre, d.nostril_mid, "nostril_centre");
+  expect_moved(r.mouth_centre, d.mouth, "mouth_centre");
+  expect_moved(r.eye_left, d.eye_left, "eye_left");
+  expect_moved(r.eye_right, d.eye_right, "eye_right");
+}
+
+// A model whose stages move no point (no trees) and whose face score always passes: the
+// Detector's points are its mean shape placed on the start window.
+std::shared_ptr<const AlignModel> still_model() {
+  auto m = std::make_shared<AlignModel>(AlignModel::builtin());
+  for (LinearMap& st : m->stages) std::fill(st.w.begin(), st.w.end(), 0.0f);
+  m->ert.clear();
+  m->scan_gate.clear();
+  m->scan_gate_threshold.clear();
+  std::fill(m->face.w.begin(), m->face.w.end(), 0.0f);
+  m->face.w.back() = 1.0f;  // the bias: every window scores 1
+  m->face_threshold = 0.0;
+  m->init_dx = m->init_dy = 0.0;
+  m->init_side = 1.0;
+  PointF c{};  // the mean shape about its own centroid
+  for (const PointF& p : m->mean_shape) c.x += p.x / 68, c.y += p.y / 68;
+  for (PointF& p : m->mean_shape) p = {p.x - c.x, p.y - c.y};
+  m->check();
+  return m;
+}
+
+vision::DetectorConfig with_still_model() {
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_model = still_model();
+  c.align_face_margin = 0.0;
+  return c;
+}
+
+// Against OpenCV's convention: the start window sits on the centre of the coarse rectangle's
+// pixels, the mean of their indices (x + (width - 1) / 2), so the still model's points have
+// their centroid there; a +0.5 frame left in would put it at x + width / 2.
+TEST(PixelConvention, TheStartOnTheCoarseRectangleIsCentredOnItsPixelsMeanIndex) {
+  const auto f = drawn(1.0);
+  vision::Detector d(with_still_model());
+  const vision::DetectionResult r = d.detect(io::view_of(f.bgr));
+  ASSERT_TRUE(r.shape_found) << vision::to_string(r.reason);
+  ASSERT_FALSE(r.coarse_face.empty());
+  PointF c{};
+  for (const PointF& p : r.shape) c.x += p.x / 68, c.y += p.y / 68;
+  EXPECT_NEAR(c.x, r.coarse_face.x + (r.coarse_face.width - 1) / 2.0, 1e-9);
+  EXPECT_NEAR(c.y, r.coarse_face.y + (r.coarse_face.height - 1) / 2.0, 1e-9);
+}
+
+// A tracked face goes back in through FaceTrack in the image frame: with a model that moves no
+// point, frame after frame the points stay where they were (a frame mismatch between the way
+// out and the way in would move them by half a pixel a frame).
+TEST(PixelConvention, TrackedPointsComeBackWhereTheyWereReported) {
+  const auto f = drawn(1.0);
+  vision::Detector d(with_still_model());
+  vision::FaceTrack track;
+  vision::DetectionResult r;
+  d.detect(io::view_of(f.bgr), track, r);
+  ASSERT_TRUE(r.shape_found) << vision::to_string(r.reason);
+  const Shape68 first = r.shape;
+  for (int frame = 1; frame <= 5; ++frame) {
+    track = vision::next_track(r, track);
+    d.detect(io::view_of(f.bgr), track, r);
+    ASSERT_TRUE(r.tracked) << "frame " << frame;
+    for (std::size_t k = 0; k < first.size(); ++k) {
+      EXPECT_NEAR(r.shape[k].x, first[k].x, 1e-9) << "frame " << frame << " point " << k;
+      EXPECT_NEAR(r.shape[k].y, first[k].y, 1e-9) << "frame " << frame << " point " << k;
+    }
+  }
+}
+
 TEST(DefaultDetector, AnInconsistentModelIsRefusedWhenTheDetectorIsBuilt) {
   auto broken = std::make_shared<AlignModel>(AlignModel::builtin());
   broken->stages[0].rows = 5;  // no longer the descriptor length + 1

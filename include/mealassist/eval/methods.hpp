@@ -1,7 +1,7 @@
 // The detectors under evaluation behind one interface: mealassist's own (one per preset) and
 // the peers (OpenCV Haar, dlib HOG + 68 landmarks). Every output is in the crop's pixels with
-// pixel centres on integers (mealassist::vision's centroids, which put pixel centres at +0.5,
-// are shifted by -0.5 here).
+// pixel centres on integers, the convention of mealassist::vision's DetectionResult, OpenCV and
+// dlib alike (so no method's output is shifted).
 #pragma once
 
 #include <memory>

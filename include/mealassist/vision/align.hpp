@@ -8,6 +8,12 @@
 //   AlignScratch s; s.reserve(m);
 //   Shape68 pts; align(view, m, m.initial_window(rect), s, pts);
 //   double face = face_score(view, m, pts, s);       // > m.face_threshold: a face
+//
+// Coordinates: every point, window and shape of this header is in the alignment's own frame,
+// in which pixel (x, y) has its centre at (x + 0.5, y + 0.5) (the frame the model's numbers
+// were trained in: src/eval/train.cpp moves the truth there). The Detector converts at its
+// boundary with to_image_frame() / to_align_frame(), so that DetectionResult and FaceTrack
+// are in geometry.hpp's frame (centre at (x, y), as in OpenCV).
 #pragma once
 
 #include <array>
@@ -24,7 +30,30 @@ namespace mealassist::vision {
 inline constexpr int kShapePoints = 68;
 using Shape68 = std::array<PointF, kShapePoints>;
 
-/// A square window in image pixels.
+/// Where the alignment's frame puts the centre of pixel (0, 0): at (0.5, 0.5).
+inline constexpr double kAlignPixelCentre = 0.5;
+/// A point of the alignment's frame in geometry.hpp's image frame (centres at integers).
+inline constexpr PointF to_image_frame(PointF p) noexcept {
+  return {p.x - kAlignPixelCentre, p.y - kAlignPixelCentre};
+}
+/// A point of the image frame in the alignment's frame.
+inline constexpr PointF to_align_frame(PointF p) noexcept {
+  return {p.x + kAlignPixelCentre, p.y + kAlignPixelCentre};
+}
+/// The same for the 68 points of a shape (to_image_frame: the Detector's output; to_align_frame:
+/// a FaceTrack's points on their way back in).
+inline Shape68 to_image_frame(const Shape68& s) noexcept {
+  Shape68 out;
+  for (std::size_t k = 0; k < s.size(); ++k) out[k] = to_image_frame(s[k]);
+  return out;
+}
+inline Shape68 to_align_frame(const Shape68& s) noexcept {
+  Shape68 out;
+  for (std::size_t k = 0; k < s.size(); ++k) out[k] = to_align_frame(s[k]);
+  return out;
+}
+
+/// A square window in pixels (the alignment's frame).
 struct Window {
   double cx = 0.0, cy = 0.0;  ///< centre
   double side = 0.0;          ///< side length
@@ -166,13 +195,13 @@ bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
                        std::span<float> out) noexcept;
 
 /// Runs the global stages of the cascade from `start`, then the trees (if any) from the window
-/// of their shape, then (with `all`) the local stages; out = the 68 points in image pixels.
-/// False on a degenerate window at any stage (then out is unspecified).
+/// of their shape, then (with `all`) the local stages; out = the 68 points (in the alignment's
+/// frame). False on a degenerate window at any stage (then out is unspecified).
 bool align(const RgbView& img, const AlignModel& m, const Window& start, AlignScratch& s,
            Shape68& out, bool all = false) noexcept;
 /// The tree cascade from a start rectangle given in pixel-index coordinates (a pixel's centre
 /// at its integer index, the convention of dlib's shape_predictor: x0, y0 its top-left, x1, y1
-/// its bottom-right corner); out in this module's coordinates (centres at +0.5). False when
+/// its bottom-right corner); out in the alignment's frame (centres at +0.5). False when
 /// the model has no trees or the rectangle is degenerate.
 bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
              AlignScratch& s, Shape68& out) noexcept;
@@ -205,9 +234,10 @@ bool align_recording(const RgbView& img, const AlignModel& m, std::size_t count,
 
 /// The detector's scan of the whole frame (DetectorConfig::align_search_*): square windows at
 /// `sizes` sizes, the smallest min_side x width, each next 4/3 larger, centres step x the side
-/// apart and centred on the frame, smallest size first, row by row. Each size gets an equal
-/// share of out.size(); a grid that would not fit in its share is spread wider (its step
-/// grows), so the whole frame is still covered. Returns how many windows it wrote.
+/// apart and centred on the frame (in the alignment's frame the image spans 0 .. width),
+/// smallest size first, row by row. Each size gets an equal share of out.size(); a grid that
+/// would not fit in its share is spread wider (its step grows), so the whole frame is still
+/// covered. Returns how many windows it wrote.
 int scan_windows(int width, int height, int sizes, double min_side, double step,
                  std::span<Window> out) noexcept;
 

@@ -265,7 +265,9 @@ inline constexpr int kMaxSearchWindows = 256;
 inline constexpr int kMaxSearchKeep = 16;
 
 /// Everything the detector found in one frame; fields past the failing step keep their
-/// zero values (found flags false). Image pixels, image frame.
+/// zero values (found flags false). Image pixels, image frame: pixel (x, y) has its centre at
+/// (x, y), as in OpenCV (geometry.hpp), whichever step found a point (the thesis's dark-blob
+/// centroids and the learned alignment's 68 points and what is derived from them alike).
 struct DetectionResult {
   Reason reason = Reason::bad_input;
 
@@ -336,9 +338,9 @@ struct DetectionResult {
 /// What one camera's previous frame hands to the next (a value the caller keeps):
 ///   FaceTrack t;  for each frame { det.detect(view, t, r); t = next_track(r, t); }
 struct FaceTrack {
-  bool has_face = false;  ///< the previous frame had a face, with these points
-  std::array<PointF, 68> shape{};
-  int frames_without_face = 0;  ///< consecutive frames without one (picks the scan slice)
+  bool has_face = false;           ///< the previous frame had a face, with these points
+  std::array<PointF, 68> shape{};  ///< its DetectionResult::shape (image frame)
+  int frames_without_face = 0;     ///< consecutive frames without one (picks the scan slice)
 };
 /// The track after a frame with result `r`: its points when it found a face (shape_found),
 /// else none and one more frame without a face.
