@@ -15,12 +15,12 @@ namespace {
 constexpr std::size_t kTargets = 1024;  // power of two, cycled
 
 // Reachable camera-frame mouth positions (seeded), so every call does the full work.
-std::vector<ma::CameraPointMm> camera_targets(const ma::Arm& arm) {
+std::vector<mealassist::CameraPointMm> camera_targets(const ma::Arm& arm) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> x(-80.0, 80.0), y(-8.0, 8.0), z(460.0, 565.0);
-  std::vector<ma::CameraPointMm> out;
+  std::vector<mealassist::CameraPointMm> out;
   while (out.size() < kTargets) {
-    const ma::CameraPointMm p{x(rng), y(rng), z(rng)};
+    const mealassist::CameraPointMm p{x(rng), y(rng), z(rng)};
     if (arm.solve(p).ok()) out.push_back(p);
   }
   return out;
@@ -44,7 +44,7 @@ BENCHMARK(BM_InverseKinematicsOnly);
 // The full check: camera -> arm transform, plane, IK, joint limits, counts in the safe range.
 void BM_SolveCameraTargetToCounts(benchmark::State& state) {
   const ma::Arm arm;
-  const std::vector<ma::CameraPointMm> targets = camera_targets(arm);
+  const std::vector<mealassist::CameraPointMm> targets = camera_targets(arm);
   std::size_t i = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(arm.solve(targets[i++ & (kTargets - 1)]));
@@ -67,7 +67,7 @@ void sample_over_duration(benchmark::State& state, const Trajectory& trajectory)
 // One command tick: angles, velocities, accelerations and servo counts at time t.
 void BM_TrajectorySample(benchmark::State& state) {
   const ma::Arm arm;
-  const ma::JointAngles goal = arm.solve(ma::CameraPointMm{10.0, 0.0, 540.0}).angles;
+  const ma::JointAngles goal = arm.solve(mealassist::CameraPointMm{10.0, 0.0, 540.0}).angles;
   sample_over_duration(state, ma::plan_joint_move(arm, arm.power_on_pose(), goal).trajectory);
 }
 BENCHMARK(BM_TrajectorySample);

@@ -808,8 +808,7 @@ arm::PlanarPointMm FeedingRun::true_tip() {
 
 std::optional<arm::ArmPointMm> FeedingRun::true_mouth_arm() const {
   if (!truth_.have) return std::nullopt;
-  const auto& m = truth_.last.mouth_rig_mm;
-  return arm_.config().camera_to_arm.apply(arm::CameraPointMm{m.x_mm, m.y_mm, m.z_mm});
+  return arm_.config().camera_to_arm.apply(truth_.last.mouth_rig_mm);
 }
 
 void FeedingRun::note_tip(double t) {
@@ -837,9 +836,7 @@ void FeedingRun::update_spoon() {
   io::SpoonPose sp;
   sp.present = true;
   for (const arm::PlanarPointMm& q : {arm::PlanarPointMm{0, 0}, p.elbow, p.wrist, p.tip}) {
-    const arm::CameraPointMm cp =
-        arm_.config().camera_to_arm.inverse(arm::ArmPointMm{q.x_mm, q.y_mm, 0.0});
-    sp.points.push_back({cp.x_mm, cp.y_mm, cp.z_mm});
+    sp.points.push_back(arm_.config().camera_to_arm.inverse(arm::ArmPointMm{q.x_mm, q.y_mm, 0.0}));
   }
   scene_->set_spoon(sp);
 }
@@ -866,8 +863,8 @@ void FeedingRun::mask_spoon(control::ViewFeatures& left, control::ViewFeatures& 
   for (const Part& part : parts) {
     const auto ca = arm_.config().camera_to_arm.inverse({part.a.x_mm, part.a.y_mm, 0.0});
     const auto cb = arm_.config().camera_to_arm.inverse({part.b.x_mm, part.b.y_mm, 0.0});
-    const stereo::StereoProjection pa = model_->project({ca.x_mm, ca.y_mm, ca.z_mm});
-    const stereo::StereoProjection pb = model_->project({cb.x_mm, cb.y_mm, cb.z_mm});
+    const stereo::StereoProjection pa = model_->project(ca);
+    const stereo::StereoProjection pb = model_->project(cb);
     if (!pa.visible || !pb.visible) continue;
     const double z = std::max(50.0, std::min(ca.z_mm, cb.z_mm));
     const double r = calib_.left.fx_px * (part.radius_mm + kMarginMm) / z;
@@ -1247,8 +1244,7 @@ void FeedingRun::annotate(const io::StereoFrame& f, const control::PairObservati
   cv::putText(canvas, line, {10, f.left.rows - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255},
               1);
   if (po.obs.mouth_valid) {
-    const stereo::StereoProjection pr =
-        model_->project({po.mouth_raw_mm.x_mm, po.mouth_raw_mm.y_mm, po.mouth_raw_mm.z_mm});
+    const stereo::StereoProjection pr = model_->project(po.mouth_raw_mm);
     if (pr.visible) {
       cv::circle(canvas, {static_cast<int>(pr.left.x_px), static_cast<int>(pr.left.y_px)}, 6,
                  {0, 255, 255}, 2);

@@ -176,11 +176,11 @@ bool moving(State s) {
   return s == S::approaching || s == S::pausing || s == S::entering || s == S::in_mouth;
 }
 
-bool finite(const arm::CameraPointMm& p) {
+bool finite(const CameraPointMm& p) {
   return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm);
 }
 
-double distance_mm(const arm::CameraPointMm& a, const arm::CameraPointMm& b) {
+double distance_mm(const CameraPointMm& a, const CameraPointMm& b) {
   return std::hypot(a.x_mm - b.x_mm, a.y_mm - b.y_mm, a.z_mm - b.z_mm);
 }
 
@@ -485,8 +485,7 @@ struct Controller::Impl {
   // Checks the stand-off and entry points for the current mouth; on success stores them.
   static arm::Refusal check_targets(Controller& c) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    const arm::CameraPointMm mouth =
-        c.mouth_known_ ? c.mouth_cam_mm_ : arm::CameraPointMm{nan, nan, nan};
+    const CameraPointMm mouth = c.mouth_known_ ? c.mouth_cam_mm_ : CameraPointMm{nan, nan, nan};
     const arm::ArmPointMm m = c.arm_.config().camera_to_arm.apply(mouth);
     const arm::ArmPointMm standoff{m.x_mm, m.y_mm - c.config_.standoff_mm, m.z_mm};
     const arm::ArmPointMm entry{m.x_mm, m.y_mm + c.config_.entry_depth_mm, m.z_mm};
@@ -670,7 +669,7 @@ State Controller::state() const { return state_; }
 const Baseline& Controller::baseline() const { return baseline_; }
 int Controller::bites_completed() const { return bites_; }
 const MotionGoal& Controller::goal() const { return goal_; }
-const arm::CameraPointMm& Controller::aim_cam_mm() const { return aim_cam_mm_; }
+const CameraPointMm& Controller::aim_cam_mm() const { return aim_cam_mm_; }
 bool Controller::learning() const { return state_ == S::waiting && !baseline_ready_; }
 
 namespace {
@@ -685,7 +684,7 @@ struct Fnv {
   void add(const V& v) {
     bytes(&v, sizeof v);
   }
-  void add(const arm::CameraPointMm& p) { add(p.x_mm), add(p.y_mm), add(p.z_mm); }
+  void add(const CameraPointMm& p) { add(p.x_mm), add(p.y_mm), add(p.z_mm); }
   void add(const arm::PlanarPointMm& p) { add(p.x_mm), add(p.y_mm); }
 };
 

@@ -281,14 +281,14 @@ Observer::Refined Observer::refine(const ViewFeatures& left, const ViewFeatures&
 
 namespace {
 // Moves `state` the fraction a of the way toward `target`.
-void blend_toward(stereo::Point3Mm& state, const stereo::Point3Mm& target, double a) {
+void blend_toward(CameraPointMm& state, const CameraPointMm& target, double a) {
   state.x_mm += a * (target.x_mm - state.x_mm);
   state.y_mm += a * (target.y_mm - state.y_mm);
   state.z_mm += a * (target.z_mm - state.z_mm);
 }
 }  // namespace
 
-void Observer::filter_offset(double t_s, const stereo::Point3Mm& d) {
+void Observer::filter_offset(double t_s, const CameraPointMm& d) {
   if (!have_offset_) {
     offset_ = d;
   } else {
@@ -299,7 +299,7 @@ void Observer::filter_offset(double t_s, const stereo::Point3Mm& d) {
 }
 
 // Temporal filter of the mouth point, restarted on a jump.
-void Observer::filter_position(double t_s, const stereo::Point3Mm& p) {
+void Observer::filter_position(double t_s, const CameraPointMm& p) {
   const double jump = have_position_ ? std::hypot(p.x_mm - position_.x_mm, p.y_mm - position_.y_mm,
                                                   p.z_mm - position_.z_mm)
                                      : 0.0;
@@ -347,8 +347,8 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // Triangulates pairs[0 .. n): each must agree with the epipolar geometry within `limit`, their
   // mean must lie at a plausible depth; else the verdict says why and nothing is returned.
   auto measure = [&](const Refined::Pairs& pairs, int n,
-                     double limit) -> std::optional<stereo::Point3Mm> {
-    stereo::Point3Mm q{0, 0, 0};
+                     double limit) -> std::optional<CameraPointMm> {
+    CameraPointMm q{0, 0, 0};
     for (int k = 0; k < n; ++k) {
       const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
       const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
@@ -374,7 +374,7 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // The face is one face in both views when its nostrils (which the spoon never covers) agree
   // with the epipolar geometry at a plausible depth: matched from one view into the other, or
   // else the detectors' own nostril points (within the looser limit).
-  std::optional<stereo::Point3Mm> nostrils;
+  std::optional<CameraPointMm> nostrils;
   if (config_.anchor_to_nostrils) {
     // One direction is enough here: the nostrils anchor the head's motion; the mouth's own
     // offset from them carries both views' average.
@@ -393,7 +393,7 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   Refined mouth = refine(left, right, &ViewFeatures::mouth, 0.6, 0.25);
   out.match_score = mouth.score;
   out.refined = mouth.n > 0;
-  std::optional<stereo::Point3Mm> measured;
+  std::optional<CameraPointMm> measured;
   if (mouth.n > 0) measured = measure(mouth.pairs, mouth.n, config_.max_epipolar_px);
   if (!measured) {  // no (consistent) match, e.g. the spoon covers the mouth: the detectors' points
     out.refined = false;
@@ -424,7 +424,7 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // dropped head turns it back, away from the cameras (+Z).
   const stereo::StereoMeasurement e = model.triangulate(px(left.eyes), px(right.eyes));
   if (e.ok()) {
-    const stereo::Point3Mm q = measured ? *measured : *nostrils;
+    const CameraPointMm q = measured ? *measured : *nostrils;
     const double dy = q.y_mm - e.point_rig_mm.y_mm, dz = q.z_mm - e.point_rig_mm.z_mm;
     out.pitch_deg = std::atan2(dz, -dy) * kRadToDeg;
   }
@@ -440,7 +440,7 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
     filter_position(t_s, {nostrils->x_mm + offset_.x_mm, nostrils->y_mm + offset_.y_mm,
                           nostrils->z_mm + offset_.z_mm});
   out.obs.mouth_valid = have_position_;
-  out.obs.mouth_cam_mm = {position_.x_mm, position_.y_mm, position_.z_mm};
+  out.obs.mouth_cam_mm = position_;
   filter_opening(t_s, left, right, out);
   return out;
 }

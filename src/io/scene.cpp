@@ -400,7 +400,7 @@ V3 normalized(V3 a) {
   const double n = norm(a);
   return n > 0.0 ? (1.0 / n) * a : a;
 }
-V3 to_v3(const stereo::Point3Mm& p) { return {p.x_mm, p.y_mm, p.z_mm}; }
+V3 to_v3(const CameraPointMm& p) { return {p.x_mm, p.y_mm, p.z_mm}; }
 
 /// Row-major 3x3 matrix.
 struct M3 {

@@ -2,4 +2,4 @@
 # (cv::stereoCalibrate on values, no files), the simulated accuracy experiment.
 add_mealassist_library(NAME stereo
   SOURCES camera.cpp calibration.cpp model.cpp experiment.cpp
-  DEPS opencv_core opencv_calib3d)
+  DEPS mealassist::common opencv_core opencv_calib3d)

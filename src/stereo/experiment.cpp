@@ -74,8 +74,8 @@ std::vector<GridObservations> simulate_grid(const StereoCalibration& truth,
     for (int i = 0; i < cfg.rows; ++i)
       for (int j = 0; j < cfg.cols; ++j) {
         ++g.points_total;
-        const Point3Mm p{(j - (cfg.cols - 1) / 2.0) * cfg.spacing_mm,
-                         ((cfg.rows - 1) / 2.0 - i) * cfg.spacing_mm, z};
+        const CameraPointMm p{(j - (cfg.cols - 1) / 2.0) * cfg.spacing_mm,
+                              ((cfg.rows - 1) / 2.0 - i) * cfg.spacing_mm, z};
         const StereoProjection pr = model.project(p);
         if (!pr.visible || !inside_image(truth.left, pr.left) ||
             !inside_image(truth.right, pr.right))
@@ -150,8 +150,8 @@ void SpacingAccumulator::add_board(const StereoModel& model, const std::vector<P
   }
   auto spacing = [&](size_t a, size_t b) {
     if (!m[a].ok() || !m[b].ok()) return;
-    const Point3Mm& p = m[a].point_rig_mm;
-    const Point3Mm& q = m[b].point_rig_mm;
+    const CameraPointMm& p = m[a].point_rig_mm;
+    const CameraPointMm& q = m[b].point_rig_mm;
     const double s =
         std::sqrt((p.x_mm - q.x_mm) * (p.x_mm - q.x_mm) + (p.y_mm - q.y_mm) * (p.y_mm - q.y_mm) +
                   (p.z_mm - q.z_mm) * (p.z_mm - q.z_mm));

@@ -116,7 +116,7 @@ StereoMeasurement PinholeStereoModel::triangulate(PixelPoint left, PixelPoint ri
   return finish(*this, p, left, right, epipolar_px(sub(c_right_, c_left_), dl, dr, right_.fy_px));
 }
 
-StereoProjection PinholeStereoModel::project(Point3Mm p) const {
+StereoProjection PinholeStereoModel::project(CameraPointMm p) const {
   StereoProjection out;
   const V3 pr{p.x_mm, p.y_mm, p.z_mm};
   const V3 a = mul_t(R_rig_left_, sub(pr, c_left_));
@@ -168,7 +168,7 @@ bool AngleStereoModel::ray(const Cam& c, PixelPoint px, std::array<double, 3>& d
   return true;
 }
 
-bool AngleStereoModel::forward(const Cam& c, Point3Mm p, PixelPoint& px) const {
+bool AngleStereoModel::forward(const Cam& c, CameraPointMm p, PixelPoint& px) const {
   const V3 d{p.x_mm - c.cx_rig_mm, p.y_mm, p.z_mm};
   PixelPoint u;
   if (options_.exact_angles) {
@@ -222,7 +222,7 @@ StereoMeasurement AngleStereoModel::triangulate(PixelPoint left, PixelPoint righ
   return finish(*this, {x, y, z}, left, right, epipolar_px(baseline, d1, d2, cam2_.fy));
 }
 
-StereoProjection AngleStereoModel::project(Point3Mm p) const {
+StereoProjection AngleStereoModel::project(CameraPointMm p) const {
   StereoProjection out;
   if (!forward(cam2_, p, out.left) || !forward(cam1_, p, out.right)) return out;
   out.visible = true;

@@ -358,7 +358,7 @@ struct Dashboard::Impl {
     j["verdict"] = std::string(control::to_string(po.verdict));
     j["face"] = po.obs.face;
     j["head_down"] = po.obs.head_down;
-    const arm::CameraPointMm& m = po.obs.mouth_cam_mm;
+    const CameraPointMm& m = po.obs.mouth_cam_mm;
     json mouth{{"valid", po.obs.mouth_valid}, {"x_mm", m.x_mm}, {"y_mm", m.y_mm}, {"z_mm", m.z_mm}};
     const arm::ArmPointMm ma = arm.config().camera_to_arm.apply(m);
     mouth["arm_mm"] = {ma.x_mm, ma.y_mm, ma.z_mm};
@@ -434,7 +434,7 @@ struct Dashboard::Impl {
     const auto pt = [](double x, double y) {
       return cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
     };
-    const auto proj = [&](const stereo::Point3Mm& p) -> std::optional<cv::Point> {
+    const auto proj = [&](const CameraPointMm& p) -> std::optional<cv::Point> {
       const stereo::StereoProjection pr = model->project(p);
       if (!pr.visible) return std::nullopt;
       const stereo::PixelPoint& q = v == 0 ? pr.left : pr.right;
@@ -446,9 +446,7 @@ struct Dashboard::Impl {
     // the spoon and the arm where they were last commanded
     const arm::ArmPose p = arm.forward(s.commanded);
     const auto cam = [&](const arm::PlanarPointMm& a) {
-      const arm::CameraPointMm c =
-          arm.config().camera_to_arm.inverse(arm::ArmPointMm{a.x_mm, a.y_mm, 0.0});
-      return stereo::Point3Mm{c.x_mm, c.y_mm, c.z_mm};
+      return arm.config().camera_to_arm.inverse(arm::ArmPointMm{a.x_mm, a.y_mm, 0.0});
     };
     const arm::PlanarPointMm joints[] = {{0, 0}, p.elbow, p.wrist, p.tip};
     std::optional<cv::Point> prev;
@@ -475,9 +473,8 @@ struct Dashboard::Impl {
       }
     }
     if (s.po.obs.mouth_valid) {
-      const arm::CameraPointMm& m = s.po.obs.mouth_cam_mm;
-      if (const auto q = proj({m.x_mm, m.y_mm, m.z_mm}))
-        cv::circle(img, *q, 7, {0, 255, 255}, 2, cv::LINE_AA);
+      const CameraPointMm& m = s.po.obs.mouth_cam_mm;
+      if (const auto q = proj(m)) cv::circle(img, *q, 7, {0, 255, 255}, 2, cv::LINE_AA);
     }
     cv::putText(img, v == 0 ? "left" : "right", {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
                 {255, 255, 255}, 2, cv::LINE_AA);

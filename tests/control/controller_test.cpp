@@ -23,8 +23,6 @@
 namespace mealassist::control {
 namespace {
 
-using arm::CameraPointMm;
-
 constexpr double kDt = 1.0 / 32.0;  // frame period (exact in binary)
 constexpr double kOpen = 0.30;
 constexpr double kClosed = 0.05;

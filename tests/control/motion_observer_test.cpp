@@ -137,8 +137,7 @@ struct Views {
   ma::control::ViewFeatures left, right;
 };
 
-Views project(const ma::stereo::StereoModel& m, ma::stereo::Point3Mm mouth,
-              ma::stereo::Point3Mm eyes) {
+Views project(const ma::stereo::StereoModel& m, ma::CameraPointMm mouth, ma::CameraPointMm eyes) {
   const auto pm = m.project(mouth), pe = m.project(eyes);
   Views v;
   for (auto* f : {&v.left, &v.right}) f->face = true;

@@ -295,7 +295,7 @@ TEST(SyntheticScene, AYawChangesTheTwoViewsDifferently) {
 // ---------------------------------------------------------------------- spoon
 
 /// The arm in the plane y = -80 with the spoon's tip at `tip` pointing along +Z.
-io::SpoonPose spoon_at(stereo::Point3Mm tip) {
+io::SpoonPose spoon_at(CameraPointMm tip) {
   io::SpoonPose s;
   s.present = true;
   const double y = tip.y_mm;

@@ -14,7 +14,7 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-double dist3(Point3Mm a, Point3Mm b) {
+double dist3(CameraPointMm a, CameraPointMm b) {
   return std::sqrt((a.x_mm - b.x_mm) * (a.x_mm - b.x_mm) + (a.y_mm - b.y_mm) * (a.y_mm - b.y_mm) +
                    (a.z_mm - b.z_mm) * (a.z_mm - b.z_mm));
 }
@@ -34,7 +34,7 @@ void expect_round_trip(const StereoModel& model, const StereoCalibration& rig, u
   double worst = 0;
   for (int i = 0; i < 20000; ++i) {
     const double z = zd(rng);
-    const Point3Mm p{u(rng) * 0.75 * z, u(rng) * 0.5 * z, z};
+    const CameraPointMm p{u(rng) * 0.75 * z, u(rng) * 0.5 * z, z};
     const StereoProjection pr = model.project(p);
     if (!pr.visible || !in_image(rig.left, pr.left) || !in_image(rig.right, pr.right)) continue;
     ++kept;

@@ -1,6 +1,7 @@
 // Frames of the arm module and the camera-to-arm transform (thesis 4.1, SPEC 5).
 //
-// Camera frame (mm) = the stereo module's rig frame (include/mealassist/stereo/types.hpp):
+// Camera frame (mm) = the stereo module's rig frame (include/mealassist/stereo/types.hpp), its
+// points mealassist::CameraPointMm (common/camera_point.hpp, the type stereo triangulates into):
 // origin midway between the two cameras; +X along the baseline from the right camera toward
 // the left one (i.e. to the LEFT as seen from behind the cameras), +Y up, +Z forward toward
 // the person; right-handed. If the rig frame changes, only CameraToArm changes: it is config.
@@ -18,14 +19,9 @@
 
 #include <array>
 
-namespace mealassist::arm {
+#include "mealassist/common/camera_point.hpp"
 
-/// A point in the camera frame, mm (see the file comment for the axes).
-struct CameraPointMm {
-  double x_mm = 0.0;
-  double y_mm = 0.0;
-  double z_mm = 0.0;
-};
+namespace mealassist::arm {
 
 /// A point in the arm frame, mm: x_mm, y_mm in the arm's plane, z_mm out of it.
 struct ArmPointMm {

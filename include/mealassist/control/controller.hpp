@@ -36,11 +36,11 @@ std::string_view to_string(State s);
 
 /// What the pipeline measured on one frame pair (all values filtered over time by the pipeline).
 struct Observation {
-  double t_s = 0.0;                 ///< grab time of the pair, s (same clock as Input::t_s)
-  bool face = false;                ///< a face found in both views, the views consistent
-  bool head_down = false;           ///< head hangs down (either view, or the 3D face pose)
-  bool mouth_valid = false;         ///< mouth_cam_mm is a measured 3D mouth centre
-  arm::CameraPointMm mouth_cam_mm;  ///< mouth centre, camera (rig) frame, mm
+  double t_s = 0.0;            ///< grab time of the pair, s (same clock as Input::t_s)
+  bool face = false;           ///< a face found in both views, the views consistent
+  bool head_down = false;      ///< head hangs down (either view, or the 3D face pose)
+  bool mouth_valid = false;    ///< mouth_cam_mm is a measured 3D mouth centre
+  CameraPointMm mouth_cam_mm;  ///< mouth centre, camera (rig) frame, mm
   /// Mouth-opening signal: inner-lip gap / mouth width (0 closed .. ~0.6 wide open); NaN when
   /// not measured this frame.
   double opening = 0.0;
@@ -245,7 +245,7 @@ class Controller {
   /// The latest goal (kind none before the first).
   const MotionGoal& goal() const;
   /// The mouth the current approach / entry aims at (camera frame).
-  const arm::CameraPointMm& aim_cam_mm() const;
+  const CameraPointMm& aim_cam_mm() const;
   /// True while the baseline is being learned (waiting; no bite starts).
   bool learning() const;
   /// Hash of the dynamic state that decides future behaviour (durations relative to the last
@@ -282,9 +282,9 @@ class Controller {
   bool retract_via_standoff_ = false;        // the spoon may be past the stand-off point
   Command pending_command_ = Command::none;  // a command outranked last step
   bool mouth_known_ = false;                 // the latest frame measured the mouth
-  arm::CameraPointMm mouth_cam_mm_{};        // latest measured mouth
-  arm::CameraPointMm aim_cam_mm_{};          // mouth the current goals were computed from
-  arm::CameraPointMm origin_cam_mm_{};       // mouth when the bite (or its last re-aim) began
+  CameraPointMm mouth_cam_mm_{};             // latest measured mouth
+  CameraPointMm aim_cam_mm_{};               // mouth the current goals were computed from
+  CameraPointMm origin_cam_mm_{};            // mouth when the bite (or its last re-aim) began
   arm::PlanarPointMm standoff_tip_mm_{};
   arm::PlanarPointMm entry_tip_mm_{};
   // Baseline learning: opening samples (fixed capacity; learning ends early when full).

@@ -117,7 +117,7 @@ struct ObserverConfig {
 struct PairObservation {
   Observation obs;  ///< what the controller gets
   PairVerdict verdict = PairVerdict::no_face_left;
-  stereo::Point3Mm mouth_raw_mm;  ///< this pair's unfiltered mouth (verdict ok / head_down)
+  CameraPointMm mouth_raw_mm;  ///< this pair's unfiltered mouth (verdict ok / head_down)
   double epipolar_px = 0.0;
   double match_score = 0.0;  ///< ZNCC of the refined match (0 when not refined)
   bool refined = false;      ///< the mouth came from a patch match
@@ -143,8 +143,8 @@ class Observer {
   Refined refine(const ViewFeatures& left, const ViewFeatures& right,
                  vision::PointF ViewFeatures::*point, double half_w_frac, double half_h_frac,
                  int directions = 2) const;
-  void filter_position(double t_s, const stereo::Point3Mm& p);
-  void filter_offset(double t_s, const stereo::Point3Mm& d);
+  void filter_position(double t_s, const CameraPointMm& p);
+  void filter_offset(double t_s, const CameraPointMm& d);
   void filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right,
                       PairObservation& out);
   ObserverConfig config_;
@@ -152,10 +152,10 @@ class Observer {
   bool have_opening_ = false;
   double last_t_s_ = 0.0;
   double last_opening_t_s_ = 0.0;
-  stereo::Point3Mm position_;
+  CameraPointMm position_;
   bool have_offset_ = false;  // mouth - nostrils, learned on frames with a clean mouth
   double last_offset_t_s_ = 0.0;
-  stereo::Point3Mm offset_;
+  CameraPointMm offset_;
   double opening_ = 0.0;
 };
 

@@ -114,7 +114,7 @@ SceneScript soak_scene_script(const std::string& name);
 /// The spoon is parallel to the last link; it is drawn with its bowl at the tip.
 struct SpoonPose {
   bool present = false;
-  std::vector<stereo::Point3Mm> points;
+  std::vector<CameraPointMm> points;
 };
 
 /// How the scene is rendered (besides the script).
@@ -131,7 +131,7 @@ struct SceneTruth {
   double t_s = 0.0;
   HeadPose pose;                      ///< the script's pose at t_s
   bool face_visible = false;          ///< present and the mouth is inside both images
-  stereo::Point3Mm mouth_rig_mm;      ///< 3D mouth centre (on the lips)
+  CameraPointMm mouth_rig_mm;         ///< 3D mouth centre (on the lips)
   double opening_ratio = 0.0;         ///< inner-lip gap / mouth width of the drawn mouth
   bool mouth_open = false;            ///< mouth_open >= kSyntheticMouthOpenFrom
   stereo::StereoProjection mouth_px;  ///< where the mouth centre appears in both views

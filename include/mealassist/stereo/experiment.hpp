@@ -49,7 +49,7 @@ struct GridExperimentConfig {
 
 /// One grid intersection seen by the simulated pair (the averaged detections).
 struct GridObservation {
-  Point3Mm truth_mm;
+  CameraPointMm truth_mm;
   PixelPoint left, right;
 };
 
@@ -66,7 +66,7 @@ std::vector<GridObservations> simulate_grid(const StereoCalibration& truth,
 
 /// One measured grid point.
 struct GridPointResult {
-  Point3Mm truth_mm;
+  CameraPointMm truth_mm;
   StereoMeasurement measured;
 };
 

@@ -20,7 +20,7 @@ class StereoModel {
   /// Triangulates one left/right correspondence (observed, distorted pixels).
   virtual StereoMeasurement triangulate(PixelPoint left, PixelPoint right) const = 0;
   /// The forward model: where a rig-frame point appears in both images (distorted pixels).
-  virtual StereoProjection project(Point3Mm point_rig_mm) const = 0;
+  virtual StereoProjection project(CameraPointMm point_rig_mm) const = 0;
 };
 
 /// OpenCV's pinhole + distortion model: undistort both pixels, intersect the rays (the
@@ -30,7 +30,7 @@ class PinholeStereoModel final : public StereoModel {
   explicit PinholeStereoModel(const StereoCalibration& calib);
   std::string name() const override { return "pinhole"; }
   StereoMeasurement triangulate(PixelPoint left, PixelPoint right) const override;
-  StereoProjection project(Point3Mm point_rig_mm) const override;
+  StereoProjection project(CameraPointMm point_rig_mm) const override;
 
  private:
   CameraIntrinsics left_, right_;
@@ -62,7 +62,7 @@ class AngleStereoModel final : public StereoModel {
                    AngleModelOptions options = {});
   std::string name() const override;
   StereoMeasurement triangulate(PixelPoint left, PixelPoint right) const override;
-  StereoProjection project(Point3Mm point_rig_mm) const override;
+  StereoProjection project(CameraPointMm point_rig_mm) const override;
 
   /// The thesis's angles of one pixel (degrees): camera 1 = right, camera 2 = left.
   /// False when the pixel cannot be converted (outside the lens model).
@@ -77,7 +77,7 @@ class AngleStereoModel final : public StereoModel {
     double cx_rig_mm = 0;       // optical centre X (Y = Z = 0)
   };
   bool ray(const Cam& c, PixelPoint px, std::array<double, 3>& dir) const;
-  bool forward(const Cam& c, Point3Mm p, PixelPoint& px) const;
+  bool forward(const Cam& c, CameraPointMm p, PixelPoint& px) const;
   AngleModelParams params_;
   AngleModelOptions options_;
   Cam cam1_, cam2_;  // right, left

@@ -1,5 +1,6 @@
-// Plain value types of the stereo module: pixels, 3D points in the rig frame, and the
-// per-measurement result with its status.
+// Plain value types of the stereo module: pixels and the per-measurement result with its
+// status. Its 3D points are mealassist::CameraPointMm (common/camera_point.hpp), in the rig
+// frame below, the one camera frame of the whole program (the arm takes its targets in it).
 //
 // THE RIG FRAME (every 3D point of mealassist::stereo is in it, in millimetres):
 //   origin  midway between the two cameras' optical centres;
@@ -11,6 +12,8 @@
 // (camera 2). In this frame the thesis's equations 2.1-2.7 hold as written (SPEC section 3).
 #pragma once
 
+#include "mealassist/common/camera_point.hpp"
+
 namespace mealassist::stereo {
 
 /// A pixel position, OpenCV convention: (0, 0) is the centre of the top-left pixel,
@@ -18,13 +21,6 @@ namespace mealassist::stereo {
 struct PixelPoint {
   double x_px = 0.0;
   double y_px = 0.0;
-};
-
-/// A 3D point in the rig frame (see above), millimetres.
-struct Point3Mm {
-  double x_mm = 0.0;
-  double y_mm = 0.0;
-  double z_mm = 0.0;
 };
 
 /// Why a triangulation did or did not give a point.
@@ -42,7 +38,7 @@ const char* to_string(TriangulationStatus status);
 /// are 0: never infinite or NaN.
 struct StereoMeasurement {
   TriangulationStatus status = TriangulationStatus::kInvalidInput;
-  Point3Mm point_rig_mm;
+  CameraPointMm point_rig_mm;
   /// Largest distance between an observed pixel and the point reprojected into that image.
   double reprojection_px = 0.0;
   /// Angle of one camera's ray off the epipolar plane of the other's (the plane through the
