@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
-# Re-trains the default preset's face alignment model exactly as shipped
-# (src/vision/models/face_align.bin), then rebuilds so the program links it in.
-#   scripts/train.sh                     # all labelled folders -> the shipped model
+# Trains the default preset's face alignment model (src/vision/models/face_align.bin) on the
+# labelled folders, then rebuilds so the program links it in.
+#   scripts/train.sh                     # a full training on all four folders
 #   OUT=/tmp/m.bin scripts/train.sh --skip-fold 0/2   # a held-out-fold model (see evaluate_folds.sh)
+#   scripts/train.sh --refit-open src/vision/models/face_align.bin --refit-gates 0
+#                                        # only the open score and opening regressor again
+# The shipped model is the last line applied to the full training of three folders (this
+# script without helen_train_300w, commit a31bf8a): its stages, trees, face score and scan
+# gates are that training's, its open score and opening regressor the refit's on all four.
 # Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
 # gnome-backgrounds (installed here when missing and run as root).
 set -euo pipefail

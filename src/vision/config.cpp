@@ -79,11 +79,13 @@ DetectorConfig DetectorConfig::defaults() {
   //    0 -> 0 of 100; a frame without a face then costs about 14 ms (docs/detector.md: measured).
   c.align_search_scales = 2;
   // 10. Open when the measured opening (the points' inner-lip gap / mouth width corrected by
-  //     the model's opening regressor) exceeds 0.15, the truth's own cut, instead of the open
-  //     score. On the HELEN faces the shipped trees never saw (docs/evaluation.md), with the
-  //     regressor trained without them: open/closed 81.7 -> 88.8 %, closed mouths called open
-  //     21.5 -> 9.4 %. A higher cut calls fewer closed mouths open (and more open ones closed).
-  c.align_open_gap = 0.15;
+  //     the model's opening regressor) exceeds 0.18, instead of the open score. On the HELEN
+  //     faces the shipped trees never saw, two folds each held out of the regressor's training
+  //     (docs/evaluation.md): against the truth's 0.15 cut, open/closed 81.7 -> 86.2 % and
+  //     closed mouths called open 21.5 -> 6.2 %; a cut of 0.15 is as accurate (86.2 %) but
+  //     calls 11.5 % of the closed mouths open. A higher cut calls fewer closed mouths open,
+  //     and more open ones closed (the table in docs/evaluation.md).
+  c.align_open_gap = 0.18;
   return c;
 }
 

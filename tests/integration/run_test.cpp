@@ -142,8 +142,10 @@ TEST_F(Run, MouthClosingDuringTheApproachRetracts) {
   ASSERT_FALSE(e.is_null()) << s["safety_events"].dump(2);
   EXPECT_EQ(e["outcome"], "retract");
   EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
-  EXPECT_LE(e["reaction_ms"].get<double>(), 100.0)
-      << e.dump();  // 3 frames confirm it: 67 ms + a tick
+  // 3 frames confirm it (67 ms + a tick), after the measured opening has fallen under the
+  // person's close level: on the drawn mouth it reads about 0.04 above the truth at small
+  // openings, one frame behind the truth's quarter-open moment (docs/feeding.md).
+  EXPECT_LE(e["reaction_ms"].get<double>(), 134.0) << e.dump();
   expect_no_command_outside_limits(s);
 }
 

@@ -228,8 +228,9 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   big.opening.w.back() = 7.0f;
   EXPECT_EQ(vision::mouth_reading(v, big, shape, s).opening, 1.0);
   // Without a regressor: the points' own gap ratio.
-  EXPECT_EQ(vision::mouth_reading(v, AlignModel::builtin(), shape, s).opening,
-            vision::derive(shape).gap_ratio);
+  AlignModel none = AlignModel::builtin();
+  none.opening = {};
+  EXPECT_EQ(vision::mouth_reading(v, none, shape, s).opening, vision::derive(shape).gap_ratio);
 }
 
 TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
@@ -245,7 +246,8 @@ TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
 }
 
 TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
-  const AlignModel& m = AlignModel::builtin();
+  AlignModel m = AlignModel::builtin();
+  m.opening = {};  // its bytes would follow the gates
   ASSERT_EQ(m.scan_gate.size(), 2u);
   AlignModel edited = m;
   edited.scan_gate[1].w[5] = 0.75f;
@@ -1445,15 +1447,29 @@ TEST(DefaultDetector, TheConfiguredAlignModelIsTheOneUsed) {
   EXPECT_TRUE(std::isfinite(r.face_score));  // it was scored, and refused
   // (after every retry start: the best of them scores no lower than the first start did)
   EXPECT_GE(r.face_score, b.face_score);
-  // An open threshold no mouth reaches: found, but closed.
+  // An opening regressor that reads every mouth shut (all weights 0, bias -1): found, but
+  // closed, with an opening of 0.
   auto shut = std::make_shared<AlignModel>(AlignModel::builtin());
-  shut->open_threshold = 1e9;
+  ASSERT_TRUE(shut->has_opening());
+  std::fill(shut->opening.w.begin(), shut->opening.w.end(), 0.0f);
+  shut->opening.w.back() = -1.0f;
   c.align_model = shut;
   vision::Detector d2(c);
   const vision::DetectionResult r2 = d2.detect(io::view_of(f.bgr));
   EXPECT_TRUE(r2.mouth_found);
   EXPECT_FALSE(r2.mouth_open);
+  EXPECT_EQ(r2.opening, 0.0);
   EXPECT_EQ(r2.reason, vision::Reason::mouth_closed) << vision::to_string(r2.reason);
+  // With the open score deciding (align_open_gap = 0): an open threshold no mouth reaches.
+  auto high = std::make_shared<AlignModel>(AlignModel::builtin());
+  high->open_threshold = 1e9;
+  c.align_model = high;
+  c.align_open_gap = 0.0;
+  vision::Detector d3(c);
+  const vision::DetectionResult r3 = d3.detect(io::view_of(f.bgr));
+  EXPECT_TRUE(r3.mouth_found);
+  EXPECT_FALSE(r3.mouth_open);
+  EXPECT_EQ(r3.reason, vision::Reason::mouth_closed) << vision::to_string(r3.reason);
 }
 
 // Safety: points the model puts outside the frame are never reported as a mouth to feed.

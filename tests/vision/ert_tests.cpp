@@ -38,6 +38,7 @@ AlignModel one_split(double u0, double v0, float thresh) {
   AlignModel m = AlignModel::builtin();  // the linear parts do not matter to ert_fit
   m.scan_gate.clear();  // nor the scan gates (the trees then end the file, but for a 0 count)
   m.scan_gate_threshold.clear();
+  m.opening = {};  // nor the opening regressor (its count, 0, ends the file)
   for (std::size_t k = 0; k < 68; ++k)
     m.ert_mean[k] = {0.3 + 0.4 * static_cast<double>(k % 8) / 7.0,
                      0.3 + 0.4 * static_cast<double>(k / 8) / 8.0};
@@ -211,10 +212,11 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   m.ert[0].anchor[1] = 68;
   EXPECT_NE(parse_error(m).find("feature anchor 68"), std::string::npos) << parse_error(m);
   // The tree count and depth fields, written by hand (one tree of depth 1: 12 bytes of split,
-  // a 4-byte scale and 2 x 136 int16 leaves follow them, then the scan gate count, 0).
+  // a 4-byte scale and 2 x 136 int16 leaves follow them, then the scan gate count and the
+  // opening regressor count, both 0).
   {
     const auto ok = good.serialize();
-    const std::size_t depth_at = ok.size() - 4 - 2 * 136 * 2 - 4 - 12 - 4;
+    const std::size_t depth_at = ok.size() - 4 - 4 - 2 * 136 * 2 - 4 - 12 - 4;
     std::int32_t v;
     std::memcpy(&v, ok.data() + depth_at, 4);
     ASSERT_EQ(v, 1);

@@ -145,8 +145,12 @@ void expect_aligned_result_consistent(const vision::DetectionResult& r,
   ASSERT_TRUE(r.mouth_found);
   EXPECT_DOUBLE_EQ(r.mouth_centre.x, d.mouth.x);
   EXPECT_DOUBLE_EQ(r.mouth_centre.y, d.mouth.y);
-  EXPECT_EQ(r.mouth_open,
-            std::isfinite(r.open_score) && r.open_score > m.open_threshold + cfg.align_open_margin);
+  // The preset's rule: the opening over align_open_gap, else (gap 0) the open score.
+  EXPECT_EQ(r.mouth_open, cfg.align_open_gap > 0.0
+                              ? std::isfinite(r.opening) && r.opening > cfg.align_open_gap
+                              : std::isfinite(r.open_score) &&
+                                    r.open_score > m.open_threshold + cfg.align_open_margin);
+  EXPECT_TRUE(std::isfinite(r.opening) && r.opening >= 0.0 && r.opening <= 1.0) << r.opening;
   EXPECT_EQ(r.reason, r.mouth_open ? vision::Reason::ok : vision::Reason::mouth_closed);
 }
 
