@@ -613,32 +613,37 @@ std::vector<fs::path> previous_report_files(const fs::path& dir) {
   return out;
 }
 
-void write_report(const EvalRun& run, const ReportOptions& opt) {
+namespace {
+
+// Removes the files of an earlier report and creates the folder with plots/ and gallery/.
+void prepare_report_folder(const fs::path& dir) {
   std::error_code ec;
   // The files of an earlier report go first (a folder or method no longer in the run would
   // leave its CSV and pictures behind); anything else in the folder stays.
-  for (const auto& p : previous_report_files(opt.dir)) fs::remove(p, ec);
-  fs::create_directories(opt.dir / "plots", ec);
-  fs::create_directories(opt.dir / "gallery", ec);
-  if (!fs::is_directory(opt.dir / "gallery"))
-    throw IoError("cannot create the report folder '" + opt.dir.string() + "'");
+  for (const auto& p : previous_report_files(dir)) fs::remove(p, ec);
+  fs::create_directories(dir / "plots", ec);
+  fs::create_directories(dir / "gallery", ec);
+  if (!fs::is_directory(dir / "gallery"))
+    throw IoError("cannot create the report folder '" + dir.string() + "'");
+}
 
-  Doc d;
+// The title, the command line and the methods and crops of the run.
+void add_introduction(Doc& d, const EvalRun& run, const ReportOptions& opt) {
   d.h(1, "mealassist evaluate: face, nostrils, mouth on real faces");
   if (!opt.command.empty()) d.code(opt.command);
-  {
-    std::string methods;
-    for (const auto& m : run.methods) methods += (methods.empty() ? "`" : ", `") + m.name + "`";
-    d.p("Methods, all on the same 640x480 crops: " + methods +
-        ". Crops: a 4:3 window around each annotated face, face width 1/" +
-        num(run.options.crop.window_scale, 1) + " of it, scaled to 640x480 (" +
-        (run.options.crop.pad_black ? "black" : "border-replicate") +
-        " padding where the window leaves the photo). Method and definitions: docs/evaluation.md. "
-        "Run time " +
-        format_seconds(run.seconds) + ".");
-  }
+  std::string methods;
+  for (const auto& m : run.methods) methods += (methods.empty() ? "`" : ", `") + m.name + "`";
+  d.p("Methods, all on the same 640x480 crops: " + methods +
+      ". Crops: a 4:3 window around each annotated face, face width 1/" +
+      num(run.options.crop.window_scale, 1) + " of it, scaled to 640x480 (" +
+      (run.options.crop.pad_black ? "black" : "border-replicate") +
+      " padding where the window leaves the photo). Method and definitions: docs/evaluation.md. "
+      "Run time " +
+      format_seconds(run.seconds) + ".");
+}
 
-  // Targets.
+// One table of targets per vision preset.
+void add_targets(Doc& d, const EvalRun& run, const ReportOptions& opt) {
   for (size_t m = 0; m < run.methods.size(); ++m) {
     if (!run.methods[m].is_vision) continue;
     const auto checks = check_targets(run, m);
@@ -657,367 +662,450 @@ void write_report(const EvalRun& run, const ReportOptions& opt) {
     }
     d.table(t);
   }
+}
 
-  // Overview of the folders.
+// Overview of the folders: what was found, taken and left out of each.
+void add_data_table(Doc& d, const EvalRun& run) {
   d.h(2, "Data");
-  {
-    Table t{{"folder", "formats", "faces annotated", "taken", "evaluated",
-             "grayscale (photos / faces) left out", "unreadable images", "skipped files",
-             "faces left out", "unannotated images", "landmarks"},
-            {}};
-    for (const auto& f : run.folders) {
-      std::string formats;
-      for (const auto& x : f.dataset.formats) formats += (formats.empty() ? "" : ", ") + x;
-      std::string src = "none (boxes only)";
-      if (!f.dataset.faces.empty() &&
-          f.dataset.faces.front().landmark_source == LandmarkSource::human)
-        src = "human (300-W)";
-      else if (!f.dataset.faces.empty() &&
-               f.dataset.faces.front().landmark_source == LandmarkSource::machine)
-        src = "dlib output (reference only)";
-      t.rows.push_back(
-          {f.dataset.name, formats.empty() ? "-" : formats, std::to_string(f.dataset.faces.size()),
-           std::to_string(f.considered), std::to_string(f.faces.size()),
-           std::to_string(f.grayscale_images) + " / " + std::to_string(f.grayscale_faces),
-           std::to_string(f.unreadable.size()), std::to_string(f.dataset.skipped.size()),
-           std::to_string(f.bad_faces.size()), std::to_string(f.dataset.unannotated_images), src});
-    }
-    d.table(t);
-    std::string skipped;
-    for (const auto& f : run.folders) {
-      int k = 0;
-      for (const auto& s : f.dataset.skipped) {
-        if (k++ == 25) {
-          skipped += "- " + f.dataset.name + ": ... " +
-                     std::to_string(f.dataset.skipped.size() - 25) + " more\n";
-          break;
-        }
-        skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
-      }
-      for (const auto& s : f.unreadable)
-        skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
-      for (const auto& s : f.bad_faces)
-        skipped += "- " + f.dataset.name + " face " + s.file + ": " + s.reason + "\n";
-    }
-    if (!skipped.empty()) {
-      d.p("Files reported and skipped:");
-      d.code(skipped);
-    }
-  }
-
-  // Per folder.
+  Table t{{"folder", "formats", "faces annotated", "taken", "evaluated",
+           "grayscale (photos / faces) left out", "unreadable images", "skipped files",
+           "faces left out", "unannotated images", "landmarks"},
+          {}};
   for (const auto& f : run.folders) {
-    if (f.faces.empty()) continue;
-    const auto faces = all_faces(f);
-    const std::string in_sample =
-        folder_in_sample(f.dataset.name) ? in_sample_text(run, opt) : std::string();
-    d.h(2, "Folder `" + f.dataset.name + "` (" + std::to_string(f.faces.size()) + " faces, " +
-               format_seconds(f.seconds) + ")" + (in_sample.empty() ? "" : " " + in_sample));
-    if (!in_sample.empty())
-      d.p("The built-in alignment model was trained on every face of this folder: its figures here "
-          "are "
-          "in-sample, not held-out. Held-out figures: `mealassist evaluate --fold K/N --model M` "
-          "with M from "
-          "`mealassist train --skip-fold K/N` (scripts/evaluate_folds.sh).");
-    const bool machine = f.faces.front().landmark_source == LandmarkSource::machine;
-    if (machine)
-      d.p("Landmark errors here are measured against dlib's own 68 points shipped with the data "
-          "(machine output, "
-          "not human ground truth): they show agreement with dlib, and the dlib-hog68 row is not a "
-          "fair score. "
-          "Open/closed truth is the human label.");
-    std::vector<std::pair<std::string, MethodSummary>> sums;
-    for (size_t m = 0; m < run.methods.size(); ++m)
-      sums.emplace_back(run.methods[m].name, summarise(faces, m));
+    std::string formats;
+    for (const auto& x : f.dataset.formats) formats += (formats.empty() ? "" : ", ") + x;
+    std::string src = "none (boxes only)";
+    if (!f.dataset.faces.empty() &&
+        f.dataset.faces.front().landmark_source == LandmarkSource::human)
+      src = "human (300-W)";
+    else if (!f.dataset.faces.empty() &&
+             f.dataset.faces.front().landmark_source == LandmarkSource::machine)
+      src = "dlib output (reference only)";
+    t.rows.push_back(
+        {f.dataset.name, formats.empty() ? "-" : formats, std::to_string(f.dataset.faces.size()),
+         std::to_string(f.considered), std::to_string(f.faces.size()),
+         std::to_string(f.grayscale_images) + " / " + std::to_string(f.grayscale_faces),
+         std::to_string(f.unreadable.size()), std::to_string(f.dataset.skipped.size()),
+         std::to_string(f.bad_faces.size()), std::to_string(f.dataset.unannotated_images), src});
+  }
+  d.table(t);
+}
 
-    Table t{{"method", "face found", "nostril <= 0.10 IOD", "nostril median err",
-             "mouth <= 0.15 IOD", "mouth median err", "open acc", "open precision", "open recall",
-             "open acc (face found)", "ms median", "ms p95"},
-            {}};
-    for (size_t m = 0; m < sums.size(); ++m) {
-      const auto& [name, s] = sums[m];
-      const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
-      const bool op = run.methods[m].has_open && s.open.total() > 0;
-      t.rows.push_back({"`" + name + "`", pct(s.found_rate()) + " (" + frac(s.found, s.faces) + ")",
-                        pts ? pct(s.nostril_within(kNostrilTarget)) : "-",
-                        pts ? num(quantile(s.nostril, 0.5)) : "-",
-                        pts ? pct(s.mouth_within(kMouthTarget)) : "-",
-                        pts ? num(quantile(s.mouth, 0.5)) : "-", op ? pct(s.open.accuracy()) : "-",
-                        op ? pct(s.open.precision()) : "-", op ? pct(s.open.recall()) : "-",
-                        op ? pct(s.open_when_found.accuracy()) : "-",
-                        num(quantile(s.time_ms, 0.5), 1), num(quantile(s.time_ms, 0.95), 1)});
-    }
-    d.table(t);
-    d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every "
-        "point "
-        "metric). Median errors are over the faces where the method gave that point. Open/closed: "
-        "no face or no "
-        "open mouth found = \"closed\" (the spoon stays).");
-    {  // The opening ratio, for the methods that measure one.
-      Table op{{"method", "ratio median err", "ratio p90 err", "open/closed at 0.15",
-                "closed called open", "clearly closed (<= 0.10) called open",
-                "clearly open (>= 0.20) called open"},
-               {}};
-      for (const auto& [name, s] : sums) {
-        const OpeningSummary o = summarise_opening(s);
-        if (o.measured == 0) continue;
-        const Confusion& c = o.cut;
-        const double false_open =
-            c.fp + c.tn > 0 ? static_cast<double>(c.fp) / (c.fp + c.tn) : kNaN;
-        auto share = [](int a, int b) {
-          return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")"
-                       : std::string("-");
-        };
-        op.rows.push_back({"`" + name + "`", num(o.median_err), num(o.p90_err), pct(c.accuracy()),
-                           pct(false_open) + " (" + frac(c.fp, c.fp + c.tn) + ")",
-                           share(o.clear_closed_called_open, o.clear_closed),
-                           share(o.clear_open_called_open, o.clear_open)});
+// The files and faces left out, with the reason for each (at most 25 skipped files a folder).
+void add_skipped_files(Doc& d, const EvalRun& run) {
+  std::string skipped;
+  for (const auto& f : run.folders) {
+    int k = 0;
+    for (const auto& s : f.dataset.skipped) {
+      if (k++ == 25) {
+        skipped += "- " + f.dataset.name + ": ... " +
+                   std::to_string(f.dataset.skipped.size() - 25) + " more\n";
+        break;
       }
-      if (!op.rows.empty()) {
-        d.h(3, "Mouth opening: inner-lip gap / mouth width against the truth's 68 points");
-        d.table(op);
-        d.p("Errors over the faces the method found; the open/closed columns cut both ratios at "
-            "0.15 (a face "
-            "not found = closed) and count every face with points. The truth is the folder's own "
-            "68 points.");
-      }
+      skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
     }
-    if (const LabelGapAgreement g = label_gap_agreement(faces); g.faces > 0)
-      d.p("The human open/closed labels against this folder's own 68 points (" +
-          std::to_string(g.faces) + " faces): the best single cut of their inner-lip gap ratio, " +
-          num(g.best_cut, 2) + ", agrees with " + pct(g.best_agreement) +
-          " of the labels; the 0.15 cut with " + pct(g.agreement_at_default) + "; " +
-          pct(g.open_below_default) +
-          " of the \"open\" labels have a ratio of 0.15 or less (cuts 0.00 .. 0.50 in steps "
-          "of 0.01).");
+    for (const auto& s : f.unreadable)
+      skipped += "- " + f.dataset.name + "/" + s.file + ": " + s.reason + "\n";
+    for (const auto& s : f.bad_faces)
+      skipped += "- " + f.dataset.name + " face " + s.file + ": " + s.reason + "\n";
+  }
+  if (!skipped.empty()) {
+    d.p("Files reported and skipped:");
+    d.code(skipped);
+  }
+}
 
-    // Conditions.
-    std::map<std::string, std::vector<const FaceRecord*>> by_cond;
-    for (const auto* r : faces)
-      for (const auto& c : r->conditions) by_cond[c].push_back(r);
-    if (!by_cond.empty()) {
-      Table c{{"condition", "faces"}, {}};
-      for (const auto& m : run.methods)
-        c.head.push_back("`" + m.name + "` found / nos / mouth / open");
-      for (const auto& [cond, list] : by_cond) {
-        std::vector<std::string> row{cond, std::to_string(list.size())};
-        for (size_t m = 0; m < run.methods.size(); ++m) {
-          const MethodSummary s = summarise(list, m);
-          const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
-          const bool op = run.methods[m].has_open && s.open.total() > 0;
-          const auto p0 = [](double v) {
-            return std::isfinite(v) ? std::to_string(static_cast<int>(std::lround(v * 100)))
-                                    : std::string("-");
-          };
-          row.push_back(p0(s.found_rate()) + " / " +
-                        (pts ? p0(s.nostril_within(kNostrilTarget)) : "-") + " / " +
-                        (pts ? p0(s.mouth_within(kMouthTarget)) : "-") + " / " +
-                        (op ? p0(s.open.accuracy()) : "-"));
-        }
-        c.rows.push_back(row);
-      }
-      d.h(3,
-          "By condition (percent: face found / nostril <= 0.10 IOD / mouth <= 0.15 IOD / "
-          "open-closed accuracy)");
-      d.table(c);
-      d.p("Pose from the truth landmarks: yaw index = nose tip on the eye line (0 frontal, +-1 "
-          "over an eye "
-          "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = "
-          "median red of the "
-          "face's middle (the thesis's skin rule needs R < 160). See docs/evaluation.md.");
-    }
+// What the sections of one folder read: the run, the folder, its faces, each method's summary
+// over them and the indices of the vision presets.
+struct FolderSection {
+  const EvalRun& run;
+  const ReportOptions& opt;
+  const FolderRun& f;
+  std::vector<const FaceRecord*> faces;
+  std::vector<std::pair<std::string, MethodSummary>> sums;  // name, summary; run.methods' order
+  std::vector<size_t> vis;                                  // the vision presets' indices
+};
 
-    // Why mealassist's detector failed.
-    std::vector<size_t> vis;
-    for (size_t m = 0; m < run.methods.size(); ++m)
-      if (run.methods[m].is_vision) vis.push_back(m);
-    if (!vis.empty()) {
-      std::set<std::string> reasons;
-      for (size_t m : vis)
-        for (const auto& [r, n] : sums[m].second.reasons) reasons.insert(r);
-      Table rt{{"detector outcome"}, {}};
-      for (size_t m : vis) rt.head.push_back("`" + run.methods[m].name + "`");
-      for (const auto& r : reasons) {
-        std::vector<std::string> row{"reason `" + r + "`"};
-        for (size_t m : vis) {
-          const auto it = sums[m].second.reasons.find(r);
-          row.push_back(std::to_string(it == sums[m].second.reasons.end() ? 0 : it->second));
-        }
-        rt.rows.push_back(row);
-      }
-      std::vector<std::string> off{"face reported but off the annotated face"};
-      for (size_t m : vis) {
-        int n = 0;
-        for (const auto* r : faces) n += r->outputs[m].face && !r->scores[m].found;
-        off.push_back(std::to_string(n));
-      }
-      rt.rows.push_back(off);
-      // Where wrong nostril pairs land.
-      std::map<std::string, std::map<size_t, int>> miss;
-      for (size_t m : vis)
-        for (const auto* r : faces) {
-          const auto& o = r->outputs[m];
-          if (!r->landmarks || !o.nostril_mid || !r->scores[m].nostril_err_iod) continue;
-          if (*r->scores[m].nostril_err_iod <= kNostrilTarget) continue;
-          ++miss["wrong nostril pair, nearest feature: " + nostril_miss_place(*r, *o.nostril_mid)]
-                [m];
-        }
-      for (const auto& [what, per] : miss) {
-        std::vector<std::string> row{what};
-        for (size_t m : vis) row.push_back(std::to_string(per.count(m) ? per.at(m) : 0));
-        rt.rows.push_back(row);
-      }
-      // Were the true nostrils dark enough for the detector's own threshold t?
-      std::vector<std::string> dark{
-          "true nostrils both darker than the detector's t (faces where t was set)"};
-      for (size_t m : vis) {
-        int n = 0, k = 0;
-        for (const auto* r : faces) {
-          if (r->nostril_min_red < 0 || r->outputs[m].dark_threshold <= 0) continue;
-          ++n;
-          k += r->nostril_min_red < r->outputs[m].dark_threshold;
-        }
-        dark.push_back(frac(k, n));
-      }
-      rt.rows.push_back(dark);
-      d.h(3, "Where mealassist's detector stops (faces)");
-      d.table(rt);
-      std::vector<double> shares;
-      for (const auto* r : faces) shares.push_back(r->thesis_skin_share);
-      const auto low =
-          std::count_if(shares.begin(), shares.end(), [](double v) { return v < 0.2; });
-      d.p("Skin: the thesis's skin rule accepts a median " + pct(quantile(shares, 0.5)) +
-          " of the pixels of the true face box (landmark bounding box); " +
-          frac(static_cast<int>(low), static_cast<int>(shares.size())) +
-          " faces have less than 20 %. Nostril darkness: for each true nostril the darkest R "
-          "within 0.04 IOD, the "
-          "brighter of the two, compared with the t (R < t is dark) the detector chose on that "
-          "face.");
-    }
+// The folder's heading, and what its figures measure when in-sample or against machine points.
+void add_folder_heading(Doc& d, const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const ReportOptions& opt = sec.opt;
+  const FolderRun& f = sec.f;
+  const std::string in_sample =
+      folder_in_sample(f.dataset.name) ? in_sample_text(run, opt) : std::string();
+  d.h(2, "Folder `" + f.dataset.name + "` (" + std::to_string(f.faces.size()) + " faces, " +
+             format_seconds(f.seconds) + ")" + (in_sample.empty() ? "" : " " + in_sample));
+  if (!in_sample.empty())
+    d.p("The built-in alignment model was trained on every face of this folder: its figures here "
+        "are "
+        "in-sample, not held-out. Held-out figures: `mealassist evaluate --fold K/N --model M` "
+        "with M from "
+        "`mealassist train --skip-fold K/N` (scripts/evaluate_folds.sh).");
+  const bool machine = f.faces.front().landmark_source == LandmarkSource::machine;
+  if (machine)
+    d.p("Landmark errors here are measured against dlib's own 68 points shipped with the data "
+        "(machine output, "
+        "not human ground truth): they show agreement with dlib, and the dlib-hog68 row is not a "
+        "fair score. "
+        "Open/closed truth is the human label.");
+}
 
-    // Plots.
-    bool any_points = false;
-    for (size_t m = 0; m < sums.size(); ++m)
-      any_points |= run.methods[m].has_nostrils && sums[m].second.with_points > 0;
-    if (any_points) {
-      std::vector<std::pair<std::string, MethodSummary>> pts;
-      for (size_t m = 0; m < sums.size(); ++m)
-        if (run.methods[m].has_nostrils) pts.push_back(sums[m]);
-      const std::string base = safe(f.dataset.name);
-      const std::string pn = "plots/" + base + "_nostril_ced.png",
-                        pm = "plots/" + base + "_mouth_ced.png";
-      const cv::Mat a = ced_plot(f.dataset.name + ": nostril midpoint", pts, true, kNostrilTarget);
-      const cv::Mat b = ced_plot(f.dataset.name + ": mouth centre", pts, false, kMouthTarget);
-      if (!cv::imwrite((opt.dir / pn).string(), a))
-        throw IoError("cannot write '" + (opt.dir / pn).string() + "'");
-      if (!cv::imwrite((opt.dir / pm).string(), b))
-        throw IoError("cannot write '" + (opt.dir / pm).string() + "'");
-      d.h(3, "Error distribution (share of faces with error <= x; misses never reach the curve)");
-      d.images({{pn, "nostril midpoint, cumulative"}, {pm, "mouth centre, cumulative"}});
-    }
+// The main table: each method's face, nostril, mouth and open/closed figures and its time.
+void add_method_table(Doc& d, const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const auto& sums = sec.sums;
+  Table t{{"method", "face found", "nostril <= 0.10 IOD", "nostril median err", "mouth <= 0.15 IOD",
+           "mouth median err", "open acc", "open precision", "open recall", "open acc (face found)",
+           "ms median", "ms p95"},
+          {}};
+  for (size_t m = 0; m < sums.size(); ++m) {
+    const auto& [name, s] = sums[m];
+    const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
+    const bool op = run.methods[m].has_open && s.open.total() > 0;
+    t.rows.push_back({"`" + name + "`", pct(s.found_rate()) + " (" + frac(s.found, s.faces) + ")",
+                      pts ? pct(s.nostril_within(kNostrilTarget)) : "-",
+                      pts ? num(quantile(s.nostril, 0.5)) : "-",
+                      pts ? pct(s.mouth_within(kMouthTarget)) : "-",
+                      pts ? num(quantile(s.mouth, 0.5)) : "-", op ? pct(s.open.accuracy()) : "-",
+                      op ? pct(s.open.precision()) : "-", op ? pct(s.open.recall()) : "-",
+                      op ? pct(s.open_when_found.accuracy()) : "-",
+                      num(quantile(s.time_ms, 0.5), 1), num(quantile(s.time_ms, 0.95), 1)});
+  }
+  d.table(t);
+  d.p("Shares are of all evaluated faces (a face the method misses counts as a failure of every "
+      "point "
+      "metric). Median errors are over the faces where the method gave that point. Open/closed: "
+      "no face or no "
+      "open mouth found = \"closed\" (the spoon stays).");
+}
 
-    // Gallery of the worst cases of each vision preset.
-    for (size_t m : vis) {
-      std::vector<const FaceRecord*> order = faces;
-      std::stable_sort(order.begin(), order.end(), [&](const FaceRecord* x, const FaceRecord* y) {
-        return badness(*x, m) > badness(*y, m);
-      });
-      std::vector<std::pair<std::string, std::string>> imgs;
-      fs::path last;
-      cv::Mat photo;
-      for (int k = 0; k < opt.gallery_per_method && k < static_cast<int>(order.size()); ++k) {
-        const FaceRecord& r = *order[static_cast<size_t>(k)];
-        if (badness(r, m) <= 0.0) break;
-        if (r.image != last) {
-          std::string why;
-          photo = io::try_load_image_bgr(r.image.string(), why);
-          last = r.image;
-        }
-        if (photo.empty()) continue;
-        const cv::Mat crop = render_crop(photo, r.crop, run.options.crop);
-        const std::string name = "gallery/" + safe(f.dataset.name) + "_" +
-                                 safe(run.methods[m].name) + "_" + std::to_string(k + 1) + ".jpg";
-        write_image(opt.dir / name, draw_case(crop, r, m, run.methods[m].name));
-        imgs.emplace_back(name, r.id + ": " + r.outputs[m].reason);
-      }
-      if (!imgs.empty()) {
-        d.h(3, "Worst cases of `" + run.methods[m].name +
-                   "` (green: truth box, nostrils, mouth centre; red: "
-                   "detected face, nostrils, mouth; orange: mouth search rectangle)");
-        d.images(imgs);
-      }
-    }
+// The opening ratio, for the methods that measure one.
+void add_opening_table(Doc& d, const FolderSection& sec) {
+  const auto& sums = sec.sums;
+  Table op{
+      {"method", "ratio median err", "ratio p90 err", "open/closed at 0.15", "closed called open",
+       "clearly closed (<= 0.10) called open", "clearly open (>= 0.20) called open"},
+      {}};
+  for (const auto& [name, s] : sums) {
+    const OpeningSummary o = summarise_opening(s);
+    if (o.measured == 0) continue;
+    const Confusion& c = o.cut;
+    const double false_open = c.fp + c.tn > 0 ? static_cast<double>(c.fp) / (c.fp + c.tn) : kNaN;
+    auto share = [](int a, int b) {
+      return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")" : std::string("-");
+    };
+    op.rows.push_back({"`" + name + "`", num(o.median_err), num(o.p90_err), pct(c.accuracy()),
+                       pct(false_open) + " (" + frac(c.fp, c.fp + c.tn) + ")",
+                       share(o.clear_closed_called_open, o.clear_closed),
+                       share(o.clear_open_called_open, o.clear_open)});
+  }
+  if (!op.rows.empty()) {
+    d.h(3, "Mouth opening: inner-lip gap / mouth width against the truth's 68 points");
+    d.table(op);
+    d.p("Errors over the faces the method found; the open/closed columns cut both ratios at "
+        "0.15 (a face "
+        "not found = closed) and count every face with points. The truth is the folder's own "
+        "68 points.");
+  }
+}
 
-    // Per-face CSV.
-    std::ostringstream csv;
-    csv << "id,image,conditions";
+// How well one cut of the 68 points' inner-lip gap agrees with the human open/closed labels.
+void add_label_agreement(Doc& d, const FolderSection& sec) {
+  if (const LabelGapAgreement g = label_gap_agreement(sec.faces); g.faces > 0)
+    d.p("The human open/closed labels against this folder's own 68 points (" +
+        std::to_string(g.faces) + " faces): the best single cut of their inner-lip gap ratio, " +
+        num(g.best_cut, 2) + ", agrees with " + pct(g.best_agreement) +
+        " of the labels; the 0.15 cut with " + pct(g.agreement_at_default) + "; " +
+        pct(g.open_below_default) +
+        " of the \"open\" labels have a ratio of 0.15 or less (cuts 0.00 .. 0.50 in steps "
+        "of 0.01).");
+}
+
+// The figures by condition (pose, light) of the truth landmarks.
+void add_conditions(Doc& d, const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const auto& faces = sec.faces;
+  std::map<std::string, std::vector<const FaceRecord*>> by_cond;
+  for (const auto* r : faces)
+    for (const auto& c : r->conditions) by_cond[c].push_back(r);
+  if (!by_cond.empty()) {
+    Table c{{"condition", "faces"}, {}};
     for (const auto& m : run.methods)
-      csv << ',' << m.name << "_found," << m.name << "_nostril_iod," << m.name << "_mouth_iod,"
-          << m.name << "_open," << m.name << "_reason," << m.name << "_ms"
-          << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name + "_dark_threshold," +
-                                m.name + "_skin_median_r"
-                          : std::string());
-    csv << ",truth_open,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_index,pitch_"
-           "index,roll_deg\n";
-    for (const auto* r : faces) {
-      std::string conds;
-      for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;
-      csv << '"' << r->id << "\",\"" << fs::relative(r->image, f.dataset.root).generic_string()
-          << "\",\"" << conds << '"';
+      c.head.push_back("`" + m.name + "` found / nos / mouth / open");
+    for (const auto& [cond, list] : by_cond) {
+      std::vector<std::string> row{cond, std::to_string(list.size())};
       for (size_t m = 0; m < run.methods.size(); ++m) {
-        const Score& s = r->scores[m];
-        csv << ',' << (s.found ? 1 : 0) << ','
-            << (s.nostril_err_iod ? num(*s.nostril_err_iod, 4) : "") << ','
-            << (s.mouth_err_iod ? num(*s.mouth_err_iod, 4) : "") << ','
-            << (s.open_pred ? (*s.open_pred ? "1" : "0") : "") << ',' << r->outputs[m].reason << ','
-            << num(r->outputs[m].time_ms, 2);
-        if (run.methods[m].is_vision)
-          csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold
-              << ',' << r->outputs[m].skin_median_r;
+        const MethodSummary s = summarise(list, m);
+        const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
+        const bool op = run.methods[m].has_open && s.open.total() > 0;
+        const auto p0 = [](double v) {
+          return std::isfinite(v) ? std::to_string(static_cast<int>(std::lround(v * 100)))
+                                  : std::string("-");
+        };
+        row.push_back(p0(s.found_rate()) + " / " +
+                      (pts ? p0(s.nostril_within(kNostrilTarget)) : "-") + " / " +
+                      (pts ? p0(s.mouth_within(kMouthTarget)) : "-") + " / " +
+                      (op ? p0(s.open.accuracy()) : "-"));
       }
-      csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ','
-          << num(r->face_red_median, 0) << ',' << num(r->thesis_skin_share, 3) << ','
-          << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "") << ','
-          << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','
-          << (r->pose ? num(r->pose->yaw_index, 3) + "," + num(r->pose->pitch_index, 3) + "," +
-                            num(r->pose->roll_deg, 1)
-                      : std::string(",,"))
-          << '\n';
+      c.rows.push_back(row);
     }
-    const std::string csv_name = "faces_" + safe(f.dataset.name) + ".csv";
-    write_file(opt.dir / csv_name, csv.str());
-    d.p("Every face's result: `" + csv_name + "`.");
+    d.h(3,
+        "By condition (percent: face found / nostril <= 0.10 IOD / mouth <= 0.15 IOD / "
+        "open-closed accuracy)");
+    d.table(c);
+    d.p("Pose from the truth landmarks: yaw index = nose tip on the eye line (0 frontal, +-1 "
+        "over an eye "
+        "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = "
+        "median red of the "
+        "face's middle (the thesis's skin rule needs R < 160). See docs/evaluation.md.");
   }
+}
 
-  // Face-free.
-  if (!run.face_free.empty() || !run.face_free_problems.empty()) {
-    d.h(2, "False faces on face-free photos");
-    std::set<std::string> names;
-    for (const auto& r : run.face_free) names.insert(r.image);
-    std::string list;
-    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-    d.p("Photos (OpenCV samples, no human face, checked by eye): " + list +
-        ". Each gives 5 views at 640x480: the whole photo (largest centred 4:3 window) and its "
-        "four 4:3 quarters.");
-    Table t{{"method", "views with a face", "photos with a face", "ms median", "photos hit"}, {}};
+// Why the vision presets stopped on the faces: reasons, misplaced faces and nostril pairs,
+// nostril darkness against the detector's threshold.
+Table detector_outcomes(const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const auto& faces = sec.faces;
+  const auto& sums = sec.sums;
+  const auto& vis = sec.vis;
+  std::set<std::string> reasons;
+  for (size_t m : vis)
+    for (const auto& [r, n] : sums[m].second.reasons) reasons.insert(r);
+  Table rt{{"detector outcome"}, {}};
+  for (size_t m : vis) rt.head.push_back("`" + run.methods[m].name + "`");
+  for (const auto& r : reasons) {
+    std::vector<std::string> row{"reason `" + r + "`"};
+    for (size_t m : vis) {
+      const auto it = sums[m].second.reasons.find(r);
+      row.push_back(std::to_string(it == sums[m].second.reasons.end() ? 0 : it->second));
+    }
+    rt.rows.push_back(row);
+  }
+  std::vector<std::string> off{"face reported but off the annotated face"};
+  for (size_t m : vis) {
+    int n = 0;
+    for (const auto* r : faces) n += r->outputs[m].face && !r->scores[m].found;
+    off.push_back(std::to_string(n));
+  }
+  rt.rows.push_back(off);
+  // Where wrong nostril pairs land.
+  std::map<std::string, std::map<size_t, int>> miss;
+  for (size_t m : vis)
+    for (const auto* r : faces) {
+      const auto& o = r->outputs[m];
+      if (!r->landmarks || !o.nostril_mid || !r->scores[m].nostril_err_iod) continue;
+      if (*r->scores[m].nostril_err_iod <= kNostrilTarget) continue;
+      ++miss["wrong nostril pair, nearest feature: " + nostril_miss_place(*r, *o.nostril_mid)][m];
+    }
+  for (const auto& [what, per] : miss) {
+    std::vector<std::string> row{what};
+    for (size_t m : vis) row.push_back(std::to_string(per.count(m) ? per.at(m) : 0));
+    rt.rows.push_back(row);
+  }
+  // Were the true nostrils dark enough for the detector's own threshold t?
+  std::vector<std::string> dark{
+      "true nostrils both darker than the detector's t (faces where t was set)"};
+  for (size_t m : vis) {
+    int n = 0, k = 0;
+    for (const auto* r : faces) {
+      if (r->nostril_min_red < 0 || r->outputs[m].dark_threshold <= 0) continue;
+      ++n;
+      k += r->nostril_min_red < r->outputs[m].dark_threshold;
+    }
+    dark.push_back(frac(k, n));
+  }
+  rt.rows.push_back(dark);
+  return rt;
+}
+
+// Where mealassist's detector failed: the outcome table and the skin rule's share of the faces.
+void add_detector_outcomes(Doc& d, const FolderSection& sec) {
+  if (sec.vis.empty()) return;
+  const auto& faces = sec.faces;
+  d.h(3, "Where mealassist's detector stops (faces)");
+  d.table(detector_outcomes(sec));
+  std::vector<double> shares;
+  for (const auto* r : faces) shares.push_back(r->thesis_skin_share);
+  const auto low = std::count_if(shares.begin(), shares.end(), [](double v) { return v < 0.2; });
+  d.p("Skin: the thesis's skin rule accepts a median " + pct(quantile(shares, 0.5)) +
+      " of the pixels of the true face box (landmark bounding box); " +
+      frac(static_cast<int>(low), static_cast<int>(shares.size())) +
+      " faces have less than 20 %. Nostril darkness: for each true nostril the darkest R "
+      "within 0.04 IOD, the "
+      "brighter of the two, compared with the t (R < t is dark) the detector chose on that "
+      "face.");
+}
+
+// The cumulative error curves of the methods that give points (plots/<folder>_*_ced.png).
+void add_error_plots(Doc& d, const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const ReportOptions& opt = sec.opt;
+  const FolderRun& f = sec.f;
+  const auto& sums = sec.sums;
+  bool any_points = false;
+  for (size_t m = 0; m < sums.size(); ++m)
+    any_points |= run.methods[m].has_nostrils && sums[m].second.with_points > 0;
+  if (any_points) {
+    std::vector<std::pair<std::string, MethodSummary>> pts;
+    for (size_t m = 0; m < sums.size(); ++m)
+      if (run.methods[m].has_nostrils) pts.push_back(sums[m]);
+    const std::string base = safe(f.dataset.name);
+    const std::string pn = "plots/" + base + "_nostril_ced.png",
+                      pm = "plots/" + base + "_mouth_ced.png";
+    const cv::Mat a = ced_plot(f.dataset.name + ": nostril midpoint", pts, true, kNostrilTarget);
+    const cv::Mat b = ced_plot(f.dataset.name + ": mouth centre", pts, false, kMouthTarget);
+    if (!cv::imwrite((opt.dir / pn).string(), a))
+      throw IoError("cannot write '" + (opt.dir / pn).string() + "'");
+    if (!cv::imwrite((opt.dir / pm).string(), b))
+      throw IoError("cannot write '" + (opt.dir / pm).string() + "'");
+    d.h(3, "Error distribution (share of faces with error <= x; misses never reach the curve)");
+    d.images({{pn, "nostril midpoint, cumulative"}, {pm, "mouth centre, cumulative"}});
+  }
+}
+
+// The worst cases of each vision preset, drawn (gallery/<folder>_<method>_<k>.jpg).
+void add_gallery(Doc& d, const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const ReportOptions& opt = sec.opt;
+  const FolderRun& f = sec.f;
+  const auto& faces = sec.faces;
+  for (size_t m : sec.vis) {
+    std::vector<const FaceRecord*> order = faces;
+    std::stable_sort(order.begin(), order.end(), [&](const FaceRecord* x, const FaceRecord* y) {
+      return badness(*x, m) > badness(*y, m);
+    });
+    std::vector<std::pair<std::string, std::string>> imgs;
+    fs::path last;
+    cv::Mat photo;
+    for (int k = 0; k < opt.gallery_per_method && k < static_cast<int>(order.size()); ++k) {
+      const FaceRecord& r = *order[static_cast<size_t>(k)];
+      if (badness(r, m) <= 0.0) break;
+      if (r.image != last) {
+        std::string why;
+        photo = io::try_load_image_bgr(r.image.string(), why);
+        last = r.image;
+      }
+      if (photo.empty()) continue;
+      const cv::Mat crop = render_crop(photo, r.crop, run.options.crop);
+      const std::string name = "gallery/" + safe(f.dataset.name) + "_" + safe(run.methods[m].name) +
+                               "_" + std::to_string(k + 1) + ".jpg";
+      write_image(opt.dir / name, draw_case(crop, r, m, run.methods[m].name));
+      imgs.emplace_back(name, r.id + ": " + r.outputs[m].reason);
+    }
+    if (!imgs.empty()) {
+      d.h(3, "Worst cases of `" + run.methods[m].name +
+                 "` (green: truth box, nostrils, mouth centre; red: "
+                 "detected face, nostrils, mouth; orange: mouth search rectangle)");
+      d.images(imgs);
+    }
+  }
+}
+
+// Every face's result, one CSV row each.
+std::string face_csv(const FolderSection& sec) {
+  const EvalRun& run = sec.run;
+  const FolderRun& f = sec.f;
+  const auto& faces = sec.faces;
+  std::ostringstream csv;
+  csv << "id,image,conditions";
+  for (const auto& m : run.methods)
+    csv << ',' << m.name << "_found," << m.name << "_nostril_iod," << m.name << "_mouth_iod,"
+        << m.name << "_open," << m.name << "_reason," << m.name << "_ms"
+        << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name + "_dark_threshold," +
+                              m.name + "_skin_median_r"
+                        : std::string());
+  csv << ",truth_open,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_index,pitch_"
+         "index,roll_deg\n";
+  for (const auto* r : faces) {
+    std::string conds;
+    for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;
+    csv << '"' << r->id << "\",\"" << fs::relative(r->image, f.dataset.root).generic_string()
+        << "\",\"" << conds << '"';
     for (size_t m = 0; m < run.methods.size(); ++m) {
-      const FaceFreeSummary s = summarise_face_free(run, m);
-      std::string hit;
-      for (const auto& n : s.images_hit) hit += (hit.empty() ? "" : ", ") + n;
-      t.rows.push_back({"`" + run.methods[m].name + "`",
-                        pct(s.views ? static_cast<double>(s.views_with_face) / s.views : kNaN) +
-                            " (" + frac(s.views_with_face, s.views) + ")",
-                        frac(s.images_with_face, s.images), num(quantile(s.time_ms, 0.5), 1),
-                        hit.empty() ? "-" : hit});
+      const Score& s = r->scores[m];
+      csv << ',' << (s.found ? 1 : 0) << ','
+          << (s.nostril_err_iod ? num(*s.nostril_err_iod, 4) : "") << ','
+          << (s.mouth_err_iod ? num(*s.mouth_err_iod, 4) : "") << ','
+          << (s.open_pred ? (*s.open_pred ? "1" : "0") : "") << ',' << r->outputs[m].reason << ','
+          << num(r->outputs[m].time_ms, 2);
+      if (run.methods[m].is_vision)
+        csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold << ','
+            << r->outputs[m].skin_median_r;
     }
-    d.table(t);
-    if (!run.face_free_problems.empty()) {
-      std::string p;
-      for (const auto& s : run.face_free_problems) p += "- " + s.file + ": " + s.reason + "\n";
-      d.code(p);
-    }
+    csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ','
+        << num(r->face_red_median, 0) << ',' << num(r->thesis_skin_share, 3) << ','
+        << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "") << ','
+        << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','
+        << (r->pose ? num(r->pose->yaw_index, 3) + "," + num(r->pose->pitch_index, 3) + "," +
+                          num(r->pose->roll_deg, 1)
+                    : std::string(",,"))
+        << '\n';
   }
+  return csv.str();
+}
 
+// One folder's sections, and its faces_<folder>.csv.
+void add_folder(Doc& d, const EvalRun& run, const ReportOptions& opt, const FolderRun& f) {
+  FolderSection sec{run, opt, f, all_faces(f), {}, {}};
+  for (size_t m = 0; m < run.methods.size(); ++m)
+    sec.sums.emplace_back(run.methods[m].name, summarise(sec.faces, m));
+  for (size_t m = 0; m < run.methods.size(); ++m)
+    if (run.methods[m].is_vision) sec.vis.push_back(m);
+  add_folder_heading(d, sec);
+  add_method_table(d, sec);
+  add_opening_table(d, sec);
+  add_label_agreement(d, sec);
+  add_conditions(d, sec);
+  add_detector_outcomes(d, sec);
+  add_error_plots(d, sec);
+  add_gallery(d, sec);
+  const std::string csv_name = "faces_" + safe(f.dataset.name) + ".csv";
+  write_file(opt.dir / csv_name, face_csv(sec));
+  d.p("Every face's result: `" + csv_name + "`.");
+}
+
+// False faces on the face-free photos.
+void add_face_free(Doc& d, const EvalRun& run) {
+  if (run.face_free.empty() && run.face_free_problems.empty()) return;
+  d.h(2, "False faces on face-free photos");
+  std::set<std::string> names;
+  for (const auto& r : run.face_free) names.insert(r.image);
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  d.p("Photos (OpenCV samples, no human face, checked by eye): " + list +
+      ". Each gives 5 views at 640x480: the whole photo (largest centred 4:3 window) and its "
+      "four 4:3 quarters.");
+  Table t{{"method", "views with a face", "photos with a face", "ms median", "photos hit"}, {}};
+  for (size_t m = 0; m < run.methods.size(); ++m) {
+    const FaceFreeSummary s = summarise_face_free(run, m);
+    std::string hit;
+    for (const auto& n : s.images_hit) hit += (hit.empty() ? "" : ", ") + n;
+    t.rows.push_back({"`" + run.methods[m].name + "`",
+                      pct(s.views ? static_cast<double>(s.views_with_face) / s.views : kNaN) +
+                          " (" + frac(s.views_with_face, s.views) + ")",
+                      frac(s.images_with_face, s.images), num(quantile(s.time_ms, 0.5), 1),
+                      hit.empty() ? "-" : hit});
+  }
+  d.table(t);
+  if (!run.face_free_problems.empty()) {
+    std::string p;
+    for (const auto& s : run.face_free_problems) p += "- " + s.file + ": " + s.reason + "\n";
+    d.code(p);
+  }
+}
+
+}  // namespace
+
+void write_report(const EvalRun& run, const ReportOptions& opt) {
+  prepare_report_folder(opt.dir);
+  Doc d;
+  add_introduction(d, run, opt);
+  add_targets(d, run, opt);
+  add_data_table(d, run);
+  add_skipped_files(d, run);
+  for (const auto& f : run.folders)
+    if (!f.faces.empty()) add_folder(d, run, opt, f);
+  add_face_free(d, run);
   write_file(opt.dir / "report.md", d.markdown());
   write_file(opt.dir / "report.html", d.html("mealassist evaluate"));
 }
