@@ -393,6 +393,166 @@ std::optional<fs::path> csv_image(const fs::path& csv_dir, const std::string& na
   return std::nullopt;
 }
 
+// Every regular file under dir (folders that cannot be read are skipped), sorted.
+std::vector<fs::path> files_under(const fs::path& dir) {
+  std::error_code ec;
+  std::vector<fs::path> files;
+  for (auto it =
+           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (ec) break;
+    if (it->is_regular_file(ec)) files.push_back(it->path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Reads the annotation files of one folder into ds: the faces they give, the files skipped
+// (with the reason) and the formats and images seen.
+struct DatasetLoader {
+  DatasetLoader(Dataset& d, const fs::path& folder, fs::path canonical)
+      : ds(d), dir(folder), root(std::move(canonical)) {}
+
+  // A 300-W .pts file: one face, its image beside it.
+  void add_pts(const fs::path& f, const std::string& r) {
+    try {
+      FaceSample s;
+      s.landmarks = read_pts(f);
+      const auto img = image_beside(f);
+      if (!img) {
+        ds.skipped.push_back({r, "no image beside it (.jpg/.png)"});
+        return;
+      }
+      s.id = fs::relative(f, dir).replace_extension().generic_string();
+      s.image = *img;
+      s.landmark_source = LandmarkSource::human;
+      s.face_box = landmark_box(*s.landmarks);
+      s.mouth_open = derive_points(*s.landmarks).mouth_open_ratio > kMouthOpenRatio;
+      referenced.insert(fs::weakly_canonical(*img));
+      ds.faces.push_back(std::move(s));
+      add_format("pts");
+    } catch (const IoError& e) {
+      ds.skipped.push_back({r, e.what()});
+    }
+  }
+
+  // A dlib imglab XML: the boxes of its images (each image's boxes taken from one XML only).
+  void add_xml(const fs::path& f, const std::string& r) {
+    std::string text;
+    try {
+      text = read_text(f);
+    } catch (const IoError& e) {
+      ds.skipped.push_back({r, e.what()});
+      return;
+    }
+    if (text.find("<dataset") == std::string::npos) {
+      ds.skipped.push_back({r, "unknown XML (not a dlib imglab dataset)"});
+      return;
+    }
+    try {
+      const auto images = parse_imglab(text, r);
+      int kept = 0, dup = 0;
+      for (const auto& im : images) {
+        const fs::path img = fs::weakly_canonical(f.parent_path() / im.file);
+        if (!inside(img, root)) {
+          ds.skipped.push_back({r + ": " + printable_excerpt(im.file),
+                                std::string("image named in the XML ") + kOutside});
+          continue;
+        }
+        if (!fs::exists(img)) {
+          ds.skipped.push_back(
+              {r + ": " + printable_excerpt(im.file), "image named in the XML does not exist"});
+          continue;
+        }
+        if (xml_boxes_of.count(img)) {
+          ++dup;
+          continue;
+        }
+        xml_boxes_of[img] = r;
+        referenced.insert(img);
+        int k = 0;
+        for (const auto& b : im.boxes) {
+          ++k;
+          if (b.ignore) continue;
+          FaceSample s;
+          s.id = fs::relative(img, fs::weakly_canonical(dir)).generic_string() + "#" +
+                 std::to_string(k);
+          s.image = img;
+          s.face_box = b.box;
+          ds.faces.push_back(std::move(s));
+          ++kept;
+        }
+      }
+      if (dup > 0 && kept == 0)
+        ds.skipped.push_back(
+            {r, "duplicate: its " + std::to_string(dup) +
+                    " images were already read from another XML (boxes kept once)"});
+      add_format("imglab-xml");
+    } catch (const IoError& e) {
+      ds.skipped.push_back({r, e.what()});
+    }
+  }
+
+  // A mouth-open CSV: one face a row, its image in images/ beside the CSV or beside it.
+  void add_csv(const fs::path& f, const std::string& r) {
+    try {
+      std::vector<CsvProblem> problems;
+      const auto rows = parse_mouth_open_csv(read_text(f), r, problems);
+      for (const auto& p : problems)
+        ds.skipped.push_back({r + ":" + std::to_string(p.line), p.reason});
+      for (const auto& row : rows) {
+        std::string why;
+        const auto found = csv_image(f.parent_path(), row.filename, root, why);
+        if (!found) {
+          ds.skipped.push_back({r + ": " + printable_excerpt(row.filename), why});
+          continue;
+        }
+        const fs::path& img = *found;
+        FaceSample s;
+        s.id = row.filename;
+        s.image = img;
+        s.landmarks = row.points;
+        s.landmark_source = LandmarkSource::machine;
+        s.face_box = landmark_box(row.points);
+        s.mouth_open = row.mouth_open;
+        s.mouth_open_from_label = true;
+        // Selfie-style crops are named NNNNN_k.jpg; HELEN crops <helenid>_<face>_k.jpg.
+        const std::string stem = fs::path(row.filename).stem().string();
+        s.subset = is_selfie_name(stem) ? "selfie" : "helen";
+        referenced.insert(fs::weakly_canonical(img));
+        ds.faces.push_back(std::move(s));
+      }
+      add_format("mouth-open-csv");
+    } catch (const IoError& e) {
+      ds.skipped.push_back({r, e.what()});
+    }
+  }
+
+  // After the annotations: counts the files that are none (images no annotation names, and
+  // the others) and lists the formats seen.
+  void finish(const std::vector<fs::path>& files) {
+    for (const auto& f : files) {
+      const std::string ext = lower(f.extension().string());
+      if (ext == ".pts" || ext == ".xml" || ext == ".csv") continue;
+      if (is_image_ext(ext)) {
+        if (!referenced.count(fs::weakly_canonical(f))) ++ds.unannotated_images;
+      } else {
+        ++ds.other_files;
+      }
+    }
+    ds.formats.assign(formats.begin(), formats.end());
+  }
+
+  void add_format(const std::string& f) { formats.insert(f); }
+
+  Dataset& ds;
+  const fs::path& dir;  // the folder as given
+  const fs::path root;  // the folder, canonical
+  std::set<std::string> formats;
+  std::set<fs::path> referenced;                 // canonical image paths some annotation names
+  std::map<fs::path, std::string> xml_boxes_of;  // image -> the XML whose boxes we kept
+};
+
 }  // namespace
 
 Dataset load_dataset(const fs::path& dir) {
@@ -405,141 +565,19 @@ Dataset load_dataset(const fs::path& dir) {
   ds.name = fs::path(dir).lexically_normal().filename().string();
   if (ds.name.empty()) ds.name = fs::path(dir).lexically_normal().parent_path().filename().string();
 
-  std::vector<fs::path> files;
-  for (auto it =
-           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
-       it != fs::recursive_directory_iterator(); it.increment(ec)) {
-    if (ec) break;
-    if (it->is_regular_file(ec)) files.push_back(it->path());
-  }
-  std::sort(files.begin(), files.end());
-
-  std::set<std::string> formats;
-  std::set<fs::path> referenced;                 // canonical image paths some annotation names
-  std::map<fs::path, std::string> xml_boxes_of;  // image -> the XML whose boxes we kept
-  const auto add_format = [&](const std::string& f) { formats.insert(f); };
-
+  const std::vector<fs::path> files = files_under(dir);
+  DatasetLoader load(ds, dir, root);
   for (const auto& f : files) {
     const std::string ext = lower(f.extension().string());
     const std::string r = rel(f, dir);
-    if (ext == ".pts") {
-      try {
-        FaceSample s;
-        s.landmarks = read_pts(f);
-        const auto img = image_beside(f);
-        if (!img) {
-          ds.skipped.push_back({r, "no image beside it (.jpg/.png)"});
-          continue;
-        }
-        s.id = fs::relative(f, dir).replace_extension().generic_string();
-        s.image = *img;
-        s.landmark_source = LandmarkSource::human;
-        s.face_box = landmark_box(*s.landmarks);
-        s.mouth_open = derive_points(*s.landmarks).mouth_open_ratio > kMouthOpenRatio;
-        referenced.insert(fs::weakly_canonical(*img));
-        ds.faces.push_back(std::move(s));
-        add_format("pts");
-      } catch (const IoError& e) {
-        ds.skipped.push_back({r, e.what()});
-      }
-    } else if (ext == ".xml") {
-      std::string text;
-      try {
-        text = read_text(f);
-      } catch (const IoError& e) {
-        ds.skipped.push_back({r, e.what()});
-        continue;
-      }
-      if (text.find("<dataset") == std::string::npos) {
-        ds.skipped.push_back({r, "unknown XML (not a dlib imglab dataset)"});
-        continue;
-      }
-      try {
-        const auto images = parse_imglab(text, r);
-        int kept = 0, dup = 0;
-        for (const auto& im : images) {
-          const fs::path img = fs::weakly_canonical(f.parent_path() / im.file);
-          if (!inside(img, root)) {
-            ds.skipped.push_back({r + ": " + printable_excerpt(im.file),
-                                  std::string("image named in the XML ") + kOutside});
-            continue;
-          }
-          if (!fs::exists(img)) {
-            ds.skipped.push_back(
-                {r + ": " + printable_excerpt(im.file), "image named in the XML does not exist"});
-            continue;
-          }
-          if (xml_boxes_of.count(img)) {
-            ++dup;
-            continue;
-          }
-          xml_boxes_of[img] = r;
-          referenced.insert(img);
-          int k = 0;
-          for (const auto& b : im.boxes) {
-            ++k;
-            if (b.ignore) continue;
-            FaceSample s;
-            s.id = fs::relative(img, fs::weakly_canonical(dir)).generic_string() + "#" +
-                   std::to_string(k);
-            s.image = img;
-            s.face_box = b.box;
-            ds.faces.push_back(std::move(s));
-            ++kept;
-          }
-        }
-        if (dup > 0 && kept == 0)
-          ds.skipped.push_back(
-              {r, "duplicate: its " + std::to_string(dup) +
-                      " images were already read from another XML (boxes kept once)"});
-        add_format("imglab-xml");
-      } catch (const IoError& e) {
-        ds.skipped.push_back({r, e.what()});
-      }
-    } else if (ext == ".csv") {
-      try {
-        std::vector<CsvProblem> problems;
-        const auto rows = parse_mouth_open_csv(read_text(f), r, problems);
-        for (const auto& p : problems)
-          ds.skipped.push_back({r + ":" + std::to_string(p.line), p.reason});
-        for (const auto& row : rows) {
-          std::string why;
-          const auto found = csv_image(f.parent_path(), row.filename, root, why);
-          if (!found) {
-            ds.skipped.push_back({r + ": " + printable_excerpt(row.filename), why});
-            continue;
-          }
-          const fs::path& img = *found;
-          FaceSample s;
-          s.id = row.filename;
-          s.image = img;
-          s.landmarks = row.points;
-          s.landmark_source = LandmarkSource::machine;
-          s.face_box = landmark_box(row.points);
-          s.mouth_open = row.mouth_open;
-          s.mouth_open_from_label = true;
-          // Selfie-style crops are named NNNNN_k.jpg; HELEN crops <helenid>_<face>_k.jpg.
-          const std::string stem = fs::path(row.filename).stem().string();
-          s.subset = is_selfie_name(stem) ? "selfie" : "helen";
-          referenced.insert(fs::weakly_canonical(img));
-          ds.faces.push_back(std::move(s));
-        }
-        add_format("mouth-open-csv");
-      } catch (const IoError& e) {
-        ds.skipped.push_back({r, e.what()});
-      }
-    }
+    if (ext == ".pts")
+      load.add_pts(f, r);
+    else if (ext == ".xml")
+      load.add_xml(f, r);
+    else if (ext == ".csv")
+      load.add_csv(f, r);
   }
-  for (const auto& f : files) {
-    const std::string ext = lower(f.extension().string());
-    if (ext == ".pts" || ext == ".xml" || ext == ".csv") continue;
-    if (is_image_ext(ext)) {
-      if (!referenced.count(fs::weakly_canonical(f))) ++ds.unannotated_images;
-    } else {
-      ++ds.other_files;
-    }
-  }
-  ds.formats.assign(formats.begin(), formats.end());
+  load.finish(files);
   return ds;
 }
 
