@@ -128,38 +128,21 @@ struct NoPort final : SerialPort {
   const std::string& name() const override { return n; }
 };
 
-}  // namespace
+// The bus operation of the action named on the command line.
+BusOp action_op(const std::string& action) {
+  if (action == "ping") return BusOp::kPing;
+  if (action == "move" || action == "home") return BusOp::kMove;
+  if (action == "free") return BusOp::kFree;
+  if (action == "hold") return BusOp::kHold;
+  if (action == "read") return BusOp::kRead;
+  if (action == "id") return BusOp::kReadId;
+  if (action == "set-id") return BusOp::kWriteId;
+  throw UsageError("unknown action '" + action + "' (" + kServoActions + ")");
+}
 
-int cmd_servo(const Argv& argv) {
-  Args args(argv,
-            {"port", "protocol", "baud", "id", "ids", "pos", "timeout-ms", "retries", "safe-min",
-             "safe-max", "speed", "sio", "frames", "sim-fault", "to"},
-            {"dry-run", "verbose", "wait", "help"}, {{"-h", "--help"}});
-  if (args.has("help")) {
-    std::cout << kHelp;
-    return 0;
-  }
-  if (args.positional().size() != 1)
-    throw UsageError(std::string("give exactly one action: ") + kServoActions);
-  const std::string action = args.positional()[0];
-  BusOp op;
-  if (action == "ping")
-    op = BusOp::kPing;
-  else if (action == "move" || action == "home")
-    op = BusOp::kMove;
-  else if (action == "free")
-    op = BusOp::kFree;
-  else if (action == "hold")
-    op = BusOp::kHold;
-  else if (action == "read")
-    op = BusOp::kRead;
-  else if (action == "id")
-    op = BusOp::kReadId;
-  else if (action == "set-id")
-    op = BusOp::kWriteId;
-  else
-    throw UsageError("unknown action '" + action + "' (" + kServoActions + ")");
-
+// The link of the options: protocol, baud, servo IDs, safe range, reply timeout, retries and
+// the RCB-4's SIO and frames, validated (a UsageError names the option at fault).
+BusConfig bus_config(const Args& args) {
   BusConfig cfg;
   const auto protocol = parse_protocol(args.get_or("protocol", "ics"));
   if (!protocol)
@@ -185,11 +168,24 @@ int cmd_servo(const Argv& argv) {
   } catch (const ConfigError& e) {
     throw UsageError(e.what());
   }
+  return cfg;
+}
+
+// --speed N (1..127): the speed parameter written to each servo before the action; none
+// without the option.
+std::optional<int> speed_option(const Args& args) {
   const int speed_value = args.get_int("speed", 0);
   if (args.get("speed") && (speed_value < 1 || speed_value > 127))
     throw UsageError("--speed must be 1..127");
-  const bool set_speed = args.get("speed").has_value();
+  if (!args.get("speed")) return std::nullopt;
+  return speed_value;
+}
 
+// The servos the action addresses and their counts (move: --id and --pos; home: every servo to
+// the power-on pose; id / set-id: the only servo on the bus, set-id's --to also in cfg.ids),
+// after the checks of the options that go with the action.
+std::vector<ServoTarget> action_targets(const Args& args, const std::string& action, BusOp op,
+                                        BusConfig& cfg) {
   int target = 0;
   if (action == "move") {
     // One count is one servo's position: the joints' counts differ, so never broadcast it.
@@ -221,6 +217,160 @@ int cmd_servo(const Argv& argv) {
   } else if (args.get("to")) {
     throw UsageError("--to only goes with set-id");
   }
+  return targets;
+}
+
+// --dry-run: the frames the action would send, in hex on stdout, one per line.
+void print_dry_run(const BusConfig& cfg, BusOp op, const std::vector<ServoTarget>& targets,
+                   std::optional<int> speed) {
+  NoPort none;
+  auto bus = make_bus(none, cfg);
+  if (speed)
+    for (const auto& t : targets) {
+      const ServoTarget s{t.id, *speed};
+      for (const Bytes& f : bus->plan(BusOp::kSetSpeed, std::span(&s, 1)))
+        std::cout << to_hex(f) << "\n";
+    }
+  for (const Bytes& f : bus->plan(op, targets)) std::cout << to_hex(f) << "\n";
+  if (op == BusOp::kHold)
+    std::cerr
+        << "(dry run: hold then sends the position the servo reports; it cannot be known here)\n";
+}
+
+// --port sim: the simulated board for the link (id / set-id: one factory-fresh servo), with
+// the --sim-fault injected.
+std::unique_ptr<SimBoard> start_sim(const BusConfig& cfg, BusOp op,
+                                    const std::optional<SimFault>& sim_fault) {
+  SimConfig sc;
+  sc.protocol = cfg.protocol;
+  sc.baud = cfg.baud;
+  sc.ids = cfg.ids;
+  if (op == BusOp::kReadId || op == BusOp::kWriteId) sc.ids = {0};  // one factory-fresh servo
+  sc.rcb4_sio = cfg.rcb4_sio;
+  auto sim = std::make_unique<SimBoard>(sc);
+  if (sim_fault) sim->inject(*sim_fault);
+  std::cerr << "simulated " << (cfg.protocol == Protocol::kIcs ? "ICS servos" : "RCB-4 board")
+            << " on " << sim->port_path() << "\n";
+  return sim;
+}
+
+// Each servo's answer on stdout ("servo ID: what"), each failure on stderr (once for a packet
+// that failed for several servos), and the count of failures.
+struct ServoReport {
+  explicit ServoReport(BusOp action) : op(action) {}
+
+  BusOp op;
+  int failures = 0;
+  std::string last_error;
+
+  void operator()(int id, const BusResult& r, const std::string& what) {
+    if (!r.ok()) {
+      ++failures;
+      if (r.detail != last_error)
+        std::cerr << "mealassist servo: " << r.detail << "\n";  // once per packet
+      last_error = r.detail;
+      return;
+    }
+    std::cout << "servo " << id << ": " << what;
+    if (r.position_counts)
+      std::cout << (op == BusOp::kMove ? " (was at " : " (at ") << *r.position_counts << " counts)";
+    std::cout << "\n";
+  }
+};
+
+// The action on the bus, each result reported.
+void run_action(ServoBus& bus, BusOp op, const BusConfig& cfg,
+                const std::vector<ServoTarget>& targets, ServoReport& report) {
+  switch (op) {
+    case BusOp::kPing:
+      for (int id : cfg.ids) report(id, bus.ping(id), "answers");
+      break;
+    case BusOp::kMove: {
+      auto results = bus.move_many(targets);
+      for (std::size_t i = 0; i < results.size(); ++i)
+        report(targets[i].id, results[i],
+               "moving to " + std::to_string(targets[i].counts) + " counts");
+      break;
+    }
+    case BusOp::kFree:
+      for (int id : cfg.ids) report(id, bus.free(id), "free");
+      break;
+    case BusOp::kHold:
+      for (int id : cfg.ids) report(id, bus.hold(id), "holding");
+      break;
+    case BusOp::kRead:  // read-only: never re-sends a move (see IcsBus::read_position)
+      for (int id : cfg.ids) {
+        auto r = bus.read_position(id);
+        if (r.ok())
+          std::cout << "servo " << id << ": " << *r.position_counts << " counts\n";
+        else
+          report(id, r, "");
+      }
+      break;
+    case BusOp::kReadId:
+    case BusOp::kWriteId: {
+      auto& ics_bus = dynamic_cast<IcsBus&>(bus);
+      auto r = op == BusOp::kReadId ? ics_bus.read_id() : ics_bus.write_id(targets[0].id);
+      if (r.ok())
+        std::cout << "servo ID " << *r.value << (op == BusOp::kWriteId ? " set\n" : "\n");
+      else
+        report(0, r, "");
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+// --wait: polls each target's position until it is within 10 counts, up to 3 s in all.
+void wait_for_targets(ServoBus& bus, const std::vector<ServoTarget>& targets,
+                      const std::string& device, ServoReport& report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const auto& t : targets) {
+    std::optional<int> at;
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
+      // ICS 3.5 servos report the position only in reply to a command: re-send the target
+      // this process has just sent (documented in the help under --wait).
+      auto* ics_bus = dynamic_cast<IcsBus*>(&bus);
+      auto r = ics_bus ? ics_bus->read_position_resending_move(t.id) : bus.read_position(t.id);
+      if (!r.ok()) {
+        report(t.id, r, "");
+        break;
+      }
+      at = r.position_counts;
+      if (std::abs(*at - t.counts) <= 10) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (at && std::abs(*at - t.counts) <= 10) {
+      std::cout << "servo " << t.id << ": at " << *at << " counts after "
+                << static_cast<int>(s * 1000) << " ms\n";
+    } else if (at) {
+      ++report.failures;
+      std::cerr << "mealassist servo: servo " << t.id << " on " << device << " is at " << *at
+                << " counts, not " << t.counts << ", after 3 s\n";
+    }
+  }
+}
+
+}  // namespace
+
+int cmd_servo(const Argv& argv) {
+  Args args(argv,
+            {"port", "protocol", "baud", "id", "ids", "pos", "timeout-ms", "retries", "safe-min",
+             "safe-max", "speed", "sio", "frames", "sim-fault", "to"},
+            {"dry-run", "verbose", "wait", "help"}, {{"-h", "--help"}});
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  if (args.positional().size() != 1)
+    throw UsageError(std::string("give exactly one action: ") + kServoActions);
+  const std::string action = args.positional()[0];
+  const BusOp op = action_op(action);
+  BusConfig cfg = bus_config(args);
+  const std::optional<int> speed = speed_option(args);
+  const std::vector<ServoTarget> targets = action_targets(args, action, op, cfg);
   // Refuse an unsafe target before any port is opened or any simulator started.
   if (op == BusOp::kMove)
     for (const auto& t : targets) {
@@ -234,18 +384,7 @@ int cmd_servo(const Argv& argv) {
   const std::string port_name = args.get_or("port", "");
   const std::optional<SimFault> sim_fault = sim_fault_option(args);
   if (args.has("dry-run")) {
-    NoPort none;
-    auto bus = make_bus(none, cfg);
-    if (set_speed)
-      for (const auto& t : targets) {
-        const ServoTarget s{t.id, speed_value};
-        for (const Bytes& f : bus->plan(BusOp::kSetSpeed, std::span(&s, 1)))
-          std::cout << to_hex(f) << "\n";
-      }
-    for (const Bytes& f : bus->plan(op, targets)) std::cout << to_hex(f) << "\n";
-    if (op == BusOp::kHold)
-      std::cerr
-          << "(dry run: hold then sends the position the servo reports; it cannot be known here)\n";
+    print_dry_run(cfg, op, targets, speed);
     return 0;
   }
   if (port_name.empty()) throw UsageError("give --port DEV (e.g. /dev/ttyUSB0) or --port sim");
@@ -253,113 +392,25 @@ int cmd_servo(const Argv& argv) {
   std::unique_ptr<SimBoard> sim;
   std::string device = port_name;
   if (port_name == "sim") {
-    SimConfig sc;
-    sc.protocol = cfg.protocol;
-    sc.baud = cfg.baud;
-    sc.ids = cfg.ids;
-    if (op == BusOp::kReadId || op == BusOp::kWriteId) sc.ids = {0};  // one factory-fresh servo
-    sc.rcb4_sio = cfg.rcb4_sio;
-    sim = std::make_unique<SimBoard>(sc);
+    sim = start_sim(cfg, op, sim_fault);
     device = sim->port_path();
-    if (sim_fault) sim->inject(*sim_fault);
-    std::cerr << "simulated " << (cfg.protocol == Protocol::kIcs ? "ICS servos" : "RCB-4 board")
-              << " on " << device << "\n";
   }
   TermiosSerialPort port(device, cfg.baud);
   auto bus = make_bus(port, cfg);
   if (args.has("verbose"))
     bus->set_logger([](const CommandRecord& r) { std::cerr << describe(r) << "\n"; });
 
-  int failures = 0;
-  std::string last_error;
-  auto report = [&](int id, const BusResult& r, const std::string& what) {
-    if (!r.ok()) {
-      ++failures;
-      if (r.detail != last_error)
-        std::cerr << "mealassist servo: " << r.detail << "\n";  // once per packet
-      last_error = r.detail;
-      return;
-    }
-    std::cout << "servo " << id << ": " << what;
-    if (r.position_counts)
-      std::cout << (op == BusOp::kMove ? " (was at " : " (at ") << *r.position_counts << " counts)";
-    std::cout << "\n";
-  };
-
-  if (set_speed)
+  ServoReport report(op);
+  if (speed)
     for (int id : cfg.ids) {
-      auto r = bus->set_speed(id, speed_value);
+      auto r = bus->set_speed(id, *speed);
       if (!r.ok()) report(id, r, "");
     }
-  if (failures) return 1;
-  switch (op) {
-    case BusOp::kPing:
-      for (int id : cfg.ids) report(id, bus->ping(id), "answers");
-      break;
-    case BusOp::kMove: {
-      auto results = bus->move_many(targets);
-      for (std::size_t i = 0; i < results.size(); ++i)
-        report(targets[i].id, results[i],
-               "moving to " + std::to_string(targets[i].counts) + " counts");
-      break;
-    }
-    case BusOp::kFree:
-      for (int id : cfg.ids) report(id, bus->free(id), "free");
-      break;
-    case BusOp::kHold:
-      for (int id : cfg.ids) report(id, bus->hold(id), "holding");
-      break;
-    case BusOp::kRead:  // read-only: never re-sends a move (see IcsBus::read_position)
-      for (int id : cfg.ids) {
-        auto r = bus->read_position(id);
-        if (r.ok())
-          std::cout << "servo " << id << ": " << *r.position_counts << " counts\n";
-        else
-          report(id, r, "");
-      }
-      break;
-    case BusOp::kReadId:
-    case BusOp::kWriteId: {
-      auto& ics_bus = dynamic_cast<IcsBus&>(*bus);
-      auto r = op == BusOp::kReadId ? ics_bus.read_id() : ics_bus.write_id(targets[0].id);
-      if (r.ok())
-        std::cout << "servo ID " << *r.value << (op == BusOp::kWriteId ? " set\n" : "\n");
-      else
-        report(0, r, "");
-      break;
-    }
-    default:
-      break;
-  }
-  if (!failures && op == BusOp::kMove && args.has("wait")) {
-    const auto t0 = std::chrono::steady_clock::now();
-    for (const auto& t : targets) {
-      std::optional<int> at;
-      while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
-        // ICS 3.5 servos report the position only in reply to a command: re-send the target
-        // this process has just sent (documented in the help under --wait).
-        auto* ics_bus = dynamic_cast<IcsBus*>(bus.get());
-        auto r = ics_bus ? ics_bus->read_position_resending_move(t.id) : bus->read_position(t.id);
-        if (!r.ok()) {
-          report(t.id, r, "");
-          break;
-        }
-        at = r.position_counts;
-        if (std::abs(*at - t.counts) <= 10) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (at && std::abs(*at - t.counts) <= 10) {
-        std::cout << "servo " << t.id << ": at " << *at << " counts after "
-                  << static_cast<int>(s * 1000) << " ms\n";
-      } else if (at) {
-        ++failures;
-        std::cerr << "mealassist servo: servo " << t.id << " on " << device << " is at " << *at
-                  << " counts, not " << t.counts << ", after 3 s\n";
-      }
-    }
-  }
-  return failures ? 1 : 0;
+  if (report.failures) return 1;
+  run_action(*bus, op, cfg, targets, report);
+  if (!report.failures && op == BusOp::kMove && args.has("wait"))
+    wait_for_targets(*bus, targets, device, report);
+  return report.failures ? 1 : 0;
 }
 
 }  // namespace mealassist::app
