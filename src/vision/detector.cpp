@@ -113,6 +113,12 @@ struct Detector::Impl {
   void run(const RgbView& img, DetectionResult& r, const FaceTrack* track = nullptr);
   // Steps 4 - 9 on one mosaic component (r holds the mosaic results).
   void from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
+  // Its steps: the face (false: none), the nostrils' dark mask (returns where it was
+  // searched), the nostril pair (false: none), the mouth.
+  bool face_from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
+  RectI nostril_dark_mask(const RgbView& img, DetectionResult& r);
+  bool choose_nostrils(const RgbView& img, const RectI& nrect, DetectionResult& r);
+  void find_mouth(const RgbView& img, DetectionResult& r);
   void search_eyes(const RgbView& img, DetectionResult& r);
   // Samples R < t over the rectangle's grid (mouth_mask), labels it (mouth_labeler) and
   // returns the largest component, or null when there is none.
@@ -269,17 +275,16 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   finish_aligned(img, shape, r);
 }
 
-void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r) {
-  const DetectorConfig& c = cfg;
-  const AlignModel& m = *model;
-  // The local stages refine the chosen candidate only.
-  const std::size_t g = m.global_stages();
-  if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
+namespace {
+// The face of the aligned points: their bounding box inside the image, and the points
+// themselves (r.face, r.face_centroid, r.shape); false, r untouched, when a point is not
+// finite or lies more than a frame outside the image (a model gone wrong: no face).
+bool face_from_shape(const RgbView& img, const Shape68& shape, DetectionResult& r) {
   // Every point finite and within a frame of the image (else no face: a model gone wrong).
   const double lim = 2.0 * std::max(img.width, img.height);
   for (const PointF& p : shape)
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || std::abs(p.x) > lim || std::abs(p.y) > lim)
-      return;
+      return false;
 
   // The face: the points' bounding box, inside the image.
   Bounds fb;
@@ -290,16 +295,12 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   r.face_found = true;
   r.shape_found = true;
   std::copy(shape.begin(), shape.end(), r.shape.begin());
+  return true;
+}
 
-  const ShapePoints d = derive(shape);
-  auto inside = [&](const PointF& p) {
-    return p.x >= 0.0 && p.y >= 0.0 && p.x < img.width && p.y < img.height;
-  };
-  // Nostrils out of the frame: no nostrils (and so no mouth to feed).
-  if (!inside(d.nostril_left) || !inside(d.nostril_right)) {
-    r.reason = Reason::no_nostril_pair;
-    return;
-  }
+// The nostrils and eyes of the aligned points (both inside the image), the pair's distance
+// and slope, and h_nose from the eyes.
+void nostrils_from_shape(const ShapePoints& d, DetectionResult& r) {
   r.nostrils_found = true;
   r.nostril_left = d.nostril_left;
   r.nostril_right = d.nostril_right;
@@ -320,6 +321,27 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   r.h_nose_px = (d.nostril_mid.x - (d.eye_left.x + d.eye_right.x) / 2.0) * nx +
                 (d.nostril_mid.y - (d.eye_left.y + d.eye_right.y) / 2.0) * ny;
   r.h_nose_from_eyes = true;
+}
+}  // namespace
+
+void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const AlignModel& m = *model;
+  // The local stages refine the chosen candidate only.
+  const std::size_t g = m.global_stages();
+  if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
+  if (!face_from_shape(img, shape, r)) return;
+
+  const ShapePoints d = derive(shape);
+  auto inside = [&](const PointF& p) {
+    return p.x >= 0.0 && p.y >= 0.0 && p.x < img.width && p.y < img.height;
+  };
+  // Nostrils out of the frame: no nostrils (and so no mouth to feed).
+  if (!inside(d.nostril_left) || !inside(d.nostril_right)) {
+    r.reason = Reason::no_nostril_pair;
+    return;
+  }
+  nostrils_from_shape(d, r);
   // Step 9: the eyes come close to the nostrils (the face turned down). (The thesis's other
   // cue, nostrils low in the skin rectangle, said "head down" on 8 % of upright real faces
   // with these points: measured with `evaluate --fold 0/2`, not used.)
@@ -552,40 +574,37 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   }
 }
 
-void Detector::Impl::from_component(const RgbView& img, const Blob& comp, DetectionResult& r) {
+// Step 4: 4:3 rectangle from the component (block centres), then the per-pixel second pass.
+bool Detector::Impl::face_from_component(const RgbView& img, const Blob& comp, DetectionResult& r) {
   const DetectorConfig& c = cfg;
   const double s = img.width / 640.0;
   const int B = r.block_px;
-  r.reason = Reason::no_face;
-
-  // Step 4: 4:3 rectangle from the component (block centres), then the per-pixel second pass.
   // Block (bx, by) covers pixels bx*B .. bx*B + B-1: its centre is bx*B + (B-1)/2.
   r.coarse_centroid = {comp.sum_x / comp.area * B + (B - 1) / 2.0,
                        comp.sum_y / comp.area * B + (B - 1) / 2.0};
   r.coarse_face = face_rectangle(r.coarse_centroid.x, r.coarse_centroid.y,
                                  static_cast<double>(comp.area) * B * B, c.face_aspect_w,
                                  c.face_aspect_h, img.width, img.height);
-  if (r.coarse_face.empty()) return;
+  if (r.coarse_face.empty()) return false;
   const Blob sp = skin_pass(img, frame_skin, r.coarse_face, skin_mask);
   r.face_skin_px = sp.area;
   const double min_skin = std::max(1.0, c.min_face_skin_px_at_640 * s * s);
-  if (sp.area < min_skin) return;
+  if (sp.area < min_skin) return false;
   r.face_centroid = {sp.sum_x / sp.area, sp.sum_y / sp.area};
   r.face = face_rectangle(r.face_centroid.x, r.face_centroid.y, sp.area, c.face_aspect_w,
                           c.face_aspect_h, img.width, img.height);
-  if (r.face.width < 3 || r.face.height < 3) return;
+  if (r.face.width < 3 || r.face.height < 3) return false;
   r.face_found = true;
   const int step = std::max(1, static_cast<int>(std::lround(4 * s)));
   r.skin_median_r = skin_median_r(img, r.coarse_face, skin_mask, step);
+  return true;
+}
 
-  // Step 5: row profile over the final face rectangle.
-  const int n =
-      std::max(1, static_cast<int>(std::lround(c.profile_half_window_frac * r.face.height)));
-  detail::row_profile(img, frame_skin, r.face, r.coarse_face, skin_mask, n, profile_raw, profile);
-  profile_len = static_cast<std::size_t>(r.face.height);
-
-  // Step 6: nostrils: dark mask, labelling, filters, pair score.
-  r.reason = Reason::no_nostril_pair;
+// Step 6, the dark mask: the search rectangle (the face, or the band of the nostrils), its
+// threshold t (r.dark_threshold) and the mask in `dark`.
+RectI Detector::Impl::nostril_dark_mask(const RgbView& img, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const double s = img.width / 640.0;
   RectI nrect = r.face;  // where dark components are searched
   if (c.nostril_t_quantile > 0.0 || c.nostril_local_ratio > 0.0) {
     const int bw = std::max(3, static_cast<int>(std::lround(c.nostril_band_width * r.face.width)));
@@ -611,6 +630,13 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   } else {
     dark_mask(img, nrect, r.dark_threshold, dark);
   }
+  return nrect;
+}
+
+// Step 6, the pair: labelling, filters and pair score over the mask of nrect.
+bool Detector::Impl::choose_nostrils(const RgbView& img, const RectI& nrect, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const double s = img.width / 640.0;
   nostril_labeler.label(dark, nrect.width, nrect.height);
   const double s2 = s * s;
   const int amin = std::max(1, static_cast<int>(std::lround(c.nostril_area_min_at_640 * s2)));
@@ -637,7 +663,7 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
                     r.face.y + c.pair_expected_y_frac * r.face.height};
   if (!choose_nostril_pair(cands, std::span<const float>(profile.data(), profile_len), r.face,
                            rules, pc))
-    return;
+    return false;
   r.nostrils_found = true;
   r.pair_first = pc.first;
   r.pair_second = pc.second;
@@ -648,20 +674,14 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
   r.nostril_right = r.candidates[static_cast<std::size_t>(pc.second)].centroid;
   r.nostril_centre = {(r.nostril_left.x + r.nostril_right.x) / 2.0,
                       (r.nostril_left.y + r.nostril_right.y) / 2.0};
+  return true;
+}
 
-  // h_nose: from the eyes when asked for and found, else estimated from the face height.
-  r.h_nose_px = c.h_nose_over_face_height * r.face.height;
-  if (c.eye_search) search_eyes(img, r);
-
-  // Step 9 (checked before the mouth: a hanging head reports no mouth at all).
-  const double ny_frac = (r.nostril_centre.y - r.face.y) / r.face.height;
-  if (ny_frac > c.head_down_nostril_y_frac ||
-      (r.eyes_found && r.h_nose_px < c.head_down_h_nose_frac * r.face.height)) {
-    r.head_down = true;
-    r.reason = Reason::head_down;
-    return;
-  }
-
+// Steps 7-8: the mouth search rectangle under the nostrils, its largest dark component, open
+// or closed.
+void Detector::Impl::find_mouth(const RgbView& img, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  const double s = img.width / 640.0;
   // Step 7: mouth search rectangle on the perpendicular bisector, largest dark component.
   r.mouth_searched = true;
   r.mouth_search = mouth_search_rect(r.nostril_left, r.nostril_right, r.h_nose_px,
@@ -701,6 +721,37 @@ void Detector::Impl::from_component(const RgbView& img, const Blob& comp, Detect
     r.mouth_open = r.mouth_area_norm > c.mouth_open_area_frac;
   }
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
+}
+
+void Detector::Impl::from_component(const RgbView& img, const Blob& comp, DetectionResult& r) {
+  const DetectorConfig& c = cfg;
+  r.reason = Reason::no_face;
+  if (!face_from_component(img, comp, r)) return;
+
+  // Step 5: row profile over the final face rectangle.
+  const int n =
+      std::max(1, static_cast<int>(std::lround(c.profile_half_window_frac * r.face.height)));
+  detail::row_profile(img, frame_skin, r.face, r.coarse_face, skin_mask, n, profile_raw, profile);
+  profile_len = static_cast<std::size_t>(r.face.height);
+
+  // Step 6: nostrils: dark mask, labelling, filters, pair score.
+  r.reason = Reason::no_nostril_pair;
+  const RectI nrect = nostril_dark_mask(img, r);
+  if (!choose_nostrils(img, nrect, r)) return;
+
+  // h_nose: from the eyes when asked for and found, else estimated from the face height.
+  r.h_nose_px = c.h_nose_over_face_height * r.face.height;
+  if (c.eye_search) search_eyes(img, r);
+
+  // Step 9 (checked before the mouth: a hanging head reports no mouth at all).
+  const double ny_frac = (r.nostril_centre.y - r.face.y) / r.face.height;
+  if (ny_frac > c.head_down_nostril_y_frac ||
+      (r.eyes_found && r.h_nose_px < c.head_down_h_nose_frac * r.face.height)) {
+    r.head_down = true;
+    r.reason = Reason::head_down;
+    return;
+  }
+  find_mouth(img, r);
 }
 
 Detector::Detector(const DetectorConfig& config) {
