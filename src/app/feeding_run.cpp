@@ -302,6 +302,14 @@ class FeedingRun {
   void send(const arm::ServoCounts& counts, double t);
   void note_truth(const io::StereoFrame& f);
   void note_transition(const control::Event& e);
+  // Its parts: a safety event that repeats the last one on the next frames (merged into it:
+  // true), a new one (with the moment the truth showed it, and its thumbnails in the report),
+  // the bites' records.
+  bool repeats_last_safety(const control::Event& e);
+  void note_safety(const control::Event& e);
+  double safety_shown_s(const control::Event& e) const;
+  void report_safety(const SafetyRecord& s);
+  void note_bite(const control::Event& e);
   void note_tip(double t);
   void publish(const io::StereoFrame& f, const control::PairObservation& po,
                const vision::DetectionResult& dl, const vision::DetectionResult& dr,
@@ -317,6 +325,12 @@ class FeedingRun {
   void update_spoon();
   void mask_spoon(control::ViewFeatures& left, control::ViewFeatures& right) const;
   json summary_json(double t_end);
+  // Its parts: the bites, the safety events, the stage times' percentiles, the servo link
+  // (which adds the board's positions outside the limits to outside_limits_).
+  json bites_json() const;
+  json safety_json() const;
+  json stage_times_json() const;
+  json servo_json();
   void log(const json& j) { events_ << j.dump() << '\n'; }
 
   RunOptions opt_;
@@ -688,85 +702,110 @@ bool is_safety(Trigger t) {
 }
 
 void FeedingRun::note_transition(const control::Event& e) {
-  const double t = e.t_s;
   const bool closing_fault =
       e.trigger == Trigger::mouth_closed_confirmed &&
       (e.from == State::approaching || e.from == State::pausing || e.from == State::entering);
   if (is_safety(e.trigger) || closing_fault) {
-    if (!safety_.empty() && safety_.back().trigger == e.trigger && safety_.back().from == e.from &&
-        e.from == e.to && t - safety_.back().last_t_s < 0.25) {
-      safety_.back().last_t_s = t;  // the same refusal again on the next frames: one event
-      ++safety_.back().repeats;
-      return;
-    }
-    SafetyRecord s;
-    s.last_t_s = t;
-    s.t_s = t;
-    s.frame = frame_index_;
-    s.trigger = e.trigger;
-    s.from = e.from;
-    s.to = e.to;
-    for (const control::Transition& tr : control::transition_table())
-      if (tr.from == e.from && tr.trigger == e.trigger) s.outcome = tr.outcome;
-    if (e.kind == control::EventKind::target_refused) s.outcome = control::Outcome::stay;
-    auto recent = [t](double at) { return at >= 0 && at <= t + 1e-9 && t - at < 1.5 ? at : -1.0; };
-    // The frame that shows it: the truth's first sign of a fault (whichever rule perception
-    // caught it by), else the trigger's own moment.
-    const double truth_fault = std::max(
-        {recent(truth_.face_lost_at), recent(truth_.corrupt_at), recent(truth_.head_down_at)});
-    switch (e.trigger) {
-      case Trigger::face_lost:
-        s.shown_s = std::max(recent(truth_.face_lost_at), recent(truth_.corrupt_at));
-        if (s.shown_s < 0) s.shown_s = perception_no_face_t_;
-        break;
-      case Trigger::head_down:
-        s.shown_s = recent(truth_.head_down_at);
-        if (s.shown_s < 0) s.shown_s = perception_head_down_t_;
-        break;
-      case Trigger::head_moved:
-        s.shown_s = moved_shown_s_ >= 0 ? moved_shown_s_ : t;
-        break;
-      case Trigger::out_of_plane:
-        s.shown_s = e.from == State::waiting ? t : truth_fault;
-        break;
-      case Trigger::camera_stale:
-        s.shown_s = stale_shown_s_;
-        break;
-      case Trigger::servo_fault:
-        s.shown_s = fault_cmd_s_;
-        break;
-      case Trigger::cmd_estop:
-        s.shown_s = estop_s_ >= 0 ? estop_s_ : t;
-        break;
-      case Trigger::mouth_closed_confirmed:
-        s.shown_s = recent(truth_.closed_at);
-        break;
-      default:
-        s.shown_s = t;
-        break;
-    }
-    if (s.shown_s < 0) s.shown_s = truth_fault >= 0 ? truth_fault : t;
-    if (s.outcome == control::Outcome::hold || s.outcome == control::Outcome::stay) {
-      s.response_s = (s.outcome == control::Outcome::hold) ? std::max(t, last_command_t_) : t;
-    } else {
-      s.response_pending = true;
-    }
-    safety_.push_back(s);
-    if (report_) {
-      ReportSafety rs;
-      rs.t_s = s.t_s;
-      rs.frame = s.frame;
-      if (report_->safety.size() < 24) {                        // thumbnails of the first 24 events
-        for (std::size_t k = 0; k < thumb_ring_.size(); ++k) {  // the ring, oldest first
-          const std::size_t slot = (thumb_next_ + k) % thumb_ring_.size();
-          if (thumb_ring_[slot].frame >= 0) rs.thumbs.push_back(encode_thumb(slot));
-        }
-        rs.thumbs_after_wanted = 2;
-      }
-      report_->safety.push_back(std::move(rs));
-    }
+    if (repeats_last_safety(e)) return;
+    note_safety(e);
   }
   if (e.kind != control::EventKind::transition) return;
+  note_bite(e);
+}
+
+bool FeedingRun::repeats_last_safety(const control::Event& e) {
+  const double t = e.t_s;
+  if (!safety_.empty() && safety_.back().trigger == e.trigger && safety_.back().from == e.from &&
+      e.from == e.to && t - safety_.back().last_t_s < 0.25) {
+    safety_.back().last_t_s = t;  // the same refusal again on the next frames: one event
+    ++safety_.back().repeats;
+    return true;
+  }
+  return false;
+}
+
+void FeedingRun::note_safety(const control::Event& e) {
+  const double t = e.t_s;
+  SafetyRecord s;
+  s.last_t_s = t;
+  s.t_s = t;
+  s.frame = frame_index_;
+  s.trigger = e.trigger;
+  s.from = e.from;
+  s.to = e.to;
+  for (const control::Transition& tr : control::transition_table())
+    if (tr.from == e.from && tr.trigger == e.trigger) s.outcome = tr.outcome;
+  if (e.kind == control::EventKind::target_refused) s.outcome = control::Outcome::stay;
+  s.shown_s = safety_shown_s(e);
+  if (s.outcome == control::Outcome::hold || s.outcome == control::Outcome::stay) {
+    s.response_s = (s.outcome == control::Outcome::hold) ? std::max(t, last_command_t_) : t;
+  } else {
+    s.response_pending = true;
+  }
+  safety_.push_back(s);
+  report_safety(s);
+}
+
+double FeedingRun::safety_shown_s(const control::Event& e) const {
+  const double t = e.t_s;
+  double shown = -1;
+  auto recent = [t](double at) { return at >= 0 && at <= t + 1e-9 && t - at < 1.5 ? at : -1.0; };
+  // The frame that shows it: the truth's first sign of a fault (whichever rule perception
+  // caught it by), else the trigger's own moment.
+  const double truth_fault = std::max(
+      {recent(truth_.face_lost_at), recent(truth_.corrupt_at), recent(truth_.head_down_at)});
+  switch (e.trigger) {
+    case Trigger::face_lost:
+      shown = std::max(recent(truth_.face_lost_at), recent(truth_.corrupt_at));
+      if (shown < 0) shown = perception_no_face_t_;
+      break;
+    case Trigger::head_down:
+      shown = recent(truth_.head_down_at);
+      if (shown < 0) shown = perception_head_down_t_;
+      break;
+    case Trigger::head_moved:
+      shown = moved_shown_s_ >= 0 ? moved_shown_s_ : t;
+      break;
+    case Trigger::out_of_plane:
+      shown = e.from == State::waiting ? t : truth_fault;
+      break;
+    case Trigger::camera_stale:
+      shown = stale_shown_s_;
+      break;
+    case Trigger::servo_fault:
+      shown = fault_cmd_s_;
+      break;
+    case Trigger::cmd_estop:
+      shown = estop_s_ >= 0 ? estop_s_ : t;
+      break;
+    case Trigger::mouth_closed_confirmed:
+      shown = recent(truth_.closed_at);
+      break;
+    default:
+      shown = t;
+      break;
+  }
+  if (shown < 0) shown = truth_fault >= 0 ? truth_fault : t;
+  return shown;
+}
+
+void FeedingRun::report_safety(const SafetyRecord& s) {
+  if (!report_) return;
+  ReportSafety rs;
+  rs.t_s = s.t_s;
+  rs.frame = s.frame;
+  if (report_->safety.size() < 24) {                        // thumbnails of the first 24 events
+    for (std::size_t k = 0; k < thumb_ring_.size(); ++k) {  // the ring, oldest first
+      const std::size_t slot = (thumb_next_ + k) % thumb_ring_.size();
+      if (thumb_ring_[slot].frame >= 0) rs.thumbs.push_back(encode_thumb(slot));
+    }
+    rs.thumbs_after_wanted = 2;
+  }
+  report_->safety.push_back(std::move(rs));
+}
+
+void FeedingRun::note_bite(const control::Event& e) {
+  const double t = e.t_s;
   // Bites: an approach starts one; the standoff and entry errors and reaction times fill it.
   if (e.to == State::approaching && e.from == State::waiting) {
     BiteRecord b;
@@ -1282,18 +1321,7 @@ void FeedingRun::status_line(double t, bool final_line) {
   if (final_line) std::fputc('\n', stderr);
 }
 
-json FeedingRun::summary_json(double t_end) {
-  json j;
-  j["source"] = source_->describe();
-  j["servo"] = port_->name() + (board_ ? " (simulated board)" : "");
-  j["duration_s"] = t_end;
-  j["bites_completed"] = controller_->bites_completed();
-  j["final_state"] = std::string(control::to_string(controller_->state()));
-  j["baseline"] = {{"learned", controller_->baseline().learned},
-                   {"closed", controller_->baseline().closed},
-                   {"open", controller_->baseline().open},
-                   {"open_on", controller_->baseline().open_on},
-                   {"open_off", controller_->baseline().open_off}};
+json FeedingRun::bites_json() const {
   json bites = json::array();
   for (const BiteRecord& b : bites_) {
     auto known = [](bool ok, double v) { return ok ? json(v) : json(nullptr); };
@@ -1312,7 +1340,10 @@ json FeedingRun::summary_json(double t_end) {
          {"close_reaction_ms", known(b.withdraw_cmd_s >= 0 && b.close_truth_s >= 0,
                                      (b.withdraw_cmd_s - b.close_truth_s) * 1e3)}});
   }
-  j["bites"] = bites;
+  return bites;
+}
+
+json FeedingRun::safety_json() const {
   json safety = json::array();
   for (const SafetyRecord& s : safety_) {
     safety.push_back(
@@ -1327,12 +1358,10 @@ json FeedingRun::summary_json(double t_end) {
          {"repeats", s.repeats},
          {"reaction_ms", s.response_s >= 0 ? (s.response_s - s.shown_s) * 1e3 : -1.0}});
   }
-  j["safety_events"] = safety;
-  j["targets_refused"] = refusals_;
-  j["frames"] = {{"seen", frames_seen_},
-                 {"processed", frames_processed_},
-                 {"dropped_busy", frames_dropped_},
-                 {"lost_by_source", frames_without_pair_}};
+  return safety;
+}
+
+json FeedingRun::stage_times_json() const {
   json stages;
   auto pct = [](const TimeHistogram& h) {
     return json{{"p50", h.percentile(0.5)},
@@ -1343,18 +1372,45 @@ json FeedingRun::summary_json(double t_end) {
   const char* names[] = {"detect_left_ms", "detect_right_ms", "observe_ms", "control_ms",
                          "frame_to_command_ms"};
   for (std::size_t k = 0; k < stage_hist_.size(); ++k) stages[names[k]] = pct(stage_hist_[k]);
-  j["stage_times"] = stages;
-  j["servo"] = {{"port", port_->name()},
+  return stages;
+}
+
+json FeedingRun::servo_json() {
+  json servo = {{"port", port_->name()},
                 {"simulated", board_ != nullptr},
                 {"commands", commands_sent_},
                 {"failed_commands", command_faults_},
                 {"outside_limits_sent", outside_limits_}};
   if (board_) {
     const int outside = board_outside_.load();
-    j["servo"]["board_frames_received"] = board_->frames_received();
-    j["servo"]["board_positions_outside_limits"] = outside;
+    servo["board_frames_received"] = board_->frames_received();
+    servo["board_positions_outside_limits"] = outside;
     outside_limits_ += outside;
   }
+  return servo;
+}
+
+json FeedingRun::summary_json(double t_end) {
+  json j;
+  j["source"] = source_->describe();
+  j["servo"] = port_->name() + (board_ ? " (simulated board)" : "");
+  j["duration_s"] = t_end;
+  j["bites_completed"] = controller_->bites_completed();
+  j["final_state"] = std::string(control::to_string(controller_->state()));
+  j["baseline"] = {{"learned", controller_->baseline().learned},
+                   {"closed", controller_->baseline().closed},
+                   {"open", controller_->baseline().open},
+                   {"open_on", controller_->baseline().open_on},
+                   {"open_off", controller_->baseline().open_off}};
+  j["bites"] = bites_json();
+  j["safety_events"] = safety_json();
+  j["targets_refused"] = refusals_;
+  j["frames"] = {{"seen", frames_seen_},
+                 {"processed", frames_processed_},
+                 {"dropped_busy", frames_dropped_},
+                 {"lost_by_source", frames_without_pair_}};
+  j["stage_times"] = stage_times_json();
+  j["servo"] = servo_json();
   if (video_)
     j["video"] = {{"path", video_->path()},
                   {"frames_written", video_->written()},
