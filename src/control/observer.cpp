@@ -332,6 +332,73 @@ void Observer::reset() {
   have_opening_ = false;
 }
 
+std::optional<stereo::Point3Mm> Observer::measure(const Refined::Pairs& pairs, int n, double limit,
+                                                  const stereo::StereoModel& model,
+                                                  PairObservation& out) const {
+  stereo::Point3Mm q{0, 0, 0};
+  for (int k = 0; k < n; ++k) {
+    const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
+    const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
+    out.epipolar_px = m.epipolar_px;
+    if (!m.ok()) {
+      out.verdict = PairVerdict::no_triangulation;
+      return std::nullopt;
+    }
+    if (m.epipolar_px > limit) {
+      out.verdict = PairVerdict::epipolar_mismatch;
+      return std::nullopt;
+    }
+    q.x_mm += m.point_rig_mm.x_mm / n;
+    q.y_mm += m.point_rig_mm.y_mm / n;
+    q.z_mm += m.point_rig_mm.z_mm / n;
+  }
+  if (q.z_mm < config_.min_depth_mm || q.z_mm > config_.max_depth_mm) {
+    out.verdict = PairVerdict::implausible_depth;
+    return std::nullopt;
+  }
+  return q;
+}
+
+std::optional<stereo::Point3Mm> Observer::measure_nostrils(const ViewFeatures& left,
+                                                           const ViewFeatures& right,
+                                                           const stereo::StereoModel& model,
+                                                           PairObservation& out) const {
+  std::optional<stereo::Point3Mm> nostrils;
+  if (config_.anchor_to_nostrils) {
+    // One direction is enough here: the nostrils anchor the head's motion; the mouth's own
+    // offset from them carries both views' average.
+    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2, 1);
+    if (nr.n > 0) nostrils = measure(nr.pairs, nr.n, config_.max_epipolar_px, model, out);
+    if (!nostrils && out.verdict == PairVerdict::implausible_depth) return std::nullopt;
+  }
+  if (!nostrils) {
+    const Refined::Pairs detected{{{left.nostrils, right.nostrils}, {}}};
+    nostrils = measure(detected, 1, config_.max_epipolar_unrefined_px, model, out);
+  }
+  return nostrils;
+}
+
+Observer::MouthMeasurement Observer::measure_mouth(const ViewFeatures& left,
+                                                   const ViewFeatures& right,
+                                                   const stereo::StereoModel& model,
+                                                   PairObservation& out) const {
+  // The mouth pair(s) to triangulate: each view's mouth matched into the other view (both
+  // directions, so neither detector's bias dominates), else the detectors' own points.
+  Refined mouth = refine(left, right, &ViewFeatures::mouth, 0.6, 0.25);
+  out.match_score = mouth.score;
+  out.refined = mouth.n > 0;
+  std::optional<stereo::Point3Mm> measured;
+  if (mouth.n > 0) measured = measure(mouth.pairs, mouth.n, config_.max_epipolar_px, model, out);
+  if (!measured) {  // no (consistent) match, e.g. the spoon covers the mouth: the detectors' points
+    out.refined = false;
+    const Refined::Pairs detected{{{left.mouth, right.mouth}, {}}};
+    measured = measure(detected, 1, config_.max_epipolar_unrefined_px, model, out);
+  }
+  if (measured && out.refined) measured->z_mm -= config_.mouth_depth_offset_mm;
+  const bool clean = measured && out.refined && mouth.valid_fraction >= 0.95;
+  return {measured, clean};
+}
+
 PairObservation Observer::update(double t_s, const ViewFeatures& left, const ViewFeatures& right,
                                  const stereo::StereoModel& model) {
   PairObservation out;
@@ -344,64 +411,10 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
   // The face is one face in both views when its nostrils (which the spoon never covers) agree
   // with the epipolar geometry at a plausible depth: matched from one view into the other, or
   // else the detectors' own nostril points (within the looser limit).
-  // Triangulates pairs[0 .. n): each must agree with the epipolar geometry within `limit`, their
-  // mean must lie at a plausible depth; else the verdict says why and nothing is returned.
-  auto measure = [&](const Refined::Pairs& pairs, int n,
-                     double limit) -> std::optional<stereo::Point3Mm> {
-    stereo::Point3Mm q{0, 0, 0};
-    for (int k = 0; k < n; ++k) {
-      const auto& [l, r] = pairs[static_cast<std::size_t>(k)];
-      const stereo::StereoMeasurement m = model.triangulate(px(l), px(r));
-      out.epipolar_px = m.epipolar_px;
-      if (!m.ok()) {
-        out.verdict = PairVerdict::no_triangulation;
-        return std::nullopt;
-      }
-      if (m.epipolar_px > limit) {
-        out.verdict = PairVerdict::epipolar_mismatch;
-        return std::nullopt;
-      }
-      q.x_mm += m.point_rig_mm.x_mm / n;
-      q.y_mm += m.point_rig_mm.y_mm / n;
-      q.z_mm += m.point_rig_mm.z_mm / n;
-    }
-    if (q.z_mm < config_.min_depth_mm || q.z_mm > config_.max_depth_mm) {
-      out.verdict = PairVerdict::implausible_depth;
-      return std::nullopt;
-    }
-    return q;
-  };
-  // The face is one face in both views when its nostrils (which the spoon never covers) agree
-  // with the epipolar geometry at a plausible depth: matched from one view into the other, or
-  // else the detectors' own nostril points (within the looser limit).
-  std::optional<stereo::Point3Mm> nostrils;
-  if (config_.anchor_to_nostrils) {
-    // One direction is enough here: the nostrils anchor the head's motion; the mouth's own
-    // offset from them carries both views' average.
-    const Refined nr = refine(left, right, &ViewFeatures::nostrils, 0.45, 0.2, 1);
-    if (nr.n > 0) nostrils = measure(nr.pairs, nr.n, config_.max_epipolar_px);
-    if (!nostrils && out.verdict == PairVerdict::implausible_depth) return out;
-  }
-  if (!nostrils) {
-    const Refined::Pairs detected{{{left.nostrils, right.nostrils}, {}}};
-    nostrils = measure(detected, 1, config_.max_epipolar_unrefined_px);
-    if (!nostrils) return out;
-  }
+  const std::optional<stereo::Point3Mm> nostrils = measure_nostrils(left, right, model, out);
+  if (!nostrils) return out;
   out.obs.face = true;
-  // The mouth pair(s) to triangulate: each view's mouth matched into the other view (both
-  // directions, so neither detector's bias dominates), else the detectors' own points.
-  Refined mouth = refine(left, right, &ViewFeatures::mouth, 0.6, 0.25);
-  out.match_score = mouth.score;
-  out.refined = mouth.n > 0;
-  std::optional<stereo::Point3Mm> measured;
-  if (mouth.n > 0) measured = measure(mouth.pairs, mouth.n, config_.max_epipolar_px);
-  if (!measured) {  // no (consistent) match, e.g. the spoon covers the mouth: the detectors' points
-    out.refined = false;
-    const Refined::Pairs detected{{{left.mouth, right.mouth}, {}}};
-    measured = measure(detected, 1, config_.max_epipolar_unrefined_px);
-  }
-  if (measured && out.refined) measured->z_mm -= config_.mouth_depth_offset_mm;
-  const bool clean = measured && out.refined && mouth.valid_fraction >= 0.95;
+  const auto [measured, clean] = measure_mouth(left, right, model, out);
   // Without both images there is no matching: the detectors' points are all there is.
   const bool matching = config_.refine_match && left.image != nullptr && right.image != nullptr;
   const bool anchored = config_.anchor_to_nostrils && matching;

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <utility>
@@ -143,6 +144,24 @@ class Observer {
   Refined refine(const ViewFeatures& left, const ViewFeatures& right,
                  vision::PointF ViewFeatures::*point, double half_w_frac, double half_h_frac,
                  int directions = 2) const;
+  // The mean of the triangulated pairs[0 .. n), each within `limit` of the epipolar geometry,
+  // at a plausible depth; else none, and out.verdict says why (out.epipolar_px: the last pair's).
+  std::optional<stereo::Point3Mm> measure(const Refined::Pairs& pairs, int n, double limit,
+                                          const stereo::StereoModel& model,
+                                          PairObservation& out) const;
+  // The nostrils in 3D: matched from one view into the other (anchor_to_nostrils), else the
+  // detectors' own points (within the looser limit); none when neither agrees.
+  std::optional<stereo::Point3Mm> measure_nostrils(const ViewFeatures& left,
+                                                   const ViewFeatures& right,
+                                                   const stereo::StereoModel& model,
+                                                   PairObservation& out) const;
+  struct MouthMeasurement {
+    std::optional<stereo::Point3Mm> mouth_mm;  ///< the mouth in 3D (rig frame), if measured
+    bool clean = false;  ///< from a patch match with (almost) every pixel unmasked
+  };
+  // The mouth in 3D: each view's mouth matched into the other, else the detectors' points.
+  MouthMeasurement measure_mouth(const ViewFeatures& left, const ViewFeatures& right,
+                                 const stereo::StereoModel& model, PairObservation& out) const;
   void filter_position(double t_s, const stereo::Point3Mm& p);
   void filter_offset(double t_s, const stereo::Point3Mm& d);
   void filter_opening(double t_s, const ViewFeatures& left, const ViewFeatures& right,
