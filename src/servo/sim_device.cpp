@@ -409,33 +409,102 @@ std::optional<Bytes> SimDevice::read_ram(int address, int n, double now,
   return data;
 }
 
+namespace {
+// The ICS numbers of the 40-bit servo mask at p[at ..].
+std::vector<int> mask_nos(const Bytes& p, std::size_t at) {
+  std::vector<int> nos;
+  for (int n = 0; n < 40; ++n)
+    if (p[at + static_cast<std::size_t>(n / 8)] & (1u << (n % 8))) nos.push_back(n);
+  return nos;
+}
+}  // namespace
+
+SimDevice::Servo* SimDevice::rcb4_servo(int ics_no) {
+  if (ics_no % 2 != config_.rcb4_sio - 1) return nullptr;
+  Servo* s = find(ics_no / 2);
+  return s && !dead(s->id) ? s : nullptr;
+}
+
+void SimDevice::rcb4_apply(Servo& s, int value, int frames, double now) {
+  if (value == rcb4::kFreeValue) {
+    s.from = s.to = s.at(now);
+    s.free = true;
+  } else if (value == rcb4::kHoldValue) {
+    move_to(s, static_cast<int>(std::lround(s.at(now))), now, 0);
+  } else {
+    move_to(s, value, now, frames * config_.rcb4_cycle_ms / 1000.0);
+  }
+}
+
+bool SimDevice::rcb4_move_several(std::uint8_t cmd, const Bytes& p, double now, int* addressed) {
+  if (p.size() < 5) return false;
+  const auto nos = mask_nos(p, 0);
+  const std::size_t per = cmd == 0x10 ? 2 : 3;
+  const std::size_t head = cmd == 0x10 ? 6 : 5;
+  if (nos.empty() || p.size() != head + per * nos.size() || (cmd == 0x10 && p[5] == 0))
+    return false;
+  std::vector<Servo*> ss;
+  for (int n : nos) {
+    Servo* s = rcb4_servo(n);
+    if (!s) {
+      *addressed = n / 2;
+      return false;
+    }
+    ss.push_back(s);
+  }
+  for (std::size_t i = 0; i < nos.size(); ++i) {
+    const std::size_t at = head + per * i;
+    const int frames = cmd == 0x10 ? p[5] : p[at];
+    const std::size_t lo = cmd == 0x10 ? at : at + 1;
+    if (frames == 0) return false;
+    rcb4_apply(*ss[i], p[lo] | (p[lo + 1] << 8), frames, now);
+  }
+  return true;
+}
+
+bool SimDevice::rcb4_set_parameter(const Bytes& p) {
+  if (p.size() < 6) return false;
+  const auto nos = mask_nos(p, 0);
+  const int sub = p[5];
+  if (nos.empty() || p.size() != 6 + nos.size() || (sub != 1 && sub != 2)) return false;
+  for (std::size_t i = 0; i < nos.size(); ++i) {
+    Servo* s = rcb4_servo(nos[i]);
+    const int v = p[6 + i];
+    if (!s || v < 1 || v > 127) return false;
+    (sub == 1 ? s->stretch : s->speed) = v;
+  }
+  return true;
+}
+
+Bytes SimDevice::rcb4_memory(const Bytes& p, double now, const Bytes& ack, const Bytes& nak) {
+  if (p.empty()) return nak;
+  bool missing = false;
+  if (p[0] == rcb4::kRamToCom && p.size() == 7 && p[1] == 0 && p[2] == 0 && p[3] == 0) {
+    auto d = read_ram(p[4] | (p[5] << 8), p[6], now, &missing);
+    if (!d || missing || p[6] == 0) return nak;
+    return rcb4::make_packet(0x00, *d);
+  }
+  if (p[0] == rcb4::kDeviceToCom && p.size() == 7 && p[4] < rcb4::kServoBlockSize &&
+      p[5] <= rcb4::kMaxIcsNo && p[6] >= 1 && p[4] + p[6] <= rcb4::kServoBlockSize) {
+    auto d = read_ram(rcb4::servo_ram_address(p[5], p[4]), p[6], now, &missing);
+    if (!d || missing) return nak;
+    return rcb4::make_packet(0x00, *d);
+  }
+  if (p[0] == rcb4::kComToRam && p.size() >= 5 && p[3] == 0) {
+    const std::size_t a = p[1] | (p[2] << 8);
+    if (a + (p.size() - 4) > ram_.size()) return nak;
+    std::copy(p.begin() + 4, p.end(), ram_.begin() + static_cast<std::ptrdiff_t>(a));
+    return ack;
+  }
+  return nak;
+}
+
 std::optional<Bytes> SimDevice::handle_rcb4(const Bytes& f, double now, int* addressed) {
   const std::uint8_t cmd = f[1];
   const Bytes nak = rcb4::make_packet(cmd, {rcb4::kNak});
   const Bytes ack = rcb4::make_packet(cmd, {rcb4::kAck});
   if (rcb4::checksum(f.data(), f.size() - 1) != f.back()) return nak;
   const Bytes p(f.begin() + 2, f.end() - 1);
-  auto servo_of = [&](int ics_no) -> Servo* {
-    if (ics_no % 2 != config_.rcb4_sio - 1) return nullptr;
-    Servo* s = find(ics_no / 2);
-    return s && !dead(s->id) ? s : nullptr;
-  };
-  auto apply = [&](Servo& s, int value, int frames) {
-    if (value == rcb4::kFreeValue) {
-      s.from = s.to = s.at(now);
-      s.free = true;
-    } else if (value == rcb4::kHoldValue) {
-      move_to(s, static_cast<int>(std::lround(s.at(now))), now, 0);
-    } else {
-      move_to(s, value, now, frames * config_.rcb4_cycle_ms / 1000.0);
-    }
-  };
-  auto mask_nos = [&](std::size_t at) {
-    std::vector<int> nos;
-    for (int n = 0; n < 40; ++n)
-      if (p[at + static_cast<std::size_t>(n / 8)] & (1u << (n % 8))) nos.push_back(n);
-    return nos;
-  };
   switch (cmd) {
     case 0xFE:
       return p.empty() || p == Bytes{rcb4::kAck}
@@ -449,73 +518,19 @@ std::optional<Bytes> SimDevice::handle_rcb4(const Bytes& f, double now, int* add
     }
     case 0x0F: {
       if (p.size() != 4 || p[1] == 0) return nak;
-      Servo* s = servo_of(p[0] & 0x7F);
+      Servo* s = rcb4_servo(p[0] & 0x7F);
       *addressed = (p[0] & 0x7F) / 2;
       if (!s) return nak;
-      apply(*s, p[2] | (p[3] << 8), p[1]);
+      rcb4_apply(*s, p[2] | (p[3] << 8), p[1], now);
       return ack;
     }
     case 0x10:
-    case 0x11: {
-      if (p.size() < 5) return nak;
-      const auto nos = mask_nos(0);
-      const std::size_t per = cmd == 0x10 ? 2 : 3;
-      const std::size_t head = cmd == 0x10 ? 6 : 5;
-      if (nos.empty() || p.size() != head + per * nos.size() || (cmd == 0x10 && p[5] == 0))
-        return nak;
-      std::vector<Servo*> ss;
-      for (int n : nos) {
-        Servo* s = servo_of(n);
-        if (!s) {
-          *addressed = n / 2;
-          return nak;
-        }
-        ss.push_back(s);
-      }
-      for (std::size_t i = 0; i < nos.size(); ++i) {
-        const std::size_t at = head + per * i;
-        const int frames = cmd == 0x10 ? p[5] : p[at];
-        const std::size_t lo = cmd == 0x10 ? at : at + 1;
-        if (frames == 0) return nak;
-        apply(*ss[i], p[lo] | (p[lo + 1] << 8), frames);
-      }
-      return ack;
-    }
-    case 0x12: {
-      if (p.size() < 6) return nak;
-      const auto nos = mask_nos(0);
-      const int sub = p[5];
-      if (nos.empty() || p.size() != 6 + nos.size() || (sub != 1 && sub != 2)) return nak;
-      for (std::size_t i = 0; i < nos.size(); ++i) {
-        Servo* s = servo_of(nos[i]);
-        const int v = p[6 + i];
-        if (!s || v < 1 || v > 127) return nak;
-        (sub == 1 ? s->stretch : s->speed) = v;
-      }
-      return ack;
-    }
-    case 0x00: {
-      if (p.empty()) return nak;
-      bool missing = false;
-      if (p[0] == rcb4::kRamToCom && p.size() == 7 && p[1] == 0 && p[2] == 0 && p[3] == 0) {
-        auto d = read_ram(p[4] | (p[5] << 8), p[6], now, &missing);
-        if (!d || missing || p[6] == 0) return nak;
-        return rcb4::make_packet(0x00, *d);
-      }
-      if (p[0] == rcb4::kDeviceToCom && p.size() == 7 && p[4] < rcb4::kServoBlockSize &&
-          p[5] <= rcb4::kMaxIcsNo && p[6] >= 1 && p[4] + p[6] <= rcb4::kServoBlockSize) {
-        auto d = read_ram(rcb4::servo_ram_address(p[5], p[4]), p[6], now, &missing);
-        if (!d || missing) return nak;
-        return rcb4::make_packet(0x00, *d);
-      }
-      if (p[0] == rcb4::kComToRam && p.size() >= 5 && p[3] == 0) {
-        const std::size_t a = p[1] | (p[2] << 8);
-        if (a + (p.size() - 4) > ram_.size()) return nak;
-        std::copy(p.begin() + 4, p.end(), ram_.begin() + static_cast<std::ptrdiff_t>(a));
-        return ack;
-      }
-      return nak;
-    }
+    case 0x11:
+      return rcb4_move_several(cmd, p, now, addressed) ? ack : nak;
+    case 0x12:
+      return rcb4_set_parameter(p) ? ack : nak;
+    case 0x00:
+      return rcb4_memory(p, now, ack, nak);
     case 0x0B:
     case 0x0C:
       return p.size() == 4 ? ack : nak;  // no motion programs in the simulator

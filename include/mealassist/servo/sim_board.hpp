@@ -105,6 +105,15 @@ class SimDevice {
   void move_to(Servo& s, int counts, double now, double duration_s);
   std::optional<Bytes> handle_ics(const Bytes& f, double now, int* replier);
   std::optional<Bytes> handle_rcb4(const Bytes& f, double now, int* addressed);
+  // handle_rcb4's parts: the servo on ICS number ics_no (null: none, or dead); a position,
+  // free or hold value applied over `frames` cycles; the multi-servo moves 0x10 / 0x11 and the
+  // parameter write 0x12 on the payload p (true: ack; *addressed names a missing servo); the
+  // memory commands 0x00 (the reply).
+  Servo* rcb4_servo(int ics_no);
+  void rcb4_apply(Servo& s, int value, int frames, double now);
+  bool rcb4_move_several(std::uint8_t cmd, const Bytes& p, double now, int* addressed);
+  bool rcb4_set_parameter(const Bytes& p);
+  Bytes rcb4_memory(const Bytes& p, double now, const Bytes& ack, const Bytes& nak);
   std::optional<Bytes> read_ram(int address, int n, double now, bool* touches_dead) const;
   std::size_t ics_frame_length() const;
   std::vector<Output> apply_faults(std::optional<Bytes> reply, int servo, double now,
