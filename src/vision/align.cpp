@@ -113,6 +113,8 @@ void AlignScratch::reserve(const AlignModel& m) {
   if (feat.size() < pool) feat.resize(pool);
 }
 
+// long function: one AVX2+FMA clone (MA_CLONES) of the whole descriptor; its passes share the
+// clone's vector code and rounding, which helpers outside the clone would not.
 MA_CLONES bool window_descriptor(const RgbView& img, const Window& w, const HogSpec& spec,
                                  AlignScratch& s, std::span<float> out) noexcept {
   const int n = spec.patch, C = spec.cells(), nb = spec.bins;
@@ -550,6 +552,58 @@ class Reader {
   std::span<const std::byte> b_;
   std::size_t pos_ = 0;
 };
+
+// One level of the tree cascade: its feature pixels, trees (splits) and leaves.
+ErtLevel read_ert_level(Reader& r) {
+  ErtLevel lv;
+  const auto pool = r.i32("feature pixel count");
+  if (pool < 2 || pool > 4096)
+    Reader::fail("feature pixel count " + std::to_string(pool) + " is not 2..4096");
+  if (r.left() / 12 < static_cast<std::size_t>(pool))
+    Reader::fail("truncated at the feature pixels");
+  for (int i = 0; i < pool; ++i) {
+    const auto a = r.i32("feature anchor");
+    if (a < 0 || a >= kShapePoints)
+      Reader::fail("feature anchor " + std::to_string(a) + " is not 0..67");
+    lv.anchor.push_back(static_cast<std::uint8_t>(a));
+    const double dx = r.f32("feature offset"), dy = r.f32("feature offset");
+    lv.delta.push_back({dx, dy});
+  }
+  const auto trees = r.i32("tree count");
+  lv.depth = r.i32("tree depth");
+  if (trees < 1 || trees > 10000 || lv.depth < 1 || lv.depth > 8)
+    Reader::fail("tree count " + std::to_string(trees) + " / depth " + std::to_string(lv.depth) +
+                 " is not 1..10000 / 1..8");
+  const std::size_t per = (std::size_t{1} << lv.depth) - 1;
+  const std::size_t leaf_len = (per + 1) * 2 * kShapePoints;
+  const std::size_t nt = static_cast<std::size_t>(trees);
+  if (r.left() / 12 / per < nt) Reader::fail("truncated at the tree splits");  // before allocating
+  lv.splits.resize(nt * per);
+  for (ErtSplit& sp : lv.splits) {
+    const auto a = r.i32("split pixel"), b = r.i32("split pixel");
+    if (a < 0 || b < 0 || a >= pool || b >= pool)
+      Reader::fail("split pixel index out of the feature pixels");
+    sp.a = static_cast<std::uint16_t>(a);
+    sp.b = static_cast<std::uint16_t>(b);
+    sp.thresh = static_cast<float>(r.f32("split threshold"));
+  }
+  lv.leaf_scale = static_cast<float>(r.f32("leaf scale"));
+  if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
+  if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
+  lv.leaves.resize(nt * leaf_len);
+  for (std::int16_t& q : lv.leaves) q = r.i16("leaf");
+  return lv;
+}
+
+// The tree cascade (file version 3): its mean shape and levels.
+void read_trees(Reader& r, AlignModel& m) {
+  const auto levels = r.i32("tree level count");
+  if (levels < 0 || levels > 32)
+    Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
+  if (levels > 0)
+    for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
+  for (int l = 0; l < levels; ++l) m.ert.push_back(read_ert_level(r));
+}
 }  // namespace
 
 std::vector<std::byte> AlignModel::serialize() const {
@@ -667,54 +721,7 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   }
   m.open = r.map("open score", open_input_length(m) + 1, 1);
   m.open_threshold = r.f32("open threshold");
-  {
-    const auto levels = r.i32("tree level count");
-    if (levels < 0 || levels > 32)
-      Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
-    if (levels > 0)
-      for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
-    for (int l = 0; l < levels; ++l) {
-      ErtLevel lv;
-      const auto pool = r.i32("feature pixel count");
-      if (pool < 2 || pool > 4096)
-        Reader::fail("feature pixel count " + std::to_string(pool) + " is not 2..4096");
-      if (r.left() / 12 < static_cast<std::size_t>(pool))
-        Reader::fail("truncated at the feature pixels");
-      for (int i = 0; i < pool; ++i) {
-        const auto a = r.i32("feature anchor");
-        if (a < 0 || a >= kShapePoints)
-          Reader::fail("feature anchor " + std::to_string(a) + " is not 0..67");
-        lv.anchor.push_back(static_cast<std::uint8_t>(a));
-        const double dx = r.f32("feature offset"), dy = r.f32("feature offset");
-        lv.delta.push_back({dx, dy});
-      }
-      const auto trees = r.i32("tree count");
-      lv.depth = r.i32("tree depth");
-      if (trees < 1 || trees > 10000 || lv.depth < 1 || lv.depth > 8)
-        Reader::fail("tree count " + std::to_string(trees) + " / depth " +
-                     std::to_string(lv.depth) + " is not 1..10000 / 1..8");
-      const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-      const std::size_t leaf_len = (per + 1) * 2 * kShapePoints;
-      const std::size_t nt = static_cast<std::size_t>(trees);
-      if (r.left() / 12 / per < nt)
-        Reader::fail("truncated at the tree splits");  // before allocating
-      lv.splits.resize(nt * per);
-      for (ErtSplit& sp : lv.splits) {
-        const auto a = r.i32("split pixel"), b = r.i32("split pixel");
-        if (a < 0 || b < 0 || a >= pool || b >= pool)
-          Reader::fail("split pixel index out of the feature pixels");
-        sp.a = static_cast<std::uint16_t>(a);
-        sp.b = static_cast<std::uint16_t>(b);
-        sp.thresh = static_cast<float>(r.f32("split threshold"));
-      }
-      lv.leaf_scale = static_cast<float>(r.f32("leaf scale"));
-      if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
-      if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
-      lv.leaves.resize(nt * leaf_len);
-      for (std::int16_t& q : lv.leaves) q = r.i16("leaf");
-      m.ert.push_back(std::move(lv));
-    }
-  }
+  read_trees(r, m);
   if (version >= 5) {
     const auto gates = r.i32("scan gate count");
     if (gates < 0 || gates > static_cast<std::int32_t>(m.global_stages()))
