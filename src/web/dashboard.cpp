@@ -482,12 +482,28 @@ struct Dashboard::Impl {
     cv::putText(img, v == 0 ? "left" : "right", {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
                 {255, 255, 255}, 2, cv::LINE_AA);
   }
+
+  // The routes (Dashboard's constructor registers them): whether the request carries the
+  // control token (else 401), GET /api/state, GET /api/frame/{left,right}.jpg (view v),
+  // POST /api/command, POST /api/settings.
+  bool authorised(const httplib::Request& req, httplib::Response& res) const;
+  void get_state(const httplib::Request& req, httplib::Response& res);
+  void get_frame(int v, httplib::Response& res);
+  void post_command(const httplib::Request& req, httplib::Response& res);
+  void post_settings(const httplib::Request& req, httplib::Response& res);
+  // Binds opt.listen (port 0: any free port, in `port`) and serves from the listener thread;
+  // DeviceError when the address cannot be bound.
+  void listen();
 };
 
-Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {
-  Impl& m = *impl_;
-  httplib::Server& s = m.server;
-  const int threads = std::max(2, m.opt.threads);
+namespace {
+void send_json(httplib::Response& res, int status, const json& j) {
+  res.status = status;
+  res.set_content(j.dump(), "application/json");
+}
+
+// The server's limits: its thread pool, socket options, timeouts, payload limit and headers.
+void configure_server(httplib::Server& s, int threads) {
   s.new_task_queue = [threads] {
     return new httplib::ThreadPool(static_cast<std::size_t>(threads));
   };
@@ -507,117 +523,146 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
        {"Referrer-Policy", "no-referrer"},
        {"Content-Security-Policy",
         "default-src 'self'; img-src 'self' blob:; connect-src 'self'; frame-ancestors 'none'"}});
-  const auto send_json = [](httplib::Response& res, int status, const json& j) {
-    res.status = status;
-    res.set_content(j.dump(), "application/json");
-  };
-  const auto authorised = [this, send_json](const httplib::Request& req, httplib::Response& res) {
-    if (bearer_matches(req.get_header_value("Authorization"), impl_->opt.token)) return true;
-    res.set_header("WWW-Authenticate", "Bearer");
-    send_json(res, 401, {{"error", "this needs the control token: Authorization: Bearer TOKEN"}});
-    return false;
-  };
+}
+}  // namespace
 
-  s.Get("/api/state", [this, send_json](const httplib::Request& req, httplib::Response& res) {
-    std::int64_t since = -1;
-    if (req.has_param("since")) {
-      try {
-        since = std::stoll(req.get_param_value("since"));
-      } catch (const std::exception&) {
-        since = -1;
-      }
+bool Dashboard::Impl::authorised(const httplib::Request& req, httplib::Response& res) const {
+  if (bearer_matches(req.get_header_value("Authorization"), opt.token)) return true;
+  res.set_header("WWW-Authenticate", "Bearer");
+  send_json(res, 401, {{"error", "this needs the control token: Authorization: Bearer TOKEN"}});
+  return false;
+}
+
+void Dashboard::Impl::get_state(const httplib::Request& req, httplib::Response& res) {
+  std::int64_t since = -1;
+  if (req.has_param("since")) {
+    try {
+      since = std::stoll(req.get_param_value("since"));
+    } catch (const std::exception&) {
+      since = -1;
     }
-    json j = impl_->state_json(since);
-    j["running"] = !impl_->ended.load();
-    j["settings"] = impl_->settings_json();
-    j["config"] = impl_->config_json;
-    j["loop_tick_age_ms"] = (wall_s() - impl_->last_take_wall.load()) * 1e3;
-    send_json(res, 200, j);
-  });
-  for (int v = 0; v < 2; ++v) {
-    s.Get(v == 0 ? "/api/frame/left.jpg" : "/api/frame/right.jpg",
-          [this, v](const httplib::Request&, httplib::Response& res) {
-            auto [bytes, frame] = impl_->jpeg_of(v);
-            if (bytes.empty()) {
-              res.status = 503;
-              res.set_content("no frame yet", "text/plain");
-              return;
-            }
-            res.set_header("X-Frame", std::to_string(frame));
-            res.set_content(std::move(bytes), "image/jpeg");
-          });
   }
-  s.Post("/api/command", [this, send_json, authorised](const httplib::Request& req,
-                                                       httplib::Response& res) {
-    if (!authorised(req, res)) return;
-    const json body = json::parse(req.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object() || !body.contains("command") ||
-        !body["command"].is_string())
-      return send_json(res, 400, {{"error", "the body must be {\"command\": NAME}"}});
-    const std::string name = body["command"].get<std::string>();
-    const auto cmd = command_from_string(name);
-    if (!cmd)
-      return send_json(res, 400,
-                       {{"error", "unknown command '" + name.substr(0, 40) +
-                                      "' (start, pause, bite_now, go_home, estop, release)"}});
-    if (impl_->ended.load())
-      return send_json(res, 409, {{"error", "the run has ended"}, {"command", name}});
-    const double t0 = wall_s();
-    const std::uint64_t seq = impl_->post(*cmd);
-    bool done = false;
-    while (!(done = impl_->cmd_taken.load() >= seq) && wall_s() - t0 < impl_->opt.command_wait_s &&
-           !impl_->ended.load())
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    send_json(res, done ? 200 : 202,
-              {{"command", name}, {"taken", done}, {"wait_ms", (wall_s() - t0) * 1e3}});
-  });
-  s.Post("/api/settings", [this, send_json, authorised](const httplib::Request& req,
-                                                        httplib::Response& res) {
-    if (!authorised(req, res)) return;
-    const json body = json::parse(req.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object())
-      return send_json(res, 400, {{"error", "the body must be a JSON object"}});
-    app::SettingsChange change;
-    std::optional<double>* fields[] = {&change.approach_speed_mm_s, &change.entry_speed_mm_s,
-                                       &change.standoff_mm, &change.pause_s};
-    int n = 0;
-    for (auto it = body.begin(); it != body.end(); ++it) {
-      int k = 0;
-      while (k < 4 && it.key() != kSettingKeys[k]) ++k;
-      if (k == 4)
-        return send_json(res, 400, {{"error", "unknown setting '" + it.key().substr(0, 40) + "'"}});
-      if (!it->is_number() || !std::isfinite(it->get<double>()))
-        return send_json(res, 400, {{"error", it.key() + " must be a number"}});
-      *fields[k] = it->get<double>();
-      ++n;
-    }
-    if (n == 0) return send_json(res, 400, {{"error", "no setting given"}});
-    if (impl_->ended.load()) return send_json(res, 409, {{"error", "the run has ended"}});
-    std::uint64_t seq;
+  json j = state_json(since);
+  j["running"] = !ended.load();
+  j["settings"] = settings_json();
+  j["config"] = config_json;
+  j["loop_tick_age_ms"] = (wall_s() - last_take_wall.load()) * 1e3;
+  send_json(res, 200, j);
+}
+
+void Dashboard::Impl::get_frame(int v, httplib::Response& res) {
+  auto [bytes, frame] = jpeg_of(v);
+  if (bytes.empty()) {
+    res.status = 503;
+    res.set_content("no frame yet", "text/plain");
+    return;
+  }
+  res.set_header("X-Frame", std::to_string(frame));
+  res.set_content(std::move(bytes), "image/jpeg");
+}
+
+void Dashboard::Impl::post_command(const httplib::Request& req, httplib::Response& res) {
+  if (!authorised(req, res)) return;
+  const json body = json::parse(req.body, nullptr, false);
+  if (body.is_discarded() || !body.is_object() || !body.contains("command") ||
+      !body["command"].is_string())
+    return send_json(res, 400, {{"error", "the body must be {\"command\": NAME}"}});
+  const std::string name = body["command"].get<std::string>();
+  const auto cmd = command_from_string(name);
+  if (!cmd)
+    return send_json(res, 400,
+                     {{"error", "unknown command '" + name.substr(0, 40) +
+                                    "' (start, pause, bite_now, go_home, estop, release)"}});
+  if (ended.load()) return send_json(res, 409, {{"error", "the run has ended"}, {"command", name}});
+  const double t0 = wall_s();
+  const std::uint64_t seq = post(*cmd);
+  bool done = false;
+  while (!(done = cmd_taken.load() >= seq) && wall_s() - t0 < opt.command_wait_s && !ended.load())
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  send_json(res, done ? 200 : 202,
+            {{"command", name}, {"taken", done}, {"wait_ms", (wall_s() - t0) * 1e3}});
+}
+
+void Dashboard::Impl::post_settings(const httplib::Request& req, httplib::Response& res) {
+  if (!authorised(req, res)) return;
+  const json body = json::parse(req.body, nullptr, false);
+  if (body.is_discarded() || !body.is_object())
+    return send_json(res, 400, {{"error", "the body must be a JSON object"}});
+  app::SettingsChange change;
+  std::optional<double>* fields[] = {&change.approach_speed_mm_s, &change.entry_speed_mm_s,
+                                     &change.standoff_mm, &change.pause_s};
+  int n = 0;
+  for (auto it = body.begin(); it != body.end(); ++it) {
+    int k = 0;
+    while (k < 4 && it.key() != kSettingKeys[k]) ++k;
+    if (k == 4)
+      return send_json(res, 400, {{"error", "unknown setting '" + it.key().substr(0, 40) + "'"}});
+    if (!it->is_number() || !std::isfinite(it->get<double>()))
+      return send_json(res, 400, {{"error", it.key() + " must be a number"}});
+    *fields[k] = it->get<double>();
+    ++n;
+  }
+  if (n == 0) return send_json(res, 400, {{"error", "no setting given"}});
+  if (ended.load()) return send_json(res, 409, {{"error", "the run has ended"}});
+  std::uint64_t seq;
+  {
+    std::lock_guard<std::mutex> lk(settings_mutex);
+    settings_pending = change;  // a newer change replaces one not yet taken
+    seq = ++settings_issued;
+  }
+  const double t0 = wall_s();
+  for (;;) {
     {
-      std::lock_guard<std::mutex> lk(impl_->settings_mutex);
-      impl_->settings_pending = change;  // a newer change replaces one not yet taken
-      seq = ++impl_->settings_issued;
+      std::lock_guard<std::mutex> lk(settings_mutex);
+      if (settings_done >= seq)
+        return send_json(res, settings_applied ? 200 : 422,
+                         {{"applied", settings_applied},
+                          {"message", settings_message},
+                          {"settings",
+                           {{"approach_speed_mm_s", current.approach_speed_mm_s},
+                            {"entry_speed_mm_s", current.entry_speed_mm_s},
+                            {"standoff_mm", current.standoff_mm},
+                            {"pause_s", current.pause_s}}}});
     }
-    const double t0 = wall_s();
-    for (;;) {
-      {
-        std::lock_guard<std::mutex> lk(impl_->settings_mutex);
-        if (impl_->settings_done >= seq)
-          return send_json(res, impl_->settings_applied ? 200 : 422,
-                           {{"applied", impl_->settings_applied},
-                            {"message", impl_->settings_message},
-                            {"settings",
-                             {{"approach_speed_mm_s", impl_->current.approach_speed_mm_s},
-                              {"entry_speed_mm_s", impl_->current.entry_speed_mm_s},
-                              {"standoff_mm", impl_->current.standoff_mm},
-                              {"pause_s", impl_->current.pause_s}}}});
-      }
-      if (wall_s() - t0 > 2.0 || impl_->ended.load())
-        return send_json(res, 504, {{"error", "the loop did not answer"}});
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
+    if (wall_s() - t0 > 2.0 || ended.load())
+      return send_json(res, 504, {{"error", "the loop did not answer"}});
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+void Dashboard::Impl::listen() {
+  const ListenAddress& a = opt.listen;
+  if (a.port == 0) {
+    port = server.bind_to_any_port(a.host);
+    if (port <= 0) throw DeviceError("dashboard: cannot listen on " + a.host + " (any port)");
+  } else {
+    if (!server.bind_to_port(a.host, a.port))
+      throw DeviceError(
+          "dashboard: cannot listen on " + a.host + ":" + std::to_string(a.port) +
+          " (in use, or not an address of this machine); choose another with --ui ADDR:PORT");
+    port = a.port;
+  }
+  listener = std::thread([this] {
+    // The server's threads (created from this one) yield to the control loop.
+    setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+    server.listen_after_bind();
+    listen_done.store(true);
   });
+}
+
+Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {
+  Impl& m = *impl_;
+  httplib::Server& s = m.server;
+  configure_server(s, std::max(2, m.opt.threads));
+  s.Get("/api/state",
+        [&m](const httplib::Request& req, httplib::Response& res) { m.get_state(req, res); });
+  for (int v = 0; v < 2; ++v)
+    s.Get(v == 0 ? "/api/frame/left.jpg" : "/api/frame/right.jpg",
+          [&m, v](const httplib::Request&, httplib::Response& res) { m.get_frame(v, res); });
+  s.Post("/api/command",
+         [&m](const httplib::Request& req, httplib::Response& res) { m.post_command(req, res); });
+  s.Post("/api/settings",
+         [&m](const httplib::Request& req, httplib::Response& res) { m.post_settings(req, res); });
   // The page and its files, from the binary only; any other path is 404.
   s.Get(R"(/.*)", [](const httplib::Request& req, httplib::Response& res) {
     const Asset* a = find_asset(req.path);
@@ -632,23 +677,7 @@ Dashboard::Dashboard(DashboardOptions options) : impl_(std::make_unique<Impl>(st
     if (res.body.empty()) res.set_content(std::to_string(res.status) + "\n", "text/plain");
   });
 
-  const ListenAddress& a = m.opt.listen;
-  if (a.port == 0) {
-    m.port = s.bind_to_any_port(a.host);
-    if (m.port <= 0) throw DeviceError("dashboard: cannot listen on " + a.host + " (any port)");
-  } else {
-    if (!s.bind_to_port(a.host, a.port))
-      throw DeviceError(
-          "dashboard: cannot listen on " + a.host + ":" + std::to_string(a.port) +
-          " (in use, or not an address of this machine); choose another with --ui ADDR:PORT");
-    m.port = a.port;
-  }
-  m.listener = std::thread([&m] {
-    // The server's threads (created from this one) yield to the control loop.
-    setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
-    m.server.listen_after_bind();
-    m.listen_done.store(true);
-  });
+  m.listen();
 }
 
 Dashboard::~Dashboard() {
