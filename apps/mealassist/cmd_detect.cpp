@@ -309,61 +309,67 @@ std::string unique_stem(const std::string& path, std::set<std::string>& used) {
   return s;
 }
 
-}  // namespace
-
-int cmd_detect(const Argv& argv) {
-  const Args args(argv, {"out", "preset", "mouth-open", "model", "set"}, {"json", "sample", "help"},
-                  {{"-o", "--out"}}, {"set"});
-  if (args.has("help")) {
-    std::cout << kUsage;
-    return 0;
-  }
-  const bool sample = args.has("sample");
-  if (!sample && args.positional().empty())
-    throw UsageError("give at least one IMAGE, or --sample");
-  if (sample && !args.positional().empty())
-    throw UsageError("--sample renders its own image: give no IMAGE with it");
-  const std::string preset_name = args.get_or("preset", "default");
+// What a detect run does: the preset (with --model and --set applied), the images (files or
+// the sample) and where the results go.
+struct DetectOptions {
+  std::string preset_name;
   vision::DetectorConfig config;
+  std::vector<std::string> settings;  // --set NAME=VALUE, as given
+  bool sample = false;                // the built-in synthetic face instead of files
+  double mouth_open = 1.0;            // the sample's mouth opening, 0..1
+  bool as_json = false;               // one JSON record per image on stdout
+  fs::path out_dir;
+};
+
+DetectOptions detect_options(const Args& args) {
+  DetectOptions o;
+  o.sample = args.has("sample");
+  if (!o.sample && args.positional().empty())
+    throw UsageError("give at least one IMAGE, or --sample");
+  if (o.sample && !args.positional().empty())
+    throw UsageError("--sample renders its own image: give no IMAGE with it");
+  o.preset_name = args.get_or("preset", "default");
   try {
-    config = vision::DetectorConfig::preset(preset_name);
+    o.config = vision::DetectorConfig::preset(o.preset_name);
   } catch (const ConfigError& e) {
     throw UsageError(std::string("--preset: ") + e.what());
   }
-  if (args.has("model") && !config.learned_alignment)
-    throw UsageError("--model is the default preset's alignment model; preset '" + preset_name +
+  if (args.has("model") && !o.config.learned_alignment)
+    throw UsageError("--model is the default preset's alignment model; preset '" + o.preset_name +
                      "' does not use it");
   if (const auto mf = args.get("model"))
-    config.align_model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
-  const std::vector<std::string> settings = args.get_all("set");
-  apply_settings(settings, preset_name, config);
+    o.config.align_model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
+  o.settings = args.get_all("set");
+  apply_settings(o.settings, o.preset_name, o.config);
 
-  const double mouth_open = args.get_double("mouth-open", 1.0);
-  if (!(mouth_open >= 0.0 && mouth_open <= 1.0)) throw UsageError("--mouth-open must be in 0..1");
-  const bool as_json = args.has("json");
-  const fs::path out_dir = args.get_or("out", "out/detect");
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec || !fs::is_directory(out_dir))
-    throw IoError("cannot create output folder '" + out_dir.string() + "'" +
-                  (ec ? ": " + ec.message() : std::string()));
+  o.mouth_open = args.get_double("mouth-open", 1.0);
+  if (!(o.mouth_open >= 0.0 && o.mouth_open <= 1.0))
+    throw UsageError("--mouth-open must be in 0..1");
+  o.as_json = args.has("json");
+  o.out_dir = args.get_or("out", "out/detect");
+  return o;
+}
 
-  vision::Detector detector(config);
-  std::set<std::string> used;
-  int failures = 0;
+// Runs the detector on one image after another: each one's annotated image and JSON record
+// in the output folder, a line (or the record) on stdout, a failure named on stderr.
+class DetectRun {
+ public:
+  explicit DetectRun(const DetectOptions& o) : opt_(o), detector_(o.config) {}
 
-  auto fail = [&](const std::string& name, const std::string& why, json rec) {
-    ++failures;
+  int failures() const { return failures_; }
+
+  void fail(const std::string& name, const std::string& why, json rec) {
+    ++failures_;
     std::cerr << "mealassist detect: " << why << "\n";
     rec["file"] = name;
     rec["error"] = why;
-    if (as_json) std::cout << rec.dump() << "\n";
-  };
+    if (opt_.as_json) std::cout << rec.dump() << "\n";
+  }
 
-  auto process = [&](const std::string& name, const cv::Mat& bgr, const json& extra) {
+  void process(const std::string& name, const cv::Mat& bgr, const json& extra) {
     const auto started = std::chrono::steady_clock::now();
     const std::string detected_at = utc_now();
-    const DetectionResult& r = detector.detect(io::view_of(bgr));
+    const DetectionResult& r = detector_.detect(io::view_of(bgr));
     const double detect_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started)
             .count();
@@ -371,7 +377,7 @@ int cmd_detect(const Argv& argv) {
       fail(name, why,
            json{{"width", bgr.cols},
                 {"height", bgr.rows},
-                {"preset", preset_name},
+                {"preset", opt_.preset_name},
                 {"reason", std::string(vision::to_string(r.reason))},
                 {"block_px", r.block_px},
                 {"min_px", kMinMosaicBlocks * r.block_px}});
@@ -380,16 +386,69 @@ int cmd_detect(const Argv& argv) {
     json rec{{"file", name},
              {"width", bgr.cols},
              {"height", bgr.rows},
-             {"preset", preset_name},
+             {"preset", opt_.preset_name},
              {"version", kVersionText},
              {"detected_at", detected_at},
              {"detect_ms", std::round(detect_ms * 1000.0) / 1000.0}};
-    if (!settings.empty()) rec["settings"] = settings;  // the preset's fields changed by --set
-    rec.update(to_json(r, config.learned_alignment));
+    if (!opt_.settings.empty())
+      rec["settings"] = opt_.settings;  // the preset's fields changed by --set
+    rec.update(to_json(r, opt_.config.learned_alignment));
     rec.update(extra);
-    const std::string stem = unique_stem(name, used);
-    const fs::path img_path = out_dir / (stem + "_detect.png");
-    const fs::path json_path = out_dir / (stem + ".json");
+    write_outputs(name, bgr, r, rec);
+    if (opt_.as_json)
+      std::cout << rec.dump() << "\n";
+    else
+      std::cout << human_line(name, r) << "\n";
+  }
+
+  // The built-in synthetic face (its truth in the record), written as sample.png too.
+  void run_sample() {
+    io::SyntheticFaceParams p;
+    p.mouth_open = opt_.mouth_open;
+    const io::SyntheticFace face = io::render_synthetic_face(p);
+    const auto& t = face.truth;
+    json truth{{"truth",
+                {{"nostril_left", {t.nostril_left.x, t.nostril_left.y}},
+                 {"nostril_right", {t.nostril_right.x, t.nostril_right.y}},
+                 {"mouth_centre", {t.mouth_centre.x, t.mouth_centre.y}},
+                 {"mouth_open", t.mouth_open},
+                 {"face_box",
+                  {{"x", t.face_box.x},
+                   {"y", t.face_box.y},
+                   {"width", t.face_box.width},
+                   {"height", t.face_box.height}}}}}};
+    const fs::path sample_path = opt_.out_dir / "sample.png";
+    if (!cv::imwrite(sample_path.string(), face.bgr))
+      throw IoError("cannot write '" + sample_path.string() + "'");
+    process("sample.png", face.bgr, truth);
+  }
+
+  // One image file; its failure, out of memory included, is named and the run goes on.
+  void run_file(const std::string& path) {
+    try {
+      cv::Mat bgr;
+      try {
+        bgr = io::load_color_image(path);
+      } catch (const IoError& e) {
+        fail(path, e.what(), json::object());
+        return;
+      }
+      process(path, bgr, json::object());
+    } catch (const std::bad_alloc&) {
+      fail(path, "image '" + path + "': not enough memory to process it", json::object());
+    } catch (const cv::Exception& e) {
+      fail(path, "image '" + path + "': OpenCV failed on it (" + e.err + ")", json::object());
+    }
+  }
+
+ private:
+  // DIR/<stem>_detect.png (annotated, scaled down when wide) and DIR/<stem>.json (rec, which
+  // gets the annotated image's path and scale).
+  void write_outputs(const std::string& name, const cv::Mat& bgr, const DetectionResult& r,
+                     json& rec) {
+    const std::string stem = unique_stem(name, used_);
+    const fs::path img_path = opt_.out_dir / (stem + "_detect.png");
+    const fs::path json_path = opt_.out_dir / (stem + ".json");
     rec["annotated"] = img_path.string();
     bool ok = false;
     try {
@@ -405,54 +464,35 @@ int cmd_detect(const Argv& argv) {
     std::ofstream jf(json_path);
     jf << rec.dump(2) << "\n";
     if (!jf) throw IoError("cannot write '" + json_path.string() + "'");
-    if (as_json)
-      std::cout << rec.dump() << "\n";
-    else
-      std::cout << human_line(name, r) << "\n";
-  };
+  }
 
-  if (sample) {
-    io::SyntheticFaceParams p;
-    p.mouth_open = mouth_open;
-    const io::SyntheticFace face = io::render_synthetic_face(p);
-    const auto& t = face.truth;
-    json truth{{"truth",
-                {{"nostril_left", {t.nostril_left.x, t.nostril_left.y}},
-                 {"nostril_right", {t.nostril_right.x, t.nostril_right.y}},
-                 {"mouth_centre", {t.mouth_centre.x, t.mouth_centre.y}},
-                 {"mouth_open", t.mouth_open},
-                 {"face_box",
-                  {{"x", t.face_box.x},
-                   {"y", t.face_box.y},
-                   {"width", t.face_box.width},
-                   {"height", t.face_box.height}}}}}};
-    const fs::path sample_path = out_dir / "sample.png";
-    if (!cv::imwrite(sample_path.string(), face.bgr))
-      throw IoError("cannot write '" + sample_path.string() + "'");
-    process("sample.png", face.bgr, truth);
+  const DetectOptions& opt_;
+  vision::Detector detector_;
+  std::set<std::string> used_;  // the output stems so far
+  int failures_ = 0;
+};
+
+}  // namespace
+
+int cmd_detect(const Argv& argv) {
+  const Args args(argv, {"out", "preset", "mouth-open", "model", "set"}, {"json", "sample", "help"},
+                  {{"-o", "--out"}}, {"set"});
+  if (args.has("help")) {
+    std::cout << kUsage;
+    return 0;
   }
-  auto run_one = [&](const std::string& path) {
-    cv::Mat bgr;
-    try {
-      bgr = io::load_color_image(path);
-    } catch (const IoError& e) {
-      fail(path, e.what(), json::object());
-      return;
-    }
-    process(path, bgr, json::object());
-  };
-  // One image's failure, out of memory included, is named and the next image is processed.
-  for (const std::string& path : args.positional()) {
-    try {
-      run_one(path);
-    } catch (const std::bad_alloc&) {
-      fail(path, "image '" + path + "': not enough memory to process it", json::object());
-    } catch (const cv::Exception& e) {
-      fail(path, "image '" + path + "': OpenCV failed on it (" + e.err + ")", json::object());
-    }
-  }
+  const DetectOptions opt = detect_options(args);
+  std::error_code ec;
+  fs::create_directories(opt.out_dir, ec);
+  if (ec || !fs::is_directory(opt.out_dir))
+    throw IoError("cannot create output folder '" + opt.out_dir.string() + "'" +
+                  (ec ? ": " + ec.message() : std::string()));
+
+  DetectRun run(opt);
+  if (opt.sample) run.run_sample();
+  for (const std::string& path : args.positional()) run.run_file(path);
   std::cout.flush();
-  return failures ? 1 : 0;
+  return run.failures() ? 1 : 0;
 }
 
 }  // namespace mealassist::app
