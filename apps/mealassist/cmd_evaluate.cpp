@@ -89,24 +89,25 @@ std::vector<fs::path> face_free_paths(const Args& a) {
   return out;
 }
 
-}  // namespace
+// The run's settings from the options: crops, face limit and fold, the presets and the model,
+// the face-free photos, the gallery size and the dataset folders (each checked to exist).
+struct EvaluateOptions {
+  eval::EvalOptions eval;
+  std::shared_ptr<const vision::AlignModel> model;  // --model, else the built-in one
+  std::string preset;                               // thesis | default | both
+  std::vector<std::string> presets;
+  int gallery = 8;
+  std::vector<fs::path> dirs;
+};
 
-int cmd_evaluate(const Argv& argv) {
-  const Args a(argv,
-               {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar",
-                "dlib-model", "gallery", "model", "fold", "set"},
-               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}},
-               {"dataset", "face-free", "set"});
-  if (a.has("help")) {
-    std::cout << kHelp;
-    return 0;
-  }
+EvaluateOptions evaluate_options(const Args& a) {
   if (!a.positional().empty())
     throw UsageError("unexpected argument '" + a.positional().front() + "'");
   const auto datasets = a.get_all("dataset");
   if (datasets.empty()) throw UsageError("--dataset DIR is required");
 
-  eval::EvalOptions opt;
+  EvaluateOptions o;
+  eval::EvalOptions& opt = o.eval;
   opt.crop.window_scale = a.get_double("window-scale", 3.0);
   if (!(opt.crop.window_scale >= 1.0 && opt.crop.window_scale <= 20.0))
     throw UsageError("--window-scale must be within 1 .. 20, got " + a.get_or("window-scale", ""));
@@ -116,74 +117,77 @@ int cmd_evaluate(const Argv& argv) {
   opt.crop.pad_black = pad == "black";
   opt.limit = a.get_int("limit", 0);
   if (const auto f = a.get("fold")) std::tie(opt.fold, opt.folds) = eval::parse_fold(*f, "--fold");
-  std::shared_ptr<const vision::AlignModel> model;
   if (const auto mf = a.get("model"))
-    model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
+    o.model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
   if (a.get("limit") && opt.limit < 1)  // 0 would mean "no face"; leaving --limit out means all
     throw UsageError("--limit must be at least 1, got " + a.get_or("limit", "") +
                      " (leave --limit out to take every face)");
-  const int gallery = a.get_int("gallery", 8);
-  if (gallery < 0 || gallery > 100) throw UsageError("--gallery must be within 0 .. 100");
-  const std::string preset = a.get_or("preset", "both");
-  std::vector<std::string> presets;
-  if (preset == "both")
-    presets = {"thesis", "default"};
-  else if (preset == "thesis" || preset == "default")
-    presets = {preset};
+  o.gallery = a.get_int("gallery", 8);
+  if (o.gallery < 0 || o.gallery > 100) throw UsageError("--gallery must be within 0 .. 100");
+  o.preset = a.get_or("preset", "both");
+  if (o.preset == "both")
+    o.presets = {"thesis", "default"};
+  else if (o.preset == "thesis" || o.preset == "default")
+    o.presets = {o.preset};
   else
-    throw UsageError("--preset must be thesis, default or both, got '" + preset + "'");
-  if (model && preset == "thesis")
+    throw UsageError("--preset must be thesis, default or both, got '" + o.preset + "'");
+  if (o.model && o.preset == "thesis")
     throw UsageError(
         "--model is the default preset's alignment model; --preset thesis does not use it");
   opt.face_free = face_free_paths(a);
 
-  std::vector<fs::path> dirs;
   for (const auto& d : datasets) {
     std::error_code ec;
     if (!fs::is_directory(d, ec)) throw IoError("dataset '" + d + "' is not a readable folder");
-    dirs.emplace_back(d);
+    o.dirs.emplace_back(d);
   }
+  return o;
+}
 
-  cv::setNumThreads(1);
+// The methods to run: each preset (with --model and --set), then the peers unless --no-peers.
+struct Methods {
   std::vector<std::unique_ptr<eval::Method>> methods;
   std::vector<bool> is_vision;
-  std::vector<std::string> in_sample_methods;  // the presets running the built-in model
-  for (const auto& p : presets) {
+  std::vector<std::string> in_sample;  // the presets running the built-in model
+};
+
+Methods make_methods(const Args& a, const EvaluateOptions& o) {
+  Methods ms;
+  for (const auto& p : o.presets) {
     vision::DetectorConfig c = vision::DetectorConfig::preset(p);
-    if (model) c.align_model = model;
+    if (o.model) c.align_model = o.model;
     const std::vector<std::string> settings = a.get_all("set");
-    apply_settings(settings, p, c, /*refuse_unused=*/preset != "both");
+    apply_settings(settings, p, c, /*refuse_unused=*/o.preset != "both");
     // A preset with fields changed is not the preset: its rows say so (the settings are in
     // the command line the report quotes).
     const std::string name = settings.empty() ? p : p + "+set";
-    if (c.learned_alignment && !model) in_sample_methods.push_back(name);
-    methods.push_back(eval::make_vision_method(name, std::move(c)));
-    is_vision.push_back(true);
+    if (c.learned_alignment && !o.model) ms.in_sample.push_back(name);
+    ms.methods.push_back(eval::make_vision_method(name, std::move(c)));
+    ms.is_vision.push_back(true);
   }
   if (!a.has("no-peers")) {
-    methods.push_back(eval::make_haar_method(a.get_or("haar", MEALASSIST_HAAR_CASCADE)));
-    methods.push_back(eval::make_dlib_method(a.get_or("dlib-model", MEALASSIST_DLIB_SHAPE_MODEL)));
-    is_vision.push_back(false);
-    is_vision.push_back(false);
+    ms.methods.push_back(eval::make_haar_method(a.get_or("haar", MEALASSIST_HAAR_CASCADE)));
+    ms.methods.push_back(
+        eval::make_dlib_method(a.get_or("dlib-model", MEALASSIST_DLIB_SHAPE_MODEL)));
+    ms.is_vision.push_back(false);
+    ms.is_vision.push_back(false);
   }
+  return ms;
+}
 
-  // Check the report folder before the long run.
-  const fs::path report_dir = a.get_or("report", "out/evaluate");
-  {
-    std::error_code ec;
-    fs::create_directories(report_dir, ec);
-    const fs::path probe = report_dir / ".mealassist_write_test";
-    std::ofstream(probe) << "x";
-    if (!fs::exists(probe, ec))
-      throw IoError("cannot write the report folder '" + report_dir.string() + "'");
-    fs::remove(probe, ec);
-  }
-  eval::ProgressBar bar(std::cerr, eval::stderr_is_tty());
-  const eval::EvalRun run = eval::run_evaluation(
-      dirs, opt, methods, is_vision,
-      [&](const std::string& s, int done, int total) { bar.update(s, done, total); });
-  bar.finish();
+// Checks that the report folder can be written, before the long run (IoError if not).
+void check_report_folder(const fs::path& report_dir) {
+  std::error_code ec;
+  fs::create_directories(report_dir, ec);
+  const fs::path probe = report_dir / ".mealassist_write_test";
+  std::ofstream(probe) << "x";
+  if (!fs::exists(probe, ec))
+    throw IoError("cannot write the report folder '" + report_dir.string() + "'");
+  fs::remove(probe, ec);
+}
 
+// Every file, face and face-free photo left out, with the reason, on stderr.
+void print_skipped(const eval::EvalRun& run) {
   for (const auto& f : run.folders) {
     for (const auto& s : f.dataset.skipped)
       std::cerr << "mealassist evaluate: skipped " << (f.dataset.root / s.file).string() << ": "
@@ -199,11 +203,37 @@ int cmd_evaluate(const Argv& argv) {
   }
   for (const auto& s : run.face_free_problems)
     std::cerr << "mealassist evaluate: face-free photo " << s.file << ": " << s.reason << "\n";
+}
+
+}  // namespace
+
+int cmd_evaluate(const Argv& argv) {
+  const Args a(argv,
+               {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar",
+                "dlib-model", "gallery", "model", "fold", "set"},
+               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}},
+               {"dataset", "face-free", "set"});
+  if (a.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  const EvaluateOptions o = evaluate_options(a);
+
+  cv::setNumThreads(1);
+  Methods ms = make_methods(a, o);
+  const fs::path report_dir = a.get_or("report", "out/evaluate");
+  check_report_folder(report_dir);
+  eval::ProgressBar bar(std::cerr, eval::stderr_is_tty());
+  const eval::EvalRun run = eval::run_evaluation(
+      o.dirs, o.eval, ms.methods, ms.is_vision,
+      [&](const std::string& s, int done, int total) { bar.update(s, done, total); });
+  bar.finish();
+  print_skipped(run);
 
   eval::ReportOptions ro;
   ro.dir = report_dir;
-  ro.gallery_per_method = gallery;
-  ro.in_sample_methods = in_sample_methods;
+  ro.gallery_per_method = o.gallery;
+  ro.in_sample_methods = ms.in_sample;
   std::ostringstream cmd;
   cmd << "mealassist evaluate";
   for (const auto& x : argv) cmd << ' ' << x;
