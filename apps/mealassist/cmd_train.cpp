@@ -70,32 +70,16 @@ const char* kHelp =
     "                       apply as in training, the window geometry is MODEL's; stage / tree /\n"
     "                       face options are not used, --negatives only by the gate)\n"
     "  --seed N             random seed (default: 7)\n";
-}  // namespace
-
-int cmd_train(const Argv& argv) {
-  const Args a(argv,
-               {"dataset",      "negatives",   "out",          "limit",        "stages",
-                "starts",       "ridge",       "keep-faces",   "window-scale", "seed",
-                "align-window", "augment",     "local-stages", "skip-fold",    "patch",
-                "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
-                "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
-                "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
-                "refit-open",   "scan-gates",  "gate-keep"},
-               {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
-  if (a.has("help")) {
-    std::cout << kHelp;
-    return 0;
-  }
-  if (!a.positional().empty())
-    throw UsageError("train: unexpected argument '" + a.positional()[0] + "'");
+// The training's settings from the options (a UsageError names one missing or out of
+// range); --out, which the caller reads, is checked to be given.
+eval::TrainOptions train_options(const Args& a) {
   eval::TrainOptions o;
   for (const auto& d : a.get_all("dataset")) o.datasets.emplace_back(d);
   for (const auto& d : a.get_all("negatives")) o.negatives.emplace_back(d);
   if (o.datasets.empty()) throw UsageError("train: give at least one --dataset DIR");
   if (o.negatives.empty() && !a.get("refit-open"))
     throw UsageError("train: give at least one --negatives PATH (not needed with --refit-open)");
-  const auto out = a.get("out");
-  if (!out) throw UsageError("train: give --out FILE");
+  if (!a.get("out")) throw UsageError("train: give --out FILE");
   o.limit = a.get_int("limit", 0);
   o.stages = a.get_int("stages", o.stages);
   o.starts = a.get_int("starts", o.starts);
@@ -150,21 +134,46 @@ int cmd_train(const Argv& argv) {
   if (a.get("limit") && o.limit < 1)  // 0 would mean "no face"; leaving --limit out means all
     throw UsageError("train: --limit must be at least 1, got " + a.get_or("limit", "") +
                      " (leave --limit out to take every face)");
-  {
-    // Fail now, not after the training, when the model cannot be written there.
-    const fs::path dir =
-        fs::path(*out).parent_path().empty() ? fs::path(".") : fs::path(*out).parent_path();
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec))
-      throw IoError("train: --out folder " + dir.string() + " does not exist");
+  return o;
+}
+
+// Fails now, not after the training, when the model cannot be written there.
+void check_out_folder(const std::string& out) {
+  const fs::path dir =
+      fs::path(out).parent_path().empty() ? fs::path(".") : fs::path(out).parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw IoError("train: --out folder " + dir.string() + " does not exist");
+}
+
+}  // namespace
+
+int cmd_train(const Argv& argv) {
+  const Args a(argv,
+               {"dataset",      "negatives",   "out",          "limit",        "stages",
+                "starts",       "ridge",       "keep-faces",   "window-scale", "seed",
+                "align-window", "augment",     "local-stages", "skip-fold",    "patch",
+                "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
+                "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
+                "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
+                "refit-open",   "scan-gates",  "gate-keep"},
+               {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
+  if (a.has("help")) {
+    std::cout << kHelp;
+    return 0;
   }
+  if (!a.positional().empty())
+    throw UsageError("train: unexpected argument '" + a.positional()[0] + "'");
+  const eval::TrainOptions o = train_options(a);
+  const std::string out = *a.get("out");
+  check_out_folder(out);
   cv::setNumThreads(1);
   eval::TrainSummary sum;
   const vision::AlignModel m =
       eval::train_alignment(o, sum, [](const std::string& line) { std::cerr << line << "\n"; });
-  eval::write_align_model(m, *out);
+  eval::write_align_model(m, out);
   const auto bytes = m.serialize();
-  std::cout << "wrote " << *out << " (" << bytes.size() << " bytes): " << sum.faces << " faces, "
+  std::cout << "wrote " << out << " (" << bytes.size() << " bytes): " << sum.faces << " faces, "
             << sum.samples << " crops, " << m.stages.size()
             << " stages, median error after the last "
             << (sum.stage_error.empty() ? 0.0 : sum.stage_error.back())
