@@ -63,6 +63,7 @@ KeyDef choice(const char* key, const char* choices, const char* doc,
 
 #define FIELD(type, expr) [](RunConfig& c) -> type& { return expr; }
 
+// long function: one flat table of every key, in the order of --print-config and the docs
 std::vector<KeyDef> make_keys() {
   std::vector<KeyDef> k;
   // [run]

@@ -95,6 +95,7 @@ void need(bool ok, const char* field, const std::string& why) {
 bool finite_pos(double v) { return std::isfinite(v) && v > 0.0; }
 }  // namespace
 
+// long function: one flat list of checks, one a field; split, they would only be harder to find
 void DetectorConfig::validate() const {
   const SkinRule& s = skin;
   need(s.r_max > 0 && s.r_max <= 256, "skin.r_max", "must be in 1..256");
