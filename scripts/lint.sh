@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The style checks (docs/testing.md "Lint"): scripts/format_check.sh (clang-format on every
-# C++ file not in scripts/format_exclude.txt), then clang-tidy (.clang-tidy) on the source
-# files of LINT_DIRS with the build's compile_commands.json, two files at a time.
+# C++ file not in scripts/format_exclude.txt), scripts/function_length.py (no function over
+# 100 lines without a "// long function: <reason>" comment at its top), then clang-tidy
+# (.clang-tidy) on the source files of LINT_DIRS with the build's compile_commands.json, two
+# files at a time.
 # clang-tidy fails only on warnings that are new: scripts/tidy_baseline.txt holds how many
 # warnings of each check each file had when it was written ("COUNT FILE CHECK"); more than
 # that in a file is a failure, the same or fewer passes.
@@ -21,6 +23,7 @@ update=0
 
 status=0
 scripts/format_check.sh || status=1
+python3 scripts/function_length.py || status=1
 
 command -v "$CLANG_TIDY" >/dev/null || { echo "lint: $CLANG_TIDY not found (scripts/setup.sh installs it)" >&2; exit 1; }
 if [ ! -f "$BUILD_DIR/compile_commands.json" ]; then
