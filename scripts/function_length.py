@@ -35,11 +35,7 @@ LIMIT = 100
 DIRS = ["src", "apps", "include"]
 # Files left out of the check, each with the reason. Matched against the path from the
 # project root.
-EXCLUDED = {
-    # Being changed on another branch: its long functions (train_alignment, train_scan_gates)
-    # are split, and it leaves this list, once that change is merged.
-    "src/eval/train.cpp",
-}
+EXCLUDED: set = set()
 SUFFIXES = (".cpp", ".hpp", ".h", ".cc")
 REASON = re.compile(r"long function:", re.IGNORECASE)
 

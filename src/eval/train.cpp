@@ -277,6 +277,72 @@ void write_align_model(const AlignModel& m, const fs::path& file) {
                   ec.message());
 }
 
+// A window of a training crop (or a face-free photo) as the scan gates see it: each gate's
+// input on the way through the stages.
+struct GateWindow {
+  std::vector<float> in;
+  int crop;  // index among the crops with a good window; -1 none
+  bool good;
+  bool face_free;
+};
+
+// A gate's threshold: gate_keep of the crops with a good window still alive keep one (sc: each
+// alive window's score, as the detector scores it with LinearMap::apply1).
+float gate_threshold(const vision::LinearMap& gate, const std::vector<GateWindow>& wins,
+                     const std::vector<char>& alive, std::size_t at, std::size_t len, int crops,
+                     double gate_keep, std::vector<double>& sc) {
+  // Scored exactly as the detector scores it (LinearMap::apply1).
+  auto score = [&](const GateWindow& w) {
+    return gate.apply1(std::span<const float>(w.in).subspan(at, len));
+  };
+  sc.assign(wins.size(), 0.0);
+  std::vector<double> best(static_cast<std::size_t>(crops), -1e300);
+  std::vector<char> has(static_cast<std::size_t>(crops), 0);
+  for (std::size_t i = 0; i < wins.size(); ++i) {
+    if (!alive[i]) continue;
+    sc[i] = score(wins[i]);
+    if (wins[i].good) {
+      const auto c = static_cast<std::size_t>(wins[i].crop);
+      best[c] = std::max(best[c], sc[i]);
+      has[c] = 1;
+    }
+  }
+  std::vector<double> b;
+  for (std::size_t c = 0; c < best.size(); ++c)
+    if (has[c]) b.push_back(best[c]);
+  std::sort(b.begin(), b.end());
+  const std::size_t drop =
+      static_cast<std::size_t>((1.0 - gate_keep) * static_cast<double>(b.size()));
+  // Just below the best score of the lowest crop kept: it and every crop above pass (>).
+  return std::nextafter(static_cast<float>(b[std::min(drop, b.size() - 1)]), -1e30f);
+}
+
+// What passed gate k (summary and log).
+void note_gate_pass(std::size_t k, int pos, int neg, const std::vector<GateWindow>& wins,
+                    const std::vector<char>& alive, int crops, int all_bad, int all_free,
+                    TrainSummary& sum, const std::function<void(const std::string&)>& log) {
+  std::vector<char> kept(static_cast<std::size_t>(crops), 0);
+  for (std::size_t i = 0; i < wins.size(); ++i)
+    if (alive[i] && wins[i].good) kept[static_cast<std::size_t>(wins[i].crop)] = 1;
+  sum.gate_crops = crops;
+  sum.gate_crop_pass =
+      static_cast<double>(std::count(kept.begin(), kept.end(), 1)) / std::max(1, crops);
+  int bad_pass = 0, free_pass = 0;
+  for (std::size_t i = 0; i < wins.size(); ++i)
+    if (alive[i] && !wins[i].good) {
+      ++bad_pass;
+      free_pass += wins[i].face_free ? 1 : 0;
+    }
+  sum.gate_bad_pass = static_cast<double>(bad_pass) / std::max(1, all_bad);
+  sum.gate_free_pass = all_free > 0 ? static_cast<double>(free_pass) / all_free : std::nan("");
+  log("scan gate " + std::to_string(k + 1) + ": " + std::to_string(pos) + " good and " +
+      std::to_string(neg) + " bad windows in; after it, crops with a good window " +
+      std::to_string(sum.gate_crop_pass) + ", bad windows " + std::to_string(sum.gate_bad_pass) +
+      ", face-free windows " + std::to_string(sum.gate_free_pass) + " (of " +
+      std::to_string(crops) + " crops, " + std::to_string(all_bad) + " bad, " +
+      std::to_string(all_free) + " face-free)");
+}
+
 // 6b. The scan gates (AlignModel::scan_gate) on the default preset's scan of every training
 // crop: a window is good when the stages and trees from it end on the face (key error < 0.15)
 // and bad when they end far from it (> 0.4); the windows of the face-free views are bad. Gate
@@ -299,13 +365,7 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
   std::vector<std::size_t> off{0};  // gate k's input: floats off[k] .. off[k + 1] of a window's
   for (std::size_t k = 0; k < G; ++k)
     off.push_back(off.back() + static_cast<std::size_t>(vision::stage_input_length(m, k)));
-  struct Win {
-    std::vector<float> in;
-    int crop;  // index among the crops with a good window; -1 none
-    bool good;
-    bool face_free;
-  };
-  std::vector<Win> wins;
+  std::vector<GateWindow> wins;
   constexpr std::size_t kBadPerCrop = 16;
   // Each gate's input on the way through the stages from w; the final shape in sh.
   auto trace = [&](const cv::Mat& img, const Window& w, std::vector<float>& in, Shape68& sh) {
@@ -317,9 +377,9 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
   for (const Sample& smp : samples) {
     const int n = vision::scan_windows(smp.bgr.cols, smp.bgr.rows, dc.align_search_scales,
                                        dc.align_search_min_side, dc.align_search_step, grid);
-    std::vector<Win> good, bad;
+    std::vector<GateWindow> good, bad;
     for (int k = 0; k < n; ++k) {
-      Win w{{}, -1, false, false};
+      GateWindow w{{}, -1, false, false};
       Shape68 sh;
       if (!trace(smp.bgr, grid[static_cast<std::size_t>(k)], w.in, sh) ||
           !vision::align_from(view_of(smp.bgr), m, G, m.global_stages() - G, scratch, sh) ||
@@ -334,18 +394,18 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
     std::shuffle(bad.begin(), bad.end(), rng);
     if (bad.size() > kBadPerCrop) bad.resize(kBadPerCrop);
     if (!good.empty()) ++crops;
-    for (Win& w : good) {
+    for (GateWindow& w : good) {
       w.crop = crops - 1;
       w.good = true;
       wins.push_back(std::move(w));
     }
-    for (Win& w : bad) wins.push_back(std::move(w));
+    for (GateWindow& w : bad) wins.push_back(std::move(w));
   }
   for_each_face_free_view(opt, sum, false, [&](const cv::Mat& v) {
     const int n = vision::scan_windows(v.cols, v.rows, dc.align_search_scales,
                                        dc.align_search_min_side, dc.align_search_step, grid);
     for (int k = 0; k < n; ++k) {
-      Win w{{}, -1, false, true};
+      GateWindow w{{}, -1, false, true};
       Shape68 sh;
       if (trace(v, grid[static_cast<std::size_t>(k)], w.in, sh)) wins.push_back(std::move(w));
     }
@@ -353,8 +413,8 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
   auto count = [&](auto pred) {
     return static_cast<int>(std::count_if(wins.begin(), wins.end(), pred));
   };
-  const int all_bad = count([](const Win& w) { return !w.good; });
-  const int all_free = count([](const Win& w) { return w.face_free; });
+  const int all_bad = count([](const GateWindow& w) { return !w.good; });
+  const int all_free = count([](const GateWindow& w) { return w.face_free; });
   std::vector<char> alive(wins.size(), 1);
   for (std::size_t k = 0; k < G; ++k) {
     int pos = 0, neg = 0;
@@ -378,53 +438,13 @@ void train_scan_gates(const TrainOptions& opt, const std::vector<Sample>& sample
       Y.at<double>(r++, 0) = w * (wins[i].good ? 1.0 : -1.0);
     }
     m.scan_gate.push_back(to_map(ridge(X, Y, opt.ridge)));
-    // Scored exactly as the detector scores it (LinearMap::apply1).
-    auto score = [&](const Win& w) {
-      return m.scan_gate.back().apply1(
-          std::span<const float>(w.in).subspan(off[k], static_cast<std::size_t>(len)));
-    };
-    std::vector<double> sc(wins.size(), 0.0), best(static_cast<std::size_t>(crops), -1e300);
-    std::vector<char> has(static_cast<std::size_t>(crops), 0);
-    for (std::size_t i = 0; i < wins.size(); ++i) {
-      if (!alive[i]) continue;
-      sc[i] = score(wins[i]);
-      if (wins[i].good) {
-        const auto c = static_cast<std::size_t>(wins[i].crop);
-        best[c] = std::max(best[c], sc[i]);
-        has[c] = 1;
-      }
-    }
-    std::vector<double> b;
-    for (std::size_t c = 0; c < best.size(); ++c)
-      if (has[c]) b.push_back(best[c]);
-    std::sort(b.begin(), b.end());
-    const std::size_t drop =
-        static_cast<std::size_t>((1.0 - opt.gate_keep) * static_cast<double>(b.size()));
-    // Just below the best score of the lowest crop kept: it and every crop above pass (>).
-    m.scan_gate_threshold.push_back(
-        std::nextafter(static_cast<float>(b[std::min(drop, b.size() - 1)]), -1e30f));
+    std::vector<double> sc;
+    m.scan_gate_threshold.push_back(gate_threshold(m.scan_gate.back(), wins, alive, off[k],
+                                                   static_cast<std::size_t>(len), crops,
+                                                   opt.gate_keep, sc));
     for (std::size_t i = 0; i < wins.size(); ++i)
       alive[i] = alive[i] && sc[i] > m.scan_gate_threshold.back();
-    std::vector<char> kept(static_cast<std::size_t>(crops), 0);
-    for (std::size_t i = 0; i < wins.size(); ++i)
-      if (alive[i] && wins[i].good) kept[static_cast<std::size_t>(wins[i].crop)] = 1;
-    sum.gate_crops = crops;
-    sum.gate_crop_pass =
-        static_cast<double>(std::count(kept.begin(), kept.end(), 1)) / std::max(1, crops);
-    int bad_pass = 0, free_pass = 0;
-    for (std::size_t i = 0; i < wins.size(); ++i)
-      if (alive[i] && !wins[i].good) {
-        ++bad_pass;
-        free_pass += wins[i].face_free ? 1 : 0;
-      }
-    sum.gate_bad_pass = static_cast<double>(bad_pass) / std::max(1, all_bad);
-    sum.gate_free_pass = all_free > 0 ? static_cast<double>(free_pass) / all_free : std::nan("");
-    log("scan gate " + std::to_string(k + 1) + ": " + std::to_string(pos) + " good and " +
-        std::to_string(neg) + " bad windows in; after it, crops with a good window " +
-        std::to_string(sum.gate_crop_pass) + ", bad windows " + std::to_string(sum.gate_bad_pass) +
-        ", face-free windows " + std::to_string(sum.gate_free_pass) + " (of " +
-        std::to_string(crops) + " crops, " + std::to_string(all_bad) + " bad, " +
-        std::to_string(all_free) + " face-free)");
+    note_gate_pass(k, pos, neg, wins, alive, crops, all_bad, all_free, sum, log);
   }
 }
 
@@ -659,8 +679,10 @@ void train_opening(const TrainOptions& opt, const cv::Mat& X, const std::vector<
       std::to_string(median(err_points)) + "; training)");
 }
 
-AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
-                           const std::function<void(const std::string&)>& log) {
+namespace {
+
+// The checks of the options a training reads (a ConfigError names the option).
+void check_train_options(const TrainOptions& opt) {
   if (opt.stages < 1 || opt.local_stages < 0 || opt.stages + opt.local_stages > 16)
     throw ConfigError("train: --stages must be >= 1, --local-stages >= 0, together at most 16");
   if (opt.starts < 1 || opt.starts > 64) throw ConfigError("train: --starts must be 1..64");
@@ -682,11 +704,11 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
     throw ConfigError("train: --align-window must be in (0.5, 10)");
-  // The model whose open score is refitted: read first, so a bad file fails before any work.
-  std::optional<AlignModel> refit;
-  if (!opt.refit_open.empty()) refit = io::read_align_model(opt.refit_open);
-  std::mt19937 rng(opt.seed);
-  AlignModel m;
+}
+
+// The model's descriptor layouts and windows from the options (a refit keeps the given
+// model's window geometry, so that the starts land where it expects them).
+void set_layout(const TrainOptions& opt, const std::optional<AlignModel>& refit, AlignModel& m) {
   if (opt.patch < 8 || opt.patch > 64 || opt.cell < 2 || opt.patch % opt.cell != 0)
     throw ConfigError("train: --patch must be 8..64 and a multiple of --cell (>= 2)");
   m.face_spec = {opt.patch, opt.cell, 9};
@@ -702,7 +724,48 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   m.local_scale = 0.22;
   // Eye corners, brows, nose, mouth corners and lips, chin and jaw sides.
   m.local_points = {0, 8, 16, 19, 24, 36, 39, 42, 45, 30, 31, 33, 35, 48, 51, 54, 57, 62, 66};
+}
 
+// Extra copies of samples[first .. last), each turned, maybe blurred and with its exposure
+// and colour balance changed (TrainOptions::augment).
+void add_augmented_copies(const TrainOptions& opt, std::mt19937& rng, std::vector<Sample>& samples,
+                          std::size_t first, std::size_t last) {
+  for (std::size_t base = first; base < last; ++base) {
+    for (int k = 0; k < opt.augment; ++k) {
+      const Sample& src = samples[base];
+      std::uniform_real_distribution<double> U1(-1.0, 1.0);
+      double cx = 0, cy = 0;
+      for (const PointF& p : src.truth) cx += p.x, cy += p.y;
+      cx /= 68;
+      cy /= 68;
+      const double ang = opt.max_roll_deg * U1(rng);
+      const cv::Mat R = cv::getRotationMatrix2D(
+          cv::Point2f(static_cast<float>(cx - 0.5), static_cast<float>(cy - 0.5)), ang, 1.0);
+      Sample a;
+      cv::warpAffine(src.bgr, a.bgr, R, src.bgr.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      for (std::size_t q = 0; q < 68; ++q) {
+        const double x = src.truth[q].x - 0.5, y = src.truth[q].y - 0.5;
+        a.truth[q] = {R.at<double>(0, 0) * x + R.at<double>(0, 1) * y + R.at<double>(0, 2) + 0.5,
+                      R.at<double>(1, 0) * x + R.at<double>(1, 1) * y + R.at<double>(1, 2) + 0.5};
+      }
+      if (U1(rng) > 0) {
+        const double sigma = 1.0 + (U1(rng) + 1.0) / 2.0;
+        cv::GaussianBlur(a.bgr, a.bgr, cv::Size(0, 0), sigma);
+      }
+      const double gain = 1.0 + 0.4 * U1(rng);
+      std::vector<cv::Mat> ch;
+      cv::split(a.bgr, ch);
+      for (auto& c : ch) c.convertTo(c, -1, gain * (1.0 + 0.1 * U1(rng)), 0.0);
+      cv::merge(ch, a.bgr);
+      a.open = src.open;
+      a.ratio = src.ratio;  // a turn keeps the lips' proportions
+      samples.push_back(std::move(a));
+    }
+  }
+}
+
+std::vector<Sample> load_crops(const TrainOptions& opt, const AlignModel& m, std::mt19937& rng,
+                               TrainSummary& sum, const Log& log) {
   // 1. Crops (and mirrors) of every face with 68 points and colour.
   std::vector<Sample> samples;
   for (const auto& dir : opt.datasets) {
@@ -761,39 +824,7 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       }
       const std::size_t originals = opt.mirror ? 2 : 1;
       const std::size_t first = samples.size() - originals, last = samples.size();
-      for (std::size_t base = first; base < last; ++base) {
-        for (int k = 0; k < opt.augment; ++k) {
-          const Sample& src = samples[base];
-          std::uniform_real_distribution<double> U1(-1.0, 1.0);
-          double cx = 0, cy = 0;
-          for (const PointF& p : src.truth) cx += p.x, cy += p.y;
-          cx /= 68;
-          cy /= 68;
-          const double ang = opt.max_roll_deg * U1(rng);
-          const cv::Mat R = cv::getRotationMatrix2D(
-              cv::Point2f(static_cast<float>(cx - 0.5), static_cast<float>(cy - 0.5)), ang, 1.0);
-          Sample a;
-          cv::warpAffine(src.bgr, a.bgr, R, src.bgr.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-          for (std::size_t q = 0; q < 68; ++q) {
-            const double x = src.truth[q].x - 0.5, y = src.truth[q].y - 0.5;
-            a.truth[q] = {
-                R.at<double>(0, 0) * x + R.at<double>(0, 1) * y + R.at<double>(0, 2) + 0.5,
-                R.at<double>(1, 0) * x + R.at<double>(1, 1) * y + R.at<double>(1, 2) + 0.5};
-          }
-          if (U1(rng) > 0) {
-            const double sigma = 1.0 + (U1(rng) + 1.0) / 2.0;
-            cv::GaussianBlur(a.bgr, a.bgr, cv::Size(0, 0), sigma);
-          }
-          const double gain = 1.0 + 0.4 * U1(rng);
-          std::vector<cv::Mat> ch;
-          cv::split(a.bgr, ch);
-          for (auto& c : ch) c.convertTo(c, -1, gain * (1.0 + 0.1 * U1(rng)), 0.0);
-          cv::merge(ch, a.bgr);
-          a.open = src.open;
-          a.ratio = src.ratio;  // a turn keeps the lips' proportions
-          samples.push_back(std::move(a));
-        }
-      }
+      add_augmented_copies(opt, rng, samples, first, last);
     }
     sum.faces += taken;
     log(ds.name + ": " + std::to_string(taken) + " faces");
@@ -806,7 +837,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     s.iod = std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
     s.truth_window = m.window_of(s.truth);
   }
+  return samples;
+}
 
+void fit_mean_shape(const std::vector<Sample>& samples, AlignModel& m) {
   // 2. Mean shape in window units.
   for (const Sample& s : samples)
     for (std::size_t k = 0; k < 68; ++k) {
@@ -815,7 +849,10 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     }
   for (PointF& p : m.mean_shape)
     p.x /= static_cast<double>(samples.size()), p.y /= static_cast<double>(samples.size());
+}
 
+void add_drawn_faces(const TrainOptions& opt, const AlignModel& m, std::mt19937& rng,
+                     std::vector<Sample>& samples, const Log& log) {
   // 2b. Drawn faces, labelled by the mean shape fitted to their drawn features.
   {
     std::uniform_real_distribution<double> U0(0.0, 1.0);
@@ -881,15 +918,16 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
     }
     if (opt.synthetic > 0) log("drawn faces: " + std::to_string(opt.synthetic));
   }
+}
 
+// A start's offset from the true window, in units of its side.
+struct Off {
+  double ox, oy, sr;
+};
+
+std::vector<Off> skin_offsets(const std::vector<Sample>& samples, vision::Detector& det,
+                              AlignModel& m, const Log& log) {
   // 3. Where the skin rectangle lands: the robust skin pipeline, alignment off.
-  vision::DetectorConfig dc = vision::DetectorConfig::defaults();
-  dc.learned_alignment = false;
-  dc.face_candidates = 1;
-  vision::Detector det(dc);
-  struct Off {
-    double ox, oy, sr;
-  };
   std::vector<double> dxs, dys, lss;
   std::vector<std::array<double, 5>> raw;  // dx, dy, ls, h/w
   for (const Sample& s : samples) {
@@ -917,7 +955,12 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   log("skin rectangle on " + std::to_string(raw.size()) + "/" + std::to_string(samples.size()) +
       " crops: init dx " + std::to_string(m.init_dx) + " dy " + std::to_string(m.init_dy) +
       " side " + std::to_string(m.init_side));
+  return offs;
+}
 
+std::vector<Start> make_starts(const TrainOptions& opt, const std::vector<Sample>& samples,
+                               const std::vector<Off>& offs, const AlignModel& m, std::mt19937& rng,
+                               TrainSummary& sum) {
   // 4. Starting shapes: observed skin-rectangle offsets (jittered) and a share of wider ones.
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   std::uniform_int_distribution<std::size_t> pick(0, offs.size() - 1);
@@ -933,20 +976,14 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
       starts.push_back({i, vision::place_mean_shape(m, w), w});
     }
   sum.starts = static_cast<int>(starts.size());
-  std::vector<Shape68> global_shapes(starts.size());  // after the global stages: face score
+  return starts;
+}
 
+void train_open_score(const TrainOptions& opt, const std::vector<Sample>& samples,
+                      const std::vector<Start>& starts, AlignModel& m, TrainSummary& sum,
+                      const Log& log) {
   vision::AlignScratch scratch;
   std::vector<float> buf;
-  if (refit) {
-    align_starts_with(opt, std::move(*refit), samples, starts, m, sum, log);
-  } else {
-    train_cascade(opt, samples, starts, global_shapes, m, sum, log);
-    train_face_score(opt, samples, starts, global_shapes, det, rng, m, sum, log);
-  }
-
-  // 6b. The scan gates, on the stages and trees as they now are (a refit may keep its own).
-  if (!refit || opt.refit_gates) train_scan_gates(opt, samples, m, sum, log);
-
   // 7. Open score on the aligned mouths of crops with an open / closed label.
   m.open_shape = opt.open_shape ? 1 : 0;
   scratch.reserve(m);
@@ -1006,6 +1043,42 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   }
   log("open score: " + std::to_string(sum.open_samples) + " mouths, training accuracy " +
       std::to_string(sum.open_train_accuracy));
+}
+
+}  // namespace
+
+AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
+                           const std::function<void(const std::string&)>& log) {
+  check_train_options(opt);
+  // The model whose open score is refitted: read first, so a bad file fails before any work.
+  std::optional<AlignModel> refit;
+  if (!opt.refit_open.empty()) refit = io::read_align_model(opt.refit_open);
+  std::mt19937 rng(opt.seed);
+  AlignModel m;
+  set_layout(opt, refit, m);
+  std::vector<Sample> samples = load_crops(opt, m, rng, sum, log);
+  fit_mean_shape(samples, m);
+  add_drawn_faces(opt, m, rng, samples, log);
+  vision::DetectorConfig dc = vision::DetectorConfig::defaults();
+  dc.learned_alignment = false;
+  dc.face_candidates = 1;
+  vision::Detector det(dc);
+  const std::vector<Off> offs = skin_offsets(samples, det, m, log);
+  std::vector<Start> starts = make_starts(opt, samples, offs, m, rng, sum);
+  std::vector<Shape68> global_shapes(starts.size());  // after the global stages: face score
+
+  if (refit) {
+    align_starts_with(opt, std::move(*refit), samples, starts, m, sum, log);
+  } else {
+    train_cascade(opt, samples, starts, global_shapes, m, sum, log);
+    train_face_score(opt, samples, starts, global_shapes, det, rng, m, sum, log);
+  }
+
+  // 6b. The scan gates, on the stages and trees as they now are (a refit may keep its own).
+  if (!refit || opt.refit_gates) train_scan_gates(opt, samples, m, sum, log);
+
+  // 7. The open score and the opening regressor.
+  train_open_score(opt, samples, starts, m, sum, log);
   return m;
 }
 
