@@ -9,14 +9,14 @@
 # that in a file is a failure, the same or fewer passes.
 #   scripts/lint.sh                     both checks (needs BUILD_DIR configured, default build)
 #   scripts/lint.sh --update-baseline   rewrite the baseline from the current warnings
-# LINT_DIRS (default "src/common src/servo src/arm src/control": the files that include no
-# OpenCV, about 4 min of CPU), BUILD_DIR, JOBS (default 2), CLANG_TIDY (default clang-tidy).
+# LINT_DIRS (default "src/common src/servo src/arm src/control src/vision": the files that
+# include no OpenCV, about 2 min of CPU), BUILD_DIR, JOBS (default 2), CLANG_TIDY (default clang-tidy).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
 JOBS=${JOBS:-2}
 CLANG_TIDY=${CLANG_TIDY:-clang-tidy}
-LINT_DIRS=${LINT_DIRS:-src/common src/servo src/arm src/control}
+LINT_DIRS=${LINT_DIRS:-src/common src/servo src/arm src/control src/vision}
 BASELINE=scripts/tidy_baseline.txt
 update=0
 [ "${1:-}" = "--update-baseline" ] && update=1

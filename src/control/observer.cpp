@@ -460,10 +460,11 @@ PairObservation Observer::update(double t_s, const ViewFeatures& left, const Vie
     const stereo::StereoMeasurement up = model.triangulate(px(left.lip_upper), px(right.lip_upper));
     const stereo::StereoMeasurement lo = model.triangulate(px(left.lip_lower), px(right.lip_lower));
     if (up.ok() && lo.ok() && up.epipolar_px <= config_.max_epipolar_unrefined_px &&
-        lo.epipolar_px <= config_.max_epipolar_unrefined_px)
+        lo.epipolar_px <= config_.max_epipolar_unrefined_px) {
       out.lip_gap_mm = std::hypot(up.point_rig_mm.x_mm - lo.point_rig_mm.x_mm,
                                   up.point_rig_mm.y_mm - lo.point_rig_mm.y_mm,
                                   up.point_rig_mm.z_mm - lo.point_rig_mm.z_mm);
+    }
   }
   out.obs.mouth_valid = have_position_;
   out.obs.mouth_cam_mm = position_;

@@ -44,12 +44,16 @@ inline constexpr PointF to_align_frame(PointF p) noexcept {
 /// a FaceTrack's points on their way back in).
 inline Shape68 to_image_frame(const Shape68& s) noexcept {
   Shape68 out;
-  for (std::size_t k = 0; k < s.size(); ++k) out[k] = to_image_frame(s[k]);
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    out[k] = to_image_frame(s[k]);
+  }
   return out;
 }
 inline Shape68 to_align_frame(const Shape68& s) noexcept {
   Shape68 out;
-  for (std::size_t k = 0; k < s.size(); ++k) out[k] = to_align_frame(s[k]);
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    out[k] = to_align_frame(s[k]);
+  }
   return out;
 }
 
