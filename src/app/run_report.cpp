@@ -7,6 +7,8 @@
 #include <limits>
 #include <sstream>
 
+#include "mealassist/common/text.hpp"
+
 namespace mealassist::app {
 
 namespace {
@@ -14,28 +16,7 @@ namespace {
 const char* kStateColours[] = {"#9aa5b1", "#4c9be8", "#f0a030", "#e8d040",
                                "#d0603a", "#b03a8a", "#46b07a", "#d62728"};
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&':
-        o += "&amp;";
-        break;
-      case '<':
-        o += "&lt;";
-        break;
-      case '>':
-        o += "&gt;";
-        break;
-      case '"':
-        o += "&quot;";
-        break;
-      default:
-        o += c;
-    }
-  }
-  return o;
-}
+std::string esc(const std::string& s) { return html_escape(s); }
 
 std::string num(double v, int decimals = 1) {
   if (!std::isfinite(v)) return "-";

@@ -30,4 +30,28 @@ std::string printable_excerpt(std::string_view text, std::size_t max_chars) {
   return out;
 }
 
+std::string html_escape(std::string_view text) {
+  std::string o;
+  o.reserve(text.size());
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
+    }
+  }
+  return o;
+}
+
 }  // namespace mealassist

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/common/text.hpp"
 #include "mealassist/io/image_file.hpp"
 
 namespace fs = std::filesystem;
@@ -345,28 +346,7 @@ class Doc {
     for (char c : s) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80 ? 1 : 0;
     return n;
   }
-  static std::string esc(const std::string& s) {
-    std::string o;
-    for (char c : s) {
-      switch (c) {
-        case '<':
-          o += "&lt;";
-          break;
-        case '>':
-          o += "&gt;";
-          break;
-        case '&':
-          o += "&amp;";
-          break;
-        case '"':
-          o += "&quot;";
-          break;
-        default:
-          o += c;
-      }
-    }
-    return o;
-  }
+  static std::string esc(const std::string& s) { return html_escape(s); }
   // `code` and **bold** only.
   static std::string inline_md(const std::string& s) {
     std::string e = esc(s), o;

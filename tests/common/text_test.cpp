@@ -29,3 +29,10 @@ TEST(PrintableExcerpt, ControlBinaryAndNonAsciiBytesAreEscaped) {
 }
 
 }  // namespace
+
+TEST(HtmlEscape, TheFourSpecialCharactersBecomeReferencesAndTheRestStays) {
+  EXPECT_EQ(mealassist::html_escape("a < b && c > \"d\""),
+            "a &lt; b &amp;&amp; c &gt; &quot;d&quot;");
+  EXPECT_EQ(mealassist::html_escape("plain 'text' 100 %"), "plain 'text' 100 %");
+  EXPECT_EQ(mealassist::html_escape(""), "");
+}
