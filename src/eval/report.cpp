@@ -148,6 +148,10 @@ std::string num(double v, int prec = 3) {
   return b;
 }
 std::string frac(int a, int b) { return std::to_string(a) + "/" + std::to_string(b); }
+// "P % (a/b)", or "-" without a denominator.
+std::string share(int a, int b) {
+  return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")" : std::string("-");
+}
 
 }  // namespace
 
@@ -766,9 +770,6 @@ void add_cut_table(Doc& d, const FolderSection& sec) {
       {"method", "cut on its ratio", "closed called open", "clearly closed (<= 0.10) called open",
        "open called open", "clearly open (>= 0.20) called open"},
       {}};
-  auto share = [](int a, int b) {
-    return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")" : std::string("-");
-  };
   for (const auto& [name, s] : sec.sums)
     for (const double cut : {0.15, 0.18, 0.20, 0.22, 0.25}) {
       const OpeningSummary o = summarise_opening(s, cut, kMouthOpenRatio);
@@ -795,9 +796,6 @@ void add_opening_table(Doc& d, const FolderSection& sec) {
     if (o.measured == 0) continue;
     const Confusion& c = o.cut;
     const double false_open = c.fp + c.tn > 0 ? static_cast<double>(c.fp) / (c.fp + c.tn) : kNaN;
-    auto share = [](int a, int b) {
-      return b > 0 ? pct(static_cast<double>(a) / b) + " (" + frac(a, b) + ")" : std::string("-");
-    };
     op.rows.push_back({"`" + name + "`", num(o.median_err), num(o.p90_err), pct(c.accuracy()),
                        pct(false_open) + " (" + frac(c.fp, c.fp + c.tn) + ")",
                        share(o.clear_closed_called_open, o.clear_closed),

@@ -986,7 +986,6 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
   std::vector<float> buf;
   // 7. Open score on the aligned mouths of crops with an open / closed label.
   m.open_shape = opt.open_shape ? 1 : 0;
-  scratch.reserve(m);
   m.opening_spec = {opt.opening_patch, 4, 9};
   m.opening_scale = opt.opening_scale;
   scratch.reserve(m);
@@ -1003,7 +1002,7 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
         OY.push_back(cv::Mat(1, 1, CV_64F, cv::Scalar(smp.open ? 1.0 : -1.0)));
       }
     }
-    if (std::isfinite(smp.ratio)) {
+    if (opt.opening && std::isfinite(smp.ratio)) {
       obuf.resize(static_cast<std::size_t>(vision::opening_input_length(m)));
       if (vision::opening_descriptor(view_of(smp.bgr), m, s.shape, scratch, obuf)) {
         push_row(obuf, RX);

@@ -468,12 +468,9 @@ double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
 
 MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape68& shape,
                            AlignScratch& s) noexcept {
-  const std::size_t len = static_cast<std::size_t>(open_input_length(m));
-  if (s.desc.size() < len ||
-      !open_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), len)))
-    return {std::nan(""), std::nan("")};
   MouthReading r;
-  r.open_score = m.open.apply1(std::span<const float>(s.desc.data(), len));
+  r.open_score = open_score(img, m, shape, s);
+  if (!std::isfinite(r.open_score)) return {std::nan(""), std::nan("")};
   r.opening = derive(shape).gap_ratio;
   if (m.has_opening()) {
     const std::size_t n = static_cast<std::size_t>(opening_input_length(m));
