@@ -162,7 +162,10 @@ int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int 
   const int n = search_grid(img);
   r.scan_slice = slice;
   r.scan_slices = slices;
-  const int keep = cfg.align_search_keep;
+  // A slice keeps its share of the picks (at least one): the trees then cost a whole scan
+  // spread over `slices` frames what they cost one frame's scan.
+  const int keep = slices > 1 ? std::max(1, (cfg.align_search_keep + slices - 1) / slices)
+                              : cfg.align_search_keep;
   int kept = 0;
   const bool gate = cfg.align_search_gate && m.has_scan_gate();
   for (int k = slice; k < n; k += slices) {

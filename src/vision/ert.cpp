@@ -88,8 +88,9 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
       const double px = x0 + u * sx, py = y0 + v * sy;
       float val = 0.0f;
       if (px > -1.0 && py > -1.0 && px < static_cast<double>(W) && py < static_cast<double>(H)) {
-        const long ix = static_cast<long>(std::floor(px + 0.5)),
-                   iy = static_cast<long>(std::floor(py + 0.5));
+        // floor(p + 0.5) without the call: p + 1.5 > 0 here, so truncation is the floor (and
+        // both sums are exact for |p| < 2^51).
+        const long ix = static_cast<long>(px + 1.5) - 1, iy = static_cast<long>(py + 1.5) - 1;
         if (ix >= 0 && iy >= 0 && ix < W && iy < H) {
           const std::uint8_t* q = img.row(static_cast<int>(iy)) + 3 * ix;
           val = ert_grey(q[ch.r], q[ch.g], q[ch.b]);
@@ -105,11 +106,17 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
     std::array<const std::int16_t*, kLeafChunk> chunk;
     for (std::size_t t0 = 0; t0 < trees; t0 += kLeafChunk) {
       const std::size_t n = std::min(kLeafChunk, trees - t0);
+      // Every tree is complete (depth splits from the root to a leaf): the chunk's trees are
+      // walked a level at a time, so their walks, independent, overlap in the pipeline.
+      std::array<std::uint32_t, kLeafChunk> node{};
+      const ErtSplit* base = lv.splits.data() + t0 * per;
+      for (int d = 0; d < lv.depth; ++d)
+        for (std::size_t j = 0; j < n; ++j) {
+          const ErtSplit& sp = base[j * per + node[j]];
+          node[j] = f[sp.a] - f[sp.b] > sp.thresh ? 2 * node[j] + 1 : 2 * node[j] + 2;
+        }
       for (std::size_t j = 0; j < n; ++j) {
-        const std::size_t t = t0 + j;
-        const ErtSplit* sp = lv.splits.data() + t * per;
-        std::size_t i = 0;
-        while (i < per) i = f[sp[i].a] - f[sp[i].b] > sp[i].thresh ? 2 * i + 1 : 2 * i + 2;
+        const std::size_t t = t0 + j, i = node[j];
         const std::int16_t* leaf = lv.leaves.data() + (t * leaves + (i - per)) * 2 * N;
         const char* bytes = reinterpret_cast<const char*>(leaf);
         for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64)

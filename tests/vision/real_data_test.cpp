@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -190,6 +191,42 @@ TEST(RealData, ResultsAreSelfConsistentOnRealFaces) {
     }
     EXPECT_GT(faces, 0) << n.name;
   }
+}
+
+// A stream with nobody in it for a while (DetectorConfig::track_*: a slice of the retries and
+// of the scan a frame, the slice's best scan window through the trees): a real face that
+// appears is found within one pass over the slices as often as a fresh search finds it, and
+// most of them on the first frame (the skin candidate runs on every frame).
+TEST(RealData, AnIdleStreamFindsWhatAFreshSearchFindsWithinOnePassOverTheSlices) {
+  const fs::path root(MEALASSIST_SHARED_DATA);
+  std::vector<cv::Mat> crops;
+  for (const char* sub : {"helen_train_300w/images_and_pts", "afw_300w/images_and_pts"})
+    for (auto& c : real_crops(root / sub, 40)) crops.push_back(c);
+  if (crops.empty()) GTEST_SKIP() << "no real data in " << root << " (see SPEC section 9)";
+  const vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  vision::Detector det(c);
+  int fresh = 0, first = 0, within = 0;
+  for (const cv::Mat& crop : crops) {
+    const bool found = det.detect(io::view_of(crop)).face_found;
+    fresh += found ? 1 : 0;
+    vision::FaceTrack idle;
+    idle.frames_without_face = c.track_slice_after + 1;
+    vision::DetectionResult r;
+    for (int k = 0; k < c.track_scan_slices; ++k) {
+      det.detect(io::view_of(crop), idle, r);
+      if (r.face_found) break;
+      idle = vision::next_track(r, idle);
+    }
+    if (r.face_found) {
+      ++within;
+      first += idle.frames_without_face == c.track_slice_after + 1 ? 1 : 0;
+    }
+  }
+  std::printf(
+      "real faces: fresh search %d of %zu, idle stream first frame %d, within %d frames %d\n",
+      fresh, crops.size(), first, c.track_scan_slices, within);
+  EXPECT_GE(within, fresh - static_cast<int>(crops.size()) / 40);
+  EXPECT_GE(5 * first, 4 * fresh);
 }
 
 }  // namespace

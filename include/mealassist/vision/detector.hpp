@@ -205,8 +205,9 @@ struct DetectorConfig {
   /// hidden for a moment, by the spoon say, still gets the whole search), each frame scans only
   /// every track_scan_slices-th window of the frame scan (align_search_*) and tries only every
   /// track_scan_slices-th retry start, the next slice on the next frame: all of them are tried
-  /// every track_scan_slices frames (1 = all on every frame). The mosaic candidates still run
-  /// on every frame.
+  /// every track_scan_slices frames (1 = all on every frame); a slice sends its share of the
+  /// align_search_keep best windows on through the trees (at least one). The mosaic candidates
+  /// still run on every frame.
   int track_scan_slices = 8;
   int track_slice_after = 15;
 
