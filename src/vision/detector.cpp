@@ -75,7 +75,9 @@ struct Detector::Impl {
   struct SearchPick {
     double score;  // face score after the linear stages
     Shape68 shape;
-    int window;
+    RectI coarse;     // the start's rectangle inside the image (r.coarse_face when it wins)
+    PointF centroid;  // its centre (r.coarse_centroid)
+    int blocks = -1;  // a skin candidate's blocks (r.face_blocks), -1 for other starts
   };
   std::array<SearchPick, kMaxSearchKeep> search_picks{};
   std::vector<std::int32_t> grid_labels, grid_stack;
@@ -134,10 +136,9 @@ struct Detector::Impl {
       if (!best || b.area > best->area) best = &b;
     return best;
   }
-  // Steps 4-9 with the learned alignment, over the mosaic candidates (the scan, when it runs,
-  // over slice `slice` of `slices`).
-  void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r,
-                   int slice = 0, int slices = 1);
+  // Steps 4-9 with the learned alignment, over the mosaic candidates, the retry starts and
+  // the scan.
+  void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
   // The trees from the window of the previous frame's points; true (r filled as run_aligned
   // fills it, r.tracked) when the face score passes.
   bool run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r);
@@ -146,48 +147,125 @@ struct Detector::Impl {
   // The scan's windows (align_search_*) in search_windows, smallest size first, row by row;
   // returns how many.
   int search_grid(const RgbView& img);
-  // The scan: the align_search_keep windows with the best face score after the linear stages,
-  // in search_picks, best first (the earlier window on a tie); returns how many
-  // (r: the scan's window count and those the gates turned away).
-  int search_picks_of(const RgbView& img, DetectionResult& r, int slice, int slices);
+  // The scan: its windows (slice `slice` of `slices`) through the linear stages and the face
+  // score, offered to search_picks (r: the scan's window count and those the gates turned
+  // away).
+  void scan_picks(const RgbView& img, DetectionResult& r, int slice, int slices, int keep,
+                  int& kept);
+  // Keeps p among the `keep` best picks so far (search_picks[0 .. kept), best first; the
+  // earlier one on a tie).
+  void offer(const SearchPick& p, int keep, int& kept);
+  // A frame of a stream with nobody in it for a while: every start of this frame (the skin
+  // candidates, this slice's retry starts and scan windows) through the linear stages and
+  // the face score, and only the best of them (the slice's share of align_search_keep, at
+  // least one) on through the trees, best first, until one passes.
+  void run_idle(const RgbView& img, std::span<const Blob> comps, DetectionResult& r, int slice,
+                int slices);
 };
+
+namespace {
+// The retry starts around a rectangle's window: x 0.75, x 1.33, higher, lower, left, right.
+constexpr std::array<std::array<double, 3>, 6> kRetryStarts = {{{0.0, 0.0, 0.75},
+                                                                {0.0, 0.0, 1.33},
+                                                                {0.0, -0.15, 1.0},
+                                                                {0.0, 0.15, 1.0},
+                                                                {-0.15, 0.0, 1.0},
+                                                                {0.15, 0.0, 1.0}}};
+Window retry_window(const Window& w0, int k) {
+  const auto& q = kRetryStarts[static_cast<std::size_t>(k)];
+  return {w0.cx + q[0] * w0.side, w0.cy + q[1] * w0.side, w0.side * q[2]};
+}
+}  // namespace
+
+void Detector::Impl::offer(const SearchPick& p, int keep, int& kept) {
+  if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score)) return;
+  // Insert in descending order (the last one drops out when all are kept).
+  int at = std::min(kept, keep - 1);
+  while (at > 0 && search_picks[static_cast<std::size_t>(at - 1)].score < p.score) {
+    search_picks[static_cast<std::size_t>(at)] = search_picks[static_cast<std::size_t>(at - 1)];
+    --at;
+  }
+  search_picks[static_cast<std::size_t>(at)] = p;
+  kept = std::min(kept + 1, keep);
+}
 
 int Detector::Impl::search_grid(const RgbView& img) {
   return scan_windows(img.width, img.height, cfg.align_search_scales, cfg.align_search_min_side,
                       cfg.align_search_step, search_windows);
 }
 
-int Detector::Impl::search_picks_of(const RgbView& img, DetectionResult& r, int slice, int slices) {
+void Detector::Impl::scan_picks(const RgbView& img, DetectionResult& r, int slice, int slices,
+                                int keep, int& kept) {
   const AlignModel& m = *model;
   const int n = search_grid(img);
   r.scan_slice = slice;
   r.scan_slices = slices;
-  // A slice keeps its share of the picks (at least one): the trees then cost a whole scan
-  // spread over `slices` frames what they cost one frame's scan.
-  const int keep = slices > 1 ? std::max(1, (cfg.align_search_keep + slices - 1) / slices)
-                              : cfg.align_search_keep;
-  int kept = 0;
   const bool gate = cfg.align_search_gate && m.has_scan_gate();
   for (int k = slice; k < n; k += slices) {
     ++r.search_windows;
-    SearchPick p{0.0, place_mean_shape(m, search_windows[static_cast<std::size_t>(k)]), k};
+    const Window& w = search_windows[static_cast<std::size_t>(k)];
+    SearchPick p{0.0, place_mean_shape(m, w), window_pixels(w, img.width, img.height),
+                 centre_in_image(w)};
     const int ran = align_scan(img, m, align_scratch, p.shape, gate);
     if (ran == 0) ++r.search_gated;
     if (ran != 1) continue;
     p.score = face_score(img, m, p.shape, align_scratch);
-    if (!std::isfinite(p.score)) continue;
-    if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score))
-      continue;
-    // Insert in descending order (the last one drops out when all are kept).
-    int at = std::min(kept, keep - 1);
-    while (at > 0 && search_picks[static_cast<std::size_t>(at - 1)].score < p.score) {
-      search_picks[static_cast<std::size_t>(at)] = search_picks[static_cast<std::size_t>(at - 1)];
-      --at;
-    }
-    search_picks[static_cast<std::size_t>(at)] = p;
-    kept = std::min(kept + 1, keep);
+    if (std::isfinite(p.score)) offer(p, keep, kept);
   }
-  return kept;
+}
+
+void Detector::Impl::run_idle(const RgbView& img, std::span<const Blob> comps, DetectionResult& r,
+                              int slice, int slices) {
+  const DetectorConfig& c = cfg;
+  const AlignModel& m = *model;
+  const int B = r.block_px;
+  const int keep = std::max(1, (c.align_search_keep + slices - 1) / slices);
+  int kept = 0;
+  // A start through the linear stages and the face score, offered as a pick.
+  auto linear = [&](const Window& w, const RectI& coarse, const PointF& centroid, int blocks) {
+    if (!std::isfinite(w.side) || w.side < 4.0) return;
+    SearchPick p{0.0, place_mean_shape(m, w), coarse, centroid, blocks};
+    if (align_scan(img, m, align_scratch, p.shape, false) != 1) return;
+    p.score = face_score(img, m, p.shape, align_scratch);
+    if (std::isfinite(p.score)) offer(p, keep, kept);
+  };
+  RectI first{};  // the largest candidate's rectangle: the retry starts' centre
+  for (const Blob& comp : comps) {
+    if (comp.area < c.min_face_blocks) continue;
+    const PointF centroid{comp.sum_x / comp.area * B + (B - 1) / 2.0,
+                          comp.sum_y / comp.area * B + (B - 1) / 2.0};
+    const RectI coarse =
+        face_rectangle(centroid.x, centroid.y, static_cast<double>(comp.area) * B * B,
+                       c.face_aspect_w, c.face_aspect_h, img.width, img.height);
+    if (coarse.empty()) continue;
+    if (first.empty()) first = coarse;
+    linear(m.initial_window(coarse), coarse, centroid, comp.area);
+  }
+  if (!first.empty()) {
+    const Window w0 = m.initial_window(first);
+    const int n = std::min(c.align_retry_starts, static_cast<int>(kRetryStarts.size()));
+    for (int k = slice % std::max(1, std::min(slices, n)); k < n; k += slices)
+      linear(retry_window(w0, k), first, centre_in_image(w0), -1);
+  }
+  if (c.align_search_scales > 0) scan_picks(img, r, slice, slices, keep, kept);
+  const double pass = m.face_threshold + c.align_face_margin;
+  double best = -1e300;
+  Shape68 shape{};
+  for (int k = 0; k < kept && !(best > pass); ++k) {
+    const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
+    Shape68 sh = p.shape;
+    if (!ert_from_window(img, m, align_scratch, sh)) continue;
+    const double score = face_score(img, m, sh, align_scratch);
+    if (!std::isfinite(score) || !(score > best)) continue;
+    best = score;
+    shape = sh;
+    r.coarse_face = p.coarse;
+    r.coarse_centroid = p.centroid;
+    if (p.blocks >= 0) r.face_blocks = p.blocks;
+  }
+  r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
+  r.face_score = best > -1e300 ? best : std::nan("");
+  if (best > pass) finish_aligned(img, shape, r);
 }
 
 bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r) {
@@ -211,7 +289,7 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
 }
 
 void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps,
-                                 DetectionResult& r, int slice, int slices) {
+                                 DetectionResult& r) {
   const DetectorConfig& c = cfg;
   const AlignModel& m = *model;
   const int B = r.block_px;
@@ -247,33 +325,24 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   // higher / lower), while any are left and none passes.
   const double pass = m.face_threshold + c.align_face_margin;
   if (scored && !(best > pass) && c.align_retry_starts > 0) {
-    static constexpr std::array<std::array<double, 3>, 6> kStarts = {{{0.0, 0.0, 0.75},
-                                                                      {0.0, 0.0, 1.33},
-                                                                      {0.0, -0.15, 1.0},
-                                                                      {0.0, 0.15, 1.0},
-                                                                      {-0.15, 0.0, 1.0},
-                                                                      {0.15, 0.0, 1.0}}};
     const Window w0 = m.initial_window(r.coarse_face);
-    const int n = std::min(c.align_retry_starts, static_cast<int>(kStarts.size()));
-    // In a stream without a face, each start on one frame of every `slices` (like the scan).
-    for (int k = slice % std::max(1, std::min(slices, n)); k < n && !(best > pass); k += slices) {
-      const auto& q = kStarts[static_cast<std::size_t>(k)];
-      const Window w{w0.cx + q[0] * w0.side, w0.cy + q[1] * w0.side, w0.side * q[2]};
+    const int n = std::min(c.align_retry_starts, static_cast<int>(kRetryStarts.size()));
+    for (int k = 0; k < n && !(best > pass); ++k) {
       Shape68 sh;
-      if (align(img, m, w, align_scratch, sh)) take(sh);
+      if (align(img, m, retry_window(w0, k), align_scratch, sh)) take(sh);
     }
   }
   // Still none: the scan of the whole frame; the kept windows on through the trees.
   if (!(best > pass) && c.align_search_scales > 0) {
-    const int kept = search_picks_of(img, r, slice, slices);
+    int kept = 0;
+    scan_picks(img, r, 0, 1, c.align_search_keep, kept);
     for (int k = 0; k < kept && !(best > pass); ++k) {
       const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
       Shape68 sh = p.shape;
       if (!ert_from_window(img, m, align_scratch, sh) || !take(sh)) continue;
       // The window, inside the image, as the coarse rectangle (later steps read its pixels).
-      const Window& w = search_windows[static_cast<std::size_t>(p.window)];
-      r.coarse_face = window_pixels(w, img.width, img.height);
-      r.coarse_centroid = centre_in_image(w);
+      r.coarse_face = p.coarse;
+      r.coarse_centroid = p.centroid;
     }
   }
   // A frame without any skin that the scan did not save stays no_skin.
@@ -525,6 +594,12 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
           ? c.track_scan_slices
           : 1;
   const int slice = slices > 1 ? track->frames_without_face % slices : 0;
+  auto aligned = [&](std::span<const Blob> comps) {
+    if (slices > 1)
+      run_idle(img, comps, r, slice, slices);
+    else
+      run_aligned(img, comps, r);
+  };
 
   // Steps 2-3: mosaic, skin rule, 3x3 smoothing, largest component.
   const int cols = r.grid_cols, rows = r.grid_rows;
@@ -534,8 +609,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   r.skin_blocks = mosaic_skin(img, frame_skin, B, cols, rows, grid_skin);
   if (r.skin_blocks == 0) {
     r.reason = Reason::no_skin;
-    if (model && c.align_search_scales > 0)
-      run_aligned(img, {}, r, slice, slices);  // the scan needs no skin
+    if (model && c.align_search_scales > 0) aligned({});  // the scan needs no skin
     return;
   }
   smooth3x3(grid_skin, cols, rows, c.smooth_min_count, grid_smooth);
@@ -558,8 +632,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   r.face_blocks = comps[0].area;
   r.reason = Reason::no_face;
   if (model && (comps[0].area >= c.min_face_blocks || c.align_search_scales > 0)) {
-    run_aligned(img, std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)), r, slice,
-                slices);
+    aligned(std::span<const Blob>(comps.data(), static_cast<std::size_t>(ncomp)));
     return;
   }
   if (comps[0].area < c.min_face_blocks) return;
