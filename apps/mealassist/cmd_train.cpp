@@ -75,6 +75,9 @@ const char* kHelp =
     "                       only by the gate)\n"
     "  --refit-gates 0|1    with --refit-open: train the scan gates again (1, default) or keep\n"
     "                       MODEL's (0)\n"
+    "  --refine N           refine each start's points N passes before the open score and the\n"
+    "                       opening regressor, as the detector refines a found face's\n"
+    "                       (default: 1, the default preset's align_refine_passes; 0..4)\n"
     "  --seed N             random seed (default: 7)\n";
 // The training's settings from the options (a UsageError names one missing or out of
 // range); --out, which the caller reads, is checked to be given.
@@ -133,6 +136,8 @@ eval::TrainOptions train_options(const Args& a) {
     if (gates != 0 && gates != 1) throw UsageError("--refit-gates must be 0 or 1");
     o.refit_gates = gates == 1;
   }
+  o.refine_passes = a.get_int("refine", o.refine_passes);
+  if (o.refine_passes < 0 || o.refine_passes > 4) throw UsageError("train: --refine must be 0..4");
   o.scan_gates = a.get_int("scan-gates", o.scan_gates);
   if (o.scan_gates < 0 || o.scan_gates > 8) throw UsageError("train: --scan-gates must be 0..8");
   o.gate_keep = a.get_double("gate-keep", o.gate_keep);
@@ -172,7 +177,8 @@ int cmd_train(const Argv& argv) {
                 "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
                 "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
                 "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
-                "refit-open",   "scan-gates",  "gate-keep",    "opening",      "refit-gates"},
+                "refit-open",   "scan-gates",  "gate-keep",    "opening",      "refit-gates",
+                "refine"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;

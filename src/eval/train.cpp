@@ -698,6 +698,8 @@ void check_train_options(const TrainOptions& opt) {
         "--threads 1..64)");
   if (!(opt.gate_keep > 0 && opt.gate_keep <= 1))
     throw ConfigError("train: --gate-keep must be in (0, 1]");
+  if (opt.refine_passes < 0 || opt.refine_passes > 4)
+    throw ConfigError("train: --refine must be 0..4");
   if (opt.scan_gates < 0 || opt.scan_gates > 8)
     throw ConfigError("train: --scan-gates must be 0..8");
   if (!(opt.ridge > 0) || !(opt.keep_faces > 0 && opt.keep_faces < 1))
@@ -979,6 +981,22 @@ std::vector<Start> make_starts(const TrainOptions& opt, const std::vector<Sample
   return starts;
 }
 
+void refine_starts(const TrainOptions& opt, const std::vector<Sample>& samples,
+                   std::vector<Start>& starts, const AlignModel& m, const Log& log) {
+  if (opt.refine_passes == 0) return;
+  vision::AlignScratch scratch;
+  scratch.reserve(m);
+  int refined = 0;
+  for (Start& s : starts) {
+    const vision::RgbView v = view_of(samples[s.sample].bgr);
+    double score = vision::face_score(v, m, s.shape, scratch);
+    if (!std::isfinite(score)) continue;
+    refined += vision::refine_alignment(v, m, opt.refine_passes, scratch, s.shape, score) > 0;
+  }
+  log("refine: " + std::to_string(refined) + " of " + std::to_string(starts.size()) +
+      " starts refined");
+}
+
 void train_open_score(const TrainOptions& opt, const std::vector<Sample>& samples,
                       const std::vector<Start>& starts, AlignModel& m, TrainSummary& sum,
                       const Log& log) {
@@ -1076,6 +1094,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
   // 6b. The scan gates, on the stages and trees as they now are (a refit may keep its own).
   if (!refit || opt.refit_gates) train_scan_gates(opt, samples, m, sum, log);
 
+  // 6c. Each start's points refined as the detector refines a found face's.
+  refine_starts(opt, samples, starts, m, log);
   // 7. The open score and the opening regressor.
   train_open_score(opt, samples, starts, m, sum, log);
   return m;

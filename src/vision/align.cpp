@@ -457,6 +457,22 @@ bool opening_descriptor(const RgbView& img, const AlignModel& m, const Shape68& 
   return lip_shape_features(shape, out.subspan(len, kOpenShapeFeatures));
 }
 
+int refine_alignment(const RgbView& img, const AlignModel& m, int passes, AlignScratch& s,
+                     Shape68& shape, double& score) noexcept {
+  const std::size_t g = m.global_stages();
+  int kept = 0;
+  for (; kept < passes; ++kept) {
+    Shape68 sh = shape;
+    if (g > 0 && !align_from(img, m, g - 1, 1, s, sh)) break;
+    if (!ert_from_window(img, m, s, sh)) break;
+    const double v = face_score(img, m, sh, s);
+    if (!std::isfinite(v) || !(v > score || std::isnan(score))) break;
+    shape = sh;
+    score = v;
+  }
+  return kept;
+}
+
 double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept {
   const std::size_t len = static_cast<std::size_t>(open_input_length(m));

@@ -86,6 +86,12 @@ DetectorConfig DetectorConfig::defaults() {
   //     calls 11.5 % of the closed mouths open. A higher cut calls fewer closed mouths open,
   //     and more open ones closed (the table in docs/evaluation.md).
   c.align_open_gap = 0.18;
+  // 11. One more pass of the last global stage and the trees from the found points' own
+  //     window, kept when the face score rises. On the HELEN faces the shipped trees never saw
+  //     (scripts/helen_unseen.sh, docs/detector.md): nostrils <= 0.10 IOD 93.5 -> 96.1 %,
+  //     mouth <= 0.15 IOD 95.7 -> 96.6 %; it costs one stage, the trees and the face score
+  //     more on a frame searched afresh (tracked frames do this anyway).
+  c.align_refine_passes = 1;
   return c;
 }
 
@@ -202,6 +208,8 @@ void DetectorConfig::validate() const {
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
   need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales",
        "must be in 0..6");
+  need(align_refine_passes >= 0 && align_refine_passes <= 4, "align_refine_passes",
+       "must be in 0..4");
   need(track_scan_slices >= 1 && track_scan_slices <= 16, "track_scan_slices", "must be in 1..16");
   need(track_slice_after >= 0 && track_slice_after <= 100000, "track_slice_after",
        "must be in 0..100000");
@@ -308,6 +316,7 @@ const Field kFields[] = {
     {"align_search_step", &DetectorConfig::align_search_step},
     {"align_search_keep", &DetectorConfig::align_search_keep},
     {"align_search_gate", &DetectorConfig::align_search_gate},
+    {"align_refine_passes", &DetectorConfig::align_refine_passes},
     {"align_open_margin", &DetectorConfig::align_open_margin},
     {"align_open_gap", &DetectorConfig::align_open_gap},
     {"align_open_rule", &DetectorConfig::align_open_rule},

@@ -265,7 +265,9 @@ void Detector::Impl::run_idle(const RgbView& img, std::span<const Blob> comps, D
   }
   r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
   r.face_score = best > -1e300 ? best : std::nan("");
-  if (best > pass) finish_aligned(img, shape, r);
+  if (!(best > pass)) return;
+  refine_alignment(img, *model, cfg.align_refine_passes, align_scratch, shape, r.face_score);
+  finish_aligned(img, shape, r);
 }
 
 bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r) {
@@ -349,6 +351,7 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
   r.face_score = scored ? best : std::nan("");
   if (!scored || !(best > pass)) return;
+  refine_alignment(img, *model, cfg.align_refine_passes, align_scratch, shape, r.face_score);
   finish_aligned(img, shape, r);
 }
 

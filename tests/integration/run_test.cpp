@@ -143,9 +143,9 @@ TEST_F(Run, MouthClosingDuringTheApproachRetracts) {
   EXPECT_EQ(e["outcome"], "retract");
   EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
   // 3 frames confirm it (67 ms + a tick), after the measured opening has fallen under the
-  // person's close level: on the drawn mouth it reads about 0.04 above the truth at small
-  // openings, one frame behind the truth's quarter-open moment (docs/feeding.md).
-  EXPECT_LE(e["reaction_ms"].get<double>(), 134.0) << e.dump();
+  // person's close level: on the drawn mouth it reads 0.04-0.05 above the truth at small
+  // openings, two frames behind the truth's quarter-open moment (docs/feeding.md: 140 ms).
+  EXPECT_LE(e["reaction_ms"].get<double>(), 167.0) << e.dump();
   expect_no_command_outside_limits(s);
 }
 

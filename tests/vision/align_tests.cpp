@@ -1519,6 +1519,10 @@ TEST(PixelConvention, TheDetectorReportsTheAlignmentsPointsHalfAPixelUpAndLeft) 
   s.reserve(m);
   Shape68 own;
   ASSERT_TRUE(vision::align(io::view_of(f.bgr), m, m.initial_window(r.coarse_face), s, own, true));
+  double score = vision::face_score(io::view_of(f.bgr), m, own, s);
+  vision::refine_alignment(io::view_of(f.bgr), m,
+                           vision::DetectorConfig::defaults().align_refine_passes, s, own, score);
+  EXPECT_EQ(r.face_score, score);
   for (std::size_t k = 0; k < own.size(); ++k) {
     EXPECT_EQ(r.shape[k].x, own[k].x - 0.5) << k;
     EXPECT_EQ(r.shape[k].y, own[k].y - 0.5) << k;
@@ -1615,6 +1619,57 @@ TEST(DefaultDetector, AnInconsistentModelIsRefusedWhenTheDetectorIsBuilt) {
   open_bad->open.w.pop_back();
   c.align_model = open_bad;
   EXPECT_THROW(vision::Detector d(c), ConfigError);
+}
+
+// ---- refinement (DetectorConfig::align_refine_passes) ---------------------------------------
+// A pass is kept only when it raises the face score: from a score nothing beats no pass is
+// kept and the points stay; from no score yet (NaN) the first pass is kept.
+bool same(const Shape68& a, const Shape68& b) {
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (a[k].x != b[k].x || a[k].y != b[k].y) return false;
+  return true;
+}
+
+TEST(Refine, APassIsKeptOnlyWhenTheFaceScoreRises) {
+  const auto f = drawn(0.5);
+  const AlignModel& m = AlignModel::builtin();
+  const vision::RgbView v = io::view_of(f.bgr);
+  AlignScratch s;
+  s.reserve(m);
+  Shape68 start;
+  const vision::RectI coarse = run_default(f.bgr).coarse_face;
+  ASSERT_TRUE(vision::align(v, m, m.initial_window(coarse), s, start, true));
+  Shape68 a = start;
+  double top = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(vision::refine_alignment(v, m, 3, s, a, top), 0);
+  EXPECT_TRUE(same(a, start));
+  Shape68 b = start;
+  double none = std::nan("");
+  EXPECT_GE(vision::refine_alignment(v, m, 1, s, b, none), 1);
+  EXPECT_TRUE(std::isfinite(none));
+  EXPECT_FALSE(same(b, start));
+  Shape68 c = start;
+  double score = vision::face_score(v, m, c, s);
+  const double before = score;
+  const int kept = vision::refine_alignment(v, m, 2, s, c, score);
+  EXPECT_GE(score, before);
+  EXPECT_EQ(kept == 0, same(c, start));
+  EXPECT_EQ(vision::refine_alignment(v, m, 0, s, c, score), 0);
+}
+
+// The preset's refinement never lowers the face score a fresh search ends with.
+TEST(Refine, TheDefaultPresetsFaceScoreIsAtLeastTheUnrefinedOne) {
+  vision::DetectorConfig off = vision::DetectorConfig::defaults();
+  ASSERT_EQ(off.align_refine_passes, 1);
+  off.align_refine_passes = 0;
+  for (const double opening : {0.0, 0.5, 1.0}) {
+    const auto f = drawn(opening);
+    vision::Detector a(vision::DetectorConfig::defaults()), b(off);
+    const vision::DetectionResult ra = a.detect(io::view_of(f.bgr));
+    const vision::DetectionResult rb = b.detect(io::view_of(f.bgr));
+    ASSERT_TRUE(ra.shape_found && rb.shape_found) << opening;
+    EXPECT_GE(ra.face_score, rb.face_score) << opening;
+  }
 }
 
 }  // namespace

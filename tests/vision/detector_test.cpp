@@ -501,6 +501,13 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
   EXPECT_TRUE(c.align_search_gate);
   vision::set_config_field(c, "align_search_gate", "0");
   EXPECT_FALSE(c.align_search_gate);
+  vision::set_config_field(c, "align_refine_passes", "2");
+  EXPECT_EQ(c.align_refine_passes, 2);
+  {
+    DetectorConfig bad = c;
+    bad.align_refine_passes = 5;
+    EXPECT_THROW(bad.validate(), ConfigError);
+  }
   vision::set_config_field(c, "skin.r_max", "170");
   EXPECT_EQ(c.skin.r_max, 170);
   vision::set_config_field(c, "skin.r_lo", "0.4");
@@ -508,7 +515,7 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
   EXPECT_NO_THROW(c.validate());
   // Every name it lists is known ("1" parses as a bool, an int and a double).
   const auto names = vision::config_field_names();
-  EXPECT_EQ(names.size(), 62u + 13u);  // every scalar field of DetectorConfig and SkinRule
+  EXPECT_EQ(names.size(), 63u + 13u);  // every scalar field of DetectorConfig and SkinRule
   for (const auto name : names) {
     DetectorConfig d = DetectorConfig::defaults();
     EXPECT_NO_THROW(vision::set_config_field(d, name, "1")) << name;

@@ -23,8 +23,10 @@ namespace {
 namespace fs = std::filesystem;
 using namespace mealassist;
 
-/// Webcam-like 640 x 480 crops (face a third of the width) of the first n annotated faces.
-std::vector<cv::Mat> real_crops(const fs::path& dir, std::size_t n) {
+/// Webcam-like 640 x 480 crops (face a third of the width) of the first n annotated faces;
+/// with `truth`, also each crop's 68 annotated points in the crop (OpenCV pixel convention).
+std::vector<cv::Mat> real_crops(const fs::path& dir, std::size_t n,
+                                std::vector<std::vector<cv::Point2d>>* truth = nullptr) {
   std::vector<fs::path> pts;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec))
@@ -61,6 +63,12 @@ std::vector<cv::Mat> real_crops(const fs::path& dir, std::size_t n) {
     cv::Mat crop;
     cv::warpAffine(img, crop, m, {640, 480}, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
     out.push_back(crop);
+    if (truth) {  // .pts points are 1-based
+      std::vector<cv::Point2d> t;
+      for (std::size_t i = 0; i < 136; i += 2)
+        t.emplace_back(s * (v[i] - 1.0) + m(0, 2), s * (v[i + 1] - 1.0) + m(1, 2));
+      truth->push_back(std::move(t));
+    }
   }
   return out;
 }
@@ -227,6 +235,54 @@ TEST(RealData, AnIdleStreamFindsWhatAFreshSearchFindsWithinOnePassOverTheSlices)
       fresh, crops.size(), first, c.track_scan_slices, within);
   EXPECT_GE(within, fresh - static_cast<int>(crops.size()) / 40);
   EXPECT_GE(5 * first, 4 * fresh);
+}
+
+// A real face held still for a second of frames (DetectorConfig::track_faces: each frame's
+// trees start from the previous frame's points): it stays tracked, and its points stay as
+// close to the annotated ones as a fresh search puts them (the mean over the faces of the
+// 68 points' mean error / the eye-centre distance).
+TEST(RealData, AStillRealFaceTrackedForASecondKeepsItsAccuracy) {
+  const fs::path root(MEALASSIST_SHARED_DATA);
+  std::vector<cv::Mat> crops;
+  std::vector<std::vector<cv::Point2d>> truth;
+  for (const char* sub : {"helen_train_300w/images_and_pts", "afw_300w/images_and_pts"})
+    for (auto& c : real_crops(root / sub, 15, &truth)) crops.push_back(c);
+  if (crops.empty()) GTEST_SKIP() << "no real data in " << root << " (see SPEC section 9)";
+  vision::Detector det(vision::DetectorConfig::defaults());
+  auto error = [&](const vision::DetectionResult& r, const std::vector<cv::Point2d>& t) {
+    cv::Point2d el, er;
+    for (int k = 0; k < 6; ++k) el += t[36 + k] / 6.0, er += t[42 + k] / 6.0;
+    double e = 0;
+    for (std::size_t k = 0; k < 68; ++k)
+      e += cv::norm(cv::Point2d(r.shape[k].x, r.shape[k].y) - t[k]);
+    return e / 68.0 / cv::norm(el - er);
+  };
+  int faces = 0, tracked = 0;
+  double fresh_error = 0, tracked_error = 0;
+  for (std::size_t i = 0; i < crops.size(); ++i) {
+    const vision::RgbView v = io::view_of(crops[i]);
+    vision::DetectionResult fresh;
+    det.detect(v, fresh);
+    if (!fresh.shape_found) continue;
+    ++faces;
+    vision::FaceTrack t = vision::next_track(fresh, vision::FaceTrack{});
+    vision::DetectionResult r;
+    for (int k = 0; k < 30; ++k) {
+      det.detect(v, t, r);
+      ASSERT_TRUE(r.shape_found) << "crop " << i << " frame " << k;
+      t = vision::next_track(r, t);
+    }
+    tracked += r.tracked ? 1 : 0;
+    fresh_error += error(fresh, truth[i]);
+    tracked_error += error(r, truth[i]);
+  }
+  std::printf(
+      "%d real faces held still for 30 frames: %d still tracked; mean point error / IOD "
+      "fresh %.4f, tracked %.4f\n",
+      faces, tracked, fresh_error / faces, tracked_error / faces);
+  ASSERT_GT(faces, 0);
+  EXPECT_EQ(tracked, faces);
+  EXPECT_LE(tracked_error / faces, fresh_error / faces + 0.005);
 }
 
 }  // namespace

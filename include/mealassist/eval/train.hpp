@@ -12,6 +12,7 @@
 
 #include "mealassist/eval/crop.hpp"
 #include "mealassist/vision/align.hpp"
+#include "mealassist/vision/detector.hpp"
 
 namespace dlib {
 class shape_predictor;
@@ -69,6 +70,10 @@ struct TrainOptions {
   int opening_patch = 32;       ///< its descriptor's grid (cells of 4)
   double opening_scale = 1.0;   ///< its window side / mouth-corner distance
   double opening_ridge = 0.02;  ///< its ridge weight (relative, as ridge)
+  /// Before the open score and the opening regressor, each start's points are refined this
+  /// many passes, as the detector refines a found face's (DetectorConfig::align_refine_passes,
+  /// the default preset's value).
+  int refine_passes = vision::DetectorConfig::defaults().align_refine_passes;
   /// With refit_open: train the scan gates again too (false: the model's gates are kept).
   bool refit_gates = true;
   /// Train this many scan gates (0..8; AlignModel::scan_gate; at most the global stages) on the

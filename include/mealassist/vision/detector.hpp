@@ -184,6 +184,11 @@ struct DetectorConfig {
   /// found fell 92.1 -> 91.4 % (fold 0) and 90.9 -> 88.3 % (fold 1): the hard faces are the
   /// ones the scan is for. A power-saving choice, for long stretches with nobody seated.
   bool align_search_gate = false;
+  /// A found face's points go this many more times through the last global stage and the
+  /// trees, from their own window (as a tracked frame's do), while the face score rises: the
+  /// trees end closer to the face when they start from a window that already fits it
+  /// (docs/detector.md: measured). 0 = off.
+  int align_refine_passes = 0;
   double align_open_margin = 0.0;
   /// When > 0, the mouth is open when the measured opening (DetectionResult::opening: the
   /// model's opening regressor, else the points' inner-lip gap / mouth width) exceeds this,
