@@ -7,7 +7,8 @@
 #                                        # only the open score and opening regressor again
 # The shipped model is the last line applied to the full training of three folders (this
 # script without helen_train_300w, commit a31bf8a): its stages, trees, face score and scan
-# gates are that training's, its open score and opening regressor the refit's on all four.
+# gates are that training's, its open score and opening regressor the refit's on all four
+# (with the default --refine 1: on points refined as the detector refines them).
 # Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
 # gnome-backgrounds (installed here when missing and run as root).
 set -euo pipefail
