@@ -3,4 +3,5 @@ add_mealassist_test(NAME eval_tests NEEDS_APP
   LIBS mealassist::eval mealassist::peers mealassist::common ${OpenCV_LIBS})
 # Training the face alignment (its own executable: the real run takes several seconds).
 add_mealassist_test(NAME eval_train_tests NEEDS_APP SOURCES train_tests.cpp train_cli_tests.cpp model_file_test.cpp ert_dlib_test.cpp
-  LIBS mealassist::eval mealassist::vision mealassist::io mealassist::common ${OpenCV_LIBS})
+  LIBS mealassist::eval mealassist::vision mealassist::io mealassist::common ${OpenCV_LIBS}
+  PROPERTIES COST 50)

@@ -13,7 +13,7 @@ if(NODE_EXECUTABLE)
             ${CMAKE_CURRENT_BINARY_DIR}/browser_run
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(web_dashboard_browser PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
-    RESOURCE_LOCK run_timing ENVIRONMENT "NODE_PATH=${PROJECT_SOURCE_DIR}/node_modules")
+    RESOURCE_LOCK run_timing COST 100 ENVIRONMENT "NODE_PATH=${PROJECT_SOURCE_DIR}/node_modules")
 else()
   message(STATUS "node not found: the dashboard's browser test is left out")
 endif()
