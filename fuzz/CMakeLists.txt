@@ -14,13 +14,18 @@ function(add_mealassist_fuzzer NAME)
   set(MEALASSIST_FUZZ_TARGETS ${MEALASSIST_FUZZ_TARGETS} ${NAME} PARENT_SCOPE)
 endfunction()
 
-# The dataset readers are compiled in directly: the eval library also pulls in the peers (dlib).
-set(dataset_sources ${PROJECT_SOURCE_DIR}/src/eval/dataset.cpp ${PROJECT_SOURCE_DIR}/src/eval/landmarks.cpp)
+# The dataset readers without the rest of the eval library (it also pulls in the peers, dlib):
+# compiled once, linked into the three dataset targets.
+add_library(mealassist_fuzz_dataset STATIC ${PROJECT_SOURCE_DIR}/src/eval/dataset.cpp
+                                           ${PROJECT_SOURCE_DIR}/src/eval/landmarks.cpp)
+target_include_directories(mealassist_fuzz_dataset PRIVATE ${PROJECT_SOURCE_DIR}/include
+                                                           ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(mealassist_fuzz_dataset PUBLIC mealassist::io PRIVATE mealassist_warnings)
 
 add_mealassist_fuzzer(fuzz_image LIBS mealassist::io)
-add_mealassist_fuzzer(fuzz_pts SOURCES ${dataset_sources} LIBS mealassist::io)
-add_mealassist_fuzzer(fuzz_dataset_csv SOURCES ${dataset_sources} LIBS mealassist::io)
-add_mealassist_fuzzer(fuzz_dataset_xml SOURCES ${dataset_sources} LIBS mealassist::io)
+add_mealassist_fuzzer(fuzz_pts LIBS mealassist_fuzz_dataset)
+add_mealassist_fuzzer(fuzz_dataset_csv LIBS mealassist_fuzz_dataset)
+add_mealassist_fuzzer(fuzz_dataset_xml LIBS mealassist_fuzz_dataset)
 add_mealassist_fuzzer(fuzz_calibration LIBS mealassist::io)
 # The configuration reader alone (the app library also holds the feeding loop).
 add_mealassist_fuzzer(fuzz_run_config SOURCES ${PROJECT_SOURCE_DIR}/src/app/run_config.cpp
