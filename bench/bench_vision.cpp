@@ -318,16 +318,18 @@ void register_all() {
                                                  " scan windows gated");
                                    })
           ->Unit(benchmark::kMicrosecond);
-    // ... and in a stream with nobody seated: a slice of the scan per frame (the mean over
-    // the slices).
+    // ... and in a stream with nobody seated for a while (more than track_slice_after frames
+    // without a face, the steady state of a robot waiting for a person): a slice of the scan
+    // per frame (the mean over the slices).
     benchmark::RegisterBenchmark(
         ("face_free/default+stream/" + fs::path(name).stem().string()).c_str(),
         [m](benchmark::State& st) {
-          Detector d(bench_config("default"));
+          const DetectorConfig c = bench_config("default");
+          Detector d(c);
           const RgbView v = io::view_of(*m);
           DetectionResult r;
           vision::FaceTrack t;
-          t.frames_without_face = 1;
+          t.frames_without_face = c.track_slice_after + 1;
           for (auto _ : st) {
             d.detect(v, t, r);
             t = vision::next_track(r, t);
