@@ -13,8 +13,8 @@ option(MEALASSIST_TEST_PCH "Precompile the headers that the test executables sha
 set(mealassist_test_headers <gtest/gtest.h> <algorithm> <chrono> <cmath> <filesystem> <fstream>
     <random> <sstream> <string> <vector>)
 if(MEALASSIST_TEST_PCH)
-  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cpp
-       "// The host of a precompiled header of the tests (tests/CMakeLists.txt): no code.\n")
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cpp
+       CONTENT "// The host of a precompiled header of the tests (tests/CMakeLists.txt): no code.\n")
   add_library(mealassist_test_pch OBJECT ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cpp)
   target_link_libraries(mealassist_test_pch PRIVATE GTest::gtest mealassist_warnings)
   target_precompile_headers(mealassist_test_pch PRIVATE ${mealassist_test_headers})

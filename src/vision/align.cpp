@@ -463,10 +463,16 @@ int refine_alignment(const RgbView& img, const AlignModel& m, int passes, AlignS
   int kept = 0;
   for (; kept < passes; ++kept) {
     Shape68 sh = shape;
-    if (g > 0 && !align_from(img, m, g - 1, 1, s, sh)) break;
-    if (!ert_from_window(img, m, s, sh)) break;
+    if (g > 0 && !align_from(img, m, g - 1, 1, s, sh)) {
+      break;
+    }
+    if (!ert_from_window(img, m, s, sh)) {
+      break;
+    }
     const double v = face_score(img, m, sh, s);
-    if (!std::isfinite(v) || !(v > score || std::isnan(score))) break;
+    if (!std::isfinite(v) || !(v > score || std::isnan(score))) {
+      break;
+    }
     shape = sh;
     score = v;
   }

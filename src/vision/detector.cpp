@@ -178,7 +178,9 @@ Window retry_window(const Window& w0, int k) {
 }  // namespace
 
 void Detector::Impl::offer(const SearchPick& p, int keep, int& kept) {
-  if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score)) return;
+  if (kept == keep && !(p.score > search_picks[static_cast<std::size_t>(kept - 1)].score)) {
+    return;
+  }
   // Insert in descending order (the last one drops out when all are kept).
   int at = std::min(kept, keep - 1);
   while (at > 0 && search_picks[static_cast<std::size_t>(at - 1)].score < p.score) {
@@ -207,10 +209,16 @@ void Detector::Impl::scan_picks(const RgbView& img, DetectionResult& r, int slic
     SearchPick p{0.0, place_mean_shape(m, w), window_pixels(w, img.width, img.height),
                  centre_in_image(w)};
     const int ran = align_scan(img, m, align_scratch, p.shape, gate);
-    if (ran == 0) ++r.search_gated;
-    if (ran != 1) continue;
+    if (ran == 0) {
+      ++r.search_gated;
+    }
+    if (ran != 1) {
+      continue;
+    }
     p.score = face_score(img, m, p.shape, align_scratch);
-    if (std::isfinite(p.score)) offer(p, keep, kept);
+    if (std::isfinite(p.score)) {
+      offer(p, keep, kept);
+    }
   }
 }
 
@@ -223,49 +231,72 @@ void Detector::Impl::run_idle(const RgbView& img, std::span<const Blob> comps, D
   int kept = 0;
   // A start through the linear stages and the face score, offered as a pick.
   auto linear = [&](const Window& w, const RectI& coarse, const PointF& centroid, int blocks) {
-    if (!std::isfinite(w.side) || w.side < 4.0) return;
+    if (!std::isfinite(w.side) || w.side < 4.0) {
+      return;
+    }
     SearchPick p{0.0, place_mean_shape(m, w), coarse, centroid, blocks};
-    if (align_scan(img, m, align_scratch, p.shape, false) != 1) return;
+    if (align_scan(img, m, align_scratch, p.shape, false) != 1) {
+      return;
+    }
     p.score = face_score(img, m, p.shape, align_scratch);
-    if (std::isfinite(p.score)) offer(p, keep, kept);
+    if (std::isfinite(p.score)) {
+      offer(p, keep, kept);
+    }
   };
   RectI first{};  // the largest candidate's rectangle: the retry starts' centre
   for (const Blob& comp : comps) {
-    if (comp.area < c.min_face_blocks) continue;
+    if (comp.area < c.min_face_blocks) {
+      continue;
+    }
     const PointF centroid{comp.sum_x / comp.area * B + (B - 1) / 2.0,
                           comp.sum_y / comp.area * B + (B - 1) / 2.0};
     const RectI coarse =
         face_rectangle(centroid.x, centroid.y, static_cast<double>(comp.area) * B * B,
                        c.face_aspect_w, c.face_aspect_h, img.width, img.height);
-    if (coarse.empty()) continue;
-    if (first.empty()) first = coarse;
+    if (coarse.empty()) {
+      continue;
+    }
+    if (first.empty()) {
+      first = coarse;
+    }
     linear(m.initial_window(coarse), coarse, centroid, comp.area);
   }
   if (!first.empty()) {
     const Window w0 = m.initial_window(first);
     const int n = std::min(c.align_retry_starts, static_cast<int>(kRetryStarts.size()));
-    for (int k = slice % std::max(1, std::min(slices, n)); k < n; k += slices)
+    for (int k = slice % std::max(1, std::min(slices, n)); k < n; k += slices) {
       linear(retry_window(w0, k), first, centre_in_image(w0), -1);
+    }
   }
-  if (c.align_search_scales > 0) scan_picks(img, r, slice, slices, keep, kept);
+  if (c.align_search_scales > 0) {
+    scan_picks(img, r, slice, slices, keep, kept);
+  }
   const double pass = m.face_threshold + c.align_face_margin;
   double best = -1e300;
   Shape68 shape{};
   for (int k = 0; k < kept && !(best > pass); ++k) {
     const SearchPick& p = search_picks[static_cast<std::size_t>(k)];
     Shape68 sh = p.shape;
-    if (!ert_from_window(img, m, align_scratch, sh)) continue;
+    if (!ert_from_window(img, m, align_scratch, sh)) {
+      continue;
+    }
     const double score = face_score(img, m, sh, align_scratch);
-    if (!std::isfinite(score) || !(score > best)) continue;
+    if (!std::isfinite(score) || !(score > best)) {
+      continue;
+    }
     best = score;
     shape = sh;
     r.coarse_face = p.coarse;
     r.coarse_centroid = p.centroid;
-    if (p.blocks >= 0) r.face_blocks = p.blocks;
+    if (p.blocks >= 0) {
+      r.face_blocks = p.blocks;
+    }
   }
   r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
   r.face_score = best > -1e300 ? best : std::nan("");
-  if (!(best > pass)) return;
+  if (!(best > pass)) {
+    return;
+  }
   refine_alignment(img, *model, cfg.align_refine_passes, align_scratch, shape, r.face_score);
   finish_aligned(img, shape, r);
 }
