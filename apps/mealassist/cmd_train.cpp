@@ -79,6 +79,13 @@ const char* kHelp =
     "                       opening regressor, as the detector refines a found face's\n"
     "                       (default: 1, the default preset's align_refine_passes; 0..4)\n"
     "  --seed N             random seed (default: 7)\n";
+// A 0|1 option (`fallback` when it is not given); anything else is a UsageError naming it.
+bool zero_or_one(const Args& a, const std::string& flag, bool fallback) {
+  const int v = a.get_int(flag, fallback ? 1 : 0);
+  if (v != 0 && v != 1) throw UsageError("--" + flag + " must be 0 or 1");
+  return v == 1;
+}
+
 // The training's settings from the options (a UsageError names one missing or out of
 // range); --out, which the caller reads, is checked to be given.
 eval::TrainOptions train_options(const Args& a) {
@@ -116,26 +123,10 @@ eval::TrainOptions train_options(const Args& a) {
   o.tree_nu = a.get_double("tree-nu", o.tree_nu);
   o.tree_splits = a.get_int("tree-splits", o.tree_splits);
   o.threads = a.get_int("threads", o.threads);
-  {
-    const int parts = a.get_int("face-parts", o.face_parts ? 1 : 0);
-    if (parts != 0 && parts != 1) throw UsageError("--face-parts must be 0 or 1");
-    o.face_parts = parts == 1;
-  }
-  {
-    const int shape = a.get_int("open-shape", o.open_shape ? 1 : 0);
-    if (shape != 0 && shape != 1) throw UsageError("--open-shape must be 0 or 1");
-    o.open_shape = shape == 1;
-  }
-  {
-    const int opening = a.get_int("opening", o.opening ? 1 : 0);
-    if (opening != 0 && opening != 1) throw UsageError("--opening must be 0 or 1");
-    o.opening = opening == 1;
-  }
-  {
-    const int gates = a.get_int("refit-gates", o.refit_gates ? 1 : 0);
-    if (gates != 0 && gates != 1) throw UsageError("--refit-gates must be 0 or 1");
-    o.refit_gates = gates == 1;
-  }
+  o.face_parts = zero_or_one(a, "face-parts", o.face_parts);
+  o.open_shape = zero_or_one(a, "open-shape", o.open_shape);
+  o.opening = zero_or_one(a, "opening", o.opening);
+  o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
   o.refine_passes = a.get_int("refine", o.refine_passes);
   if (o.refine_passes < 0 || o.refine_passes > 4) throw UsageError("train: --refine must be 0..4");
   o.scan_gates = a.get_int("scan-gates", o.scan_gates);

@@ -457,19 +457,23 @@ bool opening_descriptor(const RgbView& img, const AlignModel& m, const Shape68& 
   return lip_shape_features(shape, out.subspan(len, kOpenShapeFeatures));
 }
 
+double realign(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
+  const std::size_t g = m.global_stages();
+  if (g > 0 && !align_from(img, m, g - 1, 1, s, shape)) {
+    return std::nan("");
+  }
+  if (!ert_from_window(img, m, s, shape)) {
+    return std::nan("");
+  }
+  return face_score(img, m, shape, s);
+}
+
 int refine_alignment(const RgbView& img, const AlignModel& m, int passes, AlignScratch& s,
                      Shape68& shape, double& score) noexcept {
-  const std::size_t g = m.global_stages();
   int kept = 0;
   for (; kept < passes; ++kept) {
     Shape68 sh = shape;
-    if (g > 0 && !align_from(img, m, g - 1, 1, s, sh)) {
-      break;
-    }
-    if (!ert_from_window(img, m, s, sh)) {
-      break;
-    }
-    const double v = face_score(img, m, sh, s);
+    const double v = realign(img, m, s, sh);
     if (!std::isfinite(v) || !(v > score || std::isnan(score))) {
       break;
     }

@@ -155,6 +155,14 @@ struct Detector::Impl {
   // Keeps p among the `keep` best picks so far (search_picks[0 .. kept), best first; the
   // earlier one on a tie).
   void offer(const SearchPick& p, int keep, int& kept);
+  // One start (window w; its rectangle, centre and skin blocks for r when it wins) through the
+  // linear stages (with `gate`, the scan gates) and the face score, offered as a pick.
+  // Returns align_scan's answer: 1 scored, 0 a gate turned it away, -1 a degenerate window.
+  int offer_start(const RgbView& img, const Window& w, const RectI& coarse, const PointF& centroid,
+                  int blocks, bool gate, int keep, int& kept);
+  // Step 4's rectangle of a skin component (blocks of B px): its centroid (block centres) and
+  // the face_aspect rectangle of its area around it, inside the image (empty: none).
+  RectI component_rectangle(const RgbView& img, const Blob& comp, int B, PointF& centroid) const;
   // A frame of a stream with nobody in it for a while: every start of this frame (the skin
   // candidates, this slice's retry starts and scan windows) through the linear stages and
   // the face score, and only the best of them (the slice's share of align_search_keep, at
@@ -191,6 +199,33 @@ void Detector::Impl::offer(const SearchPick& p, int keep, int& kept) {
   kept = std::min(kept + 1, keep);
 }
 
+int Detector::Impl::offer_start(const RgbView& img, const Window& w, const RectI& coarse,
+                                const PointF& centroid, int blocks, bool gate, int keep,
+                                int& kept) {
+  if (!std::isfinite(w.side) || w.side < 4.0) {
+    return -1;
+  }
+  SearchPick p{0.0, place_mean_shape(*model, w), coarse, centroid, blocks};
+  const int ran = align_scan(img, *model, align_scratch, p.shape, gate);
+  if (ran != 1) {
+    return ran;
+  }
+  p.score = face_score(img, *model, p.shape, align_scratch);
+  if (std::isfinite(p.score)) {
+    offer(p, keep, kept);
+  }
+  return 1;
+}
+
+RectI Detector::Impl::component_rectangle(const RgbView& img, const Blob& comp, int B,
+                                          PointF& centroid) const {
+  // Block (bx, by) covers pixels bx*B .. bx*B + B-1: its centre is bx*B + (B-1)/2.
+  centroid = {comp.sum_x / comp.area * B + (B - 1) / 2.0,
+              comp.sum_y / comp.area * B + (B - 1) / 2.0};
+  return face_rectangle(centroid.x, centroid.y, static_cast<double>(comp.area) * B * B,
+                        cfg.face_aspect_w, cfg.face_aspect_h, img.width, img.height);
+}
+
 int Detector::Impl::search_grid(const RgbView& img) {
   return scan_windows(img.width, img.height, cfg.align_search_scales, cfg.align_search_min_side,
                       cfg.align_search_step, search_windows);
@@ -206,18 +241,9 @@ void Detector::Impl::scan_picks(const RgbView& img, DetectionResult& r, int slic
   for (int k = slice; k < n; k += slices) {
     ++r.search_windows;
     const Window& w = search_windows[static_cast<std::size_t>(k)];
-    SearchPick p{0.0, place_mean_shape(m, w), window_pixels(w, img.width, img.height),
-                 centre_in_image(w)};
-    const int ran = align_scan(img, m, align_scratch, p.shape, gate);
-    if (ran == 0) {
+    if (offer_start(img, w, window_pixels(w, img.width, img.height), centre_in_image(w), -1, gate,
+                    keep, kept) == 0) {
       ++r.search_gated;
-    }
-    if (ran != 1) {
-      continue;
-    }
-    p.score = face_score(img, m, p.shape, align_scratch);
-    if (std::isfinite(p.score)) {
-      offer(p, keep, kept);
     }
   }
 }
@@ -229,43 +255,26 @@ void Detector::Impl::run_idle(const RgbView& img, std::span<const Blob> comps, D
   const int B = r.block_px;
   const int keep = std::max(1, (c.align_search_keep + slices - 1) / slices);
   int kept = 0;
-  // A start through the linear stages and the face score, offered as a pick.
-  auto linear = [&](const Window& w, const RectI& coarse, const PointF& centroid, int blocks) {
-    if (!std::isfinite(w.side) || w.side < 4.0) {
-      return;
-    }
-    SearchPick p{0.0, place_mean_shape(m, w), coarse, centroid, blocks};
-    if (align_scan(img, m, align_scratch, p.shape, false) != 1) {
-      return;
-    }
-    p.score = face_score(img, m, p.shape, align_scratch);
-    if (std::isfinite(p.score)) {
-      offer(p, keep, kept);
-    }
-  };
   RectI first{};  // the largest candidate's rectangle: the retry starts' centre
   for (const Blob& comp : comps) {
     if (comp.area < c.min_face_blocks) {
       continue;
     }
-    const PointF centroid{comp.sum_x / comp.area * B + (B - 1) / 2.0,
-                          comp.sum_y / comp.area * B + (B - 1) / 2.0};
-    const RectI coarse =
-        face_rectangle(centroid.x, centroid.y, static_cast<double>(comp.area) * B * B,
-                       c.face_aspect_w, c.face_aspect_h, img.width, img.height);
+    PointF centroid;
+    const RectI coarse = component_rectangle(img, comp, B, centroid);
     if (coarse.empty()) {
       continue;
     }
     if (first.empty()) {
       first = coarse;
     }
-    linear(m.initial_window(coarse), coarse, centroid, comp.area);
+    offer_start(img, m.initial_window(coarse), coarse, centroid, comp.area, false, keep, kept);
   }
   if (!first.empty()) {
     const Window w0 = m.initial_window(first);
     const int n = std::min(c.align_retry_starts, static_cast<int>(kRetryStarts.size()));
     for (int k = slice % std::max(1, std::min(slices, n)); k < n; k += slices) {
-      linear(retry_window(w0, k), first, centre_in_image(w0), -1);
+      offer_start(img, retry_window(w0, k), first, centre_in_image(w0), -1, false, keep, kept);
     }
   }
   if (c.align_search_scales > 0) {
@@ -297,7 +306,7 @@ void Detector::Impl::run_idle(const RgbView& img, std::span<const Blob> comps, D
   if (!(best > pass)) {
     return;
   }
-  refine_alignment(img, *model, cfg.align_refine_passes, align_scratch, shape, r.face_score);
+  refine_alignment(img, m, c.align_refine_passes, align_scratch, shape, r.face_score);
   finish_aligned(img, shape, r);
 }
 
@@ -305,10 +314,7 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   const AlignModel& m = *model;
   const Shape68 previous = to_align_frame(track.shape);
   Shape68 shape = previous;
-  const std::size_t g = m.global_stages();
-  if (g > 0 && !align_from(img, m, g - 1, 1, align_scratch, shape)) return false;
-  if (!ert_from_window(img, m, align_scratch, shape)) return false;
-  const double score = face_score(img, m, shape, align_scratch);
+  const double score = realign(img, m, align_scratch, shape);
   if (!std::isfinite(score) || !(score > m.face_threshold + cfg.align_face_margin)) return false;
   r.tracked = true;
   r.face_score = score;
@@ -340,11 +346,8 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   };
   for (const Blob& comp : comps) {
     if (comp.area < c.min_face_blocks) continue;
-    const PointF centroid{comp.sum_x / comp.area * B + (B - 1) / 2.0,
-                          comp.sum_y / comp.area * B + (B - 1) / 2.0};
-    const RectI coarse =
-        face_rectangle(centroid.x, centroid.y, static_cast<double>(comp.area) * B * B,
-                       c.face_aspect_w, c.face_aspect_h, img.width, img.height);
+    PointF centroid;
+    const RectI coarse = component_rectangle(img, comp, B, centroid);
     if (coarse.empty()) continue;
     Shape68 sh;
     if (!align(img, m, m.initial_window(coarse), align_scratch, sh)) continue;
@@ -700,12 +703,7 @@ bool Detector::Impl::face_from_component(const RgbView& img, const Blob& comp, D
   const DetectorConfig& c = cfg;
   const double s = img.width / 640.0;
   const int B = r.block_px;
-  // Block (bx, by) covers pixels bx*B .. bx*B + B-1: its centre is bx*B + (B-1)/2.
-  r.coarse_centroid = {comp.sum_x / comp.area * B + (B - 1) / 2.0,
-                       comp.sum_y / comp.area * B + (B - 1) / 2.0};
-  r.coarse_face = face_rectangle(r.coarse_centroid.x, r.coarse_centroid.y,
-                                 static_cast<double>(comp.area) * B * B, c.face_aspect_w,
-                                 c.face_aspect_h, img.width, img.height);
+  r.coarse_face = component_rectangle(img, comp, B, r.coarse_centroid);
   if (r.coarse_face.empty()) return false;
   const Blob sp = skin_pass(img, frame_skin, r.coarse_face, skin_mask);
   r.face_skin_px = sp.area;

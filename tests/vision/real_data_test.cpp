@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -71,6 +72,16 @@ std::vector<cv::Mat> real_crops(const fs::path& dir, std::size_t n,
     }
   }
   return out;
+}
+
+/// The crops of the first n faces of each of `subs` (folders under ../shared/data), in order;
+/// with `truth`, their annotated points too.
+std::vector<cv::Mat> shared_crops(std::initializer_list<const char*> subs, std::size_t n,
+                                  std::vector<std::vector<cv::Point2d>>* truth = nullptr) {
+  std::vector<cv::Mat> crops;
+  for (const char* sub : subs)
+    for (auto& c : real_crops(fs::path(MEALASSIST_SHARED_DATA) / sub, n, truth)) crops.push_back(c);
+  return crops;
 }
 
 bool inside(const vision::RectI& in, const vision::RectI& outer) {
@@ -165,9 +176,8 @@ void expect_aligned_result_consistent(const vision::DetectionResult& r,
 
 TEST(RealData, ResultsAreSelfConsistentOnRealFaces) {
   const fs::path root(MEALASSIST_SHARED_DATA);
-  std::vector<cv::Mat> crops;
-  for (const char* sub : {"lfpw_300w_sample_superviseddescent", "afw_300w/images_and_pts"})
-    for (auto& c : real_crops(root / sub, 20)) crops.push_back(c);
+  const std::vector<cv::Mat> crops =
+      shared_crops({"lfpw_300w_sample_superviseddescent", "afw_300w/images_and_pts"}, 20);
   if (crops.empty()) GTEST_SKIP() << "no real data in " << root << " (see SPEC section 9)";
   const vision::RectI frame{0, 0, 640, 480};
   struct Named {
@@ -207,9 +217,8 @@ TEST(RealData, ResultsAreSelfConsistentOnRealFaces) {
 // most of them on the first frame (the skin candidate runs on every frame).
 TEST(RealData, AnIdleStreamFindsWhatAFreshSearchFindsWithinOnePassOverTheSlices) {
   const fs::path root(MEALASSIST_SHARED_DATA);
-  std::vector<cv::Mat> crops;
-  for (const char* sub : {"helen_train_300w/images_and_pts", "afw_300w/images_and_pts"})
-    for (auto& c : real_crops(root / sub, 40)) crops.push_back(c);
+  const std::vector<cv::Mat> crops =
+      shared_crops({"helen_train_300w/images_and_pts", "afw_300w/images_and_pts"}, 40);
   if (crops.empty()) GTEST_SKIP() << "no real data in " << root << " (see SPEC section 9)";
   const vision::DetectorConfig c = vision::DetectorConfig::defaults();
   vision::Detector det(c);
@@ -243,10 +252,9 @@ TEST(RealData, AnIdleStreamFindsWhatAFreshSearchFindsWithinOnePassOverTheSlices)
 // 68 points' mean error / the eye-centre distance).
 TEST(RealData, AStillRealFaceTrackedForASecondKeepsItsAccuracy) {
   const fs::path root(MEALASSIST_SHARED_DATA);
-  std::vector<cv::Mat> crops;
   std::vector<std::vector<cv::Point2d>> truth;
-  for (const char* sub : {"helen_train_300w/images_and_pts", "afw_300w/images_and_pts"})
-    for (auto& c : real_crops(root / sub, 15, &truth)) crops.push_back(c);
+  const std::vector<cv::Mat> crops =
+      shared_crops({"helen_train_300w/images_and_pts", "afw_300w/images_and_pts"}, 15, &truth);
   if (crops.empty()) GTEST_SKIP() << "no real data in " << root << " (see SPEC section 9)";
   vision::Detector det(vision::DetectorConfig::defaults());
   auto error = [&](const vision::DetectionResult& r, const std::vector<cv::Point2d>& t) {

@@ -262,8 +262,10 @@ bool face_descriptor(const RgbView& img, const AlignModel& m, const Shape68& sha
 /// Face score of the window of `shape` (NaN on a degenerate window).
 double face_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
                   AlignScratch& s) noexcept;
-/// Up to `passes` more times: the last global stage and the trees from the shape's own window
-/// (what a tracked frame does), each pass kept only when the face score rises above `score`
+/// A tracked frame's step: the last global stage and the trees from the shape's own window;
+/// returns the new shape's face score (NaN when a window degenerates; shape then unspecified).
+double realign(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept;
+/// Up to `passes` more times realign(), each pass kept only when the face score rises above `score`
 /// (the shape's face score: updated). The trees end closer to the face when they start from a
 /// window that already fits it. Returns the passes kept.
 int refine_alignment(const RgbView& img, const AlignModel& m, int passes, AlignScratch& s,
