@@ -190,6 +190,7 @@ void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
   tr.set_num_test_splits(static_cast<unsigned long>(opt.tree_splits));
   tr.set_num_threads(static_cast<unsigned long>(std::max(1, opt.threads)));
   tr.set_random_seed(std::to_string(opt.seed));
+  tr.be_verbose();  // dlib prints its time-remaining estimate: the trees take most of a training
   log("trees: " + std::to_string(opt.tree_levels) + " levels x " + std::to_string(opt.trees) +
       " trees of depth " + std::to_string(opt.tree_depth) + " on " +
       std::to_string(samples.size()) + " crops");
