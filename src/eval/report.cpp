@@ -824,6 +824,30 @@ void add_label_agreement(Doc& d, const FolderSection& sec) {
         "of 0.01).");
 }
 
+// The opening ratio's error by condition, for the methods that measure one: median / p90 of
+// |measured - true| over the faces found, and how many those are.
+void add_opening_conditions(Doc& d, const FolderSection& sec,
+                            const std::map<std::string, std::vector<const FaceRecord*>>& by_cond) {
+  std::vector<size_t> ms;
+  for (size_t m = 0; m < sec.sums.size(); ++m)
+    if (summarise_opening(sec.sums[m].second).measured > 0) ms.push_back(m);
+  if (ms.empty()) return;
+  Table c{{"condition", "faces"}, {}};
+  for (size_t m : ms) c.head.push_back("`" + sec.sums[m].first + "` median / p90 (measured)");
+  for (const auto& [cond, list] : by_cond) {
+    std::vector<std::string> row{cond, std::to_string(list.size())};
+    for (size_t m : ms) {
+      const OpeningSummary o = summarise_opening(summarise(list, m));
+      row.push_back(o.measured == 0 ? std::string("-")
+                                    : num(o.median_err) + " / " + num(o.p90_err) + " (" +
+                                          std::to_string(o.measured) + ")");
+    }
+    c.rows.push_back(row);
+  }
+  d.h(3, "Mouth opening by condition (error of inner-lip gap / mouth width)");
+  d.table(c);
+}
+
 // The figures by condition (pose, light) of the truth landmarks.
 void add_conditions(Doc& d, const FolderSection& sec) {
   const EvalRun& run = sec.run;
@@ -861,6 +885,7 @@ void add_conditions(Doc& d, const FolderSection& sec) {
         "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = "
         "median red of the "
         "face's middle (the thesis's skin rule needs R < 160). See docs/evaluation.md.");
+    add_opening_conditions(d, sec, by_cond);
   }
 }
 

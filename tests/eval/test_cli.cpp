@@ -106,6 +106,13 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   EXPECT_NE(md.find("- `default`: in-sample (the shipped model was trained on these faces)"),
             std::string::npos)
       << md;
+  // The opening's error by condition, for the two methods that measure it.
+  const size_t oc = md.find("### Mouth opening by condition");
+  ASSERT_NE(oc, std::string::npos) << md;
+  const std::string oc_table = md.substr(oc, md.find("\n#", oc + 1) - oc);
+  for (const char* m : {"`default` median / p90 (measured)", "`dlib-hog68` median / p90 (measured)"})
+    EXPECT_NE(oc_table.find(m), std::string::npos) << m << "\n" << oc_table;
+  EXPECT_EQ(oc_table.find("`thesis`"), std::string::npos) << oc_table;  // no opening to measure
   // Not a terminal: one progress line for the folder, and the run time rounded.
   size_t lines = 0;
   for (size_t at = r.all.find("lfpw_300w_sample_superviseddescent ["); at != std::string::npos;
