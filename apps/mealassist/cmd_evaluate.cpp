@@ -62,7 +62,8 @@ const char* kHelp =
     "Runs single-threaded (cv::setNumThreads(1)) so times compare like for like. Progress goes to\n"
     "stderr: a bar on a terminal, otherwise one line per folder when it is done.\n"
     "The default preset's built-in model was trained on afw_300w, helen_mouth_open_fantopop and\n"
-    "lfpw_300w_sample_superviseddescent: the report marks its figures there in-sample. Held-out\n"
+    "lfpw_300w_sample_superviseddescent, its open score and opening regressor on\n"
+    "helen_train_300w too: the report marks its figures on these four folders in-sample. Held-out\n"
     "figures: --fold K/N with a --model from `mealassist train --skip-fold K/N`.\n";
 
 std::vector<fs::path> face_free_paths(const Args& a) {

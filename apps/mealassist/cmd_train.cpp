@@ -63,6 +63,9 @@ const char* kHelp =
     "  --opening 0|1        train the opening regressor (inner-lip gap / mouth width) on the\n"
     "                       faces with human 68-point annotations and the drawn faces (default: "
     "1)\n"
+    "  --opening-patch N    the opening descriptor's grid, cells of 4 (default: 32)\n"
+    "  --opening-scale S    its square's side / mouth-corner distance (default: 1.0)\n"
+    "  --opening-ridge R    the opening regressor's ridge weight, relative (default: 0.02)\n"
     "  --scan-gates N       train N scan gates (at most the global stages; 0 = none): gate k\n"
     "                       scores a scan window on stage k's input and turns most non-face\n"
     "                       windows away early (default: 2)\n"
@@ -126,6 +129,9 @@ eval::TrainOptions train_options(const Args& a) {
   o.face_parts = zero_or_one(a, "face-parts", o.face_parts);
   o.open_shape = zero_or_one(a, "open-shape", o.open_shape);
   o.opening = zero_or_one(a, "opening", o.opening);
+  o.opening_patch = a.get_int("opening-patch", o.opening_patch);
+  o.opening_scale = a.get_double("opening-scale", o.opening_scale);
+  o.opening_ridge = a.get_double("opening-ridge", o.opening_ridge);
   o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
   o.refine_passes = a.get_int("refine", o.refine_passes);
   if (o.refine_passes < 0 || o.refine_passes > 4) throw UsageError("train: --refine must be 0..4");
@@ -169,7 +175,7 @@ int cmd_train(const Argv& argv) {
                 "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
                 "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
                 "refit-open",   "scan-gates",  "gate-keep",    "opening",      "refit-gates",
-                "refine"},
+                "refine",       "opening-patch", "opening-scale", "opening-ridge"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;

@@ -168,7 +168,8 @@ std::string format_seconds(double s) {
 }
 
 const std::vector<std::string>& shipped_model_folders() {
-  static const std::vector<std::string> v{"afw_300w", "helen_mouth_open_fantopop",
+  static const std::vector<std::string> v{"afw_300w", "helen_train_300w",
+                                          "helen_mouth_open_fantopop",
                                           "lfpw_300w_sample_superviseddescent"};
   return v;
 }

@@ -707,6 +707,12 @@ void check_train_options(const TrainOptions& opt) {
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
     throw ConfigError("train: --align-window must be in (0.5, 10)");
+  if (opt.opening_patch < 8 || opt.opening_patch > 64 || opt.opening_patch % 4 != 0 ||
+      !(opt.opening_scale > 0.2 && opt.opening_scale < 5) ||
+      !(opt.opening_ridge > 0 && opt.opening_ridge < 100))
+    throw ConfigError(
+        "train: --opening-patch must be 8..64, a multiple of 4; --opening-scale in (0.2, 5); "
+        "--opening-ridge in (0, 100)");
 }
 
 // The model's descriptor layouts and windows from the options (a refit keeps the given

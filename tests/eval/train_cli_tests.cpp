@@ -30,7 +30,8 @@ TEST(TrainCli, HelpExitsZeroAndListsTheOptions) {
     EXPECT_EQ(r.exit_code, 0) << r.describe();
     for (const char* opt :
          {"--dataset", "--negatives", "--out", "--limit", "--stages", "--skip-fold", "--synthetic",
-          "--augment", "--local-stages", "--scan-gates", "--gate-keep"})
+          "--augment", "--local-stages", "--scan-gates", "--gate-keep", "--opening-patch",
+          "--opening-scale", "--opening-ridge"})
       EXPECT_TRUE(contains(r.out, opt)) << opt << "\n" << r.out;
   }
 }
@@ -86,6 +87,10 @@ TEST(TrainCli, BadOpenScoreOptionsFailNamingThem) {
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_NE(r.exit_code, 0) << r.describe();
   EXPECT_TRUE(contains(r.err, "--open-shape")) << r.describe();
+  r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --opening-patch 30");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_NE(r.exit_code, 0) << r.describe();
+  EXPECT_TRUE(contains(r.err, "--opening-patch")) << r.describe();
   r = train("--dataset /tmp --negatives /tmp --out " + kOut +
             " --refit-open /nonexistent/model.bin");
   ASSERT_TRUE(r.exited()) << r.describe();

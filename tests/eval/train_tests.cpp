@@ -136,6 +136,11 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.tree_starts = 7; }, "--tree-starts");  // more than --starts (6)
   bad([](TrainOptions& o) { o.tree_nu = 0.0; }, "--tree-nu");
   bad([](TrainOptions& o) { o.threads = 0; }, "--threads");
+  bad([](TrainOptions& o) { o.opening_patch = 30; }, "--opening-patch");  // not a multiple of 4
+  bad([](TrainOptions& o) { o.opening_patch = 68; }, "--opening-patch");
+  bad([](TrainOptions& o) { o.opening_scale = 0.1; }, "--opening-scale");
+  bad([](TrainOptions& o) { o.opening_scale = std::nan(""); }, "--opening-scale");
+  bad([](TrainOptions& o) { o.opening_ridge = 0.0; }, "--opening-ridge");
   bad([](TrainOptions& o) { o.gate_keep = 0.0; }, "--gate-keep");
   bad([](TrainOptions& o) { o.gate_keep = 1.5; }, "--gate-keep");
   bad([](TrainOptions& o) { o.gate_keep = std::nan(""); }, "--gate-keep");
