@@ -167,16 +167,16 @@ void check_out_folder(const std::string& out) {
 }  // namespace
 
 int cmd_train(const Argv& argv) {
-  const Args a(argv,
-               {"dataset",      "negatives",   "out",          "limit",        "stages",
-                "starts",       "ridge",       "keep-faces",   "window-scale", "seed",
-                "align-window", "augment",     "local-stages", "skip-fold",    "patch",
-                "cell",         "synthetic",   "mouth-patch",  "mouth-scale",  "tree-levels",
-                "trees",        "tree-depth",  "tree-pool",    "tree-starts",  "tree-oversampling",
-                "tree-nu",      "tree-splits", "threads",      "face-parts",   "open-shape",
-                "refit-open",   "scan-gates",  "gate-keep",    "opening",      "refit-gates",
-                "refine",       "opening-patch", "opening-scale", "opening-ridge"},
-               {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
+  const Args a(
+      argv, {"dataset",      "negatives",     "out",           "limit",        "stages",
+             "starts",       "ridge",         "keep-faces",    "window-scale", "seed",
+             "align-window", "augment",       "local-stages",  "skip-fold",    "patch",
+             "cell",         "synthetic",     "mouth-patch",   "mouth-scale",  "tree-levels",
+             "trees",        "tree-depth",    "tree-pool",     "tree-starts",  "tree-oversampling",
+             "tree-nu",      "tree-splits",   "threads",       "face-parts",   "open-shape",
+             "refit-open",   "scan-gates",    "gate-keep",     "opening",      "refit-gates",
+             "refine",       "opening-patch", "opening-scale", "opening-ridge"},
+      {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;

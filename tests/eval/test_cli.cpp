@@ -110,7 +110,8 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   const size_t oc = md.find("### Mouth opening by condition");
   ASSERT_NE(oc, std::string::npos) << md;
   const std::string oc_table = md.substr(oc, md.find("\n#", oc + 1) - oc);
-  for (const char* m : {"`default` median / p90 (measured)", "`dlib-hog68` median / p90 (measured)"})
+  for (const char* m :
+       {"`default` median / p90 (measured)", "`dlib-hog68` median / p90 (measured)"})
     EXPECT_NE(oc_table.find(m), std::string::npos) << m << "\n" << oc_table;
   EXPECT_EQ(oc_table.find("`thesis`"), std::string::npos) << oc_table;  // no opening to measure
   // Not a terminal: one progress line for the folder, and the run time rounded.
