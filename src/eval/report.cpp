@@ -826,19 +826,20 @@ void add_label_agreement(Doc& d, const FolderSection& sec) {
 }
 
 // The opening ratio's error by condition, for the methods that measure one: median / p90 of
-// |measured - true| over the faces found, and how many those are.
-void add_opening_conditions(Doc& d, const FolderSection& sec,
-                            const std::map<std::string, std::vector<const FaceRecord*>>& by_cond) {
+// |measured - true| over the faces found, and how many those are. `by_cond`: each condition's
+// faces and the summary of each method on them (run.methods' order).
+using ConditionSums = std::map<std::string, std::pair<std::size_t, std::vector<MethodSummary>>>;
+void add_opening_conditions(Doc& d, const FolderSection& sec, const ConditionSums& by_cond) {
   std::vector<size_t> ms;
   for (size_t m = 0; m < sec.sums.size(); ++m)
     if (summarise_opening(sec.sums[m].second).measured > 0) ms.push_back(m);
   if (ms.empty()) return;
   Table c{{"condition", "faces"}, {}};
   for (size_t m : ms) c.head.push_back("`" + sec.sums[m].first + "` median / p90 (measured)");
-  for (const auto& [cond, list] : by_cond) {
-    std::vector<std::string> row{cond, std::to_string(list.size())};
+  for (const auto& [cond, sums] : by_cond) {
+    std::vector<std::string> row{cond, std::to_string(sums.first)};
     for (size_t m : ms) {
-      const OpeningSummary o = summarise_opening(summarise(list, m));
+      const OpeningSummary o = summarise_opening(sums.second[m]);
       row.push_back(o.measured == 0 ? std::string("-")
                                     : num(o.median_err) + " / " + num(o.p90_err) + " (" +
                                           std::to_string(o.measured) + ")");
@@ -860,10 +861,13 @@ void add_conditions(Doc& d, const FolderSection& sec) {
     Table c{{"condition", "faces"}, {}};
     for (const auto& m : run.methods)
       c.head.push_back("`" + m.name + "` found / nos / mouth / open");
+    ConditionSums cond_sums;
     for (const auto& [cond, list] : by_cond) {
       std::vector<std::string> row{cond, std::to_string(list.size())};
+      auto& [count, sums] = cond_sums[cond];
+      count = list.size();
       for (size_t m = 0; m < run.methods.size(); ++m) {
-        const MethodSummary s = summarise(list, m);
+        const MethodSummary& s = sums.emplace_back(summarise(list, m));
         const bool pts = run.methods[m].has_nostrils && s.with_points > 0;
         const bool op = run.methods[m].has_open && s.open.total() > 0;
         const auto p0 = [](double v) {
@@ -886,7 +890,7 @@ void add_conditions(Doc& d, const FolderSection& sec) {
         "corner), pitch index = nose tip along eyes->mouth, roll = eye-line angle; light = "
         "median red of the "
         "face's middle (the thesis's skin rule needs R < 160). See docs/evaluation.md.");
-    add_opening_conditions(d, sec, by_cond);
+    add_opening_conditions(d, sec, cond_sums);
   }
 }
 
