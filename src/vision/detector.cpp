@@ -139,8 +139,8 @@ struct Detector::Impl {
   // Steps 4-9 with the learned alignment, over the mosaic candidates, the retry starts and
   // the scan.
   void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
-  // The trees from the window of the previous frame's points; true (r filled as run_aligned
-  // fills it, r.tracked) when the face score passes.
+  // The trees from the window of the previous frame's points (else the cascade once more from
+  // that window); true (r filled as run_aligned fills it, r.tracked) when the face score passes.
   bool run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r);
   // Steps 5-9 on the chosen shape (face score `best`, above the threshold).
   void finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r);
@@ -314,8 +314,18 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   const AlignModel& m = *model;
   const Shape68 previous = to_align_frame(track.shape);
   Shape68 shape = previous;
-  const double score = realign(img, m, align_scratch, shape);
-  if (!std::isfinite(score) || !(score > m.face_threshold + cfg.align_face_margin)) return false;
+  const double pass = m.face_threshold + cfg.align_face_margin;
+  double score = realign(img, m, align_scratch, shape);
+  // Re-aligning a frame's points from the last frame's does not settle on one shape: on a
+  // still face the points can circle and now and then land where the face score fails. Once
+  // more from the previous points' window, the whole cascade from the mean shape, before the
+  // frame is searched afresh.
+  if (!(score > pass)) {
+    score = align(img, m, m.window_of(previous), align_scratch, shape)
+                ? face_score(img, m, shape, align_scratch)
+                : std::nan("");
+  }
+  if (!std::isfinite(score) || !(score > pass)) return false;
   r.tracked = true;
   r.face_score = score;
   // The previous points' window, inside the image, as the coarse rectangle.

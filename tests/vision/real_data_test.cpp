@@ -247,9 +247,10 @@ TEST(RealData, AnIdleStreamFindsWhatAFreshSearchFindsWithinOnePassOverTheSlices)
 }
 
 // A real face held still for a second of frames (DetectorConfig::track_faces: each frame's
-// trees start from the previous frame's points): it stays tracked, and its points stay as
-// close to the annotated ones as a fresh search puts them (the mean over the faces of the
-// 68 points' mean error / the eye-centre distance).
+// trees start from the previous frame's points): it stays tracked (at most one frame in 100 is
+// searched afresh, and none is the last), and its points stay as close to the annotated ones as
+// a fresh search puts them (the mean over the faces of the 68 points' mean error / the
+// eye-centre distance).
 TEST(RealData, AStillRealFaceTrackedForASecondKeepsItsAccuracy) {
   const fs::path root(MEALASSIST_SHARED_DATA);
   std::vector<std::vector<cv::Point2d>> truth;
@@ -265,7 +266,7 @@ TEST(RealData, AStillRealFaceTrackedForASecondKeepsItsAccuracy) {
       e += cv::norm(cv::Point2d(r.shape[k].x, r.shape[k].y) - t[k]);
     return e / 68.0 / cv::norm(el - er);
   };
-  int faces = 0, tracked = 0;
+  int faces = 0, tracked = 0, searched = 0;
   double fresh_error = 0, tracked_error = 0;
   for (std::size_t i = 0; i < crops.size(); ++i) {
     const vision::RgbView v = io::view_of(crops[i]);
@@ -278,6 +279,7 @@ TEST(RealData, AStillRealFaceTrackedForASecondKeepsItsAccuracy) {
     for (int k = 0; k < 30; ++k) {
       det.detect(v, t, r);
       ASSERT_TRUE(r.shape_found) << "crop " << i << " frame " << k;
+      searched += r.tracked ? 0 : 1;
       t = vision::next_track(r, t);
     }
     tracked += r.tracked ? 1 : 0;
@@ -285,11 +287,12 @@ TEST(RealData, AStillRealFaceTrackedForASecondKeepsItsAccuracy) {
     tracked_error += error(r, truth[i]);
   }
   std::printf(
-      "%d real faces held still for 30 frames: %d still tracked; mean point error / IOD "
-      "fresh %.4f, tracked %.4f\n",
-      faces, tracked, fresh_error / faces, tracked_error / faces);
+      "%d real faces held still for 30 frames: %d still tracked, %d of %d frames searched "
+      "afresh; mean point error / IOD fresh %.4f, tracked %.4f\n",
+      faces, tracked, searched, 30 * faces, fresh_error / faces, tracked_error / faces);
   ASSERT_GT(faces, 0);
   EXPECT_EQ(tracked, faces);
+  EXPECT_LE(100 * searched, 30 * faces);
   EXPECT_LE(tracked_error / faces, fresh_error / faces + 0.005);
 }
 

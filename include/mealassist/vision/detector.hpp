@@ -203,8 +203,9 @@ struct DetectorConfig {
 
   // -- frame to frame (not in the thesis; used when detect() is given a FaceTrack) --
   /// With a track whose previous frame had a face, the trees start from the window of that
-  /// frame's points; when the face score passes, the mosaic, the candidates and the scan are
-  /// skipped (a tracked frame). Off: every frame is searched afresh.
+  /// frame's points (when that fails the face score, the whole cascade once more from that
+  /// window); when the face score passes, the mosaic, the candidates and the scan are skipped
+  /// (a tracked frame). Off: every frame is searched afresh.
   bool track_faces = true;
   /// Once more than track_slice_after frames in a row had no face (nobody seated: a face
   /// hidden for a moment, by the spoon say, still gets the whole search), each frame scans only
