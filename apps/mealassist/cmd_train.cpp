@@ -71,11 +71,16 @@ const char* kHelp =
     "                       windows away early (default: 2)\n"
     "  --gate-keep K        share of the training crops that must keep a good scan window\n"
     "                       through each gate (default: 0.99)\n"
-    "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its open score,\n"
-    "                       opening regressor and scan gates again on these folders (crop,\n"
-    "                       start and seed options apply as in training, the window geometry\n"
-    "                       is MODEL's; stage / tree / face options are not used, --negatives\n"
-    "                       only by the gate)\n"
+    "  --lip-levels N       lip tree levels, a second tree cascade on the 20 mouth points at\n"
+    "                       mouth resolution, run on the found face (0 = none; default: 10)\n"
+    "  --lip-trees N        lip trees per level (default: 200)\n"
+    "  --lip-oversampling N  dlib's extra starting shapes per lip window (default: 10)\n"
+    "  --lip-scale S        the lip window's side / mouth-corner distance (default: 1.6)\n"
+    "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its lip trees,\n"
+    "                       open score, opening regressor and scan gates again on these\n"
+    "                       folders (crop, start and seed options apply as in training, the\n"
+    "                       window geometry is MODEL's; stage / tree / face options are not\n"
+    "                       used, --negatives only by the gate)\n"
     "  --refit-gates 0|1    with --refit-open: train the scan gates again (1, default) or keep\n"
     "                       MODEL's (0)\n"
     "  --refine N           refine each start's points N passes before the open score and the\n"
@@ -132,6 +137,10 @@ eval::TrainOptions train_options(const Args& a) {
   o.opening_patch = a.get_int("opening-patch", o.opening_patch);
   o.opening_scale = a.get_double("opening-scale", o.opening_scale);
   o.opening_ridge = a.get_double("opening-ridge", o.opening_ridge);
+  o.lip_levels = a.get_int("lip-levels", o.lip_levels);
+  o.lip_trees = a.get_int("lip-trees", o.lip_trees);
+  o.lip_oversampling = a.get_int("lip-oversampling", o.lip_oversampling);
+  o.lip_scale = a.get_double("lip-scale", o.lip_scale);
   o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
   o.refine_passes = a.get_int("refine", o.refine_passes);
   if (o.refine_passes < 0 || o.refine_passes > 4) throw UsageError("train: --refine must be 0..4");
@@ -167,16 +176,51 @@ void check_out_folder(const std::string& out) {
 }  // namespace
 
 int cmd_train(const Argv& argv) {
-  const Args a(
-      argv, {"dataset",      "negatives",     "out",           "limit",        "stages",
-             "starts",       "ridge",         "keep-faces",    "window-scale", "seed",
-             "align-window", "augment",       "local-stages",  "skip-fold",    "patch",
-             "cell",         "synthetic",     "mouth-patch",   "mouth-scale",  "tree-levels",
-             "trees",        "tree-depth",    "tree-pool",     "tree-starts",  "tree-oversampling",
-             "tree-nu",      "tree-splits",   "threads",       "face-parts",   "open-shape",
-             "refit-open",   "scan-gates",    "gate-keep",     "opening",      "refit-gates",
-             "refine",       "opening-patch", "opening-scale", "opening-ridge"},
-      {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
+  const Args a(argv,
+               {"dataset",
+                "negatives",
+                "out",
+                "limit",
+                "stages",
+                "starts",
+                "ridge",
+                "keep-faces",
+                "window-scale",
+                "seed",
+                "align-window",
+                "augment",
+                "local-stages",
+                "skip-fold",
+                "patch",
+                "cell",
+                "synthetic",
+                "mouth-patch",
+                "mouth-scale",
+                "tree-levels",
+                "trees",
+                "tree-depth",
+                "tree-pool",
+                "tree-starts",
+                "tree-oversampling",
+                "tree-nu",
+                "tree-splits",
+                "threads",
+                "face-parts",
+                "open-shape",
+                "refit-open",
+                "scan-gates",
+                "gate-keep",
+                "opening",
+                "refit-gates",
+                "refine",
+                "opening-patch",
+                "opening-scale",
+                "opening-ridge",
+                "lip-levels",
+                "lip-trees",
+                "lip-oversampling",
+                "lip-scale"},
+               {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;
@@ -199,7 +243,12 @@ int cmd_train(const Argv& argv) {
             << " IOD (training), face score " << sum.face_pos << " / " << sum.face_neg
             << " windows, open score " << sum.open_samples << " mouths (training accuracy "
             << sum.open_train_accuracy << "), opening regressor " << sum.opening_samples
-            << " mouths (median error " << sum.opening_train_error << ", training), scan "
+            << " mouths (median error " << sum.opening_train_error << ", training), lip trees "
+            << (m.has_lips() ? std::to_string(m.lips.size()) + " levels (lip error " +
+                                   std::to_string(sum.lip_error_before) + " -> " +
+                                   std::to_string(sum.lip_error_after) + " IOD, training)"
+                             : std::string("none"))
+            << ", scan "
             << (m.has_scan_gate() ? std::to_string(m.scan_gate.size()) + " gates"
                                   : std::string("none"))
             << "\n";

@@ -151,14 +151,11 @@ int for_each_face_free_view(const TrainOptions& opt, TrainSummary& sum, bool not
 // dlib's shape_predictor_trainer on the crops' grey images (the trees' own grey), one object
 // per starting window: its square as the rectangle, the true points rounded to pixel indices
 // (dlib's convention: a pixel's centre at its integer index, ours at +0.5).
-template <class Start>
-void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
-                 const std::vector<Start>& starts, AlignModel& m,
-                 const std::function<void(const std::string&)>& log) {
-  dlib::array<dlib::array2d<unsigned char>> images;
-  std::vector<std::vector<dlib::full_object_detection>> objects;
+using GreyImages = dlib::array<dlib::array2d<unsigned char>>;
+
+GreyImages grey_images(const std::vector<Sample>& samples) {
+  GreyImages images;
   images.resize(samples.size());
-  objects.resize(samples.size());
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const cv::Mat& b = samples[i].bgr;
     images[i].set_size(b.rows, b.cols);
@@ -168,29 +165,51 @@ void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
         images[i][y][x] = vision::ert_grey(p[3 * x + 2], p[3 * x + 1], p[3 * x]);
     }
   }
-  std::vector<int> taken(samples.size(), 0);
-  for (const Start& s : starts) {
-    if (taken[s.sample] >= opt.tree_starts) continue;
-    ++taken[s.sample];
-    const Window& w = s.window;
-    const long l = std::lround(w.cx - 0.5 - w.side / 2), t = std::lround(w.cy - 0.5 - w.side / 2);
-    const long side = std::max(4L, std::lround(w.side));
-    std::vector<dlib::point> parts;
-    for (const PointF& p : samples[s.sample].truth)
-      parts.emplace_back(std::lround(p.x - 0.5), std::lround(p.y - 0.5));
-    objects[s.sample].emplace_back(dlib::rectangle(l, t, l + side, t + side), parts);
-  }
+  return images;
+}
+
+// A window's square as dlib's rectangle (pixel-index coordinates).
+dlib::rectangle dlib_square(const Window& w) {
+  const long l = std::lround(w.cx - 0.5 - w.side / 2), t = std::lround(w.cy - 0.5 - w.side / 2);
+  const long side = std::max(4L, std::lround(w.side));
+  return {l, t, l + side, t + side};
+}
+
+// dlib's trainer with the tree options (levels, trees, oversampling given: the 68-point trees
+// and the lip trees differ in them).
+dlib::shape_predictor_trainer tree_trainer(const TrainOptions& opt, int levels, int trees,
+                                           int oversampling) {
   dlib::shape_predictor_trainer tr;
-  tr.set_cascade_depth(static_cast<unsigned long>(opt.tree_levels));
-  tr.set_num_trees_per_cascade_level(static_cast<unsigned long>(opt.trees));
+  tr.set_cascade_depth(static_cast<unsigned long>(levels));
+  tr.set_num_trees_per_cascade_level(static_cast<unsigned long>(trees));
   tr.set_tree_depth(static_cast<unsigned long>(opt.tree_depth));
   tr.set_feature_pool_size(static_cast<unsigned long>(opt.tree_pool));
-  tr.set_oversampling_amount(static_cast<unsigned long>(opt.tree_oversampling));
+  tr.set_oversampling_amount(static_cast<unsigned long>(oversampling));
   tr.set_nu(opt.tree_nu);
   tr.set_num_test_splits(static_cast<unsigned long>(opt.tree_splits));
   tr.set_num_threads(static_cast<unsigned long>(std::max(1, opt.threads)));
   tr.set_random_seed(std::to_string(opt.seed));
   tr.be_verbose();  // dlib prints its time-remaining estimate: the trees take most of a training
+  return tr;
+}
+
+template <class Start>
+void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
+                 const std::vector<Start>& starts, AlignModel& m,
+                 const std::function<void(const std::string&)>& log) {
+  const GreyImages images = grey_images(samples);
+  std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
+  std::vector<int> taken(samples.size(), 0);
+  for (const Start& s : starts) {
+    if (taken[s.sample] >= opt.tree_starts) continue;
+    ++taken[s.sample];
+    std::vector<dlib::point> parts;
+    for (const PointF& p : samples[s.sample].truth)
+      parts.emplace_back(std::lround(p.x - 0.5), std::lround(p.y - 0.5));
+    objects[s.sample].emplace_back(dlib_square(s.window), parts);
+  }
+  dlib::shape_predictor_trainer tr =
+      tree_trainer(opt, opt.tree_levels, opt.trees, opt.tree_oversampling);
   log("trees: " + std::to_string(opt.tree_levels) + " levels x " + std::to_string(opt.trees) +
       " trees of depth " + std::to_string(opt.tree_depth) + " on " +
       std::to_string(samples.size()) + " crops");
@@ -200,7 +219,13 @@ void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
 
 }  // namespace
 
-void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
+namespace {
+
+// dlib's N-point shape predictor as levels of the program's trees (and their first shape);
+// `what` names the cascade in the errors.
+template <std::size_t N>
+void levels_from_dlib(const dlib::shape_predictor& sp, const std::string& what,
+                      std::array<PointF, N>& mean, std::vector<vision::ErtLevel>& out) {
   // dlib keeps the parts private; its serialised form is: version, initial shape, forests,
   // anchor indices, deltas.
   std::stringstream ss;
@@ -215,49 +240,59 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
   dlib::deserialize(forests, ss);
   dlib::deserialize(anchors, ss);
   dlib::deserialize(deltas, ss);
-  if (version != 1 || initial.size() != 2 * vision::kShapePoints || forests.empty() ||
+  const std::string bad = "dlib shape predictor: ";
+  if (version != 1 || initial.size() != static_cast<long>(2 * N) || forests.empty() ||
       forests.size() > 32 || anchors.size() != forests.size() || deltas.size() != forests.size())
-    throw ConfigError("dlib shape predictor: not a 68-point model this program can convert");
-  for (std::size_t k = 0; k < 68; ++k)
-    m.ert_mean[k] = {initial(static_cast<long>(2 * k)), initial(static_cast<long>(2 * k + 1))};
-  m.ert.clear();
+    throw ConfigError(bad + "not a " + what + " model this program can convert");
+  std::vector<vision::ErtLevel> levels;
   for (std::size_t l = 0; l < forests.size(); ++l) {
     vision::ErtLevel lv;
     if (deltas[l].size() != anchors[l].size() || anchors[l].size() < 2 || anchors[l].size() > 4096)
-      throw ConfigError("dlib shape predictor: level " + std::to_string(l + 1) +
-                        " has a bad feature pixel list");
+      throw ConfigError(bad + "level " + std::to_string(l + 1) + " has a bad feature pixel list");
     for (std::size_t i = 0; i < anchors[l].size(); ++i) {
-      if (anchors[l][i] >= vision::kShapePoints)
-        throw ConfigError("dlib shape predictor: a feature anchor beyond 68 points");
+      if (anchors[l][i] >= N) throw ConfigError(bad + "a feature anchor beyond the " + what);
       lv.anchor.push_back(static_cast<std::uint8_t>(anchors[l][i]));
       lv.delta.push_back({deltas[l][i].x(), deltas[l][i].y()});
     }
-    if (forests[l].empty()) throw ConfigError("dlib shape predictor: an empty cascade level");
+    if (forests[l].empty()) throw ConfigError(bad + "an empty cascade level");
     const std::size_t leaves = forests[l][0].leaf_values.size();
     int depth = 0;
     while (depth < 9 && (std::size_t{1} << depth) < leaves) ++depth;
     if (depth < 1 || depth > 8 || (std::size_t{1} << depth) != leaves)
-      throw ConfigError("dlib shape predictor: trees of depth other than 1..8");
+      throw ConfigError(bad + "trees of depth other than 1..8");
     lv.depth = depth;
     std::vector<float> values;
     for (const auto& tree : forests[l]) {
       if (tree.leaf_values.size() != leaves || tree.splits.size() + 1 != leaves)
-        throw ConfigError("dlib shape predictor: trees of different depths in one level");
+        throw ConfigError(bad + "trees of different depths in one level");
       for (const auto& split : tree.splits) {
         if (split.idx1 >= anchors[l].size() || split.idx2 >= anchors[l].size())
-          throw ConfigError("dlib shape predictor: a split reads a pixel beyond its level's list");
+          throw ConfigError(bad + "a split reads a pixel beyond its level's list");
         lv.splits.push_back({static_cast<std::uint16_t>(split.idx1),
                              static_cast<std::uint16_t>(split.idx2), split.thresh});
       }
       for (const auto& leaf : tree.leaf_values) {
-        if (leaf.size() != 2 * vision::kShapePoints)
-          throw ConfigError("dlib shape predictor: a leaf is not 68 points");
+        if (leaf.size() != static_cast<long>(2 * N))
+          throw ConfigError(bad + "a leaf is not " + what);
         for (long k = 0; k < leaf.size(); ++k) values.push_back(leaf(k));
       }
     }
     lv.set_leaves(values);
-    m.ert.push_back(std::move(lv));
+    levels.push_back(std::move(lv));
   }
+  for (std::size_t k = 0; k < N; ++k)
+    mean[k] = {initial(static_cast<long>(2 * k)), initial(static_cast<long>(2 * k + 1))};
+  out = std::move(levels);
+}
+
+}  // namespace
+
+void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
+  levels_from_dlib<vision::kShapePoints>(sp, "68-point", m.ert_mean, m.ert);
+}
+
+void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
+  levels_from_dlib<vision::kLipPoints>(sp, "20-point lip", m.lip_mean, m.lips);
 }
 
 void write_align_model(const AlignModel& m, const fs::path& file) {
@@ -707,6 +742,12 @@ void check_train_options(const TrainOptions& opt) {
     throw ConfigError("train: --ridge must be > 0 and --keep-faces in (0, 1)");
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
     throw ConfigError("train: --align-window must be in (0.5, 10)");
+  if (opt.lip_levels < 0 || opt.lip_levels > 32 || opt.lip_trees < 1 || opt.lip_trees > 10000 ||
+      opt.lip_oversampling < 1 || opt.lip_oversampling > 100 ||
+      !(opt.lip_scale >= 0.5 && opt.lip_scale <= 5))
+    throw ConfigError(
+        "train: lip tree options out of range (--lip-levels 0..32, --lip-trees 1..10000, "
+        "--lip-oversampling 1..100, --lip-scale 0.5..5)");
   if (opt.opening_patch < 8 || opt.opening_patch > 64 || opt.opening_patch % 4 != 0 ||
       !(opt.opening_scale > 0.2 && opt.opening_scale < 5) ||
       !(opt.opening_ridge > 0 && opt.opening_ridge < 100))
@@ -1004,6 +1045,61 @@ void refine_starts(const TrainOptions& opt, const std::vector<Sample>& samples,
       " starts refined");
 }
 
+// The 20 lip points' mean error / IOD (training figure).
+double lip_error(const Shape68& s, const Sample& t) {
+  double e = 0;
+  for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
+    e += std::hypot(s[k].x - t.truth[k].x, s[k].y - t.truth[k].y);
+  return e / vision::kLipPoints / t.iod;
+}
+
+// 6d. The lip trees (AlignModel::lips), on the windows the starts' own points give, then every
+// start's lips from them (the open score and the opening regressor are trained on those).
+void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
+                std::vector<Start>& starts, AlignModel& m, TrainSummary& sum, const Log& log) {
+  m.lips.clear();
+  if (opt.lip_levels == 0) return;
+  m.lip_scale = opt.lip_scale;
+  const GreyImages images = grey_images(samples);
+  std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
+  std::vector<int> taken(samples.size(), 0);
+  int used = 0;
+  for (const Start& s : starts) {
+    const Sample& smp = samples[s.sample];
+    // Starts that did not find the face are not what the lip trees will see.
+    if (taken[s.sample] >= opt.tree_starts || key_error(s.shape, smp) > 0.3) continue;
+    const Window w = vision::lip_window(m, s.shape);
+    if (!(std::isfinite(w.side) && w.side >= 4.0)) continue;
+    ++taken[s.sample];
+    ++used;
+    std::vector<dlib::point> parts;
+    for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
+      parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
+    objects[s.sample].emplace_back(dlib_square(w), parts);
+  }
+  if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
+  log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
+      std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths");
+  dlib::shape_predictor_trainer tr =
+      tree_trainer(opt, opt.lip_levels, opt.lip_trees, opt.lip_oversampling);
+  lips_from_dlib(tr.train(images, objects), m);
+  vision::AlignScratch scratch;
+  scratch.reserve(m);
+  std::vector<double> before, after;
+  for (Start& s : starts) {
+    const Sample& smp = samples[s.sample];
+    const bool counted = key_error(s.shape, smp) <= 0.3;
+    if (counted) before.push_back(lip_error(s.shape, smp));
+    Shape68 sh = s.shape;
+    if (vision::lip_fit(view_of(smp.bgr), m, scratch, sh)) s.shape = sh;
+    if (counted) after.push_back(lip_error(s.shape, smp));
+  }
+  sum.lip_error_before = median(before);
+  sum.lip_error_after = median(after);
+  log("lip trees: median lip point error " + std::to_string(sum.lip_error_before) + " -> " +
+      std::to_string(sum.lip_error_after) + " IOD (training)");
+}
+
 void train_open_score(const TrainOptions& opt, const std::vector<Sample>& samples,
                       const std::vector<Start>& starts, AlignModel& m, TrainSummary& sum,
                       const Log& log) {
@@ -1103,6 +1199,8 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
 
   // 6c. Each start's points refined as the detector refines a found face's.
   refine_starts(opt, samples, starts, m, log);
+  // 6d. The lip trees, on the refined points.
+  train_lips(opt, samples, starts, m, sum, log);
   // 7. The open score and the opening regressor.
   train_open_score(opt, samples, starts, m, sum, log);
   return m;

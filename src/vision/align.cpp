@@ -114,6 +114,7 @@ void AlignScratch::reserve(const AlignModel& m) {
   if (delta.size() < 2 * kShapePoints) delta.resize(2 * kShapePoints);
   std::size_t pool = 0;
   for (const ErtLevel& lv : m.ert) pool = std::max(pool, lv.pool());
+  for (const ErtLevel& lv : m.lips) pool = std::max(pool, lv.pool());
   if (feat.size() < pool) feat.resize(pool);
 }
 
@@ -533,8 +534,9 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-constexpr std::uint32_t kVersion =
-    6;  // 3 to 5 are read too (then no opening regressor; 3, 4: no scan gate; 3: open_shape = 0)
+// 3 to 6 are read too (then no lip trees; 3 to 5: no opening regressor; 3, 4: no scan gate;
+// 3: open_shape = 0).
+constexpr std::uint32_t kVersion = 7;
 
 class Writer {
  public:
@@ -623,8 +625,9 @@ class Reader {
   std::size_t pos_ = 0;
 };
 
-// One level of the tree cascade: its feature pixels, trees (splits) and leaves.
-ErtLevel read_ert_level(Reader& r) {
+// One level of a tree cascade of `points` points: its feature pixels, trees (splits) and
+// leaves.
+ErtLevel read_ert_level(Reader& r, int points) {
   ErtLevel lv;
   const auto pool = r.i32("feature pixel count");
   if (pool < 2 || pool > 4096)
@@ -633,8 +636,9 @@ ErtLevel read_ert_level(Reader& r) {
     Reader::fail("truncated at the feature pixels");
   for (int i = 0; i < pool; ++i) {
     const auto a = r.i32("feature anchor");
-    if (a < 0 || a >= kShapePoints)
-      Reader::fail("feature anchor " + std::to_string(a) + " is not 0..67");
+    if (a < 0 || a >= points)
+      Reader::fail("feature anchor " + std::to_string(a) + " is not 0.." +
+                   std::to_string(points - 1));
     lv.anchor.push_back(static_cast<std::uint8_t>(a));
     const double dx = r.f32("feature offset"), dy = r.f32("feature offset");
     lv.delta.push_back({dx, dy});
@@ -645,7 +649,7 @@ ErtLevel read_ert_level(Reader& r) {
     Reader::fail("tree count " + std::to_string(trees) + " / depth " + std::to_string(lv.depth) +
                  " is not 1..10000 / 1..8");
   const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-  const std::size_t leaf_len = (per + 1) * 2 * kShapePoints;
+  const std::size_t leaf_len = (per + 1) * 2 * static_cast<std::size_t>(points);
   const std::size_t nt = static_cast<std::size_t>(trees);
   if (r.left() / 12 / per < nt) Reader::fail("truncated at the tree splits");  // before allocating
   lv.splits.resize(nt * per);
@@ -672,7 +676,71 @@ void read_trees(Reader& r, AlignModel& m) {
     Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
   if (levels > 0)
     for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
-  for (int l = 0; l < levels; ++l) m.ert.push_back(read_ert_level(r));
+  for (int l = 0; l < levels; ++l) m.ert.push_back(read_ert_level(r, kShapePoints));
+}
+
+// The lip trees (file version 7): their window scale, mean shape and levels.
+void read_lips(Reader& r, AlignModel& m) {
+  const auto levels = r.i32("lip tree level count");
+  if (levels < 0 || levels > 32)
+    Reader::fail("lip tree level count " + std::to_string(levels) + " is not 0..32");
+  if (levels == 0) return;
+  m.lip_scale = r.f32("lip_scale");
+  if (!(m.lip_scale > 0 && m.lip_scale < 10)) Reader::fail("lip_scale must be in (0, 10)");
+  for (PointF& p : m.lip_mean) p.x = r.f32("lip mean shape"), p.y = r.f32("lip mean shape");
+  for (int l = 0; l < levels; ++l) m.lips.push_back(read_ert_level(r, kLipPoints));
+}
+
+void write_levels(Writer& w, const std::vector<ErtLevel>& levels) {
+  for (const ErtLevel& lv : levels) {
+    w.i32(static_cast<std::int32_t>(lv.pool()));
+    for (std::size_t i = 0; i < lv.pool(); ++i) {
+      w.i32(lv.anchor[i]);
+      w.f32(lv.delta[i].x);
+      w.f32(lv.delta[i].y);
+    }
+    w.i32(static_cast<std::int32_t>(lv.trees()));
+    w.i32(lv.depth);
+    for (const ErtSplit& sp : lv.splits) {
+      w.i32(sp.a);
+      w.i32(sp.b);
+      w.f32(sp.thresh);
+    }
+    w.f32(lv.leaf_scale);
+    for (std::int16_t q : lv.leaves) w.i16(q);
+  }
+}
+// A tree cascade of N points (the 68-point trees or the lip trees): its mean shape, and per
+// level the feature pixels, splits and leaves against one another; `bad` throws.
+template <std::size_t N, class Bad>
+void check_cascade(const std::vector<ErtLevel>& levels, const std::array<PointF, N>& mean,
+                   const std::string& name, const Bad& bad) {
+  double mx = 0, my = 0, spread = 0;
+  for (const PointF& p : mean) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) bad("non-finite " + name + " mean shape");
+    mx += p.x / N, my += p.y / N;
+  }
+  for (const PointF& p : mean) spread += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
+  if (!levels.empty() && !(spread > 1e-12 && spread < 1e6))
+    bad("degenerate " + name + " mean shape");
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const ErtLevel& lv = levels[l];
+    const std::string at = name + " level " + std::to_string(l + 1) + ": ";
+    if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
+    const std::size_t per = (std::size_t{1} << lv.depth) - 1;
+    if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool())
+      bad(at + "feature pixels");
+    if (lv.splits.empty() || lv.splits.size() % per != 0 ||
+        lv.leaves.size() != lv.trees() * (per + 1) * 2 * N)
+      bad(at + "splits and leaves differ in number");
+    for (std::size_t i = 0; i < lv.pool(); ++i)
+      if (lv.anchor[i] >= N || !std::isfinite(lv.delta[i].x) || !std::isfinite(lv.delta[i].y))
+        bad(at + "bad feature pixel");
+    for (const ErtSplit& sp : lv.splits)
+      if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh))
+        bad(at + "bad split");
+    if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
+  }
 }
 }  // namespace
 
@@ -709,23 +777,7 @@ std::vector<std::byte> AlignModel::serialize() const {
   w.i32(static_cast<std::int32_t>(ert.size()));
   if (!ert.empty())
     for (const PointF& p : ert_mean) w.f32(p.x), w.f32(p.y);
-  for (const ErtLevel& lv : ert) {
-    w.i32(static_cast<std::int32_t>(lv.pool()));
-    for (std::size_t i = 0; i < lv.pool(); ++i) {
-      w.i32(lv.anchor[i]);
-      w.f32(lv.delta[i].x);
-      w.f32(lv.delta[i].y);
-    }
-    w.i32(static_cast<std::int32_t>(lv.trees()));
-    w.i32(lv.depth);
-    for (const ErtSplit& sp : lv.splits) {
-      w.i32(sp.a);
-      w.i32(sp.b);
-      w.f32(sp.thresh);
-    }
-    w.f32(lv.leaf_scale);
-    for (std::int16_t q : lv.leaves) w.i16(q);
-  }
+  write_levels(w, ert);
   // Version 5: the scan gate (0 = none).
   w.i32(static_cast<std::int32_t>(scan_gate.size()));
   for (std::size_t k = 0; k < scan_gate.size(); ++k) {
@@ -738,6 +790,13 @@ std::vector<std::byte> AlignModel::serialize() const {
     w.spec(opening_spec);
     w.f32(opening_scale);
     w.map(opening);
+  }
+  // Version 7: the lip trees (0 levels = none).
+  w.i32(static_cast<std::int32_t>(lips.size()));
+  if (!lips.empty()) {
+    w.f32(lip_scale);
+    for (const PointF& p : lip_mean) w.f32(p.x), w.f32(p.y);
+    write_levels(w, lips);
   }
   return std::move(w.bytes);
 }
@@ -822,6 +881,7 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
       m.opening = r.map("opening regressor", opening_input_length(m) + 1, 1);
     }
   }
+  if (version >= 7) read_lips(r, m);
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
   return m;
@@ -858,34 +918,10 @@ void AlignModel::check() const {
   if (!spec_ok(part_spec) || !(std::isfinite(part_scale) && part_scale > 0 && part_scale < 10))
     bad("impossible part descriptor");
   if (!map_ok(face, face_input_length(*this) + 1, 1)) bad("face score has the wrong size");
-  {
-    double mx = 0, my = 0, spread = 0;
-    for (const PointF& p : ert_mean) {
-      if (!std::isfinite(p.x) || !std::isfinite(p.y)) bad("non-finite tree mean shape");
-      mx += p.x / kShapePoints, my += p.y / kShapePoints;
-    }
-    for (const PointF& p : ert_mean) spread += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
-    if (!ert.empty() && !(spread > 1e-12 && spread < 1e6)) bad("degenerate tree mean shape");
-  }
-  for (std::size_t l = 0; l < ert.size(); ++l) {
-    const ErtLevel& lv = ert[l];
-    const std::string at = "tree level " + std::to_string(l + 1) + ": ";
-    if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
-    const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-    if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool())
-      bad(at + "feature pixels");
-    if (lv.splits.empty() || lv.splits.size() % per != 0 ||
-        lv.leaves.size() != lv.trees() * (per + 1) * 2 * kShapePoints)
-      bad(at + "splits and leaves differ in number");
-    for (std::size_t i = 0; i < lv.pool(); ++i)
-      if (lv.anchor[i] >= kShapePoints || !std::isfinite(lv.delta[i].x) ||
-          !std::isfinite(lv.delta[i].y))
-        bad(at + "bad feature pixel");
-    for (const ErtSplit& sp : lv.splits)
-      if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh))
-        bad(at + "bad split");
-    if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
-  }
+  check_cascade(ert, ert_mean, "tree", bad);
+  check_cascade(lips, lip_mean, "lip tree", bad);
+  if (has_lips() && !(std::isfinite(lip_scale) && lip_scale > 0 && lip_scale < 10))
+    bad("lip_scale not in (0, 10)");
   if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");
   if (!map_ok(open, open_input_length(*this) + 1, 1)) bad("open score has the wrong size");
   if (has_opening() &&

@@ -453,9 +453,14 @@ void nostrils_from_shape(const ShapePoints& d, DetectionResult& r) {
 void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r) {
   const DetectorConfig& c = cfg;
   const AlignModel& m = *model;
-  // The local stages refine the chosen candidate only.
+  // The local stages, then the lip trees, refine the chosen candidate only (lips the trees
+  // cannot place keep the 68-point trees' lips).
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
+  {
+    Shape68 lipped = shape;
+    if (lip_fit(img, m, align_scratch, lipped)) shape = lipped;
+  }
   if (!face_from_shape(img, shape, r)) return;
 
   const ShapePoints d = derive(shape);

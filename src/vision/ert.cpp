@@ -1,11 +1,13 @@
 // The tree cascade of the learned alignment (see align.hpp): the inference of an ensemble of
 // regression trees on pixel differences (Kazemi & Sullivan, "One millisecond face alignment
 // with an ensemble of regression trees", CVPR 2014), in the form dlib's shape_predictor uses,
-// so that a model trained with dlib's trainer gives the same points here. Allocation-free.
+// so that a model trained with dlib's trainer gives the same points here; the 68-point trees
+// and the lip trees (the 20 mouth points at mouth resolution) share it. Allocation-free.
 #include <algorithm>
 #include <cmath>
 
 #include "mealassist/vision/align.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 #include "vision/steps.hpp"
 
 namespace mealassist::vision {
@@ -27,45 +29,48 @@ void ErtLevel::set_leaves(std::span<const float> values) {
 
 namespace {
 
-// Adds n int16 leaves to int32 sums (vectorised; the sums cannot overflow: <= 10000 trees).
+// Adds n int16 leaves of `len` values to int32 sums (vectorised; the sums cannot overflow:
+// <= 10000 trees).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("arch=haswell", "default")))
 #endif
-void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::int32_t* acc) noexcept {
+void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::size_t len,
+                std::int32_t* acc) noexcept {
   for (std::size_t t = 0; t < n; ++t)
-    for (std::size_t k = 0; k < 2 * kShapePoints; ++k) acc[k] += leaf[t][k];
+    for (std::size_t k = 0; k < len; ++k) acc[k] += leaf[t][k];
 }
 
-// Trees are walked in chunks: first every leaf of the chunk is found and its 272 bytes are
-// asked for (the leaves, 17 MB in all, are not in the cache), then they are added.
+// Trees are walked in chunks: first every leaf of the chunk is found and its bytes are asked
+// for (the leaves, 17 MB in all, are not in the cache), then they are added.
 constexpr std::size_t kLeafChunk = 32;
 
-}  // namespace
-
-bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
-             AlignScratch& s, Shape68& out) noexcept {
-  if (m.ert.empty() || !img.valid() || !std::isfinite(x0) || !std::isfinite(y0) ||
+// One cascade of N points from the rectangle (x0, y0) - (x1, y1) (pixel-index coordinates):
+// out in the alignment's frame. The 68-point trees and the lip trees share it.
+template <std::size_t N>
+bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
+                 const std::array<PointF, N>& mean, double x0, double y0, double x1, double y1,
+                 AlignScratch& s, std::array<PointF, N>& out) noexcept {
+  if (levels.empty() || !img.valid() || !std::isfinite(x0) || !std::isfinite(y0) ||
       !std::isfinite(x1) || !std::isfinite(y1) || !(x1 - x0 >= 4.0) || !(y1 - y0 >= 4.0) ||
       x1 - x0 > 1e6 || y1 - y0 > 1e6)
     return false;
-  constexpr std::size_t N = kShapePoints;
   std::array<float, 2 * N> cur;
   for (std::size_t k = 0; k < N; ++k) {
-    cur[2 * k] = static_cast<float>(m.ert_mean[k].x);
-    cur[2 * k + 1] = static_cast<float>(m.ert_mean[k].y);
+    cur[2 * k] = static_cast<float>(mean[k].x);
+    cur[2 * k + 1] = static_cast<float>(mean[k].y);
   }
   // The mean shape's centre and spread (for the similarity transform to the current shape).
   double mx = 0, my = 0;
-  for (const PointF& p : m.ert_mean) mx += p.x, my += p.y;
+  for (const PointF& p : mean) mx += p.x, my += p.y;
   mx /= N;
   my /= N;
   double sf = 0;
-  for (const PointF& p : m.ert_mean) sf += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
+  for (const PointF& p : mean) sf += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
   if (!(sf > 0)) return false;
   const double sx = x1 - x0, sy = y1 - y0;
   const detail::Channels ch = detail::channels_of(img.order);
   const long W = img.width, H = img.height;
-  for (const ErtLevel& lv : m.ert) {
+  for (const ErtLevel& lv : levels) {
     if (s.feat.size() < lv.pool()) return false;
     // Least-squares similarity mean -> current: [a -b; b a].
     double cx = 0, cy = 0;
@@ -74,7 +79,7 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
     cy /= N;
     double num_a = 0, num_b = 0;
     for (std::size_t k = 0; k < N; ++k) {
-      const double fx = m.ert_mean[k].x - mx, fy = m.ert_mean[k].y - my;
+      const double fx = mean[k].x - mx, fy = mean[k].y - my;
       const double tx = cur[2 * k] - cx, ty = cur[2 * k + 1] - cy;
       num_a += fx * tx + fy * ty;
       num_b += fx * ty - fy * tx;
@@ -125,7 +130,7 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
                            1);  // the last line, when it starts one
         chunk[j] = leaf;
       }
-      add_leaves(chunk.data(), n, acc.data());
+      add_leaves(chunk.data(), n, 2 * N, acc.data());
     }
     for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
   }
@@ -133,6 +138,31 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
     out[k] = {x0 + cur[2 * k] * sx + 0.5, y0 + cur[2 * k + 1] * sy + 0.5};
     if (!std::isfinite(out[k].x) || !std::isfinite(out[k].y)) return false;
   }
+  return true;
+}
+
+}  // namespace
+
+bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
+             AlignScratch& s, Shape68& out) noexcept {
+  return run_cascade<kShapePoints>(img, m.ert, m.ert_mean, x0, y0, x1, y1, s, out);
+}
+
+Window lip_window(const AlignModel& m, const Shape68& shape) noexcept {
+  double cx = 0, cy = 0;
+  for (int k = kLipFirst; k < kLipFirst + kLipPoints; ++k) cx += shape[k].x, cy += shape[k].y;
+  const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
+  return {cx / kLipPoints, cy / kLipPoints, m.lip_scale * std::hypot(r.x - l.x, r.y - l.y)};
+}
+
+bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
+  if (m.lips.empty()) return true;
+  const Window w = lip_window(m, shape);
+  const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
+  std::array<PointF, kLipPoints> lips;
+  if (!run_cascade<kLipPoints>(img, m.lips, m.lip_mean, x0, y0, x0 + w.side, y0 + w.side, s, lips))
+    return false;
+  std::copy(lips.begin(), lips.end(), shape.begin() + kLipFirst);
   return true;
 }
 

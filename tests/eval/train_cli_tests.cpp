@@ -91,6 +91,14 @@ TEST(TrainCli, BadOpenScoreOptionsFailNamingThem) {
   ASSERT_TRUE(r.exited()) << r.describe();
   EXPECT_NE(r.exit_code, 0) << r.describe();
   EXPECT_TRUE(contains(r.err, "--opening-patch")) << r.describe();
+  r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --lip-scale 9");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_NE(r.exit_code, 0) << r.describe();
+  EXPECT_TRUE(contains(r.err, "--lip-scale")) << r.describe();
+  r = train("--dataset /tmp --negatives /tmp --out " + kOut + " --lip-levels x");
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_NE(r.exit_code, 0) << r.describe();
+  EXPECT_TRUE(contains(r.err, "lip-levels")) << r.describe();
   r = train("--dataset /tmp --negatives /tmp --out " + kOut +
             " --refit-open /nonexistent/model.bin");
   ASSERT_TRUE(r.exited()) << r.describe();

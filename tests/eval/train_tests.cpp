@@ -146,6 +146,12 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.gate_keep = std::nan(""); }, "--gate-keep");
   bad([](TrainOptions& o) { o.scan_gates = -1; }, "--scan-gates");
   bad([](TrainOptions& o) { o.scan_gates = 9; }, "--scan-gates");
+  bad([](TrainOptions& o) { o.lip_levels = 33; }, "--lip-levels");
+  bad([](TrainOptions& o) { o.lip_levels = -1; }, "--lip-levels");
+  bad([](TrainOptions& o) { o.lip_trees = 0; }, "--lip-trees");
+  bad([](TrainOptions& o) { o.lip_oversampling = 0; }, "--lip-oversampling");
+  bad([](TrainOptions& o) { o.lip_scale = 0.4; }, "--lip-scale");
+  bad([](TrainOptions& o) { o.lip_scale = std::nan(""); }, "--lip-scale");
 }
 
 class TrainFolder : public mealassist::test::TempDirTest {
@@ -238,6 +244,7 @@ std::string small_real_run(TrainOptions& o) {
     o.negatives.push_back(samples / f);
   }
   o.limit = 40;
+  o.lip_levels = 0;  // the lip trees: TreesAfterTheStagesLowerTheErrorAndRoundTrip
   return "";
 }
 
@@ -329,8 +336,22 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
   o.tree_nu = 0.3;
   o.tree_oversampling = 4;
   o.face_parts = true;
+  o.lip_levels = 3;
+  o.lip_trees = 20;
+  o.lip_oversampling = 3;
+  o.lip_scale = 1.4;
   TrainSummary sum;
   const vision::AlignModel m = eval::train_alignment(o, sum, [](const std::string&) {});
+  // The lip trees: as asked, and the lip points nearer the truth after them (training).
+  ASSERT_EQ(m.lips.size(), 3u);
+  for (const vision::ErtLevel& lv : m.lips) {
+    EXPECT_EQ(lv.trees(), 20u);
+    EXPECT_EQ(lv.depth, 3);
+    for (std::uint8_t a : lv.anchor) EXPECT_LT(a, vision::kLipPoints);
+  }
+  EXPECT_EQ(m.lip_scale, 1.4);
+  EXPECT_GT(sum.lip_error_before, 0.0);
+  EXPECT_LT(sum.lip_error_after, sum.lip_error_before);
   ASSERT_EQ(m.stages.size(), 2u);
   ASSERT_EQ(m.ert.size(), 4u);
   for (const vision::ErtLevel& lv : m.ert) {
@@ -346,6 +367,7 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
   const auto bytes = m.serialize();
   const vision::AlignModel back = vision::AlignModel::parse(bytes);
   EXPECT_EQ(back.serialize(), bytes);
+  EXPECT_EQ(back.lips.size(), 3u);
   // The model aligns alike after the round trip (its mean shapes are stored as float32).
   const auto f = io::render_synthetic_face(io::SyntheticFaceParams{});
   const vision::RgbView v{f.bgr.data, f.bgr.cols, f.bgr.rows, f.bgr.step[0],
@@ -388,9 +410,15 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   r.tree_levels = 0;     // unused
   r.align_window = 3.5;  // unused: the starts are in the model's geometry
   r.negatives.clear();   // not needed
+  r.lip_levels = 2;      // lip trees, which the model had none of, trained on its points
+  r.lip_trees = 10;
+  r.lip_oversampling = 2;
   TrainSummary rs;
   const vision::AlignModel m = eval::train_alignment(r, rs, quiet);
   fs::remove(file);
+  EXPECT_FALSE(stored.has_lips());
+  EXPECT_EQ(m.lips.size(), 2u);
+  EXPECT_LT(rs.lip_error_after, rs.lip_error_before);
   EXPECT_EQ(m.open_shape, 1);
   EXPECT_EQ(m.open.rows, m.mouth_spec.length() + vision::kOpenShapeFeatures + 1);
   EXPECT_EQ(m.scan_gate.size(), 2u);  // trained again too, without face-free photos here

@@ -147,15 +147,27 @@ std::size_t open_shape_offset(const AlignModel& m, const std::vector<std::byte>&
   return 0;
 }
 
-/// `m` without its opening regressor, written in version 5 (the trailing opening count of
-/// version 6 taken out).
-std::vector<std::byte> without_opening(AlignModel& m) {
-  m.opening = {};
+/// `m` without its lip trees, written in version 6 (the trailing lip level count of version 7
+/// taken out).
+std::vector<std::byte> without_lips(AlignModel& m) {
+  m.lips.clear();
   std::vector<std::byte> b = m.serialize();
   if (b.size() < 8) {
     ADD_FAILURE() << "a serialised model of " << b.size() << " bytes";
     return b;
   }
+  EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no lip trees
+  b.erase(b.end() - 4, b.end());
+  write_i32(b, 4, 6);
+  return b;
+}
+
+/// `m` without its lip trees and opening regressor, written in version 5 (the trailing opening
+/// count of version 6 taken out too).
+std::vector<std::byte> without_opening(AlignModel& m) {
+  m.opening = {};
+  std::vector<std::byte> b = without_lips(m);
+  if (b.size() < 8) return b;
   EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no opening regressor
   b.erase(b.end() - 4, b.end());
   write_i32(b, 4, 5);
@@ -175,13 +187,104 @@ std::vector<std::byte> without_gates(AlignModel& m, std::int32_t version) {
   return b;
 }
 
+/// One level of lip trees: two feature pixels near the inner lips, one tree of depth 1 whose
+/// leaves move every lip point by (+dx, 0) or (-dx, 0) in the lip window's units.
+void add_lip_trees(AlignModel& m, float dx) {
+  for (int k = 0; k < vision::kLipPoints; ++k) {
+    const double a = 2 * M_PI * k / vision::kLipPoints;
+    m.lip_mean[static_cast<std::size_t>(k)] = {0.5 + 0.3 * std::cos(a), 0.5 + 0.1 * std::sin(a)};
+  }
+  vision::ErtLevel lv;
+  lv.anchor = {13, 17};  // inner-lip points 61 and 65
+  lv.delta = {{0.0, 0.02}, {0.0, -0.02}};
+  lv.depth = 1;
+  lv.splits = {{0, 1, 5.0f}};
+  std::vector<float> leaves(2 * 2 * vision::kLipPoints, 0.0f);
+  for (int k = 0; k < vision::kLipPoints; ++k) {
+    leaves[static_cast<std::size_t>(2 * k)] = dx;
+    leaves[static_cast<std::size_t>(2 * vision::kLipPoints + 2 * k)] = -dx;
+  }
+  lv.set_leaves(leaves);
+  m.lip_scale = 1.5;
+  m.lips = {lv};
+}
+
+TEST(AlignModel, Version6FilesAreReadWithoutLipTrees) {
+  AlignModel m = AlignModel::builtin();
+  add_lip_trees(m, 0.05f);
+  const std::vector<std::byte> b = without_lips(m);
+  const AlignModel v6 = AlignModel::parse(b);
+  EXPECT_FALSE(v6.has_lips());
+  EXPECT_EQ(v6.has_opening(), AlignModel::builtin().has_opening());
+  EXPECT_EQ(v6.serialize(), m.serialize());  // written back as version 7, with no lip trees
+}
+
+TEST(AlignModel, LipTreesRoundTripMoveOnlyTheLipsAndBadOnesAreRefusedByName) {
+  AlignModel m = AlignModel::builtin();
+  add_lip_trees(m, 0.05f);
+  m.check();
+  const AlignModel back = AlignModel::parse(m.serialize());
+  ASSERT_TRUE(back.has_lips());
+  EXPECT_EQ(back.serialize(), m.serialize());
+  EXPECT_EQ(back.lip_scale, 1.5);
+  // lip_fit: the lips alone, all by one of the two leaves (x 1.5 x the corner distance).
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(90, 120, 170));
+  const vision::RgbView v = io::view_of(img);
+  vision::AlignScratch s;
+  s.reserve(back);
+  const vision::Shape68 shape = vision::place_mean_shape(back, vision::Window{160.0, 120.0, 150.0});
+  vision::Shape68 lipped = shape;
+  ASSERT_TRUE(vision::lip_fit(v, back, s, lipped));
+  const vision::Window w = vision::lip_window(back, shape);
+  EXPECT_NEAR(w.side, 1.5 * std::hypot(shape[54].x - shape[48].x, shape[54].y - shape[48].y), 1e-9);
+  for (std::size_t k = 0; k < 48; ++k) EXPECT_EQ(lipped[k].x, shape[k].x) << k;
+  // A flat image: grey(a) - grey(b) = 0 <= 5, the right leaf (-dx); the points are the lip
+  // mean's in the window, moved.
+  for (int k = 0; k < vision::kLipPoints; ++k) {
+    const vision::PointF mean = back.lip_mean[static_cast<std::size_t>(k)];
+    const vision::PointF p = lipped[static_cast<std::size_t>(48 + k)];
+    EXPECT_NEAR(p.x, w.cx - w.side / 2 + (mean.x - 0.05) * w.side, 0.01) << k;
+    EXPECT_NEAR(p.y, w.cy - w.side / 2 + mean.y * w.side, 0.01) << k;
+  }
+  // A degenerate mouth (the corners on one another): false, the shape as it was.
+  vision::Shape68 flat = shape;
+  for (std::size_t k = 48; k < 68; ++k) flat[k] = flat[48];
+  vision::Shape68 kept = flat;
+  EXPECT_FALSE(vision::lip_fit(v, back, s, kept));
+  EXPECT_EQ(kept[60].x, flat[60].x);
+  // No lip trees: true, nothing moves.
+  vision::Shape68 same = shape;
+  EXPECT_TRUE(vision::lip_fit(v, AlignModel::builtin(), s, same));
+  EXPECT_EQ(same[62].y, shape[62].y);
+  // An anchor beyond the 20 lip points, a bad lip_scale, a level count out of range.
+  AlignModel anchor = m;
+  anchor.lips[0].anchor[1] = 20;
+  EXPECT_THROW(anchor.check(), ConfigError);
+  std::vector<std::byte> b = m.serialize();
+  // lip level count, lip_scale, 20 mean points, then the level's pixel count and first anchor
+  const std::size_t at = b.size() - (4 + 4 + 8 * 20 + 4 + 12 * 2 + 8 + 12 + 4 + 2 * 80);
+  ASSERT_EQ(read_i32(b, at), 1);
+  std::vector<std::byte> bad_anchor = b;
+  write_i32(bad_anchor, at + 4 + 4 + 8 * 20 + 4 + 12, 25);
+  EXPECT_TRUE(contains(parse_error(bad_anchor), "feature anchor 25 is not 0..19"))
+      << parse_error(bad_anchor);
+  std::vector<std::byte> bad_scale = b;
+  const float zero = 0.0f;
+  std::memcpy(bad_scale.data() + at + 4, &zero, 4);
+  EXPECT_TRUE(contains(parse_error(bad_scale), "lip_scale")) << parse_error(bad_scale);
+  std::vector<std::byte> bad_count = b;
+  write_i32(bad_count, at, 40);
+  EXPECT_TRUE(contains(parse_error(bad_count), "lip tree level count 40"))
+      << parse_error(bad_count);
+}
+
 TEST(AlignModel, Version5FilesAreReadWithoutTheOpeningRegressor) {
   AlignModel m = AlignModel::builtin();
   const std::vector<std::byte> b = without_opening(m);
   const AlignModel v5 = AlignModel::parse(b);
   EXPECT_FALSE(v5.has_opening());
   EXPECT_EQ(v5.scan_gate.size(), AlignModel::builtin().scan_gate.size());
-  EXPECT_EQ(v5.serialize(), m.serialize());  // written back as version 6, with no regressor
+  EXPECT_EQ(v5.serialize(), m.serialize());  // written back as version 7, with no regressor
 }
 
 TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
@@ -195,8 +298,8 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   EXPECT_EQ(back.opening.w, m.opening.w);
   // The count field: 0 or 1 only.
   std::vector<std::byte> b = m.serialize();
-  // count, descriptor layout (3 x int32), scale (float32), rows, cols, weights
-  const std::size_t at = b.size() - 4 * m.opening.w.size() - 8 - 4 - 12 - 4;
+  // count, descriptor layout (3 x int32), scale (float32), rows, cols, weights, lip level count
+  const std::size_t at = b.size() - 4 - 4 * m.opening.w.size() - 8 - 4 - 12 - 4;
   ASSERT_EQ(read_i32(b, at), 1);
   write_i32(b, at, 2);
   EXPECT_TRUE(contains(parse_error(b), "opening regressor count 2")) << parse_error(b);
@@ -238,7 +341,7 @@ TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
   const std::vector<std::byte> b = without_gates(m, 4);
   const AlignModel v4 = AlignModel::parse(b);
   EXPECT_FALSE(v4.has_scan_gate());
-  EXPECT_EQ(v4.serialize(), m.serialize());  // written back as version 6, with no gates
+  EXPECT_EQ(v4.serialize(), m.serialize());  // written back as version 7, with no gates
   // A version-4 file with the gate count still at its end: trailing bytes, refused.
   std::vector<std::byte> extra = b;
   extra.resize(extra.size() + 4, std::byte{0});
@@ -256,11 +359,11 @@ TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
   EXPECT_EQ(back.scan_gate[1].w[5], 0.75f);
   EXPECT_EQ(back.scan_gate_threshold[0], -0.5);
   // The gate count: after the trees, then per gate rows, cols, weights and a threshold, then
-  // the opening regressor's count.
+  // the opening regressor's count and the lip level count.
   std::vector<std::byte> b = m.serialize();
   std::size_t tail = 0;
   for (const LinearMap& g : m.scan_gate) tail += 8 + 4 * g.w.size() + 4;
-  const std::size_t at = b.size() - 4 - tail - 4;  // the opening count (0) is last
+  const std::size_t at = b.size() - 4 - tail - 4 - 4;  // the two counts (0) are last
   ASSERT_EQ(read_i32(b, at), 2);
   for (std::int32_t bad : {-1, 4}) {  // the model has 3 global stages
     write_i32(b, at, bad);
@@ -307,7 +410,7 @@ TEST(AlignModel, Version3FilesAreReadWithoutTheOpenShape) {
   EXPECT_FALSE(v3.has_scan_gate());
   EXPECT_EQ(v3.open.rows, m.mouth_spec.length() + 1);
   EXPECT_EQ(v3.open.w, m.open.w);
-  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 6
+  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 7
   EXPECT_NO_THROW(v3.check());
 }
 

@@ -212,11 +212,11 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   m.ert[0].anchor[1] = 68;
   EXPECT_NE(parse_error(m).find("feature anchor 68"), std::string::npos) << parse_error(m);
   // The tree count and depth fields, written by hand (one tree of depth 1: 12 bytes of split,
-  // a 4-byte scale and 2 x 136 int16 leaves follow them, then the scan gate count and the
-  // opening regressor count, both 0).
+  // a 4-byte scale and 2 x 136 int16 leaves follow them, then the scan gate count, the
+  // opening regressor count and the lip level count, all 0).
   {
     const auto ok = good.serialize();
-    const std::size_t depth_at = ok.size() - 4 - 4 - 2 * 136 * 2 - 4 - 12 - 4;
+    const std::size_t depth_at = ok.size() - 4 - 4 - 4 - 2 * 136 * 2 - 4 - 12 - 4;
     std::int32_t v;
     std::memcpy(&v, ok.data() + depth_at, 4);
     ASSERT_EQ(v, 1);

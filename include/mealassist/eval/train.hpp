@@ -70,6 +70,13 @@ struct TrainOptions {
   int opening_patch = 32;       ///< its descriptor's grid (cells of 4)
   double opening_scale = 1.0;   ///< its window side / mouth-corner distance
   double opening_ridge = 0.02;  ///< its ridge weight (relative, as ridge)
+  /// The lip trees (AlignModel::lips; 0 levels = none), trained with dlib's trainer (the tree
+  /// depth, pool, shrinkage, split and thread options as the 68-point trees') on the windows
+  /// of the trained model's own refined points, lip_scale x the mouth-corner distance.
+  int lip_levels = 10;
+  int lip_trees = 200;        ///< trees per level
+  int lip_oversampling = 10;  ///< dlib's extra starting shapes per window
+  double lip_scale = 1.6;     ///< AlignModel::lip_scale
   /// Before the open score and the opening regressor, each start's points are refined this
   /// many passes, as the detector refines a found face's (DetectorConfig::align_refine_passes,
   /// the default preset's value).
@@ -82,9 +89,10 @@ struct TrainOptions {
   int scan_gates = 2;
   double gate_keep = 0.99;
   /// When set: this model's stages, trees and face score are kept as they are, and only its
-  /// open score and scan gate are trained again (on the same crops and starts as a full
-  /// training, in the model's window geometry, aligned by the model as at run time); the
-  /// stage, tree and face-score options are then not used, the negatives only by the gate.
+  /// lip trees, open score, opening regressor and scan gate are trained again (on the same crops
+  /// and starts as a full training, in the model's window geometry, aligned by the model as at run
+  /// time); the stage, tree and face-score options are then not used, the negatives only by the
+  /// gate.
   std::filesystem::path refit_open;
 };
 
@@ -102,6 +110,9 @@ struct TrainSummary {
   double open_train_accuracy = 0.0;
   int opening_samples = 0;           ///< mouths the opening regressor was trained on
   double opening_train_error = 0.0;  ///< its median absolute error on them (training)
+  /// Median over the aligned starts of the 20 lip points' mean error / IOD, before and after
+  /// the lip trees (training).
+  double lip_error_before = 0.0, lip_error_after = 0.0;
   std::vector<std::string> skipped;  ///< files left out, with why
 };
 
@@ -118,6 +129,10 @@ void write_align_model(const vision::AlignModel& m, const std::filesystem::path&
 /// predictions from a rectangle equal vision::ert_fit's from that rectangle). Throws
 /// ConfigError when it is not a 68-point model.
 void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
+/// Replaces m's lip trees (AlignModel::lips, lip_mean) with a dlib 20-point shape predictor's
+/// (points 48..67 in order): dlib's predictions from a rectangle equal vision::lip_fit's from
+/// that square. Throws ConfigError when it is not a 20-point model.
+void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 
 /// The 68-point mirror map of the iBUG markup (point k of a mirrored face is point
 /// kMirror68[k] of the original).

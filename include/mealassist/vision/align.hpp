@@ -29,6 +29,9 @@ namespace mealassist::vision {
 
 inline constexpr int kShapePoints = 68;
 using Shape68 = std::array<PointF, kShapePoints>;
+/// The lip trees' points: the 20 mouth points 48..67 of the 68.
+inline constexpr int kLipFirst = 48;
+inline constexpr int kLipPoints = 20;
 
 /// Where the alignment's frame puts the centre of pixel (0, 0): at (0.5, 0.5).
 inline constexpr double kAlignPixelCentre = 0.5;
@@ -90,18 +93,19 @@ struct LinearMap {
 /// shape_predictor uses): `pool` feature pixels, each a landmark (anchor) plus an offset in
 /// the mean shape's normalised units, turned and scaled with the current shape; `trees` full
 /// binary trees of `depth` levels whose splits compare two pixels' grey difference with a
-/// threshold and whose leaves add 136 offsets (x0, y0, x1, ...) to the normalised shape.
+/// threshold and whose leaves add 2 x points offsets (x0, y0, x1, ...) to the normalised shape
+/// (136 for the 68-point trees, 40 for the lip trees).
 struct ErtSplit {
   std::uint16_t a = 0, b = 0;  ///< feature pixel indices (< pool)
   float thresh = 0.0f;         ///< go left when grey(a) - grey(b) > thresh
 };
 struct ErtLevel {
-  std::vector<std::uint8_t> anchor;  ///< per feature pixel: landmark 0..67
+  std::vector<std::uint8_t> anchor;  ///< per feature pixel: landmark 0..points - 1
   std::vector<PointF> delta;         ///< per feature pixel: offset from the anchor
   int depth = 0;                     ///< splits per tree 2^depth - 1, leaves 2^depth
   std::vector<ErtSplit> splits;      ///< trees x (2^depth - 1), breadth-first
-  /// trees x 2^depth x 136 offsets, each leaf_scale x an int16 (half the memory the trees
-  /// read per frame).
+  /// trees x 2^depth x 2 x points offsets, each leaf_scale x an int16 (half the memory the
+  /// trees read per frame).
   std::vector<std::int16_t> leaves;
   float leaf_scale = 1.0f;
   std::size_t pool() const noexcept { return anchor.size(); }
@@ -169,6 +173,16 @@ struct AlignModel {
   double opening_scale = 1.0;
   LinearMap opening;
   bool has_opening() const noexcept { return opening.rows > 0; }
+  /// The lip trees (format version 7; empty: none): a second tree cascade on the 20 mouth
+  /// points alone, run on the chosen face after the local stages (lip_fit()), on the square
+  /// centred on the 20 points' mean with side lip_scale x the corner distance |p48 - p54|: its
+  /// unit square is the normalised shape, `lip_mean` the trees' first shape, their anchors
+  /// index the 20 points. The lips at mouth resolution, where the 68-point trees see the whole
+  /// face. Trained with dlib's trainer on the windows the trained model's own points give.
+  double lip_scale = 1.6;
+  std::array<PointF, kLipPoints> lip_mean{};
+  std::vector<ErtLevel> lips;
+  bool has_lips() const noexcept { return !lips.empty(); }
 
   /// The leading global stages (the face score is taken after them, on every candidate; the
   /// local stages then refine the chosen one).
@@ -223,6 +237,12 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
 /// model has no trees; false on a degenerate window.
 bool ert_from_window(const RgbView& img, const AlignModel& m, AlignScratch& s,
                      Shape68& shape) noexcept;
+/// The lip trees' square for a shape (AlignModel::lip_scale; side 0 when the corners meet).
+Window lip_window(const AlignModel& m, const Shape68& shape) noexcept;
+/// The lip trees (when the model has them) from lip_window(shape): points 48..67 of `shape`
+/// replaced by theirs. True with the shape unchanged when the model has none; false (shape
+/// unchanged) when the window is degenerate or a point comes out non-finite.
+bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept;
 /// The grey value the trees read: (R + 2 G + B) / 4, truncated.
 inline std::uint8_t ert_grey(std::uint8_t r, std::uint8_t g, std::uint8_t b) noexcept {
   return static_cast<std::uint8_t>((r + 2 * g + b) >> 2);
