@@ -291,6 +291,19 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
   levels_from_dlib<vision::kShapePoints>(sp, "68-point", m.ert_mean, m.ert);
 }
 
+void open_lips(vision::Shape68& s, double ratio) {
+  const vision::PointF l = s[48], r = s[54];
+  const double w = std::hypot(r.x - l.x, r.y - l.y);
+  if (!(w > 1e-6) || !std::isfinite(ratio)) return;
+  const double nx = -(r.y - l.y) / w, ny = (r.x - l.x) / w;  // across the mouth, downwards
+  double gap = 0;
+  for (const auto& [up, low] : {std::pair{61, 67}, std::pair{62, 66}, std::pair{63, 65}})
+    gap += ((s[low].x - s[up].x) * nx + (s[low].y - s[up].y) * ny) / 3.0;
+  const double half = (ratio * w - gap) / 2;
+  for (int k : {49, 50, 51, 52, 53, 61, 62, 63}) s[k].x -= half * nx, s[k].y -= half * ny;
+  for (int k : {55, 56, 57, 58, 59, 65, 66, 67}) s[k].x += half * nx, s[k].y += half * ny;
+}
+
 void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
   levels_from_dlib<vision::kLipPoints>(sp, "20-point lip", m.lip_mean, m.lips);
 }
@@ -903,7 +916,8 @@ void fit_mean_shape(const std::vector<Sample>& samples, AlignModel& m) {
 
 void add_drawn_faces(const TrainOptions& opt, const AlignModel& m, std::mt19937& rng,
                      std::vector<Sample>& samples, const Log& log) {
-  // 2b. Drawn faces, labelled by the mean shape fitted to their drawn features.
+  // 2b. Drawn faces, labelled by the mean shape fitted to their drawn features, its lips opened
+  // to the drawn opening.
   {
     std::uniform_real_distribution<double> U0(0.0, 1.0);
     auto mean_of = [&](int a, int b) {
@@ -959,6 +973,7 @@ void add_drawn_faces(const TrainOptions& opt, const AlignModel& m, std::mt19937&
         const double sx = m.mean_shape[q].x - ms.x, sy = m.mean_shape[q].y - ms.y;
         s.truth[q] = {md.x + are * sx - aim * sy, md.y + aim * sx + are * sy};
       }
+      open_lips(s.truth, t.opening_ratio);
       s.open = t.mouth_open ? 1 : 0;
       s.ratio = t.opening_ratio;
       s.iod =

@@ -105,6 +105,38 @@ TEST(Mirror68, MirroringAShapeMirrorsItsDerivedPoints) {
   EXPECT_NEAR(b.gap_ratio, a.gap_ratio, 1e-12);
 }
 
+// The drawn faces' lips: opened to the drawn ratio, closed to 0, on a turned mouth; the
+// corners, the mouth centre and the other 48 points stay.
+TEST(OpenLips, GivesTheRatioAndKeepsTheCornersAndTheMouthCentre) {
+  const vision::Shape68 mean =
+      vision::place_mean_shape(vision::AlignModel::builtin(), vision::Window{320, 240, 300});
+  for (const double roll : {0.0, 0.5}) {
+    vision::Shape68 base = mean;
+    for (vision::PointF& p : base) {  // turned about (320, 240)
+      const double x = p.x - 320, y = p.y - 240;
+      p = {320 + std::cos(roll) * x - std::sin(roll) * y, 240 + std::sin(roll) * x + std::cos(roll) * y};
+    }
+    for (const double ratio : {0.0, 0.12, 0.35}) {
+      vision::Shape68 s = base;
+      eval::open_lips(s, ratio);
+      EXPECT_NEAR(vision::derive(s).gap_ratio, ratio, 0.01) << roll << " " << ratio;
+      EXPECT_NEAR(vision::derive(s).mouth.x, vision::derive(base).mouth.x, 1e-9);
+      EXPECT_NEAR(vision::derive(s).mouth.y, vision::derive(base).mouth.y, 1e-9);
+      for (std::size_t k : {48u, 54u, 60u, 64u, 30u, 8u}) {
+        EXPECT_EQ(s[k].x, base[k].x) << k;
+        EXPECT_EQ(s[k].y, base[k].y) << k;
+      }
+      // Opened across the mouth: the lower lip's midpoint below the upper one's, in the face's
+      // own frame.
+      const double down = -std::sin(roll) * (s[66].x - s[62].x) + std::cos(roll) * (s[66].y - s[62].y);
+      EXPECT_NEAR(down, ratio * std::hypot(s[54].x - s[48].x, s[54].y - s[48].y), 1.0);
+    }
+  }
+  vision::Shape68 same = mean;
+  eval::open_lips(same, std::nan(""));
+  EXPECT_EQ(same[62].y, mean[62].y);
+}
+
 TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   const auto bad = [](auto edit, const char* name) {
     TrainOptions o;

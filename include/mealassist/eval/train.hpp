@@ -44,8 +44,9 @@ struct TrainOptions {
   double max_roll_deg = 30.0;
   /// Drawn faces (io/synthetic_face.hpp) added to the training crops, with random size, roll,
   /// pitch, opening, lighting, skin colour, hair and background; their 68 points are the
-  /// mean shape fitted (similarity) to the drawn eyes, nostrils and mouth, their open label
-  /// exact. So the demo's and the synthetic scene's drawn faces are in the model's range.
+  /// mean shape fitted (similarity) to the drawn eyes, nostrils and mouth with its lips opened
+  /// to the drawn opening (open_lips), their open label and opening exact. So the demo's and
+  /// the synthetic scene's drawn faces are in the model's range.
   int synthetic = 300;
   int skip_fold = -1, folds = 0;  ///< with folds >= 2: leave out the faces of fold skip_fold
   /// The tree cascade (align.hpp ErtLevel) after the stages, trained with dlib's
@@ -133,6 +134,13 @@ void ert_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 /// (points 48..67 in order): dlib's predictions from a rectangle equal vision::lip_fit's from
 /// that square. Throws ConfigError when it is not a 20-point model.
 void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
+
+/// Opens (or closes) a shape's lips to an inner-lip gap / mouth width of `ratio`: the upper lip
+/// (outer 49..53, inner 61..63) and the lower (55..59, 65..67) moved apart, half each, across
+/// the corners' line, so that the three inner-lip distances across it average ratio x the
+/// corner distance; the corners and the mouth centre stay. Nothing moves when the corners meet
+/// or ratio is not finite. The drawn faces' training points get their drawn opening so.
+void open_lips(vision::Shape68& s, double ratio);
 
 /// The 68-point mirror map of the iBUG markup (point k of a mirrored face is point
 /// kMirror68[k] of the original).
