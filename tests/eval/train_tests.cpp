@@ -114,7 +114,8 @@ TEST(OpenLips, GivesTheRatioAndKeepsTheCornersAndTheMouthCentre) {
     vision::Shape68 base = mean;
     for (vision::PointF& p : base) {  // turned about (320, 240)
       const double x = p.x - 320, y = p.y - 240;
-      p = {320 + std::cos(roll) * x - std::sin(roll) * y, 240 + std::sin(roll) * x + std::cos(roll) * y};
+      p = {320 + std::cos(roll) * x - std::sin(roll) * y,
+           240 + std::sin(roll) * x + std::cos(roll) * y};
     }
     for (const double ratio : {0.0, 0.12, 0.35}) {
       vision::Shape68 s = base;
@@ -128,7 +129,8 @@ TEST(OpenLips, GivesTheRatioAndKeepsTheCornersAndTheMouthCentre) {
       }
       // Opened across the mouth: the lower lip's midpoint below the upper one's, in the face's
       // own frame.
-      const double down = -std::sin(roll) * (s[66].x - s[62].x) + std::cos(roll) * (s[66].y - s[62].y);
+      const double down =
+          -std::sin(roll) * (s[66].x - s[62].x) + std::cos(roll) * (s[66].y - s[62].y);
       EXPECT_NEAR(down, ratio * std::hypot(s[54].x - s[48].x, s[54].y - s[48].y), 1.0);
     }
   }
