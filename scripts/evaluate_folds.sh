@@ -3,7 +3,8 @@
 # every folder (faces of one photo share a fold) and evaluate it on fold K/2 only, with the
 # thesis preset and the peers on the same faces. Reports: out/folds/fold-K/report.md.
 # TRAIN_ARGS go to both trainings; the docs' table (docs/evaluation.md):
-#   TRAIN_ARGS="--tree-oversampling 4" scripts/evaluate_folds.sh
+#   TRAIN_ARGS="--tree-oversampling 4 --lip-levels 0" scripts/evaluate_folds.sh, then the lip
+#   trees refit on each fold model as docs/evaluation.md shows
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-../shared/data}

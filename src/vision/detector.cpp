@@ -457,11 +457,13 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   // cannot place keep the 68-point trees' lips).
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
+  const Shape68 before_lips = shape;
   {
     Shape68 lipped = shape;
     if (lip_fit(img, m, align_scratch, lipped)) shape = lipped;
   }
   if (!face_from_shape(img, shape, r)) return;
+  r.track_shape = to_image_frame(before_lips);
 
   const ShapePoints d = derive(shape);
   auto inside = [&](const PointF& p) {
@@ -915,7 +917,7 @@ FaceTrack next_track(const DetectionResult& r, const FaceTrack& previous) noexce
   FaceTrack t;
   if (r.shape_found) {
     t.has_face = true;
-    t.shape = r.shape;
+    t.shape = r.track_shape;
     return t;
   }
   t.frames_without_face = previous.has_face || previous.frames_without_face >= (1 << 30)

@@ -253,8 +253,10 @@ TEST(AlignModel, LipTreesRoundTripMoveOnlyTheLipsAndBadOnesAreRefusedByName) {
   EXPECT_FALSE(vision::lip_fit(v, back, s, kept));
   EXPECT_EQ(kept[60].x, flat[60].x);
   // No lip trees: true, nothing moves.
+  AlignModel none = AlignModel::builtin();
+  none.lips.clear();
   vision::Shape68 same = shape;
-  EXPECT_TRUE(vision::lip_fit(v, AlignModel::builtin(), s, same));
+  EXPECT_TRUE(vision::lip_fit(v, none, s, same));
   EXPECT_EQ(same[62].y, shape[62].y);
   // An anchor beyond the 20 lip points, a bad lip_scale, a level count out of range.
   AlignModel anchor = m;
@@ -289,6 +291,7 @@ TEST(AlignModel, Version5FilesAreReadWithoutTheOpeningRegressor) {
 
 TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   AlignModel m = AlignModel::builtin();
+  m.lips.clear();  // their bytes would follow the regressor's
   m.opening.rows = vision::opening_input_length(m) + 1;
   m.opening.cols = 1;
   m.opening.w.assign(static_cast<std::size_t>(m.opening.rows), 0.0f);
@@ -350,7 +353,8 @@ TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
 
 TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
   AlignModel m = AlignModel::builtin();
-  m.opening = {};  // its bytes would follow the gates
+  m.opening = {};  // its bytes would follow the gates, and the lip trees' after them
+  m.lips.clear();
   ASSERT_EQ(m.scan_gate.size(), 2u);
   AlignModel edited = m;
   edited.scan_gate[1].w[5] = 0.75f;
@@ -1626,6 +1630,7 @@ TEST(PixelConvention, TheDetectorReportsTheAlignmentsPointsHalfAPixelUpAndLeft) 
   vision::refine_alignment(io::view_of(f.bgr), m,
                            vision::DetectorConfig::defaults().align_refine_passes, s, own, score);
   EXPECT_EQ(r.face_score, score);
+  ASSERT_TRUE(vision::lip_fit(io::view_of(f.bgr), m, s, own));  // the mouth's own trees
   for (std::size_t k = 0; k < own.size(); ++k) {
     EXPECT_EQ(r.shape[k].x, own[k].x - 0.5) << k;
     EXPECT_EQ(r.shape[k].y, own[k].y - 0.5) << k;
@@ -1643,12 +1648,13 @@ TEST(PixelConvention, TheDetectorReportsTheAlignmentsPointsHalfAPixelUpAndLeft) 
   expect_moved(r.eye_right, d.eye_right, "eye_right");
 }
 
-// A model whose stages move no point (no trees) and whose face score always passes: the
-// Detector's points are its mean shape placed on the start window.
+// A model whose stages move no point (no trees, no lip trees) and whose face score always passes:
+// the Detector's points are its mean shape placed on the start window.
 std::shared_ptr<const AlignModel> still_model() {
   auto m = std::make_shared<AlignModel>(AlignModel::builtin());
   for (LinearMap& st : m->stages) std::fill(st.w.begin(), st.w.end(), 0.0f);
   m->ert.clear();
+  m->lips.clear();
   m->scan_gate.clear();
   m->scan_gate_threshold.clear();
   std::fill(m->face.w.begin(), m->face.w.end(), 0.0f);

@@ -202,10 +202,11 @@ TEST(FaceTrack, NextTrackCountsFramesWithoutAFace) {
   DetectionResult face;
   face.shape_found = true;
   face.shape[0] = {12.0, 34.0};
+  face.track_shape[0] = {13.0, 34.0};
   t = vision::next_track(face, t);
   EXPECT_TRUE(t.has_face);
   EXPECT_EQ(t.frames_without_face, 0);
-  EXPECT_EQ(t.shape[0].x, 12.0);
+  EXPECT_EQ(t.shape[0].x, 13.0);  // the points before the lip trees
   t = vision::next_track(none, t);
   EXPECT_EQ(t.frames_without_face, 1);
   t.frames_without_face = 1 << 30;  // a long empty stretch wraps, it does not overflow

@@ -332,6 +332,10 @@ struct DetectionResult {
   // learned alignment (only with DetectorConfig::learned_alignment)
   bool shape_found = false;  ///< the 68 points below are the face's
   std::array<PointF, 68> shape{};
+  /// The same points with the mouth's as the 68-point trees placed it, before the lip trees
+  /// (AlignModel::lips) placed it again: what a FaceTrack follows, so the lips do not move
+  /// the next frame's window (equal to shape when the model has no lip trees).
+  std::array<PointF, 68> track_shape{};
   double face_score = 0.0;  ///< best candidate's face score (NaN: no candidate could be scored)
   double open_score = 0.0;  ///< its mouth's open score
   /// Its mouth's opening, inner-lip gap / mouth width (0 closed, about 0.6 wide open): the
@@ -353,7 +357,7 @@ struct DetectionResult {
 ///   FaceTrack t;  for each frame { det.detect(view, t, r); t = next_track(r, t); }
 struct FaceTrack {
   bool has_face = false;           ///< the previous frame had a face, with these points
-  std::array<PointF, 68> shape{};  ///< its DetectionResult::shape (image frame)
+  std::array<PointF, 68> shape{};  ///< its DetectionResult::track_shape (image frame)
   int frames_without_face = 0;     ///< consecutive frames without one (picks the scan slice)
 };
 /// The track after a frame with result `r`: its points when it found a face (shape_found),
