@@ -367,8 +367,9 @@ TEST(WebDashboard, TheLoopNeverWaitsOnBrowsers) {
   EXPECT_LT(on_frame_ms[285], 5.0) << "95th percentile on_frame " << on_frame_ms[285] << " ms";
   EXPECT_LT(take_ms[285], 1.0) << "95th percentile take_command " << take_ms[285] << " ms";
   EXPECT_EQ(d.frames_received(), 301);
-  EXPECT_LT(d.frames_taken(),
-            d.frames_received());  // frames the server was too busy for were dropped
+  // Frames the server was too busy for are dropped, not queued: never more taken than came
+  // (on a quick machine the server may keep up with all of them).
+  EXPECT_LE(d.frames_taken(), d.frames_received());
   EXPECT_GT(answers.load(), 20);
 }
 
