@@ -114,7 +114,9 @@ void AlignScratch::reserve(const AlignModel& m) {
   if (delta.size() < 2 * kShapePoints) delta.resize(2 * kShapePoints);
   std::size_t pool = 0;
   for (const ErtLevel& lv : m.ert) pool = std::max(pool, lv.pool());
-  for (const ErtLevel& lv : m.lips) pool = std::max(pool, lv.pool());
+  for (const ErtLevel& lv : m.lips) {
+    pool = std::max(pool, lv.pool());
+  }
   if (feat.size() < pool) feat.resize(pool);
 }
 
@@ -682,13 +684,22 @@ void read_trees(Reader& r, AlignModel& m) {
 // The lip trees (file version 7): their window scale, mean shape and levels.
 void read_lips(Reader& r, AlignModel& m) {
   const auto levels = r.i32("lip tree level count");
-  if (levels < 0 || levels > 32)
+  if (levels < 0 || levels > 32) {
     Reader::fail("lip tree level count " + std::to_string(levels) + " is not 0..32");
-  if (levels == 0) return;
+  }
+  if (levels == 0) {
+    return;
+  }
   m.lip_scale = r.f32("lip_scale");
-  if (!(m.lip_scale > 0 && m.lip_scale < 10)) Reader::fail("lip_scale must be in (0, 10)");
-  for (PointF& p : m.lip_mean) p.x = r.f32("lip mean shape"), p.y = r.f32("lip mean shape");
-  for (int l = 0; l < levels; ++l) m.lips.push_back(read_ert_level(r, kLipPoints));
+  if (!(m.lip_scale > 0 && m.lip_scale < 10)) {
+    Reader::fail("lip_scale must be in (0, 10)");
+  }
+  for (PointF& p : m.lip_mean) {
+    p.x = r.f32("lip mean shape"), p.y = r.f32("lip mean shape");
+  }
+  for (int l = 0; l < levels; ++l) {
+    m.lips.push_back(read_ert_level(r, kLipPoints));
+  }
 }
 
 void write_levels(Writer& w, const std::vector<ErtLevel>& levels) {
@@ -795,7 +806,9 @@ std::vector<std::byte> AlignModel::serialize() const {
   w.i32(static_cast<std::int32_t>(lips.size()));
   if (!lips.empty()) {
     w.f32(lip_scale);
-    for (const PointF& p : lip_mean) w.f32(p.x), w.f32(p.y);
+    for (const PointF& p : lip_mean) {
+      w.f32(p.x), w.f32(p.y);
+    }
     write_levels(w, lips);
   }
   return std::move(w.bytes);
@@ -881,7 +894,9 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
       m.opening = r.map("opening regressor", opening_input_length(m) + 1, 1);
     }
   }
-  if (version >= 7) read_lips(r, m);
+  if (version >= 7) {
+    read_lips(r, m);
+  }
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
   return m;
@@ -920,8 +935,9 @@ void AlignModel::check() const {
   if (!map_ok(face, face_input_length(*this) + 1, 1)) bad("face score has the wrong size");
   check_cascade(ert, ert_mean, "tree", bad);
   check_cascade(lips, lip_mean, "lip tree", bad);
-  if (has_lips() && !(std::isfinite(lip_scale) && lip_scale > 0 && lip_scale < 10))
+  if (has_lips() && !(std::isfinite(lip_scale) && lip_scale > 0 && lip_scale < 10)) {
     bad("lip_scale not in (0, 10)");
+  }
   if (open_shape != 0 && open_shape != 1) bad("open_shape is not 0 or 1");
   if (!map_ok(open, open_input_length(*this) + 1, 1)) bad("open score has the wrong size");
   if (has_opening() &&

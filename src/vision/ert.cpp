@@ -150,18 +150,24 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
 
 Window lip_window(const AlignModel& m, const Shape68& shape) noexcept {
   double cx = 0, cy = 0;
-  for (int k = kLipFirst; k < kLipFirst + kLipPoints; ++k) cx += shape[k].x, cy += shape[k].y;
+  for (int k = kLipFirst; k < kLipFirst + kLipPoints; ++k) {
+    cx += shape[k].x, cy += shape[k].y;
+  }
   const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
   return {cx / kLipPoints, cy / kLipPoints, m.lip_scale * std::hypot(r.x - l.x, r.y - l.y)};
 }
 
 bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
-  if (m.lips.empty()) return true;
+  if (m.lips.empty()) {
+    return true;
+  }
   const Window w = lip_window(m, shape);
   const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
   std::array<PointF, kLipPoints> lips;
-  if (!run_cascade<kLipPoints>(img, m.lips, m.lip_mean, x0, y0, x0 + w.side, y0 + w.side, s, lips))
+  if (!run_cascade<kLipPoints>(img, m.lips, m.lip_mean, x0, y0, x0 + w.side, y0 + w.side, s,
+                               lips)) {
     return false;
+  }
   std::copy(lips.begin(), lips.end(), shape.begin() + kLipFirst);
   return true;
 }
