@@ -1105,8 +1105,7 @@ void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
     const Sample& smp = samples[s.sample];
     const bool counted = key_error(s.shape, smp) <= 0.3;
     if (counted) before.push_back(lip_error(s.shape, smp));
-    Shape68 sh = s.shape;
-    if (vision::lip_fit(view_of(smp.bgr), m, scratch, sh)) s.shape = sh;
+    (void)vision::lip_fit(view_of(smp.bgr), m, scratch, s.shape);  // unchanged on failure
     if (counted) after.push_back(lip_error(s.shape, smp));
   }
   sum.lip_error_before = median(before);

@@ -406,11 +406,21 @@ int scan_windows(int width, int height, int sizes, double min_side, double step_
   return n;
 }
 
-Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
+namespace {
+// The square centred on the mouth's 20 points, side `scale` x the corner distance.
+Window mouth_square(const Shape68& p, double scale) noexcept {
   const ShapePoints d = derive(p);
   const PointF l = p[lm::kMouthCornerLeft], r = p[lm::kMouthCornerRight];
-  const double w = std::hypot(r.x - l.x, r.y - l.y);
-  return {d.mouth.x, d.mouth.y, m.mouth_scale * w};
+  return {d.mouth.x, d.mouth.y, scale * std::hypot(r.x - l.x, r.y - l.y)};
+}
+}  // namespace
+
+Window mouth_window(const AlignModel& m, const Shape68& p) noexcept {
+  return mouth_square(p, m.mouth_scale);
+}
+
+Window lip_window(const AlignModel& m, const Shape68& shape) noexcept {
+  return mouth_square(shape, m.lip_scale);
 }
 
 int open_input_length(const AlignModel& m) noexcept {

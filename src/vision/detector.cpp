@@ -458,10 +458,7 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
   const Shape68 before_lips = shape;
-  {
-    Shape68 lipped = shape;
-    if (lip_fit(img, m, align_scratch, lipped)) shape = lipped;
-  }
+  (void)lip_fit(img, m, align_scratch, shape);  // on failure the shape is left as it was
   if (!face_from_shape(img, shape, r)) return;
   r.track_shape = to_image_frame(before_lips);
 

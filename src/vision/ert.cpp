@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "mealassist/vision/align.hpp"
-#include "mealassist/vision/landmarks68.hpp"
 #include "vision/steps.hpp"
 
 namespace mealassist::vision {
@@ -146,15 +145,6 @@ bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
 bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, double x1, double y1,
              AlignScratch& s, Shape68& out) noexcept {
   return run_cascade<kShapePoints>(img, m.ert, m.ert_mean, x0, y0, x1, y1, s, out);
-}
-
-Window lip_window(const AlignModel& m, const Shape68& shape) noexcept {
-  double cx = 0, cy = 0;
-  for (int k = kLipFirst; k < kLipFirst + kLipPoints; ++k) {
-    cx += shape[k].x, cy += shape[k].y;
-  }
-  const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
-  return {cx / kLipPoints, cy / kLipPoints, m.lip_scale * std::hypot(r.x - l.x, r.y - l.y)};
 }
 
 bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
