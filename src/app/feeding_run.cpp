@@ -25,6 +25,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/control/motion.hpp"
 #include "mealassist/control/observer.hpp"
+#include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/calib_file.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/recording.hpp"
@@ -257,7 +258,10 @@ class FeedingRun {
     }
     scene_ = dynamic_cast<io::SceneSource*>(source_.get());
     model_ = stereo::make_model(*stereo::model_kind_from_string(c_.model), calib_);
-    const vision::DetectorConfig dc = vision::DetectorConfig::preset(c_.preset);
+    vision::DetectorConfig dc = vision::DetectorConfig::preset(c_.preset);
+    if (!c_.detector_model.empty())
+      dc.align_model =
+          std::make_shared<const vision::AlignModel>(io::read_align_model(c_.detector_model));
     det_left_ = std::make_unique<vision::Detector>(dc);
     det_right_ = std::make_unique<vision::Detector>(dc);
     det_left_->reserve(source_->size().width, source_->size().height);
@@ -1395,6 +1399,8 @@ json FeedingRun::summary_json(double t_end) {
   json j;
   j["source"] = source_->describe();
   j["servo"] = port_->name() + (board_ ? " (simulated board)" : "");
+  j["detector"] = {{"preset", c_.preset},
+                   {"model", c_.detector_model.empty() ? "built-in" : c_.detector_model}};
   j["duration_s"] = t_end;
   j["bites_completed"] = controller_->bites_completed();
   j["final_state"] = std::string(control::to_string(controller_->state()));

@@ -112,6 +112,10 @@ std::vector<KeyDef> make_keys() {
   // [detector]
   k.push_back(
       choice("detector.preset", "default|thesis", "detector preset", FIELD(std::string, c.preset)));
+  k.push_back(text("detector.model",
+                   "the default preset's face alignment model, a file from `mealassist train`; "
+                   "empty = the built-in one",
+                   FIELD(std::string, c.detector_model)));
   // [perception]
   k.push_back(num("perception.max_epipolar_px", "px", 0.5, 50,
                   "left/right consistency: largest epipolar mismatch of the two mouths",
@@ -483,6 +487,9 @@ void validate(const RunConfig& c) {
     throw ConfigError("camera.left and camera.right must be given together");
   if (c.preset != "default" && c.preset != "thesis")
     throw ConfigError("detector.preset must be default or thesis");
+  if (!c.detector_model.empty() && c.preset != "default")
+    throw ConfigError("detector.model is the default preset's alignment model; detector.preset '" +
+                      c.preset + "' does not use it");
   if (!stereo::model_kind_from_string(c.model))
     throw ConfigError("calibration.model must be pinhole, angle or angle-uncorrected");
 }

@@ -123,6 +123,42 @@ TEST_F(RunConfigCli, BadFileExitsNonZeroNamingTheKeyAndNothingMoves) {
   EXPECT_FALSE(fs::exists(dir_ / "events.jsonl"));
 }
 
+TEST(RunConfig, AnAlignmentModelGoesWithTheDefaultPresetOnly) {
+  EXPECT_EQ(error_of("[detector]\nmodel = \"m.bin\"\n"), "");
+  EXPECT_NE(error_of("[detector]\npreset = \"thesis\"\nmodel = \"m.bin\"\n").find("detector.model"),
+            std::string::npos);
+}
+
+TEST_F(RunConfigCli, AFileThatIsNotAnAlignmentModelStopsTheRunBeforeAnythingMoves) {
+  const fs::path junk = dir_ / "junk.bin";
+  std::ofstream(junk) << "not a model";
+  const fs::path cfg = dir_ / "model.toml";
+  std::ofstream(cfg) << "[detector]\nmodel = \"" << junk.string() << "\"\n";
+  const auto r = mealassist::test::run_cli(
+      "run --config " + mealassist::test::shell_quote(cfg.string()) + " --fast --no-video --out " +
+      mealassist::test::shell_quote(dir_.string()));
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 1) << r.describe();
+  EXPECT_NE(r.err.find("junk.bin"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "summary.json"));
+}
+
+TEST_F(RunConfigCli, TheRunUsesTheAlignmentModelItIsGiven) {
+  const fs::path cfg = dir_ / "model.toml";
+  std::ofstream(cfg) << "[detector]\nmodel = \"" MEALASSIST_SOURCE_DIR
+                        "/src/vision/models/face_align.bin\"\n";
+  const auto r = mealassist::test::run_cli(
+      "run --config " + mealassist::test::shell_quote(cfg.string()) +
+      " --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()));
+  ASSERT_TRUE(r.exited()) << r.describe();
+  EXPECT_EQ(r.exit_code, 0) << r.describe();
+  std::ifstream in(dir_ / "summary.json");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_NE(ss.str().find("src/vision/models/face_align.bin"), std::string::npos)
+      << ss.str().substr(0, 400);
+}
+
 TEST_F(RunConfigCli, ADirectoryOrMissingFileIsNotAConfig) {
   const auto r =
       mealassist::test::run_cli("run --config " + mealassist::test::shell_quote(dir_.string()));

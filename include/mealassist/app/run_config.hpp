@@ -39,6 +39,7 @@ struct RunConfig {
   double calib_t_unit_mm = 0.0;   ///< mm per unit of that file's T (0: not stated)
   // [detector]
   std::string preset = "default";
+  std::string detector_model;  ///< alignment model file (`mealassist train`); empty = built in
   // [perception]
   control::ObserverConfig perception;
   // [arm]
