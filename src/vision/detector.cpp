@@ -88,6 +88,11 @@ struct Detector::Impl {
   RunLabeler nostril_labeler, mouth_labeler;
   const AlignModel* model = nullptr;  // learned alignment (the built-in model)
   AlignScratch align_scratch;
+  // A tracked frame's points that passed only the looser tracking bar (track_keep_margin):
+  // kept when the fresh search finds no face.
+  bool have_weak = false;
+  Shape68 weak_shape{};
+  double weak_score = 0.0;
 
   explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {
     if (c.learned_alignment) {
@@ -116,7 +121,10 @@ struct Detector::Impl {
     mouth_labeler.reserve(m, m);
   }
 
+  // The tracked frame first (with a FaceTrack), else (or when it fails) the search; a face the
+  // search does not find is then kept on the tracking bar when it passed that.
   void run(const RgbView& img, DetectionResult& r, const FaceTrack* track = nullptr);
+  void search(const RgbView& img, DetectionResult& r, const FaceTrack* track);
   // Steps 4 - 9 on one mosaic component (r holds the mosaic results).
   void from_component(const RgbView& img, const Blob& comp, DetectionResult& r);
   // Its steps: the face (false: none), the nostrils' dark mask (returns where it was
@@ -141,7 +149,11 @@ struct Detector::Impl {
   void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
   // The trees from the window of the previous frame's points (else the cascade once more from
   // that window); true (r filled as run_aligned fills it, r.tracked) when the face score passes.
+  // Points that pass only the tracking bar are left in weak_shape (have_weak).
   bool run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r);
+  // r as a tracked frame with these points (face score `score`) from the previous ones.
+  bool take_tracked(const RgbView& img, const Shape68& previous, const Shape68& shape, double score,
+                    DetectionResult& r);
   // Steps 5-9 on the chosen shape (face score `best`, above the threshold).
   void finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r);
   // The scan's windows (align_search_*) in search_windows, smallest size first, row by row;
@@ -318,14 +330,32 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   double score = realign(img, m, align_scratch, shape);
   // Re-aligning a frame's points from the last frame's does not settle on one shape: on a
   // still face the points can circle and now and then land where the face score fails. Once
-  // more from the previous points' window, the whole cascade from the mean shape, before the
-  // frame is searched afresh.
+  // more from the previous points' window, the whole cascade from the mean shape; the better
+  // of the two is kept.
   if (!(score > pass)) {
-    score = align(img, m, m.window_of(previous), align_scratch, shape)
-                ? face_score(img, m, shape, align_scratch)
-                : std::nan("");
+    Shape68 again;
+    const double s2 = align(img, m, m.window_of(previous), align_scratch, again)
+                          ? face_score(img, m, again, align_scratch)
+                          : std::nan("");
+    if (std::isfinite(s2) && !(s2 <= score)) {
+      score = s2;
+      shape = again;
+    }
   }
-  if (!std::isfinite(score) || !(score > pass)) return false;
+  if (!std::isfinite(score)) return false;
+  if (!(score > pass)) {
+    // Under the find bar: kept on the looser one, for a while, if the search finds no face.
+    have_weak = track.weak_frames < cfg.track_keep_frames && score > pass + cfg.track_keep_margin;
+    weak_shape = shape;
+    weak_score = score;
+    return false;
+  }
+  return take_tracked(img, previous, shape, score, r);
+}
+
+bool Detector::Impl::take_tracked(const RgbView& img, const Shape68& previous, const Shape68& shape,
+                                  double score, DetectionResult& r) {
+  const AlignModel& m = *model;
   r.tracked = true;
   r.face_score = score;
   // The previous points' window, inside the image, as the coarse rectangle.
@@ -613,6 +643,22 @@ void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
 }
 
 void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack* track) {
+  have_weak = false;
+  search(img, r, track);
+  if (!have_weak || r.shape_found) return;
+  const DetectionResult searched = r;
+  r = DetectionResult{};
+  r.block_px = searched.block_px;
+  r.grid_cols = searched.grid_cols;
+  r.grid_rows = searched.grid_rows;
+  if (take_tracked(img, to_align_frame(track->shape), weak_shape, weak_score, r)) {
+    r.kept_weak = true;
+  } else {
+    r = searched;
+  }
+}
+
+void Detector::Impl::search(const RgbView& img, DetectionResult& r, const FaceTrack* track) {
   r = DetectionResult{};
   profile_len = 0;
   r.reason = Reason::bad_input;
@@ -915,6 +961,7 @@ FaceTrack next_track(const DetectionResult& r, const FaceTrack& previous) noexce
   if (r.shape_found) {
     t.has_face = true;
     t.shape = r.track_shape;
+    t.weak_frames = r.kept_weak && previous.weak_frames < (1 << 30) ? previous.weak_frames + 1 : 0;
     return t;
   }
   t.frames_without_face = previous.has_face || previous.frames_without_face >= (1 << 30)

@@ -6,7 +6,9 @@
 
 #include <cmath>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "mealassist/common/error.hpp"
@@ -212,6 +214,85 @@ TEST(FaceTrack, NextTrackCountsFramesWithoutAFace) {
   t.frames_without_face = 1 << 30;  // a long empty stretch wraps, it does not overflow
   t = vision::next_track(none, t);
   EXPECT_EQ(t.frames_without_face, 1);
+}
+
+// A face whose score falls under the find bar (here: the bar raised above what this face
+// scores, as a spoon across the mouth lowers the score) is kept on the looser tracking bar,
+// for track_keep_frames frames in a row at most; without that bar it is lost.
+TEST(FaceTrack, AFaceUnderTheFindBarIsKeptOnTheTrackingBarForALimitedTime) {
+  const auto f = face_at(320, 240);
+  Detector first(DetectorConfig::defaults());
+  DetectionResult r;
+  first.detect(io::view_of(f.bgr), r);
+  ASSERT_TRUE(r.shape_found);
+  const FaceTrack seen = vision::next_track(r, FaceTrack{});
+  first.detect(io::view_of(f.bgr), seen, r);  // its tracked score
+  ASSERT_TRUE(r.tracked);
+  const double threshold = vision::AlignModel::builtin().face_threshold;
+  DetectorConfig c = DetectorConfig::defaults();
+  // The find bar above what this face scores (its tracked points circle: 0.3 over this frame's),
+  // the tracking bar under it.
+  c.align_face_margin = r.face_score - threshold + 0.3;
+  c.track_keep_margin = -0.6;
+  c.track_keep_frames = 3;
+  Detector det(c);
+  DetectionResult fresh;
+  det.detect(io::view_of(f.bgr), fresh);
+  EXPECT_FALSE(fresh.shape_found) << "a fresh search passes the raised bar";
+  FaceTrack t = seen;
+  for (int k = 0; k < 3; ++k) {
+    det.detect(io::view_of(f.bgr), t, r);
+    ASSERT_TRUE(r.shape_found) << "frame " << k << ": " << vision::to_string(r.reason);
+    EXPECT_TRUE(r.tracked);
+    EXPECT_TRUE(r.kept_weak);
+    EXPECT_LT(r.face_score, threshold + c.align_face_margin);
+    EXPECT_LT(dist(r.mouth_centre, f.truth.mouth_centre), tolerance(f.truth)) << "frame " << k;
+    t = vision::next_track(r, t);
+    EXPECT_EQ(t.weak_frames, k + 1);
+  }
+  det.detect(io::view_of(f.bgr), t, r);  // the fourth in a row: searched afresh, not kept
+  EXPECT_FALSE(r.shape_found);
+  EXPECT_FALSE(r.kept_weak);
+  // The tracking bar as strict as the find bar: not kept.
+  c.track_keep_margin = 0.0;
+  Detector strict(c);
+  strict.detect(io::view_of(f.bgr), seen, r);
+  EXPECT_FALSE(r.shape_found);
+  // A face that passes the find bar is not weak, and clears the count.
+  first.detect(io::view_of(f.bgr), t, r);
+  EXPECT_TRUE(r.tracked);
+  EXPECT_FALSE(r.kept_weak);
+  EXPECT_EQ(vision::next_track(r, t).weak_frames, 0);
+}
+
+// The looser bar keeps no face on a photo without one: a tracked face followed by each of
+// OpenCV's face-free sample photos (the false-face test's) at the same size.
+TEST(FaceTrack, TheTrackingBarKeepsNoFaceOnFaceFreePhotos) {
+  const std::string dir = "/usr/share/doc/opencv-doc/examples/data/";
+  const auto f = face_at(320, 240);
+  Detector det(DetectorConfig::defaults());
+  DetectionResult r;
+  det.detect(io::view_of(f.bgr), r);
+  ASSERT_TRUE(r.shape_found);
+  const FaceTrack seen = vision::next_track(r, FaceTrack{});
+  int photos = 0;
+  for (const char* name :
+       {"fruits.jpg",     "building.jpg",     "home.jpg",         "baboon.jpg",
+        "apple.jpg",      "orange.jpg",       "board.jpg",        "smarties.png",
+        "stuff.jpg",      "starry_night.jpg", "aero1.jpg",        "aero3.jpg",
+        "leuvenA.jpg",    "leuvenB.jpg",      "butterfly.jpg",    "squirrel_cls.jpg",
+        "chicky_512.png", "rubberwhale1.png", "ela_original.jpg", "licenseplate_motion.jpg"}) {
+    std::string why;
+    const cv::Mat photo = io::try_load_image_bgr(dir + name, why);
+    if (photo.empty()) continue;
+    ++photos;
+    cv::Mat frame;
+    cv::resize(photo, frame, f.bgr.size());
+    det.detect(io::view_of(frame), seen, r);
+    EXPECT_FALSE(r.kept_weak) << name << ": face score " << r.face_score;
+    EXPECT_FALSE(r.tracked) << name;
+  }
+  if (photos == 0) GTEST_SKIP() << dir << " has none of the photos (Debian opencv-doc)";
 }
 
 TEST(FaceTrack, ScanSlicesOutOfRangeAreRefusedByName) {

@@ -216,6 +216,12 @@ struct DetectorConfig {
   /// still run on every frame.
   int track_scan_slices = 8;
   int track_slice_after = 15;
+  /// A tracked face is kept while its face score passes the find bar (the model's threshold +
+  /// align_face_margin) + track_keep_margin, a looser bar: a spoon across the mouth or a hand
+  /// on the chin lowers the score of a face that is still there. At most track_keep_frames
+  /// frames in a row under the find bar (0: never), then the frame is searched afresh.
+  double track_keep_margin = -0.2;
+  int track_keep_frames = 30;
 
   // -- head drop (3.9, Fig. 3.32 d) --
   /// Head down when the nostril centre lies lower than this fraction of the final face height
@@ -348,6 +354,9 @@ struct DetectionResult {
   int search_gated = 0;
   /// The face came from the previous frame's points (FaceTrack), without a search.
   bool tracked = false;
+  /// ... and was kept on the looser tracking bar (DetectorConfig::track_keep_margin): its face
+  /// score is under the bar a fresh search needs.
+  bool kept_weak = false;
   /// The scan covered slice scan_slice of scan_slices (0 of 1: the whole frame).
   int scan_slice = 0;
   int scan_slices = 1;
@@ -359,6 +368,7 @@ struct FaceTrack {
   bool has_face = false;           ///< the previous frame had a face, with these points
   std::array<PointF, 68> shape{};  ///< its DetectionResult::track_shape (image frame)
   int frames_without_face = 0;     ///< consecutive frames without one (picks the scan slice)
+  int weak_frames = 0;             ///< consecutive frames kept on the looser bar (kept_weak)
 };
 /// The track after a frame with result `r`: its points when it found a face (shape_found),
 /// else none and one more frame without a face.
