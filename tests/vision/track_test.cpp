@@ -219,13 +219,19 @@ TEST(FaceTrack, NextTrackCountsFramesWithoutAFace) {
 // A face whose score falls under the find bar (here: the bar raised above what this face
 // scores, as a spoon across the mouth lowers the score) is kept on the looser tracking bar,
 // for track_keep_frames frames in a row at most; without that bar it is lost.
+// The track after a fresh search of the face (has_face false when it was not found).
+FaceTrack track_of(Detector& det, const io::SyntheticFace& f) {
+  DetectionResult r;
+  det.detect(io::view_of(f.bgr), r);
+  return vision::next_track(r, FaceTrack{});
+}
+
 TEST(FaceTrack, AFaceUnderTheFindBarIsKeptOnTheTrackingBarForALimitedTime) {
   const auto f = face_at(320, 240);
   Detector first(DetectorConfig::defaults());
+  const FaceTrack seen = track_of(first, f);
+  ASSERT_TRUE(seen.has_face);
   DetectionResult r;
-  first.detect(io::view_of(f.bgr), r);
-  ASSERT_TRUE(r.shape_found);
-  const FaceTrack seen = vision::next_track(r, FaceTrack{});
   first.detect(io::view_of(f.bgr), seen, r);  // its tracked score
   ASSERT_TRUE(r.tracked);
   const double threshold = vision::AlignModel::builtin().face_threshold;
@@ -271,10 +277,9 @@ TEST(FaceTrack, TheTrackingBarKeepsNoFaceOnFaceFreePhotos) {
   const std::string dir = "/usr/share/doc/opencv-doc/examples/data/";
   const auto f = face_at(320, 240);
   Detector det(DetectorConfig::defaults());
+  const FaceTrack seen = track_of(det, f);
+  ASSERT_TRUE(seen.has_face);
   DetectionResult r;
-  det.detect(io::view_of(f.bgr), r);
-  ASSERT_TRUE(r.shape_found);
-  const FaceTrack seen = vision::next_track(r, FaceTrack{});
   int photos = 0;
   for (const char* name :
        {"fruits.jpg",     "building.jpg",     "home.jpg",         "baboon.jpg",
