@@ -327,20 +327,26 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   const Shape68 previous = to_align_frame(track.shape);
   Shape68 shape = previous;
   const double pass = m.face_threshold + cfg.align_face_margin;
+  // The last global stage and the trees from the previous points. Re-aligning a frame's points
+  // from the last frame's does not settle on one shape: on a still face the points can circle
+  // and now and then land where the face score fails; on a face an arm crosses, that global
+  // stage can move the points off it. Then the trees alone from the previous points' window,
+  // then the whole cascade from the mean shape in that window; the best of them is kept.
   double score = realign(img, m, align_scratch, shape);
-  // Re-aligning a frame's points from the last frame's does not settle on one shape: on a
-  // still face the points can circle and now and then land where the face score fails. Once
-  // more from the previous points' window, the whole cascade from the mean shape; the better
-  // of the two is kept.
+  auto better = [&](bool ok, const Shape68& candidate) {
+    const double v = ok ? face_score(img, m, candidate, align_scratch) : std::nan("");
+    if (std::isfinite(v) && !(v <= score)) {
+      score = v;
+      shape = candidate;
+    }
+  };
+  if (!(score > pass)) {
+    Shape68 trees = previous;
+    better(ert_from_window(img, m, align_scratch, trees), trees);
+  }
   if (!(score > pass)) {
     Shape68 again;
-    const double s2 = align(img, m, m.window_of(previous), align_scratch, again)
-                          ? face_score(img, m, again, align_scratch)
-                          : std::nan("");
-    if (std::isfinite(s2) && !(s2 <= score)) {
-      score = s2;
-      shape = again;
-    }
+    better(align(img, m, m.window_of(previous), align_scratch, again), again);
   }
   if (!std::isfinite(score)) return false;
   if (!(score > pass)) {
