@@ -761,7 +761,10 @@ double FeedingRun::safety_shown_s(const control::Event& e) const {
       {recent(truth_.face_lost_at), recent(truth_.corrupt_at), recent(truth_.head_down_at)});
   switch (e.trigger) {
     case Trigger::face_lost:
+      // A face still in view but lost (a head pitched further down than the detector finds):
+      // timed from the truth's head-down moment when there is one.
       shown = std::max(recent(truth_.face_lost_at), recent(truth_.corrupt_at));
+      if (shown < 0) shown = recent(truth_.head_down_at);
       if (shown < 0) shown = perception_no_face_t_;
       break;
     case Trigger::head_down:

@@ -108,6 +108,9 @@ struct FaultCase {
   const char* trigger;  ///< the rule expected to catch it ...
   const char* also;     ///< ... or this one (a dropped head also leaves the arm's plane)
   const char* outcome;
+  /// ... or this one (a head pitched further down than the detector finds is lost; the
+  /// reaction is then timed from the truth's head-down moment)
+  const char* or_else = nullptr;
 };
 
 void PrintTo(const FaultCase& f, std::ostream* os) { *os << f.scene; }
@@ -120,7 +123,9 @@ TEST_P(RunFault, EndsInItsOutcomeWithin100MsOfTheFrameThatShowsIt) {
   ASSERT_FALSE(s.empty());
   ASSERT_FALSE(s["safety_events"].empty()) << "no safety event: " << s.dump(2);
   const json e = s["safety_events"][0];  // the first response to the fault
-  EXPECT_TRUE(e["trigger"] == fc.trigger || e["trigger"] == fc.also) << e.dump();
+  EXPECT_TRUE(e["trigger"] == fc.trigger || e["trigger"] == fc.also ||
+              (fc.or_else != nullptr && e["trigger"] == fc.or_else))
+      << e.dump();
   EXPECT_EQ(e["outcome"], fc.outcome) << e.dump();
   EXPECT_GE(e["reaction_ms"].get<double>(), 0.0) << e.dump();
   EXPECT_LE(e["reaction_ms"].get<double>(), 100.0) << e.dump();
@@ -130,7 +135,7 @@ TEST_P(RunFault, EndsInItsOutcomeWithin100MsOfTheFrameThatShowsIt) {
 INSTANTIATE_TEST_SUITE_P(
     Scenes, RunFault,
     ::testing::Values(FaultCase{"face_lost", "face_lost", "face_lost", "retract"},
-                      FaultCase{"head_down", "head_down", "out_of_plane", "retract"},
+                      FaultCase{"head_down", "head_down", "out_of_plane", "retract", "face_lost"},
                       FaultCase{"camera_stall", "camera_stale", "camera_stale", "retract"},
                       FaultCase{"servo_fault", "servo_fault", "servo_fault", "hold"},
                       FaultCase{"estop", "cmd_estop", "cmd_estop", "hold"}),

@@ -38,7 +38,8 @@ AlignModel one_split(double u0, double v0, float thresh) {
   AlignModel m = AlignModel::builtin();  // the linear parts do not matter to ert_fit
   m.scan_gate.clear();  // nor the scan gates (the trees then end the file, but for a 0 count)
   m.scan_gate_threshold.clear();
-  m.opening = {};  // nor the opening regressor (its count, 0, ends the file)
+  m.opening = {};  // nor the opening regressor
+  m.lips.clear();  // nor the lip trees (their level count, 0, ends the file)
   for (std::size_t k = 0; k < 68; ++k)
     m.ert_mean[k] = {0.3 + 0.4 * static_cast<double>(k % 8) / 7.0,
                      0.3 + 0.4 * static_cast<double>(k / 8) / 8.0};
