@@ -441,6 +441,8 @@ void FeedingRun::open_recording(fs::path& events_path) {
     rc.calib_file = c_.calib_file.empty() ? "" : "calib.yaml";  // the copy beside it
     rc.calib_extrinsics.clear();
     rc.calib_t_unit_mm = 0.0;
+    // The model by its absolute path: a replay from another folder reads the same file.
+    if (!c_.detector_model.empty()) rc.detector_model = fs::absolute(c_.detector_model).string();
     std::ofstream cfg(dir / "config.toml");
     cfg << config_toml(rc);
     if (!cfg.flush()) throw IoError((dir / "config.toml").string() + ": cannot be written");

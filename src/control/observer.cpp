@@ -228,7 +228,9 @@ ViewFeatures features_of(const vision::DetectionResult& r) {
     f.mouth = d.mouth;
     f.nostrils = d.nostril_mid;
     f.eyes = {(d.eye_left.x + d.eye_right.x) / 2.0, (d.eye_left.y + d.eye_right.y) / 2.0};
-    f.opening = std::isfinite(r.opening) ? r.opening : d.gap_ratio;
+    // A face kept on the looser tracking bar (a spoon across it, say) says where it is, not
+    // how open its mouth is: its opening is unknown, so it neither starts nor ends a bite.
+    f.opening = r.kept_weak ? std::nan("") : std::isfinite(r.opening) ? r.opening : d.gap_ratio;
     f.mouth_width_px = std::hypot(r.shape[54].x - r.shape[48].x, r.shape[54].y - r.shape[48].y);
     f.lips = true;
     f.lip_upper = r.shape[vision::lm::kInnerUpperMid];

@@ -213,10 +213,10 @@ void DetectorConfig::validate() const {
   need(track_scan_slices >= 1 && track_scan_slices <= 16, "track_scan_slices", "must be in 1..16");
   need(track_slice_after >= 0 && track_slice_after <= 100000, "track_slice_after",
        "must be in 0..100000");
-  need(std::isfinite(track_keep_margin) && track_keep_margin <= 0.0 && track_keep_margin >= -10.0,
-       "track_keep_margin", "must be in -10..0 (a looser bar than a fresh search's, or the same)");
-  need(track_keep_frames >= 0 && track_keep_frames <= 100000, "track_keep_frames",
-       "must be in 0..100000");
+  need(std::isfinite(track_keep_margin) && track_keep_margin <= 0.0 && track_keep_margin >= -1.0,
+       "track_keep_margin", "must be in -1..0 (a looser bar than a fresh search's, or the same)");
+  need(track_keep_frames >= 0 && track_keep_frames <= 300, "track_keep_frames",
+       "must be in 0..300 (10 s at 30 fps)");
   need(std::isfinite(align_search_min_side) && align_search_min_side >= 0.05 &&
            align_search_min_side <= 1.0,
        "align_search_min_side", "must be in [0.05, 1]");

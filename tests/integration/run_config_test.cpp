@@ -11,6 +11,7 @@
 #include "common/run_cli.hpp"
 #include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
+#include "mealassist/vision/align.hpp"
 
 namespace fs = std::filesystem;
 using mealassist::ConfigError;
@@ -144,19 +145,40 @@ TEST_F(RunConfigCli, AFileThatIsNotAnAlignmentModelStopsTheRunBeforeAnythingMove
 }
 
 TEST_F(RunConfigCli, TheRunUsesTheAlignmentModelItIsGiven) {
+  // The built-in model with a face score no face passes: the run sees no face at all.
+  mealassist::vision::AlignModel m = mealassist::vision::AlignModel::builtin();
+  m.face_threshold = 1e6;
+  const auto bytes = m.serialize();
+  const fs::path model = dir_ / "blind.bin";
+  std::ofstream(model, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
   const fs::path cfg = dir_ / "model.toml";
-  std::ofstream(cfg) << "[detector]\nmodel = \"" MEALASSIST_SOURCE_DIR
-                        "/src/vision/models/face_align.bin\"\n";
-  const auto r = mealassist::test::run_cli(
-      "run --config " + mealassist::test::shell_quote(cfg.string()) +
-      " --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()));
-  ASSERT_TRUE(r.exited()) << r.describe();
-  EXPECT_EQ(r.exit_code, 0) << r.describe();
-  std::ifstream in(dir_ / "summary.json");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  EXPECT_NE(ss.str().find("src/vision/models/face_align.bin"), std::string::npos)
-      << ss.str().substr(0, 400);
+  std::ofstream(cfg) << "[detector]\nmodel = \"" << model.string() << "\"\n";
+  for (const bool blind : {false, true}) {
+    const auto r = mealassist::test::run_cli(
+        "run --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()) +
+        (blind ? " --config " + mealassist::test::shell_quote(cfg.string()) : std::string()));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    ASSERT_EQ(r.exit_code, 0) << r.describe();
+    int frames = 0, faces = 0;
+    std::ifstream ev(dir_ / "events.jsonl");
+    for (std::string line; std::getline(ev, line);) {
+      if (line.find("\"type\":\"frame\"") == std::string::npos) continue;
+      ++frames;
+      if (line.find("\"verdict\":\"no_face_") == std::string::npos) ++faces;
+    }
+    EXPECT_GT(frames, 30);
+    if (blind) {
+      EXPECT_EQ(faces, 0) << "the model's face score was not used";
+    } else {
+      EXPECT_GT(faces, frames / 2) << "the built-in model finds the drawn face";
+    }
+    std::ifstream in(dir_ / "summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    EXPECT_EQ(ss.str().find("blind.bin") != std::string::npos, blind) << ss.str().substr(0, 400);
+  }
 }
 
 TEST_F(RunConfigCli, ADirectoryOrMissingFileIsNotAConfig) {
