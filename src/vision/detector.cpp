@@ -62,6 +62,14 @@ RectI window_pixels(const Window& win, int w, int h) {
 }
 // The centre of a window of the alignment's frame in the image frame.
 PointF centre_in_image(const Window& w) noexcept { return to_image_frame(PointF{w.cx, w.cy}); }
+// A frame's empty result with only its mosaic grid (blocks of b px) filled in.
+DetectionResult grid_result(const RgbView& img, int b) noexcept {
+  DetectionResult r;
+  r.block_px = b;
+  r.grid_cols = img.width / b;
+  r.grid_rows = img.height / b;
+  return r;
+}
 }  // namespace
 
 struct Detector::Impl {
@@ -653,10 +661,7 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   search(img, r, track);
   if (!have_weak || r.shape_found) return;
   const DetectionResult searched = r;
-  r = DetectionResult{};
-  r.block_px = searched.block_px;
-  r.grid_cols = searched.grid_cols;
-  r.grid_rows = searched.grid_rows;
+  r = grid_result(img, searched.block_px);
   if (take_tracked(img, to_align_frame(track->shape), weak_shape, weak_score, r)) {
     r.kept_weak = true;
   } else {
@@ -671,9 +676,7 @@ void Detector::Impl::search(const RgbView& img, DetectionResult& r, const FaceTr
   if (!img.valid()) return;
   const DetectorConfig& c = cfg;
   const int B = block_size_for(img.width, c.block_px_at_640);
-  r.block_px = B;
-  r.grid_cols = img.width / B;
-  r.grid_rows = img.height / B;
+  r = grid_result(img, B);  // reason still bad_input
   if (r.grid_cols < 3 || r.grid_rows < 3) return;
   reserve(img.width, img.height);  // no-op once warm for this size
 
@@ -686,10 +689,7 @@ void Detector::Impl::search(const RgbView& img, DetectionResult& r, const FaceTr
   const bool tracking = track != nullptr && model != nullptr && c.track_faces;
   if (tracking && track->has_face) {
     if (run_tracked(img, *track, r)) return;
-    r = DetectionResult{};  // lost: the full search, over the whole scan
-    r.block_px = B;
-    r.grid_cols = img.width / B;
-    r.grid_rows = img.height / B;
+    r = grid_result(img, B);  // lost: the full search, over the whole scan
   }
   // Nothing tracked for a while: the scan a slice at a time.
   const int slices =
