@@ -76,6 +76,7 @@ class VisionMethod final : public Method {
     if (r.mouth_found) o.mouth = to_cv(r.mouth_centre);
     if (r.shape_found)
       o.opening = std::isfinite(r.opening) ? r.opening : vision::derive(r.shape).gap_ratio;
+    if (r.shape_found && std::isfinite(r.open_score)) o.open_score = r.open_score;
     // The system's answer to "is there an open mouth to feed": Reason::ok. Anything else
     // (no face, no nostrils, closed, head down) means the spoon stays: counted as "closed".
     o.open = r.reason == vision::Reason::ok;

@@ -1046,8 +1046,10 @@ std::string face_csv(const FolderSection& sec) {
         << m.name << "_open," << m.name << "_reason," << m.name << "_ms"
         << (m.is_vision ? "," + m.name + "_nostril_candidates," + m.name + "_dark_threshold," +
                               m.name + "_skin_median_r"
-                        : std::string());
-  csv << ",truth_open,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_index,pitch_"
+                        : std::string())
+        << ',' << m.name << "_opening," << m.name << "_open_score";
+  csv << ",truth_open,truth_opening,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_"
+         "index,pitch_"
          "index,roll_deg\n";
   for (const auto* r : faces) {
     std::string conds;
@@ -1064,8 +1066,12 @@ std::string face_csv(const FolderSection& sec) {
       if (run.methods[m].is_vision)
         csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold << ','
             << r->outputs[m].skin_median_r;
+      const auto& o = r->outputs[m];
+      csv << ',' << (o.opening ? num(*o.opening, 4) : "") << ','
+          << (o.open_score ? num(*o.open_score, 4) : "");
     }
     csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ','
+        << (r->truth.points ? num(r->truth.points->mouth_open_ratio, 4) : "") << ','
         << num(r->face_red_median, 0) << ',' << num(r->thesis_skin_share, 3) << ','
         << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "") << ','
         << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','

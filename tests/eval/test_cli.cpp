@@ -149,6 +149,53 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   EXPECT_TRUE(fs::exists(out / "report.html"));
   EXPECT_TRUE(fs::exists(out / "plots" / "lfpw_300w_sample_superviseddescent_nostril_ced.png"));
   EXPECT_TRUE(fs::exists(out / "faces_lfpw_300w_sample_superviseddescent.csv"));
+  {
+    // Per face: the default preset's opening and open score, and the truth's opening (from its
+    // 68 points), numbers on a face the preset found.
+    std::istringstream csv(slurp(out / "faces_lfpw_300w_sample_superviseddescent.csv"));
+    std::string header, row;
+    ASSERT_TRUE(std::getline(csv, header));
+    auto column = [&](const std::string& name) {
+      std::istringstream h(header);
+      std::string c;
+      for (int k = 0; std::getline(h, c, ','); ++k)
+        if (c == name) return k;
+      return -1;
+    };
+    const int found = column("default_found"), opening = column("default_opening"),
+              score = column("default_open_score"), truth = column("truth_opening");
+    ASSERT_GE(found, 0) << header;
+    ASSERT_GE(opening, 0) << header;
+    ASSERT_GE(score, 0) << header;
+    ASSERT_GE(truth, 0) << header;
+    int rows = 0, measured = 0;
+    while (std::getline(csv, row)) {
+      std::vector<std::string> f(1);  // the fields, quotes honoured
+      bool quoted = false;
+      for (char ch : row) {
+        if (ch == '"')
+          quoted = !quoted;
+        else if (ch == ',' && !quoted)
+          f.emplace_back();
+        else
+          f.back() += ch;
+      }
+      ++rows;
+      ASSERT_GT(f.size(), static_cast<std::size_t>(truth)) << row;
+      const double t = std::stod(f[static_cast<std::size_t>(truth)]);
+      EXPECT_TRUE(t >= 0.0 && t < 1.0) << row;
+      if (f[static_cast<std::size_t>(found)] == "1" &&
+          !f[static_cast<std::size_t>(opening)].empty()) {
+        const double o = std::stod(f[static_cast<std::size_t>(opening)]);
+        EXPECT_TRUE(o >= 0.0 && o <= 1.0) << row;
+        EXPECT_LT(std::abs(o - t), 0.3) << row;
+        EXPECT_FALSE(f[static_cast<std::size_t>(score)].empty()) << row;
+        ++measured;
+      }
+    }
+    EXPECT_GT(rows, 0);
+    EXPECT_GT(measured, 0);
+  }
   // --set reaches the preset: a face threshold no face passes finds none.
   const Result none =
       run("--dataset " + lfpw.string() + " --limit 2 --no-face-free --no-peers --preset default " +

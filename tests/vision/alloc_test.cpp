@@ -13,6 +13,7 @@
 #include "common/counting_new.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
+#include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 #include "vision/presets.hpp"
 
@@ -132,6 +133,52 @@ TEST(Allocation, DefaultPresetWithLearnedAlignmentAllocatesNothingPerFrameOnceWa
     EXPECT_GT(shapes, 0) << candidates;
     EXPECT_GT(ok, 0) << candidates;
     EXPECT_GT(scored, shapes) << candidates;  // the all-skin frame is scored and refused
+  }
+}
+
+// A stream: tracked frames, a face kept on the tracking bar (the find bar raised over what the
+// face scores), a track lost to a frame without a face and searched afresh. None allocates.
+TEST(Allocation, TrackedFramesAndAFaceKeptOnTheTrackingBarAllocateNothingOnceWarm) {
+  io::SyntheticFaceParams p;
+  p.mouth_open = 0.6;
+  const cv::Mat face = io::render_synthetic_face(p).bgr;
+  const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(0, 0, 0));
+  vision::Detector first(vision::DetectorConfig::defaults());
+  vision::DetectionResult r;
+  first.detect(io::view_of(face), r);
+  ASSERT_TRUE(r.shape_found);
+  const vision::FaceTrack seen = vision::next_track(r, vision::FaceTrack{});
+  first.detect(io::view_of(face), seen, r);
+  ASSERT_TRUE(r.tracked);
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  c.align_face_margin = r.face_score - vision::AlignModel::builtin().face_threshold + 0.3;
+  c.track_keep_margin = -0.6;
+  c.track_keep_frames = 2;
+  vision::Detector raised(c);
+  for (vision::Detector* det : {&first, &raised}) {
+    // Warm: every path once.
+    vision::FaceTrack t = seen;
+    for (const cv::Mat* m : {&face, &face, &face, &empty, &face}) {
+      det->detect(io::view_of(*m), t, r);
+      t = vision::next_track(r, t);
+    }
+    int tracked = 0, weak = 0, lost = 0;
+    const long before = g_allocs.load();
+    for (int round = 0; round < 3; ++round) {
+      t = seen;
+      for (const cv::Mat* m : {&face, &face, &face, &empty, &face}) {
+        det->detect(io::view_of(*m), t, r);
+        tracked += r.tracked;
+        weak += r.kept_weak;
+        lost += !r.shape_found;
+        t = vision::next_track(r, t);
+      }
+    }
+    EXPECT_EQ(g_allocs.load() - before, 0) << (det == &first ? "find bar" : "raised find bar");
+    EXPECT_GT(tracked, 0);
+    EXPECT_GT(lost, 0);
+    // The raised bar: two frames a round kept, the third searched afresh and refused.
+    EXPECT_EQ(weak, det == &first ? 0 : 6);
   }
 }
 

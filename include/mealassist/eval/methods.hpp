@@ -30,6 +30,7 @@ struct MethodOutput {
   /// Inner-lip gap / mouth width of the method's own 68 points (derive_points' rule), for
   /// methods that give them (the default preset, dlib).
   std::optional<double> opening;
+  std::optional<double> open_score;             ///< the default preset's open score (vision only)
   std::string reason = "ok";                    ///< vision::Reason name, or ok / no_face
   std::optional<cv::RotatedRect> mouth_search;  ///< vision only, for drawing
   int nostril_candidates = 0;                   ///< vision only
