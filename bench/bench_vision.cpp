@@ -245,6 +245,52 @@ DetectorConfig bench_config(const char* preset) {
   return c;
 }
 
+// ---- the learned alignment's parts on a tracked frame ---------------------------------------
+
+// Each part a tracked frame runs, alone, on the first frame's found face (the default preset's
+// model): the last global stage, the 68-point trees, the face score, the lip trees and the
+// mouth reading (open score and opening regressor).
+void register_align_parts() {
+  static const cv::Mat img = frames().back().bgr;
+  static const DetectorConfig c = bench_config("default");
+  const AlignModel* m = c.align_model ? c.align_model.get() : &AlignModel::builtin();
+  static Shape68 found{};
+  {
+    Detector d(c);
+    const DetectionResult r = d.detect(io::view_of(img));
+    if (!r.shape_found) return;
+    found = to_align_frame(r.shape);
+  }
+  using Part = double (*)(const RgbView&, const AlignModel&, AlignScratch&, Shape68&);
+  const std::pair<const char*, Part> parts[] = {
+      {"global_stage",
+       [](const RgbView& v, const AlignModel& am, AlignScratch& s, Shape68& sh) {
+         const std::size_t g = am.global_stages();
+         return g > 0 && align_from(v, am, g - 1, 1, s, sh) ? 1.0 : 0.0;
+       }},
+      {"trees68", [](const RgbView& v, const AlignModel& am, AlignScratch& s,
+                     Shape68& sh) { return ert_from_window(v, am, s, sh) ? 1.0 : 0.0; }},
+      {"face_score", [](const RgbView& v, const AlignModel& am, AlignScratch& s,
+                        Shape68& sh) { return face_score(v, am, sh, s); }},
+      {"lip_trees", [](const RgbView& v, const AlignModel& am, AlignScratch& s,
+                       Shape68& sh) { return lip_fit(v, am, s, sh) ? 1.0 : 0.0; }},
+      {"mouth_reading", [](const RgbView& v, const AlignModel& am, AlignScratch& s,
+                           Shape68& sh) { return mouth_reading(v, am, sh, s).opening; }},
+  };
+  for (const auto& [name, part] : parts)
+    benchmark::RegisterBenchmark(("align_parts/" + std::string(name)).c_str(),
+                                 [m, part = part](benchmark::State& st) {
+                                   AlignScratch s;
+                                   s.reserve(*m);
+                                   const RgbView v = io::view_of(img);
+                                   for (auto _ : st) {
+                                     Shape68 sh = found;
+                                     benchmark::DoNotOptimize(part(v, *m, s, sh));
+                                   }
+                                 })
+        ->Unit(benchmark::kMicrosecond);
+}
+
 void register_all() {
   benchmark::RegisterBenchmark("step1_mosaic_skin", BM_Step1_MosaicSkin);
   benchmark::RegisterBenchmark("step2_smooth3x3", BM_Step2_Smooth3x3);
@@ -260,6 +306,7 @@ void register_all() {
   benchmark::RegisterBenchmark("opencv_connected_components_full_frame",
                                BM_OpenCV_ConnectedComponents_FullFrame)
       ->Unit(benchmark::kMicrosecond);
+  register_align_parts();
 
   for (const Frame& fr : frames()) {
     const cv::Mat* img = &fr.bgr;

@@ -1067,11 +1067,11 @@ std::string face_csv(const FolderSection& sec) {
         csv << ',' << r->outputs[m].nostril_candidates << ',' << r->outputs[m].dark_threshold << ','
             << r->outputs[m].skin_median_r;
       const auto& o = r->outputs[m];
-      csv << ',' << (o.opening ? num(*o.opening, 4) : "") << ','
+      csv << ',' << (o.opening ? num(*o.opening, 6) : "") << ','
           << (o.open_score ? num(*o.open_score, 4) : "");
     }
     csv << ',' << (r->truth.open ? (*r->truth.open ? "1" : "0") : "") << ','
-        << (r->truth.points ? num(r->truth.points->mouth_open_ratio, 4) : "") << ','
+        << (r->truth.points ? num(r->truth.points->mouth_open_ratio, 6) : "") << ','
         << num(r->face_red_median, 0) << ',' << num(r->thesis_skin_share, 3) << ','
         << (r->nostril_min_red >= 0 ? std::to_string(r->nostril_min_red) : "") << ','
         << (r->truth.points ? num(r->truth.points->iod_px, 1) : "") << ','
