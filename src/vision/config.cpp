@@ -205,6 +205,8 @@ void DetectorConfig::validate() const {
        "align_face/open_margin", "must be finite");
   need(std::isfinite(align_open_gap) && align_open_gap >= 0.0 && align_open_gap < 1.0,
        "align_open_gap", "must be in [0, 1)");
+  need(std::isfinite(align_lip_start) && align_lip_start >= 0.0 && align_lip_start <= 1.0,
+       "align_lip_start", "must be in 0..1");
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
   need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales",
        "must be in 0..6");
@@ -323,6 +325,7 @@ const Field kFields[] = {
     {"align_refine_passes", &DetectorConfig::align_refine_passes},
     {"align_open_margin", &DetectorConfig::align_open_margin},
     {"align_open_gap", &DetectorConfig::align_open_gap},
+    {"align_lip_start", &DetectorConfig::align_lip_start},
     {"align_open_rule", &DetectorConfig::align_open_rule},
     {"track_faces", &DetectorConfig::track_faces},
     {"track_scan_slices", &DetectorConfig::track_scan_slices},

@@ -502,7 +502,8 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
   const std::size_t g = m.global_stages();
   if (!align_from(img, m, g, m.stages.size() - g, align_scratch, shape)) return;
   const Shape68 before_lips = shape;
-  (void)lip_fit(img, m, align_scratch, shape);  // on failure the shape is left as it was
+  // (On failure the shape is left as it was.)
+  (void)lip_fit(img, m, align_scratch, shape, c.align_lip_start);
   if (!face_from_shape(img, shape, r)) return;
   r.track_shape = to_image_frame(before_lips);
 

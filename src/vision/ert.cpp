@@ -48,15 +48,16 @@ constexpr std::size_t kLeafChunk = 32;
 template <std::size_t N>
 bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
                  const std::array<PointF, N>& mean, double x0, double y0, double x1, double y1,
-                 AlignScratch& s, std::array<PointF, N>& out) noexcept {
+                 AlignScratch& s, std::array<PointF, N>& out,
+                 const std::array<PointF, N>* start = nullptr) noexcept {
   if (levels.empty() || !img.valid() || !std::isfinite(x0) || !std::isfinite(y0) ||
       !std::isfinite(x1) || !std::isfinite(y1) || !(x1 - x0 >= 4.0) || !(y1 - y0 >= 4.0) ||
       x1 - x0 > 1e6 || y1 - y0 > 1e6)
     return false;
-  std::array<float, 2 * N> cur;
+  std::array<float, 2 * N> cur;  // the first shape: `start`, else the mean
   for (std::size_t k = 0; k < N; ++k) {
-    cur[2 * k] = static_cast<float>(mean[k].x);
-    cur[2 * k + 1] = static_cast<float>(mean[k].y);
+    cur[2 * k] = static_cast<float>((start ? *start : mean)[k].x);
+    cur[2 * k + 1] = static_cast<float>((start ? *start : mean)[k].y);
   }
   // The mean shape's centre and spread (for the similarity transform to the current shape).
   double mx = 0, my = 0;
@@ -147,15 +148,25 @@ bool ert_fit(const RgbView& img, const AlignModel& m, double x0, double y0, doub
   return run_cascade<kShapePoints>(img, m.ert, m.ert_mean, x0, y0, x1, y1, s, out);
 }
 
-bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept {
+bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape,
+             double from_points) noexcept {
   if (m.lips.empty()) {
     return true;
   }
   const Window w = lip_window(m, shape);
   const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
+  // The first shape in the window's unit square (pixel-index coordinates, as run_cascade's).
+  std::array<PointF, kLipPoints> start;
+  const double a = std::isfinite(from_points) ? std::clamp(from_points, 0.0, 1.0) : 0.0;
+  for (std::size_t k = 0; k < kLipPoints; ++k) {
+    const PointF& p = shape[kLipFirst + k];
+    const PointF& q = m.lip_mean[k];
+    start[k] = {a * (p.x - 0.5 - x0) / w.side + (1 - a) * q.x,
+                a * (p.y - 0.5 - y0) / w.side + (1 - a) * q.y};
+  }
   std::array<PointF, kLipPoints> lips;
-  if (!run_cascade<kLipPoints>(img, m.lips, m.lip_mean, x0, y0, x0 + w.side, y0 + w.side, s,
-                               lips)) {
+  if (!run_cascade<kLipPoints>(img, m.lips, m.lip_mean, x0, y0, x0 + w.side, y0 + w.side, s, lips,
+                               a > 0.0 ? &start : nullptr)) {
     return false;
   }
   std::copy(lips.begin(), lips.end(), shape.begin() + kLipFirst);

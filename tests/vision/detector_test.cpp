@@ -508,6 +508,13 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
     bad.align_refine_passes = 5;
     EXPECT_THROW(bad.validate(), ConfigError);
   }
+  vision::set_config_field(c, "align_lip_start", "0.75");
+  EXPECT_DOUBLE_EQ(c.align_lip_start, 0.75);
+  {
+    DetectorConfig bad = c;
+    bad.align_lip_start = 1.5;
+    EXPECT_THROW(bad.validate(), ConfigError);
+  }
   vision::set_config_field(c, "skin.r_max", "170");
   EXPECT_EQ(c.skin.r_max, 170);
   vision::set_config_field(c, "skin.r_lo", "0.4");
@@ -515,7 +522,7 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
   EXPECT_NO_THROW(c.validate());
   // Every name it lists is known ("1" parses as a bool, an int and a double).
   const auto names = vision::config_field_names();
-  EXPECT_EQ(names.size(), 65u + 13u);  // every scalar field of DetectorConfig and SkinRule
+  EXPECT_EQ(names.size(), 66u + 13u);  // every scalar field of DetectorConfig and SkinRule
   for (const auto name : names) {
     DetectorConfig d = DetectorConfig::defaults();
     EXPECT_NO_THROW(vision::set_config_field(d, name, "1")) << name;

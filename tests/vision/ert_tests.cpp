@@ -167,6 +167,48 @@ TEST(ErtFit, DegenerateRectanglesAndAModelWithoutTreesReturnFalse) {
   EXPECT_FALSE(vision::ert_fit(img.view(), m, 0, 0, 100, 100, small, out));
 }
 
+// The lip trees' first shape: their mean placed in the lip window (from_points 0), the shape's
+// own lips (1), or a blend. One level of one tree that moves nothing shows the first shape.
+TEST(LipFit, TheFirstShapeIsTheMeanTheShapesOwnLipsOrABlend) {
+  Img img;
+  AlignModel m = one_split(0.6, 0.4, 100.0f);
+  for (std::size_t k = 0; k < vision::kLipPoints; ++k)
+    m.lip_mean[k] = {0.3 + 0.02 * static_cast<double>(k), 0.5 + 0.01 * static_cast<double>(k % 4)};
+  ErtLevel still;
+  still.depth = 1;
+  still.anchor = {0, 1};
+  still.delta = {{0, 0}, {0, 0}};
+  still.splits = {{0, 1, -1000.0f}};
+  still.set_leaves(std::vector<float>(2 * 40, 0.0f));
+  m.lips = {still};
+  m.check();
+  vision::AlignScratch s;
+  s.reserve(m);
+  Shape68 shape{};
+  for (std::size_t k = 0; k < 68; ++k)  // a face's points; its mouth 48..67 around (50, 60)
+    shape[k] = {30.0 + 0.6 * static_cast<double>(k % 17), 20.0 + 0.5 * static_cast<double>(k / 4)};
+  shape[48] = {40.0, 60.0};
+  shape[54] = {60.0, 60.0};
+  const vision::Window w = vision::lip_window(m, shape);
+  ASSERT_GT(w.side, 4.0);
+  const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
+  Shape68 mean_start = shape, own = shape, half = shape;
+  ASSERT_TRUE(vision::lip_fit(img.view(), m, s, mean_start, 0.0));
+  ASSERT_TRUE(vision::lip_fit(img.view(), m, s, own, 1.0));
+  ASSERT_TRUE(vision::lip_fit(img.view(), m, s, half, 0.5));
+  for (std::size_t k = 0; k < vision::kLipPoints; ++k) {
+    const PointF placed{x0 + m.lip_mean[k].x * w.side + 0.5, y0 + m.lip_mean[k].y * w.side + 0.5};
+    const PointF& p = mean_start[vision::kLipFirst + k];
+    EXPECT_NEAR(p.x, placed.x, 1e-3) << k;
+    EXPECT_NEAR(p.y, placed.y, 1e-3) << k;
+    EXPECT_NEAR(own[vision::kLipFirst + k].x, shape[vision::kLipFirst + k].x, 1e-3) << k;
+    EXPECT_NEAR(own[vision::kLipFirst + k].y, shape[vision::kLipFirst + k].y, 1e-3) << k;
+    EXPECT_NEAR(half[vision::kLipFirst + k].x, (placed.x + shape[vision::kLipFirst + k].x) / 2,
+                1e-3);
+  }
+  for (std::size_t k = 0; k < vision::kLipFirst; ++k) EXPECT_EQ(own[k].x, shape[k].x);  // lips only
+}
+
 TEST(ErtFormat, RoundTripKeepsSplitsAndLeavesExactly) {
   AlignModel m = one_split(0.6, 0.4, 100.0f);
   {

@@ -242,7 +242,10 @@ Window lip_window(const AlignModel& m, const Shape68& shape) noexcept;
 /// The lip trees (when the model has them) from lip_window(shape): points 48..67 of `shape`
 /// replaced by theirs. True with the shape unchanged when the model has none; false (shape
 /// unchanged) when the window is degenerate or a point comes out non-finite.
-bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape) noexcept;
+/// `from_points` (0..1) weighs `shape`'s own lips in the trees' first shape against their mean
+/// shape (0: the mean, as dlib starts the trees, and as they are trained).
+bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& shape,
+             double from_points = 0.0) noexcept;
 /// The grey value the trees read: (R + 2 G + B) / 4, truncated.
 inline std::uint8_t ert_grey(std::uint8_t r, std::uint8_t g, std::uint8_t b) noexcept {
   return static_cast<std::uint8_t>((r + 2 * g + b) >> 2);

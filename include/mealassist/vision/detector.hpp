@@ -195,6 +195,11 @@ struct DetectorConfig {
   /// instead of the mouth score: the ground truth's own rule (0.15). Higher: fewer false
   /// "open" answers, at the cost of more open mouths called closed (docs/evaluation.md).
   double align_open_gap = 0.0;
+  /// The lip trees' first shape (models with lip trees): 1 = the 68-point trees' lips, placed
+  /// in the lip window; 0 = the lip trees' own mean shape (as dlib starts them); between, a
+  /// blend of the two. From the 68-point trees' lips, an open mouth stays open more often
+  /// (docs/evaluation.md: measured).
+  double align_lip_start = 0.0;
   /// How the open state is decided with the learned alignment: 0 the mouth score; 1 the
   /// thesis's rule (step 8: the largest dark component inside the points' mouth, R <
   /// mouth_dark_ratio x skin median, area / skin face rectangle > mouth_open_area_frac);
