@@ -11,7 +11,11 @@ if(Python3_Interpreter_FOUND)
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/function_length.py)
   add_test(NAME function_length_self_test
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/function_length.py --self-test)
-  set_tests_properties(function_length function_length_self_test PROPERTIES TIMEOUT 60)
+  # The rule scorer of docs/evaluation.md on made-up faces.
+  add_test(NAME opening_rules_self_test
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/opening_rules.py --self-test)
+  set_tests_properties(function_length function_length_self_test opening_rules_self_test
+    PROPERTIES TIMEOUT 60)
 else()
   message(STATUS "python3 not found: the function length check is left out of the tests")
 endif()
