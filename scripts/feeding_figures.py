@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Runs every built-in scene with `build/mealassist run --fast` and prints the tables of
 docs/feeding.md (bites, tip errors against the scene's true mouth, reaction times, safety
-outcomes, per-stage times, memory). Usage: scripts/feeding_figures.py [OUT_DIR]"""
+outcomes, the measured opening against the drawn one, per-stage times, memory). Usage: scripts/feeding_figures.py [OUT_DIR]"""
 import json
 import subprocess
 import sys
@@ -38,6 +38,22 @@ for n, s in summaries.items():
     first = f'{ev[0]["trigger"]} -> {ev[0]["outcome"]}, {ev[0]["reaction_ms"]:.0f}' if ev else "none"
     rng = lambda v: "-" if not v else f"{min(v):.0f}..{max(v):.0f}"
     print(f"| {n} | {s['bites_completed']} | {fmt(so)} | {fmt(en)} | {rng(op)} | {rng(cl)} | {first} | {s['final_state']} |")
+
+# The opening the controller reads against the drawn mouth's, over the pairs with a measured
+# opening while the truth shows the face.
+print()
+print("| scene | pairs | opening error median | p90 | mean (measured - drawn) |")
+print("|---|---|---|---|---|")
+for n in names:
+    errs = []
+    for line in (out / n / "events.jsonl").read_text().splitlines():
+        e = json.loads(line)
+        if e.get("type") == "frame" and e.get("opening", -1) >= 0 and e.get("truth", {}).get("visible"):
+            errs.append(e["opening"] - e["truth"]["opening"])
+    if not errs:
+        continue
+    a = sorted(abs(x) for x in errs)
+    print(f"| {n} | {len(errs)} | {a[len(a) // 2]:.3f} | {a[int(0.9 * len(a))]:.3f} | {sum(errs) / len(errs):+.3f} |")
 
 m = summaries["meal"]
 st = m["stage_times"]
