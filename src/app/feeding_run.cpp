@@ -259,6 +259,7 @@ class FeedingRun {
     scene_ = dynamic_cast<io::SceneSource*>(source_.get());
     model_ = stereo::make_model(*stereo::model_kind_from_string(c_.model), calib_);
     vision::DetectorConfig dc = vision::DetectorConfig::preset(c_.preset);
+    if (c_.preset == "default") dc.align_lip_start = c_.detector_lip_start;
     if (!c_.detector_model.empty())
       dc.align_model =
           std::make_shared<const vision::AlignModel>(io::read_align_model(c_.detector_model));
@@ -1405,7 +1406,8 @@ json FeedingRun::summary_json(double t_end) {
   j["source"] = source_->describe();
   j["servo"] = port_->name() + (board_ ? " (simulated board)" : "");
   j["detector"] = {{"preset", c_.preset},
-                   {"model", c_.detector_model.empty() ? "built-in" : c_.detector_model}};
+                   {"model", c_.detector_model.empty() ? "built-in" : c_.detector_model},
+                   {"lip_start", c_.detector_lip_start}};
   j["duration_s"] = t_end;
   j["bites_completed"] = controller_->bites_completed();
   j["final_state"] = std::string(control::to_string(controller_->state()));

@@ -116,6 +116,11 @@ std::vector<KeyDef> make_keys() {
                    "the default preset's face alignment model, a file from `mealassist train`; "
                    "empty = the built-in one",
                    FIELD(std::string, c.detector_model)));
+  k.push_back(num("detector.lip_start", "", 0, 1,
+                  "the default preset's lip trees start from their mean shape (0) or from the "
+                  "68-point trees' lips (1; between, a blend): 1 reads more open mouths open on "
+                  "photos, but lags a closing mouth (docs/detector.md)",
+                  FIELD(double, c.detector_lip_start)));
   // [perception]
   k.push_back(num("perception.max_epipolar_px", "px", 0.5, 50,
                   "left/right consistency: largest epipolar mismatch of the two mouths",
@@ -490,6 +495,9 @@ void validate(const RunConfig& c) {
   if (!c.detector_model.empty() && c.preset != "default")
     throw ConfigError("detector.model is the default preset's alignment model; detector.preset '" +
                       c.preset + "' does not use it");
+  if (c.detector_lip_start != 0.0 && c.preset != "default")
+    throw ConfigError("detector.lip_start is the default preset's; detector.preset '" + c.preset +
+                      "' has no lip trees");
   if (!stereo::model_kind_from_string(c.model))
     throw ConfigError("calibration.model must be pinhole, angle or angle-uncorrected");
 }

@@ -6,12 +6,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "common/run_cli.hpp"
 #include "common/temp_dir.hpp"
 #include "mealassist/common/error.hpp"
 #include "mealassist/vision/align.hpp"
+
+using nlohmann::json;
 
 namespace fs = std::filesystem;
 using mealassist::ConfigError;
@@ -128,6 +132,43 @@ TEST(RunConfig, AnAlignmentModelGoesWithTheDefaultPresetOnly) {
   EXPECT_EQ(error_of("[detector]\nmodel = \"m.bin\"\n"), "");
   EXPECT_NE(error_of("[detector]\npreset = \"thesis\"\nmodel = \"m.bin\"\n").find("detector.model"),
             std::string::npos);
+}
+
+TEST(RunConfig, TheLipStartGoesWithTheDefaultPresetOnlyAndStaysInZeroToOne) {
+  EXPECT_EQ(error_of("[detector]\nlip_start = 1\n"), "");
+  EXPECT_NE(error_of("[detector]\npreset = \"thesis\"\nlip_start = 1\n").find("detector.lip_start"),
+            std::string::npos);
+  EXPECT_NE(error_of("[detector]\nlip_start = 1.5\n").find("detector.lip_start"),
+            std::string::npos);
+}
+
+// The lip trees from the 68-point trees' lips: the same frames read other openings, and the
+// summary says which start was used.
+TEST_F(RunConfigCli, TheRunUsesTheLipStartItIsGiven) {
+  const fs::path cfg = dir_ / "lips.toml";
+  std::ofstream(cfg) << "[detector]\nlip_start = 1\n";
+  std::vector<std::vector<double>> openings;
+  for (const bool own : {false, true}) {
+    const auto r = mealassist::test::run_cli(
+        "run --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()) +
+        (own ? " --config " + mealassist::test::shell_quote(cfg.string()) : std::string()));
+    ASSERT_TRUE(r.exited()) << r.describe();
+    ASSERT_EQ(r.exit_code, 0) << r.describe();
+    openings.emplace_back();
+    std::ifstream ev(dir_ / "events.jsonl");
+    for (std::string line; std::getline(ev, line);) {
+      const json e = json::parse(line);
+      if (e["type"] == "frame") openings.back().push_back(e.value("opening", -1.0));
+    }
+    std::ifstream in(dir_ / "summary.json");
+    EXPECT_DOUBLE_EQ(json::parse(in)["detector"]["lip_start"].get<double>(), own ? 1.0 : 0.0);
+  }
+  ASSERT_EQ(openings[0].size(), openings[1].size());
+  ASSERT_GT(openings[0].size(), 30u);
+  int differ = 0;
+  for (std::size_t i = 0; i < openings[0].size(); ++i)
+    differ += openings[0][i] >= 0 && openings[1][i] >= 0 && openings[0][i] != openings[1][i];
+  EXPECT_GT(differ, 10) << "the lip start did not reach the detector";
 }
 
 TEST_F(RunConfigCli, AFileThatIsNotAnAlignmentModelStopsTheRunBeforeAnythingMoves) {

@@ -39,7 +39,8 @@ struct RunConfig {
   double calib_t_unit_mm = 0.0;   ///< mm per unit of that file's T (0: not stated)
   // [detector]
   std::string preset = "default";
-  std::string detector_model;  ///< alignment model file (`mealassist train`); empty = built in
+  std::string detector_model;       ///< alignment model file (`mealassist train`); empty = built in
+  double detector_lip_start = 0.0;  ///< vision::DetectorConfig::align_lip_start
   // [perception]
   control::ObserverConfig perception;
   // [arm]
