@@ -3,6 +3,7 @@
 docs/feeding.md (bites, tip errors against the scene's true mouth, reaction times, safety
 outcomes, the measured opening against the drawn one, per-stage times, memory). Usage: scripts/feeding_figures.py [OUT_DIR]"""
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,6 +20,9 @@ def fmt(v, digits=1):
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+# A binary just linked has its pages dirty in the page cache until they are written back, and
+# they would count as the run's private dirty memory.
+os.sync()
 summaries = {}
 for n in names:
     d = out / n

@@ -101,6 +101,9 @@ struct Detector::Impl {
   bool have_weak = false;
   Shape68 weak_shape{};
   double weak_score = 0.0;
+  // The search's best candidate under the find bar (run_aligned; NaN score: none).
+  Shape68 search_best_shape{};
+  double search_best_score = 0.0;
 
   explicit Impl(const DetectorConfig& c) : cfg(c), skin(c.skin) {
     if (c.learned_alignment) {
@@ -199,6 +202,11 @@ constexpr std::array<std::array<double, 3>, 6> kRetryStarts = {{{0.0, 0.0, 0.75}
                                                                 {0.0, 0.15, 1.0},
                                                                 {-0.15, 0.0, 1.0},
                                                                 {0.15, 0.0, 1.0}}};
+// Two windows of one face: centres within a quarter of the first's side, sides within 1.25 x.
+bool same_place(const Window& a, const Window& b) {
+  return std::hypot(a.cx - b.cx, a.cy - b.cy) < 0.25 * a.side && b.side < 1.25 * a.side &&
+         a.side < 1.25 * b.side;
+}
 Window retry_window(const Window& w0, int k) {
   const auto& q = kRetryStarts[static_cast<std::size_t>(k)];
   return {w0.cx + q[0] * w0.side, w0.cy + q[1] * w0.side, w0.side * q[2]};
@@ -438,7 +446,11 @@ void Detector::Impl::run_aligned(const RgbView& img, std::span<const Blob> comps
   // A frame without any skin that the scan did not save stays no_skin.
   r.reason = comps.empty() && r.skin_blocks == 0 ? Reason::no_skin : Reason::no_face;
   r.face_score = scored ? best : std::nan("");
-  if (!scored || !(best > pass)) return;
+  if (!scored || !(best > pass)) {
+    search_best_shape = shape;
+    search_best_score = r.face_score;
+    return;
+  }
   refine_alignment(img, *model, cfg.align_refine_passes, align_scratch, shape, r.face_score);
   finish_aligned(img, shape, r);
 }
@@ -659,11 +671,24 @@ void Detector::Impl::search_eyes(const RgbView& img, DetectionResult& r) {
 
 void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack* track) {
   have_weak = false;
+  search_best_score = std::nan("");
   search(img, r, track);
-  if (!have_weak || r.shape_found) return;
+  if (r.shape_found || track == nullptr || !track->has_face || model == nullptr) return;
+  // The search's best candidate, where the tracked face was, counts as the tracked points do.
+  const Shape68 previous = to_align_frame(track->shape);
+  const double pass = model->face_threshold + cfg.align_face_margin;
+  if (track->weak_frames < cfg.track_keep_frames &&
+      search_best_score > pass + cfg.track_keep_margin &&
+      (!have_weak || search_best_score > weak_score) &&
+      same_place(model->window_of(previous), model->window_of(search_best_shape))) {
+    have_weak = true;
+    weak_shape = search_best_shape;
+    weak_score = search_best_score;
+  }
+  if (!have_weak) return;
   const DetectionResult searched = r;
   r = grid_result(img, searched.block_px);
-  if (take_tracked(img, to_align_frame(track->shape), weak_shape, weak_score, r)) {
+  if (take_tracked(img, previous, weak_shape, weak_score, r)) {
     r.kept_weak = true;
   } else {
     r = searched;

@@ -271,6 +271,50 @@ TEST(FaceTrack, AFaceUnderTheFindBarIsKeptOnTheTrackingBarForALimitedTime) {
   EXPECT_EQ(vision::next_track(r, t).weak_frames, 0);
 }
 
+// A face that moved to where the tracked points' window no longer reaches: with the find bar
+// raised over what the face scores, the search's best candidate (under the find bar, over the
+// tracking bar) is kept only where the tracked face was. A face seen elsewhere is not.
+TEST(FaceTrack, TheSearchsBestUnderTheFindBarIsKeptOnlyWhereTheTrackedFaceWas) {
+  const auto here = face_at(320, 240);
+  Detector first(DetectorConfig::defaults());
+  DetectionResult r;
+  first.detect(io::view_of(here.bgr), r);
+  ASSERT_TRUE(r.shape_found);
+  const double threshold = vision::AlignModel::builtin().face_threshold;
+  DetectorConfig c = DetectorConfig::defaults();
+  c.align_face_margin = r.face_score - threshold + 0.3;  // this face no longer passes afresh
+  c.track_keep_margin = -0.6;
+  c.track_keep_frames = 3;
+  Detector fresh(c);
+  const double best = fresh.detect(io::view_of(here.bgr)).face_score;  // the search's best
+  ASSERT_LT(best, threshold + c.align_face_margin);
+  ASSERT_GT(best, threshold + c.align_face_margin + c.track_keep_margin);
+  // The track: the face's points turned upside down about their centre (the same window, but
+  // points the tracked alignment starts badly from), moved by a tenth of that window (the same
+  // place) or by 200 px (another place).
+  double mx = 0, my = 0;
+  for (const auto& p : r.shape) mx += p.x / 68, my += p.y / 68;
+  const double side = vision::AlignModel::builtin().window_of(vision::to_align_frame(r.shape)).side;
+  for (const double dx : {0.1 * side, -200.0}) {
+    FaceTrack t = vision::next_track(r, FaceTrack{});
+    for (std::size_t q = 0; q < t.shape.size(); ++q)
+      t.shape[q] = {2 * mx - r.shape[q].x + dx, 2 * my - r.shape[q].y};
+    Detector det(c);
+    DetectionResult k;
+    det.detect(io::view_of(here.bgr), t, k);
+    if (dx > 0) {
+      ASSERT_TRUE(k.shape_found) << vision::to_string(k.reason);
+      EXPECT_TRUE(k.kept_weak);
+      EXPECT_GE(k.face_score, best - 1e-9);  // at least the search's best
+      EXPECT_LT(k.face_score, threshold + c.align_face_margin);
+      EXPECT_LT(dist(k.mouth_centre, here.truth.mouth_centre), tolerance(here.truth));
+    } else {
+      EXPECT_FALSE(k.shape_found) << "a face under the find bar taken where none was tracked";
+      EXPECT_FALSE(k.kept_weak);
+    }
+  }
+}
+
 // The looser bar keeps no face on a photo without one: a tracked face followed by each of
 // OpenCV's face-free sample photos (the false-face test's) at the same size.
 TEST(FaceTrack, TheTrackingBarKeepsNoFaceOnFaceFreePhotos) {
