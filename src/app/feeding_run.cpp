@@ -259,7 +259,7 @@ class FeedingRun {
     scene_ = dynamic_cast<io::SceneSource*>(source_.get());
     model_ = stereo::make_model(*stereo::model_kind_from_string(c_.model), calib_);
     vision::DetectorConfig dc = vision::DetectorConfig::preset(c_.preset);
-    if (c_.preset == "default") dc.align_lip_start = c_.detector_lip_start;
+    dc.align_lip_start = c_.detector_lip_start;  // validate(): 0 unless the default preset
     if (!c_.detector_model.empty())
       dc.align_model =
           std::make_shared<const vision::AlignModel>(io::read_align_model(c_.detector_model));

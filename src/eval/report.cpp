@@ -1048,9 +1048,8 @@ std::string face_csv(const FolderSection& sec) {
                               m.name + "_skin_median_r"
                         : std::string())
         << ',' << m.name << "_opening," << m.name << "_open_score";
-  csv << ",truth_open,truth_opening,face_red_median,thesis_skin_share,nostril_min_red,iod_px,yaw_"
-         "index,pitch_"
-         "index,roll_deg\n";
+  csv << ",truth_open,truth_opening,face_red_median,thesis_skin_share,nostril_min_red,iod_px,"
+         "yaw_index,pitch_index,roll_deg\n";
   for (const auto* r : faces) {
     std::string conds;
     for (const auto& c : r->conditions) conds += (conds.empty() ? "" : ";") + c;

@@ -96,8 +96,9 @@ struct Detector::Impl {
   RunLabeler nostril_labeler, mouth_labeler;
   const AlignModel* model = nullptr;  // learned alignment (the built-in model)
   AlignScratch align_scratch;
-  // A tracked frame's points that passed only the looser tracking bar (track_keep_margin):
-  // kept when the fresh search finds no face.
+  // A tracked frame's points under the find bar (run_tracked; have_weak), then the better of
+  // them and the search's best where the tracked face was (run): kept when they pass the
+  // looser tracking bar (track_keep_margin) and the fresh search finds no face.
   bool have_weak = false;
   Shape68 weak_shape{};
   double weak_score = 0.0;
@@ -160,7 +161,7 @@ struct Detector::Impl {
   void run_aligned(const RgbView& img, std::span<const Blob> comps, DetectionResult& r);
   // The trees from the window of the previous frame's points (else the cascade once more from
   // that window); true (r filled as run_aligned fills it, r.tracked) when the face score passes.
-  // Points that pass only the tracking bar are left in weak_shape (have_weak).
+  // Points under the find bar are left in weak_shape (have_weak).
   bool run_tracked(const RgbView& img, const FaceTrack& track, DetectionResult& r);
   // r as a tracked frame with these points (face score `score`) from the previous ones.
   bool take_tracked(const RgbView& img, const Shape68& previous, const Shape68& shape, double score,
@@ -366,8 +367,8 @@ bool Detector::Impl::run_tracked(const RgbView& img, const FaceTrack& track, Det
   }
   if (!std::isfinite(score)) return false;
   if (!(score > pass)) {
-    // Under the find bar: kept on the looser one, for a while, if the search finds no face.
-    have_weak = track.weak_frames < cfg.track_keep_frames && score > pass + cfg.track_keep_margin;
+    // Under the find bar: perhaps kept on the looser one (run), if the search finds no face.
+    have_weak = true;
     weak_shape = shape;
     weak_score = score;
     return false;
@@ -674,18 +675,19 @@ void Detector::Impl::run(const RgbView& img, DetectionResult& r, const FaceTrack
   search_best_score = std::nan("");
   search(img, r, track);
   if (r.shape_found || track == nullptr || !track->has_face || model == nullptr) return;
-  // The search's best candidate, where the tracked face was, counts as the tracked points do.
+  // The search's best candidate, where the tracked face was, counts as the tracked points do:
+  // the better of the two, on the looser bar, for a while.
   const Shape68 previous = to_align_frame(track->shape);
-  const double pass = model->face_threshold + cfg.align_face_margin;
-  if (track->weak_frames < cfg.track_keep_frames &&
-      search_best_score > pass + cfg.track_keep_margin &&
-      (!have_weak || search_best_score > weak_score) &&
+  if ((!have_weak || search_best_score > weak_score) &&
       same_place(model->window_of(previous), model->window_of(search_best_shape))) {
     have_weak = true;
     weak_shape = search_best_shape;
     weak_score = search_best_score;
   }
-  if (!have_weak) return;
+  const double pass = model->face_threshold + cfg.align_face_margin;
+  if (!have_weak || track->weak_frames >= cfg.track_keep_frames ||
+      !(weak_score > pass + cfg.track_keep_margin))
+    return;
   const DetectionResult searched = r;
   r = grid_result(img, searched.block_px);
   if (take_tracked(img, previous, weak_shape, weak_score, r)) {

@@ -155,10 +155,11 @@ bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& 
   }
   const Window w = lip_window(m, shape);
   const double x0 = w.cx - 0.5 - w.side / 2, y0 = w.cy - 0.5 - w.side / 2;
-  // The first shape in the window's unit square (pixel-index coordinates, as run_cascade's).
+  // With from_points, the first shape in the window's unit square (pixel-index coordinates, as
+  // run_cascade's); else the trees' mean.
   std::array<PointF, kLipPoints> start;
   const double a = std::isfinite(from_points) ? std::clamp(from_points, 0.0, 1.0) : 0.0;
-  for (std::size_t k = 0; k < kLipPoints; ++k) {
+  for (std::size_t k = 0; a > 0.0 && k < kLipPoints; ++k) {
     const PointF& p = shape[kLipFirst + k];
     const PointF& q = m.lip_mean[k];
     start[k] = {a * (p.x - 0.5 - x0) / w.side + (1 - a) * q.x,

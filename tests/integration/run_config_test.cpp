@@ -114,6 +114,25 @@ TEST(RunConfig, EveryKeyIsDocumented) {
 class RunConfigCli : public mealassist::test::TempDirTest {
  protected:
   RunConfigCli() : TempDirTest("runcfg") {}
+  // Two seconds of the default scene (with `config` when not empty): its frame events and
+  // summary (both empty when the run did not exit with 0, which is a test failure).
+  void short_run(const fs::path& config, std::vector<json>& frames, json& summary) {
+    frames.clear();
+    summary = json{};
+    const auto r = mealassist::test::run_cli(
+        "run --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()) +
+        (config.empty() ? std::string()
+                        : " --config " + mealassist::test::shell_quote(config.string())));
+    EXPECT_TRUE(r.exited() && r.exit_code == 0) << r.describe();
+    if (!r.exited() || r.exit_code != 0) return;
+    std::ifstream ev(dir_ / "events.jsonl");
+    for (std::string line; std::getline(ev, line);) {
+      json e = json::parse(line);
+      if (e["type"] == "frame") frames.push_back(std::move(e));
+    }
+    std::ifstream in(dir_ / "summary.json");
+    summary = json::parse(in);
+  }
 };
 
 TEST_F(RunConfigCli, BadFileExitsNonZeroNamingTheKeyAndNothingMoves) {
@@ -149,19 +168,13 @@ TEST_F(RunConfigCli, TheRunUsesTheLipStartItIsGiven) {
   std::ofstream(cfg) << "[detector]\nlip_start = 1\n";
   std::vector<std::vector<double>> openings;
   for (const bool own : {false, true}) {
-    const auto r = mealassist::test::run_cli(
-        "run --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()) +
-        (own ? " --config " + mealassist::test::shell_quote(cfg.string()) : std::string()));
-    ASSERT_TRUE(r.exited()) << r.describe();
-    ASSERT_EQ(r.exit_code, 0) << r.describe();
+    std::vector<json> frames;
+    json summary;
+    short_run(own ? cfg : fs::path(), frames, summary);
+    ASSERT_FALSE(summary.empty());
     openings.emplace_back();
-    std::ifstream ev(dir_ / "events.jsonl");
-    for (std::string line; std::getline(ev, line);) {
-      const json e = json::parse(line);
-      if (e["type"] == "frame") openings.back().push_back(e.value("opening", -1.0));
-    }
-    std::ifstream in(dir_ / "summary.json");
-    EXPECT_DOUBLE_EQ(json::parse(in)["detector"]["lip_start"].get<double>(), own ? 1.0 : 0.0);
+    for (const json& e : frames) openings.back().push_back(e.value("opening", -1.0));
+    EXPECT_DOUBLE_EQ(summary["detector"]["lip_start"].get<double>(), own ? 1.0 : 0.0);
   }
   ASSERT_EQ(openings[0].size(), openings[1].size());
   ASSERT_GT(openings[0].size(), 30u);
@@ -197,17 +210,14 @@ TEST_F(RunConfigCli, TheRunUsesTheAlignmentModelItIsGiven) {
   const fs::path cfg = dir_ / "model.toml";
   std::ofstream(cfg) << "[detector]\nmodel = \"" << model.string() << "\"\n";
   for (const bool blind : {false, true}) {
-    const auto r = mealassist::test::run_cli(
-        "run --fast --no-video --duration 2 --out " + mealassist::test::shell_quote(dir_.string()) +
-        (blind ? " --config " + mealassist::test::shell_quote(cfg.string()) : std::string()));
-    ASSERT_TRUE(r.exited()) << r.describe();
-    ASSERT_EQ(r.exit_code, 0) << r.describe();
+    std::vector<json> events;
+    json summary;
+    short_run(blind ? cfg : fs::path(), events, summary);
+    ASSERT_FALSE(summary.empty());
     int frames = 0, faces = 0;
-    std::ifstream ev(dir_ / "events.jsonl");
-    for (std::string line; std::getline(ev, line);) {
-      if (line.find("\"type\":\"frame\"") == std::string::npos) continue;
+    for (const json& e : events) {
       ++frames;
-      if (line.find("\"verdict\":\"no_face_") == std::string::npos) ++faces;
+      if (e.value("verdict", std::string()).rfind("no_face_", 0) != 0) ++faces;
     }
     EXPECT_GT(frames, 30);
     if (blind) {
