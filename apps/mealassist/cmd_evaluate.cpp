@@ -52,6 +52,8 @@ const char* kHelp =
     "                       OpenCV sample photos in " MEALASSIST_OPENCV_SAMPLES
     ")\n"
     "  --no-face-free       skip the false-face test\n"
+    "  --spoon              draw a spoon and its arm across the lower face of every face with 68\n"
+    "                       points (the same on every run; the condition `spoon drawn`)\n"
     "  --no-peers           only mealassist's detector\n"
     "  --haar FILE          Haar cascade (default: " MEALASSIST_HAAR_CASCADE
     ")\n"
@@ -117,6 +119,7 @@ EvaluateOptions evaluate_options(const Args& a) {
     throw UsageError("--pad must be replicate or black, got '" + pad + "'");
   opt.crop.pad_black = pad == "black";
   opt.limit = a.get_int("limit", 0);
+  opt.spoon = a.has("spoon");
   if (const auto f = a.get("fold")) std::tie(opt.fold, opt.folds) = eval::parse_fold(*f, "--fold");
   if (const auto mf = a.get("model"))
     o.model = std::make_shared<const vision::AlignModel>(io::read_align_model(*mf));
@@ -212,7 +215,7 @@ int cmd_evaluate(const Argv& argv) {
   const Args a(argv,
                {"dataset", "preset", "report", "window-scale", "pad", "limit", "face-free", "haar",
                 "dlib-model", "gallery", "model", "fold", "set"},
-               {"help", "no-face-free", "no-peers"}, {{"-h", "--help"}},
+               {"help", "no-face-free", "no-peers", "spoon"}, {{"-h", "--help"}},
                {"dataset", "face-free", "set"});
   if (a.has("help")) {
     std::cout << kHelp;

@@ -46,6 +46,8 @@ const char* kHelp =
     "  --window-scale S     crop window width / face width (default: 3.0, as evaluate)\n"
     "  --align-window S     alignment window side / RMS spread of the points (default: 2.5)\n"
     "  --augment N          turned / blurred / re-exposed copies per crop (default: 2)\n"
+    "  --spoon F            share of those copies with a spoon and arm drawn across the lower\n"
+    "                       face (0..1; default: 0)\n"
     "  --no-mirror          do not add mirrored crops\n"
     "  --skip-fold K/N      leave out fold K of N of every folder (faces of one photo share a "
     "fold;\n"
@@ -83,6 +85,8 @@ const char* kHelp =
     "                       used, --negatives only by the gate)\n"
     "  --refit-gates 0|1    with --refit-open: train the scan gates again (1, default) or keep\n"
     "                       MODEL's (0)\n"
+    "  --refit-face 0|1     with --refit-open: train the face score again too (needs\n"
+    "                       --negatives; default: 0, keep MODEL's)\n"
     "  --refine N           refine each start's points N passes before the open score and the\n"
     "                       opening regressor, as the detector refines a found face's\n"
     "                       (default: 1, the default preset's align_refine_passes; 0..4)\n"
@@ -114,6 +118,8 @@ eval::TrainOptions train_options(const Args& a) {
   o.mirror = !a.has("no-mirror");
   o.align_window = a.get_double("align-window", o.align_window);
   o.augment = a.get_int("augment", o.augment);
+  o.spoon = a.get_double("spoon", o.spoon);
+  if (!(o.spoon >= 0 && o.spoon <= 1)) throw UsageError("train: --spoon must be 0..1");
   o.local_stages = a.get_int("local-stages", o.local_stages);
   o.patch = a.get_int("patch", o.patch);
   o.synthetic = a.get_int("synthetic", o.synthetic);
@@ -142,6 +148,11 @@ eval::TrainOptions train_options(const Args& a) {
   o.lip_oversampling = a.get_int("lip-oversampling", o.lip_oversampling);
   o.lip_scale = a.get_double("lip-scale", o.lip_scale);
   o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
+  o.refit_face = zero_or_one(a, "refit-face", o.refit_face);
+  if (o.refit_face && !a.get("refit-open"))
+    throw UsageError("train: --refit-face 1 needs --refit-open MODEL");
+  if (o.refit_face && o.negatives.empty())
+    throw UsageError("train: --refit-face 1 needs at least one --negatives PATH");
   o.refine_passes = a.get_int("refine", o.refine_passes);
   if (o.refine_passes < 0 || o.refine_passes > 4) throw UsageError("train: --refine must be 0..4");
   o.scan_gates = a.get_int("scan-gates", o.scan_gates);
@@ -176,50 +187,29 @@ void check_out_folder(const std::string& out) {
 }  // namespace
 
 int cmd_train(const Argv& argv) {
-  const Args a(argv,
-               {"dataset",
-                "negatives",
-                "out",
-                "limit",
-                "stages",
-                "starts",
-                "ridge",
-                "keep-faces",
-                "window-scale",
-                "seed",
-                "align-window",
-                "augment",
-                "local-stages",
-                "skip-fold",
-                "patch",
-                "cell",
-                "synthetic",
-                "mouth-patch",
-                "mouth-scale",
-                "tree-levels",
-                "trees",
-                "tree-depth",
-                "tree-pool",
-                "tree-starts",
-                "tree-oversampling",
-                "tree-nu",
-                "tree-splits",
-                "threads",
-                "face-parts",
-                "open-shape",
-                "refit-open",
-                "scan-gates",
-                "gate-keep",
-                "opening",
-                "refit-gates",
-                "refine",
-                "opening-patch",
-                "opening-scale",
-                "opening-ridge",
-                "lip-levels",
-                "lip-trees",
-                "lip-oversampling",
-                "lip-scale"},
+  const Args a(argv, {"dataset",       "negatives",
+                      "out",           "limit",
+                      "stages",        "starts",
+                      "ridge",         "keep-faces",
+                      "window-scale",  "seed",
+                      "align-window",  "augment",
+                      "spoon",         "local-stages",
+                      "skip-fold",     "patch",
+                      "cell",          "synthetic",
+                      "mouth-patch",   "mouth-scale",
+                      "tree-levels",   "trees",
+                      "tree-depth",    "tree-pool",
+                      "tree-starts",   "tree-oversampling",
+                      "tree-nu",       "tree-splits",
+                      "threads",       "face-parts",
+                      "open-shape",    "refit-open",
+                      "scan-gates",    "gate-keep",
+                      "opening",       "refit-gates",
+                      "refit-face",    "refine",
+                      "opening-patch", "opening-scale",
+                      "opening-ridge", "lip-levels",
+                      "lip-trees",     "lip-oversampling",
+                      "lip-scale"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;

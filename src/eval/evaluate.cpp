@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mealassist/common/error.hpp"
+#include "mealassist/eval/spoon.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/vision/detector.hpp"
 
@@ -231,6 +232,11 @@ void evaluate_face(const FaceSample& s, const EvalOptions& opt,
     return;
   }
   describe_face(s, crop, rec);
+  if (opt.spoon && rec.landmarks) {
+    std::mt19937 rng(spoon_seed(s.id));
+    if (draw_spoon(crop, spoon_face(*rec.landmarks), rng))
+      rec.conditions.emplace_back("spoon drawn");
+  }
   run_methods(crop, methods, rec);
   fr.faces.push_back(std::move(rec));
 }

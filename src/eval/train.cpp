@@ -16,6 +16,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/landmarks.hpp"
+#include "mealassist/eval/spoon.hpp"
 #include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
@@ -820,6 +821,12 @@ void add_augmented_copies(const TrainOptions& opt, std::mt19937& rng, std::vecto
       cv::split(a.bgr, ch);
       for (auto& c : ch) c.convertTo(c, -1, gain * (1.0 + 0.1 * U1(rng)), 0.0);
       cv::merge(ch, a.bgr);
+      if (opt.spoon > 0 && (U1(rng) + 1.0) / 2.0 < opt.spoon) {
+        std::array<cv::Point2f, 68> px;
+        for (std::size_t q = 0; q < 68; ++q)
+          px[q] = {static_cast<float>(a.truth[q].x - 0.5), static_cast<float>(a.truth[q].y - 0.5)};
+        draw_spoon(a.bgr, spoon_face(px), rng);
+      }
       a.open = src.open;
       a.ratio = src.ratio;  // a turn keeps the lips' proportions
       samples.push_back(std::move(a));
@@ -1203,6 +1210,17 @@ AlignModel train_alignment(const TrainOptions& opt, TrainSummary& sum,
 
   if (refit) {
     align_starts_with(opt, std::move(*refit), samples, starts, m, sum, log);
+    if (opt.refit_face) {
+      // The face score reads each start after the global stages and the trees, as in a full
+      // training.
+      vision::AlignScratch scratch;
+      scratch.reserve(m);
+      for (std::size_t j = 0; j < starts.size(); ++j)
+        if (!vision::align(view_of(samples[starts[j].sample].bgr), m, starts[j].window, scratch,
+                           global_shapes[j]))
+          global_shapes[j] = vision::place_mean_shape(m, starts[j].window);
+      train_face_score(opt, samples, starts, global_shapes, det, rng, m, sum, log);
+    }
   } else {
     train_cascade(opt, samples, starts, global_shapes, m, sum, log);
     train_face_score(opt, samples, starts, global_shapes, det, rng, m, sum, log);

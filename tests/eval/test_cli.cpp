@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "common/run_cli.hpp"
 
@@ -77,6 +78,57 @@ TEST(EvaluateCli, AnUnwritableReportFolderFailsBeforeTheRun) {
   EXPECT_NE(r.all.find("cannot write the report folder '/proc/mealassist_no_such_dir'"),
             std::string::npos)
       << r.all;
+}
+
+// --spoon: a spoon is drawn on every face with points, the same in every run; the report and
+// the per-face file name the condition, and the detector sees the spoon.
+TEST(EvaluateCli, SpoonDrawsOnEveryFaceWithPointsTheSameEveryRun) {
+  const fs::path lfpw = fs::path(MEALASSIST_SHARED_DATA) / "lfpw_300w_sample_superviseddescent";
+  if (!fs::exists(lfpw)) GTEST_SKIP() << "shared data absent: " << lfpw;
+  const fs::path base = fs::temp_directory_path() / "mealassist_eval_cli_spoon";
+  fs::remove_all(base);
+  auto csv_of = [&](const std::string& name, const std::string& extra) {
+    const fs::path out = base / name;
+    const Result r = run("--dataset " + lfpw.string() +
+                         " --limit 3 --no-face-free --no-peers --preset default --gallery 0 " +
+                         extra + " --report " + out.string());
+    EXPECT_EQ(r.exit_code, 0) << r.all;
+    EXPECT_NE(slurp(out / "report.md").find(extra.empty() ? "faces" : "| spoon drawn "),
+              std::string::npos);
+    return slurp(out / "faces_lfpw_300w_sample_superviseddescent.csv");
+  };
+  const std::string plain = csv_of("plain", ""), a = csv_of("a", "--spoon"),
+                    b = csv_of("b", "--spoon");
+  fs::remove_all(base);
+  auto count = [](const std::string& s, const std::string& what) {
+    std::size_t n = 0;
+    for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_EQ(count(a, "spoon drawn"), 3u) << a;
+  EXPECT_EQ(count(plain, "spoon drawn"), 0u) << plain;
+  // The same spoons: the same detections, timings aside (column default_ms).
+  auto without_times = [](const std::string& csv) {
+    std::istringstream in(csv);
+    std::string line, out, header;
+    std::getline(in, header);
+    std::size_t ms_col = 0, k = 0;
+    for (std::size_t at = 0; at != std::string::npos; at = header.find(',', at + 1), ++k)
+      if (header.compare(at == 0 ? 0 : at + 1, 10, "default_ms") == 0) ms_col = k;
+    EXPECT_GT(ms_col, 0u) << header;
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::string cell;
+      std::istringstream ls(line);
+      while (std::getline(ls, cell, ',')) cells.push_back(cell);
+      if (cells.size() > ms_col) cells[ms_col].clear();
+      for (const auto& c : cells) out += c + ",";
+      out += "\n";
+    }
+    return out;
+  };
+  EXPECT_EQ(without_times(a), without_times(b));
+  EXPECT_NE(without_times(a), without_times(plain));  // the detector saw the spoon
 }
 
 TEST(EvaluateCli, WritesTheReportForASmallRealRun) {

@@ -55,6 +55,11 @@ TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --scan-gates -1", "--scan-gates"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --gate-keep 0", "--gate-keep"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --gate-keep 1.01", "--gate-keep"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --spoon 1.5", "--spoon"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --spoon -0.1", "--spoon"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --refit-face 1", "--refit-face"},
+      {"--dataset /tmp --out " + kOut + " --refit-open /etc/hostname --refit-face 1",
+       "--negatives"},
   };
   for (const Case& c : cases) {
     const CliResult r = train(c.args);

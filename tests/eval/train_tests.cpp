@@ -503,4 +503,54 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
   }
 }
 
+// Refitting the face score too, with spoons drawn on the augmented copies: the stages and the
+// 68-point trees stay, the face score is trained again (on faces with a spoon among them), and
+// the spoons change what the lip trees learn.
+TEST(TrainAlignment, RefitFaceWithSpoonsRetrainsTheFaceScoreAndKeepsTheTrees) {
+  TrainOptions o;
+  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.synthetic = 20;
+  o.stages = 2;
+  o.tree_levels = 2;
+  o.trees = 10;
+  o.tree_depth = 2;
+  o.tree_oversampling = 2;
+  o.face_parts = false;
+  TrainSummary sum;
+  const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
+  const fs::path file =
+      fs::temp_directory_path() / ("mealassist_refit_face_" + std::to_string(::getpid()) + ".bin");
+  eval::write_align_model(base, file);
+  TrainOptions r = o;
+  r.refit_open = file;
+  r.refit_gates = false;
+  r.lip_levels = 2;
+  r.lip_trees = 10;
+  r.lip_oversampling = 2;
+  r.augment = 1;
+  TrainSummary plain_sum, spoon_sum;
+  const vision::AlignModel plain = eval::train_alignment(r, plain_sum, quiet);
+  r.spoon = 1.0;
+  r.refit_face = true;
+  const vision::AlignModel m = eval::train_alignment(r, spoon_sum, quiet);
+  fs::remove(file);
+  EXPECT_EQ(plain_sum.face_pos, 0);  // without refit_face the face score is the model's
+  EXPECT_EQ(plain.face.w, base.face.w);
+  EXPECT_GT(spoon_sum.face_pos, 20);
+  EXPECT_GT(spoon_sum.face_neg, 20);
+  EXPECT_NE(m.face.w, base.face.w);
+  EXPECT_TRUE(std::isfinite(m.face_threshold));
+  EXPECT_GT(spoon_sum.face_pos_pass, 0.9);  // about keep_faces of the aligned faces pass
+  ASSERT_EQ(m.stages.size(), base.stages.size());
+  for (std::size_t k = 0; k < m.stages.size(); ++k) EXPECT_EQ(m.stages[k].w, base.stages[k].w);
+  ASSERT_EQ(m.ert.size(), base.ert.size());
+  for (std::size_t l = 0; l < m.ert.size(); ++l) EXPECT_EQ(m.ert[l].leaves, base.ert[l].leaves);
+  ASSERT_EQ(m.lips.size(), plain.lips.size());
+  bool lips_differ = false;
+  for (std::size_t l = 0; l < m.lips.size(); ++l)
+    lips_differ = lips_differ || m.lips[l].leaves != plain.lips[l].leaves;
+  EXPECT_TRUE(lips_differ);
+  EXPECT_NO_THROW(m.check());
+}
+
 }  // namespace

@@ -21,6 +21,9 @@ struct EvalOptions {
   int limit = 0;  ///< at most this many faces per folder (0 = all), taken evenly across the folder
   int fold = -1, folds = 0;  ///< with folds >= 2: only the faces of fold `fold` (fold_of)
   std::vector<std::filesystem::path> face_free;  ///< photos with no human face
+  /// Draw a spoon and its arm (spoon.hpp) on every crop of a face with 68 points, seeded by the
+  /// face's id; those faces get the condition "spoon drawn".
+  bool spoon = false;
 };
 
 /// One face, one crop, every method.

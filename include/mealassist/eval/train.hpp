@@ -42,6 +42,10 @@ struct TrainOptions {
   /// folders lack.
   int augment = 2;
   double max_roll_deg = 30.0;
+  /// The share (0..1) of those copies that also get a spoon and its arm drawn across the lower
+  /// face (spoon.hpp), their points and opening unchanged: lips and opening learnt with the
+  /// spoon in view. 0 draws no random number for it (the copies are those without it).
+  double spoon = 0.0;
   /// Drawn faces (io/synthetic_face.hpp) added to the training crops, with random size, roll,
   /// pitch, opening, lighting, skin colour, hair and background; their 68 points are the
   /// mean shape fitted (similarity) to the drawn eyes, nostrils and mouth with its lips opened
@@ -84,6 +88,10 @@ struct TrainOptions {
   int refine_passes = vision::DetectorConfig::defaults().align_refine_passes;
   /// With refit_open: train the scan gates again too (false: the model's gates are kept).
   bool refit_gates = true;
+  /// With refit_open: train the face score and its threshold again too, on the crops as they
+  /// now are (with `spoon`, faces with a spoon drawn among them), aligned by the model's stages
+  /// and trees; false keeps the model's face score.
+  bool refit_face = false;
   /// Train this many scan gates (0..8; AlignModel::scan_gate; at most the global stages) on the
   /// training crops' own scan windows (and the face-free photos' when given); each one's
   /// threshold lets gate_keep of the crops that still have a good scan window keep their best.
