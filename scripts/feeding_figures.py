@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Runs every built-in scene with `build/mealassist run --fast` and prints the tables of
 docs/feeding.md (bites, tip errors against the scene's true mouth, reaction times, safety
-outcomes, the measured opening against the drawn one, per-stage times, memory). Usage: scripts/feeding_figures.py [OUT_DIR]"""
+outcomes, the measured opening against the drawn one, how each view's face was found,
+per-stage times, memory). Usage: scripts/feeding_figures.py [OUT_DIR]"""
 import json
 import os
 import subprocess
@@ -58,6 +59,26 @@ for n in names:
         continue
     a = sorted(abs(x) for x in errs)
     print(f"| {n} | {len(errs)} | {a[len(a) // 2]:.3f} | {a[int(0.9 * len(a))]:.3f} | {sum(errs) / len(errs):+.3f} |")
+
+# How each view's face was found: tracked from the previous frame (kept on the looser tracking
+# bar among them) or searched afresh, over the pairs the truth shows the face in.
+print()
+print("| scene | pairs | left: face found / tracked / kept on the tracking bar | right: the same |")
+print("|---|---|---|---|")
+for n in names:
+    pairs, counts = 0, [[0, 0, 0], [0, 0, 0]]
+    for line in (out / n / "events.jsonl").read_text().splitlines():
+        e = json.loads(line)
+        if e.get("type") != "frame" or not e.get("truth", {}).get("visible") or "views" not in e:
+            continue
+        pairs += 1
+        for v, d in enumerate(e["views"]):
+            counts[v][0] += d["face"]
+            counts[v][1] += d["tracked"]
+            counts[v][2] += d["kept_weak"]
+    if pairs:
+        cells = [" / ".join(str(c) for c in counts[v]) for v in (0, 1)]
+        print(f"| {n} | {pairs} | {cells[0]} | {cells[1]} |")
 
 m = summaries["meal"]
 st = m["stage_times"]

@@ -230,6 +230,17 @@ stereo::StereoCalibration load_calibration(const RunConfig& c, cv::Size size) {
   return calib;
 }
 
+// One view's detection in a frame record: the face found, how (tracked from the previous
+// frame, or kept on the looser tracking bar), its face score and its own opening (-1 unknown).
+json view_record(const vision::DetectionResult& r) {
+  auto finite_or = [](double v, double unknown) { return std::isfinite(v) ? v : unknown; };
+  return {{"face", r.shape_found},
+          {"tracked", r.tracked},
+          {"kept_weak", r.kept_weak},
+          {"score", finite_or(r.face_score, -99.0)},
+          {"opening", finite_or(r.opening, -1.0)}};
+}
+
 }  // namespace
 
 // ---- the run ----
@@ -1039,6 +1050,7 @@ void FeedingRun::handle_frame(io::StereoFrame& f, double t) {
       {"epipolar_px", po.epipolar_px},
       {"match", po.match_score},
       {"mouth_px", {fl.mouth.x, fl.mouth.y, fr.mouth.x, fr.mouth.y}},
+      {"views", {view_record(dl), view_record(dr)}},
       {"state", std::string(control::to_string(controller_->state()))},
       {"ms", st.total_ms}};
   if (f.has_truth) {  // the scene's truth beside what perception made of it (never fed back)

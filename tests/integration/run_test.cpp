@@ -2,6 +2,7 @@
 // checked here are the ones the run's --summary gives a user.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -101,6 +102,36 @@ TEST_F(Run, NothingEntersTheMouthUnlessItWasOpen) {
     }
   }
   EXPECT_GE(entries, 3);
+}
+
+// Every frame record names each view's detection: the face found, tracked or kept on the
+// tracking bar, its score and its own opening; a still face is tracked in both views.
+TEST_F(Run, EveryFrameRecordNamesEachViewsDetection) {
+  run_scene("mouth_closes");
+  int frames = 0;
+  std::array<int, 2> tracked{}, faces{};
+  for (const json& e : events()) {
+    if (e["type"] != "frame") continue;
+    ++frames;
+    ASSERT_TRUE(e.contains("views")) << e.dump();
+    ASSERT_EQ(e["views"].size(), 2u) << e.dump();
+    for (std::size_t v = 0; v < 2; ++v) {
+      const json& d = e["views"][v];
+      const bool face = d["face"].get<bool>();
+      faces[v] += face;
+      tracked[v] += d["tracked"].get<bool>();
+      if (!face) EXPECT_FALSE(d["tracked"].get<bool>()) << e.dump();
+      if (d["kept_weak"].get<bool>()) EXPECT_TRUE(d["tracked"].get<bool>()) << e.dump();
+      const double opening = d["opening"].get<double>();
+      EXPECT_TRUE(opening == -1.0 || (opening >= 0.0 && opening < 2.0)) << e.dump();
+      if (e["verdict"] == "ok") EXPECT_TRUE(face) << e.dump();
+    }
+  }
+  ASSERT_GT(frames, 100);
+  for (std::size_t v = 0; v < 2; ++v) {
+    EXPECT_GT(faces[v], frames * 9 / 10) << v;
+    EXPECT_GT(tracked[v], frames / 10) << v;
+  }
 }
 
 struct FaultCase {
