@@ -120,11 +120,11 @@ TEST_F(Run, EveryFrameRecordNamesEachViewsDetection) {
       const bool face = d["face"].get<bool>();
       faces[v] += face;
       tracked[v] += d["tracked"].get<bool>();
-      if (!face) EXPECT_FALSE(d["tracked"].get<bool>()) << e.dump();
-      if (d["kept_weak"].get<bool>()) EXPECT_TRUE(d["tracked"].get<bool>()) << e.dump();
+      EXPECT_TRUE(face || !d["tracked"].get<bool>()) << e.dump();
+      EXPECT_TRUE(d["tracked"].get<bool>() || !d["kept_weak"].get<bool>()) << e.dump();
       const double opening = d["opening"].get<double>();
       EXPECT_TRUE(opening == -1.0 || (opening >= 0.0 && opening < 2.0)) << e.dump();
-      if (e["verdict"] == "ok") EXPECT_TRUE(face) << e.dump();
+      EXPECT_TRUE(face || e["verdict"] != "ok") << e.dump();
     }
   }
   ASSERT_GT(frames, 100);
