@@ -282,6 +282,20 @@ std::string small_real_run(TrainOptions& o) {
   return "";
 }
 
+/// small_real_run with small 68-point trees (2 levels of 10 trees of depth 2) and a face score
+/// without parts: a base model for the refit tests, trained in seconds.
+std::string small_tree_run(TrainOptions& o) {
+  if (std::string absent = small_real_run(o); !absent.empty()) return absent;
+  o.synthetic = 20;
+  o.stages = 2;
+  o.tree_levels = 2;
+  o.trees = 10;
+  o.tree_depth = 2;
+  o.tree_oversampling = 2;
+  o.face_parts = false;
+  return "";
+}
+
 // A small real run: 40 faces of the mouth-open set (mirrored), three OpenCV sample photos as
 // face-free images. Checks what training promises, not how good the model is.
 TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingModel) {
@@ -420,15 +434,8 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
 // Refitting the open score: the model's stages, trees and face score stay as they were; the
 // open score is trained again, here with the lip points' shape added.
 TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
-  TrainOptions o;
-  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
-  o.synthetic = 20;
-  o.stages = 2;
-  o.tree_levels = 2;  // small trees: that they are kept is checked too
-  o.trees = 10;
-  o.tree_depth = 2;
-  o.tree_oversampling = 2;
-  o.face_parts = false;
+  TrainOptions o;  // small trees: that they are kept is checked too
+  if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
   o.open_shape = false;
   TrainSummary sum;
   const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
@@ -508,14 +515,7 @@ TEST(TrainAlignment, RefitOpenKeepsTheModelAndRetrainsOnlyTheOpenScore) {
 // the spoons change what the lip trees learn.
 TEST(TrainAlignment, RefitFaceWithSpoonsRetrainsTheFaceScoreAndKeepsTheTrees) {
   TrainOptions o;
-  if (const std::string absent = small_real_run(o); !absent.empty()) GTEST_SKIP() << absent;
-  o.synthetic = 20;
-  o.stages = 2;
-  o.tree_levels = 2;
-  o.trees = 10;
-  o.tree_depth = 2;
-  o.tree_oversampling = 2;
-  o.face_parts = false;
+  if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
   TrainSummary sum;
   const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
   const fs::path file =
