@@ -44,17 +44,22 @@ for n, s in summaries.items():
     rng = lambda v: "-" if not v else f"{min(v):.0f}..{max(v):.0f}"
     print(f"| {n} | {s['bites_completed']} | {fmt(so)} | {fmt(en)} | {rng(op)} | {rng(cl)} | {first} | {s['final_state']} |")
 
+# Each scene's frame records where the truth shows the face (read once for the tables below).
+shown = {}
+for n in names:
+    shown[n] = []
+    for line in (out / n / "events.jsonl").read_text().splitlines():
+        e = json.loads(line)
+        if e.get("type") == "frame" and e.get("truth", {}).get("visible"):
+            shown[n].append(e)
+
 # The opening the controller reads against the drawn mouth's, over the pairs with a measured
 # opening while the truth shows the face.
 print()
 print("| scene | pairs | opening error median | p90 | mean (measured - drawn) |")
 print("|---|---|---|---|---|")
 for n in names:
-    errs = []
-    for line in (out / n / "events.jsonl").read_text().splitlines():
-        e = json.loads(line)
-        if e.get("type") == "frame" and e.get("opening", -1) >= 0 and e.get("truth", {}).get("visible"):
-            errs.append(e["opening"] - e["truth"]["opening"])
+    errs = [e["opening"] - e["truth"]["opening"] for e in shown[n] if e.get("opening", -1) >= 0]
     if not errs:
         continue
     a = sorted(abs(x) for x in errs)
@@ -67,9 +72,8 @@ print("| scene | pairs | left: face found / tracked / kept on the tracking bar |
 print("|---|---|---|---|")
 for n in names:
     pairs, counts = 0, [[0, 0, 0], [0, 0, 0]]
-    for line in (out / n / "events.jsonl").read_text().splitlines():
-        e = json.loads(line)
-        if e.get("type") != "frame" or not e.get("truth", {}).get("visible") or "views" not in e:
+    for e in shown[n]:
+        if "views" not in e:
             continue
         pairs += 1
         for v, d in enumerate(e["views"]):

@@ -821,12 +821,8 @@ void add_augmented_copies(const TrainOptions& opt, std::mt19937& rng, std::vecto
       cv::split(a.bgr, ch);
       for (auto& c : ch) c.convertTo(c, -1, gain * (1.0 + 0.1 * U1(rng)), 0.0);
       cv::merge(ch, a.bgr);
-      if (opt.spoon > 0 && (U1(rng) + 1.0) / 2.0 < opt.spoon) {
-        std::array<cv::Point2f, 68> px;
-        for (std::size_t q = 0; q < 68; ++q)
-          px[q] = {static_cast<float>(a.truth[q].x - 0.5), static_cast<float>(a.truth[q].y - 0.5)};
-        draw_spoon(a.bgr, spoon_face(px), rng);
-      }
+      if (opt.spoon > 0 && (U1(rng) + 1.0) / 2.0 < opt.spoon)
+        draw_spoon(a.bgr, spoon_face(vision::to_image_frame(a.truth)), rng);
       a.open = src.open;
       a.ratio = src.ratio;  // a turn keeps the lips' proportions
       samples.push_back(std::move(a));

@@ -26,6 +26,29 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
+// The fields of one row of a per-face CSV, quotes honoured (the conditions are quoted).
+std::vector<std::string> csv_fields(const std::string& row) {
+  std::vector<std::string> f(1);
+  bool quoted = false;
+  for (char ch : row) {
+    if (ch == '"')
+      quoted = !quoted;
+    else if (ch == ',' && !quoted)
+      f.emplace_back();
+    else
+      f.back() += ch;
+  }
+  return f;
+}
+
+// The index of column `name` in a CSV header row, -1 when it has none.
+int csv_column(const std::string& header, const std::string& name) {
+  const std::vector<std::string> f = csv_fields(header);
+  for (std::size_t k = 0; k < f.size(); ++k)
+    if (f[k] == name) return static_cast<int>(k);
+  return -1;
+}
+
 }  // namespace
 
 TEST(EvaluateCli, UsageErrorsExitTwo) {
@@ -112,16 +135,12 @@ TEST(EvaluateCli, SpoonDrawsOnEveryFaceWithPointsTheSameEveryRun) {
     std::istringstream in(csv);
     std::string line, out, header;
     std::getline(in, header);
-    std::size_t ms_col = 0, k = 0;
-    for (std::size_t at = 0; at != std::string::npos; at = header.find(',', at + 1), ++k)
-      if (header.compare(at == 0 ? 0 : at + 1, 10, "default_ms") == 0) ms_col = k;
-    EXPECT_GT(ms_col, 0u) << header;
+    const int ms_col = csv_column(header, "default_ms");
+    EXPECT_GT(ms_col, 0) << header;
     while (std::getline(in, line)) {
-      std::vector<std::string> cells;
-      std::string cell;
-      std::istringstream ls(line);
-      while (std::getline(ls, cell, ',')) cells.push_back(cell);
-      if (cells.size() > ms_col) cells[ms_col].clear();
+      std::vector<std::string> cells = csv_fields(line);
+      if (ms_col >= 0 && cells.size() > static_cast<std::size_t>(ms_col))
+        cells[static_cast<std::size_t>(ms_col)].clear();
       for (const auto& c : cells) out += c + ",";
       out += "\n";
     }
@@ -207,31 +226,17 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
     std::istringstream csv(slurp(out / "faces_lfpw_300w_sample_superviseddescent.csv"));
     std::string header, row;
     ASSERT_TRUE(std::getline(csv, header));
-    auto column = [&](const std::string& name) {
-      std::istringstream h(header);
-      std::string c;
-      for (int k = 0; std::getline(h, c, ','); ++k)
-        if (c == name) return k;
-      return -1;
-    };
-    const int found = column("default_found"), opening = column("default_opening"),
-              score = column("default_open_score"), truth = column("truth_opening");
+    const int found = csv_column(header, "default_found"),
+              opening = csv_column(header, "default_opening"),
+              score = csv_column(header, "default_open_score"),
+              truth = csv_column(header, "truth_opening");
     ASSERT_GE(found, 0) << header;
     ASSERT_GE(opening, 0) << header;
     ASSERT_GE(score, 0) << header;
     ASSERT_GE(truth, 0) << header;
     int rows = 0, measured = 0;
     while (std::getline(csv, row)) {
-      std::vector<std::string> f(1);  // the fields, quotes honoured
-      bool quoted = false;
-      for (char ch : row) {
-        if (ch == '"')
-          quoted = !quoted;
-        else if (ch == ',' && !quoted)
-          f.emplace_back();
-        else
-          f.back() += ch;
-      }
+      const std::vector<std::string> f = csv_fields(row);
       ++rows;
       ASSERT_GT(f.size(), static_cast<std::size_t>(truth)) << row;
       const double t = std::stod(f[static_cast<std::size_t>(truth)]);

@@ -5,10 +5,13 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <random>
 #include <string>
+
+#include "mealassist/vision/landmarks68.hpp"
 
 namespace mealassist::eval {
 
@@ -29,17 +32,23 @@ struct SpoonFace {
 /// is not finite. Returns whether it drew.
 bool draw_spoon(cv::Mat& bgr, const SpoonFace& face, std::mt19937& rng);
 
-/// SpoonFace from 68 points (300-W order) of type P (x, y members).
+/// SpoonFace from 68 points (300-W order, vision/landmarks68.hpp) of type P (x, y members).
 template <class P>
 SpoonFace spoon_face(const std::array<P, 68>& p) {
+  namespace lm = vision::lm;
+  auto mean = [&](std::size_t first, std::size_t last) {
+    double x = 0, y = 0;
+    for (std::size_t k = first; k <= last; ++k) x += p[k].x, y += p[k].y;
+    const double n = static_cast<double>(last - first + 1);
+    return cv::Point2f(static_cast<float>(x / n), static_cast<float>(y / n));
+  };
   SpoonFace f;
-  f.mouth_left = {static_cast<float>(p[48].x), static_cast<float>(p[48].y)};
-  f.mouth_right = {static_cast<float>(p[54].x), static_cast<float>(p[54].y)};
-  double mx = 0, my = 0, ex = 0, ey = 0;
-  for (int k = 48; k < 68; ++k) mx += p[k].x / 20.0, my += p[k].y / 20.0;
-  for (int k = 36; k < 48; ++k) ex += p[k].x / 12.0, ey += p[k].y / 12.0;
-  f.mouth_centre = {static_cast<float>(mx), static_cast<float>(my)};
-  f.eyes_centre = {static_cast<float>(ex), static_cast<float>(ey)};
+  f.mouth_left = {static_cast<float>(p[lm::kMouthCornerLeft].x),
+                  static_cast<float>(p[lm::kMouthCornerLeft].y)};
+  f.mouth_right = {static_cast<float>(p[lm::kMouthCornerRight].x),
+                   static_cast<float>(p[lm::kMouthCornerRight].y)};
+  f.mouth_centre = mean(lm::kMouthFirst, lm::kMouthLast);
+  f.eyes_centre = mean(lm::kEyeLeftFirst, lm::kEyeRightLast);
   return f;
 }
 
