@@ -699,7 +699,8 @@ void FeedingRun::apply_output(const control::Output& out, double t) {
          {"id", out.goal.id},
          {"tip", {out.goal.tip_mm.x_mm, out.goal.tip_mm.y_mm}},
          {"refused", s.refused},
-         {"refusal", arm::to_string(s.refusal)}});
+         {"refusal", arm::to_string(s.refusal)},
+         {"stop_first", s.stop_first}});
     if (out.goal.kind == control::MotionKind::standoff) aim_truth_ = true_mouth_arm();
   }
 }

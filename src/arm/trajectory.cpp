@@ -162,6 +162,61 @@ QuinticBounds bounds_of(const Quintic& c) {
 
 constexpr double kRateTolerance = 1e-9;  // relative slack on velocity / acceleration limits
 constexpr double kMaxReplanSeconds = 60.0;
+// quintic_fit's answer for a quintic whose speed or acceleration is over the limits (the
+// planners then try a longer duration; it is never reported).
+constexpr Refusal kTooFast = Refusal::state_over_limit;
+
+// Whether joint i's quintic c over a duration T keeps within its velocity and acceleration
+// limits (else kTooFast) and sweeps, overshoot included, only angles inside the joint limits
+// and the safe counts (else joint_limit / outside_safe_counts). Counts are monotonic in the
+// angle, so the two extremes decide.
+Refusal quintic_fit(const ArmConfig& cfg, const MotionLimits& limits, int i, double T,
+                    const Quintic& c) {
+  const auto j = static_cast<std::size_t>(i);
+  const QuinticBounds qb = bounds_of(c);
+  if (qb.max_d1 / T > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
+      qb.max_d2 / (T * T) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
+    return kTooFast;
+  }
+  if (qb.min_q < cfg.joint_limits[j].min_rad || qb.max_q > cfg.joint_limits[j].max_rad) {
+    return Refusal::joint_limit;
+  }
+  const int c1 = counts_rounded(cfg.servos[j], qb.min_q);
+  const int c2 = counts_rounded(cfg.servos[j], qb.max_q);
+  if (std::min(c1, c2) < cfg.safe_counts.min_counts ||
+      std::max(c1, c2) > cfg.safe_counts.max_counts) {
+    return Refusal::outside_safe_counts;
+  }
+  return Refusal::none;
+}
+
+// A moving start state's checks: its pose passes arm.check, its rates are finite and within
+// the limits (state_over_limit names the joint).
+JointPlan check_moving_start(const Arm& arm, const JointState& start, const MotionLimits& limits) {
+  JointPlan plan;
+  const JointTarget a = arm.check(start.angles);
+  if (!a.ok()) {
+    plan.reason = a.reason;
+    plan.joint = a.joint;
+    return plan;
+  }
+  for (int i = 0; i < kJointCount; ++i) {
+    const auto j = static_cast<std::size_t>(i);
+    const double v = start.velocity_rad_s[j], acc = start.acceleration_rad_s2[j];
+    if (!std::isfinite(v) || !std::isfinite(acc)) {
+      plan.reason = Refusal::non_finite;
+      plan.joint = i + 1;
+      return plan;
+    }
+    if (std::fabs(v) > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
+        std::fabs(acc) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
+      plan.reason = Refusal::state_over_limit;
+      plan.joint = i + 1;
+      return plan;
+    }
+  }
+  return plan;
+}
 
 constexpr double kMinSinTheta2 = 1e-3;
 constexpr double kLineMargin = 1.05;
@@ -223,6 +278,47 @@ struct JointTrajectoryBuilder {
     return t;
   }
 };
+
+namespace {
+// The quintics from a moving start to rest at goal_of(joint, T): the first duration of whole
+// ticks, from `first` up to 60 s, for which every joint fits (quintic_fit); else the first
+// range refusal seen, with its joint.
+template <typename GoalOf>
+JointPlan plan_quintic(const Arm& arm, const JointState& start, const MotionLimits& limits,
+                       int first, GoalOf goal_of) {
+  const ArmConfig& cfg = arm.config();
+  const int last = std::max(first, static_cast<int>(std::ceil(kMaxReplanSeconds * limits.rate_hz)));
+  JointPlan plan;
+  plan.reason = Refusal::joint_limit;
+  bool blocked_seen = false;
+  for (int n = first; n <= last; ++n) {
+    const double T = static_cast<double>(n) / limits.rate_hz;
+    JointAngles goal;
+    bool ok = true;
+    for (int i = 0; i < kJointCount && ok; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      goal[i] = goal_of(i, T);
+      const Refusal r = quintic_fit(cfg, limits, i, T,
+                                    quintic_to_rest(start.angles[i], start.velocity_rad_s[j],
+                                                    start.acceleration_rad_s2[j], goal[i], T));
+      ok = r == Refusal::none;
+      if (!ok && r != kTooFast && !blocked_seen) {
+        plan.reason = r;
+        plan.joint = i + 1;
+        blocked_seen = true;
+      }
+    }
+    if (ok) {
+      plan.reason = Refusal::none;
+      plan.joint = 0;
+      plan.trajectory =
+          JointTrajectoryBuilder::make_quintic(start, goal, T, limits.rate_hz, n, cfg.servos);
+      return plan;
+    }
+  }
+  return plan;
+}
+}  // namespace
 
 void validate(const MotionLimits& limits) {
   for (int i = 0; i < kJointCount; ++i) {
@@ -288,27 +384,9 @@ JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAn
     at_rest = at_rest && start.velocity_rad_s[j] == 0.0 && start.acceleration_rad_s2[j] == 0.0;
   }
   if (at_rest) return plan_joint_move(arm, start.angles, goal, limits);
-  JointPlan plan;
-  const JointTarget a = arm.check(start.angles);
-  if (!a.ok()) {
-    plan.reason = a.reason;
-    plan.joint = a.joint;
+  JointPlan plan = check_moving_start(arm, start, limits);
+  if (!plan.ok()) {
     return plan;
-  }
-  for (int i = 0; i < kJointCount; ++i) {
-    const auto j = static_cast<std::size_t>(i);
-    const double v = start.velocity_rad_s[j], acc = start.acceleration_rad_s2[j];
-    if (!std::isfinite(v) || !std::isfinite(acc)) {
-      plan.reason = Refusal::non_finite;
-      plan.joint = i + 1;
-      return plan;
-    }
-    if (std::fabs(v) > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
-        std::fabs(acc) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
-      plan.reason = Refusal::state_over_limit;
-      plan.joint = i + 1;
-      return plan;
-    }
   }
   const JointTarget b = arm.check(goal);
   if (!b.ok()) {
@@ -317,56 +395,24 @@ JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAn
     plan.at_goal = true;
     return plan;
   }
-  const ArmConfig& cfg = arm.config();
   const int first =
       std::max(1, static_cast<int>(std::ceil(limits.min_duration_s * limits.rate_hz - 1e-9)));
-  const int last = std::max(first, static_cast<int>(std::ceil(kMaxReplanSeconds * limits.rate_hz)));
-  Refusal blocked = Refusal::joint_limit;
-  int blocked_joint = 0;
-  bool blocked_seen = false;
-  for (int n = first; n <= last; ++n) {
-    const double T = static_cast<double>(n) / limits.rate_hz;
-    bool ok = true;
-    for (int i = 0; i < kJointCount && ok; ++i) {
-      const auto j = static_cast<std::size_t>(i);
-      const QuinticBounds qb = bounds_of(quintic_to_rest(start.angles[i], start.velocity_rad_s[j],
-                                                         start.acceleration_rad_s2[j], goal[i], T));
-      if (qb.max_d1 / T > limits.max_velocity_rad_s[j] * (1 + kRateTolerance) ||
-          qb.max_d2 / (T * T) > limits.max_acceleration_rad_s2[j] * (1 + kRateTolerance)) {
-        ok = false;
-        break;
-      }
-      // The whole swept range, overshoot included, must be inside the limits and the counts
-      // (counts are monotonic in the angle, so the two extremes decide).
-      Refusal r = Refusal::none;
-      if (qb.min_q < cfg.joint_limits[j].min_rad || qb.max_q > cfg.joint_limits[j].max_rad) {
-        r = Refusal::joint_limit;
-      } else {
-        const int c1 = counts_rounded(cfg.servos[j], qb.min_q);
-        const int c2 = counts_rounded(cfg.servos[j], qb.max_q);
-        if (std::min(c1, c2) < cfg.safe_counts.min_counts ||
-            std::max(c1, c2) > cfg.safe_counts.max_counts) {
-          r = Refusal::outside_safe_counts;
-        }
-      }
-      if (r != Refusal::none) {
-        if (!blocked_seen) {
-          blocked = r;
-          blocked_joint = i + 1;
-          blocked_seen = true;
-        }
-        ok = false;
-      }
-    }
-    if (ok) {
-      plan.trajectory =
-          JointTrajectoryBuilder::make_quintic(start, goal, T, limits.rate_hz, n, cfg.servos);
-      return plan;
-    }
+  return plan_quintic(arm, start, limits, first, [&goal](int i, double) { return goal[i]; });
+}
+
+JointPlan plan_stop(const Arm& arm, const JointState& start, const MotionLimits& limits) {
+  validate(limits);
+  JointPlan plan = check_moving_start(arm, start, limits);
+  if (!plan.ok()) {
+    return plan;
   }
-  plan.reason = blocked;
-  plan.joint = blocked_joint;
-  return plan;
+  // The goal that makes the quintic's tau^5 term vanish: a joint that starts unaccelerated
+  // slows to rest without turning back, q' = v (1 - tau)^2 (1 + 2 tau).
+  return plan_quintic(arm, start, limits, 1, [&start](int i, double T) {
+    const auto j = static_cast<std::size_t>(i);
+    return start.angles[i] + start.velocity_rad_s[j] * T / 2.0 +
+           start.acceleration_rad_s2[j] * T * T / 12.0;
+  });
 }
 
 TrajectorySample JointTrajectory::sample(double t_s) const {

@@ -60,13 +60,7 @@ MotionStatus MotionExecutor::start(const MotionGoal& goal, double t_s) {
   const arm::JointState now = state_at(t_s);
   commanded_ = now.angles;
   holding_ = false;
-  auto refuse = [&](arm::Refusal r) {
-    kind_ = Kind::idle;
-    holding_ = true;
-    status_.refused = true;
-    status_.refusal = r;
-    return status_;
-  };
+  then_move_ = false;
   switch (goal.kind) {
     case MotionKind::none:
     case MotionKind::hold:
@@ -78,16 +72,10 @@ MotionStatus MotionExecutor::start(const MotionGoal& goal, double t_s) {
       arm::JointAngles target = home_;
       if (goal.kind == MotionKind::standoff) {
         const arm::JointTarget j = arm_.solve_planar(goal.tip_mm);
-        if (!j.ok()) return refuse(j.reason);
+        if (!j.ok()) return hold_refused(j.reason);
         target = j.angles;
       }
-      const double d = distance(arm_.forward(now.angles).tip, arm_.forward(target).tip);
-      const arm::JointPlan plan =
-          plan_joint_move(arm_, now, target, limits_for(d, goal.speed_mm_s));
-      if (!plan.ok()) return refuse(plan.reason);
-      joint_ = plan.trajectory;
-      kind_ = Kind::joint;
-      break;
+      return start_joint(now, target, goal.speed_mm_s, t_s);
     }
     case MotionKind::enter:
     case MotionKind::withdraw: {
@@ -95,13 +83,68 @@ MotionStatus MotionExecutor::start(const MotionGoal& goal, double t_s) {
       const double d = distance(from, goal.tip_mm);
       const arm::LinePlan plan =
           plan_line_move(arm_, from, goal.tip_mm, limits_for(d, goal.speed_mm_s));
-      if (!plan.ok()) return refuse(plan.reason);
+      if (!plan.ok()) return hold_refused(plan.reason);
       line_ = plan.trajectory;
       kind_ = Kind::line;
       break;
     }
   }
   t0_s_ = t_s;
+  return status_;
+}
+
+const MotionStatus& MotionExecutor::hold_refused(arm::Refusal r) {
+  kind_ = Kind::idle;
+  holding_ = true;
+  then_move_ = false;
+  status_.refused = true;
+  status_.refusal = r;
+  return status_;
+}
+
+bool MotionExecutor::plan_from_rest(const arm::JointAngles& target, double speed_mm_s) {
+  const double d = distance(arm_.forward(commanded_).tip, arm_.forward(target).tip);
+  const arm::JointPlan plan = plan_joint_move(arm_, commanded_, target, limits_for(d, speed_mm_s));
+  if (!plan.ok()) {
+    hold_refused(plan.reason);
+    return false;
+  }
+  joint_ = plan.trajectory;
+  kind_ = Kind::joint;
+  return true;
+}
+
+MotionStatus MotionExecutor::start_joint(const arm::JointState& now, const arm::JointAngles& target,
+                                         double speed_mm_s, double t_s) {
+  const double d = distance(arm_.forward(now.angles).tip, arm_.forward(target).tip);
+  const arm::JointPlan plan = plan_joint_move(arm_, now, target, limits_for(d, speed_mm_s));
+  if (plan.ok()) {
+    joint_ = plan.trajectory;
+    kind_ = Kind::joint;
+    t0_s_ = t_s;
+    return status_;
+  }
+  // From a moving state a joint may be unable to reach the goal without swinging past a limit
+  // (it moves fast toward one): stop first, then go from rest. The stop is the shortest the
+  // limits allow, or the move under way when that stop would carry a joint past the move's
+  // own goal (that move was checked and ends at rest, nearer).
+  const bool range =
+      plan.reason == arm::Refusal::joint_limit || plan.reason == arm::Refusal::outside_safe_counts;
+  if (!range || plan.at_goal || kind_ != Kind::joint) return hold_refused(plan.reason);
+  const arm::JointPlan stop = plan_stop(arm_, now, config_.limits);
+  bool passes = !stop.ok();
+  for (int i = 0; i < arm::kJointCount && !passes; ++i) {
+    const double v = now.velocity_rad_s[static_cast<std::size_t>(i)];
+    passes = v * (stop.trajectory.goal()[i] - joint_.goal()[i]) > 0.0;
+  }
+  if (!passes) {
+    joint_ = stop.trajectory;
+    t0_s_ = t_s;
+  }
+  then_move_ = true;
+  then_target_ = target;
+  then_speed_mm_s_ = speed_mm_s;
+  status_.stop_first = true;
   return status_;
 }
 
@@ -113,18 +156,12 @@ MotionTick MotionExecutor::tick(double t_s) {
   const arm::TrajectorySample s = (kind_ == Kind::joint) ? joint_.sample(t) : line_.sample(t);
   const double duration = (kind_ == Kind::joint) ? joint_.duration_s() : line_.duration_s();
   if (s.reason != arm::Refusal::none) {  // never after a successful plan: hold the last command
-    kind_ = Kind::idle;
-    holding_ = true;
-    status_.refused = true;
-    status_.refusal = s.reason;
+    hold_refused(s.reason);
     return out;
   }
   const arm::JointTarget checked = arm_.check(s.angles);
   if (!checked.ok()) {
-    kind_ = Kind::idle;
-    holding_ = true;
-    status_.refused = true;
-    status_.refusal = checked.reason;
+    hold_refused(checked.reason);
     return out;
   }
   commanded_ = s.angles;
@@ -132,7 +169,12 @@ MotionTick MotionExecutor::tick(double t_s) {
   out.counts = checked.counts;
   out.angles = s.angles;
   out.moving = t < duration;
-  if (t >= duration) {
+  if (t >= duration && then_move_) {
+    // The stop has ended at rest on a checked pose: now the move from rest.
+    then_move_ = false;
+    out.moving = plan_from_rest(then_target_, then_speed_mm_s_);
+    t0_s_ = t_s;
+  } else if (t >= duration) {
     status_.arrived = true;
     kind_ = Kind::idle;
   }

@@ -143,6 +143,58 @@ TEST(Replan, RefusesWhenAJointCannotStopBeforeItsLimit) {
   check_move(arm, q.trajectory, slow, JointAngles{{1.0, 2.0, -0.5}}, m);
 }
 
+TEST(Replan, AStopSlowsEachJointToRestAsSoonAsTheLimitsAllow) {
+  const Arm arm;
+  const MotionLimits m;
+  // Unaccelerated: each joint slows monotonically, q' = v (1 - tau)^2 (1 + 2 tau), and its
+  // peak deceleration 1.5 |v| / T decides T: 1.5 * 1.5 / 11.9 = 0.189 s -> 10 ticks.
+  const JointState s{JointAngles{{1.2, 1.0, -0.6}}, {1.0, -1.5, 0.5}, {0.0, 0.0, 0.0}};
+  const JointPlan p = plan_stop(arm, s, m);
+  ASSERT_TRUE(p.ok()) << to_string(p.reason);
+  const double T = p.trajectory.duration_s();
+  EXPECT_NEAR(T, 0.2, 1e-12);
+  for (int i = 0; i < kJointCount; ++i) {
+    EXPECT_NEAR(p.trajectory.goal()[i], s.angles[i] + s.velocity_rad_s[i] * T / 2.0, 1e-12);
+  }
+  check_move(arm, p.trajectory, s, p.trajectory.goal(), m);
+  for (int k = 0; k <= 400; ++k) {
+    const TrajectorySample x = p.trajectory.sample(T * k / 400.0);
+    for (int i = 0; i < kJointCount; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      ASSERT_GE(x.velocity_rad_s[j] * s.velocity_rad_s[j], 0.0) << "joint " << i + 1 << " k " << k;
+    }
+  }
+  // Accelerated too (the state of a move being replaced): still inside every limit.
+  const JointPlan first =
+      plan_joint_move(arm, arm.power_on_pose(), arm.solve_planar({-10.0, 195.0}).angles, m);
+  ASSERT_TRUE(first.ok());
+  const JointState mid = state_of(first.trajectory.sample(0.23));
+  const JointPlan q = plan_stop(arm, mid, m);
+  ASSERT_TRUE(q.ok()) << to_string(q.reason);
+  check_move(arm, q.trajectory, mid, q.trajectory.goal(), m);
+  // At rest: stopped at once, one tick, where it is.
+  const JointState rest{JointAngles{{1.2, 1.0, -0.6}}, {}, {}};
+  const JointPlan r = plan_stop(arm, rest, m);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r.trajectory.sample_count(), 2);
+  EXPECT_EQ(r.trajectory.goal()[1], 1.0);
+}
+
+TEST(Replan, AStopIsRefusedWhenAJointCannotStopBeforeItsLimit) {
+  const Arm arm;
+  const MotionLimits m;
+  // Joint 2 at 2.0 rad heading up at 2.3 rad/s: its shortest stop, 0.75 v^2 / a = 0.33 rad,
+  // ends past the safe counts (2.06 rad).
+  const JointState s{JointAngles{{1.0, 2.0, -0.5}}, {0.0, 2.3, 0.0}, {0.0, 0.0, 0.0}};
+  const JointPlan p = plan_stop(arm, s, m);
+  EXPECT_TRUE(p.reason == Refusal::outside_safe_counts || p.reason == Refusal::joint_limit)
+      << to_string(p.reason);
+  EXPECT_EQ(p.joint, 2);
+  EXPECT_EQ(p.trajectory.sample_count(), 0);
+  const JointState over{JointAngles{{1.0, 1.0, -0.5}}, {0.0, 9.0, 0.0}, {0.0, 0.0, 0.0}};
+  EXPECT_EQ(plan_stop(arm, over, m).reason, Refusal::state_over_limit);
+}
+
 TEST(Replan, RefusesAStartStateBeyondTheLimits) {
   const Arm arm;
   const JointAngles q = arm.power_on_pose();

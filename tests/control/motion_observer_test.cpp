@@ -2,7 +2,11 @@
 // one filtered 3D mouth with a verdict).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
 
 #include "mealassist/common/error.hpp"
 #include "mealassist/control/motion.hpp"
@@ -121,6 +125,121 @@ TEST(MotionExecutor, RetractMidMoveContinuesSmoothlyHome) {
   const auto tip = ex.commanded_tip();
   EXPECT_NEAR(tip.x_mm, ma::control::MotionConfig{}.home_tip_mm.x_mm, 1e-6);
   EXPECT_NEAR(tip.y_mm, ma::control::MotionConfig{}.home_tip_mm.y_mm, 1e-6);
+}
+
+namespace {
+
+// Drives an executor from rest at `from` toward the stand-off point `to` for `ticks` command ticks,
+// then asks for home: the move from that moving state swings a joint past the safe counts, so
+// the arm stops first. Checks every later tick (sent, inside the safe counts, within the joint
+// speed limit) until home is reached, and returns the commanded poses.
+std::vector<ma::arm::JointAngles> retract_stopping_first(const ma::arm::Arm& arm,
+                                                         const ma::control::MotionConfig& mc,
+                                                         ma::arm::PlanarPointMm from,
+                                                         ma::arm::PlanarPointMm to, double speed,
+                                                         int ticks, double home_speed) {
+  MotionExecutor ex(arm, mc, arm.solve_planar(from).angles);
+  EXPECT_FALSE(ex.start({MotionKind::standoff, 1, to, speed}, 0.0).refused);
+  for (int k = 0; k <= ticks; ++k) ex.tick(0.02 * k);
+  const double t0 = 0.02 * ticks;
+  const ma::control::MotionStatus s = ex.start({MotionKind::home, 2, {}, home_speed}, t0);
+  EXPECT_FALSE(s.refused) << ma::arm::to_string(s.refusal);
+  EXPECT_TRUE(s.stop_first);
+  std::vector<ma::arm::JointAngles> poses{ex.commanded()};
+  for (int k = 1; k <= 1000 && !ex.status().arrived; ++k) {
+    const auto tick = ex.tick(t0 + 0.02 * k);
+    EXPECT_FALSE(ex.status().refused) << ma::arm::to_string(ex.status().refusal);
+    EXPECT_TRUE(tick.send);
+    for (int j = 0; j < ma::arm::kJointCount; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      EXPECT_GE(tick.counts.counts[jj], arm.config().safe_counts.min_counts);
+      EXPECT_LE(tick.counts.counts[jj], arm.config().safe_counts.max_counts);
+      EXPECT_LE(std::fabs(tick.angles[j] - poses.back()[j]),
+                0.02 * mc.limits.max_velocity_rad_s[jj] * (1 + 1e-9));
+    }
+    poses.push_back(tick.angles);
+  }
+  EXPECT_TRUE(ex.status().arrived);
+  for (int j = 0; j < ma::arm::kJointCount; ++j) EXPECT_DOUBLE_EQ(poses.back()[j], ex.home()[j]);
+  return poses;
+}
+
+}  // namespace
+
+TEST(MotionExecutor, ARetractionThatWouldSwingPastTheSafeCountsStopsFirstThenGoesHome) {
+  // Between two stand-off points, 0.56 s into the move, the joints head fast toward home's
+  // side, where joint 3 lies only 112 counts above its lowest safe count: the move home from
+  // that state would carry a joint past the safe counts (it was refused, and the arm held).
+  const ma::arm::Arm arm;
+  const ma::control::MotionConfig mc;
+  const auto poses =
+      retract_stopping_first(arm, mc, {112.0, 146.0}, {21.0, 155.0}, 150.0, 28, 150.0);
+  // The stop is short: within 0.4 s every joint has come to rest once.
+  bool rested = false;
+  for (std::size_t k = 1; k < 20 && k < poses.size(); ++k) {
+    double step = 0.0;
+    for (int j = 0; j < ma::arm::kJointCount; ++j)
+      step = std::max(step, std::fabs(poses[k][j] - poses[k - 1][j]));
+    rested = rested || step < 1e-4;
+  }
+  EXPECT_TRUE(rested);
+}
+
+TEST(MotionExecutor, AStopThatWouldPassTheMovesOwnGoalFinishesThatMoveInstead) {
+  // The fastest settings (full servo speed, 0.2 s moves, 400 mm/s) near the end of a move: the
+  // shortest stop would carry the joints past the stand-off point the move ends on, so the
+  // move runs to its end (checked, at rest) and home follows from there, at 150 mm/s.
+  const ma::arm::Arm arm;
+  ma::control::MotionConfig mc;
+  mc.limits.min_duration_s = 0.2;
+  for (double& v : mc.limits.max_velocity_rad_s) v *= 2.0;
+  const ma::arm::PlanarPointMm standoff{20.0, 156.0};
+  const auto poses = retract_stopping_first(arm, mc, {-3.0, 218.0}, standoff, 400.0, 30, 150.0);
+  const ma::arm::JointAngles goal = arm.solve_planar(standoff).angles;
+  bool passed_through = false;
+  for (const auto& p : poses) {
+    passed_through =
+        passed_through || (std::fabs(p[0] - goal[0]) < 1e-9 && std::fabs(p[1] - goal[1]) < 1e-9 &&
+                           std::fabs(p[2] - goal[2]) < 1e-9);
+  }
+  EXPECT_TRUE(passed_through);
+}
+
+TEST(MotionExecutor, AMoveHomeFromAnyInterruptedMoveIsPlannedAndArrives) {
+  // Moves between random reachable stand-off points, interrupted at a random tick by a move
+  // home: every one is planned (some only by stopping first) and reaches home, every tick sent
+  // and inside the safe counts.
+  const ma::arm::Arm arm;
+  const ma::control::MotionConfig mc;
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int tried = 0, stopped_first = 0;
+  while (tried < 3000) {
+    const ma::arm::PlanarPointMm a{-120.0 + 240.0 * u(rng), 60.0 + 200.0 * u(rng)};
+    const ma::arm::PlanarPointMm b{-120.0 + 240.0 * u(rng), 60.0 + 200.0 * u(rng)};
+    const int ticks = 1 + static_cast<int>(u(rng) * 60.0);
+    const ma::arm::JointTarget from = arm.solve_planar(a);
+    if (!from.ok() || !arm.solve_planar(b).ok()) continue;
+    MotionExecutor ex(arm, mc, from.angles);
+    ASSERT_FALSE(ex.start({MotionKind::standoff, 1, b, 150.0}, 0.0).refused);
+    bool moving = false;
+    for (int k = 0; k <= ticks; ++k) moving = ex.tick(0.02 * k).moving;
+    if (!moving) continue;
+    ++tried;
+    const ma::control::MotionStatus s = ex.start({MotionKind::home, 2, {}, 150.0}, 0.02 * ticks);
+    ASSERT_FALSE(s.refused) << ma::arm::to_string(s.refusal) << " from (" << a.x_mm << ", "
+                            << a.y_mm << ") to (" << b.x_mm << ", " << b.y_mm << ") tick " << ticks;
+    stopped_first += s.stop_first ? 1 : 0;
+    for (int k = 1; k <= 1000 && !ex.status().arrived; ++k) {
+      const auto tick = ex.tick(0.02 * (ticks + k));
+      ASSERT_FALSE(ex.status().refused);
+      ASSERT_TRUE(tick.send);
+      for (int c : tick.counts.counts) ASSERT_TRUE(arm.config().safe_counts.contains(c));
+    }
+    ASSERT_TRUE(ex.status().arrived);
+  }
+  std::printf("%d interrupted moves home, %d stopped first\n", tried, stopped_first);
+  EXPECT_GT(stopped_first, 0);
 }
 
 TEST(MotionExecutor, UnreachableHomeIsAConfigError) {

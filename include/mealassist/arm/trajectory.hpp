@@ -123,6 +123,18 @@ JointPlan plan_joint_move(const Arm& arm, const JointAngles& start, const JointA
 JointPlan plan_joint_move(const Arm& arm, const JointState& start, const JointAngles& goal,
                           const MotionLimits& limits = MotionLimits{});
 
+/// Plan the shortest stop of a moving state: each joint follows the quintic from the start's
+/// angle, velocity and acceleration to rest at q0 + v0 T / 2 + a0 T^2 / 12 (the goal that
+/// makes the quintic a quartic; from an unaccelerated start each joint slows monotonically,
+/// q' = v0 (1 - tau)^2 (1 + 2 tau), and stops 0.75 v0^2 / a_max past where it was). T is the
+/// shortest whole number of ticks for which every joint keeps within its velocity and
+/// acceleration limits and its swept range inside the joint limits and the safe counts. For a
+/// retraction that plan_joint_move refuses from a fast move toward a limit: stop, then move
+/// from rest (a rest-to-rest move between two checked poses is always planned). Refusals as
+/// for plan_joint_move from a moving state (the stop itself would leave the limits).
+JointPlan plan_stop(const Arm& arm, const JointState& start,
+                    const MotionLimits& limits = MotionLimits{});
+
 /// A straight-line move of the spoon tip in the arm's plane, spoon kept parallel to +y (e.g.
 /// the last few cm into the mouth along +y). The tip follows p(s) = (1 - s) from + s to with
 /// the same minimum-jerk s(tau); joint angles come from IK at every sample; joint velocities

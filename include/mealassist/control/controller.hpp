@@ -84,6 +84,9 @@ struct MotionStatus {
   bool arrived = false;  ///< the goal's trajectory has finished
   bool refused = false;  ///< the goal could not be planned (unreachable, limits)
   arm::Refusal refusal = arm::Refusal::none;
+  /// no move to the goal could be planned from the moving state: the arm stops first (its
+  /// shortest stop inside the limits), then moves from rest
+  bool stop_first = false;
 };
 
 /// One step's input: time, and whatever happened since the last step.

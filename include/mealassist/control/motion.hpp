@@ -32,7 +32,9 @@ class MotionExecutor {
 
   /// Replaces the current motion with one to `goal`, starting at time t. The result is the
   /// goal's status now: refused (with the arm's reason) when it cannot be planned; then the
-  /// arm holds where it is.
+  /// arm holds where it is. A joint move (home, stand-off) that cannot be planned from the
+  /// moving state because a joint would swing past a limit is made of two: the shortest stop
+  /// inside the limits (arm::plan_stop), then the move from rest (stop_first).
   MotionStatus start(const MotionGoal& goal, double t_s);
   /// The command for time t (call at the command rate; t never goes backwards).
   MotionTick tick(double t_s);
@@ -49,6 +51,10 @@ class MotionExecutor {
   enum class Kind : unsigned char { idle, joint, line };
   arm::JointState state_at(double t_s) const;
   arm::MotionLimits limits_for(double distance_mm, double speed_mm_s) const;
+  MotionStatus start_joint(const arm::JointState& now, const arm::JointAngles& target,
+                           double speed_mm_s, double t_s);
+  bool plan_from_rest(const arm::JointAngles& target, double speed_mm_s);
+  const MotionStatus& hold_refused(arm::Refusal r);  // hold where it is; the goal is refused
 
   arm::Arm arm_;
   MotionConfig config_;
@@ -60,6 +66,9 @@ class MotionExecutor {
   arm::LineTrajectory line_;
   double t0_s_ = 0.0;
   bool holding_ = false;
+  bool then_move_ = false;  // a stop is running; then the move to then_target_ from rest
+  arm::JointAngles then_target_;
+  double then_speed_mm_s_ = 0.0;
 };
 
 }  // namespace mealassist::control
