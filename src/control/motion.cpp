@@ -127,7 +127,7 @@ MotionStatus MotionExecutor::start_joint(const arm::JointState& now, const arm::
   // From a moving state a joint may be unable to reach the goal without swinging past a limit
   // (it moves fast toward one): stop first, then go from rest. The stop is the shortest the
   // limits allow, or the move under way when that stop would carry a joint past the move's
-  // own goal (that move was checked and ends at rest, nearer).
+  // own goal or cannot be planned itself (that move was checked and ends at rest).
   const bool range =
       plan.reason == arm::Refusal::joint_limit || plan.reason == arm::Refusal::outside_safe_counts;
   if (!range || plan.at_goal || kind_ != Kind::joint) return hold_refused(plan.reason);

@@ -89,11 +89,12 @@ vision::LinearMap to_map(const cv::Mat& W) {
   vision::LinearMap m;
   m.rows = W.rows;
   m.cols = W.cols;
-  m.w.resize(static_cast<std::size_t>(W.rows) * static_cast<std::size_t>(W.cols));
+  std::vector<float>& w = m.w.edit();
+  w.resize(static_cast<std::size_t>(W.rows) * static_cast<std::size_t>(W.cols));
   for (int r = 0; r < W.rows; ++r)
     for (int c = 0; c < W.cols; ++c)
-      m.w[static_cast<std::size_t>(r) * static_cast<std::size_t>(W.cols) +
-          static_cast<std::size_t>(c)] = static_cast<float>(W.at<double>(r, c));
+      w[static_cast<std::size_t>(r) * static_cast<std::size_t>(W.cols) +
+        static_cast<std::size_t>(c)] = static_cast<float>(W.at<double>(r, c));
   return m;
 }
 

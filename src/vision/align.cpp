@@ -42,21 +42,23 @@ inline int clampi(long v, int hi) noexcept { return static_cast<int>(std::clamp<
 
 MA_CLONES void LinearMap::apply(std::span<const float> x, std::span<float> y) const noexcept {
   const std::size_t c = static_cast<std::size_t>(cols);
-  const float* bias = w.data() + static_cast<std::size_t>(rows - 1) * c;
+  const float* all = w.data();
+  const float* bias = all + static_cast<std::size_t>(rows - 1) * c;
   std::copy(bias, bias + c, y.begin());
   float* yp = y.data();
   for (std::size_t r = 0; r + 1 < static_cast<std::size_t>(rows); ++r) {
     const float xr = x[r];
     if (xr == 0.0f) continue;
-    const float* wr = w.data() + r * c;
+    const float* wr = all + r * c;
     for (std::size_t k = 0; k < c; ++k) yp[k] += xr * wr[k];
   }
 }
 
 double LinearMap::apply1(std::span<const float> x) const noexcept {
-  double acc = w[static_cast<std::size_t>(rows - 1)];
+  const std::span<const float> wt = w;
+  double acc = wt[static_cast<std::size_t>(rows - 1)];
   for (std::size_t r = 0; r + 1 < static_cast<std::size_t>(rows); ++r)
-    acc += static_cast<double>(x[r]) * w[r];
+    acc += static_cast<double>(x[r]) * wt[r];
   return acc;
 }
 
@@ -616,13 +618,31 @@ class Reader {
            ", expected " + std::to_string(rows) + " x " + std::to_string(cols));
     const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
     if ((b_.size() - pos_) / 4 < n) fail(std::string("truncated at ") + what);  // before allocating
-    m.w.resize(n);
-    get(m.w.data(), m.w.size() * 4, what);
+    const std::span<const std::byte> bytes = take(n * 4);
+    if (borrow_ && reinterpret_cast<std::uintptr_t>(bytes.data()) % alignof(float) == 0) {
+      // Little-endian IEEE floats, as the file stores them, in bytes that last.
+      m.w = ModelArray<float>::borrow(
+          std::span<const float>(reinterpret_cast<const float*>(bytes.data()), n));
+    } else {
+      std::vector<float>& w = m.w.edit();
+      w.resize(n);
+      std::memcpy(w.data(), bytes.data(), bytes.size());
+    }
     for (float v : m.w)
       if (!std::isfinite(v)) fail(std::string(what) + " holds a non-finite weight");
     return m;
   }
   bool done() const { return pos_ == b_.size(); }
+  /// The next n bytes, in place (the caller checked that they are there).
+  std::span<const std::byte> take(std::size_t n) {
+    if (b_.size() - pos_ < n) fail("truncated");
+    const std::span<const std::byte> out = b_.subspan(pos_, n);
+    pos_ += n;
+    return out;
+  }
+  /// Whether the bytes outlive the model (parse_static): large arrays may be read in place.
+  bool borrowing() const { return borrow_; }
+  void borrow() { borrow_ = true; }
   [[noreturn]] static void fail(const std::string& why) {
     throw ConfigError("face alignment model: " + why);
   }
@@ -635,6 +655,7 @@ class Reader {
   }
   std::span<const std::byte> b_;
   std::size_t pos_ = 0;
+  bool borrow_ = false;
 };
 
 // One level of a tree cascade of `points` points: its feature pixels, trees (splits) and
@@ -676,8 +697,18 @@ ErtLevel read_ert_level(Reader& r, int points) {
   lv.leaf_scale = static_cast<float>(r.f32("leaf scale"));
   if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
   if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
-  lv.leaves.resize(nt * leaf_len);
-  for (std::int16_t& q : lv.leaves) q = r.i16("leaf");
+  const std::span<const std::byte> bytes = r.take(nt * leaf_len * 2);
+  if (r.borrowing() &&
+      reinterpret_cast<std::uintptr_t>(bytes.data()) % alignof(std::int16_t) == 0) {
+    // Little-endian int16, as the file stores them (static_assert above), in bytes that last:
+    // the built-in model's, defined in assembly, never as objects of another type.
+    lv.leaves = ModelArray<std::int16_t>::borrow(std::span<const std::int16_t>(
+        reinterpret_cast<const std::int16_t*>(bytes.data()), nt * leaf_len));
+  } else {
+    std::vector<std::int16_t>& leaves = lv.leaves.edit();
+    leaves.resize(nt * leaf_len);
+    std::memcpy(leaves.data(), bytes.data(), bytes.size());
+  }
   return lv;
 }
 
@@ -824,8 +855,23 @@ std::vector<std::byte> AlignModel::serialize() const {
   return std::move(w.bytes);
 }
 
+namespace {
+AlignModel read_model(Reader& r);
+}  // namespace
+
 AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   Reader r(bytes);
+  return read_model(r);
+}
+
+AlignModel AlignModel::parse_static(std::span<const std::byte> bytes) {
+  Reader r(bytes);
+  r.borrow();
+  return read_model(r);
+}
+
+namespace {
+AlignModel read_model(Reader& r) {
   if (r.i32("magic") != 0x4C41414D) Reader::fail("not a mealassist model (bad magic)");
   const auto version = r.i32("version");
   if (version < 3 || version > static_cast<std::int32_t>(kVersion))
@@ -911,6 +957,7 @@ AlignModel AlignModel::parse(std::span<const std::byte> bytes) {
   m.check();
   return m;
 }
+}  // namespace
 
 void AlignModel::check() const {
   auto bad = [](const std::string& why) { throw ConfigError("face alignment model: " + why); };

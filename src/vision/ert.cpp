@@ -20,9 +20,10 @@ void ErtLevel::set_leaves(std::span<const float> values) {
   float mx = 0.0f;
   for (float v : values) mx = std::max(mx, std::fabs(v));
   leaf_scale = mx > 0.0f ? mx / 32767.0f : 1.0f;
-  leaves.resize(values.size());
+  leaves = std::vector<std::int16_t>(values.size());  // owned, and not a copy of the old ones
+  std::vector<std::int16_t>& out = leaves.edit();
   for (std::size_t k = 0; k < values.size(); ++k)
-    leaves[k] =
+    out[k] =
         static_cast<std::int16_t>(std::clamp(std::lround(values[k] / leaf_scale), -32767L, 32767L));
 }
 
@@ -107,6 +108,7 @@ bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
     const std::size_t leaves = per + 1;
     const std::size_t trees = lv.trees();
     const float* f = s.feat.data();
+    const std::int16_t* all_leaves = lv.leaves.data();
     std::array<std::int32_t, 2 * N> acc{};
     std::array<const std::int16_t*, kLeafChunk> chunk;
     for (std::size_t t0 = 0; t0 < trees; t0 += kLeafChunk) {
@@ -122,7 +124,7 @@ bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
         }
       for (std::size_t j = 0; j < n; ++j) {
         const std::size_t t = t0 + j, i = node[j];
-        const std::int16_t* leaf = lv.leaves.data() + (t * leaves + (i - per)) * 2 * N;
+        const std::int16_t* leaf = all_leaves + (t * leaves + (i - per)) * 2 * N;
         const char* bytes = reinterpret_cast<const char*>(leaf);
         for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64)
           __builtin_prefetch(bytes + off);

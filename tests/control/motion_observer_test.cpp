@@ -185,24 +185,28 @@ TEST(MotionExecutor, ARetractionThatWouldSwingPastTheSafeCountsStopsFirstThenGoe
   EXPECT_TRUE(rested);
 }
 
-TEST(MotionExecutor, AStopThatWouldPassTheMovesOwnGoalFinishesThatMoveInstead) {
-  // The fastest settings (full servo speed, 0.2 s moves, 400 mm/s) near the end of a move: the
-  // shortest stop would carry the joints past the stand-off point the move ends on, so the
-  // move runs to its end (checked, at rest) and home follows from there, at 150 mm/s.
+TEST(MotionExecutor, AStopThatPassesTheMovesGoalOrCannotBePlannedFinishesThatMoveInstead) {
+  // The fastest settings (full servo speed, 0.2 s moves, 400 mm/s) near the end of a move:
+  // the move runs to its end (checked, at rest) and home follows from there, at 150 mm/s.
   const ma::arm::Arm arm;
   ma::control::MotionConfig mc;
   mc.limits.min_duration_s = 0.2;
   for (double& v : mc.limits.max_velocity_rad_s) v *= 2.0;
-  const ma::arm::PlanarPointMm standoff{20.0, 156.0};
-  const auto poses = retract_stopping_first(arm, mc, {-3.0, 218.0}, standoff, 400.0, 30, 150.0);
-  const ma::arm::JointAngles goal = arm.solve_planar(standoff).angles;
-  bool passed_through = false;
-  for (const auto& p : poses) {
-    passed_through =
-        passed_through || (std::fabs(p[0] - goal[0]) < 1e-9 && std::fabs(p[1] - goal[1]) < 1e-9 &&
-                           std::fabs(p[2] - goal[2]) < 1e-9);
-  }
-  EXPECT_TRUE(passed_through);
+  auto passes_through = [&](ma::arm::PlanarPointMm from, ma::arm::PlanarPointMm standoff,
+                            int ticks) {
+    const auto poses = retract_stopping_first(arm, mc, from, standoff, 400.0, ticks, 150.0);
+    const ma::arm::JointAngles goal = arm.solve_planar(standoff).angles;
+    for (const auto& p : poses) {
+      if (std::fabs(p[0] - goal[0]) < 1e-9 && std::fabs(p[1] - goal[1]) < 1e-9 &&
+          std::fabs(p[2] - goal[2]) < 1e-9)
+        return true;
+    }
+    return false;
+  };
+  // The shortest stop would carry the joints past the stand-off point the move ends on.
+  EXPECT_TRUE(passes_through({-3.0, 218.0}, {20.0, 156.0}, 30));
+  // The shortest stop would itself leave the safe counts.
+  EXPECT_TRUE(passes_through({31.0, 203.0}, {-10.0, 154.0}, 27));
 }
 
 TEST(MotionExecutor, AMoveHomeFromAnyInterruptedMoveIsPlannedAndArrives) {

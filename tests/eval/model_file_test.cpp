@@ -91,7 +91,7 @@ TEST_F(ModelFile, DevZeroAFifoAndAnOversizedFileAreRefusedNotReadForever) {
 TEST_F(ModelFile, WriteThenReadGivesTheSameModel) {
   AlignModel m = AlignModel::builtin();
   m.face_threshold = 0.375;  // an edit, so the file is not just the built-in one
-  m.stages[0].w[7] = -2.5f;
+  m.stages[0].w.edit()[7] = -2.5f;
   const fs::path file = dir_ / "model.bin";
   mealassist::eval::write_align_model(m, file);
   ASSERT_TRUE(fs::exists(file));

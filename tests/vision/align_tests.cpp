@@ -100,6 +100,36 @@ TEST(AlignModel, BuiltinModelParsesAndHasStagesAndScores) {
   EXPECT_LT(d.nostril_mid.y, d.mouth.y);
 }
 
+TEST(AlignModel, TheBuiltInModelReadsItsLargeArraysInPlaceAndCopiesThemOnlyToEditThem) {
+  const AlignModel& b = AlignModel::builtin();
+  // The tree leaves and the linear maps' weights point into the program's read-only bytes.
+  ASSERT_FALSE(b.ert.empty());
+  for (const vision::ErtLevel& lv : b.ert) EXPECT_TRUE(lv.leaves.borrowed());
+  for (const vision::ErtLevel& lv : b.lips) EXPECT_TRUE(lv.leaves.borrowed());
+  for (const LinearMap& st : b.stages) EXPECT_TRUE(st.w.borrowed());
+  EXPECT_TRUE(b.face.w.borrowed());
+  // The same numbers as a parse that copies them.
+  const std::vector<std::byte> bytes = b.serialize();
+  const AlignModel copied = AlignModel::parse(bytes);
+  EXPECT_FALSE(copied.ert[0].leaves.borrowed());
+  EXPECT_FALSE(copied.stages[0].w.borrowed());
+  EXPECT_TRUE(copied.ert[0].leaves == b.ert[0].leaves);
+  EXPECT_TRUE(copied.stages[0].w == b.stages[0].w);
+  EXPECT_EQ(copied.serialize(), bytes);
+  // An edit of a copy is made on its own values: the built-in model is unchanged.
+  AlignModel edited = b;
+  const float before = b.stages[0].w[7];
+  const std::int16_t leaf_before = b.ert[0].leaves[3];
+  edited.stages[0].w.edit()[7] = before + 1.0f;
+  edited.ert[0].leaves.edit()[3] = static_cast<std::int16_t>(leaf_before + 1);
+  EXPECT_FALSE(edited.stages[0].w.borrowed());
+  EXPECT_EQ(edited.stages[0].w[7], before + 1.0f);
+  EXPECT_EQ(edited.ert[0].leaves[3], leaf_before + 1);
+  EXPECT_EQ(b.stages[0].w[7], before);
+  EXPECT_EQ(b.ert[0].leaves[3], leaf_before);
+  EXPECT_TRUE(edited.stages[1].w.borrowed());  // the rest still in place
+}
+
 TEST(AlignModel, SerializeParseRoundTripIsBitIdentical) {
   const std::vector<std::byte> bytes = AlignModel::builtin().serialize();
   const AlignModel again = AlignModel::parse(bytes);
@@ -109,7 +139,7 @@ TEST(AlignModel, SerializeParseRoundTripIsBitIdentical) {
   // An edited model keeps its edits through the round trip.
   AlignModel edited = again;
   edited.face_threshold = 0.125;
-  edited.stages[0].w[3] = 1.5f;
+  edited.stages[0].w.edit()[3] = 1.5f;
   const AlignModel back = AlignModel::parse(edited.serialize());
   EXPECT_EQ(back.face_threshold, 0.125);
   EXPECT_EQ(back.stages[0].w[3], 1.5f);
@@ -294,8 +324,8 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   m.lips.clear();  // their bytes would follow the regressor's
   m.opening.rows = vision::opening_input_length(m) + 1;
   m.opening.cols = 1;
-  m.opening.w.assign(static_cast<std::size_t>(m.opening.rows), 0.0f);
-  m.opening.w.back() = 0.3f;  // the bias alone: every mouth reads 0.3 more than its points
+  m.opening.w.edit().assign(static_cast<std::size_t>(m.opening.rows), 0.0f);
+  m.opening.w.edit().back() = 0.3f;  // the bias alone: every mouth reads 0.3 more than its points
   const AlignModel back = AlignModel::parse(m.serialize());
   ASSERT_TRUE(back.has_opening());
   EXPECT_EQ(back.opening.w, m.opening.w);
@@ -309,7 +339,7 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   // A regressor of the wrong size, a bad layout or scale.
   AlignModel wrong = m;
   wrong.opening.rows -= 1;
-  wrong.opening.w.pop_back();
+  wrong.opening.w.edit().pop_back();
   EXPECT_THROW(wrong.check(), ConfigError);
   AlignModel layout = m;
   layout.opening_spec.cell = 5;  // 32 is no multiple of 5
@@ -331,7 +361,7 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   EXPECT_NEAR(r.opening, std::clamp(vision::derive(shape).gap_ratio + 0.3, 0.0, 1.0), 1e-6);
   EXPECT_EQ(r.open_score, vision::open_score(v, back, shape, s));
   AlignModel big = back;
-  big.opening.w.back() = 7.0f;
+  big.opening.w.edit().back() = 7.0f;
   EXPECT_EQ(vision::mouth_reading(v, big, shape, s).opening, 1.0);
   // Without a regressor: the points' own gap ratio.
   AlignModel none = AlignModel::builtin();
@@ -357,7 +387,7 @@ TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
   m.lips.clear();
   ASSERT_EQ(m.scan_gate.size(), 2u);
   AlignModel edited = m;
-  edited.scan_gate[1].w[5] = 0.75f;
+  edited.scan_gate[1].w.edit()[5] = 0.75f;
   edited.scan_gate_threshold[0] = -0.5;
   const AlignModel back = AlignModel::parse(edited.serialize());
   EXPECT_EQ(back.scan_gate[1].w[5], 0.75f);
@@ -388,7 +418,7 @@ TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
   EXPECT_THROW(e2.check(), ConfigError);
   AlignModel e3 = m;
   e3.scan_gate[0].rows -= 1;
-  e3.scan_gate[0].w.pop_back();
+  e3.scan_gate[0].w.edit().pop_back();
   EXPECT_THROW(e3.check(), ConfigError);
   AlignModel e4 = m;
   while (e4.scan_gate.size() <= e4.global_stages()) {
@@ -404,7 +434,7 @@ TEST(AlignModel, Version3FilesAreReadWithoutTheOpenShape) {
   AlignModel m = AlignModel::builtin();
   m.open_shape = 0;
   m.open.rows = m.mouth_spec.length() + 1;
-  m.open.w.assign(static_cast<std::size_t>(m.open.rows), 0.25f);
+  m.open.w.edit().assign(static_cast<std::size_t>(m.open.rows), 0.25f);
   std::vector<std::byte> b = without_gates(m, 3);
   const std::size_t at = open_shape_offset(m, b);
   ASSERT_GT(at, 0u);
@@ -458,16 +488,16 @@ TEST(AlignModel, ParseRejectsANonFiniteWeightOrNumber) {
                        -std::numeric_limits<float>::infinity()};
   for (float v : bad) {
     AlignModel m = AlignModel::builtin();
-    m.stages.back().w[m.stages.back().w.size() / 2] = v;
+    m.stages.back().w.edit()[m.stages.back().w.size() / 2] = v;
     std::string e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "non-finite")) << e;
     EXPECT_TRUE(contains(e, "stage")) << e;
     m = AlignModel::builtin();
-    m.face.w[0] = v;
+    m.face.w.edit()[0] = v;
     e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "face score") && contains(e, "non-finite")) << e;
     m = AlignModel::builtin();
-    m.open.w.back() = v;
+    m.open.w.edit().back() = v;
     e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "open score") && contains(e, "non-finite")) << e;
     m = AlignModel::builtin();
@@ -487,7 +517,7 @@ TEST(AlignModel, ParseRejectsWrongMatrixSizesNamingTheExpectedOnes) {
     LinearMap& s = m.stages[0];
     const int rows = s.rows;
     s.rows -= 1;
-    s.w.resize(static_cast<std::size_t>(s.rows) * static_cast<std::size_t>(s.cols));
+    s.w.edit().resize(static_cast<std::size_t>(s.rows) * static_cast<std::size_t>(s.cols));
     const std::string e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "stage is " + std::to_string(rows - 1) + " x 136")) << e;
     EXPECT_TRUE(contains(e, "expected " + std::to_string(rows) + " x 136")) << e;
@@ -495,14 +525,14 @@ TEST(AlignModel, ParseRejectsWrongMatrixSizesNamingTheExpectedOnes) {
   {
     AlignModel m = AlignModel::builtin();
     m.stages[0].cols = 2;  // 2 outputs instead of 136 point offsets
-    m.stages[0].w.resize(static_cast<std::size_t>(m.stages[0].rows) * 2);
+    m.stages[0].w.edit().resize(static_cast<std::size_t>(m.stages[0].rows) * 2);
     const std::string e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "x 2, expected")) << e;
   }
   {
     AlignModel m = AlignModel::builtin();
     m.face.cols = 2;
-    m.face.w.resize(m.face.w.size() * 2);
+    m.face.w.edit().resize(m.face.w.size() * 2);
     const std::string e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "face score is")) << e;
     EXPECT_TRUE(contains(e, "expected " + std::to_string(m.face.rows) + " x 1")) << e;
@@ -510,7 +540,7 @@ TEST(AlignModel, ParseRejectsWrongMatrixSizesNamingTheExpectedOnes) {
   {
     AlignModel m = AlignModel::builtin();
     m.open.rows += 10;
-    m.open.w.resize(static_cast<std::size_t>(m.open.rows));
+    m.open.w.edit().resize(static_cast<std::size_t>(m.open.rows));
     const std::string e = parse_error(m.serialize());
     EXPECT_TRUE(contains(e, "open score is")) << e;
   }
@@ -712,8 +742,8 @@ TEST(LinearMap, ApplyAgreesWithADirectSumOnRandomMaps) {
     LinearMap m;
     m.rows = 1 + trial * 7;
     m.cols = 1 + trial % 5;
-    m.w.resize(static_cast<std::size_t>(m.rows * m.cols));
-    for (float& v : m.w) v = u(rng);
+    m.w.edit().resize(static_cast<std::size_t>(m.rows * m.cols));
+    for (float& v : m.w.edit()) v = u(rng);
     std::vector<float> x(static_cast<std::size_t>(m.rows - 1)), y(static_cast<std::size_t>(m.cols));
     for (float& v : x) v = trial % 3 == 0 ? 0.0f : u(rng);
     m.apply(x, y);
@@ -1558,8 +1588,8 @@ TEST(DefaultDetector, TheConfiguredAlignModelIsTheOneUsed) {
   // closed, with an opening of 0.
   auto shut = std::make_shared<AlignModel>(AlignModel::builtin());
   ASSERT_TRUE(shut->has_opening());
-  std::fill(shut->opening.w.begin(), shut->opening.w.end(), 0.0f);
-  shut->opening.w.back() = -1.0f;
+  std::fill(shut->opening.w.edit().begin(), shut->opening.w.edit().end(), 0.0f);
+  shut->opening.w.edit().back() = -1.0f;
   c.align_model = shut;
   vision::Detector d2(c);
   const vision::DetectionResult r2 = d2.detect(io::view_of(f.bgr));
@@ -1587,8 +1617,8 @@ TEST(DefaultDetector, PointsOutsideTheFrameAreNotReportedAsAMouth) {
   auto shifted = std::make_shared<AlignModel>(AlignModel::builtin());
   LinearMap& last = shifted->stages.back();
   for (int k = 0; k < 68; ++k)
-    last.w[static_cast<std::size_t>(last.rows - 1) * 136 + static_cast<std::size_t>(2 * k + 1)] +=
-        2.0f;
+    last.w.edit()[static_cast<std::size_t>(last.rows - 1) * 136 +
+                  static_cast<std::size_t>(2 * k + 1)] += 2.0f;
   vision::DetectorConfig c = vision::DetectorConfig::defaults();
   c.align_model = shifted;
   c.align_face_margin = -1e6;  // let the face score pass: the check under test comes after it
@@ -1602,7 +1632,8 @@ TEST(DefaultDetector, PointsOutsideTheFrameAreNotReportedAsAMouth) {
   auto far = std::make_shared<AlignModel>(AlignModel::builtin());
   LinearMap& lf = far->stages.back();
   for (int k = 0; k < 68; ++k)
-    lf.w[static_cast<std::size_t>(lf.rows - 1) * 136 + static_cast<std::size_t>(2 * k)] += 100.0f;
+    lf.w.edit()[static_cast<std::size_t>(lf.rows - 1) * 136 + static_cast<std::size_t>(2 * k)] +=
+        100.0f;
   c.align_model = far;
   vision::Detector d2(c);
   const vision::DetectionResult r2 = d2.detect(io::view_of(f.bgr));
@@ -1652,13 +1683,13 @@ TEST(PixelConvention, TheDetectorReportsTheAlignmentsPointsHalfAPixelUpAndLeft) 
 // the Detector's points are its mean shape placed on the start window.
 std::shared_ptr<const AlignModel> still_model() {
   auto m = std::make_shared<AlignModel>(AlignModel::builtin());
-  for (LinearMap& st : m->stages) std::fill(st.w.begin(), st.w.end(), 0.0f);
+  for (LinearMap& st : m->stages) std::fill(st.w.edit().begin(), st.w.edit().end(), 0.0f);
   m->ert.clear();
   m->lips.clear();
   m->scan_gate.clear();
   m->scan_gate_threshold.clear();
-  std::fill(m->face.w.begin(), m->face.w.end(), 0.0f);
-  m->face.w.back() = 1.0f;  // the bias: every window scores 1
+  std::fill(m->face.w.edit().begin(), m->face.w.edit().end(), 0.0f);
+  m->face.w.edit().back() = 1.0f;  // the bias: every window scores 1
   m->face_threshold = 0.0;
   m->init_dx = m->init_dy = 0.0;
   m->init_side = 1.0;
@@ -1725,7 +1756,7 @@ TEST(DefaultDetector, AnInconsistentModelIsRefusedWhenTheDetectorIsBuilt) {
     EXPECT_NE(std::string(e.what()).find("stage 1"), std::string::npos) << e.what();
   }
   auto open_bad = std::make_shared<AlignModel>(AlignModel::builtin());
-  open_bad->open.w.pop_back();
+  open_bad->open.w.edit().pop_back();
   c.align_model = open_bad;
   EXPECT_THROW(vision::Detector d(c), ConfigError);
 }

@@ -297,7 +297,7 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   }
   // check() refuses what a program could build wrong.
   m = good;
-  m.ert[0].leaves.pop_back();
+  m.ert[0].leaves.edit().pop_back();
   EXPECT_THROW(m.check(), ConfigError);
   m = good;
   m.ert[0].leaf_scale = 0.0f;

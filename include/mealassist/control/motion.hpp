@@ -34,7 +34,8 @@ class MotionExecutor {
   /// goal's status now: refused (with the arm's reason) when it cannot be planned; then the
   /// arm holds where it is. A joint move (home, stand-off) that cannot be planned from the
   /// moving state because a joint would swing past a limit is made of two: the shortest stop
-  /// inside the limits (arm::plan_stop), then the move from rest (stop_first).
+  /// inside the limits (arm::plan_stop; the move under way to its end instead when that stop
+  /// passes the move's goal or is refused), then the move from rest (stop_first).
   MotionStatus start(const MotionGoal& goal, double t_s);
   /// The command for time t (call at the command rate; t never goes backwards).
   MotionTick tick(double t_s);

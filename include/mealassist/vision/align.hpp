@@ -16,9 +16,11 @@
 // are in geometry.hpp's frame (centre at (x, y), as in OpenCV).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <initializer_list>
 #include <span>
 #include <vector>
 
@@ -78,11 +80,60 @@ struct HogSpec {
   int length() const noexcept { return cells() * cells() * (bins + 1); }
 };
 
+/// A model's array of numbers: owned, or borrowed from read-only bytes that outlive every
+/// copy (the built-in model's: read in place, not copied into private memory). Reads see
+/// either alike; edit() makes it owned first, so an edit never writes the borrowed bytes nor
+/// is lost.
+template <class T>
+class ModelArray {
+ public:
+  using value_type = T;
+  using const_iterator = typename std::span<const T>::iterator;
+  ModelArray() = default;
+  ModelArray(std::vector<T> values) : own_(std::move(values)) {}  // NOLINT: implicit on purpose
+  ModelArray(std::initializer_list<T> values) : own_(values) {}
+  static ModelArray borrow(std::span<const T> values) {
+    ModelArray a;
+    a.borrowed_ = values;
+    a.is_borrowed_ = true;
+    return a;
+  }
+  std::span<const T> view() const noexcept {
+    return is_borrowed_ ? borrowed_ : std::span<const T>(own_);
+  }
+  bool borrowed() const noexcept { return is_borrowed_; }
+  std::size_t size() const noexcept { return view().size(); }
+  bool empty() const noexcept { return view().empty(); }
+  const T* data() const noexcept { return view().data(); }
+  const T& operator[](std::size_t i) const noexcept { return view()[i]; }
+  const T& back() const noexcept { return view().back(); }
+  auto begin() const noexcept { return view().begin(); }
+  auto end() const noexcept { return view().end(); }
+  /// The values to change (copied out of the borrowed bytes first, when borrowed).
+  std::vector<T>& edit() {
+    if (is_borrowed_) {
+      own_.assign(borrowed_.begin(), borrowed_.end());
+      borrowed_ = {};
+      is_borrowed_ = false;
+    }
+    return own_;
+  }
+  friend bool operator==(const ModelArray& a, const ModelArray& b) {
+    const std::span<const T> x = a.view(), y = b.view();
+    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin());
+  }
+
+ private:
+  std::vector<T> own_;
+  std::span<const T> borrowed_;
+  bool is_borrowed_ = false;
+};
+
 /// A linear map y = W^T [x; 1]: `rows` = input length + 1 (last row = bias), `cols` outputs,
 /// row-major.
 struct LinearMap {
   int rows = 0, cols = 0;
-  std::vector<float> w;
+  ModelArray<float> w;  ///< rows x cols weights, the last row the bias
   /// y (size cols) from x (size rows - 1).
   void apply(std::span<const float> x, std::span<float> y) const noexcept;
   /// A single output (cols == 1).
@@ -106,7 +157,7 @@ struct ErtLevel {
   std::vector<ErtSplit> splits;      ///< trees x (2^depth - 1), breadth-first
   /// trees x 2^depth x 2 x points offsets, each leaf_scale x an int16 (half the memory the
   /// trees read per frame).
-  std::vector<std::int16_t> leaves;
+  ModelArray<std::int16_t> leaves;
   float leaf_scale = 1.0f;
   std::size_t pool() const noexcept { return anchor.size(); }
   std::size_t trees() const noexcept;
@@ -200,6 +251,12 @@ struct AlignModel {
   /// The model built into the program (src/vision/models/face_align.bin); throws
   /// ConfigError when it does not parse.
   static const AlignModel& builtin();
+
+ private:
+  /// parse(), but the tree leaves and the linear maps' weights (nineteen twentieths of the
+  /// built-in model) are read in place when aligned, not copied: for the built-in model's
+  /// static, read-only bytes only, which outlive the model and every copy of it.
+  static AlignModel parse_static(std::span<const std::byte> bytes);
 };
 
 /// Per-call buffers (grow only).
