@@ -336,6 +336,27 @@ void register_all() {
       }
       st.SetLabel(std::string(to_string(r.reason)) + (r.tracked ? ", tracked" : ", searched"));
     })->Unit(benchmark::kMicrosecond);
+    // The same frame as a stream keeps it (the track follows each frame's own points, as
+    // `mealassist run` keeps it): the points, and so the trees' leaves, change from frame to
+    // frame, where tracked/* reads the same leaves, from the cache, every time.
+    benchmark::RegisterBenchmark(("tracked_stream/default/" + fr.name).c_str(),
+                                 [img](benchmark::State& st) {
+                                   Detector d(bench_config("default"));
+                                   const RgbView v = io::view_of(*img);
+                                   DetectionResult r;
+                                   vision::FaceTrack t;
+                                   std::size_t tracked = 0, n = 0;
+                                   for (auto _ : st) {
+                                     d.detect(v, t, r);
+                                     t = vision::next_track(r, t);
+                                     tracked += r.tracked ? 1 : 0;
+                                     ++n;
+                                   }
+                                   st.counters["tracked_share"] =
+                                       n ? static_cast<double>(tracked) / static_cast<double>(n)
+                                         : 0.0;
+                                 })
+        ->Unit(benchmark::kMicrosecond);
   }
   // Frames without a face (the default preset then tries every retry start on the skin
   // component): three OpenCV sample photos scaled to 640 x 480. Not in the 6-frame mean.

@@ -81,6 +81,54 @@ const std::uint8_t* mask_box(std::span<const PixelCapsule> mask, int x0, int y0,
   return v.data();
 }
 
+// match_patch's per-call tables, the caller's thread's, sized once (no allocation per frame).
+struct PatchBuffers {
+  std::vector<int> at;         // template sample -> index in the search box at offset (0, 0)
+  std::vector<double> grey;    // its grey value
+  std::vector<double> weight;  // its column weight
+  std::size_t count = 0;
+  std::vector<int> box;  // the search box's grey values, rw x rh
+};
+
+const PatchBuffers& patch_buffers(const vision::RgbView& L, const vision::RgbView& R, int lx,
+                                  int ly, int rx0, int ry0, int rw, int rh, int half_w, int half_h,
+                                  int search_x, int search_y, int step, const std::uint8_t* tmask,
+                                  int tw, const std::array<double, 2 * kMaxHalf + 1>& wcol) {
+  thread_local PatchBuffers b;
+  constexpr auto kBoxSide = static_cast<std::size_t>(2 * (kMaxHalf + kMaxSearch) + 1);
+  constexpr auto kTemplateSide = static_cast<std::size_t>(2 * kMaxHalf + 1);
+  if (b.box.capacity() < kBoxSide * kBoxSide) {  // once per thread
+    b.box.reserve(kBoxSide * kBoxSide);
+    b.at.resize(kTemplateSide * kTemplateSide);
+    b.grey.resize(kTemplateSide * kTemplateSide);
+    b.weight.resize(kTemplateSide * kTemplateSide);
+  }
+  const auto width = static_cast<std::size_t>(rw);
+  b.box.resize(width * static_cast<std::size_t>(rh));
+  for (int y = 0; y < rh; ++y) {
+    int* row = b.box.data() + static_cast<std::size_t>(y) * width;
+    for (int x = 0; x < rw; ++x) {
+      row[x] = grey(R, rx0 + x, ry0 + y);
+    }
+  }
+  b.count = 0;
+  for (int dy = -half_h; dy <= half_h; dy += step) {
+    const std::uint8_t* trow =
+        tmask + static_cast<std::size_t>(dy + half_h) * static_cast<std::size_t>(tw);
+    for (int dx = -half_w; dx <= half_w; dx += step) {
+      if (!trow[dx + half_w]) {
+        continue;
+      }
+      const int col = dx + half_w;
+      b.at[b.count] = (dy + half_h + search_y) * rw + col + search_x;
+      b.grey[b.count] = grey(L, lx + dx, ly + dy);
+      b.weight[b.count] = wcol[static_cast<std::size_t>(col)];
+      ++b.count;
+    }
+  }
+  return b;
+}
+
 }  // namespace
 
 PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const vision::RgbView& R,
@@ -103,9 +151,11 @@ PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const visi
   // sides, at other depths on a curved face, count less; 1 everywhere otherwise.
   std::array<double, 2 * kMaxHalf + 1> wcol{};
   double full = 0;
-  for (int dx = -half_w; dx <= half_w; ++dx)
-    wcol[static_cast<std::size_t>(dx + half_w)] =
+  for (int dx = -half_w; dx <= half_w; ++dx) {
+    const int col = dx + half_w;
+    wcol[static_cast<std::size_t>(col)] =
         ps.sigma_x_px > 0 ? std::exp(-0.5 * dx * dx / (ps.sigma_x_px * ps.sigma_x_px)) : 1.0;
+  }
   for (int dy = -half_h; dy <= half_h; dy += step)
     for (int dx = -half_w; dx <= half_w; dx += step)
       full += wcol[static_cast<std::size_t>(dx + half_w)];
@@ -118,17 +168,23 @@ PatchMatch match_patch(const vision::RgbView& L, vision::PointF left, const visi
   const int w = 2 * search_x + 1;
   double best = -2.0;
   int bi = 0, bj = 0;
+  // The template's samples the mask leaves (their place in the search box at offset (0, 0),
+  // grey, weight) and the search box's grey, read once: each offset below reads them again.
+  const PatchBuffers& pb = patch_buffers(L, R, lx, ly, rx0, ry0, rw, rh, half_w, half_h, search_x,
+                                         search_y, step, tmask, tw, wcol);
   // Weighted ZNCC at offset (i, j) over the pixels neither mask covers (-1 when too few).
   auto score_at = [&](int i, int j) {
     double n = 0, st = 0, st2 = 0, s = 0, s2 = 0, c = 0;
-    for (int dy = -half_h; dy <= half_h; dy += step)
-      for (int dx = -half_w; dx <= half_w; dx += step) {
-        const int ry = dy + half_h + search_y + j, rx = dx + half_w + search_x + i;
-        if (!tmask[(dy + half_h) * tw + dx + half_w] || !rmask[ry * rw + rx]) continue;
-        const double wt = wcol[static_cast<std::size_t>(dx + half_w)];
-        const double t = grey(L, lx + dx, ly + dy), g = grey(R, rx0 + rx, ry0 + ry);
-        n += wt, st += wt * t, st2 += wt * t * t, s += wt * g, s2 += wt * g * g, c += wt * t * g;
+    const int shift = j * rw + i;
+    for (std::size_t k = 0; k < pb.count; ++k) {
+      const int at = pb.at[k] + shift;
+      if (!rmask[at]) {
+        continue;
       }
+      const double wt = pb.weight[k];
+      const double t = pb.grey[k], g = pb.box[static_cast<std::size_t>(at)];
+      n += wt, st += wt * t, st2 += wt * t * t, s += wt * g, s2 += wt * g * g, c += wt * t * g;
+    }
     if (!(n >= ps.min_valid_fraction * full && n > 0)) return -1.0;
     const double vt = st2 - st * st / n, vg = s2 - s * s / n;
     return (vt > n && vg > 0) ? (c - st * s / n) / std::sqrt(vt * vg) : -1.0;  // flat: no match

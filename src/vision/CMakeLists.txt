@@ -11,3 +11,8 @@ if(EXISTS ${MEALASSIST_ALIGN_MODEL_FILE})
 else()
   message(WARNING "no ${MEALASSIST_ALIGN_MODEL_FILE}: the default preset's alignment is missing")
 endif()
+# The AVX2 + FMA clones of the hot loops (align.cpp, ert.cpp) compute what the plain code
+# computes, bit for bit: no fused multiply-adds the plain code does not do.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(mealassist_vision PRIVATE -ffp-contract=off)
+endif()

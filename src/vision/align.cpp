@@ -21,9 +21,11 @@ constexpr int kMaxPatch = 64;
 constexpr float kPi = 3.14159265358979f;
 
 // The hot loops get an AVX2+FMA clone picked at load time (x86-64 with GCC; elsewhere the
-// plain code).
+// plain code). "arch=x86-64-v3" is chosen by the CPU's features (AVX2, FMA, BMI2, ...): on
+// AMD Zen and Intel Core since Haswell alike. ("arch=haswell" is chosen only on a CPU the
+// resolver names Haswell; an AMD EPYC gets the plain code from it.)
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define MA_CLONES __attribute__((target_clones("arch=haswell", "default")))
+#define MA_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define MA_CLONES
 #endif

@@ -32,7 +32,7 @@ namespace {
 // Adds n int16 leaves of `len` values to int32 sums (vectorised; the sums cannot overflow:
 // <= 10000 trees).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=haswell", "default")))
+__attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::size_t len,
                 std::int32_t* acc) noexcept {
