@@ -8,4 +8,6 @@ scripts/setup.sh
 TARGET=mealassist scripts/build.sh
 echo "demo: running build/mealassist run --out out/run $* (about a minute; Ctrl-C retracts and stops)" >&2
 build/mealassist run --out out/run "$@"
-echo "demo: summary out/run/summary.json, event log out/run/events.jsonl, video out/run/run.avi" >&2
+video=", video out/run/run.avi"
+for a in "$@"; do [[ "$a" == "--no-video" ]] && video=""; done
+echo "demo: summary out/run/summary.json, event log out/run/events.jsonl$video" >&2
