@@ -11,6 +11,10 @@ from pathlib import Path
 
 root = Path(__file__).resolve().parent.parent
 binary = root / "build" / "mealassist"
+if len(sys.argv) > 2 or (len(sys.argv) == 2 and sys.argv[1].startswith("-")):
+    # -h / --help, or anything else that is not one folder: the usage, and no run.
+    print(__doc__.strip(), file=sys.stdout if sys.argv[1] in ("-h", "--help") else sys.stderr)
+    sys.exit(0 if sys.argv[1] in ("-h", "--help") else 2)
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "/tmp/mealassist_figures")
 names = [l.split()[0] for l in subprocess.run([binary, "run", "--list-scenes"], check=True, capture_output=True,
                                                text=True).stdout.splitlines() if l.strip()]
