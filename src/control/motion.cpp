@@ -102,9 +102,14 @@ const MotionStatus& MotionExecutor::hold_refused(arm::Refusal r) {
   return status_;
 }
 
+arm::JointPlan MotionExecutor::plan_to(const arm::JointState& from, const arm::JointAngles& target,
+                                       double speed_mm_s) const {
+  const double d = distance(arm_.forward(from.angles).tip, arm_.forward(target).tip);
+  return plan_joint_move(arm_, from, target, limits_for(d, speed_mm_s));
+}
+
 bool MotionExecutor::plan_from_rest(const arm::JointAngles& target, double speed_mm_s) {
-  const double d = distance(arm_.forward(commanded_).tip, arm_.forward(target).tip);
-  const arm::JointPlan plan = plan_joint_move(arm_, commanded_, target, limits_for(d, speed_mm_s));
+  const arm::JointPlan plan = plan_to(arm::JointState{commanded_, {}, {}}, target, speed_mm_s);
   if (!plan.ok()) {
     hold_refused(plan.reason);
     return false;
@@ -116,8 +121,7 @@ bool MotionExecutor::plan_from_rest(const arm::JointAngles& target, double speed
 
 MotionStatus MotionExecutor::start_joint(const arm::JointState& now, const arm::JointAngles& target,
                                          double speed_mm_s, double t_s) {
-  const double d = distance(arm_.forward(now.angles).tip, arm_.forward(target).tip);
-  const arm::JointPlan plan = plan_joint_move(arm_, now, target, limits_for(d, speed_mm_s));
+  const arm::JointPlan plan = plan_to(now, target, speed_mm_s);
   if (plan.ok()) {
     joint_ = plan.trajectory;
     kind_ = Kind::joint;

@@ -620,30 +620,31 @@ class Reader {
            ", expected " + std::to_string(rows) + " x " + std::to_string(cols));
     const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
     if ((b_.size() - pos_) / 4 < n) fail(std::string("truncated at ") + what);  // before allocating
-    const std::span<const std::byte> bytes = take(n * 4);
-    if (borrow_ && reinterpret_cast<std::uintptr_t>(bytes.data()) % alignof(float) == 0) {
-      // Little-endian IEEE floats, as the file stores them, in bytes that last.
-      m.w = ModelArray<float>::borrow(
-          std::span<const float>(reinterpret_cast<const float*>(bytes.data()), n));
-    } else {
-      std::vector<float>& w = m.w.edit();
-      w.resize(n);
-      std::memcpy(w.data(), bytes.data(), bytes.size());
-    }
+    m.w = array<float>(n);
     for (float v : m.w)
       if (!std::isfinite(v)) fail(std::string(what) + " holds a non-finite weight");
     return m;
   }
   bool done() const { return pos_ == b_.size(); }
-  /// The next n bytes, in place (the caller checked that they are there).
-  std::span<const std::byte> take(std::size_t n) {
-    if (b_.size() - pos_ < n) fail("truncated");
-    const std::span<const std::byte> out = b_.subspan(pos_, n);
-    pos_ += n;
-    return out;
+  /// The next n numbers of type T (the caller checked that they are there): read in place
+  /// when the bytes outlive the model (borrow(), parse_static) and are aligned for T, else
+  /// copied. The file stores them little-endian, as the static_assert above requires of the
+  /// machine; the bytes read in place are the built-in model's, defined in assembly, never as
+  /// objects of another type.
+  template <class T>
+  ModelArray<T> array(std::size_t n) {
+    if ((b_.size() - pos_) / sizeof(T) < n) {
+      fail("truncated");
+    }
+    const std::byte* at = b_.data() + pos_;
+    pos_ += n * sizeof(T);
+    if (borrow_ && reinterpret_cast<std::uintptr_t>(at) % alignof(T) == 0) {
+      return ModelArray<T>::borrow(std::span<const T>(reinterpret_cast<const T*>(at), n));
+    }
+    std::vector<T> values(n);
+    std::memcpy(values.data(), at, n * sizeof(T));
+    return values;
   }
-  /// Whether the bytes outlive the model (parse_static): large arrays may be read in place.
-  bool borrowing() const { return borrow_; }
   void borrow() { borrow_ = true; }
   [[noreturn]] static void fail(const std::string& why) {
     throw ConfigError("face alignment model: " + why);
@@ -699,18 +700,7 @@ ErtLevel read_ert_level(Reader& r, int points) {
   lv.leaf_scale = static_cast<float>(r.f32("leaf scale"));
   if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
   if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
-  const std::span<const std::byte> bytes = r.take(nt * leaf_len * 2);
-  if (r.borrowing() &&
-      reinterpret_cast<std::uintptr_t>(bytes.data()) % alignof(std::int16_t) == 0) {
-    // Little-endian int16, as the file stores them (static_assert above), in bytes that last:
-    // the built-in model's, defined in assembly, never as objects of another type.
-    lv.leaves = ModelArray<std::int16_t>::borrow(std::span<const std::int16_t>(
-        reinterpret_cast<const std::int16_t*>(bytes.data()), nt * leaf_len));
-  } else {
-    std::vector<std::int16_t>& leaves = lv.leaves.edit();
-    leaves.resize(nt * leaf_len);
-    std::memcpy(leaves.data(), bytes.data(), bytes.size());
-  }
+  lv.leaves = r.array<std::int16_t>(nt * leaf_len);
   return lv;
 }
 

@@ -54,6 +54,9 @@ class MotionExecutor {
   arm::MotionLimits limits_for(double distance_mm, double speed_mm_s) const;
   MotionStatus start_joint(const arm::JointState& now, const arm::JointAngles& target,
                            double speed_mm_s, double t_s);
+  // From `from` to rest at target, at most speed_mm_s at the tip.
+  arm::JointPlan plan_to(const arm::JointState& from, const arm::JointAngles& target,
+                         double speed_mm_s) const;
   bool plan_from_rest(const arm::JointAngles& target, double speed_mm_s);
   const MotionStatus& hold_refused(arm::Refusal r);  // hold where it is; the goal is refused
 
