@@ -4,12 +4,15 @@
 #   scripts/train.sh                     # a full training on all four folders
 #   OUT=/tmp/m.bin scripts/train.sh --skip-fold 0/2   # a held-out-fold model (see evaluate_folds.sh)
 #   scripts/train.sh --refit-open src/vision/models/face_align.bin --refit-gates 0
-#                                        # only the lip trees, open score and opening regressor again
-# The shipped model is the last line (with the lip trees' defaults) applied to the full
-# training of three folders (this script without helen_train_300w, commit a31bf8a): its
-# stages, 68-point trees, face score and scan gates are that training's, its lip trees, open
-# score and opening regressor the refit's on all four (with the default --refine 1: on points
-# refined as the detector refines them).
+#                                        # only the lip trees, open score, regressor and opening trees again
+#   scripts/train.sh --refit-open src/vision/models/face_align.bin --refit-gates 0 --refit-lips 0
+#                                        # its lip trees kept: the open score, regressor and opening trees
+# The shipped model is the third line with --opening-trees 0 (and the lip trees' defaults)
+# applied to the full training of three folders (this script without helen_train_300w, commit
+# a31bf8a), then the fourth line on that: its stages, 68-point trees, face score and scan gates
+# are that training's, its lip trees the first refit's on all four folders, its open score,
+# opening regressor and opening trees the second refit's (with the default --refine 1: on
+# points refined as the detector refines them).
 # Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
 # gnome-backgrounds (installed here when missing and run as root).
 set -euo pipefail

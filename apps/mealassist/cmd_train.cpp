@@ -68,6 +68,18 @@ const char* kHelp =
     "  --opening-patch N    the opening descriptor's grid, cells of 4 (default: 32)\n"
     "  --opening-scale S    its square's side / mouth-corner distance (default: 1.0)\n"
     "  --opening-ridge R    the opening regressor's ridge weight, relative (default: 0.02)\n"
+    "  --opening-trees N    boosted regression trees on the mouth's pixel differences that\n"
+    "                       correct the opening after the regressor (0 = none; default: 1000)\n"
+    "  --opening-tree-depth N, --opening-tree-pool N, --opening-tree-splits N\n"
+    "                       their depth (default: 4), feature pixels (400), pixel pairs tried\n"
+    "                       per split (40)\n"
+    "  --opening-tree-nu X, --opening-tree-radius R, --opening-tree-min-leaf N,\n"
+    "  --opening-tree-subsample F\n"
+    "                       shrinkage (0.05), feature pixels within R mouth widths of their\n"
+    "                       anchor (0.3), mouths per side of a split (10), share of the mouths\n"
+    "                       each tree is fitted on (0.5)\n"
+    "  --opening-tree-raise X  the most they may raise an opening (0..1; default 0: they\n"
+    "                       only lower it)\n"
     "  --scan-gates N       train N scan gates (at most the global stages; 0 = none): gate k\n"
     "                       scores a scan window on stage k's input and turns most non-face\n"
     "                       windows away early (default: 2)\n"
@@ -79,14 +91,16 @@ const char* kHelp =
     "  --lip-oversampling N  dlib's extra starting shapes per lip window (default: 10)\n"
     "  --lip-scale S        the lip window's side / mouth-corner distance (default: 1.6)\n"
     "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its lip trees,\n"
-    "                       open score, opening regressor and scan gates again on these\n"
-    "                       folders (crop, start and seed options apply as in training, the\n"
-    "                       window geometry is MODEL's; stage / tree / face options are not\n"
-    "                       used, --negatives only by the gate)\n"
+    "                       open score, opening regressor, opening trees and scan gates\n"
+    "                       again on these folders (crop, start and seed options apply as\n"
+    "                       in training, the window geometry is MODEL's; stage / tree / face\n"
+    "                       options are not used, --negatives only by the gate)\n"
     "  --refit-gates 0|1    with --refit-open: train the scan gates again (1, default) or keep\n"
     "                       MODEL's (0)\n"
     "  --refit-face 0|1     with --refit-open: train the face score again too (needs\n"
     "                       --negatives; default: 0, keep MODEL's)\n"
+    "  --refit-lips 0|1     with --refit-open: train the lip trees again (1, default) or keep\n"
+    "                       MODEL's (0)\n"
     "  --refine N           refine each start's points N passes before the open score and the\n"
     "                       opening regressor, as the detector refines a found face's\n"
     "                       (default: 1, the default preset's align_refine_passes; 0..4)\n"
@@ -143,12 +157,30 @@ eval::TrainOptions train_options(const Args& a) {
   o.opening_patch = a.get_int("opening-patch", o.opening_patch);
   o.opening_scale = a.get_double("opening-scale", o.opening_scale);
   o.opening_ridge = a.get_double("opening-ridge", o.opening_ridge);
+  eval::OpeningTreeOptions& ot = o.opening_trees;
+  ot.trees = a.get_int("opening-trees", ot.trees);
+  ot.depth = a.get_int("opening-tree-depth", ot.depth);
+  ot.pool = a.get_int("opening-tree-pool", ot.pool);
+  ot.splits = a.get_int("opening-tree-splits", ot.splits);
+  ot.nu = a.get_double("opening-tree-nu", ot.nu);
+  ot.radius = a.get_double("opening-tree-radius", ot.radius);
+  ot.min_leaf = a.get_int("opening-tree-min-leaf", ot.min_leaf);
+  ot.subsample = a.get_double("opening-tree-subsample", ot.subsample);
+  ot.raise = a.get_double("opening-tree-raise", ot.raise);
+  try {
+    eval::check(ot);
+  } catch (const ConfigError& e) {
+    throw UsageError(e.what());
+  }
   o.lip_levels = a.get_int("lip-levels", o.lip_levels);
   o.lip_trees = a.get_int("lip-trees", o.lip_trees);
   o.lip_oversampling = a.get_int("lip-oversampling", o.lip_oversampling);
   o.lip_scale = a.get_double("lip-scale", o.lip_scale);
   o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
   o.refit_face = zero_or_one(a, "refit-face", o.refit_face);
+  o.refit_lips = zero_or_one(a, "refit-lips", o.refit_lips);
+  if (!o.refit_lips && !a.get("refit-open"))
+    throw UsageError("train: --refit-lips 0 needs --refit-open MODEL");
   if (o.refit_face && !a.get("refit-open"))
     throw UsageError("train: --refit-face 1 needs --refit-open MODEL");
   if (o.refit_face && o.negatives.empty())
@@ -187,29 +219,63 @@ void check_out_folder(const std::string& out) {
 }  // namespace
 
 int cmd_train(const Argv& argv) {
-  const Args a(argv, {"dataset",       "negatives",
-                      "out",           "limit",
-                      "stages",        "starts",
-                      "ridge",         "keep-faces",
-                      "window-scale",  "seed",
-                      "align-window",  "augment",
-                      "spoon",         "local-stages",
-                      "skip-fold",     "patch",
-                      "cell",          "synthetic",
-                      "mouth-patch",   "mouth-scale",
-                      "tree-levels",   "trees",
-                      "tree-depth",    "tree-pool",
-                      "tree-starts",   "tree-oversampling",
-                      "tree-nu",       "tree-splits",
-                      "threads",       "face-parts",
-                      "open-shape",    "refit-open",
-                      "scan-gates",    "gate-keep",
-                      "opening",       "refit-gates",
-                      "refit-face",    "refine",
-                      "opening-patch", "opening-scale",
-                      "opening-ridge", "lip-levels",
-                      "lip-trees",     "lip-oversampling",
-                      "lip-scale"},
+  const Args a(argv,
+               {"dataset",
+                "negatives",
+                "out",
+                "limit",
+                "stages",
+                "starts",
+                "ridge",
+                "keep-faces",
+                "window-scale",
+                "seed",
+                "align-window",
+                "augment",
+                "spoon",
+                "local-stages",
+                "skip-fold",
+                "patch",
+                "cell",
+                "synthetic",
+                "mouth-patch",
+                "mouth-scale",
+                "tree-levels",
+                "trees",
+                "tree-depth",
+                "tree-pool",
+                "tree-starts",
+                "tree-oversampling",
+                "tree-nu",
+                "tree-splits",
+                "threads",
+                "face-parts",
+                "open-shape",
+                "refit-open",
+                "scan-gates",
+                "gate-keep",
+                "opening",
+                "refit-gates",
+                "refit-face",
+                "refine",
+                "opening-patch",
+                "opening-scale",
+                "opening-ridge",
+                "lip-levels",
+                "lip-trees",
+                "lip-oversampling",
+                "lip-scale",
+                "refit-lips",
+
+                "opening-trees",
+                "opening-tree-depth",
+                "opening-tree-pool",
+                "opening-tree-splits",
+                "opening-tree-nu",
+                "opening-tree-radius",
+                "opening-tree-min-leaf",
+                "opening-tree-subsample",
+                "opening-tree-raise"},
                {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
@@ -233,7 +299,12 @@ int cmd_train(const Argv& argv) {
             << " IOD (training), face score " << sum.face_pos << " / " << sum.face_neg
             << " windows, open score " << sum.open_samples << " mouths (training accuracy "
             << sum.open_train_accuracy << "), opening regressor " << sum.opening_samples
-            << " mouths (median error " << sum.opening_train_error << ", training), lip trees "
+            << " mouths (median error " << sum.opening_train_error << ", training), opening trees "
+            << (m.has_opening_trees()
+                    ? std::to_string(m.opening_trees.trees()) + " (median error " +
+                          std::to_string(sum.opening_tree_error) + ", training)"
+                    : std::string("none"))
+            << ", lip trees "
             << (m.has_lips() ? std::to_string(m.lips.size()) + " levels (lip error " +
                                    std::to_string(sum.lip_error_before) + " -> " +
                                    std::to_string(sum.lip_error_after) + " IOD, training)"

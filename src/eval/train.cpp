@@ -730,6 +730,47 @@ void train_opening(const TrainOptions& opt, const cv::Mat& X, const std::vector<
       std::to_string(median(err_points)) + "; training)");
 }
 
+// 7b. The opening trees: boosted on what the points' ratio and the regressor leave of the
+// true ratio (mouth_reading() before them), on the same mouths as the regressor. Their random
+// numbers come from a generator of their own, so the rest of a training is the same with or
+// without them.
+void train_opening_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
+                         const std::vector<const Start*>& starts, const std::vector<double>& truth,
+                         AlignModel& m, TrainSummary& sum, const Log& log) {
+  m.opening_trees = {};
+  if (opt.opening_trees.trees == 0 || starts.size() < 20) return;
+  std::mt19937 rng(opt.seed + 8);
+  vision::ErtLevel lv = opening_tree_pool(opt.opening_trees, rng);
+  vision::AlignScratch scratch;
+  scratch.reserve(m);
+  std::vector<float> pixels, row(lv.pool());
+  std::vector<double> target, before;
+  for (std::size_t i = 0; i < starts.size(); ++i) {
+    const vision::RgbView v = view_of(samples[starts[i]->sample].bgr);
+    const double now = vision::mouth_opening(v, m, starts[i]->shape, scratch, false);
+    if (!std::isfinite(now) || !vision::opening_tree_pixels(v, lv, starts[i]->shape, row)) continue;
+    pixels.insert(pixels.end(), row.begin(), row.end());
+    target.push_back(truth[i] - now);
+    before.push_back(now);
+  }
+  if (target.size() < 20) return;
+  const std::vector<double> fit = fit_opening_trees(opt.opening_trees, pixels, target, rng, lv);
+  m.opening_trees = std::move(lv);
+  m.opening_tree_raise = opt.opening_trees.raise;
+  std::vector<double> err, err_before;
+  for (std::size_t i = 0; i < target.size(); ++i) {
+    const double t = target[i] + before[i];
+    const double added = std::min(fit[i], m.opening_tree_raise);  // as mouth_opening() adds it
+    err.push_back(std::abs(std::clamp(before[i] + added, 0.0, 1.0) - t));
+    err_before.push_back(std::abs(target[i]));
+  }
+  sum.opening_tree_error = median(err);
+  log("opening trees: " + std::to_string(opt.opening_trees.trees) + " trees on " +
+      std::to_string(target.size()) + " mouths, median error " +
+      std::to_string(median(err_before)) + " -> " + std::to_string(sum.opening_tree_error) +
+      " (training)");
+}
+
 namespace {
 
 // The checks of the options a training reads (a ConfigError names the option).
@@ -769,6 +810,7 @@ void check_train_options(const TrainOptions& opt) {
     throw ConfigError(
         "train: --opening-patch must be 8..64, a multiple of 4; --opening-scale in (0.2, 5); "
         "--opening-ridge in (0, 100)");
+  check(opt.opening_trees);
 }
 
 // The model's descriptor layouts and windows from the options (a refit keeps the given
@@ -1072,36 +1114,41 @@ double lip_error(const Shape68& s, const Sample& t) {
   return e / vision::kLipPoints / t.iod;
 }
 
-// 6d. The lip trees (AlignModel::lips), on the windows the starts' own points give, then every
-// start's lips from them (the open score and the opening regressor are trained on those).
+// 6d. The lip trees (AlignModel::lips), on the windows the starts' own points give (or a
+// refitted model's, kept), then every start's lips from them (the open score, the opening
+// regressor and the opening trees are trained on those).
 void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
                 std::vector<Start>& starts, AlignModel& m, TrainSummary& sum, const Log& log) {
-  m.lips.clear();
-  if (opt.lip_levels == 0) return;
-  m.lip_scale = opt.lip_scale;
-  const GreyImages images = grey_images(samples);
-  std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
-  std::vector<int> taken(samples.size(), 0);
-  int used = 0;
-  for (const Start& s : starts) {
-    const Sample& smp = samples[s.sample];
-    // Starts that did not find the face are not what the lip trees will see.
-    if (taken[s.sample] >= opt.tree_starts || key_error(s.shape, smp) > 0.3) continue;
-    const Window w = vision::lip_window(m, s.shape);
-    if (!(std::isfinite(w.side) && w.side >= 4.0)) continue;
-    ++taken[s.sample];
-    ++used;
-    std::vector<dlib::point> parts;
-    for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
-      parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
-    objects[s.sample].emplace_back(dlib_square(w), parts);
+  if (!opt.refit_open.empty() && !opt.refit_lips) {
+    log("lip trees: the refitted model's " + std::to_string(m.lips.size()) + " levels kept");
+  } else {
+    m.lips.clear();
+    if (opt.lip_levels == 0) return;
+    m.lip_scale = opt.lip_scale;
+    const GreyImages images = grey_images(samples);
+    std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
+    std::vector<int> taken(samples.size(), 0);
+    int used = 0;
+    for (const Start& s : starts) {
+      const Sample& smp = samples[s.sample];
+      // Starts that did not find the face are not what the lip trees will see.
+      if (taken[s.sample] >= opt.tree_starts || key_error(s.shape, smp) > 0.3) continue;
+      const Window w = vision::lip_window(m, s.shape);
+      if (!(std::isfinite(w.side) && w.side >= 4.0)) continue;
+      ++taken[s.sample];
+      ++used;
+      std::vector<dlib::point> parts;
+      for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
+        parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
+      objects[s.sample].emplace_back(dlib_square(w), parts);
+    }
+    if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
+    log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
+        std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths");
+    dlib::shape_predictor_trainer tr =
+        tree_trainer(opt, opt.lip_levels, opt.lip_trees, opt.lip_oversampling);
+    lips_from_dlib(tr.train(images, objects), m);
   }
-  if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
-  log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
-      std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths");
-  dlib::shape_predictor_trainer tr =
-      tree_trainer(opt, opt.lip_levels, opt.lip_trees, opt.lip_oversampling);
-  lips_from_dlib(tr.train(images, objects), m);
   vision::AlignScratch scratch;
   scratch.reserve(m);
   std::vector<double> before, after;
@@ -1130,6 +1177,7 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
   scratch.reserve(m);
   cv::Mat OX, OY, RX;
   std::vector<double> ratio_truth, ratio_points;
+  std::vector<const Start*> ratio_starts;
   std::vector<float> obuf;
   for (const Start& s : starts) {
     const Sample& smp = samples[s.sample];
@@ -1147,10 +1195,12 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
         push_row(obuf, RX);
         ratio_truth.push_back(smp.ratio);
         ratio_points.push_back(vision::derive(s.shape).gap_ratio);
+        ratio_starts.push_back(&s);
       }
     }
   }
   train_opening(opt, RX, ratio_truth, ratio_points, m, sum, log);
+  train_opening_trees(opt, samples, ratio_starts, ratio_truth, m, sum, log);
   sum.open_samples = OX.rows;
   if (OX.rows < 20) throw ConfigError("train: fewer than 20 labelled open/closed mouths");
   m.open = to_map(ridge(OX, OY, opt.ridge));

@@ -121,6 +121,7 @@ void AlignScratch::reserve(const AlignModel& m) {
   for (const ErtLevel& lv : m.lips) {
     pool = std::max(pool, lv.pool());
   }
+  pool = std::max(pool, m.opening_trees.pool());
   if (feat.size() < pool) feat.resize(pool);
 }
 
@@ -509,21 +510,33 @@ double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
   return m.open.apply1(std::span<const float>(s.desc.data(), len));
 }
 
+double mouth_opening(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     bool trees) noexcept {
+  double opening = derive(shape).gap_ratio;
+  if (m.has_opening()) {
+    const std::size_t n = static_cast<std::size_t>(opening_input_length(m));
+    if (s.desc.size() < n ||
+        !opening_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), n)))
+      return std::nan("");
+    opening =
+        std::clamp(opening + m.opening.apply1(std::span<const float>(s.desc.data(), n)), 0.0, 1.0);
+  }
+  if (trees && m.has_opening_trees()) {
+    if (!opening_tree_pixels(img, m.opening_trees, shape, s.feat)) {
+      return std::nan("");
+    }
+    const double trees_say = opening_tree_sum(m.opening_trees, s.feat);
+    opening = std::clamp(opening + std::min(trees_say, m.opening_tree_raise), 0.0, 1.0);
+  }
+  return std::isfinite(opening) ? opening : std::nan("");
+}
+
 MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape68& shape,
                            AlignScratch& s) noexcept {
   MouthReading r;
   r.open_score = open_score(img, m, shape, s);
   if (!std::isfinite(r.open_score)) return {std::nan(""), std::nan("")};
-  r.opening = derive(shape).gap_ratio;
-  if (m.has_opening()) {
-    const std::size_t n = static_cast<std::size_t>(opening_input_length(m));
-    if (s.desc.size() < n ||
-        !opening_descriptor(img, m, shape, s, std::span<float>(s.desc.data(), n)))
-      return {r.open_score, std::nan("")};
-    r.opening = std::clamp(r.opening + m.opening.apply1(std::span<const float>(s.desc.data(), n)),
-                           0.0, 1.0);
-  }
-  if (!std::isfinite(r.opening)) r.opening = std::nan("");
+  r.opening = mouth_opening(img, m, shape, s);
   return r;
 }
 
@@ -550,9 +563,9 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-// 3 to 6 are read too (then no lip trees; 3 to 5: no opening regressor; 3, 4: no scan gate;
-// 3: open_shape = 0).
-constexpr std::uint32_t kVersion = 7;
+// 3 to 7 are read too (then no opening trees; 3 to 6: no lip trees; 3 to 5: no opening
+// regressor; 3, 4: no scan gate; 3: open_shape = 0).
+constexpr std::uint32_t kVersion = 8;
 
 class Writer {
  public:
@@ -661,9 +674,9 @@ class Reader {
   bool borrow_ = false;
 };
 
-// One level of a tree cascade of `points` points: its feature pixels, trees (splits) and
-// leaves.
-ErtLevel read_ert_level(Reader& r, int points) {
+// One level of a tree cascade: its feature pixels (anchors 0 .. anchors - 1), trees (splits)
+// and leaves (leaf_values numbers each).
+ErtLevel read_ert_level(Reader& r, int anchors, std::size_t leaf_values) {
   ErtLevel lv;
   const auto pool = r.i32("feature pixel count");
   if (pool < 2 || pool > 4096)
@@ -672,9 +685,9 @@ ErtLevel read_ert_level(Reader& r, int points) {
     Reader::fail("truncated at the feature pixels");
   for (int i = 0; i < pool; ++i) {
     const auto a = r.i32("feature anchor");
-    if (a < 0 || a >= points)
+    if (a < 0 || a >= anchors)
       Reader::fail("feature anchor " + std::to_string(a) + " is not 0.." +
-                   std::to_string(points - 1));
+                   std::to_string(anchors - 1));
     lv.anchor.push_back(static_cast<std::uint8_t>(a));
     const double dx = r.f32("feature offset"), dy = r.f32("feature offset");
     lv.delta.push_back({dx, dy});
@@ -685,7 +698,7 @@ ErtLevel read_ert_level(Reader& r, int points) {
     Reader::fail("tree count " + std::to_string(trees) + " / depth " + std::to_string(lv.depth) +
                  " is not 1..10000 / 1..8");
   const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-  const std::size_t leaf_len = (per + 1) * 2 * static_cast<std::size_t>(points);
+  const std::size_t leaf_len = (per + 1) * leaf_values;
   const std::size_t nt = static_cast<std::size_t>(trees);
   if (r.left() / 12 / per < nt) Reader::fail("truncated at the tree splits");  // before allocating
   lv.splits.resize(nt * per);
@@ -711,7 +724,8 @@ void read_trees(Reader& r, AlignModel& m) {
     Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
   if (levels > 0)
     for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
-  for (int l = 0; l < levels; ++l) m.ert.push_back(read_ert_level(r, kShapePoints));
+  for (int l = 0; l < levels; ++l)
+    m.ert.push_back(read_ert_level(r, kShapePoints, std::size_t{2} * kShapePoints));
 }
 
 // The lip trees (file version 7): their window scale, mean shape and levels.
@@ -731,7 +745,23 @@ void read_lips(Reader& r, AlignModel& m) {
     p.x = r.f32("lip mean shape"), p.y = r.f32("lip mean shape");
   }
   for (int l = 0; l < levels; ++l) {
-    m.lips.push_back(read_ert_level(r, kLipPoints));
+    m.lips.push_back(read_ert_level(r, kLipPoints, std::size_t{2} * kLipPoints));
+  }
+}
+
+// The opening trees (file version 8): 0 for none, else 1, one tree level of scalar leaves and
+// the most they may raise the opening.
+void read_opening_trees(Reader& r, AlignModel& m) {
+  const auto has = r.i32("opening tree count");
+  if (has != 0 && has != 1) {
+    Reader::fail("opening tree count " + std::to_string(has) + " is not 0 or 1");
+  }
+  if (has == 1) {
+    m.opening_trees = read_ert_level(r, kOpeningAnchors, 1);
+    m.opening_tree_raise = r.f32("opening_tree_raise");
+    if (!(m.opening_tree_raise >= 0 && m.opening_tree_raise <= 1)) {
+      Reader::fail("opening_tree_raise must be in 0..1");
+    }
   }
 }
 
@@ -754,6 +784,25 @@ void write_levels(Writer& w, const std::vector<ErtLevel>& levels) {
     for (std::int16_t q : lv.leaves) w.i16(q);
   }
 }
+// One tree level's feature pixels (anchors < `anchors`), splits and leaves (leaf_values
+// numbers each) against one another; `bad` throws, its message starting with `at`.
+template <class Bad>
+void check_level(const ErtLevel& lv, std::size_t anchors, std::size_t leaf_values,
+                 const std::string& at, const Bad& bad) {
+  if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
+  const std::size_t per = (std::size_t{1} << lv.depth) - 1;
+  if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool()) bad(at + "feature pixels");
+  if (lv.splits.empty() || lv.splits.size() % per != 0 ||
+      lv.leaves.size() != lv.trees() * (per + 1) * leaf_values)
+    bad(at + "splits and leaves differ in number");
+  for (std::size_t i = 0; i < lv.pool(); ++i)
+    if (lv.anchor[i] >= anchors || !std::isfinite(lv.delta[i].x) || !std::isfinite(lv.delta[i].y))
+      bad(at + "bad feature pixel");
+  for (const ErtSplit& sp : lv.splits)
+    if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh)) bad(at + "bad split");
+  if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
+}
+
 // A tree cascade of N points (the 68-point trees or the lip trees): its mean shape, and per
 // level the feature pixels, splits and leaves against one another; `bad` throws.
 template <std::size_t N, class Bad>
@@ -767,24 +816,8 @@ void check_cascade(const std::vector<ErtLevel>& levels, const std::array<PointF,
   for (const PointF& p : mean) spread += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
   if (!levels.empty() && !(spread > 1e-12 && spread < 1e6))
     bad("degenerate " + name + " mean shape");
-  for (std::size_t l = 0; l < levels.size(); ++l) {
-    const ErtLevel& lv = levels[l];
-    const std::string at = name + " level " + std::to_string(l + 1) + ": ";
-    if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
-    const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-    if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool())
-      bad(at + "feature pixels");
-    if (lv.splits.empty() || lv.splits.size() % per != 0 ||
-        lv.leaves.size() != lv.trees() * (per + 1) * 2 * N)
-      bad(at + "splits and leaves differ in number");
-    for (std::size_t i = 0; i < lv.pool(); ++i)
-      if (lv.anchor[i] >= N || !std::isfinite(lv.delta[i].x) || !std::isfinite(lv.delta[i].y))
-        bad(at + "bad feature pixel");
-    for (const ErtSplit& sp : lv.splits)
-      if (sp.a >= lv.pool() || sp.b >= lv.pool() || !std::isfinite(sp.thresh))
-        bad(at + "bad split");
-    if (!(std::isfinite(lv.leaf_scale) && lv.leaf_scale > 0)) bad(at + "leaf scale not positive");
-  }
+  for (std::size_t l = 0; l < levels.size(); ++l)
+    check_level(levels[l], N, 2 * N, name + " level " + std::to_string(l + 1) + ": ", bad);
 }
 }  // namespace
 
@@ -843,6 +876,12 @@ std::vector<std::byte> AlignModel::serialize() const {
       w.f32(p.x), w.f32(p.y);
     }
     write_levels(w, lips);
+  }
+  // Version 8: the opening trees (0 = none).
+  w.i32(has_opening_trees() ? 1 : 0);
+  if (has_opening_trees()) {
+    write_levels(w, {opening_trees});
+    w.f32(opening_tree_raise);
   }
   return std::move(w.bytes);
 }
@@ -945,6 +984,9 @@ AlignModel read_model(Reader& r) {
   if (version >= 7) {
     read_lips(r, m);
   }
+  if (version >= 8) {
+    read_opening_trees(r, m);
+  }
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();
   return m;
@@ -993,6 +1035,12 @@ void AlignModel::check() const {
       (!spec_ok(opening_spec) || !(std::isfinite(opening_scale) && opening_scale > 0) ||
        !map_ok(opening, opening_input_length(*this) + 1, 1)))
     bad("opening regressor has the wrong size or layout");
+  if (has_opening_trees()) {
+    check_level(opening_trees, kOpeningAnchors, 1, "opening trees: ", bad);
+    if (!(opening_tree_raise >= 0 && opening_tree_raise <= 1)) {
+      bad("opening_tree_raise not in 0..1");
+    }
+  }
   if (scan_gate.size() > global_stages() || scan_gate_threshold.size() != scan_gate.size())
     bad("more scan gates than global stages, or gates and thresholds differ in number");
   for (std::size_t k = 0; k < scan_gate.size(); ++k) {

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "mealassist/vision/align.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 #include "vision/steps.hpp"
 
 namespace mealassist::vision {
@@ -174,6 +175,61 @@ bool lip_fit(const RgbView& img, const AlignModel& m, AlignScratch& s, Shape68& 
   }
   std::copy(lips.begin(), lips.end(), shape.begin() + kLipFirst);
   return true;
+}
+
+PointF opening_anchor(const Shape68& shape, int anchor) noexcept {
+  if (anchor < kLipPoints) {
+    return shape[static_cast<std::size_t>(kLipFirst) + static_cast<std::size_t>(anchor)];
+  }
+  static constexpr std::array<std::array<std::size_t, 2>, 3> kGap = {
+      {{lm::kInnerUpperLeft, lm::kInnerLowerLeft},
+       {lm::kInnerUpperMid, lm::kInnerLowerMid},
+       {lm::kInnerUpperRight, lm::kInnerLowerRight}}};
+  const auto& pair = kGap[static_cast<std::size_t>(std::clamp(anchor - kLipPoints, 0, 2))];
+  return {(shape[pair[0]].x + shape[pair[1]].x) / 2, (shape[pair[0]].y + shape[pair[1]].y) / 2};
+}
+
+bool opening_tree_pixels(const RgbView& img, const ErtLevel& trees, const Shape68& shape,
+                         std::span<float> out) noexcept {
+  const PointF l = shape[lm::kMouthCornerLeft], r = shape[lm::kMouthCornerRight];
+  const double ex = r.x - l.x, ey = r.y - l.y;  // the mouth frame's x axis, one width long
+  if (!img.valid() || out.size() < trees.pool() || !std::isfinite(ex) || !std::isfinite(ey) ||
+      !(ex * ex + ey * ey > 1e-6) || ex * ex + ey * ey > 1e12) {
+    return false;
+  }
+  const detail::Channels ch = detail::channels_of(img.order);
+  for (std::size_t i = 0; i < trees.pool(); ++i) {
+    const PointF a = opening_anchor(shape, trees.anchor[i]);
+    const PointF& d = trees.delta[i];
+    // The pixel whose area holds the point (alignment frame: pixel k spans k .. k + 1).
+    const double px = a.x + d.x * ex - d.y * ey, py = a.y + d.x * ey + d.y * ex;
+    float val = 0.0f;
+    if (px >= 0.0 && py >= 0.0 && px < img.width && py < img.height) {
+      const std::uint8_t* q = img.row(static_cast<int>(py)) + 3 * static_cast<long>(px);
+      val = ert_grey(q[ch.r], q[ch.g], q[ch.b]);
+    }
+    out[i] = val;
+  }
+  return true;
+}
+
+double opening_tree_sum(const ErtLevel& trees, std::span<const float> pixels) noexcept {
+  const std::size_t per = (std::size_t{1} << trees.depth) - 1;
+  const std::size_t n = trees.trees();
+  if (pixels.size() < trees.pool() || trees.leaves.size() != n * (per + 1)) {
+    return 0.0;
+  }
+  std::int64_t sum = 0;
+  for (std::size_t t = 0; t < n; ++t) {
+    const ErtSplit* sp = trees.splits.data() + t * per;
+    std::size_t node = 0;
+    while (node < per) {
+      node =
+          pixels[sp[node].a] - pixels[sp[node].b] > sp[node].thresh ? 2 * node + 1 : 2 * node + 2;
+    }
+    sum += trees.leaves[t * (per + 1) + (node - per)];
+  }
+  return trees.leaf_scale * static_cast<double>(sum);
 }
 
 }  // namespace mealassist::vision

@@ -58,6 +58,10 @@ TEST(TrainCli, UsageErrorsExitTwoWithAMessage) {
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --spoon 1.5", "--spoon"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --spoon -0.1", "--spoon"},
       {"--dataset /tmp --negatives /tmp --out " + kOut + " --refit-face 1", "--refit-face"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --refit-lips 0", "--refit-lips"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --refit-lips 2", "--refit-lips"},
+      {"--dataset /tmp --negatives /tmp --out " + kOut + " --opening-tree-depth 9",
+       "--opening-tree-depth"},
       {"--dataset /tmp --out " + kOut + " --refit-open /etc/hostname --refit-face 1",
        "--negatives"},
   };

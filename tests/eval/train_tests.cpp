@@ -186,6 +186,10 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.lip_oversampling = 0; }, "--lip-oversampling");
   bad([](TrainOptions& o) { o.lip_scale = 0.4; }, "--lip-scale");
   bad([](TrainOptions& o) { o.lip_scale = std::nan(""); }, "--lip-scale");
+  bad([](TrainOptions& o) { o.opening_trees.trees = -1; }, "--opening-trees");
+  bad([](TrainOptions& o) { o.opening_trees.depth = 0; }, "--opening-tree-depth");
+  bad([](TrainOptions& o) { o.opening_trees.subsample = 1.5; }, "--opening-tree-subsample");
+  bad([](TrainOptions& o) { o.opening_trees.raise = -0.1; }, "--opening-tree-raise");
 }
 
 class TrainFolder : public mealassist::test::TempDirTest {
@@ -551,6 +555,53 @@ TEST(TrainAlignment, RefitFaceWithSpoonsRetrainsTheFaceScoreAndKeepsTheTrees) {
     lips_differ = lips_differ || m.lips[l].leaves != plain.lips[l].leaves;
   EXPECT_TRUE(lips_differ);
   EXPECT_NO_THROW(m.check());
+}
+
+// Refitting with the model's lip trees kept and opening trees added: the lip trees are the
+// model's, bit for bit, and the opening trees lower the training error the regressor leaves;
+// without them the model has none and its opening is the regressor's.
+TEST(TrainAlignment, RefitKeepingTheLipTreesAddsOpeningTreesThatLowerTheOpeningsError) {
+  TrainOptions o;
+  if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.lip_levels = 2;
+  o.lip_trees = 10;
+  o.lip_oversampling = 2;
+  TrainSummary sum;
+  const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
+  ASSERT_TRUE(base.has_lips());
+  EXPECT_EQ(base.opening_trees.trees(), 1000u);  // by default
+  EXPECT_EQ(base.opening_tree_raise, 0.0);       // they only lower the opening
+  const fs::path file =
+      fs::temp_directory_path() / ("mealassist_refit_lips_" + std::to_string(::getpid()) + ".bin");
+  eval::write_align_model(base, file);
+  TrainOptions r = o;
+  r.refit_open = file;
+  r.refit_gates = false;
+  r.refit_lips = false;
+  r.lip_trees = 20;  // unused: the lip trees are kept
+  r.opening_trees.trees = 60;
+  r.opening_trees.pool = 100;
+  r.opening_trees.min_leaf = 5;
+  r.opening_trees.raise = 0.02;
+  TrainSummary rs;
+  const vision::AlignModel m = eval::train_alignment(r, rs, quiet);
+  fs::remove(file);
+  ASSERT_EQ(m.lips.size(), base.lips.size());
+  for (std::size_t l = 0; l < m.lips.size(); ++l) {
+    EXPECT_EQ(m.lips[l].leaves, base.lips[l].leaves) << l;
+    EXPECT_EQ(m.lips[l].anchor, base.lips[l].anchor) << l;
+  }
+  ASSERT_TRUE(m.has_opening_trees());
+  EXPECT_EQ(m.opening_trees.trees(), 60u);
+  EXPECT_EQ(m.opening_trees.pool(), 100u);
+  EXPECT_EQ(m.opening_tree_raise, 0.02);
+  // The regressor is the one a refit without trees trains (the trees come after it, with
+  // their own random numbers).
+  EXPECT_EQ(m.opening.w, base.opening.w);
+  EXPECT_GT(rs.opening_train_error, 0.0);
+  EXPECT_LT(rs.opening_tree_error, rs.opening_train_error);
+  EXPECT_NO_THROW(m.check());
+  EXPECT_EQ(vision::AlignModel::parse(m.serialize()).serialize(), m.serialize());
 }
 
 }  // namespace

@@ -177,15 +177,27 @@ std::size_t open_shape_offset(const AlignModel& m, const std::vector<std::byte>&
   return 0;
 }
 
-/// `m` without its lip trees, written in version 6 (the trailing lip level count of version 7
-/// taken out).
-std::vector<std::byte> without_lips(AlignModel& m) {
-  m.lips.clear();
+/// `m` without its opening trees, written in version 7 (the trailing opening tree count of
+/// version 8 taken out).
+std::vector<std::byte> without_opening_trees(AlignModel& m) {
+  m.opening_trees = {};
   std::vector<std::byte> b = m.serialize();
   if (b.size() < 8) {
     ADD_FAILURE() << "a serialised model of " << b.size() << " bytes";
     return b;
   }
+  EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no opening trees
+  b.erase(b.end() - 4, b.end());
+  write_i32(b, 4, 7);
+  return b;
+}
+
+/// `m` without its lip trees and opening trees, written in version 6 (the trailing lip level
+/// count of version 7 taken out too).
+std::vector<std::byte> without_lips(AlignModel& m) {
+  m.lips.clear();
+  std::vector<std::byte> b = without_opening_trees(m);
+  if (b.size() < 8) return b;
   EXPECT_EQ(read_i32(b, b.size() - 4), 0);  // no lip trees
   b.erase(b.end() - 4, b.end());
   write_i32(b, 4, 6);
@@ -246,12 +258,14 @@ TEST(AlignModel, Version6FilesAreReadWithoutLipTrees) {
   const AlignModel v6 = AlignModel::parse(b);
   EXPECT_FALSE(v6.has_lips());
   EXPECT_EQ(v6.has_opening(), AlignModel::builtin().has_opening());
-  EXPECT_EQ(v6.serialize(), m.serialize());  // written back as version 7, with no lip trees
+  EXPECT_EQ(v6.serialize(),
+            m.serialize());  // written back in the current version, with no lip trees
 }
 
 TEST(AlignModel, LipTreesRoundTripMoveOnlyTheLipsAndBadOnesAreRefusedByName) {
   AlignModel m = AlignModel::builtin();
   add_lip_trees(m, 0.05f);
+  m.opening_trees = {};
   m.check();
   const AlignModel back = AlignModel::parse(m.serialize());
   ASSERT_TRUE(back.has_lips());
@@ -294,7 +308,9 @@ TEST(AlignModel, LipTreesRoundTripMoveOnlyTheLipsAndBadOnesAreRefusedByName) {
   EXPECT_THROW(anchor.check(), ConfigError);
   std::vector<std::byte> b = m.serialize();
   // lip level count, lip_scale, 20 mean points, then the level's pixel count and first anchor
-  const std::size_t at = b.size() - (4 + 4 + 8 * 20 + 4 + 12 * 2 + 8 + 12 + 4 + 2 * 80);
+  // (and the opening tree count after them: the model's own is 0 bytes of trees)
+  ASSERT_FALSE(m.has_opening_trees());
+  const std::size_t at = b.size() - (4 + 4 + 8 * 20 + 4 + 12 * 2 + 8 + 12 + 4 + 2 * 80) - 4;
   ASSERT_EQ(read_i32(b, at), 1);
   std::vector<std::byte> bad_anchor = b;
   write_i32(bad_anchor, at + 4 + 4 + 8 * 20 + 4 + 12, 25);
@@ -310,18 +326,139 @@ TEST(AlignModel, LipTreesRoundTripMoveOnlyTheLipsAndBadOnesAreRefusedByName) {
       << parse_error(bad_count);
 }
 
+/// One opening tree of depth 1: feature 0 on the middle inner-lip gap's midpoint (anchor 21,
+/// between points 62 and 66), feature 1 half a mouth width above the left corner (anchor 0,
+/// offset (0, -0.5) in the mouth's frame); a gap darker than that skin by more than 30 grey
+/// levels reaches the first leaf (`dark`), else the second (`light`).
+void add_opening_trees(AlignModel& m, float dark, float light) {
+  vision::ErtLevel lv;
+  lv.anchor = {21, 0};
+  lv.delta = {{0.0, 0.0}, {0.0, -0.5}};
+  lv.depth = 1;
+  lv.splits = {{1, 0, 30.0f}};  // grey(skin) - grey(gap) > 30
+  lv.set_leaves(std::vector<float>{dark, light});
+  m.opening_trees = lv;
+  m.opening_tree_raise = 1.0;  // raised as much as the leaves say
+}
+
+TEST(AlignModel, Version7FilesAreReadWithoutOpeningTrees) {
+  AlignModel m = AlignModel::builtin();
+  add_opening_trees(m, 0.2f, 0.05f);
+  const std::vector<std::byte> b = without_opening_trees(m);
+  const AlignModel v7 = AlignModel::parse(b);
+  EXPECT_FALSE(v7.has_opening_trees());
+  EXPECT_EQ(v7.has_lips(), AlignModel::builtin().has_lips());
+  EXPECT_EQ(v7.serialize(), m.serialize());  // written back in the current version
+}
+
+TEST(AlignModel, OpeningTreesReadTheMouthsPixelsRoundTripAndBadOnesAreRefusedByName) {
+  AlignModel m = AlignModel::builtin();
+  add_opening_trees(m, 0.2f, 0.05f);
+  m.check();
+  const AlignModel back = AlignModel::parse(m.serialize());
+  ASSERT_TRUE(back.has_opening_trees());
+  EXPECT_EQ(back.serialize(), m.serialize());
+  EXPECT_EQ(back.opening_trees.leaves, m.opening_trees.leaves);
+  // The anchors: the 20 lip points, then the inner-lip pairs' midpoints.
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(150, 150, 150));
+  const vision::Shape68 shape = vision::place_mean_shape(back, vision::Window{160.0, 120.0, 150.0});
+  EXPECT_EQ(vision::opening_anchor(shape, 0).x, shape[48].x);
+  EXPECT_EQ(vision::opening_anchor(shape, 19).y, shape[67].y);
+  EXPECT_DOUBLE_EQ(vision::opening_anchor(shape, 20).y, (shape[61].y + shape[67].y) / 2);
+  EXPECT_DOUBLE_EQ(vision::opening_anchor(shape, 21).x, (shape[62].x + shape[66].x) / 2);
+  EXPECT_DOUBLE_EQ(vision::opening_anchor(shape, 22).y, (shape[63].y + shape[65].y) / 2);
+  // A uniform face: the second leaf; a dark gap: the first. The opening is the one without
+  // the trees plus the leaf (int16 steps of the larger leaf / 32767).
+  vision::AlignScratch s;
+  s.reserve(back);
+  const double without = vision::mouth_opening(io::view_of(img), back, shape, s, false);
+  ASSERT_TRUE(std::isfinite(without));
+  EXPECT_NEAR(vision::mouth_opening(io::view_of(img), back, shape, s), without + 0.05, 1e-4);
+  const vision::PointF gap = vision::opening_anchor(shape, 21);
+  cv::circle(img, cv::Point(static_cast<int>(gap.x), static_cast<int>(gap.y)), 2,
+             cv::Scalar(40, 40, 40), cv::FILLED);
+  std::array<float, 2> px{};
+  ASSERT_TRUE(vision::opening_tree_pixels(io::view_of(img), back.opening_trees, shape, px));
+  EXPECT_EQ(px[0], 40.0f);
+  EXPECT_EQ(px[1], 150.0f);
+  // (the regressor reads the dark gap too)
+  const double dark = vision::mouth_opening(io::view_of(img), back, shape, s, false);
+  EXPECT_NEAR(vision::mouth_reading(io::view_of(img), back, shape, s).opening, dark + 0.2, 1e-4);
+  EXPECT_NEAR(vision::opening_tree_sum(back.opening_trees, px), 0.2, 1e-5);
+  EXPECT_EQ(back.opening_tree_raise, 1.0);
+  // The raise cap: 0.1 at most, and 0 (the trees only lower): raising leaves add nothing,
+  // a lowering leaf all it says.
+  AlignModel capped = back;
+  capped.opening_tree_raise = 0.1;
+  EXPECT_NEAR(vision::mouth_opening(io::view_of(img), capped, shape, s), dark + 0.1, 1e-6);
+  capped.opening_tree_raise = 0.0;
+  EXPECT_NEAR(vision::mouth_opening(io::view_of(img), capped, shape, s), dark, 1e-6);
+  AlignModel lowering = capped;
+  add_opening_trees(lowering, -0.03f, 0.05f);
+  lowering.opening_tree_raise = 0.0;
+  EXPECT_NEAR(vision::mouth_opening(io::view_of(img), lowering, shape, s),
+              std::max(0.0, dark - 0.03), 1e-4);
+  // The offsets turn with the mouth: a face turned by 90 degrees reads the same pixels.
+  vision::Shape68 turned = shape;
+  for (vision::PointF& p : turned) p = {160.0 - (p.y - 120.0), 120.0 + (p.x - 160.0)};
+  cv::Mat timg;
+  cv::rotate(img, timg, cv::ROTATE_90_CLOCKWISE);  // 240 x 320 -> 320 x 240, (x, y) -> (239 - y, x)
+  for (vision::PointF& p : turned) p = {p.x - 160.0 + 120.0, p.y - 120.0 + 160.0};
+  std::array<float, 2> tpx{};
+  ASSERT_TRUE(vision::opening_tree_pixels(io::view_of(timg), back.opening_trees, turned, tpx));
+  EXPECT_EQ(tpx[0], 40.0f);
+  EXPECT_EQ(tpx[1], 150.0f);
+  // Pixels outside the image read 0; a degenerate mouth is refused.
+  vision::Shape68 away = shape;
+  for (vision::PointF& p : away) p = {p.x + 1000.0, p.y};
+  ASSERT_TRUE(vision::opening_tree_pixels(io::view_of(img), back.opening_trees, away, px));
+  EXPECT_EQ(px[0], 0.0f);
+  vision::Shape68 flat = shape;
+  flat[54] = flat[48];
+  EXPECT_FALSE(vision::opening_tree_pixels(io::view_of(img), back.opening_trees, flat, px));
+  EXPECT_TRUE(std::isnan(vision::mouth_opening(io::view_of(img), back, flat, s)));
+  // Refused: an anchor beyond the 23, leaves of the wrong count, a count other than 0 or 1.
+  AlignModel anchor = m;
+  anchor.opening_trees.anchor[1] = vision::kOpeningAnchors;
+  EXPECT_THROW(anchor.check(), ConfigError);
+  AlignModel leaves = m;
+  leaves.opening_trees.leaves.edit().push_back(1);
+  EXPECT_THROW(leaves.check(), ConfigError);
+  AlignModel raise = m;
+  raise.opening_tree_raise = 1.5;
+  EXPECT_THROW(raise.check(), ConfigError);
+  std::vector<std::byte> b = m.serialize();
+  // count, pixel count, 2 x (anchor, offset), tree count, depth, split, scale, 2 int16
+  // leaves, the raise cap
+  const std::size_t at = b.size() - (4 + 4 + 2 * 12 + 8 + 12 + 4 + 2 * 2 + 4);
+  std::vector<std::byte> bad_raise = b;
+  const float minus = -0.5f;
+  std::memcpy(bad_raise.data() + b.size() - 4, &minus, 4);
+  EXPECT_TRUE(contains(parse_error(bad_raise), "opening_tree_raise")) << parse_error(bad_raise);
+  ASSERT_EQ(read_i32(b, at), 1);
+  std::vector<std::byte> bad_count = b;
+  write_i32(bad_count, at, 2);
+  EXPECT_TRUE(contains(parse_error(bad_count), "opening tree count 2")) << parse_error(bad_count);
+  std::vector<std::byte> bad_anchor = b;
+  write_i32(bad_anchor, at + 8 + 12, 23);
+  EXPECT_TRUE(contains(parse_error(bad_anchor), "feature anchor 23 is not 0..22"))
+      << parse_error(bad_anchor);
+}
+
 TEST(AlignModel, Version5FilesAreReadWithoutTheOpeningRegressor) {
   AlignModel m = AlignModel::builtin();
   const std::vector<std::byte> b = without_opening(m);
   const AlignModel v5 = AlignModel::parse(b);
   EXPECT_FALSE(v5.has_opening());
   EXPECT_EQ(v5.scan_gate.size(), AlignModel::builtin().scan_gate.size());
-  EXPECT_EQ(v5.serialize(), m.serialize());  // written back as version 7, with no regressor
+  EXPECT_EQ(v5.serialize(),
+            m.serialize());  // written back in the current version, with no regressor
 }
 
 TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   AlignModel m = AlignModel::builtin();
   m.lips.clear();  // their bytes would follow the regressor's
+  m.opening_trees = {};
   m.opening.rows = vision::opening_input_length(m) + 1;
   m.opening.cols = 1;
   m.opening.w.edit().assign(static_cast<std::size_t>(m.opening.rows), 0.0f);
@@ -331,8 +468,9 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   EXPECT_EQ(back.opening.w, m.opening.w);
   // The count field: 0 or 1 only.
   std::vector<std::byte> b = m.serialize();
-  // count, descriptor layout (3 x int32), scale (float32), rows, cols, weights, lip level count
-  const std::size_t at = b.size() - 4 - 4 * m.opening.w.size() - 8 - 4 - 12 - 4;
+  // count, descriptor layout (3 x int32), scale (float32), rows, cols, weights, lip level
+  // count, opening tree count
+  const std::size_t at = b.size() - 4 - 4 - 4 * m.opening.w.size() - 8 - 4 - 12 - 4;
   ASSERT_EQ(read_i32(b, at), 1);
   write_i32(b, at, 2);
   EXPECT_TRUE(contains(parse_error(b), "opening regressor count 2")) << parse_error(b);
@@ -363,9 +501,10 @@ TEST(AlignModel, TheOpeningRegressorRoundTripsAndABadOneIsRefusedByName) {
   AlignModel big = back;
   big.opening.w.edit().back() = 7.0f;
   EXPECT_EQ(vision::mouth_reading(v, big, shape, s).opening, 1.0);
-  // Without a regressor: the points' own gap ratio.
+  // Without a regressor (and opening trees): the points' own gap ratio.
   AlignModel none = AlignModel::builtin();
   none.opening = {};
+  none.opening_trees = {};
   EXPECT_EQ(vision::mouth_reading(v, none, shape, s).opening, vision::derive(shape).gap_ratio);
 }
 
@@ -374,7 +513,7 @@ TEST(AlignModel, Version4FilesAreReadWithoutScanGates) {
   const std::vector<std::byte> b = without_gates(m, 4);
   const AlignModel v4 = AlignModel::parse(b);
   EXPECT_FALSE(v4.has_scan_gate());
-  EXPECT_EQ(v4.serialize(), m.serialize());  // written back as version 7, with no gates
+  EXPECT_EQ(v4.serialize(), m.serialize());  // written back in the current version, with no gates
   // A version-4 file with the gate count still at its end: trailing bytes, refused.
   std::vector<std::byte> extra = b;
   extra.resize(extra.size() + 4, std::byte{0});
@@ -393,11 +532,12 @@ TEST(AlignModel, ScanGatesRoundTripAndBadOnesAreRefusedByName) {
   EXPECT_EQ(back.scan_gate[1].w[5], 0.75f);
   EXPECT_EQ(back.scan_gate_threshold[0], -0.5);
   // The gate count: after the trees, then per gate rows, cols, weights and a threshold, then
-  // the opening regressor's count and the lip level count.
+  // the opening regressor's count, the lip level count and the opening tree count.
+  m.opening_trees = {};
   std::vector<std::byte> b = m.serialize();
   std::size_t tail = 0;
   for (const LinearMap& g : m.scan_gate) tail += 8 + 4 * g.w.size() + 4;
-  const std::size_t at = b.size() - 4 - tail - 4 - 4;  // the two counts (0) are last
+  const std::size_t at = b.size() - 4 - tail - 4 - 4 - 4;  // the three counts (0) are last
   ASSERT_EQ(read_i32(b, at), 2);
   for (std::int32_t bad : {-1, 4}) {  // the model has 3 global stages
     write_i32(b, at, bad);
@@ -444,7 +584,7 @@ TEST(AlignModel, Version3FilesAreReadWithoutTheOpenShape) {
   EXPECT_FALSE(v3.has_scan_gate());
   EXPECT_EQ(v3.open.rows, m.mouth_spec.length() + 1);
   EXPECT_EQ(v3.open.w, m.open.w);
-  EXPECT_EQ(v3.serialize(), m.serialize());  // written back as version 7
+  EXPECT_EQ(v3.serialize(), m.serialize());  // written back in the current version
   EXPECT_NO_THROW(v3.check());
 }
 

@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <memory>
 #include <new>
 #include <vector>
 
@@ -134,6 +136,36 @@ TEST(Allocation, DefaultPresetWithLearnedAlignmentAllocatesNothingPerFrameOnceWa
     EXPECT_GT(ok, 0) << candidates;
     EXPECT_GT(scored, shapes) << candidates;  // the all-skin frame is scored and refused
   }
+}
+
+// A model with opening trees (400 feature pixels, 200 trees): their pixels and sums, read on
+// every found mouth, allocate nothing either.
+TEST(Allocation, OpeningTreesAllocateNothingPerFrameOnceWarm) {
+  auto model = std::make_shared<vision::AlignModel>(vision::AlignModel::builtin());
+  vision::ErtLevel& lv = model->opening_trees;
+  lv = {};  // made here, in place of the built-in model's
+  lv.depth = 4;
+  for (int i = 0; i < 400; ++i) {
+    lv.anchor.push_back(static_cast<std::uint8_t>(i % vision::kOpeningAnchors));
+    lv.delta.push_back({0.001 * (i % 17), -0.001 * (i % 13)});
+  }
+  for (int t = 0; t < 200 * 15; ++t)
+    lv.splits.push_back({static_cast<std::uint16_t>(t % 400), static_cast<std::uint16_t>(t % 399),
+                         static_cast<float>(t % 7) - 3.0f});
+  lv.set_leaves(std::vector<float>(200 * 16, 0.001f));
+  model->opening_tree_raise = 1.0;
+  model->check();
+  vision::DetectorConfig cfg = vision::DetectorConfig::defaults();
+  cfg.align_model = model;
+  vision::Detector det(cfg);
+  const auto imgs = frames();
+  det.detect(io::view_of(imgs[0]));  // warm-up
+  int read = 0;
+  const long before = g_allocs.load();
+  for (int round = 0; round < 3; ++round)
+    for (const cv::Mat& m : imgs) read += std::isfinite(det.detect(io::view_of(m)).opening);
+  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_GT(read, 0);  // the trees ran
 }
 
 // A stream: tracked frames, a face kept on the tracking bar (the find bar raised over what the

@@ -39,7 +39,8 @@ AlignModel one_split(double u0, double v0, float thresh) {
   m.scan_gate.clear();  // nor the scan gates (the trees then end the file, but for a 0 count)
   m.scan_gate_threshold.clear();
   m.opening = {};  // nor the opening regressor
-  m.lips.clear();  // nor the lip trees (their level count, 0, ends the file)
+  m.lips.clear();  // nor the lip trees (their level count, 0, then the opening trees', end it)
+  m.opening_trees = {};
   for (std::size_t k = 0; k < 68; ++k)
     m.ert_mean[k] = {0.3 + 0.4 * static_cast<double>(k % 8) / 7.0,
                      0.3 + 0.4 * static_cast<double>(k / 8) / 8.0};
@@ -256,10 +257,10 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   EXPECT_NE(parse_error(m).find("feature anchor 68"), std::string::npos) << parse_error(m);
   // The tree count and depth fields, written by hand (one tree of depth 1: 12 bytes of split,
   // a 4-byte scale and 2 x 136 int16 leaves follow them, then the scan gate count, the
-  // opening regressor count and the lip level count, all 0).
+  // opening regressor count, the lip level count and the opening tree count, all 0).
   {
     const auto ok = good.serialize();
-    const std::size_t depth_at = ok.size() - 4 - 4 - 4 - 2 * 136 * 2 - 4 - 12 - 4;
+    const std::size_t depth_at = ok.size() - 4 - 4 - 4 - 4 - 2 * 136 * 2 - 4 - 12 - 4;
     std::int32_t v;
     std::memcpy(&v, ok.data() + depth_at, 4);
     ASSERT_EQ(v, 1);

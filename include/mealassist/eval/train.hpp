@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "mealassist/eval/crop.hpp"
+#include "mealassist/eval/opening_trees.hpp"
 #include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 
@@ -75,6 +76,10 @@ struct TrainOptions {
   int opening_patch = 32;       ///< its descriptor's grid (cells of 4)
   double opening_scale = 1.0;   ///< its window side / mouth-corner distance
   double opening_ridge = 0.02;  ///< its ridge weight (relative, as ridge)
+  /// The opening trees (AlignModel::opening_trees; 0 trees = none), boosted on what the
+  /// points' ratio and the regressor leave of the same mouths' true ratio; by default they
+  /// only lower the opening (OpeningTreeOptions::raise = 0).
+  OpeningTreeOptions opening_trees;
   /// The lip trees (AlignModel::lips; 0 levels = none), trained with dlib's trainer (the tree
   /// depth, pool, shrinkage, split and thread options as the 68-point trees') on the windows
   /// of the trained model's own refined points, lip_scale x the mouth-corner distance.
@@ -92,6 +97,9 @@ struct TrainOptions {
   /// now are (with `spoon`, faces with a spoon drawn among them), aligned by the model's stages
   /// and trees; false keeps the model's face score.
   bool refit_face = false;
+  /// With refit_open: train the lip trees again too (false: the model's lip trees are kept
+  /// and only place every start's lips).
+  bool refit_lips = true;
   /// Train this many scan gates (0..8; AlignModel::scan_gate; at most the global stages) on the
   /// training crops' own scan windows (and the face-free photos' when given); each one's
   /// threshold lets gate_keep of the crops that still have a good scan window keep their best.
@@ -119,6 +127,7 @@ struct TrainSummary {
   double open_train_accuracy = 0.0;
   int opening_samples = 0;           ///< mouths the opening regressor was trained on
   double opening_train_error = 0.0;  ///< its median absolute error on them (training)
+  double opening_tree_error = 0.0;   ///< the same with the opening trees (training)
   /// Median over the aligned starts of the 20 lip points' mean error / IOD, before and after
   /// the lip trees (training).
   double lip_error_before = 0.0, lip_error_after = 0.0;

@@ -234,6 +234,19 @@ struct AlignModel {
   std::array<PointF, kLipPoints> lip_mean{};
   std::vector<ErtLevel> lips;
   bool has_lips() const noexcept { return !lips.empty(); }
+  /// The opening trees (format version 8; no trees: none): a boosted ensemble of regression
+  /// trees whose leaves add one number each to the opening (mouth_reading(), after the
+  /// regressor's correction). Their feature pixels are anchored on the kOpeningAnchors of
+  /// opening_anchor() with offsets in the mouth's frame (unit the corner distance |p48 - p54|,
+  /// x along p48 -> p54); their splits compare two pixels' grey difference with a threshold, as
+  /// the other trees'; one leaf value per leaf. They read the mouth's pixels (the dark gap, the
+  /// teeth) where the regressor reads a gradient descriptor. Their sum is added up to
+  /// opening_tree_raise at most (0: they can only lower the opening, never open a mouth the
+  /// points and the regressor read closed; a false "open" sends the spoon); lowering is not
+  /// limited.
+  ErtLevel opening_trees;
+  double opening_tree_raise = 0.0;
+  bool has_opening_trees() const noexcept { return !opening_trees.splits.empty(); }
 
   /// The leading global stages (the face score is taken after them, on every candidate; the
   /// local stages then refine the chosen one).
@@ -369,16 +382,32 @@ double open_score(const RgbView& img, const AlignModel& m, const Shape68& shape,
 int opening_input_length(const AlignModel& m) noexcept;
 bool opening_descriptor(const RgbView& img, const AlignModel& m, const Shape68& shape,
                         AlignScratch& s, std::span<float> out) noexcept;
+/// The opening trees' anchors: the 20 lip points 48..67 (0..19), then the midpoints of the
+/// three inner-lip pairs whose distances make the gap (20..22: 61-67, 62-66, 63-65).
+inline constexpr int kOpeningAnchors = 23;
+PointF opening_anchor(const Shape68& shape, int anchor) noexcept;
+/// The grey values (ert_grey; 0 outside the image) of the opening trees' feature pixels for
+/// `shape` into out (size >= pool); false when the mouth is degenerate (corners meet).
+bool opening_tree_pixels(const RgbView& img, const ErtLevel& trees, const Shape68& shape,
+                         std::span<float> out) noexcept;
+/// The sum of the opening trees' leaves that `pixels` (opening_tree_pixels) reach (not capped:
+/// mouth_opening() caps it at AlignModel::opening_tree_raise).
+double opening_tree_sum(const ErtLevel& trees, std::span<const float> pixels) noexcept;
+
 /// The open score and the opening estimate of one mouth.
 struct MouthReading {
   double open_score = 0.0;  ///< NaN on a degenerate window
   /// Inner-lip gap / mouth width: the points' gap_ratio (derive()) plus the opening
-  /// regressor's correction, clamped to 0 .. 1 (without a regressor the points' ratio); NaN
-  /// on a degenerate window.
+  /// regressor's correction and the opening trees' (each when the model has it; the trees'
+  /// at most AlignModel::opening_tree_raise), clamped to 0 .. 1; NaN on a degenerate window.
   double opening = 0.0;
 };
 MouthReading mouth_reading(const RgbView& img, const AlignModel& m, const Shape68& shape,
                            AlignScratch& s) noexcept;
+/// mouth_reading()'s opening alone; without `trees` the opening trees' correction is left out
+/// (what they are trained to correct). NaN on a degenerate window or mouth.
+double mouth_opening(const RgbView& img, const AlignModel& m, const Shape68& shape, AlignScratch& s,
+                     bool trees = true) noexcept;
 
 /// Points derived from the 68 (data README): nostrils mean(31,32) and mean(34,35), nostril
 /// midpoint mean(31..35), mouth centre mean(48..67), inner-lip gap / mouth width.
