@@ -569,8 +569,8 @@ TEST(TrainAlignment, RefitKeepingTheLipTreesAddsOpeningTreesThatLowerTheOpenings
   TrainSummary sum;
   const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
   ASSERT_TRUE(base.has_lips());
-  EXPECT_EQ(base.opening_trees.trees(), 1000u);  // by default
-  EXPECT_EQ(base.opening_tree_raise, 0.0);       // they only lower the opening
+  EXPECT_EQ(base.opening_trees.trees(), 200u);  // by default
+  EXPECT_EQ(base.opening_tree_raise, 0.0);      // they only lower the opening
   const fs::path file =
       fs::temp_directory_path() / ("mealassist_refit_lips_" + std::to_string(::getpid()) + ".bin");
   eval::write_align_model(base, file);

@@ -12,14 +12,14 @@
 namespace mealassist::eval {
 
 struct OpeningTreeOptions {
-  int trees = 1000;        ///< boosting rounds, one tree each (0: no opening trees)
+  int trees = 200;         ///< boosting rounds, one tree each (0: no opening trees)
   int depth = 4;           ///< splits per tree 2^depth - 1
   int pool = 400;          ///< feature pixels
   double radius = 0.3;     ///< a feature pixel lies within this x the mouth width of its anchor
-  double nu = 0.05;        ///< shrinkage: a leaf adds nu x its samples' mean residual
+  double nu = 0.1;         ///< shrinkage: a leaf adds nu x its samples' mean residual
   int splits = 40;         ///< random pixel pairs tried per node (each at its best threshold)
   int min_leaf = 10;       ///< samples a split must leave on either side
-  double subsample = 0.5;  ///< the share of the rows each tree is fitted on (the rest: all)
+  double subsample = 1.0;  ///< the share of the rows each tree is fitted on (1: all)
   /// AlignModel::opening_tree_raise: the most the trees may raise an opening (0: only lower).
   double raise = 0.0;
 };

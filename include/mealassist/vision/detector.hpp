@@ -190,8 +190,8 @@ struct DetectorConfig {
   /// (docs/detector.md: measured). 0 = off.
   int align_refine_passes = 0;
   double align_open_margin = 0.0;
-  /// When > 0, the mouth is open when the measured opening (DetectionResult::opening: the
-  /// model's opening regressor, else the points' inner-lip gap / mouth width) exceeds this,
+  /// When > 0, the mouth is open when the measured opening (DetectionResult::opening:
+  /// vision::mouth_opening) exceeds this,
   /// instead of the mouth score: the ground truth's own rule (0.15). Higher: fewer false
   /// "open" answers, at the cost of more open mouths called closed (docs/evaluation.md).
   double align_open_gap = 0.0;
@@ -350,8 +350,9 @@ struct DetectionResult {
   double face_score = 0.0;  ///< best candidate's face score (NaN: no candidate could be scored)
   double open_score = 0.0;  ///< its mouth's open score
   /// Its mouth's opening, inner-lip gap / mouth width (0 closed, about 0.6 wide open): the
-  /// model's opening regressor (AlignModel::opening), else the points' gap ratio. NaN when
-  /// no mouth was read (no points, the mouth outside the frame, head down).
+  /// points' gap ratio corrected by the model's opening regressor and opening trees, when it
+  /// has them (vision::mouth_opening). NaN when no mouth was read (no points, the mouth
+  /// outside the frame, head down).
   double opening = std::numeric_limits<double>::quiet_NaN();
   /// The scan of the whole frame (align_search_*), when it ran: its windows, and how many of
   /// them the model's scan gate turned away before any alignment.
