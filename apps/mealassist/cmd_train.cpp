@@ -266,7 +266,6 @@ int cmd_train(const Argv& argv) {
                 "lip-oversampling",
                 "lip-scale",
                 "refit-lips",
-
                 "opening-trees",
                 "opening-tree-depth",
                 "opening-tree-pool",

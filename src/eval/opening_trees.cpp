@@ -104,17 +104,6 @@ Split best_split(const OpeningTreeOptions& opt, std::span<const float> pixels, s
   return best;
 }
 
-// The leaf a row reaches in tree `t` of lv.
-std::size_t leaf_of(const vision::ErtLevel& lv, std::size_t t, const float* px) {
-  const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-  const vision::ErtSplit* sp = lv.splits.data() + t * per;
-  std::size_t node = 0;
-  while (node < per) {
-    node = px[sp[node].a] - px[sp[node].b] > sp[node].thresh ? 2 * node + 1 : 2 * node + 2;
-  }
-  return node - per;
-}
-
 }  // namespace
 
 std::vector<double> fit_opening_trees(const OpeningTreeOptions& opt, std::span<const float> pixels,
@@ -148,9 +137,7 @@ std::vector<double> fit_opening_trees(const OpeningTreeOptions& opt, std::span<c
       const Split s = best_split(opt, pixels, pool, at[node], res, rng);
       lv.splits.push_back(s.split);
       for (std::size_t r : at[node]) {
-        const float* px = pixels.data() + r * pool;
-        at[px[s.split.a] - px[s.split.b] > s.split.thresh ? 2 * node + 1 : 2 * node + 2].push_back(
-            r);
+        at[s.split.child(node, pixels.data() + r * pool)].push_back(r);
       }
       at[node] = {};
     }
@@ -165,7 +152,7 @@ std::vector<double> fit_opening_trees(const OpeningTreeOptions& opt, std::span<c
     // Every row moves by its leaf (the rows left out of the fit too).
     const std::size_t tree = static_cast<std::size_t>(t);
     for (std::size_t r = 0; r < rows; ++r) {
-      const float v = values[tree * leaves + leaf_of(lv, tree, pixels.data() + r * pool)];
+      const float v = values[tree * leaves + lv.reached_leaf(tree, pixels.data() + r * pool)];
       res[r] -= v;
     }
   }

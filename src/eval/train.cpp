@@ -21,6 +21,7 @@
 #include "mealassist/io/image_file.hpp"
 #include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/detector.hpp"
+#include "mealassist/vision/landmarks68.hpp"
 
 namespace fs = std::filesystem;
 
@@ -299,7 +300,7 @@ void open_lips(vision::Shape68& s, double ratio) {
   if (!(w > 1e-6) || !std::isfinite(ratio)) return;
   const double nx = -(r.y - l.y) / w, ny = (r.x - l.x) / w;  // across the mouth, downwards
   double gap = 0;
-  for (const auto& [up, low] : {std::pair{61, 67}, std::pair{62, 66}, std::pair{63, 65}})
+  for (const auto& [up, low] : vision::lm::kInnerLipPairs)
     gap += ((s[low].x - s[up].x) * nx + (s[low].y - s[up].y) * ny) / 3.0;
   const double half = (ratio * w - gap) / 2;
   for (int k : {49, 50, 51, 52, 53, 61, 62, 63}) s[k].x -= half * nx, s[k].y -= half * ny;
@@ -1114,9 +1115,39 @@ double lip_error(const Shape68& s, const Sample& t) {
   return e / vision::kLipPoints / t.iod;
 }
 
-// 6d. The lip trees (AlignModel::lips), on the windows the starts' own points give (or a
-// refitted model's, kept), then every start's lips from them (the open score, the opening
-// regressor and the opening trees are trained on those).
+// The lip trees (dlib's trainer) on the windows the starts' own points give: m.lips and
+// m.lip_mean.
+void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
+                   const std::vector<Start>& starts, AlignModel& m, const Log& log) {
+  m.lip_scale = opt.lip_scale;
+  const GreyImages images = grey_images(samples);
+  std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
+  std::vector<int> taken(samples.size(), 0);
+  int used = 0;
+  for (const Start& s : starts) {
+    const Sample& smp = samples[s.sample];
+    // Starts that did not find the face are not what the lip trees will see.
+    if (taken[s.sample] >= opt.tree_starts || key_error(s.shape, smp) > 0.3) continue;
+    const Window w = vision::lip_window(m, s.shape);
+    if (!(std::isfinite(w.side) && w.side >= 4.0)) continue;
+    ++taken[s.sample];
+    ++used;
+    std::vector<dlib::point> parts;
+    for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
+      parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
+    objects[s.sample].emplace_back(dlib_square(w), parts);
+  }
+  if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
+  log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
+      std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths");
+  dlib::shape_predictor_trainer tr =
+      tree_trainer(opt, opt.lip_levels, opt.lip_trees, opt.lip_oversampling);
+  lips_from_dlib(tr.train(images, objects), m);
+}
+
+// 6d. The lip trees (AlignModel::lips), trained (or a refitted model's, kept), then every
+// start's lips from them (the open score, the opening regressor and the opening trees are
+// trained on those).
 void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
                 std::vector<Start>& starts, AlignModel& m, TrainSummary& sum, const Log& log) {
   if (!opt.refit_open.empty() && !opt.refit_lips) {
@@ -1124,30 +1155,7 @@ void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
   } else {
     m.lips.clear();
     if (opt.lip_levels == 0) return;
-    m.lip_scale = opt.lip_scale;
-    const GreyImages images = grey_images(samples);
-    std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
-    std::vector<int> taken(samples.size(), 0);
-    int used = 0;
-    for (const Start& s : starts) {
-      const Sample& smp = samples[s.sample];
-      // Starts that did not find the face are not what the lip trees will see.
-      if (taken[s.sample] >= opt.tree_starts || key_error(s.shape, smp) > 0.3) continue;
-      const Window w = vision::lip_window(m, s.shape);
-      if (!(std::isfinite(w.side) && w.side >= 4.0)) continue;
-      ++taken[s.sample];
-      ++used;
-      std::vector<dlib::point> parts;
-      for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
-        parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
-      objects[s.sample].emplace_back(dlib_square(w), parts);
-    }
-    if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
-    log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
-        std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths");
-    dlib::shape_predictor_trainer tr =
-        tree_trainer(opt, opt.lip_levels, opt.lip_trees, opt.lip_oversampling);
-    lips_from_dlib(tr.train(images, objects), m);
+    fit_lip_trees(opt, samples, starts, m, log);
   }
   vision::AlignScratch scratch;
   scratch.reserve(m);

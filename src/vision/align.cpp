@@ -553,11 +553,11 @@ ShapePoints derive(const Shape68& s) noexcept {
     return std::hypot(s[a].x - s[b].x, s[a].y - s[b].y);
   };
   const double wdt = dist(lm::kMouthCornerLeft, lm::kMouthCornerRight);
-  d.gap_ratio = wdt > 0 ? (dist(lm::kInnerUpperLeft, lm::kInnerLowerLeft) +
-                           dist(lm::kInnerUpperMid, lm::kInnerLowerMid) +
-                           dist(lm::kInnerUpperRight, lm::kInnerLowerRight)) /
-                              3.0 / wdt
-                        : 0.0;
+  double gap = 0.0;
+  for (const auto& [up, low] : lm::kInnerLipPairs) {
+    gap += dist(up, low);
+  }
+  d.gap_ratio = wdt > 0 ? gap / 3.0 / wdt : 0.0;
   return d;
 }
 

@@ -17,6 +17,16 @@ std::size_t ErtLevel::trees() const noexcept {
   return per ? splits.size() / per : 0;
 }
 
+std::size_t ErtLevel::reached_leaf(std::size_t tree, const float* f) const noexcept {
+  const std::size_t per = (std::size_t{1} << depth) - 1;
+  const ErtSplit* sp = splits.data() + tree * per;
+  std::size_t node = 0;
+  while (node < per) {
+    node = sp[node].child(node, f);
+  }
+  return node - per;
+}
+
 void ErtLevel::set_leaves(std::span<const float> values) {
   float mx = 0.0f;
   for (float v : values) mx = std::max(mx, std::fabs(v));
@@ -181,11 +191,8 @@ PointF opening_anchor(const Shape68& shape, int anchor) noexcept {
   if (anchor < kLipPoints) {
     return shape[static_cast<std::size_t>(kLipFirst) + static_cast<std::size_t>(anchor)];
   }
-  static constexpr std::array<std::array<std::size_t, 2>, 3> kGap = {
-      {{lm::kInnerUpperLeft, lm::kInnerLowerLeft},
-       {lm::kInnerUpperMid, lm::kInnerLowerMid},
-       {lm::kInnerUpperRight, lm::kInnerLowerRight}}};
-  const auto& pair = kGap[static_cast<std::size_t>(std::clamp(anchor - kLipPoints, 0, 2))];
+  const auto& pair =
+      lm::kInnerLipPairs[static_cast<std::size_t>(std::clamp(anchor - kLipPoints, 0, 2))];
   return {(shape[pair[0]].x + shape[pair[1]].x) / 2, (shape[pair[0]].y + shape[pair[1]].y) / 2};
 }
 
@@ -221,13 +228,7 @@ double opening_tree_sum(const ErtLevel& trees, std::span<const float> pixels) no
   }
   std::int64_t sum = 0;
   for (std::size_t t = 0; t < n; ++t) {
-    const ErtSplit* sp = trees.splits.data() + t * per;
-    std::size_t node = 0;
-    while (node < per) {
-      node =
-          pixels[sp[node].a] - pixels[sp[node].b] > sp[node].thresh ? 2 * node + 1 : 2 * node + 2;
-    }
-    sum += trees.leaves[t * (per + 1) + (node - per)];
+    sum += trees.leaves[t * (per + 1) + trees.reached_leaf(t, pixels.data())];
   }
   return trees.leaf_scale * static_cast<double>(sum);
 }

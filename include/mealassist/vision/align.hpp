@@ -149,6 +149,10 @@ struct LinearMap {
 struct ErtSplit {
   std::uint16_t a = 0, b = 0;  ///< feature pixel indices (< pool)
   float thresh = 0.0f;         ///< go left when grey(a) - grey(b) > thresh
+  /// The child of `node` (breadth-first numbering) that the grey values `f` go to.
+  std::size_t child(std::size_t node, const float* f) const noexcept {
+    return f[a] - f[b] > thresh ? 2 * node + 1 : 2 * node + 2;
+  }
 };
 struct ErtLevel {
   std::vector<std::uint8_t> anchor;  ///< per feature pixel: landmark 0..points - 1
@@ -161,6 +165,8 @@ struct ErtLevel {
   float leaf_scale = 1.0f;
   std::size_t pool() const noexcept { return anchor.size(); }
   std::size_t trees() const noexcept;
+  /// The leaf (0 .. 2^depth - 1) of tree `tree` that the feature pixels' grey values `f` reach.
+  std::size_t reached_leaf(std::size_t tree, const float* f) const noexcept;
   /// Sets leaves / leaf_scale from float offsets (scale = the largest |value| / 32767).
   void set_leaves(std::span<const float> values);
   float leaf(std::size_t i) const noexcept { return leaf_scale * static_cast<float>(leaves[i]); }

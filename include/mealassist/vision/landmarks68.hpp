@@ -5,6 +5,7 @@
 // on the image's left, points 36..41, is the subject's right eye).
 #pragma once
 
+#include <array>
 #include <cstddef>
 
 namespace mealassist::vision::lm {
@@ -41,5 +42,11 @@ inline constexpr std::size_t kInnerLowerRight = 65;  ///< the lower inner lip, r
 inline constexpr std::size_t kInnerLowerMid = 66;
 inline constexpr std::size_t kInnerLowerLeft = 67;
 inline constexpr std::size_t kMouthLast = 67;
+/// The three inner-lip pairs across the mouth (upper, lower), left to right: the inner-lip gap
+/// is the mean of their distances.
+inline constexpr std::array<std::array<std::size_t, 2>, 3> kInnerLipPairs = {
+    {{kInnerUpperLeft, kInnerLowerLeft},
+     {kInnerUpperMid, kInnerLowerMid},
+     {kInnerUpperRight, kInnerLowerRight}}};
 
 }  // namespace mealassist::vision::lm
