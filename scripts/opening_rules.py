@@ -99,9 +99,9 @@ def main():
     sc = {k: (s if s is not None else float("-inf")) for k, (t, o, s, _) in faces.items()}
     print("\n| rule | open/closed at 0.15 | closed called open | clearly closed called open | "
           "open called open | clearly open called open |\n|---|---:|---:|---:|---:|---:|")
-    for cut in (0.15, 0.18, 0.20, 0.22, 0.25):
+    for cut in (0.15, 0.18, 0.19, 0.20, 0.22, 0.25):
         row(f"opening > {cut:.2f}", faces, {k: op[k] > cut for k in faces})
-    for cut in (0.15, 0.18):
+    for cut in (0.15, 0.19):
         row(f"opening > {cut:.2f} and open score > 0", faces,
             {k: op[k] > cut and sc[k] > 0 for k in faces})
     row("open score > 0 alone", faces, {k: sc[k] > 0 for k in faces})
@@ -110,7 +110,7 @@ def main():
         if missing:
             sys.exit(f"opening_rules: {len(missing)} faces missing from --dark, e.g. {missing[0]}")
         row("the dark mouth alone", faces, dark)
-        row("opening > 0.18 and the dark mouth", faces, {k: op[k] > 0.18 and dark[k] for k in faces})
+        row("opening > 0.19 and the dark mouth", faces, {k: op[k] > 0.19 and dark[k] for k in faces})
 
 
 if __name__ == "__main__":

@@ -55,6 +55,10 @@ const char* kHelp =
     "  --tree-levels N      levels of regression trees after the stages (default: 12; 0 = none)\n"
     "  --trees N            trees per level (default: 300)\n"
     "  --tree-depth N       tree depth (default: 4)\n"
+    "  --leaf-components N  each tree level's leaves as N coefficients on the level's N\n"
+    "                       principal directions (0 = the 136 offsets themselves; also for\n"
+    "                       a refitted model's kept trees; default: 32)\n"
+    "  --lip-leaf-components N  the same for the lip trees (0 = the 40 offsets; default: 16)\n"
     "  --tree-pool N        feature pixels per level (default: 400)\n"
     "  --tree-starts N      starting windows per crop given to the tree trainer (default: 3)\n"
     "  --tree-oversampling N  dlib's extra starting shapes per window (default: 10)\n"
@@ -144,6 +148,8 @@ eval::TrainOptions train_options(const Args& a) {
   o.mouth_scale = a.get_double("mouth-scale", o.mouth_scale);
   o.tree_levels = a.get_int("tree-levels", o.tree_levels);
   o.trees = a.get_int("trees", o.trees);
+  o.leaf_components = a.get_int("leaf-components", o.leaf_components);
+  o.lip_leaf_components = a.get_int("lip-leaf-components", o.lip_leaf_components);
   o.tree_depth = a.get_int("tree-depth", o.tree_depth);
   o.tree_pool = a.get_int("tree-pool", o.tree_pool);
   o.tree_starts = a.get_int("tree-starts", o.tree_starts);
@@ -265,6 +271,8 @@ int cmd_train(const Argv& argv) {
                 "lip-trees",
                 "lip-oversampling",
                 "lip-scale",
+                "leaf-components",
+                "lip-leaf-components",
                 "refit-lips",
                 "opening-trees",
                 "opening-tree-depth",

@@ -772,7 +772,7 @@ void add_cut_table(Doc& d, const FolderSection& sec) {
        "open called open", "clearly open (>= 0.20) called open"},
       {}};
   for (const auto& [name, s] : sec.sums)
-    for (const double cut : {0.15, 0.18, 0.20, 0.22, 0.25}) {
+    for (const double cut : {0.15, 0.18, 0.19, 0.20, 0.22, 0.25}) {
       const OpeningSummary o = summarise_opening(s, cut, kMouthOpenRatio);
       if (o.measured == 0) break;
       const Confusion& c = o.cut;

@@ -16,6 +16,7 @@
 #include "mealassist/common/error.hpp"
 #include "mealassist/eval/dataset.hpp"
 #include "mealassist/eval/landmarks.hpp"
+#include "mealassist/eval/leaf_basis.hpp"
 #include "mealassist/eval/spoon.hpp"
 #include "mealassist/io/align_model_file.hpp"
 #include "mealassist/io/image_file.hpp"
@@ -180,6 +181,18 @@ dlib::rectangle dlib_square(const Window& w) {
 
 // dlib's trainer with the tree options (levels, trees, oversampling given: the 68-point trees
 // and the lip trees differ in them).
+// A cascade's leaves in the basis of opt.leaf_components (the lips: lip_leaf_components)
+// principal directions per level (kept when they have one already).
+void compress_trees(const TrainOptions& opt, std::vector<vision::ErtLevel>& levels,
+                    std::size_t points, const std::string& what,
+                    const std::function<void(const std::string&)>& log) {
+  const int k = points == vision::kLipPoints ? opt.lip_leaf_components : opt.leaf_components;
+  if (k == 0 || levels.empty() || levels.front().components > 0) return;
+  const double lost = compress_leaves(levels, 2 * points, k);
+  log(what + ": leaves in " + std::to_string(k) + " principal directions per level, at most " +
+      std::to_string(100 * lost) + " % of a level's leaves left out");
+}
+
 dlib::shape_predictor_trainer tree_trainer(const TrainOptions& opt, int levels, int trees,
                                            int oversampling) {
   dlib::shape_predictor_trainer tr;
@@ -218,6 +231,7 @@ void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
       std::to_string(samples.size()) + " crops");
   const dlib::shape_predictor sp = tr.train(images, objects);
   ert_from_dlib(sp, m);
+  compress_trees(opt, m.ert, vision::kShapePoints, "trees", log);
 }
 
 }  // namespace
@@ -516,6 +530,7 @@ void align_starts_with(const TrainOptions& opt, AlignModel&& given,
                        AlignModel& m, TrainSummary& sum, const Log& log) {
   vision::AlignScratch scratch;
   m = std::move(given);
+  compress_trees(opt, m.ert, vision::kShapePoints, "refit: trees", log);
   m.mouth_spec = {opt.mouth_patch, 4, 9};  // the open score's own window: these options apply
   m.mouth_scale = opt.mouth_scale;
   scratch.reserve(m);
@@ -789,6 +804,9 @@ void check_train_options(const TrainOptions& opt) {
         "--tree-depth 1..8, --tree-pool 2..4096, --tree-starts 1..--starts, "
         "--tree-oversampling 1..100, --tree-nu (0, 1], --tree-splits 1..1000, "
         "--threads 1..64)");
+  if (opt.leaf_components < 0 || opt.leaf_components >= 2 * vision::kShapePoints ||
+      opt.lip_leaf_components < 0 || opt.lip_leaf_components >= 2 * vision::kLipPoints)
+    throw ConfigError("train: --leaf-components must be 0..135 and --lip-leaf-components 0..39");
   if (!(opt.gate_keep > 0 && opt.gate_keep <= 1))
     throw ConfigError("train: --gate-keep must be in (0, 1]");
   if (opt.refine_passes < 0 || opt.refine_passes > 4)
@@ -1157,6 +1175,7 @@ void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
     if (opt.lip_levels == 0) return;
     fit_lip_trees(opt, samples, starts, m, log);
   }
+  compress_trees(opt, m.lips, vision::kLipPoints, "lip trees", log);
   vision::AlignScratch scratch;
   scratch.reserve(m);
   std::vector<double> before, after;

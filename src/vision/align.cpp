@@ -563,9 +563,9 @@ ShapePoints derive(const Shape68& s) noexcept {
 
 // ---- model format: "MAAL", int32 version, then fields in order (int32 / float32) ----
 namespace {
-// 3 to 7 are read too (then no opening trees; 3 to 6: no lip trees; 3 to 5: no opening
-// regressor; 3, 4: no scan gate; 3: open_shape = 0).
-constexpr std::uint32_t kVersion = 8;
+// 3 to 8 are read too (then no leaf bases; 3 to 7: no opening trees; 3 to 6: no lip trees;
+// 3 to 5: no opening regressor; 3, 4: no scan gate; 3: open_shape = 0).
+constexpr std::uint32_t kVersion = 9;
 
 class Writer {
  public:
@@ -675,8 +675,9 @@ class Reader {
 };
 
 // One level of a tree cascade: its feature pixels (anchors 0 .. anchors - 1), trees (splits)
-// and leaves (leaf_values numbers each).
-ErtLevel read_ert_level(Reader& r, int anchors, std::size_t leaf_values) {
+// and leaves (leaf_values numbers each; from version 9, the leaves' basis first, when it has
+// one, and then a leaf holds its coefficients).
+ErtLevel read_ert_level(Reader& r, int anchors, std::size_t leaf_values, std::int32_t version) {
   ErtLevel lv;
   const auto pool = r.i32("feature pixel count");
   if (pool < 2 || pool > 4096)
@@ -698,7 +699,6 @@ ErtLevel read_ert_level(Reader& r, int anchors, std::size_t leaf_values) {
     Reader::fail("tree count " + std::to_string(trees) + " / depth " + std::to_string(lv.depth) +
                  " is not 1..10000 / 1..8");
   const std::size_t per = (std::size_t{1} << lv.depth) - 1;
-  const std::size_t leaf_len = (per + 1) * leaf_values;
   const std::size_t nt = static_cast<std::size_t>(trees);
   if (r.left() / 12 / per < nt) Reader::fail("truncated at the tree splits");  // before allocating
   lv.splits.resize(nt * per);
@@ -712,24 +712,35 @@ ErtLevel read_ert_level(Reader& r, int anchors, std::size_t leaf_values) {
   }
   lv.leaf_scale = static_cast<float>(r.f32("leaf scale"));
   if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
+  if (version >= 9) {
+    lv.components = r.i32("leaf basis size");
+    if (lv.components < 0 || static_cast<std::size_t>(lv.components) >= leaf_values)
+      Reader::fail("leaf basis size " + std::to_string(lv.components) + " is not 0.." +
+                   std::to_string(leaf_values - 1));
+    const std::size_t n = static_cast<std::size_t>(lv.components) * leaf_values;
+    if (r.left() / 4 < n) Reader::fail("truncated at the leaf basis");
+    lv.basis.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) lv.basis.push_back(static_cast<float>(r.f32("leaf basis")));
+  }
+  const std::size_t leaf_len = (per + 1) * lv.leaf_length(leaf_values);
   if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
   lv.leaves = r.array<std::int16_t>(nt * leaf_len);
   return lv;
 }
 
 // The tree cascade (file version 3): its mean shape and levels.
-void read_trees(Reader& r, AlignModel& m) {
+void read_trees(Reader& r, AlignModel& m, std::int32_t version) {
   const auto levels = r.i32("tree level count");
   if (levels < 0 || levels > 32)
     Reader::fail("tree level count " + std::to_string(levels) + " is not 0..32");
   if (levels > 0)
     for (PointF& p : m.ert_mean) p.x = r.f32("tree mean shape"), p.y = r.f32("tree mean shape");
   for (int l = 0; l < levels; ++l)
-    m.ert.push_back(read_ert_level(r, kShapePoints, std::size_t{2} * kShapePoints));
+    m.ert.push_back(read_ert_level(r, kShapePoints, std::size_t{2} * kShapePoints, version));
 }
 
 // The lip trees (file version 7): their window scale, mean shape and levels.
-void read_lips(Reader& r, AlignModel& m) {
+void read_lips(Reader& r, AlignModel& m, std::int32_t version) {
   const auto levels = r.i32("lip tree level count");
   if (levels < 0 || levels > 32) {
     Reader::fail("lip tree level count " + std::to_string(levels) + " is not 0..32");
@@ -745,19 +756,19 @@ void read_lips(Reader& r, AlignModel& m) {
     p.x = r.f32("lip mean shape"), p.y = r.f32("lip mean shape");
   }
   for (int l = 0; l < levels; ++l) {
-    m.lips.push_back(read_ert_level(r, kLipPoints, std::size_t{2} * kLipPoints));
+    m.lips.push_back(read_ert_level(r, kLipPoints, std::size_t{2} * kLipPoints, version));
   }
 }
 
 // The opening trees (file version 8): 0 for none, else 1, one tree level of scalar leaves and
 // the most they may raise the opening.
-void read_opening_trees(Reader& r, AlignModel& m) {
+void read_opening_trees(Reader& r, AlignModel& m, std::int32_t version) {
   const auto has = r.i32("opening tree count");
   if (has != 0 && has != 1) {
     Reader::fail("opening tree count " + std::to_string(has) + " is not 0 or 1");
   }
   if (has == 1) {
-    m.opening_trees = read_ert_level(r, kOpeningAnchors, 1);
+    m.opening_trees = read_ert_level(r, kOpeningAnchors, 1, version);
     m.opening_tree_raise = r.f32("opening_tree_raise");
     if (!(m.opening_tree_raise >= 0 && m.opening_tree_raise <= 1)) {
       Reader::fail("opening_tree_raise must be in 0..1");
@@ -765,7 +776,7 @@ void read_opening_trees(Reader& r, AlignModel& m) {
   }
 }
 
-void write_levels(Writer& w, const std::vector<ErtLevel>& levels) {
+void write_levels(Writer& w, const std::vector<ErtLevel>& levels, int version) {
   for (const ErtLevel& lv : levels) {
     w.i32(static_cast<std::int32_t>(lv.pool()));
     for (std::size_t i = 0; i < lv.pool(); ++i) {
@@ -781,6 +792,12 @@ void write_levels(Writer& w, const std::vector<ErtLevel>& levels) {
       w.f32(sp.thresh);
     }
     w.f32(lv.leaf_scale);
+    if (version >= 9) {
+      w.i32(lv.components);
+      for (float b : lv.basis) w.f32(b);
+    } else if (lv.components > 0) {
+      throw ConfigError("face alignment model: leaf bases need version 9");
+    }
     for (std::int16_t q : lv.leaves) w.i16(q);
   }
 }
@@ -792,8 +809,13 @@ void check_level(const ErtLevel& lv, std::size_t anchors, std::size_t leaf_value
   if (lv.depth < 1 || lv.depth > 8) bad(at + "depth not 1..8");
   const std::size_t per = (std::size_t{1} << lv.depth) - 1;
   if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool()) bad(at + "feature pixels");
+  if (lv.components < 0 || static_cast<std::size_t>(lv.components) >= leaf_values ||
+      lv.basis.size() != static_cast<std::size_t>(lv.components) * leaf_values)
+    bad(at + "leaf basis size");
+  for (float b : lv.basis)
+    if (!std::isfinite(b)) bad(at + "non-finite leaf basis");
   if (lv.splits.empty() || lv.splits.size() % per != 0 ||
-      lv.leaves.size() != lv.trees() * (per + 1) * leaf_values)
+      lv.leaves.size() != lv.trees() * (per + 1) * lv.leaf_length(leaf_values))
     bad(at + "splits and leaves differ in number");
   for (std::size_t i = 0; i < lv.pool(); ++i)
     if (lv.anchor[i] >= anchors || !std::isfinite(lv.delta[i].x) || !std::isfinite(lv.delta[i].y))
@@ -821,10 +843,14 @@ void check_cascade(const std::vector<ErtLevel>& levels, const std::array<PointF,
 }
 }  // namespace
 
-std::vector<std::byte> AlignModel::serialize() const {
+std::vector<std::byte> AlignModel::serialize(int version) const {
+  static_assert(kVersion == 9, "serialize()'s default version");
+  if (version != 8 && version != static_cast<int>(kVersion))
+    throw ConfigError("face alignment model: cannot write version " + std::to_string(version) +
+                      " (8 or 9)");
   Writer w;
   w.i32(0x4C41414D);  // "MAAL"
-  w.i32(static_cast<std::int32_t>(kVersion));
+  w.i32(version);
   w.spec(face_spec);
   w.f32(window_scale);
   w.f32(init_dx);
@@ -854,7 +880,7 @@ std::vector<std::byte> AlignModel::serialize() const {
   w.i32(static_cast<std::int32_t>(ert.size()));
   if (!ert.empty())
     for (const PointF& p : ert_mean) w.f32(p.x), w.f32(p.y);
-  write_levels(w, ert);
+  write_levels(w, ert, version);
   // Version 5: the scan gate (0 = none).
   w.i32(static_cast<std::int32_t>(scan_gate.size()));
   for (std::size_t k = 0; k < scan_gate.size(); ++k) {
@@ -875,12 +901,12 @@ std::vector<std::byte> AlignModel::serialize() const {
     for (const PointF& p : lip_mean) {
       w.f32(p.x), w.f32(p.y);
     }
-    write_levels(w, lips);
+    write_levels(w, lips, version);
   }
   // Version 8: the opening trees (0 = none).
   w.i32(has_opening_trees() ? 1 : 0);
   if (has_opening_trees()) {
-    write_levels(w, {opening_trees});
+    write_levels(w, {opening_trees}, version);
     w.f32(opening_tree_raise);
   }
   return std::move(w.bytes);
@@ -957,7 +983,7 @@ AlignModel read_model(Reader& r) {
   }
   m.open = r.map("open score", open_input_length(m) + 1, 1);
   m.open_threshold = r.f32("open threshold");
-  read_trees(r, m);
+  read_trees(r, m, version);
   if (version >= 5) {
     const auto gates = r.i32("scan gate count");
     if (gates < 0 || gates > static_cast<std::int32_t>(m.global_stages()))
@@ -982,10 +1008,10 @@ AlignModel read_model(Reader& r) {
     }
   }
   if (version >= 7) {
-    read_lips(r, m);
+    read_lips(r, m, version);
   }
   if (version >= 8) {
-    read_opening_trees(r, m);
+    read_opening_trees(r, m, version);
   }
   if (!r.done()) Reader::fail("trailing bytes after the model");
   m.check();

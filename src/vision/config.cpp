@@ -78,14 +78,15 @@ DetectorConfig DetectorConfig::defaults() {
   //    (fold 1), mouth-open set 80.8 -> 99.8 and 82.9 -> 98.9 %; false-face views 1 -> 4 and
   //    0 -> 0 of 100; a frame without a face then costs about 14 ms (docs/detector.md: measured).
   c.align_search_scales = 2;
-  // 10. Open when the measured opening (the points' inner-lip gap / mouth width corrected by
-  //     the model's opening regressor) exceeds 0.18, instead of the open score. On the HELEN
-  //     faces the shipped trees never saw, two folds each held out of the regressor's training
-  //     (docs/evaluation.md): against the truth's 0.15 cut, open/closed 81.7 -> 86.2 % and
-  //     closed mouths called open 21.5 -> 6.2 %; a cut of 0.15 is as accurate (86.2 %) but
-  //     calls 11.5 % of the closed mouths open. A higher cut calls fewer closed mouths open,
-  //     and more open ones closed (the table in docs/evaluation.md).
-  c.align_open_gap = 0.18;
+  // 10. Open when the measured opening (vision::mouth_opening: the points' inner-lip gap /
+  //     mouth width, corrected by the model's opening regressor and trees) exceeds 0.19,
+  //     instead of the open score. On the HELEN faces the shipped trees never saw, two folds
+  //     each held out of the opening parts' training (docs/evaluation.md): against the
+  //     truth's 0.15 cut, open/closed 85.6 %, closed mouths called open 3.2 %, clearly closed
+  //     ones 1.8 %; a cut of 0.15 is more accurate (87.7 %) but calls 8.3 % of the closed
+  //     mouths open. A higher cut calls fewer closed mouths open, and more open ones closed
+  //     (the table in docs/evaluation.md).
+  c.align_open_gap = 0.19;
   // 11. One more pass of the last global stage and the trees from the found points' own
   //     window, kept when the face score rises. On the HELEN faces the shipped trees never saw
   //     (scripts/helen_unseen.sh, docs/detector.md): nostrils <= 0.10 IOD 93.5 -> 96.1 %,

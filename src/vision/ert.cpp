@@ -55,6 +55,22 @@ void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::size_t len,
 // for (the leaves, 17 MB in all, are not in the cache), then they are added.
 constexpr std::size_t kLeafChunk = 32;
 
+// A level's offsets onto the shape: its reached leaves' sums `acc`, the offsets themselves or,
+// with a basis, their coefficients times the basis rows.
+template <std::size_t N>
+void add_offsets(const ErtLevel& lv, const std::array<std::int32_t, 2 * N>& acc,
+                 std::array<float, 2 * N>& cur) noexcept {
+  if (lv.components > 0) {
+    const float* row = lv.basis.data();
+    for (std::size_t c = 0; c < static_cast<std::size_t>(lv.components); ++c, row += 2 * N) {
+      const float w = lv.leaf_scale * static_cast<float>(acc[c]);
+      for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += w * row[k];
+    }
+  } else {
+    for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
+  }
+}
+
 // One cascade of N points from the rectangle (x0, y0) - (x1, y1) (pixel-index coordinates):
 // out in the alignment's frame. The 68-point trees and the lip trees share it.
 template <std::size_t N>
@@ -118,6 +134,7 @@ bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
     const std::size_t per = (std::size_t{1} << lv.depth) - 1;
     const std::size_t leaves = per + 1;
     const std::size_t trees = lv.trees();
+    const std::size_t len = lv.leaf_length(2 * N);  // check(): <= 2 N
     const float* f = s.feat.data();
     const std::int16_t* all_leaves = lv.leaves.data();
     std::array<std::int32_t, 2 * N> acc{};
@@ -135,17 +152,17 @@ bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
         }
       for (std::size_t j = 0; j < n; ++j) {
         const std::size_t t = t0 + j, i = node[j];
-        const std::int16_t* leaf = all_leaves + (t * leaves + (i - per)) * 2 * N;
+        const std::int16_t* leaf = all_leaves + (t * leaves + (i - per)) * len;
         const char* bytes = reinterpret_cast<const char*>(leaf);
-        for (std::size_t off = 0; off < 2 * N * sizeof(std::int16_t); off += 64)
+        for (std::size_t off = 0; off < len * sizeof(std::int16_t); off += 64)
           __builtin_prefetch(bytes + off);
-        __builtin_prefetch(bytes + 2 * N * sizeof(std::int16_t) -
-                           1);  // the last line, when it starts one
+        __builtin_prefetch(bytes + len * sizeof(std::int16_t) - 1);  // the last line, when it
+                                                                     // starts one
         chunk[j] = leaf;
       }
-      add_leaves(chunk.data(), n, 2 * N, acc.data());
+      add_leaves(chunk.data(), n, len, acc.data());
     }
-    for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
+    add_offsets<N>(lv, acc, cur);
   }
   for (std::size_t k = 0; k < N; ++k) {
     out[k] = {x0 + cur[2 * k] * sx + 0.5, y0 + cur[2 * k + 1] * sy + 0.5};

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -190,6 +191,9 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.opening_trees.depth = 0; }, "--opening-tree-depth");
   bad([](TrainOptions& o) { o.opening_trees.subsample = 1.5; }, "--opening-tree-subsample");
   bad([](TrainOptions& o) { o.opening_trees.raise = -0.1; }, "--opening-tree-raise");
+  bad([](TrainOptions& o) { o.leaf_components = 136; }, "--leaf-components");
+  bad([](TrainOptions& o) { o.leaf_components = -1; }, "--leaf-components");
+  bad([](TrainOptions& o) { o.lip_leaf_components = 40; }, "--lip-leaf-components");
 }
 
 class TrainFolder : public mealassist::test::TempDirTest {
@@ -410,7 +414,9 @@ TEST(TrainAlignment, TreesAfterTheStagesLowerTheErrorAndRoundTrip) {
     EXPECT_EQ(lv.trees(), 25u);
     EXPECT_EQ(lv.depth, 3);
     EXPECT_EQ(lv.pool(), 400u);
+    EXPECT_EQ(lv.components, o.leaf_components);  // the leaves in a basis, by default
   }
+  for (const vision::ErtLevel& lv : m.lips) EXPECT_EQ(lv.components, o.lip_leaf_components);
   EXPECT_EQ(m.face_parts, 1);
   EXPECT_EQ(m.face.rows, vision::face_input_length(m) + 1);
   ASSERT_EQ(sum.stage_error.size(), 3u);  // two stages, then the trees
@@ -554,6 +560,60 @@ TEST(TrainAlignment, RefitFaceWithSpoonsRetrainsTheFaceScoreAndKeepsTheTrees) {
   for (std::size_t l = 0; l < m.lips.size(); ++l)
     lips_differ = lips_differ || m.lips[l].leaves != plain.lips[l].leaves;
   EXPECT_TRUE(lips_differ);
+  EXPECT_NO_THROW(m.check());
+}
+
+// A refit puts a model's kept 68-point and lip trees in leaf bases (the defaults: 32 and 16
+// components per level) and the model then aligns the drawn face as before.
+TEST(TrainAlignment, RefitPutsTheKeptTreesLeavesInABasisAndTheyAlignAlike) {
+  TrainOptions o;
+  if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.lip_levels = 2;
+  o.lip_trees = 10;
+  o.lip_oversampling = 2;
+  o.leaf_components = 0;
+  o.lip_leaf_components = 0;
+  TrainSummary sum;
+  const vision::AlignModel base = eval::train_alignment(o, sum, quiet);
+  for (const vision::ErtLevel& lv : base.ert) EXPECT_EQ(lv.components, 0);
+  const fs::path file =
+      fs::temp_directory_path() / ("mealassist_refit_basis_" + std::to_string(::getpid()) + ".bin");
+  eval::write_align_model(base, file);
+  TrainOptions r = o;
+  r.refit_open = file;
+  r.refit_gates = false;
+  r.refit_lips = false;
+  r.leaf_components = TrainOptions{}.leaf_components;
+  r.lip_leaf_components = TrainOptions{}.lip_leaf_components;
+  std::vector<std::string> log;
+  TrainSummary rs;
+  const vision::AlignModel m =
+      eval::train_alignment(r, rs, [&](const std::string& line) { log.push_back(line); });
+  fs::remove(file);
+  ASSERT_EQ(m.ert.size(), base.ert.size());
+  for (const vision::ErtLevel& lv : m.ert) {
+    EXPECT_EQ(lv.components, 32);
+    EXPECT_EQ(lv.leaves.size(), lv.trees() * 4 * 32);  // depth 2: 4 leaves of 32 coefficients
+  }
+  ASSERT_EQ(m.lips.size(), 2u);
+  for (const vision::ErtLevel& lv : m.lips) EXPECT_EQ(lv.components, 16);
+  EXPECT_TRUE(std::any_of(log.begin(), log.end(), [](const std::string& l) {
+    return contains(l, "refit: trees: leaves in 32 principal directions");
+  }));
+  const auto f = io::render_synthetic_face(io::SyntheticFaceParams{});
+  const vision::RgbView v{f.bgr.data, f.bgr.cols, f.bgr.rows, f.bgr.step[0],
+                          vision::ChannelOrder::bgr};
+  vision::AlignScratch s1, s2;
+  s1.reserve(base);
+  s2.reserve(m);
+  vision::Shape68 a = vision::place_mean_shape(base, {320, 240, 300}), b = a;
+  ASSERT_TRUE(vision::align(v, base, {320, 240, 300}, s1, a));
+  ASSERT_TRUE(vision::align(v, m, {320, 240, 300}, s2, b));
+  ASSERT_TRUE(vision::lip_fit(v, base, s1, a));
+  ASSERT_TRUE(vision::lip_fit(v, m, s2, b));
+  double d = 0;
+  for (std::size_t k = 0; k < 68; ++k) d += std::hypot(a[k].x - b[k].x, a[k].y - b[k].y) / 68;
+  EXPECT_LT(d, 0.5);
   EXPECT_NO_THROW(m.check());
 }
 

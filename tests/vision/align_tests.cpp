@@ -177,11 +177,30 @@ std::size_t open_shape_offset(const AlignModel& m, const std::vector<std::byte>&
   return 0;
 }
 
-/// `m` without its opening trees, written in version 7 (the trailing opening tree count of
-/// version 8 taken out).
+/// A level's leaves as the offsets they stand for, without a basis (the same sums).
+void expand_basis(vision::ErtLevel& lv, std::size_t offsets) {
+  if (lv.components == 0) return;
+  const std::size_t k = static_cast<std::size_t>(lv.components), n = lv.leaves.size() / k;
+  std::vector<float> full(n * offsets, 0.0f);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t c = 0; c < k; ++c)
+      for (std::size_t j = 0; j < offsets; ++j)
+        full[i * offsets + j] += lv.leaf(i * k + c) * lv.basis[c * offsets + j];
+  lv.components = 0;
+  lv.basis.clear();
+  lv.set_leaves(full);
+}
+void expand_bases(AlignModel& m) {
+  for (vision::ErtLevel& lv : m.ert) expand_basis(lv, 2 * vision::kShapePoints);
+  for (vision::ErtLevel& lv : m.lips) expand_basis(lv, 2 * vision::kLipPoints);
+}
+
+/// `m` without its opening trees and leaf bases, written in version 7 (version 8, the
+/// trailing opening tree count taken out).
 std::vector<std::byte> without_opening_trees(AlignModel& m) {
   m.opening_trees = {};
-  std::vector<std::byte> b = m.serialize();
+  expand_bases(m);
+  std::vector<std::byte> b = m.serialize(8);
   if (b.size() < 8) {
     ADD_FAILURE() << "a serialised model of " << b.size() << " bytes";
     return b;
@@ -308,9 +327,11 @@ TEST(AlignModel, LipTreesRoundTripMoveOnlyTheLipsAndBadOnesAreRefusedByName) {
   EXPECT_THROW(anchor.check(), ConfigError);
   std::vector<std::byte> b = m.serialize();
   // lip level count, lip_scale, 20 mean points, then the level's pixel count and first anchor
-  // (and the opening tree count after them: the model's own is 0 bytes of trees)
+  // (then 2 x 12 bytes of pixels, tree count and depth, a split, the leaf scale, a basis size
+  // of 0 and 2 x 40 int16 leaves; and the opening tree count after them: the model's own is 0
+  // bytes of trees)
   ASSERT_FALSE(m.has_opening_trees());
-  const std::size_t at = b.size() - (4 + 4 + 8 * 20 + 4 + 12 * 2 + 8 + 12 + 4 + 2 * 80) - 4;
+  const std::size_t at = b.size() - (4 + 4 + 8 * 20 + 4 + 12 * 2 + 8 + 12 + 4 + 4 + 2 * 80) - 4;
   ASSERT_EQ(read_i32(b, at), 1);
   std::vector<std::byte> bad_anchor = b;
   write_i32(bad_anchor, at + 4 + 4 + 8 * 20 + 4 + 12, 25);
@@ -349,6 +370,23 @@ TEST(AlignModel, Version7FilesAreReadWithoutOpeningTrees) {
   EXPECT_FALSE(v7.has_opening_trees());
   EXPECT_EQ(v7.has_lips(), AlignModel::builtin().has_lips());
   EXPECT_EQ(v7.serialize(), m.serialize());  // written back in the current version
+}
+
+TEST(AlignModel, Version8FilesAreReadWithoutLeafBasesAndABasisNeedsVersion9) {
+  AlignModel m = AlignModel::builtin();
+  expand_bases(m);
+  const AlignModel v8 = AlignModel::parse(m.serialize(8));
+  for (const vision::ErtLevel& lv : v8.ert) EXPECT_EQ(lv.components, 0);
+  EXPECT_EQ(v8.serialize(), m.serialize());  // written back in version 9, with no bases
+  EXPECT_NE(m.serialize(8), m.serialize());  // version 9 holds a basis size per level
+  EXPECT_THROW((void)m.serialize(7), ConfigError);
+  // A level with a basis cannot be written in version 8.
+  m.ert[0].components = 1;
+  m.ert[0].basis.assign(2 * vision::kShapePoints, 0.0f);
+  m.ert[0].leaves = std::vector<std::int16_t>(m.ert[0].trees() << m.ert[0].depth, 0);
+  ASSERT_NO_THROW(m.check());
+  EXPECT_THROW((void)m.serialize(8), ConfigError);
+  EXPECT_EQ(AlignModel::parse(m.serialize()).ert[0].components, 1);
 }
 
 TEST(AlignModel, OpeningTreesReadTheMouthsPixelsRoundTripAndBadOnesAreRefusedByName) {
@@ -428,9 +466,9 @@ TEST(AlignModel, OpeningTreesReadTheMouthsPixelsRoundTripAndBadOnesAreRefusedByN
   raise.opening_tree_raise = 1.5;
   EXPECT_THROW(raise.check(), ConfigError);
   std::vector<std::byte> b = m.serialize();
-  // count, pixel count, 2 x (anchor, offset), tree count, depth, split, scale, 2 int16
-  // leaves, the raise cap
-  const std::size_t at = b.size() - (4 + 4 + 2 * 12 + 8 + 12 + 4 + 2 * 2 + 4);
+  // count, pixel count, 2 x (anchor, offset), tree count, depth, split, scale, basis size (0),
+  // 2 int16 leaves, the raise cap
+  const std::size_t at = b.size() - (4 + 4 + 2 * 12 + 8 + 12 + 4 + 4 + 2 * 2 + 4);
   std::vector<std::byte> bad_raise = b;
   const float minus = -0.5f;
   std::memcpy(bad_raise.data() + b.size() - 4, &minus, 4);

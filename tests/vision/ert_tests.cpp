@@ -236,6 +236,39 @@ TEST(ErtFormat, RoundTripKeepsSplitsAndLeavesExactly) {
   EXPECT_EQ(AlignModel::parse(back.serialize()).serialize(), back.serialize());
 }
 
+/// one_split with its two leaves as coefficients on a basis of two directions: the left leaf
+/// (1, 0) (every point +0.05 in x), the right (0, 1) (every point -0.05 in y).
+AlignModel one_split_with_basis(double u0, double v0, float thresh) {
+  AlignModel m = one_split(u0, v0, thresh);
+  ErtLevel& lv = m.ert[0];
+  lv.components = 2;
+  lv.basis.assign(2 * 136, 0.0f);
+  for (std::size_t k = 0; k < 68; ++k) {
+    lv.basis[2 * k] = 0.05f;
+    lv.basis[136 + 2 * k + 1] = -0.05f;
+  }
+  lv.set_leaves(std::vector<float>{1.0f, 0.0f, 0.0f, 1.0f});
+  m.check();
+  return m;
+}
+
+TEST(ErtFit, LeavesOnABasisMoveThePointsAsTheOffsetsTheyStandFor) {
+  Img img;
+  for (const float thresh : {100.0f, 200.0f}) {  // left (the bright pixel) and right
+    const AlignModel full = one_split(0.6, 0.4, thresh);
+    const AlignModel based = one_split_with_basis(0.6, 0.4, thresh);
+    vision::AlignScratch s;
+    s.reserve(full);
+    Shape68 a, b;
+    ASSERT_TRUE(vision::ert_fit(img.view(), full, 0, 0, 99, 99, s, a));
+    ASSERT_TRUE(vision::ert_fit(img.view(), based, 0, 0, 99, 99, s, b));
+    for (std::size_t k = 0; k < 68; ++k) {
+      EXPECT_NEAR(b[k].x, a[k].x, 1e-4) << thresh << " " << k;
+      EXPECT_NEAR(b[k].y, a[k].y, 1e-4) << thresh << " " << k;
+    }
+  }
+}
+
 /// The message of the ConfigError parse() throws on `bytes` ("" when it parses).
 std::string parse_error(const std::vector<std::byte>& bytes) {
   try {
@@ -256,11 +289,12 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   m.ert[0].anchor[1] = 68;
   EXPECT_NE(parse_error(m).find("feature anchor 68"), std::string::npos) << parse_error(m);
   // The tree count and depth fields, written by hand (one tree of depth 1: 12 bytes of split,
-  // a 4-byte scale and 2 x 136 int16 leaves follow them, then the scan gate count, the
-  // opening regressor count, the lip level count and the opening tree count, all 0).
+  // a 4-byte scale, a basis size of 0 and 2 x 136 int16 leaves follow them, then the scan
+  // gate count, the opening regressor count, the lip level count and the opening tree count,
+  // all 0).
   {
     const auto ok = good.serialize();
-    const std::size_t depth_at = ok.size() - 4 - 4 - 4 - 4 - 2 * 136 * 2 - 4 - 12 - 4;
+    const std::size_t depth_at = ok.size() - 4 - 4 - 4 - 4 - 2 * 136 * 2 - 4 - 4 - 12 - 4;
     std::int32_t v;
     std::memcpy(&v, ok.data() + depth_at, 4);
     ASSERT_EQ(v, 1);
@@ -310,6 +344,45 @@ TEST(ErtFormat, ParseRefusesBadIndicesDepthsAndTruncatedTrees) {
   EXPECT_NE(parse_error(m).find("degenerate tree mean shape"), std::string::npos) << parse_error(m);
   m = good;
   m.ert[0].splits[0].a = 5;
+  EXPECT_THROW(m.check(), ConfigError);
+}
+
+TEST(ErtFormat, ALeafBasisRoundTripsAndBadOnesAreRefusedByName) {
+  const AlignModel good = one_split_with_basis(0.6, 0.4, 100.0f);
+  const AlignModel back = AlignModel::parse(good.serialize());
+  ASSERT_EQ(back.ert.size(), 1u);
+  EXPECT_EQ(back.ert[0].components, 2);
+  EXPECT_EQ(back.ert[0].basis, good.ert[0].basis);
+  EXPECT_EQ(back.ert[0].leaves, good.ert[0].leaves);
+  EXPECT_EQ(back.serialize(), good.serialize());
+  // The basis size field (after the leaf scale; 2 x 136 floats of basis and 2 x 2 int16
+  // coefficients follow it, then the four trailing counts).
+  const auto ok = good.serialize();
+  const std::size_t size_at = ok.size() - 4 * 4 - 2 * 2 * 2 - 4 * 2 * 136 - 4;
+  std::int32_t v;
+  std::memcpy(&v, ok.data() + size_at, 4);
+  ASSERT_EQ(v, 2);
+  for (const auto& [value, what] :
+       {std::pair{136, "leaf basis size 136 is not 0..135"}, std::pair{-1, "leaf basis size -1"},
+        std::pair{100, "truncated"}}) {
+    auto b = ok;
+    const std::int32_t w = value;
+    std::memcpy(b.data() + size_at, &w, 4);
+    const std::string e = parse_error(b);
+    EXPECT_NE(e.find(what), std::string::npos) << what << ": " << e;
+  }
+  AlignModel m = good;
+  m.ert[0].basis[5] = std::nanf("");
+  EXPECT_THROW(m.check(), ConfigError);
+  EXPECT_NE(parse_error(m).find("finite"), std::string::npos) << parse_error(m);
+  m = good;
+  m.ert[0].basis.pop_back();  // not 2 rows of 136
+  EXPECT_THROW(m.check(), ConfigError);
+  m = good;
+  m.ert[0].leaves = std::vector<std::int16_t>(2 * 136, 0);  // offsets, not coefficients
+  EXPECT_THROW(m.check(), ConfigError);
+  m = good;
+  m.ert[0].components = 0;  // coefficients read as offsets
   EXPECT_THROW(m.check(), ConfigError);
 }
 

@@ -64,6 +64,11 @@ struct TrainOptions {
   int tree_oversampling = 10;  ///< dlib's extra starting shapes per window
   double tree_nu = 0.1;        ///< shrinkage
   int tree_splits = 20;        ///< random split tests per node
+  /// The 68-point and the lip trees' leaves in a basis of this many principal directions per
+  /// level (vision::ErtLevel::basis; 0: the offsets themselves): the trees read 64 and 32
+  /// bytes per leaf instead of 272 and 80. A refitted model's kept trees are compressed too.
+  int leaf_components = 32;
+  int lip_leaf_components = 16;
   int threads = 2;
   /// The face score also reads the eyes, the nose and the mouth (AlignModel::face_parts).
   bool face_parts = true;

@@ -159,12 +159,22 @@ struct ErtLevel {
   std::vector<PointF> delta;         ///< per feature pixel: offset from the anchor
   int depth = 0;                     ///< splits per tree 2^depth - 1, leaves 2^depth
   std::vector<ErtSplit> splits;      ///< trees x (2^depth - 1), breadth-first
-  /// trees x 2^depth x 2 x points offsets, each leaf_scale x an int16 (half the memory the
-  /// trees read per frame).
+  /// trees x 2^depth leaves of leaf_length() numbers, each leaf_scale x an int16 (half the
+  /// memory of floats): the offsets themselves, or with a basis their coefficients.
   ModelArray<std::int16_t> leaves;
   float leaf_scale = 1.0f;
+  /// The leaves' basis (file version 9; empty: none): `components` rows of the offsets'
+  /// length, row-major. With it a leaf holds `components` coefficients, and the level's
+  /// offsets are the sum of its reached leaves' coefficients times the basis: the trees then
+  /// read a few times fewer bytes per frame (eval::compress_leaves makes it from the leaves).
+  int components = 0;
+  std::vector<float> basis;
   std::size_t pool() const noexcept { return anchor.size(); }
   std::size_t trees() const noexcept;
+  /// Numbers per leaf: `components` with a basis, else `offsets` (the offsets' length).
+  std::size_t leaf_length(std::size_t offsets) const noexcept {
+    return components > 0 ? static_cast<std::size_t>(components) : offsets;
+  }
   /// The leaf (0 .. 2^depth - 1) of tree `tree` that the feature pixels' grey values `f` reach.
   std::size_t reached_leaf(std::size_t tree, const float* f) const noexcept;
   /// Sets leaves / leaf_scale from float offsets (scale = the largest |value| / 32767).
@@ -263,7 +273,9 @@ struct AlignModel {
   /// Reads the binary format written by serialize(); throws mealassist::ConfigError naming
   /// what is wrong (bad magic, version, sizes, non-finite numbers, truncation).
   static AlignModel parse(std::span<const std::byte> bytes);
-  std::vector<std::byte> serialize() const;
+  /// The binary format, in the current version (9), or in version 8 for programs that read
+  /// only up to it (a model with leaf bases cannot be written so: ConfigError).
+  std::vector<std::byte> serialize(int version = 9) const;
   /// Throws ConfigError when the model is inconsistent (matrix sizes against the descriptor
   /// layouts, indices, non-finite scales); parse() and the Detector call it.
   void check() const;
