@@ -26,7 +26,7 @@ namespace mealassist::vision {
 const AlignModel& AlignModel::builtin() {
 #ifdef MEALASSIST_ALIGN_MODEL
   // The tree leaves and the linear maps' weights are read in place from these static bytes,
-  // not copied (19 MB less private memory).
+  // not copied (about 7 MB less private memory).
   static const AlignModel model = parse_static(std::span<const std::byte>(
       mealassist_align_model_begin,
       static_cast<std::size_t>(mealassist_align_model_end - mealassist_align_model_begin)));

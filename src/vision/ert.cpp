@@ -52,7 +52,7 @@ void add_leaves(const std::int16_t* const* leaf, std::size_t n, std::size_t len,
 }
 
 // Trees are walked in chunks: first every leaf of the chunk is found and its bytes are asked
-// for (the leaves, 17 MB in all, are not in the cache), then they are added.
+// for (the leaves, 4.7 MB in all, are not in the cache), then they are added.
 constexpr std::size_t kLeafChunk = 32;
 
 // A level's offsets onto the shape: its reached leaves' sums `acc`, the offsets themselves or,
