@@ -714,13 +714,18 @@ ErtLevel read_ert_level(Reader& r, int anchors, std::size_t leaf_values, std::in
   if (!(lv.leaf_scale > 0)) Reader::fail("leaf scale must be positive");
   if (version >= 9) {
     lv.components = r.i32("leaf basis size");
-    if (lv.components < 0 || static_cast<std::size_t>(lv.components) >= leaf_values)
+    if (lv.components < 0 || static_cast<std::size_t>(lv.components) >= leaf_values) {
       Reader::fail("leaf basis size " + std::to_string(lv.components) + " is not 0.." +
                    std::to_string(leaf_values - 1));
+    }
     const std::size_t n = static_cast<std::size_t>(lv.components) * leaf_values;
-    if (r.left() / 4 < n) Reader::fail("truncated at the leaf basis");
+    if (r.left() / 4 < n) {
+      Reader::fail("truncated at the leaf basis");
+    }
     lv.basis.reserve(n);
-    for (std::size_t i = 0; i < n; ++i) lv.basis.push_back(static_cast<float>(r.f32("leaf basis")));
+    for (std::size_t i = 0; i < n; ++i) {
+      lv.basis.push_back(static_cast<float>(r.f32("leaf basis")));
+    }
   }
   const std::size_t leaf_len = (per + 1) * lv.leaf_length(leaf_values);
   if (r.left() / (2 * leaf_len) < nt) Reader::fail("truncated at the tree leaves");
@@ -794,7 +799,9 @@ void write_levels(Writer& w, const std::vector<ErtLevel>& levels, int version) {
     w.f32(lv.leaf_scale);
     if (version >= 9) {
       w.i32(lv.components);
-      for (float b : lv.basis) w.f32(b);
+      for (float b : lv.basis) {
+        w.f32(b);
+      }
     } else if (lv.components > 0) {
       throw ConfigError("face alignment model: leaf bases need version 9");
     }
@@ -810,10 +817,14 @@ void check_level(const ErtLevel& lv, std::size_t anchors, std::size_t leaf_value
   const std::size_t per = (std::size_t{1} << lv.depth) - 1;
   if (lv.pool() < 2 || lv.pool() > 4096 || lv.delta.size() != lv.pool()) bad(at + "feature pixels");
   if (lv.components < 0 || static_cast<std::size_t>(lv.components) >= leaf_values ||
-      lv.basis.size() != static_cast<std::size_t>(lv.components) * leaf_values)
+      lv.basis.size() != static_cast<std::size_t>(lv.components) * leaf_values) {
     bad(at + "leaf basis size");
-  for (float b : lv.basis)
-    if (!std::isfinite(b)) bad(at + "non-finite leaf basis");
+  }
+  for (float b : lv.basis) {
+    if (!std::isfinite(b)) {
+      bad(at + "non-finite leaf basis");
+    }
+  }
   if (lv.splits.empty() || lv.splits.size() % per != 0 ||
       lv.leaves.size() != lv.trees() * (per + 1) * lv.leaf_length(leaf_values))
     bad(at + "splits and leaves differ in number");
@@ -845,9 +856,10 @@ void check_cascade(const std::vector<ErtLevel>& levels, const std::array<PointF,
 
 std::vector<std::byte> AlignModel::serialize(int version) const {
   static_assert(kVersion == 9, "serialize()'s default version");
-  if (version != 8 && version != static_cast<int>(kVersion))
+  if (version != 8 && version != static_cast<int>(kVersion)) {
     throw ConfigError("face alignment model: cannot write version " + std::to_string(version) +
                       " (8 or 9)");
+  }
   Writer w;
   w.i32(0x4C41414D);  // "MAAL"
   w.i32(version);

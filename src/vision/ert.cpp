@@ -64,10 +64,14 @@ void add_offsets(const ErtLevel& lv, const std::array<std::int32_t, 2 * N>& acc,
     const float* row = lv.basis.data();
     for (std::size_t c = 0; c < static_cast<std::size_t>(lv.components); ++c, row += 2 * N) {
       const float w = lv.leaf_scale * static_cast<float>(acc[c]);
-      for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += w * row[k];
+      for (std::size_t k = 0; k < 2 * N; ++k) {
+        cur[k] += w * row[k];
+      }
     }
   } else {
-    for (std::size_t k = 0; k < 2 * N; ++k) cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
+    for (std::size_t k = 0; k < 2 * N; ++k) {
+      cur[k] += lv.leaf_scale * static_cast<float>(acc[k]);
+    }
   }
 }
 
@@ -156,8 +160,8 @@ bool run_cascade(const RgbView& img, std::span<const ErtLevel> levels,
         const char* bytes = reinterpret_cast<const char*>(leaf);
         for (std::size_t off = 0; off < len * sizeof(std::int16_t); off += 64)
           __builtin_prefetch(bytes + off);
-        __builtin_prefetch(bytes + len * sizeof(std::int16_t) - 1);  // the last line, when it
-                                                                     // starts one
+        // The last line, when the leaf starts one.
+        __builtin_prefetch(bytes + len * sizeof(std::int16_t) - 1);
         chunk[j] = leaf;
       }
       add_leaves(chunk.data(), n, len, acc.data());
