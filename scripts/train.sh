@@ -12,7 +12,9 @@
 # a31bf8a), then the fourth line on that: its stages, 68-point trees, face score and scan gates
 # are that training's, its lip trees the first refit's on all four folders, its open score,
 # opening regressor and opening trees the second refit's (with the default --refine 1: on
-# points refined as the detector refines them).
+# points refined as the detector refines them); then the fourth line once more, on that model,
+# with the leaf bases' defaults (--leaf-components 32 --lip-leaf-components 16): its trees'
+# leaves in bases, and its open score, regressor and opening trees trained on their points.
 # Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
 # gnome-backgrounds (installed here when missing and run as root).
 set -euo pipefail
