@@ -179,20 +179,19 @@ dlib::rectangle dlib_square(const Window& w) {
   return {l, t, l + side, t + side};
 }
 
-// dlib's trainer with the tree options (levels, trees, oversampling given: the 68-point trees
-// and the lip trees differ in them).
-// A cascade's leaves in the basis of opt.leaf_components (the lips: lip_leaf_components)
-// principal directions per level (kept when they have one already).
-void compress_trees(const TrainOptions& opt, std::vector<vision::ErtLevel>& levels,
-                    std::size_t points, const std::string& what,
+// A cascade of N points: its leaves in the basis of k principal directions per level (none
+// for k = 0; levels that have a basis already keep it), logged as `what`.
+template <std::size_t N>
+void compress_trees(std::vector<vision::ErtLevel>& levels, int k, const std::string& what,
                     const std::function<void(const std::string&)>& log) {
-  const int k = points == vision::kLipPoints ? opt.lip_leaf_components : opt.leaf_components;
   if (k == 0 || levels.empty() || levels.front().components > 0) return;
-  const double lost = compress_leaves(levels, 2 * points, k);
+  const double lost = compress_leaves(levels, 2 * N, k);
   log(what + ": leaves in " + std::to_string(k) + " principal directions per level, at most " +
       std::to_string(100 * lost) + " % of a level's leaves left out");
 }
 
+// dlib's trainer with the tree options (levels, trees, oversampling given: the 68-point trees
+// and the lip trees differ in them).
 dlib::shape_predictor_trainer tree_trainer(const TrainOptions& opt, int levels, int trees,
                                            int oversampling) {
   dlib::shape_predictor_trainer tr;
@@ -231,7 +230,7 @@ void train_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
       std::to_string(samples.size()) + " crops");
   const dlib::shape_predictor sp = tr.train(images, objects);
   ert_from_dlib(sp, m);
-  compress_trees(opt, m.ert, vision::kShapePoints, "trees", log);
+  compress_trees<vision::kShapePoints>(m.ert, opt.leaf_components, "trees", log);
 }
 
 }  // namespace
@@ -530,7 +529,7 @@ void align_starts_with(const TrainOptions& opt, AlignModel&& given,
                        AlignModel& m, TrainSummary& sum, const Log& log) {
   vision::AlignScratch scratch;
   m = std::move(given);
-  compress_trees(opt, m.ert, vision::kShapePoints, "refit: trees", log);
+  compress_trees<vision::kShapePoints>(m.ert, opt.leaf_components, "refit: trees", log);
   m.mouth_spec = {opt.mouth_patch, 4, 9};  // the open score's own window: these options apply
   m.mouth_scale = opt.mouth_scale;
   scratch.reserve(m);
@@ -1175,7 +1174,7 @@ void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
     if (opt.lip_levels == 0) return;
     fit_lip_trees(opt, samples, starts, m, log);
   }
-  compress_trees(opt, m.lips, vision::kLipPoints, "lip trees", log);
+  compress_trees<vision::kLipPoints>(m.lips, opt.lip_leaf_components, "lip trees", log);
   vision::AlignScratch scratch;
   scratch.reserve(m);
   std::vector<double> before, after;
