@@ -81,12 +81,17 @@ DetectorConfig DetectorConfig::defaults() {
   // 10. Open when the measured opening (vision::mouth_opening: the points' inner-lip gap /
   //     mouth width, corrected by the model's opening regressor and trees) exceeds 0.19,
   //     instead of the open score. On the HELEN faces the shipped trees never saw, two folds
-  //     each held out of the opening parts' training (docs/evaluation.md): against the
-  //     truth's 0.15 cut, open/closed 85.6 %, closed mouths called open 3.2 %, clearly closed
-  //     ones 1.8 %; a cut of 0.15 is more accurate (87.7 %) but calls 8.3 % of the closed
-  //     mouths open. A higher cut calls fewer closed mouths open, and more open ones closed
-  //     (the table in docs/evaluation.md).
+  //     each held out of the opening parts' training (docs/evaluation.md), the opening alone
+  //     against the truth's 0.15 cut: open/closed 85.6 %, closed mouths called open 3.2 %,
+  //     clearly closed ones 1.8 %; a cut of 0.15 is more accurate (87.7 %) but calls 8.3 % of
+  //     the closed mouths open. A higher cut calls fewer closed mouths open, and more open
+  //     ones closed (the table in docs/evaluation.md).
   c.align_open_gap = 0.19;
+  // 10b. That answer reads the opening capped at the 68-point trees' own lips' ratio + 0.08.
+  //     The same folds: closed mouths called open 3.2 -> 1.8 %, clearly closed ones 1.8 ->
+  //     0.7 %, clearly open ones found 76.6 -> 73.4 %; at three seeds half the false "open"
+  //     answers for 6 of 192 clearly open mouths (a higher cut: fewer halved, 30 lost).
+  c.align_open_cap = 0.08;
   // 11. One more pass of the last global stage and the trees from the found points' own
   //     window, kept when the face score rises. On the HELEN faces the shipped trees never saw
   //     (scripts/helen_unseen.sh, docs/detector.md): nostrils <= 0.10 IOD 93.5 -> 96.1 %,
@@ -208,6 +213,8 @@ void DetectorConfig::validate() const {
        "align_open_gap", "must be in [0, 1)");
   need(std::isfinite(align_lip_start) && align_lip_start >= 0.0 && align_lip_start <= 1.0,
        "align_lip_start", "must be in 0..1");
+  need(std::isfinite(align_open_cap) && align_open_cap >= 0.0 && align_open_cap <= 1.0,
+       "align_open_cap", "must be in 0..1");
   need(align_retry_starts >= 0 && align_retry_starts <= 6, "align_retry_starts", "must be in 0..6");
   need(align_search_scales >= 0 && align_search_scales <= 6, "align_search_scales",
        "must be in 0..6");
@@ -327,6 +334,7 @@ const Field kFields[] = {
     {"align_open_margin", &DetectorConfig::align_open_margin},
     {"align_open_gap", &DetectorConfig::align_open_gap},
     {"align_lip_start", &DetectorConfig::align_lip_start},
+    {"align_open_cap", &DetectorConfig::align_open_cap},
     {"align_open_rule", &DetectorConfig::align_open_rule},
     {"track_faces", &DetectorConfig::track_faces},
     {"track_scan_slices", &DetectorConfig::track_scan_slices},

@@ -507,6 +507,20 @@ void nostrils_from_shape(const ShapePoints& d, DetectionResult& r) {
 }
 }  // namespace
 
+namespace {
+// The open / closed answer from the opening (align_open_gap > 0): the opening no more open
+// than the 68-point trees' own lips (before the lip trees) say plus align_open_cap, over the
+// cut.
+bool open_by_opening(const DetectorConfig& c, const AlignModel& m, double opening,
+                     const Shape68& before_lips) noexcept {
+  double read = opening;
+  if (m.has_lips() && c.align_open_cap < 1.0) {
+    read = std::min(read, derive(before_lips).gap_ratio + c.align_open_cap);
+  }
+  return std::isfinite(read) && read > c.align_open_gap;
+}
+}  // namespace
+
 void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, DetectionResult& r) {
   const DetectorConfig& c = cfg;
   const AlignModel& m = *model;
@@ -601,8 +615,7 @@ void Detector::Impl::finish_aligned(const RgbView& img, Shape68 shape, Detection
     default:
       r.mouth_open = score_open;
   }
-  if (c.align_open_gap > 0.0)
-    r.mouth_open = std::isfinite(r.opening) && r.opening > c.align_open_gap;
+  if (c.align_open_gap > 0.0) r.mouth_open = open_by_opening(c, m, r.opening, before_lips);
   r.reason = r.mouth_open ? Reason::ok : Reason::mouth_closed;
 }
 

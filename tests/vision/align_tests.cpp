@@ -1257,6 +1257,45 @@ TEST(DefaultDetector, MouthOpenAndClosedAreTold) {
   }
 }
 
+// The open / closed answer reads the opening capped at the 68-point trees' own lips' ratio
+// (track_shape) plus align_open_cap; the opening itself is reported as measured.
+TEST(DefaultDetector, TheOpenAnswerReadsTheOpeningCappedAtThePointsOwnLipsPlusTheCap) {
+  ASSERT_TRUE(AlignModel::builtin().has_lips());
+  bool some_capped_closed = false;
+  for (double open : {0.3, 0.5, 0.75, 0.9, 1.0}) {
+    const cv::Mat bgr = drawn(open).bgr;
+    vision::DetectionResult uncapped;
+    for (const double cap : {1.0, 0.08, 0.0}) {
+      vision::DetectorConfig c = vision::DetectorConfig::defaults();
+      c.align_open_cap = cap;
+      vision::Detector d(c);
+      const vision::DetectionResult r = d.detect(io::view_of(bgr));
+      ASSERT_TRUE(r.mouth_found) << open << " " << cap;
+      ASSERT_TRUE(std::isfinite(r.opening));
+      if (cap == 1.0) {
+        uncapped = r;
+        EXPECT_EQ(r.mouth_open, r.opening > c.align_open_gap) << open;
+        continue;
+      }
+      EXPECT_EQ(r.opening, uncapped.opening) << open << " " << cap;  // reported as measured
+      const double points = vision::derive(r.track_shape).gap_ratio;
+      EXPECT_NE(points, vision::derive(r.shape).gap_ratio);  // the lip trees moved the lips
+      const double read = std::min(r.opening, points + cap);
+      EXPECT_EQ(r.mouth_open, read > c.align_open_gap) << open << " " << cap;
+      if (uncapped.mouth_open && !r.mouth_open) some_capped_closed = true;
+    }
+  }
+  EXPECT_TRUE(some_capped_closed);  // with cap 0 some open drawn mouth reads closed
+  vision::DetectorConfig c = vision::DetectorConfig::defaults();
+  EXPECT_EQ(c.align_open_cap, 0.08);
+  vision::set_config_field(c, "align_open_cap", "0.2");
+  EXPECT_EQ(c.align_open_cap, 0.2);
+  for (const double bad : {-0.1, 1.5, std::nan("")}) {
+    c.align_open_cap = bad;
+    EXPECT_THROW(c.validate(), ConfigError) << bad;
+  }
+}
+
 TEST(DefaultDetector, OpenStateDoesNotDependOnDistance) {
   // 0.75: the smallest drawn opening told open at all three sizes (0.6 is told closed at
   // 200 px, see above); 0.9 .. 1.0 at every size.

@@ -522,7 +522,7 @@ TEST(DetectorConfig, SetConfigFieldSetsFieldsByNameAndRefusesBadText) {
   EXPECT_NO_THROW(c.validate());
   // Every name it lists is known ("1" parses as a bool, an int and a double).
   const auto names = vision::config_field_names();
-  EXPECT_EQ(names.size(), 66u + 13u);  // every scalar field of DetectorConfig and SkinRule
+  EXPECT_EQ(names.size(), 67u + 13u);  // every scalar field of DetectorConfig and SkinRule
   for (const auto name : names) {
     DetectorConfig d = DetectorConfig::defaults();
     EXPECT_NO_THROW(vision::set_config_field(d, name, "1")) << name;

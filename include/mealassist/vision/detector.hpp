@@ -200,6 +200,12 @@ struct DetectorConfig {
   /// blend of the two. From the 68-point trees' lips, an open mouth stays open more often
   /// (docs/evaluation.md: measured).
   double align_lip_start = 0.0;
+  /// With lip trees, the open / closed answer (align_open_gap) reads the measured opening
+  /// capped at the 68-point trees' own lips' inner-lip gap / mouth width plus this: where the
+  /// lip trees, started in a wrong window, open lips that the face's points see closed, the
+  /// answer follows the points. DetectionResult::opening itself is not capped. 1 = no cap.
+  /// Measured in docs/evaluation.md.
+  double align_open_cap = 1.0;
   /// How the open state is decided with the learned alignment: 0 the mouth score; 1 the
   /// thesis's rule (step 8: the largest dark component inside the points' mouth, R <
   /// mouth_dark_ratio x skin median, area / skin face rectangle > mouth_open_area_frac);
