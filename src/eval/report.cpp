@@ -81,8 +81,23 @@ MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
     ++s.reasons[f->outputs[m].reason];
     if (f->truth.points)
       s.opening.push_back({f->truth.points->mouth_open_ratio, sc.opening_pred.value_or(kNaN)});
+    if (f->truth.points && sc.open_pred)
+      s.answers.push_back({f->truth.points->mouth_open_ratio, *sc.open_pred});
   }
   return s;
+}
+
+OpeningSummary summarise_answers(const MethodSummary& s, double truth_cut) {
+  OpeningSummary o;
+  for (const auto& [truth, said_open] : s.answers) {
+    ++o.faces;
+    ++o.measured;
+    o.cut.add(said_open, truth > truth_cut);
+    if (truth <= 0.10) ++o.clear_closed, o.clear_closed_called_open += said_open ? 1 : 0;
+    if (truth >= 0.20) ++o.clear_open, o.clear_open_called_open += said_open ? 1 : 0;
+  }
+  o.median_err = o.p90_err = kNaN;
+  return o;
 }
 
 OpeningSummary summarise_opening(const MethodSummary& s, double cut, double truth_cut) {
@@ -785,6 +800,26 @@ void add_cut_table(Doc& d, const FolderSection& sec) {
   d.table(tr);
 }
 
+// The methods' own open / closed answers against the truth's ratio, with the clear cases.
+void add_answer_table(Doc& d, const FolderSection& sec) {
+  Table t{{"method", "open/closed", "closed called open", "clearly closed (<= 0.10) called open",
+           "open called open", "clearly open (>= 0.20) called open"},
+          {}};
+  for (const auto& [name, s] : sec.sums) {
+    const OpeningSummary o = summarise_answers(s);
+    if (o.faces == 0) continue;
+    const Confusion& c = o.cut;
+    t.rows.push_back({"`" + name + "`", pct(c.accuracy()), share(c.fp, c.fp + c.tn),
+                      share(o.clear_closed_called_open, o.clear_closed), share(c.tp, c.tp + c.fn),
+                      share(o.clear_open_called_open, o.clear_open)});
+  }
+  if (t.rows.empty()) return;
+  d.p("Each method's own open / closed answer (the `default` preset's: its opening capped by the "
+      "68-point lips, over `align_open_gap`) against the truth's ratio over 0.15; a face not "
+      "found = closed.");
+  d.table(t);
+}
+
 // The opening ratio, for the methods that measure one.
 void add_opening_table(Doc& d, const FolderSection& sec) {
   const auto& sums = sec.sums;
@@ -810,6 +845,7 @@ void add_opening_table(Doc& d, const FolderSection& sec) {
         "not found = closed) and count every face with points. The truth is the folder's own "
         "68 points.");
     add_cut_table(d, sec);
+    add_answer_table(d, sec);
   }
 }
 

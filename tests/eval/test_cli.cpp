@@ -177,6 +177,12 @@ TEST(EvaluateCli, WritesTheReportForASmallRealRun) {
   EXPECT_NE(md.find("- `default`: in-sample (the shipped model was trained on these faces)"),
             std::string::npos)
       << md;
+  // Each method's own open / closed answer with the clear cases: every method has a row.
+  const size_t ans = md.find("Each method's own open / closed answer");
+  ASSERT_NE(ans, std::string::npos) << md;
+  const std::string ans_table = md.substr(ans, md.find("\n\n", md.find("| method", ans)) - ans);
+  for (const char* m : {"\n| `thesis` ", "\n| `default` ", "\n| `dlib-hog68` "})
+    EXPECT_NE(ans_table.find(m), std::string::npos) << m << "\n" << ans_table;
   // The opening's error by condition, for the two methods that measure it.
   const size_t oc = md.find("### Mouth opening by condition");
   ASSERT_NE(oc, std::string::npos) << md;

@@ -183,6 +183,26 @@ TEST(SummariseOpening, ErrorsCutAndClearCasesOfTheRatio) {
   EXPECT_EQ(summarise_opening(s, 0.23, 0.23).cut.fn, 1);
 }
 
+// Five answered faces (truth ratio, the method's open / closed answer) counted by hand: one
+// false "open" among the 3 closed (a clearly closed one), one missed open mouth (clearly open).
+TEST(SummariseAnswers, CountsTheMethodsOwnAnswersAndTheClearCases) {
+  MethodSummary s;
+  s.answers = {{0.02, true}, {0.05, false}, {0.14, false}, {0.22, false}, {0.30, true}};
+  const OpeningSummary o = summarise_answers(s);
+  EXPECT_EQ(o.faces, 5);
+  EXPECT_EQ(o.cut.tp, 1);  // 0.30
+  EXPECT_EQ(o.cut.fp, 1);  // 0.02 said open
+  EXPECT_EQ(o.cut.fn, 1);  // 0.22 said closed
+  EXPECT_EQ(o.cut.tn, 2);
+  EXPECT_EQ(o.clear_closed, 2);
+  EXPECT_EQ(o.clear_closed_called_open, 1);
+  EXPECT_EQ(o.clear_open, 2);
+  EXPECT_EQ(o.clear_open_called_open, 1);
+  EXPECT_TRUE(std::isnan(o.median_err));
+  EXPECT_EQ(summarise_answers(s, 0.25).cut.tn, 3);  // the truth cut higher: 0.22 is closed
+  EXPECT_EQ(summarise_answers(MethodSummary{}).faces, 0);
+}
+
 // Eight labelled mouths (gap ratio, human label) counted by hand: the cut 0.04 agrees on 6 of
 // 8 (as do 0.06-0.08; the lowest wins), 0.15 on 5; 3 of the 4 "open" are at or below 0.15. A face
 // whose open truth comes from the points, not a label, is left out.

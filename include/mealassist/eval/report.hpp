@@ -27,6 +27,9 @@ struct MethodSummary {
   /// Faces with 68-point truth, for methods that give an opening ratio: (the truth's ratio, the
   /// method's, NaN when it did not find the face or give one).
   std::vector<std::pair<double, double>> opening;
+  /// Faces with 68-point truth and an open / closed answer from the method: (the truth's
+  /// ratio, the method's answer; a face not found = closed).
+  std::vector<std::pair<double, bool>> answers;
 
   double found_rate() const;
   double nostril_within(double t) const;  ///< share of with_points faces with error <= t
@@ -48,6 +51,10 @@ struct OpeningSummary {
 };
 OpeningSummary summarise_opening(const MethodSummary& s, double cut = kMouthOpenRatio,
                                  double truth_cut = kMouthOpenRatio);
+/// The method's own open / closed answers (MethodSummary::answers) against the truth's ratio
+/// cut at `truth_cut`, with the clear cases: an OpeningSummary without errors (measured = the
+/// faces answered).
+OpeningSummary summarise_answers(const MethodSummary& s, double truth_cut = kMouthOpenRatio);
 
 /// Faces reported on the face-free views, per method.
 struct FaceFreeSummary {
