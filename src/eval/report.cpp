@@ -87,36 +87,39 @@ MethodSummary summarise(const std::vector<const FaceRecord*>& faces, size_t m) {
   return s;
 }
 
-OpeningSummary summarise_answers(const MethodSummary& s, double truth_cut) {
-  OpeningSummary o;
-  for (const auto& [truth, said_open] : s.answers) {
-    ++o.faces;
-    ++o.measured;
-    o.cut.add(said_open, truth > truth_cut);
-    if (truth <= 0.10) ++o.clear_closed, o.clear_closed_called_open += said_open ? 1 : 0;
-    if (truth >= 0.20) ++o.clear_open, o.clear_open_called_open += said_open ? 1 : 0;
-  }
-  o.median_err = o.p90_err = kNaN;
-  return o;
+namespace {
+// One face's open / closed answer against the truth's ratio, the clear cases included.
+void count_answer(OpeningSummary& o, double truth, bool said_open, double truth_cut) {
+  ++o.faces;
+  o.cut.add(said_open, truth > truth_cut);
+  if (truth <= 0.10) ++o.clear_closed, o.clear_closed_called_open += said_open ? 1 : 0;
+  if (truth >= 0.20) ++o.clear_open, o.clear_open_called_open += said_open ? 1 : 0;
 }
+}  // namespace
 
 OpeningSummary summarise_opening(const MethodSummary& s, double cut, double truth_cut) {
   OpeningSummary o;
   std::vector<double> err;
   for (const auto& [truth, pred] : s.opening) {
-    ++o.faces;
     const bool measured = std::isfinite(pred);
     if (measured) {
       ++o.measured;
       err.push_back(std::abs(pred - truth));
     }
-    const bool said_open = measured && pred > cut;
-    o.cut.add(said_open, truth > truth_cut);
-    if (truth <= 0.10) ++o.clear_closed, o.clear_closed_called_open += said_open ? 1 : 0;
-    if (truth >= 0.20) ++o.clear_open, o.clear_open_called_open += said_open ? 1 : 0;
+    count_answer(o, truth, measured && pred > cut, truth_cut);
   }
   o.median_err = quantile(err, 0.5);
   o.p90_err = quantile(err, 0.9);
+  return o;
+}
+
+OpeningSummary summarise_answers(const MethodSummary& s, double truth_cut) {
+  OpeningSummary o;
+  for (const auto& [truth, said_open] : s.answers) {
+    ++o.measured;
+    count_answer(o, truth, said_open, truth_cut);
+  }
+  o.median_err = o.p90_err = kNaN;
   return o;
 }
 

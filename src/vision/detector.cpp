@@ -505,9 +505,7 @@ void nostrils_from_shape(const ShapePoints& d, DetectionResult& r) {
                 (d.nostril_mid.y - (d.eye_left.y + d.eye_right.y) / 2.0) * ny;
   r.h_nose_from_eyes = true;
 }
-}  // namespace
 
-namespace {
 // The open / closed answer from the opening (align_open_gap > 0): the opening no more open
 // than the 68-point trees' own lips (before the lip trees) say plus align_open_cap, over the
 // cut.
