@@ -165,9 +165,16 @@ void expect_aligned_result_consistent(const vision::DetectionResult& r,
   ASSERT_TRUE(r.mouth_found);
   EXPECT_DOUBLE_EQ(r.mouth_centre.x, d.mouth.x);
   EXPECT_DOUBLE_EQ(r.mouth_centre.y, d.mouth.y);
-  // The preset's rule: the opening over align_open_gap, else (gap 0) the open score.
+  // The preset's rule: the opening over align_open_gap, read at most the 68-point trees' own
+  // lips' ratio (the tracked shape) + align_open_cap; else (gap 0) the open score.
+  double read = r.opening;
+  if (m.has_lips() && cfg.align_open_cap < 1.0) {
+    vision::Shape68 before_lips;
+    std::copy(r.track_shape.begin(), r.track_shape.end(), before_lips.begin());
+    read = std::min(read, vision::derive(before_lips).gap_ratio + cfg.align_open_cap);
+  }
   EXPECT_EQ(r.mouth_open, cfg.align_open_gap > 0.0
-                              ? std::isfinite(r.opening) && r.opening > cfg.align_open_gap
+                              ? std::isfinite(read) && read > cfg.align_open_gap
                               : std::isfinite(r.open_score) &&
                                     r.open_score > m.open_threshold + cfg.align_open_margin);
   EXPECT_TRUE(std::isfinite(r.opening) && r.opening >= 0.0 && r.opening <= 1.0) << r.opening;
