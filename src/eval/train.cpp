@@ -320,6 +320,50 @@ void open_lips(vision::Shape68& s, double ratio) {
   for (int k : {55, 56, 57, 58, 59, 65, 66, 67}) s[k].x += half * nx, s[k].y += half * ny;
 }
 
+vision::Shape68 drawn_face_points(const vision::Shape68& mean_shape,
+                                  const io::SyntheticFaceTruth& t) {
+  const auto mean_of = [&](int a, int b) {
+    PointF q{};
+    for (int k = a; k <= b; ++k)
+      q.x += mean_shape[static_cast<std::size_t>(k)].x,
+          q.y += mean_shape[static_cast<std::size_t>(k)].y;
+    return PointF{q.x / (b - a + 1), q.y / (b - a + 1)};
+  };
+  // Mean-shape counterparts of the drawn pupils, nostrils and mouth centre.
+  const std::array<PointF, 5> src = {mean_of(36, 41), mean_of(42, 47), mean_of(31, 32),
+                                     mean_of(34, 35), mean_of(48, 67)};
+  const std::array<PointF, 5> dst = {
+      PointF{t.eye_left.x, t.eye_left.y}, PointF{t.eye_right.x, t.eye_right.y},
+      PointF{t.nostril_left.x, t.nostril_left.y}, PointF{t.nostril_right.x, t.nostril_right.y},
+      PointF{t.mouth_centre.x, t.mouth_centre.y}};
+  // Least-squares similarity src -> dst (complex-number form: z' = a z + b).
+  PointF ms{}, md{};
+  for (std::size_t q = 0; q < 5; ++q)
+    ms.x += src[q].x / 5, ms.y += src[q].y / 5, md.x += dst[q].x / 5, md.y += dst[q].y / 5;
+  double num_re = 0, num_im = 0, den = 0;
+  for (std::size_t q = 0; q < 5; ++q) {
+    const double sx = src[q].x - ms.x, sy = src[q].y - ms.y, dx = dst[q].x - md.x,
+                 dy = dst[q].y - md.y;
+    num_re += sx * dx + sy * dy;
+    num_im += sx * dy - sy * dx;
+    den += sx * sx + sy * sy;
+  }
+  const double are = num_re / den, aim = num_im / den;
+  vision::Shape68 out;
+  for (std::size_t q = 0; q < 68; ++q) {
+    const double sx = mean_shape[q].x - ms.x, sy = mean_shape[q].y - ms.y;
+    out[q] = {md.x + are * sx - aim * sy, md.y + aim * sx + are * sy};
+  }
+  // The fit leaves each of the five a residual; the mouth, where the spoon goes, is moved onto
+  // the drawn mouth centre (without it the lip trees placed the drawn mouths about 3.5 px high).
+  PointF mouth{};
+  for (int k = 48; k <= 67; ++k) mouth.x += out[k].x / 20, mouth.y += out[k].y / 20;
+  for (int k = 48; k <= 67; ++k)
+    out[k].x += t.mouth_centre.x - mouth.x, out[k].y += t.mouth_centre.y - mouth.y;
+  open_lips(out, t.opening_ratio);
+  return out;
+}
+
 void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m) {
   levels_from_dlib<vision::kLipPoints>(sp, "20-point lip", m.lip_mean, m.lips);
 }
@@ -980,20 +1024,9 @@ void fit_mean_shape(const std::vector<Sample>& samples, AlignModel& m) {
 
 void add_drawn_faces(const TrainOptions& opt, const AlignModel& m, std::mt19937& rng,
                      std::vector<Sample>& samples, const Log& log) {
-  // 2b. Drawn faces, labelled by the mean shape fitted to their drawn features, its lips opened
-  // to the drawn opening.
+  // 2b. Drawn faces, labelled by drawn_face_points.
   {
     std::uniform_real_distribution<double> U0(0.0, 1.0);
-    auto mean_of = [&](int a, int b) {
-      PointF q{};
-      for (int k = a; k <= b; ++k)
-        q.x += m.mean_shape[static_cast<std::size_t>(k)].x,
-            q.y += m.mean_shape[static_cast<std::size_t>(k)].y;
-      return PointF{q.x / (b - a + 1), q.y / (b - a + 1)};
-    };
-    // Mean-shape counterparts of the drawn pupils, nostrils and mouth centre.
-    const std::array<PointF, 5> src = {mean_of(36, 41), mean_of(42, 47), mean_of(31, 32),
-                                       mean_of(34, 35), mean_of(48, 67)};
     for (int k = 0; k < opt.synthetic; ++k) {
       io::SyntheticFaceParams p;
       p.face_width_px = 110 + 250 * U0(rng);
@@ -1014,30 +1047,9 @@ void add_drawn_faces(const TrainOptions& opt, const AlignModel& m, std::mt19937&
       io::SyntheticFace f =
           io::render_synthetic_face(p, cv::Size(opt.crop.out_width, opt.crop.out_height), bg);
       const auto& t = f.truth;
-      const std::array<PointF, 5> dst = {
-          PointF{t.eye_left.x, t.eye_left.y}, PointF{t.eye_right.x, t.eye_right.y},
-          PointF{t.nostril_left.x, t.nostril_left.y}, PointF{t.nostril_right.x, t.nostril_right.y},
-          PointF{t.mouth_centre.x, t.mouth_centre.y}};
-      // Least-squares similarity src -> dst (complex-number form: z' = a z + b).
-      PointF ms{}, md{};
-      for (std::size_t q = 0; q < 5; ++q)
-        ms.x += src[q].x / 5, ms.y += src[q].y / 5, md.x += dst[q].x / 5, md.y += dst[q].y / 5;
-      double num_re = 0, num_im = 0, den = 0;
-      for (std::size_t q = 0; q < 5; ++q) {
-        const double sx = src[q].x - ms.x, sy = src[q].y - ms.y, dx = dst[q].x - md.x,
-                     dy = dst[q].y - md.y;
-        num_re += sx * dx + sy * dy;
-        num_im += sx * dy - sy * dx;
-        den += sx * sx + sy * sy;
-      }
-      const double are = num_re / den, aim = num_im / den;
       Sample s;
       s.bgr = std::move(f.bgr);
-      for (std::size_t q = 0; q < 68; ++q) {
-        const double sx = m.mean_shape[q].x - ms.x, sy = m.mean_shape[q].y - ms.y;
-        s.truth[q] = {md.x + are * sx - aim * sy, md.y + aim * sx + are * sy};
-      }
-      open_lips(s.truth, t.opening_ratio);
+      s.truth = drawn_face_points(m.mean_shape, t);
       s.open = t.mouth_open ? 1 : 0;
       s.ratio = t.opening_ratio;
       s.iod =

@@ -140,6 +140,32 @@ TEST(OpenLips, GivesTheRatioAndKeepsTheCornersAndTheMouthCentre) {
   EXPECT_EQ(same[62].y, mean[62].y);
 }
 
+// A drawn face's training points: the mouth on the drawn mouth centre (the fit's residual is
+// not left there: the lip trees learnt it), the lips at the drawn opening, on turned and raised
+// faces. A similarity cannot match the drawn proportions exactly: the eyes are within a quarter
+// of their distance of the drawn pupils (measured: up to 0.21).
+TEST(DrawnFacePoints, PutTheMouthOnTheDrawnMouthAndTheLipsAtTheDrawnOpening) {
+  const vision::AlignModel& m = vision::AlignModel::builtin();
+  for (const double tilt : {0.0, 25.0}) {
+    for (const double pitch : {-15.0, 30.0}) {
+      io::SyntheticFaceParams p;
+      p.tilt_deg = tilt;
+      p.pitch_deg = pitch;
+      p.mouth_open = 0.7;
+      const io::SyntheticFaceTruth t = io::render_synthetic_face(p, cv::Size(640, 480)).truth;
+      const vision::Shape68 s = eval::drawn_face_points(m.mean_shape, t);
+      const vision::ShapePoints d = vision::derive(s);
+      EXPECT_NEAR(d.mouth.x, t.mouth_centre.x, 1e-9) << tilt << " " << pitch;
+      EXPECT_NEAR(d.mouth.y, t.mouth_centre.y, 1e-9) << tilt << " " << pitch;
+      EXPECT_NEAR(d.gap_ratio, t.opening_ratio, 0.01) << tilt << " " << pitch;
+      const double eyes = std::hypot(t.eye_right.x - t.eye_left.x, t.eye_right.y - t.eye_left.y);
+      EXPECT_LT(std::hypot(d.eye_left.x - t.eye_left.x, d.eye_left.y - t.eye_left.y), 0.25 * eyes);
+      EXPECT_LT(std::hypot(d.eye_right.x - t.eye_right.x, d.eye_right.y - t.eye_right.y),
+                0.25 * eyes);
+    }
+  }
+}
+
 TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   const auto bad = [](auto edit, const char* name) {
     TrainOptions o;

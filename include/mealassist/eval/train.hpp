@@ -12,6 +12,7 @@
 
 #include "mealassist/eval/crop.hpp"
 #include "mealassist/eval/opening_trees.hpp"
+#include "mealassist/io/synthetic_face.hpp"
 #include "mealassist/vision/align.hpp"
 #include "mealassist/vision/detector.hpp"
 
@@ -163,6 +164,12 @@ void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 /// corner distance; the corners and the mouth centre stay. Nothing moves when the corners meet
 /// or ratio is not finite. The drawn faces' training points get their drawn opening so.
 void open_lips(vision::Shape68& s, double ratio);
+
+/// A drawn face's 68 training points: the mean shape fitted (least-squares similarity) to the
+/// drawn pupils, nostrils and mouth centre, its 20 mouth points then moved so their mean is the
+/// drawn mouth centre, and its lips opened to the drawn opening (open_lips).
+vision::Shape68 drawn_face_points(const vision::Shape68& mean_shape,
+                                  const io::SyntheticFaceTruth& t);
 
 /// The 68-point mirror map of the iBUG markup (point k of a mirrored face is point
 /// kMirror68[k] of the original).
