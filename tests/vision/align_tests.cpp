@@ -1282,10 +1282,20 @@ TEST(DefaultDetector, TheOpenAnswerReadsTheOpeningCappedAtThePointsOwnLipsPlusTh
       EXPECT_NE(points, vision::derive(r.shape).gap_ratio);  // the lip trees moved the lips
       const double read = std::min(r.opening, points + cap);
       EXPECT_EQ(r.mouth_open, read > c.align_open_gap) << open << " " << cap;
-      if (uncapped.mouth_open && !r.mouth_open) some_capped_closed = true;
+    }
+    // A cut between the 68-point lips' ratio and the opening: open uncapped, closed with cap 0.
+    const double points = vision::derive(uncapped.track_shape).gap_ratio;
+    if (points < uncapped.opening - 0.01) {
+      vision::DetectorConfig c = vision::DetectorConfig::defaults();
+      c.align_open_gap = (points + uncapped.opening) / 2;
+      c.align_open_cap = 1.0;
+      EXPECT_TRUE(vision::Detector(c).detect(io::view_of(bgr)).mouth_open) << open;
+      c.align_open_cap = 0.0;
+      EXPECT_FALSE(vision::Detector(c).detect(io::view_of(bgr)).mouth_open) << open;
+      some_capped_closed = true;
     }
   }
-  EXPECT_TRUE(some_capped_closed);  // with cap 0 some open drawn mouth reads closed
+  EXPECT_TRUE(some_capped_closed);  // some open drawn mouth's lips read lower on the 68 points
   vision::DetectorConfig c = vision::DetectorConfig::defaults();
   EXPECT_EQ(c.align_open_cap, 0.08);
   vision::set_config_field(c, "align_open_cap", "0.2");
