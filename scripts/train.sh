@@ -1,20 +1,18 @@
 #!/usr/bin/env bash
 # Trains the default preset's face alignment model (src/vision/models/face_align.bin) on the
-# labelled folders, then rebuilds so the program links it in.
-#   scripts/train.sh                     # a full training on all four folders
-#   OUT=/tmp/m.bin scripts/train.sh --skip-fold 0/2   # a held-out-fold model (see evaluate_folds.sh)
+# four labelled folders, then rebuilds so the program links it in.
+#   scripts/train.sh                     # the shipped model (about 60 min on 2 cores)
+#   OUT=/tmp/m.bin scripts/train.sh --skip-fold 0/2   # a held-out fold model (see evaluate_folds.sh)
 #   scripts/train.sh --refit-open src/vision/models/face_align.bin --refit-gates 0
-#                                        # only the lip trees, open score, regressor and opening trees again
+#                                        # one run: MODEL's lip trees, open score, regressor and opening trees again
 #   scripts/train.sh --refit-open src/vision/models/face_align.bin --refit-gates 0 --refit-lips 0
-#                                        # its lip trees kept: the open score, regressor and opening trees
-# The shipped model is the third line with --opening-trees 0 (and the lip trees' defaults)
-# applied to the full training of three folders (this script without helen_train_300w, commit
-# a31bf8a), then the fourth line on that: its stages, 68-point trees, face score and scan gates
-# are that training's, its lip trees the first refit's on all four folders, its open score,
-# opening regressor and opening trees the second refit's (with the default --refine 1: on
-# points refined as the detector refines them); then the fourth line once more, on that model,
-# with the leaf bases' defaults (--leaf-components 32 --lip-leaf-components 16): its trees'
-# leaves in bases, and its open score, regressor and opening trees trained on their points.
+#                                        # one run: MODEL's lip trees kept: its open score, regressor and opening trees
+# Without --refit-open it trains in two runs, the shipped model's recipe: first the stages, the
+# 68-point trees (leaves in bases), the face score and the scan gates (--lip-levels 0
+# --opening-trees 0), then `--refit-open` on that model with its gates kept: the lip trees, the
+# open score, the opening regressor and the opening trees, trained on the finished trees' points
+# (refined as the detector refines them). Every run gets TRAIN_DEFAULTS (900 drawn faces, 4 of
+# dlib's extra start shapes per window) before the caller's options, which go to both runs.
 # Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
 # gnome-backgrounds (installed here when missing and run as root).
 set -euo pipefail
@@ -24,18 +22,9 @@ OUT=${OUT:-src/vision/models/face_align.bin}
 for d in afw_300w helen_train_300w helen_mouth_open_fantopop lfpw_300w_sample_superviseddescent dlib_examples_faces; do
   [ -d "$DATA/$d" ] || { echo "train.sh: $DATA/$d not found (set DATA=... to the labelled data)" >&2; exit 1; }
 done
-scripts/setup.sh   # the build's packages, opencv-doc (face-free sample photos) among them
-if [ ! -d /usr/share/backgrounds/gnome ]; then
-  if [ "$(id -u)" = 0 ]; then
-    apt-get update -q || true
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q gnome-backgrounds
-  else
-    echo "train.sh: /usr/share/backgrounds/gnome missing: apt-get install gnome-backgrounds (as root)" >&2
-    exit 1
-  fi
-fi
 BIN=${BUILD_DIR:-build}/mealassist
-scripts/build.sh >/dev/null
+# the packages, the face-free photos and the build (TRAIN_PREREQS_DONE=1: the caller ran it)
+[ "${TRAIN_PREREQS_DONE:-0}" = 1 ] || scripts/train_prereqs.sh
 # Face-free photos for the face score: OpenCV samples NOT in evaluate's face-free list (those
 # stay unseen for the false-face test), GNOME's backgrounds, dlib's dog photo.
 S=/usr/share/doc/opencv-doc/examples/data
@@ -46,9 +35,26 @@ for f in aloeL.jpg aloeR.jpg box_in_scene.png cards.png LinuxLogo.jpg WindowsLog
   NEG+=(--negatives "$S/$f")
 done
 NEG+=(--negatives /usr/share/backgrounds/gnome --negatives "$DATA/dlib_examples_faces/dogs.jpg")
-"$BIN" train --dataset "$DATA/helen_train_300w" --dataset "$DATA/helen_mouth_open_fantopop" \
-  --dataset "$DATA/lfpw_300w_sample_superviseddescent" --dataset "$DATA/afw_300w" \
-  "${NEG[@]}" --out "$OUT" "$@"
+DATASETS=(--dataset "$DATA/helen_train_300w" --dataset "$DATA/helen_mouth_open_fantopop"
+          --dataset "$DATA/lfpw_300w_sample_superviseddescent" --dataset "$DATA/afw_300w")
+given() { local o=$1; shift; for a in "$@"; do if [ "$a" = "$o" ]; then return 0; fi; done; return 1; }
+read -r -a D <<<"${TRAIN_DEFAULTS---synthetic 900 --tree-oversampling 4}"
+DEFAULTS=()
+for ((i = 0; i + 1 < ${#D[@]}; i += 2)); do   # a default the caller gives is the caller's
+  given "${D[i]}" "$@" || DEFAULTS+=("${D[i]}" "${D[i + 1]}")
+done
+refit=0
+given --refit-open "$@" && refit=1
+if [ $refit = 1 ]; then
+  "$BIN" train "${DATASETS[@]}" "${NEG[@]}" "${DEFAULTS[@]}" --out "$OUT" "$@"
+else
+  TREES="$OUT.trees.tmp"
+  trap 'rm -f "$TREES"' EXIT
+  "$BIN" train "${DATASETS[@]}" "${NEG[@]}" "${DEFAULTS[@]}" --out "$TREES" "$@" \
+    --lip-levels 0 --opening-trees 0
+  "$BIN" train "${DATASETS[@]}" "${NEG[@]}" "${DEFAULTS[@]}" --out "$OUT" "$@" \
+    --refit-open "$TREES" --refit-gates 0
+fi
 if [ "$(realpath -m "$OUT")" = "$(realpath -m src/vision/models/face_align.bin)" ]; then
   cmake -S . -B "${BUILD_DIR:-build}" >/dev/null   # picks the model up if it was missing at configure time
   scripts/build.sh >/dev/null

@@ -63,10 +63,10 @@ const char* kHelp =
     "\n"
     "Runs single-threaded (cv::setNumThreads(1)) so times compare like for like. Progress goes to\n"
     "stderr: a bar on a terminal, otherwise one line per folder when it is done.\n"
-    "The default preset's built-in model was trained on afw_300w, helen_mouth_open_fantopop and\n"
-    "lfpw_300w_sample_superviseddescent, its open score and opening regressor on\n"
-    "helen_train_300w too: the report marks its figures on these four folders in-sample. Held-out\n"
-    "figures: --fold K/N with a --model from `mealassist train --skip-fold K/N`.\n";
+    "The default preset's built-in model was trained on afw_300w, helen_train_300w,\n"
+    "helen_mouth_open_fantopop and lfpw_300w_sample_superviseddescent: the report marks its\n"
+    "figures on these four folders in-sample. Held-out figures: --fold K/N with a --model from\n"
+    "`mealassist train --skip-fold K/N` (scripts/evaluate_folds.sh).\n";
 
 std::vector<fs::path> face_free_paths(const Args& a) {
   std::vector<fs::path> out;

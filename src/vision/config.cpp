@@ -79,18 +79,17 @@ DetectorConfig DetectorConfig::defaults() {
   //    0 -> 0 of 100; a frame without a face then costs about 14 ms (docs/detector.md: measured).
   c.align_search_scales = 2;
   // 10. Open when the measured opening (vision::mouth_opening: the points' inner-lip gap /
-  //     mouth width, corrected by the model's opening regressor and trees) exceeds 0.19,
-  //     instead of the open score. On the HELEN faces the shipped trees never saw, two folds
-  //     each held out of the opening parts' training (docs/evaluation.md), the opening alone
-  //     against the truth's 0.15 cut: open/closed 85.6 %, closed mouths called open 3.2 %,
-  //     clearly closed ones 1.8 %; a cut of 0.15 is more accurate (87.7 %) but calls 8.3 % of
-  //     the closed mouths open. A higher cut calls fewer closed mouths open, and more open
-  //     ones closed (the table in docs/evaluation.md).
-  c.align_open_gap = 0.19;
+  //     mouth width, corrected by the model's opening regressor and trees) exceeds 0.18,
+  //     instead of the open score. With the shipped recipe's fold models (docs/evaluation.md,
+  //     afw and HELEN held out, summed), the opening alone against the truth's 0.15 cut: closed
+  //     mouths called open 2.9 %, clearly closed ones 1.6 %; a cut of 0.15 is more accurate
+  //     (88.0 % against 85.4 %) but calls 6.9 % of the closed mouths open. A higher cut calls
+  //     fewer closed mouths open, and more open ones closed (0.19: clearly open mouths found
+  //     74.8 -> 66.8 %, clearly closed ones called open 1.6 -> 1.0 %).
+  c.align_open_gap = 0.18;
   // 10b. That answer reads the opening capped at the 68-point trees' own lips' ratio + 0.08.
-  //     The same folds: closed mouths called open 3.2 -> 1.8 %, clearly closed ones 1.8 ->
-  //     0.7 %, clearly open ones found 76.6 -> 73.4 %; at three seeds half the false "open"
-  //     answers for 6 of 192 clearly open mouths (a higher cut: fewer halved, 30 lost).
+  //     The same folds: closed mouths called open 2.9 -> 2.1 %, clearly closed ones 1.6 ->
+  //     0.8 %, clearly open ones found 74.8 -> 72.8 %.
   c.align_open_cap = 0.08;
   // 11. One more pass of the last global stage and the trees from the found points' own
   //     window, kept when the face score rises. On the HELEN faces the shipped trees never saw
