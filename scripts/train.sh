@@ -53,7 +53,15 @@ if [ $refit = 1 ]; then
 else
   TREES="$OUT.trees.tmp"
   trap 'rm -f "$TREES"' EXIT
-  "$BIN" train "${DATASETS[@]}" "${NEG[@]}" "${DEFAULTS[@]}" --out "$TREES" "$@" \
+  FIRST=()   # the caller's options without the lip trees' and opening trees' counts (run two's)
+  args=("$@")
+  for ((i = 0; i < ${#args[@]}; i++)); do
+    case "${args[i]}" in
+      --lip-levels | --opening-trees) i=$((i + 1)) ;;
+      *) FIRST+=("${args[i]}") ;;
+    esac
+  done
+  "$BIN" train "${DATASETS[@]}" "${NEG[@]}" "${DEFAULTS[@]}" --out "$TREES" "${FIRST[@]}" \
     --lip-levels 0 --opening-trees 0
   "$BIN" train "${DATASETS[@]}" "${NEG[@]}" "${DEFAULTS[@]}" --out "$OUT" "$@" \
     --refit-open "$TREES" --refit-gates 0
