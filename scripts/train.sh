@@ -13,9 +13,10 @@
 # open score, the opening regressor and the opening trees, trained on the finished trees' points
 # (refined as the detector refines them). Every run gets TRAIN_DEFAULTS (900 drawn faces, 4 of
 # dlib's extra start shapes per window) unless the caller gives the same option; the caller's
-# options go to both runs. (The shipped model's first run, and its fold models', labelled the
-# drawn faces' mouths where the mean shape's fit put them, before eval::drawn_face_points moved
-# them onto the drawn mouth: the code of commit 8a0206a; its second run is this code's.)
+# options go to both runs (--lip-levels and --opening-trees to the second only). (The shipped
+# model's first run, and its fold models', labelled the drawn faces' mouths where the mean
+# shape's fit put them, before eval::drawn_face_points moved them onto the drawn mouth: the
+# code of commit 8a0206a; its second run is this code's.)
 # Needs ../shared/data (the labelled faces) and, as extra face-free photos, Debian's
 # gnome-backgrounds (installed here when missing and run as root).
 set -euo pipefail
