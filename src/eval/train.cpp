@@ -356,8 +356,7 @@ vision::Shape68 drawn_face_points(const vision::Shape68& mean_shape,
   }
   // The fit leaves each of the five a residual; the mouth, where the spoon goes, is moved onto
   // the drawn mouth centre (without it the lip trees placed the drawn mouths about 3.5 px high).
-  PointF mouth{};
-  for (int k = 48; k <= 67; ++k) mouth.x += out[k].x / 20, mouth.y += out[k].y / 20;
+  const PointF mouth = vision::derive(out).mouth;
   for (int k = 48; k <= 67; ++k)
     out[k].x += t.mouth_centre.x - mouth.x, out[k].y += t.mouth_centre.y - mouth.y;
   open_lips(out, t.opening_ratio);

@@ -168,11 +168,8 @@ void expect_aligned_result_consistent(const vision::DetectionResult& r,
   // The preset's rule: the opening over align_open_gap, read at most the 68-point trees' own
   // lips' ratio (the tracked shape) + align_open_cap; else (gap 0) the open score.
   double read = r.opening;
-  if (m.has_lips() && cfg.align_open_cap < 1.0) {
-    vision::Shape68 before_lips;
-    std::copy(r.track_shape.begin(), r.track_shape.end(), before_lips.begin());
-    read = std::min(read, vision::derive(before_lips).gap_ratio + cfg.align_open_cap);
-  }
+  if (m.has_lips() && cfg.align_open_cap < 1.0)
+    read = std::min(read, vision::derive(r.track_shape).gap_ratio + cfg.align_open_cap);
   EXPECT_EQ(r.mouth_open, cfg.align_open_gap > 0.0
                               ? std::isfinite(read) && read > cfg.align_open_gap
                               : std::isfinite(r.open_score) &&
