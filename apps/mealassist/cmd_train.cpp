@@ -5,6 +5,8 @@
 #include <fstream>
 #include <iostream>
 #include <opencv2/core.hpp>
+#include <set>
+#include <string>
 #include <tuple>
 
 #include "commands.hpp"
@@ -72,6 +74,8 @@ const char* kHelp =
     "  --opening-patch N    the opening descriptor's grid, cells of 4 (default: 32)\n"
     "  --opening-scale S    its square's side / mouth-corner distance (default: 1.0)\n"
     "  --opening-ridge R    the opening regressor's ridge weight, relative (default: 0.02)\n"
+    "  --opening-open-weight W  --lip-open-weight's weight for the opening regressor's and\n"
+    "                       the opening trees' mouths (default: 1)\n"
     "  --opening-trees N    boosted regression trees on the mouth's pixel differences that\n"
     "                       correct the opening after the regressor (0 = none; default: 200)\n"
     "  --opening-tree-depth N, --opening-tree-pool N, --opening-tree-splits N\n"
@@ -93,6 +97,9 @@ const char* kHelp =
     "                       mouth resolution, run on the found face (0 = none; default: 10)\n"
     "  --lip-trees N        lip trees per level (default: 200)\n"
     "  --lip-oversampling N  dlib's extra starting shapes per lip window (default: 10)\n"
+    "  --lip-open-weight W  a photographed mouth open wider than a ratio of 0.15 counts up to\n"
+    "                       W times in the lip trees' training (W from a ratio of 0.30; default:\n"
+    "                       1, every mouth once)\n"
     "  --lip-scale S        the lip window's side / mouth-corner distance (default: 1.6)\n"
     "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its lip trees,\n"
     "                       open score, opening regressor, opening trees and scan gates\n"
@@ -181,6 +188,8 @@ eval::TrainOptions train_options(const Args& a) {
   o.lip_levels = a.get_int("lip-levels", o.lip_levels);
   o.lip_trees = a.get_int("lip-trees", o.lip_trees);
   o.lip_oversampling = a.get_int("lip-oversampling", o.lip_oversampling);
+  o.lip_open_weight = a.get_int("lip-open-weight", o.lip_open_weight);
+  o.opening_open_weight = a.get_int("opening-open-weight", o.opening_open_weight);
   o.lip_scale = a.get_double("lip-scale", o.lip_scale);
   o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
   o.refit_face = zero_or_one(a, "refit-face", o.refit_face);
@@ -222,68 +231,74 @@ void check_out_folder(const std::string& out) {
     throw IoError("train: --out folder " + dir.string() + " does not exist");
 }
 
+// The options of `mealassist train` that take a value.
+std::set<std::string> train_value_flags() {
+  return {"dataset",
+          "negatives",
+          "out",
+          "limit",
+          "stages",
+          "starts",
+          "ridge",
+          "keep-faces",
+          "window-scale",
+          "seed",
+          "align-window",
+          "augment",
+          "spoon",
+          "local-stages",
+          "skip-fold",
+          "patch",
+          "cell",
+          "synthetic",
+          "mouth-patch",
+          "mouth-scale",
+          "tree-levels",
+          "trees",
+          "tree-depth",
+          "tree-pool",
+          "tree-starts",
+          "tree-oversampling",
+          "tree-nu",
+          "tree-splits",
+          "threads",
+          "face-parts",
+          "open-shape",
+          "refit-open",
+          "scan-gates",
+          "gate-keep",
+          "opening",
+          "refit-gates",
+          "refit-face",
+          "refine",
+          "opening-patch",
+          "opening-scale",
+          "opening-ridge",
+          "lip-levels",
+          "lip-trees",
+          "lip-oversampling",
+          "lip-open-weight",
+          "opening-open-weight",
+          "lip-scale",
+          "leaf-components",
+          "lip-leaf-components",
+          "refit-lips",
+          "opening-trees",
+          "opening-tree-depth",
+          "opening-tree-pool",
+          "opening-tree-splits",
+          "opening-tree-nu",
+          "opening-tree-radius",
+          "opening-tree-min-leaf",
+          "opening-tree-subsample",
+          "opening-tree-raise"};
+}
+
 }  // namespace
 
 int cmd_train(const Argv& argv) {
-  const Args a(argv,
-               {"dataset",
-                "negatives",
-                "out",
-                "limit",
-                "stages",
-                "starts",
-                "ridge",
-                "keep-faces",
-                "window-scale",
-                "seed",
-                "align-window",
-                "augment",
-                "spoon",
-                "local-stages",
-                "skip-fold",
-                "patch",
-                "cell",
-                "synthetic",
-                "mouth-patch",
-                "mouth-scale",
-                "tree-levels",
-                "trees",
-                "tree-depth",
-                "tree-pool",
-                "tree-starts",
-                "tree-oversampling",
-                "tree-nu",
-                "tree-splits",
-                "threads",
-                "face-parts",
-                "open-shape",
-                "refit-open",
-                "scan-gates",
-                "gate-keep",
-                "opening",
-                "refit-gates",
-                "refit-face",
-                "refine",
-                "opening-patch",
-                "opening-scale",
-                "opening-ridge",
-                "lip-levels",
-                "lip-trees",
-                "lip-oversampling",
-                "lip-scale",
-                "leaf-components",
-                "lip-leaf-components",
-                "refit-lips",
-                "opening-trees",
-                "opening-tree-depth",
-                "opening-tree-pool",
-                "opening-tree-splits",
-                "opening-tree-nu",
-                "opening-tree-radius",
-                "opening-tree-min-leaf",
-                "opening-tree-subsample",
-                "opening-tree-raise"},
-               {"help", "no-mirror"}, {{"-h", "--help"}}, {"dataset", "negatives"});
+  const Args a(argv, train_value_flags(), {"help", "no-mirror"}, {{"-h", "--help"}},
+               {"dataset", "negatives"});
   if (a.has("help")) {
     std::cout << kHelp;
     return 0;

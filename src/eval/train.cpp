@@ -51,6 +51,7 @@ struct Sample {
   double ratio = std::nan("");  // true inner-lip gap / mouth width (human points, drawn faces)
   double iod = 1.0;
   Window truth_window;
+  bool drawn = false;  // a drawn face (add_drawn_faces), not a photograph
 };
 
 vision::RgbView view_of(const cv::Mat& m) {
@@ -318,6 +319,12 @@ void open_lips(vision::Shape68& s, double ratio) {
   const double half = (ratio * w - gap) / 2;
   for (int k : {49, 50, 51, 52, 53, 61, 62, 63}) s[k].x -= half * nx, s[k].y -= half * ny;
   for (int k : {55, 56, 57, 58, 59, 65, 66, 67}) s[k].x += half * nx, s[k].y += half * ny;
+}
+
+int lip_copies(double ratio, int weight) noexcept {
+  if (!std::isfinite(ratio) || weight <= 1) return 1;
+  const double ramp = std::clamp((ratio - 0.15) / 0.15, 0.0, 1.0);
+  return 1 + static_cast<int>(std::lround((weight - 1) * ramp));
 }
 
 vision::Shape68 drawn_face_points(const vision::Shape68& mean_shape,
@@ -860,11 +867,13 @@ void check_train_options(const TrainOptions& opt) {
   if (!(std::isfinite(opt.align_window) && opt.align_window > 0.5 && opt.align_window < 10))
     throw ConfigError("train: --align-window must be in (0.5, 10)");
   if (opt.lip_levels < 0 || opt.lip_levels > 32 || opt.lip_trees < 1 || opt.lip_trees > 10000 ||
-      opt.lip_oversampling < 1 || opt.lip_oversampling > 100 ||
-      !(opt.lip_scale >= 0.5 && opt.lip_scale <= 5))
+      opt.lip_oversampling < 1 || opt.lip_oversampling > 100 || opt.lip_open_weight < 1 ||
+      opt.lip_open_weight > 20 || !(opt.lip_scale >= 0.5 && opt.lip_scale <= 5))
     throw ConfigError(
         "train: lip tree options out of range (--lip-levels 0..32, --lip-trees 1..10000, "
-        "--lip-oversampling 1..100, --lip-scale 0.5..5)");
+        "--lip-oversampling 1..100, --lip-open-weight 1..20, --lip-scale 0.5..5)");
+  if (opt.opening_open_weight < 1 || opt.opening_open_weight > 20)
+    throw ConfigError("train: --opening-open-weight must be 1..20");
   if (opt.opening_patch < 8 || opt.opening_patch > 64 || opt.opening_patch % 4 != 0 ||
       !(opt.opening_scale > 0.2 && opt.opening_scale < 5) ||
       !(opt.opening_ridge > 0 && opt.opening_ridge < 100))
@@ -1051,6 +1060,7 @@ void add_drawn_faces(const TrainOptions& opt, const AlignModel& m, std::mt19937&
       s.truth = drawn_face_points(m.mean_shape, t);
       s.open = t.mouth_open ? 1 : 0;
       s.ratio = t.opening_ratio;
+      s.drawn = true;
       s.iod =
           std::max(1.0, std::hypot(s.truth[45].x - s.truth[36].x, s.truth[45].y - s.truth[36].y));
       s.truth_window = m.window_of(s.truth);
@@ -1151,7 +1161,7 @@ void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
   const GreyImages images = grey_images(samples);
   std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
   std::vector<int> taken(samples.size(), 0);
-  int used = 0;
+  int used = 0, weighted = 0;
   for (const Start& s : starts) {
     const Sample& smp = samples[s.sample];
     // Starts that did not find the face are not what the lip trees will see.
@@ -1163,11 +1173,15 @@ void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
     std::vector<dlib::point> parts;
     for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
       parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
-    objects[s.sample].emplace_back(dlib_square(w), parts);
+    // A wide-open photographed mouth counts several times (each copy gets its own dlib starts).
+    const int copies = smp.drawn ? 1 : lip_copies(smp.ratio, opt.lip_open_weight);
+    for (int c = 0; c < copies; ++c) objects[s.sample].emplace_back(dlib_square(w), parts);
+    weighted += copies;
   }
   if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
   log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
-      std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths");
+      std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths (" +
+      std::to_string(weighted) + " with the open-mouth weight)");
   dlib::shape_predictor_trainer tr =
       tree_trainer(opt, opt.lip_levels, opt.lip_trees, opt.lip_oversampling);
   lips_from_dlib(tr.train(images, objects), m);
@@ -1229,10 +1243,14 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
     if (opt.opening && std::isfinite(smp.ratio)) {
       obuf.resize(static_cast<std::size_t>(vision::opening_input_length(m)));
       if (vision::opening_descriptor(view_of(smp.bgr), m, s.shape, scratch, obuf)) {
-        push_row(obuf, RX);
-        ratio_truth.push_back(smp.ratio);
-        ratio_points.push_back(vision::derive(s.shape).gap_ratio);
-        ratio_starts.push_back(&s);
+        // A wide-open photographed mouth counts several times, as in the lip trees.
+        const int copies = smp.drawn ? 1 : lip_copies(smp.ratio, opt.opening_open_weight);
+        for (int c = 0; c < copies; ++c) {
+          push_row(obuf, RX);
+          ratio_truth.push_back(smp.ratio);
+          ratio_points.push_back(vision::derive(s.shape).gap_ratio);
+          ratio_starts.push_back(&s);
+        }
       }
     }
   }

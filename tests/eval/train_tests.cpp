@@ -106,6 +106,21 @@ TEST(Mirror68, MirroringAShapeMirrorsItsDerivedPoints) {
   EXPECT_NEAR(b.gap_ratio, a.gap_ratio, 1e-12);
 }
 
+// The open-mouth weight of the lip trees' training: once up to a ratio of 0.15 and for an
+// unknown ratio, then a linear ramp to the weight at 0.30, held above.
+TEST(LipCopies, RampFromOnceAt015ToTheWeightAt030) {
+  for (const double r : {0.0, 0.1, 0.15, 0.5, std::nan("")})
+    EXPECT_EQ(eval::lip_copies(r, 1), 1) << r;
+  EXPECT_EQ(eval::lip_copies(0.0, 4), 1);
+  EXPECT_EQ(eval::lip_copies(0.15, 4), 1);
+  EXPECT_EQ(eval::lip_copies(0.20, 4), 2);  // a third of the way: 1 + 1
+  EXPECT_EQ(eval::lip_copies(0.25, 4), 3);
+  EXPECT_EQ(eval::lip_copies(0.30, 4), 4);
+  EXPECT_EQ(eval::lip_copies(0.80, 4), 4);
+  EXPECT_EQ(eval::lip_copies(std::nan(""), 4), 1);
+  EXPECT_EQ(eval::lip_copies(0.225, 9), 5);
+}
+
 // The drawn faces' lips: opened to the drawn ratio, closed to 0, on a turned mouth; the
 // corners, the mouth centre and the other 48 points stay.
 TEST(OpenLips, GivesTheRatioAndKeepsTheCornersAndTheMouthCentre) {
@@ -211,6 +226,9 @@ TEST(TrainAlignment, BadOptionsThrowAConfigErrorNamingThem) {
   bad([](TrainOptions& o) { o.lip_levels = -1; }, "--lip-levels");
   bad([](TrainOptions& o) { o.lip_trees = 0; }, "--lip-trees");
   bad([](TrainOptions& o) { o.lip_oversampling = 0; }, "--lip-oversampling");
+  bad([](TrainOptions& o) { o.lip_open_weight = 0; }, "--lip-open-weight");
+  bad([](TrainOptions& o) { o.lip_open_weight = 21; }, "--lip-open-weight");
+  bad([](TrainOptions& o) { o.opening_open_weight = 0; }, "--opening-open-weight");
   bad([](TrainOptions& o) { o.lip_scale = 0.4; }, "--lip-scale");
   bad([](TrainOptions& o) { o.lip_scale = std::nan(""); }, "--lip-scale");
   bad([](TrainOptions& o) { o.opening_trees.trees = -1; }, "--opening-trees");

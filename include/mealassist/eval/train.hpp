@@ -92,7 +92,14 @@ struct TrainOptions {
   int lip_levels = 10;
   int lip_trees = 200;        ///< trees per level
   int lip_oversampling = 10;  ///< dlib's extra starting shapes per window
-  double lip_scale = 1.6;     ///< AlignModel::lip_scale
+  /// Photographed mouths open wider than most (a true ratio over 0.15) count up to this many
+  /// times in the lip trees' training, ramping from 1 at a ratio of 0.15 to lip_open_weight at
+  /// 0.30 and over (lip_copies()): such mouths are a few per cent of the faces, and without the
+  /// weight the trees read them far too closed. 1 = every mouth once.
+  int lip_open_weight = 1;
+  /// The same weight (lip_copies()) for the opening regressor's and the opening trees' mouths.
+  int opening_open_weight = 1;
+  double lip_scale = 1.6;  ///< AlignModel::lip_scale
   /// Before the open score and the opening regressor, each start's points are refined this
   /// many passes, as the detector refines a found face's (DetectorConfig::align_refine_passes,
   /// the default preset's value).
@@ -164,6 +171,11 @@ void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 /// corner distance; the corners and the mouth centre stay. Nothing moves when the corners meet
 /// or ratio is not finite. The drawn faces' training points get their drawn opening so.
 void open_lips(vision::Shape68& s, double ratio);
+
+/// How many times a photographed mouth whose true inner-lip gap / mouth width is `ratio` counts
+/// in the lip trees' training with TrainOptions::lip_open_weight `weight`: 1 up to a ratio of
+/// 0.15 (and for an unknown ratio), then rising linearly to `weight` at 0.30 and over.
+int lip_copies(double ratio, int weight) noexcept;
 
 /// A drawn face's 68 training points: the mean shape fitted (least-squares similarity) to the
 /// drawn pupils, nostrils and mouth centre, its 20 mouth points then moved so their mean is the
