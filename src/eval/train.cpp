@@ -1156,7 +1156,8 @@ double lip_error(const Shape68& s, const Sample& t) {
 // The lip trees (dlib's trainer) on the windows the starts' own points give: m.lips and
 // m.lip_mean.
 void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
-                   const std::vector<Start>& starts, AlignModel& m, const Log& log) {
+                   const std::vector<Start>& starts, AlignModel& m, TrainSummary& sum,
+                   const Log& log) {
   m.lip_scale = opt.lip_scale;
   const GreyImages images = grey_images(samples);
   std::vector<std::vector<dlib::full_object_detection>> objects(samples.size());
@@ -1173,12 +1174,15 @@ void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
     std::vector<dlib::point> parts;
     for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
       parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
-    // A wide-open photographed mouth counts several times (each copy gets its own dlib starts).
+    // A wide-open mouth with human points counts several times (each copy gets its own dlib
+    // starts; a drawn face's once, a ratio unknown without human points once).
     const int copies = smp.drawn ? 1 : lip_copies(smp.ratio, opt.lip_open_weight);
     for (int c = 0; c < copies; ++c) objects[s.sample].emplace_back(dlib_square(w), parts);
     weighted += copies;
   }
   if (used < 20) throw ConfigError("train: fewer than 20 aligned mouths for the lip trees");
+  sum.lip_mouths = used;
+  sum.lip_mouths_weighted = weighted;
   log("lip trees: " + std::to_string(opt.lip_levels) + " levels x " +
       std::to_string(opt.lip_trees) + " trees on " + std::to_string(used) + " mouths (" +
       std::to_string(weighted) + " with the open-mouth weight)");
@@ -1197,7 +1201,7 @@ void train_lips(const TrainOptions& opt, const std::vector<Sample>& samples,
   } else {
     m.lips.clear();
     if (opt.lip_levels == 0) return;
-    fit_lip_trees(opt, samples, starts, m, log);
+    fit_lip_trees(opt, samples, starts, m, sum, log);
   }
   compress_trees<vision::kLipPoints>(m.lips, opt.lip_leaf_components, "lip trees", log);
   vision::AlignScratch scratch;
@@ -1243,7 +1247,7 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
     if (opt.opening && std::isfinite(smp.ratio)) {
       obuf.resize(static_cast<std::size_t>(vision::opening_input_length(m)));
       if (vision::opening_descriptor(view_of(smp.bgr), m, s.shape, scratch, obuf)) {
-        // A wide-open photographed mouth counts several times, as in the lip trees.
+        // A wide-open mouth with human points counts several times, as in the lip trees.
         const int copies = smp.drawn ? 1 : lip_copies(smp.ratio, opt.opening_open_weight);
         for (int c = 0; c < copies; ++c) {
           push_row(obuf, RX);

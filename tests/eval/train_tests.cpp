@@ -348,6 +348,28 @@ std::string small_tree_run(TrainOptions& o) {
   return "";
 }
 
+// --lip-open-weight: the wide-open mouths with human points (afw's) count several times in the
+// lip trees' training, the others once.
+TEST(TrainAlignment, WideOpenHumanLabelledMouthsCountSeveralTimesInTheLipTrees) {
+  TrainOptions o;
+  if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  const fs::path afw = fs::path(MEALASSIST_SHARED_DATA) / "afw_300w";
+  if (!fs::exists(afw)) GTEST_SKIP() << "shared data absent: " << afw.string();
+  o.datasets = {afw};
+  o.limit = 60;
+  o.synthetic = 0;
+  o.lip_levels = 1;
+  o.lip_trees = 5;
+  o.lip_oversampling = 1;
+  o.opening_trees.trees = 0;
+  o.lip_open_weight = 4;
+  TrainSummary sum;
+  (void)eval::train_alignment(o, sum, quiet);
+  EXPECT_GE(sum.lip_mouths, 20);
+  EXPECT_GT(sum.lip_mouths_weighted, sum.lip_mouths);
+  EXPECT_LE(sum.lip_mouths_weighted, 4 * sum.lip_mouths);
+}
+
 // A small real run: 40 faces of the mouth-open set (mirrored), three OpenCV sample photos as
 // face-free images. Checks what training promises, not how good the model is.
 TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingModel) {

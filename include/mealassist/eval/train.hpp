@@ -92,10 +92,11 @@ struct TrainOptions {
   int lip_levels = 10;
   int lip_trees = 200;        ///< trees per level
   int lip_oversampling = 10;  ///< dlib's extra starting shapes per window
-  /// Photographed mouths open wider than most (a true ratio over 0.15) count up to this many
-  /// times in the lip trees' training, ramping from 1 at a ratio of 0.15 to lip_open_weight at
-  /// 0.30 and over (lip_copies()): such mouths are a few per cent of the faces, and without the
-  /// weight the trees read them far too closed. 1 = every mouth once.
+  /// Mouths with human 68 points open wider than most (a true ratio over 0.15) count up to this
+  /// many times in the lip trees' training, ramping from 1 at a ratio of 0.15 to lip_open_weight at
+  /// 0.30 and over (lip_copies()): such mouths are a few per cent of the faces, and the trees
+  /// read them far too closed. 1 = every mouth once (the shipped model's recipe: the weight
+  /// moved the held-out answers no more than a new seed does, docs/evaluation.md).
   int lip_open_weight = 1;
   /// The same weight (lip_copies()) for the opening regressor's and the opening trees' mouths.
   int opening_open_weight = 1;
@@ -144,6 +145,8 @@ struct TrainSummary {
   /// Median over the aligned starts of the 20 lip points' mean error / IOD, before and after
   /// the lip trees (training).
   double lip_error_before = 0.0, lip_error_after = 0.0;
+  /// The lip trees' training windows, and as many counted with TrainOptions::lip_open_weight.
+  int lip_mouths = 0, lip_mouths_weighted = 0;
   std::vector<std::string> skipped;  ///< files left out, with why
 };
 
@@ -172,7 +175,7 @@ void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 /// or ratio is not finite. The drawn faces' training points get their drawn opening so.
 void open_lips(vision::Shape68& s, double ratio);
 
-/// How many times a photographed mouth whose true inner-lip gap / mouth width is `ratio` counts
+/// How many times a mouth whose true inner-lip gap / mouth width is `ratio` counts
 /// in the lip trees' training with TrainOptions::lip_open_weight `weight`: 1 up to a ratio of
 /// 0.15 (and for an unknown ratio), then rising linearly to `weight` at 0.30 and over.
 int lip_copies(double ratio, int weight) noexcept;
