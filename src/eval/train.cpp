@@ -1153,6 +1153,13 @@ double lip_error(const Shape68& s, const Sample& t) {
   return e / vision::kLipPoints / t.iod;
 }
 
+// How many times a training mouth counts with an open-mouth weight (TrainOptions::
+// lip_open_weight, opening_open_weight): lip_copies() of its true ratio, known only with human
+// points or drawn; a drawn face's once.
+int open_copies(const Sample& s, int weight) noexcept {
+  return s.drawn ? 1 : lip_copies(s.ratio, weight);
+}
+
 // The lip trees (dlib's trainer) on the windows the starts' own points give: m.lips and
 // m.lip_mean.
 void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
@@ -1174,9 +1181,8 @@ void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
     std::vector<dlib::point> parts;
     for (int k = vision::kLipFirst; k < vision::kLipFirst + vision::kLipPoints; ++k)
       parts.emplace_back(std::lround(smp.truth[k].x - 0.5), std::lround(smp.truth[k].y - 0.5));
-    // A wide-open mouth with human points counts several times (each copy gets its own dlib
-    // starts; a drawn face's once, a ratio unknown without human points once).
-    const int copies = smp.drawn ? 1 : lip_copies(smp.ratio, opt.lip_open_weight);
+    // A wide-open mouth counts several times (each copy gets its own dlib starts).
+    const int copies = open_copies(smp, opt.lip_open_weight);
     for (int c = 0; c < copies; ++c) objects[s.sample].emplace_back(dlib_square(w), parts);
     weighted += copies;
   }
@@ -1247,12 +1253,13 @@ void train_open_score(const TrainOptions& opt, const std::vector<Sample>& sample
     if (opt.opening && std::isfinite(smp.ratio)) {
       obuf.resize(static_cast<std::size_t>(vision::opening_input_length(m)));
       if (vision::opening_descriptor(view_of(smp.bgr), m, s.shape, scratch, obuf)) {
-        // A wide-open mouth with human points counts several times, as in the lip trees.
-        const int copies = smp.drawn ? 1 : lip_copies(smp.ratio, opt.opening_open_weight);
+        // A wide-open mouth counts several times, as in the lip trees.
+        const int copies = open_copies(smp, opt.opening_open_weight);
+        const double points = vision::derive(s.shape).gap_ratio;
         for (int c = 0; c < copies; ++c) {
           push_row(obuf, RX);
           ratio_truth.push_back(smp.ratio);
-          ratio_points.push_back(vision::derive(s.shape).gap_ratio);
+          ratio_points.push_back(points);
           ratio_starts.push_back(&s);
         }
       }

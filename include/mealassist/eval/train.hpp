@@ -175,9 +175,9 @@ void lips_from_dlib(const dlib::shape_predictor& sp, vision::AlignModel& m);
 /// or ratio is not finite. The drawn faces' training points get their drawn opening so.
 void open_lips(vision::Shape68& s, double ratio);
 
-/// How many times a mouth whose true inner-lip gap / mouth width is `ratio` counts
-/// in the lip trees' training with TrainOptions::lip_open_weight `weight`: 1 up to a ratio of
-/// 0.15 (and for an unknown ratio), then rising linearly to `weight` at 0.30 and over.
+/// How many times a mouth whose true inner-lip gap / mouth width is `ratio` counts in training
+/// with an open-mouth weight `weight` (TrainOptions::lip_open_weight, opening_open_weight): 1 up to
+/// a ratio of 0.15 (and for an unknown ratio), then rising linearly to `weight` at 0.30 and over.
 int lip_copies(double ratio, int weight) noexcept;
 
 /// A drawn face's 68 training points: the mean shape fitted (least-squares similarity) to the
