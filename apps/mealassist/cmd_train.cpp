@@ -101,6 +101,8 @@ const char* kHelp =
     "                       counts up to W times in the lip trees' training (W from a ratio of\n"
     "                       0.30; default: 1, every mouth once)\n"
     "  --lip-scale S        the lip window's side / mouth-corner distance (default: 1.6)\n"
+    "  --lip-machine-points 0|1  the lip trees learn from points a program gave (the mouth-open\n"
+    "                       set's) too (default: 1)\n"
     "  --refit-open MODEL   keep MODEL's stages, trees and face score; train its lip trees,\n"
     "                       open score, opening regressor, opening trees and scan gates\n"
     "                       again on these folders (crop, start and seed options apply as\n"
@@ -191,6 +193,7 @@ eval::TrainOptions train_options(const Args& a) {
   o.lip_open_weight = a.get_int("lip-open-weight", o.lip_open_weight);
   o.opening_open_weight = a.get_int("opening-open-weight", o.opening_open_weight);
   o.lip_scale = a.get_double("lip-scale", o.lip_scale);
+  o.lip_machine_points = zero_or_one(a, "lip-machine-points", o.lip_machine_points);
   o.refit_gates = zero_or_one(a, "refit-gates", o.refit_gates);
   o.refit_face = zero_or_one(a, "refit-face", o.refit_face);
   o.refit_lips = zero_or_one(a, "refit-lips", o.refit_lips);
@@ -280,6 +283,7 @@ std::set<std::string> train_value_flags() {
           "lip-open-weight",
           "opening-open-weight",
           "lip-scale",
+          "lip-machine-points",
           "leaf-components",
           "lip-leaf-components",
           "refit-lips",

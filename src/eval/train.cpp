@@ -1174,6 +1174,8 @@ void fit_lip_trees(const TrainOptions& opt, const std::vector<Sample>& samples,
     const Sample& smp = samples[s.sample];
     // Starts that did not find the face are not what the lip trees will see.
     if (taken[s.sample] >= opt.tree_starts || key_error(s.shape, smp) > 0.3) continue;
+    // Points a program gave (ratio unknown, not drawn): only when asked for.
+    if (!opt.lip_machine_points && !smp.drawn && !std::isfinite(smp.ratio)) continue;
     const Window w = vision::lip_window(m, s.shape);
     if (!(std::isfinite(w.side) && w.side >= 4.0)) continue;
     ++taken[s.sample];

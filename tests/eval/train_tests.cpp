@@ -370,6 +370,27 @@ TEST(TrainAlignment, WideOpenHumanLabelledMouthsCountSeveralTimesInTheLipTrees) 
   EXPECT_LE(sum.lip_mouths_weighted, 4 * sum.lip_mouths);
 }
 
+// --lip-machine-points 0: the mouth-open set's points (dlib's) are left out of the lip trees'
+// training; the drawn faces' mouths stay.
+TEST(TrainAlignment, LipTreesLeaveOutPointsAProgramGaveWhenAsked) {
+  TrainOptions o;
+  if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
+  o.lip_levels = 1;
+  o.lip_trees = 5;
+  o.lip_oversampling = 1;
+  o.opening_trees.trees = 0;
+  TrainSummary all;
+  (void)eval::train_alignment(o, all, quiet);
+  o.lip_machine_points = false;
+  TrainSummary human;
+  (void)eval::train_alignment(o, human, quiet);
+  EXPECT_GE(human.lip_mouths, 20);
+  // The same crops and starts: the drawn faces' windows only (at most tree_starts each of the
+  // 20 drawn faces), where the first run also had the photographed faces'.
+  EXPECT_LE(human.lip_mouths, o.tree_starts * o.synthetic);
+  EXPECT_GT(all.lip_mouths, human.lip_mouths + 20);
+}
+
 // A small real run: 40 faces of the mouth-open set (mirrored), three OpenCV sample photos as
 // face-free images. Checks what training promises, not how good the model is.
 TEST(TrainAlignment, TrainsOnRealFacesWithFallingStageErrorsAndARoundTrippingModel) {
