@@ -348,6 +348,15 @@ std::string small_tree_run(TrainOptions& o) {
   return "";
 }
 
+/// One level of 5 lip trees with one start per window, no opening trees: enough to count the
+/// lip trees' training windows.
+void tiny_lip_trees(TrainOptions& o) {
+  o.lip_levels = 1;
+  o.lip_trees = 5;
+  o.lip_oversampling = 1;
+  o.opening_trees.trees = 0;
+}
+
 // --lip-open-weight: the wide-open mouths with human points (afw's) count several times in the
 // lip trees' training, the others once.
 TEST(TrainAlignment, WideOpenHumanLabelledMouthsCountSeveralTimesInTheLipTrees) {
@@ -358,10 +367,7 @@ TEST(TrainAlignment, WideOpenHumanLabelledMouthsCountSeveralTimesInTheLipTrees) 
   o.datasets = {afw};
   o.limit = 60;
   o.synthetic = 0;
-  o.lip_levels = 1;
-  o.lip_trees = 5;
-  o.lip_oversampling = 1;
-  o.opening_trees.trees = 0;
+  tiny_lip_trees(o);
   o.lip_open_weight = 4;
   TrainSummary sum;
   (void)eval::train_alignment(o, sum, quiet);
@@ -375,10 +381,7 @@ TEST(TrainAlignment, WideOpenHumanLabelledMouthsCountSeveralTimesInTheLipTrees) 
 TEST(TrainAlignment, LipTreesLeaveOutPointsAProgramGaveWhenAsked) {
   TrainOptions o;
   if (const std::string absent = small_tree_run(o); !absent.empty()) GTEST_SKIP() << absent;
-  o.lip_levels = 1;
-  o.lip_trees = 5;
-  o.lip_oversampling = 1;
-  o.opening_trees.trees = 0;
+  tiny_lip_trees(o);
   TrainSummary all;
   (void)eval::train_alignment(o, all, quiet);
   o.lip_machine_points = false;
