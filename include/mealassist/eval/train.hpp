@@ -98,12 +98,12 @@ struct TrainOptions {
   /// read them far too closed. 1 = every mouth once (the shipped model's recipe: the weight
   /// moved the held-out answers no more than a new seed does, docs/evaluation.md).
   int lip_open_weight = 1;
-  /// The lip trees learn from the mouths of faces whose 68 points a program gave (the mouth-open
-  /// set's, dlib's) too; false: only from human points and drawn faces.
-  bool lip_machine_points = true;
   /// The same weight (lip_copies()) for the opening regressor's and the opening trees' mouths.
   int opening_open_weight = 1;
   double lip_scale = 1.6;  ///< AlignModel::lip_scale
+  /// The lip trees learn from the mouths of faces whose 68 points a program gave (the mouth-open
+  /// set's, dlib's) too; false: only from human points and drawn faces.
+  bool lip_machine_points = true;
   /// Before the open score and the opening regressor, each start's points are refined this
   /// many passes, as the detector refines a found face's (DetectorConfig::align_refine_passes,
   /// the default preset's value).
